@@ -1,0 +1,1 @@
+//! Readers and writers for every mimic file format (see `SPEC.md`).

@@ -1,0 +1,1 @@
+"""mimic modeler: expression models and characters from curated data."""

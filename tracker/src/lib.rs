@@ -1,0 +1,1 @@
+//! The paper's tracker: Gabor jets, saccadic search, model-based adjustment, imitation.
