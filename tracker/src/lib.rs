@@ -1,1 +1,10 @@
 //! The paper's tracker: Gabor jets, saccadic search, model-based adjustment, imitation.
+//!
+//! The core never opens files or cameras: frames come in as pixel buffers.
+
+pub mod image;
+pub mod gabor;
+pub mod jet;
+pub mod search;
+pub mod align;
+pub mod model;
