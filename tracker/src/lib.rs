@@ -8,3 +8,6 @@ pub mod jet;
 pub mod search;
 pub mod align;
 pub mod model;
+
+// The I/O edge: the only module that opens files or devices.
+pub mod source;
