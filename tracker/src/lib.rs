@@ -11,3 +11,6 @@ pub mod model;
 
 // The I/O edge: the only module that opens files or devices.
 pub mod source;
+
+// Test and benchmark support: faces drawn with known landmarks.
+pub mod synthetic;
