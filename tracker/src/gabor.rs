@@ -1,1 +1,799 @@
-//! (being written: jets helper)
+//! The Gabor wavelet transform of a frame (paper §2.1, eqs. 1–3), fast and exact.
+//!
+//! # Scheme
+//! Each kernel's spectrum (eq. 2's Fourier transform) is a Gaussian of width `k/σ`
+//! around its wave vector `k_j`, so the response *demodulated* by `exp(−i k_j·x)` is a
+//! baseband signal. A [`JetTransform`] therefore does
+//! 1. one real forward FFT of the mirror-padded, mean-subtracted frame;
+//! 2. per kernel, a crop of the spectrum around `k_j` (±4.8 spectral standard deviations,
+//!    beyond which the kernel is below 1e-5), multiplied by the kernel spectrum, and one
+//!    small inverse FFT giving the baseband on a coarse grid (spacing `0.65·σ/k_ν`, i.e.
+//!    2.6 px for the highest frequency and 7.4 px for the lowest);
+//! 3. the crop is also divided by the Fourier transform of the cubic B-spline, so that the
+//!    coarse samples are B-spline *coefficients* whose reconstruction reproduces the
+//!    baseband spectrum exactly inside the grid's band; the only errors are the spline's
+//!    alias images, which are attenuated by `(θ/(2π−θ))⁴` — about 1e-4 relative
+//!    for this oversampling.
+//!
+//! A jet at a sub-pixel point ([`JetField::jet_at`]) is 4×4 B-spline taps on each of
+//! the four frequency grids (the six orientations of a frequency share one 64-byte cell)
+//! and one complex rotation `exp(i k_j·x)` per coefficient.
+//!
+//! # Border
+//! The frame is extended by symmetric mirroring (`x = −1` reads column 0,
+//! `x = W` reads column `W − 1`). The FFT size leaves at least `pad` (default
+//! `3.5·σ/k_min` = 40 px) of mirrored border on each side before the periodic
+//! wrap-around; beyond that the kernels' envelope is below 2e-3 of its peak, and the
+//! mass that reaches further than the pad is below 3e-4 for a point on the border (and
+//! falls off like a Gaussian inwards). [`jet_direct`] uses the same infinite mirror
+//! extension, so the two agree everywhere in the frame. Jets are defined for points in
+//! `[0, W−1] × [0, H−1]`; outside, the position is clamped.
+//!
+//! # Normalisation
+//! Eq. 1 is discretised as `J_j(x) = Σ_n I(n) ψ_j(x − n)` (unit pixel area), the fast path
+//! uses the matching continuous transform `2π·ψ̂_j`.
+
+use crate::image::GrayImage;
+use crate::jet::{Jet, JET_LEN};
+use num_complex::{Complex32, Complex64};
+use rustfft::{Fft, FftDirection, FftPlanner};
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+/// Number of frequency levels ν.
+pub const NUM_FREQS: usize = 4;
+/// Number of orientations μ.
+pub const NUM_ORIENTS: usize = 6;
+
+/// Parameters of the kernel family, paper eqs. 2–3 (with Wiskott's sign of the exponent:
+/// `k_ν = k_max · k_ratio^ν`, `k_max = π/2`, `k_ratio = 1/√2`, i.e. `k_ν = 2^(−(ν+2)/2)·π`),
+/// `φ_μ = μ·π/6`, `σ = 2π`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GaborParams {
+    pub k_max: f64,
+    pub k_ratio: f64,
+    pub sigma: f64,
+}
+
+impl Default for GaborParams {
+    fn default() -> Self {
+        GaborParams { k_max: PI / 2.0, k_ratio: std::f64::consts::FRAC_1_SQRT_2, sigma: 2.0 * PI }
+    }
+}
+
+impl GaborParams {
+    /// `k_ν` (eq. 3), radians per pixel.
+    pub fn k(&self, nu: usize) -> f64 {
+        self.k_max * self.k_ratio.powi(nu as i32)
+    }
+
+    /// `φ_μ = μ·π/6` (eq. 3).
+    pub fn phi(&self, mu: usize) -> f64 {
+        mu as f64 * PI / NUM_ORIENTS as f64
+    }
+
+    /// Wave vector `k_j = k_ν (cos φ_μ, sin φ_μ)`, `j = μ + 6ν` (eq. 3).
+    pub fn wave_vector(&self, j: usize) -> (f64, f64) {
+        let (nu, mu) = (j / NUM_ORIENTS, j % NUM_ORIENTS);
+        let (k, p) = (self.k(nu), self.phi(mu));
+        (k * p.cos(), k * p.sin())
+    }
+
+    pub fn wave_vectors(&self) -> [(f64, f64); JET_LEN] {
+        let mut v = [(0.0, 0.0); JET_LEN];
+        for (j, v) in v.iter_mut().enumerate() {
+            *v = self.wave_vector(j);
+        }
+        v
+    }
+
+    /// The kernel `ψ_j(x)` of eq. 2 (DC-free Gabor wavelet).
+    pub fn kernel(&self, j: usize, x: f64, y: f64) -> Complex64 {
+        let (kx, ky) = self.wave_vector(j);
+        let k2 = kx * kx + ky * ky;
+        let s2 = self.sigma * self.sigma;
+        let env = k2 / s2 * (-k2 * (x * x + y * y) / (2.0 * s2)).exp();
+        env * (Complex64::from_polar(1.0, kx * x + ky * y) - (-s2 / 2.0).exp())
+    }
+
+    /// Continuous Fourier transform of eq. 2, `∫ψ_j(x) e^{−iω·x} d²x =
+    /// 2π [exp(−σ²|ω − k_j|²/(2k²)) − exp(−σ²(|ω|² + k²)/(2k²))]`: real, zero at ω = 0.
+    pub fn kernel_spectrum(&self, j: usize, wx: f64, wy: f64) -> f64 {
+        let (kx, ky) = self.wave_vector(j);
+        spectrum_at(kx, ky, self.sigma, wx, wy)
+    }
+}
+
+fn spectrum_at(kx: f64, ky: f64, sigma: f64, wx: f64, wy: f64) -> f64 {
+    let k2 = kx * kx + ky * ky;
+    let c = sigma * sigma / (2.0 * k2);
+    let d2 = (wx - kx) * (wx - kx) + (wy - ky) * (wy - ky);
+    2.0 * PI * ((-c * d2).exp() - (-c * (wx * wx + wy * wy + k2)).exp())
+}
+
+/// Symmetric mirror index into `0..n` (period `2n`): `−1 → 0`, `n → n − 1`.
+#[inline]
+pub fn reflect(i: i64, n: usize) -> usize {
+    let n = n as i64;
+    let m = i.rem_euclid(2 * n);
+    (if m < n { m } else { 2 * n - 1 - m }) as usize
+}
+
+/// Reference jet by direct spatial convolution (eq. 1 discretised, eq. 2 kernels), in
+/// `f64`, with the same mirrored border as [`JetTransform`]. Kernels are summed to
+/// 5 envelope widths (`5σ/k`, relative tail below 4e-6). Slow (~10⁵ terms a jet): tests.
+pub fn jet_direct(img: &GrayImage, x: f32, y: f32, params: &GaborParams) -> Jet {
+    let (w, h) = (img.width, img.height);
+    let mean = img.data.iter().map(|&v| v as f64).sum::<f64>() / (w * h) as f64;
+    let (x, y) = (x as f64, y as f64);
+    let s2 = params.sigma * params.sigma;
+    let mut jet = Jet::ZERO;
+    for nu in 0..NUM_FREQS {
+        let k = params.k(nu);
+        let r = (5.0 * params.sigma / k).ceil() as i64;
+        let (cx, cy) = (x.round() as i64, y.round() as i64);
+        let kv: Vec<(f64, f64)> = (0..NUM_ORIENTS).map(|mu| params.wave_vector(mu + NUM_ORIENTS * nu)).collect();
+        // exp(i k·(x − n)) factorises into x and y parts; tabulate them per orientation.
+        let n_side = (2 * r + 1) as usize;
+        let mut ex = vec![Complex64::new(0.0, 0.0); NUM_ORIENTS * n_side];
+        let mut ey = vec![Complex64::new(0.0, 0.0); NUM_ORIENTS * n_side];
+        for mu in 0..NUM_ORIENTS {
+            for t in 0..n_side {
+                let dx = x - (cx - r + t as i64) as f64;
+                let dy = y - (cy - r + t as i64) as f64;
+                ex[mu * n_side + t] = Complex64::from_polar(1.0, kv[mu].0 * dx);
+                ey[mu * n_side + t] = Complex64::from_polar(1.0, kv[mu].1 * dy);
+            }
+        }
+        let dc = (-s2 / 2.0).exp();
+        let mut acc = [Complex64::new(0.0, 0.0); NUM_ORIENTS];
+        for ty in 0..n_side {
+            let ny = cy - r + ty as i64;
+            let dy = y - ny as f64;
+            let row = reflect(ny, h) * w;
+            for tx in 0..n_side {
+                let nx = cx - r + tx as i64;
+                let dx = x - nx as f64;
+                let d2 = dx * dx + dy * dy;
+                let env = k * k / s2 * (-k * k * d2 / (2.0 * s2)).exp();
+                let v = (img.data[row + reflect(nx, w)] as f64 - mean) * env;
+                for mu in 0..NUM_ORIENTS {
+                    acc[mu] += v * (ex[mu * n_side + tx] * ey[mu * n_side + ty] - dc);
+                }
+            }
+        }
+        for mu in 0..NUM_ORIENTS {
+            jet.0[mu + NUM_ORIENTS * nu] = Complex32::new(acc[mu].re as f32, acc[mu].im as f32);
+        }
+    }
+    jet
+}
+
+/// Accuracy/speed knobs of [`JetTransform`]; the defaults give a relative jet error of a
+/// few 1e-4 (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TransformOptions {
+    /// Minimum mirrored border on each side, pixels (`None`: `3.5·σ/k_min`).
+    pub pad: Option<usize>,
+    /// Coarse-grid spacing per frequency level in units of the spectral width:
+    /// `h_ν ≤ spacing[ν]·σ/k_ν`. Smaller is more exact and slower; the crop spans
+    /// `±π/h_ν = ±(π/spacing)·k_ν/σ`. The low frequencies get finer grids because smooth
+    /// images put most of a jet's energy there (and their grids are cheap).
+    pub spacing: [f64; NUM_FREQS],
+}
+
+impl Default for TransformOptions {
+    fn default() -> Self {
+        TransformOptions { pad: None, spacing: [0.65, 0.6, 0.5, 0.45] }
+    }
+}
+
+/// Smallest even integer ≥ n whose prime factors are 2, 3, 5 (fast FFT sizes).
+fn fft_size(n: usize) -> usize {
+    let mut m = n.max(2);
+    loop {
+        if m % 2 == 0 {
+            let mut r = m;
+            for p in [2, 3, 5] {
+                while r % p == 0 {
+                    r /= p;
+                }
+            }
+            if r == 1 {
+                return m;
+            }
+        }
+        m += 1;
+    }
+}
+
+/// Taps of the interpolating spline (quintic B-spline: 6 a dimension).
+const TAPS: usize = 6;
+/// Grid points stored before grid point 0 (the spline's reach to the left).
+const MARGIN: usize = 2;
+
+/// Fourier transform of the centred quintic B-spline at `θ` (radians per grid step).
+fn bspline_hat(theta: f64) -> f64 {
+    let u = theta / 2.0;
+    if u.abs() < 1e-12 {
+        1.0
+    } else {
+        (u.sin() / u).powi(6)
+    }
+}
+
+/// Quintic B-spline `β⁵(d)` on `|d| ≤ 1`.
+#[inline(always)]
+fn b5_inner(d: f32) -> f32 {
+    let d2 = d * d;
+    11.0 / 20.0 + d2 * (-0.5 + d2 * (0.25 - d * (1.0 / 12.0)))
+}
+
+/// Quintic B-spline `β⁵(d)` on `1 ≤ d ≤ 2`.
+#[inline(always)]
+fn b5_outer(d: f32) -> f32 {
+    let (a, b) = (3.0 - d, 2.0 - d);
+    let (a2, b2) = (a * a, b * b);
+    (a2 * a2 * a - 6.0 * (b2 * b2 * b)) * (1.0 / 120.0)
+}
+
+/// Quintic B-spline weights for fractional offset `t ∈ [0, 1)` (taps −2 … 3).
+#[inline(always)]
+fn bspline_weights(t: f32) -> [f32; TAPS] {
+    let s = 1.0 - t;
+    let s5 = s * s * s * s * s;
+    let t5 = t * t * t * t * t;
+    [s5 * (1.0 / 120.0), b5_outer(1.0 + t), b5_inner(t), b5_inner(s), b5_outer(1.0 + s), t5 * (1.0 / 120.0)]
+}
+
+/// One grid point of one frequency level: the six orientations' B-spline coefficients,
+/// `[re₀, im₀, …, re₅, im₅, 0, 0, 0, 0]`, one cache line.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+struct Cell([f32; 16]);
+
+#[derive(Clone, Debug)]
+struct FieldLevel {
+    inv_hx: f32,
+    inv_hy: f32,
+    /// Stored grid columns/rows; column `c` is grid point `c − MARGIN`.
+    cols: usize,
+    rows: usize,
+    cells: Vec<Cell>,
+}
+
+/// The Gabor transform of one frame: per frequency, a coarse grid of demodulated
+/// B-spline coefficients; [`jet_at`](Self::jet_at) evaluates a jet anywhere.
+#[derive(Clone, Debug)]
+pub struct JetField {
+    width: usize,
+    height: usize,
+    levels: Vec<FieldLevel>,
+    /// Carrier of each coefficient in turns per pixel (x, y): `J_j = e^{2πi(fx x + fy y)}·B_j`.
+    carrier_x: [f64; JET_LEN],
+    carrier_y: [f64; JET_LEN],
+    avx2: bool,
+}
+
+impl JetField {
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The jet (eq. 4) at a sub-pixel point; the point is clamped to the frame.
+    #[inline]
+    pub fn jet_at(&self, x: f32, y: f32) -> Jet {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if self.avx2 {
+                // SAFETY: avx2 and fma were detected at run time when the field was built.
+                return unsafe { self.jet_at_avx2(x, y) };
+            }
+        }
+        self.jet_at_generic(x, y)
+    }
+
+    /// Jets at many points (same as calling [`jet_at`](Self::jet_at) for each).
+    pub fn jets_at(&self, points: &[(f32, f32)], out: &mut [Jet]) {
+        assert_eq!(points.len(), out.len());
+        for (p, o) in points.iter().zip(out.iter_mut()) {
+            *o = self.jet_at(p.0, p.1);
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn jet_at_avx2(&self, x: f32, y: f32) -> Jet {
+        self.jet_at_generic(x, y)
+    }
+
+    #[inline(always)]
+    fn jet_at_generic(&self, x: f32, y: f32) -> Jet {
+        let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, (self.width - 1) as f32) };
+        let y = if y.is_nan() { 0.0 } else { y.clamp(0.0, (self.height - 1) as f32) };
+        let mut base = [0.0f32; 2 * JET_LEN];
+        for (nu, lv) in self.levels.iter().enumerate() {
+            let u = x * lv.inv_hx;
+            let v = y * lv.inv_hy;
+            // u, v ≥ 0, so truncation is floor; the margin keeps i0 + TAPS − 1 in range.
+            let i0 = (u as usize).min(lv.cols - TAPS);
+            let j0 = (v as usize).min(lv.rows - TAPS);
+            let wx = bspline_weights(u - i0 as f32);
+            let wy = bspline_weights(v - j0 as f32);
+            let mut acc = [0.0f32; 16];
+            for (r, &wyr) in wy.iter().enumerate() {
+                let row = &lv.cells[(j0 + r) * lv.cols + i0..(j0 + r) * lv.cols + i0 + TAPS];
+                for (c, &wxc) in wx.iter().enumerate() {
+                    let w = wyr * wxc;
+                    let cell = &row[c].0;
+                    for l in 0..16 {
+                        acc[l] += w * cell[l];
+                    }
+                }
+            }
+            base[12 * nu..12 * nu + 12].copy_from_slice(&acc[..12]);
+        }
+        // Carrier phase in turns: f64 because k·x reaches ~10³ rad across a frame, where
+        // f32 would lose 1e-4 rad; reduced to [−½, ½] before going back to f32.
+        let mut half = [0.0f32; JET_LEN];
+        let (xd, yd) = (x as f64, y as f64);
+        for j in 0..JET_LEN {
+            let t = self.carrier_x[j] * xd + self.carrier_y[j] * yd;
+            half[j] = ((t - t.round()) * PI) as f32;
+        }
+        let mut out = Jet::ZERO;
+        for j in 0..JET_LEN {
+            // sin/cos of the half angle (|a| ≤ π/2, Taylor to a¹¹/a¹², error < 6e-8),
+            // then the double-angle formulas.
+            let a = half[j];
+            let z = a * a;
+            let s = a * (1.0
+                + z * (-1.0 / 6.0
+                    + z * (1.0 / 120.0 + z * (-1.0 / 5040.0 + z * (1.0 / 362880.0 + z * (-1.0 / 39916800.0))))));
+            let c = 1.0
+                + z * (-0.5
+                    + z * (1.0 / 24.0
+                        + z * (-1.0 / 720.0
+                            + z * (1.0 / 40320.0 + z * (-1.0 / 3628800.0 + z * (1.0 / 479001600.0))))));
+            let cs = c * c - s * s;
+            let sn = 2.0 * s * c;
+            let (br, bi) = (base[2 * j], base[2 * j + 1]);
+            out.0[j] = Complex32::new(cs * br - sn * bi, cs * bi + sn * br);
+        }
+        out
+    }
+}
+
+#[derive(Clone)]
+struct LevelPlan {
+    bx: usize,
+    by: usize,
+    hx: f64,
+    hy: f64,
+    cols: usize,
+    rows: usize,
+    ifft_x: Arc<dyn Fft<f32>>,
+    ifft_y: Arc<dyn Fft<f32>>,
+}
+
+#[derive(Clone)]
+struct FilterPlan {
+    nu: usize,
+    mu: usize,
+    /// The crop is taken around `−k_j` (`k_jx < 0`), whose response is the conjugate of
+    /// `k_j`'s for a real frame, so every crop stays in `mx ≥ −ext` of the half spectrum.
+    flip: bool,
+    cx0: i64,
+    cy0: i64,
+    /// `2π ψ̂ / (β̂ β̂ · N_x N_y)` on the crop, layout `[a][b]` in FFT order.
+    weights: Vec<f32>,
+}
+
+/// Precomputed plans, kernel spectra and buffers for one frame size; build once, call
+/// [`transform_into`](Self::transform_into) per frame (allocation-free).
+pub struct JetTransform {
+    params: GaborParams,
+    width: usize,
+    height: usize,
+    nx: usize,
+    ny: usize,
+    /// Negative-frequency columns kept in front of the half spectrum.
+    ext: usize,
+    col_map: Vec<u32>,
+    row_map: Vec<u32>,
+    fft_x: Arc<dyn Fft<f32>>,
+    fft_y: Arc<dyn Fft<f32>>,
+    levels: Vec<LevelPlan>,
+    filters: Vec<FilterPlan>,
+    rows_buf: Vec<Complex32>,
+    /// Spectrum, column-major: column `mx + ext` holds `Î(mx, 0..ny)`.
+    spec: Vec<Complex32>,
+    crop: Vec<Complex32>,
+    tbuf: Vec<Complex32>,
+    scratch: Vec<Complex32>,
+}
+
+impl JetTransform {
+    /// Plans for `width × height` frames with default [`TransformOptions`].
+    pub fn new(width: usize, height: usize, params: &GaborParams) -> JetTransform {
+        Self::with_options(width, height, params, &TransformOptions::default())
+    }
+
+    pub fn with_options(width: usize, height: usize, params: &GaborParams, opt: &TransformOptions) -> JetTransform {
+        assert!(width >= 2 && height >= 2, "JetTransform: frame too small");
+        assert!(
+            opt.spacing.iter().all(|&s| s > 0.3 && s <= 0.9),
+            "TransformOptions::spacing out of range (0.3, 0.9]"
+        );
+        let k_min = (0..NUM_FREQS).map(|nu| params.k(nu)).fold(f64::INFINITY, f64::min);
+        let k_top = (0..NUM_FREQS).map(|nu| params.k(nu)).fold(0.0, f64::max);
+        let pad = opt.pad.unwrap_or((3.5 * params.sigma / k_min).ceil() as usize);
+        let nx = fft_size(width + 2 * pad);
+        let ny = fft_size(height + 2 * pad);
+
+        let mirror_map = |n: usize, len: usize| -> Vec<u32> {
+            (0..n)
+                .map(|p| {
+                    // The pad serves both edges: its first half continues the far edge, its
+                    // second half (which wraps to negative coordinates) the near one.
+                    let signed = if p < len || p - len < n - p { p as i64 } else { p as i64 - n as i64 };
+                    reflect(signed, len) as u32
+                })
+                .collect()
+        };
+        let col_map = mirror_map(nx, width);
+        let row_map = mirror_map(ny, height);
+
+        let mut planner = FftPlanner::<f32>::new();
+        let fft_x = planner.plan_fft(nx, FftDirection::Forward);
+        let fft_y = planner.plan_fft(ny, FftDirection::Forward);
+
+        let mut levels = Vec::with_capacity(NUM_FREQS);
+        for nu in 0..NUM_FREQS {
+            let s = params.k(nu) / params.sigma;
+            let h_max = opt.spacing[nu] / s;
+            let bx = fft_size((nx as f64 / h_max).ceil() as usize).min(fft_size(nx));
+            let by = fft_size((ny as f64 / h_max).ceil() as usize).min(fft_size(ny));
+            let (hx, hy) = (nx as f64 / bx as f64, ny as f64 / by as f64);
+            let cols = ((width - 1) as f64 / hx).floor() as usize + TAPS;
+            let rows = ((height - 1) as f64 / hy).floor() as usize + TAPS;
+            levels.push(LevelPlan {
+                bx,
+                by,
+                hx,
+                hy,
+                cols,
+                rows,
+                ifft_x: planner.plan_fft(bx, FftDirection::Inverse),
+                ifft_y: planner.plan_fft(by, FftDirection::Inverse),
+            });
+        }
+
+        let mut filters = Vec::with_capacity(JET_LEN);
+        let mut ext = 0usize;
+        for j in 0..JET_LEN {
+            let (nu, mu) = (j / NUM_ORIENTS, j % NUM_ORIENTS);
+            let lv = &levels[nu];
+            let (mut kx, mut ky) = params.wave_vector(j);
+            let flip = kx < -1e-9;
+            if flip {
+                kx = -kx;
+                ky = -ky;
+            }
+            let cx0 = (kx * nx as f64 / (2.0 * PI)).round() as i64;
+            let cy0 = (ky * ny as f64 / (2.0 * PI)).round() as i64;
+            let (hbx, hby) = ((lv.bx / 2) as i64, (lv.by / 2) as i64);
+            assert!(
+                cx0 + hbx <= (nx / 2) as i64 && (cy0.abs() + hby) <= (ny / 2) as i64,
+                "crop beyond Nyquist: spacing too small for k_max = {k_top}"
+            );
+            ext = ext.max((hbx - cx0).max(0) as usize);
+            let mut weights = vec![0.0f32; lv.bx * lv.by];
+            let norm = 1.0 / (nx as f64 * ny as f64);
+            for a in 0..lv.bx {
+                let mpx = if (a as i64) < hbx { a as i64 } else { a as i64 - lv.bx as i64 };
+                let wx = 2.0 * PI * (cx0 + mpx) as f64 / nx as f64;
+                let bxh = bspline_hat(2.0 * PI * mpx as f64 / lv.bx as f64);
+                for b in 0..lv.by {
+                    let mpy = if (b as i64) < hby { b as i64 } else { b as i64 - lv.by as i64 };
+                    let wy = 2.0 * PI * (cy0 + mpy) as f64 / ny as f64;
+                    let byh = bspline_hat(2.0 * PI * mpy as f64 / lv.by as f64);
+                    let psi = spectrum_at(kx, ky, params.sigma, wx, wy);
+                    weights[a * lv.by + b] = (psi * norm / (bxh * byh)) as f32;
+                }
+            }
+            filters.push(FilterPlan { nu, mu, flip, cx0, cy0, weights });
+        }
+
+        let max_b = levels.iter().map(|l| l.bx * l.by).max().unwrap();
+        let max_t = levels.iter().map(|l| l.rows * l.bx).max().unwrap();
+        let mut scratch_len = fft_x.get_inplace_scratch_len().max(fft_y.get_inplace_scratch_len());
+        for l in &levels {
+            scratch_len = scratch_len.max(l.ifft_x.get_inplace_scratch_len()).max(l.ifft_y.get_inplace_scratch_len());
+        }
+        let zero = Complex32::new(0.0, 0.0);
+        JetTransform {
+            params: *params,
+            width,
+            height,
+            nx,
+            ny,
+            ext,
+            col_map,
+            row_map,
+            fft_x,
+            fft_y,
+            levels,
+            filters,
+            rows_buf: vec![zero; ny / 2 * nx],
+            spec: vec![zero; (ext + nx / 2 + 1) * ny],
+            crop: vec![zero; max_b],
+            tbuf: vec![zero; max_t],
+            scratch: vec![zero; scratch_len],
+        }
+    }
+
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    pub fn params(&self) -> &GaborParams {
+        &self.params
+    }
+
+    /// The padded FFT size `(N_x, N_y)`.
+    pub fn fft_size(&self) -> (usize, usize) {
+        (self.nx, self.ny)
+    }
+
+    /// Coarse-grid spacing `(h_x, h_y)` of frequency level ν, pixels.
+    pub fn grid_spacing(&self, nu: usize) -> (f64, f64) {
+        (self.levels[nu].hx, self.levels[nu].hy)
+    }
+
+    /// An empty field of the right shape, to be filled by [`transform_into`](Self::transform_into).
+    pub fn new_field(&self) -> JetField {
+        let mut carrier_x = [0.0; JET_LEN];
+        let mut carrier_y = [0.0; JET_LEN];
+        for (j, f) in self.filters.iter().enumerate() {
+            let sgn = if f.flip { -1.0 } else { 1.0 };
+            carrier_x[j] = sgn * f.cx0 as f64 / self.nx as f64;
+            carrier_y[j] = sgn * f.cy0 as f64 / self.ny as f64;
+        }
+        JetField {
+            width: self.width,
+            height: self.height,
+            levels: self
+                .levels
+                .iter()
+                .map(|l| FieldLevel {
+                    inv_hx: (1.0 / l.hx) as f32,
+                    inv_hy: (1.0 / l.hy) as f32,
+                    cols: l.cols,
+                    rows: l.rows,
+                    cells: vec![Cell::default(); l.cols * l.rows],
+                })
+                .collect(),
+            carrier_x,
+            carrier_y,
+            avx2: detect_avx2(),
+        }
+    }
+
+    /// Transform a frame into a new field (allocates the field; see `transform_into`).
+    pub fn transform(&mut self, img: &GrayImage) -> JetField {
+        let mut f = self.new_field();
+        self.transform_into(img, &mut f);
+        f
+    }
+
+    /// Transform a frame into `field` (which must come from this transform's
+    /// [`new_field`](Self::new_field)). Panics if the frame size differs.
+    pub fn transform_into(&mut self, img: &GrayImage, field: &mut JetField) {
+        assert!(img.width == self.width && img.height == self.height, "JetTransform: frame size mismatch");
+        assert!(field.width == self.width && field.height == self.height, "JetField of another size");
+        self.forward(img);
+        for j in 0..JET_LEN {
+            self.filter(j, field);
+        }
+    }
+
+    /// Mirror-pad, subtract the mean (exact: the kernels are DC-free; it spares f32
+    /// precision), real 2-D FFT into `spec`.
+    fn forward(&mut self, img: &GrayImage) {
+        let (nx, ny, w) = (self.nx, self.ny, self.width);
+        let mean = img.mean();
+        // Two real rows per complex FFT: z = row_{2r} + i·row_{2r+1}.
+        for r in 0..ny / 2 {
+            let s0 = &img.data[self.row_map[2 * r] as usize * w..][..w];
+            let s1 = &img.data[self.row_map[2 * r + 1] as usize * w..][..w];
+            let dst = &mut self.rows_buf[r * nx..(r + 1) * nx];
+            for (d, &c) in dst.iter_mut().zip(&self.col_map) {
+                let c = c as usize;
+                *d = Complex32::new(s0[c] - mean, s1[c] - mean);
+            }
+        }
+        self.fft_x.process_with_scratch(&mut self.rows_buf, &mut self.scratch);
+        // Separate the two rows' spectra and transpose into columns; blocks of rows keep
+        // the strided writes within a few cache lines.
+        let half = nx / 2;
+        let ext = self.ext;
+        const RB: usize = 8;
+        for r0 in (0..ny / 2).step_by(RB) {
+            let r1 = (r0 + RB).min(ny / 2);
+            for mx in 0..=half {
+                let col = &mut self.spec[(ext + mx) * ny..(ext + mx + 1) * ny];
+                let mneg = (nx - mx) % nx;
+                for r in r0..r1 {
+                    let z = self.rows_buf[r * nx + mx];
+                    let zc = self.rows_buf[r * nx + mneg].conj();
+                    let a = (z + zc) * 0.5;
+                    let d = (z - zc) * 0.5;
+                    col[2 * r] = a;
+                    col[2 * r + 1] = Complex32::new(d.im, -d.re);
+                }
+            }
+        }
+        self.fft_y.process_with_scratch(&mut self.spec[ext * ny..], &mut self.scratch);
+        // Negative x-frequencies by conjugate symmetry: Î(−m, −n) = conj Î(m, n).
+        for m in 1..=ext {
+            let (lo, hi) = self.spec.split_at_mut(ext * ny);
+            let src = &hi[m * ny..(m + 1) * ny];
+            let dst = &mut lo[(ext - m) * ny..(ext - m + 1) * ny];
+            dst[0] = src[0].conj();
+            for n in 1..ny {
+                dst[n] = src[ny - n].conj();
+            }
+        }
+    }
+
+    /// One kernel: crop × weights, inverse FFT on the coarse grid, scatter into the field.
+    fn filter(&mut self, j: usize, field: &mut JetField) {
+        let f = &self.filters[j];
+        let lv = &self.levels[f.nu];
+        let (bx, by, ny) = (lv.bx, lv.by, self.ny);
+        let (hbx, hby) = (bx / 2, by / 2);
+        let crop = &mut self.crop[..bx * by];
+        for a in 0..bx {
+            let mpx = if a < hbx { a as i64 } else { a as i64 - bx as i64 };
+            let col = (f.cx0 + mpx + self.ext as i64) as usize;
+            let src = &self.spec[col * ny..(col + 1) * ny];
+            let dst = &mut crop[a * by..(a + 1) * by];
+            let w = &f.weights[a * by..(a + 1) * by];
+            // FFT order: dst[0..hby] are m'y = 0.., dst[hby..] are m'y = −hby..
+            let start_pos = f.cy0.rem_euclid(ny as i64) as usize;
+            let start_neg = (f.cy0 - hby as i64).rem_euclid(ny as i64) as usize;
+            copy_cyclic_weighted(&mut dst[..hby], &w[..hby], src, start_pos);
+            copy_cyclic_weighted(&mut dst[hby..], &w[hby..], src, start_neg);
+        }
+        // Along y (contiguous), then the needed rows transposed and along x.
+        lv.ifft_y.process_with_scratch(crop, &mut self.scratch);
+        let rows = lv.rows;
+        let tbuf = &mut self.tbuf[..rows * bx];
+        for r in 0..rows {
+            let gy = (r + by - MARGIN) % by;
+            let trow = &mut tbuf[r * bx..(r + 1) * bx];
+            for (a, t) in trow.iter_mut().enumerate() {
+                *t = crop[a * by + gy];
+            }
+        }
+        lv.ifft_x.process_with_scratch(tbuf, &mut self.scratch);
+        let fl = &mut field.levels[f.nu];
+        let cols = fl.cols;
+        let lane = 2 * f.mu;
+        let sgn = if f.flip { -1.0 } else { 1.0 };
+        for r in 0..rows {
+            let trow = &tbuf[r * bx..(r + 1) * bx];
+            let cells = &mut fl.cells[r * cols..(r + 1) * cols];
+            for (c, cell) in cells.iter_mut().enumerate() {
+                let gx = (c + bx - MARGIN) % bx;
+                let v = trow[gx];
+                cell.0[lane] = v.re;
+                cell.0[lane + 1] = sgn * v.im;
+            }
+        }
+    }
+}
+
+/// `dst[i] = src[(start + i) mod len] · w[i]`, split at the wrap so the loops vectorise.
+#[inline]
+fn copy_cyclic_weighted(dst: &mut [Complex32], w: &[f32], src: &[Complex32], start: usize) {
+    let n = dst.len();
+    let first = (src.len() - start).min(n);
+    for ((d, s), &w) in dst[..first].iter_mut().zip(&src[start..start + first]).zip(&w[..first]) {
+        *d = *s * w;
+    }
+    let mut done = first;
+    while done < n {
+        let m = (n - done).min(src.len());
+        for ((d, s), &w) in dst[done..done + m].iter_mut().zip(&src[..m]).zip(&w[done..done + m]) {
+            *d = *s * w;
+        }
+        done += m;
+    }
+}
+
+fn detect_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wave_vectors_follow_eq3() {
+        let p = GaborParams::default();
+        assert!((p.k(0) - PI / 2.0).abs() < 1e-12);
+        assert!((p.k(3) - PI * 2f64.powf(-2.5)).abs() < 1e-12);
+        let (kx, ky) = p.wave_vector(Jet::index(1, 2));
+        assert!((kx - p.k(1) * 0.5).abs() < 1e-12 && (ky - p.k(1) * (3f64).sqrt() / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn kernel_spectrum_is_fourier_transform_of_kernel() {
+        // Numerical FT of eq. 2 at a few frequencies against the closed form.
+        let p = GaborParams::default();
+        let j = Jet::index(2, 1);
+        for &(wx, wy) in &[(0.7, 0.4), (0.5, 0.1), (0.0, 0.0), (0.9, 0.6)] {
+            let mut acc = Complex64::new(0.0, 0.0);
+            let h = 0.5;
+            let r = 60.0;
+            let n = (2.0 * r / h) as i64;
+            for iy in 0..=n {
+                for ix in 0..=n {
+                    let (x, y) = (-r + ix as f64 * h, -r + iy as f64 * h);
+                    acc += p.kernel(j, x, y) * Complex64::from_polar(h * h, -(wx * x + wy * y));
+                }
+            }
+            let want = p.kernel_spectrum(j, wx, wy);
+            assert!((acc.re - want).abs() < 1e-6 && acc.im.abs() < 1e-6, "{acc} vs {want}");
+        }
+        assert_eq!(p.kernel_spectrum(j, 0.0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn spline_weights_are_a_partition_of_unity_and_symmetric() {
+        for i in 0..=20 {
+            let t = i as f32 / 20.0 * 0.999;
+            let w = bspline_weights(t);
+            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+            // First moment: Σ w_g (g − t) = 0 (taps at g = −2..3).
+            let m: f32 = w.iter().enumerate().map(|(g, &w)| w * (g as f32 - 2.0 - t)).sum();
+            assert!(m.abs() < 1e-5, "{t}: {m}");
+            let r = bspline_weights(1.0 - t);
+            for g in 0..TAPS {
+                assert!((w[g] - r[TAPS - 1 - g]).abs() < 1e-6);
+            }
+        }
+        assert!((bspline_weights(0.0)[2] - 0.55).abs() < 1e-6);
+    }
+
+    #[test]
+    fn reflect_is_symmetric_mirror() {
+        let v: Vec<usize> = (-3..8).map(|i| reflect(i, 4)).collect();
+        assert_eq!(v, vec![2, 1, 0, 0, 1, 2, 3, 3, 2, 1, 0]);
+    }
+
+    #[test]
+    fn fft_sizes_are_smooth_and_even() {
+        assert_eq!(fft_size(336), 360);
+        assert_eq!(fft_size(7), 8);
+        assert_eq!(fft_size(121), 128);
+    }
+}

@@ -1,1 +1,383 @@
-//! (being written: jets helper)
+//! Pixel buffers: grey-level frames for the Gabor transform, colour frames for the caller.
+//!
+//! Coordinates are in pixels with the centre of pixel `(i, j)` at `(x, y) = (i, j)`;
+//! `x` grows to the right, `y` downwards. Row-major storage.
+
+/// A grey-level image in `f32`, row-major, one value per pixel (any scale; 8-bit
+/// sources are kept in 0..=255 so that errors and thresholds read in grey levels).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GrayImage {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<f32>,
+}
+
+/// An RGB image in `f32` (0..=255), row-major, interleaved `r, g, b`. Kept separately
+/// from [`GrayImage`] because the tracker needs colour only locally (the mouth).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RgbImage {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<f32>,
+}
+
+/// Luma weights of ITU-R BT.601, the convention of 8-bit video cameras.
+const LUMA: [f32; 3] = [0.299, 0.587, 0.114];
+
+/// A similarity transform from output (warped) coordinates `(u, v)` to source
+/// coordinates: `x = a·u − b·v + tx`, `y = b·u + a·v + ty`, i.e. `a = s·cos θ`, `b = s·sin θ`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimilarityTransform {
+    pub a: f32,
+    pub b: f32,
+    pub tx: f32,
+    pub ty: f32,
+}
+
+impl SimilarityTransform {
+    pub const IDENTITY: SimilarityTransform = SimilarityTransform { a: 1.0, b: 0.0, tx: 0.0, ty: 0.0 };
+
+    /// Scale `s`, rotation `theta` (radians, counter-clockwise in a y-down frame means
+    /// clockwise on screen), then translation.
+    pub fn new(scale: f32, theta: f32, tx: f32, ty: f32) -> Self {
+        SimilarityTransform { a: scale * theta.cos(), b: scale * theta.sin(), tx, ty }
+    }
+
+    /// The transform that takes output point `dst_center` to source point `src_center`,
+    /// with `scale` source pixels per output pixel and rotation `theta`: the usual way to
+    /// cut a face-normalised region out of a frame.
+    pub fn centered(src_center: (f32, f32), dst_center: (f32, f32), scale: f32, theta: f32) -> Self {
+        let mut t = Self::new(scale, theta, 0.0, 0.0);
+        let (x, y) = t.apply(dst_center.0, dst_center.1);
+        t.tx = src_center.0 - x;
+        t.ty = src_center.1 - y;
+        t
+    }
+
+    #[inline]
+    pub fn apply(&self, u: f32, v: f32) -> (f32, f32) {
+        (self.a * u - self.b * v + self.tx, self.b * u + self.a * v + self.ty)
+    }
+
+    pub fn scale(&self) -> f32 {
+        self.a.hypot(self.b)
+    }
+
+    pub fn angle(&self) -> f32 {
+        self.b.atan2(self.a)
+    }
+
+    /// The inverse map (source → output). Panics on a zero scale.
+    pub fn inverse(&self) -> Self {
+        let d = self.a * self.a + self.b * self.b;
+        assert!(d > 0.0, "similarity transform with zero scale has no inverse");
+        let (a, b) = (self.a / d, -self.b / d);
+        SimilarityTransform { a, b, tx: -(a * self.tx - b * self.ty), ty: -(b * self.tx + a * self.ty) }
+    }
+
+    /// `self ∘ other`: first `other`, then `self`.
+    pub fn compose(&self, other: &Self) -> Self {
+        let (tx, ty) = self.apply(other.tx, other.ty);
+        SimilarityTransform {
+            a: self.a * other.a - self.b * other.b,
+            b: self.b * other.a + self.a * other.b,
+            tx,
+            ty,
+        }
+    }
+}
+
+impl GrayImage {
+    pub fn new(width: usize, height: usize) -> Self {
+        GrayImage { width, height, data: vec![0.0; width * height] }
+    }
+
+    pub fn from_fn(width: usize, height: usize, mut f: impl FnMut(usize, usize) -> f32) -> Self {
+        let mut data = Vec::with_capacity(width * height);
+        for y in 0..height {
+            for x in 0..width {
+                data.push(f(x, y));
+            }
+        }
+        GrayImage { width, height, data }
+    }
+
+    /// From a buffer of `width·height` values. Panics on a length mismatch.
+    pub fn from_vec(width: usize, height: usize, data: Vec<f32>) -> Self {
+        assert_eq!(data.len(), width * height, "GrayImage::from_vec: wrong buffer length");
+        GrayImage { width, height, data }
+    }
+
+    /// From 8-bit luma, row-major, `stride` bytes per row (`stride >= width`).
+    pub fn from_luma8(width: usize, height: usize, stride: usize, bytes: &[u8]) -> Self {
+        assert!(stride >= width && bytes.len() >= stride * height.saturating_sub(1) + width * (height > 0) as usize);
+        let mut data = Vec::with_capacity(width * height);
+        for y in 0..height {
+            data.extend(bytes[y * stride..y * stride + width].iter().map(|&b| b as f32));
+        }
+        GrayImage { width, height, data }
+    }
+
+    /// From packed 8-bit RGB (3 bytes a pixel, no row padding), BT.601 luma.
+    pub fn from_rgb8(width: usize, height: usize, bytes: &[u8]) -> Self {
+        Self::from_interleaved(width, height, bytes, 3)
+    }
+
+    /// From packed 8-bit RGBA (4 bytes a pixel, alpha ignored), BT.601 luma.
+    pub fn from_rgba8(width: usize, height: usize, bytes: &[u8]) -> Self {
+        Self::from_interleaved(width, height, bytes, 4)
+    }
+
+    fn from_interleaved(width: usize, height: usize, bytes: &[u8], channels: usize) -> Self {
+        assert!(bytes.len() >= width * height * channels, "image buffer too short");
+        let data = bytes
+            .chunks_exact(channels)
+            .take(width * height)
+            .map(|p| LUMA[0] * p[0] as f32 + LUMA[1] * p[1] as f32 + LUMA[2] * p[2] as f32)
+            .collect();
+        GrayImage { width, height, data }
+    }
+
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> f32 {
+        self.data[y * self.width + x]
+    }
+
+    #[inline]
+    pub fn set(&mut self, x: usize, y: usize, v: f32) {
+        self.data[y * self.width + x] = v;
+    }
+
+    pub fn mean(&self) -> f32 {
+        (self.data.iter().map(|&v| v as f64).sum::<f64>() / self.data.len().max(1) as f64) as f32
+    }
+
+    /// Bilinear interpolation; outside the image the border pixels are repeated.
+    #[inline]
+    pub fn sample(&self, x: f32, y: f32) -> f32 {
+        let (w, h) = (self.width, self.height);
+        if w == 0 || h == 0 {
+            return 0.0;
+        }
+        let xc = x.clamp(0.0, (w - 1) as f32);
+        let yc = y.clamp(0.0, (h - 1) as f32);
+        let x0 = (xc as usize).min(w.saturating_sub(2));
+        let y0 = (yc as usize).min(h.saturating_sub(2));
+        let fx = xc - x0 as f32;
+        let fy = yc - y0 as f32;
+        let x1 = (x0 + 1).min(w - 1);
+        let y1 = (y0 + 1).min(h - 1);
+        let r0 = &self.data[y0 * w..];
+        let r1 = &self.data[y1 * w..];
+        let top = r0[x0] + fx * (r0[x1] - r0[x0]);
+        let bot = r1[x0] + fx * (r1[x1] - r1[x0]);
+        top + fy * (bot - top)
+    }
+
+    /// Bilinear resampling through a similarity transform: `out(u, v) = self.sample(t(u, v))`
+    /// for `0 ≤ u < out_w`, `0 ≤ v < out_h` (see [`SimilarityTransform`]); outside the
+    /// source the border is repeated.
+    pub fn warp_similarity(&self, t: &SimilarityTransform, out_w: usize, out_h: usize) -> GrayImage {
+        let mut out = GrayImage::new(out_w, out_h);
+        self.warp_similarity_into(t, &mut out);
+        out
+    }
+
+    /// [`warp_similarity`](Self::warp_similarity) into an existing image (its size is the
+    /// output size), so that a per-frame warp allocates nothing.
+    pub fn warp_similarity_into(&self, t: &SimilarityTransform, out: &mut GrayImage) {
+        let (ow, oh) = (out.width, out.height);
+        if self.width == 0 || self.height == 0 {
+            out.data.iter_mut().for_each(|v| *v = 0.0);
+            return;
+        }
+        let (w, h) = (self.width, self.height);
+        let xmax = (w - 1) as f32;
+        let ymax = (h - 1) as f32;
+        let src = &self.data;
+        for v in 0..oh {
+            // Incremental along the row: the map is affine, so each step adds (a, b).
+            let (mut x, mut y) = t.apply(0.0, v as f32);
+            let row = &mut out.data[v * ow..(v + 1) * ow];
+            for o in row.iter_mut() {
+                let inside = x >= 0.0 && y >= 0.0 && x < xmax && y < ymax;
+                *o = if inside {
+                    // Fast path without clamps: both neighbours exist.
+                    let x0 = x as usize;
+                    let y0 = y as usize;
+                    let fx = x - x0 as f32;
+                    let fy = y - y0 as f32;
+                    let i = y0 * w + x0;
+                    let top = src[i] + fx * (src[i + 1] - src[i]);
+                    let bot = src[i + w] + fx * (src[i + w + 1] - src[i + w]);
+                    top + fy * (bot - top)
+                } else {
+                    self.sample(x, y)
+                };
+                x += t.a;
+                y += t.b;
+            }
+        }
+    }
+}
+
+impl RgbImage {
+    pub fn new(width: usize, height: usize) -> Self {
+        RgbImage { width, height, data: vec![0.0; 3 * width * height] }
+    }
+
+    /// From packed 8-bit RGB (3 bytes a pixel).
+    pub fn from_rgb8(width: usize, height: usize, bytes: &[u8]) -> Self {
+        assert!(bytes.len() >= 3 * width * height, "image buffer too short");
+        RgbImage { width, height, data: bytes[..3 * width * height].iter().map(|&b| b as f32).collect() }
+    }
+
+    /// From packed 8-bit RGBA (4 bytes a pixel, alpha dropped).
+    pub fn from_rgba8(width: usize, height: usize, bytes: &[u8]) -> Self {
+        assert!(bytes.len() >= 4 * width * height, "image buffer too short");
+        let mut data = Vec::with_capacity(3 * width * height);
+        for p in bytes.chunks_exact(4).take(width * height) {
+            data.extend_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32]);
+        }
+        RgbImage { width, height, data }
+    }
+
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> [f32; 3] {
+        let i = 3 * (y * self.width + x);
+        [self.data[i], self.data[i + 1], self.data[i + 2]]
+    }
+
+    /// BT.601 luma.
+    pub fn to_gray(&self) -> GrayImage {
+        let data = self
+            .data
+            .chunks_exact(3)
+            .map(|p| LUMA[0] * p[0] + LUMA[1] * p[1] + LUMA[2] * p[2])
+            .collect();
+        GrayImage { width: self.width, height: self.height, data }
+    }
+
+    /// Bilinear interpolation per channel; outside the image the border is repeated.
+    pub fn sample(&self, x: f32, y: f32) -> [f32; 3] {
+        let (w, h) = (self.width, self.height);
+        if w == 0 || h == 0 {
+            return [0.0; 3];
+        }
+        let xc = x.clamp(0.0, (w - 1) as f32);
+        let yc = y.clamp(0.0, (h - 1) as f32);
+        let x0 = (xc as usize).min(w.saturating_sub(2));
+        let y0 = (yc as usize).min(h.saturating_sub(2));
+        let (fx, fy) = (xc - x0 as f32, yc - y0 as f32);
+        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+        let mut out = [0.0; 3];
+        for (c, o) in out.iter_mut().enumerate() {
+            let p = |xx: usize, yy: usize| self.data[3 * (yy * w + xx) + c];
+            let top = p(x0, y0) + fx * (p(x1, y0) - p(x0, y0));
+            let bot = p(x0, y1) + fx * (p(x1, y1) - p(x0, y1));
+            *o = top + fy * (bot - top);
+        }
+        out
+    }
+
+    /// Bilinear resampling through a similarity transform, like [`GrayImage::warp_similarity`].
+    pub fn warp_similarity(&self, t: &SimilarityTransform, out_w: usize, out_h: usize) -> RgbImage {
+        let mut out = RgbImage::new(out_w, out_h);
+        for v in 0..out_h {
+            for u in 0..out_w {
+                let (x, y) = t.apply(u as f32, v as f32);
+                let p = self.sample(x, y);
+                let i = 3 * (v * out_w + u);
+                out.data[i..i + 3].copy_from_slice(&p);
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sample_reproduces_pixels_and_interpolates_linear_ramps() {
+        let img = GrayImage::from_fn(7, 5, |x, y| 3.0 * x as f32 - 2.0 * y as f32 + 1.0);
+        assert_eq!(img.sample(3.0, 2.0), img.get(3, 2));
+        let v = img.sample(2.25, 3.5);
+        assert!((v - (3.0 * 2.25 - 2.0 * 3.5 + 1.0)).abs() < 1e-5);
+        // Border replication outside.
+        assert_eq!(img.sample(-4.0, -1.0), img.get(0, 0));
+        assert_eq!(img.sample(100.0, 100.0), img.get(6, 4));
+        assert!((img.sample(6.0, 1.5) - (18.0 - 3.0 + 1.0)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn warp_similarity_matches_known_transform() {
+        // A smooth quadratic: bilinear error is small and known; compare with the analytic
+        // value at the mapped points.
+        let f = |x: f32, y: f32| 0.01 * (x - 40.0) * (x - 40.0) + 0.5 * y + 0.02 * x * y;
+        let src = GrayImage::from_fn(100, 80, |x, y| f(x as f32, y as f32));
+        let t = SimilarityTransform::centered((50.0, 40.0), (16.0, 12.0), 1.7, 0.6);
+        let out = src.warp_similarity(&t, 32, 24);
+        let mut max_err = 0.0f32;
+        for v in 0..24 {
+            for u in 0..32 {
+                let (x, y) = t.apply(u as f32, v as f32);
+                assert!(x > 0.0 && y > 0.0 && x < 99.0 && y < 79.0);
+                max_err = max_err.max((out.get(u, v) - f(x, y)).abs());
+            }
+        }
+        // Bilinear error of a quadratic ≤ (h²/8)·max|f''| summed over both axes ≈ 0.01.
+        assert!(max_err < 0.02, "max_err {max_err}");
+        // Centre maps to centre, and the transform's parameters read back.
+        let (cx, cy) = t.apply(16.0, 12.0);
+        assert!((cx - 50.0).abs() < 1e-4 && (cy - 40.0).abs() < 1e-4);
+        assert!((t.scale() - 1.7).abs() < 1e-5 && (t.angle() - 0.6).abs() < 1e-5);
+        // Identity warp is a copy.
+        let id = src.warp_similarity(&SimilarityTransform::IDENTITY, 100, 80);
+        assert_eq!(id, src);
+    }
+
+    #[test]
+    fn warp_integer_shift_and_rotation_by_90_degrees_are_exact() {
+        let src = GrayImage::from_fn(20, 10, |x, y| (x * 31 + y * 7) as f32);
+        let t = SimilarityTransform::new(1.0, 0.0, 3.0, 2.0);
+        let out = src.warp_similarity(&t, 10, 5);
+        for v in 0..5 {
+            for u in 0..10 {
+                assert_eq!(out.get(u, v), src.get(u + 3, v + 2));
+            }
+        }
+        // 90°: x = −v + 9, y = u.
+        let r = SimilarityTransform::new(1.0, std::f32::consts::FRAC_PI_2, 9.0, 0.0);
+        let out = src.warp_similarity(&r, 10, 10);
+        for v in 0..10 {
+            for u in 0..10 {
+                assert!((out.get(u, v) - src.get(9 - v, u)).abs() < 1e-3);
+            }
+        }
+    }
+
+    #[test]
+    fn inverse_and_compose() {
+        let t = SimilarityTransform::new(0.8, -1.1, 5.0, -3.0);
+        let id = t.compose(&t.inverse());
+        let (x, y) = id.apply(12.0, -7.0);
+        assert!((x - 12.0).abs() < 1e-4 && (y + 7.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn colour_constructors() {
+        let rgb = [255u8, 0, 0, 0, 255, 0, 0, 0, 255, 10, 10, 10];
+        let g = GrayImage::from_rgb8(2, 2, &rgb);
+        assert!((g.get(0, 0) - 0.299 * 255.0).abs() < 1e-3);
+        assert!((g.get(1, 1) - 10.0).abs() < 1e-3);
+        let rgba: Vec<u8> = rgb.chunks(3).flat_map(|p| [p[0], p[1], p[2], 7]).collect();
+        assert_eq!(GrayImage::from_rgba8(2, 2, &rgba), g);
+        let c = RgbImage::from_rgba8(2, 2, &rgba);
+        assert_eq!(c.get(1, 0), [0.0, 255.0, 0.0]);
+        assert_eq!(c.to_gray(), g);
+        let l = GrayImage::from_luma8(2, 2, 3, &[1, 2, 99, 3, 4, 99]);
+        assert_eq!(l.data, vec![1.0, 2.0, 3.0, 4.0]);
+    }
+}

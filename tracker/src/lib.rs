@@ -8,6 +8,8 @@ pub mod jet;
 pub mod search;
 pub mod align;
 pub mod model;
+pub mod pipeline;
+pub mod detect;
 
 // The I/O edge: the only module that opens files or devices.
 pub mod source;

@@ -1,0 +1,53 @@
+"""mimic_formats: readers and writers for every mimic file (see ``formats/SPEC.md``).
+
+Every ``read_*`` validates the whole file and raises :class:`FormatError` (a
+``ValueError``) naming the file, the field and the expectation; every ``write_*``
+checks what it writes the same way and writes atomically.
+
+Examples
+--------
+>>> import mimic_formats as mf
+>>> mf.builtin_scheme("paper38").n
+38
+"""
+
+from .errors import FormatError
+from .atomic import atomic_open, atomic_write_bytes, atomic_write_text
+from .scheme import (
+    BUILTIN_SCHEMES,
+    SCHEMES_DIR,
+    Scheme,
+    SchemeLine,
+    SchemePoint,
+    builtin_scheme,
+    ibug68_to_scheme,
+    load_scheme,
+    read_scheme,
+    scheme_from_dict,
+    write_scheme,
+)
+from .points import ImageRef, Points, read_ljson, read_points, read_pts, write_ljson, write_points, write_pts
+from .enrollment import GABOR_K, GABOR_PHI, GABOR_SIGMA, Enrollment, read_enrollment, write_enrollment
+from .samples import Sample, SampleSet, read_samples, write_samples
+from .expression_model import ExpressionModel, read_expression_model, write_expression_model
+from .character import Character, Imitation, ModelRef, Sketch, Stroke, read_character, slot_names, write_character
+from .track import Track, read_track, write_track
+from .packet import Packet, decode_packet, encode_packet, packet_size, read_packet, write_packet
+from .ref68 import Ref68, read_ref68, write_ref68
+from .compare import first_difference
+from .kinds import KINDS, infer_kind, read_any, write_any
+
+__all__ = [
+    "FormatError", "atomic_open", "atomic_write_bytes", "atomic_write_text",
+    "BUILTIN_SCHEMES", "SCHEMES_DIR", "Scheme", "SchemeLine", "SchemePoint", "builtin_scheme",
+    "ibug68_to_scheme", "load_scheme", "read_scheme", "scheme_from_dict", "write_scheme",
+    "ImageRef", "Points", "read_points", "write_points", "read_pts", "write_pts", "read_ljson", "write_ljson",
+    "Enrollment", "read_enrollment", "write_enrollment", "GABOR_K", "GABOR_PHI", "GABOR_SIGMA",
+    "Sample", "SampleSet", "read_samples", "write_samples",
+    "ExpressionModel", "read_expression_model", "write_expression_model",
+    "Character", "Imitation", "ModelRef", "Sketch", "Stroke", "read_character", "write_character", "slot_names",
+    "Track", "read_track", "write_track",
+    "Packet", "encode_packet", "decode_packet", "packet_size", "read_packet", "write_packet",
+    "Ref68", "read_ref68", "write_ref68",
+    "first_difference", "KINDS", "infer_kind", "read_any", "write_any",
+]

@@ -1,0 +1,393 @@
+"""A drawn (2D) or meshed (3D) character and its imitation model (``mimic.character``, JSON)."""
+
+from __future__ import annotations
+
+import copy
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _check as C
+from .atomic import atomic_write_text
+from .errors import FormatError
+
+__all__ = ["ModelRef", "Stroke", "Sketch", "Imitation", "Character", "slot_names",
+           "read_character", "write_character", "character_from_dict"]
+
+_COLOR = re.compile(r"#[0-9a-fA-F]{6}(?:[0-9a-fA-F]{2})?")
+#: Tolerance of the unit-norm check of imitation modes.
+MODE_TOLERANCE = 1e-6
+
+
+def slot_names(m: int) -> list[str]:
+    """The 2m+1 sketch slots, in canonical order.
+
+    Examples
+    --------
+    >>> slot_names(2)
+    ['mean', '+1', '-1', '+2', '-2']
+    """
+    out = ["mean"]
+    for k in range(1, m + 1):
+        out += [f"+{k}", f"-{k}"]
+    return out
+
+
+@dataclass
+class ModelRef:
+    """The expression model a character was drawn against."""
+
+    path: str
+    m: int
+    scheme: str
+    eigenvalues: np.ndarray
+
+
+@dataclass
+class Stroke:
+    """A smooth curve through landmark indices."""
+
+    points: list
+    closed: bool = False
+    width: float = 2.0
+    color: str = "#000000"
+    fill: str | None = None
+
+
+@dataclass
+class Sketch:
+    """The character at one slot: ``"mean"`` or ``"+k"`` / ``"-k"`` (e_k = ±3σ_k)."""
+
+    slot: str
+    landmarks: np.ndarray
+    background: str | None = None
+
+
+@dataclass
+class Imitation:
+    """Derived imitation model (eq. 11-12): ``mean`` (l, dims), ``modes`` (m, l, dims), ``sigma`` (m,)."""
+
+    mean: np.ndarray
+    modes: np.ndarray
+    sigma: np.ndarray
+    modes_negative: np.ndarray | None = None
+    sigma_negative: np.ndarray | None = None
+
+
+@dataclass
+class Character:
+    """A character file.
+
+    Attributes
+    ----------
+    name : str
+    dims : int
+        2 (line sketch) or 3 (mesh).
+    canvas : tuple of float
+        ``(width, height)``.
+    model : ModelRef
+    landmarks : list of str
+    strokes : list of Stroke
+    sketches : list of Sketch
+        Exactly 2m+1, file order kept; :meth:`sketch` finds one by slot.
+    mesh : numpy.ndarray (F, 3) int64 or None
+    imitation : Imitation or None
+
+    Examples
+    --------
+    >>> c = Character("dot", 2, (100.0, 100.0), ModelRef("m.npz", 0, "paper38", np.zeros(0)),
+    ...               ["a", "b"], [Stroke([0, 1])], [Sketch("mean", np.zeros((2, 2)))])
+    >>> c.sketch("mean").landmarks.shape
+    (2, 2)
+    """
+
+    name: str
+    dims: int
+    canvas: tuple
+    model: ModelRef
+    landmarks: list
+    strokes: list
+    sketches: list
+    mesh: np.ndarray | None = None
+    imitation: Imitation | None = None
+
+    def sketch(self, slot: str) -> Sketch:
+        """The sketch of ``slot`` (KeyError if absent)."""
+        for s in self.sketches:
+            if s.slot == slot:
+                return s
+        raise KeyError(slot)
+
+    def imitate(self, e) -> np.ndarray:
+        """Character shape for expression ``e`` (model-frame units): ``ū + Σ (e_i/σ^V_i) σ_i ũ_i``.
+
+        Uses the negative modes for ``e_i < 0`` when the model is asymmetric.
+        The result is in the character's own frame (not yet inverse-aligned).
+
+        Examples
+        --------
+        >>> imi = Imitation(np.zeros((1, 2)), np.array([[[1.0, 0.0]]]), np.array([2.0]))
+        >>> c = Character("x", 2, (1.0, 1.0), ModelRef("m.npz", 1, "paper38", np.array([4.0])),
+        ...               ["a"], [], [], None, imi)
+        >>> c.imitate([2.0]).tolist()     # e/σ^V = 1 -> one σ along the mode
+        [[2.0, 0.0]]
+        """
+        if self.imitation is None:
+            raise ValueError("character has no imitation model")
+        imi = self.imitation
+        e = np.asarray(e, dtype=np.float64)
+        sv = np.sqrt(np.asarray(self.model.eigenvalues, dtype=np.float64))
+        u = np.array(imi.mean, dtype=np.float64)
+        for i, ei in enumerate(e):
+            if ei < 0 and imi.modes_negative is not None:
+                mode, sig = imi.modes_negative[i], imi.sigma_negative[i]
+            else:
+                mode, sig = imi.modes[i], imi.sigma[i]
+            u = u + (ei / sv[i]) * sig * np.asarray(mode)
+        return u
+
+
+def _color(v, path, f) -> str:
+    if not isinstance(v, str) or not _COLOR.fullmatch(v):
+        raise FormatError(path, f, '"#rrggbb" or "#rrggbbaa"', C.describe(v))
+    return v
+
+
+def _array(v, shape, path, f) -> np.ndarray:
+    """A nested JSON list of finite numbers with exactly ``shape``."""
+    if 0 in shape:
+        # m = 0: numpy cannot see (0, l, dims) in [], so accept the empty list as it is.
+        if v != []:
+            raise FormatError(path, f, "an empty list", C.describe(v))
+        return np.zeros(shape, dtype=np.float64)
+    try:
+        a = np.array(v, dtype=object)
+    except Exception:  # ragged lists in some numpy versions
+        a = None
+    if a is None or a.shape != tuple(shape):
+        found = "a ragged list" if a is None else f"shape {a.shape}"
+        raise FormatError(path, f, f"shape {tuple(shape)}", found)
+    out = np.empty(shape, dtype=np.float64)
+    for idx in np.ndindex(*shape):
+        out[idx] = C.as_num(a[idx], path, f + "".join(f"[{i}]" for i in idx))
+    return out
+
+
+def _unit_modes(modes, sigma, path, f) -> None:
+    for i, mode in enumerate(modes):
+        nv = float(np.linalg.norm(mode))
+        # A zero spread (sigma 0) leaves the direction undefined: a zero mode is fine then.
+        if abs(nv - 1.0) > MODE_TOLERANCE and not (sigma[i] == 0 and nv == 0):
+            raise FormatError(path, f"{f}[{i}]", "unit norm", f"norm {nv:.9g}")
+
+
+def character_from_dict(doc: dict, path="<character>") -> Character:
+    """Validate a parsed ``mimic.character`` object (see :func:`read_character`).
+
+    Examples
+    --------
+    >>> doc = {"format": "mimic.character", "version": 1, "name": "x", "dims": 2,
+    ...        "canvas": {"width": 10, "height": 10},
+    ...        "model": {"path": "m.npz", "m": 0, "scheme": "paper38", "eigenvalues": []},
+    ...        "landmarks": ["a", "b"], "strokes": [],
+    ...        "sketches": [{"slot": "mean", "landmarks": [[0, 0], [1, 1]], "background": None}],
+    ...        "mesh": None, "imitation": None}
+    >>> character_from_dict(doc).dims
+    2
+    """
+    C.check_format_version(doc, "mimic.character", path)
+    name = C.as_str(C.need(doc, "name", path, ""), path, "name")
+    dims = C.need(doc, "dims", path, "")
+    if isinstance(dims, bool) or dims not in (2, 3) or not isinstance(dims, int):
+        raise FormatError(path, "dims", "2 or 3", C.describe(dims))
+    cv = C.as_obj(C.need(doc, "canvas", path, ""), path, "canvas")
+    cw = C.as_num(C.need(cv, "width", path, "canvas"), path, "canvas.width")
+    ch = C.as_num(C.need(cv, "height", path, "canvas"), path, "canvas.height")
+    for k, v in (("width", cw), ("height", ch)):
+        if v <= 0:
+            raise FormatError(path, f"canvas.{k}", "> 0", repr(v))
+    md = C.as_obj(C.need(doc, "model", path, ""), path, "model")
+    mpath = C.as_str(C.need(md, "path", path, "model"), path, "model.path")
+    m = C.as_int(C.need(md, "m", path, "model"), path, "model.m")
+    if m < 0:
+        raise FormatError(path, "model.m", "an integer >= 0", str(m))
+    msch = C.as_str(C.need(md, "scheme", path, "model"), path, "model.scheme")
+    evl = C.as_list(C.need(md, "eigenvalues", path, "model"), path, "model.eigenvalues")
+    if len(evl) != m:
+        raise FormatError(path, "model.eigenvalues", f"m = {m} values", str(len(evl)))
+    ev = np.array([C.as_num(x, path, f"model.eigenvalues[{i}]") for i, x in enumerate(evl)], dtype=np.float64)
+    for i, x in enumerate(ev):
+        if x <= 0:
+            raise FormatError(path, f"model.eigenvalues[{i}]", "> 0", repr(float(x)))
+    model = ModelRef(mpath, m, msch, ev)
+
+    lms = C.as_list(C.need(doc, "landmarks", path, ""), path, "landmarks")
+    if not lms:
+        raise FormatError(path, "landmarks", "at least 1 landmark", "none")
+    names = []
+    for i, x in enumerate(lms):
+        x = C.as_str(x, path, f"landmarks[{i}]")
+        if x in names:
+            raise FormatError(path, f"landmarks[{i}]", "a unique name", C.describe(x))
+        names.append(x)
+    l = len(names)
+
+    def lm_index(v, f):
+        v = C.as_int(v, path, f)
+        if not 0 <= v < l:
+            raise FormatError(path, f, f"a landmark index in 0..{l - 1}", str(v))
+        return v
+
+    strokes = []
+    for i, s in enumerate(C.as_list(C.need(doc, "strokes", path, ""), path, "strokes")):
+        f = f"strokes[{i}]"
+        s = C.as_obj(s, path, f)
+        sp = C.as_list(C.need(s, "points", path, f), path, f + ".points")
+        if len(sp) < 2:
+            raise FormatError(path, f + ".points", "at least 2 landmark indices", str(len(sp)))
+        sp = [lm_index(v, f"{f}.points[{j}]") for j, v in enumerate(sp)]
+        closed = C.as_bool(C.need(s, "closed", path, f), path, f + ".closed")
+        width = C.as_num(C.need(s, "width", path, f), path, f + ".width")
+        if width <= 0:
+            raise FormatError(path, f + ".width", "> 0", repr(width))
+        color = _color(C.need(s, "color", path, f), path, f + ".color")
+        fill = s.get("fill")
+        if fill is not None:
+            fill = _color(fill, path, f + ".fill")
+        strokes.append(Stroke(sp, closed, width, color, fill))
+
+    sk = C.as_list(C.need(doc, "sketches", path, ""), path, "sketches")
+    if len(sk) != 2 * m + 1:
+        raise FormatError(path, "sketches", f"2m+1 = {2 * m + 1} sketches", str(len(sk)))
+    wanted = set(slot_names(m))
+    sketches, seen = [], set()
+    for i, s in enumerate(sk):
+        f = f"sketches[{i}]"
+        s = C.as_obj(s, path, f)
+        slot = C.need(s, "slot", path, f)
+        if not isinstance(slot, str) or slot not in wanted:
+            raise FormatError(path, f + ".slot", f"one of mean, +1, -1, ... +{m}, -{m}" if m else '"mean"', C.describe(slot))
+        if slot in seen:
+            raise FormatError(path, f + ".slot", "each slot once", f"{slot} again")
+        seen.add(slot)
+        lm = C.as_coords(C.need(s, "landmarks", path, f), l, path, f + ".landmarks", dims=dims)
+        bg = s.get("background")
+        if bg is not None:
+            bg = C.as_str(bg, path, f + ".background")
+        sketches.append(Sketch(slot, lm, bg))
+
+    mesh = doc.get("mesh")
+    if mesh is not None:
+        mesh = C.as_obj(mesh, path, "mesh")
+        faces = C.as_list(C.need(mesh, "faces", path, "mesh"), path, "mesh.faces")
+        arr = np.zeros((len(faces), 3), dtype=np.int64)
+        for i, t in enumerate(faces):
+            f = f"mesh.faces[{i}]"
+            if not isinstance(t, list) or len(t) != 3:
+                raise FormatError(path, f, "a triangle [i, j, k]", C.describe(t))
+            arr[i] = [lm_index(v, f"{f}[{j}]") for j, v in enumerate(t)]
+        mesh = arr
+    elif dims == 3:
+        raise FormatError(path, "mesh", "a mesh {\"faces\": [...]} (dims is 3)", "null")
+
+    imitation = doc.get("imitation")
+    if imitation is not None:
+        im = C.as_obj(imitation, path, "imitation")
+        mean = _array(C.need(im, "mean", path, "imitation"), (l, dims), path, "imitation.mean")
+        modes = _array(C.need(im, "modes", path, "imitation"), (m, l, dims), path, "imitation.modes")
+        sigma = _array(C.need(im, "sigma", path, "imitation"), (m,), path, "imitation.sigma")
+        for i, x in enumerate(sigma):
+            if x < 0:
+                raise FormatError(path, f"imitation.sigma[{i}]", ">= 0", repr(float(x)))
+        _unit_modes(modes, sigma, path, "imitation.modes")
+        has_mn, has_sn = im.get("modes_negative") is not None, im.get("sigma_negative") is not None
+        if has_mn != has_sn:
+            missing = "imitation.sigma_negative" if has_mn else "imitation.modes_negative"
+            raise FormatError(path, missing, "present (modes_negative and sigma_negative go together)", "missing")
+        mn = sn = None
+        if has_mn:
+            mn = _array(im["modes_negative"], (m, l, dims), path, "imitation.modes_negative")
+            sn = _array(im["sigma_negative"], (m,), path, "imitation.sigma_negative")
+            for i, x in enumerate(sn):
+                if x < 0:
+                    raise FormatError(path, f"imitation.sigma_negative[{i}]", ">= 0", repr(float(x)))
+            _unit_modes(mn, sn, path, "imitation.modes_negative")
+        imitation = Imitation(mean, modes, sigma, mn, sn)
+    return Character(name, dims, (cw, ch), model, names, strokes, sketches, mesh, imitation)
+
+
+def read_character(path, scheme=None) -> Character:
+    """Read a ``mimic.character`` JSON file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    scheme : Scheme or str, optional
+        When given, ``model.scheme`` must name it.
+
+    Raises
+    ------
+    FormatError
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "c.json")
+    >>> c = Character("dot", 2, (100.0, 100.0), ModelRef("m.npz", 0, "paper38", np.zeros(0)),
+    ...               ["a", "b"], [Stroke([0, 1])], [Sketch("mean", np.zeros((2, 2)))])
+    >>> write_character(p, c)
+    >>> read_character(p).strokes[0].points
+    [0, 1]
+    """
+    c = character_from_dict(C.load_json_object(path), path)
+    if scheme is not None:
+        from .scheme import load_scheme
+
+        want = load_scheme(scheme).name
+        if c.model.scheme != want:
+            raise FormatError(path, "model.scheme", f'"{want}"', C.describe(c.model.scheme))
+    return c
+
+
+def _lists(a) -> list:
+    return np.asarray(a, dtype=np.float64).tolist()
+
+
+def _to_dict(c: Character) -> dict:
+    doc = {
+        "format": "mimic.character",
+        "version": 1,
+        "name": c.name,
+        "dims": int(c.dims),
+        "canvas": {"width": float(c.canvas[0]), "height": float(c.canvas[1])},
+        "model": {"path": c.model.path, "m": int(c.model.m), "scheme": c.model.scheme,
+                  "eigenvalues": _lists(c.model.eigenvalues)},
+        "landmarks": list(c.landmarks),
+        "strokes": [{"points": [int(i) for i in s.points], "closed": bool(s.closed), "width": float(s.width),
+                     "color": s.color, "fill": s.fill} for s in c.strokes],
+        "sketches": [{"slot": s.slot, "landmarks": _lists(s.landmarks), "background": s.background}
+                     for s in c.sketches],
+        "mesh": None if c.mesh is None else {"faces": np.asarray(c.mesh, dtype=np.int64).tolist()},
+        "imitation": None,
+    }
+    if c.imitation is not None:
+        im = c.imitation
+        d = {"mean": _lists(im.mean), "modes": _lists(im.modes), "sigma": _lists(im.sigma)}
+        if im.modes_negative is not None:
+            d["modes_negative"] = _lists(im.modes_negative)
+            d["sigma_negative"] = _lists(im.sigma_negative)
+        doc["imitation"] = d
+    return doc
+
+
+def write_character(path, c: Character) -> None:
+    """Write a ``mimic.character`` JSON file atomically (checked first).
+
+    Examples
+    --------
+    See :func:`read_character`.
+    """
+    doc = _to_dict(c)
+    character_from_dict(copy.deepcopy(doc), path)
+    atomic_write_text(path, C.dump_json(doc))

@@ -1,0 +1,245 @@
+"""The ``modeler`` command: build expression models, report on them, derive
+character imitation models.
+
+A thin layer over the math modules and `mimic_formats`.  Every user mistake
+ends as one line on stderr and exit status 2 -- never a traceback.
+"""
+
+import argparse
+import contextlib
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import _formats
+from .character import build_character
+from .errors import ModelerError
+from .inputs import load_inputs
+from .pca import build_model
+
+#: Inconsistency (see `modeler.character.mode_inconsistency`) above which a
+#: mode's two sketches are reported as not mirror images about the mean.
+INCONSISTENCY_WARNING = 0.25
+
+
+def _parser():
+    p = argparse.ArgumentParser(
+        prog="modeler",
+        description="Expression models (Cao & Guo, section 3.1) and character "
+                    "imitation models (section 3.3).")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    b = sub.add_parser(
+        "build", help="build an expression model from samples",
+        description="Align the samples to their mean, run PCA and keep the "
+                    "modes that hold --variance of the total (or --modes).")
+    b.add_argument("inputs", nargs="+", metavar="INPUT",
+                   help="sample set JSON, folder of .pts files, mimic track "
+                        "CSV, or dlib reference track (*.ref68.csv)")
+    b.add_argument("--scheme", metavar="NAME",
+                   help="landmark scheme: built-in name or scheme file "
+                        "(default: the inputs' own, else paper38)")
+    g = b.add_mutually_exclusive_group()
+    g.add_argument("--variance", type=float, default=0.97,
+                   help="fraction of the variance to keep (default 0.97)")
+    g.add_argument("--modes", type=int, metavar="M",
+                   help="keep exactly M modes")
+    b.add_argument("--accepted-only", action="store_true",
+                   help="from sample sets take 'accepted' samples only, not "
+                        "'corrected' ones")
+    b.add_argument("-o", "--output", required=True, metavar="MODEL.npz")
+    b.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress on stderr")
+
+    r = sub.add_parser(
+        "report", help="variance table, scree plot and eigen-expression sheet",
+        description="Write variance.md, scree.png, modes.png and index.md; "
+                    "with --samples also the worst-explained samples.")
+    r.add_argument("model", metavar="MODEL")
+    r.add_argument("-o", "--output", required=True, metavar="DIR")
+    r.add_argument("--samples", nargs="+", metavar="INPUT",
+                   help="score these inputs (as for build) against the model")
+    r.add_argument("--accepted-only", action="store_true")
+    r.add_argument("--worst", type=int, default=8, metavar="K",
+                   help="how many worst samples to show (default 8)")
+    r.add_argument("-q", "--quiet", action="store_true")
+
+    c = sub.add_parser(
+        "character", help="derive a character's imitation model",
+        description="Read a character whose 2m+1 sketches are drawn, derive "
+                    "the imitation model (eq. 11-12) and write the character "
+                    "with its 'imitation' block filled.")
+    c.add_argument("sketches", metavar="SKETCHES.json")
+    c.add_argument("--model", required=True, metavar="MODEL.npz")
+    c.add_argument("-o", "--output", required=True, metavar="CHARACTER.json")
+    c.add_argument("--asymmetric", action="store_true",
+                   help="model +i and -i halves separately, so the character "
+                        "passes through all three sketches of each mode")
+    return p
+
+
+def _check_output(path):
+    """Refuse an output whose folder is missing before any work is done."""
+    parent = Path(path).resolve().parent
+    if not parent.is_dir():
+        raise ModelerError(f"{path}: folder {parent} does not exist")
+    if Path(path).is_dir():
+        raise ModelerError(f"{path}: is a folder, expected a file name")
+
+
+def _cmd_build(args, out, err):
+    _check_output(args.output)
+    if args.modes is None and not 0 < args.variance <= 1:
+        raise ModelerError(f"--variance: must be in (0, 1], found {args.variance}")
+    if args.modes is not None and args.modes < 1:
+        raise ModelerError(f"--modes: must be >= 1, found {args.modes}")
+    progress = None if args.quiet else err
+    data = load_inputs(args.inputs, scheme=args.scheme,
+                       accepted_only=args.accepted_only,
+                       progress_stream=progress)
+    if progress is not None:
+        print(f"aligning and analysing {len(data)} samples", file=err,
+              flush=True)
+    model = build_model(data.points, variance=args.variance, modes=args.modes,
+                        sample_ids=data.ids)
+    write = _formats.get("write_expression_model")
+    MfModel = _formats.get("ExpressionModel")
+    write(args.output, MfModel(
+        scheme=data.scheme, mean=model.mean,
+        eigen_expressions=model.eigen_expressions,
+        eigenvalues=model.eigenvalues, eigenvalues_all=model.eigenvalues_all,
+        variance_explained=model.variance_explained, weights=model.weights,
+        sample_count=model.sample_count, sample_ids=model.sample_ids))
+    per_input = ", ".join(f"{Path(p).name}: {n}" for p, n in data.counts.items())
+    print(f"{args.output}: {len(data)} samples ({per_input}), scheme "
+          f"{data.scheme.name} ({data.scheme.n} points), m = {model.m} modes "
+          f"holding {100 * model.variance_explained:.2f}% of the variance",
+          file=out)
+    top = ", ".join(f"{100 * x:.1f}" for x in
+                    model.eigenvalues[:5] / model.eigenvalues_all.sum())
+    print(f"  first modes' share of the variance (%): {top}", file=out)
+    return 0
+
+
+def _cmd_report(args, out, err):
+    from .report import write_report
+
+    read = _formats.get("read_expression_model")
+    model = read(args.model)
+    samples = None
+    if args.samples:
+        samples = load_inputs(args.samples, scheme=model.scheme,
+                              accepted_only=args.accepted_only,
+                              progress_stream=None if args.quiet else err)
+    files = write_report(model, args.output, model.scheme, samples,
+                         model_name=Path(args.model).name, count=args.worst)
+    print(f"{args.output}: " + ", ".join(files), file=out)
+    return 0
+
+
+def _slot_shapes(character, m):
+    """x⁰, x⁺ (m, l, d) and x⁻ from the character's slot-named sketches."""
+    by_slot = {}
+    for i, s in enumerate(character.sketches):
+        by_slot.setdefault(s.slot, []).append(i)
+    want = ["mean"] + [f"{sgn}{k}" for k in range(1, m + 1) for sgn in "+-"]
+    missing = [w for w in want if w not in by_slot]
+    extra = sorted(set(by_slot) - set(want))
+    if len(character.sketches) != 2 * m + 1 or missing or extra:
+        raise ModelerError(
+            f"sketches: the model has m = {m} modes, so 2m+1 = {2 * m + 1} "
+            f"sketches are needed (slots mean, +1, -1, … +{m}, -{m}); found "
+            f"{len(character.sketches)}"
+            + (f", missing {', '.join(missing)}" if missing else "")
+            + (f", unexpected {', '.join(extra)}" if extra else ""))
+    get = lambda slot: np.asarray(character.sketches[by_slot[slot][0]].landmarks,
+                                  dtype=np.float64)
+    x0 = get("mean")
+    xp = np.stack([get(f"+{k}") for k in range(1, m + 1)])
+    xm = np.stack([get(f"-{k}") for k in range(1, m + 1)])
+    return x0, xp, xm
+
+
+def _cmd_character(args, out, err):
+    _check_output(args.output)
+    read_character = _formats.get("read_character")
+    write_character = _formats.get("write_character")
+    MfImitation = _formats.get("Imitation")
+    character = read_character(args.sketches)
+    model = _formats.get("read_expression_model")(args.model)
+    ref = character.model
+    if ref is not None and int(ref.m) != model.m:
+        raise ModelerError(
+            f"{args.sketches}: drawn against a model with m = {ref.m}, but "
+            f"{args.model} has m = {model.m}")
+    if ref is not None and ref.eigenvalues is not None and len(ref.eigenvalues):
+        if not np.allclose(ref.eigenvalues, model.eigenvalues, rtol=1e-6):
+            print(f"modeler: warning: {args.sketches} names eigenvalues that "
+                  f"differ from {args.model}'s: drawn against another model?",
+                  file=err)
+    x0, xp, xm = _slot_shapes(character, model.m)
+    im = build_character(x0, xp, xm, asymmetric=args.asymmetric)
+    for i, (c, s) in enumerate(zip(im.inconsistency, im.sigma)):
+        if s == 0:
+            print(f"modeler: warning: mode {i + 1}: sketches +{i + 1} and "
+                  f"-{i + 1} are the same; the character will not move for "
+                  f"this mode", file=err)
+        elif c > INCONSISTENCY_WARNING and not args.asymmetric:
+            print(f"modeler: warning: mode {i + 1}: sketches +{i + 1} and "
+                  f"-{i + 1} are not mirror images about the mean "
+                  f"(inconsistency {c:.2f}); the symmetric model passes "
+                  f"through neither; consider --asymmetric", file=err)
+    # Point the character at the model it now pairs with: readers check the
+    # eigenvalues, and the imitation divides by their square roots.
+    ModelRef = _formats.get("ModelRef")
+    out_dir = Path(args.output).resolve().parent
+    model_path = Path(args.model).resolve()
+    try:
+        rel = str(model_path.relative_to(out_dir))
+    except ValueError:
+        rel = str(model_path)
+    character.model = ModelRef(path=rel, m=model.m, scheme=model.scheme.name,
+                               eigenvalues=np.asarray(model.eigenvalues))
+    character.imitation = MfImitation(
+        mean=im.mean, modes=im.modes, sigma=im.sigma,
+        modes_negative=im.modes_negative, sigma_negative=im.sigma_negative)
+    write_character(args.output, character)
+    kind = "asymmetric" if args.asymmetric else "symmetric"
+    print(f"{args.output}: {kind} imitation model, m = {im.m}, "
+          f"{x0.shape[0]} landmarks, sigma = "
+          + " ".join(f"{s:.3g}" for s in im.sigma), file=out)
+    return 0
+
+
+def main(argv=None, out=None, err=None):
+    """Run the command line; return the exit status (0 ok, 2 user error)."""
+    out = sys.stdout if out is None else out
+    err = sys.stderr if err is None else err
+    parser = _parser()
+    try:
+        # argparse prints usage and its one-line error itself; send it to err.
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+            args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    fmt_error = _formats.format_error()
+    try:
+        return {"build": _cmd_build, "report": _cmd_report,
+                "character": _cmd_character}[args.command](args, out, err)
+    except (ModelerError, fmt_error) as exc:
+        print(f"modeler: error: {exc}", file=err)
+        return 2
+    except OSError as exc:
+        name = exc.filename or ""
+        print(f"modeler: error: {name + ': ' if name else ''}"
+              f"{exc.strerror or exc}", file=err)
+        return 2
+    except KeyboardInterrupt:
+        print("modeler: interrupted", file=err)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

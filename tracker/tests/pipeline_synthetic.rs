@@ -1,0 +1,101 @@
+//! The whole tracker on synthetic faces whose true points are known.
+
+use mimic_formats::Scheme;
+use mimic_tracker::gabor::GaborParams;
+use mimic_tracker::image::GrayImage;
+use mimic_tracker::pipeline::{enroll_jets, Reference, Tracker, TrackerParams};
+use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
+
+fn gray(f: &mimic_tracker::source::Frame) -> GrayImage {
+    GrayImage::from_rgb8(f.width as usize, f.height as usize, &f.rgb)
+}
+
+fn paper38(shape68: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    Scheme::paper38().from_ibug68(shape68).expect("paper38 converts from ibug68")
+}
+
+/// Mean point error over the outer-eye-corner distance (paper38: points 7 and 17
+/// are the outer corners).
+fn nme(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let s = Scheme::paper38();
+    let (r, l) = (s.index_of("eye_r_outer").unwrap(), s.index_of("eye_l_outer").unwrap());
+    let d = ((b[r][0] - b[l][0]).powi(2) + (b[r][1] - b[l][1]).powi(2)).sqrt();
+    a.iter().zip(b).map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()).sum::<f64>() / a.len() as f64 / d
+}
+
+fn sequence(t: f64) -> FacePose {
+    FacePose {
+        center: [128.0 + 20.0 * (t * 0.9).sin(), 112.0 + 10.0 * (t * 0.7).sin()],
+        eye_distance: 80.0 + 8.0 * (t * 0.5).sin(),
+        roll: 0.15 * (t * 0.6).sin(),
+        mouth_open: 0.08 * (0.5 + 0.5 * (t * 1.3).sin()),
+        smile: 0.03 * (t * 0.8).sin(),
+        brow_raise: 0.03 * (t * 1.1).sin().max(0.0),
+        yaw: 0.0,
+    }
+}
+
+fn make_tracker(seed: u32) -> (Tracker, Vec<[f64; 2]>) {
+    let pose0 = sequence(0.0);
+    let s68 = face_shape(&pose0);
+    let frame0 = render_face(&s68, 256, 256, seed);
+    let pts = paper38(&s68);
+    let params = TrackerParams::default();
+    let gabor = GaborParams::default();
+    let (jets, _) = enroll_jets(&gray(&frame0), &pts, &params, &gabor).unwrap();
+    let reference = Reference::new(&[(jets, pts.clone())], &params).unwrap();
+    (Tracker::new(reference, None, params, gabor).unwrap(), pts)
+}
+
+#[test]
+fn tracks_a_moving_synthetic_face_from_init() {
+    let (mut tracker, pts0) = make_tracker(3);
+    tracker.init(&pts0).unwrap();
+    let mut errors = vec![];
+    for k in 0..60 {
+        let t = k as f64 * 0.1;
+        let s68 = face_shape(&sequence(t));
+        let frame = render_face(&s68, 256, 256, 3);
+        let r = tracker.track(&gray(&frame));
+        assert!(r.success, "frame {k}: lost (confidence {})", r.confidence);
+        errors.push(nme(&r.points, &paper38(&s68)));
+    }
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    let worst = errors.iter().cloned().fold(0.0, f64::max);
+    eprintln!("synthetic tracking: mean NME {mean:.4}, worst {worst:.4}");
+    assert!(mean < 0.03, "mean NME {mean}");
+    assert!(worst < 0.06, "worst NME {worst}");
+}
+
+#[test]
+fn finds_the_face_without_init_and_after_it_was_gone() {
+    let (mut tracker, _) = make_tracker(5);
+    let pose = FacePose { center: [150.0, 120.0], eye_distance: 70.0, ..FacePose::default() };
+    let s68 = face_shape(&pose);
+    let frame = render_face(&s68, 320, 256, 5);
+    let r = tracker.track(&gray(&frame));
+    assert!(r.detected && r.success, "not found: {:?} {}", r.detected, r.confidence);
+    let e = nme(&r.points, &paper38(&s68));
+    eprintln!("detected NME {e:.4}");
+    assert!(e < 0.06, "detected NME {e}");
+
+    // The face leaves: a blank textured frame says lost.
+    let empty = GrayImage::from_fn(320, 256, |x, y| (((x / 7 + y / 5) % 3) as f32) * 40.0 + 60.0);
+    for _ in 0..5 {
+        let r = tracker.track(&empty);
+        assert!(!r.success, "tracked a face that is not there (confidence {})", r.confidence);
+    }
+    // … and comes back somewhere else.
+    let pose = FacePose { center: [120.0, 130.0], eye_distance: 75.0, ..FacePose::default() };
+    let s68 = face_shape(&pose);
+    let frame = render_face(&s68, 320, 256, 5);
+    let mut recovered_after = None;
+    for k in 0..10 {
+        let r = tracker.track(&gray(&frame));
+        if r.success && nme(&r.points, &paper38(&s68)) < 0.08 {
+            recovered_after = Some(k + 1);
+            break;
+        }
+    }
+    assert!(matches!(recovered_after, Some(k) if k <= 5), "recovered after {recovered_after:?} frames");
+}
