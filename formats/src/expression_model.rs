@@ -104,9 +104,9 @@ impl ExpressionModel {
         let sum_m: f64 = ev.iter().sum();
         let sum_all: f64 = eva.iter().sum();
         let ratio = if sum_all > 0.0 { sum_m / sum_all } else { f64::NAN };
-        if !(variance_explained > 0.0 && variance_explained <= 1.0 + 1e-12)
-            || !((variance_explained - ratio).abs() <= TOLERANCE)
-        {
+        let in_range = variance_explained > 0.0 && variance_explained <= 1.0 + 1e-12;
+        let matches = (variance_explained - ratio).abs() <= TOLERANCE; // false for a NaN ratio
+        if !(in_range && matches) {
             return Err(ctx.err(
                 "variance_explained",
                 format!("sum(eigenvalues) / sum(eigenvalues_all) = {ratio}, in (0, 1]"),

@@ -629,7 +629,7 @@ pub(crate) fn header_members(format: &str, scheme: &crate::Scheme) -> Vec<(&'sta
     vec![
         ("format", npy_bytes(&[], Out::Str(&[format.to_string()]))),
         ("version", npy_bytes(&[], Out::I64(&[1]))),
-        ("scheme", npy_bytes(&[], Out::Str(&[scheme.name.clone()]))),
+        ("scheme", npy_bytes(&[], Out::Str(std::slice::from_ref(&scheme.name)))),
         ("scheme_json", npy_bytes(&[], Out::Str(&[scheme.to_json_string()]))),
     ]
 }

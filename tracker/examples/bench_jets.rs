@@ -73,6 +73,25 @@ fn main() {
             batch.push(t.elapsed().as_secs_f64() / pts.len() as f64);
         }
         let t_lookup = median(batch);
+        // The search's pattern: 38 feature points, ~50 probes each within ±8 px.
+        let mut cl = Vec::new();
+        for _ in 0..38 {
+            let (cx, cy) = (20.0 + rng.next_f32() * (w - 41) as f32, 20.0 + rng.next_f32() * (h - 41) as f32);
+            for _ in 0..50 {
+                cl.push((cx + 16.0 * rng.next_f32() - 8.0, cy + 16.0 * rng.next_f32() - 8.0));
+            }
+        }
+        let mut batch = Vec::new();
+        for _ in 0..30 {
+            let t = Instant::now();
+            let mut acc = 0.0f32;
+            for &(x, y) in &cl {
+                acc += black_box(field.jet_at(x, y)).0[7].re;
+            }
+            black_box(acc);
+            batch.push(t.elapsed().as_secs_f64() / cl.len() as f64);
+        }
+        let t_clustered = median(batch);
 
         let mut worst = 0.0f64;
         for &(x, y) in pts.iter().filter(|p| p.0 > 20.0 && p.1 > 20.0 && p.0 < w as f32 - 21.0 && p.1 < h as f32 - 21.0).take(4) {
@@ -83,9 +102,10 @@ fn main() {
         let (nx, ny) = tr.fft_size();
         let grids: Vec<String> = (0..4).map(|nu| format!("{:.2}", tr.grid_spacing(nu).0)).collect();
         println!(
-            "{w:>4}x{h:<4} transform {:8.1} µs   jet_at {:6.1} ns   (FFT {nx}x{ny}, grid spacing {} px, plan {:.1} ms, worst rel. error {:.1e})",
+            "{w:>4}x{h:<4} transform {:8.1} µs   jet_at {:6.1} ns random, {:6.1} ns clustered   (FFT {nx}x{ny}, grid spacing {} px, plan {:.1} ms, worst rel. error {:.1e})",
             t_transform * 1e6,
             t_lookup * 1e9,
+            t_clustered * 1e9,
             grids.join("/"),
             plan_ms,
             worst

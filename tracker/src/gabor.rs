@@ -237,8 +237,27 @@ fn b5_outer(d: f32) -> f32 {
     (a2 * a2 * a - 6.0 * (b2 * b2 * b)) * (1.0 / 120.0)
 }
 
-/// Quintic B-spline weights for fractional offset `t ∈ [0, 1)` (taps −2 … 3).
+/// [`bspline_weights`] for eight offsets at once, `w[tap][lane]` (vectorises).
 #[inline(always)]
+fn bspline_weights8(t: &[f32; 8]) -> [[f32; 8]; TAPS] {
+    let mut w = [[0.0f32; 8]; TAPS];
+    for l in 0..8 {
+        let t = t[l];
+        let s = 1.0 - t;
+        let s5 = s * s * s * s * s;
+        let t5 = t * t * t * t * t;
+        w[0][l] = s5 * (1.0 / 120.0);
+        w[1][l] = b5_outer(1.0 + t);
+        w[2][l] = b5_inner(t);
+        w[3][l] = b5_inner(s);
+        w[4][l] = b5_outer(1.0 + s);
+        w[5][l] = t5 * (1.0 / 120.0);
+    }
+    w
+}
+
+/// Quintic B-spline weights for fractional offset `t ∈ [0, 1)` (taps −2 … 3).
+#[cfg(test)]
 fn bspline_weights(t: f32) -> [f32; TAPS] {
     let s = 1.0 - t;
     let s5 = s * s * s * s * s;
@@ -294,7 +313,27 @@ impl JetField {
                 return unsafe { self.jet_at_avx2(x, y) };
             }
         }
-        self.jet_at_generic(x, y)
+        self.jet_at_generic::<false>(x, y)
+    }
+
+    /// Sub-pixel refinement: Wiskott's displacement estimate
+    /// ([`estimate_displacement`](crate::jet::estimate_displacement)) repeated at the moved
+    /// point up to `iterations` times (the single step underestimates by the ratio of
+    /// the response's local frequency to `k_j`, ~10%; each repetition shrinks the
+    /// residual by that factor). Returns the refined `(x, y)` and `S_φ` there.
+    pub fn refine_position(&self, reference: &Jet, x: f32, y: f32, params: &GaborParams, iterations: usize) -> (f32, f32, f32) {
+        let (mut px, mut py) = (x, y);
+        let mut sim = crate::jet::phase_similarity(reference, &self.jet_at(px, py), (0.0, 0.0), params);
+        for _ in 0..iterations {
+            let d = crate::jet::estimate_displacement(reference, &self.jet_at(px, py), params);
+            px += d.dx;
+            py += d.dy;
+            sim = d.similarity;
+            if d.dx.abs() < 1e-3 && d.dy.abs() < 1e-3 {
+                break;
+            }
+        }
+        (px, py, sim)
     }
 
     /// Jets at many points (same as calling [`jet_at`](Self::jet_at) for each).
@@ -308,34 +347,53 @@ impl JetField {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn jet_at_avx2(&self, x: f32, y: f32) -> Jet {
-        self.jet_at_generic(x, y)
+        self.jet_at_generic::<true>(x, y)
     }
 
+    /// `FMA` selects fused multiply-adds (only where the CPU has them: elsewhere
+    /// `mul_add` would be a library call).
     #[inline(always)]
-    fn jet_at_generic(&self, x: f32, y: f32) -> Jet {
+    fn jet_at_generic<const FMA: bool>(&self, x: f32, y: f32) -> Jet {
         let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, (self.width - 1) as f32) };
         let y = if y.is_nan() { 0.0 } else { y.clamp(0.0, (self.height - 1) as f32) };
-        let mut base = [0.0f32; 2 * JET_LEN];
+        // Demodulated coefficients, split into real and imaginary parts (SoA vectorises).
+        let mut bre = [0.0f32; JET_LEN];
+        let mut bim = [0.0f32; JET_LEN];
+        // Spline weights of all four levels and both axes at once (8 lanes).
+        let mut tv = [0.0f32; 8];
+        let mut idx = [(0usize, 0usize); NUM_FREQS];
         for (nu, lv) in self.levels.iter().enumerate() {
             let u = x * lv.inv_hx;
             let v = y * lv.inv_hy;
             // u, v ≥ 0, so truncation is floor; the margin keeps i0 + TAPS − 1 in range.
             let i0 = (u as usize).min(lv.cols - TAPS);
             let j0 = (v as usize).min(lv.rows - TAPS);
-            let wx = bspline_weights(u - i0 as f32);
-            let wy = bspline_weights(v - j0 as f32);
-            let mut acc = [0.0f32; 16];
-            for (r, &wyr) in wy.iter().enumerate() {
-                let row = &lv.cells[(j0 + r) * lv.cols + i0..(j0 + r) * lv.cols + i0 + TAPS];
-                for (c, &wxc) in wx.iter().enumerate() {
-                    let w = wyr * wxc;
-                    let cell = &row[c].0;
-                    for l in 0..16 {
-                        acc[l] += w * cell[l];
-                    }
+            tv[nu] = u - i0 as f32;
+            tv[NUM_FREQS + nu] = v - j0 as f32;
+            idx[nu] = (i0, j0);
+        }
+        let w8 = bspline_weights8(&tv);
+        for (nu, lv) in self.levels.iter().enumerate() {
+            let (i0, j0) = idx[nu];
+            let wx: [f32; TAPS] = std::array::from_fn(|k| w8[k][nu]);
+            let wy: [f32; TAPS] = std::array::from_fn(|k| w8[k][NUM_FREQS + nu]);
+            let acc = if FMA {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    // SAFETY: FMA is only instantiated from jet_at_avx2 (avx2+fma present).
+                    unsafe { taps_avx2(lv, i0, j0, &wx, &wy) }
                 }
+                #[cfg(not(target_arch = "x86_64"))]
+                {
+                    taps_scalar(lv, i0, j0, &wx, &wy)
+                }
+            } else {
+                taps_scalar(lv, i0, j0, &wx, &wy)
+            };
+            for mu in 0..NUM_ORIENTS {
+                bre[NUM_ORIENTS * nu + mu] = acc[2 * mu];
+                bim[NUM_ORIENTS * nu + mu] = acc[2 * mu + 1];
             }
-            base[12 * nu..12 * nu + 12].copy_from_slice(&acc[..12]);
         }
         // Carrier phase in turns: f64 because k·x reaches ~10³ rad across a frame, where
         // f32 would lose 1e-4 rad; reduced to [−½, ½] before going back to f32.
@@ -343,9 +401,10 @@ impl JetField {
         let (xd, yd) = (x as f64, y as f64);
         for j in 0..JET_LEN {
             let t = self.carrier_x[j] * xd + self.carrier_y[j] * yd;
-            half[j] = ((t - t.round()) * PI) as f32;
+            half[j] = ((t - (t + 0.5).floor()) * PI) as f32;
         }
-        let mut out = Jet::ZERO;
+        let mut ore = [0.0f32; JET_LEN];
+        let mut oim = [0.0f32; JET_LEN];
         for j in 0..JET_LEN {
             // sin/cos of the half angle (|a| ≤ π/2, Taylor to a¹¹/a¹², error < 6e-8),
             // then the double-angle formulas.
@@ -361,11 +420,66 @@ impl JetField {
                             + z * (1.0 / 40320.0 + z * (-1.0 / 3628800.0 + z * (1.0 / 479001600.0))))));
             let cs = c * c - s * s;
             let sn = 2.0 * s * c;
-            let (br, bi) = (base[2 * j], base[2 * j + 1]);
-            out.0[j] = Complex32::new(cs * br - sn * bi, cs * bi + sn * br);
+            ore[j] = cs * bre[j] - sn * bim[j];
+            oim[j] = cs * bim[j] + sn * bre[j];
+        }
+        let mut out = Jet::ZERO;
+        for j in 0..JET_LEN {
+            out.0[j] = Complex32::new(ore[j], oim[j]);
         }
         out
     }
+}
+
+/// The 6×6 B-spline sum of one level's cells: rows summed first (independent
+/// dependency chains), then across rows.
+#[inline(always)]
+fn taps_scalar(lv: &FieldLevel, i0: usize, j0: usize, wx: &[f32; TAPS], wy: &[f32; TAPS]) -> [f32; 16] {
+    let mut acc = [0.0f32; 16];
+    for (r, &wyr) in wy.iter().enumerate() {
+        let start = (j0 + r) * lv.cols + i0;
+        let row = &lv.cells[start..start + TAPS];
+        let mut racc = [0.0f32; 16];
+        for (cell, &wxc) in row.iter().zip(wx) {
+            for l in 0..16 {
+                racc[l] += wxc * cell.0[l];
+            }
+        }
+        for l in 0..16 {
+            acc[l] += wyr * racc[l];
+        }
+    }
+    acc
+}
+
+/// [`taps_scalar`] with AVX2/FMA: a cell is two aligned 8-lane vectors.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn taps_avx2(lv: &FieldLevel, i0: usize, j0: usize, wx: &[f32; TAPS], wy: &[f32; TAPS]) -> [f32; 16] {
+    use std::arch::x86_64::*;
+    assert!(i0 + TAPS <= lv.cols && j0 + TAPS <= lv.rows);
+    let mut a0 = _mm256_setzero_ps();
+    let mut a1 = _mm256_setzero_ps();
+    for (r, &wyr) in wy.iter().enumerate() {
+        // SAFETY: the assert above keeps all TAPS cells of the row inside `cells`; Cell is
+        // 64-byte aligned, so both halves are 32-byte aligned.
+        let p = lv.cells.as_ptr().add((j0 + r) * lv.cols + i0) as *const f32;
+        let w = _mm256_set1_ps(wx[0]);
+        let mut r0 = _mm256_mul_ps(w, _mm256_load_ps(p));
+        let mut r1 = _mm256_mul_ps(w, _mm256_load_ps(p.add(8)));
+        for (c, &wxc) in wx.iter().enumerate().skip(1) {
+            let w = _mm256_set1_ps(wxc);
+            r0 = _mm256_fmadd_ps(w, _mm256_load_ps(p.add(16 * c)), r0);
+            r1 = _mm256_fmadd_ps(w, _mm256_load_ps(p.add(16 * c + 8)), r1);
+        }
+        let w = _mm256_set1_ps(wyr);
+        a0 = _mm256_fmadd_ps(w, r0, a0);
+        a1 = _mm256_fmadd_ps(w, r1, a1);
+    }
+    let mut out = [0.0f32; 16];
+    _mm256_storeu_ps(out.as_mut_ptr(), a0);
+    _mm256_storeu_ps(out.as_mut_ptr().add(8), a1);
+    out
 }
 
 #[derive(Clone)]
@@ -382,8 +496,6 @@ struct LevelPlan {
 
 #[derive(Clone)]
 struct FilterPlan {
-    nu: usize,
-    mu: usize,
     /// The crop is taken around `−k_j` (`k_jx < 0`), whose response is the conjugate of
     /// `k_j`'s for a real frame, so every crop stays in `mx ≥ −ext` of the half spectrum.
     flip: bool,
@@ -476,7 +588,7 @@ impl JetTransform {
         let mut filters = Vec::with_capacity(JET_LEN);
         let mut ext = 0usize;
         for j in 0..JET_LEN {
-            let (nu, mu) = (j / NUM_ORIENTS, j % NUM_ORIENTS);
+            let nu = j / NUM_ORIENTS;
             let lv = &levels[nu];
             let (mut kx, mut ky) = params.wave_vector(j);
             let flip = kx < -1e-9;
@@ -506,11 +618,11 @@ impl JetTransform {
                     weights[a * lv.by + b] = (psi * norm / (bxh * byh)) as f32;
                 }
             }
-            filters.push(FilterPlan { nu, mu, flip, cx0, cy0, weights });
+            filters.push(FilterPlan { flip, cx0, cy0, weights });
         }
 
         let max_b = levels.iter().map(|l| l.bx * l.by).max().unwrap();
-        let max_t = levels.iter().map(|l| l.rows * l.bx).max().unwrap();
+        let max_t = 4 * NUM_ORIENTS * levels.iter().map(|l| l.bx).max().unwrap();
         let mut scratch_len = fft_x.get_inplace_scratch_len().max(fft_y.get_inplace_scratch_len());
         for l in &levels {
             scratch_len = scratch_len.max(l.ifft_x.get_inplace_scratch_len()).max(l.ifft_y.get_inplace_scratch_len());
@@ -531,7 +643,7 @@ impl JetTransform {
             filters,
             rows_buf: vec![zero; ny / 2 * nx],
             spec: vec![zero; (ext + nx / 2 + 1) * ny],
-            crop: vec![zero; max_b],
+            crop: vec![zero; NUM_ORIENTS * max_b],
             tbuf: vec![zero; max_t],
             scratch: vec![zero; scratch_len],
         }
@@ -600,17 +712,38 @@ impl JetTransform {
     pub fn transform_into(&mut self, img: &GrayImage, field: &mut JetField) {
         assert!(img.width == self.width && img.height == self.height, "JetTransform: frame size mismatch");
         assert!(field.width == self.width && field.height == self.height, "JetField of another size");
+        #[cfg(target_arch = "x86_64")]
+        {
+            if field.avx2 {
+                // SAFETY: avx2 and fma were detected at run time (JetField::avx2).
+                unsafe { self.transform_avx2(img, field) };
+                return;
+            }
+        }
+        self.transform_generic(img, field);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn transform_avx2(&mut self, img: &GrayImage, field: &mut JetField) {
+        self.transform_generic(img, field);
+    }
+
+    /// The transform body; compiled twice so that its loops get AVX2 where available.
+    #[inline(always)]
+    fn transform_generic(&mut self, img: &GrayImage, field: &mut JetField) {
         self.forward(img);
-        for j in 0..JET_LEN {
-            self.filter(j, field);
+        for nu in 0..NUM_FREQS {
+            self.level(nu, field);
         }
     }
 
     /// Mirror-pad, subtract the mean (exact: the kernels are DC-free; it spares f32
     /// precision), real 2-D FFT into `spec`.
+    #[inline(always)]
     fn forward(&mut self, img: &GrayImage) {
         let (nx, ny, w) = (self.nx, self.ny, self.width);
-        let mean = img.mean();
+        let mean = fast_mean(&img.data);
         // Two real rows per complex FFT: z = row_{2r} + i·row_{2r+1}.
         for r in 0..ny / 2 {
             let s0 = &img.data[self.row_map[2 * r] as usize * w..][..w];
@@ -655,56 +788,83 @@ impl JetTransform {
         }
     }
 
-    /// One kernel: crop × weights, inverse FFT on the coarse grid, scatter into the field.
-    fn filter(&mut self, j: usize, field: &mut JetField) {
-        let f = &self.filters[j];
-        let lv = &self.levels[f.nu];
+    /// One frequency level: per orientation, crop × weights and the inverse FFT along
+    /// y; then, by blocks of grid rows, the transposed rows' inverse FFT along x and
+    /// their interleaving into the field's cells, so that a block of cells stays in cache
+    /// while its six orientations are written.
+    #[inline(always)]
+    fn level(&mut self, nu: usize, field: &mut JetField) {
+        let lv = &self.levels[nu];
         let (bx, by, ny) = (lv.bx, lv.by, self.ny);
         let (hbx, hby) = (bx / 2, by / 2);
-        let crop = &mut self.crop[..bx * by];
-        for a in 0..bx {
-            let mpx = if a < hbx { a as i64 } else { a as i64 - bx as i64 };
-            let col = (f.cx0 + mpx + self.ext as i64) as usize;
-            let src = &self.spec[col * ny..(col + 1) * ny];
-            let dst = &mut crop[a * by..(a + 1) * by];
-            let w = &f.weights[a * by..(a + 1) * by];
-            // FFT order: dst[0..hby] are m'y = 0.., dst[hby..] are m'y = −hby..
+        let nb = bx * by;
+        for mu in 0..NUM_ORIENTS {
+            let f = &self.filters[mu + NUM_ORIENTS * nu];
+            let crop = &mut self.crop[mu * nb..(mu + 1) * nb];
             let start_pos = f.cy0.rem_euclid(ny as i64) as usize;
             let start_neg = (f.cy0 - hby as i64).rem_euclid(ny as i64) as usize;
-            copy_cyclic_weighted(&mut dst[..hby], &w[..hby], src, start_pos);
-            copy_cyclic_weighted(&mut dst[hby..], &w[hby..], src, start_neg);
-        }
-        // Along y (contiguous), then the needed rows transposed and along x.
-        lv.ifft_y.process_with_scratch(crop, &mut self.scratch);
-        let rows = lv.rows;
-        let tbuf = &mut self.tbuf[..rows * bx];
-        for r in 0..rows {
-            let gy = (r + by - MARGIN) % by;
-            let trow = &mut tbuf[r * bx..(r + 1) * bx];
-            for (a, t) in trow.iter_mut().enumerate() {
-                *t = crop[a * by + gy];
+            for a in 0..bx {
+                let mpx = if a < hbx { a as i64 } else { a as i64 - bx as i64 };
+                let col = (f.cx0 + mpx + self.ext as i64) as usize;
+                let src = &self.spec[col * ny..(col + 1) * ny];
+                let dst = &mut crop[a * by..(a + 1) * by];
+                let w = &f.weights[a * by..(a + 1) * by];
+                // FFT order: dst[0..hby] are m'y = 0.., dst[hby..] are m'y = −hby..
+                copy_cyclic_weighted(&mut dst[..hby], &w[..hby], src, start_pos);
+                copy_cyclic_weighted(&mut dst[hby..], &w[hby..], src, start_neg);
             }
+            lv.ifft_y.process_with_scratch(crop, &mut self.scratch);
         }
-        lv.ifft_x.process_with_scratch(tbuf, &mut self.scratch);
-        let fl = &mut field.levels[f.nu];
+        // Blocks of RB grid rows: six orientations' rows (6·RB·bx complex) and the block
+        // of cells they fill stay in L1.
+        const RB: usize = 4;
+        let rows = lv.rows;
+        let fl = &mut field.levels[nu];
         let cols = fl.cols;
-        let lane = 2 * f.mu;
-        let sgn = if f.flip { -1.0 } else { 1.0 };
-        for r in 0..rows {
-            let trow = &tbuf[r * bx..(r + 1) * bx];
-            let cells = &mut fl.cells[r * cols..(r + 1) * cols];
-            for (c, cell) in cells.iter_mut().enumerate() {
-                let gx = (c + bx - MARGIN) % bx;
-                let v = trow[gx];
-                cell.0[lane] = v.re;
-                cell.0[lane + 1] = sgn * v.im;
+        let sgn: [f32; NUM_ORIENTS] =
+            std::array::from_fn(|mu| if self.filters[mu + NUM_ORIENTS * nu].flip { -1.0 } else { 1.0 });
+        let mut gys = [0usize; RB];
+        for r0 in (0..rows).step_by(RB) {
+            let nr = RB.min(rows - r0);
+            // Rows past the end are computed (harmlessly) to keep the loops fixed-length.
+            for (i, g) in gys.iter_mut().enumerate() {
+                *g = (r0 + i + by - MARGIN) % by;
+            }
+            for mu in 0..NUM_ORIENTS {
+                let crop = &self.crop[mu * nb..(mu + 1) * nb];
+                let tb = &mut self.tbuf[mu * RB * bx..(mu + 1) * RB * bx];
+                for a in 0..bx {
+                    let col = &crop[a * by..(a + 1) * by];
+                    for i in 0..RB {
+                        tb[i * bx + a] = col[gys[i]];
+                    }
+                }
+                lv.ifft_x.process_with_scratch(tb, &mut self.scratch);
+            }
+            let tb = &self.tbuf[..NUM_ORIENTS * RB * bx];
+            for i in 0..nr {
+                let cells = &mut fl.cells[(r0 + i) * cols..(r0 + i + 1) * cols];
+                let mut gx = bx - MARGIN;
+                for cell in cells.iter_mut() {
+                    let mut v = [0.0f32; 16];
+                    for mu in 0..NUM_ORIENTS {
+                        let z = tb[(mu * RB + i) * bx + gx];
+                        v[2 * mu] = z.re;
+                        v[2 * mu + 1] = sgn[mu] * z.im;
+                    }
+                    cell.0 = v;
+                    gx += 1;
+                    if gx == bx {
+                        gx = 0;
+                    }
+                }
             }
         }
     }
 }
 
 /// `dst[i] = src[(start + i) mod len] · w[i]`, split at the wrap so the loops vectorise.
-#[inline]
+#[inline(always)]
 fn copy_cyclic_weighted(dst: &mut [Complex32], w: &[f32], src: &[Complex32], start: usize) {
     let n = dst.len();
     let first = (src.len() - start).min(n);
@@ -719,6 +879,24 @@ fn copy_cyclic_weighted(dst: &mut [Complex32], w: &[f32], src: &[Complex32], sta
         }
         done += m;
     }
+}
+
+/// Mean in f32 lanes per row-sized chunk, chunks summed in f64 (vectorises, and stays
+/// accurate for large frames).
+#[inline(always)]
+fn fast_mean(v: &[f32]) -> f32 {
+    let mut total = 0.0f64;
+    for chunk in v.chunks(1024) {
+        let mut acc = [0.0f32; 8];
+        let mut it = chunk.chunks_exact(8);
+        for c in &mut it {
+            for i in 0..8 {
+                acc[i] += c[i];
+            }
+        }
+        total += acc.iter().map(|&a| a as f64).sum::<f64>() + it.remainder().iter().map(|&a| a as f64).sum::<f64>();
+    }
+    (total / v.len().max(1) as f64) as f32
 }
 
 fn detect_avx2() -> bool {

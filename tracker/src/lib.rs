@@ -8,6 +8,7 @@ pub mod jet;
 pub mod search;
 pub mod align;
 pub mod model;
+pub mod convert;
 pub mod pipeline;
 pub mod detect;
 

@@ -60,7 +60,7 @@ impl Default for TrackerParams {
             max_subpixel_step: 1.5,
             similarity_floor: 0.55,
             similarity_good: 0.9,
-            lost_below: 0.3,
+            lost_below: 0.12,
             detect_above: 0.72,
             full_detect_every: 10,
         }

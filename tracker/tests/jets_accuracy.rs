@@ -4,6 +4,7 @@
 use mimic_tracker::gabor::{jet_direct, GaborParams, JetTransform};
 use mimic_tracker::image::GrayImage;
 use mimic_tracker::jet::{estimate_displacement, similarity, Jet};
+
 use rand::{Rng, SeedableRng};
 
 /// Relative error bound of the fast jets (see gabor.rs): the measured worst case is
@@ -52,16 +53,28 @@ fn face_image(w: usize, h: usize) -> GrayImage {
 }
 
 /// Worst relative error over random sub-pixel points at least `margin` px inside.
+/// In flat parts of a smooth image the jet is ~0 and its relative error meaningless
+/// (both sides are at the 1e-5 level of round-off and kernel truncation), so the
+/// denominator is floored at 5% of the frame's RMS jet norm.
 fn worst_error(img: &GrayImage, n: usize, margin: f32, seed: u64) -> f64 {
     let p = GaborParams::default();
     let mut tr = JetTransform::new(img.width, img.height, &p);
     let field = tr.transform(img);
+    let (mut ss, mut cnt) = (0.0f64, 0usize);
+    for y in (0..img.height).step_by(4) {
+        for x in (0..img.width).step_by(4) {
+            ss += (field.jet_at(x as f32, y as f32).norm() as f64).powi(2);
+            cnt += 1;
+        }
+    }
+    let floor = 0.05 * (ss / cnt as f64).sqrt();
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let mut worst = 0.0f64;
     for _ in 0..n {
         let x = rng.gen_range(margin..img.width as f32 - 1.0 - margin);
         let y = rng.gen_range(margin..img.height as f32 - 1.0 - margin);
-        let e = rel_err(&field.jet_at(x, y), &jet_direct(img, x, y, &p));
+        let (a, b) = (field.jet_at(x, y), jet_direct(img, x, y, &p));
+        let e = rel_err(&a, &b) * b.norm() as f64 / (b.norm() as f64).max(floor);
         worst = worst.max(e);
     }
     worst
@@ -189,19 +202,23 @@ fn displacement_estimation_recovers_subpixel_shifts() {
         // The shifted frame shows the reference content at x + t.
         let shifted = tex.image(w, h, tx, ty);
         let f_sh = tr.transform(&shifted);
-        let mut errs = Vec::new();
+        let (mut one_step, mut refined) = (Vec::new(), Vec::new());
         for &(x, y) in &[(40.0f32, 50.0f32), (64.0, 64.0), (85.5, 72.3), (50.2, 90.7)] {
-            let d = estimate_displacement(&f_ref.jet_at(x, y), &f_sh.jet_at(x, y), &p);
-            errs.push(((d.dx - tx).powi(2) + (d.dy - ty).powi(2)).sqrt());
-            // After moving by d the jets agree.
-            let s = similarity(&f_ref.jet_at(x, y), &f_sh.jet_at(x + d.dx, y + d.dy));
-            assert!(s > 0.99, "similarity after correction {s}");
+            let r = f_ref.jet_at(x, y);
+            // Wiskott's single Taylor step: biased low (the response's local frequency is
+            // below k_j), by ~10% of the shift.
+            let d = estimate_displacement(&r, &f_sh.jet_at(x, y), &p);
+            one_step.push(((d.dx - tx).powi(2) + (d.dy - ty).powi(2)).sqrt());
+            // Iterated at the moved point, it converges.
+            let (rx, ry, s) = f_sh.refine_position(&r, x, y, &p, 3);
+            refined.push(((rx - x - tx).powi(2) + (ry - y - ty).powi(2)).sqrt());
+            assert!(s > 0.99, "similarity after refinement {s}");
+            assert!(similarity(&r, &f_sh.jet_at(rx, ry)) > 0.99);
         }
-        let mut sorted = errs.clone();
-        sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
-        eprintln!("shift ({tx}, {ty}): errors {errs:?}");
-        assert!(sorted[sorted.len() / 2] < 0.1, "median displacement error {:?}", sorted);
-        assert!(sorted[sorted.len() - 1] < 0.3, "worst displacement error {:?}", sorted);
+        eprintln!("shift ({tx}, {ty}): one step {one_step:?}, refined {refined:?}");
+        let shift = (tx * tx + ty * ty).sqrt();
+        assert!(one_step.iter().all(|&e| e < 0.05 + 0.15 * shift), "one-step errors {one_step:?}");
+        assert!(refined.iter().all(|&e| e < 0.1), "refined errors {refined:?}");
     }
 }
 

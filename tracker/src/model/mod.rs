@@ -95,6 +95,10 @@ pub struct ExpressionModel {
     weights: Vec<f64>,
     /// Per point, `Σ_i λ_i |ṽ_ij|²`: the variance of its position under the model.
     point_var: Vec<f64>,
+    /// The modes again, point-major: `modes_pm[c·m + i] = ṽ_i[c]` (2n × m).
+    modes_pm: Vec<f64>,
+    /// Per point j, the packed lower triangle of `ṽ_ijᵀṽ_kj` (n × m(m+1)/2).
+    gram: Vec<f64>,
 }
 
 impl ExpressionModel {
@@ -169,7 +173,27 @@ impl ExpressionModel {
                 (0..m).map(|i| eigenvalues[i] * (modes[i * d + 2 * j].powi(2) + modes[i * d + 2 * j + 1].powi(2))).sum()
             })
             .collect();
-        Ok(ExpressionModel { mean, modes, eigenvalues, sigma, weights, point_var })
+        // Point-major copy of the modes and per-point Gram matrices, for the
+        // weighted projection that runs in every adjustment iteration.
+        let mut modes_pm = vec![0.0; d * m];
+        for i in 0..m {
+            for c in 0..d {
+                modes_pm[c * m + i] = modes[i * d + c];
+            }
+        }
+        let tri = m * (m + 1) / 2;
+        let mut gram = vec![0.0; n * tri];
+        for j in 0..n {
+            let mut t = 0;
+            for i in 0..m {
+                for k in 0..=i {
+                    gram[j * tri + t] = modes[i * d + 2 * j] * modes[k * d + 2 * j]
+                        + modes[i * d + 2 * j + 1] * modes[k * d + 2 * j + 1];
+                    t += 1;
+                }
+            }
+        }
+        Ok(ExpressionModel { mean, modes, eigenvalues, sigma, weights, point_var, modes_pm, gram })
     }
 
     /// Number of points `n`.
@@ -224,13 +248,15 @@ impl ExpressionModel {
     pub fn project_into(&self, aligned: &[[f64; 2]], e: &mut [f64]) {
         assert_eq!(aligned.len(), self.n(), "project: shape has the wrong number of points");
         assert_eq!(e.len(), self.m(), "project: e has the wrong length");
-        for (i, ei) in e.iter_mut().enumerate() {
-            let v = self.mode(i);
-            let mut s = 0.0;
-            for (j, (p, q)) in aligned.iter().zip(&self.mean).enumerate() {
-                s += (p[0] - q[0]) * v[2 * j] + (p[1] - q[1]) * v[2 * j + 1];
+        let m = self.m();
+        e.iter_mut().for_each(|x| *x = 0.0);
+        for (j, (p, q)) in aligned.iter().zip(&self.mean).enumerate() {
+            let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+            let vx = &self.modes_pm[2 * j * m..(2 * j + 1) * m];
+            let vy = &self.modes_pm[(2 * j + 1) * m..(2 * j + 2) * m];
+            for ((ei, a), b) in e.iter_mut().zip(vx).zip(vy) {
+                *ei += dx * a + dy * b;
             }
-            *ei = s;
         }
     }
 
@@ -254,16 +280,16 @@ impl ExpressionModel {
     pub fn reconstruct_into(&self, e: &[f64], out: &mut [[f64; 2]]) {
         assert_eq!(e.len(), self.m(), "reconstruct: e has the wrong length");
         assert_eq!(out.len(), self.n(), "reconstruct: out has the wrong number of points");
-        out.copy_from_slice(&self.mean);
-        for (i, &ei) in e.iter().enumerate() {
-            if ei == 0.0 {
-                continue;
+        let m = self.m();
+        for (j, (o, q)) in out.iter_mut().zip(&self.mean).enumerate() {
+            let vx = &self.modes_pm[2 * j * m..(2 * j + 1) * m];
+            let vy = &self.modes_pm[(2 * j + 1) * m..(2 * j + 2) * m];
+            let (mut x, mut y) = (q[0], q[1]);
+            for ((ei, a), b) in e.iter().zip(vx).zip(vy) {
+                x += ei * a;
+                y += ei * b;
             }
-            let v = self.mode(i);
-            for (j, o) in out.iter_mut().enumerate() {
-                o[0] += ei * v[2 * j];
-                o[1] += ei * v[2 * j + 1];
-            }
+            *o = [x, y];
         }
     }
 
@@ -287,28 +313,36 @@ impl ExpressionModel {
         e: &mut [f64],
     ) -> bool {
         let m = self.m();
-        let d = 2 * self.n();
+        let tri = m * (m + 1) / 2;
+        // VᵀΩV = Σ_j ω_j G_j with the per-point Gram matrices G_j precomputed
+        // (packed lower triangles), accumulated in normal[..tri]: one contiguous
+        // multiply-add sweep per point.
+        normal[..tri].iter_mut().for_each(|x| *x = 0.0);
+        e.iter_mut().for_each(|x| *x = 0.0);
+        for (j, (p, q)) in aligned.iter().zip(&self.mean).enumerate() {
+            let w = omega[j];
+            if w == 0.0 {
+                continue;
+            }
+            let g = &self.gram[j * tri..(j + 1) * tri];
+            for (acc, gv) in normal[..tri].iter_mut().zip(g) {
+                *acc += w * gv;
+            }
+            let (dx, dy) = (w * (p[0] - q[0]), w * (p[1] - q[1]));
+            let vx = &self.modes_pm[2 * j * m..(2 * j + 1) * m];
+            let vy = &self.modes_pm[(2 * j + 1) * m..(2 * j + 2) * m];
+            for ((ei, a), b) in e.iter_mut().zip(vx).zip(vy) {
+                *ei += dx * a + dy * b;
+            }
+        }
+        // Unpack in place, last entry first: the packed index of (i, k) never
+        // exceeds its full index i·m + k, so nothing unread is overwritten.
+        for i in (0..m).rev() {
+            for k in (0..=i).rev() {
+                normal[i * m + k] = normal[i * (i + 1) / 2 + k];
+            }
+        }
         for i in 0..m {
-            let vi = &self.modes[i * d..(i + 1) * d];
-            let mut r = 0.0;
-            for (j, (p, q)) in aligned.iter().zip(&self.mean).enumerate() {
-                let w = omega[j];
-                if w != 0.0 {
-                    r += w * ((p[0] - q[0]) * vi[2 * j] + (p[1] - q[1]) * vi[2 * j + 1]);
-                }
-            }
-            e[i] = r;
-            for k in 0..=i {
-                let vk = &self.modes[k * d..(k + 1) * d];
-                let mut s = 0.0;
-                for j in 0..self.n() {
-                    let w = omega[j];
-                    if w != 0.0 {
-                        s += w * (vi[2 * j] * vk[2 * j] + vi[2 * j + 1] * vk[2 * j + 1]);
-                    }
-                }
-                normal[i * m + k] = s;
-            }
             normal[i * m + i] += prior_var / self.eigenvalues[i];
         }
         linalg::cholesky_solve(normal, e, m)
@@ -606,7 +640,7 @@ impl Default for AdjustParams {
             sigma_limit: 3.0,
             robust: RobustLoss::Tukey { c: 3.0 },
             max_iterations: 12,
-            tolerance: 1e-7,
+            tolerance: 1e-5,
             min_residual_scale: 0.01,
             prior_var: 1e-9,
             align_to_reconstruction: true,

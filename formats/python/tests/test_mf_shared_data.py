@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import mimic_formats as mf
-from conftest import SHARED_DATA
+from mf_testpaths import SHARED_DATA
 
 FRANCK = SHARED_DATA / "video" / "franck.ref68.csv"
 

@@ -5,7 +5,7 @@ from collections import Counter
 import pytest
 
 import mimic_formats as mf
-from conftest import INVALID, VALID, manifest, valid_files
+from mf_testpaths import INVALID, VALID, manifest, valid_files
 
 KIND_OF_VALID = {
     "scheme_tiny6.json": "scheme", "points_paper38.json": "points", "points_tiny6_embedded.json": "points",

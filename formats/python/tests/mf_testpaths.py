@@ -1,9 +1,8 @@
-"""Shared paths for the mimic_formats tests."""
+"""Shared paths for the mimic_formats tests (a plain module: conftest names clash across test folders)."""
 
 import json
 from pathlib import Path
 
-import pytest
 
 REPO = Path(__file__).resolve().parents[3]
 TESTDATA = REPO / "formats" / "testdata"
@@ -18,8 +17,3 @@ def valid_files():
 
 def manifest():
     return json.loads((INVALID / "MANIFEST.json").read_text())
-
-
-@pytest.fixture
-def tmp(tmp_path):
-    return tmp_path

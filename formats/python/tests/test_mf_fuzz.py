@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import mimic_formats as mf
-from conftest import VALID, valid_files
+from mf_testpaths import VALID, valid_files
 
 # Modest: two shared cores run the whole suite.
 FUZZ = settings(max_examples=int(os.environ.get("MIMIC_FUZZ_EXAMPLES", "60")), deadline=None,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import mimic_formats as mf
-from conftest import VALID
+from mf_testpaths import VALID
 
 
 def test_builtins():

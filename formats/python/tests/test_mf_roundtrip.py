@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import mimic_formats as mf
-from conftest import VALID, valid_files
+from mf_testpaths import VALID, valid_files
 
 
 @pytest.mark.parametrize("path", valid_files(), ids=lambda p: p.name)

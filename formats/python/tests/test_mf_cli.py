@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import mimic_formats as mf
-from conftest import INVALID, VALID
+from mf_testpaths import INVALID, VALID
 from mimic_formats.cli import main
 
 

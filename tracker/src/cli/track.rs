@@ -1,0 +1,299 @@
+//! `tracker track INPUT --enrollment E [--model M] …`.
+
+use std::net::UdpSocket;
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::Instant;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use mimic_formats::{Character, Enrollment, ExpressionModel, Packet, Points, TrackHeader, TrackRow, TrackWriter};
+use mimic_tracker::convert;
+use mimic_tracker::image::GrayImage;
+use mimic_tracker::pipeline::{FrameResult, StageTimes, Tracker, TrackerParams};
+use mimic_tracker::source::{Frame, FrameSource};
+
+use super::CliResult;
+
+#[derive(Args)]
+pub struct TrackArgs {
+    /// A video file (anything FFmpeg reads), a folder of images, or camera:N.
+    pub input: String,
+    /// The person's enrollment (.npz, from `tracker enroll`).
+    #[arg(long)]
+    pub enrollment: PathBuf,
+    /// Expression model (.npz, from `modeler build`): model-based adjustment and e.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Character (.json) to imitate; needs --model.
+    #[arg(long)]
+    pub character: Option<PathBuf>,
+    /// Points of the first frame; without it the face is found automatically.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Track CSV to write.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Statistics JSON to write: frames, tracking-only fps, time per stage.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+    /// Threads: 1 decodes and tracks on one thread; 2 or more decode on another.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Send every frame's result as a UDP packet to udp://HOST:PORT.
+    #[arg(long)]
+    pub stream: Option<String>,
+    /// Write a side-by-side video (frame with points | imitation).
+    #[arg(long)]
+    pub video_out: Option<PathBuf>,
+    /// Stop after this many frames.
+    #[arg(long)]
+    pub max_frames: Option<u64>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// What `--stats` writes.
+#[derive(Default)]
+struct Stats {
+    frames: u64,
+    tracked: u64,
+    detections: u64,
+    times: StageTimes,
+    tracking_seconds: f64,
+    wall_seconds: f64,
+    evaluations: u64,
+}
+
+fn parse_udp(target: &str) -> CliResult<String> {
+    let addr = target
+        .strip_prefix("udp://")
+        .ok_or_else(|| format!("--stream {target}: expected udp://HOST:PORT"))?;
+    if addr.rsplit_once(':').and_then(|(_, p)| p.parse::<u16>().ok()).is_none() {
+        return Err(format!("--stream {target}: expected udp://HOST:PORT with a port number"));
+    }
+    Ok(addr.to_string())
+}
+
+pub fn run(args: TrackArgs) -> CliResult {
+    let enrollment = Enrollment::read(&args.enrollment, None).map_err(|e| e.to_string())?;
+    let scheme = enrollment.scheme.clone();
+    let params = TrackerParams::default();
+    let reference = convert::reference(&enrollment, &params).map_err(|e| format!("{}: {e}", args.enrollment.display()))?;
+    let gabor = convert::gabor_params(&enrollment).map_err(|e| format!("{}: {e}", args.enrollment.display()))?;
+
+    let model_file = match &args.model {
+        Some(p) => {
+            let m = ExpressionModel::read(p, None).map_err(|e| e.to_string())?;
+            if m.scheme.name != scheme.name || m.scheme.len() != scheme.len() {
+                return Err(format!(
+                    "{}: the model is in scheme '{}' ({} points) but the enrollment {} is in '{}' ({} points)",
+                    p.display(),
+                    m.scheme.name,
+                    m.scheme.len(),
+                    args.enrollment.display(),
+                    scheme.name,
+                    scheme.len()
+                ));
+            }
+            Some(m)
+        }
+        None => None,
+    };
+    let model = match &model_file {
+        Some(m) => Some(convert::expression_model(m).map_err(|e| format!("{}: {e}", args.model.as_ref().unwrap().display()))?),
+        None => None,
+    };
+    if let Some(c) = &args.character {
+        let character = Character::read(c).map_err(|e| e.to_string())?;
+        let Some(m) = &model_file else {
+            return Err(format!("{}: a character needs an expression model (--model)", c.display()));
+        };
+        if character.model.m != m.m() {
+            return Err(format!("{}: drawn for a model with m = {}, but the model has m = {}", c.display(), character.model.m, m.m()));
+        }
+        convert::imitation(&character).map_err(|e| format!("{}: {e}", c.display()))?;
+    }
+    if args.video_out.is_some() {
+        return Err("--video-out is not supported yet (see the open tracker issue); use the viewer to watch".into());
+    }
+
+    let mut tracker = Tracker::new(reference, model, params.clone(), gabor).map_err(|e| e.to_string())?;
+    if let Some(init) = &args.init {
+        let pts = Points::read_any(init, Some(&scheme)).map_err(|e| e.to_string())?;
+        let placed = pts.placed().ok_or_else(|| format!("{}: not every point is placed", init.display()))?;
+        tracker.init(&placed).map_err(|e| format!("{}: {e}", init.display()))?;
+    }
+
+    let (spec, source) = super::open_input(&args.input)?;
+    let (w, h) = source.size();
+    if w < 32 || h < 32 {
+        return Err(format!("{}: frames of {w}×{h} are too small for the jets (at least 32×32)", args.input));
+    }
+    let total = source.frame_count().map(|n| args.max_frames.map_or(n, |m| m.min(n)));
+    let m = model_file.as_ref().map_or(0, |m| m.m());
+    let mut writer = match &args.output {
+        Some(path) => {
+            let mut header = TrackHeader::new(&scheme, m);
+            header.model = args.model.as_ref().map(|p| p.display().to_string().replace(' ', "%20"));
+            header.source = Some(spec.to_string().replace(' ', "%20"));
+            Some(TrackWriter::create(path, header, true, true).map_err(|e| e.to_string())?)
+        }
+        None => None,
+    };
+    let socket = match &args.stream {
+        Some(target) => {
+            let addr = parse_udp(target)?;
+            let socket = UdpSocket::bind("0.0.0.0:0").map_err(|e| format!("--stream: cannot open a UDP socket: {e}"))?;
+            socket.connect(&addr).map_err(|e| format!("--stream {target}: {e}"))?;
+            Some(socket)
+        }
+        None => None,
+    };
+
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else if let Some(n) = total {
+        let b = ProgressBar::new(n);
+        b.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {msg}  eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+        b
+    } else {
+        let b = ProgressBar::new_spinner();
+        b.set_style(ProgressStyle::with_template("{spinner} {pos} frames  {msg}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+        b
+    };
+
+    let mut stats = Stats::default();
+    let wall = Instant::now();
+    let max_frames = args.max_frames.unwrap_or(u64::MAX);
+    let mut on_frame = |frame: &Frame| -> CliResult<bool> {
+        let gray = GrayImage::from_rgb8(frame.width as usize, frame.height as usize, &frame.rgb);
+        let t = Instant::now();
+        let result = tracker.track(&gray);
+        let dt = t.elapsed().as_secs_f64();
+        stats.frames += 1;
+        stats.tracking_seconds += dt;
+        stats.times.add(&result.times);
+        stats.evaluations += result.evaluations as u64;
+        stats.tracked += result.success as u64;
+        stats.detections += result.detected as u64;
+        let row = track_row(frame, &result, m, &params);
+        if let Some(w) = writer.as_mut() {
+            w.write_row(&row).map_err(|e| e.to_string())?;
+        }
+        if let Some(s) = &socket {
+            let packet = Packet::from_track_row(&row, frame.index as u32);
+            if let Ok(bytes) = packet.encode() {
+                // A receiver that is not there yet is not an error: UDP is fire and forget.
+                let _ = s.send(&bytes);
+            }
+        }
+        bar.inc(1);
+        if stats.frames % 10 == 0 {
+            bar.set_message(format!(
+                "{:.0} fps tracking, {}",
+                stats.frames as f64 / stats.tracking_seconds.max(1e-9),
+                if result.success { "tracking" } else { "face lost" }
+            ));
+        }
+        Ok(stats.frames < max_frames)
+    };
+
+    if args.threads >= 2 {
+        // Decode on another thread, two frames ahead, so that decoding and tracking overlap.
+        let (tx, rx) = mpsc::sync_channel::<Result<Frame, String>>(2);
+        let mut source = source;
+        let decoder = std::thread::spawn(move || loop {
+            match source.next_frame() {
+                Ok(Some(f)) => {
+                    if tx.send(Ok(f)).is_err() {
+                        break;
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    let _ = tx.send(Err(e.to_string()));
+                    break;
+                }
+            }
+        });
+        for frame in rx.iter() {
+            if !on_frame(&frame?)? {
+                break;
+            }
+        }
+        drop(decoder);
+    } else {
+        let mut source: Box<dyn FrameSource> = source;
+        while let Some(frame) = source.next_frame().map_err(|e| e.to_string())? {
+            if !on_frame(&frame)? {
+                break;
+            }
+        }
+    }
+    stats.wall_seconds = wall.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+
+    if stats.frames == 0 {
+        return Err(format!("{}: no frames could be read", args.input));
+    }
+    if let Some(w) = writer {
+        w.finish().map_err(|e| e.to_string())?;
+    }
+    let fps = stats.frames as f64 / stats.tracking_seconds.max(1e-9);
+    if let Some(path) = &args.stats {
+        write_stats(path, &stats, fps, &args)?;
+    }
+    eprintln!(
+        "tracked {} frames: face found in {} ({:.1}%), {:.0} frames per second (tracking only, {:.2} ms a frame){}",
+        stats.frames,
+        stats.tracked,
+        100.0 * stats.tracked as f64 / stats.frames as f64,
+        fps,
+        1e3 / fps,
+        args.output.as_ref().map(|p| format!("; track: {}", p.display())).unwrap_or_default()
+    );
+    Ok(())
+}
+
+fn track_row(frame: &Frame, r: &FrameResult, m: usize, params: &TrackerParams) -> TrackRow {
+    if !r.success {
+        return TrackRow::lost(frame.index, frame.timestamp, r.confidence as f64, r.points.len(), m);
+    }
+    let pose = convert::face_pose(&r.pose, params);
+    TrackRow {
+        frame: frame.index,
+        timestamp: frame.timestamp,
+        confidence: r.confidence as f64,
+        success: true,
+        points: r.points.clone(),
+        expression: r.e.clone().unwrap_or_default(),
+        pose: Some(convert::track_pose(&pose)),
+        point_confidence: Some(r.point_confidence.iter().map(|c| *c as f64).collect()),
+    }
+}
+
+fn write_stats(path: &PathBuf, s: &Stats, fps: f64, args: &TrackArgs) -> CliResult {
+    let per = |ms: f64| ms / s.frames as f64;
+    let json = serde_json::json!({
+        "input": args.input,
+        "frames": s.frames,
+        "frames_tracked": s.tracked,
+        "detections": s.detections,
+        "fps": fps,
+        "ms_per_frame": 1e3 / fps,
+        "wall_seconds": s.wall_seconds,
+        "jet_evaluations_per_frame": s.evaluations as f64 / s.frames as f64,
+        "stage_ms_per_frame": {
+            "warp": per(s.times.warp_ms),
+            "jets": per(s.times.jets_ms),
+            "search": per(s.times.search_ms),
+            "adjust": per(s.times.adjust_ms),
+            "detect": per(s.times.detect_ms),
+        },
+        "threads": args.threads,
+    });
+    let text = serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?;
+    mimic_formats::atomic::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())
+}

@@ -1,0 +1,84 @@
+//! From the files of `mimic_formats` to the tracker's own types, and back.
+//!
+//! The tracker's math types validate what they need (orthonormal modes, positive
+//! eigenvalues); the file types validate what the spec says. This is the one place
+//! that maps between them, so the binary and the GUIs do it the same way.
+
+use mimic_formats as formats;
+
+use crate::align::Similarity;
+use crate::gabor::GaborParams;
+use crate::jet::Jet;
+use crate::model::imitation::{FacePose, Imitation};
+use crate::model::ExpressionModel;
+use crate::pipeline::{Reference, TrackerError, TrackerParams};
+
+/// The in-memory expression model of a model file.
+pub fn expression_model(file: &formats::ExpressionModel) -> Result<ExpressionModel, TrackerError> {
+    let modes: Vec<Vec<f64>> = file
+        .eigen_expressions
+        .iter()
+        .map(|mode| mode.iter().flat_map(|p| [p[0], p[1]]).collect())
+        .collect();
+    ExpressionModel::new(file.mean.clone(), modes, file.eigenvalues.clone(), file.weights.clone())
+        .map_err(|e| TrackerError(format!("the expression model cannot be used: {e}")))
+}
+
+/// The tracker's reference jets of an enrollment file.
+pub fn reference(file: &formats::Enrollment, params: &TrackerParams) -> Result<Reference, TrackerError> {
+    let views: Vec<(Vec<Jet>, Vec<[f64; 2]>)> =
+        file.views.iter().map(|v| (v.jets.iter().map(|j| Jet(*j)).collect(), v.points.clone())).collect();
+    Reference::new(&views, params)
+}
+
+/// The Gabor parameters an enrollment was made with; an error when they are not
+/// the family the tracker computes (`k_max·k_ratio^ν`, `μπ/6`).
+pub fn gabor_params(file: &formats::Enrollment) -> Result<GaborParams, TrackerError> {
+    let ratio = file.gabor_k[1] / file.gabor_k[0];
+    let p = GaborParams { k_max: file.gabor_k[0], k_ratio: ratio, sigma: file.gabor_sigma };
+    for nu in 0..4 {
+        if (p.k(nu) - file.gabor_k[nu]).abs() > 1e-6 * file.gabor_k[nu].abs() {
+            return Err(TrackerError("the enrollment's gabor_k are not a geometric series".into()));
+        }
+    }
+    for mu in 0..6 {
+        if (p.phi(mu) - file.gabor_phi[mu]).abs() > 1e-6 {
+            return Err(TrackerError("the enrollment's gabor_phi are not μπ/6".into()));
+        }
+    }
+    Ok(p)
+}
+
+/// The character's imitation model, when it has been built (`modeler character`).
+pub fn imitation(file: &formats::Character) -> Result<Imitation, TrackerError> {
+    let imi = file
+        .imitation
+        .as_ref()
+        .ok_or_else(|| TrackerError(format!("character '{}' has no imitation model yet: run `modeler character` on it", file.name)))?;
+    let dims = file.dims as usize;
+    let flat = |pts: &[[f64; 3]]| -> Vec<f64> { pts.iter().flat_map(|p| p[..dims].to_vec()).collect() };
+    let mut model = Imitation::new(dims, flat(&imi.mean), imi.modes.iter().map(|m| flat(m)).collect(), imi.sigma.clone())
+        .map_err(|e| TrackerError(format!("character '{}': {e}", file.name)))?;
+    if let (Some(modes), Some(sigma)) = (&imi.modes_negative, &imi.sigma_negative) {
+        model = model
+            .with_negative(modes.iter().map(|m| flat(m)).collect(), sigma.clone())
+            .map_err(|e| TrackerError(format!("character '{}': {e}", file.name)))?;
+    }
+    Ok(model)
+}
+
+/// The head's pose in the image from a frame's region pose (image → normalised):
+/// centre = the reference shape's centroid in the image, scale = image pixels per
+/// unit of RMS face radius, roll clockwise. The same quantities as
+/// [`FacePose::from_alignment`] gives for a model alignment (the model frame has
+/// unit RMS radius too), so tracks with and without a model agree.
+pub fn face_pose(region_pose: &Similarity, params: &TrackerParams) -> FacePose {
+    let inv = region_pose.inverse();
+    let half = params.region_size as f64 / 2.0;
+    FacePose { centre: inv.apply([half, half]), scale: inv.scale() * params.rms_radius, roll: inv.rotation() }
+}
+
+/// The track file's pose columns.
+pub fn track_pose(pose: &FacePose) -> formats::Pose {
+    formats::Pose { x: pose.centre[0], y: pose.centre[1], scale: pose.scale, roll: pose.roll }
+}
