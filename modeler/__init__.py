@@ -7,6 +7,11 @@ functions on numpy arrays, by topic:
 - `modeler.procrustes`: generalised Procrustes analysis into the model frame
 - `modeler.pca`: the expression model (PCA, eq. 7-8)
 - `modeler.character`: the imitation model of a drawn character (eq. 9-12)
+- `modeler.tps`: thin-plate splines (the warp of `modeler.prefill`)
+- `modeler.prefill`: pre-filled sketches carried over from the face model
+- `modeler.mesh3d`: 3D (mesh) characters: meshes, targets, pre-filling
+- `modeler.render`: off-screen drawing of characters (sheets, track frames)
+- `modeler.classify`: expression classes in expression space (section 5)
 
 `modeler.cli` is the ``modeler`` command.
 """
@@ -20,6 +25,16 @@ from .pca import (ExpressionModel, align_to_model, build_model, choose_modes,
                   clamp, fit, mahalanobis, pca, project, reconstruct,
                   reconstruction_error)
 from .procrustes import generalized_procrustes, to_model_frame
+from .tps import ThinPlateSpline, tps_eval, tps_fit
+from .prefill import (Correspondence, prefill_sketches, read_correspondence,
+                      remove_pose, resolve_correspondence)
+from .mesh3d import (decimate_mesh, find_targets, load_mesh, load_targets,
+                     mesh_view, prefill_mesh)
+from .render import (catmull_rom, offscreen_backend, pose_transforms,
+                     render_shape, render_sheet, render_track, track_shapes)
+from .classify import (ExpressionClassifier, classifier_from_dict,
+                       classifier_to_dict, cross_validate, fit_classifier,
+                       predict, read_labels, stratified_folds)
 
 __all__ = [
     "ModelerError", "Similarity", "similarity_align", "apply_similarity",
@@ -28,4 +43,14 @@ __all__ = [
     "clamp", "reconstruct", "mahalanobis", "reconstruction_error",
     "build_model", "align_to_model", "fit", "Imitation", "build_character",
     "character_shape", "mode_inconsistency",
+    "ThinPlateSpline", "tps_fit", "tps_eval",
+    "Correspondence", "read_correspondence", "resolve_correspondence",
+    "remove_pose", "prefill_sketches",
+    "load_mesh", "decimate_mesh", "find_targets", "load_targets", "mesh_view",
+    "prefill_mesh",
+    "catmull_rom", "track_shapes", "pose_transforms", "render_shape",
+    "render_sheet", "render_track", "offscreen_backend",
+    "ExpressionClassifier", "fit_classifier", "predict", "stratified_folds",
+    "cross_validate", "classifier_to_dict", "classifier_from_dict",
+    "read_labels",
 ]

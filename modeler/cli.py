@@ -1,5 +1,7 @@
 """The ``modeler`` command: build expression models, report on them, derive
-character imitation models.
+character imitation models (2D sketches, pre-filled sketches, 3D meshes),
+render characters and classify expressions.  The newer commands live in
+`modeler._commands`.
 
 A thin layer over the math modules and `mimic_formats`.  Every user mistake
 ends as one line on stderr and exit status 2 -- never a traceback.
@@ -77,6 +79,75 @@ def _parser():
     c.add_argument("--asymmetric", action="store_true",
                    help="model +i and -i halves separately, so the character "
                         "passes through all three sketches of each mode")
+
+    f = sub.add_parser(
+        "prefill", help="pre-fill a character's 2m sketches from its mean",
+        description="Carry every eigen-expression of the face model over to "
+                    "the character's mean sketch with a thin-plate spline "
+                    "warp, write the 2m+1 sketches and build the imitation "
+                    "model.  The input is a character file whose 'mean' "
+                    "sketch is drawn (other slots, if any, are replaced).")
+    f.add_argument("mean_sketch", metavar="MEAN_SKETCH.json")
+    f.add_argument("--model", required=True, metavar="MODEL.npz")
+    f.add_argument("--correspondence", metavar="FILE.json",
+                   help='{"pairs": [[character_landmark, face_point], ...]} '
+                        "(default: landmarks named like face points, else a "
+                        "bounding-box fit)")
+    f.add_argument("-o", "--output", required=True, metavar="CHARACTER.json")
+
+    t = sub.add_parser(
+        "character3d", help="a 3D (mesh) character and its imitation model",
+        description="Read a mean mesh and its 2m targets plus<k>.<ext>, "
+                    "minus<k>.<ext> (k = 1..m; OBJ, PLY, GLB, glTF, STL, OFF; "
+                    "same vertices in the same order), or pre-fill the "
+                    "targets from the face model without --targets, and "
+                    "write a dims = 3 character.")
+    t.add_argument("mean_mesh", metavar="MEAN_MESH")
+    t.add_argument("--targets", metavar="DIR",
+                   help="folder of plus1.obj, minus1.obj, ... plusM, minusM")
+    t.add_argument("--model", required=True, metavar="MODEL.npz")
+    t.add_argument("--correspondence", metavar="FILE.json",
+                   help="pre-filling only: pairs of vertex names 'v<index>' "
+                        "and face points (default: bounding-box fit of the "
+                        "mesh's x, y)")
+    t.add_argument("--canvas", default="640x480", metavar="WxH",
+                   help="render viewport (default 640x480)")
+    t.add_argument("--name", help="character name (default: the mesh's stem)")
+    t.add_argument("-o", "--output", required=True, metavar="CHARACTER.json")
+
+    d = sub.add_parser(
+        "render", help="draw a character: slot sheet, or frames from a track",
+        description="Without --track: a PNG sheet of the 2m+1 slots.  With "
+                    "--track: one frame per track row, driven by its e "
+                    "columns (lost rows greyed), as PNGs in the folder OUT "
+                    "or an MP4 when OUT ends in .mp4.")
+    d.add_argument("character", metavar="CHARACTER.json")
+    d.add_argument("--track", metavar="TRACK.csv")
+    d.add_argument("--model", metavar="MODEL.npz",
+                   help="take the face eigenvalues from this model instead of "
+                        "the character's copy")
+    d.add_argument("--fps", type=float,
+                   help="MP4 frame rate (default: from the track's "
+                        "timestamps, else 25)")
+    d.add_argument("-o", "--output", required=True, metavar="OUT")
+
+    k = sub.add_parser(
+        "classify", help="expression classes: nearest class mean in e / sigma",
+        description="Project labelled samples into expression space, fit a "
+                    "nearest-class-mean classifier (Mahalanobis metric of the "
+                    "model) and report its stratified k-fold accuracy and "
+                    "the chance level.")
+    k.add_argument("train", metavar="TRAIN",
+                   help="sample set JSON (labels keyed by sample id), .pts "
+                        "folder, reference track, or mimic track CSV (labels "
+                        "keyed by frame)")
+    k.add_argument("--labels", required=True, metavar="LABELS.json")
+    k.add_argument("--model", metavar="MODEL.npz",
+                   help="project the points with this model (needed except "
+                        "for a track with e columns)")
+    k.add_argument("--folds", type=int, default=5, metavar="K",
+                   help="cross-validation folds (default 5)")
+    k.add_argument("-o", "--output", metavar="CLASSIFIER.json")
     return p
 
 
@@ -162,11 +233,36 @@ def _slot_shapes(character, m):
     return x0, xp, xm
 
 
+def _rel_path(target, output):
+    """`target` relative to `output`'s folder when below it, else absolute."""
+    out_dir = Path(output).resolve().parent
+    path = Path(target).resolve()
+    try:
+        return str(path.relative_to(out_dir))
+    except ValueError:
+        return str(path)
+
+
+def _model_ref(model, model_path, output):
+    """Point a character at the model it pairs with: readers check the
+    eigenvalues, and the imitation divides by their square roots."""
+    ModelRef = _formats.get("ModelRef")
+    return ModelRef(path=_rel_path(model_path, output), m=model.m,
+                    scheme=model.scheme.name,
+                    eigenvalues=np.asarray(model.eigenvalues))
+
+
+def _mf_imitation(im):
+    MfImitation = _formats.get("Imitation")
+    return MfImitation(mean=im.mean, modes=im.modes, sigma=im.sigma,
+                       modes_negative=im.modes_negative,
+                       sigma_negative=im.sigma_negative)
+
+
 def _cmd_character(args, out, err):
     _check_output(args.output)
     read_character = _formats.get("read_character")
     write_character = _formats.get("write_character")
-    MfImitation = _formats.get("Imitation")
     character = read_character(args.sketches)
     model = _formats.get("read_expression_model")(args.model)
     ref = character.model
@@ -191,20 +287,8 @@ def _cmd_character(args, out, err):
                   f"-{i + 1} are not mirror images about the mean "
                   f"(inconsistency {c:.2f}); the symmetric model passes "
                   f"through neither; consider --asymmetric", file=err)
-    # Point the character at the model it now pairs with: readers check the
-    # eigenvalues, and the imitation divides by their square roots.
-    ModelRef = _formats.get("ModelRef")
-    out_dir = Path(args.output).resolve().parent
-    model_path = Path(args.model).resolve()
-    try:
-        rel = str(model_path.relative_to(out_dir))
-    except ValueError:
-        rel = str(model_path)
-    character.model = ModelRef(path=rel, m=model.m, scheme=model.scheme.name,
-                               eigenvalues=np.asarray(model.eigenvalues))
-    character.imitation = MfImitation(
-        mean=im.mean, modes=im.modes, sigma=im.sigma,
-        modes_negative=im.modes_negative, sigma_negative=im.sigma_negative)
+    character.model = _model_ref(model, args.model, args.output)
+    character.imitation = _mf_imitation(im)
     write_character(args.output, character)
     kind = "asymmetric" if args.asymmetric else "symmetric"
     print(f"{args.output}: {kind} imitation model, m = {im.m}, "
@@ -226,8 +310,14 @@ def main(argv=None, out=None, err=None):
         return int(exc.code or 0)
     fmt_error = _formats.format_error()
     try:
+        from . import _commands
+
         return {"build": _cmd_build, "report": _cmd_report,
-                "character": _cmd_character}[args.command](args, out, err)
+                "character": _cmd_character,
+                "prefill": _commands.cmd_prefill,
+                "character3d": _commands.cmd_character3d,
+                "render": _commands.cmd_render,
+                "classify": _commands.cmd_classify}[args.command](args, out, err)
     except (ModelerError, fmt_error) as exc:
         print(f"modeler: error: {exc}", file=err)
         return 2

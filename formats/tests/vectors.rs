@@ -6,15 +6,6 @@ use std::path::{Path, PathBuf};
 
 use mimic_formats::{AnyFile, Kind, Scheme};
 
-/// Vectors where the Rust reader rejects the file, as the manifest wants, but
-/// names another field, on purpose: (file, field Rust names, why). See
-/// SPEC-NOTES-rust.md; to be settled in SPEC.md, then removed here.
-const KNOWN_DISAGREEMENTS: &[(&str, &str, &str)] = &[(
-    "samples_nan.json",
-    "samples[1].points[12][0]",
-    "a NaN token is reported at the number it replaces, not as invalid JSON",
-)];
-
 fn testdata() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("testdata")
 }
@@ -94,12 +85,6 @@ fn every_invalid_vector_fails_naming_the_field() {
             Ok(_) => failures.push(format!("{file}: read as {kind_s} without error (expected field '{field}')")),
             Err(err) => {
                 let msg = err.to_string();
-                if let Some((_, ours, why)) = KNOWN_DISAGREEMENTS.iter().find(|(f, _, _)| *f == file) {
-                    // Still rejected and the file named; only the field differs (reported to the lead).
-                    assert!(msg.contains(file) && err.field.contains(ours), "{file}: {msg}");
-                    eprintln!("note: {file}: manifest field '{field}', Rust names '{}' ({why})", err.field);
-                    continue;
-                }
                 if !msg.contains(file) || !err.field.contains(field) {
                     failures.push(format!("{file}: error should name '{file}' and field '{field}': {msg}"));
                 }

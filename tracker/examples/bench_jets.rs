@@ -17,7 +17,10 @@ use std::time::Instant;
 struct Lcg(u64);
 impl Lcg {
     fn next_f32(&mut self) -> f32 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 40) as f32 / (1u64 << 24) as f32
     }
 }
@@ -32,7 +35,10 @@ fn frame(w: usize, h: usize, seed: u64) -> GrayImage {
     let mut rng = Lcg(seed);
     let (cx, cy) = (w as f32 / 2.0, h as f32 / 2.0);
     GrayImage::from_fn(w, h, |x, y| {
-        let (dx, dy) = ((x as f32 - cx) / (0.3 * w as f32), (y as f32 - cy) / (0.4 * h as f32));
+        let (dx, dy) = (
+            (x as f32 - cx) / (0.3 * w as f32),
+            (y as f32 - cy) / (0.4 * h as f32),
+        );
         let face = 120.0 / (1.0 + ((dx * dx + dy * dy - 1.0) * 10.0).exp());
         60.0 + face + 40.0 * rng.next_f32()
     })
@@ -41,7 +47,11 @@ fn frame(w: usize, h: usize, seed: u64) -> GrayImage {
 fn main() {
     let params = GaborParams::default();
     println!("Gabor jet core, one thread; medians");
-    for &(w, h, reps) in &[(256usize, 256usize, 400usize), (360, 288, 300), (640, 480, 100)] {
+    for &(w, h, reps) in &[
+        (256usize, 256usize, 400usize),
+        (360, 288, 300),
+        (640, 480, 100),
+    ] {
         let img = frame(w, h, 7);
         let t0 = Instant::now();
         let mut tr = JetTransform::new(w, h, &params);
@@ -60,8 +70,14 @@ fn main() {
 
         // Lookups at random sub-pixel points, in batches.
         let mut rng = Lcg(3);
-        let pts: Vec<(f32, f32)> =
-            (0..4096).map(|_| (rng.next_f32() * (w - 1) as f32, rng.next_f32() * (h - 1) as f32)).collect();
+        let pts: Vec<(f32, f32)> = (0..4096)
+            .map(|_| {
+                (
+                    rng.next_f32() * (w - 1) as f32,
+                    rng.next_f32() * (h - 1) as f32,
+                )
+            })
+            .collect();
         let mut batch = Vec::new();
         for _ in 0..30 {
             let t = Instant::now();
@@ -76,9 +92,15 @@ fn main() {
         // The search's pattern: 38 feature points, ~50 probes each within ±8 px.
         let mut cl = Vec::new();
         for _ in 0..38 {
-            let (cx, cy) = (20.0 + rng.next_f32() * (w - 41) as f32, 20.0 + rng.next_f32() * (h - 41) as f32);
+            let (cx, cy) = (
+                20.0 + rng.next_f32() * (w - 41) as f32,
+                20.0 + rng.next_f32() * (h - 41) as f32,
+            );
             for _ in 0..50 {
-                cl.push((cx + 16.0 * rng.next_f32() - 8.0, cy + 16.0 * rng.next_f32() - 8.0));
+                cl.push((
+                    cx + 16.0 * rng.next_f32() - 8.0,
+                    cy + 16.0 * rng.next_f32() - 8.0,
+                ));
             }
         }
         let mut batch = Vec::new();
@@ -94,13 +116,23 @@ fn main() {
         let t_clustered = median(batch);
 
         let mut worst = 0.0f64;
-        for &(x, y) in pts.iter().filter(|p| p.0 > 20.0 && p.1 > 20.0 && p.0 < w as f32 - 21.0 && p.1 < h as f32 - 21.0).take(4) {
+        for &(x, y) in pts
+            .iter()
+            .filter(|p| p.0 > 20.0 && p.1 > 20.0 && p.0 < w as f32 - 21.0 && p.1 < h as f32 - 21.0)
+            .take(4)
+        {
             let (a, b) = (field.jet_at(x, y), jet_direct(&img, x, y, &params));
-            let num: f64 = a.0.iter().zip(&b.0).map(|(p, q)| ((p - q).norm() as f64).powi(2)).sum();
+            let num: f64 =
+                a.0.iter()
+                    .zip(&b.0)
+                    .map(|(p, q)| ((p - q).norm() as f64).powi(2))
+                    .sum();
             worst = worst.max(num.sqrt() / b.norm() as f64);
         }
         let (nx, ny) = tr.fft_size();
-        let grids: Vec<String> = (0..4).map(|nu| format!("{:.2}", tr.grid_spacing(nu).0)).collect();
+        let grids: Vec<String> = (0..4)
+            .map(|nu| format!("{:.2}", tr.grid_spacing(nu).0))
+            .collect();
         println!(
             "{w:>4}x{h:<4} transform {:8.1} µs   jet_at {:6.1} ns random, {:6.1} ns clustered   (FFT {nx}x{ny}, grid spacing {} px, plan {:.1} ms, worst rel. error {:.1e})",
             t_transform * 1e6,
@@ -116,7 +148,9 @@ fn main() {
     let img = frame(256, 256, 1);
     let mut tr = JetTransform::new(256, 256, &params);
     let field = tr.transform(&img);
-    let jets: Vec<Jet> = (0..1024).map(|i| field.jet_at((i % 200) as f32 + 20.5, (i / 200) as f32 * 30.0 + 20.0)).collect();
+    let jets: Vec<Jet> = (0..1024)
+        .map(|i| field.jet_at((i % 200) as f32 + 20.5, (i / 200) as f32 * 30.0 + 20.0))
+        .collect();
     let normed: Vec<NormJet> = jets.iter().map(NormJet::new).collect();
     let mut tn = Vec::new();
     let mut tr_ = Vec::new();
@@ -136,7 +170,11 @@ fn main() {
         black_box(s);
         tr_.push(t.elapsed().as_secs_f64() / jets.len() as f64);
     }
-    println!("similarity: normalised dot {:.1} ns, from raw jets {:.1} ns", median(tn) * 1e9, median(tr_) * 1e9);
+    println!(
+        "similarity: normalised dot {:.1} ns, from raw jets {:.1} ns",
+        median(tn) * 1e9,
+        median(tr_) * 1e9
+    );
 
     let big = frame(640, 480, 2);
     let t = SimilarityTransform::centered((320.0, 240.0), (128.0, 128.0), 1.3, 0.2);
@@ -147,5 +185,8 @@ fn main() {
         big.warp_similarity_into(black_box(&t), &mut out);
         tw.push(s.elapsed().as_secs_f64());
     }
-    println!("warp_similarity 640x480 → 256x256: {:.1} µs", median(tw) * 1e6);
+    println!(
+        "warp_similarity 640x480 → 256x256: {:.1} µs",
+        median(tw) * 1e6
+    );
 }

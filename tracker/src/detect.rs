@@ -17,7 +17,7 @@ use crate::pipeline::{Reference, TrackerParams};
 
 /// Most pixels of a resampled frame; larger scales are skipped (their faces
 /// would be tiny in the input anyway).
-const MAX_SCALED_PIXELS: usize = 1 << 20;
+const MAX_SCALED_PIXELS: usize = 640 * 512;
 
 pub struct Detector {
     /// Probe point indices into the scheme.
@@ -112,7 +112,7 @@ impl Detector {
         hint: Option<Similarity>,
         gabor: &GaborParams,
         params: &TrackerParams,
-    ) -> Option<Similarity> {
+    ) -> Option<(Similarity, f32)> {
         let (w, h) = (gray.width as f64, gray.height as f64);
         // Candidate scales (image → normalised): the face's RMS radius in the input
         // from 1/12 to 1/2.5 of the frame's smaller side, 1.25 apart.
@@ -152,7 +152,23 @@ impl Detector {
         if std::env::var_os("MIMIC_DEBUG_DETECT").is_some() {
             eprintln!("detect: best {best:?}");
         }
-        best.filter(|b| b.0 >= params.detect_above).map(|b| b.1)
+        best.filter(|b| b.0 >= params.detect_above).map(|b| (b.1, b.0))
+    }
+
+    /// The detection score of a face whose points are at `points` (in the field's
+    /// pixels, at the normalised scale): how a tracked face compares with a
+    /// detected one.
+    pub fn score_points(&self, field: &crate::gabor::JetField, points: &[[f64; 2]]) -> f32 {
+        let mut sum = 0.0;
+        for (k, &i) in self.probes.iter().enumerate() {
+            let Some(p) = points.get(i) else { return f32::NEG_INFINITY };
+            let a = unit_amplitudes(&field.jet_at(p[0] as f32, p[1] as f32));
+            sum += self.amplitudes[k]
+                .iter()
+                .map(|r| r.iter().zip(&a).map(|(x, y)| x * y).sum::<f32>())
+                .fold(f32::NEG_INFINITY, f32::max);
+        }
+        sum / self.probes.len().max(1) as f32
     }
 
     /// Best (score, face centre in scaled-frame pixels) at one scale.
@@ -170,6 +186,11 @@ impl Detector {
         }
         let to_image = SimilarityTransform { a: (1.0 / s) as f32, b: 0.0, tx: 0.0, ty: 0.0 };
         gray.warp_similarity_into(&to_image, &mut self.scaled);
+        // Each size's transform holds its FFT plans and kernel spectra (megabytes):
+        // keep those of the last few sizes only.
+        if !self.transforms.contains_key(&(sw, sh)) && self.transforms.len() >= 4 {
+            self.transforms.clear();
+        }
         let transform = self.transforms.entry((sw, sh)).or_insert_with(|| JetTransform::new(sw, sh, gabor));
         let field = transform.transform(&self.scaled);
         // Most of the reference shape must fit in the scaled frame.

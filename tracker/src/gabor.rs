@@ -4,20 +4,28 @@
 //! Each kernel's spectrum (eq. 2's Fourier transform) is a Gaussian of width `k/σ`
 //! around its wave vector `k_j`, so the response *demodulated* by `exp(−i k_j·x)` is a
 //! baseband signal. A [`JetTransform`] therefore does
-//! 1. one real forward FFT of the mirror-padded, mean-subtracted frame;
-//! 2. per kernel, a crop of the spectrum around `k_j` (±4.8 spectral standard deviations,
-//!    beyond which the kernel is below 1e-5), multiplied by the kernel spectrum, and one
-//!    small inverse FFT giving the baseband on a coarse grid (spacing `0.65·σ/k_ν`, i.e.
-//!    2.6 px for the highest frequency and 7.4 px for the lowest);
-//! 3. the crop is also divided by the Fourier transform of the cubic B-spline, so that the
-//!    coarse samples are B-spline *coefficients* whose reconstruction reproduces the
-//!    baseband spectrum exactly inside the grid's band; the only errors are the spline's
-//!    alias images, which are attenuated by `(θ/(2π−θ))⁴` — about 1e-4 relative
-//!    for this oversampling.
+//! 1. one real forward FFT of the mirror-padded, mean-subtracted frame (two rows per
+//!    complex FFT);
+//! 2. per kernel, a crop of the spectrum around `k_j` (the coarse grid's whole band,
+//!    ±`π/spacing` ≈ 4.8–7 spectral standard deviations, beyond which the kernel is below
+//!    1e-5), multiplied by the kernel spectrum, and one small inverse FFT giving the
+//!    baseband on a coarse grid: spacing `h_ν ≤ spacing[ν]·σ/k_ν`, with the defaults
+//!    2.5 / 3.3 / 3.75 / 5 px for ν = 0…3;
+//! 3. the crop is also divided by the Fourier transform of the quintic B-spline
+//!    (`sinc⁶`), so that the coarse samples are B-spline *coefficients* whose
+//!    reconstruction reproduces the baseband spectrum exactly inside the grid's band; the
+//!    only errors are the spline's alias images, attenuated by `(θ/(2π−θ))⁶`. A cubic
+//!    spline (16 taps instead of 36) would need ~2.5× denser grids for the same accuracy
+//!    on smooth images, whose baseband spectra lean towards DC.
 //!
-//! A jet at a sub-pixel point ([`JetField::jet_at`]) is 4×4 B-spline taps on each of
+//! Measured against [`jet_direct`] (tests/jets_accuracy.rs): relative error of the 24-vector
+//! ≤ 2e-4 on white noise and on a smooth face drawing at 256×256, 360×288, 640×480; the
+//! absolute floor is ~1e-5 of the frame's RMS jet norm (f32 round-off), which is what
+//! near-zero jets in flat regions see.
+//!
+//! A jet at a sub-pixel point ([`JetField::jet_at`]) is 6×6 B-spline taps on each of
 //! the four frequency grids (the six orientations of a frequency share one 64-byte cell)
-//! and one complex rotation `exp(i k_j·x)` per coefficient.
+//! and one complex rotation `exp(i k_j·x)` per coefficient (polynomial sin/cos).
 //!
 //! # Border
 //! The frame is extended by symmetric mirroring (`x = −1` reads column 0,
@@ -26,8 +34,10 @@
 //! wrap-around; beyond that the kernels' envelope is below 2e-3 of its peak, and the
 //! mass that reaches further than the pad is below 3e-4 for a point on the border (and
 //! falls off like a Gaussian inwards). [`jet_direct`] uses the same infinite mirror
-//! extension, so the two agree everywhere in the frame. Jets are defined for points in
-//! `[0, W−1] × [0, H−1]`; outside, the position is clamped.
+//! extension, so the two agree everywhere in the frame (measured ≤ 2e-4 on the border
+//! itself; with `pad: Some(32)`, ~5% faster at 256×256, 6e-3 on the border and 1e-4 from
+//! 15 px inwards). Jets are defined for points in `[0, W−1] × [0, H−1]`; outside, the
+//! position is clamped.
 //!
 //! # Normalisation
 //! Eq. 1 is discretised as `J_j(x) = Σ_n I(n) ψ_j(x − n)` (unit pixel area), the fast path
@@ -57,7 +67,11 @@ pub struct GaborParams {
 
 impl Default for GaborParams {
     fn default() -> Self {
-        GaborParams { k_max: PI / 2.0, k_ratio: std::f64::consts::FRAC_1_SQRT_2, sigma: 2.0 * PI }
+        GaborParams {
+            k_max: PI / 2.0,
+            k_ratio: std::f64::consts::FRAC_1_SQRT_2,
+            sigma: 2.0 * PI,
+        }
     }
 }
 
@@ -121,7 +135,9 @@ pub fn reflect(i: i64, n: usize) -> usize {
 
 /// Reference jet by direct spatial convolution (eq. 1 discretised, eq. 2 kernels), in
 /// `f64`, with the same mirrored border as [`JetTransform`]. Kernels are summed to
-/// 5 envelope widths (`5σ/k`, relative tail below 4e-6). Slow (~10⁵ terms a jet): tests.
+/// 6 envelope widths (`6σ/k`, tail below 2e-8: at 5 widths the truncated, no longer
+/// DC-free kernel already shows 1e-4 of a jet in flat regions). Slow (~10⁵ terms a jet):
+/// tests.
 pub fn jet_direct(img: &GrayImage, x: f32, y: f32, params: &GaborParams) -> Jet {
     let (w, h) = (img.width, img.height);
     let mean = img.data.iter().map(|&v| v as f64).sum::<f64>() / (w * h) as f64;
@@ -130,9 +146,11 @@ pub fn jet_direct(img: &GrayImage, x: f32, y: f32, params: &GaborParams) -> Jet 
     let mut jet = Jet::ZERO;
     for nu in 0..NUM_FREQS {
         let k = params.k(nu);
-        let r = (5.0 * params.sigma / k).ceil() as i64;
+        let r = (6.0 * params.sigma / k).ceil() as i64;
         let (cx, cy) = (x.round() as i64, y.round() as i64);
-        let kv: Vec<(f64, f64)> = (0..NUM_ORIENTS).map(|mu| params.wave_vector(mu + NUM_ORIENTS * nu)).collect();
+        let kv: Vec<(f64, f64)> = (0..NUM_ORIENTS)
+            .map(|mu| params.wave_vector(mu + NUM_ORIENTS * nu))
+            .collect();
         // exp(i k·(x − n)) factorises into x and y parts; tabulate them per orientation.
         let n_side = (2 * r + 1) as usize;
         let mut ex = vec![Complex64::new(0.0, 0.0); NUM_ORIENTS * n_side];
@@ -184,7 +202,10 @@ pub struct TransformOptions {
 
 impl Default for TransformOptions {
     fn default() -> Self {
-        TransformOptions { pad: None, spacing: [0.65, 0.6, 0.5, 0.45] }
+        TransformOptions {
+            pad: None,
+            spacing: [0.65, 0.6, 0.5, 0.45],
+        }
     }
 }
 
@@ -262,7 +283,14 @@ fn bspline_weights(t: f32) -> [f32; TAPS] {
     let s = 1.0 - t;
     let s5 = s * s * s * s * s;
     let t5 = t * t * t * t * t;
-    [s5 * (1.0 / 120.0), b5_outer(1.0 + t), b5_inner(t), b5_inner(s), b5_outer(1.0 + s), t5 * (1.0 / 120.0)]
+    [
+        s5 * (1.0 / 120.0),
+        b5_outer(1.0 + t),
+        b5_inner(t),
+        b5_inner(s),
+        b5_outer(1.0 + s),
+        t5 * (1.0 / 120.0),
+    ]
 }
 
 /// One grid point of one frequency level: the six orientations' B-spline coefficients,
@@ -321,9 +349,17 @@ impl JetField {
     /// point up to `iterations` times (the single step underestimates by the ratio of
     /// the response's local frequency to `k_j`, ~10%; each repetition shrinks the
     /// residual by that factor). Returns the refined `(x, y)` and `S_φ` there.
-    pub fn refine_position(&self, reference: &Jet, x: f32, y: f32, params: &GaborParams, iterations: usize) -> (f32, f32, f32) {
+    pub fn refine_position(
+        &self,
+        reference: &Jet,
+        x: f32,
+        y: f32,
+        params: &GaborParams,
+        iterations: usize,
+    ) -> (f32, f32, f32) {
         let (mut px, mut py) = (x, y);
-        let mut sim = crate::jet::phase_similarity(reference, &self.jet_at(px, py), (0.0, 0.0), params);
+        let mut sim =
+            crate::jet::phase_similarity(reference, &self.jet_at(px, py), (0.0, 0.0), params);
         for _ in 0..iterations {
             let d = crate::jet::estimate_displacement(reference, &self.jet_at(px, py), params);
             px += d.dx;
@@ -354,8 +390,16 @@ impl JetField {
     /// `mul_add` would be a library call).
     #[inline(always)]
     fn jet_at_generic<const FMA: bool>(&self, x: f32, y: f32) -> Jet {
-        let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, (self.width - 1) as f32) };
-        let y = if y.is_nan() { 0.0 } else { y.clamp(0.0, (self.height - 1) as f32) };
+        let x = if x.is_nan() {
+            0.0
+        } else {
+            x.clamp(0.0, (self.width - 1) as f32)
+        };
+        let y = if y.is_nan() {
+            0.0
+        } else {
+            y.clamp(0.0, (self.height - 1) as f32)
+        };
         // Demodulated coefficients, split into real and imaginary parts (SoA vectorises).
         let mut bre = [0.0f32; JET_LEN];
         let mut bim = [0.0f32; JET_LEN];
@@ -410,14 +454,18 @@ impl JetField {
             // then the double-angle formulas.
             let a = half[j];
             let z = a * a;
-            let s = a * (1.0
-                + z * (-1.0 / 6.0
-                    + z * (1.0 / 120.0 + z * (-1.0 / 5040.0 + z * (1.0 / 362880.0 + z * (-1.0 / 39916800.0))))));
+            let s = a
+                * (1.0
+                    + z * (-1.0 / 6.0
+                        + z * (1.0 / 120.0
+                            + z * (-1.0 / 5040.0
+                                + z * (1.0 / 362880.0 + z * (-1.0 / 39916800.0))))));
             let c = 1.0
                 + z * (-0.5
                     + z * (1.0 / 24.0
                         + z * (-1.0 / 720.0
-                            + z * (1.0 / 40320.0 + z * (-1.0 / 3628800.0 + z * (1.0 / 479001600.0))))));
+                            + z * (1.0 / 40320.0
+                                + z * (-1.0 / 3628800.0 + z * (1.0 / 479001600.0))))));
             let cs = c * c - s * s;
             let sn = 2.0 * s * c;
             ore[j] = cs * bre[j] - sn * bim[j];
@@ -434,7 +482,13 @@ impl JetField {
 /// The 6×6 B-spline sum of one level's cells: rows summed first (independent
 /// dependency chains), then across rows.
 #[inline(always)]
-fn taps_scalar(lv: &FieldLevel, i0: usize, j0: usize, wx: &[f32; TAPS], wy: &[f32; TAPS]) -> [f32; 16] {
+fn taps_scalar(
+    lv: &FieldLevel,
+    i0: usize,
+    j0: usize,
+    wx: &[f32; TAPS],
+    wy: &[f32; TAPS],
+) -> [f32; 16] {
     let mut acc = [0.0f32; 16];
     for (r, &wyr) in wy.iter().enumerate() {
         let start = (j0 + r) * lv.cols + i0;
@@ -455,7 +509,13 @@ fn taps_scalar(lv: &FieldLevel, i0: usize, j0: usize, wx: &[f32; TAPS], wy: &[f3
 /// [`taps_scalar`] with AVX2/FMA: a cell is two aligned 8-lane vectors.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn taps_avx2(lv: &FieldLevel, i0: usize, j0: usize, wx: &[f32; TAPS], wy: &[f32; TAPS]) -> [f32; 16] {
+unsafe fn taps_avx2(
+    lv: &FieldLevel,
+    i0: usize,
+    j0: usize,
+    wx: &[f32; TAPS],
+    wy: &[f32; TAPS],
+) -> [f32; 16] {
     use std::arch::x86_64::*;
     assert!(i0 + TAPS <= lv.cols && j0 + TAPS <= lv.rows);
     let mut a0 = _mm256_setzero_ps();
@@ -501,8 +561,10 @@ struct FilterPlan {
     flip: bool,
     cx0: i64,
     cy0: i64,
-    /// `2π ψ̂ / (β̂ β̂ · N_x N_y)` on the crop, layout `[a][b]` in FFT order.
-    weights: Vec<f32>,
+    /// `2π ψ̂ / (β̂ β̂ · N_x N_y)` on the crop is `ax[a]·ay[b]` (FFT order; `ay` holds
+    /// each value twice, for the real and imaginary lanes).
+    ax: Vec<f32>,
+    ay: Vec<f32>,
 }
 
 /// Precomputed plans, kernel spectra and buffers for one frame size; build once, call
@@ -535,15 +597,24 @@ impl JetTransform {
         Self::with_options(width, height, params, &TransformOptions::default())
     }
 
-    pub fn with_options(width: usize, height: usize, params: &GaborParams, opt: &TransformOptions) -> JetTransform {
+    pub fn with_options(
+        width: usize,
+        height: usize,
+        params: &GaborParams,
+        opt: &TransformOptions,
+    ) -> JetTransform {
         assert!(width >= 2 && height >= 2, "JetTransform: frame too small");
         assert!(
             opt.spacing.iter().all(|&s| s > 0.3 && s <= 0.9),
             "TransformOptions::spacing out of range (0.3, 0.9]"
         );
-        let k_min = (0..NUM_FREQS).map(|nu| params.k(nu)).fold(f64::INFINITY, f64::min);
+        let k_min = (0..NUM_FREQS)
+            .map(|nu| params.k(nu))
+            .fold(f64::INFINITY, f64::min);
         let k_top = (0..NUM_FREQS).map(|nu| params.k(nu)).fold(0.0, f64::max);
-        let pad = opt.pad.unwrap_or((3.5 * params.sigma / k_min).ceil() as usize);
+        let pad = opt
+            .pad
+            .unwrap_or((3.5 * params.sigma / k_min).ceil() as usize);
         let nx = fft_size(width + 2 * pad);
         let ny = fft_size(height + 2 * pad);
 
@@ -552,7 +623,11 @@ impl JetTransform {
                 .map(|p| {
                     // The pad serves both edges: its first half continues the far edge, its
                     // second half (which wraps to negative coordinates) the near one.
-                    let signed = if p < len || p - len < n - p { p as i64 } else { p as i64 - n as i64 };
+                    let signed = if p < len || p - len < n - p {
+                        p as i64
+                    } else {
+                        p as i64 - n as i64
+                    };
                     reflect(signed, len) as u32
                 })
                 .collect()
@@ -604,28 +679,56 @@ impl JetTransform {
                 "crop beyond Nyquist: spacing too small for k_max = {k_top}"
             );
             ext = ext.max((hbx - cx0).max(0) as usize);
-            let mut weights = vec![0.0f32; lv.bx * lv.by];
-            let norm = 1.0 / (nx as f64 * ny as f64);
-            for a in 0..lv.bx {
-                let mpx = if (a as i64) < hbx { a as i64 } else { a as i64 - lv.bx as i64 };
+            // ψ̂ = 2π[e^{−c|ω−k|²} − e^{−c(|ω|²+k²)}]. The second (DC-correction) term is
+            // below e^{−σ²/2} ≈ 2.7e-9 of the peak everywhere, under f32 resolution, so it
+            // is left out here (in f32 its products would only be denormals, which are slow);
+            // DC itself is removed exactly by subtracting the mean before the FFT. The rest
+            // and the B-spline prefilter 1/(β̂β̂) are separable: w = ax[a]·ay[b].
+            let c = params.sigma * params.sigma / (2.0 * (kx * kx + ky * ky));
+            let norm = 2.0 * PI / (nx as f64 * ny as f64);
+            let mut ax = vec![0.0f32; lv.bx];
+            for (a, v) in ax.iter_mut().enumerate() {
+                let mpx = if (a as i64) < hbx {
+                    a as i64
+                } else {
+                    a as i64 - lv.bx as i64
+                };
                 let wx = 2.0 * PI * (cx0 + mpx) as f64 / nx as f64;
                 let bxh = bspline_hat(2.0 * PI * mpx as f64 / lv.bx as f64);
-                for b in 0..lv.by {
-                    let mpy = if (b as i64) < hby { b as i64 } else { b as i64 - lv.by as i64 };
-                    let wy = 2.0 * PI * (cy0 + mpy) as f64 / ny as f64;
-                    let byh = bspline_hat(2.0 * PI * mpy as f64 / lv.by as f64);
-                    let psi = spectrum_at(kx, ky, params.sigma, wx, wy);
-                    weights[a * lv.by + b] = (psi * norm / (bxh * byh)) as f32;
-                }
+                *v = (norm * (-c * (wx - kx) * (wx - kx)).exp() / bxh) as f32;
             }
-            filters.push(FilterPlan { flip, cx0, cy0, weights });
+            let mut ay = vec![0.0f32; 2 * lv.by];
+            for b in 0..lv.by {
+                let mpy = if (b as i64) < hby {
+                    b as i64
+                } else {
+                    b as i64 - lv.by as i64
+                };
+                let wy = 2.0 * PI * (cy0 + mpy) as f64 / ny as f64;
+                let byh = bspline_hat(2.0 * PI * mpy as f64 / lv.by as f64);
+                // Duplicated (re, im lanes) so that the crop loop is plain f32 arithmetic.
+                let v = ((-c * (wy - ky) * (wy - ky)).exp() / byh) as f32;
+                ay[2 * b] = v;
+                ay[2 * b + 1] = v;
+            }
+            filters.push(FilterPlan {
+                flip,
+                cx0,
+                cy0,
+                ax,
+                ay,
+            });
         }
 
         let max_b = levels.iter().map(|l| l.bx * l.by).max().unwrap();
-        let max_t = 4 * NUM_ORIENTS * levels.iter().map(|l| l.bx).max().unwrap();
-        let mut scratch_len = fft_x.get_inplace_scratch_len().max(fft_y.get_inplace_scratch_len());
+        let max_t = NUM_ORIENTS * levels.iter().map(|l| l.rows * l.bx).max().unwrap();
+        let mut scratch_len = fft_x
+            .get_inplace_scratch_len()
+            .max(fft_y.get_inplace_scratch_len());
         for l in &levels {
-            scratch_len = scratch_len.max(l.ifft_x.get_inplace_scratch_len()).max(l.ifft_y.get_inplace_scratch_len());
+            scratch_len = scratch_len
+                .max(l.ifft_x.get_inplace_scratch_len())
+                .max(l.ifft_y.get_inplace_scratch_len());
         }
         let zero = Complex32::new(0.0, 0.0);
         JetTransform {
@@ -643,7 +746,7 @@ impl JetTransform {
             filters,
             rows_buf: vec![zero; ny / 2 * nx],
             spec: vec![zero; (ext + nx / 2 + 1) * ny],
-            crop: vec![zero; NUM_ORIENTS * max_b],
+            crop: vec![zero; max_b],
             tbuf: vec![zero; max_t],
             scratch: vec![zero; scratch_len],
         }
@@ -710,8 +813,14 @@ impl JetTransform {
     /// Transform a frame into `field` (which must come from this transform's
     /// [`new_field`](Self::new_field)). Panics if the frame size differs.
     pub fn transform_into(&mut self, img: &GrayImage, field: &mut JetField) {
-        assert!(img.width == self.width && img.height == self.height, "JetTransform: frame size mismatch");
-        assert!(field.width == self.width && field.height == self.height, "JetField of another size");
+        assert!(
+            img.width == self.width && img.height == self.height,
+            "JetTransform: frame size mismatch"
+        );
+        assert!(
+            field.width == self.width && field.height == self.height,
+            "JetField of another size"
+        );
         #[cfg(target_arch = "x86_64")]
         {
             if field.avx2 {
@@ -754,7 +863,8 @@ impl JetTransform {
                 *d = Complex32::new(s0[c] - mean, s1[c] - mean);
             }
         }
-        self.fft_x.process_with_scratch(&mut self.rows_buf, &mut self.scratch);
+        self.fft_x
+            .process_with_scratch(&mut self.rows_buf, &mut self.scratch);
         // Separate the two rows' spectra and transpose into columns; blocks of rows keep
         // the strided writes within a few cache lines.
         let half = nx / 2;
@@ -775,7 +885,8 @@ impl JetTransform {
                 }
             }
         }
-        self.fft_y.process_with_scratch(&mut self.spec[ext * ny..], &mut self.scratch);
+        self.fft_y
+            .process_with_scratch(&mut self.spec[ext * ny..], &mut self.scratch);
         // Negative x-frequencies by conjugate symmetry: Î(−m, −n) = conj Î(m, n).
         for m in 1..=ext {
             let (lo, hi) = self.spec.split_at_mut(ext * ny);
@@ -788,97 +899,125 @@ impl JetTransform {
         }
     }
 
-    /// One frequency level: per orientation, crop × weights and the inverse FFT along
-    /// y; then, by blocks of grid rows, the transposed rows' inverse FFT along x and
-    /// their interleaving into the field's cells, so that a block of cells stays in cache
-    /// while its six orientations are written.
+    /// One frequency level. Per orientation: crop × kernel spectrum, inverse FFT along y,
+    /// the grid rows that cover the frame transposed (in 8-row tiles, while the crop is
+    /// still in cache) and inverse FFT along x. Then the six orientations are interleaved
+    /// into the field's cells in one sequential pass.
     #[inline(always)]
     fn level(&mut self, nu: usize, field: &mut JetField) {
         let lv = &self.levels[nu];
         let (bx, by, ny) = (lv.bx, lv.by, self.ny);
         let (hbx, hby) = (bx / 2, by / 2);
-        let nb = bx * by;
+        let rows = lv.rows;
+        let nt = rows * bx;
         for mu in 0..NUM_ORIENTS {
             let f = &self.filters[mu + NUM_ORIENTS * nu];
-            let crop = &mut self.crop[mu * nb..(mu + 1) * nb];
+            let crop = &mut self.crop[..bx * by];
             let start_pos = f.cy0.rem_euclid(ny as i64) as usize;
             let start_neg = (f.cy0 - hby as i64).rem_euclid(ny as i64) as usize;
             for a in 0..bx {
-                let mpx = if a < hbx { a as i64 } else { a as i64 - bx as i64 };
+                let mpx = if a < hbx {
+                    a as i64
+                } else {
+                    a as i64 - bx as i64
+                };
                 let col = (f.cx0 + mpx + self.ext as i64) as usize;
                 let src = &self.spec[col * ny..(col + 1) * ny];
                 let dst = &mut crop[a * by..(a + 1) * by];
-                let w = &f.weights[a * by..(a + 1) * by];
+                let axa = f.ax[a];
                 // FFT order: dst[0..hby] are m'y = 0.., dst[hby..] are m'y = −hby..
-                copy_cyclic_weighted(&mut dst[..hby], &w[..hby], src, start_pos);
-                copy_cyclic_weighted(&mut dst[hby..], &w[hby..], src, start_neg);
+                copy_cyclic_weighted(&mut dst[..hby], axa, &f.ay[..2 * hby], src, start_pos);
+                copy_cyclic_weighted(&mut dst[hby..], axa, &f.ay[2 * hby..], src, start_neg);
             }
             lv.ifft_y.process_with_scratch(crop, &mut self.scratch);
-        }
-        // Blocks of RB grid rows: six orientations' rows (6·RB·bx complex) and the block
-        // of cells they fill stay in L1.
-        const RB: usize = 4;
-        let rows = lv.rows;
-        let fl = &mut field.levels[nu];
-        let cols = fl.cols;
-        let sgn: [f32; NUM_ORIENTS] =
-            std::array::from_fn(|mu| if self.filters[mu + NUM_ORIENTS * nu].flip { -1.0 } else { 1.0 });
-        let mut gys = [0usize; RB];
-        for r0 in (0..rows).step_by(RB) {
-            let nr = RB.min(rows - r0);
-            // Rows past the end are computed (harmlessly) to keep the loops fixed-length.
-            for (i, g) in gys.iter_mut().enumerate() {
-                *g = (r0 + i + by - MARGIN) % by;
-            }
-            for mu in 0..NUM_ORIENTS {
-                let crop = &self.crop[mu * nb..(mu + 1) * nb];
-                let tb = &mut self.tbuf[mu * RB * bx..(mu + 1) * RB * bx];
-                for a in 0..bx {
-                    let col = &crop[a * by..(a + 1) * by];
-                    for i in 0..RB {
-                        tb[i * bx + a] = col[gys[i]];
+            let t = &mut self.tbuf[mu * nt..(mu + 1) * nt];
+            const TR: usize = 8;
+            for r0 in (0..rows).step_by(TR) {
+                let nr = TR.min(rows - r0);
+                let mut gys = [0usize; TR];
+                for (i, g) in gys.iter_mut().enumerate().take(nr) {
+                    *g = (r0 + i + by - MARGIN) % by;
+                }
+                // Row by row: sequential writes; the bx strided lines read stay in L1 for
+                // the tile's 8 rows.
+                for i in 0..nr {
+                    let trow = &mut t[(r0 + i) * bx..(r0 + i + 1) * bx];
+                    let g = gys[i];
+                    for (a, v) in trow.iter_mut().enumerate() {
+                        *v = crop[a * by + g];
                     }
                 }
-                lv.ifft_x.process_with_scratch(tb, &mut self.scratch);
             }
-            let tb = &self.tbuf[..NUM_ORIENTS * RB * bx];
-            for i in 0..nr {
-                let cells = &mut fl.cells[(r0 + i) * cols..(r0 + i + 1) * cols];
-                let mut gx = bx - MARGIN;
-                for cell in cells.iter_mut() {
-                    let mut v = [0.0f32; 16];
-                    for mu in 0..NUM_ORIENTS {
-                        let z = tb[(mu * RB + i) * bx + gx];
-                        v[2 * mu] = z.re;
-                        v[2 * mu + 1] = sgn[mu] * z.im;
-                    }
-                    cell.0 = v;
-                    gx += 1;
-                    if gx == bx {
-                        gx = 0;
-                    }
+            lv.ifft_x.process_with_scratch(t, &mut self.scratch);
+        }
+        let fl = &mut field.levels[nu];
+        let cols = fl.cols;
+        let sgn: [f32; NUM_ORIENTS] = std::array::from_fn(|mu| {
+            if self.filters[mu + NUM_ORIENTS * nu].flip {
+                -1.0
+            } else {
+                1.0
+            }
+        });
+        let tb = &self.tbuf[..NUM_ORIENTS * nt];
+        for r in 0..rows {
+            let cells = &mut fl.cells[r * cols..(r + 1) * cols];
+            let trows: [&[Complex32]; NUM_ORIENTS] =
+                std::array::from_fn(|mu| &tb[mu * nt + r * bx..mu * nt + (r + 1) * bx]);
+            let mut gx = bx - MARGIN;
+            for cell in cells.iter_mut() {
+                let mut v = [0.0f32; 16];
+                for mu in 0..NUM_ORIENTS {
+                    let z = trows[mu][gx];
+                    v[2 * mu] = z.re;
+                    v[2 * mu + 1] = sgn[mu] * z.im;
+                }
+                cell.0 = v;
+                gx += 1;
+                if gx == bx {
+                    gx = 0;
                 }
             }
         }
     }
 }
 
-/// `dst[i] = src[(start + i) mod len] · w[i]`, split at the wrap so the loops vectorise.
+/// `dst[i] = src[(start + i) mod len] · ax·ay[i]` (`ay` duplicated per lane), split at
+/// the wrap; on f32 lanes so that the loops vectorise.
 #[inline(always)]
-fn copy_cyclic_weighted(dst: &mut [Complex32], w: &[f32], src: &[Complex32], start: usize) {
+fn copy_cyclic_weighted(
+    dst: &mut [Complex32],
+    ax: f32,
+    ay: &[f32],
+    src: &[Complex32],
+    start: usize,
+) {
     let n = dst.len();
-    let first = (src.len() - start).min(n);
-    for ((d, s), &w) in dst[..first].iter_mut().zip(&src[start..start + first]).zip(&w[..first]) {
-        *d = *s * w;
-    }
-    let mut done = first;
+    let mut done = 0;
+    let mut s0 = start;
     while done < n {
-        let m = (n - done).min(src.len());
-        for ((d, s), &w) in dst[done..done + m].iter_mut().zip(&src[..m]).zip(&w[done..done + m]) {
-            *d = *s * w;
+        let m = (n - done).min(src.len() - s0);
+        let d = as_floats_mut(&mut dst[done..done + m]);
+        let s = as_floats(&src[s0..s0 + m]);
+        let ay = &ay[2 * done..2 * (done + m)];
+        for i in 0..2 * m {
+            d[i] = s[i] * (ax * ay[i]);
         }
         done += m;
+        s0 = 0;
     }
+}
+
+#[inline(always)]
+fn as_floats(v: &[Complex32]) -> &[f32] {
+    // SAFETY: Complex32 is #[repr(C)] { re: f32, im: f32 }.
+    unsafe { std::slice::from_raw_parts(v.as_ptr() as *const f32, 2 * v.len()) }
+}
+
+#[inline(always)]
+fn as_floats_mut(v: &mut [Complex32]) -> &mut [f32] {
+    // SAFETY: as in `as_floats`; the borrow is exclusive.
+    unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr() as *mut f32, 2 * v.len()) }
 }
 
 /// Mean in f32 lanes per row-sized chunk, chunks summed in f64 (vectorises, and stays
@@ -894,7 +1033,8 @@ fn fast_mean(v: &[f32]) -> f32 {
                 acc[i] += c[i];
             }
         }
-        total += acc.iter().map(|&a| a as f64).sum::<f64>() + it.remainder().iter().map(|&a| a as f64).sum::<f64>();
+        total += acc.iter().map(|&a| a as f64).sum::<f64>()
+            + it.remainder().iter().map(|&a| a as f64).sum::<f64>();
     }
     (total / v.len().max(1) as f64) as f32
 }
@@ -920,7 +1060,9 @@ mod tests {
         assert!((p.k(0) - PI / 2.0).abs() < 1e-12);
         assert!((p.k(3) - PI * 2f64.powf(-2.5)).abs() < 1e-12);
         let (kx, ky) = p.wave_vector(Jet::index(1, 2));
-        assert!((kx - p.k(1) * 0.5).abs() < 1e-12 && (ky - p.k(1) * (3f64).sqrt() / 2.0).abs() < 1e-12);
+        assert!(
+            (kx - p.k(1) * 0.5).abs() < 1e-12 && (ky - p.k(1) * (3f64).sqrt() / 2.0).abs() < 1e-12
+        );
     }
 
     #[test]
@@ -940,7 +1082,10 @@ mod tests {
                 }
             }
             let want = p.kernel_spectrum(j, wx, wy);
-            assert!((acc.re - want).abs() < 1e-6 && acc.im.abs() < 1e-6, "{acc} vs {want}");
+            assert!(
+                (acc.re - want).abs() < 1e-6 && acc.im.abs() < 1e-6,
+                "{acc} vs {want}"
+            );
         }
         assert_eq!(p.kernel_spectrum(j, 0.0, 0.0), 0.0);
     }
@@ -952,7 +1097,11 @@ mod tests {
             let w = bspline_weights(t);
             assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
             // First moment: Σ w_g (g − t) = 0 (taps at g = −2..3).
-            let m: f32 = w.iter().enumerate().map(|(g, &w)| w * (g as f32 - 2.0 - t)).sum();
+            let m: f32 = w
+                .iter()
+                .enumerate()
+                .map(|(g, &w)| w * (g as f32 - 2.0 - t))
+                .sum();
             assert!(m.abs() < 1e-5, "{t}: {m}");
             let r = bspline_weights(1.0 - t);
             for g in 0..TAPS {

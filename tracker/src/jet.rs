@@ -96,14 +96,15 @@ impl NormJet {
     /// Eq. 5 between two normalised jets.
     #[inline]
     pub fn dot(&self, other: &NormJet) -> f32 {
-        // Eight partial sums so that the loop vectorises without reassociation licences.
+        // Eight partial sums over fixed-size arrays: the compiler unrolls and vectorises
+        // without needing licence to reassociate.
         let mut acc = [0.0f32; 8];
-        for (a, b) in self.v.chunks_exact(8).zip(other.v.chunks_exact(8)) {
+        for k in 0..2 * JET_LEN / 8 {
             for i in 0..8 {
-                acc[i] += a[i] * b[i];
+                acc[i] += self.v[8 * k + i] * other.v[8 * k + i];
             }
         }
-        acc.iter().sum()
+        (acc[0] + acc[4]) + (acc[1] + acc[5]) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
     }
 
     /// Eq. 5 against an unnormalised jet.
@@ -187,7 +188,12 @@ fn wrap(a: f64) -> f64 {
 /// `S_φ(J, J', d) = Σ a_j a'_j cos(φ_j − φ'_j − d·k_j) / sqrt(Σa_j² Σa'_j²)`.
 /// With `J` = reference and `J'` = observed, `d` is the displacement from the observed
 /// point to the reference feature (see [`estimate_displacement`]).
-pub fn phase_similarity(reference: &Jet, observed: &Jet, d: (f32, f32), params: &GaborParams) -> f32 {
+pub fn phase_similarity(
+    reference: &Jet,
+    observed: &Jet,
+    d: (f32, f32),
+    params: &GaborParams,
+) -> f32 {
     let kv = params.wave_vectors();
     let (mut num, mut aa, mut bb) = (0.0f64, 0.0f64, 0.0f64);
     for j in 0..JET_LEN {
@@ -225,7 +231,11 @@ pub struct Displacement {
 /// running estimate, so the range is the low frequency's and the precision the high
 /// ones'. `reference` is the enrolled jet, `observed` the jet at the current position
 /// `x`; the feature is estimated at `x + (dx, dy)`.
-pub fn estimate_displacement(reference: &Jet, observed: &Jet, params: &GaborParams) -> Displacement {
+pub fn estimate_displacement(
+    reference: &Jet,
+    observed: &Jet,
+    params: &GaborParams,
+) -> Displacement {
     let kv = params.wave_vectors();
     let mut w = [0.0f64; JET_LEN];
     let mut dphi = [0.0f64; JET_LEN];
@@ -260,7 +270,11 @@ pub fn estimate_displacement(reference: &Jet, observed: &Jet, params: &GaborPara
         dy += (gxx * py - gxy * px) / det;
     }
     let (dx, dy) = (dx as f32, dy as f32);
-    Displacement { dx, dy, similarity: phase_similarity(reference, observed, (dx, dy), params) }
+    Displacement {
+        dx,
+        dy,
+        similarity: phase_similarity(reference, observed, (dx, dy), params),
+    }
 }
 
 #[cfg(test)]
@@ -321,7 +335,10 @@ mod tests {
             }
             // o is the jet at x where the reference feature sits at x − t ⇒ d = −t.
             let d = estimate_displacement(&r, &o, &p);
-            assert!((d.dx as f64 + tx).abs() < 1e-3 && (d.dy as f64 + ty).abs() < 1e-3, "{d:?} vs {tx},{ty}");
+            assert!(
+                (d.dx as f64 + tx).abs() < 1e-3 && (d.dy as f64 + ty).abs() < 1e-3,
+                "{d:?} vs {tx},{ty}"
+            );
             assert!((d.similarity - 1.0).abs() < 1e-4);
         }
     }

@@ -9,8 +9,11 @@ pub mod search;
 pub mod align;
 pub mod model;
 pub mod convert;
+pub mod render;
+pub mod sink;
 pub mod pipeline;
 pub mod detect;
+pub mod mouth;
 
 // The I/O edge: the only module that opens files or devices.
 pub mod source;

@@ -14,7 +14,7 @@
 use std::time::Instant;
 
 use crate::align::{align_weighted, Similarity};
-use crate::gabor::{GaborParams, JetField, JetTransform};
+use crate::gabor::{GaborParams, JetField, JetTransform, TransformOptions};
 use crate::image::{GrayImage, SimilarityTransform};
 use crate::jet::{estimate_displacement, Jet, NormJet};
 use crate::model::{AdjustParams, AdjustWorkspace, Adjustment, ExpressionModel};
@@ -28,6 +28,10 @@ pub struct TrackerParams {
     /// RMS distance of the reference shape's points from their centroid in the
     /// region, pixels. 50 puts ~62 px between the outer eye corners of a face.
     pub rms_radius: f64,
+    /// Mirrored border of the region's jet transform, pixels. The points never
+    /// come near the region's edge, so a narrow border costs no accuracy where it
+    /// matters and saves FFT work.
+    pub jet_pad: usize,
     pub grid: GridParams,
     pub search: SearchParams,
     pub adjust: AdjustParams,
@@ -35,12 +39,32 @@ pub struct TrackerParams {
     pub subpixel: bool,
     /// Largest sub-pixel correction accepted, normalised pixels.
     pub max_subpixel_step: f64,
-    /// Jet similarity (eq. 5) that maps to point confidence 0 …
-    pub similarity_floor: f32,
-    /// … and the one that maps to confidence 1.
-    pub similarity_good: f32,
+    /// A point's confidence is its jet similarity (eq. 5) relative to the level
+    /// this face has been matching at lately (a running mean of the median
+    /// similarity of good frames): confidence 1 at that level, 0 this far below
+    /// it. Relative, because another person's or a turned face's jets match at a
+    /// lower level than the enrolled frame's own, without being lost.
+    pub similarity_span: f32,
+    /// Bounds of that running level.
+    pub level_range: [f32; 2],
+    /// Weight of a new frame in the running level.
+    pub level_rate: f32,
     /// Overall confidence below which the face counts as lost.
     pub lost_below: f32,
+    /// Below this overall confidence (but not lost) a detection runs every
+    /// `recheck_every` frames, and the face moves there if it matches better —
+    /// which recovers from drift and follows scene cuts.
+    pub recheck_below: f32,
+    pub recheck_every: u64,
+    /// Keep a second, adapting jet per point, updated from confident frames, and
+    /// match against the better of it and the enrolled jets (beyond the paper:
+    /// follows slow appearance change such as head turns; the enrolled jets stay,
+    /// so it cannot drift away from them for good).
+    pub adapt: bool,
+    /// Weight of a new jet in the adapting one.
+    pub adapt_rate: f32,
+    /// Point confidence needed to update its adapting jet.
+    pub adapt_above: f32,
     /// Detection score (mean similarity of the probe points) needed to accept a face.
     pub detect_above: f32,
     /// While lost, a full-range detection runs every this many frames (cheaper
@@ -51,16 +75,23 @@ pub struct TrackerParams {
 impl Default for TrackerParams {
     fn default() -> Self {
         TrackerParams {
-            region_size: 192,
-            rms_radius: 50.0,
-            grid: GridParams { r0: 1.0, ratio: 1.5, r_max: 12.0, points_per_ring: 8 },
+            region_size: 160,
+            rms_radius: 42.0,
+            jet_pad: 16,
+            grid: GridParams { r0: 1.0, ratio: 1.6, r_max: 11.0, points_per_ring: 6 },
             search: SearchParams { max_steps: 8, quantum: 0.5 },
             adjust: AdjustParams::default(),
             subpixel: true,
             max_subpixel_step: 1.5,
-            similarity_floor: 0.55,
-            similarity_good: 0.9,
-            lost_below: 0.12,
+            similarity_span: 0.3,
+            level_range: [0.55, 0.95],
+            level_rate: 0.05,
+            lost_below: 0.15,
+            recheck_below: 0.45,
+            recheck_every: 5,
+            adapt: true,
+            adapt_rate: 0.1,
+            adapt_above: 0.6,
             detect_above: 0.72,
             full_detect_every: 10,
         }
@@ -115,7 +146,8 @@ pub fn enroll_jets(
     let pose = canonical_pose(points, params)?;
     let mut region = GrayImage::new(params.region_size, params.region_size);
     gray.warp_similarity_into(&region_to_image(&pose), &mut region);
-    let mut transform = JetTransform::new(params.region_size, params.region_size, gabor);
+    let options = TransformOptions { pad: Some(params.jet_pad), ..TransformOptions::default() };
+    let mut transform = JetTransform::with_options(params.region_size, params.region_size, gabor, &options);
     let field = transform.transform(&region);
     let jets = points
         .iter()
@@ -225,6 +257,8 @@ pub struct FrameResult {
     pub success: bool,
     /// Overall confidence in [0, 1].
     pub confidence: f32,
+    /// Median jet similarity (eq. 5) of the points.
+    pub median_similarity: f32,
     /// Points, image pixels (the last known ones when `success` is false).
     pub points: Vec<[f64; 2]>,
     /// Per-point confidence in [0, 1] (from the jet similarity).
@@ -269,9 +303,20 @@ pub struct Tracker {
     last_pose: Option<Similarity>,
     frames_lost: u64,
     detector: crate::detect::Detector,
+    /// Running level of the median jet similarity (see `TrackerParams`).
+    level: Option<f32>,
+    frames_since_check: u64,
+    /// The pose whose region `field` holds.
+    field_pose: Similarity,
+    /// Per point, the adapting jet (raw and normalised), when `params.adapt`.
+    adapted: Vec<Option<(Jet, NormJet)>>,
     // Per-frame buffers.
     searched: Vec<[f64; 2]>,
+    similarity: Vec<f32>,
     confidence: Vec<f64>,
+    image_points: Vec<[f64; 2]>,
+    weights: Vec<f64>,
+    sort_buf: Vec<f32>,
 }
 
 impl Tracker {
@@ -290,7 +335,8 @@ impl Tracker {
         let rigid = ExpressionModel::new(reference.shape.clone(), vec![], vec![], vec![1.0; n])
             .map_err(|e| TrackerError(format!("the enrolled shape cannot serve as a model: {e}")))?;
         let size = params.region_size;
-        let transform = JetTransform::new(size, size, &gabor);
+        let options = TransformOptions { pad: Some(params.jet_pad), ..TransformOptions::default() };
+        let transform = JetTransform::with_options(size, size, &gabor, &options);
         let field = transform.new_field();
         let workspace = AdjustWorkspace::new(model.as_ref().unwrap_or(&rigid));
         let rigid_workspace = AdjustWorkspace::new(&rigid);
@@ -311,8 +357,16 @@ impl Tracker {
             last_pose: None,
             frames_lost: 0,
             detector,
+            level: None,
+            frames_since_check: 0,
+            field_pose: Similarity::IDENTITY,
+            adapted: vec![None; n],
             searched: vec![[0.0; 2]; n],
+            similarity: vec![0.0; n],
             confidence: vec![0.0; n],
+            image_points: vec![[0.0; 2]; n],
+            weights: vec![0.0; n],
+            sort_buf: Vec::with_capacity(n),
             reference,
             params,
         })
@@ -335,6 +389,8 @@ impl Tracker {
             .map_err(|e| TrackerError(format!("the initial points cannot be aligned: {e}")))?;
         self.track = Some(Track { points: points.to_vec(), pose });
         self.last_pose = Some(pose);
+        self.adapted.iter_mut().for_each(|a| *a = None);
+        self.level = None;
         Ok(())
     }
 
@@ -353,11 +409,7 @@ impl Tracker {
             let found = self.detector.detect(gray, &self.reference, hint, &self.gabor, &self.params);
             result.times.detect_ms = t.elapsed().as_secs_f64() * 1e3;
             match found {
-                Some(pose) => {
-                    let inv = pose.inverse();
-                    self.track = Some(Track { points: inv.apply_all(&self.reference.shape), pose });
-                    result.detected = true;
-                }
+                Some((pose, _)) => self.start_at(pose, &mut result),
                 None => {
                     self.frames_lost += 1;
                     result.points = self.last_points();
@@ -372,14 +424,68 @@ impl Tracker {
         for _ in 0..passes {
             self.track_pass(gray, &mut result);
         }
+        self.frames_since_check += 1;
+        if !result.detected
+            && result.confidence < self.params.recheck_below
+            && self.frames_since_check >= self.params.recheck_every
+        {
+            // Unsure: is there a better match elsewhere (drift, a scene cut)?
+            self.frames_since_check = 0;
+            let t = Instant::now();
+            let current = self.current_detection_score();
+            let found = self.detector.detect(gray, &self.reference, None, &self.gabor, &self.params);
+            result.times.detect_ms += t.elapsed().as_secs_f64() * 1e3;
+            if let Some((pose, score)) = found {
+                if score > current + 0.02 {
+                    let mut again = FrameResult::default();
+                    self.start_at(pose, &mut again);
+                    self.track_pass(gray, &mut again);
+                    self.track_pass(gray, &mut again);
+                    again.times.add(&result.times);
+                    again.evaluations += result.evaluations;
+                    result = again;
+                }
+            }
+        }
         if result.success {
             self.frames_lost = 0;
+            self.update_level(&result);
         } else {
             self.last_pose = self.track.as_ref().map(|t| t.pose).or(self.last_pose);
             self.track = None;
             self.frames_lost = 1;
         }
         result
+    }
+
+    /// Places the reference shape at a detected pose and forgets what adapted.
+    fn start_at(&mut self, pose: Similarity, result: &mut FrameResult) {
+        let inv = pose.inverse();
+        self.track = Some(Track { points: inv.apply_all(&self.reference.shape), pose });
+        self.adapted.iter_mut().for_each(|a| *a = None);
+        self.level = None;
+        result.detected = true;
+    }
+
+    /// The detector's score of the face where it is tracked now (on this frame's field).
+    fn current_detection_score(&self) -> f32 {
+        match &self.track {
+            Some(t) => {
+                // The field was computed in the region of the pass's starting pose.
+                let region_points: Vec<[f64; 2]> = t.points.iter().map(|p| self.field_pose.apply(*p)).collect();
+                self.detector.score_points(&self.field, &region_points)
+            }
+            None => f32::NEG_INFINITY,
+        }
+    }
+
+    fn update_level(&mut self, result: &FrameResult) {
+        let (lo, hi) = (self.params.level_range[0], self.params.level_range[1]);
+        let m = result.median_similarity.clamp(lo, hi);
+        self.level = match self.level {
+            None => Some(m),
+            Some(l) => Some(l + self.params.level_rate * (m - l)),
+        };
     }
 
     fn last_points(&self) -> Vec<[f64; 2]> {
@@ -399,35 +505,49 @@ impl Tracker {
         gray.warp_similarity_into(&region_to_image(&pose), &mut self.region);
         let t1 = Instant::now();
         self.transform.transform_into(&self.region, &mut self.field);
+        self.field_pose = pose;
         let t2 = Instant::now();
 
         let size = self.params.region_size as f32;
         let bounds = Bounds::new([2.0, 2.0], [size - 3.0, size - 3.0]);
-        let mut sims = vec![0.0f32; n];
         let mut evaluations = 0;
         for i in 0..n {
             let start = pose.apply(track.points[i]);
             let reference = &self.reference;
             let field = &self.field;
+            let adapted = self.adapted[i].as_ref();
+            let score = |p: [f32; 2]| -> f32 {
+                let j = field.jet_at(p[0], p[1]).normalized();
+                let s = reference.similarity(i, &j).0;
+                match adapted {
+                    Some((_, a)) => s.max(a.dot(&j)),
+                    None => s,
+                }
+            };
             let found = saccadic_search_with(
                 &mut self.scratch,
                 [start[0] as f32, start[1] as f32],
                 &self.grid,
                 &self.params.search,
                 bounds,
-                |p| reference.similarity(i, &field.jet_at(p[0], p[1]).normalized()).0,
+                score,
             );
             evaluations += found.evaluations;
             let mut p = [found.position[0] as f64, found.position[1] as f64];
             let mut s = found.score;
             if self.params.subpixel && s.is_finite() {
                 let observed = field.jet_at(p[0] as f32, p[1] as f32);
-                let (_, v) = reference.similarity(i, &observed.normalized());
-                let d = estimate_displacement(&reference.raw[i][v], &observed, &self.gabor);
+                let normed = observed.normalized();
+                let (sr, v) = reference.similarity(i, &normed);
+                let target = match adapted {
+                    Some((raw, a)) if a.dot(&normed) > sr => raw,
+                    _ => &reference.raw[i][v],
+                };
+                let d = estimate_displacement(target, &observed, &self.gabor);
                 let step = (d.dx as f64).hypot(d.dy as f64);
                 if step.is_finite() && step <= self.params.max_subpixel_step {
                     let q = [p[0] + d.dx as f64, p[1] + d.dy as f64];
-                    let s2 = reference.similarity(i, &field.jet_at(q[0] as f32, q[1] as f32).normalized()).0;
+                    let s2 = score([q[0] as f32, q[1] as f32]);
                     if s2 >= s - 0.01 {
                         p = q;
                         s = s.max(s2);
@@ -435,57 +555,108 @@ impl Tracker {
                 }
             }
             self.searched[i] = p;
-            sims[i] = if s.is_finite() { s } else { 0.0 };
+            self.similarity[i] = if s.is_finite() { s } else { 0.0 };
         }
         let t3 = Instant::now();
 
-        let (lo, hi) = (self.params.similarity_floor, self.params.similarity_good);
+        // Confidence relative to the level this face matches at (see TrackerParams).
+        // The first frame after a start sets the level itself: another person's
+        // jets match at a lower level than the enrolled frame's, without being lost.
+        let level = self.level.unwrap_or_else(|| {
+            self.sort_buf.clear();
+            self.sort_buf.extend_from_slice(&self.similarity);
+            self.sort_buf.sort_by(|a, b| a.total_cmp(b));
+            self.sort_buf[n / 2].clamp(self.params.level_range[0], self.params.level_range[1])
+        });
+        let span = self.params.similarity_span;
         for i in 0..n {
-            self.confidence[i] = (((sims[i] - lo) / (hi - lo)).clamp(0.0, 1.0)) as f64;
+            self.confidence[i] = (((self.similarity[i] - (level - span)) / span).clamp(0.0, 1.0)) as f64;
         }
-        // The searched points, back in the image.
         let inv = pose.inverse();
-        let image_points: Vec<[f64; 2]> = self.searched.iter().map(|p| inv.apply(*p)).collect();
-        let floor = 1e-3; // a point at confidence 0 still counts a little: no all-zero weights
-        let conf_w: Vec<f64> = self.confidence.iter().map(|c| c.max(floor)).collect();
+        for i in 0..n {
+            self.image_points[i] = inv.apply(self.searched[i]);
+        }
+        // A point at confidence 0 still counts a little: never all-zero weights.
+        for i in 0..n {
+            self.weights[i] = self.confidence[i].max(1e-3);
+        }
         let adjusted = match &self.model {
             Some(model) => model
-                .adjust_with(&mut self.workspace, &image_points, &conf_w, &self.params.adjust, &mut self.adjustment)
+                .adjust_with(&mut self.workspace, &self.image_points, &self.weights, &self.params.adjust, &mut self.adjustment)
                 .is_ok(),
             None => self
                 .rigid
-                .adjust_with(&mut self.rigid_workspace, &image_points, &conf_w, &self.params.adjust, &mut self.adjustment)
+                .adjust_with(&mut self.rigid_workspace, &self.image_points, &self.weights, &self.params.adjust, &mut self.adjustment)
                 .is_ok(),
         };
         let t4 = Instant::now();
 
-        let final_points: Vec<[f64; 2]> = if !adjusted {
-            image_points.clone()
-        } else if self.model.is_some() {
-            self.adjustment.shape.clone()
-        } else {
-            // Without an expression model the rigid fit cannot follow expressions, so
-            // it only replaces the points it rejected (or that matched poorly).
-            (0..n)
-                .map(|i| if self.adjustment.point_weights[i] < 0.05 { self.adjustment.shape[i] } else { image_points[i] })
-                .collect()
-        };
+        let mut final_points = self.image_points.clone();
+        if adjusted {
+            if self.model.is_some() {
+                final_points.copy_from_slice(&self.adjustment.shape);
+            } else {
+                // Without an expression model the rigid fit cannot follow expressions,
+                // so it only replaces the points it rejected (or that matched poorly).
+                for i in 0..n {
+                    if self.adjustment.point_weights[i] < 0.05 {
+                        final_points[i] = self.adjustment.shape[i];
+                    }
+                }
+            }
+        }
 
         // Overall confidence: the median point confidence, so that an occluded third
         // of the face does not by itself say "lost".
-        let mut sorted: Vec<f32> = self.confidence.iter().map(|c| *c as f32).collect();
-        sorted.sort_by(|a, b| a.total_cmp(b));
-        let confidence = sorted[n / 2];
+        self.sort_buf.clear();
+        self.sort_buf.extend(self.confidence.iter().map(|c| *c as f32));
+        self.sort_buf.sort_by(|a, b| a.total_cmp(b));
+        let confidence = self.sort_buf[n / 2];
+        self.sort_buf.clear();
+        self.sort_buf.extend_from_slice(&self.similarity);
+        self.sort_buf.sort_by(|a, b| a.total_cmp(b));
+        let median_similarity = self.sort_buf[n / 2];
         let success = adjusted && confidence >= self.params.lost_below;
 
-        let weights: Vec<f64> = match &self.model {
-            Some(m) => m.weights().iter().zip(&conf_w).map(|(w, c)| w * c).collect(),
-            None => conf_w.clone(),
-        };
-        let new_pose = align_weighted(&final_points, &self.reference.shape, &weights).unwrap_or(pose);
+        for i in 0..n {
+            let w = self.model.as_ref().map_or(1.0, |m| m.weights()[i]);
+            self.weights[i] = w * self.confidence[i].max(1e-3);
+        }
+        let new_pose = align_weighted(&final_points, &self.reference.shape, &self.weights).unwrap_or(pose);
+
+        if success && self.params.adapt {
+            let rate = self.params.adapt_rate;
+            for i in 0..n {
+                if self.confidence[i] < self.params.adapt_above as f64 {
+                    continue;
+                }
+                // The jet where the point ended up (after the model's correction).
+                let q = pose.apply(final_points[i]);
+                let jet = self.field.jet_at(q[0] as f32, q[1] as f32);
+                let norm = jet.norm();
+                if !(norm > 0.0) {
+                    continue;
+                }
+                let blended = match &self.adapted[i] {
+                    None => jet,
+                    Some((old, _)) => {
+                        // Blend unit jets, so that contrast changes do not weigh in.
+                        let (a, b) = (old.norm().max(1e-12), norm);
+                        let mut out = *old;
+                        for (o, (x, y)) in out.0.iter_mut().zip(old.0.iter().zip(jet.0.iter())) {
+                            *o = x * ((1.0 - rate) / a) + y * (rate / b);
+                        }
+                        out
+                    }
+                };
+                let normed = blended.normalized();
+                self.adapted[i] = Some((blended, normed));
+            }
+        }
 
         result.success = success;
         result.confidence = confidence;
+        result.median_similarity = median_similarity;
         result.point_confidence = self.confidence.iter().map(|c| *c as f32).collect();
         result.e = if adjusted && self.model.is_some() { Some(self.adjustment.e.clone()) } else { None };
         result.pose = new_pose;

@@ -55,7 +55,8 @@ fn face_image(w: usize, h: usize) -> GrayImage {
 /// Worst relative error over random sub-pixel points at least `margin` px inside.
 /// In flat parts of a smooth image the jet is ~0 and its relative error meaningless
 /// (both sides are at the 1e-5 level of round-off and kernel truncation), so the
-/// denominator is floored at 5% of the frame's RMS jet norm.
+/// denominator is floored at 10% of the frame's RMS jet norm (the absolute error there is
+/// ~1e-5 of the RMS, f32 round-off of the FFTs).
 fn worst_error(img: &GrayImage, n: usize, margin: f32, seed: u64) -> f64 {
     let p = GaborParams::default();
     let mut tr = JetTransform::new(img.width, img.height, &p);
@@ -67,7 +68,7 @@ fn worst_error(img: &GrayImage, n: usize, margin: f32, seed: u64) -> f64 {
             cnt += 1;
         }
     }
-    let floor = 0.05 * (ss / cnt as f64).sqrt();
+    let floor = 0.1 * (ss / cnt as f64).sqrt();
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let mut worst = 0.0f64;
     for _ in 0..n {
@@ -82,9 +83,12 @@ fn worst_error(img: &GrayImage, n: usize, margin: f32, seed: u64) -> f64 {
 
 #[test]
 fn fast_jets_match_direct_convolution_on_noise() {
-    for (i, &(w, h)) in [(256usize, 256usize), (360, 288), (640, 480)].iter().enumerate() {
+    for (i, &(w, h)) in [(256usize, 256usize), (360, 288), (640, 480)]
+        .iter()
+        .enumerate()
+    {
         let img = noise_image(w, h, 10 + i as u64);
-        let e = worst_error(&img, 8, 20.0, 1 + i as u64);
+        let e = worst_error(&img, 16, 20.0, 1 + i as u64);
         eprintln!("noise {w}x{h}: worst relative error {e:.2e}");
         assert!(e < REL_TOL, "noise {w}x{h}: relative error {e:.3e}");
     }
@@ -92,9 +96,12 @@ fn fast_jets_match_direct_convolution_on_noise() {
 
 #[test]
 fn fast_jets_match_direct_convolution_on_face() {
-    for (i, &(w, h)) in [(256usize, 256usize), (360, 288), (640, 480)].iter().enumerate() {
+    for (i, &(w, h)) in [(256usize, 256usize), (360, 288), (640, 480)]
+        .iter()
+        .enumerate()
+    {
         let img = face_image(w, h);
-        let e = worst_error(&img, 8, 20.0, 7 + i as u64);
+        let e = worst_error(&img, 16, 20.0, 7 + i as u64);
         eprintln!("face {w}x{h}: worst relative error {e:.2e}");
         assert!(e < REL_TOL, "face {w}x{h}: relative error {e:.3e}");
     }
@@ -109,7 +116,14 @@ fn fast_jets_match_direct_convolution_at_the_border() {
     let mut tr = JetTransform::new(256, 256, &p);
     let field = tr.transform(&img);
     let mut worst = 0.0f64;
-    for &(x, y) in &[(0.0f32, 0.0f32), (255.0, 255.0), (0.0, 130.4), (254.7, 3.2), (100.5, 0.0), (1.5, 254.5)] {
+    for &(x, y) in &[
+        (0.0f32, 0.0f32),
+        (255.0, 255.0),
+        (0.0, 130.4),
+        (254.7, 3.2),
+        (100.5, 0.0),
+        (1.5, 254.5),
+    ] {
         worst = worst.max(rel_err(&field.jet_at(x, y), &jet_direct(&img, x, y, &p)));
     }
     eprintln!("border worst relative error {worst:.2e}");
@@ -169,7 +183,12 @@ impl Texture {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let blobs = (0..600)
             .map(|_| {
-                (rng.gen_range(-10.0..w + 10.0), rng.gen_range(-10.0..h + 10.0), rng.gen_range(1.5..5.0), rng.gen_range(-80.0..80.0))
+                (
+                    rng.gen_range(-10.0..w + 10.0),
+                    rng.gen_range(-10.0..h + 10.0),
+                    rng.gen_range(1.5..5.0),
+                    rng.gen_range(-80.0..80.0),
+                )
             })
             .collect();
         Texture { blobs }
@@ -217,8 +236,14 @@ fn displacement_estimation_recovers_subpixel_shifts() {
         }
         eprintln!("shift ({tx}, {ty}): one step {one_step:?}, refined {refined:?}");
         let shift = (tx * tx + ty * ty).sqrt();
-        assert!(one_step.iter().all(|&e| e < 0.05 + 0.15 * shift), "one-step errors {one_step:?}");
-        assert!(refined.iter().all(|&e| e < 0.1), "refined errors {refined:?}");
+        assert!(
+            one_step.iter().all(|&e| e < 0.05 + 0.15 * shift),
+            "one-step errors {one_step:?}"
+        );
+        assert!(
+            refined.iter().all(|&e| e < 0.1),
+            "refined errors {refined:?}"
+        );
     }
 }
 

@@ -122,7 +122,7 @@ def test_track_without_optional_groups(tmp_path):
     back = mf.read_track(f, scheme="ibug68")
     assert back.source == "a video.mp4" and back.e is None and back.pose is None and back.p is None
     assert mf.first_difference(t, back) is None
-    # genfromtxt reads it once the comment line is skipped (see SPEC-NOTES-python.md).
+    # genfromtxt reads it once the comment line is skipped (SPEC.md, "track").
     a = np.genfromtxt(f, delimiter=",", names=True, skip_header=1)
     assert a["frame"].tolist() == [5, 7] and np.isnan(a["x_0"][1])
 

@@ -1,0 +1,608 @@
+"""Off-screen rendering of characters: slot sheets and track-driven frames.
+
+2D characters are drawn with matplotlib (Agg): every stroke is a Catmull-Rom
+curve through its landmarks, with the file's width, colour and fill.  3D
+characters are drawn with pyvista (VTK) off-screen; `offscreen_backend`
+finds an OpenGL that works without a display (EGL, else a private Xvfb, else
+OSMesa) and says clearly when there is none.
+
+Driven by a track, the character shape of row ``t`` is
+``u = ū + Σ (e_i/σ^V_i) σ_i ũ_i`` (section 3.3, with ``e`` clamped to
+``±3σ^V`` as eq. 7); rows where the face is lost repeat the last good shape,
+greyed.  The pose columns turn and scale the drawing about the canvas centre
+relative to the first row with a pose (roll and scale only: the track's
+translation is in source pixels, which have no meaning on the canvas).
+"""
+
+import atexit
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .character import character_shape
+from .errors import ModelerError
+
+__all__ = ["catmull_rom", "track_shapes", "pose_transforms", "render_sheet",
+           "render_track", "render_shape", "offscreen_backend"]
+
+#: Longest side of one panel of a slot sheet, in pixels.
+SHEET_PANEL = 320
+_BG = (255, 255, 255)
+_GREY = np.array([0.72, 0.72, 0.72])
+
+
+# --------------------------------------------------------------------- curves
+
+def catmull_rom(points, closed=False, samples=12):
+    """A smooth curve through `points` (uniform Catmull-Rom spline).
+
+    Parameters
+    ----------
+    points : (k, 2) array_like
+    closed : bool
+        Join the last point back to the first, smoothly.
+    samples : int
+        Points per segment.
+
+    Returns
+    -------
+    (q, 2) ndarray
+        Passes through every input point; the first and (open curves) last
+        output points are the first and last input points.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> c = catmull_rom([[0, 0], [1, 1], [2, 0]], samples=4)
+    >>> len(c), c[0].tolist(), c[4].tolist(), c[-1].tolist()
+    (9, [0.0, 0.0], [1.0, 1.0], [2.0, 0.0])
+    """
+    p = np.asarray(points, dtype=np.float64)
+    k = len(p)
+    if k < 2:
+        return p.copy()
+    if closed:
+        ext = np.vstack([p[-1:], p, p[:2]])
+        segs = k
+    else:
+        ext = np.vstack([p[:1], p, p[-1:]])
+        segs = k - 1
+    t = np.linspace(0.0, 1.0, samples, endpoint=False)[:, None]
+    h = np.hstack([-0.5 * t**3 + t**2 - 0.5 * t, 1.5 * t**3 - 2.5 * t**2 + 1,
+                   -1.5 * t**3 + 2 * t**2 + 0.5 * t, 0.5 * t**3 - 0.5 * t**2])
+    out = [h @ ext[i:i + 4] for i in range(segs)]
+    out.append(ext[segs + 1][None] if not closed else ext[1][None])
+    return np.vstack(out)
+
+
+# ------------------------------------------------------------ track -> shapes
+
+def _sigma_v(character, eigenvalues=None):
+    lam = np.asarray(character.model.eigenvalues if eigenvalues is None
+                     else eigenvalues, dtype=np.float64)
+    return lam
+
+
+def track_shapes(character, e, success=None, eigenvalues=None, k=3.0):
+    """Character shapes for every row of a track.
+
+    Parameters
+    ----------
+    character : mimic_formats.Character
+        With its ``imitation`` block.
+    e : (F, m) array_like
+        Expression vectors, NaN in lost rows.
+    success : (F,) array_like of bool, optional
+        False marks a lost row (as does a NaN in ``e``).
+    eigenvalues : (m,) array_like, optional
+        The face model's ``λ`` (default: the character's ``model``).
+    k : float
+        Clamp ``e_i`` to ``±kσ^V_i`` (eq. 7).
+
+    Returns
+    -------
+    shapes : (F, l, d) ndarray
+        A lost row repeats the last good row (the mean before the first).
+    lost : (F,) bool ndarray
+
+    Examples
+    --------
+    >>> import numpy as np, mimic_formats as mf
+    >>> imi = mf.Imitation(np.zeros((1, 2)), np.array([[[1.0, 0.0]]]), np.array([2.0]))
+    >>> ch = mf.Character("x", 2, (9.0, 9.0), mf.ModelRef("m.npz", 1, "paper38",
+    ...                   np.array([4.0])), ["a"], [], [], None, imi)
+    >>> s, lost = track_shapes(ch, [[2.0], [np.nan], [100.0]])  # 100 clamps to 3σ = 6
+    >>> s[:, 0, 0].tolist(), lost.tolist()
+    ([2.0, 2.0, 6.0], [False, True, False])
+    """
+    im = character.imitation
+    if im is None:
+        raise ModelerError(
+            "character: has no imitation model (run 'modeler character' or "
+            "'modeler prefill' first)")
+    e = np.asarray(e, dtype=np.float64)
+    m = int(np.asarray(im.modes).shape[0])
+    if e.ndim != 2 or e.shape[1] != m:
+        raise ModelerError(
+            f"track: has {e.shape[-1] if e.ndim == 2 else 0} expression "
+            f"columns, the character's model has m = {m}")
+    lam = _sigma_v(character, eigenvalues)
+    lost = ~np.all(np.isfinite(e), axis=1)
+    if success is not None:
+        lost |= ~np.asarray(success, dtype=bool)
+    limit = k * np.sqrt(lam)
+    shapes = np.empty((len(e),) + np.asarray(im.mean).shape)
+    last = np.asarray(im.mean, dtype=np.float64)
+    for t in range(len(e)):
+        if not lost[t]:
+            last = character_shape(np.clip(e[t], -limit, limit), lam, im.mean,
+                                   im.modes, im.sigma, im.modes_negative,
+                                   im.sigma_negative)
+        shapes[t] = last
+    return shapes, lost
+
+
+def pose_transforms(pose, lost=None):
+    """Per row, the roll (radians, clockwise in the image) and scale relative
+    to the first row with a finite pose.
+
+    Rows without a pose (lost, or NaN) repeat the last good one.
+
+    Parameters
+    ----------
+    pose : (F, 4) array_like or None
+        ``pose_x, pose_y, pose_scale, pose_roll`` (as in the track).
+    lost : (F,) bool array_like, optional
+
+    Returns
+    -------
+    roll, scale : (F,) ndarray
+        All 0 and 1 without a pose.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> r, s = pose_transforms([[0, 0, 2.0, 0.1], [0, 0, 3.0, 0.3], [np.nan] * 4])
+    >>> np.round(r, 6).tolist(), s.tolist()
+    ([0.0, 0.2, 0.2], [1.0, 1.5, 1.5])
+    """
+    if pose is None:
+        return None, None
+    pose = np.asarray(pose, dtype=np.float64)
+    n = len(pose)
+    ok = np.all(np.isfinite(pose), axis=1) & (pose[:, 2] > 0 if n else True)
+    if lost is not None:
+        ok &= ~np.asarray(lost, dtype=bool)
+    roll, scale = np.zeros(n), np.ones(n)
+    if not ok.any():
+        return roll, scale
+    first = int(np.argmax(ok))
+    r0, s0 = pose[first, 3], pose[first, 2]
+    cur_r, cur_s = 0.0, 1.0
+    for t in range(n):
+        if ok[t]:
+            cur_r, cur_s = pose[t, 3] - r0, pose[t, 2] / s0
+        roll[t], scale[t] = cur_r, cur_s
+    return roll, scale
+
+
+def _apply_pose_2d(pts, centre, roll, scale):
+    c, s = np.cos(roll), np.sin(roll)
+    # y down: this matrix turns clockwise on screen for roll > 0.
+    rot = np.array([[c, -s], [s, c]])
+    return centre + scale * (pts - centre) @ rot.T
+
+
+def _apply_pose_3d(verts, centre, roll, scale):
+    c, s = np.cos(-roll), np.sin(-roll)  # y up: clockwise on screen is -z
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return centre + scale * (verts - centre) @ rot.T
+
+
+# ----------------------------------------------------------------- 2D drawing
+
+def _rgba(color):
+    h = color.lstrip("#")
+    vals = [int(h[i:i + 2], 16) / 255.0 for i in range(0, len(h), 2)]
+    return tuple(vals) if len(vals) == 4 else tuple(vals) + (1.0,)
+
+
+def _greyed(rgba):
+    rgb = 0.35 * np.asarray(rgba[:3]) + 0.65 * _GREY
+    return tuple(rgb) + (rgba[3],)
+
+
+class _Canvas2D:
+    """A reusable matplotlib figure with one artist per stroke."""
+
+    def __init__(self, character, scale=1.0):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+        from matplotlib.lines import Line2D
+        from matplotlib.patches import Polygon
+
+        w, h = character.canvas
+        self.size = (max(2, int(round(w * scale))), max(2, int(round(h * scale))))
+        dpi = 100.0
+        self.fig = Figure(figsize=(self.size[0] / dpi, self.size[1] / dpi),
+                          dpi=dpi, facecolor="white")
+        self.agg = FigureCanvasAgg(self.fig)
+        ax = self.fig.add_axes([0, 0, 1, 1])
+        ax.set_xlim(-0.5, w - 0.5)
+        ax.set_ylim(h - 0.5, -0.5)  # y down, pixel centres at integers
+        ax.set_axis_off()
+        self.ax = ax
+        self.strokes = character.strokes
+        self.colors = []
+        self.lines, self.fills = [], []
+        for st in self.strokes:
+            col = _rgba(st.color)
+            fill = _rgba(st.fill) if (st.fill and st.closed) else None
+            self.colors.append((col, fill))
+            lw = st.width * scale * 72.0 / dpi
+            line = Line2D([], [], color=col, linewidth=lw,
+                          solid_capstyle="round", solid_joinstyle="round",
+                          zorder=2)
+            ax.add_line(line)
+            self.lines.append(line)
+            if fill is not None:
+                poly = Polygon(np.zeros((3, 2)), closed=True, facecolor=fill,
+                               edgecolor="none", zorder=1)
+                ax.add_patch(poly)
+                self.fills.append(poly)
+            else:
+                self.fills.append(None)
+
+    def draw(self, pts, grey=False):
+        """RGB image (H, W, 3) uint8 of the strokes through `pts`."""
+        for st, line, poly, (col, fill) in zip(self.strokes, self.lines,
+                                               self.fills, self.colors):
+            curve = catmull_rom(pts[st.points], st.closed)
+            line.set_data(curve[:, 0], curve[:, 1])
+            line.set_color(_greyed(col) if grey else col)
+            if poly is not None:
+                poly.set_xy(curve)
+                poly.set_facecolor(_greyed(fill) if grey else fill)
+        self.agg.draw()
+        buf = np.asarray(self.agg.buffer_rgba())
+        return np.ascontiguousarray(buf[:, :, :3])
+
+    def close(self):
+        self.fig.clear()
+
+
+# ----------------------------------------------------------------- 3D drawing
+
+_BACKEND = None
+_XVFB = None
+
+
+def _probe(env):
+    code = ("import pyvista as pv\n"
+            "p = pv.Plotter(off_screen=True, window_size=(32, 32))\n"
+            "p.add_mesh(pv.Sphere())\n"
+            "img = p.screenshot(return_img=True)\n"
+            "assert img.std() > 0\nprint('ok')\n")
+    try:
+        r = subprocess.run([sys.executable, "-c", code], env=env, timeout=90,
+                           capture_output=True, text=True)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return r.returncode == 0 and "ok" in r.stdout
+
+
+def _start_xvfb():
+    global _XVFB
+    exe = shutil.which("Xvfb") or ("/usr/bin/Xvfb" if os.path.exists("/usr/bin/Xvfb") else None)
+    if exe is None:
+        return None
+    import time
+    for num in range(90 + os.getpid() % 50, 250):
+        if os.path.exists(f"/tmp/.X{num}-lock"):
+            continue
+        proc = subprocess.Popen([exe, f":{num}", "-screen", "0", "1280x1024x24",
+                                 "-nolisten", "tcp"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        time.sleep(1.0)
+        if proc.poll() is None:
+            _XVFB = proc
+            atexit.register(_stop_xvfb)
+            return f":{num}"
+    return None
+
+
+def _stop_xvfb():
+    global _XVFB
+    if _XVFB is not None and _XVFB.poll() is None:
+        _XVFB.terminate()
+        try:
+            _XVFB.wait(5)
+        except subprocess.TimeoutExpired:
+            _XVFB.kill()
+    _XVFB = None
+
+
+def offscreen_backend():
+    """Choose an OpenGL for off-screen VTK rendering (once per process).
+
+    Order: the environment's own choice (``VTK_DEFAULT_OPENGL_WINDOW`` set,
+    or a ``DISPLAY``); EGL (``vtkEGLRenderWindow``, e.g. Mesa's surfaceless
+    llvmpipe); a private Xvfb (started here and stopped at exit); OSMesa.
+    Each is tried in a child process first, since a broken OpenGL can crash
+    the process that tries it.
+
+    Returns
+    -------
+    str
+        ``"environment"``, ``"egl"``, ``"xvfb"`` or ``"osmesa"``.
+
+    Raises
+    ------
+    ModelerError
+        None works (the message says what to install).
+
+    Examples
+    --------
+    >>> offscreen_backend() in ("environment", "egl", "xvfb", "osmesa")
+    True
+    """
+    global _BACKEND
+    if _BACKEND is not None:
+        return _BACKEND
+    if os.environ.get("VTK_DEFAULT_OPENGL_WINDOW") or os.environ.get("DISPLAY"):
+        _BACKEND = "environment"
+        return _BACKEND
+    env = dict(os.environ)
+    env["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
+    if _probe(env):
+        os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
+        _BACKEND = "egl"
+        return _BACKEND
+    display = _start_xvfb()
+    if display is not None:
+        env = dict(os.environ, DISPLAY=display,
+                   VTK_DEFAULT_OPENGL_WINDOW="vtkXOpenGLRenderWindow")
+        if _probe(env):
+            os.environ.update(DISPLAY=display,
+                              VTK_DEFAULT_OPENGL_WINDOW="vtkXOpenGLRenderWindow")
+            _BACKEND = "xvfb"
+            return _BACKEND
+        _stop_xvfb()
+    import ctypes.util
+    if ctypes.util.find_library("OSMesa"):
+        env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
+        if _probe(env):
+            os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkOSOpenGLRenderWindow"
+            _BACKEND = "osmesa"
+            return _BACKEND
+    raise ModelerError(
+        "3D rendering: no off-screen OpenGL works here (tried EGL, Xvfb and "
+        "OSMesa); install Mesa's EGL (libegl1, libgl1-mesa-dri), or Xvfb, or "
+        "libosmesa6")
+
+
+class _Canvas3D:
+    """A reusable off-screen pyvista plotter with one mesh."""
+
+    def __init__(self, character, size, mean_vertices):
+        offscreen_backend()
+        import pyvista as pv
+
+        pv.OFF_SCREEN = True
+        self.size = size
+        faces = np.asarray(character.mesh, dtype=np.int64)
+        self.poly = pv.PolyData(
+            np.asarray(mean_vertices, dtype=np.float64),
+            np.hstack([np.full((len(faces), 1), 3), faces]).ravel())
+        self.plotter = pv.Plotter(off_screen=True, window_size=list(size))
+        self.plotter.set_background("white")
+        self.color = (0.93, 0.78, 0.62)
+        self.actor = self.plotter.add_mesh(self.poly, color=self.color,
+                                           smooth_shading=True,
+                                           show_edges=False)
+        self.plotter.camera_position = "xy"
+        self.plotter.reset_camera()
+        self.plotter.camera.zoom(1.0)
+
+    def draw(self, verts, grey=False):
+        self.poly.points = np.asarray(verts, dtype=np.float64)
+        self.poly.compute_normals(inplace=True)
+        self.actor.prop.color = tuple(_greyed(self.color + (1.0,))[:3]) \
+            if grey else self.color
+        self.plotter.render()
+        img = self.plotter.screenshot(return_img=True)
+        return np.ascontiguousarray(img[:, :, :3])
+
+    def close(self):
+        self.plotter.close()
+
+
+def _canvas(character, scale=1.0):
+    if character.dims == 2:
+        return _Canvas2D(character, scale)
+    w, h = character.canvas
+    size = (max(16, int(round(w * scale))), max(16, int(round(h * scale))))
+    return _Canvas3D(character, size, character.sketch("mean").landmarks
+                     if _has_slot(character, "mean") else character.imitation.mean)
+
+
+def _has_slot(character, slot):
+    return any(s.slot == slot for s in character.sketches)
+
+
+# -------------------------------------------------------------------- outputs
+
+def _write_png(path, rgb):
+    import cv2
+
+    if not cv2.imwrite(str(path), np.ascontiguousarray(rgb[:, :, ::-1])):
+        raise ModelerError(f"{path}: cannot write the image")
+
+
+def _label(img, text):
+    import cv2
+
+    strip = np.full((22, img.shape[1], 3), 255, dtype=np.uint8)
+    cv2.putText(strip, text, (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                (40, 40, 40), 1, cv2.LINE_AA)
+    return np.vstack([strip, img])
+
+
+def render_shape(character, shape, grey=False, scale=1.0):
+    """One image of the character in `shape` (its landmarks / vertices).
+
+    Returns
+    -------
+    (H, W, 3) uint8 ndarray
+        The canvas size times `scale`.
+
+    Examples
+    --------
+    >>> import numpy as np, mimic_formats as mf
+    >>> ch = mf.Character("line", 2, (40.0, 30.0), mf.ModelRef("m.npz", 0,
+    ...     "paper38", np.zeros(0)), ["a", "b"], [mf.Stroke([0, 1], width=3.0)],
+    ...     [mf.Sketch("mean", np.array([[5.0, 5.0], [35.0, 25.0]]))])
+    >>> img = render_shape(ch, ch.sketch("mean").landmarks)
+    >>> img.shape, bool((img < 128).any())
+    ((30, 40, 3), True)
+    """
+    cv = _canvas(character, scale)
+    try:
+        return cv.draw(np.asarray(shape, dtype=np.float64), grey)
+    finally:
+        cv.close()
+
+
+def render_sheet(character, path):
+    """A PNG sheet of the 2m+1 slots: one row per mode, ``-k | mean | +k``.
+
+    Slots the file lacks are left blank.  Each panel is the canvas scaled so
+    that its longer side is `SHEET_PANEL` pixels.
+
+    Returns
+    -------
+    (H, W) tuple
+        The sheet's size.
+
+    Examples
+    --------
+    >>> import os, tempfile, numpy as np, mimic_formats as mf
+    >>> ch = mf.Character("line", 2, (40.0, 30.0), mf.ModelRef("m.npz", 0,
+    ...     "paper38", np.zeros(0)), ["a", "b"], [mf.Stroke([0, 1])],
+    ...     [mf.Sketch("mean", np.array([[5.0, 5.0], [35.0, 25.0]]))])
+    >>> render_sheet(ch, os.path.join(tempfile.mkdtemp(), "s.png"))
+    (262, 320)
+    """
+    w, h = character.canvas
+    scale = SHEET_PANEL / max(w, h)
+    m = int(character.model.m)
+    cv = _canvas(character, scale)
+    try:
+        blank = None
+        panels = {}
+        for s in character.sketches:
+            panels[s.slot] = cv.draw(np.asarray(s.landmarks, dtype=np.float64))
+            blank = np.full_like(panels[s.slot], 255) if blank is None else blank
+    finally:
+        cv.close()
+    if blank is None:
+        raise ModelerError("character: has no sketches to draw")
+    get = lambda slot: panels.get(slot, blank)
+    rows = []
+    sep = np.full((blank.shape[0] + 22, 4, 3), 200, dtype=np.uint8)
+    if m == 0:
+        rows.append(_label(get("mean"), "mean"))
+    for k in range(1, m + 1):
+        cells = [_label(get(f"-{k}"), f"-{k}  (e{k} = -3 sigma)"),
+                 _label(get("mean"), "mean"),
+                 _label(get(f"+{k}"), f"+{k}  (e{k} = +3 sigma)")]
+        rows.append(np.hstack([cells[0], sep, cells[1], sep, cells[2]]))
+        rows.append(np.full((4, rows[-1].shape[1], 3), 200, dtype=np.uint8))
+    if m:
+        rows.pop()
+    sheet = np.vstack(rows)
+    _write_png(path, sheet)
+    return sheet.shape[:2]
+
+
+def render_track(character, e, out, success=None, pose=None, eigenvalues=None,
+                 fps=25.0):
+    """Frames of the character driven by a track's expression vectors.
+
+    Parameters
+    ----------
+    character : mimic_formats.Character
+    e : (F, m) array_like
+        One row per frame (NaN: lost).
+    out : path-like
+        A folder (created) for ``frame_000000.png`` …, or a file ending in
+        ``.mp4`` (OpenCV, ``mp4v``).
+    success : (F,) bool array_like, optional
+    pose : (F, 4) array_like, optional
+        The track's pose columns: roll and scale relative to the first row
+        turn and scale the drawing about the canvas centre.
+    eigenvalues : (m,) array_like, optional
+        The face model's ``λ`` (default: the character's own copy).
+    fps : float
+        For MP4 output.
+
+    Returns
+    -------
+    int
+        Frames written.
+
+    Examples
+    --------
+    >>> import os, tempfile, numpy as np, mimic_formats as mf
+    >>> imi = mf.Imitation(np.array([[5.0, 5.0], [35.0, 25.0]]),
+    ...                    np.array([[[0.0, 0.0], [0.0, -1.0]]]), np.array([3.0]))
+    >>> ch = mf.Character("line", 2, (40.0, 30.0), mf.ModelRef("m.npz", 1,
+    ...     "paper38", np.array([1.0])), ["a", "b"], [mf.Stroke([0, 1])],
+    ...     [mf.Sketch(s, np.zeros((2, 2))) for s in ("mean", "+1", "-1")],
+    ...     None, imi)
+    >>> d = tempfile.mkdtemp()
+    >>> render_track(ch, [[0.0], [1.0], [np.nan]], d)
+    3
+    >>> sorted(os.listdir(d))[0]
+    'frame_000000.png'
+    """
+    shapes, lost = track_shapes(character, e, success, eigenvalues)
+    roll, scale = pose_transforms(pose, lost)
+    out = Path(out)
+    mp4 = out.suffix.lower() == ".mp4"
+    if not mp4:
+        out.mkdir(parents=True, exist_ok=True)
+    cv = _canvas(character)
+    writer = None
+    try:
+        if character.dims == 2:
+            centre = np.array(character.canvas, dtype=np.float64) / 2 - 0.5
+        else:
+            centre = np.asarray(character.imitation.mean).mean(axis=0)
+        for t, shape in enumerate(shapes):
+            if roll is not None:
+                f = _apply_pose_2d if character.dims == 2 else _apply_pose_3d
+                shape = f(shape, centre, roll[t], scale[t])
+            img = cv.draw(shape, bool(lost[t]))
+            if mp4:
+                import cv2
+
+                if writer is None:
+                    hh, ww = img.shape[0] // 2 * 2, img.shape[1] // 2 * 2
+                    writer = cv2.VideoWriter(
+                        str(out), cv2.VideoWriter_fourcc(*"mp4v"), float(fps),
+                        (ww, hh))
+                    if not writer.isOpened():
+                        raise ModelerError(f"{out}: cannot open an MP4 writer")
+                writer.write(np.ascontiguousarray(img[:hh, :ww, ::-1]))
+            else:
+                _write_png(out / f"frame_{t:06d}.png", img)
+    finally:
+        cv.close()
+        if writer is not None:
+            writer.release()
+    return len(shapes)
