@@ -9,6 +9,7 @@ pub mod search;
 pub mod align;
 pub mod model;
 pub mod convert;
+pub mod imitate;
 pub mod render;
 pub mod sink;
 pub mod pipeline;

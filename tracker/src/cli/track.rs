@@ -9,6 +9,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use mimic_formats::{Character, Enrollment, ExpressionModel, Packet, Points, TrackHeader, TrackRow, TrackWriter};
 use mimic_tracker::convert;
+use mimic_tracker::imitate::Imitator;
+use mimic_tracker::render::{draw_points, render_character, side_by_side, Canvas, CharacterStrokes, PointStyle, Rgba, Transform2D};
 use mimic_tracker::image::GrayImage;
 use mimic_tracker::pipeline::{FrameResult, StageTimes, Tracker, TrackerParams};
 use mimic_tracker::source::{Frame, FrameSource};
@@ -105,18 +107,23 @@ pub fn run(args: TrackArgs) -> CliResult {
         Some(m) => Some(convert::expression_model(m).map_err(|e| format!("{}: {e}", args.model.as_ref().unwrap().display()))?),
         None => None,
     };
-    if let Some(c) = &args.character {
-        let character = Character::read(c).map_err(|e| e.to_string())?;
-        let Some(m) = &model_file else {
-            return Err(format!("{}: a character needs an expression model (--model)", c.display()));
-        };
-        if character.model.m != m.m() {
-            return Err(format!("{}: drawn for a model with m = {}, but the model has m = {}", c.display(), character.model.m, m.m()));
+    let character = match &args.character {
+        Some(c) => {
+            let character = Character::read(c).map_err(|e| e.to_string())?;
+            let Some(m) = &model_file else {
+                return Err(format!("{}: a character needs an expression model (--model)", c.display()));
+            };
+            if character.model.m != m.m() {
+                return Err(format!("{}: drawn for a model with m = {}, but the model has m = {}", c.display(), character.model.m, m.m()));
+            }
+            let imitation = convert::imitation(&character).map_err(|e| format!("{}: {e}", c.display()))?;
+            let strokes = CharacterStrokes::from_character(&character).map_err(|e| format!("{}: {e}", c.display()))?;
+            Some((Imitator::new(imitation, m.sigmas(), character.canvas), strokes))
         }
-        convert::imitation(&character).map_err(|e| format!("{}: {e}", c.display()))?;
-    }
-    if args.video_out.is_some() {
-        return Err("--video-out is not supported yet (see the open tracker issue); use the viewer to watch".into());
+        None => None,
+    };
+    if let Some(v) = &args.video_out {
+        mimic_tracker::sink::encoder_for(v).map_err(|e| e.to_string())?;
     }
 
     let mut tracker = Tracker::new(reference, model, params.clone(), gabor).map_err(|e| e.to_string())?;
@@ -164,6 +171,10 @@ pub fn run(args: TrackArgs) -> CliResult {
         b
     };
 
+    let mut video = match &args.video_out {
+        Some(path) => Some(SideBySide::new(path, w, h, source.fps().unwrap_or(25.0), character, scheme.lines.clone())?),
+        None => None,
+    };
     let mut stats = Stats::default();
     let wall = Instant::now();
     let max_frames = args.max_frames.unwrap_or(u64::MAX);
@@ -181,6 +192,9 @@ pub fn run(args: TrackArgs) -> CliResult {
         let row = track_row(frame, &result, m, &params);
         if let Some(w) = writer.as_mut() {
             w.write_row(&row).map_err(|e| e.to_string())?;
+        }
+        if let Some(v) = video.as_mut() {
+            v.write(frame, &result, &params)?;
         }
         if let Some(s) = &socket {
             let packet = Packet::from_track_row(&row, frame.index as u32);
@@ -241,6 +255,10 @@ pub fn run(args: TrackArgs) -> CliResult {
     if let Some(w) = writer {
         w.finish().map_err(|e| e.to_string())?;
     }
+    if let Some(v) = video {
+        let path = v.finish()?;
+        eprintln!("side-by-side video: {}", path.display());
+    }
     let fps = stats.frames as f64 / stats.tracking_seconds.max(1e-9);
     if let Some(path) = &args.stats {
         write_stats(path, &stats, fps, &args)?;
@@ -255,6 +273,56 @@ pub fn run(args: TrackArgs) -> CliResult {
         args.output.as_ref().map(|p| format!("; track: {}", p.display())).unwrap_or_default()
     );
     Ok(())
+}
+
+/// `--video-out`: the frame with its points | the imitation (or, without a
+/// character, the tracked shape on white).
+struct SideBySide {
+    writer: mimic_tracker::sink::VideoWriter,
+    path: PathBuf,
+    character: Option<(Imitator, CharacterStrokes)>,
+    lines: Vec<mimic_formats::Line>,
+    size: (u32, u32),
+}
+
+impl SideBySide {
+    fn new(
+        path: &PathBuf,
+        w: u32,
+        h: u32,
+        fps: f64,
+        character: Option<(Imitator, CharacterStrokes)>,
+        lines: Vec<mimic_formats::Line>,
+    ) -> CliResult<SideBySide> {
+        let writer = mimic_tracker::sink::VideoWriter::create(path, 2 * w, h, fps).map_err(|e| e.to_string())?;
+        Ok(SideBySide { writer, path: path.clone(), character, lines, size: (w, h) })
+    }
+
+    fn write(&mut self, frame: &Frame, result: &FrameResult, params: &TrackerParams) -> CliResult {
+        let (w, h) = self.size;
+        let mut left = Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
+        let conf: Vec<f64> = result.point_confidence.iter().map(|c| *c as f64).collect();
+        draw_points(&mut left, &result.points, &conf, !result.success, Some(&self.lines), &Transform2D::IDENTITY, &PointStyle::default());
+        let right = match &mut self.character {
+            Some((imitator, strokes)) => {
+                let shape = imitator.update(result, params).to_vec();
+                render_character(strokes, &shape, imitator.dims(), w, h, 10.0)
+            }
+            None => {
+                let mut c = Canvas::new(w, h);
+                c.clear(Rgba::WHITE);
+                draw_points(&mut c, &result.points, &conf, !result.success, Some(&self.lines), &Transform2D::IDENTITY, &PointStyle::default());
+                c
+            }
+        };
+        let both = side_by_side(&left, &right);
+        self.writer.write_rgb(&both.to_rgb()).map_err(|e| e.to_string())
+    }
+
+    fn finish(self) -> CliResult<PathBuf> {
+        self.writer.finish().map_err(|e| e.to_string())?;
+        Ok(self.path)
+    }
 }
 
 fn track_row(frame: &Frame, r: &FrameResult, m: usize, params: &TrackerParams) -> TrackRow {
