@@ -298,6 +298,42 @@ impl GrayImage {
     }
 }
 
+/// Bilinear resampling of an 8-bit RGB frame (rows of `3·width` bytes) straight
+/// into a grey region through `t` (region → frame, see [`SimilarityTransform`]):
+/// the tracker's per-frame warp, whose cost is the region's size, not the frame's
+/// (no whole-frame grey conversion). Outside the frame the border is repeated.
+pub fn warp_rgb8_to_gray(rgb: &[u8], width: usize, height: usize, t: &SimilarityTransform, out: &mut GrayImage) {
+    let (ow, oh) = (out.width, out.height);
+    if width == 0 || height == 0 || rgb.len() < 3 * width * height {
+        out.data.iter_mut().for_each(|v| *v = 0.0);
+        return;
+    }
+    let luma = |i: usize| LUMA[0] * rgb[i] as f32 + LUMA[1] * rgb[i + 1] as f32 + LUMA[2] * rgb[i + 2] as f32;
+    let xmax = (width - 1) as f32;
+    let ymax = (height - 1) as f32;
+    let stride = 3 * width;
+    for v in 0..oh {
+        let (mut x, mut y) = t.apply(0.0, v as f32);
+        let row = &mut out.data[v * ow..(v + 1) * ow];
+        for o in row.iter_mut() {
+            let (cx, cy) = (x.clamp(0.0, xmax), y.clamp(0.0, ymax));
+            let x0 = (cx as usize).min(width.saturating_sub(2));
+            let y0 = (cy as usize).min(height.saturating_sub(2));
+            let (x1, y1) = ((x0 + 1).min(width - 1), (y0 + 1).min(height - 1));
+            let (fx, fy) = (cx - x0 as f32, cy - y0 as f32);
+            let i00 = y0 * stride + 3 * x0;
+            let i01 = y0 * stride + 3 * x1;
+            let i10 = y1 * stride + 3 * x0;
+            let i11 = y1 * stride + 3 * x1;
+            let top = luma(i00) + fx * (luma(i01) - luma(i00));
+            let bot = luma(i10) + fx * (luma(i11) - luma(i10));
+            *o = top + fy * (bot - top);
+            x += t.a;
+            y += t.b;
+        }
+    }
+}
+
 impl RgbImage {
     pub fn new(width: usize, height: usize) -> Self {
         RgbImage {

@@ -61,6 +61,9 @@ pub struct TrackerParams {
     /// follows slow appearance change such as head turns; the enrolled jets stay,
     /// so it cannot drift away from them for good).
     pub adapt: bool,
+    /// Colour-assisted mouth (sec. 2.2) on RGB frames.
+    pub mouth: bool,
+    pub lips: crate::mouth::LipParams,
     /// Weight of a new jet in the adapting one.
     pub adapt_rate: f32,
     /// Point confidence needed to update its adapting jet.
@@ -90,6 +93,8 @@ impl Default for TrackerParams {
             recheck_below: 0.45,
             recheck_every: 5,
             adapt: true,
+            mouth: true,
+            lips: crate::mouth::LipParams::default(),
             adapt_rate: 0.1,
             adapt_above: 0.6,
             detect_above: 0.72,
@@ -226,6 +231,30 @@ impl Reference {
     }
 }
 
+/// A frame as the tracker takes it: grey, or 8-bit RGB (which also lets the
+/// mouth use colour). Borrowed: the tracker copies nothing of it.
+#[derive(Clone, Copy)]
+pub enum FrameView<'a> {
+    Gray(&'a GrayImage),
+    Rgb { width: usize, height: usize, data: &'a [u8] },
+}
+
+impl<'a> FrameView<'a> {
+    pub fn size(&self) -> (usize, usize) {
+        match self {
+            FrameView::Gray(g) => (g.width, g.height),
+            FrameView::Rgb { width, height, .. } => (*width, *height),
+        }
+    }
+
+    fn warp_into(&self, t: &SimilarityTransform, out: &mut GrayImage) {
+        match self {
+            FrameView::Gray(g) => g.warp_similarity_into(t, out),
+            FrameView::Rgb { width, height, data } => crate::image::warp_rgb8_to_gray(data, *width, *height, t, out),
+        }
+    }
+}
+
 /// Time spent per stage of one frame, milliseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StageTimes {
@@ -234,11 +263,12 @@ pub struct StageTimes {
     pub search_ms: f64,
     pub adjust_ms: f64,
     pub detect_ms: f64,
+    pub mouth_ms: f64,
 }
 
 impl StageTimes {
     pub fn total_ms(&self) -> f64 {
-        self.warp_ms + self.jets_ms + self.search_ms + self.adjust_ms + self.detect_ms
+        self.warp_ms + self.jets_ms + self.search_ms + self.adjust_ms + self.detect_ms + self.mouth_ms
     }
 
     pub fn add(&mut self, o: &StageTimes) {
@@ -247,6 +277,7 @@ impl StageTimes {
         self.search_ms += o.search_ms;
         self.adjust_ms += o.adjust_ms;
         self.detect_ms += o.detect_ms;
+        self.mouth_ms += o.mouth_ms;
     }
 }
 
@@ -306,6 +337,9 @@ pub struct Tracker {
     /// Running level of the median jet similarity (see `TrackerParams`).
     level: Option<f32>,
     frames_since_check: u64,
+    checks: u64,
+    mouth: Option<crate::mouth::MouthLayout>,
+    mouth_ws: crate::mouth::MouthWorkspace,
     /// The pose whose region `field` holds.
     field_pose: Similarity,
     /// Per point, the adapting jet (raw and normalised), when `params.adapt`.
@@ -359,6 +393,9 @@ impl Tracker {
             detector,
             level: None,
             frames_since_check: 0,
+            checks: 0,
+            mouth: None,
+            mouth_ws: crate::mouth::MouthWorkspace::default(),
             field_pose: Similarity::IDENTITY,
             adapted: vec![None; n],
             searched: vec![[0.0; 2]; n],
@@ -374,6 +411,12 @@ impl Tracker {
 
     pub fn reference(&self) -> &Reference {
         &self.reference
+    }
+
+    /// Lets the mouth use colour (RGB frames only): the scheme says which points
+    /// are the lips. A scheme without a recognisable mouth leaves it off.
+    pub fn set_scheme(&mut self, scheme: &mimic_formats::Scheme) {
+        self.mouth = if self.params.mouth { crate::mouth::MouthLayout::from_scheme(scheme) } else { None };
     }
 
     pub fn model(&self) -> Option<&ExpressionModel> {
@@ -399,13 +442,33 @@ impl Tracker {
         self.track = None;
     }
 
-    /// Tracks one frame (grey, any size).
+    /// Tracks one grey frame (any size); the mouth gets no colour help.
     pub fn track(&mut self, gray: &GrayImage) -> FrameResult {
+        self.track_view(FrameView::Gray(gray))
+    }
+
+    /// Tracks one 8-bit RGB frame (rows of `3·width` bytes).
+    pub fn track_rgb(&mut self, width: usize, height: usize, rgb: &[u8]) -> FrameResult {
+        self.track_view(FrameView::Rgb { width, height, data: rgb })
+    }
+
+    /// The whole frame in grey, for detection (the tracking itself never needs it).
+    fn whole_gray<'a>(frame: &FrameView<'a>, buffer: &'a mut Option<GrayImage>) -> &'a GrayImage {
+        match frame {
+            FrameView::Gray(g) => g,
+            FrameView::Rgb { width, height, data } => buffer.get_or_insert_with(|| GrayImage::from_rgb8(*width, *height, data)),
+        }
+    }
+
+    /// Tracks one frame.
+    pub fn track_view(&mut self, frame: FrameView) -> FrameResult {
         let mut result = FrameResult::default();
+        let mut gray_buffer: Option<GrayImage> = None;
         if self.track.is_none() {
             let t = Instant::now();
             let full = self.last_pose.is_none() || self.frames_lost % self.params.full_detect_every == 0;
             let hint = if full { None } else { self.last_pose };
+            let gray = Self::whole_gray(&frame, &mut gray_buffer);
             let found = self.detector.detect(gray, &self.reference, hint, &self.gabor, &self.params);
             result.times.detect_ms = t.elapsed().as_secs_f64() * 1e3;
             match found {
@@ -422,7 +485,7 @@ impl Tracker {
         // A freshly detected face is searched twice: its start is only the mean shape.
         let passes = if result.detected { 2 } else { 1 };
         for _ in 0..passes {
-            self.track_pass(gray, &mut result);
+            self.track_pass(&frame, &mut result);
         }
         self.frames_since_check += 1;
         if !result.detected
@@ -431,16 +494,20 @@ impl Tracker {
         {
             // Unsure: is there a better match elsewhere (drift, a scene cut)?
             self.frames_since_check = 0;
+            self.checks += 1;
             let t = Instant::now();
             let current = self.current_detection_score();
-            let found = self.detector.detect(gray, &self.reference, None, &self.gabor, &self.params);
+            // Mostly near the current size (cheap); every fourth time all sizes.
+            let hint = if self.checks % 4 == 0 { None } else { Some(result.pose) };
+            let gray = Self::whole_gray(&frame, &mut gray_buffer);
+            let found = self.detector.detect(gray, &self.reference, hint, &self.gabor, &self.params);
             result.times.detect_ms += t.elapsed().as_secs_f64() * 1e3;
             if let Some((pose, score)) = found {
                 if score > current + 0.02 {
                     let mut again = FrameResult::default();
                     self.start_at(pose, &mut again);
-                    self.track_pass(gray, &mut again);
-                    self.track_pass(gray, &mut again);
+                    self.track_pass(&frame, &mut again);
+                    self.track_pass(&frame, &mut again);
                     again.times.add(&result.times);
                     again.evaluations += result.evaluations;
                     result = again;
@@ -496,13 +563,13 @@ impl Tracker {
         }
     }
 
-    fn track_pass(&mut self, gray: &GrayImage, result: &mut FrameResult) {
+    fn track_pass(&mut self, frame: &FrameView, result: &mut FrameResult) {
         let Some(track) = self.track.as_ref() else { return };
         let pose = track.pose;
         let n = self.reference.len();
 
         let t0 = Instant::now();
-        gray.warp_similarity_into(&region_to_image(&pose), &mut self.region);
+        frame.warp_into(&region_to_image(&pose), &mut self.region);
         let t1 = Instant::now();
         self.transform.transform_into(&self.region, &mut self.field);
         self.field_pose = pose;
@@ -576,6 +643,19 @@ impl Tracker {
         for i in 0..n {
             self.image_points[i] = inv.apply(self.searched[i]);
         }
+        // The paper's colour-assisted mouth: lip boundaries as two quartics, the
+        // mouth points moved onto them — before the model, so that e sees it.
+        let tm = Instant::now();
+        if let (Some(layout), FrameView::Rgb { width, height, data }) = (&self.mouth, frame) {
+            let rgb = crate::mouth::Rgb8::new(*width, *height, data);
+            if let Some(fit) = crate::mouth::fit_lips_with(&mut self.mouth_ws, &rgb, &self.image_points, layout, &self.params.lips) {
+                crate::mouth::adjust_mouth(&mut self.image_points, &fit, layout, fit.quality);
+                for i in layout.outer() {
+                    self.confidence[i] = self.confidence[i].max(fit.quality);
+                }
+            }
+        }
+        result.times.mouth_ms += tm.elapsed().as_secs_f64() * 1e3;
         // A point at confidence 0 still counts a little: never all-zero weights.
         for i in 0..n {
             self.weights[i] = self.confidence[i].max(1e-3);

@@ -209,7 +209,15 @@ fn make_tracker(
     let gabor = GaborParams::default();
     let (jets, _) = enroll_jets(&gray(frame), points, params, &gabor).map_err(|e| e.to_string())?;
     let reference = Reference::new(&[(jets, points.to_vec())], params).map_err(|e| e.to_string())?;
-    Tracker::new(reference, model, params.clone(), gabor).map_err(|e| e.to_string())
+    let mut t = Tracker::new(reference, model, params.clone(), gabor).map_err(|e| e.to_string())?;
+    let scheme = if points.len() == 68 { Scheme::ibug68() } else { Scheme::paper38() };
+    t.set_scheme(&scheme);
+    Ok(t)
+}
+
+/// Tracks an RGB frame (the colour-assisted mouth needs colour).
+fn track(t: &mut Tracker, f: &Frame) -> mimic_tracker::pipeline::FrameResult {
+    t.track_rgb(f.width as usize, f.height as usize, &f.rgb)
 }
 
 fn write_csv(path: &Path, header: &str, rows: &[String]) -> CliResult {
@@ -259,7 +267,6 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
         cases.push(("franck 360x288 (native)".into(), frames, pts));
     }
     for (name, frames, pts) in &cases {
-        let grays: Vec<GrayImage> = frames.iter().map(gray).collect();
         for with_model in [false, true] {
             let m = if with_model { model.as_ref().map(|m| m.0.clone()) } else { None };
             if with_model && m.is_none() {
@@ -273,7 +280,7 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
                 let t = Instant::now();
                 let mut times = mimic_tracker::pipeline::StageTimes::default();
                 for k in 0..args.speed_frames {
-                    let r = tracker.track(&grays[k % grays.len()]);
+                    let r = track(&mut tracker, &frames[k % frames.len()]);
                     times.add(&r.times);
                 }
                 fps_runs.push(args.speed_frames as f64 / t.elapsed().as_secs_f64());
@@ -289,12 +296,11 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
                     let mut handles = vec![];
                     for _ in 0..threads {
                         let m = m.clone();
-                        let grays = &grays;
                         handles.push(s.spawn(move || -> CliResult {
                             let mut tracker = make_tracker(&frames[0], pts, m, params)?;
                             tracker.init(pts).map_err(|e| e.to_string())?;
                             for k in 0..args.speed_frames {
-                                tracker.track(&grays[k % grays.len()]);
+                                track(&mut tracker, &frames[k % frames.len()]);
                             }
                             Ok(())
                         }));
@@ -359,9 +365,8 @@ fn video_accuracy(args: &BenchArgs, video: &str, scheme_name: &str, model: Optio
             tracker = Some(t);
         }
         let Some(t) = tracker.as_mut() else { continue };
-        let g = gray(&frame);
         let clock = Instant::now();
-        let r = t.track(&g);
+        let r = track(t, &frame);
         seconds += clock.elapsed().as_secs_f64();
         if let Some(Some(truth)) = truth.get(idx) {
             let (a, i) = if r.success { (nme(&r.points, truth, &all, eyes), nme(&r.points, truth, &inner, eyes)) } else { (f64::INFINITY, f64::INFINITY) };
@@ -467,7 +472,7 @@ fn stills(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Value> 
                 *v = (*v as f64 * light + n).round().clamp(0.0, 255.0) as u8;
             }
             let truth = scheme.from_ibug68(&moved).map_err(|e| e.to_string())?;
-            let r = tracker.track(&gray(&frame));
+            let r = track(&mut tracker, &frame);
             let e = if r.success { nme(&r.points, &truth, &all, eyes) } else { f64::INFINITY };
             rows.push(format!("{stem},{k},{e:.5}"));
             nmes.push(e);
@@ -509,10 +514,10 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
             if (hide_from..hide_to).contains(&k) {
                 let f = &frames[k];
                 let blank = Frame { rgb: f.rgb.chunks(3).flat_map(|_| [40u8, 60, 200]).collect(), ..f.clone() };
-                lost_while_hidden += (!t.track(&gray(&blank)).success) as usize;
+                lost_while_hidden += (!track(&mut t, &blank).success) as usize;
                 continue;
             }
-            let r = t.track(&gray(&frames[k]));
+            let r = track(&mut t, &frames[k]);
             if k >= hide_to && recovered.is_none() && r.success && nme(&r.points, &truth[k], &all, eyes) < 0.08 {
                 recovered = Some(k - hide_to + 1);
             }
@@ -540,7 +545,7 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
                     }
                 }
             }
-            let r = t.track(&gray(&f));
+            let r = track(&mut t, &f);
             if (from..to).contains(&k) {
                 let (c, v) = if r.success { (nme(&r.points, tr, &covered, eyes), nme(&r.points, tr, &visible, eyes)) } else { (f64::INFINITY, f64::INFINITY) };
                 covered_err.push(c);
@@ -557,7 +562,7 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
             let light = 1.0 - 0.5 * (k as f64 / 100.0).min(1.0);
             let mut f = frames[k].clone();
             f.rgb.iter_mut().for_each(|v| *v = (*v as f64 * light).round() as u8);
-            let r = t.track(&gray(&f));
+            let r = track(&mut t, &f);
             if k >= 100 {
                 errs.push(if r.success { nme(&r.points, &truth[k], &all, eyes) } else { f64::INFINITY });
             }
@@ -580,7 +585,7 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
             t.init(&truth[0]).map_err(|e| e.to_string())?;
             let mut errs = vec![];
             for k in 0..frames.len() {
-                let r = t.track(&gray(&frames[k]));
+                let r = track(&mut t, &frames[k]);
                 errs.push(if r.success { nme(&r.points, &truth[k], &all, eyes) } else { f64::INFINITY });
             }
             results.insert(stem.into(), summary(&errs, 0.08));
@@ -590,11 +595,10 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
     // 5. Memory over a long run (the clip looped).
     {
         let mut t = fresh()?;
-        let grays: Vec<GrayImage> = frames.iter().map(gray).collect();
         let rss0 = rss_kib();
         let mut samples = vec![];
         for k in 0..args.soak_frames {
-            t.track(&grays[(k as usize) % grays.len()]);
+            track(&mut t, &frames[(k as usize) % frames.len()]);
             if k % 1000 == 0 {
                 samples.push(json!({"frame": k, "rss_kib": rss_kib()}));
             }

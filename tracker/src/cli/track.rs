@@ -11,7 +11,6 @@ use mimic_formats::{Character, Enrollment, ExpressionModel, Packet, Points, Trac
 use mimic_tracker::convert;
 use mimic_tracker::imitate::Imitator;
 use mimic_tracker::render::{draw_points, render_character, side_by_side, Canvas, CharacterStrokes, PointStyle, Rgba, Transform2D};
-use mimic_tracker::image::GrayImage;
 use mimic_tracker::pipeline::{FrameResult, StageTimes, Tracker, TrackerParams};
 use mimic_tracker::source::{Frame, FrameSource};
 
@@ -127,6 +126,7 @@ pub fn run(args: TrackArgs) -> CliResult {
     }
 
     let mut tracker = Tracker::new(reference, model, params.clone(), gabor).map_err(|e| e.to_string())?;
+    tracker.set_scheme(&scheme);
     if let Some(init) = &args.init {
         let pts = Points::read_any(init, Some(&scheme)).map_err(|e| e.to_string())?;
         let placed = pts.placed().ok_or_else(|| format!("{}: not every point is placed", init.display()))?;
@@ -179,9 +179,8 @@ pub fn run(args: TrackArgs) -> CliResult {
     let wall = Instant::now();
     let max_frames = args.max_frames.unwrap_or(u64::MAX);
     let mut on_frame = |frame: &Frame| -> CliResult<bool> {
-        let gray = GrayImage::from_rgb8(frame.width as usize, frame.height as usize, &frame.rgb);
         let t = Instant::now();
-        let result = tracker.track(&gray);
+        let result = tracker.track_rgb(frame.width as usize, frame.height as usize, &frame.rgb);
         let dt = t.elapsed().as_secs_f64();
         stats.frames += 1;
         stats.tracking_seconds += dt;
