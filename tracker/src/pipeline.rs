@@ -61,6 +61,9 @@ pub struct TrackerParams {
     /// follows slow appearance change such as head turns; the enrolled jets stay,
     /// so it cannot drift away from them for good).
     pub adapt: bool,
+    /// Sparse tracking (sec. 3.4): search only these points and fill in the
+    /// others from the expression model (needs a model). `None`: every point.
+    pub subset: Option<Vec<usize>>,
     /// Colour-assisted mouth (sec. 2.2) on RGB frames.
     pub mouth: bool,
     pub lips: crate::mouth::LipParams,
@@ -93,6 +96,7 @@ impl Default for TrackerParams {
             recheck_below: 0.45,
             recheck_every: 5,
             adapt: true,
+            subset: None,
             mouth: true,
             lips: crate::mouth::LipParams::default(),
             adapt_rate: 0.1,
@@ -366,6 +370,14 @@ impl Tracker {
                 return Err(TrackerError(format!("the expression model has {} points and the enrollment {n}", m.n())));
             }
         }
+        if let Some(subset) = &params.subset {
+            if model.is_none() {
+                return Err(TrackerError("tracking a subset of the points needs an expression model to fill in the rest".into()));
+            }
+            if subset.len() < 3 || subset.iter().any(|&i| i >= n) {
+                return Err(TrackerError(format!("the tracked subset must name at least 3 of the {n} points")));
+            }
+        }
         let rigid = ExpressionModel::new(reference.shape.clone(), vec![], vec![], vec![1.0; n])
             .map_err(|e| TrackerError(format!("the enrolled shape cannot serve as a model: {e}")))?;
         let size = params.region_size;
@@ -580,6 +592,14 @@ impl Tracker {
         let mut evaluations = 0;
         for i in 0..n {
             let start = pose.apply(track.points[i]);
+            if let Some(subset) = &self.params.subset {
+                if !subset.contains(&i) {
+                    // Not tracked: the model fills it in below.
+                    self.searched[i] = start;
+                    self.similarity[i] = f32::NAN;
+                    continue;
+                }
+            }
             let reference = &self.reference;
             let field = &self.field;
             let adapted = self.adapted[i].as_ref();
@@ -631,13 +651,14 @@ impl Tracker {
         // jets match at a lower level than the enrolled frame's, without being lost.
         let level = self.level.unwrap_or_else(|| {
             self.sort_buf.clear();
-            self.sort_buf.extend_from_slice(&self.similarity);
+            self.sort_buf.extend(self.similarity.iter().filter(|s| !s.is_nan()));
             self.sort_buf.sort_by(|a, b| a.total_cmp(b));
-            self.sort_buf[n / 2].clamp(self.params.level_range[0], self.params.level_range[1])
+            self.sort_buf[self.sort_buf.len() / 2].clamp(self.params.level_range[0], self.params.level_range[1])
         });
         let span = self.params.similarity_span;
         for i in 0..n {
-            self.confidence[i] = (((self.similarity[i] - (level - span)) / span).clamp(0.0, 1.0)) as f64;
+            let s = self.similarity[i];
+            self.confidence[i] = if s.is_nan() { 0.0 } else { (((s - (level - span)) / span).clamp(0.0, 1.0)) as f64 };
         }
         let inv = pose.inverse();
         for i in 0..n {
@@ -660,11 +681,23 @@ impl Tracker {
         for i in 0..n {
             self.weights[i] = self.confidence[i].max(1e-3);
         }
-        let adjusted = match &self.model {
-            Some(model) => model
+        let adjusted = match (&self.model, &self.params.subset) {
+            (Some(model), Some(subset)) => {
+                // Sec. 3.4: e from the tracked points alone (joint least squares),
+                // the others filled in.
+                let observed: Vec<[f64; 2]> = subset.iter().map(|&i| self.image_points[i]).collect();
+                match model.fit_subset(subset, &observed, &crate::model::sparse::SparseParams::default()) {
+                    Ok(a) => {
+                        self.adjustment = a;
+                        true
+                    }
+                    Err(_) => false,
+                }
+            }
+            (Some(model), None) => model
                 .adjust_with(&mut self.workspace, &self.image_points, &self.weights, &self.params.adjust, &mut self.adjustment)
                 .is_ok(),
-            None => self
+            (None, _) => self
                 .rigid
                 .adjust_with(&mut self.rigid_workspace, &self.image_points, &self.weights, &self.params.adjust, &mut self.adjustment)
                 .is_ok(),
@@ -688,14 +721,15 @@ impl Tracker {
 
         // Overall confidence: the median point confidence, so that an occluded third
         // of the face does not by itself say "lost".
+        let tracked = |i: &usize| self.similarity[*i].is_finite();
         self.sort_buf.clear();
-        self.sort_buf.extend(self.confidence.iter().map(|c| *c as f32));
+        self.sort_buf.extend((0..n).filter(tracked).map(|i| self.confidence[i] as f32));
         self.sort_buf.sort_by(|a, b| a.total_cmp(b));
-        let confidence = self.sort_buf[n / 2];
+        let confidence = self.sort_buf.get(self.sort_buf.len() / 2).copied().unwrap_or(0.0);
         self.sort_buf.clear();
-        self.sort_buf.extend_from_slice(&self.similarity);
+        self.sort_buf.extend((0..n).filter(tracked).map(|i| self.similarity[i]));
         self.sort_buf.sort_by(|a, b| a.total_cmp(b));
-        let median_similarity = self.sort_buf[n / 2];
+        let median_similarity = self.sort_buf.get(self.sort_buf.len() / 2).copied().unwrap_or(0.0);
         let success = adjusted && confidence >= self.params.lost_below;
 
         for i in 0..n {

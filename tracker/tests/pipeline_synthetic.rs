@@ -14,8 +14,7 @@ fn paper38(shape68: &[[f64; 2]]) -> Vec<[f64; 2]> {
     Scheme::paper38().from_ibug68(shape68).expect("paper38 converts from ibug68")
 }
 
-/// Mean point error over the outer-eye-corner distance (paper38: points 7 and 17
-/// are the outer corners).
+/// Mean point error over the outer-eye-corner distance.
 fn nme(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     let s = Scheme::paper38();
     let (r, l) = (s.index_of("eye_r_outer").unwrap(), s.index_of("eye_l_outer").unwrap());

@@ -47,6 +47,17 @@ pub struct TrackArgs {
     /// Write a side-by-side video (frame with points | imitation).
     #[arg(long)]
     pub video_out: Option<PathBuf>,
+    /// Track only these points (comma-separated names of the scheme) and fill in
+    /// the rest from the model (sec. 3.4); needs --model.
+    #[arg(long, value_delimiter = ',')]
+    pub subset: Vec<String>,
+    /// Track the paper's nine points only (paper38: brows, pupils, nose tip,
+    /// mouth corners, lower lip, chin); needs --model.
+    #[arg(long, conflicts_with = "subset")]
+    pub sparse: bool,
+    /// Do not use colour for the mouth (the jets alone place it).
+    #[arg(long)]
+    pub no_mouth: bool,
     /// Stop after this many frames.
     #[arg(long)]
     pub max_frames: Option<u64>,
@@ -54,6 +65,11 @@ pub struct TrackArgs {
     #[arg(long, short)]
     pub quiet: bool,
 }
+
+/// The nine points of `--sparse` (paper sec. 4: "nine points, which contain most
+/// information of facial expression and head pose").
+const SPARSE9: [&str; 9] =
+    ["brow_r_mid", "brow_l_mid", "pupil_r", "pupil_l", "nose_tip", "mouth_r_corner", "mouth_l_corner", "lip_lower_mid", "chin"];
 
 /// What `--stats` writes.
 #[derive(Default)]
@@ -80,7 +96,22 @@ fn parse_udp(target: &str) -> CliResult<String> {
 pub fn run(args: TrackArgs) -> CliResult {
     let enrollment = Enrollment::read(&args.enrollment, None).map_err(|e| e.to_string())?;
     let scheme = enrollment.scheme.clone();
-    let params = TrackerParams::default();
+    let mut params = TrackerParams::default();
+    params.mouth = !args.no_mouth;
+    let names: Vec<String> = if args.sparse { SPARSE9.iter().map(|s| s.to_string()).collect() } else { args.subset.clone() };
+    if !names.is_empty() {
+        let mut idx = vec![];
+        for name in &names {
+            let i = scheme.index_of(name).ok_or_else(|| {
+                format!("--subset: scheme '{}' has no point '{name}' (its points: {})", scheme.name, scheme.points.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "))
+            })?;
+            idx.push(i);
+        }
+        if args.model.is_none() {
+            return Err("--subset/--sparse track only some points and fill in the rest from the expression model: give --model".into());
+        }
+        params.subset = Some(idx);
+    }
     let reference = convert::reference(&enrollment, &params).map_err(|e| format!("{}: {e}", args.enrollment.display()))?;
     let gabor = convert::gabor_params(&enrollment).map_err(|e| format!("{}: {e}", args.enrollment.display()))?;
 

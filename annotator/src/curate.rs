@@ -1,0 +1,990 @@
+//! Curate mode: review a track frame by frame, correct points, accept or reject
+//! frames into a sample set, re-run the tracker from a corrected frame, and get
+//! suggestions of diverse frames to sample.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::Arc;
+
+use egui::{Color32, Key, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke, Vec2};
+use egui_plot::{Line, Plot, PlotPoints, Points, VLine};
+use mimic_formats::{Sample, SampleSet, SampleSource, SampleStatus, Scheme, Track, TrackRow};
+use mimic_tracker::source::{self, Frame, InputSpec};
+use serde_json::{json, Value};
+
+use crate::common::{self, Autosave, Found, History, Status};
+use crate::view::{Geom, ZoomPan};
+
+pub const SHORTCUTS: &[(&str, &str)] = &[
+    ("j / k", "next / previous frame"),
+    ("space", "play / pause"),
+    ("l / shift+l", "next / previous low-confidence frame"),
+    ("a", "accept the frame (corrected if you moved points)"),
+    ("r", "reject the frame"),
+    ("x", "take the frame out of the sample set"),
+    ("g", "suggest diverse frames to sample"),
+    ("drag a point", "correct it"),
+    ("t", "re-run the tracker from this frame (needs --enrollment)"),
+    ("wheel, + / - / 0", "zoom, fit"),
+    ("ctrl+z / ctrl+shift+z", "undo / redo"),
+    ("ctrl+s", "save the samples (and the re-run track)"),
+    ("F1", "this help"),
+];
+
+/// What one undo step restores: the sample set and uncommitted point edits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Doc {
+    pub samples: Vec<Sample>,
+    /// Per frame number, points moved but not yet accepted.
+    pub edits: BTreeMap<u64, Vec<[f64; 2]>>,
+}
+
+/// Frames decoded on a worker thread (a video decodes forward; a step back
+/// re-opens it, so recent frames are cached).
+struct FrameCache {
+    tx: Sender<u64>,
+    rx: Receiver<Result<Frame, String>>,
+    cache: HashMap<u64, Arc<Frame>>,
+    order: Vec<u64>,
+    pending: Option<u64>,
+}
+
+impl FrameCache {
+    fn new(video: PathBuf) -> FrameCache {
+        let (tx, req_rx) = channel::<u64>();
+        let (resp_tx, rx) = channel();
+        std::thread::spawn(move || {
+            let mut src: Option<Box<dyn source::FrameSource>> = None;
+            let mut next = 0u64;
+            while let Ok(mut want) = req_rx.recv() {
+                // Only the latest request matters.
+                while let Ok(w) = req_rx.try_recv() {
+                    want = w;
+                }
+                let result = (|| -> Result<Frame, String> {
+                    if src.is_none() || want < next {
+                        let spec = InputSpec::parse(&video.display().to_string()).map_err(|e| e.to_string())?;
+                        src = Some(source::open(&spec, 25.0).map_err(|e| e.to_string())?);
+                        next = 0;
+                    }
+                    let s = src.as_mut().unwrap();
+                    loop {
+                        match s.next_frame().map_err(|e| e.to_string())? {
+                            Some(f) => {
+                                next = f.index + 1;
+                                if f.index >= want {
+                                    return Ok(f);
+                                }
+                            }
+                            None => {
+                                src = None;
+                                return Err(format!("{}: has no frame {want}", video.display()));
+                            }
+                        }
+                    }
+                })();
+                if resp_tx.send(result).is_err() {
+                    break;
+                }
+            }
+        });
+        FrameCache { tx, rx, cache: HashMap::new(), order: Vec::new(), pending: None }
+    }
+
+    /// The frame if decoded; otherwise asks for it. Errors are returned once.
+    fn get(&mut self, index: u64) -> Result<Option<Arc<Frame>>, String> {
+        while let Ok(r) = self.rx.try_recv() {
+            self.pending = None;
+            let f = r?;
+            let i = f.index;
+            self.cache.insert(i, Arc::new(f));
+            self.order.push(i);
+            if self.order.len() > 48 {
+                let old = self.order.remove(0);
+                self.cache.remove(&old);
+            }
+        }
+        if let Some(f) = self.cache.get(&index) {
+            return Ok(Some(f.clone()));
+        }
+        if self.pending != Some(index) {
+            self.pending = Some(index);
+            let _ = self.tx.send(index);
+        }
+        Ok(None)
+    }
+
+    /// Waits for a frame (tests, and the re-run's first frame).
+    pub fn wait(&mut self, index: u64, timeout: std::time::Duration) -> Result<Arc<Frame>, String> {
+        let t0 = std::time::Instant::now();
+        loop {
+            if let Some(f) = self.get(index)? {
+                return Ok(f);
+            }
+            if t0.elapsed() > timeout {
+                return Err(format!("frame {index}: decoding timed out"));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    }
+}
+
+/// A tracker re-run on a worker thread.
+pub struct Rerun {
+    rx: Receiver<Result<TrackRow, String>>,
+    pub cancel: Arc<AtomicBool>,
+    pub from_row: usize,
+    pub done_rows: usize,
+    pub total_rows: usize,
+    pub finished: bool,
+}
+
+#[derive(Debug, Clone)]
+struct Drag {
+    index: usize,
+    before: Doc,
+}
+
+pub struct CurateMode {
+    pub video: PathBuf,
+    pub track_path: PathBuf,
+    pub samples_path: PathBuf,
+    pub enrollment_path: Option<PathBuf>,
+    pub model_path: Option<PathBuf>,
+    pub scheme: Scheme,
+    pub track: Track,
+    pub track_dirty: bool,
+    pub doc: Doc,
+    pub history: History<Doc>,
+    /// Index into `track.rows`.
+    pub current: usize,
+    pub playing: bool,
+    play_clock: f64,
+    pub low_threshold: f64,
+    pub suggest_count: usize,
+    pub suggestions: Vec<usize>,
+    pub selected: Option<usize>,
+    frames: FrameCache,
+    texture: Option<(u64, egui::TextureHandle)>,
+    pub frame_size: Option<[u32; 2]>,
+    pub view: ZoomPan,
+    drag: Option<Drag>,
+    pub rerun: Option<Rerun>,
+    pub status: Status,
+    pub autosave: Autosave,
+    pub restore_offer: Option<Doc>,
+    pub dirty: bool,
+    pub help_open: bool,
+    pub last_geom: Option<Geom>,
+    pub video_id: String,
+}
+
+impl CurateMode {
+    pub fn open(video: PathBuf, track_path: PathBuf, samples: Option<PathBuf>, enrollment: Option<PathBuf>, model: Option<PathBuf>) -> Result<CurateMode, String> {
+        if !video.exists() {
+            return Err(format!("{}: no such video or folder", video.display()));
+        }
+        let track = Track::read(&track_path, None).map_err(|e| e.to_string())?;
+        let scheme = match Scheme::builtin(&track.header.scheme) {
+            Some(s) => s,
+            None => {
+                let p = track_path.parent().unwrap_or(Path::new(".")).join(&track.header.scheme);
+                Scheme::read(&p).map_err(|e| format!("{}: scheme '{}': {e}", track_path.display(), track.header.scheme))?
+            }
+        };
+        if track.rows.is_empty() {
+            return Err(format!("{}: the track has no frames", track_path.display()));
+        }
+        let samples_path = samples.unwrap_or_else(|| {
+            let stem = common::stem(&track_path);
+            track_path.with_file_name(format!("{stem}.samples.json"))
+        });
+        let set = if samples_path.exists() {
+            SampleSet::read(&samples_path, Some(&scheme)).map_err(|e| e.to_string())?
+        } else {
+            SampleSet { scheme: scheme.clone(), samples: vec![] }
+        };
+        for p in [&enrollment, &model].into_iter().flatten() {
+            if !p.exists() {
+                return Err(format!("{}: no such file", p.display()));
+            }
+        }
+        let folder = samples_path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")).to_path_buf();
+        let video_id = common::relative_to(&video, &folder);
+        let autosave = Autosave::new(&folder, "curate", &format!("curate:{}:{}", video_id, common::relative_to(&track_path, &folder)));
+        let mut m = CurateMode {
+            frames: FrameCache::new(video.clone()),
+            video,
+            track_path,
+            samples_path,
+            enrollment_path: enrollment,
+            model_path: model,
+            scheme,
+            track,
+            track_dirty: false,
+            doc: Doc { samples: set.samples, edits: BTreeMap::new() },
+            history: History::default(),
+            current: 0,
+            playing: false,
+            play_clock: 0.0,
+            low_threshold: 0.5,
+            suggest_count: 10,
+            suggestions: vec![],
+            selected: None,
+            texture: None,
+            frame_size: None,
+            view: ZoomPan::default(),
+            drag: None,
+            rerun: None,
+            status: Status::default(),
+            autosave,
+            restore_offer: None,
+            dirty: false,
+            help_open: false,
+            last_geom: None,
+            video_id,
+        };
+        m.status.info(format!("{} frames; {} samples in {}", m.track.rows.len(), m.doc.samples.len(), m.samples_path.display()));
+        match m.autosave.check() {
+            Found::Nothing => {}
+            Found::Restorable(v) => match doc_from_json(&v, &m.scheme) {
+                Some(d) if d != m.doc => m.restore_offer = Some(d),
+                Some(_) => {}
+                None => m.status.error(format!("{}: not a curate autosave for this scheme; ignored", m.autosave.path.display())),
+            },
+            Found::MovedAside(p) => m.status.info(format!("an autosave of other work was kept as {}", p.display())),
+            Found::Broken(e) => m.status.error(e),
+        }
+        Ok(m)
+    }
+
+    pub fn frame_number(&self) -> u64 {
+        self.track.rows[self.current].frame
+    }
+
+    pub fn sample_id(&self, frame: u64) -> String {
+        format!("{}#{frame}", common::stem(&self.video))
+    }
+
+    pub fn sample_at(&self, frame: u64) -> Option<&Sample> {
+        let id = self.sample_id(frame);
+        self.doc.samples.iter().find(|s| s.id == id)
+    }
+
+    fn usable(row: &TrackRow) -> bool {
+        row.success && row.points.iter().all(|p| p[0].is_finite() && p[1].is_finite())
+    }
+
+    /// The points shown for row `i`: an uncommitted edit, else the sample's, else the track's.
+    pub fn shown_points(&self, i: usize) -> Option<Vec<[f64; 2]>> {
+        let row = &self.track.rows[i];
+        if let Some(e) = self.doc.edits.get(&row.frame) {
+            return Some(e.clone());
+        }
+        if let Some(s) = self.sample_at(row.frame) {
+            return Some(s.points.clone());
+        }
+        Self::usable(row).then(|| row.points.clone())
+    }
+
+    pub fn edit(&mut self, f: impl FnOnce(&mut Doc)) {
+        let before = self.doc.clone();
+        f(&mut self.doc);
+        if self.doc != before {
+            self.history.record(before);
+            self.after_edit();
+        }
+    }
+
+    fn after_edit(&mut self) {
+        self.dirty = true;
+        if let Err(e) = self.autosave.write(doc_to_json(&self.doc, &self.scheme)) {
+            self.status.error(format!("autosave failed: {e}"));
+        }
+    }
+
+    pub fn undo(&mut self) {
+        if self.history.undo(&mut self.doc) {
+            self.after_edit();
+            self.status.info("undone");
+        }
+    }
+
+    pub fn redo(&mut self) {
+        if self.history.redo(&mut self.doc) {
+            self.after_edit();
+            self.status.info("redone");
+        }
+    }
+
+    pub fn seek(&mut self, row: usize) {
+        self.current = row.min(self.track.rows.len() - 1);
+        self.selected = None;
+    }
+
+    pub fn step(&mut self, forward: bool) {
+        let n = self.track.rows.len();
+        let i = if forward { (self.current + 1).min(n - 1) } else { self.current.saturating_sub(1) };
+        self.seek(i);
+    }
+
+    /// Jumps to the next (or previous) frame whose confidence is below the
+    /// threshold, or that was lost.
+    pub fn next_low(&mut self, forward: bool) -> bool {
+        let low = |r: &TrackRow| !r.success || r.confidence < self.low_threshold;
+        let n = self.track.rows.len();
+        let found = if forward {
+            (self.current + 1..n).find(|&i| low(&self.track.rows[i]))
+        } else {
+            (0..self.current).rev().find(|&i| low(&self.track.rows[i]))
+        };
+        match found {
+            Some(i) => {
+                self.seek(i);
+                self.status.info(format!("frame {}: confidence {:.2}", self.frame_number(), self.track.rows[i].confidence));
+                true
+            }
+            None => {
+                self.status.info(format!("no {} frame below confidence {:.2}", if forward { "later" } else { "earlier" }, self.low_threshold));
+                false
+            }
+        }
+    }
+
+    /// Moves point `k` of the current frame (an uncommitted correction).
+    pub fn move_point(&mut self, k: usize, p: [f64; 2]) {
+        let Some(mut pts) = self.shown_points(self.current) else { return };
+        pts[k] = p;
+        let f = self.frame_number();
+        self.edit(|d| {
+            d.edits.insert(f, pts);
+        });
+    }
+
+    fn put_sample(&mut self, status: SampleStatus) -> Result<(), String> {
+        let i = self.current;
+        let row = self.track.rows[i].clone();
+        let points = self.shown_points(i).ok_or_else(|| format!("frame {}: the face was lost; place its points by dragging first", row.frame))?;
+        let id = self.sample_id(row.frame);
+        let status = match status {
+            SampleStatus::Rejected => SampleStatus::Rejected,
+            _ => {
+                let moved = !Self::usable(&row) || points != row.points;
+                if moved {
+                    SampleStatus::Corrected
+                } else {
+                    SampleStatus::Accepted
+                }
+            }
+        };
+        let person = self.doc.samples.first().map(|s| s.person.clone()).unwrap_or_default();
+        let sample = Sample {
+            id: id.clone(),
+            source: SampleSource::Video { path: self.video_id.clone(), frame: row.frame },
+            person,
+            status,
+            points,
+            note: None,
+        };
+        self.edit(|d| {
+            d.edits.remove(&row.frame);
+            match d.samples.iter_mut().find(|s| s.id == id) {
+                Some(s) => *s = sample,
+                None => d.samples.push(sample),
+            }
+        });
+        self.status.info(format!("frame {}: {}", row.frame, status.as_str()));
+        Ok(())
+    }
+
+    pub fn accept(&mut self) {
+        if let Err(e) = self.put_sample(SampleStatus::Accepted) {
+            self.status.error(e);
+        }
+    }
+
+    pub fn reject(&mut self) {
+        if let Err(e) = self.put_sample(SampleStatus::Rejected) {
+            self.status.error(e);
+        }
+    }
+
+    pub fn remove_sample(&mut self) {
+        let f = self.frame_number();
+        let id = self.sample_id(f);
+        self.edit(|d| {
+            d.samples.retain(|s| s.id != id);
+            d.edits.remove(&f);
+        });
+    }
+
+    /// Aligned shapes of the usable frames (row index, shape): each aligned by
+    /// `align_weighted` onto the mean of the first pass's alignment to frame 0.
+    pub fn aligned_shapes(&self) -> Vec<(usize, Vec<[f64; 2]>)> {
+        let shapes: Vec<(usize, Vec<[f64; 2]>)> = (0..self.track.rows.len()).filter_map(|i| {
+            let r = &self.track.rows[i];
+            (Self::usable(r) && r.confidence >= self.low_threshold).then(|| (i, self.shown_points(i).unwrap_or_else(|| r.points.clone())))
+        }).collect();
+        if shapes.is_empty() {
+            return vec![];
+        }
+        let w = vec![1.0; self.scheme.len()];
+        let align_to = |target: &[[f64; 2]]| -> Vec<(usize, Vec<[f64; 2]>)> {
+            shapes
+                .iter()
+                .filter_map(|(i, s)| mimic_tracker::align::align_weighted(s, target, &w).ok().map(|t| (*i, t.apply_all(s))))
+                .collect()
+        };
+        let first = align_to(&shapes[0].1);
+        let n = first.len() as f64;
+        let mut mean = vec![[0.0; 2]; self.scheme.len()];
+        for (_, s) in &first {
+            for (m, p) in mean.iter_mut().zip(s) {
+                m[0] += p[0] / n;
+                m[1] += p[1] / n;
+            }
+        }
+        align_to(&mean)
+    }
+
+    /// Farthest-point sampling in the aligned shape space: `k` frames, each as
+    /// far as possible from the samples already taken and from each other.
+    pub fn suggest(&mut self, k: usize) -> Vec<usize> {
+        let shapes = self.aligned_shapes();
+        if shapes.is_empty() {
+            self.status.error("no tracked frame above the confidence threshold to suggest from");
+            return vec![];
+        }
+        let dist = |a: &[[f64; 2]], b: &[[f64; 2]]| a.iter().zip(b).map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sum::<f64>();
+        let taken: Vec<usize> = shapes.iter().enumerate().filter(|(_, (i, _))| self.sample_at(self.track.rows[*i].frame).is_some()).map(|(j, _)| j).collect();
+        let mut min_d: Vec<f64> = vec![f64::INFINITY; shapes.len()];
+        let mut update = |min_d: &mut Vec<f64>, j: usize| {
+            for (d, (_, s)) in min_d.iter_mut().zip(&shapes) {
+                *d = d.min(dist(s, &shapes[j].1));
+            }
+        };
+        for &j in &taken {
+            update(&mut min_d, j);
+        }
+        let mut out = Vec::new();
+        if taken.is_empty() {
+            // Start from the frame nearest the mean shape (the most neutral one).
+            let n = shapes.len() as f64;
+            let mut mean = vec![[0.0; 2]; self.scheme.len()];
+            for (_, s) in &shapes {
+                for (m, p) in mean.iter_mut().zip(s) {
+                    m[0] += p[0] / n;
+                    m[1] += p[1] / n;
+                }
+            }
+            let j = (0..shapes.len()).min_by(|&a, &b| dist(&shapes[a].1, &mean).total_cmp(&dist(&shapes[b].1, &mean))).unwrap();
+            out.push(shapes[j].0);
+            update(&mut min_d, j);
+        }
+        while out.len() < k {
+            let Some((j, d)) = min_d.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1)) else { break };
+            if d <= 0.0 {
+                break;
+            }
+            out.push(shapes[j].0);
+            update(&mut min_d, j);
+        }
+        self.suggestions = out.clone();
+        self.status.info(format!("{} diverse frames suggested: {}", out.len(), out.iter().map(|&i| self.track.rows[i].frame.to_string()).collect::<Vec<_>>().join(", ")));
+        out
+    }
+
+    /// Starts the tracker from the current frame's (corrected) points on a
+    /// worker thread; rows replace the track's from the next frame on.
+    pub fn start_rerun(&mut self) -> Result<(), String> {
+        let enr_path = self.enrollment_path.clone().ok_or("re-running the tracker needs --enrollment E (and --model M for a track with expressions)")?;
+        let points = self.shown_points(self.current).ok_or("this frame has no points to start from; correct it first")?;
+        let enrollment = mimic_formats::Enrollment::read(&enr_path, Some(&self.scheme)).map_err(|e| e.to_string())?;
+        let model = match &self.model_path {
+            Some(p) => Some(mimic_formats::ExpressionModel::read(p, Some(&self.scheme)).map_err(|e| e.to_string())?),
+            None => None,
+        };
+        let m = model.as_ref().map(|m| m.m()).unwrap_or(0);
+        if m != self.track.header.m {
+            return Err(format!("the track has {} expression columns and the model gives {m}; pass the track's --model", self.track.header.m));
+        }
+        let params = mimic_tracker::pipeline::TrackerParams::default();
+        let reference = mimic_tracker::convert::reference(&enrollment, &params).map_err(|e| format!("{}: {e}", enr_path.display()))?;
+        let gabor = mimic_tracker::convert::gabor_params(&enrollment).map_err(|e| format!("{}: {e}", enr_path.display()))?;
+        let model = match &model {
+            Some(mm) => Some(mimic_tracker::convert::expression_model(mm).map_err(|e| e.to_string())?),
+            None => None,
+        };
+        let mut tracker = mimic_tracker::pipeline::Tracker::new(reference, model, params.clone(), gabor).map_err(|e| e.to_string())?;
+        tracker.set_scheme(&self.scheme);
+        tracker.init(&points).map_err(|e| e.to_string())?;
+        let start = self.frame_number();
+        let (has_pose, has_pc) = (self.track.has_pose, self.track.has_point_confidence);
+        let video = self.video.clone();
+        let cancel = Arc::new(AtomicBool::new(false));
+        let c2 = cancel.clone();
+        let (tx, rx) = channel();
+        std::thread::spawn(move || {
+            let run = || -> Result<(), String> {
+                let spec = InputSpec::parse(&video.display().to_string()).map_err(|e| e.to_string())?;
+                let mut src = source::open(&spec, 25.0).map_err(|e| e.to_string())?;
+                while let Some(f) = src.next_frame().map_err(|e| e.to_string())? {
+                    if c2.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    if f.index <= start {
+                        continue;
+                    }
+                    let r = tracker.track_rgb(f.width as usize, f.height as usize, &f.rgb);
+                    let pose = mimic_tracker::convert::track_pose(&mimic_tracker::convert::face_pose(&r.pose, &params));
+                    let row = TrackRow {
+                        frame: f.index,
+                        timestamp: f.timestamp,
+                        confidence: r.confidence as f64,
+                        success: r.success,
+                        points: r.points.clone(),
+                        expression: r.e.clone().unwrap_or_default(),
+                        pose: has_pose.then_some(pose),
+                        point_confidence: has_pc.then(|| r.point_confidence.iter().map(|&c| c as f64).collect()),
+                    };
+                    let row = if row.success { row } else { TrackRow::lost(row.frame, row.timestamp, row.confidence, r.points.len(), m) };
+                    if tx.send(Ok(row)).is_err() {
+                        break;
+                    }
+                }
+                Ok(())
+            };
+            if let Err(e) = run() {
+                let _ = tx.send(Err(e));
+            }
+        });
+        let total = self.track.rows.len() - self.current - 1;
+        self.rerun = Some(Rerun { rx, cancel, from_row: self.current, done_rows: 0, total_rows: total, finished: false });
+        self.status.info(format!("re-running the tracker from frame {start}"));
+        Ok(())
+    }
+
+    /// Takes the rows the re-run produced so far. Returns true while it runs.
+    pub fn poll_rerun(&mut self) -> bool {
+        let Some(job) = &mut self.rerun else { return false };
+        let mut err = None;
+        loop {
+            match job.rx.try_recv() {
+                Ok(Ok(row)) => {
+                    if let Some(i) = self.track.rows.iter().position(|r| r.frame == row.frame) {
+                        self.track.rows[i] = row;
+                        job.done_rows += 1;
+                        self.track_dirty = true;
+                    }
+                }
+                Ok(Err(e)) => {
+                    err = Some(e);
+                    break;
+                }
+                Err(std::sync::mpsc::TryRecvError::Empty) => break,
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                    job.finished = true;
+                    break;
+                }
+            }
+        }
+        if let Some(e) = err {
+            self.status.error(format!("re-run failed: {e}"));
+            self.rerun = None;
+            return false;
+        }
+        if job.finished {
+            let n = job.done_rows;
+            self.rerun = None;
+            self.status.info(format!("re-run done: {n} frames re-tracked (ctrl+s saves the track too)"));
+            return false;
+        }
+        true
+    }
+
+    pub fn save(&mut self) -> Result<Vec<PathBuf>, String> {
+        let set = SampleSet { scheme: self.scheme.clone(), samples: self.doc.samples.clone() };
+        set.write(&self.samples_path).map_err(|e| e.to_string())?;
+        let mut written = vec![self.samples_path.clone()];
+        if self.track_dirty {
+            self.track.write(&self.track_path).map_err(|e| e.to_string())?;
+            self.track_dirty = false;
+            written.push(self.track_path.clone());
+        }
+        self.dirty = false;
+        if self.doc.edits.is_empty() {
+            self.autosave.clear();
+        }
+        let used = self.doc.samples.iter().filter(|s| s.status.is_used()).count();
+        self.status.info(format!(
+            "saved {} ({} samples, {used} used by the modeler){}",
+            written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+            self.doc.samples.len(),
+            if self.doc.edits.is_empty() { String::new() } else { format!("; {} corrected frames not yet accepted", self.doc.edits.len()) }
+        ));
+        Ok(written)
+    }
+
+    pub fn restore(&mut self, yes: bool) {
+        if let Some(d) = self.restore_offer.take() {
+            if yes {
+                let before = std::mem::replace(&mut self.doc, d);
+                self.history.record(before);
+                self.dirty = true;
+                self.status.info("restored the autosaved edits");
+            } else {
+                self.autosave.clear();
+                self.status.info("discarded the autosave");
+            }
+        }
+    }
+
+    fn handle_keys(&mut self, ui: &egui::Ui) {
+        let cmd = Modifiers::COMMAND;
+        let shift = Modifiers::SHIFT;
+        if common::take_key(ui, cmd | shift, Key::Z) || common::take_key(ui, cmd, Key::Y) {
+            self.redo();
+        }
+        if common::take_key(ui, cmd, Key::Z) {
+            self.undo();
+        }
+        if common::take_key(ui, cmd, Key::S) {
+            if let Err(e) = self.save() {
+                self.status.error(format!("not saved: {e}"));
+            }
+        }
+        if !common::keys_free(ui) {
+            return;
+        }
+        let plain = |k| common::take_key(ui, Modifiers::NONE, k);
+        if plain(Key::J) || plain(Key::ArrowRight) {
+            self.step(true);
+        }
+        if plain(Key::K) || plain(Key::ArrowLeft) {
+            self.step(false);
+        }
+        if plain(Key::Space) {
+            self.playing = !self.playing;
+        }
+        if common::take_key(ui, shift, Key::L) {
+            self.next_low(false);
+        }
+        if plain(Key::L) {
+            self.next_low(true);
+        }
+        if plain(Key::A) {
+            self.accept();
+        }
+        if plain(Key::R) {
+            self.reject();
+        }
+        if plain(Key::X) {
+            self.remove_sample();
+        }
+        if plain(Key::G) {
+            let k = self.suggest_count;
+            self.suggest(k);
+        }
+        if plain(Key::T) {
+            if let Err(e) = self.start_rerun() {
+                self.status.error(e);
+            }
+        }
+        if plain(Key::F1) {
+            self.help_open = !self.help_open;
+        }
+    }
+
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        if self.restore_offer.is_some() {
+            if let Some(a) = common::restore_prompt(ui, &format!("the samples of {}", self.samples_path.display())) {
+                self.restore(a);
+            }
+        }
+        if self.poll_rerun() {
+            ui.ctx().request_repaint();
+        }
+        self.handle_keys(ui);
+        if self.playing {
+            let dt = ui.input(|i| i.stable_dt) as f64;
+            self.play_clock += dt;
+            if self.play_clock >= 1.0 / 25.0 {
+                self.play_clock = 0.0;
+                if self.current + 1 >= self.track.rows.len() {
+                    self.playing = false;
+                } else {
+                    self.current += 1;
+                }
+            }
+            ui.ctx().request_repaint();
+        }
+        egui::Panel::top("curate_top").show(ui, |ui| self.toolbar(ui));
+        egui::Panel::bottom("curate_status").show(ui, |ui| self.status.ui(ui));
+        egui::Panel::bottom("curate_timeline").default_size(170.0).show(ui, |ui| self.timeline(ui));
+        egui::Panel::right("curate_side").default_size(240.0).show(ui, |ui| self.side(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.canvas(ui));
+        common::help_window(ui.ctx(), &mut self.help_open, "curate", SHORTCUTS);
+    }
+
+    fn toolbar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.strong("Curate");
+            let row = &self.track.rows[self.current];
+            ui.label(format!("frame {} ({}/{}), confidence {:.2}{}", row.frame, self.current + 1, self.track.rows.len(), row.confidence, if row.success { "" } else { ", lost" }));
+            ui.separator();
+            if ui.button("◀").on_hover_text("previous frame (k)").clicked() {
+                self.step(false);
+            }
+            if ui.button(if self.playing { "Pause" } else { "Play" }).on_hover_text("space").clicked() {
+                self.playing = !self.playing;
+            }
+            if ui.button("▶").on_hover_text("next frame (j)").clicked() {
+                self.step(true);
+            }
+            if ui.button("Next low").on_hover_text("l").clicked() {
+                self.next_low(true);
+            }
+            ui.separator();
+            if ui.button("Accept").on_hover_text("a").clicked() {
+                self.accept();
+            }
+            if ui.button("Reject").on_hover_text("r").clicked() {
+                self.reject();
+            }
+            if ui.button("Remove").on_hover_text("x").clicked() {
+                self.remove_sample();
+            }
+            ui.separator();
+            if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("ctrl+z").clicked() {
+                self.undo();
+            }
+            if ui.add_enabled(self.history.can_redo(), egui::Button::new("Redo")).on_hover_text("ctrl+shift+z").clicked() {
+                self.redo();
+            }
+            if ui.button(if self.dirty || self.track_dirty { "Save*" } else { "Save" }).on_hover_text("ctrl+s").clicked() {
+                if let Err(e) = self.save() {
+                    self.status.error(format!("not saved: {e}"));
+                }
+            }
+            if ui.button("Help").on_hover_text("F1").clicked() {
+                self.help_open = !self.help_open;
+            }
+        });
+    }
+
+    fn side(&mut self, ui: &mut egui::Ui) {
+        let f = self.frame_number();
+        match self.sample_at(f) {
+            Some(s) => ui.label(format!("this frame: {}", s.status.as_str())),
+            None if self.doc.edits.contains_key(&f) => ui.label("this frame: corrected, not yet accepted (a)"),
+            None => ui.label("this frame: not in the sample set"),
+        };
+        let used = self.doc.samples.iter().filter(|s| s.status.is_used()).count();
+        ui.label(format!("samples: {} ({used} used, {} rejected)", self.doc.samples.len(), self.doc.samples.len() - used));
+        ui.separator();
+        ui.add(egui::Slider::new(&mut self.low_threshold, 0.0..=1.0).text("low confidence"));
+        ui.horizontal(|ui| {
+            ui.add(egui::DragValue::new(&mut self.suggest_count).range(1..=200)).on_hover_text("how many frames to suggest");
+            if ui.button("Suggest diverse frames").on_hover_text("g").clicked() {
+                let k = self.suggest_count;
+                self.suggest(k);
+            }
+        });
+        let mut go = None;
+        egui::ScrollArea::vertical().max_height(200.0).show(ui, |ui| {
+            for &i in &self.suggestions {
+                let fr = self.track.rows[i].frame;
+                let done = self.sample_at(fr).is_some();
+                if ui.selectable_label(i == self.current, format!("frame {fr}{}", if done { " ✔" } else { "" })).clicked() {
+                    go = Some(i);
+                }
+            }
+        });
+        if let Some(i) = go {
+            self.seek(i);
+        }
+        ui.separator();
+        match &self.rerun {
+            Some(job) => {
+                ui.label(format!("re-running from frame {}", self.track.rows[job.from_row].frame));
+                ui.add(egui::ProgressBar::new(job.done_rows as f32 / job.total_rows.max(1) as f32).show_percentage());
+                if ui.button("Cancel").clicked() {
+                    job.cancel.store(true, Ordering::Relaxed);
+                }
+            }
+            None => {
+                let enabled = self.enrollment_path.is_some();
+                let b = ui.add_enabled(enabled, egui::Button::new("Re-run tracker from here"));
+                let b = if enabled { b.on_hover_text("t") } else { b.on_disabled_hover_text("start with --enrollment E") };
+                if b.clicked() {
+                    if let Err(e) = self.start_rerun() {
+                        self.status.error(e);
+                    }
+                }
+            }
+        }
+    }
+
+    fn timeline(&mut self, ui: &mut egui::Ui) {
+        let n = self.track.rows.len();
+        let mut cur = self.current;
+        ui.spacing_mut().slider_width = ui.available_width() - 80.0;
+        if ui.add(egui::Slider::new(&mut cur, 0..=n - 1).text("frame")).changed() {
+            self.seek(cur);
+        }
+        let conf: Vec<[f64; 2]> = self.track.rows.iter().map(|r| [r.frame as f64, if r.success { r.confidence } else { 0.0 }]).collect();
+        let mut accepted = vec![];
+        let mut rejected = vec![];
+        for s in &self.doc.samples {
+            if let SampleSource::Video { frame, .. } = s.source {
+                if let Some(r) = self.track.rows.iter().find(|r| r.frame == frame) {
+                    let p = [frame as f64, r.confidence];
+                    if s.status.is_used() { accepted.push(p) } else { rejected.push(p) }
+                }
+            }
+        }
+        let suggested: Vec<[f64; 2]> = self.suggestions.iter().map(|&i| [self.track.rows[i].frame as f64, self.track.rows[i].confidence]).collect();
+        let x = self.frame_number() as f64;
+        let thr = self.low_threshold;
+        let resp = Plot::new("confidence")
+            .height(ui.available_height().max(60.0))
+            .include_y(0.0)
+            .include_y(1.0)
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .allow_boxed_zoom(false)
+            .show(ui, |p| {
+                p.line(Line::new("confidence", PlotPoints::from(conf)));
+                p.line(Line::new("threshold", PlotPoints::from(vec![[0.0, thr], [self.track.rows[n - 1].frame as f64, thr]])).color(Color32::from_rgb(200, 120, 40)));
+                p.points(Points::new("accepted", PlotPoints::from(accepted)).radius(4.0).color(Color32::GREEN));
+                p.points(Points::new("rejected", PlotPoints::from(rejected)).radius(4.0).color(Color32::RED));
+                p.points(Points::new("suggested", PlotPoints::from(suggested)).radius(3.0).color(Color32::LIGHT_BLUE));
+                p.vline(VLine::new("current", x).color(Color32::YELLOW));
+                if p.response().clicked() || p.response().dragged() {
+                    p.pointer_coordinate()
+                } else {
+                    None
+                }
+            });
+        if let Some(c) = resp.inner {
+            let target = c.x.round().max(0.0) as u64;
+            let i = self.track.rows.iter().position(|r| r.frame >= target).unwrap_or(n - 1);
+            self.seek(i);
+        }
+    }
+
+    fn canvas(&mut self, ui: &mut egui::Ui) {
+        let index = self.frame_number();
+        match self.frames.get(index) {
+            Ok(Some(f)) => {
+                if self.texture.as_ref().map(|t| t.0) != Some(index) {
+                    let tex = common::rgb_texture(ui.ctx(), "curate_frame", f.width as usize, f.height as usize, &f.rgb);
+                    self.texture = Some((index, tex));
+                    self.frame_size = Some([f.width, f.height]);
+                }
+            }
+            Ok(None) => ui.ctx().request_repaint_after(std::time::Duration::from_millis(10)),
+            Err(e) => self.status.error(e),
+        }
+        let (response, painter) = ui.allocate_painter(ui.available_size(), Sense::click_and_drag());
+        let Some(size) = self.frame_size else {
+            painter.text(response.rect.center(), egui::Align2::CENTER_CENTER, "decoding…", egui::FontId::proportional(16.0), Color32::GRAY);
+            return;
+        };
+        let size = [size[0] as f32, size[1] as f32];
+        self.view.handle_input(ui, &response, common::keys_free(ui));
+        let geom = self.view.geom(response.rect, size);
+        self.last_geom = Some(geom);
+        let painter = painter.with_clip_rect(response.rect);
+        if let Some((_, tex)) = &self.texture {
+            painter.image(tex.id(), geom.image_rect(size), Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
+        }
+        let pts = self.shown_points(self.current);
+        // Dragging a point corrects it.
+        if response.drag_started_by(PointerButton::Primary) {
+            if let (Some(origin), Some(pts)) = (ui.input(|i| i.pointer.press_origin()), &pts) {
+                let hit = pts.iter().enumerate().map(|(k, p)| (k, geom.to_screen(*p).distance(origin))).filter(|(_, d)| *d < 9.0).min_by(|a, b| a.1.total_cmp(&b.1));
+                if let Some((k, _)) = hit {
+                    self.selected = Some(k);
+                    self.drag = Some(Drag { index: k, before: self.doc.clone() });
+                }
+            }
+        }
+        if response.dragged_by(PointerButton::Primary) {
+            if let (Some(d), Some(pos)) = (self.drag.clone(), response.interact_pointer_pos()) {
+                if let Some(mut p) = self.shown_points(self.current) {
+                    p[d.index] = geom.to_image(pos);
+                    self.doc.edits.insert(self.frame_number(), p);
+                }
+            }
+        }
+        if response.drag_stopped() {
+            if let Some(d) = self.drag.take() {
+                if self.doc != d.before {
+                    self.history.record(d.before);
+                    self.after_edit();
+                    self.status.info(format!("moved {} — press a to accept the corrected frame", self.scheme.points[d.index].name));
+                }
+            }
+        }
+        let pts = self.shown_points(self.current);
+        if let Some(pts) = pts {
+            let row = &self.track.rows[self.current];
+            for line in &self.scheme.lines {
+                let mut l: Vec<Pos2> = line.points.iter().map(|&i| geom.to_screen(pts[i])).collect();
+                if line.closed {
+                    l.push(l[0]);
+                }
+                painter.add(egui::Shape::line(l, Stroke::new(1.0, Color32::from_rgba_unmultiplied(120, 220, 255, 140))));
+            }
+            for (k, p) in pts.iter().enumerate() {
+                let c = geom.to_screen(*p);
+                let pc = row.point_confidence.as_ref().and_then(|v| v.get(k)).copied().unwrap_or(1.0);
+                let col = mimic_tracker::render::confidence_colour(pc);
+                painter.circle_filled(c, 3.5, Color32::from_rgb(col.r, col.g, col.b));
+                painter.circle_stroke(c, 3.5, Stroke::new(1.0, Color32::BLACK));
+                if Some(k) == self.selected {
+                    painter.circle_stroke(c, 7.0, Stroke::new(2.0, Color32::LIGHT_BLUE));
+                }
+            }
+        } else {
+            painter.text(response.rect.left_top() + Vec2::new(10.0, 10.0), egui::Align2::LEFT_TOP, "face lost in this frame", egui::FontId::proportional(16.0), Color32::from_rgb(230, 80, 60));
+        }
+    }
+
+    /// Waits until the current frame is decoded (tests).
+    pub fn wait_frame(&mut self) -> Result<(), String> {
+        let i = self.frame_number();
+        let f = self.frames.wait(i, std::time::Duration::from_secs(30))?;
+        self.frame_size = Some([f.width, f.height]);
+        Ok(())
+    }
+}
+
+pub fn doc_to_json(d: &Doc, scheme: &Scheme) -> Value {
+    let set = SampleSet { scheme: scheme.clone(), samples: d.samples.clone() };
+    json!({
+        "set": set.to_value(),
+        "edits": d.edits.iter().map(|(f, p)| json!({"frame": f, "points": p})).collect::<Vec<_>>(),
+    })
+}
+
+/// Reads an autosave back, validating the samples with the sample set reader.
+pub fn doc_from_json(v: &Value, scheme: &Scheme) -> Option<Doc> {
+    let bytes = serde_json::to_vec(v.get("set")?).ok()?;
+    let set = SampleSet::from_bytes(&bytes, "autosave", Some(scheme)).ok()?;
+    let n = scheme.len();
+    let mut edits = BTreeMap::new();
+    for e in v.get("edits")?.as_array()? {
+        let f = e.get("frame")?.as_u64()?;
+        let pts: Vec<[f64; 2]> = serde_json::from_value(e.get("points")?.clone()).ok()?;
+        if pts.len() != n || pts.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+            return None;
+        }
+        edits.insert(f, pts);
+    }
+    Some(Doc { samples: set.samples, edits })
+}

@@ -1,0 +1,852 @@
+//! Enroll mode: click a person's feature points on one image, save the points
+//! and the enrollment (jets by `mimic_tracker::pipeline::enroll_jets`).
+
+use std::path::{Path, PathBuf};
+
+use egui::{Align2, Color32, FontId, Key, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke, Vec2};
+use mimic_formats::{Enrollment, EnrollmentView, ImageRef, Points, Scheme};
+use mimic_tracker::gabor::{GaborParams, JetTransform, TransformOptions};
+use mimic_tracker::image::GrayImage;
+use mimic_tracker::pipeline::{canonical_pose, enroll_jets, region_to_image, TrackerParams};
+use mimic_tracker::source::Frame;
+use serde_json::{json, Value};
+
+use crate::common::{self, Autosave, Found, History, Status};
+use crate::view::{Geom, ZoomPan};
+
+/// The shortcuts of this mode, for the help panel.
+pub const SHORTCUTS: &[(&str, &str)] = &[
+    ("click / right-click", "place the next point (on a point: select it)"),
+    ("drag a point", "move it"),
+    ("arrows", "nudge the selected point 1 px (shift: 10 px)"),
+    ("j / k", "select the next / previous point"),
+    ("Delete", "remove the selected point"),
+    ("e", "pre-fill: click both eye centres"),
+    ("b", "pre-fill: drag the face box"),
+    ("n", "show / hide point names"),
+    ("d", "show / hide jet distinctiveness"),
+    ("Escape", "cancel the pre-fill, deselect"),
+    ("wheel, + / - / 0", "zoom about the pointer, in / out / fit"),
+    ("middle-drag, space+drag", "pan"),
+    ("ctrl+z / ctrl+shift+z", "undo / redo (ctrl+y too)"),
+    ("ctrl+s", "save points and enrollment"),
+    ("F1 or ?", "this help"),
+];
+
+/// Below this jet-similarity drop (3 region pixels away) a point lies on a flat
+/// patch: the tracker will not find it again reliably.
+pub const FLAT_BELOW: f32 = 0.08;
+
+/// What one undo step restores.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Doc {
+    pub points: Vec<Option<[f64; 2]>>,
+}
+
+/// How clicks on the image are read.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Tool {
+    /// Each click places the next point.
+    Place,
+    /// Two clicks on the eye centres place the mean shape.
+    Eyes(Vec<[f64; 2]>),
+    /// A drag of the face box places the mean shape.
+    FaceBox,
+}
+
+#[derive(Debug, Clone)]
+struct Drag {
+    index: usize,
+    before: Doc,
+    /// Image offset from the pointer to the point when the drag began.
+    grab: [f64; 2],
+}
+
+pub struct EnrollMode {
+    pub scheme: Scheme,
+    pub image_path: PathBuf,
+    pub frame_index: Option<u64>,
+    pub out_dir: PathBuf,
+    pub frame: Frame,
+    gray: Option<GrayImage>,
+    texture: Option<egui::TextureHandle>,
+    pub doc: Doc,
+    pub history: History<Doc>,
+    pub selected: Option<usize>,
+    pub show_names: bool,
+    pub show_jets: bool,
+    /// Jet distinctiveness per point, and the points it was computed for.
+    pub distinct: Option<(Doc, Vec<Option<f32>>)>,
+    pub tool: Tool,
+    pub write_pts: bool,
+    pub person: String,
+    pub view: ZoomPan,
+    drag: Option<Drag>,
+    box_drag: Option<([f64; 2], [f64; 2])>,
+    pub status: Status,
+    pub autosave: Autosave,
+    /// An autosave of this work found on start, waiting for the user's answer.
+    pub restore_offer: Option<Doc>,
+    /// Edits since the last save.
+    pub dirty: bool,
+    pub help_open: bool,
+    /// The scheme's mean shape (unit eye distance), when the scheme maps from iBUG-68.
+    pub mean_shape: Option<Vec<[f64; 2]>>,
+    /// The last rectangle the image was drawn in (tests use it to click).
+    pub last_geom: Option<Geom>,
+}
+
+/// The scheme's mean face: the synthetic face's iBUG-68 mean converted through
+/// the scheme's correspondences, unit eye distance, centred on the origin.
+pub fn scheme_mean(scheme: &Scheme) -> Option<Vec<[f64; 2]>> {
+    let pose = mimic_tracker::synthetic::FacePose { center: [0.0, 0.0], eye_distance: 1.0, ..Default::default() };
+    scheme.from_ibug68(&mimic_tracker::synthetic::face_shape(&pose)).ok()
+}
+
+/// The subject's right (image left) and left eye centres of a shape in `scheme`:
+/// the centroids of the eye-group points named `_r`/`_l`.
+pub fn eye_centres(scheme: &Scheme, shape: &[[f64; 2]]) -> Option<([f64; 2], [f64; 2])> {
+    let side = |name: &str, s: char| {
+        let mid = format!("_{s}_");
+        let end = format!("_{s}");
+        (name.contains("eye") || name.contains("pupil")) && (name.contains(&mid) || name.ends_with(&end))
+    };
+    let centroid = |s: char| {
+        let pts: Vec<[f64; 2]> = scheme.points.iter().zip(shape).filter(|(p, _)| side(&p.name, s)).map(|(_, q)| *q).collect();
+        if pts.is_empty() {
+            None
+        } else {
+            let n = pts.len() as f64;
+            Some([pts.iter().map(|p| p[0]).sum::<f64>() / n, pts.iter().map(|p| p[1]).sum::<f64>() / n])
+        }
+    };
+    Some((centroid('r')?, centroid('l')?))
+}
+
+/// Jet distinctiveness of each placed point: 1 − the mean jet similarity (eq. 5)
+/// between the point and 8 points 3 pixels around it, with the jets computed
+/// like the enrollment's (in the face-normalised region of the placed points).
+/// Near 0: a flat patch.
+pub fn distinctiveness(gray: &GrayImage, points: &[Option<[f64; 2]>]) -> Vec<Option<f32>> {
+    let placed: Vec<[f64; 2]> = points.iter().flatten().copied().collect();
+    let params = TrackerParams::default();
+    let Ok(pose) = canonical_pose(&placed, &params) else { return vec![None; points.len()] };
+    let mut region = GrayImage::new(params.region_size, params.region_size);
+    gray.warp_similarity_into(&region_to_image(&pose), &mut region);
+    let options = TransformOptions { pad: Some(params.jet_pad), ..TransformOptions::default() };
+    let mut transform = JetTransform::with_options(params.region_size, params.region_size, &GaborParams::default(), &options);
+    let field = transform.transform(&region);
+    let r = 3.0f32;
+    points
+        .iter()
+        .map(|p| {
+            let p = (*p)?;
+            let q = pose.apply(p);
+            let (x, y) = (q[0] as f32, q[1] as f32);
+            let j0 = field.jet_at(x, y);
+            let mut sum = 0.0;
+            for k in 0..8 {
+                let a = k as f32 * std::f32::consts::FRAC_PI_4;
+                let j = field.jet_at(x + r * a.cos(), y + r * a.sin());
+                sum += mimic_tracker::jet::similarity(&j0, &j);
+            }
+            Some(1.0 - sum / 8.0)
+        })
+        .collect()
+}
+
+impl EnrollMode {
+    /// A fresh session on `frame` (already loaded); reads back earlier saved
+    /// points from the output folder, and looks for an autosave.
+    pub fn new(scheme: Scheme, image_path: PathBuf, frame_index: Option<u64>, out_dir: PathBuf, frame: Frame) -> EnrollMode {
+        let key = format!("enroll:{}:{}", common::relative_to(&image_path, &out_dir), frame_index.map(|f| f.to_string()).unwrap_or_default());
+        let autosave = Autosave::new(&out_dir, "enroll", &key);
+        let n = scheme.len();
+        let mut m = EnrollMode {
+            mean_shape: scheme_mean(&scheme),
+            scheme,
+            image_path,
+            frame_index,
+            out_dir,
+            frame,
+            gray: None,
+            texture: None,
+            doc: Doc { points: vec![None; n] },
+            history: History::default(),
+            selected: None,
+            show_names: false,
+            show_jets: false,
+            distinct: None,
+            tool: Tool::Place,
+            write_pts: false,
+            person: String::new(),
+            view: ZoomPan::default(),
+            drag: None,
+            box_drag: None,
+            status: Status::default(),
+            autosave,
+            restore_offer: None,
+            dirty: false,
+            help_open: false,
+            last_geom: None,
+        };
+        let pts = m.points_path();
+        if pts.exists() {
+            match Points::read(&pts, Some(&m.scheme)) {
+                Ok(p) => {
+                    m.doc.points = p.points;
+                    m.status.info(format!("read the saved points of {}", pts.display()));
+                }
+                Err(e) => m.status.error(format!("{e} (starting with no points)")),
+            }
+        } else {
+            m.status.info(format!("click the {} points of {} in order, or pre-fill them (e: eyes, b: face box)", n, m.scheme.name));
+        }
+        match m.autosave.check() {
+            Found::Nothing => {}
+            Found::Restorable(v) => match doc_from_json(&v, n) {
+                Some(d) if d != m.doc => m.restore_offer = Some(d),
+                Some(_) => {}
+                None => m.status.error(format!("{}: not an enroll autosave of {n} points; ignored", m.autosave.path.display())),
+            },
+            Found::MovedAside(p) => m.status.info(format!("an autosave of other work was kept as {}", p.display())),
+            Found::Broken(e) => m.status.error(e),
+        }
+        m
+    }
+
+    fn base_name(&self) -> String {
+        let s = common::stem(&self.image_path);
+        match self.frame_index {
+            Some(f) => format!("{s}_frame{f}"),
+            None => s,
+        }
+    }
+
+    pub fn points_path(&self) -> PathBuf {
+        self.out_dir.join(format!("{}.points.json", self.base_name()))
+    }
+
+    pub fn pts_path(&self) -> PathBuf {
+        self.out_dir.join(format!("{}.pts", self.base_name()))
+    }
+
+    pub fn enrollment_path(&self) -> PathBuf {
+        self.out_dir.join(format!("{}.enrollment.npz", self.base_name()))
+    }
+
+    fn gray(&mut self) -> &GrayImage {
+        if self.gray.is_none() {
+            self.gray = Some(GrayImage::from_rgb8(self.frame.width as usize, self.frame.height as usize, &self.frame.rgb));
+        }
+        self.gray.as_ref().unwrap()
+    }
+
+    /// The point the next click places: the selected one if it is not placed
+    /// yet, else the first unplaced one.
+    pub fn next_index(&self) -> Option<usize> {
+        match self.selected {
+            Some(i) if self.doc.points[i].is_none() => Some(i),
+            _ => self.doc.points.iter().position(Option::is_none),
+        }
+    }
+
+    pub fn placed_count(&self) -> usize {
+        self.doc.points.iter().filter(|p| p.is_some()).count()
+    }
+
+    /// Applies an edit as one undo step, then autosaves.
+    pub fn edit(&mut self, f: impl FnOnce(&mut Doc)) {
+        let before = self.doc.clone();
+        f(&mut self.doc);
+        if self.doc != before {
+            self.history.record(before);
+            self.after_edit();
+        }
+    }
+
+    fn after_edit(&mut self) {
+        self.dirty = true;
+        if let Err(e) = self.autosave.write(doc_to_json(&self.doc)) {
+            self.status.error(format!("autosave failed: {e}"));
+        }
+    }
+
+    fn clamp(&self, p: [f64; 2]) -> [f64; 2] {
+        [p[0].clamp(0.0, self.frame.width as f64 - 1.0), p[1].clamp(0.0, self.frame.height as f64 - 1.0)]
+    }
+
+    /// Places the next point at `p` (image pixels); returns its index.
+    pub fn place_next(&mut self, p: [f64; 2]) -> Option<usize> {
+        let i = self.next_index()?;
+        let p = self.clamp(p);
+        self.edit(|d| d.points[i] = Some(p));
+        self.selected = Some(i);
+        // Advance: the next click places the following unplaced point.
+        if let Some(n) = self.doc.points.iter().position(Option::is_none) {
+            self.selected = if n != i { Some(i) } else { None };
+        }
+        self.status.info(match self.next_index() {
+            Some(n) => format!("placed {}; next: {}", self.scheme.points[i].name, self.scheme.points[n].name),
+            None => format!("placed {}; all {} points placed — drag to correct, ctrl+s to save", self.scheme.points[i].name, self.scheme.len()),
+        });
+        Some(i)
+    }
+
+    pub fn move_point(&mut self, i: usize, p: [f64; 2]) {
+        let p = self.clamp(p);
+        self.edit(|d| d.points[i] = Some(p));
+    }
+
+    pub fn nudge(&mut self, dx: f64, dy: f64) {
+        if let Some(i) = self.selected {
+            if let Some(p) = self.doc.points[i] {
+                self.move_point(i, [p[0] + dx, p[1] + dy]);
+            }
+        }
+    }
+
+    pub fn remove_selected(&mut self) {
+        if let Some(i) = self.selected {
+            self.edit(|d| d.points[i] = None);
+        }
+    }
+
+    pub fn select_step(&mut self, forward: bool) {
+        let n = self.scheme.len();
+        self.selected = Some(match (self.selected, forward) {
+            (None, true) => 0,
+            (None, false) => n - 1,
+            (Some(i), true) => (i + 1) % n,
+            (Some(i), false) => (i + n - 1) % n,
+        });
+        let i = self.selected.unwrap();
+        self.status.info(format!("selected {} ({i})", self.scheme.points[i].name));
+    }
+
+    pub fn undo(&mut self) {
+        if self.history.undo(&mut self.doc) {
+            self.after_edit();
+            self.status.info("undone");
+        }
+    }
+
+    pub fn redo(&mut self) {
+        if self.history.redo(&mut self.doc) {
+            self.after_edit();
+            self.status.info("redone");
+        }
+    }
+
+    /// Places the whole mean shape by the similarity that takes its eye centres
+    /// onto the two clicked ones (the one further left is the subject's right).
+    pub fn prefill_from_eyes(&mut self, a: [f64; 2], b: [f64; 2]) -> Result<(), String> {
+        let mean = self.mean_shape.clone().ok_or_else(|| format!("scheme {} has no iBUG-68 mean shape to pre-fill with", self.scheme.name))?;
+        let (mr, ml) = eye_centres(&self.scheme, &mean).ok_or_else(|| format!("scheme {} names no right and left eye points", self.scheme.name))?;
+        let (r, l) = if a[0] <= b[0] { (a, b) } else { (b, a) };
+        let t = mimic_tracker::align::align(&[mr, ml], &[r, l]).map_err(|e| format!("the eye clicks cannot be used: {e}"))?;
+        self.place_shape(t.apply_all(&mean));
+        Ok(())
+    }
+
+    /// Places the mean shape so that its bounding box fills the dragged box
+    /// (least-squares similarity of the box corners).
+    pub fn prefill_from_box(&mut self, a: [f64; 2], b: [f64; 2]) -> Result<(), String> {
+        let mean = self.mean_shape.clone().ok_or_else(|| format!("scheme {} has no iBUG-68 mean shape to pre-fill with", self.scheme.name))?;
+        let (x0, x1) = (a[0].min(b[0]), a[0].max(b[0]));
+        let (y0, y1) = (a[1].min(b[1]), a[1].max(b[1]));
+        if x1 - x0 < 4.0 || y1 - y0 < 4.0 {
+            return Err("the face box is too small; drag over the whole face".into());
+        }
+        let mx0 = mean.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
+        let mx1 = mean.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max);
+        let my0 = mean.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+        let my1 = mean.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+        let from = [[mx0, my0], [mx1, my0], [mx1, my1], [mx0, my1]];
+        let to = [[x0, y0], [x1, y0], [x1, y1], [x0, y1]];
+        let t = mimic_tracker::align::align(&from, &to).map_err(|e| format!("the face box cannot be used: {e}"))?;
+        self.place_shape(t.apply_all(&mean));
+        Ok(())
+    }
+
+    fn place_shape(&mut self, shape: Vec<[f64; 2]>) {
+        let shape: Vec<Option<[f64; 2]>> = shape.into_iter().map(|p| Some(self.clamp(p))).collect();
+        self.edit(|d| d.points = shape);
+        self.tool = Tool::Place;
+        self.selected = None;
+        self.status.info("pre-filled the mean shape: drag the points that are off (ctrl+z undoes)");
+    }
+
+    /// Recomputes the jet distinctiveness if the points changed.
+    pub fn update_distinctiveness(&mut self) -> &[Option<f32>] {
+        let fresh = matches!(&self.distinct, Some((d, _)) if *d == self.doc);
+        if !fresh {
+            let pts = self.doc.points.clone();
+            let v = distinctiveness(self.gray(), &pts);
+            self.distinct = Some((self.doc.clone(), v));
+        }
+        &self.distinct.as_ref().unwrap().1
+    }
+
+    /// Indices of placed points whose jets barely change within a few pixels.
+    pub fn flat_points(&mut self) -> Vec<usize> {
+        self.update_distinctiveness().iter().enumerate().filter(|(_, d)| matches!(d, Some(v) if *v < FLAT_BELOW)).map(|(i, _)| i).collect()
+    }
+
+    /// Writes the points (and `.pts` when asked) and, when every point is
+    /// placed, the enrollment. Returns the files written.
+    pub fn save(&mut self) -> Result<Vec<PathBuf>, String> {
+        if !self.out_dir.exists() {
+            std::fs::create_dir_all(&self.out_dir).map_err(|e| format!("{}: cannot create the folder: {e}", self.out_dir.display()))?;
+        }
+        let mut written = Vec::new();
+        let image = ImageRef {
+            path: common::relative_to(&self.image_path, &self.out_dir)
+                + &self.frame_index.map(|f| format!("#frame={f}")).unwrap_or_default(),
+            width: self.frame.width,
+            height: self.frame.height,
+        };
+        let points = Points { scheme: self.scheme.clone(), image: Some(image), points: self.doc.points.clone() };
+        let path = self.points_path();
+        points.write(&path).map_err(|e| e.to_string())?;
+        written.push(path);
+        let missing: Vec<&str> = self.doc.points.iter().zip(&self.scheme.points).filter(|(p, _)| p.is_none()).map(|(_, s)| s.name.as_str()).collect();
+        if missing.is_empty() {
+            if self.write_pts {
+                let p = self.pts_path();
+                points.write_pts(&p).map_err(|e| e.to_string())?;
+                written.push(p);
+            }
+            let placed = points.placed().expect("all placed");
+            let (w, h) = (self.frame.width, self.frame.height);
+            let person = self.person.clone();
+            let source = match self.frame_index {
+                Some(n) => format!("{}#frame={n}", self.image_path.display()),
+                None => self.image_path.display().to_string(),
+            };
+            let (jets, pose) = enroll_jets(self.gray(), &placed, &TrackerParams::default(), &GaborParams::default()).map_err(|e| e.to_string())?;
+            let view = EnrollmentView {
+                jets: jets.iter().map(|j| j.0).collect(),
+                points: placed,
+                image_size: [w, h],
+                jet_scale: 1.0 / pose.scale(),
+                source,
+                person,
+            };
+            let e = Enrollment::new(self.scheme.clone(), vec![view]);
+            let p = self.enrollment_path();
+            e.write(&p).map_err(|e| e.to_string())?;
+            written.push(p);
+        }
+        self.dirty = false;
+        self.autosave.clear();
+        let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+        if missing.is_empty() {
+            self.status.info(format!("saved {}", names.join(", ")));
+        } else {
+            self.status.info(format!(
+                "saved {}; no enrollment yet: {} of {} points not placed (next: {})",
+                names.join(", "),
+                missing.len(),
+                self.scheme.len(),
+                missing[0]
+            ));
+        }
+        Ok(written)
+    }
+
+    fn do_save(&mut self) {
+        if let Err(e) = self.save() {
+            self.status.error(format!("not saved: {e}"));
+        }
+    }
+
+    fn hit(&self, geom: &Geom, pos: Pos2) -> Option<usize> {
+        let mut best = None;
+        let mut best_d = 9.0f32;
+        for (i, p) in self.doc.points.iter().enumerate() {
+            if let Some(p) = p {
+                let d = geom.to_screen(*p).distance(pos);
+                if d < best_d {
+                    best_d = d;
+                    best = Some(i);
+                }
+            }
+        }
+        best
+    }
+
+    fn handle_keys(&mut self, ui: &egui::Ui) {
+        let shift = Modifiers::SHIFT;
+        let cmd = Modifiers::COMMAND;
+        if common::take_key(ui, cmd | shift, Key::Z) || common::take_key(ui, cmd, Key::Y) {
+            self.redo();
+        }
+        if common::take_key(ui, cmd, Key::Z) {
+            self.undo();
+        }
+        if common::take_key(ui, cmd, Key::S) {
+            self.do_save();
+        }
+        if !common::keys_free(ui) {
+            return;
+        }
+        for (key, dx, dy) in [(Key::ArrowLeft, -1.0, 0.0), (Key::ArrowRight, 1.0, 0.0), (Key::ArrowUp, 0.0, -1.0), (Key::ArrowDown, 0.0, 1.0)] {
+            if common::take_key(ui, shift, key) {
+                self.nudge(10.0 * dx, 10.0 * dy);
+            }
+            if common::take_key(ui, Modifiers::NONE, key) {
+                self.nudge(dx, dy);
+            }
+        }
+        let plain = |k| common::take_key(ui, Modifiers::NONE, k);
+        if plain(Key::J) {
+            self.select_step(true);
+        }
+        if plain(Key::K) {
+            self.select_step(false);
+        }
+        if plain(Key::Delete) || plain(Key::Backspace) {
+            self.remove_selected();
+        }
+        if plain(Key::N) {
+            self.show_names = !self.show_names;
+        }
+        if plain(Key::D) {
+            self.show_jets = !self.show_jets;
+        }
+        if plain(Key::E) {
+            self.tool = Tool::Eyes(Vec::new());
+            self.status.info("click the centre of the subject's right eye (image left), then the left one");
+        }
+        if plain(Key::B) {
+            self.tool = Tool::FaceBox;
+            self.status.info("drag a box from the top of the brows to the chin, cheek to cheek");
+        }
+        if plain(Key::Escape) {
+            self.tool = Tool::Place;
+            self.selected = None;
+            self.box_drag = None;
+        }
+        if plain(Key::F1) || ui.input_mut(|i| i.consume_key(Modifiers::NONE, Key::Questionmark)) {
+            self.help_open = !self.help_open;
+        }
+    }
+
+    pub fn restore(&mut self, yes: bool) {
+        if let Some(d) = self.restore_offer.take() {
+            if yes {
+                let before = std::mem::replace(&mut self.doc, d);
+                self.history.record(before);
+                self.dirty = true;
+                self.status.info("restored the autosaved edits");
+            } else {
+                self.autosave.clear();
+                self.status.info("discarded the autosave");
+            }
+        }
+    }
+
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        if self.restore_offer.is_some() {
+            if let Some(answer) = common::restore_prompt(ui, &format!("the points of {}", self.image_path.display())) {
+                self.restore(answer);
+            }
+        }
+        self.handle_keys(ui);
+        egui::Panel::top("enroll_top").show(ui, |ui| self.toolbar(ui));
+        egui::Panel::bottom("enroll_status").show(ui, |ui| self.status.ui(ui));
+        egui::Panel::right("enroll_diagram").default_size(300.0).show(ui, |ui| self.diagram(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.canvas(ui));
+        common::help_window(ui.ctx(), &mut self.help_open, "enroll", SHORTCUTS);
+    }
+
+    fn toolbar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.strong("Enroll");
+            ui.label(format!("{} — {} of {} points", self.image_path.display(), self.placed_count(), self.scheme.len()));
+            ui.separator();
+            if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("ctrl+z").clicked() {
+                self.undo();
+            }
+            if ui.add_enabled(self.history.can_redo(), egui::Button::new("Redo")).on_hover_text("ctrl+shift+z").clicked() {
+                self.redo();
+            }
+            ui.separator();
+            if ui.selectable_label(matches!(self.tool, Tool::Eyes(_)), "Pre-fill: eyes").on_hover_text("e").clicked() {
+                self.tool = Tool::Eyes(Vec::new());
+                self.status.info("click the centre of the subject's right eye (image left), then the left one");
+            }
+            if ui.selectable_label(self.tool == Tool::FaceBox, "Pre-fill: face box").on_hover_text("b").clicked() {
+                self.tool = Tool::FaceBox;
+                self.status.info("drag a box from the top of the brows to the chin, cheek to cheek");
+            }
+            ui.separator();
+            ui.checkbox(&mut self.show_names, "Names");
+            ui.checkbox(&mut self.show_jets, "Jet check");
+            ui.checkbox(&mut self.write_pts, ".pts too");
+            ui.label("Person:");
+            ui.add(egui::TextEdit::singleline(&mut self.person).desired_width(80.0)).on_hover_text("who the image shows");
+            ui.separator();
+            let label = if self.dirty { "Save*" } else { "Save" };
+            if ui.button(label).on_hover_text("ctrl+s").clicked() {
+                self.do_save();
+            }
+            if ui.button("Help").on_hover_text("F1").clicked() {
+                self.help_open = !self.help_open;
+            }
+        });
+    }
+
+    /// The scheme diagram: the mean shape with its lines, placed points filled,
+    /// the next one highlighted and named. Clicking a point selects it.
+    fn diagram(&mut self, ui: &mut egui::Ui) {
+        let next = self.next_index();
+        match next {
+            Some(i) => {
+                ui.heading(format!("Next: {}", self.scheme.points[i].name));
+                ui.label(format!("point {} of {}, group {}", i + 1, self.scheme.len(), self.scheme.points[i].group));
+            }
+            None => {
+                ui.heading("All points placed");
+            }
+        }
+        let Some(mean) = self.mean_shape.clone() else {
+            ui.label("(this scheme has no iBUG-68 mean shape to draw)");
+            return;
+        };
+        let size = Vec2::new(ui.available_width(), ui.available_width() * 1.1);
+        let (response, painter) = ui.allocate_painter(size, Sense::click());
+        let rect = response.rect.shrink(16.0);
+        let (x0, x1, y0, y1) = bounds(&mean);
+        let s = (rect.width() / (x1 - x0) as f32).min(rect.height() / (y1 - y0) as f32);
+        let to = |p: [f64; 2]| rect.center() + Vec2::new((p[0] - (x0 + x1) / 2.0) as f32 * s, (p[1] - (y0 + y1) / 2.0) as f32 * s);
+        painter.rect_filled(response.rect, 4.0, ui.visuals().extreme_bg_color);
+        for line in &self.scheme.lines {
+            let mut pts: Vec<Pos2> = line.points.iter().map(|&i| to(mean[i])).collect();
+            if line.closed {
+                pts.push(pts[0]);
+            }
+            painter.add(egui::Shape::line(pts, Stroke::new(1.0, Color32::GRAY)));
+        }
+        for (i, p) in mean.iter().enumerate() {
+            let c = to(*p);
+            let placed = self.doc.points[i].is_some();
+            if Some(i) == next {
+                painter.circle_stroke(c, 8.0, Stroke::new(2.0, Color32::YELLOW));
+                painter.text(c + Vec2::new(10.0, -10.0), Align2::LEFT_BOTTOM, &self.scheme.points[i].name, FontId::proportional(13.0), Color32::YELLOW);
+            }
+            if Some(i) == self.selected {
+                painter.circle_stroke(c, 6.0, Stroke::new(1.5, Color32::LIGHT_BLUE));
+            }
+            if placed {
+                painter.circle_filled(c, 3.5, Color32::from_rgb(80, 200, 120));
+            } else {
+                painter.circle_stroke(c, 3.5, Stroke::new(1.0, Color32::LIGHT_GRAY));
+            }
+        }
+        if response.clicked() {
+            if let Some(pos) = response.interact_pointer_pos() {
+                let hit = mean.iter().enumerate().map(|(i, p)| (i, to(*p).distance(pos))).filter(|(_, d)| *d < 10.0).min_by(|a, b| a.1.total_cmp(&b.1));
+                if let Some((i, _)) = hit {
+                    self.selected = Some(i);
+                    self.status.info(format!("selected {}", self.scheme.points[i].name));
+                }
+            }
+        }
+        if self.show_jets {
+            ui.separator();
+            let flat = self.flat_points();
+            if flat.is_empty() {
+                ui.label("Jet check: every placed point has a distinctive jet.");
+            } else {
+                ui.colored_label(Color32::from_rgb(240, 160, 40), "Flat (indistinct jet) points:");
+                for i in flat {
+                    ui.label(format!("  {} ({i})", self.scheme.points[i].name));
+                }
+            }
+        }
+    }
+
+    fn canvas(&mut self, ui: &mut egui::Ui) {
+        if self.texture.is_none() {
+            self.texture = Some(common::rgb_texture(ui.ctx(), "enroll_image", self.frame.width as usize, self.frame.height as usize, &self.frame.rgb));
+        }
+        let (response, painter) = ui.allocate_painter(ui.available_size(), Sense::click_and_drag());
+        let size = [self.frame.width as f32, self.frame.height as f32];
+        let keys = common::keys_free(ui);
+        self.view.handle_input(ui, &response, keys);
+        let geom = self.view.geom(response.rect, size);
+        self.last_geom = Some(geom);
+        let painter = painter.with_clip_rect(response.rect);
+        painter.image(
+            self.texture.as_ref().unwrap().id(),
+            geom.image_rect(size),
+            Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+            Color32::WHITE,
+        );
+        let panning = ui.input(|i| i.key_down(Key::Space));
+        self.pointer(ui, &response, &geom, panning);
+        self.draw_points(&painter, &geom);
+    }
+
+    fn pointer(&mut self, ui: &egui::Ui, response: &egui::Response, geom: &Geom, panning: bool) {
+        if panning {
+            return;
+        }
+        let press = ui.input(|i| i.pointer.press_origin());
+        if response.drag_started_by(PointerButton::Primary) {
+            if let Some(origin) = press {
+                let img = geom.to_image(origin);
+                if self.tool == Tool::FaceBox {
+                    self.box_drag = Some((img, img));
+                } else if let Some(i) = self.hit(geom, origin) {
+                    let p = self.doc.points[i].unwrap();
+                    self.selected = Some(i);
+                    self.drag = Some(Drag { index: i, before: self.doc.clone(), grab: [p[0] - img[0], p[1] - img[1]] });
+                }
+            }
+        }
+        if response.dragged_by(PointerButton::Primary) {
+            if let Some(pos) = response.interact_pointer_pos() {
+                let img = geom.to_image(pos);
+                if let Some((_, b)) = &mut self.box_drag {
+                    *b = img;
+                } else if let Some(d) = &self.drag {
+                    let p = self.clamp([img[0] + d.grab[0], img[1] + d.grab[1]]);
+                    self.doc.points[d.index] = Some(p);
+                }
+            }
+        }
+        if response.drag_stopped() {
+            if let Some((a, b)) = self.box_drag.take() {
+                if let Err(e) = self.prefill_from_box(a, b) {
+                    self.status.error(e);
+                }
+            }
+            if let Some(d) = self.drag.take() {
+                if self.doc != d.before {
+                    self.history.record(d.before);
+                    self.after_edit();
+                    self.status.info(format!("moved {}", self.scheme.points[d.index].name));
+                }
+            }
+        }
+        let click = if response.clicked_by(PointerButton::Primary) {
+            Some(false)
+        } else if response.clicked_by(PointerButton::Secondary) {
+            Some(true)
+        } else {
+            None
+        };
+        if let (Some(secondary), Some(pos)) = (click, response.interact_pointer_pos()) {
+            let img = geom.to_image(pos);
+            match &mut self.tool {
+                Tool::Eyes(clicks) => {
+                    clicks.push(img);
+                    if clicks.len() == 2 {
+                        let (a, b) = (clicks[0], clicks[1]);
+                        if let Err(e) = self.prefill_from_eyes(a, b) {
+                            self.status.error(e);
+                            self.tool = Tool::Place;
+                        }
+                    } else {
+                        self.status.info("now the centre of the other eye");
+                    }
+                }
+                Tool::FaceBox => {}
+                Tool::Place => {
+                    let hit = if secondary { None } else { self.hit(geom, pos) };
+                    match hit {
+                        Some(i) => {
+                            self.selected = Some(i);
+                            self.status.info(format!("selected {} (arrows nudge, Delete removes)", self.scheme.points[i].name));
+                        }
+                        None => {
+                            if self.place_next(img).is_none() {
+                                self.selected = None;
+                                self.status.info("all points are placed: drag one to move it, or select it and press Delete");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn draw_points(&mut self, painter: &egui::Painter, geom: &Geom) {
+        for line in &self.scheme.lines {
+            let pts: Vec<Pos2> = line.points.iter().filter_map(|&i| self.doc.points[i]).map(|p| geom.to_screen(p)).collect();
+            if pts.len() == line.points.len() {
+                let mut pts = pts;
+                if line.closed {
+                    pts.push(pts[0]);
+                }
+                painter.add(egui::Shape::line(pts, Stroke::new(1.0, Color32::from_rgba_unmultiplied(120, 220, 255, 140))));
+            }
+        }
+        let distinct: Option<Vec<Option<f32>>> = if self.show_jets { Some(self.update_distinctiveness().to_vec()) } else { None };
+        for (i, p) in self.doc.points.iter().enumerate() {
+            let Some(p) = p else { continue };
+            let c = geom.to_screen(*p);
+            let flat = distinct.as_ref().and_then(|d| d[i]).map(|v| v < FLAT_BELOW).unwrap_or(false);
+            let fill = if flat { Color32::from_rgb(255, 150, 30) } else { Color32::from_rgb(80, 230, 120) };
+            painter.circle_filled(c, 3.5, fill);
+            painter.circle_stroke(c, 3.5, Stroke::new(1.0, Color32::BLACK));
+            if Some(i) == self.selected {
+                painter.circle_stroke(c, 7.0, Stroke::new(2.0, Color32::LIGHT_BLUE));
+            }
+            if self.show_names || Some(i) == self.selected {
+                painter.text(c + Vec2::new(6.0, -6.0), Align2::LEFT_BOTTOM, &self.scheme.points[i].name, FontId::proportional(12.0), Color32::WHITE);
+            }
+            if let Some(Some(v)) = distinct.as_ref().map(|d| d[i]) {
+                painter.text(c + Vec2::new(6.0, 6.0), Align2::LEFT_TOP, format!("{v:.2}"), FontId::monospace(10.0), fill);
+            }
+        }
+        if let Some((a, b)) = self.box_drag {
+            painter.rect_stroke(Rect::from_two_pos(geom.to_screen(a), geom.to_screen(b)), 0.0, Stroke::new(1.5, Color32::YELLOW), egui::StrokeKind::Middle);
+        }
+        if let Tool::Eyes(clicks) = &self.tool {
+            for c in clicks {
+                painter.circle_stroke(geom.to_screen(*c), 6.0, Stroke::new(2.0, Color32::YELLOW));
+            }
+        }
+    }
+}
+
+fn bounds(pts: &[[f64; 2]]) -> (f64, f64, f64, f64) {
+    let x0 = pts.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
+    let x1 = pts.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max);
+    let y0 = pts.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+    let y1 = pts.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+    (x0, x1.max(x0 + 1e-9), y0, y1.max(y0 + 1e-9))
+}
+
+pub fn doc_to_json(d: &Doc) -> Value {
+    json!({"points": d.points.iter().map(|p| match p { Some(p) => json!([p[0], p[1]]), None => json!([null, null]) }).collect::<Vec<_>>()})
+}
+
+pub fn doc_from_json(v: &Value, n: usize) -> Option<Doc> {
+    let arr = v.get("points")?.as_array()?;
+    if arr.len() != n {
+        return None;
+    }
+    let mut points = Vec::with_capacity(n);
+    for p in arr {
+        let xy = p.as_array()?;
+        if xy.len() != 2 {
+            return None;
+        }
+        match (xy[0].as_f64(), xy[1].as_f64()) {
+            (Some(x), Some(y)) if x.is_finite() && y.is_finite() => points.push(Some([x, y])),
+            _ if xy[0].is_null() && xy[1].is_null() => points.push(None),
+            _ => return None,
+        }
+    }
+    Some(Doc { points })
+}
+
+/// The output folder default: the image's folder.
+pub fn default_out_dir(image: &Path) -> PathBuf {
+    image.parent().filter(|p| !p.as_os_str().is_empty()).map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."))
+}

@@ -1,0 +1,119 @@
+//! The `tracker` binary as scripts use it: its interface and its errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use mimic_formats::{Points, Scheme, Track};
+use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
+
+fn tracker(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tracker")).args(args).output().expect("the tracker binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn testdata(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../formats/testdata/valid").join(name)
+}
+
+/// A folder of synthetic frames of a face moving a little, and the first frame's
+/// points as an iBUG-68 .pts.
+fn synthetic_clip(dir: &Path, frames: usize) -> PathBuf {
+    let clip = dir.join("clip");
+    std::fs::create_dir_all(&clip).unwrap();
+    for k in 0..frames {
+        let t = k as f64 * 0.15;
+        let pose = FacePose { center: [128.0 + 10.0 * t.sin(), 112.0 + 4.0 * t.cos()], mouth_open: 0.04 * (1.0 + t.sin()), ..FacePose::default() };
+        let f = render_face(&face_shape(&pose), 256, 256, 2);
+        image::save_buffer(clip.join(format!("{k:04}.png")), &f.rgb, f.width, f.height, image::ColorType::Rgb8).unwrap();
+    }
+    let pts68 = face_shape(&FacePose { center: [128.0, 116.0], mouth_open: 0.04, ..FacePose::default() });
+    let p = Points::new(Scheme::ibug68(), pts68);
+    let path = dir.join("first.pts");
+    p.write_pts(&path).unwrap();
+    clip
+}
+
+#[test]
+fn scheme_prints_the_builtin_as_json() {
+    let o = tracker(&["scheme", "paper38"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+    assert_eq!(v["name"], "paper38");
+    assert_eq!(v["points"].as_array().map(|a| a.len()), Some(38));
+    assert_eq!(v["points"][13]["name"], "eye_r_outer");
+    assert_eq!(v["points"][13]["ibug68"][0], 36);
+    let o = tracker(&["scheme", "nosuch"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nosuch"), "{}", stderr(&o));
+}
+
+#[test]
+fn enroll_then_track_a_folder_writes_track_and_stats() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = synthetic_clip(dir.path(), 12);
+    let enr = dir.path().join("me.npz");
+    let first = clip.join("0000.png");
+    let o = tracker(&["enroll", first.to_str().unwrap(), "--points", dir.path().join("first.pts").to_str().unwrap(), "-o", enr.to_str().unwrap()]);
+    assert!(o.status.success(), "enroll: {}", stderr(&o));
+    // Without --init: the tracker finds the face itself.
+    let csv = dir.path().join("track.csv");
+    let stats = dir.path().join("stats.json");
+    let o = tracker(&["track", clip.to_str().unwrap(), "--enrollment", enr.to_str().unwrap(), "-o", csv.to_str().unwrap(), "--stats", stats.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "track: {}", stderr(&o));
+    let track = Track::read(&csv, Some(&Scheme::paper38())).expect("a valid track");
+    assert_eq!(track.rows.len(), 12);
+    let found = track.rows.iter().filter(|r| r.success).count();
+    assert!(found >= 11, "face found in {found} of 12 frames");
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    assert_eq!(s["frames"], 12);
+    assert!(s["fps"].as_f64().unwrap() > 0.0);
+    for stage in ["warp", "jets", "search", "adjust", "detect"] {
+        assert!(s["stage_ms_per_frame"][stage].is_number(), "stage {stage} missing");
+    }
+}
+
+#[test]
+fn bad_input_gives_a_clear_error_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = synthetic_clip(dir.path(), 2);
+    let enr = dir.path().join("me.npz");
+    let o = tracker(&["enroll", clip.join("0000.png").to_str().unwrap(), "--points", dir.path().join("first.pts").to_str().unwrap(), "-o", enr.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = enr.to_str().unwrap();
+
+    let check = |args: &[&str], must: &[&str]| {
+        let o = tracker(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?} should fail with 2: {}", stderr(&o));
+        let msg = stderr(&o);
+        assert!(!msg.contains("panicked"), "{args:?} panicked: {msg}");
+        for m in must {
+            assert!(msg.contains(m), "{args:?}: the error should mention '{m}': {msg}");
+        }
+    };
+    // A missing file.
+    check(&["track", "/no/such/video.mp4", "--enrollment", e], &["/no/such/video.mp4"]);
+    check(&["track", clip.to_str().unwrap(), "--enrollment", "/no/such/e.npz"], &["/no/such/e.npz"]);
+    // An undecodable video.
+    let junk = dir.path().join("junk.mp4");
+    std::fs::write(&junk, b"this is not a video").unwrap();
+    check(&["track", junk.to_str().unwrap(), "--enrollment", e], &["junk.mp4"]);
+    // A missing camera.
+    check(&["track", "camera:97", "--enrollment", e], &["camera:97"]);
+    // An enrollment and a model of different schemes.
+    let model = testdata("model_tiny6.npz");
+    check(&["track", clip.to_str().unwrap(), "--enrollment", e, "--model", model.to_str().unwrap()], &["model_tiny6.npz", "scheme"]);
+    // An input too small for the jets.
+    let tiny = dir.path().join("tiny");
+    std::fs::create_dir_all(&tiny).unwrap();
+    image::save_buffer(tiny.join("a.png"), &[128u8; 16 * 16 * 3], 16, 16, image::ColorType::Rgb8).unwrap();
+    check(&["track", tiny.to_str().unwrap(), "--enrollment", e], &["too small"]);
+    // Points of the wrong scheme for the enrollment.
+    check(&["enroll", clip.join("0000.png").to_str().unwrap(), "--points", testdata("points_tiny6_embedded.json").to_str().unwrap(), "-o", dir.path().join("x.npz").to_str().unwrap()], &["points_tiny6_embedded.json"]);
+    // Sparse tracking without a model.
+    check(&["track", clip.to_str().unwrap(), "--enrollment", e, "--sparse"], &["--model"]);
+    // A bad stream address.
+    check(&["track", clip.to_str().unwrap(), "--enrollment", e, "--stream", "tcp://x"], &["udp://"]);
+}

@@ -1,0 +1,910 @@
+//! The viewer's state (`ViewerApp`) and its panels. `ViewerApp::ui` is the one
+//! function the window, the egui_kittest tests and `--bench` all run.
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use egui::{Color32, RichText, TextureHandle, TextureOptions};
+use mimic_formats::{Character, ExpressionModel, Line};
+use mimic_tracker::pipeline::{FrameResult, StageTimes, TrackerParams};
+use mimic_tracker::render::{side_by_side, Canvas};
+use mimic_tracker::sink::VideoWriter;
+use mimic_tracker::source::Frame;
+
+use crate::remote::{packet_result, Listener, RemoteStats};
+use crate::scene::{frame_canvas, CharacterView, Overlays};
+use crate::worker::{Command, Event, Worker};
+
+/// Frames of expression history in the scrolling plot.
+pub const HISTORY: usize = 200;
+/// Frames the "found again" banner stays up.
+pub const FOUND_BANNER_FRAMES: u64 = 40;
+
+/// Where frames come from.
+pub enum Mode {
+    /// Tracking here: a worker thread decodes and tracks `input`.
+    Local { worker: Worker, input: String, can_track: bool },
+    /// Drawing from the stream packets arriving at `address`.
+    Remote { listener: Listener, address: String, raw_size: (u32, u32), stats: RemoteStats },
+}
+
+/// The state of the controls (what the buttons and check boxes show).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Controls {
+    pub paused: bool,
+    pub looping: bool,
+    pub overlays: Overlays,
+    pub follow_pose: bool,
+    pub record_path: String,
+    pub record_side_by_side: bool,
+}
+
+/// What a control asks for; applied by [`ViewerApp::apply`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    SetPaused(bool),
+    Step,
+    SetLoop(bool),
+    Reinit,
+    FollowPose(bool),
+    StartRecording,
+    StopRecording,
+    LoadCharacter(PathBuf),
+    Redraw,
+}
+
+/// A message shown in the window (and printed on stderr).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Notice {
+    pub text: String,
+    pub error: bool,
+}
+
+/// The banner over the views.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Banner {
+    None,
+    /// No face in the last frame (after one had been tracked, or none yet).
+    Lost,
+    /// The face is tracked again after a loss (shown for a few frames).
+    FoundAgain,
+    /// No enrollment: frames are shown, nothing is tracked.
+    CannotTrack,
+    /// Remote mode before the first packet.
+    Waiting,
+}
+
+/// The last frame shown, and what it took.
+#[derive(Default)]
+pub struct Shown {
+    pub frame: Option<Frame>,
+    pub result: Option<FrameResult>,
+    pub decode_ms: f64,
+    pub track_ms: f64,
+    pub times: StageTimes,
+    pub source_fps: Option<f64>,
+}
+
+struct Recorder {
+    writer: VideoWriter,
+    path: PathBuf,
+    side_by_side: bool,
+    size: (u32, u32),
+}
+
+/// Everything the viewer needs that does not come from the frames.
+pub struct Config {
+    pub model: Option<ExpressionModel>,
+    pub character: Option<(PathBuf, Character)>,
+    pub lines: Vec<Line>,
+    pub notices: Vec<String>,
+    pub controls: Controls,
+    pub record: Option<PathBuf>,
+    /// Close after this many frames (`--frames`), printing the frame rate.
+    pub quit_after: Option<u64>,
+    /// Panel size before the first frame (and in remote mode).
+    pub frame_size: (u32, u32),
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            model: None,
+            character: None,
+            lines: Vec::new(),
+            notices: Vec::new(),
+            controls: Controls::default(),
+            record: None,
+            quit_after: None,
+            frame_size: (360, 288),
+        }
+    }
+}
+
+impl Default for Controls {
+    fn default() -> Self {
+        Controls {
+            paused: false,
+            looping: false,
+            overlays: Overlays::default(),
+            follow_pose: true,
+            record_path: "imitation.mp4".into(),
+            record_side_by_side: false,
+        }
+    }
+}
+
+pub struct ViewerApp {
+    pub mode: Mode,
+    pub controls: Controls,
+    pub params: TrackerParams,
+    pub model: Option<ExpressionModel>,
+    pub lines: Vec<Line>,
+    pub character: Option<CharacterView>,
+    /// The character text field.
+    pub character_path: String,
+    /// .json files next to the current character.
+    pub character_list: Vec<PathBuf>,
+    pub notices: Vec<Notice>,
+    pub shown: Shown,
+    /// Frames taken in (local: processed; remote: packets used).
+    pub frames: u64,
+    /// Tracked frames.
+    pub tracked: u64,
+    pub banner: Banner,
+    /// How often the face was lost, and found again.
+    pub losses: u64,
+    pub recoveries: u64,
+    pub ended: bool,
+    /// e/σ per frame, newest last.
+    pub history: VecDeque<Vec<f64>>,
+    pub render_ms: f64,
+    arrivals: VecDeque<Instant>,
+    started: Option<Instant>,
+    found_at: Option<u64>,
+    was_tracking: bool,
+    recorder: Option<Recorder>,
+    frame_size: (u32, u32),
+    frame_tex: Option<TextureHandle>,
+    char_tex: Option<TextureHandle>,
+    dirty: bool,
+    quit_after: Option<u64>,
+    quit_sent: bool,
+    /// Passes of `ui` (egui frames drawn).
+    pub passes: u64,
+}
+
+impl ViewerApp {
+    fn with_mode(mode: Mode, config: Config) -> ViewerApp {
+        let mut app = ViewerApp {
+            mode,
+            controls: config.controls,
+            params: TrackerParams::default(),
+            model: config.model,
+            lines: config.lines,
+            character: None,
+            character_path: String::new(),
+            character_list: Vec::new(),
+            notices: Vec::new(),
+            shown: Shown::default(),
+            frames: 0,
+            tracked: 0,
+            banner: Banner::None,
+            losses: 0,
+            recoveries: 0,
+            ended: false,
+            history: VecDeque::new(),
+            render_ms: 0.0,
+            arrivals: VecDeque::new(),
+            started: None,
+            found_at: None,
+            was_tracking: false,
+            recorder: None,
+            frame_size: config.frame_size,
+            frame_tex: None,
+            char_tex: None,
+            dirty: true,
+            quit_after: config.quit_after,
+            quit_sent: false,
+            passes: 0,
+        };
+        for n in config.notices {
+            app.notify(n, false);
+        }
+        if let Some((path, c)) = config.character {
+            app.character_path = path.display().to_string();
+            app.set_character(c, &path);
+        }
+        app.refresh_character_list();
+        if let Some(p) = config.record {
+            app.controls.record_path = p.display().to_string();
+            app.apply(Action::StartRecording);
+        }
+        app.update_banner();
+        app
+    }
+
+    /// Tracking here, frames from `worker`.
+    pub fn local(worker: Worker, input: impl Into<String>, can_track: bool, config: Config) -> ViewerApp {
+        ViewerApp::with_mode(Mode::Local { worker, input: input.into(), can_track }, config)
+    }
+
+    /// Remote mode: packets from `listener`; `raw_size` is the sender's frame size.
+    pub fn remote(listener: Listener, address: impl Into<String>, config: Config) -> ViewerApp {
+        let raw_size = config.frame_size;
+        ViewerApp::with_mode(Mode::Remote { listener, address: address.into(), raw_size, stats: RemoteStats::default() }, config)
+    }
+
+    pub fn notify(&mut self, text: impl Into<String>, error: bool) {
+        let text = text.into();
+        eprintln!("viewer: {text}");
+        self.notices.push(Notice { text, error });
+        if self.notices.len() > 8 {
+            self.notices.remove(0);
+        }
+    }
+
+    fn set_character(&mut self, c: Character, path: &Path) -> bool {
+        let Some(model) = &self.model else {
+            self.notify(format!("{}: a character needs an expression model (--model) to imitate", path.display()), true);
+            return false;
+        };
+        match CharacterView::new(c, path, model) {
+            Ok(mut v) => {
+                v.set_follow_pose(self.controls.follow_pose);
+                // Bring the new character straight into the current expression.
+                if let Some(r) = &self.shown.result {
+                    v.update(r, &self.params);
+                }
+                self.character = Some(v);
+                self.dirty = true;
+                true
+            }
+            Err(e) => {
+                self.notify(e, true);
+                false
+            }
+        }
+    }
+
+    /// Loads a character at run time; on failure the current one stays.
+    pub fn load_character(&mut self, path: &Path) -> bool {
+        match Character::read(path) {
+            Ok(c) => {
+                let ok = self.set_character(c, path);
+                if ok {
+                    self.character_path = path.display().to_string();
+                    self.refresh_character_list();
+                    let name = self.character.as_ref().map(|c| c.name.clone()).unwrap_or_default();
+                    self.notify(format!("character '{name}' loaded from {}", path.display()), false);
+                }
+                ok
+            }
+            Err(e) => {
+                self.notify(e.to_string(), true);
+                false
+            }
+        }
+    }
+
+    fn refresh_character_list(&mut self) {
+        let dir = self.character.as_ref().and_then(|c| c.path.parent().map(Path::to_path_buf));
+        self.character_list = match dir {
+            Some(d) => {
+                let d = if d.as_os_str().is_empty() { PathBuf::from(".") } else { d };
+                let mut v: Vec<PathBuf> = std::fs::read_dir(&d)
+                    .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "json")).collect())
+                    .unwrap_or_default();
+                v.sort();
+                v.truncate(40);
+                v
+            }
+            None => Vec::new(),
+        };
+    }
+
+    pub fn is_remote(&self) -> bool {
+        matches!(self.mode, Mode::Remote { .. })
+    }
+
+    /// Applies what a control asked for.
+    pub fn apply(&mut self, a: Action) {
+        match a {
+            Action::SetPaused(p) => {
+                self.controls.paused = p;
+                if let Mode::Local { worker, .. } = &self.mode {
+                    worker.send(Command::SetPaused(p));
+                }
+                if !p {
+                    self.ended = false;
+                }
+            }
+            Action::Step => {
+                if !self.controls.paused {
+                    self.apply(Action::SetPaused(true));
+                }
+                if let Mode::Local { worker, .. } = &self.mode {
+                    worker.send(Command::Step);
+                }
+                self.ended = false;
+            }
+            Action::SetLoop(l) => {
+                self.controls.looping = l;
+                if let Mode::Local { worker, .. } = &self.mode {
+                    worker.send(Command::SetLoop(l));
+                }
+            }
+            Action::Reinit => {
+                if let Mode::Local { worker, .. } = &self.mode {
+                    worker.send(Command::Reinit);
+                }
+                if let Some(c) = self.character.as_mut() {
+                    c.reset_pose();
+                }
+                self.was_tracking = false;
+                self.found_at = None;
+                self.notify("re-initialised: the face is searched for again, and the next tracked pose is the character's rest pose", false);
+            }
+            Action::FollowPose(on) => {
+                self.controls.follow_pose = on;
+                if let Some(c) = self.character.as_mut() {
+                    c.set_follow_pose(on);
+                    c.reset_pose();
+                }
+            }
+            Action::StartRecording => self.start_recording(),
+            Action::StopRecording => self.stop_recording(),
+            Action::LoadCharacter(p) => {
+                self.load_character(&p);
+            }
+            Action::Redraw => self.dirty = true,
+        }
+    }
+
+    pub fn recording(&self) -> Option<&Path> {
+        self.recorder.as_ref().map(|r| r.path.as_path())
+    }
+
+    fn start_recording(&mut self) {
+        if self.recorder.is_some() {
+            return;
+        }
+        let path = PathBuf::from(self.controls.record_path.trim());
+        let (w, h) = self.panel_size();
+        let sbs = self.controls.record_side_by_side;
+        let fps = self.shown.source_fps.filter(|f| f.is_finite() && *f > 0.0).unwrap_or(25.0);
+        let width = if sbs { 2 * w } else { w };
+        match VideoWriter::create(&path, width, h, fps) {
+            Ok(writer) => {
+                self.notify(format!("recording {} to {}", if sbs { "the side-by-side view" } else { "the imitation" }, path.display()), false);
+                self.recorder = Some(Recorder { writer, path, side_by_side: sbs, size: (w, h) });
+            }
+            Err(e) => self.notify(format!("cannot record: {e}"), true),
+        }
+    }
+
+    fn stop_recording(&mut self) {
+        if let Some(r) = self.recorder.take() {
+            let path = r.path.clone();
+            match r.writer.finish() {
+                Ok(n) => self.notify(format!("recorded {n} frames to {}", path.display()), false),
+                Err(e) => self.notify(format!("recording to {} failed: {e}", path.display()), true),
+            }
+        }
+    }
+
+    /// The size both panels are drawn at: the frame's.
+    pub fn panel_size(&self) -> (u32, u32) {
+        match &self.shown.frame {
+            Some(f) => (f.width, f.height),
+            None => self.frame_size,
+        }
+    }
+
+    fn frame_canvas(&self) -> Canvas {
+        let rgb = self.shown.frame.as_ref().map(|f| (f.rgb.as_slice(), f.width, f.height));
+        frame_canvas(rgb, self.panel_size(), self.shown.result.as_ref(), &self.lines, self.controls.overlays)
+    }
+
+    fn character_canvas(&self) -> Option<Canvas> {
+        let (w, h) = self.panel_size();
+        self.character.as_ref().map(|c| c.render(w, h))
+    }
+
+    /// One frame's result: imitation, banner, history, recording.
+    fn take(&mut self, frame: Option<Frame>, result: Option<FrameResult>) {
+        self.frames += 1;
+        let now = Instant::now();
+        self.started.get_or_insert(now);
+        self.arrivals.push_back(now);
+        while self.arrivals.len() > 2 && now.duration_since(self.arrivals[0]).as_secs_f64() > 1.0 {
+            self.arrivals.pop_front();
+        }
+        if let Some(r) = &result {
+            if let Some(c) = self.character.as_mut() {
+                c.update(r, &self.params);
+            }
+            if r.success {
+                self.tracked += 1;
+                if !self.was_tracking && self.frames > 1 && self.banner == Banner::Lost {
+                    self.recoveries += 1;
+                    self.found_at = Some(self.frames);
+                }
+                self.was_tracking = true;
+            } else if self.was_tracking {
+                self.losses += 1;
+                self.was_tracking = false;
+                self.found_at = None;
+            }
+            if let (true, Some(e)) = (r.success, &r.e) {
+                let sig = self.model.as_ref().map(|m| m.sigmas()).unwrap_or_default();
+                let norm: Vec<f64> = e.iter().enumerate().map(|(i, v)| v / sig.get(i).copied().filter(|s| *s > 0.0).unwrap_or(1.0)).collect();
+                self.history.push_back(norm);
+                while self.history.len() > HISTORY {
+                    self.history.pop_front();
+                }
+            }
+        }
+        if frame.is_some() || self.shown.frame.is_none() {
+            self.shown.frame = frame;
+        }
+        self.shown.result = result;
+        self.update_banner();
+        if self.recorder.is_some() {
+            self.record_frame();
+        }
+        self.dirty = true;
+    }
+
+    fn record_frame(&mut self) {
+        let Some(r) = &self.recorder else { return };
+        let (w, h) = r.size;
+        let right = match &self.character {
+            Some(c) => c.render(w, h),
+            None => {
+                let mut c = Canvas::new(w, h);
+                c.clear(mimic_tracker::render::Rgba::WHITE);
+                c
+            }
+        };
+        let img = if r.side_by_side {
+            let left = self.frame_canvas();
+            if (left.width(), left.height()) != (w, h) {
+                // The frame size changed (another input): keep the recording's size.
+                let mut fit = Canvas::new(w, h);
+                let t = mimic_tracker::render::Transform2D::fit([left.width() as f64, left.height() as f64], [0.0, 0.0, w as f64, h as f64], 0.0);
+                mimic_tracker::render::draw_canvas(&mut fit, &left, &t);
+                side_by_side(&fit, &right)
+            } else {
+                side_by_side(&left, &right)
+            }
+        } else {
+            right
+        };
+        let res = self.recorder.as_mut().map(|r| r.writer.write_rgb(&img.to_rgb()));
+        if let Some(Err(e)) = res {
+            self.notify(format!("recording stopped: {e}"), true);
+            self.recorder = None;
+        }
+    }
+
+    fn update_banner(&mut self) {
+        self.banner = match &self.mode {
+            Mode::Local { can_track: false, .. } => Banner::CannotTrack,
+            Mode::Remote { .. } if self.frames == 0 => Banner::Waiting,
+            _ => match &self.shown.result {
+                Some(r) if !r.success => Banner::Lost,
+                Some(_) if self.found_at.is_some_and(|f| self.frames < f + FOUND_BANNER_FRAMES) => Banner::FoundAgain,
+                _ => Banner::None,
+            },
+        };
+    }
+
+    /// Takes in everything that has arrived since the last call.
+    pub fn poll(&mut self) {
+        match &mut self.mode {
+            Mode::Local { worker, .. } => {
+                let events = worker.drain();
+                for e in events {
+                    match e {
+                        Event::Frame(p) => {
+                            let p = *p;
+                            if p.restarted {
+                                if let Some(c) = self.character.as_mut() {
+                                    c.reset_pose();
+                                }
+                                self.was_tracking = false;
+                            }
+                            self.shown.decode_ms = p.decode_ms;
+                            self.shown.track_ms = p.track_ms;
+                            self.shown.source_fps = p.source_fps;
+                            self.shown.times = p.result.as_ref().map(|r| r.times).unwrap_or_default();
+                            self.take(Some(p.frame), p.result);
+                        }
+                        Event::Ended => {
+                            self.ended = true;
+                            self.controls.paused = true;
+                            self.dirty = true;
+                        }
+                        Event::Error(e) => {
+                            self.controls.paused = true;
+                            self.notify(e, true);
+                        }
+                    }
+                }
+            }
+            Mode::Remote { listener, stats, .. } => {
+                let packets = listener.drain();
+                *stats = listener.stats();
+                let params = self.params.clone();
+                for p in packets {
+                    if self.controls.paused {
+                        continue;
+                    }
+                    let r = packet_result(&p, &params);
+                    self.take(None, Some(r));
+                }
+            }
+        }
+    }
+
+    /// Frames per second taken in over the last second.
+    pub fn fps(&self) -> f64 {
+        if self.arrivals.len() < 2 {
+            return 0.0;
+        }
+        let span = self.arrivals[self.arrivals.len() - 1].duration_since(self.arrivals[0]).as_secs_f64();
+        if span > 0.0 {
+            (self.arrivals.len() - 1) as f64 / span
+        } else {
+            0.0
+        }
+    }
+
+    /// Frames per second since the first frame.
+    pub fn mean_fps(&self) -> f64 {
+        match (self.started, self.arrivals.back()) {
+            (Some(s), Some(l)) if self.frames > 1 => (self.frames - 1) as f64 / l.duration_since(s).as_secs_f64().max(1e-9),
+            _ => 0.0,
+        }
+    }
+
+    fn upload(&mut self, ctx: &egui::Context) {
+        if !self.dirty {
+            return;
+        }
+        self.dirty = false;
+        let t = Instant::now();
+        let put = |slot: &mut Option<TextureHandle>, name: &str, c: &Canvas| {
+            let img = egui::ColorImage::from_rgba_unmultiplied([c.width() as usize, c.height() as usize], &c.to_rgba());
+            match slot {
+                Some(tex) => tex.set(img, TextureOptions::LINEAR),
+                None => *slot = Some(ctx.load_texture(name, img, TextureOptions::LINEAR)),
+            }
+        };
+        let left = self.frame_canvas();
+        put(&mut self.frame_tex, "frame", &left);
+        match self.character_canvas() {
+            Some(c) => put(&mut self.char_tex, "character", &c),
+            None => self.char_tex = None,
+        }
+        self.render_ms = t.elapsed().as_secs_f64() * 1e3;
+    }
+
+    /// The whole window.
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        self.passes += 1;
+        self.poll();
+        self.upload(ui.ctx());
+        self.shortcuts(ui);
+        egui::Panel::top("controls").show(ui, |ui| {
+            let (remote, recording) = (self.is_remote(), self.recorder.is_some());
+            let actions = controls_ui(ui, &mut self.controls, remote, recording);
+            for a in actions {
+                self.apply(a);
+            }
+        });
+        egui::Panel::right("side").default_size(300.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                if let Some(a) = self.character_ui(ui) {
+                    self.apply(a);
+                }
+                ui.separator();
+                self.stats_ui(ui);
+                ui.separator();
+                self.notices_ui(ui);
+            });
+        });
+        egui::Panel::bottom("expression").default_size(170.0).show(ui, |ui| self.expression_ui(ui));
+        egui::CentralPanel::default().show(ui, |ui| {
+            self.banner_ui(ui);
+            self.views_ui(ui);
+        });
+        if let Some(n) = self.quit_after {
+            if self.frames >= n && !self.quit_sent {
+                self.quit_sent = true;
+                println!(
+                    "viewer: {} frames shown, {:.1} frames per second (window, since the first frame), {} egui passes",
+                    self.frames,
+                    self.mean_fps(),
+                    self.passes
+                );
+                ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+        }
+    }
+
+    fn shortcuts(&mut self, ui: &mut egui::Ui) {
+        if ui.ctx().egui_wants_keyboard_input() {
+            return;
+        }
+        let (space, right) = ui.input(|i| (i.key_pressed(egui::Key::Space), i.key_pressed(egui::Key::ArrowRight)));
+        if space {
+            self.apply(Action::SetPaused(!self.controls.paused));
+        }
+        if right {
+            self.apply(Action::Step);
+        }
+    }
+
+    fn banner_ui(&self, ui: &mut egui::Ui) {
+        let (text, colour) = match self.banner {
+            Banner::None => return,
+            Banner::Lost => (
+                if self.is_remote() { "FACE LOST — the sender has no face" } else { "FACE LOST — searching for it" }.to_string(),
+                Color32::from_rgb(200, 40, 40),
+            ),
+            Banner::FoundAgain => ("Face found again".to_string(), Color32::from_rgb(30, 150, 60)),
+            Banner::CannotTrack => (
+                "Cannot track: no enrollment. Frames are shown, but nothing is tracked or imitated (see the messages).".to_string(),
+                Color32::from_rgb(190, 110, 0),
+            ),
+            Banner::Waiting => match &self.mode {
+                Mode::Remote { address, .. } => (format!("Waiting for packets on udp://{address} …"), Color32::from_rgb(60, 90, 160)),
+                _ => return,
+            },
+        };
+        egui::Frame::new().fill(colour).inner_margin(6.0).corner_radius(4.0).show(ui, |ui| {
+            ui.set_width(ui.available_width());
+            ui.label(RichText::new(text).color(Color32::WHITE).strong().size(18.0));
+        });
+    }
+
+    fn views_ui(&mut self, ui: &mut egui::Ui) {
+        let (w, h) = self.panel_size();
+        let avail = ui.available_size();
+        let gap = 8.0;
+        let scale = ((avail.x - gap) / (2.0 * w as f32)).min((avail.y - 24.0) / h as f32).max(0.05);
+        let size = egui::vec2(w as f32 * scale, h as f32 * scale);
+        ui.horizontal_top(|ui| {
+            ui.spacing_mut().item_spacing.x = gap;
+            ui.vertical(|ui| {
+                ui.label(if self.is_remote() { "received points (no video is sent)" } else { "frame and tracked points" });
+                if let Some(t) = &self.frame_tex {
+                    ui.add(egui::Image::from_texture((t.id(), size)));
+                }
+            });
+            ui.vertical(|ui| {
+                let name = self.character.as_ref().map(|c| format!("{} (imitation{})", c.name, if c.dims == 3 { ", 3D mesh" } else { "" }));
+                ui.label(name.unwrap_or_else(|| "no character".into()));
+                match &self.char_tex {
+                    Some(t) => {
+                        ui.add(egui::Image::from_texture((t.id(), size)));
+                    }
+                    None => {
+                        let (rect, _) = ui.allocate_exact_size(size, egui::Sense::hover());
+                        ui.painter().rect_filled(rect, 0.0, Color32::from_gray(40));
+                        ui.painter().text(
+                            rect.center(),
+                            egui::Align2::CENTER_CENTER,
+                            "no character: load one on the right",
+                            egui::FontId::proportional(14.0),
+                            Color32::LIGHT_GRAY,
+                        );
+                    }
+                }
+            });
+        });
+    }
+
+    fn character_ui(&mut self, ui: &mut egui::Ui) -> Option<Action> {
+        let mut action = None;
+        ui.heading("Character");
+        match &self.character {
+            Some(c) => ui.label(format!("{} — {}D, {}", c.name, c.dims, c.path.display())),
+            None => ui.label("none loaded"),
+        };
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.character_path).hint_text("path/to/character.json").desired_width(200.0));
+            if ui.button("Load").clicked() {
+                action = Some(Action::LoadCharacter(PathBuf::from(self.character_path.trim())));
+            }
+        });
+        if !self.character_list.is_empty() {
+            ui.label("in the same folder:");
+            let current = self.character.as_ref().map(|c| c.path.clone());
+            for p in &self.character_list {
+                let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                let selected = current.as_deref() == Some(p.as_path());
+                if ui.selectable_label(selected, name).clicked() && !selected {
+                    action = Some(Action::LoadCharacter(p.clone()));
+                }
+            }
+        }
+        action
+    }
+
+    fn stats_ui(&self, ui: &mut egui::Ui) {
+        ui.heading("Timing");
+        egui::Grid::new("timing").num_columns(2).show(ui, |ui| {
+            let row = |ui: &mut egui::Ui, k: &str, v: String| {
+                ui.label(k);
+                ui.label(v);
+                ui.end_row();
+            };
+            row(ui, "frames per second", format!("{:.1}", self.fps()));
+            if let Some(f) = self.shown.source_fps {
+                row(ui, "video frame rate", format!("{f:.1}"));
+            }
+            row(ui, "frames", format!("{} ({} tracked)", self.frames, self.tracked));
+            if let Mode::Local { .. } = self.mode {
+                row(ui, "decode", format!("{:.1} ms", self.shown.decode_ms));
+                row(ui, "tracking", format!("{:.1} ms", self.shown.track_ms));
+                let t = &self.shown.times;
+                for (k, v) in [
+                    ("  warp", t.warp_ms),
+                    ("  jets", t.jets_ms),
+                    ("  search", t.search_ms),
+                    ("  adjust", t.adjust_ms),
+                    ("  detect", t.detect_ms),
+                    ("  mouth", t.mouth_ms),
+                ] {
+                    row(ui, k, format!("{v:.1} ms"));
+                }
+            }
+            row(ui, "imitate + draw", format!("{:.1} ms", self.render_ms));
+            if let Some(r) = &self.shown.result {
+                row(ui, "confidence", format!("{:.2}", r.confidence));
+            }
+            row(ui, "losses / recoveries", format!("{} / {}", self.losses, self.recoveries));
+        });
+        if let Mode::Remote { stats, raw_size, address, .. } = &self.mode {
+            ui.separator();
+            ui.heading("Stream");
+            ui.label(format!("listening on udp://{address}"));
+            let raw = raw_size.0 as u64 * raw_size.1 as u64 * 3;
+            if stats.last_bytes > 0 {
+                ui.label(format!(
+                    "{} bytes per frame, against {} bytes of a raw {}×{} RGB frame ({:.2}%, {:.0}× less)",
+                    stats.last_bytes,
+                    raw,
+                    raw_size.0,
+                    raw_size.1,
+                    100.0 * stats.last_bytes as f64 / raw as f64,
+                    raw as f64 / stats.last_bytes as f64
+                ));
+            }
+            egui::Grid::new("stream").num_columns(2).show(ui, |ui| {
+                for (k, v) in [
+                    ("received", stats.received),
+                    ("used", stats.accepted),
+                    ("malformed (dropped)", stats.malformed),
+                    ("out of order / repeated (dropped)", stats.stale),
+                    ("lost (gaps)", stats.lost),
+                    ("sender restarts", stats.restarts),
+                ] {
+                    ui.label(k);
+                    ui.label(v.to_string());
+                    ui.end_row();
+                }
+            });
+            if let Some(e) = &stats.last_error {
+                ui.label(RichText::new(format!("last bad packet: {e}")).color(Color32::from_rgb(200, 120, 40)));
+            }
+        }
+    }
+
+    fn notices_ui(&self, ui: &mut egui::Ui) {
+        if let Some(r) = self.recording() {
+            ui.label(RichText::new(format!("● recording to {}", r.display())).color(Color32::from_rgb(220, 40, 40)));
+        }
+        if self.ended {
+            ui.label("end of the input: Play or Step starts it again");
+        }
+        for n in self.notices.iter().rev() {
+            let colour = if n.error { Color32::from_rgb(230, 90, 70) } else { ui.visuals().text_color() };
+            ui.label(RichText::new(&n.text).color(colour));
+        }
+    }
+
+    fn expression_ui(&self, ui: &mut egui::Ui) {
+        use egui_plot::{Bar, BarChart, Legend, Line, Plot, PlotPoints};
+        let m = self.history.back().map_or(0, |e| e.len());
+        if m == 0 {
+            ui.label("expression vector: none yet (it needs an expression model and a tracked face)");
+            return;
+        }
+        let height = ui.available_height().max(80.0);
+        ui.columns(2, |cols| {
+            cols[0].label("expression e / σ, last frames");
+            Plot::new("e_history")
+                .height(height - 20.0)
+                .include_y(-3.0)
+                .include_y(3.0)
+                .allow_drag(false)
+                .allow_zoom(false)
+                .allow_scroll(false)
+                .legend(Legend::default())
+                .show(&mut cols[0], |plot| {
+                    let n = self.history.len();
+                    for i in 0..m.min(6) {
+                        let pts: PlotPoints = self.history.iter().enumerate().map(|(k, e)| [k as f64 - n as f64, e.get(i).copied().unwrap_or(0.0)]).collect();
+                        plot.line(Line::new(format!("e{}", i + 1), pts));
+                    }
+                });
+            cols[1].label("expression now (e_i / σ_i, clamped to ±3)");
+            let now = self.history.back().cloned().unwrap_or_default();
+            let bars: Vec<Bar> = now.iter().enumerate().map(|(i, v)| Bar::new((i + 1) as f64, *v).width(0.7)).collect();
+            Plot::new("e_now")
+                .height(height - 20.0)
+                .include_y(-3.0)
+                .include_y(3.0)
+                .allow_drag(false)
+                .allow_zoom(false)
+                .allow_scroll(false)
+                .show(&mut cols[1], |plot| plot.bar_chart(BarChart::new("e", bars).color(Color32::from_rgb(80, 140, 220))));
+        });
+    }
+}
+
+impl Drop for ViewerApp {
+    fn drop(&mut self) {
+        self.stop_recording();
+    }
+}
+
+/// The top bar. Edits of plain settings (overlays, recording path) go straight
+/// into `c`; what the worker or the character must hear about is returned.
+pub fn controls_ui(ui: &mut egui::Ui, c: &mut Controls, remote: bool, recording: bool) -> Vec<Action> {
+    let mut out = Vec::new();
+    ui.horizontal_wrapped(|ui| {
+        if ui.button(if c.paused { "Play" } else { "Pause" }).clicked() {
+            out.push(Action::SetPaused(!c.paused));
+        }
+        if !remote {
+            if ui.button("Step").clicked() {
+                out.push(Action::Step);
+            }
+            let mut l = c.looping;
+            if ui.checkbox(&mut l, "Loop").changed() {
+                out.push(Action::SetLoop(l));
+            }
+        }
+        if ui.button("Re-initialise").clicked() {
+            out.push(Action::Reinit);
+        }
+        ui.separator();
+        let a = ui.checkbox(&mut c.overlays.points, "Points").changed();
+        let b = ui.checkbox(&mut c.overlays.lines, "Lines").changed();
+        if a || b {
+            out.push(Action::Redraw);
+        }
+        let mut f = c.follow_pose;
+        if ui.checkbox(&mut f, "Head pose").on_hover_text("carry the head's position, scale and roll into the character").changed() {
+            out.push(Action::FollowPose(f));
+        }
+        ui.separator();
+        if recording {
+            if ui.button("Stop recording").clicked() {
+                out.push(Action::StopRecording);
+            }
+        } else if ui.button("Record").clicked() {
+            out.push(Action::StartRecording);
+        }
+        ui.label("to");
+        ui.add_enabled(!recording, egui::TextEdit::singleline(&mut c.record_path).desired_width(160.0));
+        ui.add_enabled(!recording, egui::Checkbox::new(&mut c.record_side_by_side, "side by side"));
+    });
+    out
+}

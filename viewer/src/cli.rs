@@ -1,0 +1,108 @@
+//! The command line: `viewer INPUT [--enrollment E] [--model M] [--character C]`
+//! or `viewer --listen udp://HOST:PORT --character C [--model M]`.
+
+use std::path::PathBuf;
+
+use clap::Parser;
+
+/// Live preview of tracking and imitation, locally or over UDP.
+#[derive(Parser, Debug, Clone, Default)]
+#[command(name = "viewer", version, about, long_about = None)]
+pub struct Args {
+    /// A video file (anything FFmpeg reads), a folder of images, or camera:N.
+    pub input: Option<String>,
+    /// The person's enrollment (.npz, from `tracker enroll`); default: assets/default/enrollment.npz.
+    #[arg(long)]
+    pub enrollment: Option<PathBuf>,
+    /// Expression model (.npz, from `modeler build`); default: assets/default/model.npz.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Character (.json) to imitate; default: assets/default/character.json.
+    #[arg(long)]
+    pub character: Option<PathBuf>,
+    /// Points of the first frame (.pts, .ljson, points .json); without it the face is found automatically.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Remote mode ("visual chatting"): draw the character from the packets of
+    /// `tracker track … --stream udp://HOST:PORT` arriving at this address.
+    #[arg(long, value_name = "udp://HOST:PORT")]
+    pub listen: Option<String>,
+    /// Remote mode: the size of the sender's video frames, to compare bytes per frame.
+    #[arg(long, value_name = "WxH", default_value = "360x288", value_parser = parse_size)]
+    pub frame_size: (u32, u32),
+    /// Frame rate given to a folder of images.
+    #[arg(long, default_value_t = 25.0)]
+    pub fps: f64,
+    /// Start at the end of a file again (can be toggled in the window).
+    #[arg(long = "loop")]
+    pub looping: bool,
+    /// Start paused.
+    #[arg(long)]
+    pub paused: bool,
+    /// Do not pace a file to its frame rate: run as fast as tracking allows.
+    #[arg(long)]
+    pub fast: bool,
+    /// Start recording the imitation to this video file at once.
+    #[arg(long, value_name = "VIDEO")]
+    pub record: Option<PathBuf>,
+    /// Record the side-by-side view (frame with points | imitation) instead of the imitation alone.
+    #[arg(long)]
+    pub side_by_side: bool,
+    /// Close the window after this many frames and print the frame rate the window kept.
+    #[arg(long, value_name = "N")]
+    pub frames: Option<u64>,
+    /// No window: run N frames through the viewer's whole per-frame path
+    /// (decode, track, imitate, draw both panels) and print frames per second.
+    #[arg(long, value_name = "N")]
+    pub bench: Option<u64>,
+    /// Window size, logical pixels.
+    #[arg(long, value_name = "WxH", default_value = "1280x820", value_parser = parse_size)]
+    pub window: (u32, u32),
+}
+
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, e.g. 640x480, got '{s}'"))?;
+    let w: u32 = w.trim().parse().map_err(|_| format!("expected WxH with whole numbers, got '{s}'"))?;
+    let h: u32 = h.trim().parse().map_err(|_| format!("expected WxH with whole numbers, got '{s}'"))?;
+    if w == 0 || h == 0 || w > 8192 || h > 8192 {
+        return Err(format!("expected WxH between 1 and 8192, got '{s}'"));
+    }
+    Ok((w, h))
+}
+
+/// `udp://HOST:PORT` → `HOST:PORT`.
+pub fn parse_udp(flag: &str, target: &str) -> Result<String, String> {
+    let addr = target
+        .strip_prefix("udp://")
+        .ok_or_else(|| format!("{flag} {target}: expected udp://HOST:PORT"))?;
+    if addr.rsplit_once(':').and_then(|(h, p)| (!h.is_empty()).then_some(p)).and_then(|p| p.parse::<u16>().ok()).is_none() {
+        return Err(format!("{flag} {target}: expected udp://HOST:PORT with a host and a port number"));
+    }
+    Ok(addr.to_string())
+}
+
+impl Args {
+    /// Checks what clap cannot: one of INPUT and --listen, and the address.
+    pub fn validate(&self) -> Result<(), String> {
+        let r: Result<(), String> = match (&self.input, &self.listen) {
+            (Some(_), Some(_)) => Err("give either INPUT (track locally) or --listen udp://HOST:PORT (remote mode), not both".into()),
+            (None, None) => Err("nothing to show: give INPUT (a video, a folder of images or camera:N) or --listen udp://HOST:PORT".into()),
+            (None, Some(l)) => {
+                parse_udp("--listen", l)?;
+                if self.bench.is_some() {
+                    return Err("--bench runs a local INPUT, not --listen".into());
+                }
+                Ok(())
+            }
+            (Some(_), None) => Ok(()),
+        };
+        r?;
+        if !(self.fps.is_finite() && self.fps > 0.0) {
+            return Err(format!("--fps {}: expected a positive number", self.fps));
+        }
+        if let Some(p) = &self.record {
+            mimic_tracker::sink::encoder_for(p).map_err(|e| format!("--record: {e}"))?;
+        }
+        Ok(())
+    }
+}

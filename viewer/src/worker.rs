@@ -1,0 +1,294 @@
+//! The tracking thread: frames in from a source, results out over a channel, so
+//! that the window stays responsive. The UI sends commands (pause, step, loop,
+//! re-initialise) and reads whatever results have arrived each time it draws.
+
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender, TryRecvError};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use mimic_tracker::pipeline::{FrameResult, Tracker};
+use mimic_tracker::source::{Frame, FrameSource};
+
+/// Opens (and, for looping, re-opens) the input.
+pub type SourceFactory = Box<dyn FnMut() -> Result<Box<dyn FrameSource>, String> + Send>;
+/// Called after every event so that the window wakes up (egui's `request_repaint`).
+pub type Waker = Arc<dyn Fn() + Send + Sync>;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    SetPaused(bool),
+    /// One frame while paused.
+    Step,
+    SetLoop(bool),
+    /// Forget the track: the face is found again from scratch.
+    Reinit,
+    Stop,
+}
+
+/// One processed frame.
+pub struct Processed {
+    pub frame: Frame,
+    /// None without a tracker (no enrollment).
+    pub result: Option<FrameResult>,
+    pub decode_ms: f64,
+    pub track_ms: f64,
+    /// The source's frame rate, when it says.
+    pub source_fps: Option<f64>,
+    /// The input was started again (loop, or play after the end): the UI resets the pose.
+    pub restarted: bool,
+}
+
+pub enum Event {
+    Frame(Box<Processed>),
+    /// The end of a file (not looping): the worker pauses.
+    Ended,
+    Error(String),
+}
+
+#[derive(Clone, Debug)]
+pub struct WorkerConfig {
+    pub paused: bool,
+    pub looping: bool,
+    /// Pace a file to its frame rate (a camera paces itself).
+    pub realtime: bool,
+    /// Stop after this many frames (benchmarks); None: never.
+    pub max_frames: Option<u64>,
+}
+
+impl Default for WorkerConfig {
+    fn default() -> Self {
+        WorkerConfig { paused: false, looping: false, realtime: true, max_frames: None }
+    }
+}
+
+pub struct Worker {
+    commands: Sender<Command>,
+    events: Option<Receiver<Event>>,
+    handle: Option<JoinHandle<()>>,
+}
+
+impl Worker {
+    pub fn spawn(mut open: SourceFactory, tracker: Option<Tracker>, config: WorkerConfig, waker: Option<Waker>) -> Worker {
+        let (ctx, crx) = mpsc::channel();
+        // A short queue: the tracker does not run far ahead of what is shown.
+        let (etx, erx) = mpsc::sync_channel(3);
+        let handle = std::thread::Builder::new()
+            .name("mimic-tracking".into())
+            .spawn(move || {
+                let source = match open() {
+                    Ok(s) => s,
+                    Err(e) => {
+                        let _ = etx.send(Event::Error(e));
+                        if let Some(w) = &waker {
+                            w();
+                        }
+                        return;
+                    }
+                };
+                let mut run = Run { open, source, tracker, config, commands: crx, events: etx, waker, frames: 0, restarted: false, ended: false };
+                run.main();
+            })
+            .expect("spawning the tracking thread");
+        Worker { commands: ctx, events: Some(erx), handle: Some(handle) }
+    }
+
+    pub fn send(&self, c: Command) {
+        let _ = self.commands.send(c);
+    }
+
+    /// Every event that has arrived, oldest first.
+    pub fn drain(&self) -> Vec<Event> {
+        let mut out = Vec::new();
+        if let Some(rx) = &self.events {
+            loop {
+                match rx.try_recv() {
+                    Ok(e) => out.push(e),
+                    Err(TryRecvError::Empty) | Err(TryRecvError::Disconnected) => break,
+                }
+            }
+        }
+        out
+    }
+
+    /// Waits up to `timeout` for the next event (benchmarks, tests).
+    pub fn recv_timeout(&self, timeout: Duration) -> Option<Event> {
+        self.events.as_ref()?.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        let _ = self.commands.send(Command::Stop);
+        // Dropping the receiver unblocks a worker waiting to send.
+        self.events.take();
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+struct Run {
+    open: SourceFactory,
+    source: Box<dyn FrameSource>,
+    tracker: Option<Tracker>,
+    config: WorkerConfig,
+    commands: Receiver<Command>,
+    events: SyncSender<Event>,
+    waker: Option<Waker>,
+    frames: u64,
+    restarted: bool,
+    ended: bool,
+}
+
+enum Flow {
+    Continue,
+    Stop,
+}
+
+impl Run {
+    fn emit(&self, e: Event) -> Flow {
+        let r = self.events.send(e);
+        if let Some(w) = &self.waker {
+            w();
+        }
+        if r.is_err() {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+
+    fn apply(&mut self, c: Command, step: &mut bool) -> Flow {
+        match c {
+            Command::SetPaused(p) => self.config.paused = p,
+            Command::Step => *step = true,
+            Command::SetLoop(l) => self.config.looping = l,
+            Command::Reinit => {
+                if let Some(t) = self.tracker.as_mut() {
+                    t.reset();
+                }
+            }
+            Command::Stop => return Flow::Stop,
+        }
+        Flow::Continue
+    }
+
+    fn restart(&mut self) -> Result<(), String> {
+        self.source = (self.open)()?;
+        if let Some(t) = self.tracker.as_mut() {
+            t.reset();
+        }
+        self.restarted = true;
+        self.ended = false;
+        Ok(())
+    }
+
+    fn main(&mut self) {
+        let mut next_due = Instant::now();
+        loop {
+            // Commands: block while paused (until a step or play), else just look.
+            let mut step = false;
+            loop {
+                let c = if self.config.paused && !step {
+                    match self.commands.recv() {
+                        Ok(c) => c,
+                        Err(_) => return,
+                    }
+                } else {
+                    match self.commands.try_recv() {
+                        Ok(c) => c,
+                        Err(TryRecvError::Empty) => break,
+                        Err(TryRecvError::Disconnected) => return,
+                    }
+                };
+                if let Flow::Stop = self.apply(c, &mut step) {
+                    return;
+                }
+            }
+            if self.ended {
+                // Play or step after the end starts the input again.
+                if let Err(e) = self.restart() {
+                    let _ = self.emit(Event::Error(e));
+                    return;
+                }
+            }
+            let t0 = Instant::now();
+            let frame = match self.source.next_frame() {
+                Ok(Some(f)) => f,
+                Ok(None) => {
+                    if self.config.looping && self.frames > 0 {
+                        if let Err(e) = self.restart() {
+                            let _ = self.emit(Event::Error(e));
+                            return;
+                        }
+                        continue;
+                    }
+                    self.ended = true;
+                    self.config.paused = true;
+                    if let Flow::Stop = self.emit(Event::Ended) {
+                        return;
+                    }
+                    continue;
+                }
+                Err(e) => {
+                    let _ = self.emit(Event::Error(e.to_string()));
+                    self.config.paused = true;
+                    self.ended = true;
+                    continue;
+                }
+            };
+            let decode_ms = t0.elapsed().as_secs_f64() * 1e3;
+            let t1 = Instant::now();
+            let result = self.tracker.as_mut().map(|t| t.track_rgb(frame.width as usize, frame.height as usize, &frame.rgb));
+            let track_ms = t1.elapsed().as_secs_f64() * 1e3;
+            let source_fps = self.source.fps();
+            let restarted = std::mem::take(&mut self.restarted);
+            self.frames += 1;
+            let p = Processed { frame, result, decode_ms, track_ms, source_fps, restarted };
+            if let Flow::Stop = self.emit(Event::Frame(Box::new(p))) {
+                return;
+            }
+            if self.config.max_frames.is_some_and(|m| self.frames >= m) {
+                self.config.paused = true;
+                continue;
+            }
+            // Pace a file to its frame rate; wake for commands while waiting.
+            if self.config.realtime && !self.config.paused {
+                if let Some(fps) = source_fps.filter(|f| f.is_finite() && *f > 0.0) {
+                    next_due += Duration::from_secs_f64(1.0 / fps);
+                    let now = Instant::now();
+                    if next_due < now {
+                        // Behind (slow frame): do not try to catch up in a burst.
+                        if now - next_due > Duration::from_millis(100) {
+                            next_due = now;
+                        }
+                    } else {
+                        let mut step = false;
+                        while let Some(left) = next_due.checked_duration_since(Instant::now()) {
+                            match self.commands.recv_timeout(left) {
+                                Ok(c) => {
+                                    if let Flow::Stop = self.apply(c, &mut step) {
+                                        return;
+                                    }
+                                    if self.config.paused || step {
+                                        break;
+                                    }
+                                }
+                                Err(RecvTimeoutError::Timeout) => break,
+                                Err(RecvTimeoutError::Disconnected) => return,
+                            }
+                        }
+                        if step {
+                            // A step while playing: nothing more to do than play on.
+                        }
+                    }
+                } else {
+                    next_due = Instant::now();
+                }
+            } else {
+                next_due = Instant::now();
+            }
+        }
+    }
+}
