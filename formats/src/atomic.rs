@@ -27,6 +27,14 @@ pub(crate) fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile> {
 
 /// Syncs a finished temporary file and renames it over `path`.
 pub(crate) fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<()> {
+    // Temporary files are created owner-only; a saved file should have the
+    // permissions of the one it replaces, or the usual ones for a new file.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(path).map(|m| m.permissions().mode() & 0o7777).unwrap_or(0o644);
+        let _ = tmp.as_file().set_permissions(std::fs::Permissions::from_mode(mode));
+    }
     tmp.as_file()
         .sync_all()
         .map_err(|e| FormatError::io(path, "a file that can be synced", &e))?;

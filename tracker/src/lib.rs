@@ -16,8 +16,9 @@ pub mod pipeline;
 pub mod detect;
 pub mod mouth;
 
-// The I/O edge: the only module that opens files or devices.
+// The I/O edge: the only modules that open files or devices.
 pub mod source;
+pub mod assets;
 
 // Test and benchmark support: faces drawn with known landmarks.
 pub mod synthetic;

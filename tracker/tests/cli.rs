@@ -113,7 +113,7 @@ fn bad_input_gives_a_clear_error_and_exit_2() {
     // Points of the wrong scheme for the enrollment.
     check(&["enroll", clip.join("0000.png").to_str().unwrap(), "--points", testdata("points_tiny6_embedded.json").to_str().unwrap(), "-o", dir.path().join("x.npz").to_str().unwrap()], &["points_tiny6_embedded.json"]);
     // Sparse tracking without a model.
-    check(&["track", clip.to_str().unwrap(), "--enrollment", e, "--sparse"], &["--model"]);
+    check(&["track", clip.to_str().unwrap(), "--enrollment", e, "--sparse", "--no-model"], &["--model"]);
     // A bad stream address.
     check(&["track", clip.to_str().unwrap(), "--enrollment", e, "--stream", "tcp://x"], &["udp://"]);
 }

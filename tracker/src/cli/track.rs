@@ -20,12 +20,17 @@ use super::CliResult;
 pub struct TrackArgs {
     /// A video file (anything FFmpeg reads), a folder of images, or camera:N.
     pub input: String,
-    /// The person's enrollment (.npz, from `tracker enroll`).
+    /// The person's enrollment (.npz, from `tracker enroll`); default: the
+    /// embedded one (assets/default/enrollment.npz). Your own tracks you better.
     #[arg(long)]
-    pub enrollment: PathBuf,
-    /// Expression model (.npz, from `modeler build`): model-based adjustment and e.
+    pub enrollment: Option<PathBuf>,
+    /// Expression model (.npz, from `modeler build`): model-based adjustment and e;
+    /// default: the embedded one (assets/default/model.npz).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Track without an expression model (no adjustment, no e).
+    #[arg(long, conflicts_with = "model")]
+    pub no_model: bool,
     /// Character (.json) to imitate; needs --model.
     #[arg(long)]
     pub character: Option<PathBuf>,
@@ -93,8 +98,16 @@ fn parse_udp(target: &str) -> CliResult<String> {
     Ok(addr.to_string())
 }
 
-pub fn run(args: TrackArgs) -> CliResult {
-    let enrollment = Enrollment::read(&args.enrollment, None).map_err(|e| e.to_string())?;
+pub fn run(mut args: TrackArgs) -> CliResult {
+    use mimic_tracker::assets;
+    let enrollment_path = match &args.enrollment {
+        Some(p) => p.clone(),
+        None => assets::require(assets::ENROLLMENT, "--enrollment", "make one with `tracker enroll` (see the README)")?,
+    };
+    if args.model.is_none() && !args.no_model {
+        args.model = assets::find(assets::MODEL);
+    }
+    let enrollment = Enrollment::read(&enrollment_path, None).map_err(|e| e.to_string())?;
     let scheme = enrollment.scheme.clone();
     let mut params = TrackerParams::default();
     params.mouth = !args.no_mouth;
@@ -112,8 +125,8 @@ pub fn run(args: TrackArgs) -> CliResult {
         }
         params.subset = Some(idx);
     }
-    let reference = convert::reference(&enrollment, &params).map_err(|e| format!("{}: {e}", args.enrollment.display()))?;
-    let gabor = convert::gabor_params(&enrollment).map_err(|e| format!("{}: {e}", args.enrollment.display()))?;
+    let reference = convert::reference(&enrollment, &params).map_err(|e| format!("{}: {e}", enrollment_path.display()))?;
+    let gabor = convert::gabor_params(&enrollment).map_err(|e| format!("{}: {e}", enrollment_path.display()))?;
 
     let model_file = match &args.model {
         Some(p) => {
@@ -124,7 +137,7 @@ pub fn run(args: TrackArgs) -> CliResult {
                     p.display(),
                     m.scheme.name,
                     m.scheme.len(),
-                    args.enrollment.display(),
+                    enrollment_path.display(),
                     scheme.name,
                     scheme.len()
                 ));
