@@ -181,7 +181,7 @@ impl Status {
 /// Returns Some(true) to restore, Some(false) to discard.
 pub fn restore_prompt(ui: &mut egui::Ui, what: &str) -> Option<bool> {
     let mut answer = None;
-    egui::Modal::new(egui::Id::new("restore_autosave")).show(ui.ctx(), |ui| {
+    egui::Modal::new(egui::Id::unique("restore_autosave")).show(ui.ctx(), |ui| {
         ui.heading("Restore unsaved work?");
         ui.label(format!("The annotator was closed before {what} was saved. Restore the autosaved edits?"));
         ui.horizontal(|ui| {

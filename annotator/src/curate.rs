@@ -460,7 +460,7 @@ impl CurateMode {
         let dist = |a: &[[f64; 2]], b: &[[f64; 2]]| a.iter().zip(b).map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sum::<f64>();
         let taken: Vec<usize> = shapes.iter().enumerate().filter(|(_, (i, _))| self.sample_at(self.track.rows[*i].frame).is_some()).map(|(j, _)| j).collect();
         let mut min_d: Vec<f64> = vec![f64::INFINITY; shapes.len()];
-        let mut update = |min_d: &mut Vec<f64>, j: usize| {
+        let update = |min_d: &mut Vec<f64>, j: usize| {
             for (d, (_, s)) in min_d.iter_mut().zip(&shapes) {
                 *d = d.min(dist(s, &shapes[j].1));
             }
@@ -527,7 +527,7 @@ impl CurateMode {
         let c2 = cancel.clone();
         let (tx, rx) = channel();
         std::thread::spawn(move || {
-            let run = || -> Result<(), String> {
+            let mut run = || -> Result<(), String> {
                 let spec = InputSpec::parse(&video.display().to_string()).map_err(|e| e.to_string())?;
                 let mut src = source::open(&spec, 25.0).map_err(|e| e.to_string())?;
                 while let Some(f) = src.next_frame().map_err(|e| e.to_string())? {
@@ -538,18 +538,7 @@ impl CurateMode {
                         continue;
                     }
                     let r = tracker.track_rgb(f.width as usize, f.height as usize, &f.rgb);
-                    let pose = mimic_tracker::convert::track_pose(&mimic_tracker::convert::face_pose(&r.pose, &params));
-                    let row = TrackRow {
-                        frame: f.index,
-                        timestamp: f.timestamp,
-                        confidence: r.confidence as f64,
-                        success: r.success,
-                        points: r.points.clone(),
-                        expression: r.e.clone().unwrap_or_default(),
-                        pose: has_pose.then_some(pose),
-                        point_confidence: has_pc.then(|| r.point_confidence.iter().map(|&c| c as f64).collect()),
-                    };
-                    let row = if row.success { row } else { TrackRow::lost(row.frame, row.timestamp, row.confidence, r.points.len(), m) };
+                    let row = mimic_tracker::convert::track_row(f.index, f.timestamp, &r, m, &params, has_pose, has_pc);
                     if tx.send(Ok(row)).is_err() {
                         break;
                     }
@@ -734,13 +723,13 @@ impl CurateMode {
             let row = &self.track.rows[self.current];
             ui.label(format!("frame {} ({}/{}), confidence {:.2}{}", row.frame, self.current + 1, self.track.rows.len(), row.confidence, if row.success { "" } else { ", lost" }));
             ui.separator();
-            if ui.button("◀").on_hover_text("previous frame (k)").clicked() {
+            if ui.button("Prev").on_hover_text("previous frame (k)").clicked() {
                 self.step(false);
             }
             if ui.button(if self.playing { "Pause" } else { "Play" }).on_hover_text("space").clicked() {
                 self.playing = !self.playing;
             }
-            if ui.button("▶").on_hover_text("next frame (j)").clicked() {
+            if ui.button("Next").on_hover_text("next frame (j)").clicked() {
                 self.step(true);
             }
             if ui.button("Next low").on_hover_text("l").clicked() {
@@ -797,7 +786,7 @@ impl CurateMode {
             for &i in &self.suggestions {
                 let fr = self.track.rows[i].frame;
                 let done = self.sample_at(fr).is_some();
-                if ui.selectable_label(i == self.current, format!("frame {fr}{}", if done { " ✔" } else { "" })).clicked() {
+                if ui.selectable_label(i == self.current, format!("frame {fr}{}", if done { " (sampled)" } else { "" })).clicked() {
                     go = Some(i);
                 }
             }

@@ -33,9 +33,9 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("F1 or ?", "this help"),
 ];
 
-/// Below this jet-similarity drop (3 region pixels away) a point lies on a flat
-/// patch: the tracker will not find it again reliably.
-pub const FLAT_BELOW: f32 = 0.08;
+/// A point whose distinctiveness is below this fraction of the median of the
+/// placed points lies on a flat patch: the tracker will not find it again reliably.
+pub const FLAT_RATIO: f32 = 0.3;
 
 /// What one undo step restores.
 #[derive(Debug, Clone, PartialEq)]
@@ -123,8 +123,8 @@ pub fn eye_centres(scheme: &Scheme, shape: &[[f64; 2]]) -> Option<([f64; 2], [f6
     Some((centroid('r')?, centroid('l')?))
 }
 
-/// Jet distinctiveness of each placed point: 1 − the mean jet similarity (eq. 5)
-/// between the point and 8 points 3 pixels around it, with the jets computed
+/// Jet distinctiveness of each placed point: 1 − the mean jet amplitude similarity
+/// (`jet::magnitude_similarity`; eq. 5's phase turns within a pixel or two anywhere) between the point and 8 points 5 region pixels around it, with the jets computed
 /// like the enrollment's (in the face-normalised region of the placed points).
 /// Near 0: a flat patch.
 pub fn distinctiveness(gray: &GrayImage, points: &[Option<[f64; 2]>]) -> Vec<Option<f32>> {
@@ -136,7 +136,7 @@ pub fn distinctiveness(gray: &GrayImage, points: &[Option<[f64; 2]>]) -> Vec<Opt
     let options = TransformOptions { pad: Some(params.jet_pad), ..TransformOptions::default() };
     let mut transform = JetTransform::with_options(params.region_size, params.region_size, &GaborParams::default(), &options);
     let field = transform.transform(&region);
-    let r = 3.0f32;
+    let r = 5.0f32;
     points
         .iter()
         .map(|p| {
@@ -148,7 +148,7 @@ pub fn distinctiveness(gray: &GrayImage, points: &[Option<[f64; 2]>]) -> Vec<Opt
             for k in 0..8 {
                 let a = k as f32 * std::f32::consts::FRAC_PI_4;
                 let j = field.jet_at(x + r * a.cos(), y + r * a.sin());
-                sum += mimic_tracker::jet::similarity(&j0, &j);
+                sum += mimic_tracker::jet::magnitude_similarity(&j0, &j);
             }
             Some(1.0 - sum / 8.0)
         })
@@ -390,7 +390,9 @@ impl EnrollMode {
 
     /// Indices of placed points whose jets barely change within a few pixels.
     pub fn flat_points(&mut self) -> Vec<usize> {
-        self.update_distinctiveness().iter().enumerate().filter(|(_, d)| matches!(d, Some(v) if *v < FLAT_BELOW)).map(|(i, _)| i).collect()
+        let d = self.update_distinctiveness().to_vec();
+        let limit = flat_limit(&d);
+        d.iter().enumerate().filter(|(_, v)| matches!(v, Some(v) if *v < limit)).map(|(i, _)| i).collect()
     }
 
     /// Writes the points (and `.pts` when asked) and, when every point is
@@ -410,7 +412,7 @@ impl EnrollMode {
         let path = self.points_path();
         points.write(&path).map_err(|e| e.to_string())?;
         written.push(path);
-        let missing: Vec<&str> = self.doc.points.iter().zip(&self.scheme.points).filter(|(p, _)| p.is_none()).map(|(_, s)| s.name.as_str()).collect();
+        let missing: Vec<String> = self.doc.points.iter().zip(&self.scheme.points).filter(|(p, _)| p.is_none()).map(|(_, s)| s.name.clone()).collect();
         if missing.is_empty() {
             if self.write_pts {
                 let p = self.pts_path();
@@ -461,9 +463,10 @@ impl EnrollMode {
         }
     }
 
-    fn hit(&self, geom: &Geom, pos: Pos2) -> Option<usize> {
+    /// The placed point within `radius` screen points of `pos`, nearest first.
+    fn hit_within(&self, geom: &Geom, pos: Pos2, radius: f32) -> Option<usize> {
         let mut best = None;
-        let mut best_d = 9.0f32;
+        let mut best_d = radius;
         for (i, p) in self.doc.points.iter().enumerate() {
             if let Some(p) = p {
                 let d = geom.to_screen(*p).distance(pos);
@@ -474,6 +477,11 @@ impl EnrollMode {
             }
         }
         best
+    }
+
+    /// Drags grab a point within 9 screen points.
+    fn hit(&self, geom: &Geom, pos: Pos2) -> Option<usize> {
+        self.hit_within(geom, pos, 9.0)
     }
 
     fn handle_keys(&mut self, ui: &egui::Ui) {
@@ -756,7 +764,9 @@ impl EnrollMode {
                 }
                 Tool::FaceBox => {}
                 Tool::Place => {
-                    let hit = if secondary { None } else { self.hit(geom, pos) };
+                    // Only a click right on a point selects it, so that rapid entry can place
+                    // points close to others; a right click always places.
+                    let hit = if secondary { None } else { self.hit_within(geom, pos, 4.5) };
                     match hit {
                         Some(i) => {
                             self.selected = Some(i);
@@ -786,10 +796,11 @@ impl EnrollMode {
             }
         }
         let distinct: Option<Vec<Option<f32>>> = if self.show_jets { Some(self.update_distinctiveness().to_vec()) } else { None };
+        let limit = distinct.as_deref().map(flat_limit).unwrap_or(0.0);
         for (i, p) in self.doc.points.iter().enumerate() {
             let Some(p) = p else { continue };
             let c = geom.to_screen(*p);
-            let flat = distinct.as_ref().and_then(|d| d[i]).map(|v| v < FLAT_BELOW).unwrap_or(false);
+            let flat = distinct.as_ref().and_then(|d| d[i]).map(|v| v < limit).unwrap_or(false);
             let fill = if flat { Color32::from_rgb(255, 150, 30) } else { Color32::from_rgb(80, 230, 120) };
             painter.circle_filled(c, 3.5, fill);
             painter.circle_stroke(c, 3.5, Stroke::new(1.0, Color32::BLACK));
@@ -800,7 +811,7 @@ impl EnrollMode {
                 painter.text(c + Vec2::new(6.0, -6.0), Align2::LEFT_BOTTOM, &self.scheme.points[i].name, FontId::proportional(12.0), Color32::WHITE);
             }
             if let Some(Some(v)) = distinct.as_ref().map(|d| d[i]) {
-                painter.text(c + Vec2::new(6.0, 6.0), Align2::LEFT_TOP, format!("{v:.2}"), FontId::monospace(10.0), fill);
+                painter.text(c + Vec2::new(6.0, 6.0), Align2::LEFT_TOP, format!("{:.0}", 1000.0 * v), FontId::monospace(10.0), fill);
             }
         }
         if let Some((a, b)) = self.box_drag {
@@ -812,6 +823,17 @@ impl EnrollMode {
             }
         }
     }
+}
+
+/// The distinctiveness below which a point counts as flat: [`FLAT_RATIO`] of the
+/// median over the placed points.
+pub fn flat_limit(d: &[Option<f32>]) -> f32 {
+    let mut v: Vec<f32> = d.iter().flatten().copied().collect();
+    if v.len() < 3 {
+        return 0.0;
+    }
+    v.sort_by(f32::total_cmp);
+    FLAT_RATIO * v[v.len() / 2]
 }
 
 fn bounds(pts: &[[f64; 2]]) -> (f64, f64, f64, f64) {

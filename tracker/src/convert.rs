@@ -82,3 +82,30 @@ pub fn face_pose(region_pose: &Similarity, params: &TrackerParams) -> FacePose {
 pub fn track_pose(pose: &FacePose) -> formats::Pose {
     formats::Pose { x: pose.centre[0], y: pose.centre[1], scale: pose.scale, roll: pose.roll }
 }
+
+/// One frame's row of a track file (SPEC "track"): a lost frame leaves every value
+/// after `success` empty. `with_pose` / `with_point_confidence` say whether the
+/// file has those column groups.
+pub fn track_row(
+    frame: u64,
+    timestamp: f64,
+    r: &crate::pipeline::FrameResult,
+    m: usize,
+    params: &TrackerParams,
+    with_pose: bool,
+    with_point_confidence: bool,
+) -> formats::TrackRow {
+    if !r.success {
+        return formats::TrackRow::lost(frame, timestamp, r.confidence as f64, r.points.len(), m);
+    }
+    formats::TrackRow {
+        frame,
+        timestamp,
+        confidence: r.confidence as f64,
+        success: true,
+        points: r.points.clone(),
+        expression: r.e.clone().unwrap_or_default(),
+        pose: with_pose.then(|| track_pose(&face_pose(&r.pose, params))),
+        point_confidence: with_point_confidence.then(|| r.point_confidence.iter().map(|c| *c as f64).collect()),
+    }
+}

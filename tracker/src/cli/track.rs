@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use mimic_formats::{Character, Enrollment, ExpressionModel, Packet, Points, TrackHeader, TrackRow, TrackWriter};
+use mimic_formats::{Character, Enrollment, ExpressionModel, Packet, Points, TrackHeader, TrackWriter};
 use mimic_tracker::convert;
 use mimic_tracker::imitate::Imitator;
 use mimic_tracker::render::{draw_points, render_character, side_by_side, Canvas, CharacterStrokes, PointStyle, Rgba, Transform2D};
@@ -232,7 +232,7 @@ pub fn run(mut args: TrackArgs) -> CliResult {
         stats.evaluations += result.evaluations as u64;
         stats.tracked += result.success as u64;
         stats.detections += result.detected as u64;
-        let row = track_row(frame, &result, m, &params);
+        let row = convert::track_row(frame.index, frame.timestamp, &result, m, &params, true, true);
         if let Some(w) = writer.as_mut() {
             w.write_row(&row).map_err(|e| e.to_string())?;
         }
@@ -368,22 +368,6 @@ impl SideBySide {
     }
 }
 
-fn track_row(frame: &Frame, r: &FrameResult, m: usize, params: &TrackerParams) -> TrackRow {
-    if !r.success {
-        return TrackRow::lost(frame.index, frame.timestamp, r.confidence as f64, r.points.len(), m);
-    }
-    let pose = convert::face_pose(&r.pose, params);
-    TrackRow {
-        frame: frame.index,
-        timestamp: frame.timestamp,
-        confidence: r.confidence as f64,
-        success: true,
-        points: r.points.clone(),
-        expression: r.e.clone().unwrap_or_default(),
-        pose: Some(convert::track_pose(&pose)),
-        point_confidence: Some(r.point_confidence.iter().map(|c| *c as f64).collect()),
-    }
-}
 
 fn write_stats(path: &PathBuf, s: &Stats, fps: f64, args: &TrackArgs) -> CliResult {
     let per = |ms: f64| ms / s.frames as f64;

@@ -1,0 +1,244 @@
+//! Curate and sketch modes driven through their `ui` by egui_kittest.
+
+mod support;
+
+use egui::{Key, Modifiers, PointerButton};
+use egui_kittest::Harness;
+use mimic_annotator::curate::CurateMode;
+use mimic_annotator::sketch::SketchMode;
+use mimic_formats::{Character, ExpressionModel, SampleSet, SampleStatus, Scheme, Track, TrackHeader, TrackRow};
+use mimic_tracker::synthetic::FacePose;
+use support::*;
+
+/// A folder of 12 synthetic frames (the mouth opens, then smiles) and their track.
+fn synthetic_video(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf, Vec<Vec<[f64; 2]>>) {
+    let scheme = Scheme::paper38();
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let mut rows = vec![];
+    let mut truth = vec![];
+    for i in 0..12u64 {
+        let pose = FacePose { mouth_open: if i < 6 { i as f64 * 0.03 } else { 0.0 }, smile: if i >= 6 { (i - 6) as f64 * 0.02 } else { 0.0 }, ..Default::default() };
+        let (f, pts) = face(&scheme, pose, 1);
+        save_png(&frames.join(format!("{i:04}.png")), &f);
+        let conf = if i == 4 || i == 9 { 0.3 } else { 0.9 };
+        rows.push(TrackRow { frame: i, timestamp: i as f64 / 25.0, confidence: conf, success: true, points: pts.clone(), expression: vec![], pose: None, point_confidence: None });
+        truth.push(pts);
+    }
+    let track = Track { header: TrackHeader::new(&scheme, 0), has_pose: false, has_point_confidence: false, rows };
+    let tp = dir.join("track.csv");
+    track.write(&tp).unwrap();
+    (frames, tp, truth)
+}
+
+#[test]
+fn curate_scrub_accept_correct_reject_undo_suggest_save() {
+    let dir = tempfile::tempdir().unwrap();
+    let (video, track, truth) = synthetic_video(dir.path());
+    let mut m = CurateMode::open(video.clone(), track.clone(), None, None, None).unwrap();
+    m.wait_frame().unwrap();
+    let mut h = Harness::builder().with_size([1200.0, 800.0]).build_ui_state(|ui, m: &mut CurateMode| m.ui(ui), m);
+    h.run();
+    // j steps, l jumps to the next low-confidence frame.
+    key(&mut h, Modifiers::NONE, Key::J);
+    assert_eq!(h.state().current, 1);
+    key(&mut h, Modifiers::NONE, Key::L);
+    assert_eq!(h.state().frame_number(), 4);
+    // Accept frame 4 as it is.
+    key(&mut h, Modifiers::NONE, Key::A);
+    assert_eq!(h.state().sample_at(4).unwrap().status, SampleStatus::Accepted);
+    // Next low frame: 9. Drag a point, then accept: corrected.
+    key(&mut h, Modifiers::NONE, Key::L);
+    assert_eq!(h.state().frame_number(), 9);
+    h.state_mut().wait_frame().unwrap();
+    h.run();
+    let geom = h.state().last_geom.unwrap();
+    let from = geom.to_screen(truth[9][24]);
+    drag(&mut h, from, from + egui::vec2(0.0, 15.0));
+    let moved = h.state().shown_points(9).unwrap()[24];
+    assert!(moved[1] > truth[9][24][1] + 3.0, "{moved:?}");
+    key(&mut h, Modifiers::NONE, Key::A);
+    let s = h.state().sample_at(9).unwrap().clone();
+    assert_eq!(s.status, SampleStatus::Corrected);
+    assert_eq!(s.points[24], moved);
+    // Reject frame 10; undo the rejection.
+    key(&mut h, Modifiers::NONE, Key::J);
+    key(&mut h, Modifiers::NONE, Key::R);
+    assert_eq!(h.state().sample_at(10).unwrap().status, SampleStatus::Rejected);
+    key(&mut h, Modifiers::COMMAND, Key::Z);
+    assert!(h.state().sample_at(10).is_none());
+    // Diverse frames: not the ones already sampled, and spread over the sequence.
+    h.state_mut().low_threshold = 0.2;
+    let sug = h.state_mut().suggest(3);
+    assert_eq!(sug.len(), 3);
+    let frames: Vec<u64> = sug.iter().map(|&i| h.state().track.rows[i].frame).collect();
+    assert!(!frames.contains(&4) && !frames.contains(&9), "{frames:?}");
+    assert!(frames.contains(&5) || frames.contains(&11) || frames.contains(&0), "extremes first: {frames:?}");
+    h.run();
+    snapshot(&mut h, "curate");
+    // Save and read back.
+    key(&mut h, Modifiers::COMMAND, Key::S);
+    assert!(!h.state().status.error, "{}", h.state().status.text);
+    let set = SampleSet::read(&h.state().samples_path, Some(&Scheme::paper38())).unwrap();
+    assert_eq!(set.samples.len(), 2);
+    assert!(set.samples.iter().any(|s| s.id == "frames#9" && s.status == SampleStatus::Corrected));
+    // Reopening reads the samples back; no autosave is left to restore.
+    let m2 = CurateMode::open(video, track, None, None, None).unwrap();
+    assert_eq!(m2.doc.samples.len(), 2);
+    assert!(m2.restore_offer.is_none());
+}
+
+#[test]
+fn curate_recovers_unsaved_work_and_names_bad_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let (video, track, _) = synthetic_video(dir.path());
+    let mut m = CurateMode::open(video.clone(), track.clone(), None, None, None).unwrap();
+    m.seek(3);
+    m.accept();
+    drop(m);
+    let mut m2 = CurateMode::open(video.clone(), track.clone(), None, None, None).unwrap();
+    assert!(m2.restore_offer.is_some());
+    m2.restore(true);
+    assert!(m2.sample_at(3).is_some());
+    // A broken track gives a message naming the file.
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "frame,confidence\n0,1\n").unwrap();
+    let err = CurateMode::open(video.clone(), bad, None, None, None).err().unwrap();
+    assert!(err.contains("bad.csv"), "{err}");
+    // A re-run without an enrollment says what it needs.
+    let e = m2.start_rerun().unwrap_err();
+    assert!(e.contains("--enrollment"), "{e}");
+}
+
+#[test]
+fn curate_rerun_tracker_from_a_corrected_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let (video, track, truth) = synthetic_video(dir.path());
+    // Enroll from frame 0 with the library.
+    let f0 = mimic_annotator::io::load_frame(&video.join("0000.png"), None).unwrap();
+    let gray = mimic_tracker::image::GrayImage::from_rgb8(f0.width as usize, f0.height as usize, &f0.rgb);
+    let (jets, pose) = mimic_tracker::pipeline::enroll_jets(&gray, &truth[0], &Default::default(), &Default::default()).unwrap();
+    let view = mimic_formats::EnrollmentView { jets: jets.iter().map(|j| j.0).collect(), points: truth[0].clone(), image_size: [f0.width, f0.height], jet_scale: 1.0 / pose.scale(), source: "0000.png".into(), person: String::new() };
+    let ep = dir.path().join("e.npz");
+    mimic_formats::Enrollment::new(Scheme::paper38(), vec![view]).write(&ep).unwrap();
+    let mut m = CurateMode::open(video, track.clone(), None, Some(ep), None).unwrap();
+    m.seek(6);
+    m.start_rerun().unwrap();
+    let t0 = std::time::Instant::now();
+    while m.poll_rerun() {
+        assert!(t0.elapsed().as_secs() < 120, "re-run too slow");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(!m.status.error, "{}", m.status.text);
+    assert!(m.track_dirty);
+    // The re-tracked frames are close to the truth.
+    for i in 7..12 {
+        let err = m.track.rows[i].points.iter().zip(&truth[i]).map(|(p, t)| ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).sqrt()).sum::<f64>() / 38.0;
+        assert!(err < 4.0, "frame {i}: mean error {err:.2} px");
+    }
+    m.save().unwrap();
+    let t = Track::read(&track, None).unwrap();
+    assert_eq!(t.rows.len(), 12);
+}
+
+/// A 2-mode expression model in paper38 (the mean face, modes moving a point each).
+fn model_file(dir: &std::path::Path) -> std::path::PathBuf {
+    let scheme = Scheme::paper38();
+    let mean = mimic_annotator::enroll::scheme_mean(&scheme).unwrap();
+    let c = mean.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / 38.0, a[1] + p[1] / 38.0]);
+    let rms = (mean.iter().map(|p| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sum::<f64>() / 38.0).sqrt();
+    let mean: Vec<[f64; 2]> = mean.iter().map(|p| [(p[0] - c[0]) / rms, (p[1] - c[1]) / rms]).collect();
+    let mut v1 = vec![[0.0; 2]; 38];
+    v1[34][1] = 1.0; // lip_lower_mid down
+    let mut v2 = vec![[0.0; 2]; 38];
+    v2[28][0] = -1.0f64 / 2f64.sqrt(); // mouth corners apart
+    v2[32][0] = 1.0f64 / 2f64.sqrt();
+    let m = ExpressionModel {
+        scheme,
+        mean,
+        eigen_expressions: vec![v1, v2],
+        eigenvalues: vec![0.01, 0.004],
+        eigenvalues_all: vec![0.01, 0.004],
+        variance_explained: 1.0,
+        weights: vec![1.0; 38],
+        sample_count: 10,
+        sample_ids: None,
+    };
+    let p = dir.join("model.npz");
+    m.write(&p).unwrap();
+    p
+}
+
+#[test]
+fn sketch_landmarks_strokes_slots_preview_save_reload() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = model_file(dir.path());
+    let cdir = dir.path().join("cat");
+    std::fs::create_dir_all(&cdir).unwrap();
+    let m = SketchMode::open(cdir.clone(), model.clone(), Some("cat".into())).unwrap();
+    assert_eq!(m.slots.len(), 5);
+    let mut h = Harness::builder().with_size([1200.0, 800.0]).build_ui_state(|ui, m: &mut SketchMode| m.ui(ui), m);
+    h.run();
+    let geom = h.state().last_geom.unwrap();
+    // Landmark tool: three clicks place three landmarks in every sketch.
+    let pts = [[150.0, 250.0], [256.0, 300.0], [362.0, 250.0], [256.0, 150.0]];
+    for p in &pts {
+        click(&mut h, geom.to_screen(*p), PointerButton::Primary);
+    }
+    assert_eq!(h.state().doc.landmarks.len(), 4);
+    assert!(h.state().doc.shapes.iter().all(|s| s.len() == 4));
+    // Connect tool: click 0, 1, 2 and Enter: one open stroke.
+    key(&mut h, Modifiers::NONE, Key::C);
+    for p in &pts[..3] {
+        click(&mut h, geom.to_screen(*p), PointerButton::Primary);
+    }
+    key(&mut h, Modifiers::NONE, Key::Enter);
+    assert_eq!(h.state().doc.strokes.len(), 1, "{}", h.state().status.text);
+    assert_eq!(h.state().doc.strokes[0].points, vec![0, 1, 2]);
+    // Slot +1: move landmark 1 down (the mouth opens); the mean keeps it.
+    key(&mut h, Modifiers::NONE, Key::P);
+    key(&mut h, Modifiers::NONE, Key::J);
+    assert_eq!(h.state().current, 1);
+    let from = geom.to_screen(pts[1]);
+    drag(&mut h, from, from + egui::vec2(0.0, 30.0));
+    let moved = h.state().doc.shapes[1][1];
+    assert!(moved[1] > 300.0 + 10.0, "{moved:?}");
+    assert_eq!(h.state().doc.shapes[0][1], pts[1]);
+    // Undo / redo of the move.
+    key(&mut h, Modifiers::COMMAND, Key::Z);
+    assert_eq!(h.state().doc.shapes[1][1], pts[1]);
+    key(&mut h, Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    assert_eq!(h.state().doc.shapes[1][1], moved);
+    // Preview at e_1 = +3σ gives the +1 sketch (up to the alignment).
+    let s1 = 0.1f64 * 3.0;
+    h.state_mut().preview_e = vec![s1, 0.0];
+    let u = h.state().preview_shape().unwrap();
+    assert!(u[1][1] - u[0][1] > (pts[1][1] - pts[0][1]) + 3.0, "{u:?}");
+    h.run();
+    snapshot(&mut h, "sketch");
+    // Save, reload.
+    key(&mut h, Modifiers::COMMAND, Key::S);
+    assert!(!h.state().status.error, "{}", h.state().status.text);
+    let c = Character::read(cdir.join("character.json")).unwrap();
+    assert_eq!(c.sketches.len(), 5);
+    assert_eq!(c.model.m, 2);
+    let m2 = SketchMode::open(cdir.clone(), model.clone(), None).unwrap();
+    assert_eq!(m2.doc, h.state().doc);
+    assert!(m2.restore_offer.is_none());
+}
+
+#[test]
+fn sketch_refuses_a_character_of_another_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = model_file(dir.path());
+    let cdir = dir.path().join("c");
+    std::fs::create_dir_all(&cdir).unwrap();
+    let mut m = SketchMode::open(cdir.clone(), model.clone(), None).unwrap();
+    m.add_landmark([1.0, 2.0]);
+    m.add_landmark([3.0, 4.0]);
+    let mut c = m.character();
+    c.model.eigenvalues = vec![0.5, 0.2];
+    c.write(cdir.join("character.json")).unwrap();
+    let err = SketchMode::open(cdir, model, None).err().unwrap();
+    assert!(err.contains("another model"), "{err}");
+}
