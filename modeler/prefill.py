@@ -87,6 +87,10 @@ def read_correspondence(path):
         raise ModelerError(f"{path}: no such file") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ModelerError(f"{path}: not a JSON file ({exc})") from None
+    if isinstance(doc, dict) and doc.get("format", "mimic.correspondence") != "mimic.correspondence":
+        raise ModelerError(f"{path}: field 'format': expected \"mimic.correspondence\", found {doc['format']!r}")
+    if isinstance(doc, dict) and doc.get("version", 1) != 1:
+        raise ModelerError(f"{path}: field 'version': expected 1, found {doc['version']!r}")
     if not isinstance(doc, dict) or not isinstance(doc.get("pairs"), list):
         raise ModelerError(
             f"{path}: expected a JSON object {{\"pairs\": [[character_landmark, "

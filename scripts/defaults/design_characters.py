@@ -143,7 +143,7 @@ def cat(p):
         {"points": ["mouth_r", "mouth_mid", "mouth_l"], "width": 3},
         {"points": ["nose_tip", "mouth_mid"], "width": 2.5},
     ] + [{"points": [f"whisker_{s}{k}_0", f"whisker_{s}{k}_1"], "width": 1.5} for s in "rl" for k in range(3)]
-    corr = {"pairs": [["eye_r_0", "eye_r_inner"], ["eye_r_2", "eye_r_outer"], ["eye_l_0", "eye_l_outer"], ["eye_l_2", "eye_l_inner"],
+    corr = {"format": "mimic.correspondence", "version": 1, "pairs": [["eye_r_0", "eye_r_inner"], ["eye_r_2", "eye_r_outer"], ["eye_l_0", "eye_l_outer"], ["eye_l_2", "eye_l_inner"],
                       ["slit_r_top", "eye_r_upper"], ["slit_r_bottom", "eye_r_lower"], ["slit_l_top", "eye_l_upper"], ["slit_l_bottom", "eye_l_lower"],
                       ["ear_r_tip", "brow_r_mid"], ["ear_l_tip", "brow_l_mid"], ["nose_tip", "nose_tip"],
                       ["mouth_r", "mouth_r_corner"], ["mouth_l", "mouth_l_corner"], ["mouth_mid", "lip_lower_mid"],
