@@ -109,3 +109,21 @@ pub fn track_row(
         point_confidence: with_point_confidence.then(|| r.point_confidence.iter().map(|c| *c as f64).collect()),
     }
 }
+
+/// The image → normalised-region transform whose head pose
+/// ([`face_pose`]) is `pose`: that mapping inverted, so a
+/// packet's pose fields drive the same `Imitator` as a local frame. None for a
+/// pose that is not one (scale ≤ 0, non-finite).
+pub fn region_pose(pose: &FacePose, params: &TrackerParams) -> Option<Similarity> {
+    let finite = pose.centre.iter().all(|v| v.is_finite()) && pose.scale.is_finite() && pose.roll.is_finite();
+    if !finite || pose.scale <= 0.0 || params.rms_radius <= 0.0 {
+        return None;
+    }
+    // face_pose: inv = pose⁻¹; centre = inv(half, half), scale = |inv|·rms_radius, roll = ∠inv.
+    let half = params.region_size as f64 / 2.0;
+    let mut inv = Similarity::from_params(pose.scale / params.rms_radius, pose.roll, 0.0, 0.0);
+    let c = inv.apply([half, half]);
+    inv.tx = pose.centre[0] - c[0];
+    inv.ty = pose.centre[1] - c[1];
+    Some(inv.inverse())
+}

@@ -173,6 +173,7 @@ pub struct ViewerApp {
     quit_sent: bool,
     /// Passes of `ui` (egui frames drawn).
     pub passes: u64,
+    pass_times: VecDeque<Instant>,
 }
 
 impl ViewerApp {
@@ -208,6 +209,7 @@ impl ViewerApp {
             quit_after: config.quit_after,
             quit_sent: false,
             passes: 0,
+            pass_times: VecDeque::new(),
         };
         for n in config.notices {
             app.notify(n, false);
@@ -595,6 +597,11 @@ impl ViewerApp {
     /// The whole window.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         self.passes += 1;
+        let now = Instant::now();
+        self.pass_times.push_back(now);
+        while self.pass_times.len() > 2 && now.duration_since(self.pass_times[0]).as_secs_f64() > 1.0 {
+            self.pass_times.pop_front();
+        }
         self.poll();
         self.upload(ui.ctx());
         self.shortcuts(ui);
@@ -616,7 +623,7 @@ impl ViewerApp {
                 self.notices_ui(ui);
             });
         });
-        egui::Panel::bottom("expression").default_size(170.0).show(ui, |ui| self.expression_ui(ui));
+        egui::Panel::bottom("expression").exact_size(190.0).show(ui, |ui| self.expression_ui(ui));
         egui::CentralPanel::default().show(ui, |ui| {
             self.banner_ui(ui);
             self.views_ui(ui);
@@ -716,7 +723,9 @@ impl ViewerApp {
             None => ui.label("none loaded"),
         };
         ui.horizontal(|ui| {
-            ui.add(egui::TextEdit::singleline(&mut self.character_path).hint_text("path/to/character.json").desired_width(200.0));
+            let label = ui.label("file");
+            ui.add(egui::TextEdit::singleline(&mut self.character_path).hint_text("path/to/character.json").desired_width(190.0))
+                .labelled_by(label.id);
             if ui.button("Load").clicked() {
                 action = Some(Action::LoadCharacter(PathBuf::from(self.character_path.trim())));
             }
@@ -744,6 +753,11 @@ impl ViewerApp {
                 ui.end_row();
             };
             row(ui, "frames per second", format!("{:.1}", self.fps()));
+            let redraws = match (self.pass_times.front(), self.pass_times.back()) {
+                (Some(a), Some(b)) if self.pass_times.len() > 1 => (self.pass_times.len() - 1) as f64 / b.duration_since(*a).as_secs_f64().max(1e-9),
+                _ => 0.0,
+            };
+            row(ui, "window redraws per second", format!("{redraws:.1}"));
             if let Some(f) = self.shown.source_fps {
                 row(ui, "video frame rate", format!("{f:.1}"));
             }
@@ -807,7 +821,7 @@ impl ViewerApp {
 
     fn notices_ui(&self, ui: &mut egui::Ui) {
         if let Some(r) = self.recording() {
-            ui.label(RichText::new(format!("● recording to {}", r.display())).color(Color32::from_rgb(220, 40, 40)));
+            ui.label(RichText::new(format!("REC: recording to {}", r.display())).color(Color32::from_rgb(220, 40, 40)));
         }
         if self.ended {
             ui.label("end of the input: Play or Step starts it again");
@@ -902,8 +916,8 @@ pub fn controls_ui(ui: &mut egui::Ui, c: &mut Controls, remote: bool, recording:
         } else if ui.button("Record").clicked() {
             out.push(Action::StartRecording);
         }
-        ui.label("to");
-        ui.add_enabled(!recording, egui::TextEdit::singleline(&mut c.record_path).desired_width(160.0));
+        let to = ui.label("to");
+        ui.add_enabled(!recording, egui::TextEdit::singleline(&mut c.record_path).desired_width(160.0)).labelled_by(to.id);
         ui.add_enabled(!recording, egui::Checkbox::new(&mut c.record_side_by_side, "side by side"));
     });
     out

@@ -13,7 +13,6 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use mimic_formats::Packet;
-use mimic_tracker::align::Similarity;
 use mimic_tracker::model::imitation::FacePose;
 use mimic_tracker::pipeline::{FrameResult, TrackerParams};
 
@@ -83,23 +82,7 @@ impl PacketFilter {
     }
 }
 
-/// The image → normalised-region transform whose head pose
-/// (`mimic_tracker::convert::face_pose`) is `pose`: that mapping inverted, so a
-/// packet's pose fields drive the same `Imitator` as a local frame. None for a
-/// pose that is not one (scale ≤ 0, non-finite).
-pub fn region_pose(pose: &FacePose, params: &TrackerParams) -> Option<Similarity> {
-    let finite = pose.centre.iter().all(|v| v.is_finite()) && pose.scale.is_finite() && pose.roll.is_finite();
-    if !finite || pose.scale <= 0.0 || params.rms_radius <= 0.0 {
-        return None;
-    }
-    // face_pose: inv = pose⁻¹; centre = inv(half, half), scale = |inv|·rms_radius, roll = ∠inv.
-    let half = params.region_size as f64 / 2.0;
-    let mut inv = Similarity::from_params(pose.scale / params.rms_radius, pose.roll, 0.0, 0.0);
-    let c = inv.apply([half, half]);
-    inv.tx = pose.centre[0] - c[0];
-    inv.ty = pose.centre[1] - c[1];
-    Some(inv.inverse())
-}
+pub use mimic_tracker::convert::region_pose;
 
 /// A `FrameResult` carrying what a packet says: success, e, pose, points.
 pub fn packet_result(p: &Packet, params: &TrackerParams) -> FrameResult {

@@ -180,7 +180,9 @@ impl CharacterView {
         c.clear(Rgba::WHITE);
         match &self.mesh {
             None => {
-                let t = Transform2D::fit(self.strokes.canvas(), [0.0, 0.0, c.width() as f64, c.height() as f64], 10.0);
+                // A margin so that a head moving away from where it started stays in view.
+                let margin = 0.08 * c.width().min(c.height()) as f64;
+                let t = Transform2D::fit(self.strokes.canvas(), [0.0, 0.0, c.width() as f64, c.height() as f64], margin);
                 draw_character(&mut c, &self.strokes, self.shape(), self.dims, &t);
             }
             Some(mesh) => draw_mesh(&mut c, mesh, self.shape()),

@@ -71,8 +71,10 @@ pub struct Worker {
 impl Worker {
     pub fn spawn(mut open: SourceFactory, tracker: Option<Tracker>, config: WorkerConfig, waker: Option<Waker>) -> Worker {
         let (ctx, crx) = mpsc::channel();
-        // A short queue: the tracker does not run far ahead of what is shown.
-        let (etx, erx) = mpsc::sync_channel(3);
+        // A short queue: the tracker does not run far ahead of what is shown, yet
+        // a window that redraws slower than the video (a software renderer)
+        // does not hold the tracking back: every pass takes all that is queued.
+        let (etx, erx) = mpsc::sync_channel(8);
         let handle = std::thread::Builder::new()
             .name("mimic-tracking".into())
             .spawn(move || {
