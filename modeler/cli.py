@@ -51,6 +51,9 @@ def _parser():
     b.add_argument("--accepted-only", action="store_true",
                    help="from sample sets take 'accepted' samples only, not "
                         "'corrected' ones")
+    b.add_argument("--max-per-input", type=int, metavar="N",
+                   help="at most N shapes from each input, evenly spaced, so that "
+                        "one long video does not outweigh the others")
     b.add_argument("-o", "--output", required=True, metavar="MODEL.npz")
     b.add_argument("-q", "--quiet", action="store_true",
                    help="no progress on stderr")
@@ -167,9 +170,12 @@ def _cmd_build(args, out, err):
     if args.modes is not None and args.modes < 1:
         raise ModelerError(f"--modes: must be >= 1, found {args.modes}")
     progress = None if args.quiet else err
+    if args.max_per_input is not None and args.max_per_input < 2:
+        raise ModelerError(f"--max-per-input: must be >= 2, found {args.max_per_input}")
     data = load_inputs(args.inputs, scheme=args.scheme,
                        accepted_only=args.accepted_only,
-                       progress_stream=progress)
+                       progress_stream=progress,
+                       max_per_input=args.max_per_input)
     if progress is not None:
         print(f"aligning and analysing {len(data)} samples", file=err,
               flush=True)

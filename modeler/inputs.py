@@ -175,7 +175,7 @@ def _from_reference(path, scheme):
 
 
 def load_inputs(paths, scheme=None, accepted_only=False,
-                progress_stream=sys.stderr):
+                progress_stream=sys.stderr, max_per_input=None):
     """Gather training shapes from every input.
 
     Parameters
@@ -189,6 +189,9 @@ def load_inputs(paths, scheme=None, accepted_only=False,
         ones.
     progress_stream : file or None
         Where to count progress on large inputs (None: nowhere).
+    max_per_input : int, optional
+        Take at most this many shapes from each input, evenly spaced, so that
+        one long video does not outweigh the other people in the model.
 
     Returns
     -------
@@ -239,6 +242,9 @@ def load_inputs(paths, scheme=None, accepted_only=False,
             raise ModelerError(
                 f"{p}: is in scheme '{sch.name}' ({sch.n} points), the other "
                 f"inputs are in '{target.name}' ({target.n} points)")
+        if max_per_input is not None and len(pts) > max_per_input:
+            keep = np.unique(np.linspace(0, len(pts) - 1, max_per_input).round().astype(int))
+            pts, i, s = [pts[k] for k in keep], [i[k] for k in keep], [s[k] for k in keep]
         for j, shape in enumerate(pts):
             if not np.all(np.isfinite(shape)):
                 raise ModelerError(
