@@ -15,17 +15,21 @@
 //!    (`sinc⁶`), so that the coarse samples are B-spline *coefficients* whose
 //!    reconstruction reproduces the baseband spectrum exactly inside the grid's band; the
 //!    only errors are the spline's alias images, attenuated by `(θ/(2π−θ))⁶`. A cubic
-//!    spline (16 taps instead of 36) would need ~2.5× denser grids for the same accuracy
-//!    on smooth images, whose baseband spectra lean towards DC.
+//!    spline (16 taps instead of 36, [`Spline::Cubic`]) would need ~2.5× denser grids for
+//!    the same accuracy on smooth images, whose baseband spectra lean towards DC; at the
+//!    default grids it gives ~1e-3 (noise) / 6e-3 (smooth) relative error, which the
+//!    tracker's per-frame search uses (similarities move by ~1e-5).
 //!
 //! Measured against [`jet_direct`] (tests/jets_accuracy.rs): relative error of the 24-vector
 //! ≤ 2e-4 on white noise and on a smooth face drawing at 256×256, 360×288, 640×480; the
 //! absolute floor is ~1e-5 of the frame's RMS jet norm (f32 round-off), which is what
 //! near-zero jets in flat regions see.
 //!
-//! A jet at a sub-pixel point ([`JetField::jet_at`]) is 6×6 B-spline taps on each of
-//! the four frequency grids (the six orientations of a frequency share one 64-byte cell)
-//! and one complex rotation `exp(i k_j·x)` per coefficient (polynomial sin/cos).
+//! A jet at a sub-pixel point ([`JetField::jet_at`]) is 6×6 (cubic: 4×4) B-spline taps on
+//! each of the four frequency grids (the six orientations of a frequency share one 64-byte
+//! cell, real and imaginary parts in separate 8-lane halves) and one complex rotation
+//! `exp(i k_j·x)` per coefficient (polynomial sin/cos). [`JetField::best_similarity`]
+//! fuses that with eq. 5 against a few normalised targets, for the search.
 //!
 //! # Border
 //! The frame is extended by symmetric mirroring (`x = −1` reads column 0,
@@ -44,7 +48,7 @@
 //! uses the matching continuous transform `2π·ψ̂_j`.
 
 use crate::image::GrayImage;
-use crate::jet::{Jet, JET_LEN};
+use crate::jet::{Jet, NormJet, JET_LEN};
 use num_complex::{Complex32, Complex64};
 use rustfft::{Fft, FftDirection, FftPlanner};
 use std::f64::consts::PI;
@@ -198,6 +202,9 @@ pub struct TransformOptions {
     /// `±π/h_ν = ±(π/spacing)·k_ν/σ`. The low frequencies get finer grids because smooth
     /// images put most of a jet's energy there (and their grids are cheap).
     pub spacing: [f64; NUM_FREQS],
+    /// Order of the interpolating B-spline: [`Spline::Quintic`] is the exact mode,
+    /// [`Spline::Cubic`] the fast one (2.25× fewer taps per jet, ~1e-3–6e-3 error).
+    pub spline: Spline,
 }
 
 impl Default for TransformOptions {
@@ -205,6 +212,7 @@ impl Default for TransformOptions {
         TransformOptions {
             pad: None,
             spacing: [0.65, 0.6, 0.5, 0.45],
+            spline: Spline::Quintic,
         }
     }
 }
@@ -228,20 +236,45 @@ fn fft_size(n: usize) -> usize {
     }
 }
 
-/// Taps of the interpolating spline (quintic B-spline: 6 a dimension).
-const TAPS: usize = 6;
-/// Grid points stored before grid point 0 (the spline's reach to the left).
-const MARGIN: usize = 2;
+/// Order of the B-splines whose coefficients the coarse grids hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Spline {
+    /// Cubic: 4×4 taps a level. With the default spacings the relative jet error is
+    /// ~1e-3 on noise and ~6e-3 on smooth faces (the alias images of the baseband are
+    /// attenuated by `(θ/(2π−θ))⁴` only): irrelevant for the similarity the tracker
+    /// searches with, and 2.25× fewer taps than quintic.
+    Cubic,
+    /// Quintic: 6×6 taps a level, the exact mode (≤ 2e-4, see the module documentation).
+    Quintic,
+}
 
-/// Fourier transform of the centred quintic B-spline at `θ` (radians per grid step).
-fn bspline_hat(theta: f64) -> f64 {
-    let u = theta / 2.0;
-    if u.abs() < 1e-12 {
-        1.0
-    } else {
-        (u.sin() / u).powi(6)
+impl Spline {
+    /// Taps per dimension.
+    pub fn taps(self) -> usize {
+        match self {
+            Spline::Cubic => 4,
+            Spline::Quintic => 6,
+        }
+    }
+
+    /// Grid points stored before grid point 0 (the spline's reach to the left).
+    fn margin(self) -> usize {
+        self.taps() / 2 - 1
+    }
+
+    /// Fourier transform of the centred B-spline at `θ` (radians per grid step).
+    fn hat(self, theta: f64) -> f64 {
+        let u = theta / 2.0;
+        if u.abs() < 1e-12 {
+            1.0
+        } else {
+            (u.sin() / u).powi(self.taps() as i32)
+        }
     }
 }
+
+/// Most taps of any [`Spline`].
+const MAX_TAPS: usize = 6;
 
 /// Quintic B-spline `β⁵(d)` on `|d| ≤ 1`.
 #[inline(always)]
@@ -258,28 +291,9 @@ fn b5_outer(d: f32) -> f32 {
     (a2 * a2 * a - 6.0 * (b2 * b2 * b)) * (1.0 / 120.0)
 }
 
-/// [`bspline_weights`] for eight offsets at once, `w[tap][lane]` (vectorises).
-#[inline(always)]
-fn bspline_weights8(t: &[f32; 8]) -> [[f32; 8]; TAPS] {
-    let mut w = [[0.0f32; 8]; TAPS];
-    for l in 0..8 {
-        let t = t[l];
-        let s = 1.0 - t;
-        let s5 = s * s * s * s * s;
-        let t5 = t * t * t * t * t;
-        w[0][l] = s5 * (1.0 / 120.0);
-        w[1][l] = b5_outer(1.0 + t);
-        w[2][l] = b5_inner(t);
-        w[3][l] = b5_inner(s);
-        w[4][l] = b5_outer(1.0 + s);
-        w[5][l] = t5 * (1.0 / 120.0);
-    }
-    w
-}
-
 /// Quintic B-spline weights for fractional offset `t ∈ [0, 1)` (taps −2 … 3).
-#[cfg(test)]
-fn bspline_weights(t: f32) -> [f32; TAPS] {
+#[inline(always)]
+fn quintic_weights(t: f32) -> [f32; 6] {
     let s = 1.0 - t;
     let s5 = s * s * s * s * s;
     let t5 = t * t * t * t * t;
@@ -293,8 +307,47 @@ fn bspline_weights(t: f32) -> [f32; TAPS] {
     ]
 }
 
+/// Cubic B-spline weights for fractional offset `t ∈ [0, 1)` (taps −1 … 2).
+#[inline(always)]
+fn cubic_weights(t: f32) -> [f32; 4] {
+    let s = 1.0 - t;
+    let t2 = t * t;
+    let t3 = t2 * t;
+    [
+        s * s * s * (1.0 / 6.0),
+        (3.0 * t3 - 6.0 * t2 + 4.0) * (1.0 / 6.0),
+        (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) * (1.0 / 6.0),
+        t3 * (1.0 / 6.0),
+    ]
+}
+
+/// `T`-tap weights for eight offsets at once, `w[tap][lane]` (vectorises).
+#[inline(always)]
+fn spline_weights8<const T: usize>(t: &[f32; 8]) -> [[f32; 8]; T] {
+    let mut w = [[0.0f32; 8]; T];
+    for l in 0..8 {
+        let q: [f32; MAX_TAPS] = if T == 6 {
+            quintic_weights(t[l])
+        } else {
+            let c = cubic_weights(t[l]);
+            [c[0], c[1], c[2], c[3], 0.0, 0.0]
+        };
+        for k in 0..T {
+            w[k][l] = q[k];
+        }
+    }
+    w
+}
+
+#[cfg(test)]
+fn bspline_weights(t: f32) -> [f32; 6] {
+    quintic_weights(t)
+}
+
 /// One grid point of one frequency level: the six orientations' B-spline coefficients,
-/// `[re₀, im₀, …, re₅, im₅, 0, 0, 0, 0]`, one cache line.
+/// `[re₀ … re₅, 0, 0, im₀ … im₅, 0, 0]`, one cache line; real and imaginary parts in
+/// separate 8-lane halves, so that the carrier rotation and the similarity need no
+/// shuffles.
 #[derive(Clone, Copy, Debug, Default)]
 #[repr(C, align(64))]
 struct Cell([f32; 16]);
@@ -303,10 +356,57 @@ struct Cell([f32; 16]);
 struct FieldLevel {
     inv_hx: f32,
     inv_hy: f32,
-    /// Stored grid columns/rows; column `c` is grid point `c − MARGIN`.
+    /// Stored grid columns/rows; column `c` is grid point `c − margin`.
     cols: usize,
     rows: usize,
     cells: Vec<Cell>,
+}
+
+/// A jet in the field's lane layout: `v[2ν]` the real parts of frequency ν's six
+/// orientations (lanes 6, 7 zero), `v[2ν + 1]` the imaginary parts. What
+/// [`JetField::lanes_at`] returns and [`JetField::best_similarity`] compares against
+/// (there, normalised: unit length as a 48-vector, like [`NormJet`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
+pub struct JetLanes {
+    pub v: [[f32; 8]; 2 * NUM_FREQS],
+}
+
+impl JetLanes {
+    pub fn from_jet(j: &Jet) -> JetLanes {
+        let mut out = JetLanes::default();
+        for nu in 0..NUM_FREQS {
+            for mu in 0..NUM_ORIENTS {
+                let c = j.0[mu + NUM_ORIENTS * nu];
+                out.v[2 * nu][mu] = c.re;
+                out.v[2 * nu + 1][mu] = c.im;
+            }
+        }
+        out
+    }
+
+    /// From a normalised jet (stays normalised).
+    pub fn from_norm(n: &NormJet) -> JetLanes {
+        let mut out = JetLanes::default();
+        for nu in 0..NUM_FREQS {
+            for mu in 0..NUM_ORIENTS {
+                let j = mu + NUM_ORIENTS * nu;
+                out.v[2 * nu][mu] = n.v[2 * j];
+                out.v[2 * nu + 1][mu] = n.v[2 * j + 1];
+            }
+        }
+        out
+    }
+
+    pub fn to_jet(&self) -> Jet {
+        let mut out = Jet::ZERO;
+        for nu in 0..NUM_FREQS {
+            for mu in 0..NUM_ORIENTS {
+                out.0[mu + NUM_ORIENTS * nu] = Complex32::new(self.v[2 * nu][mu], self.v[2 * nu + 1][mu]);
+            }
+        }
+        out
+    }
 }
 
 /// The Gabor transform of one frame: per frequency, a coarse grid of demodulated
@@ -315,10 +415,16 @@ struct FieldLevel {
 pub struct JetField {
     width: usize,
     height: usize,
+    spline: Spline,
     levels: Vec<FieldLevel>,
-    /// Carrier of each coefficient in turns per pixel (x, y): `J_j = e^{2πi(fx x + fy y)}·B_j`.
-    carrier_x: [f64; JET_LEN],
-    carrier_y: [f64; JET_LEN],
+    /// Carrier of each coefficient in turns per pixel (x, y), in the lane layout
+    /// (`8ν + μ`, lanes 6, 7 zero): `J_j = e^{2πi(fx x + fy y)}·B_j`.
+    carrier_x: [f64; 8 * NUM_FREQS],
+    carrier_y: [f64; 8 * NUM_FREQS],
+    /// `[1/h_x(ν)…, 1/h_y(ν)…]` and the largest first tap `[cols − T…, rows − T…]`, for
+    /// locating a point on all levels in one 8-lane step.
+    inv_h: [f32; 8],
+    first_max: [i32; 8],
     avx2: bool,
 }
 
@@ -331,17 +437,68 @@ impl JetField {
         self.height
     }
 
+    pub fn spline(&self) -> Spline {
+        self.spline
+    }
+
     /// The jet (eq. 4) at a sub-pixel point; the point is clamped to the frame.
     #[inline]
     pub fn jet_at(&self, x: f32, y: f32) -> Jet {
+        self.lanes_at(x, y).to_jet()
+    }
+
+    /// [`jet_at`](Self::jet_at) in the lane layout.
+    #[inline]
+    pub fn lanes_at(&self, x: f32, y: f32) -> JetLanes {
         #[cfg(target_arch = "x86_64")]
         {
             if self.avx2 {
                 // SAFETY: avx2 and fma were detected at run time when the field was built.
-                return unsafe { self.jet_at_avx2(x, y) };
+                return unsafe {
+                    let mut out = JetLanes::default();
+                    let v = match self.spline {
+                        Spline::Cubic => self.lanes_avx2::<4>(x, y),
+                        Spline::Quintic => self.lanes_avx2::<6>(x, y),
+                    };
+                    for (o, r) in out.v.iter_mut().zip(v.iter()) {
+                        std::arch::x86_64::_mm256_storeu_ps(o.as_mut_ptr(), *r);
+                    }
+                    out
+                };
             }
         }
-        self.jet_at_generic::<false>(x, y)
+        match self.spline {
+            Spline::Cubic => self.lanes_scalar::<4>(x, y),
+            Spline::Quintic => self.lanes_scalar::<6>(x, y),
+        }
+    }
+
+    /// Eq. 5 of the jet at `(x, y)` with the best of `targets` (normalised, see
+    /// [`JetLanes`]): `max_k targets_k · J / |J|`, fused (no intermediate jet or
+    /// normalised copy), the search's inner loop. 0 for a zero jet, −∞ for no targets.
+    #[inline]
+    pub fn best_similarity(&self, x: f32, y: f32, targets: &[JetLanes]) -> f32 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if self.avx2 {
+                // SAFETY: as in `lanes_at`.
+                return unsafe {
+                    match self.spline {
+                        Spline::Cubic => self.best_similarity_avx2::<4>(x, y, targets),
+                        Spline::Quintic => self.best_similarity_avx2::<6>(x, y, targets),
+                    }
+                };
+            }
+        }
+        let j = self.lanes_at(x, y);
+        let n2: f32 = j.v.iter().flatten().map(|v| v * v).sum();
+        let inv = if n2 > 0.0 { 1.0 / n2.sqrt() } else { 0.0 };
+        let mut best = f32::NEG_INFINITY;
+        for t in targets {
+            let d: f32 = t.v.iter().flatten().zip(j.v.iter().flatten()).map(|(a, b)| a * b).sum();
+            best = best.max(d * inv);
+        }
+        best
     }
 
     /// Sub-pixel refinement: Wiskott's displacement estimate
@@ -380,166 +537,255 @@ impl JetField {
         }
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn jet_at_avx2(&self, x: f32, y: f32) -> Jet {
-        self.jet_at_generic::<true>(x, y)
-    }
-
-    /// `FMA` selects fused multiply-adds (only where the CPU has them: elsewhere
-    /// `mul_add` would be a library call).
+    /// The point clamped to the frame, each level's first tap `(i0, j0)` and the spline
+    /// weights of all levels and both axes (`w[tap][ν]` for x, `w[tap][4 + ν]` for y).
     #[inline(always)]
-    fn jet_at_generic<const FMA: bool>(&self, x: f32, y: f32) -> Jet {
-        let x = if x.is_nan() {
-            0.0
-        } else {
-            x.clamp(0.0, (self.width - 1) as f32)
-        };
-        let y = if y.is_nan() {
-            0.0
-        } else {
-            y.clamp(0.0, (self.height - 1) as f32)
-        };
-        // Demodulated coefficients, split into real and imaginary parts (SoA vectorises).
-        let mut bre = [0.0f32; JET_LEN];
-        let mut bim = [0.0f32; JET_LEN];
-        // Spline weights of all four levels and both axes at once (8 lanes).
+    fn locate<const T: usize>(&self, x: f32, y: f32) -> (f32, f32, [(usize, usize); NUM_FREQS], [[f32; 8]; T]) {
+        let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, (self.width - 1) as f32) };
+        let y = if y.is_nan() { 0.0 } else { y.clamp(0.0, (self.height - 1) as f32) };
         let mut tv = [0.0f32; 8];
         let mut idx = [(0usize, 0usize); NUM_FREQS];
         for (nu, lv) in self.levels.iter().enumerate() {
             let u = x * lv.inv_hx;
             let v = y * lv.inv_hy;
-            // u, v ≥ 0, so truncation is floor; the margin keeps i0 + TAPS − 1 in range.
-            let i0 = (u as usize).min(lv.cols - TAPS);
-            let j0 = (v as usize).min(lv.rows - TAPS);
+            // u, v ≥ 0, so truncation is floor; the margin keeps i0 + T − 1 in range.
+            let i0 = (u as usize).min(lv.cols - T);
+            let j0 = (v as usize).min(lv.rows - T);
             tv[nu] = u - i0 as f32;
             tv[NUM_FREQS + nu] = v - j0 as f32;
             idx[nu] = (i0, j0);
         }
-        let w8 = bspline_weights8(&tv);
+        (x, y, idx, spline_weights8::<T>(&tv))
+    }
+
+    /// Portable form of [`lanes_avx2`](Self::lanes_avx2).
+    fn lanes_scalar<const T: usize>(&self, x: f32, y: f32) -> JetLanes {
+        let (x, y, idx, w8) = self.locate::<T>(x, y);
+        let mut out = JetLanes::default();
         for (nu, lv) in self.levels.iter().enumerate() {
             let (i0, j0) = idx[nu];
-            let wx: [f32; TAPS] = std::array::from_fn(|k| w8[k][nu]);
-            let wy: [f32; TAPS] = std::array::from_fn(|k| w8[k][NUM_FREQS + nu]);
-            let acc = if FMA {
-                #[cfg(target_arch = "x86_64")]
-                {
-                    // SAFETY: FMA is only instantiated from jet_at_avx2 (avx2+fma present).
-                    unsafe { taps_avx2(lv, i0, j0, &wx, &wy) }
+            let mut acc = [0.0f32; 16];
+            for r in 0..T {
+                let start = (j0 + r) * lv.cols + i0;
+                let mut racc = [0.0f32; 16];
+                for c in 0..T {
+                    let cell = &lv.cells[start + c];
+                    for l in 0..16 {
+                        racc[l] += w8[c][nu] * cell.0[l];
+                    }
                 }
-                #[cfg(not(target_arch = "x86_64"))]
-                {
-                    taps_scalar(lv, i0, j0, &wx, &wy)
+                for l in 0..16 {
+                    acc[l] += w8[r][NUM_FREQS + nu] * racc[l];
                 }
-            } else {
-                taps_scalar(lv, i0, j0, &wx, &wy)
-            };
-            for mu in 0..NUM_ORIENTS {
-                bre[NUM_ORIENTS * nu + mu] = acc[2 * mu];
-                bim[NUM_ORIENTS * nu + mu] = acc[2 * mu + 1];
             }
-        }
-        // Carrier phase in turns: f64 because k·x reaches ~10³ rad across a frame, where
-        // f32 would lose 1e-4 rad; reduced to [−½, ½] before going back to f32.
-        let mut half = [0.0f32; JET_LEN];
-        let (xd, yd) = (x as f64, y as f64);
-        for j in 0..JET_LEN {
-            let t = self.carrier_x[j] * xd + self.carrier_y[j] * yd;
-            half[j] = ((t - (t + 0.5).floor()) * PI) as f32;
-        }
-        let mut ore = [0.0f32; JET_LEN];
-        let mut oim = [0.0f32; JET_LEN];
-        for j in 0..JET_LEN {
-            // sin/cos of the half angle (|a| ≤ π/2, Taylor to a¹¹/a¹², error < 6e-8),
-            // then the double-angle formulas.
-            let a = half[j];
-            let z = a * a;
-            let s = a
-                * (1.0
-                    + z * (-1.0 / 6.0
-                        + z * (1.0 / 120.0
-                            + z * (-1.0 / 5040.0
-                                + z * (1.0 / 362880.0 + z * (-1.0 / 39916800.0))))));
-            let c = 1.0
-                + z * (-0.5
-                    + z * (1.0 / 24.0
-                        + z * (-1.0 / 720.0
-                            + z * (1.0 / 40320.0
-                                + z * (-1.0 / 3628800.0 + z * (1.0 / 479001600.0))))));
-            let cs = c * c - s * s;
-            let sn = 2.0 * s * c;
-            ore[j] = cs * bre[j] - sn * bim[j];
-            oim[j] = cs * bim[j] + sn * bre[j];
-        }
-        let mut out = Jet::ZERO;
-        for j in 0..JET_LEN {
-            out.0[j] = Complex32::new(ore[j], oim[j]);
+            for l in 0..8 {
+                let (cs, sn) = carrier_cos_sin(self.carrier_x[8 * nu + l], self.carrier_y[8 * nu + l], x, y);
+                let (re, im) = (acc[l], acc[8 + l]);
+                out.v[2 * nu][l] = cs * re - sn * im;
+                out.v[2 * nu + 1][l] = cs * im + sn * re;
+            }
         }
         out
     }
-}
 
-/// The 6×6 B-spline sum of one level's cells: rows summed first (independent
-/// dependency chains), then across rows.
-#[inline(always)]
-fn taps_scalar(
-    lv: &FieldLevel,
-    i0: usize,
-    j0: usize,
-    wx: &[f32; TAPS],
-    wy: &[f32; TAPS],
-) -> [f32; 16] {
-    let mut acc = [0.0f32; 16];
-    for (r, &wyr) in wy.iter().enumerate() {
-        let start = (j0 + r) * lv.cols + i0;
-        let row = &lv.cells[start..start + TAPS];
-        let mut racc = [0.0f32; 16];
-        for (cell, &wxc) in row.iter().zip(wx) {
-            for l in 0..16 {
-                racc[l] += wxc * cell.0[l];
+    /// The jet at `(x, y)`, rotated by its carriers: per level, `T×T` taps of two 8-lane
+    /// vectors, then the carrier phase (f64: `k·x` reaches ~10³ rad across a frame,
+    /// where f32 would lose 1e-4 rad; reduced to [−½, ½] turn before going back to f32)
+    /// and its cos/sin by polynomials.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn lanes_avx2<const T: usize>(&self, x: f32, y: f32) -> [std::arch::x86_64::__m256; 2 * NUM_FREQS] {
+        use std::arch::x86_64::*;
+        debug_assert_eq!(T, self.spline.taps());
+        // Clamp, then all levels' grid positions at once (the scalar per-level form, with
+        // Rust's saturating float → usize casts, was a third of the instructions).
+        let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, (self.width - 1) as f32) };
+        let y = if y.is_nan() { 0.0 } else { y.clamp(0.0, (self.height - 1) as f32) };
+        let uv = _mm256_mul_ps(_mm256_setr_ps(x, x, x, x, y, y, y, y), _mm256_loadu_ps(self.inv_h.as_ptr()));
+        // uv ≥ 0, so truncation is floor; the margin keeps the first tap + T − 1 in range.
+        let first = _mm256_min_epi32(_mm256_cvttps_epi32(uv), _mm256_loadu_si256(self.first_max.as_ptr() as *const __m256i));
+        let t = _mm256_sub_ps(uv, _mm256_cvtepi32_ps(first));
+        let mut idx = [0i32; 8];
+        _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, first);
+        let w8 = spline_weights8_avx2::<T>(t);
+        let xd = _mm256_set1_pd(x as f64);
+        let yd = _mm256_set1_pd(y as f64);
+        let half_turn = _mm256_set1_pd(0.5);
+        let pi = _mm256_set1_pd(PI);
+        let mut out = [_mm256_setzero_ps(); 2 * NUM_FREQS];
+        for (nu, lv) in self.levels.iter().enumerate() {
+            let (i0, j0) = (idx[nu] as usize, idx[NUM_FREQS + nu] as usize);
+            // Holds by `first_max` (x, y clamped into the frame); checked, it is cheap.
+            assert!(i0 + T <= lv.cols && j0 + T <= lv.rows);
+            let mut a0 = _mm256_setzero_ps();
+            let mut a1 = _mm256_setzero_ps();
+            for r in 0..T {
+                // SAFETY: the assert above keeps all T cells of the row inside `cells`;
+                // Cell is 64-byte aligned, so both halves are 32-byte aligned.
+                let p = lv.cells.as_ptr().add((j0 + r) * lv.cols + i0) as *const f32;
+                let w = _mm256_set1_ps(w8[0][nu]);
+                let mut r0 = _mm256_mul_ps(w, _mm256_load_ps(p));
+                let mut r1 = _mm256_mul_ps(w, _mm256_load_ps(p.add(8)));
+                for c in 1..T {
+                    let w = _mm256_set1_ps(w8[c][nu]);
+                    r0 = _mm256_fmadd_ps(w, _mm256_load_ps(p.add(16 * c)), r0);
+                    r1 = _mm256_fmadd_ps(w, _mm256_load_ps(p.add(16 * c + 8)), r1);
+                }
+                let w = _mm256_set1_ps(w8[r][NUM_FREQS + nu]);
+                a0 = _mm256_fmadd_ps(w, r0, a0);
+                a1 = _mm256_fmadd_ps(w, r1, a1);
             }
+            // Carrier phase of the eight lanes, as half angles in radians.
+            let cx = self.carrier_x.as_ptr().add(8 * nu);
+            let cy = self.carrier_y.as_ptr().add(8 * nu);
+            let t0 = _mm256_fmadd_pd(_mm256_loadu_pd(cx), xd, _mm256_mul_pd(_mm256_loadu_pd(cy), yd));
+            let t1 = _mm256_fmadd_pd(_mm256_loadu_pd(cx.add(4)), xd, _mm256_mul_pd(_mm256_loadu_pd(cy.add(4)), yd));
+            let h0 = _mm256_mul_pd(_mm256_sub_pd(t0, _mm256_floor_pd(_mm256_add_pd(t0, half_turn))), pi);
+            let h1 = _mm256_mul_pd(_mm256_sub_pd(t1, _mm256_floor_pd(_mm256_add_pd(t1, half_turn))), pi);
+            let a = _mm256_set_m128(_mm256_cvtpd_ps(h1), _mm256_cvtpd_ps(h0));
+            let (cs, sn) = cos_sin_double_avx2(a);
+            // (cs + i sn)(re + i im)
+            out[2 * nu] = _mm256_fmsub_ps(cs, a0, _mm256_mul_ps(sn, a1));
+            out[2 * nu + 1] = _mm256_fmadd_ps(cs, a1, _mm256_mul_ps(sn, a0));
         }
-        for l in 0..16 {
-            acc[l] += wyr * racc[l];
-        }
+        out
     }
-    acc
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn best_similarity_avx2<const T: usize>(&self, x: f32, y: f32, targets: &[JetLanes]) -> f32 {
+        use std::arch::x86_64::*;
+        let j = self.lanes_avx2::<T>(x, y);
+        let mut n0 = _mm256_mul_ps(j[0], j[0]);
+        let mut n1 = _mm256_mul_ps(j[1], j[1]);
+        for k in (2..2 * NUM_FREQS).step_by(2) {
+            n0 = _mm256_fmadd_ps(j[k], j[k], n0);
+            n1 = _mm256_fmadd_ps(j[k + 1], j[k + 1], n1);
+        }
+        let n2 = hsum_avx2(_mm256_add_ps(n0, n1));
+        let inv = if n2 > 0.0 { 1.0 / n2.sqrt() } else { 0.0 };
+        let mut best = f32::NEG_INFINITY;
+        for t in targets {
+            let tp = t.v.as_ptr() as *const f32;
+            // SAFETY: JetLanes is 32-byte aligned, 8 rows of 8 f32.
+            let mut d0 = _mm256_mul_ps(_mm256_load_ps(tp), j[0]);
+            let mut d1 = _mm256_mul_ps(_mm256_load_ps(tp.add(8)), j[1]);
+            for k in (2..2 * NUM_FREQS).step_by(2) {
+                d0 = _mm256_fmadd_ps(_mm256_load_ps(tp.add(8 * k)), j[k], d0);
+                d1 = _mm256_fmadd_ps(_mm256_load_ps(tp.add(8 * k + 8)), j[k + 1], d1);
+            }
+            best = best.max(hsum_avx2(_mm256_add_ps(d0, d1)) * inv);
+        }
+        best
+    }
 }
 
-/// [`taps_scalar`] with AVX2/FMA: a cell is two aligned 8-lane vectors.
+/// [`spline_weights8`] on a vector: `w[tap][lane]`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn taps_avx2(
-    lv: &FieldLevel,
-    i0: usize,
-    j0: usize,
-    wx: &[f32; TAPS],
-    wy: &[f32; TAPS],
-) -> [f32; 16] {
+#[inline]
+unsafe fn spline_weights8_avx2<const T: usize>(t: std::arch::x86_64::__m256) -> [[f32; 8]; T] {
     use std::arch::x86_64::*;
-    assert!(i0 + TAPS <= lv.cols && j0 + TAPS <= lv.rows);
-    let mut a0 = _mm256_setzero_ps();
-    let mut a1 = _mm256_setzero_ps();
-    for (r, &wyr) in wy.iter().enumerate() {
-        // SAFETY: the assert above keeps all TAPS cells of the row inside `cells`; Cell is
-        // 64-byte aligned, so both halves are 32-byte aligned.
-        let p = lv.cells.as_ptr().add((j0 + r) * lv.cols + i0) as *const f32;
-        let w = _mm256_set1_ps(wx[0]);
-        let mut r0 = _mm256_mul_ps(w, _mm256_load_ps(p));
-        let mut r1 = _mm256_mul_ps(w, _mm256_load_ps(p.add(8)));
-        for (c, &wxc) in wx.iter().enumerate().skip(1) {
-            let w = _mm256_set1_ps(wxc);
-            r0 = _mm256_fmadd_ps(w, _mm256_load_ps(p.add(16 * c)), r0);
-            r1 = _mm256_fmadd_ps(w, _mm256_load_ps(p.add(16 * c + 8)), r1);
-        }
-        let w = _mm256_set1_ps(wyr);
-        a0 = _mm256_fmadd_ps(w, r0, a0);
-        a1 = _mm256_fmadd_ps(w, r1, a1);
+    let c = |v: f32| _mm256_set1_ps(v);
+    let mut w = [[0.0f32; 8]; T];
+    let s = _mm256_sub_ps(c(1.0), t);
+    let mut v = [_mm256_setzero_ps(); MAX_TAPS];
+    if T == 4 {
+        let t2 = _mm256_mul_ps(t, t);
+        let t3 = _mm256_mul_ps(t2, t);
+        let s3 = _mm256_mul_ps(_mm256_mul_ps(s, s), s);
+        v[0] = _mm256_mul_ps(s3, c(1.0 / 6.0));
+        // (3t³ − 6t² + 4)/6 = t³/2 − t² + 2/3
+        v[1] = _mm256_fmadd_ps(t3, c(0.5), _mm256_sub_ps(c(2.0 / 3.0), t2));
+        v[3] = _mm256_mul_ps(t3, c(1.0 / 6.0));
+        // (−3t³ + 3t² + 3t + 1)/6 = 1 − the others
+        v[2] = _mm256_sub_ps(_mm256_sub_ps(c(1.0), v[0]), _mm256_add_ps(v[1], v[3]));
+    } else {
+        let inner = |d: __m256| {
+            let d2 = _mm256_mul_ps(d, d);
+            let p = _mm256_fnmadd_ps(d, c(1.0 / 12.0), c(0.25));
+            _mm256_fmadd_ps(d2, _mm256_fmadd_ps(d2, p, c(-0.5)), c(11.0 / 20.0))
+        };
+        // β⁵ on [1, 2] at 1 + u: ((2 − u)⁵ − 6(1 − u)⁵)/120
+        let outer = |u: __m256| {
+            let a = _mm256_sub_ps(c(2.0), u);
+            let b = _mm256_sub_ps(c(1.0), u);
+            let (a2, b2) = (_mm256_mul_ps(a, a), _mm256_mul_ps(b, b));
+            let a5 = _mm256_mul_ps(_mm256_mul_ps(a2, a2), a);
+            let b5 = _mm256_mul_ps(_mm256_mul_ps(b2, b2), b);
+            _mm256_mul_ps(_mm256_fnmadd_ps(b5, c(6.0), a5), c(1.0 / 120.0))
+        };
+        let s2 = _mm256_mul_ps(s, s);
+        let t2 = _mm256_mul_ps(t, t);
+        v[0] = _mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(s2, s2), s), c(1.0 / 120.0));
+        v[1] = outer(t);
+        v[2] = inner(t);
+        v[3] = inner(s);
+        v[4] = outer(s);
+        v[5] = _mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(t2, t2), t), c(1.0 / 120.0));
     }
-    let mut out = [0.0f32; 16];
-    _mm256_storeu_ps(out.as_mut_ptr(), a0);
-    _mm256_storeu_ps(out.as_mut_ptr().add(8), a1);
-    out
+    for k in 0..T {
+        _mm256_storeu_ps(w[k].as_mut_ptr(), v[k]);
+    }
+    w
+}
+
+/// Sum of the eight lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn hsum_avx2(v: std::arch::x86_64::__m256) -> f32 {
+    use std::arch::x86_64::*;
+    let s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
+    let s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+    let s = _mm_add_ss(s, _mm_shuffle_ps::<1>(s, s));
+    _mm_cvtss_f32(s)
+}
+
+/// cos and sin of the half angles `a` (|a| ≤ π/2, Taylor to a¹¹/a¹², error < 6e-8),
+/// doubled by the double-angle formulas: `(cos 2a, sin 2a)`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn cos_sin_double_avx2(a: std::arch::x86_64::__m256) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+    use std::arch::x86_64::*;
+    let z = _mm256_mul_ps(a, a);
+    let c = |v: f32| _mm256_set1_ps(v);
+    let mut s = c(-1.0 / 39916800.0);
+    s = _mm256_fmadd_ps(s, z, c(1.0 / 362880.0));
+    s = _mm256_fmadd_ps(s, z, c(-1.0 / 5040.0));
+    s = _mm256_fmadd_ps(s, z, c(1.0 / 120.0));
+    s = _mm256_fmadd_ps(s, z, c(-1.0 / 6.0));
+    s = _mm256_fmadd_ps(s, z, c(1.0));
+    s = _mm256_mul_ps(s, a);
+    let mut k = c(1.0 / 479001600.0);
+    k = _mm256_fmadd_ps(k, z, c(-1.0 / 3628800.0));
+    k = _mm256_fmadd_ps(k, z, c(1.0 / 40320.0));
+    k = _mm256_fmadd_ps(k, z, c(-1.0 / 720.0));
+    k = _mm256_fmadd_ps(k, z, c(1.0 / 24.0));
+    k = _mm256_fmadd_ps(k, z, c(-0.5));
+    k = _mm256_fmadd_ps(k, z, c(1.0));
+    let cs = _mm256_fmsub_ps(k, k, _mm256_mul_ps(s, s));
+    let sn = _mm256_mul_ps(_mm256_add_ps(s, s), k);
+    (cs, sn)
+}
+
+/// `(cos, sin)` of the carrier phase `2π(fx x + fy y)`: [`cos_sin_double_avx2`] for one lane.
+fn carrier_cos_sin(fx: f64, fy: f64, x: f32, y: f32) -> (f32, f32) {
+    let t = fx * x as f64 + fy * y as f64;
+    let a = ((t - (t + 0.5).floor()) * PI) as f32;
+    let z = a * a;
+    let s = a
+        * (1.0
+            + z * (-1.0 / 6.0
+                + z * (1.0 / 120.0
+                    + z * (-1.0 / 5040.0 + z * (1.0 / 362880.0 + z * (-1.0 / 39916800.0))))));
+    let c = 1.0
+        + z * (-0.5
+            + z * (1.0 / 24.0
+                + z * (-1.0 / 720.0
+                    + z * (1.0 / 40320.0 + z * (-1.0 / 3628800.0 + z * (1.0 / 479001600.0))))));
+    (c * c - s * s, 2.0 * s * c)
 }
 
 #[derive(Clone)]
@@ -571,6 +817,7 @@ struct FilterPlan {
 /// [`transform_into`](Self::transform_into) per frame (allocation-free).
 pub struct JetTransform {
     params: GaborParams,
+    spline: Spline,
     width: usize,
     height: usize,
     nx: usize,
@@ -646,8 +893,8 @@ impl JetTransform {
             let bx = fft_size((nx as f64 / h_max).ceil() as usize).min(fft_size(nx));
             let by = fft_size((ny as f64 / h_max).ceil() as usize).min(fft_size(ny));
             let (hx, hy) = (nx as f64 / bx as f64, ny as f64 / by as f64);
-            let cols = ((width - 1) as f64 / hx).floor() as usize + TAPS;
-            let rows = ((height - 1) as f64 / hy).floor() as usize + TAPS;
+            let cols = ((width - 1) as f64 / hx).floor() as usize + opt.spline.taps();
+            let rows = ((height - 1) as f64 / hy).floor() as usize + opt.spline.taps();
             levels.push(LevelPlan {
                 bx,
                 by,
@@ -694,7 +941,7 @@ impl JetTransform {
                     a as i64 - lv.bx as i64
                 };
                 let wx = 2.0 * PI * (cx0 + mpx) as f64 / nx as f64;
-                let bxh = bspline_hat(2.0 * PI * mpx as f64 / lv.bx as f64);
+                let bxh = opt.spline.hat(2.0 * PI * mpx as f64 / lv.bx as f64);
                 *v = (norm * (-c * (wx - kx) * (wx - kx)).exp() / bxh) as f32;
             }
             let mut ay = vec![0.0f32; 2 * lv.by];
@@ -705,7 +952,7 @@ impl JetTransform {
                     b as i64 - lv.by as i64
                 };
                 let wy = 2.0 * PI * (cy0 + mpy) as f64 / ny as f64;
-                let byh = bspline_hat(2.0 * PI * mpy as f64 / lv.by as f64);
+                let byh = opt.spline.hat(2.0 * PI * mpy as f64 / lv.by as f64);
                 // Duplicated (re, im lanes) so that the crop loop is plain f32 arithmetic.
                 let v = ((-c * (wy - ky) * (wy - ky)).exp() / byh) as f32;
                 ay[2 * b] = v;
@@ -733,6 +980,7 @@ impl JetTransform {
         let zero = Complex32::new(0.0, 0.0);
         JetTransform {
             params: *params,
+            spline: opt.spline,
             width,
             height,
             nx,
@@ -776,16 +1024,18 @@ impl JetTransform {
 
     /// An empty field of the right shape, to be filled by [`transform_into`](Self::transform_into).
     pub fn new_field(&self) -> JetField {
-        let mut carrier_x = [0.0; JET_LEN];
-        let mut carrier_y = [0.0; JET_LEN];
+        let mut carrier_x = [0.0; 8 * NUM_FREQS];
+        let mut carrier_y = [0.0; 8 * NUM_FREQS];
         for (j, f) in self.filters.iter().enumerate() {
             let sgn = if f.flip { -1.0 } else { 1.0 };
-            carrier_x[j] = sgn * f.cx0 as f64 / self.nx as f64;
-            carrier_y[j] = sgn * f.cy0 as f64 / self.ny as f64;
+            let l = 8 * (j / NUM_ORIENTS) + j % NUM_ORIENTS;
+            carrier_x[l] = sgn * f.cx0 as f64 / self.nx as f64;
+            carrier_y[l] = sgn * f.cy0 as f64 / self.ny as f64;
         }
         JetField {
             width: self.width,
             height: self.height,
+            spline: self.spline,
             levels: self
                 .levels
                 .iter()
@@ -799,6 +1049,14 @@ impl JetTransform {
                 .collect(),
             carrier_x,
             carrier_y,
+            inv_h: std::array::from_fn(|l| {
+                let lv = &self.levels[l % NUM_FREQS];
+                (1.0 / if l < NUM_FREQS { lv.hx } else { lv.hy }) as f32
+            }),
+            first_max: std::array::from_fn(|l| {
+                let lv = &self.levels[l % NUM_FREQS];
+                ((if l < NUM_FREQS { lv.cols } else { lv.rows }) - self.spline.taps()) as i32
+            }),
             avx2: detect_avx2(),
         }
     }
@@ -910,6 +1168,7 @@ impl JetTransform {
         let (hbx, hby) = (bx / 2, by / 2);
         let rows = lv.rows;
         let nt = rows * bx;
+        let margin = self.spline.margin();
         for mu in 0..NUM_ORIENTS {
             let f = &self.filters[mu + NUM_ORIENTS * nu];
             let crop = &mut self.crop[..bx * by];
@@ -936,7 +1195,7 @@ impl JetTransform {
                 let nr = TR.min(rows - r0);
                 let mut gys = [0usize; TR];
                 for (i, g) in gys.iter_mut().enumerate().take(nr) {
-                    *g = (r0 + i + by - MARGIN) % by;
+                    *g = (r0 + i + by - margin) % by;
                 }
                 // Row by row: sequential writes; the bx strided lines read stay in L1 for
                 // the tile's 8 rows.
@@ -964,13 +1223,13 @@ impl JetTransform {
             let cells = &mut fl.cells[r * cols..(r + 1) * cols];
             let trows: [&[Complex32]; NUM_ORIENTS] =
                 std::array::from_fn(|mu| &tb[mu * nt + r * bx..mu * nt + (r + 1) * bx]);
-            let mut gx = bx - MARGIN;
+            let mut gx = bx - margin;
             for cell in cells.iter_mut() {
                 let mut v = [0.0f32; 16];
                 for mu in 0..NUM_ORIENTS {
                     let z = trows[mu][gx];
-                    v[2 * mu] = z.re;
-                    v[2 * mu + 1] = sgn[mu] * z.im;
+                    v[mu] = z.re;
+                    v[8 + mu] = sgn[mu] * z.im;
                 }
                 cell.0 = v;
                 gx += 1;
@@ -1039,6 +1298,11 @@ fn fast_mean(v: &[f32]) -> f32 {
     (total / v.len().max(1) as f64) as f32
 }
 
+/// AVX2 and FMA at run time (cached by std), for the other modules' vector paths.
+pub(crate) fn has_avx2_fma() -> bool {
+    detect_avx2()
+}
+
 fn detect_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
@@ -1104,11 +1368,52 @@ mod tests {
                 .sum();
             assert!(m.abs() < 1e-5, "{t}: {m}");
             let r = bspline_weights(1.0 - t);
-            for g in 0..TAPS {
-                assert!((w[g] - r[TAPS - 1 - g]).abs() < 1e-6);
+            for g in 0..6 {
+                assert!((w[g] - r[5 - g]).abs() < 1e-6);
             }
         }
         assert!((bspline_weights(0.0)[2] - 0.55).abs() < 1e-6);
+    }
+
+    #[test]
+    fn cubic_weights_are_a_partition_of_unity_and_symmetric() {
+        for i in 0..=20 {
+            let t = i as f32 / 20.0 * 0.999;
+            let w = cubic_weights(t);
+            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+            // Taps at g = −1..2.
+            let m: f32 = w.iter().enumerate().map(|(g, &w)| w * (g as f32 - 1.0 - t)).sum();
+            assert!(m.abs() < 1e-5, "{t}: {m}");
+            let r = cubic_weights(1.0 - t);
+            for g in 0..4 {
+                assert!((w[g] - r[3 - g]).abs() < 1e-6);
+            }
+        }
+        assert!((cubic_weights(0.0)[1] - 2.0 / 3.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn lanes_round_trip_and_fused_similarity_matches_eq5() {
+        let mut j = Jet::ZERO;
+        for (k, c) in j.0.iter_mut().enumerate() {
+            *c = Complex32::new((k as f32 * 0.7).sin(), (k as f32 * 1.3).cos());
+        }
+        assert_eq!(JetLanes::from_jet(&j).to_jet(), j);
+        assert_eq!(JetLanes::from_norm(&j.normalized()).to_jet(), Jet::from_floats(&j.normalized().v));
+        let img = GrayImage::from_fn(64, 48, |x, y| ((x * 7 + y * 13) % 23) as f32 + (x as f32 * 0.3).sin() * 40.0);
+        for spline in [Spline::Cubic, Spline::Quintic] {
+            let opt = TransformOptions { spline, ..TransformOptions::default() };
+            let mut t = JetTransform::with_options(64, 48, &GaborParams::default(), &opt);
+            let f = t.transform(&img);
+            let refs = [f.jet_at(20.0, 20.0).normalized(), f.jet_at(30.5, 21.2).normalized()];
+            let lanes: Vec<JetLanes> = refs.iter().map(JetLanes::from_norm).collect();
+            for &(x, y) in &[(20.0f32, 20.0f32), (30.4, 21.0), (5.2, 40.7)] {
+                let o = f.jet_at(x, y).normalized();
+                let want = refs[0].dot(&o).max(refs[1].dot(&o));
+                let got = f.best_similarity(x, y, &lanes);
+                assert!((got - want).abs() < 1e-5, "{spline:?} {x},{y}: {got} vs {want}");
+            }
+        }
     }
 
     #[test]

@@ -308,28 +308,111 @@ pub fn warp_rgb8_to_gray(rgb: &[u8], width: usize, height: usize, t: &Similarity
         out.data.iter_mut().for_each(|v| *v = 0.0);
         return;
     }
-    let luma = |i: usize| LUMA[0] * rgb[i] as f32 + LUMA[1] * rgb[i + 1] as f32 + LUMA[2] * rgb[i + 2] as f32;
-    let xmax = (width - 1) as f32;
-    let ymax = (height - 1) as f32;
-    let stride = 3 * width;
+    #[cfg(target_arch = "x86_64")]
+    {
+        // The gather offsets are i32: frames up to ~700 Mpx.
+        if width >= 3 && height >= 2 && 3 * width * height < (i32::MAX as usize) / 2 && crate::gabor::has_avx2_fma() {
+            for v in 0..oh {
+                let row = &mut out.data[v * ow..(v + 1) * ow];
+                // SAFETY: avx2 and fma are present (checked above); the row function keeps
+                // every read inside `rgb` (see its bounds).
+                unsafe { warp_rgb8_row_avx2(rgb, width, height, t, v, row) };
+            }
+            return;
+        }
+    }
     for v in 0..oh {
-        let (mut x, mut y) = t.apply(0.0, v as f32);
         let row = &mut out.data[v * ow..(v + 1) * ow];
-        for o in row.iter_mut() {
-            let (cx, cy) = (x.clamp(0.0, xmax), y.clamp(0.0, ymax));
-            let x0 = (cx as usize).min(width.saturating_sub(2));
-            let y0 = (cy as usize).min(height.saturating_sub(2));
-            let (x1, y1) = ((x0 + 1).min(width - 1), (y0 + 1).min(height - 1));
-            let (fx, fy) = (cx - x0 as f32, cy - y0 as f32);
-            let i00 = y0 * stride + 3 * x0;
-            let i01 = y0 * stride + 3 * x1;
-            let i10 = y1 * stride + 3 * x0;
-            let i11 = y1 * stride + 3 * x1;
-            let top = luma(i00) + fx * (luma(i01) - luma(i00));
-            let bot = luma(i10) + fx * (luma(i11) - luma(i10));
-            *o = top + fy * (bot - top);
-            x += t.a;
-            y += t.b;
+        for (u, o) in row.iter_mut().enumerate() {
+            *o = sample_rgb8_luma(rgb, width, height, t, u, v);
+        }
+    }
+}
+
+/// One output pixel of [`warp_rgb8_to_gray`], with clamps (the border path). The position
+/// is computed directly (not incrementally) so that it matches the vector path's lanes.
+#[inline]
+fn sample_rgb8_luma(rgb: &[u8], width: usize, height: usize, t: &SimilarityTransform, u: usize, v: usize) -> f32 {
+    let luma = |i: usize| LUMA[0] * rgb[i] as f32 + LUMA[1] * rgb[i + 1] as f32 + LUMA[2] * rgb[i + 2] as f32;
+    let (x, y) = t.apply(u as f32, v as f32);
+    let (cx, cy) = (x.clamp(0.0, (width - 1) as f32), y.clamp(0.0, (height - 1) as f32));
+    let x0 = (cx as usize).min(width.saturating_sub(2));
+    let y0 = (cy as usize).min(height.saturating_sub(2));
+    let (x1, y1) = ((x0 + 1).min(width - 1), (y0 + 1).min(height - 1));
+    let (fx, fy) = (cx - x0 as f32, cy - y0 as f32);
+    let stride = 3 * width;
+    let i00 = y0 * stride + 3 * x0;
+    let i01 = y0 * stride + 3 * x1;
+    let i10 = y1 * stride + 3 * x0;
+    let i11 = y1 * stride + 3 * x1;
+    let top = luma(i00) + fx * (luma(i01) - luma(i00));
+    let bot = luma(i10) + fx * (luma(i11) - luma(i10));
+    top + fy * (bot - top)
+}
+
+/// One output row, eight pixels at a time with 32-bit gathers of the four taps' RGB bytes
+/// (the per-pixel scalar form with its clamps and twelve byte loads was ~170 instructions
+/// a pixel, the largest single cost of a tracked frame). A block goes the vector way
+/// when its first and last pixels are interior (the positions along a row are affine,
+/// so then all eight are): `0 ≤ x < W − 2`, `0 ≤ y < H − 1`, which keeps the 4-byte read
+/// at the bottom-right tap (`x0 + 1`, `y0 + 1`) inside the buffer. Other pixels take the
+/// clamped scalar path. Same arithmetic as the scalar path up to FMA rounding.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn warp_rgb8_row_avx2(rgb: &[u8], width: usize, height: usize, t: &SimilarityTransform, v: usize, row: &mut [f32]) {
+    use std::arch::x86_64::*;
+    let ow = row.len();
+    let (rx, ry) = t.apply(0.0, v as f32);
+    // 0.01 px of slack: the lanes' positions round differently from `t.apply`.
+    let xlim = (width - 2) as f32 - 0.01;
+    let ylim = (height - 1) as f32 - 0.01;
+    let inside = |u: usize| {
+        let (x, y) = t.apply(u as f32, v as f32);
+        x >= 0.01 && y >= 0.01 && x < xlim && y < ylim
+    };
+    let stride = (3 * width) as i32;
+    let base = rgb.as_ptr() as *const i32;
+    let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let (va, vb) = (_mm256_set1_ps(t.a), _mm256_set1_ps(t.b));
+    let (vrx, vry) = (_mm256_set1_ps(rx), _mm256_set1_ps(ry));
+    let three = _mm256_set1_epi32(3);
+    let vstride = _mm256_set1_epi32(stride);
+    let mask = _mm256_set1_epi32(0xff);
+    let (l0, l1, l2) = (_mm256_set1_ps(LUMA[0]), _mm256_set1_ps(LUMA[1]), _mm256_set1_ps(LUMA[2]));
+    let luma = |g: __m256i| -> __m256 {
+        let r = _mm256_cvtepi32_ps(_mm256_and_si256(g, mask));
+        let gg = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32::<8>(g), mask));
+        let b = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32::<16>(g), mask));
+        _mm256_fmadd_ps(l2, b, _mm256_fmadd_ps(l1, gg, _mm256_mul_ps(l0, r)))
+    };
+    let mut u = 0;
+    while u < ow {
+        if u + 8 <= ow && inside(u) && inside(u + 7) {
+            let uu = _mm256_add_ps(_mm256_set1_ps(u as f32), lanes);
+            // x = a·u − b·v + tx = a·u + rx; y = b·u + a·v + ty = b·u + ry.
+            let x = _mm256_add_ps(_mm256_mul_ps(va, uu), vrx);
+            let y = _mm256_add_ps(_mm256_mul_ps(vb, uu), vry);
+            // Non-negative, so truncation is floor.
+            let xi = _mm256_cvttps_epi32(x);
+            let yi = _mm256_cvttps_epi32(y);
+            let fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(xi));
+            let fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(yi));
+            let i00 = _mm256_add_epi32(_mm256_mullo_epi32(yi, vstride), _mm256_mullo_epi32(xi, three));
+            let i01 = _mm256_add_epi32(i00, three);
+            let i10 = _mm256_add_epi32(i00, vstride);
+            let i11 = _mm256_add_epi32(i10, three);
+            let p00 = luma(_mm256_i32gather_epi32::<1>(base, i00));
+            let p01 = luma(_mm256_i32gather_epi32::<1>(base, i01));
+            let p10 = luma(_mm256_i32gather_epi32::<1>(base, i10));
+            let p11 = luma(_mm256_i32gather_epi32::<1>(base, i11));
+            let top = _mm256_fmadd_ps(fx, _mm256_sub_ps(p01, p00), p00);
+            let bot = _mm256_fmadd_ps(fx, _mm256_sub_ps(p11, p10), p10);
+            let o = _mm256_fmadd_ps(fy, _mm256_sub_ps(bot, top), top);
+            _mm256_storeu_ps(row.as_mut_ptr().add(u), o);
+            u += 8;
+        } else {
+            row[u] = sample_rgb8_luma(rgb, width, height, t, u, v);
+            u += 1;
         }
     }
 }

@@ -174,7 +174,9 @@ pub fn best_of_normed(bunch: &[NormJet], j: &NormJet) -> Option<(usize, f32)> {
 #[inline]
 fn wrap(a: f64) -> f64 {
     use std::f64::consts::PI;
-    let r = a - (2.0 * PI) * (a / (2.0 * PI)).round();
+    // Round half away from zero by a cast (f64::round is a libm call on baseline x86-64).
+    let q = a * (0.5 / PI);
+    let r = a - (2.0 * PI) * ((q + 0.5f64.copysign(q)) as i64 as f64);
     if r <= -PI {
         r + 2.0 * PI
     } else if r > PI {
@@ -194,21 +196,38 @@ pub fn phase_similarity(
     d: (f32, f32),
     params: &GaborParams,
 ) -> f32 {
-    let kv = params.wave_vectors();
+    let kv = wave_vectors(params);
     let (mut num, mut aa, mut bb) = (0.0f64, 0.0f64, 0.0f64);
     for j in 0..JET_LEN {
         let (p, q) = (reference.0[j], observed.0[j]);
-        let (a, b) = (p.norm() as f64, q.norm() as f64);
-        let dphi = (p.im as f64).atan2(p.re as f64) - (q.im as f64).atan2(q.re as f64);
-        num += a * b * (dphi - (d.0 as f64 * kv[j].0 + d.1 as f64 * kv[j].1)).cos();
-        aa += a * a;
-        bb += b * b;
+        let (pr, pi, qr, qi) = (p.re as f64, p.im as f64, q.re as f64, q.im as f64);
+        // a a' cos(φ − φ' − d·k) = Re(p q̄ e^{−i d·k}): no atan2 per coefficient.
+        let (zr, zi) = (pr * qr + pi * qi, pi * qr - pr * qi);
+        let (s, c) = (d.0 as f64 * kv[j].0 + d.1 as f64 * kv[j].1).sin_cos();
+        num += zr * c + zi * s;
+        aa += pr * pr + pi * pi;
+        bb += qr * qr + qi * qi;
     }
     let den = (aa * bb).sqrt();
     if den > 0.0 {
         (num / den) as f32
     } else {
         0.0
+    }
+}
+
+/// [`GaborParams::wave_vectors`], cached for the default parameters: computing them
+/// (72 transcendental calls) cost more than the displacement estimate itself.
+fn wave_vectors(params: &GaborParams) -> [(f64, f64); JET_LEN] {
+    static DEFAULT: std::sync::OnceLock<(GaborParams, [(f64, f64); JET_LEN])> = std::sync::OnceLock::new();
+    let (p, kv) = DEFAULT.get_or_init(|| {
+        let p = GaborParams::default();
+        (p, p.wave_vectors())
+    });
+    if p == params {
+        *kv
+    } else {
+        params.wave_vectors()
     }
 }
 
@@ -236,13 +255,17 @@ pub fn estimate_displacement(
     observed: &Jet,
     params: &GaborParams,
 ) -> Displacement {
-    let kv = params.wave_vectors();
+    let kv = wave_vectors(params);
     let mut w = [0.0f64; JET_LEN];
     let mut dphi = [0.0f64; JET_LEN];
     for j in 0..JET_LEN {
         let (p, q) = (reference.0[j], observed.0[j]);
-        w[j] = p.norm() as f64 * q.norm() as f64;
-        dphi[j] = (p.im as f64).atan2(p.re as f64) - (q.im as f64).atan2(q.re as f64);
+        // a a' and φ − φ' (mod 2π; only wrapped differences are used) from p q̄: one
+        // atan2 instead of two.
+        let (pr, pi, qr, qi) = (p.re as f64, p.im as f64, q.re as f64, q.im as f64);
+        let (zr, zi) = (pr * qr + pi * qi, pi * qr - pr * qi);
+        w[j] = (zr * zr + zi * zi).sqrt();
+        dphi[j] = zi.atan2(zr);
     }
     let (mut dx, mut dy) = (0.0f64, 0.0f64);
     // Frequency levels from the lowest (ν = 3) up; the last level is solved twice, the

@@ -14,7 +14,7 @@
 use std::time::Instant;
 
 use crate::align::{align_weighted, Similarity};
-use crate::gabor::{GaborParams, JetField, JetTransform, TransformOptions};
+use crate::gabor::{GaborParams, JetField, JetLanes, JetTransform, Spline, TransformOptions};
 use crate::image::{GrayImage, SimilarityTransform};
 use crate::jet::{estimate_displacement, Jet, NormJet};
 use crate::model::{AdjustParams, AdjustWorkspace, Adjustment, ExpressionModel};
@@ -32,6 +32,12 @@ pub struct TrackerParams {
     /// come near the region's edge, so a narrow border costs no accuracy where it
     /// matters and saves FFT work.
     pub jet_pad: usize,
+    /// Interpolating spline of the per-frame jets. Cubic: its ~1e-3–6e-3 relative jet
+    /// error changes similarities by ~1e-5, nothing the search can see, for 2.25× fewer
+    /// taps per jet (enrollment stays exact, quintic).
+    pub jet_spline: Spline,
+    /// Coarse-grid spacing of the per-frame jets (see [`TransformOptions::spacing`]).
+    pub jet_spacing: [f64; 4],
     pub grid: GridParams,
     pub search: SearchParams,
     pub adjust: AdjustParams,
@@ -84,6 +90,8 @@ impl Default for TrackerParams {
             region_size: 160,
             rms_radius: 42.0,
             jet_pad: 16,
+            jet_spline: Spline::Cubic,
+            jet_spacing: TransformOptions::default().spacing,
             grid: GridParams { r0: 1.0, ratio: 1.6, r_max: 11.0, points_per_ring: 6 },
             search: SearchParams { max_steps: 8, quantum: 0.5 },
             adjust: AdjustParams::default(),
@@ -104,6 +112,13 @@ impl Default for TrackerParams {
             detect_above: 0.72,
             full_detect_every: 10,
         }
+    }
+}
+
+impl TrackerParams {
+    /// The per-frame jet transform's options (enrollment uses the exact defaults).
+    pub fn transform_options(&self) -> TransformOptions {
+        TransformOptions { pad: Some(self.jet_pad), spline: self.jet_spline, spacing: self.jet_spacing }
     }
 }
 
@@ -355,6 +370,10 @@ pub struct Tracker {
     image_points: Vec<[f64; 2]>,
     weights: Vec<f64>,
     sort_buf: Vec<f32>,
+    /// Per point, its bunch in the field's lane layout (for the fused similarity).
+    bunch_lanes: Vec<Vec<JetLanes>>,
+    /// One point's search targets: its bunch and, when there is one, its adapting jet.
+    targets: Vec<JetLanes>,
 }
 
 impl Tracker {
@@ -381,8 +400,9 @@ impl Tracker {
         let rigid = ExpressionModel::new(reference.shape.clone(), vec![], vec![], vec![1.0; n])
             .map_err(|e| TrackerError(format!("the enrolled shape cannot serve as a model: {e}")))?;
         let size = params.region_size;
-        let options = TransformOptions { pad: Some(params.jet_pad), ..TransformOptions::default() };
+        let options = params.transform_options();
         let transform = JetTransform::with_options(size, size, &gabor, &options);
+        let bunch_lanes = reference.bunches.iter().map(|b| b.iter().map(JetLanes::from_norm).collect()).collect();
         let field = transform.new_field();
         let workspace = AdjustWorkspace::new(model.as_ref().unwrap_or(&rigid));
         let rigid_workspace = AdjustWorkspace::new(&rigid);
@@ -416,6 +436,8 @@ impl Tracker {
             image_points: vec![[0.0; 2]; n],
             weights: vec![0.0; n],
             sort_buf: Vec::with_capacity(n),
+            bunch_lanes,
+            targets: Vec::new(),
             reference,
             params,
         })
@@ -603,14 +625,14 @@ impl Tracker {
             let reference = &self.reference;
             let field = &self.field;
             let adapted = self.adapted[i].as_ref();
-            let score = |p: [f32; 2]| -> f32 {
-                let j = field.jet_at(p[0], p[1]).normalized();
-                let s = reference.similarity(i, &j).0;
-                match adapted {
-                    Some((_, a)) => s.max(a.dot(&j)),
-                    None => s,
-                }
-            };
+            // The best of the bunch and the adapting jet, in one fused evaluation.
+            self.targets.clear();
+            self.targets.extend_from_slice(&self.bunch_lanes[i]);
+            if let Some((_, a)) = adapted {
+                self.targets.push(JetLanes::from_norm(a));
+            }
+            let targets = &self.targets;
+            let score = |p: [f32; 2]| -> f32 { field.best_similarity(p[0], p[1], targets) };
             let found = saccadic_search_with(
                 &mut self.scratch,
                 [start[0] as f32, start[1] as f32],
@@ -642,7 +664,15 @@ impl Tracker {
                 }
             }
             self.searched[i] = p;
-            self.similarity[i] = if s.is_finite() { s } else { 0.0 };
+            // Confidence comes from the enrolled jets alone: the adapting jet helps
+            // the search find the point, but if it drifted with the point, the
+            // enrolled similarity says so (and a re-check can recover the face).
+            let enrolled = if s.is_finite() {
+                reference.similarity(i, &field.jet_at(p[0] as f32, p[1] as f32).normalized()).0
+            } else {
+                0.0
+            };
+            self.similarity[i] = if enrolled.is_finite() { enrolled } else { 0.0 };
         }
         let t3 = Instant::now();
 

@@ -1,7 +1,8 @@
 //! The fast Gabor transform against the direct spatial convolution, and the jet
 //! properties the tracker relies on (paper §2.1–2.2).
 
-use mimic_tracker::gabor::{jet_direct, GaborParams, JetTransform};
+use mimic_tracker::gabor::{jet_direct, GaborParams, JetTransform, TransformOptions};
+use mimic_tracker::pipeline::TrackerParams;
 use mimic_tracker::image::GrayImage;
 use mimic_tracker::jet::{estimate_displacement, similarity, Jet};
 
@@ -58,8 +59,12 @@ fn face_image(w: usize, h: usize) -> GrayImage {
 /// denominator is floored at 10% of the frame's RMS jet norm (the absolute error there is
 /// ~1e-5 of the RMS, f32 round-off of the FFTs).
 fn worst_error(img: &GrayImage, n: usize, margin: f32, seed: u64) -> f64 {
+    worst_error_with(img, &TransformOptions::default(), n, margin, seed)
+}
+
+fn worst_error_with(img: &GrayImage, opt: &TransformOptions, n: usize, margin: f32, seed: u64) -> f64 {
     let p = GaborParams::default();
-    let mut tr = JetTransform::new(img.width, img.height, &p);
+    let mut tr = JetTransform::with_options(img.width, img.height, &p, opt);
     let field = tr.transform(img);
     let (mut ss, mut cnt) = (0.0f64, 0usize);
     for y in (0..img.height).step_by(4) {
@@ -104,6 +109,24 @@ fn fast_jets_match_direct_convolution_on_face() {
         let e = worst_error(&img, 16, 20.0, 7 + i as u64);
         eprintln!("face {w}x{h}: worst relative error {e:.2e}");
         assert!(e < REL_TOL, "face {w}x{h}: relative error {e:.3e}");
+    }
+}
+
+/// Relative error bound of the tracker's per-frame jets (cubic spline, its spacing and
+/// pad on the 160×160 region): looser, since the search only compares similarities
+/// (measured 9e-4 on noise, 2.7e-2 on the smooth face drawing at 160×160).
+const TRACKER_REL_TOL: f64 = 5e-2;
+
+#[test]
+fn tracker_jets_are_close_to_direct_convolution() {
+    let tp = TrackerParams::default();
+    let opt = tp.transform_options();
+    let s = tp.region_size;
+    for (name, img) in [("noise", noise_image(s, s, 21)), ("face", face_image(s, s))] {
+        // The points stay ≥ 20 px inside the region.
+        let e = worst_error_with(&img, &opt, 24, 20.0, 5);
+        eprintln!("tracker jets ({opt:?}), {name} {s}x{s}: worst relative error {e:.2e}");
+        assert!(e < TRACKER_REL_TOL, "{name}: relative error {e:.3e}");
     }
 }
 
