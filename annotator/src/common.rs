@@ -219,6 +219,31 @@ pub fn keys_free(ui: &egui::Ui) -> bool {
     !ui.ctx().egui_wants_keyboard_input()
 }
 
+/// The editing shortcuts every mode shares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EditKey {
+    Undo,
+    Redo,
+    Save,
+}
+
+/// Consumes the shared editing shortcuts of this frame (ctrl+z, ctrl+shift+z or
+/// ctrl+y, ctrl+s), in the order they are to be applied.
+pub fn edit_keys(ui: &egui::Ui) -> Vec<EditKey> {
+    let (cmd, shift) = (egui::Modifiers::COMMAND, egui::Modifiers::SHIFT);
+    let mut keys = vec![];
+    if take_key(ui, cmd | shift, egui::Key::Z) || take_key(ui, cmd, egui::Key::Y) {
+        keys.push(EditKey::Redo);
+    }
+    if take_key(ui, cmd, egui::Key::Z) {
+        keys.push(EditKey::Undo);
+    }
+    if take_key(ui, cmd, egui::Key::S) {
+        keys.push(EditKey::Save);
+    }
+    keys
+}
+
 /// Consumes a key with exactly these command/shift state (shift matters here,
 /// unlike egui's logical matching).
 pub fn take_key(ui: &egui::Ui, modifiers: egui::Modifiers, key: egui::Key) -> bool {

@@ -486,15 +486,14 @@ impl EnrollMode {
 
     fn handle_keys(&mut self, ui: &egui::Ui) {
         let shift = Modifiers::SHIFT;
-        let cmd = Modifiers::COMMAND;
-        if common::take_key(ui, cmd | shift, Key::Z) || common::take_key(ui, cmd, Key::Y) {
-            self.redo();
-        }
-        if common::take_key(ui, cmd, Key::Z) {
-            self.undo();
-        }
-        if common::take_key(ui, cmd, Key::S) {
-            self.do_save();
+        for key in common::edit_keys(ui) {
+            match key {
+                common::EditKey::Redo => self.redo(),
+                common::EditKey::Undo => self.undo(),
+                common::EditKey::Save => {
+                    self.do_save();
+                }
+            }
         }
         if !common::keys_free(ui) {
             return;

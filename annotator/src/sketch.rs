@@ -405,17 +405,16 @@ impl SketchMode {
     }
 
     fn handle_keys(&mut self, ui: &egui::Ui) {
-        let cmd = Modifiers::COMMAND;
         let shift = Modifiers::SHIFT;
-        if common::take_key(ui, cmd | shift, Key::Z) || common::take_key(ui, cmd, Key::Y) {
-            self.redo();
-        }
-        if common::take_key(ui, cmd, Key::Z) {
-            self.undo();
-        }
-        if common::take_key(ui, cmd, Key::S) {
-            if let Err(e) = self.save() {
-                self.status.error(format!("not saved: {e}"));
+        for key in common::edit_keys(ui) {
+            match key {
+                common::EditKey::Redo => self.redo(),
+                common::EditKey::Undo => self.undo(),
+                common::EditKey::Save => {
+                    if let Err(e) = self.save() {
+                        self.status.error(format!("not saved: {e}"));
+                    }
+                }
             }
         }
         if !common::keys_free(ui) {
