@@ -62,6 +62,9 @@ pub struct TrackerParams {
     /// which recovers from drift and follows scene cuts.
     pub recheck_below: f32,
     pub recheck_every: u64,
+    /// How much better (median jet similarity, eq. 5) a re-check's candidate must
+    /// match than the face tracked now to replace it.
+    pub recheck_margin: f32,
     /// Keep a second, adapting jet per point, updated from confident frames, and
     /// match against the better of it and the enrolled jets (beyond the paper:
     /// follows slow appearance change such as head turns; the enrolled jets stay,
@@ -73,6 +76,11 @@ pub struct TrackerParams {
     /// Colour-assisted mouth (sec. 2.2) on RGB frames.
     pub mouth: bool,
     pub lips: crate::mouth::LipParams,
+    /// Beyond the paper: re-centre the expression model on the enrolled face
+    /// (see [`ExpressionModel::recentred`]), so that a model of other people's faces
+    /// does not pull this person's features towards theirs every frame; `e = 0` is
+    /// then the enrolled expression.
+    pub recentre_model: bool,
     /// Weight of a new jet in the adapting one.
     pub adapt_rate: f32,
     /// Point confidence needed to update its adapting jet.
@@ -101,13 +109,15 @@ impl Default for TrackerParams {
             level_range: [0.55, 0.95],
             level_rate: 0.05,
             lost_below: 0.15,
-            recheck_below: 0.45,
+            recheck_below: 0.3,
             recheck_every: 5,
+            recheck_margin: 0.1,
             adapt: true,
             subset: None,
             mouth: true,
             lips: crate::mouth::LipParams::default(),
-            adapt_rate: 0.1,
+            recentre_model: true,
+            adapt_rate: 0.05,
             adapt_above: 0.6,
             detect_above: 0.72,
             full_detect_every: 10,
@@ -397,6 +407,13 @@ impl Tracker {
                 return Err(TrackerError(format!("the tracked subset must name at least 3 of the {n} points")));
             }
         }
+        let model = match model {
+            Some(m) if params.recentre_model => Some(
+                m.recentred(&reference.shape)
+                    .map_err(|e| TrackerError(format!("the expression model cannot be re-centred on the enrolled face: {e}")))?,
+            ),
+            m => m,
+        };
         let rigid = ExpressionModel::new(reference.shape.clone(), vec![], vec![], vec![1.0; n])
             .map_err(|e| TrackerError(format!("the enrolled shape cannot serve as a model: {e}")))?;
         let size = params.region_size;
@@ -538,13 +555,23 @@ impl Tracker {
             result.times.detect_ms += t.elapsed().as_secs_f64() * 1e3;
             if let Some((pose, score)) = found {
                 if score > current + 0.02 {
+                    // The detector's few probes can prefer a wrong place (a turned or
+                    // laughing face matches its frontal probes poorly everywhere), so
+                    // the candidate is tracked and kept only if all its points match
+                    // the enrolled jets clearly better than the current face's do.
+                    let saved = (self.track.clone(), self.adapted.clone(), self.level, self.last_pose);
                     let mut again = FrameResult::default();
                     self.start_at(pose, &mut again);
                     self.track_pass(&frame, &mut again);
                     self.track_pass(&frame, &mut again);
-                    again.times.add(&result.times);
-                    again.evaluations += result.evaluations;
-                    result = again;
+                    if again.success && again.median_similarity > result.median_similarity + self.params.recheck_margin {
+                        again.times.add(&result.times);
+                        again.evaluations += result.evaluations;
+                        result = again;
+                    } else {
+                        (self.track, self.adapted, self.level, self.last_pose) = saved;
+                        result.evaluations += again.evaluations;
+                    }
                 }
             }
         }

@@ -43,6 +43,12 @@ pub struct BenchArgs {
     /// Frames of the memory soak (the clip looped); 90000 is an hour at 25 fps.
     #[arg(long, default_value_t = 15000)]
     pub soak_frames: u64,
+    /// Videos of the video section (names in DATA/video).
+    #[arg(long, value_delimiter = ',', default_value = "franck,hamilton")]
+    pub videos: Vec<String>,
+    /// Schemes of the video section.
+    #[arg(long, value_delimiter = ',', default_value = "paper38,ibug68")]
+    pub schemes: Vec<String>,
 }
 
 pub fn run(args: BenchArgs) -> CliResult {
@@ -70,8 +76,8 @@ pub fn run(args: BenchArgs) -> CliResult {
     }
     if want("video") && data_ok {
         let mut out = serde_json::Map::new();
-        for video in ["franck", "hamilton"] {
-            for scheme in ["paper38", "ibug68"] {
+        for video in &args.videos {
+            for scheme in &args.schemes {
                 for use_model in [false, true] {
                     let model = if use_model { model_for(scheme) } else { None };
                     if use_model && model.is_none() {
@@ -372,11 +378,14 @@ fn video_accuracy(args: &BenchArgs, video: &str, scheme_name: &str, model: Optio
             let (a, i) = if r.success { (nme(&r.points, truth, &all, eyes), nme(&r.points, truth, &inner, eyes)) } else { (f64::INFINITY, f64::INFINITY) };
             nme_all.push(a);
             nme_inner.push(i);
-            rows.push(format!("{idx},{},{a:.5},{i:.5}", r.success as u8));
+            rows.push(format!(
+                "{idx},{},{a:.5},{i:.5},{:.4},{:.4},{}",
+                r.success as u8, r.confidence, r.median_similarity, r.detected as u8
+            ));
         }
     }
     let csv = args.output.join(format!("nme_{}.csv", key.replace(['/', '+'], "_")));
-    write_csv(&csv, "frame,success,nme_all,nme_inner", &rows)?;
+    write_csv(&csv, "frame,success,nme_all,nme_inner,confidence,median_similarity,detected", &rows)?;
     let evaluated = nme_all.len();
     Ok(json!({
         "all": summary(&nme_all, 0.08),

@@ -60,6 +60,11 @@ pub struct TrackArgs {
     /// mouth corners, lower lip, chin); needs --model.
     #[arg(long, conflicts_with = "subset")]
     pub sparse: bool,
+    /// Keep the expression model's own mean (the paper's adjustment): by default the
+    /// model is re-centred on the enrolled face, so e = 0 is the enrolled expression
+    /// and a model of other people does not pull this face towards theirs.
+    #[arg(long)]
+    pub keep_model_mean: bool,
     /// Do not use colour for the mouth (the jets alone place it).
     #[arg(long)]
     pub no_mouth: bool,
@@ -111,6 +116,7 @@ pub fn run(mut args: TrackArgs) -> CliResult {
     let scheme = enrollment.scheme.clone();
     let mut params = TrackerParams::default();
     params.mouth = !args.no_mouth;
+    params.recentre_model = !args.keep_model_mean;
     let names: Vec<String> = if args.sparse { SPARSE9.iter().map(|s| s.to_string()).collect() } else { args.subset.clone() };
     if !names.is_empty() {
         let mut idx = vec![];

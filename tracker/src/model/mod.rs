@@ -196,6 +196,21 @@ impl ExpressionModel {
         Ok(ExpressionModel { mean, modes, eigenvalues, sigma, weights, point_var, modes_pm, gram })
     }
 
+    /// The model re-centred on one person's face (beyond the paper): `shape` (e.g.
+    /// the enrolled one, any frame) aligned to the mean becomes the mean; the modes
+    /// and their variances stay. A model built from other people's faces cannot
+    /// express this person's build, so projecting onto it pulls their features
+    /// towards the others' every frame (on franck, with a model of other people,
+    /// that doubled the tracking failures); the expressions' deformations carry
+    /// over. `e = 0` is then `shape`'s expression.
+    pub fn recentred(&self, shape: &[[f64; 2]]) -> Result<ExpressionModel, ModelError> {
+        if shape.len() != self.n() {
+            return Err(ModelError::Shape { what: "re-centring shape", expected: self.n(), found: shape.len() });
+        }
+        let mean = align_weighted(shape, &self.mean, &self.weights)?.apply_all(shape);
+        Self::from_flat(mean, self.modes.clone(), self.eigenvalues.clone(), self.weights.clone())
+    }
+
     /// Number of points `n`.
     pub fn n(&self) -> usize {
         self.mean.len()

@@ -600,3 +600,45 @@ fn timing_adjust() {
         }
     }
 }
+
+/// A face whose build lies outside the modes (here: eyes set lower than in any
+/// training face) is pulled towards the model's faces by the plain adjustment;
+/// re-centred on that face, the adjustment keeps its build and still measures its
+/// expressions, relative to the enrolled one.
+#[test]
+fn recentred_model_keeps_the_persons_build() {
+    let model = random_model(7, 6);
+    let mut build = model.mean().to_vec();
+    const EYES: [usize; 8] = [15, 16, 17, 18, 22, 23, 24, 25];
+    for &i in &EYES {
+        build[i][1] += 0.08; // in model units: 8% of the face's RMS radius
+    }
+    // The offset has a part no mode spans (else the test shows nothing).
+    let off_modes = {
+        let own = model.reconstruct(&model.project(&build));
+        max_err(&own, &build, EYES.into_iter())
+    };
+    assert!(off_modes > 0.03, "the build offset is spanned by the modes ({off_modes})");
+    let pose = image_pose();
+    let enrolled = pose.apply_all(&build);
+    let centred = model.recentred(&enrolled).unwrap();
+    assert_eq!(centred.m(), model.m());
+    assert_eq!(centred.sigma(), model.sigma());
+    // The enrolled face is the new mean: e = 0 and exact.
+    let adj = centred.adjust(&enrolled, &[1.0; 38]).unwrap();
+    assert!(adj.e.iter().all(|x| x.abs() < 1e-9), "e {:?}", adj.e);
+    assert!(max_err(&adj.shape, &enrolled, 0..38) < 1e-6);
+    let plain = model.adjust(&enrolled, &[1.0; 38]).unwrap();
+    let pulled = max_err(&plain.shape, &enrolled, EYES.into_iter());
+    assert!(pulled > 1.0, "the plain model moved the eyes only {pulled} px");
+    // An expression of this person: its e comes back, its shape exactly.
+    let mut rng = StdRng::seed_from_u64(71);
+    let e = random_e(&mut rng, &centred, 2.5);
+    let face = pose.apply_all(&centred.reconstruct(&e));
+    let adj = centred.adjust(&face, &[1.0; 38]).unwrap();
+    for (a, b) in adj.e.iter().zip(&e) {
+        assert!((a - b).abs() < 1e-6, "e {:?} vs {e:?}", adj.e);
+    }
+    assert!(max_err(&adj.shape, &face, 0..38) < 1e-4);
+    assert!(model.recentred(&enrolled[..10]).is_err());
+}
