@@ -75,6 +75,7 @@ fn run(
     let mut views = vec![0usize];
     let mut use_model = true;
     let mut shift = 0.0;
+    let mut stills: Vec<String> = vec![];
     for item in kv.split(',').filter(|s| !s.is_empty()) {
         let (k, v) = item.split_once('=').expect("key=value");
         let f = || v.parse::<f64>().expect("number");
@@ -89,6 +90,7 @@ fn run(
             "tukey" => p.adjust.robust = mimic_tracker::model::RobustLoss::Tukey { c: f() },
             "gate" => p.adjust.prior_gate = if f() > 0.0 { Some(f()) } else { None },
             "shift" => shift = f(),
+            "stills" => stills = v.split('+').map(String::from).collect(),
             "recentre" => p.recentre_model = v == "1",
             "recheck_every" => p.recheck_every = f() as u64,
             "lost_below" => p.lost_below = f() as f32,
@@ -115,6 +117,21 @@ fn run(
             (enroll_jets(&gray(&frames[v]), &pts, &p, &gabor).unwrap().0, pts)
         })
         .collect();
+    let mut enrolled = enrolled;
+    if !stills.is_empty() {
+        // Other people's faces, from the annotated stills (ibug68 .pts).
+        let dir = Path::new(&frames_dir()).join("stills");
+        enrolled = stills
+            .iter()
+            .map(|stem| {
+                let img = ["jpg", "png", "ppm"].iter().map(|e| dir.join(format!("{stem}.{e}"))).find(|p| p.exists()).expect("still");
+                let frame = source::read_image_rgb(&img).unwrap();
+                let p68 = mimic_formats::Points::read_pts(dir.join(format!("{stem}.pts")), Some(&Scheme::ibug68())).unwrap().placed().unwrap();
+                let pts = scheme.from_ibug68(&p68).unwrap();
+                (enroll_jets(&gray(&frame), &pts, &p, &gabor).unwrap().0, pts)
+            })
+            .collect();
+    }
     let reference = Reference::new(&enrolled, &p).unwrap();
     let mut t = Tracker::new(reference, if use_model { model } else { None }, p, gabor).unwrap();
     t.set_scheme(scheme);
@@ -177,4 +194,8 @@ fn run(
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+fn frames_dir() -> String {
+    std::env::var("MIMIC_DATA").unwrap_or_else(|_| "/work/shared/data".into())
 }

@@ -787,13 +787,21 @@ impl Tracker {
         self.sort_buf.extend((0..n).filter(tracked).map(|i| self.similarity[i]));
         self.sort_buf.sort_by(|a, b| a.total_cmp(b));
         let median_similarity = self.sort_buf.get(self.sort_buf.len() / 2).copied().unwrap_or(0.0);
-        let success = adjusted && confidence >= self.params.lost_below;
+        let mut success = adjusted && confidence >= self.params.lost_below;
 
         for i in 0..n {
             let w = self.model.as_ref().map_or(1.0, |m| m.weights()[i]);
             self.weights[i] = w * self.confidence[i].max(1e-3);
         }
         let new_pose = align_weighted(&final_points, &self.reference.shape, &self.weights).unwrap_or(pose);
+        // A face smaller than a few pixels or larger than the frame is no face: a
+        // shape that locked onto itself can grow without bound while its points
+        // still match a big bunch of jets somewhere.
+        let (w, h) = frame.size();
+        let face_rms = self.params.rms_radius / new_pose.scale();
+        if !(face_rms >= 3.0 && face_rms <= w.max(h) as f64) || final_points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+            success = false;
+        }
 
         if success && self.params.adapt {
             let rate = self.params.adapt_rate;

@@ -110,7 +110,8 @@ pub fn run(args: BenchArgs) -> CliResult {
     eprintln!("bench: wrote {} and {}", json_path.display(), md_path.display());
     let plot = Path::new("bench/plot.py");
     let python = Path::new(".venv/bin/python");
-    if plot.exists() && python.exists() {
+    let has_curves = report.get("video").is_some() || report.get("stills").is_some();
+    if has_curves && plot.exists() && python.exists() {
         let status = std::process::Command::new(python).arg(plot).arg(&args.output).status();
         if !matches!(status, Ok(s) if s.success()) {
             eprintln!("bench: plotting failed; run {} {} {}", python.display(), plot.display(), args.output.display());
@@ -583,21 +584,45 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
     {
         let stills = args.data.join("stills");
         let mut results = serde_json::Map::new();
-        for stem in ["lenna", "takeo", "lfpw_image_0001", "300w_indoor_020"] {
-            let Some(img) = ["jpg", "png", "ppm"].iter().map(|e| stills.join(format!("{stem}.{e}"))).find(|p| p.exists()) else { continue };
+        let views_of = |stem: &str| -> CliResult<Option<(Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>)>> {
+            let Some(img) = ["jpg", "png", "ppm"].iter().map(|e| stills.join(format!("{stem}.{e}"))).find(|p| p.exists()) else { return Ok(None) };
             let (still, p68) = load_still(&img, &stills.join(format!("{stem}.pts")))?;
             let p = scheme.from_ibug68(&p68).map_err(|e| e.to_string())?;
-            let gabor = GaborParams::default();
-            let (jets, _) = enroll_jets(&gray(&still), &p, &params, &gabor).map_err(|e| e.to_string())?;
-            let reference = Reference::new(&[(jets, p)], &params).map_err(|e| e.to_string())?;
-            let mut t = Tracker::new(reference, model.clone(), params.clone(), gabor).map_err(|e| e.to_string())?;
+            let (jets, _) = enroll_jets(&gray(&still), &p, &params, &GaborParams::default()).map_err(|e| e.to_string())?;
+            Ok(Some((jets, p)))
+        };
+        let run = |views: &[(Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>)]| -> CliResult<Value> {
+            let reference = Reference::new(views, &params).map_err(|e| e.to_string())?;
+            let mut t = Tracker::new(reference, model.clone(), params.clone(), GaborParams::default()).map_err(|e| e.to_string())?;
+            t.set_scheme(&scheme);
             t.init(&truth[0]).map_err(|e| e.to_string())?;
             let mut errs = vec![];
             for k in 0..frames.len() {
                 let r = track(&mut t, &frames[k]);
                 errs.push(if r.success { nme(&r.points, &truth[k], &all, eyes) } else { f64::INFINITY });
             }
-            results.insert(stem.into(), summary(&errs, 0.08));
+            Ok(summary(&errs, 0.08))
+        };
+        for stem in ["lenna", "takeo", "lfpw_image_0001", "300w_indoor_020"] {
+            if let Some(view) = views_of(stem)? {
+                results.insert(stem.into(), run(&[view])?);
+            }
+        }
+        // Wiskott's bunch: every annotated still (16 other people) in one enrollment.
+        let mut stems: Vec<String> = std::fs::read_dir(&stills)
+            .map_err(|e| format!("{}: {e}", stills.display()))?
+            .filter_map(|e| e.ok())
+            .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_suffix(".pts")).map(String::from))
+            .collect();
+        stems.sort();
+        let mut bunch = vec![];
+        for stem in &stems {
+            if let Some(view) = views_of(stem)? {
+                bunch.push(view);
+            }
+        }
+        if bunch.len() > 1 {
+            results.insert(format!("a bunch of all {} stills", bunch.len()), run(&bunch)?);
         }
         out.insert("other_person_enrollment".into(), Value::Object(results));
     }
