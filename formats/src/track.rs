@@ -20,11 +20,14 @@ pub struct TrackHeader {
     pub m: usize,
     pub model: Option<String>,
     pub source: Option<String>,
+    /// Where `e = 0` lies: `enrolled` (the model re-centred on the enrollment's
+    /// first view, the tracker's default) or `model` (the model's own mean).
+    pub e_origin: Option<String>,
 }
 
 impl TrackHeader {
     pub fn new(scheme: &Scheme, m: usize) -> TrackHeader {
-        TrackHeader { scheme: scheme.name.clone(), n: scheme.len(), m, model: None, source: None }
+        TrackHeader { scheme: scheme.name.clone(), n: scheme.len(), m, model: None, source: None, e_origin: None }
     }
 }
 
@@ -152,6 +155,9 @@ fn comment_line(h: &TrackHeader) -> String {
     }
     if let Some(src) = &h.source {
         s.push_str(&format!(" source={}", pct_encode(src)));
+    }
+    if let Some(o) = &h.e_origin {
+        s.push_str(&format!(" e_origin={}", pct_encode(o)));
     }
     s
 }
@@ -344,6 +350,7 @@ impl Track {
             m: count("m")?,
             model: kv.get("model").cloned(),
             source: kv.get("source").cloned(),
+            e_origin: kv.get("e_origin").cloned(),
         };
         check_header(&ctx, &header, base, expected)?;
         let (n, m) = (header.n, header.m);

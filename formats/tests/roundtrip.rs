@@ -315,10 +315,11 @@ fn track_round_trip_and_errors() {
     let t = track();
     t.write(&f).unwrap();
     let text = std::fs::read_to_string(&f).unwrap();
-    assert!(text.starts_with("# format=mimic.track version=1 scheme=paper38 n=38 m=2 model=my%20model.npz source=franck.webm\nframe,timestamp,confidence,success,x_0,"), "{text}");
+    assert!(text.starts_with("# format=mimic.track version=1 scheme=paper38 n=38 m=2 model=my%20model.npz source=franck.webm e_origin=enrolled\nframe,timestamp,confidence,success,x_0,"), "{text}");
     let back = Track::read(&f, Some(&Scheme::paper38())).unwrap();
     same(AnyFile::Track(back.clone()), AnyFile::Track(t.clone()));
     assert_eq!(back.header.model.as_deref(), Some("my model.npz"));
+    assert_eq!(back.header.e_origin.as_deref(), Some("enrolled"));
     assert!(back.rows[2].points[0][0].is_nan());
     assert!(back.rows[2].pose.is_none());
     let r = |s: String| Track::from_bytes(s.as_bytes(), "t.csv", None);

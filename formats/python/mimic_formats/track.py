@@ -48,6 +48,9 @@ class Track:
     p : numpy.ndarray (F, n) or None
         Per-point confidence.
     model, source : str or None
+    e_origin : str or None
+        Where ``e = 0`` lies: ``"enrolled"`` (the tracker's default: the model
+        re-centred on the enrollment's first view) or ``"model"`` (its own mean).
 
     Examples
     --------
@@ -70,6 +73,7 @@ class Track:
     p: np.ndarray | None = None
     model: str | None = None
     source: str | None = None
+    e_origin: str | None = None
 
     def __len__(self) -> int:
         return int(np.asarray(self.frame).shape[0])
@@ -212,7 +216,7 @@ def _parse(text: str, path, expected=None) -> Track:
             pose[r, k] = get(j, POSE_COLUMNS[k])
         for i, j in enumerate(ip):
             pc[r, i] = get(j, f"p_{i}", (0.0, 1.0))
-    return Track(kv["scheme"], n, m, frame, ts, conf, succ, xy, e, pose, pc, kv.get("model"), kv.get("source"))
+    return Track(kv["scheme"], n, m, frame, ts, conf, succ, xy, e, pose, pc, kv.get("model"), kv.get("source"), kv.get("e_origin"))
 
 
 def _cell(cells, j, path, field, required: bool, rng=None) -> float:
@@ -270,6 +274,8 @@ def _render(t: Track) -> str:
         head += f" model={_enc(t.model)}"
     if t.source is not None:
         head += f" source={_enc(t.source)}"
+    if t.e_origin is not None:
+        head += f" e_origin={_enc(t.e_origin)}"
     cols = ["frame", "timestamp", "confidence", "success"] + [f"x_{i}" for i in range(n)] + [f"y_{i}" for i in range(n)]
     cols += [f"e_{k}" for k in range(1, m + 1)]
     if t.pose is not None:

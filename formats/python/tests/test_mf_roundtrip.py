@@ -127,6 +127,15 @@ def test_track_without_optional_groups(tmp_path):
     assert a["frame"].tolist() == [5, 7] and np.isnan(a["x_0"][1])
 
 
+def test_track_e_origin_round_trips(tmp_path):
+    t = mf.Track("paper38", 38, 1, np.array([0]), np.array([0.0]), np.array([0.9]), np.array([True]),
+                 np.ones((1, 38, 2)), e=np.array([[0.25]]), e_origin="enrolled")
+    f = tmp_path / "t.csv"
+    mf.write_track(f, t)
+    assert f.read_text().splitlines()[0].endswith(" m=1 e_origin=enrolled")
+    assert mf.read_track(f).e_origin == "enrolled"
+
+
 def test_track_scheme_expected(tmp_path):
     with pytest.raises(mf.FormatError, match="scheme"):
         mf.read_track(VALID / "track_paper38.csv", scheme="ibug68")

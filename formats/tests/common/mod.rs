@@ -165,6 +165,7 @@ pub fn track() -> Track {
         m,
         model: Some("my model.npz".into()),
         source: Some("franck.webm".into()),
+        e_origin: Some("enrolled".into()),
     };
     let row = |f: u64, s: f64| TrackRow {
         frame: f,

@@ -195,6 +195,9 @@ pub fn run(mut args: TrackArgs) -> CliResult {
             let mut header = TrackHeader::new(&scheme, m);
             header.model = args.model.as_ref().map(|p| p.display().to_string().replace(' ', "%20"));
             header.source = Some(spec.to_string().replace(' ', "%20"));
+            if m > 0 {
+                header.e_origin = Some(if args.keep_model_mean { "model" } else { "enrolled" }.into());
+            }
             Some(TrackWriter::create(path, header, true, true).map_err(|e| e.to_string())?)
         }
         None => None,
