@@ -79,7 +79,10 @@ pub struct TrackerParams {
     /// Beyond the paper: re-centre the expression model on the enrolled face
     /// (see [`ExpressionModel::recentred`]), so that a model of other people's faces
     /// does not pull this person's features towards theirs every frame; `e = 0` is
-    /// then the enrolled expression.
+    /// then the enrolled expression. Not in sparse tracking (see [`TrackerParams::recentres`]).
+    /// Measured on franck: with a model of other people it cut the failures from 3.2%
+    /// to 1.6%; with a model that holds franck's own samples it costs ~10% of NME
+    /// (0.0205 → 0.023), which is when `tracker track --keep-model-mean` is the better choice.
     pub recentre_model: bool,
     /// Weight of a new jet in the adapting one.
     pub adapt_rate: f32,
@@ -126,6 +129,13 @@ impl Default for TrackerParams {
 }
 
 impl TrackerParams {
+    /// Whether the tracker re-centres the model: `recentre_model`, except in sparse
+    /// tracking, where the untracked points come from the mean alone and would carry
+    /// the enrolled frame's expression (on franck, sparse NME 0.052 → 0.085).
+    pub fn recentres(&self) -> bool {
+        self.recentre_model && self.subset.is_none()
+    }
+
     /// The per-frame jet transform's options (enrollment uses the exact defaults).
     pub fn transform_options(&self) -> TransformOptions {
         TransformOptions { pad: Some(self.jet_pad), spline: self.jet_spline, spacing: self.jet_spacing }
@@ -408,7 +418,7 @@ impl Tracker {
             }
         }
         let model = match model {
-            Some(m) if params.recentre_model => Some(
+            Some(m) if params.recentres() => Some(
                 m.recentred(&reference.shape)
                     .map_err(|e| TrackerError(format!("the expression model cannot be re-centred on the enrolled face: {e}")))?,
             ),

@@ -98,3 +98,14 @@ fn finds_the_face_without_init_and_after_it_was_gone() {
     }
     assert!(matches!(recovered_after, Some(k) if k <= 5), "recovered after {recovered_after:?} frames");
 }
+
+#[test]
+fn the_model_is_recentred_except_when_sparse_or_asked_not_to() {
+    let mut p = TrackerParams::default();
+    assert!(p.recentres());
+    p.subset = Some(vec![0, 1, 2]);
+    assert!(!p.recentres(), "sparse tracking must keep the model's mean");
+    p.subset = None;
+    p.recentre_model = false;
+    assert!(!p.recentres());
+}

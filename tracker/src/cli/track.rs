@@ -196,7 +196,7 @@ pub fn run(mut args: TrackArgs) -> CliResult {
             header.model = args.model.as_ref().map(|p| p.display().to_string().replace(' ', "%20"));
             header.source = Some(spec.to_string().replace(' ', "%20"));
             if m > 0 {
-                header.e_origin = Some(if args.keep_model_mean { "model" } else { "enrolled" }.into());
+                header.e_origin = Some(if params.recentres() { "enrolled" } else { "model" }.into());
             }
             Some(TrackWriter::create(path, header, true, true).map_err(|e| e.to_string())?)
         }

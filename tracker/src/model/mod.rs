@@ -207,8 +207,8 @@ impl ExpressionModel {
         if shape.len() != self.n() {
             return Err(ModelError::Shape { what: "re-centring shape", expected: self.n(), found: shape.len() });
         }
-        let mean = align_weighted(shape, &self.mean, &self.weights)?.apply_all(shape);
-        Self::from_flat(mean, self.modes.clone(), self.eigenvalues.clone(), self.weights.clone())
+        let aligned = align_weighted(shape, &self.mean, &self.weights)?.apply_all(shape);
+        Self::from_flat(aligned, self.modes.clone(), self.eigenvalues.clone(), self.weights.clone())
     }
 
     /// Number of points `n`.
