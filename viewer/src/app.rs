@@ -537,8 +537,8 @@ impl ViewerApp {
                 }
             }
             Mode::Remote { listener, stats, .. } => {
-                let packets = listener.drain();
-                *stats = listener.stats();
+                let (packets, now) = listener.drain_with_stats();
+                *stats = now;
                 let params = self.params.clone();
                 for p in packets {
                     if self.controls.paused {

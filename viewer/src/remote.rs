@@ -129,15 +129,16 @@ impl Listener {
                 while !s2.load(Ordering::Relaxed) {
                     match socket.recv(&mut buf) {
                         Ok(n) => {
-                            let p = match f2.lock() {
-                                Ok(mut f) => f.accept(&buf[..n]),
-                                Err(_) => return,
-                            };
-                            if let Some(p) = p {
+                            // Counted and queued under one lock, so that a reader's
+                            // snapshot (`drain_with_stats`) never counts a packet it
+                            // has not been handed.
+                            let Ok(mut f) = f2.lock() else { return };
+                            if let Some(p) = f.accept(&buf[..n]) {
                                 if tx.send(p).is_err() {
                                     return;
                                 }
                             }
+                            drop(f);
                             if let Some(w) = &waker {
                                 w();
                             }
@@ -164,6 +165,15 @@ impl Listener {
             }
         }
         out
+    }
+
+    /// [`Listener::drain`] and [`Listener::stats`] as one consistent snapshot: the
+    /// counts describe exactly the packets returned so far.
+    pub fn drain_with_stats(&self) -> (Vec<Packet>, RemoteStats) {
+        match self.stats.lock() {
+            Ok(f) => (self.drain(), f.stats.clone()),
+            Err(_) => (self.drain(), RemoteStats::default()),
+        }
     }
 
     pub fn stats(&self) -> RemoteStats {
