@@ -92,6 +92,7 @@ fn run(
             "shift" => shift = f(),
             "stills" => stills = v.split('+').map(String::from).collect(),
             "recentre" => p.recentre_model = v == "1",
+            "candidates" => p.detect_candidates = f() as usize,
             "recheck_every" => p.recheck_every = f() as u64,
             "lost_below" => p.lost_below = f() as f32,
             "detect_above" => p.detect_above = f() as f32,

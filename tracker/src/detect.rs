@@ -113,6 +113,21 @@ impl Detector {
         gabor: &GaborParams,
         params: &TrackerParams,
     ) -> Option<(Similarity, f32)> {
+        self.candidates(gray, reference, hint, gabor, params, 1).into_iter().next()
+    }
+
+    /// The best `k` faces (at most one per scale), best first, each good enough
+    /// (`detect_above`): for the tracker to verify by tracking, since a few probes'
+    /// amplitudes can prefer a wrong place, above all with a bunch of many people.
+    pub fn candidates(
+        &mut self,
+        gray: &GrayImage,
+        reference: &Reference,
+        hint: Option<Similarity>,
+        gabor: &GaborParams,
+        params: &TrackerParams,
+        k: usize,
+    ) -> Vec<(Similarity, f32)> {
         let (w, h) = (gray.width as f64, gray.height as f64);
         // Candidate scales (image → normalised): the face's RMS radius in the input
         // from 1/12 to 1/2.5 of the frame's smaller side, 1.25 apart.
@@ -133,26 +148,25 @@ impl Detector {
                 v
             }
         };
-        let mut best: Option<(f32, Similarity)> = None;
+        let mut found: Vec<(f32, Similarity)> = Vec::new();
         for s in scales {
             let (sw, sh) = ((w * s).round() as usize, (h * s).round() as usize);
             if sw < 32 || sh < 32 || sw * sh > MAX_SCALED_PIXELS {
                 continue;
             }
             if let Some((score, centre)) = self.detect_at_scale(gray, reference, s, sw, sh, gabor) {
-                if best.map_or(true, |b| score > b.0) {
-                    // Pose: image → scaled is x·s; then move the found centre to the
-                    // region's centre (where the reference centroid sits).
-                    let half = params.region_size as f64 / 2.0;
-                    let pose = Similarity { a: s, b: 0.0, tx: half - centre[0] as f64, ty: half - centre[1] as f64 };
-                    best = Some((score, pose));
-                }
+                // Pose: image → scaled is x·s; then move the found centre to the
+                // region's centre (where the reference centroid sits).
+                let half = params.region_size as f64 / 2.0;
+                let pose = Similarity { a: s, b: 0.0, tx: half - centre[0] as f64, ty: half - centre[1] as f64 };
+                found.push((score, pose));
             }
         }
+        found.sort_by(|a, b| b.0.total_cmp(&a.0));
         if std::env::var_os("MIMIC_DEBUG_DETECT").is_some() {
-            eprintln!("detect: best {best:?}");
+            eprintln!("detect: best {:?}", found.first());
         }
-        best.filter(|b| b.0 >= params.detect_above).map(|b| (b.1, b.0))
+        found.into_iter().filter(|b| b.0 >= params.detect_above).take(k).map(|b| (b.1, b.0)).collect()
     }
 
     /// The detection score of a face whose points are at `points` (in the field's

@@ -90,6 +90,9 @@ pub struct TrackerParams {
     pub adapt_above: f32,
     /// Detection score (mean similarity of the probe points) needed to accept a face.
     pub detect_above: f32,
+    /// Detected faces tracked to choose from (the best detection scores, one per
+    /// scale): the one whose points then match the enrolled jets best is kept.
+    pub detect_candidates: usize,
     /// While lost, a full-range detection runs every this many frames (cheaper
     /// detections near the last size run in between).
     pub full_detect_every: u64,
@@ -124,6 +127,7 @@ impl Default for TrackerParams {
             adapt_above: 0.6,
             detect_above: 0.72,
             full_detect_every: 10,
+            detect_candidates: 3,
         }
     }
 }
@@ -530,22 +534,44 @@ impl Tracker {
             let full = self.last_pose.is_none() || self.frames_lost % self.params.full_detect_every == 0;
             let hint = if full { None } else { self.last_pose };
             let gray = Self::whole_gray(&frame, &mut gray_buffer);
-            let found = self.detector.detect(gray, &self.reference, hint, &self.gabor, &self.params);
-            result.times.detect_ms = t.elapsed().as_secs_f64() * 1e3;
-            match found {
-                Some((pose, _)) => self.start_at(pose, &mut result),
-                None => {
-                    self.frames_lost += 1;
-                    result.points = self.last_points();
-                    result.point_confidence = vec![0.0; self.reference.len()];
-                    result.pose = self.last_pose.unwrap_or_default();
-                    return result;
+            let found = self.detector.candidates(gray, &self.reference, hint, &self.gabor, &self.params, self.params.detect_candidates);
+            let detect_ms = t.elapsed().as_secs_f64() * 1e3;
+            if found.is_empty() {
+                result.times.detect_ms = detect_ms;
+                self.frames_lost += 1;
+                result.points = self.last_points();
+                result.point_confidence = vec![0.0; self.reference.len()];
+                result.pose = self.last_pose.unwrap_or_default();
+                return result;
+            }
+            // Each candidate is tracked (searched twice: its start is only the mean
+            // shape) and the one whose points match the enrolled jets best is kept.
+            type State = (Option<Track>, Vec<Option<(Jet, NormJet)>>, Option<f32>, Option<Similarity>);
+            let mut best: Option<(FrameResult, State)> = None;
+            let mut evaluations = 0;
+            for (pose, _) in found {
+                let mut r = FrameResult::default();
+                self.start_at(pose, &mut r);
+                self.track_pass(&frame, &mut r);
+                self.track_pass(&frame, &mut r);
+                evaluations += r.evaluations;
+                // The detector's own order stands unless a later candidate matches
+                // clearly better (as for a re-check).
+                let margin = self.params.recheck_margin;
+                let better = best.as_ref().map_or(true, |(b, _)| {
+                    (r.success && !b.success) || (r.success == b.success && r.median_similarity > b.median_similarity + margin)
+                });
+                if better {
+                    best = Some((r, (self.track.clone(), self.adapted.clone(), self.level, self.last_pose)));
                 }
             }
-        }
-        // A freshly detected face is searched twice: its start is only the mean shape.
-        let passes = if result.detected { 2 } else { 1 };
-        for _ in 0..passes {
+            if let Some((r, state)) = best {
+                (self.track, self.adapted, self.level, self.last_pose) = state;
+                result = r;
+            }
+            result.evaluations = evaluations;
+            result.times.detect_ms = detect_ms;
+        } else {
             self.track_pass(&frame, &mut result);
         }
         self.frames_since_check += 1;

@@ -591,11 +591,13 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
             let (jets, _) = enroll_jets(&gray(&still), &p, &params, &GaborParams::default()).map_err(|e| e.to_string())?;
             Ok(Some((jets, p)))
         };
-        let run = |views: &[(Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>)]| -> CliResult<Value> {
+        let run_from = |views: &[(Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>)], init: bool| -> CliResult<Value> {
             let reference = Reference::new(views, &params).map_err(|e| e.to_string())?;
             let mut t = Tracker::new(reference, model.clone(), params.clone(), GaborParams::default()).map_err(|e| e.to_string())?;
             t.set_scheme(&scheme);
-            t.init(&truth[0]).map_err(|e| e.to_string())?;
+            if init {
+                t.init(&truth[0]).map_err(|e| e.to_string())?;
+            }
             let mut errs = vec![];
             for k in 0..frames.len() {
                 let r = track(&mut t, &frames[k]);
@@ -603,6 +605,7 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
             }
             Ok(summary(&errs, 0.08))
         };
+        let run = |views: &[(Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>)]| run_from(views, true);
         for stem in ["lenna", "takeo", "lfpw_image_0001", "300w_indoor_020"] {
             if let Some(view) = views_of(stem)? {
                 results.insert(stem.into(), run(&[view])?);
@@ -623,6 +626,7 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
         }
         if bunch.len() > 1 {
             results.insert(format!("a bunch of all {} stills", bunch.len()), run(&bunch)?);
+            results.insert(format!("a bunch of all {} stills, found by itself (no start)", bunch.len()), run_from(&bunch, false)?);
         }
         out.insert("other_person_enrollment".into(), Value::Object(results));
     }
