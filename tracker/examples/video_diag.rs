@@ -7,13 +7,15 @@
 //!
 //! Keys: mouth, adapt, recheck_below, recheck_every, lost_below, detect_above,
 //! region, rms, span, level_lo, level_hi, views (frames joined by '+', enrolled
-//! as a bunch from the reference), adapt_rate, adapt_above, steps, r_max.
+//! as a bunch from the reference), stills (names in DATA/stills joined by '+',
+//! enrolled instead: other people), shift (start offset, px), and more: see `run`.
 
 use std::path::Path;
 use std::sync::Arc;
 
 use mimic_formats::{ExpressionModel as ModelFile, Ref68, Scheme};
 use mimic_tracker::convert;
+use mimic_tracker::metrics;
 use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
 use mimic_tracker::pipeline::{enroll_jets, Reference, Tracker, TrackerParams};
@@ -21,6 +23,10 @@ use mimic_tracker::source::{self, Frame, InputSpec};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.len() < 5 {
+        eprintln!("usage: video_diag DATA/video/NAME MODEL.npz|- SCHEME OUT_DIR 'name:key=value,...' ... (see the file's header)");
+        std::process::exit(2);
+    }
     let (video, model, scheme, out) = (&args[0], &args[1], &args[2], &args[3]);
     let scheme = Scheme::builtin(scheme).expect("scheme");
     let reference = Ref68::read(format!("{video}.ref68.csv")).expect("reference");
@@ -31,6 +37,8 @@ fn main() {
         frames.push(f);
     }
     let frames = Arc::new(frames);
+    // DATA/video/NAME → DATA/stills, for enrollments of other people (`stills=`).
+    let stills_dir = Path::new(video).parent().and_then(Path::parent).unwrap_or(Path::new(".")).join("stills");
     let truth: Arc<Vec<Option<Vec<[f64; 2]>>>> = Arc::new(
         reference.frames.iter().map(|f| if f.found { scheme.from_ibug68(&f.points).ok() } else { None }).collect(),
     );
@@ -49,7 +57,8 @@ fn main() {
             .cloned()
             .map(|c| {
                 let (frames, truth, model, scheme, out) = (frames.clone(), truth.clone(), model.clone(), scheme.clone(), out.clone());
-                std::thread::spawn(move || run(&c, &frames, &truth, model, &scheme, &out))
+                let stills_dir = stills_dir.clone();
+                std::thread::spawn(move || run(&c, &frames, &truth, model, &scheme, &out, &stills_dir))
             })
             .collect();
         for (k, h) in handles.into_iter().enumerate() {
@@ -69,6 +78,7 @@ fn run(
     model: Option<mimic_tracker::model::ExpressionModel>,
     scheme: &Scheme,
     out: &str,
+    stills_dir: &Path,
 ) -> String {
     let (name, kv) = config.split_once(':').unwrap_or((config, ""));
     let mut p = TrackerParams::default();
@@ -121,7 +131,7 @@ fn run(
     let mut enrolled = enrolled;
     if !stills.is_empty() {
         // Other people's faces, from the annotated stills (ibug68 .pts).
-        let dir = Path::new(&frames_dir()).join("stills");
+        let dir = stills_dir;
         enrolled = stills
             .iter()
             .map(|stem| {
@@ -138,10 +148,8 @@ fn run(
     t.set_scheme(scheme);
     let start: Vec<[f64; 2]> = truth[0].as_ref().unwrap().iter().map(|q| [q[0] + shift, q[1] + shift]).collect();
     t.init(&start).unwrap();
-    let eyes = (scheme.index_of("eye_r_outer").or(scheme.index_of("eye_r_0")).unwrap(), scheme.index_of("eye_l_outer").or(scheme.index_of("eye_l_3")).unwrap());
-    let inner: Vec<usize> = (0..scheme.len())
-        .filter(|&i| scheme.points[i].group != "contour" && !(scheme.name == "ibug68" && (i == 60 || i == 64)))
-        .collect();
+    let eyes = metrics::eye_corners(scheme).expect("the scheme names its outer eye corners");
+    let inner = metrics::inner_points(scheme);
     let mut rows = String::from("frame,success,nme_inner,confidence,median_similarity,detected,oracle_tracked,oracle_truth,eyes_tracked,eyes_truth\n");
     let params = t.params.clone();
     let mut transform = mimic_tracker::gabor::JetTransform::with_options(params.region_size, params.region_size, &gabor, &params.transform_options());
@@ -157,8 +165,7 @@ fn run(
         }
         points.push('\n');
         let Some(Some(gt)) = truth.get(k) else { continue };
-        let d = dist(gt[eyes.0], gt[eyes.1]);
-        let e = if r.success { inner.iter().map(|&i| dist(r.points[i], gt[i])).sum::<f64>() / inner.len() as f64 / d } else { f64::INFINITY };
+        let e = if r.success { metrics::nme(&r.points, gt, &inner, eyes) } else { f64::INFINITY };
         nmes.push(e);
         // Oracle: enrolled similarity at the tracked and at the true points, in the
         // region of this frame's pose.
@@ -193,10 +200,3 @@ fn run(
     format!("{name:>14}: inner mean {mean:.4} failures {:.2}% lost {lost} ({:.0} fps)", fail * 100.0, frames.len() as f64 / secs)
 }
 
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
-}
-
-fn frames_dir() -> String {
-    std::env::var("MIMIC_DATA").unwrap_or_else(|_| "/work/shared/data".into())
-}

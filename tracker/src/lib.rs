@@ -15,6 +15,7 @@ pub mod sink;
 pub mod pipeline;
 pub mod detect;
 pub mod mouth;
+pub mod metrics;
 
 // The I/O edge: the only modules that open files or devices.
 pub mod source;

@@ -356,6 +356,14 @@ struct Track {
     pose: Similarity,
 }
 
+/// What trying a candidate face changes (see [`Tracker::snapshot`]).
+struct Snapshot {
+    track: Option<Track>,
+    adapted: Vec<Option<(Jet, NormJet)>>,
+    level: Option<f32>,
+    last_pose: Option<Similarity>,
+}
+
 /// The tracker: an enrollment, optionally an expression model, and the state.
 pub struct Tracker {
     pub params: TrackerParams,
@@ -544,29 +552,24 @@ impl Tracker {
                 result.pose = self.last_pose.unwrap_or_default();
                 return result;
             }
-            // Each candidate is tracked (searched twice: its start is only the mean
-            // shape) and the one whose points match the enrolled jets best is kept.
-            type State = (Option<Track>, Vec<Option<(Jet, NormJet)>>, Option<f32>, Option<Similarity>);
-            let mut best: Option<(FrameResult, State)> = None;
+            // Each candidate is tracked and the one whose points match the enrolled
+            // jets best is kept; the detector's own order stands unless a later
+            // candidate matches clearly better (as for a re-check).
+            let mut best: Option<(FrameResult, Snapshot)> = None;
             let mut evaluations = 0;
             for (pose, _) in found {
-                let mut r = FrameResult::default();
-                self.start_at(pose, &mut r);
-                self.track_pass(&frame, &mut r);
-                self.track_pass(&frame, &mut r);
+                let r = self.track_from(&frame, pose);
                 evaluations += r.evaluations;
-                // The detector's own order stands unless a later candidate matches
-                // clearly better (as for a re-check).
                 let margin = self.params.recheck_margin;
                 let better = best.as_ref().map_or(true, |(b, _)| {
                     (r.success && !b.success) || (r.success == b.success && r.median_similarity > b.median_similarity + margin)
                 });
                 if better {
-                    best = Some((r, (self.track.clone(), self.adapted.clone(), self.level, self.last_pose)));
+                    best = Some((r, self.snapshot()));
                 }
             }
             if let Some((r, state)) = best {
-                (self.track, self.adapted, self.level, self.last_pose) = state;
+                self.restore(state);
                 result = r;
             }
             result.evaluations = evaluations;
@@ -595,17 +598,14 @@ impl Tracker {
                     // laughing face matches its frontal probes poorly everywhere), so
                     // the candidate is tracked and kept only if all its points match
                     // the enrolled jets clearly better than the current face's do.
-                    let saved = (self.track.clone(), self.adapted.clone(), self.level, self.last_pose);
-                    let mut again = FrameResult::default();
-                    self.start_at(pose, &mut again);
-                    self.track_pass(&frame, &mut again);
-                    self.track_pass(&frame, &mut again);
+                    let saved = self.snapshot();
+                    let mut again = self.track_from(&frame, pose);
                     if again.success && again.median_similarity > result.median_similarity + self.params.recheck_margin {
                         again.times.add(&result.times);
                         again.evaluations += result.evaluations;
                         result = again;
                     } else {
-                        (self.track, self.adapted, self.level, self.last_pose) = saved;
+                        self.restore(saved);
                         result.evaluations += again.evaluations;
                     }
                 }
@@ -620,6 +620,25 @@ impl Tracker {
             self.frames_lost = 1;
         }
         result
+    }
+
+    /// Starts at a detected pose and tracks this frame from there, searching twice
+    /// (the start is only the reference shape).
+    fn track_from(&mut self, frame: &FrameView, pose: Similarity) -> FrameResult {
+        let mut r = FrameResult::default();
+        self.start_at(pose, &mut r);
+        self.track_pass(frame, &mut r);
+        self.track_pass(frame, &mut r);
+        r
+    }
+
+    /// The state a tentative [`Tracker::track_from`] changes, to undo it with.
+    fn snapshot(&self) -> Snapshot {
+        Snapshot { track: self.track.clone(), adapted: self.adapted.clone(), level: self.level, last_pose: self.last_pose }
+    }
+
+    fn restore(&mut self, s: Snapshot) {
+        (self.track, self.adapted, self.level, self.last_pose) = (s.track, s.adapted, s.level, s.last_pose);
     }
 
     /// Places the reference shape at a detected pose and forgets what adapted.

@@ -167,7 +167,7 @@ impl Listener {
         out
     }
 
-    /// [`Listener::drain`] and [`Listener::stats`] as one consistent snapshot: the
+    /// [`Listener::drain`] and the receiver's counts as one consistent snapshot: the
     /// counts describe exactly the packets returned so far.
     pub fn drain_with_stats(&self) -> (Vec<Packet>, RemoteStats) {
         match self.stats.lock() {
@@ -176,9 +176,6 @@ impl Listener {
         }
     }
 
-    pub fn stats(&self) -> RemoteStats {
-        self.stats.lock().map(|f| f.stats.clone()).unwrap_or_default()
-    }
 }
 
 impl Drop for Listener {

@@ -13,6 +13,7 @@ use std::time::Instant;
 use clap::Args;
 use mimic_formats::{ExpressionModel as ModelFile, Points, Ref68, Scheme};
 use mimic_tracker::convert;
+use mimic_tracker::metrics::{self, dist, inner_points, nme};
 use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
 use mimic_tracker::model::ExpressionModel;
@@ -155,26 +156,7 @@ fn read_frames(path: &Path, limit: usize) -> CliResult<Vec<Frame>> {
 
 /// Outer eye corners of a scheme, for NME.
 fn eye_corners(scheme: &Scheme) -> CliResult<(usize, usize)> {
-    let find = |names: &[&str]| names.iter().find_map(|n| scheme.index_of(n));
-    match (find(&["eye_r_outer", "eye_r_0"]), find(&["eye_l_outer", "eye_l_3"])) {
-        (Some(r), Some(l)) => Ok((r, l)),
-        _ => Err(format!("scheme {} names no outer eye corners", scheme.name)),
-    }
-}
-
-fn inner_points(scheme: &Scheme) -> Vec<usize> {
-    (0..scheme.len())
-        .filter(|&i| scheme.points[i].group != "contour" && !(scheme.name == "ibug68" && (i == 60 || i == 64)))
-        .collect()
-}
-
-fn nme(pred: &[[f64; 2]], truth: &[[f64; 2]], subset: &[usize], eyes: (usize, usize)) -> f64 {
-    let d = dist(truth[eyes.0], truth[eyes.1]);
-    subset.iter().map(|&i| dist(pred[i], truth[i])).sum::<f64>() / subset.len() as f64 / d
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+    metrics::eye_corners(scheme).ok_or_else(|| format!("scheme {} names no outer eye corners", scheme.name))
 }
 
 /// Mean (failures counted at the threshold), median, AUC up to `limit`, failure rate.
