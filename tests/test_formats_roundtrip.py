@@ -7,12 +7,14 @@ For every vector V:
 2. Python rewrites it to P; ``mimic-formats check P --same-as V`` (Rust reads
    both and compares) must exit 0.
 
-The Rust binary is built with ``cargo build -q -p mimic-formats`` when needed;
-the test is skipped only when cargo is absent.
+The Rust binary is built with ``cargo build -q -p mimic-formats`` when needed
+(into ``$CARGO_TARGET_DIR`` when that is set, as cargo does); the test is
+skipped only when cargo is absent.
 """
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -23,7 +25,7 @@ import mimic_formats as mf
 
 REPO = Path(__file__).resolve().parents[1]
 VALID = REPO / "formats" / "testdata" / "valid"
-BINARY = REPO / "target" / "debug" / "mimic-formats"
+BINARY = (REPO / os.environ.get("CARGO_TARGET_DIR", "target")) / "debug" / "mimic-formats"  # an absolute dir wins
 VECTORS = sorted(p for p in VALID.iterdir() if p.is_file())
 
 

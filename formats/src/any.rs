@@ -7,7 +7,8 @@ use std::path::Path;
 use crate::compare::Tree;
 use crate::error::{read_file, Ctx, Result, FILE_FIELD};
 use crate::{
-    Character, Enrollment, ExpressionModel, Packet, Points, PointsFormat, Ref68, SampleSet, Scheme, Track,
+    Character, Enrollment, ExpressionModel, LandmarkMap, Packet, Points, PointsFormat, Ref68, SampleSet, Scheme,
+    Track,
 };
 
 /// A kind of file, named as on the command line.
@@ -20,6 +21,7 @@ pub enum Kind {
     Enrollment,
     Samples,
     Model,
+    LandmarkMap,
     Character,
     Track,
     Packet,
@@ -27,7 +29,7 @@ pub enum Kind {
 }
 
 impl Kind {
-    pub const ALL: [Kind; 11] = [
+    pub const ALL: [Kind; 12] = [
         Kind::Scheme,
         Kind::Points,
         Kind::Pts,
@@ -35,6 +37,7 @@ impl Kind {
         Kind::Enrollment,
         Kind::Samples,
         Kind::Model,
+        Kind::LandmarkMap,
         Kind::Character,
         Kind::Track,
         Kind::Packet,
@@ -50,6 +53,7 @@ impl Kind {
             Kind::Enrollment => "enrollment",
             Kind::Samples => "samples",
             Kind::Model => "model",
+            Kind::LandmarkMap => "landmark_map",
             Kind::Character => "character",
             Kind::Track => "track",
             Kind::Packet => "packet",
@@ -108,7 +112,12 @@ fn infer_npz(ctx: &Ctx, bytes: &[u8]) -> Result<Kind> {
     match ar.str0("format")? {
         crate::enrollment::FORMAT => Ok(Kind::Enrollment),
         crate::expression_model::FORMAT => Ok(Kind::Model),
-        f => Err(ctx.err("format", "\"mimic.enrollment\" or \"mimic.expression_model\"", format!("\"{f}\""))),
+        crate::landmark_map::FORMAT => Ok(Kind::LandmarkMap),
+        f => Err(ctx.err(
+            "format",
+            "\"mimic.enrollment\", \"mimic.expression_model\" or \"mimic.landmark_map\"",
+            format!("\"{f}\""),
+        )),
     }
 }
 
@@ -152,6 +161,7 @@ pub enum AnyFile {
     Enrollment(Enrollment),
     Samples(SampleSet),
     Model(ExpressionModel),
+    LandmarkMap(LandmarkMap),
     Character(Character),
     Track(Track),
     Packet(Packet),
@@ -175,6 +185,7 @@ impl AnyFile {
             Kind::Enrollment => AnyFile::Enrollment(Enrollment::read(path, scheme)?),
             Kind::Samples => AnyFile::Samples(SampleSet::read(path, scheme)?),
             Kind::Model => AnyFile::Model(ExpressionModel::read(path, scheme)?),
+            Kind::LandmarkMap => AnyFile::LandmarkMap(LandmarkMap::read(path, scheme)?),
             Kind::Character => AnyFile::Character(Character::read(path)?),
             Kind::Track => AnyFile::Track(Track::read(path, scheme)?),
             Kind::Packet => AnyFile::Packet(Packet::read(path)?),
@@ -197,6 +208,7 @@ impl AnyFile {
             AnyFile::Enrollment(x) => x.write(path),
             AnyFile::Samples(x) => x.write(path),
             AnyFile::Model(x) => x.write(path),
+            AnyFile::LandmarkMap(x) => x.write(path),
             AnyFile::Character(x) => x.write(path),
             AnyFile::Track(x) => x.write(path),
             AnyFile::Packet(x) => x.write(path),
@@ -234,6 +246,14 @@ impl AnyFile {
             AnyFile::Model(m) => {
                 format!("expression model, scheme {}, n={}, m={}", m.scheme.name, m.scheme.len(), m.m())
             }
+            AnyFile::LandmarkMap(l) => format!(
+                "landmark map, scheme {}, {} points from {} (K = {}), {} training faces",
+                l.scheme.name,
+                l.scheme.len(),
+                l.source,
+                l.k(),
+                l.sample_count
+            ),
             AnyFile::Character(c) => format!(
                 "character {}, dims={}, l={}, m={}, {} strokes, imitation {}",
                 c.name,
@@ -336,6 +356,32 @@ impl AnyFile {
                 (
                     "sample_ids",
                     m.sample_ids
+                        .as_ref()
+                        .map(|v| Tree::List(v.iter().map(|s| Tree::S(s.clone())).collect()))
+                        .unwrap_or(Tree::Null),
+                ),
+            ]),
+            AnyFile::LandmarkMap(l) => Tree::map(vec![
+                ("scheme", scheme(&l.scheme)),
+                ("source", Tree::S(l.source.clone())),
+                ("source_points", Tree::I(l.source_points as i64)),
+                (
+                    "indices",
+                    Tree::List(
+                        l.indices
+                            .iter()
+                            .map(|r| Tree::List(r.iter().map(|&i| Tree::I(i as i64)).collect()))
+                            .collect(),
+                    ),
+                ),
+                (
+                    "weights",
+                    Tree::List(l.weights.iter().map(|r| Tree::f64s(r)).collect()),
+                ),
+                ("sample_count", Tree::I(l.sample_count as i64)),
+                (
+                    "sample_ids",
+                    l.sample_ids
                         .as_ref()
                         .map(|v| Tree::List(v.iter().map(|s| Tree::S(s.clone())).collect()))
                         .unwrap_or(Tree::Null),

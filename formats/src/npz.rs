@@ -1,5 +1,5 @@
 //! A small, defensive NPY/NPZ codec for the NPZ formats (SPEC.md, "enrollment",
-//! "expression model").
+//! "expression model", "landmark map").
 //!
 //! Why not read through `npyz`: its header parser is a general Python-literal
 //! parser and its readers trust the declared shape when allocating; files here

@@ -139,6 +139,16 @@ def make_valid() -> dict:
     mf.write_expression_model(VALID / "model_tiny6.npz", model)
     lam = [float(x) for x in lam_all[:2]]
 
+    # landmark map: tiny6 from a made-up 10-vertex source, K = 3; weights on a short
+    # binary grid (rows sum to exactly 1), one negative weight, one repeated index
+    lmap = mf.LandmarkMap(
+        TINY, "toy.mesh.10", 10,
+        np.array([[0, 1, 2], [3, 4, 5], [0, 3, 9], [6, 7, 7], [7, 8, 6], [9, 2, 5]], dtype=np.int64),
+        np.array([[0.5, 0.25, 0.25], [0.625, 0.25, 0.125], [0.25, 0.25, 0.5], [1.0, 0.0, 0.0],
+                  [1.25, -0.5, 0.25], [0.375, 0.375, 0.25]]),
+        4, [f"face{i}" for i in range(4)])
+    mf.write_landmark_map(VALID / "landmark_map_tiny6.npz", lmap)
+
     # 2D character, m = 2, symmetric imitation derived from its sketches (eq. 11-12)
     l = 6
     base = np.array([[40, 60], [80, 60], [60, 80], [45, 100], [75, 100], [60, 30]], dtype=float)
@@ -368,6 +378,19 @@ def make_invalid(v: dict) -> None:
     bad("model_scheme_mismatch.npz", "model", "scheme", "tiny6 model read where paper38 is expected",
         (VALID / "model_tiny6.npz").read_bytes(), scheme="paper38")
     bad("model_not_npz.npz", "model", "(file)", "a JSON file named .npz", (VALID / "samples_paper38.json").read_bytes())
+
+    # ---- landmark map
+    arrs = npz_arrays("landmark_map_tiny6.npz")
+    w = arrs["weights"].copy(); w[2, 2] = 0.4
+    bad("landmark_map_weights_sum.npz", "landmark_map", "weights[2]", "row 2 of weights sums to 0.9",
+        npz_with("landmark_map_tiny6.npz", weights=w))
+    ix = arrs["indices"].copy(); ix[4, 1] = 10
+    bad("landmark_map_index_range.npz", "landmark_map", "indices[4][1]", "vertex index 10 of a 10-vertex source",
+        npz_with("landmark_map_tiny6.npz", indices=ix))
+    bad("landmark_map_shape_mismatch.npz", "landmark_map", "weights", "weights (6, 2) for indices (6, 3)",
+        npz_with("landmark_map_tiny6.npz", weights=np.full((6, 2), 0.5)))
+    bad("landmark_map_wrong_format.npz", "landmark_map", "format", "format name of the expression model",
+        npz_with("landmark_map_tiny6.npz", format=C.u0("mimic.expression_model")))
 
     # ---- character
     d = jload("character_2d.json"); d["strokes"][0]["points"][2] = 6

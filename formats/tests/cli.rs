@@ -35,6 +35,41 @@ fn check_summarises_and_rejects() {
 }
 
 #[test]
+fn check_summarises_a_landmark_map_and_converts_it() {
+    let d = tempfile::tempdir().unwrap();
+    let f = d.path().join("map.npz");
+    landmark_map().write(&f).unwrap();
+    let (code, out, err) = run(&[
+        "check".as_ref(),
+        f.as_os_str(),
+        "--scheme".as_ref(),
+        "ibug68".as_ref(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out.trim(), "ok: landmark map, scheme ibug68, 68 points from mediapipe.face_mesh.468 (K = 4), 3 training faces");
+    let g = d.path().join("again.npz");
+    let (code, _, err) = run(&["convert".as_ref(), f.as_os_str(), g.as_os_str()]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = run(&[
+        "check".as_ref(),
+        g.as_os_str(),
+        "--kind".as_ref(),
+        "landmark_map".as_ref(),
+        "--same-as".as_ref(),
+        f.as_os_str(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = run(&[
+        "check".as_ref(),
+        f.as_os_str(),
+        "--kind".as_ref(),
+        "model".as_ref(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("field 'format'"), "{err}");
+}
+
+#[test]
 fn convert_and_same_as() {
     let d = tempfile::tempdir().unwrap();
     let t = d.path().join("t.csv");

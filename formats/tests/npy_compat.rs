@@ -33,6 +33,17 @@ fn npyz_reads_our_npz_with_spec_dtypes() {
     assert_eq!(j[24 * 38 + 5], e.views[1].jets[0][5]);
     let s = z.by_name("sources").unwrap().unwrap().into_vec::<String>().unwrap();
     assert_eq!(s, vec!["a.png".to_string(), "franck.webm#frame=12".to_string()]);
+
+    let lm = landmark_map();
+    let bytes = lm.to_bytes("map.npz").unwrap();
+    let mut z = NpzArchive::new(Cursor::new(&bytes)).unwrap();
+    let ix = z.by_name("indices").unwrap().unwrap();
+    assert_eq!(ix.shape(), &[68, 4]);
+    assert_eq!(ix.into_vec::<i64>().unwrap()[5], lm.indices[1][1] as i64);
+    let w = z.by_name("weights").unwrap().unwrap();
+    assert_eq!(w.into_vec::<f64>().unwrap()[4..8], lm.weights[1][..]);
+    let sp = z.by_name("source_points").unwrap().unwrap();
+    assert_eq!(sp.into_vec::<i64>().unwrap(), vec![468]);
 }
 
 #[test]

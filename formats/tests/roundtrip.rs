@@ -232,6 +232,166 @@ fn model_round_trip_and_errors() {
 }
 
 #[test]
+fn landmark_map_round_trip_and_errors() {
+    let d = tmp();
+    let f = d.path().join("map.npz");
+    let lm = landmark_map();
+    lm.write(&f).unwrap();
+    assert_eq!(LandmarkMap::read(&f, Some(&Scheme::ibug68())).unwrap(), lm);
+    assert_eq!(lm.k(), 4);
+    let good = std::fs::read(&f).unwrap();
+    let r = |b: &[u8]| LandmarkMap::from_bytes(b, "map.npz", None);
+    assert_field(r(&good[..good.len() / 2]), "(file)");
+    assert_field(
+        r(&npz_replace(&good, "version", Some(npy_i64(&[], &[2])))),
+        "version",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "format",
+            Some(npy_str("mimic.expression_model")),
+        )),
+        "format",
+    );
+    assert_field(LandmarkMap::read(&f, Some(&Scheme::paper38())), "scheme");
+    assert_field(
+        r(&npz_replace(&good, "source", Some(npy_str("")))),
+        "source",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "source_points",
+            Some(npy_i64(&[], &[0])),
+        )),
+        "source_points",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "sample_count",
+            Some(npy_i64(&[], &[-1])),
+        )),
+        "sample_count",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "sample_count",
+            Some(npy_i64(&[], &[5])),
+        )),
+        "sample_ids",
+    );
+    assert!(r(&npz_replace(&good, "sample_ids", None))
+        .unwrap()
+        .sample_ids
+        .is_none());
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "weights",
+            Some(npy_f64(&[68, 3], &[1.0 / 3.0; 204])),
+        )),
+        "weights",
+    );
+    assert_field(
+        r(&npz_replace(&good, "indices", Some(npy_i64(&[68, 0], &[])))),
+        "indices",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "indices",
+            Some(npy_f64(&[68, 4], &[0.0; 272])),
+        )),
+        "indices",
+    );
+    // An index past the source's vertices, or negative, is named with its place.
+    let e = assert_field(
+        r(&npz_replace(
+            &good,
+            "source_points",
+            Some(npy_i64(&[], &[200])),
+        )),
+        "indices[",
+    );
+    assert_eq!(e.expected, "a vertex index in 0..199");
+    let mut bad = lm.clone();
+    bad.indices[3][2] = 468;
+    let e = assert_field(bad.write(d.path().join("b.npz")), "indices[3][2]");
+    assert_eq!(
+        e.to_string(),
+        format!(
+            "{}: field 'indices[3][2]': expected a vertex index in 0..467, found 468",
+            d.path().join("b.npz").display()
+        )
+    );
+    let mut ix: Vec<i64> = lm.indices.iter().flatten().map(|&i| i as i64).collect();
+    ix[1] = -1;
+    assert_field(
+        r(&npz_replace(&good, "indices", Some(npy_i64(&[68, 4], &ix)))),
+        "indices[0][1]",
+    );
+    // A row whose weights do not sum to 1 is named.
+    let mut bad = lm.clone();
+    bad.weights[5][0] += 1e-3;
+    let e = assert_field(bad.write(d.path().join("b.npz")), "weights[5]");
+    assert_eq!(e.expected, "weights summing to 1");
+    let mut bad = lm.clone();
+    bad.weights[7][1] = f64::NAN;
+    assert_field(bad.write(d.path().join("b.npz")), "weights[7][1]");
+    // Within 1e-6 is fine; repeated indices in a row are allowed.
+    let mut ok = lm.clone();
+    ok.weights[5][0] += 5e-7;
+    ok.indices[5] = vec![9, 9, 9, 2];
+    ok.write(d.path().join("ok.npz")).unwrap();
+    // Ragged rows cannot be written, and no file is left.
+    let mut bad = lm.clone();
+    bad.weights[2].pop();
+    assert_field(bad.write(d.path().join("r.npz")), "weights[2]");
+    assert!(!d.path().join("r.npz").exists());
+    let mut bad = lm.clone();
+    bad.indices.pop();
+    bad.weights.pop();
+    assert_field(bad.write(d.path().join("r.npz")), "indices");
+    // A hand-written table: no training faces.
+    let mut table = lm.clone();
+    table.sample_count = 0;
+    table.sample_ids = None;
+    table.write(&f).unwrap();
+    assert_eq!(LandmarkMap::read(&f, None).unwrap(), table);
+    // Compressed archives read the same.
+    assert_eq!(r(&npz_build(&npz_members(&good), true)).unwrap(), lm);
+}
+
+#[test]
+fn landmark_map_commutes_with_similarity_motion() {
+    let lm = landmark_map();
+    let mesh: Vec<[f64; 3]> = (0..468)
+        .map(|i| [(i % 23) as f64 * 4.5, (i / 23) as f64 * 3.25, i as f64])
+        .collect();
+    let p = lm.apply(&mesh).unwrap();
+    assert_eq!(p.len(), 68);
+    // Row 0: 0.5 v0 + 0.25 v3 + 0.125 v6 + 0.125 v9.
+    assert!((p[0][0] - (0.25 * 13.5 + 0.125 * 27.0 + 0.125 * 40.5)).abs() < 1e-12);
+    let (c, s, tx, ty) = (0.8 * 1.5, 0.6 * 1.5, -40.0, 12.5);
+    let moved: Vec<[f64; 2]> = mesh
+        .iter()
+        .map(|v| [c * v[0] - s * v[1] + tx, s * v[0] + c * v[1] + ty])
+        .collect();
+    let q = lm.apply(&moved).unwrap();
+    for (a, b) in p.iter().zip(&q) {
+        assert!(
+            (c * a[0] - s * a[1] + tx - b[0]).abs() < 1e-9
+                && (s * a[0] + c * a[1] + ty - b[1]).abs() < 1e-9
+        );
+    }
+    assert!(lm.apply(&mesh[..467]).is_none());
+    assert!(lm.apply(&vec![vec![1.0]; 468]).is_none());
+}
+
+#[test]
 fn samples_round_trip_and_errors() {
     let d = tmp();
     let f = d.path().join("s.json");

@@ -16,6 +16,8 @@ pub mod pipeline;
 pub mod detect;
 pub mod mouth;
 pub mod metrics;
+pub mod face;
+pub mod auto;
 
 // The I/O edge: the only modules that open files or devices.
 pub mod source;

@@ -307,11 +307,13 @@ pub struct StageTimes {
     pub adjust_ms: f64,
     pub detect_ms: f64,
     pub mouth_ms: f64,
+    /// The person-independent fit (face mesh), where it ran.
+    pub fit_ms: f64,
 }
 
 impl StageTimes {
     pub fn total_ms(&self) -> f64 {
-        self.warp_ms + self.jets_ms + self.search_ms + self.adjust_ms + self.detect_ms + self.mouth_ms
+        self.warp_ms + self.jets_ms + self.search_ms + self.adjust_ms + self.detect_ms + self.mouth_ms + self.fit_ms
     }
 
     pub fn add(&mut self, o: &StageTimes) {
@@ -321,6 +323,7 @@ impl StageTimes {
         self.adjust_ms += o.adjust_ms;
         self.detect_ms += o.detect_ms;
         self.mouth_ms += o.mouth_ms;
+        self.fit_ms += o.fit_ms;
     }
 }
 
@@ -510,9 +513,33 @@ impl Tracker {
         Ok(())
     }
 
+    /// Moves the face being followed to `points` (image pixels) and keeps what the
+    /// tracker learnt of it (adapting jets, matching level), unlike [`Tracker::init`]:
+    /// for a correction from an independent fit of the same face.
+    pub fn relocate(&mut self, points: &[[f64; 2]]) -> Result<(), TrackerError> {
+        if points.len() != self.reference.len() {
+            return Err(TrackerError(format!("{} points given, the enrollment has {}", points.len(), self.reference.len())));
+        }
+        let pose = align_weighted(points, &self.reference.shape, &vec![1.0; points.len()])
+            .map_err(|e| TrackerError(format!("the points cannot be aligned: {e}")))?;
+        self.track = Some(Track { points: points.to_vec(), pose });
+        self.last_pose = Some(pose);
+        Ok(())
+    }
+
     /// Forgets the face: the next frame starts with a detection.
     pub fn reset(&mut self) {
         self.track = None;
+    }
+
+    /// Whether a face is being followed (false: the next frame starts with a detection).
+    pub fn has_face(&self) -> bool {
+        self.track.is_some()
+    }
+
+    /// The Gabor parameters of the enrollment.
+    pub fn gabor(&self) -> &GaborParams {
+        &self.gabor
     }
 
     /// Tracks one grey frame (any size); the mouth gets no colour help.

@@ -30,6 +30,7 @@ from .points import ImageRef, Points, read_ljson, read_points, read_pts, write_l
 from .enrollment import GABOR_K, GABOR_PHI, GABOR_SIGMA, Enrollment, read_enrollment, write_enrollment
 from .samples import Sample, SampleSet, read_samples, write_samples
 from .expression_model import ExpressionModel, read_expression_model, write_expression_model
+from .landmark_map import LandmarkMap, read_landmark_map, write_landmark_map
 from .character import Character, Imitation, ModelRef, Sketch, Stroke, read_character, slot_names, write_character
 from .track import Track, read_track, write_track
 from .packet import Packet, decode_packet, encode_packet, packet_size, read_packet, write_packet
@@ -45,6 +46,7 @@ __all__ = [
     "Enrollment", "read_enrollment", "write_enrollment", "GABOR_K", "GABOR_PHI", "GABOR_SIGMA",
     "Sample", "SampleSet", "read_samples", "write_samples",
     "ExpressionModel", "read_expression_model", "write_expression_model",
+    "LandmarkMap", "read_landmark_map", "write_landmark_map",
     "Character", "Imitation", "ModelRef", "Sketch", "Stroke", "read_character", "write_character", "slot_names",
     "Track", "read_track", "write_track",
     "Packet", "encode_packet", "decode_packet", "packet_size", "read_packet", "write_packet",

@@ -12,11 +12,13 @@ from .errors import FormatError
 __all__ = ["KINDS", "infer_kind", "read_any", "write_any", "summary"]
 
 #: Every kind the CLI knows, in the order of SPEC.md.
-KINDS = ("scheme", "points", "pts", "ljson", "enrollment", "samples", "model", "character", "track", "packet", "ref68")
+KINDS = ("scheme", "points", "pts", "ljson", "enrollment", "samples", "model", "landmark_map", "character", "track",
+         "packet", "ref68")
 
 _JSON_FORMATS = {"mimic.scheme": "scheme", "mimic.points": "points", "mimic.samples": "samples",
                  "mimic.character": "character"}
-_NPZ_FORMATS = {"mimic.enrollment": "enrollment", "mimic.expression_model": "model"}
+_NPZ_FORMATS = {"mimic.enrollment": "enrollment", "mimic.expression_model": "model",
+                "mimic.landmark_map": "landmark_map"}
 
 
 def infer_kind(path) -> str:
@@ -65,7 +67,7 @@ def infer_kind(path) -> str:
 
 
 def _readers():
-    from . import character, enrollment, expression_model, packet, points, ref68, samples, scheme, track
+    from . import character, enrollment, expression_model, landmark_map, packet, points, ref68, samples, scheme, track
 
     return {
         "scheme": lambda p, s: scheme.read_scheme(p),
@@ -75,6 +77,7 @@ def _readers():
         "enrollment": enrollment.read_enrollment,
         "samples": samples.read_samples,
         "model": expression_model.read_expression_model,
+        "landmark_map": landmark_map.read_landmark_map,
         "character": character.read_character,
         "track": track.read_track,
         "packet": lambda p, s: packet.read_packet(p),
@@ -83,12 +86,13 @@ def _readers():
 
 
 def _writers():
-    from . import character, enrollment, expression_model, packet, points, ref68, samples, scheme, track
+    from . import character, enrollment, expression_model, landmark_map, packet, points, ref68, samples, scheme, track
 
     return {
         "scheme": scheme.write_scheme, "points": points.write_points, "pts": points.write_pts,
         "ljson": points.write_ljson, "enrollment": enrollment.write_enrollment, "samples": samples.write_samples,
-        "model": expression_model.write_expression_model, "character": character.write_character,
+        "model": expression_model.write_expression_model, "landmark_map": landmark_map.write_landmark_map,
+        "character": character.write_character,
         "track": track.write_track, "packet": packet.write_packet, "ref68": ref68.write_ref68,
     }
 
@@ -147,6 +151,9 @@ def summary(path, kind: str, obj) -> str:
     if kind == "model":
         return (f"{p}: expression model, scheme {obj.scheme.name}, m={obj.m}, n={obj.scheme.n}, "
                 f"{obj.sample_count} samples, variance explained {obj.variance_explained:.3f}")
+    if kind == "landmark_map":
+        return (f"{p}: landmark map, scheme {obj.scheme.name}, {obj.scheme.n} points from {obj.source} (K = {obj.k}), "
+                f"{obj.sample_count} training faces")
     if kind == "character":
         return (f"{p}: character {obj.name!r}, {obj.dims}D, {len(obj.landmarks)} landmarks, m={obj.model.m}, "
                 f"{len(obj.strokes)} strokes, imitation {'yes' if obj.imitation is not None else 'no'}")

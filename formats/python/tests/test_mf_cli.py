@@ -17,6 +17,17 @@ def test_check_prints_summary(capsys):
     assert out.count("\n") == 1 and "m=2" in out
 
 
+def test_check_summarises_a_landmark_map(capsys, tmp_path):
+    assert main(["check", str(VALID / "landmark_map_tiny6.npz")]) == 0
+    out = capsys.readouterr().out
+    assert out.strip().endswith(": landmark map, scheme tiny6, 6 points from toy.mesh.10 (K = 3), 4 training faces")
+    out_file = tmp_path / "m.npz"
+    assert main(["convert", str(VALID / "landmark_map_tiny6.npz"), str(out_file), "--kind", "landmark_map"]) == 0
+    assert main(["check", str(out_file), "--same-as", str(VALID / "landmark_map_tiny6.npz")]) == 0
+    assert main(["check", str(INVALID / "landmark_map_index_range.npz")]) == 1
+    assert "field 'indices[4][1]'" in capsys.readouterr().err
+
+
 def test_check_bad_file_exits_1_without_traceback(capsys):
     assert main(["check", str(INVALID / "packet_crc.bin")]) == 1
     cap = capsys.readouterr()

@@ -7,7 +7,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import numpy as np
+
 import mimic_formats as mf
+from mimic_formats import _check as C
 from mf_testpaths import VALID, valid_files
 
 # Modest: two shared cores run the whole suite.
@@ -65,8 +68,8 @@ def test_mutations_of_valid_vectors(name):
 @pytest.mark.parametrize("kind", mf.KINDS)
 def test_random_bytes(kind):
     ext = {"scheme": ".json", "points": ".json", "pts": ".pts", "ljson": ".ljson", "enrollment": ".npz",
-           "samples": ".json", "model": ".npz", "character": ".json", "track": ".csv", "packet": ".bin",
-           "ref68": ".csv"}[kind]
+           "samples": ".json", "model": ".npz", "landmark_map": ".npz", "character": ".json", "track": ".csv",
+           "packet": ".bin", "ref68": ".csv"}[kind]
 
     @FUZZ
     @given(st.binary(max_size=600))
@@ -74,6 +77,42 @@ def test_random_bytes(kind):
         _try("random" + ext, kind, data)
 
     run()
+
+
+_MAP_ARRAYS = C.load_npz(VALID / "landmark_map_tiny6.npz")
+
+
+@FUZZ
+@given(st.integers(1, 4), st.integers(-2, 40), st.integers(-2, 4), st.booleans(),
+       st.lists(st.tuples(st.integers(-3, 45), st.floats(-2, 2)), min_size=24, max_size=24),
+       st.sampled_from(["i8", "i4", "u2", "f8"]))
+def test_landmark_map_random_arrays(k, source_points, sample_count, normalise, cells, index_dtype):
+    """The reader accepts exactly the maps whose indices are in range and rows sum to 1; the rest name a field."""
+    ix = np.array([c[0] for c in cells[:6 * k]]).reshape(6, k)
+    w = np.array([c[1] for c in cells[:6 * k]]).reshape(6, k)
+    if normalise:
+        w[:, 0] = 1.0 - w[:, 1:].sum(axis=1)
+        ix = ix % max(source_points, 1)
+    if index_dtype == "u2":
+        ix = np.abs(ix)
+    arrs = {**_MAP_ARRAYS, "indices": ix.astype(index_dtype), "weights": w,
+            "source_points": np.array(source_points, dtype=np.int64), "sample_count": np.array(sample_count, dtype=np.int64)}
+    del arrs["sample_ids"]
+    path = os.path.join(_DIR, "map.npz")
+    with open(path, "wb") as f:
+        f.write(C.npz_bytes(arrs))
+    ok = (index_dtype != "f8" and source_points >= 1 and sample_count >= 0 and bool(np.all((ix >= 0) & (ix < source_points)))
+          and bool(np.all(np.abs(w.sum(axis=1) - 1) <= 1e-6)))
+    try:
+        lm = mf.read_landmark_map(path)
+    except mf.FormatError as exc:
+        assert not ok, exc
+        assert exc.field.split("[")[0] in {"indices", "weights", "source_points", "sample_count"}, exc
+    else:
+        assert ok
+        assert lm.k == k and lm.indices.dtype == np.int64
+        mf.write_landmark_map(path, lm)
+        assert mf.first_difference(mf.read_landmark_map(path), lm) is None
 
 
 @FUZZ

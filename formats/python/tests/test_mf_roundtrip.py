@@ -167,6 +167,62 @@ def test_enrollment_and_model_npz_keys_and_dtypes():
     assert m.m == 2 and m.sample_ids[0] == "franck#0"
 
 
+def test_landmark_map_npz_keys_dtypes_and_apply():
+    with np.load(VALID / "landmark_map_tiny6.npz") as z:
+        assert z["format"][()] == "mimic.landmark_map" and z["source"].dtype.kind == "U"
+        assert z["indices"].dtype == np.int64 and z["indices"].shape == (6, 3)
+        assert z["weights"].dtype == np.float64 and z["source_points"].dtype == np.int64
+    lm = mf.read_landmark_map(VALID / "landmark_map_tiny6.npz", expected_scheme=mf.read_scheme(VALID / "scheme_tiny6.json"))
+    assert (lm.n, lm.k, lm.source, lm.source_points, lm.sample_count) == (6, 3, "toy.mesh.10", 10, 4)
+    assert lm.sample_ids == ["face0", "face1", "face2", "face3"]
+    rng = np.random.default_rng(3)
+    v = rng.normal(0, 50, (10, 3))
+    p = lm.apply(v)
+    assert p.shape == (6, 2)
+    np.testing.assert_allclose(p[4], 1.25 * v[7, :2] - 0.5 * v[8, :2] + 0.25 * v[6, :2])
+    # Weights summing to one: the map commutes with an affine motion of the face.
+    A, t = np.array([[1.2, -0.7], [0.4, 0.9]]), np.array([30.0, -12.0])
+    np.testing.assert_allclose(lm.apply(v[:, :2] @ A.T + t), p @ A.T + t, atol=1e-9)
+    with pytest.raises(ValueError, match="vertices"):
+        lm.apply(v[:9])
+    with pytest.raises(ValueError, match="vertices"):
+        lm.apply(v[:, :1])
+
+
+def test_landmark_map_writer_refuses_bad_maps(tmp_path):
+    lm = mf.read_landmark_map(VALID / "landmark_map_tiny6.npz")
+    f = tmp_path / "m.npz"
+    cases = [
+        ("indices[3][2]", lambda m: m.indices.__setitem__((3, 2), 10)),
+        ("indices[0][0]", lambda m: m.indices.__setitem__((0, 0), -1)),
+        ("weights[5]", lambda m: m.weights.__setitem__((5, 0), m.weights[5, 0] + 1e-3)),
+        ("weights[1][2]", lambda m: m.weights.__setitem__((1, 2), np.inf)),
+        ("weights", lambda m: setattr(m, "weights", m.weights[:, :2])),
+        ("indices", lambda m: setattr(m, "indices", m.indices[:5])),
+        ("indices", lambda m: setattr(m, "indices", np.zeros((6, 0), np.int64))),
+        ("source", lambda m: setattr(m, "source", "")),
+        ("source_points", lambda m: setattr(m, "source_points", 0)),
+        ("sample_count", lambda m: setattr(m, "sample_count", -1)),
+        ("sample_ids", lambda m: setattr(m, "sample_ids", ["a"])),
+    ]
+    for field, change in cases:
+        m = mf.read_landmark_map(VALID / "landmark_map_tiny6.npz")
+        change(m)
+        with pytest.raises(mf.FormatError) as info:
+            mf.write_landmark_map(f, m)
+        assert info.value.field == field, (field, str(info.value))
+        assert not f.exists()
+    with pytest.raises(mf.FormatError, match="scheme"):
+        mf.read_landmark_map(VALID / "landmark_map_tiny6.npz", expected_scheme="ibug68")
+    # Within 1e-6, repeated indices and a hand-written table (no training faces) are fine.
+    lm.weights[5, 0] += 5e-7
+    lm.indices[5] = [9, 9, 2]
+    lm.sample_count, lm.sample_ids = 0, None
+    mf.write_landmark_map(f, lm)
+    back = mf.read_landmark_map(f)
+    assert mf.first_difference(back, lm) is None and back.sample_ids is None
+
+
 def test_ref68_round_trip(tmp_path):
     r = mf.read_ref68(VALID / "small.ref68.csv")
     assert r.found.tolist() == [True, False, True] and np.isnan(r.points[1]).all()

@@ -20,7 +20,7 @@ enum Cmd {
     /// Read FILE, print a one-line summary; exit 1 if it is not valid.
     Check {
         file: PathBuf,
-        /// scheme, points, pts, ljson, enrollment, samples, model, character, track, packet, ref68
+        /// scheme, points, pts, ljson, enrollment, samples, model, landmark_map, character, track, packet, ref68
         #[arg(long)]
         kind: Option<String>,
         /// Also read OTHER as the same kind and require the same content.

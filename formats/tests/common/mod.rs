@@ -99,6 +99,30 @@ pub fn model() -> ExpressionModel {
     }
 }
 
+/// iBUG-68 from a 468-vertex mesh, K = 4 (rows summing to exactly 1).
+pub fn landmark_map() -> LandmarkMap {
+    let n = 68;
+    LandmarkMap {
+        scheme: Scheme::ibug68(),
+        source: "mediapipe.face_mesh.468".into(),
+        source_points: 468,
+        indices: (0..n)
+            .map(|j| (0..4).map(|k| (7 * j + 3 * k) % 468).collect())
+            .collect(),
+        weights: (0..n)
+            .map(|j| {
+                if j % 2 == 0 {
+                    vec![0.5, 0.25, 0.125, 0.125]
+                } else {
+                    vec![1.25, -0.5, 0.25, 0.0]
+                }
+            })
+            .collect(),
+        sample_count: 3,
+        sample_ids: Some(vec!["a#0".into(), "a#9".into(), "b".into()]),
+    }
+}
+
 fn unit_mode(l: usize, k: usize, d: usize) -> Vec<[f64; 3]> {
     let mut v = vec![[0.0; 3]; l];
     v[k % l][k % d] = 1.0;

@@ -1,0 +1,191 @@
+//! A learned linear map from a landmark network's vertices to the points of a
+//! scheme (SPEC.md, "landmark map"): each scheme point a weighted sum of a few
+//! source vertices whose weights sum to one.
+
+use std::path::Path;
+
+use crate::atomic::write_atomic;
+use crate::error::{read_file, Ctx, Result};
+use crate::npz::{self, npy_bytes, Arrays, Out};
+use crate::scheme::Scheme;
+
+pub const FORMAT: &str = "mimic.landmark_map";
+
+/// Tolerance of the check that each row of weights sums to 1.
+pub const TOLERANCE: f64 = 1e-6;
+
+/// A landmark map (SPEC.md, "landmark map").
+#[derive(Debug, Clone, PartialEq)]
+pub struct LandmarkMap {
+    /// The target scheme (n points).
+    pub scheme: Scheme,
+    /// What the map takes, e.g. `mediapipe.face_mesh.468` (not empty).
+    pub source: String,
+    /// How many source vertices (≥ 1).
+    pub source_points: usize,
+    /// n rows of K source vertex indices, each `< source_points`.
+    pub indices: Vec<Vec<usize>>,
+    /// n rows of K weights, each row summing to 1.
+    pub weights: Vec<Vec<f64>>,
+    /// Training faces the map was learned from (0 for a hand-written table).
+    pub sample_count: u64,
+    pub sample_ids: Option<Vec<String>>,
+}
+
+impl LandmarkMap {
+    /// K, the source vertices per scheme point.
+    pub fn k(&self) -> usize {
+        self.indices.first().map_or(0, |r| r.len())
+    }
+
+    /// The n scheme points of one set of source vertices (`source_points` of
+    /// them, x and y first; a z or more is ignored). `None` when there are not
+    /// `source_points` vertices, or one has fewer than 2 coordinates.
+    pub fn apply<V: AsRef<[f64]>>(&self, vertices: &[V]) -> Option<Vec<[f64; 2]>> {
+        if vertices.len() != self.source_points || vertices.iter().any(|v| v.as_ref().len() < 2) {
+            return None;
+        }
+        self.indices
+            .iter()
+            .zip(&self.weights)
+            .map(|(ix, w)| {
+                let mut p = [0.0; 2];
+                for (&i, &k) in ix.iter().zip(w) {
+                    let v = vertices.get(i)?.as_ref();
+                    p[0] += k * v[0];
+                    p[1] += k * v[1];
+                }
+                Some(p)
+            })
+            .collect()
+    }
+
+    pub fn read(path: impl AsRef<Path>, expected: Option<&Scheme>) -> Result<LandmarkMap> {
+        let path = path.as_ref();
+        LandmarkMap::from_bytes(&read_file(path)?, &path.display().to_string(), expected)
+    }
+
+    pub fn from_bytes(bytes: &[u8], name: &str, expected: Option<&Scheme>) -> Result<LandmarkMap> {
+        let ctx = Ctx::new(name);
+        let z = npz::read_npz(&ctx, bytes)?;
+        let ar = Arrays { ctx: &ctx, npz: &z };
+        ar.header(FORMAT)?;
+        let scheme = npz::read_scheme(&ar, expected)?;
+        let n = scheme.len();
+        let source = ar.str0("source")?;
+        if source.is_empty() {
+            return Err(ctx.err("source", "a non-empty string", "\"\""));
+        }
+        let sp = ar.int0("source_points")?;
+        if sp < 1 {
+            return Err(ctx.err("source_points", "at least 1", sp));
+        }
+        let source_points =
+            usize::try_from(sp).map_err(|_| ctx.err("source_points", "a vertex count", sp))?;
+        let (ix, shape) = ar.ints("indices", &[Some(n), None])?;
+        let k = shape[1];
+        if k == 0 {
+            return Err(ctx.err(
+                "indices",
+                format!("shape ({n}, K) with K ≥ 1"),
+                npz::shape_str(&shape),
+            ));
+        }
+        if let Some(i) = ix.iter().position(|&x| x < 0 || x >= sp) {
+            return Err(ctx.err(
+                npz::elem_field("indices", &shape, i),
+                format!("a vertex index in 0..{}", sp - 1),
+                ix[i],
+            ));
+        }
+        let (w, _) = ar.floats("weights", &[Some(n), Some(k)])?;
+        for (j, row) in w.chunks_exact(k).enumerate() {
+            let s: f64 = row.iter().sum();
+            if !s.is_finite() || (s - 1.0).abs() > TOLERANCE {
+                return Err(ctx.err(
+                    format!("weights[{j}]"),
+                    "weights summing to 1",
+                    format!("sum {s}"),
+                ));
+            }
+        }
+        let sc = ar.int0("sample_count")?;
+        if sc < 0 {
+            return Err(ctx.err("sample_count", "a count ≥ 0", sc));
+        }
+        let sample_ids = if ar.has("sample_ids") {
+            let count = usize::try_from(sc).unwrap_or(usize::MAX);
+            Some(ar.strs("sample_ids", &[Some(count)])?.to_vec())
+        } else {
+            None
+        };
+        Ok(LandmarkMap {
+            scheme,
+            source: source.to_string(),
+            source_points,
+            indices: ix
+                .chunks_exact(k)
+                .map(|r| r.iter().map(|&x| x as usize).collect())
+                .collect(),
+            weights: w.chunks_exact(k).map(|r| r.to_vec()).collect(),
+            sample_count: sc as u64,
+            sample_ids,
+        })
+    }
+
+    /// The NPZ bytes (not validated; [`LandmarkMap::write`] validates). Rows of
+    /// different lengths cannot be written: the error names the first one.
+    pub fn to_bytes(&self, name: &str) -> Result<Vec<u8>> {
+        let ctx = Ctx::new(name);
+        let k = self.k();
+        for (key, lens) in [
+            (
+                "indices",
+                self.indices.iter().map(|r| r.len()).collect::<Vec<_>>(),
+            ),
+            ("weights", self.weights.iter().map(|r| r.len()).collect()),
+        ] {
+            if let Some(j) = lens.iter().position(|&l| l != k) {
+                return Err(ctx.err(
+                    format!("{key}[{j}]"),
+                    format!("K = {k} values (as indices[0])"),
+                    lens[j],
+                ));
+            }
+        }
+        let mut a = npz::header_members(FORMAT, &self.scheme);
+        a.push((
+            "source",
+            npy_bytes(&[], Out::Str(std::slice::from_ref(&self.source))),
+        ));
+        let sp = i64::try_from(self.source_points).unwrap_or(i64::MAX);
+        a.push(("source_points", npy_bytes(&[], Out::I64(&[sp]))));
+        let ix: Vec<i64> = self
+            .indices
+            .iter()
+            .flatten()
+            .map(|&i| i64::try_from(i).unwrap_or(i64::MAX))
+            .collect();
+        a.push((
+            "indices",
+            npy_bytes(&[self.indices.len(), k], Out::I64(&ix)),
+        ));
+        let w: Vec<f64> = self.weights.iter().flatten().copied().collect();
+        a.push(("weights", npy_bytes(&[self.weights.len(), k], Out::F64(&w))));
+        let sc = self.sample_count.min(i64::MAX as u64) as i64;
+        a.push(("sample_count", npy_bytes(&[], Out::I64(&[sc]))));
+        if let Some(ids) = &self.sample_ids {
+            a.push(("sample_ids", npy_bytes(&[ids.len()], Out::Str(ids))));
+        }
+        npz::npz_bytes(name, &a)
+    }
+
+    /// Writes atomically, after checking that the bytes read back.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        let name = path.display().to_string();
+        let b = self.to_bytes(&name)?;
+        LandmarkMap::from_bytes(&b, &name, None)?;
+        write_atomic(path, &b)
+    }
+}

@@ -1,0 +1,500 @@
+//! Anyone, out of the box: the paper's tracker in front of a person-independent
+//! fit, which finds a face it has never seen, enrolls the person from frames it
+//! trusts, and keeps the jets honest.
+//!
+//! ```text
+//!   no enrollment yet ──► detect + fit every frame (face mesh → scheme points)
+//!          │ a trusted frame (frontal, neutral, sure fit)
+//!          ▼
+//!   the person's own jets (the paper's tracker) every frame
+//!          │ every `verify_every` frames, and whenever the jets are unsure:
+//!          ▼ the fit where the jets say the face is
+//!   agrees → go on (and maybe learn another view) · disagrees → re-place the jets
+//!   no face there → detect; nothing → lost
+//! ```
+//!
+//! The fit is MediaPipe's face detector and Face Mesh run through ONNX
+//! ([`crate::face`]); the paper's tracker is what runs on every frame once the
+//! person is enrolled. A given enrollment skips the learning, not the verification.
+
+use std::time::Instant;
+
+use mimic_formats::Scheme;
+
+use crate::align::{align_weighted, Similarity};
+use crate::face::finder::{FaceFinder, FaceFit, FacePick};
+use crate::face::mesh::Roi;
+use crate::gabor::GaborParams;
+use crate::image::GrayImage;
+use crate::jet::Jet;
+use crate::model::ExpressionModel;
+use crate::pipeline::{canonical_pose, enroll_jets, FrameResult, FrameView, Reference, Tracker, TrackerError, TrackerParams};
+
+/// How the automatic front end decides.
+#[derive(Clone, Debug)]
+pub struct AutoParams {
+    /// Which face to follow when a frame holds several (kept while it stays).
+    pub pick: FacePick,
+    /// The fit's face-presence probability below which there is no face.
+    pub min_presence: f32,
+    /// Verify the jets against the fit at most this many frames apart: right after
+    /// a correction every frame, then twice as far apart after each agreement.
+    pub verify_every: u64,
+    /// Jets unverified for fewer than this many frames since a correction are
+    /// on probation: their confidence is capped below 0.5.
+    pub trusted_interval: u64,
+    /// Jets and fit disagreeing by more than this move the jets onto the fit
+    /// (keeping what they adapted).
+    pub relocate: f64,
+    /// …and at once when the jets' confidence falls below this.
+    pub verify_below: f32,
+    /// Jets and fit disagreeing by more than this (mean point distance over the
+    /// eye-corner distance) means the jets drifted: they are re-placed at the fit.
+    pub drift: f64,
+    /// Learn the person's views from frames the fit is sure of.
+    pub learn: bool,
+    /// At most this many views.
+    pub max_views: usize,
+    /// Frames between two learnt views.
+    pub view_spacing: u64,
+    /// What a frame needs to become a view: fit presence, eye-corner distance (px),
+    /// head turn and nod (degrees, from the mesh's depth), mouth opening (over the
+    /// eye distance).
+    pub view_presence: f32,
+    pub view_min_eye_px: f64,
+    pub view_max_yaw: f64,
+    pub view_max_pitch: f64,
+    pub view_max_mouth: f64,
+    /// After this many frames with a face but no view, the first view may be
+    /// turned up to twice the limits (someone who never looks straight on).
+    pub relax_after: u64,
+}
+
+impl Default for AutoParams {
+    fn default() -> Self {
+        AutoParams {
+            pick: FacePick::Largest,
+            min_presence: 0.5,
+            verify_every: 10,
+            trusted_interval: 4,
+            relocate: 0.03,
+            verify_below: 0.5,
+            drift: 0.06,
+            learn: true,
+            max_views: 5,
+            view_spacing: 15,
+            view_presence: 0.9,
+            view_min_eye_px: 24.0,
+            view_max_yaw: 12.0,
+            view_max_pitch: 15.0,
+            view_max_mouth: 0.08,
+            relax_after: 75,
+        }
+    }
+}
+
+/// One learnt view: the person's jets at the fitted points of one frame.
+#[derive(Clone, Debug)]
+pub struct View {
+    pub jets: Vec<Jet>,
+    pub points: Vec<[f64; 2]>,
+    pub image_size: [u32; 2],
+    /// Source pixels per pixel of the image the jets were computed on.
+    pub jet_scale: f64,
+    pub frame: u64,
+}
+
+/// Where a frame's points came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// No face.
+    Lost,
+    /// The person-independent fit (not enrolled yet, or the jets were re-placed).
+    Fitted,
+    /// The person's jets.
+    Tracked,
+}
+
+/// A frame's result with what the front end did.
+#[derive(Clone, Debug)]
+pub struct AutoResult {
+    pub frame: FrameResult,
+    pub mode: Mode,
+    /// The fit checked the jets in this frame.
+    pub verified: bool,
+    /// The jets disagreed with the fit and were re-placed.
+    pub corrected: bool,
+    /// Views enrolled so far.
+    pub views: usize,
+    /// Where verified: how far the jets were from the fit (mean point distance over
+    /// the eye-corner distance).
+    pub disagreement: Option<f64>,
+}
+
+/// Yaw and pitch of a face mesh, degrees: the normal of the plane through the
+/// eye corners, forehead and chin, from the mesh's depth.
+pub fn mesh_angles(v: &[[f64; 3]]) -> (f64, f64) {
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let x = sub(v[263], v[33]);
+    let y = sub(v[152], v[10]);
+    let n = [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]];
+    let nz = n[2].abs().max(1e-12);
+    (n[0].atan2(nz).to_degrees(), n[1].atan2(nz).to_degrees())
+}
+
+/// The front end: a face finder, optionally the person's tracker, and what it learnt.
+pub struct AutoTracker {
+    finder: FaceFinder,
+    scheme: Scheme,
+    params: TrackerParams,
+    gabor: GaborParams,
+    pub auto: AutoParams,
+    model: Option<ExpressionModel>,
+    tracker: Option<Tracker>,
+    views: Vec<View>,
+    /// The last fit and its points in the scheme.
+    last_fit: Option<(FaceFit, Vec<[f64; 2]>)>,
+    frame_index: u64,
+    since_verify: u64,
+    /// Frames between verifications now (see `AutoParams::verify_every`).
+    interval: u64,
+    frames_with_face: u64,
+    eyes: (usize, usize),
+}
+
+impl AutoTracker {
+    /// `enrollment`: a person's reference (their own, or one given by the user);
+    /// without one, the person is learnt from the video. The scheme must have
+    /// iBUG-68 correspondences and outer eye corners.
+    pub fn new(
+        finder: FaceFinder,
+        scheme: Scheme,
+        model: Option<ExpressionModel>,
+        mut params: TrackerParams,
+        gabor: GaborParams,
+        enrollment: Option<Reference>,
+    ) -> Result<AutoTracker, TrackerError> {
+        let eyes = crate::metrics::eye_corners(&scheme)
+            .ok_or_else(|| TrackerError(format!("scheme '{}' names no outer eye corners (eye_r_outer, eye_l_outer)", scheme.name)))?;
+        if let Some(i) = scheme.points.iter().position(|p| p.ibug68.is_none()) {
+            return Err(TrackerError(format!(
+                "scheme '{}': point '{}' has no iBUG-68 correspondence, so the fit cannot place it",
+                scheme.name, scheme.points[i].name
+            )));
+        }
+        if let Some(m) = &model {
+            if m.n() != scheme.len() {
+                return Err(TrackerError(format!("the expression model has {} points and scheme '{}' {}", m.n(), scheme.name, scheme.len())));
+            }
+        }
+        // The fit finds and re-finds the face: the jets' own detector stays idle.
+        params.recheck_below = f32::NEG_INFINITY;
+        let mut auto = AutoTracker {
+            finder,
+            scheme,
+            params,
+            gabor,
+            auto: AutoParams::default(),
+            model,
+            tracker: None,
+            views: vec![],
+            last_fit: None,
+            frame_index: 0,
+            since_verify: 0,
+            interval: 1,
+            frames_with_face: 0,
+            eyes,
+        };
+        if let Some(reference) = enrollment {
+            auto.auto.learn = false;
+            auto.tracker = Some(auto.make_tracker(reference)?);
+        }
+        Ok(auto)
+    }
+
+    pub fn scheme(&self) -> &Scheme {
+        &self.scheme
+    }
+
+    /// The views learnt so far (empty with a given enrollment).
+    pub fn views(&self) -> &[View] {
+        &self.views
+    }
+
+    /// The person's tracker, once there is one.
+    pub fn tracker(&self) -> Option<&Tracker> {
+        self.tracker.as_ref()
+    }
+
+    pub fn finder(&self) -> &FaceFinder {
+        &self.finder
+    }
+
+    /// The expression model the results' `e` are in (re-centred on the person
+    /// once enrolled).
+    pub fn model(&self) -> Option<&ExpressionModel> {
+        match &self.tracker {
+            Some(t) => t.model(),
+            None => self.model.as_ref(),
+        }
+    }
+
+    /// Forgets the face (not the person): the next frame starts with a detection.
+    pub fn reset(&mut self) {
+        self.last_fit = None;
+        if let Some(t) = self.tracker.as_mut() {
+            t.reset();
+        }
+    }
+
+    fn make_tracker(&self, reference: Reference) -> Result<Tracker, TrackerError> {
+        let mut t = Tracker::new(reference, self.model.clone(), self.params.clone(), self.gabor.clone())?;
+        t.set_scheme(&self.scheme);
+        Ok(t)
+    }
+
+    /// Tracks one frame.
+    pub fn track_view(&mut self, frame: FrameView) -> AutoResult {
+        self.frame_index += 1;
+        let jets_on = self.tracker.as_ref().is_some_and(|t| t.has_face());
+        let out = if jets_on { self.track_jets(&frame) } else { self.track_fit(&frame) };
+        if out.mode != Mode::Lost {
+            self.frames_with_face += 1;
+        }
+        out
+    }
+
+    /// Not following the face with jets: fit it (from the last fit's region, or a
+    /// detection), learn a view if the frame is good, and start the jets.
+    fn track_fit(&mut self, frame: &FrameView) -> AutoResult {
+        let t = Instant::now();
+        let from = self.last_fit.as_ref().map(|(f, _)| Roi::from_vertices(&f.mesh.vertices));
+        let fit = self.fit(frame, from, 1);
+        let fit_ms = t.elapsed().as_secs_f64() * 1e3;
+        let Some((fit, points)) = fit else {
+            self.last_fit = None;
+            return self.lost(fit_ms);
+        };
+        self.last_fit = Some((fit.clone(), points.clone()));
+        if self.auto.learn {
+            self.maybe_learn(frame, &fit, &points);
+        }
+        let mut r = self.fit_result(&fit, &points);
+        r.times.fit_ms = fit_ms;
+        if let Some(t) = self.tracker.as_mut() {
+            // Enrolled: the jets take over from the next frame on.
+            let _ = t.init(&points);
+            self.since_verify = 0;
+            self.interval = 1;
+        }
+        AutoResult { frame: r, mode: Mode::Fitted, verified: false, corrected: false, views: self.views.len(), disagreement: None }
+    }
+
+    /// Following the face with the person's jets, checked by the fit now and then.
+    fn track_jets(&mut self, frame: &FrameView) -> AutoResult {
+        let tracker = self.tracker.as_mut().expect("jets_on");
+        let mut r = tracker.track_view(*frame);
+        self.since_verify += 1;
+        let due = self.since_verify >= self.interval;
+        if r.success && r.confidence >= self.auto.verify_below && !due {
+            if self.interval < self.auto.trusted_interval {
+                // On probation since the last correction: not sure yet.
+                r.confidence = r.confidence.min(0.45);
+            }
+            return AutoResult { frame: r, mode: Mode::Tracked, verified: false, corrected: false, views: self.views.len(), disagreement: None };
+        }
+        self.since_verify = 0;
+        let t = Instant::now();
+        // Where the jets say the face is: the last fit's region moved with the points.
+        let roi = self.last_fit.as_ref().and_then(|(f, p)| moved_roi(&f.mesh.roi, p, &r.points));
+        let fit = self.fit(frame, roi, 2);
+        let fit_ms = t.elapsed().as_secs_f64() * 1e3;
+        let tracker = self.tracker.as_mut().expect("jets_on");
+        let Some((fit, points)) = fit else {
+            tracker.reset();
+            self.last_fit = None;
+            let mut lost = self.lost(fit_ms);
+            lost.verified = true;
+            lost.frame.times.add(&r.times);
+            return lost;
+        };
+        let d = crate::metrics::nme(&r.points, &points, &(0..points.len()).collect::<Vec<_>>(), self.eyes);
+        self.last_fit = Some((fit.clone(), points.clone()));
+        if !r.success || !(d <= self.auto.relocate) {
+            // The jets drifted (or lost the face): the fit is this frame's answer,
+            // and the jets go on from it (keeping what they adapted). A large
+            // disagreement puts them on probation: verified every frame again.
+            let _ = tracker.relocate(&points);
+            self.interval = if !r.success || !(d <= self.auto.drift) { 1 } else { (self.interval / 2).max(1) };
+            let mut f = self.fit_result(&fit, &points);
+            f.times = r.times;
+            f.times.fit_ms += fit_ms;
+            f.evaluations = r.evaluations;
+            if self.auto.learn {
+                self.maybe_learn(frame, &fit, &points);
+            }
+            return AutoResult { frame: f, mode: Mode::Fitted, verified: true, corrected: true, views: self.views.len(), disagreement: Some(d) };
+        }
+        r.times.fit_ms += fit_ms;
+        self.interval = (self.interval * 2).min(self.auto.verify_every);
+        // The fit agrees: a sure answer, whatever the jets' own level says.
+        r.confidence = r.confidence.max(fit.mesh.presence);
+        if self.auto.learn {
+            self.maybe_learn(frame, &fit, &points);
+        }
+        AutoResult { frame: r, mode: Mode::Tracked, verified: true, corrected: false, views: self.views.len(), disagreement: Some(d) }
+    }
+
+    /// The fit in `from` (`passes` mesh passes) or, failing that, from a
+    /// detection (two passes).
+    fn fit(&self, frame: &FrameView, from: Option<Roi>, passes: usize) -> Option<(FaceFit, Vec<[f64; 2]>)> {
+        if let Some(roi) = from {
+            if let Ok(mesh) = self.finder.mesh_passes(frame, roi, passes) {
+                if mesh.presence >= self.auto.min_presence {
+                    let fit = self.finder.fit_from_mesh(mesh, None);
+                    return self.in_scheme(fit);
+                }
+            }
+        }
+        let dets = self.finder.detect(frame).ok()?;
+        // Keep the face we had while it stays: the detection nearest it, else the pick.
+        let near = from.and_then(|roi| {
+            dets.iter()
+                .filter(|d| (d.center()[0] - roi.center[0]).hypot(d.center()[1] - roi.center[1]) < roi.size / 2.0)
+                .max_by(|a, b| a.score.total_cmp(&b.score))
+        });
+        let d = near.or_else(|| FaceFinder::pick(&dets, self.auto.pick, frame.size()))?;
+        let fit = self.finder.fit_roi(frame, Roi::from_detection(d), Some(d.clone())).ok()?;
+        if fit.mesh.presence < self.auto.min_presence {
+            return None;
+        }
+        self.in_scheme(fit)
+    }
+
+    fn in_scheme(&self, fit: FaceFit) -> Option<(FaceFit, Vec<[f64; 2]>)> {
+        let points = self.scheme.from_ibug68(&fit.points68).ok()?;
+        if points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+            return None;
+        }
+        Some((fit, points))
+    }
+
+    /// A frame's result from the fit alone.
+    fn fit_result(&self, fit: &FaceFit, points: &[[f64; 2]]) -> FrameResult {
+        let n = points.len();
+        let mut r = FrameResult {
+            success: true,
+            confidence: fit.mesh.presence,
+            median_similarity: f32::NAN,
+            points: points.to_vec(),
+            point_confidence: vec![fit.mesh.presence; n],
+            detected: true,
+            ..FrameResult::default()
+        };
+        if let Some(model) = self.model() {
+            if let Ok(a) = model.adjust(points, &vec![1.0; n]) {
+                r.e = Some(a.e);
+            }
+        }
+        r.pose = self.pose_of(points);
+        r
+    }
+
+    /// The image → region pose of a shape (the same frame the jets' poses are in).
+    fn pose_of(&self, points: &[[f64; 2]]) -> Similarity {
+        let w = vec![1.0; points.len()];
+        let reference = match &self.tracker {
+            Some(t) => t.reference().shape.clone(),
+            None => {
+                // Not enrolled: the model's mean (or the shape itself) placed as an
+                // enrollment would be.
+                let shape = self.model.as_ref().map_or_else(|| points.to_vec(), |m| m.mean().to_vec());
+                match canonical_pose(&shape, &self.params) {
+                    Ok(p) => p.apply_all(&shape),
+                    Err(_) => return Similarity::IDENTITY,
+                }
+            }
+        };
+        align_weighted(points, &reference, &w).unwrap_or(Similarity::IDENTITY)
+    }
+
+    fn lost(&self, fit_ms: f64) -> AutoResult {
+        let n = self.scheme.len();
+        let mut r = FrameResult {
+            points: self.last_fit.as_ref().map_or(vec![[f64::NAN; 2]; n], |(_, p)| p.clone()),
+            point_confidence: vec![0.0; n],
+            ..FrameResult::default()
+        };
+        r.times.fit_ms = fit_ms;
+        AutoResult { frame: r, mode: Mode::Lost, verified: false, corrected: false, views: self.views.len(), disagreement: None }
+    }
+
+    /// Whether this frame's fit is good enough to enroll the person from.
+    pub fn view_ok(&self, fit: &FaceFit) -> bool {
+        let a = &self.auto;
+        let relax = if self.views.is_empty() && self.frames_with_face >= a.relax_after { 2.0 } else { 1.0 };
+        let eye = fit.eye_distance();
+        let (yaw, pitch) = mesh_angles(&fit.mesh.vertices);
+        let p = &fit.points68;
+        let mouth = (p[62][0] - p[66][0]).hypot(p[62][1] - p[66][1]) / eye.max(1e-9);
+        fit.mesh.presence >= a.view_presence
+            && eye >= a.view_min_eye_px
+            && yaw.abs() <= a.view_max_yaw * relax
+            && pitch.abs() <= a.view_max_pitch * relax
+            && mouth <= a.view_max_mouth * relax
+    }
+
+    fn maybe_learn(&mut self, frame: &FrameView, fit: &FaceFit, points: &[[f64; 2]]) {
+        if self.views.len() >= self.auto.max_views {
+            return;
+        }
+        if let Some(last) = self.views.last() {
+            if self.frame_index < last.frame + self.auto.view_spacing {
+                return;
+            }
+        }
+        if !self.view_ok(fit) {
+            return;
+        }
+        let (w, h) = frame.size();
+        let gray = match frame {
+            FrameView::Gray(g) => (*g).clone(),
+            FrameView::Rgb { width, height, data } => GrayImage::from_rgb8(*width, *height, data),
+        };
+        let Ok((jets, pose)) = enroll_jets(&gray, points, &self.params, &GaborParams::default()) else { return };
+        if jets.iter().any(|j| !(j.norm() > 0.0)) {
+            return;
+        }
+        self.views.push(View {
+            jets,
+            points: points.to_vec(),
+            image_size: [w as u32, h as u32],
+            jet_scale: 1.0 / pose.scale(),
+            frame: self.frame_index,
+        });
+        let pairs: Vec<(Vec<Jet>, Vec<[f64; 2]>)> = self.views.iter().map(|v| (v.jets.clone(), v.points.clone())).collect();
+        let Ok(reference) = Reference::new(&pairs, &self.params) else {
+            self.views.pop();
+            return;
+        };
+        match self.make_tracker(reference) {
+            Ok(mut t) => {
+                let _ = t.init(points);
+                self.tracker = Some(t);
+                self.gabor = GaborParams::default();
+            }
+            Err(_) => {
+                self.views.pop();
+            }
+        }
+    }
+}
+
+/// `roi` (fitted with `from` points) moved as the points moved to `to`.
+fn moved_roi(roi: &Roi, from: &[[f64; 2]], to: &[[f64; 2]]) -> Option<Roi> {
+    let w = vec![1.0; from.len()];
+    let s = align_weighted(from, to, &w).ok()?;
+    let c = s.apply(roi.center);
+    let out = Roi { center: c, size: roi.size * s.scale(), angle: roi.angle + s.rotation() };
+    (out.size.is_finite() && out.size > 4.0 && c[0].is_finite() && c[1].is_finite()).then_some(out)
+}

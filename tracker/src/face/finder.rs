@@ -1,0 +1,153 @@
+//! Detect → mesh → the scheme's points: a face found and fitted without knowing
+//! who it is. Used for the first frame, after a loss, to verify a track, by
+//! `tracker fit` and by the annotator's Auto pre-fill.
+
+use super::blazeface::{BlazeFace, Detection, Range};
+use super::map::LandmarkMap;
+use super::mesh::{FaceMesh, MeshFit, Roi};
+use crate::pipeline::FrameView;
+
+/// Which face to take when a frame holds several.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FacePick {
+    /// The largest (the person nearest the camera).
+    #[default]
+    Largest,
+    /// The one nearest the frame's centre.
+    Center,
+}
+
+impl std::str::FromStr for FacePick {
+    type Err = String;
+    fn from_str(s: &str) -> Result<FacePick, String> {
+        match s {
+            "largest" => Ok(FacePick::Largest),
+            "center" | "centre" => Ok(FacePick::Center),
+            _ => Err(format!("expected 'largest' or 'center', found '{s}'")),
+        }
+    }
+}
+
+/// The networks' files, as bytes (the caller reads them; see `assets`).
+pub struct FinderFiles<'a> {
+    pub detector_short: &'a [u8],
+    pub detector_full: Option<&'a [u8]>,
+    pub mesh: &'a [u8],
+    pub map: LandmarkMap,
+}
+
+/// A face fitted in a frame.
+#[derive(Clone, Debug)]
+pub struct FaceFit {
+    /// iBUG-68 points, frame pixels (the map's output; convert with the scheme).
+    pub points68: Vec<[f64; 2]>,
+    /// The mesh they came from.
+    pub mesh: MeshFit,
+    /// The detection it started from, if it started from one.
+    pub detection: Option<Detection>,
+}
+
+impl FaceFit {
+    /// Outer-eye-corner distance of the fitted points, pixels.
+    pub fn eye_distance(&self) -> f64 {
+        let (a, b) = (self.points68[36], self.points68[45]);
+        (a[0] - b[0]).hypot(a[1] - b[1])
+    }
+}
+
+/// Detector(s), mesh network and the map to a scheme.
+pub struct FaceFinder {
+    short: BlazeFace,
+    full: Option<BlazeFace>,
+    mesh: FaceMesh,
+    map: LandmarkMap,
+    /// Mesh passes per fit: every pass after the first re-cuts the region from the
+    /// previous pass's vertices (a detection's box is looser than the mesh's own).
+    pub passes: usize,
+}
+
+impl FaceFinder {
+    pub fn new(files: FinderFiles) -> Result<FaceFinder, String> {
+        Ok(FaceFinder {
+            short: BlazeFace::new(files.detector_short, Range::Short).map_err(|e| format!("short-range detector: {e}"))?,
+            full: match files.detector_full {
+                Some(b) => Some(BlazeFace::new(b, Range::Full).map_err(|e| format!("full-range detector: {e}"))?),
+                None => None,
+            },
+            mesh: FaceMesh::new(files.mesh).map_err(|e| format!("face mesh: {e}"))?,
+            map: files.map,
+            passes: 2,
+        })
+    }
+
+    pub fn map(&self) -> &LandmarkMap {
+        &self.map
+    }
+
+    /// Every face in the frame, best first: the short-range detector, and the
+    /// full-range one when that finds nothing (small or distant faces).
+    pub fn detect(&self, frame: &FrameView) -> Result<Vec<Detection>, String> {
+        let found = self.short.detect(frame)?;
+        if !found.is_empty() {
+            return Ok(found);
+        }
+        match &self.full {
+            Some(full) => full.detect(frame),
+            None => Ok(found),
+        }
+    }
+
+    /// The face to follow among `detections`.
+    pub fn pick<'a>(detections: &'a [Detection], pick: FacePick, frame_size: (usize, usize)) -> Option<&'a Detection> {
+        let c = [frame_size.0 as f64 / 2.0, frame_size.1 as f64 / 2.0];
+        match pick {
+            FacePick::Largest => detections.iter().max_by(|a, b| a.area().total_cmp(&b.area())),
+            FacePick::Center => detections.iter().min_by(|a, b| {
+                let d = |d: &Detection| (d.center()[0] - c[0]).hypot(d.center()[1] - c[1]);
+                d(a).total_cmp(&d(b))
+            }),
+        }
+    }
+
+    /// The mesh in `roi`, refined by re-cutting the region from its own vertices.
+    pub fn mesh_at(&self, frame: &FrameView, roi: Roi) -> Result<MeshFit, String> {
+        self.mesh_passes(frame, roi, self.passes)
+    }
+
+    /// `passes` passes of the mesh from `roi` (one: following a face from frame to frame).
+    pub fn mesh_passes(&self, frame: &FrameView, roi: Roi, passes: usize) -> Result<MeshFit, String> {
+        let mut fit = self.mesh.fit(frame, &roi)?;
+        for _ in 1..passes {
+            fit = self.mesh.fit(frame, &Roi::from_vertices(&fit.vertices))?;
+        }
+        Ok(fit)
+    }
+
+    /// The map applied to a mesh.
+    pub fn fit_from_mesh(&self, mesh: MeshFit, detection: Option<Detection>) -> FaceFit {
+        let points68 = self.map.apply(&mesh.vertices);
+        FaceFit { points68, mesh, detection }
+    }
+
+    /// A full fit from a region: the mesh, then the map.
+    pub fn fit_roi(&self, frame: &FrameView, roi: Roi, detection: Option<Detection>) -> Result<FaceFit, String> {
+        let mesh = self.mesh_at(frame, roi)?;
+        let points68 = self.map.apply(&mesh.vertices);
+        Ok(FaceFit { points68, mesh, detection })
+    }
+
+    /// Detects, picks one face and fits it; `None` when no face is found.
+    /// `within`: only detections overlapping this box `[x0, y0, x1, y1]` count,
+    /// and without one, the box itself is the region.
+    pub fn find(&self, frame: &FrameView, pick: FacePick, within: Option<[f64; 4]>) -> Result<Option<FaceFit>, String> {
+        let mut dets = self.detect(frame)?;
+        if let Some(b) = within {
+            dets.retain(|d| d.iou(&b) > 0.1);
+            if dets.is_empty() {
+                return self.fit_roi(frame, Roi::from_box(&b), None).map(Some);
+            }
+        }
+        let Some(d) = Self::pick(&dets, pick, frame.size()) else { return Ok(None) };
+        self.fit_roi(frame, Roi::from_detection(d), Some(d.clone())).map(Some)
+    }
+}
