@@ -316,3 +316,63 @@ def cmd_classify(args, out, err):
         write(args.output, json.dumps(classifier_to_dict(clf), indent=1) + "\n")
         print(f"{args.output}: classifier written", file=out)
     return 0
+
+
+def _mesh_scheme(vertices=468):
+    """The scheme of a face mesh's vertices as an interchange .pts (``tracker fit --mesh-out``)."""
+    return _formats.get("scheme_from_dict")({
+        "format": "mimic.scheme", "version": 1, "name": f"mediapipe{vertices}",
+        "description": "MediaPipe Face Mesh vertices", "groups": ["mesh"],
+        "points": [{"name": f"v{i}", "group": "mesh", "ibug68": None} for i in range(vertices)],
+        "lines": [], "mirror": []})
+
+
+def cmd_fit_map(args, out, err):
+    """``modeler fit-map --mesh DIR --points DIR -o fit.npz``."""
+    from .landmark_map import learn_landmark_map
+
+    _check_output(args.output)
+    LandmarkMap = _formats.get("LandmarkMap")
+    ibug = _formats.get("builtin_scheme")("ibug68")
+    if args.table:
+        from .landmark_map import table_map
+        indices, weights = table_map()
+        _formats.get("write_landmark_map")(args.output, LandmarkMap(
+            scheme=ibug, source="mediapipe.face_mesh.468", source_points=468,
+            indices=indices, weights=weights, sample_count=0))
+        print(f"{args.output}: the published table (mesh 468 → ibug68, no training)", file=out)
+        return 0
+    if not args.mesh or not args.points:
+        raise ModelerError("fit-map: give --mesh and --points (or --table)")
+    mesh_dir, pts_dir = Path(args.mesh), Path(args.points)
+    for d, flag in ((mesh_dir, "--mesh"), (pts_dir, "--points")):
+        if not d.is_dir():
+            raise ModelerError(f"{flag} {d}: expected a folder of .pts files")
+    if args.neighbours < 1:
+        raise ModelerError(f"--neighbours: must be >= 1, found {args.neighbours}")
+    if not args.ridge >= 0:
+        raise ModelerError(f"--ridge: must be >= 0, found {args.ridge}")
+    read_pts = _formats.get("read_pts")
+    mesh_scheme = _mesh_scheme()
+    meshes, targets, ids = [], [], []
+    for mp in sorted(mesh_dir.glob("*.pts")):
+        tp = pts_dir / mp.name
+        if not tp.is_file():
+            raise ModelerError(f"{mp}: no points file {tp} for this mesh")
+        meshes.append(read_pts(mp, mesh_scheme).points)
+        targets.append(read_pts(tp, ibug).points)
+        ids.append(mp.stem)
+    if len(meshes) < 10:
+        raise ModelerError(f"--mesh {mesh_dir}: {len(meshes)} meshes with points; a landmark map "
+                           f"needs dozens of faces (at least 10)")
+    indices, weights = learn_landmark_map(np.array(meshes), np.array(targets),
+                                          neighbours=args.neighbours, ridge=args.ridge)
+    _formats.get("write_landmark_map")(args.output, LandmarkMap(
+        scheme=ibug, source="mediapipe.face_mesh.468", source_points=468,
+        indices=indices, weights=weights, sample_count=len(ids), sample_ids=ids))
+    from .landmark_map import apply_landmark_map
+    err_px = [np.linalg.norm(apply_landmark_map(indices, weights, m) - t, axis=1).mean()
+              / np.linalg.norm(t[36] - t[45]) for m, t in zip(meshes, targets)]
+    print(f"{args.output}: landmark map mesh 468 → ibug68 from {len(ids)} faces, "
+          f"K = {indices.shape[1]}; training NME {np.mean(err_px):.4f} (fit, not held out)", file=out)
+    return 0

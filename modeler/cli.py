@@ -151,6 +151,22 @@ def _parser():
     k.add_argument("--folds", type=int, default=5, metavar="K",
                    help="cross-validation folds (default 5)")
     k.add_argument("-o", "--output", metavar="CLASSIFIER.json")
+    fm = sub.add_parser(
+        "fit-map", help="learn the map from face-mesh vertices to the 68 iBUG points",
+        description="Learn the landmark map of the person-independent fit (SPEC "
+                    "'landmark map'): each iBUG point a weighted sum of a few "
+                    "mesh vertices, from faces whose points are known.")
+    fm.add_argument("--table", action="store_true",
+                    help="write the published one-to-one table instead (no training)")
+    fm.add_argument("--mesh", metavar="DIR",
+                    help="folder of 468-point .pts files (tracker fit --mesh-out)")
+    fm.add_argument("--points", metavar="DIR",
+                    help="folder of 68-point .pts files of the same faces, same names")
+    fm.add_argument("--neighbours", type=int, default=16, metavar="K",
+                    help="vertices per point (default 16)")
+    fm.add_argument("--ridge", type=float, default=1e-3,
+                    help="pull towards the published table (default 1e-3)")
+    fm.add_argument("-o", "--output", required=True, metavar="FIT.npz")
     return p
 
 
@@ -323,7 +339,8 @@ def main(argv=None, out=None, err=None):
                 "prefill": _commands.cmd_prefill,
                 "character3d": _commands.cmd_character3d,
                 "render": _commands.cmd_render,
-                "classify": _commands.cmd_classify}[args.command](args, out, err)
+                "classify": _commands.cmd_classify,
+                "fit-map": _commands.cmd_fit_map}[args.command](args, out, err)
     except (ModelerError, fmt_error) as exc:
         print(f"modeler: error: {exc}", file=err)
         return 2

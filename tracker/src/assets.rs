@@ -38,3 +38,35 @@ pub fn require(name: &str, what: &str, how: &str) -> Result<PathBuf, String> {
         format!("no {what} given and no default {name} found (looked in {}); {how}", looked.join(", "))
     })
 }
+
+/// The person-independent fit's files: the face detectors, the face mesh and the
+/// map from the mesh to the iBUG points (see assets/default/MODELS.md).
+pub const DETECTOR_SHORT: &str = "face_detection_short_range.onnx";
+pub const DETECTOR_FULL: &str = "face_detection_full_range.onnx";
+pub const MESH: &str = "face_landmark.onnx";
+pub const FIT_MAP: &str = "fit.npz";
+
+/// The face finder from the embedded defaults (`map`: another landmark map file
+/// instead of the default one). The one way every tool makes it.
+pub fn face_finder(map: Option<&std::path::Path>) -> Result<crate::face::finder::FaceFinder, String> {
+    let how = "the person-independent fit's files come with the repository (assets/default; see MODELS.md)";
+    let read = |name: &str| -> Result<Vec<u8>, String> {
+        let p = require(name, name, how)?;
+        std::fs::read(&p).map_err(|e| format!("{}: cannot read: {e}", p.display()))
+    };
+    let short = read(DETECTOR_SHORT)?;
+    let full = read(DETECTOR_FULL)?;
+    let mesh = read(MESH)?;
+    let map_path = match map {
+        Some(p) => p.to_path_buf(),
+        None => require(FIT_MAP, "landmark map", "make it with scripts/make_defaults (see the README)")?,
+    };
+    let file = mimic_formats::LandmarkMap::read(&map_path, None).map_err(|e| e.to_string())?;
+    let map = crate::convert::landmark_map(&file).map_err(|e| format!("{}: {e}", map_path.display()))?;
+    crate::face::finder::FaceFinder::new(crate::face::finder::FinderFiles {
+        detector_short: &short,
+        detector_full: Some(&full),
+        mesh: &mesh,
+        map,
+    })
+}

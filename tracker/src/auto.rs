@@ -160,6 +160,8 @@ pub struct AutoTracker {
     interval: u64,
     frames_with_face: u64,
     eyes: (usize, usize),
+    /// Points to start from on the next frame (`init`).
+    pending_init: Option<Vec<[f64; 2]>>,
 }
 
 impl AutoTracker {
@@ -204,6 +206,7 @@ impl AutoTracker {
             interval: 1,
             frames_with_face: 0,
             eyes,
+            pending_init: None,
         };
         if let Some(reference) = enrollment {
             auto.auto.learn = false;
@@ -239,6 +242,16 @@ impl AutoTracker {
         }
     }
 
+    /// Starts from known points on the next frame (`--init`): not enrolled yet,
+    /// that frame becomes the first view at these points.
+    pub fn init(&mut self, points: &[[f64; 2]]) -> Result<(), TrackerError> {
+        if points.len() != self.scheme.len() || points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+            return Err(TrackerError(format!("{} initial points given, scheme '{}' has {}", points.len(), self.scheme.name, self.scheme.len())));
+        }
+        self.pending_init = Some(points.to_vec());
+        Ok(())
+    }
+
     /// Forgets the face (not the person): the next frame starts with a detection.
     pub fn reset(&mut self) {
         self.last_fit = None;
@@ -256,6 +269,17 @@ impl AutoTracker {
     /// Tracks one frame.
     pub fn track_view(&mut self, frame: FrameView) -> AutoResult {
         self.frame_index += 1;
+        if let Some(points) = self.pending_init.take() {
+            if self.tracker.is_none() {
+                self.learn_view(&frame, &points);
+            }
+            if let Some(t) = self.tracker.as_mut() {
+                let _ = t.init(&points);
+                // Trusted as given: verified only at the usual interval.
+                self.interval = self.auto.verify_every;
+                self.since_verify = 0;
+            }
+        }
         let jets_on = self.tracker.as_ref().is_some_and(|t| t.has_face());
         let out = if jets_on { self.track_jets(&frame) } else { self.track_fit(&frame) };
         if out.mode != Mode::Lost {
@@ -456,6 +480,11 @@ impl AutoTracker {
         if !self.view_ok(fit) {
             return;
         }
+        self.learn_view(frame, points);
+    }
+
+    /// Enrolls `points` of this frame as a view and (re)builds the person's tracker.
+    fn learn_view(&mut self, frame: &FrameView, points: &[[f64; 2]]) {
         let (w, h) = frame.size();
         let gray = match frame {
             FrameView::Gray(g) => (*g).clone(),
@@ -486,6 +515,68 @@ impl AutoTracker {
             Err(_) => {
                 self.views.pop();
             }
+        }
+    }
+}
+
+/// Either front end behind one interface: the automatic one (fit, learn,
+/// verify), or the paper's tracker alone with its jet-based detector
+/// (`tracker track --no-fit`).
+pub enum FaceTracker {
+    Auto(Box<AutoTracker>),
+    Jets(Box<Tracker>),
+}
+
+impl FaceTracker {
+    /// Tracks one frame; the automatic front end's extra facts, where it ran.
+    pub fn track_view(&mut self, frame: FrameView) -> (FrameResult, Option<AutoResult>) {
+        match self {
+            FaceTracker::Auto(a) => {
+                let r = a.track_view(frame);
+                (r.frame.clone(), Some(r))
+            }
+            FaceTracker::Jets(t) => (t.track_view(frame), None),
+        }
+    }
+
+    pub fn track_rgb(&mut self, width: usize, height: usize, rgb: &[u8]) -> FrameResult {
+        self.track_view(FrameView::Rgb { width, height, data: rgb }).0
+    }
+
+    pub fn init(&mut self, points: &[[f64; 2]]) -> Result<(), TrackerError> {
+        match self {
+            FaceTracker::Auto(a) => a.init(points),
+            FaceTracker::Jets(t) => t.init(points),
+        }
+    }
+
+    pub fn reset(&mut self) {
+        match self {
+            FaceTracker::Auto(a) => a.reset(),
+            FaceTracker::Jets(t) => t.reset(),
+        }
+    }
+
+    /// The model the results' `e` are in.
+    pub fn model(&self) -> Option<&ExpressionModel> {
+        match self {
+            FaceTracker::Auto(a) => a.model(),
+            FaceTracker::Jets(t) => t.model(),
+        }
+    }
+
+    /// Views learnt from the video (none for the paper's tracker alone).
+    pub fn views(&self) -> &[View] {
+        match self {
+            FaceTracker::Auto(a) => a.views(),
+            FaceTracker::Jets(_) => &[],
+        }
+    }
+
+    pub fn auto(&self) -> Option<&AutoTracker> {
+        match self {
+            FaceTracker::Auto(a) => Some(a),
+            FaceTracker::Jets(_) => None,
         }
     }
 }

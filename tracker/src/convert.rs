@@ -127,3 +127,36 @@ pub fn region_pose(pose: &FacePose, params: &TrackerParams) -> Option<Similarity
     inv.ty = pose.centre[1] - c[1];
     Some(inv.inverse())
 }
+
+/// The tracker's landmark map from a landmark-map file: it must take the Face
+/// Mesh's 468 vertices to the 68 iBUG points.
+pub fn landmark_map(file: &formats::LandmarkMap) -> Result<crate::face::map::LandmarkMap, TrackerError> {
+    if file.scheme.name != "ibug68" || file.scheme.len() != 68 {
+        return Err(TrackerError(format!("the landmark map gives scheme '{}', expected ibug68", file.scheme.name)));
+    }
+    if file.source_points != crate::face::mesh::VERTICES {
+        return Err(TrackerError(format!(
+            "the landmark map takes {} source points ({}), expected the face mesh's {}",
+            file.source_points,
+            file.source,
+            crate::face::mesh::VERTICES
+        )));
+    }
+    crate::face::map::LandmarkMap::new(file.indices.clone(), file.weights.clone()).map_err(TrackerError)
+}
+
+/// The enrollment file of views learnt by the automatic front end.
+pub fn enrollment_of_views(scheme: &formats::Scheme, views: &[crate::auto::View], source: &str) -> formats::Enrollment {
+    let views = views
+        .iter()
+        .map(|v| formats::EnrollmentView {
+            jets: v.jets.iter().map(|j| j.0).collect(),
+            points: v.points.clone(),
+            image_size: v.image_size,
+            jet_scale: v.jet_scale,
+            source: format!("{source}#frame={}", v.frame),
+            person: "auto".into(),
+        })
+        .collect();
+    formats::Enrollment::new(scheme.clone(), views)
+}

@@ -22,6 +22,7 @@ pub mod auto;
 // The I/O edge: the only modules that open files or devices.
 pub mod source;
 pub mod assets;
+pub mod load;
 
 // Test and benchmark support: faces drawn with known landmarks.
 pub mod synthetic;

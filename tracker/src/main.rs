@@ -17,6 +17,8 @@ struct Cli {
 enum Command {
     /// Compute a person's reference jets from an image and its marked points.
     Enroll(cli::enroll::EnrollArgs),
+    /// Automatic points on a still: detect the face and fit the scheme's points.
+    Fit(cli::fit::FitArgs),
     /// Track a face through a video file, a folder of images or a camera.
     Track(cli::track::TrackArgs),
     /// Print a built-in landmark scheme as JSON (paper38, ibug68).
@@ -32,6 +34,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Enroll(args) => cli::enroll::run(args),
+        Command::Fit(args) => cli::fit::run(args),
         Command::Track(args) => cli::track::run(args),
         Command::Scheme { name } => cli::scheme(&name),
         Command::Bench(args) => cli::bench::run(args),

@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod enroll;
+pub mod fit;
 pub mod track;
 
 use mimic_formats::Scheme;

@@ -7,11 +7,11 @@ use std::time::Instant;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use mimic_formats::{Character, Enrollment, ExpressionModel, Packet, Points, TrackHeader, TrackWriter};
+use mimic_formats::{Character, Packet, Points, TrackHeader, TrackWriter};
 use mimic_tracker::convert;
 use mimic_tracker::imitate::Imitator;
 use mimic_tracker::render::{draw_points, render_character, side_by_side, Canvas, CharacterStrokes, PointStyle, Rgba, Transform2D};
-use mimic_tracker::pipeline::{FrameResult, StageTimes, Tracker, TrackerParams};
+use mimic_tracker::pipeline::{FrameResult, StageTimes, TrackerParams};
 use mimic_tracker::source::{Frame, FrameSource};
 
 use super::CliResult;
@@ -20,12 +20,31 @@ use super::CliResult;
 pub struct TrackArgs {
     /// A video file (anything FFmpeg reads), a folder of images, or camera:N.
     pub input: String,
-    /// The person's enrollment (.npz, from `tracker enroll`); default: the
-    /// embedded one (assets/default/enrollment.npz). Your own tracks you better.
+    /// The person's enrollment (.npz, from `tracker enroll`). Without one, the
+    /// face is found and fitted by the person-independent fit, and the person is
+    /// enrolled from the video itself (see --save-enrollment).
     #[arg(long)]
     pub enrollment: Option<PathBuf>,
+    /// Write the enrollment learnt from the video (when no --enrollment is given).
+    #[arg(long)]
+    pub save_enrollment: Option<PathBuf>,
+    /// Landmark scheme without an enrollment: built-in name or scheme file
+    /// (default: the model's, else paper38).
+    #[arg(long)]
+    pub scheme: Option<String>,
+    /// Which face to follow when there are several: largest or center (it is
+    /// kept while it stays).
+    #[arg(long, default_value = "largest")]
+    pub face: String,
+    /// Another landmark map for the fit (default: assets/default/fit.npz).
+    #[arg(long)]
+    pub fit_map: Option<PathBuf>,
+    /// The paper's tracker alone: no person-independent fit (needs --enrollment;
+    /// the face is found by the enrolled jets, and nothing checks them).
+    #[arg(long)]
+    pub no_fit: bool,
     /// Expression model (.npz, from `modeler build`): model-based adjustment and e;
-    /// default: the embedded one (assets/default/model.npz).
+    /// default: the embedded one (assets/default/model.npz) when its scheme fits.
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Track without an expression model (no adjustment, no e).
@@ -89,6 +108,9 @@ struct Stats {
     detections: u64,
     times: StageTimes,
     tracking_seconds: f64,
+    /// Frames that ran the detector or the fit, and their time.
+    fit_frames: u64,
+    fit_seconds: f64,
     wall_seconds: f64,
     evaluations: u64,
 }
@@ -103,22 +125,29 @@ fn parse_udp(target: &str) -> CliResult<String> {
     Ok(addr.to_string())
 }
 
-pub fn run(mut args: TrackArgs) -> CliResult {
-    use mimic_tracker::assets;
-    let enrollment_path = match &args.enrollment {
-        Some(p) => p.clone(),
-        None => assets::require(assets::ENROLLMENT, "--enrollment", "make one with `tracker enroll` (see the README)")?,
-    };
-    if args.model.is_none() && !args.no_model {
-        args.model = assets::find(assets::MODEL);
+pub fn run(args: TrackArgs) -> CliResult {
+    use mimic_tracker::load::{load_tracker, ModelChoice, TrackerFiles};
+    let pick: mimic_tracker::face::finder::FacePick = args.face.parse().map_err(|e| format!("--face: {e}"))?;
+    if args.save_enrollment.is_some() && (args.enrollment.is_some() || args.no_fit) {
+        return Err("--save-enrollment writes what was learnt from the video: it needs neither --enrollment nor --no-fit".into());
     }
-    let enrollment = Enrollment::read(&enrollment_path, None).map_err(|e| e.to_string())?;
-    let scheme = enrollment.scheme.clone();
     let mut params = TrackerParams::default();
     params.mouth = !args.no_mouth;
     params.recentre_model = !args.keep_model_mean;
+    let files = TrackerFiles {
+        enrollment: args.enrollment.clone(),
+        model: match (&args.model, args.no_model) {
+            (_, true) => ModelChoice::None,
+            (Some(p), false) => ModelChoice::Path(p.clone()),
+            (None, false) => ModelChoice::Default,
+        },
+        scheme: args.scheme.clone(),
+        fit_map: args.fit_map.clone(),
+        fit: !args.no_fit,
+    };
     let names: Vec<String> = if args.sparse { SPARSE9.iter().map(|s| s.to_string()).collect() } else { args.subset.clone() };
     if !names.is_empty() {
+        let scheme = mimic_tracker::load::scheme_for(&files)?;
         let mut idx = vec![];
         for name in &names {
             let i = scheme.index_of(name).ok_or_else(|| {
@@ -126,36 +155,22 @@ pub fn run(mut args: TrackArgs) -> CliResult {
             })?;
             idx.push(i);
         }
-        if args.model.is_none() {
+        if files.model == ModelChoice::None {
             return Err("--subset/--sparse track only some points and fill in the rest from the expression model: give --model".into());
         }
         params.subset = Some(idx);
     }
-    let reference = convert::reference(&enrollment, &params).map_err(|e| format!("{}: {e}", enrollment_path.display()))?;
-    let gabor = convert::gabor_params(&enrollment).map_err(|e| format!("{}: {e}", enrollment_path.display()))?;
-
-    let model_file = match &args.model {
-        Some(p) => {
-            let m = ExpressionModel::read(p, None).map_err(|e| e.to_string())?;
-            if m.scheme.name != scheme.name || m.scheme.len() != scheme.len() {
-                return Err(format!(
-                    "{}: the model is in scheme '{}' ({} points) but the enrollment {} is in '{}' ({} points)",
-                    p.display(),
-                    m.scheme.name,
-                    m.scheme.len(),
-                    enrollment_path.display(),
-                    scheme.name,
-                    scheme.len()
-                ));
-            }
-            Some(m)
-        }
-        None => None,
-    };
-    let model = match &model_file {
-        Some(m) => Some(convert::expression_model(m).map_err(|e| format!("{}: {e}", args.model.as_ref().unwrap().display()))?),
-        None => None,
-    };
+    let loaded = load_tracker(&files, params.clone())?;
+    for n in &loaded.notices {
+        eprintln!("tracker: note: {n}");
+    }
+    let scheme = loaded.scheme.clone();
+    let model_file = loaded.model.as_ref().map(|(m, _)| m.clone());
+    let model_path = loaded.model.as_ref().map(|(_, p)| p.clone());
+    let mut tracker = loaded.tracker;
+    if let mimic_tracker::auto::FaceTracker::Auto(a) = &mut tracker {
+        a.auto.pick = pick;
+    }
     let character = match &args.character {
         Some(c) => {
             let character = Character::read(c).map_err(|e| e.to_string())?;
@@ -175,8 +190,6 @@ pub fn run(mut args: TrackArgs) -> CliResult {
         mimic_tracker::sink::encoder_for(v).map_err(|e| e.to_string())?;
     }
 
-    let mut tracker = Tracker::new(reference, model, params.clone(), gabor).map_err(|e| e.to_string())?;
-    tracker.set_scheme(&scheme);
     if let Some(init) = &args.init {
         let pts = Points::read_any(init, Some(&scheme)).map_err(|e| e.to_string())?;
         let placed = pts.placed().ok_or_else(|| format!("{}: not every point is placed", init.display()))?;
@@ -193,7 +206,7 @@ pub fn run(mut args: TrackArgs) -> CliResult {
     let mut writer = match &args.output {
         Some(path) => {
             let mut header = TrackHeader::new(&scheme, m);
-            header.model = args.model.as_ref().map(|p| p.display().to_string().replace(' ', "%20"));
+            header.model = model_path.as_ref().map(|p| p.display().to_string().replace(' ', "%20"));
             header.source = Some(spec.to_string().replace(' ', "%20"));
             if m > 0 {
                 header.e_origin = Some(if params.recentres() { "enrolled" } else { "model" }.into());
@@ -236,7 +249,13 @@ pub fn run(mut args: TrackArgs) -> CliResult {
         let result = tracker.track_rgb(frame.width as usize, frame.height as usize, &frame.rgb);
         let dt = t.elapsed().as_secs_f64();
         stats.frames += 1;
-        stats.tracking_seconds += dt;
+        if result.times.fit_ms > 0.0 || result.times.detect_ms > 0.0 {
+            // Frames that ran the detector or the fit are counted apart.
+            stats.fit_frames += 1;
+            stats.fit_seconds += dt;
+        } else {
+            stats.tracking_seconds += dt;
+        }
         stats.times.add(&result.times);
         stats.evaluations += result.evaluations as u64;
         stats.tracked += result.success as u64;
@@ -259,7 +278,7 @@ pub fn run(mut args: TrackArgs) -> CliResult {
         if stats.frames % 10 == 0 {
             bar.set_message(format!(
                 "{:.0} fps tracking, {}",
-                stats.frames as f64 / stats.tracking_seconds.max(1e-9),
+                (stats.frames - stats.fit_frames) as f64 / stats.tracking_seconds.max(1e-9),
                 if result.success { "tracking" } else { "face lost" }
             ));
         }
@@ -311,19 +330,33 @@ pub fn run(mut args: TrackArgs) -> CliResult {
         let path = v.finish()?;
         eprintln!("side-by-side video: {}", path.display());
     }
-    let fps = stats.frames as f64 / stats.tracking_seconds.max(1e-9);
+    let jet_frames = stats.frames - stats.fit_frames;
+    let fps = jet_frames as f64 / stats.tracking_seconds.max(1e-9);
     if let Some(path) = &args.stats {
         write_stats(path, &stats, fps, &args)?;
     }
+    let fit_note = if stats.fit_frames > 0 {
+        format!(
+            "; {} frames ran the detector or the fit, {:.1} ms each",
+            stats.fit_frames,
+            1e3 * stats.fit_seconds / stats.fit_frames as f64
+        )
+    } else {
+        String::new()
+    };
     eprintln!(
-        "tracked {} frames: face found in {} ({:.1}%), {:.0} frames per second (tracking only, {:.2} ms a frame){}",
+        "tracked {} frames: face found in {} ({:.1}%), {:.0} frames per second by the jets ({:.2} ms a frame){fit_note}{}",
         stats.frames,
         stats.tracked,
         100.0 * stats.tracked as f64 / stats.frames as f64,
         fps,
-        1e3 / fps,
+        1e3 / fps.max(1e-9),
         args.output.as_ref().map(|p| format!("; track: {}", p.display())).unwrap_or_default()
     );
+    if let Some(path) = &args.save_enrollment {
+        let n = mimic_tracker::load::save_views(&tracker, &scheme, &args.input, path)?;
+        eprintln!("enrollment learnt from the video: {n} view(s) in {}", path.display());
+    }
     Ok(())
 }
 
@@ -388,6 +421,8 @@ fn write_stats(path: &PathBuf, s: &Stats, fps: f64, args: &TrackArgs) -> CliResu
         "fps": fps,
         "ms_per_frame": 1e3 / fps,
         "wall_seconds": s.wall_seconds,
+        "frames_with_fit_or_detection": s.fit_frames,
+        "ms_per_fit_or_detection_frame": if s.fit_frames > 0 { 1e3 * s.fit_seconds / s.fit_frames as f64 } else { 0.0 },
         "jet_evaluations_per_frame": s.evaluations as f64 / s.frames as f64,
         "stage_ms_per_frame": {
             "warp": per(s.times.warp_ms),
@@ -395,6 +430,8 @@ fn write_stats(path: &PathBuf, s: &Stats, fps: f64, args: &TrackArgs) -> CliResu
             "search": per(s.times.search_ms),
             "adjust": per(s.times.adjust_ms),
             "detect": per(s.times.detect_ms),
+            "fit": per(s.times.fit_ms),
+            "mouth": per(s.times.mouth_ms),
         },
         "threads": args.threads,
     });

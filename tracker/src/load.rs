@@ -1,0 +1,165 @@
+//! The one way in: a ready tracker from files (enrollment, expression model,
+//! scheme, the fit's networks), with the embedded defaults for what is left out.
+//! Every binary and GUI makes its tracker here, so they agree on the defaults.
+//!
+//! Part of the I/O edge (it reads files); the tracking core stays file-free.
+
+use std::path::{Path, PathBuf};
+
+use mimic_formats::{Enrollment, ExpressionModel as ModelFile, Scheme};
+
+use crate::assets;
+use crate::auto::{AutoTracker, FaceTracker};
+use crate::convert;
+use crate::gabor::GaborParams;
+use crate::pipeline::{Tracker, TrackerParams};
+
+/// Which expression model.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum ModelChoice {
+    /// The embedded default, if its scheme fits (else none, with a notice).
+    #[default]
+    Default,
+    Path(PathBuf),
+    None,
+}
+
+/// What to build a tracker from.
+#[derive(Clone, Debug, Default)]
+pub struct TrackerFiles {
+    /// The person's enrollment; none: learnt from the video (needs the fit).
+    pub enrollment: Option<PathBuf>,
+    pub model: ModelChoice,
+    /// Scheme when there is no enrollment (default: the model's, else paper38).
+    pub scheme: Option<String>,
+    /// Another landmark map than the default one.
+    pub fit_map: Option<PathBuf>,
+    /// Use the person-independent fit (detection, learning, verification);
+    /// false: the paper's tracker alone (needs an enrollment).
+    pub fit: bool,
+}
+
+/// A ready tracker and what it was made of.
+pub struct Loaded {
+    pub tracker: FaceTracker,
+    pub scheme: Scheme,
+    /// The model file (before any re-centring) and its path.
+    pub model: Option<(ModelFile, PathBuf)>,
+    /// One line each: what was chosen for the user (a default skipped, …).
+    pub notices: Vec<String>,
+}
+
+/// The scheme a tracker from these files works in: the enrollment's, else the
+/// one asked for, else the model's, else paper38.
+pub fn scheme_for(files: &TrackerFiles) -> Result<Scheme, String> {
+    if let Some(p) = &files.enrollment {
+        return Ok(Enrollment::read(p, None).map_err(|e| e.to_string())?.scheme);
+    }
+    if let Some(s) = &files.scheme {
+        return Scheme::from_name_or_path(s).map_err(|e| e.to_string());
+    }
+    let model = match &files.model {
+        ModelChoice::Path(p) => Some(p.clone()),
+        ModelChoice::Default => assets::find(assets::MODEL),
+        ModelChoice::None => None,
+    };
+    match model {
+        Some(p) => Ok(ModelFile::read(&p, None).map_err(|e| e.to_string())?.scheme),
+        None => Scheme::builtin("paper38").ok_or_else(|| "the built-in scheme paper38 is missing".to_string()),
+    }
+}
+
+/// Builds the tracker. Errors are one line naming the file and what is wrong.
+pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loaded, String> {
+    let mut notices = vec![];
+    let enrollment = match &files.enrollment {
+        Some(p) => Some((Enrollment::read(p, None).map_err(|e| e.to_string())?, p.clone())),
+        None => None,
+    };
+    let explicit_scheme = match &files.scheme {
+        Some(s) => Some(Scheme::from_name_or_path(s).map_err(|e| e.to_string())?),
+        None => None,
+    };
+    if let (Some((e, p)), Some(s)) = (&enrollment, &explicit_scheme) {
+        if e.scheme.name != s.name || e.scheme.len() != s.len() {
+            return Err(format!("{}: the enrollment is in scheme '{}', not the --scheme '{}'", p.display(), e.scheme.name, s.name));
+        }
+    }
+    let model = match &files.model {
+        ModelChoice::None => None,
+        ModelChoice::Path(p) => Some((ModelFile::read(p, None).map_err(|e| e.to_string())?, p.clone())),
+        ModelChoice::Default => match assets::find(assets::MODEL) {
+            Some(p) => Some((ModelFile::read(&p, None).map_err(|e| e.to_string())?, p)),
+            None => None,
+        },
+    };
+    // The scheme: the enrollment's, else the one asked for, else the model's, else paper38.
+    let scheme = match (&enrollment, &explicit_scheme, &model) {
+        (Some((e, _)), _, _) => e.scheme.clone(),
+        (None, Some(s), _) => s.clone(),
+        (None, None, Some((m, _))) => m.scheme.clone(),
+        (None, None, None) => Scheme::builtin("paper38").ok_or("the built-in scheme paper38 is missing")?,
+    };
+    let model = match model {
+        Some((m, p)) if m.scheme.name != scheme.name || m.scheme.len() != scheme.len() => {
+            let msg = format!(
+                "{}: the model is in scheme '{}' ({} points) but the tracker's is '{}' ({} points)",
+                p.display(),
+                m.scheme.name,
+                m.scheme.len(),
+                scheme.name,
+                scheme.len()
+            );
+            if files.model == ModelChoice::Default {
+                notices.push(format!("{msg}: tracking without a model (give --model for one in '{}')", scheme.name));
+                None
+            } else {
+                return Err(msg);
+            }
+        }
+        m => m,
+    };
+    let tracker_model = match &model {
+        Some((m, p)) => Some(convert::expression_model(m).map_err(|e| format!("{}: {e}", p.display()))?),
+        None => None,
+    };
+    let reference = match &enrollment {
+        Some((e, p)) => Some((
+            convert::reference(e, &params).map_err(|err| format!("{}: {err}", p.display()))?,
+            convert::gabor_params(e).map_err(|err| format!("{}: {err}", p.display()))?,
+        )),
+        None => None,
+    };
+    let tracker = if files.fit {
+        let finder = assets::face_finder(files.fit_map.as_deref())?;
+        let (reference, gabor) = match reference {
+            Some((r, g)) => (Some(r), g),
+            None => (None, GaborParams::default()),
+        };
+        let auto = AutoTracker::new(finder, scheme.clone(), tracker_model, params, gabor, reference).map_err(|e| e.to_string())?;
+        FaceTracker::Auto(Box::new(auto))
+    } else {
+        let Some((reference, gabor)) = reference else {
+            return Err("the paper's tracker alone (--no-fit) needs the person's --enrollment".into());
+        };
+        let mut t = Tracker::new(reference, tracker_model, params, gabor).map_err(|e| e.to_string())?;
+        t.set_scheme(&scheme);
+        FaceTracker::Jets(Box::new(t))
+    };
+    Ok(Loaded { tracker, scheme, model, notices })
+}
+
+/// Writes the views a tracker learnt as an enrollment (`--save-enrollment`).
+/// Errors when there are none.
+pub fn save_views(tracker: &FaceTracker, scheme: &Scheme, source: &str, path: &Path) -> Result<usize, String> {
+    let views = tracker.views();
+    if views.is_empty() {
+        return Err(format!(
+            "{}: not written: no frame was good enough to enroll from (a frontal, neutral face the fit is sure of)",
+            path.display()
+        ));
+    }
+    let e = convert::enrollment_of_views(scheme, views, source);
+    e.write(path).map_err(|e| e.to_string())?;
+    Ok(views.len())
+}
