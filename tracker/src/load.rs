@@ -88,10 +88,15 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
     let model = match &files.model {
         ModelChoice::None => None,
         ModelChoice::Path(p) => Some((ModelFile::read(p, None).map_err(|e| e.to_string())?, p.clone())),
-        ModelChoice::Default => match assets::find(assets::MODEL) {
-            Some(p) => Some((ModelFile::read(&p, None).map_err(|e| e.to_string())?, p)),
-            None => None,
-        },
+        ModelChoice::Default => {
+            // The default model of the scheme asked for (model_<scheme>.npz), else model.npz.
+            let wanted = enrollment.as_ref().map(|(e, _)| e.scheme.name.clone()).or(explicit_scheme.as_ref().map(|s| s.name.clone()));
+            let path = wanted.and_then(|n| assets::find(&format!("model_{n}.npz"))).or_else(|| assets::find(assets::MODEL));
+            match path {
+                Some(p) => Some((ModelFile::read(&p, None).map_err(|e| e.to_string())?, p)),
+                None => None,
+            }
+        }
     };
     // The scheme: the enrollment's, else the one asked for, else the model's, else paper38.
     let scheme = match (&enrollment, &explicit_scheme, &model) {
