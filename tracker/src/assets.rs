@@ -2,7 +2,8 @@
 //! characters), which `tracker track` and the viewer use when a flag is left out.
 //!
 //! Looked up, in order: `$MIMIC_ASSETS`, `<the executable's folder>/../../assets/default`
-//! (a cargo build inside the repository), `./assets/default`.
+//! (a cargo build inside the repository), `./assets/default`, and the repository the
+//! crate was built from.
 
 use std::path::PathBuf;
 
@@ -23,6 +24,8 @@ pub fn search_dirs() -> Vec<PathBuf> {
         }
     }
     dirs.push(PathBuf::from("assets/default"));
+    // Where this crate was built from: tests and `cargo run` inside the repository.
+    dirs.push(PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/default")));
     dirs
 }
 

@@ -209,7 +209,11 @@ impl AutoTracker {
             pending_init: None,
         };
         if let Some(reference) = enrollment {
+            // The person's own enrollment (clicked points) can be more accurate than
+            // the fit: the fit only corrects jets that are clearly off.
             auto.auto.learn = false;
+            auto.auto.relocate = 0.06;
+            auto.auto.drift = 0.08;
             auto.tracker = Some(auto.make_tracker(reference)?);
         }
         Ok(auto)

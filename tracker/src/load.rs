@@ -135,7 +135,15 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
         )),
         None => None,
     };
-    let tracker = if files.fit {
+    let fittable = scheme.points.iter().all(|p| p.ibug68.is_some()) && crate::metrics::eye_corners(&scheme).is_some();
+    let fit = files.fit && (fittable || reference.is_none());
+    if files.fit && !fit {
+        notices.push(format!(
+            "scheme '{}' has points without iBUG-68 correspondences: the person-independent fit cannot place them, so the enrolled jets alone find and follow the face",
+            scheme.name
+        ));
+    }
+    let tracker = if fit {
         let finder = assets::face_finder(files.fit_map.as_deref())?;
         let (reference, gabor) = match reference {
             Some((r, g)) => (Some(r), g),

@@ -76,6 +76,24 @@ fn enroll_then_track_a_folder_writes_track_and_stats() {
 }
 
 #[test]
+fn defaults_left_out_never_break_a_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = synthetic_clip(dir.path(), 4);
+    // No enrollment at all: the person-independent fit finds the face.
+    let csv = dir.path().join("auto.csv");
+    let o = tracker(&["track", clip.to_str().unwrap(), "-o", csv.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "track without an enrollment: {}", stderr(&o));
+    let track = Track::read(&csv, Some(&Scheme::paper38())).expect("a valid track");
+    assert!(track.rows.iter().filter(|r| r.success).count() >= 3, "the fit found the synthetic face in too few frames");
+    // An enrollment in a scheme the default model is not in: the model is skipped
+    // with a one-line notice, not an error.
+    let tiny = testdata("enrollment_tiny6.npz");
+    let o = tracker(&["track", clip.to_str().unwrap(), "--enrollment", tiny.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "tiny6 enrollment with the default model: {}", stderr(&o));
+    assert!(stderr(&o).contains("note:") && stderr(&o).contains("without a model"), "{}", stderr(&o));
+}
+
+#[test]
 fn bad_input_gives_a_clear_error_and_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let clip = synthetic_clip(dir.path(), 2);
