@@ -2,36 +2,24 @@
 //! enrollment, no start; per clip NME against the dlib reference (paper38 from the
 //! 68 points, outer-eye-corner distance), failures, after-frame-250 mean, and the
 //! honesty figures (off frames flagged; trusted frames off).
-//! Usage: auto_eval ASSETS_DIR MAP.json MODEL.npz CLIP.mp4... [--max N] [--set k=v]
-use mimic_formats::{ExpressionModel as ModelFile, Ref68, Scheme};
-use mimic_tracker::auto::{AutoTracker, Mode};
-use mimic_tracker::convert;
-use mimic_tracker::face::finder::{FaceFinder, FinderFiles};
-use mimic_tracker::face::map::LandmarkMap;
-use mimic_tracker::gabor::GaborParams;
+//! Usage: auto_eval CLIP.mp4... [--max N] [--set k=v]
+use mimic_formats::{Ref68, Scheme};
+use mimic_tracker::auto::{FaceTracker, Mode};
+use mimic_tracker::load::{load_tracker, TrackerFiles};
 use mimic_tracker::pipeline::{FrameView, TrackerParams};
 use mimic_tracker::source::{open, InputSpec};
 use std::time::Instant;
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
-    if a.len() < 5 {
-        eprintln!("usage: auto_eval ASSETS_DIR MAP.json MODEL.npz CLIP... [--max N] [--set k=v]");
+    if a.len() < 2 {
+        eprintln!("usage: auto_eval CLIP... [--max N] [--set k=v] (the embedded defaults)");
         std::process::exit(2);
     }
-    let dir = std::path::Path::new(&a[1]);
-    let rd = |n: &str| std::fs::read(dir.join(n)).unwrap();
-    let mj: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&a[2]).unwrap()).unwrap();
-    let indices: Vec<Vec<usize>> = mj["indices"].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect()).collect();
-    let weights: Vec<Vec<f64>> = mj["weights"].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()).collect();
-    let (short, full, mesh) = (rd("face_detection_short_range.onnx"), rd("face_detection_full_range.onnx"), rd("face_landmark.onnx"));
-    let scheme = Scheme::builtin("paper38").unwrap();
-    let model_file = ModelFile::read(&a[3], Some(&scheme)).unwrap();
-    let model = convert::expression_model(&model_file).unwrap();
     let mut max = u64::MAX;
     let mut clips = vec![];
     let mut sets: Vec<(String, String)> = vec![];
-    let mut i = 4;
+    let mut i = 1;
     while i < a.len() {
         match a[i].as_str() {
             "--max" => {
@@ -49,6 +37,7 @@ fn main() {
             }
         }
     }
+    let scheme = Scheme::builtin("paper38").unwrap();
     let eyes = mimic_tracker::metrics::eye_corners(&scheme).unwrap();
     let all: Vec<usize> = (0..scheme.len()).collect();
     println!("clip frames | mean NME | fail% | mean>=250 | off-flagged% | trusted-off% | lost% | fit-frames% | jets fps | fit ms | views");
@@ -56,14 +45,14 @@ fn main() {
     for clip in &clips {
         let ref_path = clip.replace(".mp4", ".ref68.csv").replace(".webm", ".ref68.csv");
         let reference = Ref68::read(&ref_path).unwrap();
-        let finder = FaceFinder::new(FinderFiles {
-            detector_short: &short,
-            detector_full: Some(&full),
-            mesh: &mesh,
-            map: LandmarkMap::new(indices.clone(), weights.clone()).unwrap(),
-        })
-        .unwrap();
-        let mut tracker = AutoTracker::new(finder, scheme.clone(), Some(model.clone()), TrackerParams::default(), GaborParams::default(), None).unwrap();
+        let mut params = TrackerParams::default();
+        for (k, v) in &sets {
+            if k == "recentre" {
+                params.recentre_model = v.parse().unwrap();
+            }
+        }
+        let loaded = load_tracker(&TrackerFiles { fit: true, ..TrackerFiles::default() }, params).unwrap();
+        let FaceTracker::Auto(mut tracker) = loaded.tracker else { panic!("not the automatic front end") };
         for (k, v) in &sets {
             match k.as_str() {
                 "verify_every" => tracker.auto.verify_every = v.parse().unwrap(),
@@ -73,6 +62,9 @@ fn main() {
                 "drift" => tracker.auto.drift = v.parse().unwrap(),
                 "learn" => tracker.auto.learn = v.parse().unwrap(),
                 "max_views" => tracker.auto.max_views = v.parse().unwrap(),
+                "recentre" => {}
+                "offset_rate" => tracker.auto.offset_rate = v.parse().unwrap(),
+                "view_spacing" => tracker.auto.view_spacing = v.parse().unwrap(),
                 _ => panic!("unknown {k}"),
             }
         }

@@ -51,6 +51,11 @@ pub struct AutoParams {
     /// Jets and fit disagreeing by more than this (mean point distance over the
     /// eye-corner distance) means the jets drifted: they are re-placed at the fit.
     pub drift: f64,
+    /// Weight of a verification in the running offset between where the jets put
+    /// each point and where the fit does (face-normalised frame); every jets frame
+    /// is corrected by it. 0: off. The enrolled points carry one frame's fit error;
+    /// the fit's mean over many frames carries less.
+    pub offset_rate: f64,
     /// Learn the person's views from frames the fit is sure of.
     pub learn: bool,
     /// At most this many views.
@@ -80,6 +85,7 @@ impl Default for AutoParams {
             relocate: 0.03,
             verify_below: 0.5,
             drift: 0.06,
+            offset_rate: 0.3,
             learn: true,
             max_views: 5,
             view_spacing: 15,
@@ -162,6 +168,8 @@ pub struct AutoTracker {
     eyes: (usize, usize),
     /// Points to start from on the next frame (`init`).
     pending_init: Option<Vec<[f64; 2]>>,
+    /// Per point, the running fit − jets offset in the jets' region frame.
+    offsets: Vec<[f64; 2]>,
 }
 
 impl AutoTracker {
@@ -207,6 +215,7 @@ impl AutoTracker {
             frames_with_face: 0,
             eyes,
             pending_init: None,
+            offsets: vec![],
         };
         if let Some(reference) = enrollment {
             // The person's own enrollment (clicked points) can be more accurate than
@@ -214,6 +223,7 @@ impl AutoTracker {
             auto.auto.learn = false;
             auto.auto.relocate = 0.06;
             auto.auto.drift = 0.08;
+            auto.auto.offset_rate = 0.0;
             auto.tracker = Some(auto.make_tracker(reference)?);
         }
         Ok(auto)
@@ -320,8 +330,20 @@ impl AutoTracker {
 
     /// Following the face with the person's jets, checked by the fit now and then.
     fn track_jets(&mut self, frame: &FrameView) -> AutoResult {
+        let n = self.scheme.len();
+        if self.offsets.len() != n {
+            self.offsets = vec![[0.0; 2]; n];
+        }
         let tracker = self.tracker.as_mut().expect("jets_on");
         let mut r = tracker.track_view(*frame);
+        // Where the jets' features are (their own state) and where the person's
+        // points are (corrected by the running offset to the fit).
+        let raw = r.points.clone();
+        let inv = r.pose.inverse();
+        for (p, o) in r.points.iter_mut().zip(&self.offsets) {
+            let q = r.pose.apply(*p);
+            *p = inv.apply([q[0] + o[0], q[1] + o[1]]);
+        }
         self.since_verify += 1;
         let due = self.since_verify >= self.interval;
         if r.success && r.confidence >= self.auto.verify_below && !due {
@@ -346,15 +368,37 @@ impl AutoTracker {
             lost.frame.times.add(&r.times);
             return lost;
         };
-        let d = crate::metrics::nme(&r.points, &points, &(0..points.len()).collect::<Vec<_>>(), self.eyes);
+        let d = crate::metrics::nme(&r.points, &points, &(0..n).collect::<Vec<_>>(), self.eyes);
         self.last_fit = Some((fit.clone(), points.clone()));
+        if r.success && d <= self.auto.drift && self.auto.offset_rate > 0.0 {
+            let a = self.auto.offset_rate;
+            for ((o, f), j) in self.offsets.iter_mut().zip(&points).zip(&raw) {
+                let (qf, qj) = (r.pose.apply(*f), r.pose.apply(*j));
+                o[0] += a * ((qf[0] - qj[0]) - o[0]);
+                o[1] += a * ((qf[1] - qj[1]) - o[1]);
+            }
+        }
         if !r.success || !(d <= self.auto.relocate) {
             // The jets drifted (or lost the face): the fit is this frame's answer,
-            // and the jets go on from it (keeping what they adapted). A large
+            // and the jets go on from it (keeping what they adapted), their
+            // features placed where the offset says they lie. A large
             // disagreement puts them on probation: verified every frame again.
-            let _ = tracker.relocate(&points);
-            self.interval = if !r.success || !(d <= self.auto.drift) { 1 } else { (self.interval / 2).max(1) };
+            let target: Vec<[f64; 2]> = match align_weighted(&points, &tracker.reference().shape, &vec![1.0; n]) {
+                Ok(pose) => {
+                    let inv = pose.inverse();
+                    points.iter().zip(&self.offsets).map(|(p, o)| {
+                        let q = pose.apply(*p);
+                        inv.apply([q[0] - o[0], q[1] - o[1]])
+                    }).collect()
+                }
+                Err(_) => points.clone(),
+            };
+            let _ = tracker.relocate(&target);
+            let drifted = !r.success || !(d <= self.auto.drift);
+            self.interval = if drifted { 1 } else { (self.interval / 2).max(1) };
             let mut f = self.fit_result(&fit, &points);
+            // Jets and fit disagree: how sure the answer is says so.
+            f.confidence = fit.mesh.presence * (1.0 - (d / (2.0 * self.auto.drift)) as f32).clamp(0.0, 1.0);
             f.times = r.times;
             f.times.fit_ms += fit_ms;
             f.evaluations = r.evaluations;

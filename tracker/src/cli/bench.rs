@@ -35,7 +35,8 @@ pub struct BenchArgs {
     /// Where to write bench.json, bench.md and the per-frame CSVs.
     #[arg(short, long, default_value = "out/bench")]
     pub output: PathBuf,
-    /// Sections to run: speed, video, stills, robustness (default: all).
+    /// Sections to run: speed, video, stills, robustness, people, fit, detect
+    /// (default: all).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
     /// Frames of each speed measurement (repeated 5 times; the median is kept).
@@ -101,10 +102,26 @@ pub fn run(args: BenchArgs) -> CliResult {
         eprintln!("bench: robustness");
         report["robustness"] = robustness(&args, model_for("paper38").map(|m| m.0))?;
     }
+    // Anyone, out of the box: the person-independent defaults on held-out people.
+    let people_ok = args.data.join("people/MANIFEST.json").is_file();
+    if !people_ok && (want("people") || want("fit") || want("detect")) {
+        eprintln!("bench: {} not found: the cross-person sections are skipped", args.data.join("people").display());
+    }
+    if want("people") && people_ok {
+        report["people"] = super::bench_people::people(&args)?;
+    }
+    if want("fit") && people_ok {
+        eprintln!("bench: fit");
+        report["fit"] = super::bench_people::fit(&args)?;
+    }
+    if want("detect") && people_ok {
+        eprintln!("bench: detect");
+        report["detect"] = super::bench_people::detect(&args)?;
+    }
     let json_path = args.output.join("bench.json");
     let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     mimic_formats::atomic::write_atomic(&json_path, text.as_bytes()).map_err(|e| e.to_string())?;
-    let md = markdown(&report);
+    let md = markdown(&report) + &super::bench_people::markdown(&report);
     let md_path = args.output.join("bench.md");
     mimic_formats::atomic::write_atomic(&md_path, md.as_bytes()).map_err(|e| e.to_string())?;
     println!("{md}");
@@ -137,7 +154,7 @@ fn gray(f: &Frame) -> GrayImage {
     GrayImage::from_rgb8(f.width as usize, f.height as usize, &f.rgb)
 }
 
-fn open_video(path: &Path) -> CliResult<Box<dyn FrameSource>> {
+pub(super) fn open_video(path: &Path) -> CliResult<Box<dyn FrameSource>> {
     let spec = InputSpec::parse(&path.display().to_string()).map_err(|e| e.to_string())?;
     source::open(&spec, 25.0).map_err(|e| e.to_string())
 }
@@ -209,7 +226,7 @@ fn track(t: &mut Tracker, f: &Frame) -> mimic_tracker::pipeline::FrameResult {
     t.track_rgb(f.width as usize, f.height as usize, &f.rgb)
 }
 
-fn write_csv(path: &Path, header: &str, rows: &[String]) -> CliResult {
+pub(super) fn write_csv(path: &Path, header: &str, rows: &[String]) -> CliResult {
     let mut text = String::from(header);
     text.push('\n');
     for r in rows {
@@ -222,6 +239,15 @@ fn write_csv(path: &Path, header: &str, rows: &[String]) -> CliResult {
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
+}
+
+/// The median (of a non-empty list; NaN for an empty one).
+pub(super) fn median_of(v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        median(v)
+    }
 }
 
 // ---------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 //! the library. No tracking math lives here.
 
 pub mod bench;
+mod bench_people;
 pub mod enroll;
 pub mod fit;
 pub mod track;

@@ -115,14 +115,20 @@ impl BlazeFace {
     /// Faces in the frame, best first (weighted NMS at IoU 0.3).
     pub fn detect(&self, frame: &FrameView) -> Result<Vec<Detection>, String> {
         let (w, h) = frame.size();
+        self.detect_in(frame, [0.0, 0.0, w as f64, h as f64])
+    }
+
+    /// Faces in a rectangle `[x, y, w, h]` of the frame (letterboxed into the input).
+    pub fn detect_in(&self, frame: &FrameView, rect: [f64; 4]) -> Result<Vec<Detection>, String> {
+        let (w, h) = (rect[2] as f32, rect[3] as f32);
         let size = self.input_size() as f32;
-        // Letterbox: the whole frame fits the square input, centred.
-        let s = w.max(h) as f32 / size;
+        // Letterbox: the rectangle fits the square input, centred.
+        let s = w.max(h) / size;
         let t = SimilarityTransform {
             a: s,
             b: 0.0,
-            tx: (w as f32 - s * size) / 2.0 + 0.5 * s - 0.5,
-            ty: (h as f32 - s * size) / 2.0 + 0.5 * s - 0.5,
+            tx: rect[0] as f32 + (w - s * size) / 2.0 + 0.5 * s - 0.5,
+            ty: rect[1] as f32 + (h - s * size) / 2.0 + 0.5 * s - 0.5,
         };
         let input = warp_to_tensor(frame, &t, self.input_size(), 1.0 / 127.5, -1.0);
         let out = self.net.run(input)?;

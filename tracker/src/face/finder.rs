@@ -84,17 +84,40 @@ impl FaceFinder {
         &self.map
     }
 
-    /// Every face in the frame, best first: the short-range detector, and the
-    /// full-range one when that finds nothing (small or distant faces).
+    /// The faces to follow in a video frame, best first: the short-range
+    /// detector, and the full-range one too when that finds nothing or only small
+    /// faces (distant people); their detections merged. Fast: one graph mostly.
     pub fn detect(&self, frame: &FrameView) -> Result<Vec<Detection>, String> {
         let found = self.short.detect(frame)?;
-        if !found.is_empty() {
-            return Ok(found);
-        }
+        let (w, h) = frame.size();
+        let small = found.iter().all(|d| d.width().max(d.height()) < 0.2 * w.min(h) as f64);
         match &self.full {
-            Some(full) => full.detect(frame),
-            None => Ok(found),
+            Some(full) if small => Ok(merge(found, full.detect(frame)?)),
+            _ => Ok(found),
         }
+    }
+
+    /// Every face of a still, best first: both graphs, and on a large photo the
+    /// full-range one on overlapping tiles too (the faces of a group photo are too
+    /// small for either graph at the photo's scale). Slower: for stills.
+    pub fn detect_all(&self, frame: &FrameView) -> Result<Vec<Detection>, String> {
+        let found = self.short.detect(frame)?;
+        let Some(full) = &self.full else { return Ok(found) };
+        let mut more = full.detect(frame)?;
+        let (w, h) = frame.size();
+        let long = w.max(h) as f64;
+        if long > 5.0 * full.input_size() as f64 {
+            let side = 0.5 * long;
+            let (nx, ny) = ((w as f64 / (0.75 * side)).ceil() as usize, (h as f64 / (0.75 * side)).ceil() as usize);
+            for j in 0..ny.max(1) {
+                for i in 0..nx.max(1) {
+                    let x = (i as f64 * 0.75 * side).min((w as f64 - side).max(0.0));
+                    let y = (j as f64 * 0.75 * side).min((h as f64 - side).max(0.0));
+                    more.extend(full.detect_in(frame, [x, y, side.min(w as f64), side.min(h as f64)])?);
+                }
+            }
+        }
+        Ok(merge(found, more))
     }
 
     /// The face to follow among `detections`.
@@ -136,11 +159,12 @@ impl FaceFinder {
         Ok(FaceFit { points68, mesh, detection })
     }
 
-    /// Detects, picks one face and fits it; `None` when no face is found.
+    /// Detects (every face, as on a still), picks one and fits it; `None` when
+    /// no face is found.
     /// `within`: only detections overlapping this box `[x0, y0, x1, y1]` count,
     /// and without one, the box itself is the region.
     pub fn find(&self, frame: &FrameView, pick: FacePick, within: Option<[f64; 4]>) -> Result<Option<FaceFit>, String> {
-        let mut dets = self.detect(frame)?;
+        let mut dets = self.detect_all(frame)?;
         if let Some(b) = within {
             dets.retain(|d| d.iou(&b) > 0.1);
             if dets.is_empty() {
@@ -150,4 +174,16 @@ impl FaceFinder {
         let Some(d) = Self::pick(&dets, pick, frame.size()) else { return Ok(None) };
         self.fit_roi(frame, Roi::from_detection(d), Some(d.clone())).map(Some)
     }
+}
+
+/// `more` added to `found` where they do not overlap it (IoU < 0.3), best first.
+fn merge(mut found: Vec<Detection>, mut more: Vec<Detection>) -> Vec<Detection> {
+    more.sort_by(|a, b| b.score.total_cmp(&a.score));
+    for d in more {
+        if found.iter().all(|k| k.iou(&d.bbox) < 0.3) {
+            found.push(d);
+        }
+    }
+    found.sort_by(|a, b| b.score.total_cmp(&a.score));
+    found
 }
