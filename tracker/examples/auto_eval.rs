@@ -63,6 +63,7 @@ fn main() {
                 "learn" => tracker.auto.learn = v.parse().unwrap(),
                 "max_views" => tracker.auto.max_views = v.parse().unwrap(),
                 "recentre" => {}
+                "verify_from" => tracker.auto.verify_from = if v == "jets" { mimic_tracker::auto::VerifyFrom::Jets } else { mimic_tracker::auto::VerifyFrom::LastFit },
                 "offset_rate" => tracker.auto.offset_rate = v.parse().unwrap(),
                 "view_spacing" => tracker.auto.view_spacing = v.parse().unwrap(),
                 _ => panic!("unknown {k}"),

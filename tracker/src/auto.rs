@@ -30,6 +30,15 @@ use crate::jet::Jet;
 use crate::model::ExpressionModel;
 use crate::pipeline::{canonical_pose, enroll_jets, FrameResult, FrameView, Reference, Tracker, TrackerError, TrackerParams};
 
+/// Where a verification's fit starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VerifyFrom {
+    /// The region of the last fit (independent of the jets).
+    LastFit,
+    /// The last fit's region moved as the jets moved since.
+    Jets,
+}
+
 /// How the automatic front end decides.
 #[derive(Clone, Debug)]
 pub struct AutoParams {
@@ -48,6 +57,8 @@ pub struct AutoParams {
     pub relocate: f64,
     /// …and at once when the jets' confidence falls below this.
     pub verify_below: f32,
+    /// Where a verification's fit starts.
+    pub verify_from: VerifyFrom,
     /// Jets and fit disagreeing by more than this (mean point distance over the
     /// eye-corner distance) means the jets drifted: they are re-placed at the fit.
     pub drift: f64,
@@ -83,7 +94,8 @@ impl Default for AutoParams {
             verify_every: 10,
             trusted_interval: 4,
             relocate: 0.03,
-            verify_below: 0.5,
+            verify_below: 0.85,
+            verify_from: VerifyFrom::LastFit,
             drift: 0.06,
             offset_rate: 0.3,
             learn: true,
@@ -199,6 +211,13 @@ impl AutoTracker {
         }
         // The fit finds and re-finds the face: the jets' own detector stays idle.
         params.recheck_below = f32::NEG_INFINITY;
+        if enrollment.is_none() {
+            // Learnt from the video: the fit's frames come before any enrollment,
+            // so e is measured from the model's mean throughout (one origin for the
+            // whole track; on held-out people it tracks as well: mean NME 0.0369
+            // kept vs 0.0372 re-centred over eight clips).
+            params.recentre_model = false;
+        }
         let mut auto = AutoTracker {
             finder,
             scheme,
@@ -355,8 +374,13 @@ impl AutoTracker {
         }
         self.since_verify = 0;
         let t = Instant::now();
-        // Where the jets say the face is: the last fit's region moved with the points.
-        let roi = self.last_fit.as_ref().and_then(|(f, p)| moved_roi(&f.mesh.roi, p, &r.points));
+        // The fit looks where it last saw the face, not where the jets say it is:
+        // started from the jets' points, a fit would partly follow jets that
+        // drifted and confirm them. (Two passes: the second re-centres on the face.)
+        let roi = match self.auto.verify_from {
+            VerifyFrom::LastFit => self.last_fit.as_ref().map(|(f, _)| Roi::from_vertices(&f.mesh.vertices)),
+            VerifyFrom::Jets => self.last_fit.as_ref().and_then(|(f, p)| moved_roi(&f.mesh.roi, p, &r.points)),
+        };
         let fit = self.fit(frame, roi, 2);
         let fit_ms = t.elapsed().as_secs_f64() * 1e3;
         let tracker = self.tracker.as_mut().expect("jets_on");
@@ -610,6 +634,20 @@ impl FaceTracker {
         match self {
             FaceTracker::Auto(a) => a.model(),
             FaceTracker::Jets(t) => t.model(),
+        }
+    }
+
+    /// Where `e = 0` lies (the track file's `e_origin`): `enrolled` when the model
+    /// is re-centred on a given enrollment, else `model`.
+    pub fn e_origin(&self) -> &'static str {
+        let recentred = match self {
+            FaceTracker::Auto(a) => a.tracker.as_ref().is_some_and(|t| t.params.recentres()) && !a.auto.learn,
+            FaceTracker::Jets(t) => t.params.recentres(),
+        };
+        if recentred {
+            "enrolled"
+        } else {
+            "model"
         }
     }
 

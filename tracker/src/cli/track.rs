@@ -209,7 +209,7 @@ pub fn run(args: TrackArgs) -> CliResult {
             header.model = model_path.as_ref().map(|p| p.display().to_string().replace(' ', "%20"));
             header.source = Some(spec.to_string().replace(' ', "%20"));
             if m > 0 {
-                header.e_origin = Some(if params.recentres() { "enrolled" } else { "model" }.into());
+                header.e_origin = Some(tracker.e_origin().into());
             }
             Some(TrackWriter::create(path, header, true, true).map_err(|e| e.to_string())?)
         }
