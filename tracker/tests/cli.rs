@@ -76,6 +76,53 @@ fn enroll_then_track_a_folder_writes_track_and_stats() {
 }
 
 #[test]
+fn fit_places_the_points_of_a_still_and_says_when_there_is_no_face() {
+    let dir = tempfile::tempdir().unwrap();
+    let pose = FacePose { center: [128.0, 112.0], ..FacePose::default() };
+    let truth = face_shape(&pose);
+    let f = render_face(&truth, 256, 256, 4);
+    let img = dir.path().join("face.png");
+    image::save_buffer(&img, &f.rgb, f.width, f.height, image::ColorType::Rgb8).unwrap();
+    let out = dir.path().join("face.pts");
+    let o = tracker(&["fit", img.to_str().unwrap(), "--scheme", "ibug68", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "fit: {}", stderr(&o));
+    let p = Points::read_any(&out, Some(&Scheme::ibug68())).unwrap().placed().unwrap();
+    let eye = ((truth[36][0] - truth[45][0]).powi(2) + (truth[36][1] - truth[45][1]).powi(2)).sqrt();
+    let err = (17..68).map(|i| ((p[i][0] - truth[i][0]).powi(2) + (p[i][1] - truth[i][1]).powi(2)).sqrt()).sum::<f64>() / 51.0 / eye;
+    assert!(err < 0.06, "inner NME of the fit on a synthetic face: {err:.4}");
+    // The default scheme, to standard output.
+    let o = tracker(&["fit", img.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("n_points: 38"));
+    // No face: exit 2 and a clear line.
+    let blank = render_face(&[[-1000.0, -1000.0]; 68], 256, 256, 4);
+    let none = dir.path().join("none.png");
+    image::save_buffer(&none, &blank.rgb, blank.width, blank.height, image::ColorType::Rgb8).unwrap();
+    let o = tracker(&["fit", none.to_str().unwrap(), "-o", dir.path().join("x.pts").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no face found") && stderr(&o).contains("none.png"), "{}", stderr(&o));
+    assert!(!dir.path().join("x.pts").exists());
+    let o = tracker(&["fit", img.to_str().unwrap(), "--box", "1,2,3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--box"), "{}", stderr(&o));
+}
+
+#[test]
+fn enroll_auto_learns_the_person_from_a_clip() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = synthetic_clip(dir.path(), 20);
+    let enr = dir.path().join("auto.npz");
+    let o = tracker(&["enroll", "--auto", clip.to_str().unwrap(), "-o", enr.to_str().unwrap()]);
+    assert!(o.status.success(), "enroll --auto: {}", stderr(&o));
+    let e = mimic_formats::Enrollment::read(&enr, Some(&Scheme::paper38())).unwrap();
+    assert!(!e.views.is_empty());
+    assert!(e.views.iter().all(|v| v.person == "auto" && v.source.contains("#frame=")));
+    // And the enrollment tracks the clip.
+    let o = tracker(&["track", clip.to_str().unwrap(), "--enrollment", enr.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
 fn defaults_left_out_never_break_a_run() {
     let dir = tempfile::tempdir().unwrap();
     let clip = synthetic_clip(dir.path(), 4);
