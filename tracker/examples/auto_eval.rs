@@ -51,8 +51,17 @@ fn main() {
                 params.recentre_model = v.parse().unwrap();
             }
         }
-        let loaded = load_tracker(&TrackerFiles { fit: true, ..TrackerFiles::default() }, params).unwrap();
-        let FaceTracker::Auto(mut tracker) = loaded.tracker else { panic!("not the automatic front end") };
+        let loaded = load_tracker(
+            &TrackerFiles {
+                fit: true,
+                ..TrackerFiles::default()
+            },
+            params,
+        )
+        .unwrap();
+        let FaceTracker::Auto(mut tracker) = loaded.tracker else {
+            panic!("not the automatic front end")
+        };
         for (k, v) in &sets {
             match k.as_str() {
                 "verify_every" => tracker.auto.verify_every = v.parse().unwrap(),
@@ -63,7 +72,13 @@ fn main() {
                 "learn" => tracker.auto.learn = v.parse().unwrap(),
                 "max_views" => tracker.auto.max_views = v.parse().unwrap(),
                 "recentre" => {}
-                "verify_from" => tracker.auto.verify_from = if v == "jets" { mimic_tracker::auto::VerifyFrom::Jets } else { mimic_tracker::auto::VerifyFrom::LastFit },
+                "verify_from" => {
+                    tracker.auto.verify_from = if v == "jets" {
+                        mimic_tracker::auto::VerifyFrom::Jets
+                    } else {
+                        mimic_tracker::auto::VerifyFrom::LastFit
+                    }
+                }
                 "offset_rate" => tracker.auto.offset_rate = v.parse().unwrap(),
                 "view_spacing" => tracker.auto.view_spacing = v.parse().unwrap(),
                 _ => panic!("unknown {k}"),
@@ -78,7 +93,11 @@ fn main() {
             if f.index >= max {
                 break;
             }
-            let view = FrameView::Rgb { width: f.width as usize, height: f.height as usize, data: &f.rgb };
+            let view = FrameView::Rgb {
+                width: f.width as usize,
+                height: f.height as usize,
+                data: &f.rgb,
+            };
             let t = Instant::now();
             let r = tracker.track_view(view);
             let dt = t.elapsed().as_secs_f64() * 1e3;
@@ -90,14 +109,20 @@ fn main() {
                 jets_n += 1;
             }
             fitted += (r.mode == Mode::Fitted) as u64;
-            let Some(rf) = reference.frames.get(f.index as usize) else { continue };
+            let Some(rf) = reference.frames.get(f.index as usize) else {
+                continue;
+            };
             if !rf.found {
                 continue;
             }
             let truth = scheme.from_ibug68(&rf.points).unwrap();
-            let e = if r.frame.success { mimic_tracker::metrics::nme(&r.frame.points, &truth, &all, eyes) } else { f64::INFINITY };
+            let e = if r.frame.success {
+                mimic_tracker::metrics::nme(&r.frame.points, &truth, &all, eyes)
+            } else {
+                f64::INFINITY
+            };
             n += 1;
-            let failed = !(e <= 0.08);
+            let failed = e.is_nan() || e > 0.08;
             fails += failed as u64;
             lost += (!r.frame.success) as u64;
             if e.is_finite() {
@@ -118,7 +143,17 @@ fn main() {
                 trusted += 1;
                 trusted_off += (e > 0.08) as u64;
             }
-            csv.push_str(&format!("{},{:.4},{},{:.3},{:?},{},{},{:.4}\n", f.index, e, r.frame.success as u8, r.frame.confidence, r.mode, r.verified as u8, r.corrected as u8, r.disagreement.unwrap_or(f64::NAN)));
+            csv.push_str(&format!(
+                "{},{:.4},{},{:.3},{:?},{},{},{:.4}\n",
+                f.index,
+                e,
+                r.frame.success as u8,
+                r.frame.confidence,
+                r.mode,
+                r.verified as u8,
+                r.corrected as u8,
+                r.disagreement.unwrap_or(f64::NAN)
+            ));
         }
         let found = n - lost;
         let name = std::path::Path::new(clip).file_stem().unwrap().to_string_lossy().to_string();

@@ -28,15 +28,30 @@ fn main() {
             continue;
         }
         let img = read_image_rgb(std::path::Path::new(f[0])).unwrap();
-        let frame = FrameView::Rgb { width: img.width as usize, height: img.height as usize, data: &img.rgb };
-        let bx: Option<[f64; 4]> = if f.len() >= 5 { Some([f[1].parse().unwrap(), f[2].parse().unwrap(), f[3].parse().unwrap(), f[4].parse().unwrap()]) } else { None };
+        let frame = FrameView::Rgb {
+            width: img.width as usize,
+            height: img.height as usize,
+            data: &img.rgb,
+        };
+        let bx: Option<[f64; 4]> = if f.len() >= 5 {
+            Some([
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+                f[3].parse().unwrap(),
+                f[4].parse().unwrap(),
+            ])
+        } else {
+            None
+        };
         let t0 = Instant::now();
         let mut dets = short.detect(&frame).unwrap();
         let t_short = t0.elapsed().as_secs_f64() * 1e3;
         let mut used = "short";
         let pick = |dets: &Vec<mimic_tracker::face::blazeface::Detection>| -> Option<usize> {
             match bx {
-                Some(b) => (0..dets.len()).filter(|&i| dets[i].iou(&b) > 0.1).max_by(|&i, &j| dets[i].iou(&b).total_cmp(&dets[j].iou(&b))),
+                Some(b) => (0..dets.len())
+                    .filter(|&i| dets[i].iou(&b) > 0.1)
+                    .max_by(|&i, &j| dets[i].iou(&b).total_cmp(&dets[j].iou(&b))),
                 None => (0..dets.len()).max_by(|&i, &j| dets[i].area().total_cmp(&dets[j].area())),
             }
         };
@@ -65,7 +80,15 @@ fn main() {
         let t_mesh = t.elapsed().as_secs_f64() * 1e3 / 2.0;
         let mut row = format!(
             "{},{},{},{:.2},{:.2},{:.2},{:.2},{:.4},{:.4},{t_short:.2},{t_full:.2},{t_mesh:.2}",
-            f[0], dets.len(), used, dbox[0], dbox[1], dbox[2], dbox[3], score, m2.presence
+            f[0],
+            dets.len(),
+            used,
+            dbox[0],
+            dbox[1],
+            dbox[2],
+            dbox[3],
+            score,
+            m2.presence
         );
         for v in m2.vertices.iter().chain(m1.vertices.iter()) {
             row.push_str(&format!(",{:.3},{:.3},{:.3}", v[0], v[1], v[2]));

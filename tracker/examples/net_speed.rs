@@ -16,5 +16,11 @@ fn main() {
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
     times.sort_by(|a, b| a.total_cmp(b));
-    println!("median {:.2} ms, min {:.2}; outputs {:?} first {:?}", times[15], times[0], out.iter().map(|o| o.len()).collect::<Vec<_>>(), &out[0][..4]);
+    println!(
+        "median {:.2} ms, min {:.2}; outputs {:?} first {:?}",
+        times[15],
+        times[0],
+        out.iter().map(|o| o.len()).collect::<Vec<_>>(),
+        &out[0][..4]
+    );
 }

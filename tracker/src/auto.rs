@@ -196,8 +196,12 @@ impl AutoTracker {
         gabor: GaborParams,
         enrollment: Option<Reference>,
     ) -> Result<AutoTracker, TrackerError> {
-        let eyes = crate::metrics::eye_corners(&scheme)
-            .ok_or_else(|| TrackerError(format!("scheme '{}' names no outer eye corners (eye_r_outer, eye_l_outer)", scheme.name)))?;
+        let eyes = crate::metrics::eye_corners(&scheme).ok_or_else(|| {
+            TrackerError(format!(
+                "scheme '{}' names no outer eye corners (eye_r_outer, eye_l_outer)",
+                scheme.name
+            ))
+        })?;
         if let Some(i) = scheme.points.iter().position(|p| p.ibug68.is_none()) {
             return Err(TrackerError(format!(
                 "scheme '{}': point '{}' has no iBUG-68 correspondence, so the fit cannot place it",
@@ -206,7 +210,12 @@ impl AutoTracker {
         }
         if let Some(m) = &model {
             if m.n() != scheme.len() {
-                return Err(TrackerError(format!("the expression model has {} points and scheme '{}' {}", m.n(), scheme.name, scheme.len())));
+                return Err(TrackerError(format!(
+                    "the expression model has {} points and scheme '{}' {}",
+                    m.n(),
+                    scheme.name,
+                    scheme.len()
+                )));
             }
         }
         // The fit finds and re-finds the face: the jets' own detector stays idle.
@@ -279,7 +288,12 @@ impl AutoTracker {
     /// that frame becomes the first view at these points.
     pub fn init(&mut self, points: &[[f64; 2]]) -> Result<(), TrackerError> {
         if points.len() != self.scheme.len() || points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
-            return Err(TrackerError(format!("{} initial points given, scheme '{}' has {}", points.len(), self.scheme.name, self.scheme.len())));
+            return Err(TrackerError(format!(
+                "{} initial points given, scheme '{}' has {}",
+                points.len(),
+                self.scheme.name,
+                self.scheme.len()
+            )));
         }
         self.pending_init = Some(points.to_vec());
         Ok(())
@@ -294,7 +308,7 @@ impl AutoTracker {
     }
 
     fn make_tracker(&self, reference: Reference) -> Result<Tracker, TrackerError> {
-        let mut t = Tracker::new(reference, self.model.clone(), self.params.clone(), self.gabor.clone())?;
+        let mut t = Tracker::new(reference, self.model.clone(), self.params.clone(), self.gabor)?;
         t.set_scheme(&self.scheme);
         Ok(t)
     }
@@ -344,7 +358,14 @@ impl AutoTracker {
             self.since_verify = 0;
             self.interval = 1;
         }
-        AutoResult { frame: r, mode: Mode::Fitted, verified: false, corrected: false, views: self.views.len(), disagreement: None }
+        AutoResult {
+            frame: r,
+            mode: Mode::Fitted,
+            verified: false,
+            corrected: false,
+            views: self.views.len(),
+            disagreement: None,
+        }
     }
 
     /// Following the face with the person's jets, checked by the fit now and then.
@@ -370,7 +391,14 @@ impl AutoTracker {
                 // On probation since the last correction: not sure yet.
                 r.confidence = r.confidence.min(0.45);
             }
-            return AutoResult { frame: r, mode: Mode::Tracked, verified: false, corrected: false, views: self.views.len(), disagreement: None };
+            return AutoResult {
+                frame: r,
+                mode: Mode::Tracked,
+                verified: false,
+                corrected: false,
+                views: self.views.len(),
+                disagreement: None,
+            };
         }
         self.since_verify = 0;
         let t = Instant::now();
@@ -402,7 +430,7 @@ impl AutoTracker {
                 o[1] += a * ((qf[1] - qj[1]) - o[1]);
             }
         }
-        if !r.success || !(d <= self.auto.relocate) {
+        if !r.success || d.is_nan() || d > self.auto.relocate {
             // The jets drifted (or lost the face): the fit is this frame's answer,
             // and the jets go on from it (keeping what they adapted), their
             // features placed where the offset says they lie. A large
@@ -410,15 +438,19 @@ impl AutoTracker {
             let target: Vec<[f64; 2]> = match align_weighted(&points, &tracker.reference().shape, &vec![1.0; n]) {
                 Ok(pose) => {
                     let inv = pose.inverse();
-                    points.iter().zip(&self.offsets).map(|(p, o)| {
-                        let q = pose.apply(*p);
-                        inv.apply([q[0] - o[0], q[1] - o[1]])
-                    }).collect()
+                    points
+                        .iter()
+                        .zip(&self.offsets)
+                        .map(|(p, o)| {
+                            let q = pose.apply(*p);
+                            inv.apply([q[0] - o[0], q[1] - o[1]])
+                        })
+                        .collect()
                 }
                 Err(_) => points.clone(),
             };
             let _ = tracker.relocate(&target);
-            let drifted = !r.success || !(d <= self.auto.drift);
+            let drifted = !r.success || d.is_nan() || d > self.auto.drift;
             self.interval = if drifted { 1 } else { (self.interval / 2).max(1) };
             let mut f = self.fit_result(&fit, &points);
             // Jets and fit disagree: how sure the answer is says so.
@@ -429,7 +461,14 @@ impl AutoTracker {
             if self.auto.learn {
                 self.maybe_learn(frame, &fit, &points);
             }
-            return AutoResult { frame: f, mode: Mode::Fitted, verified: true, corrected: true, views: self.views.len(), disagreement: Some(d) };
+            return AutoResult {
+                frame: f,
+                mode: Mode::Fitted,
+                verified: true,
+                corrected: true,
+                views: self.views.len(),
+                disagreement: Some(d),
+            };
         }
         r.times.fit_ms += fit_ms;
         self.interval = (self.interval * 2).min(self.auto.verify_every);
@@ -438,7 +477,14 @@ impl AutoTracker {
         if self.auto.learn {
             self.maybe_learn(frame, &fit, &points);
         }
-        AutoResult { frame: r, mode: Mode::Tracked, verified: true, corrected: false, views: self.views.len(), disagreement: Some(d) }
+        AutoResult {
+            frame: r,
+            mode: Mode::Tracked,
+            verified: true,
+            corrected: false,
+            views: self.views.len(),
+            disagreement: Some(d),
+        }
     }
 
     /// The fit in `from` (`passes` mesh passes) or, failing that, from a
@@ -522,13 +568,24 @@ impl AutoTracker {
             ..FrameResult::default()
         };
         r.times.fit_ms = fit_ms;
-        AutoResult { frame: r, mode: Mode::Lost, verified: false, corrected: false, views: self.views.len(), disagreement: None }
+        AutoResult {
+            frame: r,
+            mode: Mode::Lost,
+            verified: false,
+            corrected: false,
+            views: self.views.len(),
+            disagreement: None,
+        }
     }
 
     /// Whether this frame's fit is good enough to enroll the person from.
     pub fn view_ok(&self, fit: &FaceFit) -> bool {
         let a = &self.auto;
-        let relax = if self.views.is_empty() && self.frames_with_face >= a.relax_after { 2.0 } else { 1.0 };
+        let relax = if self.views.is_empty() && self.frames_with_face >= a.relax_after {
+            2.0
+        } else {
+            1.0
+        };
         let eye = fit.eye_distance();
         let (yaw, pitch) = mesh_angles(&fit.mesh.vertices);
         let p = &fit.points68;
@@ -562,8 +619,10 @@ impl AutoTracker {
             FrameView::Gray(g) => (*g).clone(),
             FrameView::Rgb { width, height, data } => GrayImage::from_rgb8(*width, *height, data),
         };
-        let Ok((jets, pose)) = enroll_jets(&gray, points, &self.params, &GaborParams::default()) else { return };
-        if jets.iter().any(|j| !(j.norm() > 0.0)) {
+        let Ok((jets, pose)) = enroll_jets(&gray, points, &self.params, &GaborParams::default()) else {
+            return;
+        };
+        if jets.iter().any(|j| j.norm().is_nan() || j.norm() <= 0.0) {
             return;
         }
         self.views.push(View {
@@ -672,6 +731,10 @@ fn moved_roi(roi: &Roi, from: &[[f64; 2]], to: &[[f64; 2]]) -> Option<Roi> {
     let w = vec![1.0; from.len()];
     let s = align_weighted(from, to, &w).ok()?;
     let c = s.apply(roi.center);
-    let out = Roi { center: c, size: roi.size * s.scale(), angle: roi.angle + s.rotation() };
+    let out = Roi {
+        center: c,
+        size: roi.size * s.scale(),
+        angle: roi.angle + s.rotation(),
+    };
     (out.size.is_finite() && out.size > 4.0 && c[0].is_finite() && c[1].is_finite()).then_some(out)
 }

@@ -82,7 +82,12 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
     };
     if let (Some((e, p)), Some(s)) = (&enrollment, &explicit_scheme) {
         if e.scheme.name != s.name || e.scheme.len() != s.len() {
-            return Err(format!("{}: the enrollment is in scheme '{}', not the --scheme '{}'", p.display(), e.scheme.name, s.name));
+            return Err(format!(
+                "{}: the enrollment is in scheme '{}', not the --scheme '{}'",
+                p.display(),
+                e.scheme.name,
+                s.name
+            ));
         }
     }
     let model = match &files.model {
@@ -90,8 +95,13 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
         ModelChoice::Path(p) => Some((ModelFile::read(p, None).map_err(|e| e.to_string())?, p.clone())),
         ModelChoice::Default => {
             // The default model of the scheme asked for (model_<scheme>.npz), else model.npz.
-            let wanted = enrollment.as_ref().map(|(e, _)| e.scheme.name.clone()).or(explicit_scheme.as_ref().map(|s| s.name.clone()));
-            let path = wanted.and_then(|n| assets::find(&format!("model_{n}.npz"))).or_else(|| assets::find(assets::MODEL));
+            let wanted = enrollment
+                .as_ref()
+                .map(|(e, _)| e.scheme.name.clone())
+                .or(explicit_scheme.as_ref().map(|s| s.name.clone()));
+            let path = wanted
+                .and_then(|n| assets::find(&format!("model_{n}.npz")))
+                .or_else(|| assets::find(assets::MODEL));
             match path {
                 Some(p) => Some((ModelFile::read(&p, None).map_err(|e| e.to_string())?, p)),
                 None => None,
@@ -116,7 +126,10 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
                 scheme.len()
             );
             if files.model == ModelChoice::Default {
-                notices.push(format!("{msg}: tracking without a model (give --model for one in '{}')", scheme.name));
+                notices.push(format!(
+                    "{msg}: tracking without a model (give --model for one in '{}')",
+                    scheme.name
+                ));
                 None
             } else {
                 return Err(msg);
@@ -159,7 +172,12 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
         t.set_scheme(&scheme);
         FaceTracker::Jets(Box::new(t))
     };
-    Ok(Loaded { tracker, scheme, model, notices })
+    Ok(Loaded {
+        tracker,
+        scheme,
+        model,
+        notices,
+    })
 }
 
 /// Writes the views a tracker learnt as an enrollment (`--save-enrollment`).

@@ -19,13 +19,25 @@ struct Person {
 }
 
 fn shape(person: &Person, pose: &FacePose) -> Vec<[f64; 2]> {
-    let mut p = face_shape(&FacePose { center: [0.0, 0.0], eye_distance: 1.0, roll: 0.0, ..*pose });
+    let mut p = face_shape(&FacePose {
+        center: [0.0, 0.0],
+        eye_distance: 1.0,
+        roll: 0.0,
+        ..*pose
+    });
     for q in p.iter_mut() {
         q[0] *= if q[1] > 0.2 { person.width } else { 1.0 };
         q[1] = if q[1] > 0.0 { q[1] * person.length } else { q[1] };
     }
     let (c, s) = (pose.roll.cos(), pose.roll.sin());
-    p.iter().map(|q| [pose.center[0] + pose.eye_distance * (c * q[0] - s * q[1]), pose.center[1] + pose.eye_distance * (s * q[0] + c * q[1])]).collect()
+    p.iter()
+        .map(|q| {
+            [
+                pose.center[0] + pose.eye_distance * (c * q[0] - s * q[1]),
+                pose.center[1] + pose.eye_distance * (s * q[0] + c * q[1]),
+            ]
+        })
+        .collect()
 }
 
 /// Frame k of a person's clip: a slow drift, a nod of roll, talking.
@@ -56,22 +68,42 @@ fn run(person: &Person, frames: usize) -> Run {
     for k in 0..frames {
         let truth = shape(person, &pose_at(k));
         let f = render_face(&truth, 320, 240, person.seed);
-        let r = tracker.track_view(FrameView::Rgb { width: 320, height: 240, data: &f.rgb });
+        let r = tracker.track_view(FrameView::Rgb {
+            width: 320,
+            height: 240,
+            data: &f.rgb,
+        });
         modes.push(r.mode);
-        errors.push(if r.frame.success { nme(&r.frame.points, &truth, &inner, eyes) } else { f64::INFINITY });
+        errors.push(if r.frame.success {
+            nme(&r.frame.points, &truth, &inner, eyes)
+        } else {
+            f64::INFINITY
+        });
     }
     Run { modes, errors, tracker }
 }
 
 #[test]
 fn automatic_enrollment_switches_from_the_fit_to_each_persons_own_jets() {
-    let a = Person { seed: 3, width: 1.0, length: 1.0 };
-    let b = Person { seed: 11, width: 1.12, length: 0.9 };
+    let a = Person {
+        seed: 3,
+        width: 1.0,
+        length: 1.0,
+    };
+    let b = Person {
+        seed: 11,
+        width: 1.12,
+        length: 0.9,
+    };
     let ra = run(&a, 60);
     let rb = run(&b, 60);
     for (name, r) in [("A", &ra), ("B", &rb)] {
         // Unknown at first: the first frame is the fit's.
-        assert_eq!(r.modes[0], Mode::Fitted, "person {name}: the first frame comes from the person-independent fit");
+        assert_eq!(
+            r.modes[0],
+            Mode::Fitted,
+            "person {name}: the first frame comes from the person-independent fit"
+        );
         // Then enrolled from its own frames, and the jets take over.
         let views = r.tracker.views();
         assert!(!views.is_empty(), "person {name}: no view learnt");
@@ -79,9 +111,18 @@ fn automatic_enrollment_switches_from_the_fit_to_each_persons_own_jets() {
         let tracked = r.modes.iter().filter(|m| **m == Mode::Tracked).count();
         assert!(tracked >= 40, "person {name}: only {tracked} of 60 frames tracked by the jets");
         let first_tracked = r.modes.iter().position(|m| *m == Mode::Tracked).unwrap();
-        assert!(first_tracked <= 10, "person {name}: the jets took over only at frame {first_tracked}");
+        assert!(
+            first_tracked <= 10,
+            "person {name}: the jets took over only at frame {first_tracked}"
+        );
         // Accurate against the known points, on the jets' frames too.
-        let jets_err: Vec<f64> = r.modes.iter().zip(&r.errors).filter(|(m, _)| **m == Mode::Tracked).map(|(_, e)| *e).collect();
+        let jets_err: Vec<f64> = r
+            .modes
+            .iter()
+            .zip(&r.errors)
+            .filter(|(m, _)| **m == Mode::Tracked)
+            .map(|(_, e)| *e)
+            .collect();
         let mean = jets_err.iter().sum::<f64>() / jets_err.len() as f64;
         assert!(mean < 0.06, "person {name}: mean NME of the jets' frames {mean:.4}");
         assert!(r.errors.iter().all(|e| e.is_finite()), "person {name}: a frame was lost");
@@ -93,21 +134,44 @@ fn automatic_enrollment_switches_from_the_fit_to_each_persons_own_jets() {
     };
     let (ja, jb) = (wa(&ra), wa(&rb));
     // (Truth: 1.42 vs 1.59; the fit, pulled towards average faces, sees part of it.)
-    assert!(jb > ja * 1.03, "B's face is wider than A's (jaw / eye width {ja:.3} vs {jb:.3}), so its enrolled shape must be");
+    assert!(
+        jb > ja * 1.03,
+        "B's face is wider than A's (jaw / eye width {ja:.3} vs {jb:.3}), so its enrolled shape must be"
+    );
     // And the tracker of B holds B's jets, not A's: B's first view matches its own frame better.
     let (sa, sb) = (&ra.tracker.views()[0].jets, &rb.tracker.views()[0].jets);
-    let mean_sim: f64 = sa.iter().zip(sb).map(|(x, y)| x.normalized().dot(&y.normalized()) as f64).sum::<f64>() / sa.len() as f64;
-    assert!(mean_sim < 0.95, "the two people's enrolled jets are nearly the same (mean similarity {mean_sim:.3})");
+    let mean_sim: f64 = sa
+        .iter()
+        .zip(sb)
+        .map(|(x, y)| x.normalized().dot(&y.normalized()) as f64)
+        .sum::<f64>()
+        / sa.len() as f64;
+    assert!(
+        mean_sim < 0.95,
+        "the two people's enrolled jets are nearly the same (mean similarity {mean_sim:.3})"
+    );
 }
 
 #[test]
 fn no_face_is_reported_lost_not_found() {
     let finder = mimic_tracker::assets::face_finder(None).unwrap();
-    let mut tracker = AutoTracker::new(finder, Scheme::ibug68(), None, TrackerParams::default(), GaborParams::default(), None).unwrap();
+    let mut tracker = AutoTracker::new(
+        finder,
+        Scheme::ibug68(),
+        None,
+        TrackerParams::default(),
+        GaborParams::default(),
+        None,
+    )
+    .unwrap();
     // A textured background without a face.
     let f = render_face(&[[-1000.0, -1000.0]; 68], 320, 240, 5);
     for _ in 0..3 {
-        let r = tracker.track_view(FrameView::Rgb { width: 320, height: 240, data: &f.rgb });
+        let r = tracker.track_view(FrameView::Rgb {
+            width: 320,
+            height: 240,
+            data: &f.rgb,
+        });
         assert_eq!(r.mode, Mode::Lost);
         assert!(!r.frame.success && r.frame.confidence < 0.5);
     }

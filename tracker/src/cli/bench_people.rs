@@ -36,7 +36,11 @@ const OFF: f64 = 0.08;
 const SURE: f32 = 0.5;
 
 fn view(f: &Frame) -> FrameView<'_> {
-    FrameView::Rgb { width: f.width as usize, height: f.height as usize, data: &f.rgb }
+    FrameView::Rgb {
+        width: f.width as usize,
+        height: f.height as usize,
+        data: &f.rgb,
+    }
 }
 
 /// The clips of the section: the people videos, then franck and hamilton.
@@ -44,7 +48,10 @@ fn clips(data: &Path) -> Vec<(String, PathBuf, PathBuf)> {
     let mut out = vec![];
     let dir = data.join("people/videos");
     if let Ok(rd) = std::fs::read_dir(&dir) {
-        let mut names: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "mp4")).collect();
+        let mut names: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "mp4"))
+            .collect();
         names.sort();
         for p in names {
             let stem = p.file_stem().unwrap_or_default().to_string_lossy().to_string();
@@ -63,7 +70,14 @@ fn clips(data: &Path) -> Vec<(String, PathBuf, PathBuf)> {
 /// One clip with the defaults, as `tracker track clip` runs it.
 fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> CliResult<Value> {
     let reference = Ref68::read(reference).map_err(|e| e.to_string())?;
-    let loaded = load_tracker(&TrackerFiles { fit: true, model: ModelChoice::Default, ..TrackerFiles::default() }, TrackerParams::default())?;
+    let loaded = load_tracker(
+        &TrackerFiles {
+            fit: true,
+            model: ModelChoice::Default,
+            ..TrackerFiles::default()
+        },
+        TrackerParams::default(),
+    )?;
     let scheme = loaded.scheme.clone();
     let mut tracker = loaded.tracker;
     let eyes = eye_corners(&scheme).ok_or("the default scheme names no eye corners")?;
@@ -90,21 +104,31 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
         }
         let mode = auto.as_ref().map_or(Mode::Tracked, |a| a.mode);
         tracked += (mode == Mode::Tracked) as u64;
-        let Some(rf) = reference.frames.get(f.index as usize) else { continue };
+        let Some(rf) = reference.frames.get(f.index as usize) else {
+            continue;
+        };
         if !rf.found {
             continue;
         }
         let truth = scheme.from_ibug68(&rf.points).map_err(|e| e.to_string())?;
         with_face += 1;
-        let e = if r.success { nme(&r.points, &truth, &all, eyes) } else { f64::INFINITY };
-        let ei = if r.success { nme(&r.points, &truth, &inner, eyes) } else { f64::INFINITY };
+        let e = if r.success {
+            nme(&r.points, &truth, &all, eyes)
+        } else {
+            f64::INFINITY
+        };
+        let ei = if r.success {
+            nme(&r.points, &truth, &inner, eyes)
+        } else {
+            f64::INFINITY
+        };
         if r.success {
             found += 1;
             sum += e;
             sum_inner += ei;
             ok_found += (e <= OFF) as u64;
         }
-        fails += !(e <= OFF) as u64;
+        fails += (e.is_nan() || e > OFF) as u64;
         if f.index as usize >= late_from {
             late_n += 1;
             late_sum += if e.is_finite() { e } else { OFF };
@@ -120,7 +144,11 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
         }
         rows.push(format!("{},{:.5},{},{:.3},{:?}", f.index, e, r.success as u8, r.confidence, mode));
     }
-    write_csv(&args.output.join(format!("people_{name}.csv")), "frame,nme,success,confidence,mode", &rows)?;
+    write_csv(
+        &args.output.join(format!("people_{name}.csv")),
+        "frame,nme,success,confidence,mode",
+        &rows,
+    )?;
     let ratio = |a: u64, b: u64| if b > 0 { json!(a as f64 / b as f64) } else { json!(null) };
     Ok(json!({
         "frames": total,
@@ -162,7 +190,10 @@ pub fn people(args: &BenchArgs) -> CliResult<Value> {
         out.insert(name, r);
     }
     let worst = |k: &str, skip_hamilton: bool| {
-        out.iter().filter(|(n, _)| !(skip_hamilton && n.as_str() == "hamilton")).filter_map(|(_, v)| v[k].as_f64()).fold(f64::NAN, f64::max)
+        out.iter()
+            .filter(|(n, _)| !(skip_hamilton && n.as_str() == "hamilton"))
+            .filter_map(|(_, v)| v[k].as_f64())
+            .fold(f64::NAN, f64::max)
     };
     let summary = json!({
         "clips": out.len(),
@@ -183,11 +214,17 @@ fn stills_list(data: &Path) -> Vec<(PathBuf, PathBuf)> {
     let dir = data.join("stills");
     let mut out = vec![];
     if let Ok(rd) = std::fs::read_dir(&dir) {
-        let mut pts: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "pts")).collect();
+        let mut pts: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "pts"))
+            .collect();
         pts.sort();
         for p in pts {
             let stem = p.file_stem().unwrap_or_default().to_string_lossy().to_string();
-            let img = ["jpg", "png", "ppm"].iter().map(|e| dir.join(format!("{stem}.{e}"))).find(|q| q.exists());
+            let img = ["jpg", "png", "ppm"]
+                .iter()
+                .map(|e| dir.join(format!("{stem}.{e}")))
+                .find(|q| q.exists());
             if let Some(img) = img {
                 out.push((img, p));
             }
@@ -203,8 +240,11 @@ fn training_faces(data: &Path) -> CliResult<Vec<(PathBuf, PathBuf)>> {
     let text = std::fs::read_to_string(root.join("MANIFEST.json")).map_err(|e| format!("{}: {e}", root.join("MANIFEST.json").display()))?;
     let m: Value = serde_json::from_str(&text).map_err(|e| format!("people/MANIFEST.json: {e}"))?;
     let entries = m["entries"].as_array().cloned().unwrap_or_default();
-    let in_videos: std::collections::HashSet<String> =
-        entries.iter().filter(|e| e["kind"] == "video").filter_map(|e| e["person_cluster"].as_str().map(String::from)).collect();
+    let in_videos: std::collections::HashSet<String> = entries
+        .iter()
+        .filter(|e| e["kind"] == "video")
+        .filter_map(|e| e["person_cluster"].as_str().map(String::from))
+        .collect();
     Ok(entries
         .iter()
         .filter(|e| e["kind"] == "still" && e["person_cluster"].as_str().is_some_and(|c| !in_videos.contains(c)))
@@ -223,12 +263,19 @@ struct BunchGraph {
 
 impl BunchGraph {
     fn build(data: &Path, scheme: &Scheme) -> CliResult<BunchGraph> {
-        let params = TrackerParams { adapt: false, mouth: false, ..TrackerParams::default() };
+        let params = TrackerParams {
+            adapt: false,
+            mouth: false,
+            ..TrackerParams::default()
+        };
         let gabor = GaborParams::default();
         let mut views = vec![];
         for (img, pts) in training_faces(data)? {
             let frame = read_image_rgb(&img).map_err(|e| e.to_string())?;
-            let points = Points::read_pts(&pts, Some(scheme)).map_err(|e| e.to_string())?.placed().ok_or("unplaced points")?;
+            let points = Points::read_pts(&pts, Some(scheme))
+                .map_err(|e| e.to_string())?
+                .placed()
+                .ok_or("unplaced points")?;
             let gray = mimic_tracker::image::GrayImage::from_rgb8(frame.width as usize, frame.height as usize, &frame.rgb);
             if let Ok((jets, _)) = enroll_jets(&gray, &points, &params, &gabor) {
                 views.push((jets, points));
@@ -253,10 +300,18 @@ impl BunchGraph {
             .or_else(|| mimic_tracker::assets::find(mimic_tracker::assets::MODEL))
             .and_then(|p| mimic_formats::ExpressionModel::read(p, Some(scheme)).ok())
             .and_then(|m| mimic_tracker::convert::expression_model(&m).ok());
-        let params = TrackerParams { recentre_model: false, ..params };
+        let params = TrackerParams {
+            recentre_model: false,
+            ..params
+        };
         let tracker = Tracker::new(reference, model, params, gabor).map_err(|e| e.to_string())?;
         let s = &tracker.reference().shape;
-        let c = |ix: &[usize]| [ix.iter().map(|&i| s[i][0]).sum::<f64>() / ix.len() as f64, ix.iter().map(|&i| s[i][1]).sum::<f64>() / ix.len() as f64];
+        let c = |ix: &[usize]| {
+            [
+                ix.iter().map(|&i| s[i][0]).sum::<f64>() / ix.len() as f64,
+                ix.iter().map(|&i| s[i][1]).sum::<f64>() / ix.len() as f64,
+            ]
+        };
         let eyes = (c(&(36..42).collect::<Vec<_>>()), c(&(42..48).collect::<Vec<_>>()));
         Ok(BunchGraph { tracker, eyes })
     }
@@ -293,7 +348,10 @@ pub fn fit(args: &BenchArgs) -> CliResult<Value> {
     for (img, pts) in stills_list(&args.data) {
         let name = img.file_name().unwrap_or_default().to_string_lossy().to_string();
         let frame = read_image_rgb(&img).map_err(|e| e.to_string())?;
-        let truth = Points::read_pts(&pts, Some(&ibug)).map_err(|e| e.to_string())?.placed().ok_or("unplaced")?;
+        let truth = Points::read_pts(&pts, Some(&ibug))
+            .map_err(|e| e.to_string())?
+            .placed()
+            .ok_or("unplaced")?;
         let t = Instant::now();
         let found = finder.find(&view(&frame), FacePick::Largest, None)?;
         times.push(t.elapsed().as_secs_f64() * 1e3);
@@ -311,7 +369,10 @@ pub fn fit(args: &BenchArgs) -> CliResult<Value> {
         learnt.push(e_learnt);
         table.push(e_table);
         graph.push(e_graph);
-        per.insert(name, json!({"found": true, "mesh_learnt_map": e_learnt, "mesh_published_table": e_table, "bunch_graph": e_graph}));
+        per.insert(
+            name,
+            json!({"found": true, "mesh_learnt_map": e_learnt, "mesh_published_table": e_table, "bunch_graph": e_graph}),
+        );
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     let n = learnt.len() + missed;
@@ -332,12 +393,74 @@ pub fn fit(args: &BenchArgs) -> CliResult<Value> {
 /// The published one-to-one table (Peizhi Yan, Mediapipe_2_Dlib_Landmarks), the
 /// fit map's starting point, to show what learning the map adds.
 const TABLE: [&[usize]; 68] = [
-    &[127], &[234], &[93], &[132, 58], &[58, 172], &[136], &[150], &[176], &[152], &[400], &[379], &[365], &[397, 288], &[361], &[323], &[454], &[356],
-    &[70], &[63], &[105], &[66], &[107], &[336], &[296], &[334], &[293], &[300],
-    &[168, 6], &[197, 195], &[5], &[4], &[75], &[97], &[2], &[326], &[305],
-    &[33], &[160], &[158], &[133], &[153], &[144], &[362], &[385], &[387], &[263], &[373], &[380],
-    &[61], &[39], &[37], &[0], &[267], &[269], &[291], &[321], &[314], &[17], &[84], &[91],
-    &[78], &[82], &[13], &[312], &[308], &[317], &[14], &[87],
+    &[127],
+    &[234],
+    &[93],
+    &[132, 58],
+    &[58, 172],
+    &[136],
+    &[150],
+    &[176],
+    &[152],
+    &[400],
+    &[379],
+    &[365],
+    &[397, 288],
+    &[361],
+    &[323],
+    &[454],
+    &[356],
+    &[70],
+    &[63],
+    &[105],
+    &[66],
+    &[107],
+    &[336],
+    &[296],
+    &[334],
+    &[293],
+    &[300],
+    &[168, 6],
+    &[197, 195],
+    &[5],
+    &[4],
+    &[75],
+    &[97],
+    &[2],
+    &[326],
+    &[305],
+    &[33],
+    &[160],
+    &[158],
+    &[133],
+    &[153],
+    &[144],
+    &[362],
+    &[385],
+    &[387],
+    &[263],
+    &[373],
+    &[380],
+    &[61],
+    &[39],
+    &[37],
+    &[0],
+    &[267],
+    &[269],
+    &[291],
+    &[321],
+    &[314],
+    &[17],
+    &[84],
+    &[91],
+    &[78],
+    &[82],
+    &[13],
+    &[312],
+    &[308],
+    &[317],
+    &[14],
+    &[87],
 ];
 
 // ---------------------------------------------------------------------------
@@ -349,7 +472,10 @@ pub fn detect(args: &BenchArgs) -> CliResult<Value> {
     let mut faces: Vec<(String, Frame, Vec<[f64; 2]>)> = vec![];
     for (img, pts) in stills_list(&args.data) {
         let frame = read_image_rgb(&img).map_err(|e| e.to_string())?;
-        let p = Points::read_pts(&pts, Some(&Scheme::ibug68())).map_err(|e| e.to_string())?.placed().ok_or("unplaced")?;
+        let p = Points::read_pts(&pts, Some(&Scheme::ibug68()))
+            .map_err(|e| e.to_string())?
+            .placed()
+            .ok_or("unplaced")?;
         faces.push((img.display().to_string(), frame, p));
     }
     let root = args.data.join("people");
@@ -357,9 +483,14 @@ pub fn detect(args: &BenchArgs) -> CliResult<Value> {
         let m: Value = serde_json::from_str(&text).map_err(|e| format!("people/MANIFEST.json: {e}"))?;
         for e in m["entries"].as_array().cloned().unwrap_or_default() {
             if e["kind"] == "still" {
-                let (Some(f), Some(p)) = (e["file"].as_str(), e["pts"].as_str()) else { continue };
+                let (Some(f), Some(p)) = (e["file"].as_str(), e["pts"].as_str()) else {
+                    continue;
+                };
                 let frame = read_image_rgb(&root.join(f)).map_err(|e| e.to_string())?;
-                let pts = Points::read_pts(root.join(p), Some(&Scheme::ibug68())).map_err(|e| e.to_string())?.placed().ok_or("unplaced")?;
+                let pts = Points::read_pts(root.join(p), Some(&Scheme::ibug68()))
+                    .map_err(|e| e.to_string())?
+                    .placed()
+                    .ok_or("unplaced")?;
                 faces.push((format!("people/{p}"), frame, pts));
             }
         }
@@ -386,7 +517,11 @@ pub fn detect(args: &BenchArgs) -> CliResult<Value> {
         }
         counted += 1;
         // Stills as `tracker fit` and the annotator look at them; video frames as the tracker does.
-        let dets = if name.contains('#') { finder.detect(&view(frame))? } else { finder.detect_all(&view(frame))? };
+        let dets = if name.contains('#') {
+            finder.detect(&view(frame))?
+        } else {
+            finder.detect_all(&view(frame))?
+        };
         // Found: a detection whose box holds both true eye centres.
         let c = |ix: std::ops::Range<usize>| {
             let n = ix.len() as f64;
@@ -409,7 +544,11 @@ pub fn detect(args: &BenchArgs) -> CliResult<Value> {
                 big[d..d + 3].copy_from_slice(&frame.rgb[s..s + 3]);
             }
         }
-        let v = FrameView::Rgb { width: 640, height: 480, data: &big };
+        let v = FrameView::Rgb {
+            width: 640,
+            height: 480,
+            data: &big,
+        };
         for _ in 0..21 {
             let t = Instant::now();
             let _ = finder.detect(&v)?;
@@ -439,9 +578,22 @@ pub fn markdown(r: &Value) -> String {
             for (k, v) in clips {
                 s.push_str(&format!(
                     "| {k} | {} | {} | {} | {} | {} | {} ({}) | {} of {} | {} of {} | {} | {} | {} | {} ({}) |\n",
-                    v["frames"], pc(&v["found_rate"]), f(&v["mean_nme"]), f(&v["mean_nme_inner"]), pc(&v["failure_rate"]), f(&v["mean_nme_late"]), v["late_from_frame"],
-                    pc(&v["off_frames_flagged"]), v["off_frames"], pc(&v["sure_frames_off"]), v["sure_frames"], pc(&v["frames_by_own_jets"]), v["views_learnt"],
-                    f0(&v["fps_jets_frames"]), v["fit_frames"], f0(&v["ms_per_fit_frame"])
+                    v["frames"],
+                    pc(&v["found_rate"]),
+                    f(&v["mean_nme"]),
+                    f(&v["mean_nme_inner"]),
+                    pc(&v["failure_rate"]),
+                    f(&v["mean_nme_late"]),
+                    v["late_from_frame"],
+                    pc(&v["off_frames_flagged"]),
+                    v["off_frames"],
+                    pc(&v["sure_frames_off"]),
+                    v["sure_frames"],
+                    pc(&v["frames_by_own_jets"]),
+                    v["views_learnt"],
+                    f0(&v["fps_jets_frames"]),
+                    v["fit_frames"],
+                    f0(&v["ms_per_fit_frame"])
                 ));
             }
         }

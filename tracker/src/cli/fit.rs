@@ -44,7 +44,11 @@ pub fn mesh_scheme() -> Scheme {
     let mut s = Scheme::ibug68();
     s.name = "mediapipe468".into();
     s.points = (0..mimic_tracker::face::mesh::VERTICES)
-        .map(|i| SchemePoint { name: format!("v{i}"), group: "mesh".into(), ibug68: None })
+        .map(|i| SchemePoint {
+            name: format!("v{i}"),
+            group: "mesh".into(),
+            ibug68: None,
+        })
         .collect();
     s.description = "MediaPipe Face Mesh vertices".into();
     s.groups = vec!["mesh".into()];
@@ -68,7 +72,11 @@ pub fn run(args: FitArgs) -> CliResult {
     };
     let finder = mimic_tracker::assets::face_finder(args.fit_map.as_deref())?;
     let frame = read_image_rgb(&args.image).map_err(|e| e.to_string())?;
-    let view = FrameView::Rgb { width: frame.width as usize, height: frame.height as usize, data: &frame.rgb };
+    let view = FrameView::Rgb {
+        width: frame.width as usize,
+        height: frame.height as usize,
+        data: &frame.rgb,
+    };
     let fit = finder
         .find(&view, pick, within)
         .map_err(|e| format!("{}: {e}", args.image.display()))?
@@ -81,7 +89,9 @@ pub fn run(args: FitArgs) -> CliResult {
             fit.mesh.presence
         ));
     }
-    let placed = scheme.from_ibug68(&fit.points68).map_err(|e| format!("--scheme {}: {e}", scheme.name))?;
+    let placed = scheme
+        .from_ibug68(&fit.points68)
+        .map_err(|e| format!("--scheme {}: {e}", scheme.name))?;
     let points = Points::new(scheme.clone(), placed);
     match &args.output {
         Some(p) => points.write_any(p).map_err(|e| e.to_string())?,
@@ -95,7 +105,14 @@ pub fn run(args: FitArgs) -> CliResult {
         mesh.write_pts(p).map_err(|e| e.to_string())?;
     }
     let d = fit.detection.as_ref().map_or("no detection, the box itself".to_string(), |d| {
-        format!("face at {:.0},{:.0} {:.0}×{:.0} (detector score {:.2})", d.bbox[0], d.bbox[1], d.width(), d.height(), d.score)
+        format!(
+            "face at {:.0},{:.0} {:.0}×{:.0} (detector score {:.2})",
+            d.bbox[0],
+            d.bbox[1],
+            d.width(),
+            d.height(),
+            d.score
+        )
     });
     eprintln!(
         "{}: {d}; {} points ({}) fitted, face presence {:.2}, eye-corner distance {:.0} px{}",

@@ -131,9 +131,7 @@ pub fn run(args: TrackArgs) -> CliResult {
     if args.save_enrollment.is_some() && (args.enrollment.is_some() || args.no_fit) {
         return Err("--save-enrollment writes what was learnt from the video: it needs neither --enrollment nor --no-fit".into());
     }
-    let mut params = TrackerParams::default();
-    params.mouth = !args.no_mouth;
-    params.recentre_model = !args.keep_model_mean;
+    let mut params = TrackerParams { mouth: !args.no_mouth, recentre_model: !args.keep_model_mean, ..TrackerParams::default() };
     let files = TrackerFiles {
         enrollment: args.enrollment.clone(),
         model: match (&args.model, args.no_model) {

@@ -101,7 +101,12 @@ impl BlazeFace {
             Range::Full => (192, anchors(192, &[4]).into_iter().step_by(2).collect(), 0.6),
         };
         let net = Net::from_onnx(onnx, 3, size, size)?;
-        Ok(BlazeFace { net, range, anchors, min_score })
+        Ok(BlazeFace {
+            net,
+            range,
+            anchors,
+            min_score,
+        })
     }
 
     pub fn range(&self) -> Range {
@@ -157,7 +162,11 @@ impl BlazeFace {
             for (j, kp) in keypoints.iter_mut().enumerate() {
                 *kp = to_frame(r[4 + 2 * j] / size + a[0], r[5 + 2 * j] / size + a[1]);
             }
-            raw.push(Detection { bbox: [p0[0], p0[1], p1[0], p1[1]], score, keypoints });
+            raw.push(Detection {
+                bbox: [p0[0], p0[1], p1[0], p1[1]],
+                score,
+                keypoints,
+            });
         }
         Ok(weighted_nms(raw, 0.3))
     }
@@ -205,7 +214,11 @@ mod tests {
 
     #[test]
     fn weighted_nms_merges_overlaps_and_keeps_apart() {
-        let d = |x: f64, s: f32| Detection { bbox: [x, 0.0, x + 10.0, 10.0], score: s, keypoints: [[x, 0.0]; 6] };
+        let d = |x: f64, s: f32| Detection {
+            bbox: [x, 0.0, x + 10.0, 10.0],
+            score: s,
+            keypoints: [[x, 0.0]; 6],
+        };
         let out = weighted_nms(vec![d(0.0, 0.9), d(1.0, 0.9), d(50.0, 0.6)], 0.3);
         assert_eq!(out.len(), 2);
         assert!((out[0].bbox[0] - 0.5).abs() < 1e-9);

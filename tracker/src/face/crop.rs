@@ -13,7 +13,12 @@ pub fn warp_to_tensor(frame: &FrameView, t: &SimilarityTransform, size: usize, g
     let (w, h) = frame.size();
     let k = (t.scale().floor() as usize).max(1);
     // The frame region the output square covers, in whole pixels.
-    let corners = [(-0.5, -0.5), (size as f32 - 0.5, -0.5), (-0.5, size as f32 - 0.5), (size as f32 - 0.5, size as f32 - 0.5)];
+    let corners = [
+        (-0.5, -0.5),
+        (size as f32 - 0.5, -0.5),
+        (-0.5, size as f32 - 0.5),
+        (size as f32 - 0.5, size as f32 - 0.5),
+    ];
     let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
     for (u, v) in corners {
         let (x, y) = t.apply(u, v);
@@ -72,7 +77,12 @@ pub fn warp_to_tensor(frame: &FrameView, t: &SimilarityTransform, size: usize, g
     // pixel x0 + k·i + (k − 1)/2.
     let c = (k as f32 - 1.0) / 2.0;
     let kf = k as f32;
-    let st = SimilarityTransform { a: t.a / kf, b: t.b / kf, tx: (t.tx - x0 as f32 - c) / kf, ty: (t.ty - y0 as f32 - c) / kf };
+    let st = SimilarityTransform {
+        a: t.a / kf,
+        b: t.b / kf,
+        tx: (t.tx - x0 as f32 - c) / kf,
+        ty: (t.ty - y0 as f32 - c) / kf,
+    };
     for v in 0..size {
         for u in 0..size {
             let (x, y) = st.apply(u as f32, v as f32);
@@ -117,7 +127,11 @@ mod tests {
     fn identity_warp_copies_pixels_and_outside_is_black() {
         let (w, h) = (4usize, 3usize);
         let data: Vec<u8> = (0..w * h * 3).map(|i| (i * 7 % 251) as u8).collect();
-        let f = FrameView::Rgb { width: w, height: h, data: &data };
+        let f = FrameView::Rgb {
+            width: w,
+            height: h,
+            data: &data,
+        };
         let out = warp_to_tensor(&f, &SimilarityTransform::IDENTITY, 5, 1.0, -1.0);
         for y in 0..h {
             for x in 0..w {
@@ -134,12 +148,23 @@ mod tests {
     fn a_shrink_averages_blocks() {
         // A 1-pixel checkerboard shrunk 4×: every output pixel is its mean grey.
         let (w, h) = (64usize, 64usize);
-        let data: Vec<u8> = (0..w * h).flat_map(|i| {
-            let v = if (i % w + i / w) % 2 == 0 { 255 } else { 0 };
-            [v, v, v]
-        }).collect();
-        let f = FrameView::Rgb { width: w, height: h, data: &data };
-        let t = SimilarityTransform { a: 4.0, b: 0.0, tx: 1.5, ty: 1.5 };
+        let data: Vec<u8> = (0..w * h)
+            .flat_map(|i| {
+                let v = if (i % w + i / w) % 2 == 0 { 255 } else { 0 };
+                [v, v, v]
+            })
+            .collect();
+        let f = FrameView::Rgb {
+            width: w,
+            height: h,
+            data: &data,
+        };
+        let t = SimilarityTransform {
+            a: 4.0,
+            b: 0.0,
+            tx: 1.5,
+            ty: 1.5,
+        };
         let out = warp_to_tensor(&f, &t, 16, 1.0, 0.0);
         for v in &out[..16 * 15] {
             assert!((v - 127.5).abs() < 1.0, "{v}");

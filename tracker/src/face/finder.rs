@@ -108,7 +108,10 @@ impl FaceFinder {
         let long = w.max(h) as f64;
         if long > 5.0 * full.input_size() as f64 {
             let side = 0.5 * long;
-            let (nx, ny) = ((w as f64 / (0.75 * side)).ceil() as usize, (h as f64 / (0.75 * side)).ceil() as usize);
+            let (nx, ny) = (
+                (w as f64 / (0.75 * side)).ceil() as usize,
+                (h as f64 / (0.75 * side)).ceil() as usize,
+            );
             for j in 0..ny.max(1) {
                 for i in 0..nx.max(1) {
                     let x = (i as f64 * 0.75 * side).min((w as f64 - side).max(0.0));
@@ -121,7 +124,7 @@ impl FaceFinder {
     }
 
     /// The face to follow among `detections`.
-    pub fn pick<'a>(detections: &'a [Detection], pick: FacePick, frame_size: (usize, usize)) -> Option<&'a Detection> {
+    pub fn pick(detections: &[Detection], pick: FacePick, frame_size: (usize, usize)) -> Option<&Detection> {
         let c = [frame_size.0 as f64 / 2.0, frame_size.1 as f64 / 2.0];
         match pick {
             FacePick::Largest => detections.iter().max_by(|a, b| a.area().total_cmp(&b.area())),
@@ -171,7 +174,9 @@ impl FaceFinder {
                 return self.fit_roi(frame, Roi::from_box(&b), None).map(Some);
             }
         }
-        let Some(d) = Self::pick(&dets, pick, frame.size()) else { return Ok(None) };
+        let Some(d) = Self::pick(&dets, pick, frame.size()) else {
+            return Ok(None);
+        };
         self.fit_roi(frame, Roi::from_detection(d), Some(d.clone())).map(Some)
     }
 }

@@ -30,13 +30,21 @@ impl Roi {
     pub fn from_detection(d: &Detection) -> Roi {
         let [r, l] = [d.keypoints[0], d.keypoints[1]];
         let angle = (l[1] - r[1]).atan2(l[0] - r[0]);
-        Roi { center: d.center(), size: 1.5 * d.width().max(d.height()), angle }
+        Roi {
+            center: d.center(),
+            size: 1.5 * d.width().max(d.height()),
+            angle,
+        }
     }
 
     /// From a box `[x0, y0, x1, y1]` alone (no rotation), e.g. a user's `--box`.
     pub fn from_box(b: &[f64; 4]) -> Roi {
         let (w, h) = (b[2] - b[0], b[3] - b[1]);
-        Roi { center: [(b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0], size: 1.5 * w.max(h), angle: 0.0 }
+        Roi {
+            center: [(b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0],
+            size: 1.5 * w.max(h),
+            angle: 0.0,
+        }
     }
 
     /// MediaPipe's landmarks → region for the next frame: the points' box in the
@@ -56,7 +64,11 @@ impl Roi {
         }
         let (cu, cw) = ((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0);
         let center = [c * cu - s * cw, s * cu + c * cw];
-        Roi { center, size: 1.5 * (hi[0] - lo[0]).max(hi[1] - lo[1]), angle }
+        Roi {
+            center,
+            size: 1.5 * (hi[0] - lo[0]).max(hi[1] - lo[1]),
+            angle,
+        }
     }
 
     /// Network-input pixel → frame pixel, for an input of `n`×`n`.
@@ -91,7 +103,9 @@ pub struct FaceMesh {
 
 impl FaceMesh {
     pub fn new(onnx: &[u8]) -> Result<FaceMesh, String> {
-        Ok(FaceMesh { net: Net::from_onnx(onnx, 3, 192, 192)? })
+        Ok(FaceMesh {
+            net: Net::from_onnx(onnx, 3, 192, 192)?,
+        })
     }
 
     /// The mesh of the face in `roi`.
@@ -114,7 +128,11 @@ impl FaceMesh {
             })
             .collect();
         let presence = 1.0 / (1.0 + (-flag[0]).exp());
-        Ok(MeshFit { vertices, presence, roi: *roi })
+        Ok(MeshFit {
+            vertices,
+            presence,
+            roi: *roi,
+        })
     }
 }
 
@@ -124,7 +142,11 @@ mod tests {
 
     #[test]
     fn roi_transform_maps_the_input_centre_to_the_roi_centre() {
-        let roi = Roi { center: [100.0, 50.0], size: 96.0, angle: 0.3 };
+        let roi = Roi {
+            center: [100.0, 50.0],
+            size: 96.0,
+            angle: 0.3,
+        };
         let t = roi.transform(192);
         let (x, y) = t.apply(95.5, 95.5);
         assert!((x as f64 - 100.0).abs() < 1e-4 && (y as f64 - 50.0).abs() < 1e-4);

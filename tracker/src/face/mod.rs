@@ -2,9 +2,9 @@
 //! network (MediaPipe's BlazeFace and Face Mesh, as ONNX), and a learned map from
 //! the mesh's vertices to a scheme's points.
 
-pub mod net;
-pub mod crop;
 pub mod blazeface;
-pub mod mesh;
-pub mod map;
+pub mod crop;
 pub mod finder;
+pub mod map;
+pub mod mesh;
+pub mod net;

@@ -32,7 +32,12 @@ impl Net {
             .map_err(|e| format!("the graph cannot be prepared: {e}"))?
             .into_runnable()
             .map_err(|e| format!("the graph cannot be prepared: {e}"))?;
-        Ok(Net { plan: model, channels, height, width })
+        Ok(Net {
+            plan: model,
+            channels,
+            height,
+            width,
+        })
     }
 
     /// Runs the graph on `input` (NCHW, `channels·height·width` values); every
@@ -43,7 +48,10 @@ impl Net {
             return Err(format!("the network wants {expected} input values, got {}", input.len()));
         }
         let tensor = Tensor::from_shape(&[1, self.channels, self.height, self.width], &input).map_err(|e| e.to_string())?;
-        let outputs = self.plan.run(tvec!(tensor.into())).map_err(|e| format!("the network failed: {e}"))?;
+        let outputs = self
+            .plan
+            .run(tvec!(tensor.into()))
+            .map_err(|e| format!("the network failed: {e}"))?;
         outputs
             .iter()
             .map(|o| {
