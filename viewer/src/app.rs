@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use egui::{Color32, RichText, TextureHandle, TextureOptions};
 use mimic_formats::{Character, ExpressionModel, Line};
+use mimic_tracker::auto::Mode as FrontMode;
 use mimic_tracker::pipeline::{FrameResult, StageTimes, TrackerParams};
 use mimic_tracker::render::{side_by_side, Canvas};
 use mimic_tracker::sink::VideoWriter;
@@ -14,12 +15,16 @@ use mimic_tracker::source::Frame;
 
 use crate::remote::{packet_result, Listener, RemoteStats};
 use crate::scene::{frame_canvas, CharacterView, Overlays};
-use crate::worker::{Command, Event, Worker};
+use crate::worker::{Command, Event, FrontEnd, Worker};
 
 /// Frames of expression history in the scrolling plot.
 pub const HISTORY: usize = 200;
 /// Frames the "found again" banner stays up.
 pub const FOUND_BANNER_FRAMES: u64 = 40;
+/// Below this confidence a tracked face is shown as unsure.
+pub const UNSURE_BELOW: f32 = 0.5;
+/// Where "Save enrollment…" writes when no path is given.
+pub const DEFAULT_SAVE_PATH: &str = "enrollment_learnt.npz";
 
 /// Where frames come from.
 pub enum Mode {
@@ -38,6 +43,8 @@ pub struct Controls {
     pub follow_pose: bool,
     pub record_path: String,
     pub record_side_by_side: bool,
+    /// Where "Save enrollment…" writes (`--save-enrollment`, else enrollment_learnt.npz).
+    pub save_path: String,
 }
 
 /// What a control asks for; applied by [`ViewerApp::apply`].
@@ -51,6 +58,8 @@ pub enum Action {
     StartRecording,
     StopRecording,
     LoadCharacter(PathBuf),
+    /// Write the enrollment learnt from the video (to `Controls::save_path`).
+    SaveEnrollment,
     Redraw,
 }
 
@@ -67,12 +76,27 @@ pub enum Banner {
     None,
     /// No face in the last frame (after one had been tracked, or none yet).
     Lost,
+    /// A face, but the tracker is not sure of it (confidence below [`UNSURE_BELOW`]).
+    Unsure,
     /// The face is tracked again after a loss (shown for a few frames).
     FoundAgain,
-    /// No enrollment: frames are shown, nothing is tracked.
+    /// No tracker could be made (see the notices): frames are shown, nothing is tracked.
     CannotTrack,
     /// Remote mode before the first packet.
     Waiting,
+}
+
+/// The "Face" panel's lines: what the front end does, in words.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrontStatus {
+    /// searching for a face / fitting (not enrolled yet) / tracking with your jets / …
+    pub mode: String,
+    /// given: PATH / not enrolled yet / enrolled from N frames
+    pub enrollment: String,
+    /// verified by the fit / corrected by the fit / jets alone / placed by the fit / …
+    pub frame: String,
+    /// The confidence, "(unsure)" below 0.5.
+    pub confidence: String,
 }
 
 /// The last frame shown, and what it took.
@@ -80,6 +104,8 @@ pub enum Banner {
 pub struct Shown {
     pub frame: Option<Frame>,
     pub result: Option<FrameResult>,
+    /// What the person-independent front end did in this frame.
+    pub front: Option<FrontEnd>,
     pub decode_ms: f64,
     pub track_ms: f64,
     pub times: StageTimes,
@@ -105,6 +131,8 @@ pub struct Config {
     pub quit_after: Option<u64>,
     /// Panel size before the first frame (and in remote mode).
     pub frame_size: (u32, u32),
+    /// The enrollment the user gave (`--enrollment`), if any.
+    pub enrollment: Option<PathBuf>,
 }
 
 impl Default for Config {
@@ -118,6 +146,7 @@ impl Default for Config {
             record: None,
             quit_after: None,
             frame_size: (360, 288),
+            enrollment: None,
         }
     }
 }
@@ -131,6 +160,7 @@ impl Default for Controls {
             follow_pose: true,
             record_path: "imitation.mp4".into(),
             record_side_by_side: false,
+            save_path: DEFAULT_SAVE_PATH.into(),
         }
     }
 }
@@ -156,6 +186,14 @@ pub struct ViewerApp {
     /// How often the face was lost, and found again.
     pub losses: u64,
     pub recoveries: u64,
+    /// Frames that ran the detector or the fit, and their tracking time (ms).
+    pub fit_frames: u64,
+    pub fit_ms: f64,
+    /// Frames tracked by the jets alone, and their tracking time (ms).
+    pub jet_frames: u64,
+    pub jet_ms: f64,
+    /// The enrollment given on the command line.
+    pub enrollment: Option<PathBuf>,
     pub ended: bool,
     /// e/σ per frame, newest last.
     pub history: VecDeque<Vec<f64>>,
@@ -194,6 +232,11 @@ impl ViewerApp {
             banner: Banner::None,
             losses: 0,
             recoveries: 0,
+            fit_frames: 0,
+            fit_ms: 0.0,
+            jet_frames: 0,
+            jet_ms: 0.0,
+            enrollment: config.enrollment,
             ended: false,
             history: VecDeque::new(),
             render_ms: 0.0,
@@ -310,6 +353,28 @@ impl ViewerApp {
         matches!(self.mode, Mode::Remote { .. })
     }
 
+    /// Local, with a tracker.
+    pub fn can_track(&self) -> bool {
+        matches!(self.mode, Mode::Local { can_track: true, .. })
+    }
+
+    /// Stops tracking (writing `--save-enrollment`, saying so) and finishes a
+    /// recording: when the window closes or the run ends. Returns what saving
+    /// the enrollment did, if it was asked for. Called again, it does nothing.
+    pub fn shutdown(&mut self) -> Option<Result<String, String>> {
+        self.stop_recording();
+        let done = match &mut self.mode {
+            Mode::Local { worker, .. } => worker.stop(),
+            Mode::Remote { .. } => None,
+        };
+        match &done {
+            Some(Ok(m)) => self.notify(m.clone(), false),
+            Some(Err(m)) => self.notify(m.clone(), true),
+            None => {}
+        }
+        done
+    }
+
     /// Applies what a control asked for.
     pub fn apply(&mut self, a: Action) {
         match a {
@@ -346,7 +411,10 @@ impl ViewerApp {
                 }
                 self.was_tracking = false;
                 self.found_at = None;
-                self.notify("re-initialised: the face is searched for again, and the next tracked pose is the character's rest pose", false);
+                self.notify(
+                    "re-initialised: the face is searched for again (the person's enrollment is kept), and the next tracked pose is the character's rest pose",
+                    false,
+                );
             }
             Action::FollowPose(on) => {
                 self.controls.follow_pose = on;
@@ -359,6 +427,15 @@ impl ViewerApp {
             Action::StopRecording => self.stop_recording(),
             Action::LoadCharacter(p) => {
                 self.load_character(&p);
+            }
+            Action::SaveEnrollment => {
+                let given = self.controls.save_path.trim();
+                let path = PathBuf::from(if given.is_empty() { DEFAULT_SAVE_PATH } else { given });
+                match &self.mode {
+                    Mode::Local { worker, can_track: true, .. } => worker.send(Command::SaveEnrollment(path)),
+                    Mode::Local { .. } => self.notify(format!("{}: not written: nothing is tracked", path.display()), true),
+                    Mode::Remote { .. } => self.notify("remote mode tracks nothing here, so there is no enrollment to save", true),
+                }
             }
             Action::Redraw => self.dirty = true,
         }
@@ -497,6 +574,7 @@ impl ViewerApp {
             Mode::Remote { .. } if self.frames == 0 => Banner::Waiting,
             _ => match &self.shown.result {
                 Some(r) if !r.success => Banner::Lost,
+                Some(r) if r.confidence.is_nan() || r.confidence < UNSURE_BELOW => Banner::Unsure,
                 Some(_) if self.found_at.is_some_and(|f| self.frames < f + FOUND_BANNER_FRAMES) => Banner::FoundAgain,
                 _ => Banner::None,
             },
@@ -522,6 +600,18 @@ impl ViewerApp {
                             self.shown.track_ms = p.track_ms;
                             self.shown.source_fps = p.source_fps;
                             self.shown.times = p.result.as_ref().map(|r| r.times).unwrap_or_default();
+                            self.shown.front = p.front;
+                            if p.result.is_some() {
+                                // Frames that ran the detector or the fit are counted apart from the jets'.
+                                let t = &self.shown.times;
+                                if t.fit_ms > 0.0 || t.detect_ms > 0.0 {
+                                    self.fit_frames += 1;
+                                    self.fit_ms += p.track_ms;
+                                } else {
+                                    self.jet_frames += 1;
+                                    self.jet_ms += p.track_ms;
+                                }
+                            }
                             self.take(Some(p.frame), p.result);
                         }
                         Event::Ended => {
@@ -533,6 +623,8 @@ impl ViewerApp {
                             self.controls.paused = true;
                             self.notify(e, true);
                         }
+                        Event::Saved(Ok(m)) => self.notify(m, false),
+                        Event::Saved(Err(m)) => self.notify(m, true),
                     }
                 }
             }
@@ -618,6 +710,10 @@ impl ViewerApp {
                     self.apply(a);
                 }
                 ui.separator();
+                if let Some(a) = self.front_end_ui(ui) {
+                    self.apply(a);
+                }
+                ui.separator();
                 self.stats_ui(ui);
                 ui.separator();
                 self.notices_ui(ui);
@@ -659,12 +755,27 @@ impl ViewerApp {
         let (text, colour) = match self.banner {
             Banner::None => return,
             Banner::Lost => (
-                if self.is_remote() { "FACE LOST — the sender has no face" } else { "FACE LOST — searching for it" }.to_string(),
+                if self.is_remote() {
+                    "FACE LOST — the sender has no face"
+                } else if self.tracked == 0 {
+                    "NO FACE — searching for one"
+                } else {
+                    "FACE LOST — searching for it"
+                }
+                .to_string(),
                 Color32::from_rgb(200, 40, 40),
+            ),
+            Banner::Unsure => (
+                format!(
+                    "Unsure of the face (confidence {:.2}){}",
+                    self.shown.result.as_ref().map_or(0.0, |r| r.confidence),
+                    if self.is_remote() { " — as the sender says" } else { "" }
+                ),
+                Color32::from_rgb(200, 140, 20),
             ),
             Banner::FoundAgain => ("Face found again".to_string(), Color32::from_rgb(30, 150, 60)),
             Banner::CannotTrack => (
-                "Cannot track: no enrollment. Frames are shown, but nothing is tracked or imitated (see the messages).".to_string(),
+                "Cannot track: frames are shown, but nothing is tracked or imitated (see the messages on the right).".to_string(),
                 Color32::from_rgb(190, 110, 0),
             ),
             Banner::Waiting => match &self.mode {
@@ -744,6 +855,112 @@ impl ViewerApp {
         action
     }
 
+    /// Frames per second of the frames the jets tracked alone (tracking time only).
+    pub fn jet_fps(&self) -> Option<f64> {
+        (self.jet_frames > 0).then(|| self.jet_frames as f64 / (self.jet_ms / 1e3).max(1e-9))
+    }
+
+    /// What the tracker is doing, in words (the "Face" panel).
+    pub fn front_end_status(&self) -> FrontStatus {
+        let r = self.shown.result.as_ref();
+        let confidence = match r {
+            Some(r) if r.success => format!("{:.2}{}", r.confidence, if r.confidence >= UNSURE_BELOW { "" } else { " (unsure)" }),
+            Some(_) => "no face".into(),
+            None => "—".into(),
+        };
+        if self.is_remote() {
+            let mode = match r {
+                None => "waiting for packets",
+                Some(r) if r.success => "the sender tracks a face",
+                Some(_) => "the sender has no face",
+            };
+            return FrontStatus { mode: mode.into(), enrollment: "the sender's".into(), frame: "—".into(), confidence };
+        }
+        if !self.can_track() {
+            return FrontStatus { mode: "not tracking (see the messages)".into(), enrollment: "—".into(), frame: "—".into(), confidence };
+        }
+        let enrolled = |views: usize| match (&self.enrollment, views) {
+            (Some(p), _) => format!("given: {}", p.display()),
+            (None, 0) => "not enrolled yet".to_string(),
+            (None, 1) => "enrolled from 1 frame".to_string(),
+            (None, n) => format!("enrolled from {n} frames"),
+        };
+        let own = if self.enrollment.is_some() { "tracking with the enrolled jets" } else { "tracking with your jets" };
+        match (self.shown.front, r) {
+            (_, None) => FrontStatus {
+                mode: "starting".into(),
+                enrollment: enrolled(0),
+                frame: "—".into(),
+                confidence,
+            },
+            (Some(f), Some(_)) => {
+                let mode = match f.mode {
+                    FrontMode::Lost => "searching for a face".to_string(),
+                    FrontMode::Fitted if f.views == 0 && self.enrollment.is_none() => "fitting (not enrolled yet)".to_string(),
+                    FrontMode::Fitted if f.corrected => "fitted (the jets were re-placed on the fit)".to_string(),
+                    FrontMode::Fitted => "fitting (the jets take over next frame)".to_string(),
+                    FrontMode::Tracked => own.to_string(),
+                };
+                let d = f.disagreement.map(|d| format!(", off by {:.1}% of the eye distance", 100.0 * d)).unwrap_or_default();
+                let frame = match (f.mode, f.verified, f.corrected) {
+                    (FrontMode::Lost, true, _) => "verified: the fit found no face where the jets were".to_string(),
+                    (FrontMode::Lost, false, _) => "no face found".to_string(),
+                    (_, _, true) => format!("corrected by the fit{d}"),
+                    (_, true, false) => format!("verified by the fit{d}"),
+                    (FrontMode::Fitted, false, false) => "placed by the fit".to_string(),
+                    (FrontMode::Tracked, false, false) => "jets alone (not checked this frame)".to_string(),
+                };
+                FrontStatus { mode, enrollment: enrolled(f.views), frame, confidence }
+            }
+            (None, Some(r)) => FrontStatus {
+                mode: if r.success { format!("{own} (no fit)") } else { "searching with the enrolled jets (no fit)".into() },
+                enrollment: enrolled(0),
+                frame: if r.detected { "found by the jets' detector".into() } else { "jets alone (nothing checks them)".into() },
+                confidence,
+            },
+        }
+    }
+
+    /// A line for `--bench`: the front end's mode and what it learnt.
+    pub fn front_end_summary(&self) -> String {
+        let s = self.front_end_status();
+        format!(
+            "{}; {}; {} frames ran the detector or the fit, {} the jets alone{}",
+            s.mode,
+            s.enrollment,
+            self.fit_frames,
+            self.jet_frames,
+            self.jet_fps().map(|f| format!(" ({f:.0} fps)")).unwrap_or_default()
+        )
+    }
+
+    fn front_end_ui(&mut self, ui: &mut egui::Ui) -> Option<Action> {
+        ui.heading("Face");
+        let s = self.front_end_status();
+        egui::Grid::new("front_end").num_columns(2).show(ui, |ui| {
+            for (k, v) in [("mode", &s.mode), ("enrollment", &s.enrollment), ("this frame", &s.frame), ("confidence", &s.confidence)] {
+                ui.label(k);
+                ui.label(v.as_str());
+                ui.end_row();
+            }
+        });
+        if !matches!(self.mode, Mode::Local { .. }) {
+            return None;
+        }
+        let mut action = None;
+        ui.horizontal(|ui| {
+            let b = ui.button("Save enrollment…").on_hover_text(format!(
+                "write the enrollment learnt from the video (the person's own jets) to this file; empty: {DEFAULT_SAVE_PATH} in the current folder"
+            ));
+            if b.clicked() {
+                action = Some(Action::SaveEnrollment);
+            }
+            let to = ui.label("path");
+            ui.add(egui::TextEdit::singleline(&mut self.controls.save_path).hint_text(DEFAULT_SAVE_PATH).desired_width(150.0)).labelled_by(to.id);
+        });
+        action
+    }
+
     fn stats_ui(&self, ui: &mut egui::Ui) {
         ui.heading("Timing");
         egui::Grid::new("timing").num_columns(2).show(ui, |ui| {
@@ -763,6 +980,15 @@ impl ViewerApp {
             }
             row(ui, "frames", format!("{} ({} tracked)", self.frames, self.tracked));
             if let Mode::Local { .. } = self.mode {
+                row(ui, "jets alone", match self.jet_fps() {
+                    Some(f) => format!("{f:.0} fps ({} frames)", self.jet_frames),
+                    None => "no frame yet".into(),
+                });
+                row(ui, "fit or detection", match self.fit_frames {
+                    0 => "no frame yet".into(),
+                    1 => format!("1 frame, {:.1} ms", self.fit_ms),
+                    n => format!("{n} frames, {:.1} ms each", self.fit_ms / n as f64),
+                });
                 row(ui, "decode", format!("{:.1} ms", self.shown.decode_ms));
                 row(ui, "tracking", format!("{:.1} ms", self.shown.track_ms));
                 let t = &self.shown.times;
@@ -772,15 +998,13 @@ impl ViewerApp {
                     ("  search", t.search_ms),
                     ("  adjust", t.adjust_ms),
                     ("  detect", t.detect_ms),
+                    ("  fit", t.fit_ms),
                     ("  mouth", t.mouth_ms),
                 ] {
                     row(ui, k, format!("{v:.1} ms"));
                 }
             }
             row(ui, "imitate + draw", format!("{:.1} ms", self.render_ms));
-            if let Some(r) = &self.shown.result {
-                row(ui, "confidence", format!("{:.2}", r.confidence));
-            }
             row(ui, "losses / recoveries", format!("{} / {}", self.losses, self.recoveries));
         });
         if let Mode::Remote { stats, raw_size, address, .. } = &self.mode {
@@ -874,7 +1098,7 @@ impl ViewerApp {
 
 impl Drop for ViewerApp {
     fn drop(&mut self) {
-        self.stop_recording();
+        let _ = self.shutdown();
     }
 }
 

@@ -1,9 +1,11 @@
-//! The command line: `viewer INPUT [--enrollment E] [--model M] [--character C]`
+//! The command line: `viewer INPUT [--enrollment E] [--model M] [--character C] …`
 //! or `viewer --listen udp://HOST:PORT --character C [--model M]`.
 
 use std::path::PathBuf;
 
 use clap::Parser;
+use mimic_tracker::face::finder::FacePick;
+use mimic_tracker::load::{ModelChoice, TrackerFiles};
 
 /// Live preview of tracking and imitation, locally or over UDP.
 #[derive(Parser, Debug, Clone, Default)]
@@ -11,12 +13,34 @@ use clap::Parser;
 pub struct Args {
     /// A video file (anything FFmpeg reads), a folder of images, or camera:N.
     pub input: Option<String>,
-    /// The person's enrollment (.npz, from `tracker enroll`); default: assets/default/enrollment.npz.
+    /// The person's enrollment (.npz, from `tracker enroll` or --save-enrollment).
+    /// Without one, anyone is tracked: the face is found and fitted by the
+    /// person-independent fit, and the person is enrolled from the video itself.
     #[arg(long)]
     pub enrollment: Option<PathBuf>,
-    /// Expression model (.npz, from `modeler build`); default: assets/default/model.npz.
+    /// Write the enrollment learnt from the video to this file when the window
+    /// closes or the run ends (the "Save enrollment…" button writes it at any time).
+    #[arg(long, value_name = "FILE")]
+    pub save_enrollment: Option<PathBuf>,
+    /// Expression model (.npz, from `modeler build`); default: the embedded one of
+    /// the scheme (assets/default/model.npz, model_<scheme>.npz) when its scheme fits.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Landmark scheme without an enrollment: built-in name or scheme file
+    /// (default: the model's, else paper38).
+    #[arg(long)]
+    pub scheme: Option<String>,
+    /// Which face to follow when there are several: largest or center (it is
+    /// kept while it stays).
+    #[arg(long, default_value = "largest", value_parser = parse_face)]
+    pub face: FacePick,
+    /// Another landmark map for the fit (default: assets/default/fit.npz).
+    #[arg(long)]
+    pub fit_map: Option<PathBuf>,
+    /// The paper's tracker alone: no person-independent fit (needs --enrollment;
+    /// the face is found by the enrolled jets, and nothing checks them).
+    #[arg(long)]
+    pub no_fit: bool,
     /// Character (.json) to imitate; default: assets/default/character.json.
     #[arg(long)]
     pub character: Option<PathBuf>,
@@ -60,6 +84,10 @@ pub struct Args {
     pub window: (u32, u32),
 }
 
+fn parse_face(s: &str) -> Result<FacePick, String> {
+    s.parse()
+}
+
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, e.g. 640x480, got '{s}'"))?;
     let w: u32 = w.trim().parse().map_err(|_| format!("expected WxH with whole numbers, got '{s}'"))?;
@@ -82,6 +110,27 @@ pub fn parse_udp(flag: &str, target: &str) -> Result<String, String> {
 }
 
 impl Args {
+    /// What the tracker is made of (`mimic_tracker::load::load_tracker`).
+    pub fn tracker_files(&self) -> TrackerFiles {
+        TrackerFiles {
+            enrollment: self.enrollment.clone(),
+            model: match &self.model {
+                Some(p) => ModelChoice::Path(p.clone()),
+                None => ModelChoice::Default,
+            },
+            scheme: self.scheme.clone(),
+            fit_map: self.fit_map.clone(),
+            fit: !self.no_fit,
+        }
+    }
+
+    /// Whether the command line names any of the tracker's files or choices:
+    /// then a tracker that cannot be made is an error of the command line, not
+    /// a notice in the window.
+    pub fn names_tracker_files(&self) -> bool {
+        self.enrollment.is_some() || self.model.is_some() || self.scheme.is_some() || self.fit_map.is_some() || self.no_fit
+    }
+
     /// Checks what clap cannot: one of INPUT and --listen, and the address.
     pub fn validate(&self) -> Result<(), String> {
         let r: Result<(), String> = match (&self.input, &self.listen) {
@@ -92,11 +141,20 @@ impl Args {
                 if self.bench.is_some() {
                     return Err("--bench runs a local INPUT, not --listen".into());
                 }
+                if self.save_enrollment.is_some() || self.enrollment.is_some() || self.no_fit {
+                    return Err("--enrollment, --save-enrollment and --no-fit are for tracking a local INPUT, not --listen".into());
+                }
                 Ok(())
             }
             (Some(_), None) => Ok(()),
         };
         r?;
+        if self.save_enrollment.is_some() && (self.enrollment.is_some() || self.no_fit) {
+            return Err("--save-enrollment writes what was learnt from the video: it needs neither --enrollment nor --no-fit".into());
+        }
+        if self.no_fit && self.enrollment.is_none() {
+            return Err("--no-fit (the paper's tracker alone) needs the person's --enrollment".into());
+        }
         if !(self.fps.is_finite() && self.fps > 0.0) {
             return Err(format!("--fps {}: expected a positive number", self.fps));
         }

@@ -13,40 +13,84 @@ pub mod remote;
 pub mod scene;
 pub mod worker;
 
-use std::path::Path;
-
-use mimic_formats::{Enrollment, ExpressionModel, Points};
-use mimic_tracker::convert;
-use mimic_tracker::pipeline::{Tracker, TrackerParams};
+use mimic_formats::{ExpressionModel, Line, Points, Scheme};
+use mimic_tracker::auto::FaceTracker;
+use mimic_tracker::load::{load_tracker, scheme_for, ModelChoice};
+use mimic_tracker::pipeline::TrackerParams;
 use mimic_tracker::source::{self, FrameSource, InputSpec};
 
 use crate::app::{Config, Controls, ViewerApp};
-use crate::assets::Setup;
-use crate::worker::{SourceFactory, Waker, Worker, WorkerConfig};
+use crate::worker::{SourceFactory, Tracking, Waker, Worker, WorkerConfig};
 
-/// The tracker for an enrollment (and model): the same construction as `tracker track`.
-pub fn build_tracker(
-    enrollment: &Enrollment,
-    enrollment_path: &Path,
-    model: Option<&ExpressionModel>,
-    init: Option<&Path>,
-) -> Result<Tracker, String> {
+/// What local tracking starts with.
+pub struct LocalSetup {
+    /// None: the tracker could not be made from the defaults (the notices say why).
+    pub tracking: Option<Tracking>,
+    /// The expression model file (e and the character's imitation are in its modes).
+    pub model: Option<ExpressionModel>,
+    pub lines: Vec<Line>,
+    /// What was chosen for the user, and what is missing.
+    pub notices: Vec<String>,
+}
+
+/// The tracker for the command line, through `mimic_tracker::load::load_tracker`
+/// (the same construction as `tracker track`). Files or choices named on the
+/// command line that do not work are an error; defaults that do not are a notice
+/// (the window then shows the frames untracked).
+pub fn load_local(args: &cli::Args, input: &str) -> Result<LocalSetup, String> {
+    let files = args.tracker_files();
     let params = TrackerParams::default();
-    let at = enrollment_path.display();
-    let reference = convert::reference(enrollment, &params).map_err(|e| format!("{at}: {e}"))?;
-    let gabor = convert::gabor_params(enrollment).map_err(|e| format!("{at}: {e}"))?;
-    let model = match model {
-        Some(m) => Some(convert::expression_model(m).map_err(|e| format!("expression model: {e}"))?),
-        None => None,
+    let mut notices = Vec::new();
+    let loaded = match load_tracker(&files, params) {
+        Ok(l) => l,
+        Err(e) if args.names_tracker_files() => return Err(e),
+        Err(e) => {
+            notices.push(format!("cannot track: {e}"));
+            let lines = scheme_for(&files).map(|s| s.lines).unwrap_or_default();
+            return Ok(LocalSetup { tracking: None, model: None, lines, notices });
+        }
     };
-    let mut tracker = Tracker::new(reference, model, params, gabor).map_err(|e| format!("{at}: {e}"))?;
-    tracker.set_scheme(&enrollment.scheme);
-    if let Some(init) = init {
-        let pts = Points::read_any(init, Some(&enrollment.scheme)).map_err(|e| e.to_string())?;
+    notices.extend(loaded.notices);
+    let mut tracker = loaded.tracker;
+    if let FaceTracker::Auto(a) = &mut tracker {
+        a.auto.pick = args.face;
+    }
+    if let Some(init) = &args.init {
+        let pts = Points::read_any(init, Some(&loaded.scheme)).map_err(|e| e.to_string())?;
         let placed = pts.placed().ok_or_else(|| format!("{}: not every point is placed", init.display()))?;
         tracker.init(&placed).map_err(|e| format!("{}: {e}", init.display()))?;
     }
-    Ok(tracker)
+    if files.enrollment.is_none() {
+        notices.push("no enrollment: the face is found and fitted by the person-independent fit, and the person is enrolled from the video itself".into());
+    }
+    let lines = loaded.scheme.lines.clone();
+    let tracking = Tracking { tracker, scheme: loaded.scheme, source: input.to_string(), enrollment: files.enrollment.clone() };
+    Ok(LocalSetup { tracking: Some(tracking), model: loaded.model.map(|(m, _)| m), lines, notices })
+}
+
+/// Remote mode tracks nothing here: only the expression model, for the
+/// character (`--model`, else the embedded default of `--scheme`, else model.npz).
+pub fn remote_model(args: &cli::Args) -> Result<(Option<ExpressionModel>, Vec<String>), String> {
+    let path = match args.tracker_files().model {
+        ModelChoice::Path(p) => return Ok((Some(ExpressionModel::read(&p, None).map_err(|e| e.to_string())?), vec![])),
+        ModelChoice::None => None,
+        ModelChoice::Default => {
+            let scheme = match &args.scheme {
+                Some(s) => Some(Scheme::from_name_or_path(s).map_err(|e| e.to_string())?.name),
+                None => None,
+            };
+            scheme
+                .and_then(|n| mimic_tracker::assets::find(&format!("model_{n}.npz")))
+                .or_else(|| mimic_tracker::assets::find(mimic_tracker::assets::MODEL))
+        }
+    };
+    match path {
+        Some(p) => match ExpressionModel::read(&p, None) {
+            Ok(m) => Ok((Some(m), vec![])),
+            Err(e) => Ok((None, vec![format!("no expression model: the default is unusable: {e}")])),
+        },
+        None => Ok((None, vec!["no expression model, so no imitation: give --model (make one with `modeler build SAMPLES… -o model.npz`)".into()])),
+    }
 }
 
 /// Opens the input once now (so that a bad one is a command-line error) and
@@ -67,42 +111,55 @@ pub fn source_factory(input: &str, folder_fps: f64) -> Result<(SourceFactory, (u
 }
 
 /// The local viewer for the command line `args`, frames from `input`.
-pub fn local_app(args: &cli::Args, input: &str, setup: Setup, waker: Option<Waker>, worker_config: WorkerConfig) -> Result<ViewerApp, String> {
+pub fn local_app(args: &cli::Args, input: &str, waker: Option<Waker>, worker_config: WorkerConfig) -> Result<ViewerApp, String> {
+    // The tracker first: a bad file named on the command line is the first thing said.
+    let setup = load_local(args, input)?;
     let (open, size) = source_factory(input, args.fps)?;
-    let tracker = match &setup.enrollment {
-        Some((p, e)) => Some(build_tracker(e, p, setup.model.as_ref().map(|(_, m)| m), args.init.as_deref())?),
-        None => None,
+    let (character, more) = match &setup.model {
+        Some(_) => assets::load_character(args.character.as_deref(), &assets::asset_dirs())?,
+        None if args.character.is_some() => assets::load_character(args.character.as_deref(), &assets::asset_dirs())?,
+        None => (None, vec![]),
     };
-    let can_track = tracker.is_some();
-    let lines = setup.enrollment.as_ref().map(|(_, e)| e.scheme.lines.clone()).unwrap_or_default();
-    let worker = Worker::spawn(open, tracker, worker_config.clone(), waker);
+    let can_track = setup.tracking.is_some();
+    let worker = Worker::spawn(open, setup.tracking, worker_config.clone(), waker);
     let config = Config {
-        model: setup.model.map(|(_, m)| m),
-        character: setup.character,
-        lines,
-        notices: setup.notices,
-        controls: Controls { paused: worker_config.paused, looping: worker_config.looping, record_side_by_side: args.side_by_side, ..Controls::default() },
+        model: setup.model,
+        character,
+        lines: setup.lines,
+        notices: setup.notices.into_iter().chain(more).collect(),
+        controls: Controls {
+            paused: worker_config.paused,
+            looping: worker_config.looping,
+            record_side_by_side: args.side_by_side,
+            save_path: args.save_enrollment.as_ref().map_or_else(|| Controls::default().save_path, |p| p.display().to_string()),
+            ..Controls::default()
+        },
         record: args.record.clone(),
         quit_after: args.frames,
         frame_size: size,
+        enrollment: args.enrollment.clone(),
     };
     Ok(ViewerApp::local(worker, input, can_track, config))
 }
 
 /// The remote viewer: packets arriving at `--listen`.
-pub fn remote_app(args: &cli::Args, listen: &str, setup: Setup, waker: Option<Waker>) -> Result<ViewerApp, String> {
+pub fn remote_app(args: &cli::Args, listen: &str, waker: Option<Waker>) -> Result<ViewerApp, String> {
     let addr = cli::parse_udp("--listen", listen)?;
+    let (model, mut notices) = remote_model(args)?;
+    let (character, more) = assets::load_character(args.character.as_deref(), &assets::asset_dirs())?;
+    notices.extend(more);
     let listener = remote::Listener::bind(&addr, waker)?;
-    let lines = setup.model.as_ref().map(|(_, m)| m.scheme.lines.clone()).unwrap_or_default();
+    let lines = model.as_ref().map(|m| m.scheme.lines.clone()).unwrap_or_default();
     let config = Config {
-        model: setup.model.map(|(_, m)| m),
-        character: setup.character,
+        model,
+        character,
         lines,
-        notices: setup.notices,
+        notices,
         controls: Controls { paused: args.paused, record_side_by_side: args.side_by_side, ..Controls::default() },
         record: args.record.clone(),
         quit_after: args.frames,
         frame_size: args.frame_size,
+        ..Config::default()
     };
     let shown = listener.local_addr.to_string();
     Ok(ViewerApp::remote(listener, shown, config))

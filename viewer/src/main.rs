@@ -1,11 +1,10 @@
-//! `viewer INPUT [--enrollment E] [--model M] [--character C]` or
+//! `viewer INPUT [--enrollment E] [--model M] [--character C] …` or
 //! `viewer --listen udp://HOST:PORT --character C [--model M]`.
 
 use std::process::ExitCode;
 use std::sync::{Arc, OnceLock};
 
 use clap::Parser;
-use mimic_viewer::assets;
 use mimic_viewer::cli::Args;
 use mimic_viewer::worker::{Waker, WorkerConfig};
 
@@ -22,22 +21,14 @@ fn main() -> ExitCode {
 
 fn run(args: Args) -> Result<(), String> {
     args.validate()?;
-    let dirs = assets::asset_dirs();
-    let setup = assets::load(
-        args.enrollment.as_deref(),
-        args.model.as_deref(),
-        args.character.as_deref(),
-        &dirs,
-        args.input.is_some(),
-    )?;
 
     if let Some(n) = args.bench {
         let input = args.input.clone().unwrap_or_default();
-        if setup.enrollment.is_none() {
-            return Err("--bench needs an enrollment (--enrollment or assets/default/enrollment.npz)".into());
+        let config = WorkerConfig { paused: false, looping: true, realtime: false, max_frames: Some(n), save_on_exit: args.save_enrollment.clone() };
+        let mut app = mimic_viewer::local_app(&args, &input, None, config)?;
+        if !app.can_track() {
+            return Err(format!("--bench: cannot track: {}", app.notices.iter().map(|n| n.text.as_str()).collect::<Vec<_>>().join("; ")));
         }
-        let config = WorkerConfig { paused: false, looping: true, realtime: false, max_frames: Some(n) };
-        let mut app = mimic_viewer::local_app(&args, &input, setup, None, config)?;
         let r = mimic_viewer::bench::run(&mut app, n, (args.window.0 as f32, args.window.1 as f32));
         println!(
             "viewer bench: {} frames in {:.2} s: {:.1} frames per second (decode + track + imitate + draw + egui pass), {} tracked, {} egui passes",
@@ -47,8 +38,15 @@ fn run(args: Args) -> Result<(), String> {
             r.tracked,
             r.passes
         );
+        println!("viewer bench: {}", app.front_end_summary());
+        let saved = app.shutdown();
         if r.frames == 0 {
             return Err(format!("{input}: no frames could be read"));
+        }
+        // --save-enrollment that wrote nothing is a failure, as in `tracker track`
+        // (the message is out already).
+        if let Some(Err(_)) = saved {
+            return Err("--save-enrollment: nothing written".into());
         }
         return Ok(());
     }
@@ -64,10 +62,16 @@ fn run(args: Args) -> Result<(), String> {
     });
     let app = match (&args.input, &args.listen) {
         (Some(input), _) => {
-            let config = WorkerConfig { paused: args.paused, looping: args.looping, realtime: !args.fast, max_frames: None };
-            mimic_viewer::local_app(&args, input, setup, Some(waker), config)?
+            let config = WorkerConfig {
+                paused: args.paused,
+                looping: args.looping,
+                realtime: !args.fast,
+                max_frames: None,
+                save_on_exit: args.save_enrollment.clone(),
+            };
+            mimic_viewer::local_app(&args, input, Some(waker), config)?
         }
-        (None, Some(listen)) => mimic_viewer::remote_app(&args, listen, setup, Some(waker))?,
+        (None, Some(listen)) => mimic_viewer::remote_app(&args, listen, Some(waker))?,
         (None, None) => return Err("nothing to show".into()),
     };
     let options = eframe::NativeOptions {
@@ -92,5 +96,10 @@ struct Window(mimic_viewer::app::ViewerApp);
 impl eframe::App for Window {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.0.ui(ui);
+    }
+
+    /// The window closes: stop tracking, finish a recording, write --save-enrollment.
+    fn on_exit(&mut self) {
+        let _ = self.0.shutdown();
     }
 }

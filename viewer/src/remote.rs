@@ -7,7 +7,7 @@
 
 use std::net::UdpSocket;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{self, Receiver, TryRecvError};
+use std::sync::mpsc::{self, Receiver};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
@@ -158,11 +158,8 @@ impl Listener {
     /// Every packet accepted since the last call, oldest first.
     pub fn drain(&self) -> Vec<Packet> {
         let mut out = Vec::new();
-        loop {
-            match self.packets.try_recv() {
-                Ok(p) => out.push(p),
-                Err(TryRecvError::Empty) | Err(TryRecvError::Disconnected) => break,
-            }
+        while let Ok(p) = self.packets.try_recv() {
+            out.push(p);
         }
         out
     }

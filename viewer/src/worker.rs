@@ -1,13 +1,17 @@
 //! The tracking thread: frames in from a source, results out over a channel, so
 //! that the window stays responsive. The UI sends commands (pause, step, loop,
-//! re-initialise) and reads whatever results have arrived each time it draws.
+//! re-initialise, save the enrollment) and reads whatever results have arrived
+//! each time it draws.
 
+use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender, TryRecvError};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use mimic_tracker::pipeline::{FrameResult, Tracker};
+use mimic_formats::Scheme;
+use mimic_tracker::auto::{AutoResult, FaceTracker, Mode};
+use mimic_tracker::pipeline::{FrameResult, FrameView};
 use mimic_tracker::source::{Frame, FrameSource};
 
 /// Opens (and, for looping, re-opens) the input.
@@ -21,16 +25,67 @@ pub enum Command {
     /// One frame while paused.
     Step,
     SetLoop(bool),
-    /// Forget the track: the face is found again from scratch.
+    /// Forget the face (not the person): it is found again from scratch.
     Reinit,
+    /// Write the enrollment learnt so far to this file (answered by [`Event::Saved`]).
+    SaveEnrollment(PathBuf),
     Stop,
+}
+
+/// The tracker the worker runs, and what saving what it learnt needs.
+pub struct Tracking {
+    pub tracker: FaceTracker,
+    /// The scheme its points are in.
+    pub scheme: Scheme,
+    /// The input, written into a learnt enrollment as its source.
+    pub source: String,
+    /// The enrollment the user gave, if any (then nothing is learnt).
+    pub enrollment: Option<PathBuf>,
+}
+
+impl Tracking {
+    /// Writes the views learnt from the video (atomically, through
+    /// `mimic_tracker::load::save_views`); the message says what happened.
+    pub fn save(&self, path: &std::path::Path) -> Result<String, String> {
+        let learns = self.tracker.auto().is_some_and(|a| a.auto.learn);
+        if !learns {
+            return Err(match &self.enrollment {
+                Some(e) => format!("{}: not written: tracking with the given enrollment {}, so nothing is learnt from the video", path.display(), e.display()),
+                None => format!("{}: not written: the paper's tracker alone (--no-fit) learns nothing from the video", path.display()),
+            });
+        }
+        let n = mimic_tracker::load::save_views(&self.tracker, &self.scheme, &self.source, path)?;
+        Ok(format!("enrollment learnt from the video: {n} view(s) written to {}", path.display()))
+    }
+}
+
+/// What the person-independent front end did in a frame (see `mimic_tracker::auto`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrontEnd {
+    pub mode: Mode,
+    /// The fit checked the jets in this frame.
+    pub verified: bool,
+    /// The jets disagreed with the fit and were re-placed.
+    pub corrected: bool,
+    /// Views (frames) the person is enrolled from so far.
+    pub views: usize,
+    /// Where verified: jets against fit, mean point distance over the eye-corner distance.
+    pub disagreement: Option<f64>,
+}
+
+impl From<&AutoResult> for FrontEnd {
+    fn from(a: &AutoResult) -> FrontEnd {
+        FrontEnd { mode: a.mode, verified: a.verified, corrected: a.corrected, views: a.views, disagreement: a.disagreement }
+    }
 }
 
 /// One processed frame.
 pub struct Processed {
     pub frame: Frame,
-    /// None without a tracker (no enrollment).
+    /// None without a tracker (it could not be made; see the notices).
     pub result: Option<FrameResult>,
+    /// What the automatic front end did; None for the paper's tracker alone.
+    pub front: Option<FrontEnd>,
     pub decode_ms: f64,
     pub track_ms: f64,
     /// The source's frame rate, when it says.
@@ -44,6 +99,8 @@ pub enum Event {
     /// The end of a file (not looping): the worker pauses.
     Ended,
     Error(String),
+    /// The answer to [`Command::SaveEnrollment`]: what was written, or why not.
+    Saved(Result<String, String>),
 }
 
 #[derive(Clone, Debug)]
@@ -54,22 +111,28 @@ pub struct WorkerConfig {
     pub realtime: bool,
     /// Stop after this many frames (benchmarks); None: never.
     pub max_frames: Option<u64>,
+    /// Write the enrollment learnt from the video here when the worker stops
+    /// (`--save-enrollment`: the window closed, or the run ended).
+    pub save_on_exit: Option<PathBuf>,
 }
 
 impl Default for WorkerConfig {
     fn default() -> Self {
-        WorkerConfig { paused: false, looping: false, realtime: true, max_frames: None }
+        WorkerConfig { paused: false, looping: false, realtime: true, max_frames: None, save_on_exit: None }
     }
 }
+
+/// What the worker thread says when it ends: the result of `save_on_exit`.
+type Exit = Option<Result<String, String>>;
 
 pub struct Worker {
     commands: Sender<Command>,
     events: Option<Receiver<Event>>,
-    handle: Option<JoinHandle<()>>,
+    handle: Option<JoinHandle<Exit>>,
 }
 
 impl Worker {
-    pub fn spawn(mut open: SourceFactory, tracker: Option<Tracker>, config: WorkerConfig, waker: Option<Waker>) -> Worker {
+    pub fn spawn(mut open: SourceFactory, tracking: Option<Tracking>, config: WorkerConfig, waker: Option<Waker>) -> Worker {
         let (ctx, crx) = mpsc::channel();
         // A short queue: the tracker does not run far ahead of what is shown, yet
         // a window that redraws slower than the video (a software renderer)
@@ -78,6 +141,14 @@ impl Worker {
         let handle = std::thread::Builder::new()
             .name("mimic-tracking".into())
             .spawn(move || {
+                let save_on_exit = config.save_on_exit.clone();
+                let save = |t: &Option<Tracking>| -> Exit {
+                    let path = save_on_exit.as_ref()?;
+                    Some(match t {
+                        Some(t) => t.save(path),
+                        None => Err(format!("{}: not written: nothing was tracked", path.display())),
+                    })
+                };
                 let source = match open() {
                     Ok(s) => s,
                     Err(e) => {
@@ -85,11 +156,13 @@ impl Worker {
                         if let Some(w) = &waker {
                             w();
                         }
-                        return;
+                        return save(&tracking);
                     }
                 };
-                let mut run = Run { open, source, tracker, config, commands: crx, events: etx, waker, frames: 0, restarted: false, ended: false };
+                let mut run =
+                    Run { open, source, tracking, config, commands: crx, events: etx, waker, frames: 0, restarted: false, ended: false };
                 run.main();
+                save(&run.tracking)
             })
             .expect("spawning the tracking thread");
         Worker { commands: ctx, events: Some(erx), handle: Some(handle) }
@@ -103,11 +176,8 @@ impl Worker {
     pub fn drain(&self) -> Vec<Event> {
         let mut out = Vec::new();
         if let Some(rx) = &self.events {
-            loop {
-                match rx.try_recv() {
-                    Ok(e) => out.push(e),
-                    Err(TryRecvError::Empty) | Err(TryRecvError::Disconnected) => break,
-                }
+            while let Ok(e) = rx.try_recv() {
+                out.push(e);
             }
         }
         out
@@ -117,15 +187,22 @@ impl Worker {
     pub fn recv_timeout(&self, timeout: Duration) -> Option<Event> {
         self.events.as_ref()?.recv_timeout(timeout).ok()
     }
+
+    /// Stops the thread and waits for it; what its `save_on_exit` did, if it
+    /// had one (None as well when it was stopped before).
+    pub fn stop(&mut self) -> Option<Result<String, String>> {
+        let _ = self.commands.send(Command::Stop);
+        // Dropping the receiver unblocks a worker waiting to send.
+        self.events.take();
+        let h = self.handle.take()?;
+        h.join().unwrap_or_else(|_| Some(Err("the tracking thread panicked".into())))
+    }
 }
 
 impl Drop for Worker {
     fn drop(&mut self) {
-        let _ = self.commands.send(Command::Stop);
-        // Dropping the receiver unblocks a worker waiting to send.
-        self.events.take();
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
+        if let Some(Err(e) | Ok(e)) = self.stop() {
+            eprintln!("viewer: {e}");
         }
     }
 }
@@ -133,7 +210,7 @@ impl Drop for Worker {
 struct Run {
     open: SourceFactory,
     source: Box<dyn FrameSource>,
-    tracker: Option<Tracker>,
+    tracking: Option<Tracking>,
     config: WorkerConfig,
     commands: Receiver<Command>,
     events: SyncSender<Event>,
@@ -167,9 +244,16 @@ impl Run {
             Command::Step => *step = true,
             Command::SetLoop(l) => self.config.looping = l,
             Command::Reinit => {
-                if let Some(t) = self.tracker.as_mut() {
-                    t.reset();
+                if let Some(t) = self.tracking.as_mut() {
+                    t.tracker.reset();
                 }
+            }
+            Command::SaveEnrollment(path) => {
+                let r = match &self.tracking {
+                    Some(t) => t.save(&path),
+                    None => Err(format!("{}: not written: nothing is tracked", path.display())),
+                };
+                return self.emit(Event::Saved(r));
             }
             Command::Stop => return Flow::Stop,
         }
@@ -178,8 +262,9 @@ impl Run {
 
     fn restart(&mut self) -> Result<(), String> {
         self.source = (self.open)()?;
-        if let Some(t) = self.tracker.as_mut() {
-            t.reset();
+        if let Some(t) = self.tracking.as_mut() {
+            // The face is found again; the person learnt so far is kept.
+            t.tracker.reset();
         }
         self.restarted = true;
         self.ended = false;
@@ -242,12 +327,16 @@ impl Run {
             };
             let decode_ms = t0.elapsed().as_secs_f64() * 1e3;
             let t1 = Instant::now();
-            let result = self.tracker.as_mut().map(|t| t.track_rgb(frame.width as usize, frame.height as usize, &frame.rgb));
+            let view = FrameView::Rgb { width: frame.width as usize, height: frame.height as usize, data: &frame.rgb };
+            let (result, front) = match self.tracking.as_mut().map(|t| t.tracker.track_view(view)) {
+                Some((r, a)) => (Some(r), a.as_ref().map(FrontEnd::from)),
+                None => (None, None),
+            };
             let track_ms = t1.elapsed().as_secs_f64() * 1e3;
             let source_fps = self.source.fps();
             let restarted = std::mem::take(&mut self.restarted);
             self.frames += 1;
-            let p = Processed { frame, result, decode_ms, track_ms, source_fps, restarted };
+            let p = Processed { frame, result, front, decode_ms, track_ms, source_fps, restarted };
             if let Flow::Stop = self.emit(Event::Frame(Box::new(p))) {
                 return;
             }

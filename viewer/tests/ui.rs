@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
+use mimic_tracker::auto::Mode as FrontMode;
 use mimic_viewer::app::{Banner, ViewerApp};
 use mimic_viewer::worker::WorkerConfig;
 
@@ -141,18 +142,154 @@ fn banner_when_the_face_is_lost_and_found_again() {
 }
 
 #[test]
-fn without_an_enrollment_it_says_so() {
+fn without_a_tracker_it_says_so() {
     let w = mimic_viewer::worker::Worker::spawn(common::factory(common::sequence(5), None), None, WorkerConfig::default(), None);
     let config = mimic_viewer::app::Config {
-        notices: vec!["cannot track without an enrollment: no enrollment given (--enrollment) and no default enrollment.npz".into()],
+        notices: vec!["cannot track: no face_detection_short_range.onnx given and no default face_detection_short_range.onnx found".into()],
         ..Default::default()
     };
     let app = ViewerApp::local(w, "synthetic", false, config);
     let mut h = harness(app);
     wait_until(&mut h, "frames", |a| a.frames >= 3);
     assert_eq!(h.state().banner, Banner::CannotTrack);
-    assert!(h.query_by_label_contains("Cannot track: no enrollment").is_some());
-    assert!(h.query_by_label_contains("enrollment.npz").is_some());
+    assert!(h.query_by_label_contains("Cannot track").is_some());
+    assert!(h.query_by_label_contains("face_detection_short_range.onnx").is_some());
+    assert_eq!(h.state().front_end_status().mode, "not tracking (see the messages)");
+    // Nothing to save, and it says so.
+    h.get_by_label("Save enrollment…").click();
+    h.step();
+    let last = h.state().notices.last().unwrap().clone();
+    assert!(last.error && last.text.contains("nothing is tracked"), "{last:?}");
+}
+
+/// Plain `viewer INPUT`: no enrollment, the person-independent front end. The
+/// neural detector finds the synthetic face; the Face panel shows, frame by
+/// frame, what the front end did: fitted and enrolled, then the person's jets,
+/// verified by the fit now and then; searching once the face is gone. The
+/// banner follows success and confidence. "Save enrollment…" writes what was learnt.
+#[test]
+fn the_face_panel_shows_the_front_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut frames = common::sequence(24);
+    frames.extend((24..30).map(common::empty_frame));
+    let n = frames.len() as u64;
+    let app = common::auto_app(frames, WorkerConfig { realtime: false, paused: true, ..Default::default() });
+    let mut h = harness(app);
+    assert!(h.state().can_track(), "{:?}", h.state().notices);
+    assert!(h.query_by_label("Face").is_some(), "the Face panel");
+    let mut seen = Vec::new();
+    for k in 0..n {
+        h.get_by_label("Step").click();
+        wait_until(&mut h, "one step", |a| a.frames == k + 1);
+        let a = h.state();
+        let s = a.front_end_status();
+        let f = a.shown.front.expect("the front end reports each frame");
+        let r = a.shown.result.as_ref().unwrap();
+        // What is shown is what the tracker said about this frame.
+        let mode = match f.mode {
+            FrontMode::Lost => "searching for a face",
+            FrontMode::Fitted if f.views == 0 => "fitting (not enrolled yet)",
+            FrontMode::Fitted if f.corrected => "fitted",
+            FrontMode::Fitted => "fitting",
+            FrontMode::Tracked => "tracking with your jets",
+        };
+        assert!(s.mode.starts_with(mode), "frame {k}: {s:?} for {f:?}");
+        let enrolled = match f.views {
+            0 => "not enrolled yet".to_string(),
+            1 => "enrolled from 1 frame".to_string(),
+            v => format!("enrolled from {v} frames"),
+        };
+        assert_eq!(s.enrollment, enrolled, "frame {k}");
+        let frame = match (f.mode, f.verified, f.corrected) {
+            (FrontMode::Lost, _, _) => "no face found",
+            (_, _, true) => "corrected by the fit",
+            (_, true, false) => "verified by the fit",
+            (FrontMode::Fitted, false, false) => "placed by the fit",
+            (FrontMode::Tracked, false, false) => "jets alone",
+        };
+        assert!(s.frame.starts_with(frame) || f.mode == FrontMode::Lost, "frame {k}: {s:?} for {f:?}");
+        for label in [&s.mode, &s.enrollment, &s.frame, &s.confidence] {
+            assert!(h.query_by_label(label).is_some(), "frame {k}: '{label}' shown");
+        }
+        // The banner follows success and confidence.
+        let banner = if !r.success {
+            Banner::Lost
+        } else if r.confidence < mimic_viewer::app::UNSURE_BELOW {
+            Banner::Unsure
+        } else {
+            a.banner
+        };
+        assert_eq!(a.banner, banner, "frame {k}: confidence {}", r.confidence);
+        assert_eq!(s.confidence.ends_with("(unsure)"), r.success && r.confidence < 0.5, "frame {k}: {s:?}");
+        assert_eq!(r.success, f.mode != FrontMode::Lost);
+        // Frames that ran the fit are counted apart from the jets'.
+        assert_eq!(a.fit_frames + a.jet_frames, a.frames);
+        if f.mode == FrontMode::Fitted || f.verified || f.mode == FrontMode::Lost {
+            assert!(r.times.fit_ms > 0.0, "frame {k}: the fit ran, and its time is shown");
+        }
+        seen.push(f);
+    }
+    let faces = &seen[..24];
+    assert_eq!(faces[0].mode, FrontMode::Fitted, "the first face is placed by the fit");
+    assert!(faces.iter().all(|f| f.mode != FrontMode::Lost), "the synthetic face is found in every frame: {faces:?}");
+    assert!(faces.iter().any(|f| f.mode == FrontMode::Tracked && !f.verified), "the person's jets alone");
+    assert!(faces.iter().any(|f| f.mode == FrontMode::Tracked && f.verified), "the jets verified by the fit");
+    assert!(faces[23].views >= 1, "enrolled from the video");
+    let a = h.state();
+    assert!(a.fit_frames >= 2 && a.jet_frames >= 5, "fit {} jets {}", a.fit_frames, a.jet_frames);
+    assert!(a.jet_fps().is_some());
+    // The frames without a face: searching, the person kept.
+    assert_eq!(seen.last().unwrap().mode, FrontMode::Lost);
+    assert_eq!(seen.last().unwrap().views, faces[23].views);
+    assert_eq!(a.front_end_status().mode, "searching for a face");
+    assert_eq!(a.banner, Banner::Lost);
+    assert!(h.query_by_label_contains("FACE LOST").is_some());
+    // Save enrollment…: the views learnt, written atomically.
+    let path = dir.path().join("me.npz");
+    h.state_mut().controls.save_path = path.display().to_string();
+    h.get_by_label("Save enrollment…").click();
+    let before = h.state().notices.len();
+    wait_until(&mut h, "the answer", |a| a.notices.len() > before);
+    let last = h.state().notices.last().unwrap().clone();
+    assert!(!last.error && last.text.contains("me.npz") && last.text.contains("view(s)"), "{last:?}");
+    let e = mimic_formats::Enrollment::read(&path, None).unwrap();
+    assert_eq!(e.views.len(), faces[23].views);
+    assert_eq!(e.scheme.name, "paper38");
+    // Re-initialise forgets the face, not the person.
+    h.get_by_label("Re-initialise").click();
+    h.step();
+    assert!(h.state().notices.iter().any(|n| n.text.contains("enrollment is kept")));
+}
+
+/// "Save enrollment…": with nothing learnt it says so and writes nothing; with
+/// the paper's tracker and a given enrollment there is nothing to learn.
+#[test]
+fn save_enrollment_says_what_it_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("me.npz");
+    // Frames without a face: nothing can be learnt.
+    let frames: Vec<_> = (0..6).map(common::empty_frame).collect();
+    let app = common::auto_app(frames, WorkerConfig { realtime: false, ..Default::default() });
+    let mut h = harness(app);
+    wait_until(&mut h, "the end", |a| a.ended);
+    h.state_mut().controls.save_path = path.display().to_string();
+    h.get_by_label("Save enrollment…").click();
+    let n = h.state().notices.len();
+    wait_until(&mut h, "the answer", |a| a.notices.len() > n);
+    let last = h.state().notices.last().unwrap().clone();
+    assert!(last.error && last.text.contains("me.npz") && last.text.contains("no frame was good enough"), "{last:?}");
+    assert!(!path.exists());
+    // The paper's tracker with a given enrollment learns nothing.
+    let (_d, app) = with_character();
+    let mut h = harness(app);
+    wait_until(&mut h, "frames", |a| a.frames >= 2);
+    h.state_mut().controls.save_path = path.display().to_string();
+    h.get_by_label("Save enrollment…").click();
+    let n = h.state().notices.len();
+    wait_until(&mut h, "the answer", |a| a.notices.len() > n);
+    let last = h.state().notices.last().unwrap().clone();
+    assert!(last.error && last.text.contains("given enrollment"), "{last:?}");
+    assert!(!path.exists());
 }
 
 #[test]

@@ -1,5 +1,7 @@
 //! Self-contained test data: synthetic faces (known points), an enrollment made
-//! from one of them, a small paper38 expression model and characters made in code.
+//! from one of them, a small paper38 expression model and characters made in code;
+//! the fit's networks and the default model are the repository's (assets/default),
+//! so nothing here needs ../shared.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -7,11 +9,19 @@ use std::path::{Path, PathBuf};
 use mimic_formats::{Character, Enrollment, EnrollmentView, ExpressionModel, Imitation, ModelRef, Scheme, Sketch, Slot, Stroke};
 use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
-use mimic_tracker::pipeline::{enroll_jets, Reference, Tracker, TrackerParams};
+use mimic_tracker::pipeline::{enroll_jets, Reference, TrackerParams};
 use mimic_tracker::source::{Frame, FrameSource};
 use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
 use mimic_viewer::app::{Config, Controls, ViewerApp};
-use mimic_viewer::worker::{SourceFactory, Worker, WorkerConfig};
+use mimic_viewer::cli::Args;
+use mimic_viewer::worker::{SourceFactory, Tracking, Worker, WorkerConfig};
+
+/// The repository's embedded defaults: the fit's networks, the default model.
+/// (In-process, `mimic_tracker::assets` finds them by itself: the repository the
+/// tracker was built from is among the places it looks.)
+pub fn repo_assets() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default")
+}
 
 pub const W: u32 = 256;
 pub const H: u32 = 224;
@@ -216,20 +226,57 @@ pub fn write_files(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf) {
     (ep, mp, a, b)
 }
 
-pub fn tracker(model: Option<&ExpressionModel>) -> Tracker {
-    let e = enrollment();
-    mimic_viewer::build_tracker(&e, Path::new("enrollment.npz"), model, None).unwrap()
+/// The paper's tracker alone for the test enrollment (and model), made as the
+/// viewer makes it (`viewer … --enrollment E [--model M] --no-fit`): known to
+/// track the synthetic faces, with no network involved.
+pub fn tracking(model: Option<&ExpressionModel>) -> Tracking {
+    let dir = tempfile::tempdir().unwrap();
+    let ep = dir.path().join("enrollment.npz");
+    enrollment().write(&ep).unwrap();
+    let mp = model.map(|m| {
+        let p = dir.path().join("model.npz");
+        m.write(&p).unwrap();
+        p
+    });
+    let args = Args { enrollment: Some(ep), model: mp, no_fit: true, ..Args::default() };
+    let setup = mimic_viewer::load_local(&args, "synthetic").unwrap();
+    setup.tracking.expect("a tracker from the test enrollment")
 }
 
-/// A local viewer playing `frames` with the test model and `character`.
+/// The person-independent front end with the embedded defaults, as plain
+/// `viewer INPUT` makes it (no enrollment: fit, learn, verify).
+pub fn auto_tracking() -> (Tracking, Option<ExpressionModel>) {
+    let setup = mimic_viewer::load_local(&Args::default(), "synthetic").unwrap();
+    (setup.tracking.expect("a tracker from the defaults"), setup.model)
+}
+
+/// A local viewer playing `frames` with the test model and `character`,
+/// tracked by the test enrollment's jets alone.
 pub fn local_app(frames: Vec<Frame>, character: Option<(PathBuf, Character)>, worker: WorkerConfig) -> ViewerApp {
     let m = model();
-    let t = tracker(Some(&m));
+    let t = tracking(Some(&m));
     let w = Worker::spawn(factory(frames, None), Some(t), worker.clone(), None);
     let config = Config {
         model: Some(m),
         character,
         lines: Scheme::paper38().lines,
+        controls: Controls { paused: worker.paused, looping: worker.looping, ..Controls::default() },
+        frame_size: (W, H),
+        enrollment: Some(PathBuf::from("enrollment.npz")),
+        ..Config::default()
+    };
+    ViewerApp::local(w, "synthetic", true, config)
+}
+
+/// A local viewer playing `frames` as plain `viewer INPUT` does: the
+/// person-independent front end, the default model, no character.
+pub fn auto_app(frames: Vec<Frame>, worker: WorkerConfig) -> ViewerApp {
+    let (t, model) = auto_tracking();
+    let lines = t.scheme.lines.clone();
+    let w = Worker::spawn(factory(frames, None), Some(t), worker.clone(), None);
+    let config = Config {
+        model,
+        lines,
         controls: Controls { paused: worker.paused, looping: worker.looping, ..Controls::default() },
         frame_size: (W, H),
         ..Config::default()
