@@ -11,6 +11,9 @@ use std::sync::Arc;
 use egui::{Color32, Key, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke, Vec2};
 use egui_plot::{Line, Plot, PlotPoints, Points, VLine};
 use mimic_formats::{Sample, SampleSet, SampleSource, SampleStatus, Scheme, Track, TrackRow};
+use mimic_tracker::auto::FaceTracker;
+use mimic_tracker::load::{load_tracker, ModelChoice, TrackerFiles};
+use mimic_tracker::pipeline::TrackerParams;
 use mimic_tracker::source::{self, Frame, InputSpec};
 use serde_json::{json, Value};
 
@@ -26,7 +29,7 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("x", "take the frame out of the sample set"),
     ("g", "suggest diverse frames to sample"),
     ("drag a point", "correct it"),
-    ("t", "re-run the tracker from this frame (needs --enrollment)"),
+    ("t", "re-run the tracker from this frame"),
     ("wheel, + / - / 0", "zoom, fit"),
     ("ctrl+z / ctrl+shift+z", "undo / redo"),
     ("ctrl+s", "save the samples (and the re-run track)"),
@@ -139,6 +142,8 @@ pub struct Rerun {
     pub done_rows: usize,
     pub total_rows: usize,
     pub finished: bool,
+    /// What was chosen for the user (shown when it starts and when it ends).
+    pub notes: String,
 }
 
 #[derive(Debug, Clone)]
@@ -154,6 +159,9 @@ pub struct CurateMode {
     pub enrollment_path: Option<PathBuf>,
     pub model_path: Option<PathBuf>,
     pub scheme: Scheme,
+    /// The scheme as `Scheme::from_name_or_path` takes it: a built-in name, or the
+    /// scheme file's path resolved beside the track.
+    scheme_source: String,
     pub track: Track,
     pub track_dirty: bool,
     pub doc: Doc,
@@ -187,11 +195,12 @@ impl CurateMode {
             return Err(format!("{}: no such video or folder", video.display()));
         }
         let track = Track::read(&track_path, None).map_err(|e| e.to_string())?;
-        let scheme = match Scheme::builtin(&track.header.scheme) {
-            Some(s) => s,
+        let (scheme, scheme_source) = match Scheme::builtin(&track.header.scheme) {
+            Some(s) => (s, track.header.scheme.clone()),
             None => {
                 let p = track_path.parent().unwrap_or(Path::new(".")).join(&track.header.scheme);
-                Scheme::read(&p).map_err(|e| format!("{}: scheme '{}': {e}", track_path.display(), track.header.scheme))?
+                let s = Scheme::read(&p).map_err(|e| format!("{}: scheme '{}': {e}", track_path.display(), track.header.scheme))?;
+                (s, p.display().to_string())
             }
         };
         if track.rows.is_empty() {
@@ -222,6 +231,7 @@ impl CurateMode {
             enrollment_path: enrollment,
             model_path: model,
             scheme,
+            scheme_source,
             track,
             track_dirty: false,
             doc: Doc { samples: set.samples, edits: BTreeMap::new() },
@@ -496,31 +506,87 @@ impl CurateMode {
         out
     }
 
-    /// Starts the tracker from the current frame's (corrected) points on a
-    /// worker thread; rows replace the track's from the next frame on.
-    pub fn start_rerun(&mut self) -> Result<(), String> {
-        let enr_path = self.enrollment_path.clone().ok_or("re-running the tracker needs --enrollment E (and --model M for a track with expressions)")?;
-        let points = self.shown_points(self.current).ok_or("this frame has no points to start from; correct it first")?;
-        let enrollment = mimic_formats::Enrollment::read(&enr_path, Some(&self.scheme)).map_err(|e| e.to_string())?;
-        let model = match &self.model_path {
-            Some(p) => Some(mimic_formats::ExpressionModel::read(p, Some(&self.scheme)).map_err(|e| e.to_string())?),
-            None => None,
-        };
-        let m = model.as_ref().map(|m| m.m()).unwrap_or(0);
-        if m != self.track.header.m {
-            return Err(format!("the track has {} expression columns and the model gives {m}; pass the track's --model", self.track.header.m));
+    /// The expression model of a re-run: `--model`, else the one the track's first
+    /// line names (as written, else beside the track), else the default one.
+    pub fn rerun_model(&self) -> Result<ModelChoice, String> {
+        if let Some(p) = &self.model_path {
+            return Ok(ModelChoice::Path(p.clone()));
         }
-        let params = mimic_tracker::pipeline::TrackerParams::default();
-        let reference = mimic_tracker::convert::reference(&enrollment, &params).map_err(|e| format!("{}: {e}", enr_path.display()))?;
-        let gabor = mimic_tracker::convert::gabor_params(&enrollment).map_err(|e| format!("{}: {e}", enr_path.display()))?;
-        let model = match &model {
-            Some(mm) => Some(mimic_tracker::convert::expression_model(mm).map_err(|e| e.to_string())?),
-            None => None,
+        if self.track.header.m == 0 {
+            return Ok(ModelChoice::None);
+        }
+        let Some(named) = &self.track.header.model else { return Ok(ModelChoice::Default) };
+        // `tracker track` writes a space as %20 (SPEC.md, track); the reader keeps it.
+        let named = named.replace("%20", " ");
+        let beside = self.track_path.parent().unwrap_or(Path::new(".")).join(&named);
+        [PathBuf::from(&named), beside].into_iter().find(|p| p.is_file()).map(ModelChoice::Path).ok_or_else(|| {
+            format!(
+                "{}: the track was made with the model '{named}', which is not found (as written, nor beside the track); pass --model M",
+                self.track_path.display()
+            )
+        })
+    }
+
+    /// The tracker of a re-run, made by `mimic_tracker::load::load_tracker` from
+    /// the `--enrollment` (if any), the model ([`CurateMode::rerun_model`]) and the
+    /// track's scheme, with the person-independent fit (which finds the face
+    /// without an enrollment). With an enrollment and no fit files, the jets alone.
+    /// Returns the tracker, the model's m and notices for the status line.
+    pub fn rerun_tracker(&self) -> Result<(FaceTracker, usize, TrackerParams, Vec<String>), String> {
+        // e measured as the track measured it (SPEC.md, track: e_origin).
+        let params = TrackerParams { recentre_model: self.track.header.e_origin.as_deref() != Some("model"), ..TrackerParams::default() };
+        let mut files = TrackerFiles {
+            enrollment: self.enrollment_path.clone(),
+            model: self.rerun_model()?,
+            scheme: Some(self.scheme_source.clone()),
+            fit_map: None,
+            fit: true,
         };
-        let mut tracker = mimic_tracker::pipeline::Tracker::new(reference, model, params.clone(), gabor).map_err(|e| e.to_string())?;
-        tracker.set_scheme(&self.scheme);
-        tracker.init(&points).map_err(|e| e.to_string())?;
+        let mut notices = vec![];
+        let loaded = match load_tracker(&files, params.clone()) {
+            Ok(l) => l,
+            Err(e) if files.enrollment.is_some() => {
+                files.fit = false;
+                let l = load_tracker(&files, params.clone())?;
+                notices.push(format!("without the person-independent fit ({e}): the enrollment's jets alone"));
+                l
+            }
+            Err(e) => return Err(format!("{e} (without --enrollment the re-run needs the person-independent fit)")),
+        };
+        notices.extend(loaded.notices);
+        if loaded.scheme.name != self.scheme.name || loaded.scheme.len() != self.scheme.len() {
+            return Err(format!("the tracker works in scheme '{}', the track is in '{}'", loaded.scheme.name, self.scheme.name));
+        }
+        let m = loaded.model.as_ref().map_or(0, |(mm, _)| mm.m());
+        if m != self.track.header.m {
+            let from = loaded.model.as_ref().map_or("no model".to_string(), |(_, p)| format!("the model {}", p.display()));
+            return Err(format!("the track has {} expression columns and {from} gives {m}; pass the track's --model", self.track.header.m));
+        }
+        if let Some(origin) = self.track.header.e_origin.as_deref().filter(|_| m > 0) {
+            let now = loaded.tracker.e_origin();
+            if origin != now {
+                let hint = if now == "model" { " (give the track's --enrollment for the same origin)" } else { "" };
+                notices.push(format!("the track's e are from the '{origin}' origin, the re-run's from '{now}'{hint}"));
+            }
+        }
+        Ok((loaded.tracker, m, params, notices))
+    }
+
+    /// Starts the tracker from the current frame's (corrected) points on a
+    /// worker thread; rows replace the track's from the next frame on. On a
+    /// frame without points the fit looks for the face, from this frame on.
+    pub fn start_rerun(&mut self) -> Result<(), String> {
+        let points = self.shown_points(self.current);
+        let (mut tracker, m, params, notices) = self.rerun_tracker()?;
+        match &points {
+            Some(p) => tracker.init(p).map_err(|e| e.to_string())?,
+            None if tracker.auto().is_some() => {}
+            None => return Err("this frame has no points to start from; correct it first".into()),
+        }
         let start = self.frame_number();
+        // With points, frame `start` is tracked from them (so that the tracker
+        // starts there) and keeps its (corrected) row; without, it is re-tracked too.
+        let first_kept = if points.is_some() { start + 1 } else { start };
         let (has_pose, has_pc) = (self.track.has_pose, self.track.has_point_confidence);
         let video = self.video.clone();
         let cancel = Arc::new(AtomicBool::new(false));
@@ -534,10 +600,13 @@ impl CurateMode {
                     if c2.load(Ordering::Relaxed) {
                         break;
                     }
-                    if f.index <= start {
+                    if f.index < start {
                         continue;
                     }
                     let r = tracker.track_rgb(f.width as usize, f.height as usize, &f.rgb);
+                    if f.index < first_kept {
+                        continue;
+                    }
                     let row = mimic_tracker::convert::track_row(f.index, f.timestamp, &r, m, &params, has_pose, has_pc);
                     if tx.send(Ok(row)).is_err() {
                         break;
@@ -549,9 +618,11 @@ impl CurateMode {
                 let _ = tx.send(Err(e));
             }
         });
-        let total = self.track.rows.len() - self.current - 1;
-        self.rerun = Some(Rerun { rx, cancel, from_row: self.current, done_rows: 0, total_rows: total, finished: false });
-        self.status.info(format!("re-running the tracker from frame {start}"));
+        let total = self.track.rows.iter().filter(|r| r.frame >= first_kept).count();
+        let notes = if notices.is_empty() { String::new() } else { format!(" ({})", notices.join("; ")) };
+        let how = if points.is_some() { "from its points" } else { "the fit looks for the face" };
+        self.status.info(format!("re-running the tracker from frame {start}, {how}{notes}"));
+        self.rerun = Some(Rerun { rx, cancel, from_row: self.current, done_rows: 0, total_rows: total, finished: false, notes });
         Ok(())
     }
 
@@ -585,9 +656,9 @@ impl CurateMode {
             return false;
         }
         if job.finished {
-            let n = job.done_rows;
+            let (n, notes) = (job.done_rows, job.notes.clone());
             self.rerun = None;
-            self.status.info(format!("re-run done: {n} frames re-tracked (ctrl+s saves the track too)"));
+            self.status.info(format!("re-run done: {n} frames re-tracked (ctrl+s saves the track too){notes}"));
             return false;
         }
         true
@@ -803,10 +874,8 @@ impl CurateMode {
                 }
             }
             None => {
-                let enabled = self.enrollment_path.is_some();
-                let b = ui.add_enabled(enabled, egui::Button::new("Re-run tracker from here"));
-                let b = if enabled { b.on_hover_text("t") } else { b.on_disabled_hover_text("start with --enrollment E") };
-                if b.clicked() {
+                let hint = if self.enrollment_path.is_some() { "t: with the --enrollment's jets" } else { "t: the fit finds the face, the person is learnt (or give --enrollment E)" };
+                if ui.button("Re-run tracker from here").on_hover_text(hint).clicked() {
                     if let Err(e) = self.start_rerun() {
                         self.status.error(e);
                     }

@@ -1,13 +1,18 @@
 //! Enroll mode: click a person's feature points on one image, save the points
 //! and the enrollment (jets by `mimic_tracker::pipeline::enroll_jets`).
+//!
+//! Opening an image without saved (or autosaved) points pre-fills them with the
+//! person-independent fit (`mimic_tracker::face::finder::FaceFinder`, the same
+//! calls as `tracker fit`): the user only drags what is off.
 
 use std::path::{Path, PathBuf};
 
 use egui::{Align2, Color32, FontId, Key, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke, Vec2};
 use mimic_formats::{Enrollment, EnrollmentView, ImageRef, Points, Scheme};
+use mimic_tracker::face::finder::{FaceFinder, FacePick};
 use mimic_tracker::gabor::{GaborParams, JetTransform, TransformOptions};
 use mimic_tracker::image::GrayImage;
-use mimic_tracker::pipeline::{canonical_pose, enroll_jets, region_to_image, TrackerParams};
+use mimic_tracker::pipeline::{canonical_pose, enroll_jets, region_to_image, FrameView, TrackerParams};
 use mimic_tracker::source::Frame;
 use serde_json::{json, Value};
 
@@ -21,6 +26,7 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("arrows", "nudge the selected point 1 px (shift: 10 px)"),
     ("j / k", "select the next / previous point"),
     ("Delete", "remove the selected point"),
+    ("a", "Auto: detect and fit the face, place every point"),
     ("e", "pre-fill: click both eye centres"),
     ("b", "pre-fill: drag the face box"),
     ("n", "show / hide point names"),
@@ -90,17 +96,61 @@ pub struct EnrollMode {
     /// Edits since the last save.
     pub dirty: bool,
     pub help_open: bool,
-    /// The scheme's mean shape (unit eye distance), when the scheme maps from iBUG-68.
+    /// The scheme's mean shape (any scale, y down), from the default expression model.
     pub mean_shape: Option<Vec<[f64; 2]>>,
     /// The last rectangle the image was drawn in (tests use it to click).
     pub last_geom: Option<Geom>,
+    /// Another landmark map than the default one, for the Auto pre-fill.
+    pub fit_map: Option<PathBuf>,
+    /// The person-independent fit, loaded on the first Auto.
+    finder: Option<FaceFinder>,
+    /// Run Auto when the image has no saved or autosaved points.
+    auto_on_open: bool,
 }
 
-/// The scheme's mean face: the synthetic face's iBUG-68 mean converted through
-/// the scheme's correspondences, unit eye distance, centred on the origin.
+/// How an enroll session starts.
+#[derive(Debug, Clone)]
+pub struct EnrollOptions {
+    /// Pre-fill with Auto when the image has no saved or autosaved points.
+    pub auto: bool,
+    /// Another landmark map than `assets/default/fit.npz`.
+    pub fit_map: Option<PathBuf>,
+}
+
+impl Default for EnrollOptions {
+    fn default() -> Self {
+        EnrollOptions { auto: true, fit_map: None }
+    }
+}
+
+/// What the person-independent fit found in the image.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AutoOutcome {
+    /// The scheme's points, and the fit's face-presence score.
+    Face { points: Vec<[f64; 2]>, presence: f32 },
+    /// No face: nothing detected (None), or a fit whose face-presence score is too low.
+    NoFace(Option<f32>),
+}
+
+/// The scheme's mean face (model-frame units, y down), for the eye and face-box
+/// pre-fills and the diagram: the mean of the default expression model in this
+/// scheme (`assets/default/model_<scheme>.npz`, else `model.npz`), or, for another
+/// scheme with iBUG-68 correspondences, the iBUG-68 model's mean converted through
+/// them. None when no default model fits (or none is found).
 pub fn scheme_mean(scheme: &Scheme) -> Option<Vec<[f64; 2]>> {
-    let pose = mimic_tracker::synthetic::FacePose { center: [0.0, 0.0], eye_distance: 1.0, ..Default::default() };
-    scheme.from_ibug68(&mimic_tracker::synthetic::face_shape(&pose)).ok()
+    let names = [format!("model_{}.npz", scheme.name), mimic_tracker::assets::MODEL.to_string(), "model_ibug68.npz".to_string()];
+    let mut ibug = None;
+    for name in &names {
+        let Some(path) = mimic_tracker::assets::find(name) else { continue };
+        let Ok(model) = mimic_formats::ExpressionModel::read(&path, None) else { continue };
+        if model.scheme.name == scheme.name && model.scheme.len() == scheme.len() && model.mean.len() == scheme.len() {
+            return Some(model.mean);
+        }
+        if model.scheme.name == "ibug68" && model.mean.len() == 68 && ibug.is_none() {
+            ibug = Some(model.mean);
+        }
+    }
+    scheme.from_ibug68(&ibug?).ok()
 }
 
 /// The subject's right (image left) and left eye centres of a shape in `scheme`:
@@ -156,9 +206,16 @@ pub fn distinctiveness(gray: &GrayImage, points: &[Option<[f64; 2]>]) -> Vec<Opt
 }
 
 impl EnrollMode {
-    /// A fresh session on `frame` (already loaded); reads back earlier saved
-    /// points from the output folder, and looks for an autosave.
+    /// A fresh session on `frame` (already loaded), with Auto on opening: see
+    /// [`EnrollMode::with_options`].
     pub fn new(scheme: Scheme, image_path: PathBuf, frame_index: Option<u64>, out_dir: PathBuf, frame: Frame) -> EnrollMode {
+        EnrollMode::with_options(scheme, image_path, frame_index, out_dir, frame, EnrollOptions::default())
+    }
+
+    /// A fresh session on `frame` (already loaded); reads back earlier saved
+    /// points from the output folder, and looks for an autosave. With neither,
+    /// and `options.auto`, the points are pre-filled by Auto (one undo step).
+    pub fn with_options(scheme: Scheme, image_path: PathBuf, frame_index: Option<u64>, out_dir: PathBuf, frame: Frame, options: EnrollOptions) -> EnrollMode {
         let key = format!("enroll:{}:{}", common::relative_to(&image_path, &out_dir), frame_index.map(|f| f.to_string()).unwrap_or_default());
         let autosave = Autosave::new(&out_dir, "enroll", &key);
         let n = scheme.len();
@@ -189,9 +246,13 @@ impl EnrollMode {
             dirty: false,
             help_open: false,
             last_geom: None,
+            fit_map: options.fit_map,
+            finder: None,
+            auto_on_open: options.auto,
         };
         let pts = m.points_path();
-        if pts.exists() {
+        let saved = pts.exists();
+        if saved {
             match Points::read(&pts, Some(&m.scheme)) {
                 Ok(p) => {
                     m.doc.points = p.points;
@@ -200,19 +261,115 @@ impl EnrollMode {
                 Err(e) => m.status.error(format!("{e} (starting with no points)")),
             }
         } else {
-            m.status.info(format!("click the {} points of {} in order, or pre-fill them (e: eyes, b: face box)", n, m.scheme.name));
+            m.status.info(m.click_hint());
         }
+        // What the autosave check has to say, kept beside Auto's status.
+        let mut note: Option<(String, bool)> = None;
         match m.autosave.check() {
             Found::Nothing => {}
             Found::Restorable(v) => match doc_from_json(&v, n) {
                 Some(d) if d != m.doc => m.restore_offer = Some(d),
                 Some(_) => {}
-                None => m.status.error(format!("{}: not an enroll autosave of {n} points; ignored", m.autosave.path.display())),
+                None => note = Some((format!("{}: not an enroll autosave of {n} points; ignored", m.autosave.path.display()), true)),
             },
-            Found::MovedAside(p) => m.status.info(format!("an autosave of other work was kept as {}", p.display())),
-            Found::Broken(e) => m.status.error(e),
+            Found::MovedAside(p) => note = Some((format!("an autosave of other work was kept as {}", p.display()), false)),
+            Found::Broken(e) => note = Some((e, true)),
+        }
+        if let Some((text, error)) = &note {
+            if *error {
+                m.status.error(text.clone());
+            } else {
+                m.status.info(text.clone());
+            }
+        }
+        // Auto never replaces saved points or an autosave waiting for an answer.
+        if m.auto_on_open && !saved && m.restore_offer.is_none() {
+            m.auto_prefill_on_open();
+            if let Some((text, error)) = note {
+                let both = format!("{} — {text}", m.status.text);
+                if error || m.status.error {
+                    m.status.error(both);
+                } else {
+                    m.status.info(both);
+                }
+            }
         }
         m
+    }
+
+    fn click_hint(&self) -> String {
+        format!("click the {} points of {} in order, or pre-fill them (a: Auto, e: eyes, b: face box)", self.scheme.len(), self.scheme.name)
+    }
+
+    /// Runs the person-independent fit on the image (detector, face mesh, the
+    /// landmark map; `FaceFinder::find` as `tracker fit` calls it) and converts its
+    /// iBUG-68 points to the scheme. Loads the fit's files on first use.
+    pub fn auto_fit(&mut self) -> Result<AutoOutcome, String> {
+        if self.finder.is_none() {
+            let finder = mimic_tracker::assets::face_finder(self.fit_map.as_deref()).map_err(|e| format!("the fit's files are missing or unreadable: {e}"))?;
+            self.finder = Some(finder);
+        }
+        let finder = self.finder.as_ref().expect("loaded above");
+        let view = FrameView::Rgb { width: self.frame.width as usize, height: self.frame.height as usize, data: &self.frame.rgb };
+        let fit = finder.find(&view, FacePick::Largest, None).map_err(|e| format!("{}: the fit failed: {e}", self.image_path.display()))?;
+        let min_presence = mimic_tracker::auto::AutoParams::default().min_presence;
+        match fit {
+            None => Ok(AutoOutcome::NoFace(None)),
+            Some(f) if f.mesh.presence.is_nan() || f.mesh.presence < min_presence => Ok(AutoOutcome::NoFace(Some(f.mesh.presence))),
+            Some(f) => {
+                let points = self.scheme.from_ibug68(&f.points68).map_err(|e| format!("scheme {} cannot take the fit's points: {e}", self.scheme.name))?;
+                if points.len() != self.scheme.len() || points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+                    return Err(format!("the fit gave {} points for the {} of scheme {}", points.len(), self.scheme.len(), self.scheme.name));
+                }
+                Ok(AutoOutcome::Face { points, presence: f.mesh.presence })
+            }
+        }
+    }
+
+    /// Auto: places every point where the fit puts it, as one undoable edit (the
+    /// Auto button and `a`). Without a face, or without the fit's files, nothing
+    /// changes and the status line says why. Returns true when points were placed.
+    pub fn auto_prefill(&mut self) -> bool {
+        self.auto_apply(false)
+    }
+
+    /// Auto on opening: undoable too, but not autosaved (nothing the user did yet).
+    fn auto_prefill_on_open(&mut self) -> bool {
+        self.auto_apply(true)
+    }
+
+    fn auto_apply(&mut self, on_open: bool) -> bool {
+        match self.auto_fit() {
+            Ok(AutoOutcome::Face { points, presence }) => {
+                let shape: Vec<Option<[f64; 2]>> = points.into_iter().map(|p| Some(self.clamp(p))).collect();
+                if on_open {
+                    let before = std::mem::replace(&mut self.doc.points, shape);
+                    self.history.record(Doc { points: before });
+                    self.dirty = true;
+                } else {
+                    self.edit(|d| d.points = shape);
+                }
+                self.tool = Tool::Place;
+                self.selected = None;
+                self.status.info(format!(
+                    "Auto: the fit placed all {} points (face presence {presence:.2}): drag the ones that are off; ctrl+z undoes",
+                    self.scheme.len()
+                ));
+                true
+            }
+            Ok(AutoOutcome::NoFace(presence)) => {
+                let why = match presence {
+                    Some(p) => format!(" (the fit's face-presence score is {p:.2})"),
+                    None => String::new(),
+                };
+                self.status.error(format!("Auto: no face found in this image{why}; {}", self.click_hint()));
+                false
+            }
+            Err(e) => {
+                self.status.error(format!("Auto unavailable: {e}; {}", self.click_hint()));
+                false
+            }
+        }
     }
 
     fn base_name(&self) -> String {
@@ -522,6 +679,9 @@ impl EnrollMode {
         if plain(Key::D) {
             self.show_jets = !self.show_jets;
         }
+        if plain(Key::A) {
+            self.auto_prefill();
+        }
         if plain(Key::E) {
             self.tool = Tool::Eyes(Vec::new());
             self.status.info("click the centre of the subject's right eye (image left), then the left one");
@@ -550,6 +710,10 @@ impl EnrollMode {
             } else {
                 self.autosave.clear();
                 self.status.info("discarded the autosave");
+                // Nothing saved and the autosave gone: start as a fresh image does.
+                if self.auto_on_open && !self.points_path().exists() && self.placed_count() == 0 {
+                    self.auto_prefill_on_open();
+                }
             }
         }
     }
@@ -580,6 +744,9 @@ impl EnrollMode {
                 self.redo();
             }
             ui.separator();
+            if ui.button("Auto").on_hover_text("a: detect and fit the face, place every point (ctrl+z undoes)").clicked() {
+                self.auto_prefill();
+            }
             if ui.selectable_label(matches!(self.tool, Tool::Eyes(_)), "Pre-fill: eyes").on_hover_text("e").clicked() {
                 self.tool = Tool::Eyes(Vec::new());
                 self.status.info("click the centre of the subject's right eye (image left), then the left one");

@@ -38,6 +38,13 @@ enum Command {
         /// Who the image shows.
         #[arg(long, default_value = "")]
         person: String,
+        /// Do not pre-fill the points with Auto (the person-independent fit) on
+        /// opening; the Auto button still does.
+        #[arg(long)]
+        no_auto: bool,
+        /// Another landmark map for Auto (default: assets/default/fit.npz).
+        #[arg(long)]
+        fit_map: Option<PathBuf>,
     },
     /// Review a track frame by frame; accept, correct or reject frames into a sample set.
     Curate {
@@ -45,10 +52,12 @@ enum Command {
         track: PathBuf,
         /// The sample set to add to (default: TRACK with .samples.json).
         samples: Option<PathBuf>,
-        /// Enrollment, to re-run the tracker from a corrected frame.
+        /// The person's enrollment for re-running the tracker from a corrected
+        /// frame (without one, the person-independent fit finds the face).
         #[arg(long)]
         enrollment: Option<PathBuf>,
-        /// Expression model for the re-run.
+        /// Expression model for the re-run (default: the one the track's first
+        /// line names, else the default model).
         #[arg(long)]
         model: Option<PathBuf>,
     },
@@ -65,11 +74,12 @@ enum Command {
 
 fn run(cli: Cli) -> Result<(), String> {
     let mode = match cli.command {
-        Command::Enroll { image, frame, scheme, output, person } => {
+        Command::Enroll { image, frame, scheme, output, person, no_auto, fit_map } => {
             let scheme = mimic_formats::Scheme::from_name_or_path(&scheme).map_err(|e| e.to_string())?;
             let fr = mimic_annotator::io::load_frame(&image, frame)?;
             let out = output.unwrap_or_else(|| enroll::default_out_dir(&image));
-            let mut m = enroll::EnrollMode::new(scheme, image, frame, out, fr);
+            let options = enroll::EnrollOptions { auto: !no_auto, fit_map };
+            let mut m = enroll::EnrollMode::with_options(scheme, image, frame, out, fr, options);
             m.person = person;
             Mode::Enroll(Box::new(m))
         }

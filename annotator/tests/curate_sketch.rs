@@ -12,6 +12,11 @@ use support::*;
 
 /// A folder of 12 synthetic frames (the mouth opens, then smiles) and their track.
 fn synthetic_video(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf, Vec<Vec<[f64; 2]>>) {
+    synthetic_video_with(dir, 0, None)
+}
+
+/// The same, with `m` expression columns and the first line naming `model`.
+fn synthetic_video_with(dir: &std::path::Path, m: usize, model: Option<&str>) -> (std::path::PathBuf, std::path::PathBuf, Vec<Vec<[f64; 2]>>) {
     let scheme = Scheme::paper38();
     let frames = dir.join("frames");
     std::fs::create_dir_all(&frames).unwrap();
@@ -22,10 +27,12 @@ fn synthetic_video(dir: &std::path::Path) -> (std::path::PathBuf, std::path::Pat
         let (f, pts) = face(&scheme, pose, 1);
         save_png(&frames.join(format!("{i:04}.png")), &f);
         let conf = if i == 4 || i == 9 { 0.3 } else { 0.9 };
-        rows.push(TrackRow { frame: i, timestamp: i as f64 / 25.0, confidence: conf, success: true, points: pts.clone(), expression: vec![], pose: None, point_confidence: None });
+        rows.push(TrackRow { frame: i, timestamp: i as f64 / 25.0, confidence: conf, success: true, points: pts.clone(), expression: vec![0.0; m], pose: None, point_confidence: None });
         truth.push(pts);
     }
-    let track = Track { header: TrackHeader::new(&scheme, 0), has_pose: false, has_point_confidence: false, rows };
+    let mut header = TrackHeader::new(&scheme, m);
+    header.model = model.map(str::to_string);
+    let track = Track { header, has_pose: false, has_point_confidence: false, rows };
     let tp = dir.join("track.csv");
     track.write(&tp).unwrap();
     (frames, tp, truth)
@@ -105,35 +112,105 @@ fn curate_recovers_unsaved_work_and_names_bad_files() {
     std::fs::write(&bad, "frame,confidence\n0,1\n").unwrap();
     let err = CurateMode::open(video.clone(), bad, None, None, None).err().unwrap();
     assert!(err.contains("bad.csv"), "{err}");
-    // A re-run without an enrollment says what it needs.
-    let e = m2.start_rerun().unwrap_err();
-    assert!(e.contains("--enrollment"), "{e}");
+}
+
+/// Mean point distance, pixels.
+fn mean_error(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1])).sum::<f64>() / a.len() as f64
+}
+
+/// Waits for a re-run to end.
+fn finish_rerun(m: &mut CurateMode) {
+    let t0 = std::time::Instant::now();
+    while m.poll_rerun() {
+        assert!(t0.elapsed().as_secs() < 180, "re-run too slow");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn curate_rerun_without_an_enrollment_runs_the_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let (video, track, truth) = synthetic_video(dir.path());
+    let mut m = CurateMode::open(video, track, None, None, None).unwrap();
+    m.seek(8);
+    // No enrollment: the tracker comes from the person-independent fit (the
+    // person is learnt from the frame's points), through load_tracker.
+    m.start_rerun().unwrap();
+    assert!(m.status.text.contains("re-running the tracker from frame 8"), "{}", m.status.text);
+    finish_rerun(&mut m);
+    assert!(!m.status.error, "{}", m.status.text);
+    assert!(m.status.text.contains("3 frames re-tracked"), "{}", m.status.text);
+    assert!(m.track_dirty);
+    for (i, (row, t)) in m.track.rows.iter().zip(&truth).enumerate().skip(9) {
+        assert!(row.success, "frame {i} lost");
+        let err = mean_error(&row.points, t);
+        assert!(err < 4.0, "frame {i}: mean error {err:.2} px");
+    }
+}
+
+#[test]
+fn curate_rerun_uses_the_model_the_track_names() {
+    let dir = tempfile::tempdir().unwrap();
+    model_file(dir.path());
+    let (video, track, truth) = synthetic_video_with(dir.path(), 2, Some("model.npz"));
+    let ep = enrollment_file(dir.path(), &video, &truth[0]);
+    let mut m = CurateMode::open(video.clone(), track.clone(), None, Some(ep.clone()), None).unwrap();
+    // The first line's model (beside the track), not "0 expression columns".
+    assert!(matches!(m.rerun_model().unwrap(), mimic_tracker::load::ModelChoice::Path(p) if p.ends_with("model.npz")));
+    m.seek(9);
+    m.start_rerun().unwrap();
+    finish_rerun(&mut m);
+    assert!(!m.status.error, "{}", m.status.text);
+    assert_eq!(m.track.rows[11].expression.len(), 2);
+    // Without the enrollment the person is learnt and e is from the model's mean:
+    // a track whose first line says e is from the enrolled face is told so.
+    let mut t = Track::read(&track, None).unwrap();
+    t.header.e_origin = Some("enrolled".into());
+    t.write(&track).unwrap();
+    let mut m = CurateMode::open(video.clone(), track.clone(), None, None, None).unwrap();
+    m.seek(10);
+    m.start_rerun().unwrap();
+    finish_rerun(&mut m);
+    assert!(!m.status.error, "{}", m.status.text);
+    assert!(m.status.text.contains("'enrolled' origin") && m.status.text.contains("--enrollment"), "{}", m.status.text);
+    // A model the first line names but that is gone: the message says which, and what to do.
+    std::fs::remove_file(dir.path().join("model.npz")).unwrap();
+    let e = m.start_rerun().unwrap_err();
+    assert!(e.contains("'model.npz'") && e.contains("--model"), "{e}");
+    // A model of the wrong size (--model) is refused before anything runs.
+    let (video2, track2, _) = synthetic_video_with(&dir.path().join("other"), 3, None);
+    let other_model = model_file(&dir.path().join("other"));
+    let mut m = CurateMode::open(video2, track2, None, Some(ep), Some(other_model)).unwrap();
+    let e = m.start_rerun().unwrap_err();
+    assert!(e.contains("3 expression columns") && e.contains("gives 2"), "{e}");
+}
+
+/// An enrollment of frame 0 at its true points, made with the library.
+fn enrollment_file(dir: &std::path::Path, video: &std::path::Path, points: &[[f64; 2]]) -> std::path::PathBuf {
+    let f0 = mimic_annotator::io::load_frame(&video.join("0000.png"), None).unwrap();
+    let gray = mimic_tracker::image::GrayImage::from_rgb8(f0.width as usize, f0.height as usize, &f0.rgb);
+    let (jets, pose) = mimic_tracker::pipeline::enroll_jets(&gray, points, &Default::default(), &Default::default()).unwrap();
+    let view = mimic_formats::EnrollmentView { jets: jets.iter().map(|j| j.0).collect(), points: points.to_vec(), image_size: [f0.width, f0.height], jet_scale: 1.0 / pose.scale(), source: "0000.png".into(), person: String::new() };
+    let ep = dir.join("e.npz");
+    mimic_formats::Enrollment::new(Scheme::paper38(), vec![view]).write(&ep).unwrap();
+    ep
 }
 
 #[test]
 fn curate_rerun_tracker_from_a_corrected_frame() {
     let dir = tempfile::tempdir().unwrap();
     let (video, track, truth) = synthetic_video(dir.path());
-    // Enroll from frame 0 with the library.
-    let f0 = mimic_annotator::io::load_frame(&video.join("0000.png"), None).unwrap();
-    let gray = mimic_tracker::image::GrayImage::from_rgb8(f0.width as usize, f0.height as usize, &f0.rgb);
-    let (jets, pose) = mimic_tracker::pipeline::enroll_jets(&gray, &truth[0], &Default::default(), &Default::default()).unwrap();
-    let view = mimic_formats::EnrollmentView { jets: jets.iter().map(|j| j.0).collect(), points: truth[0].clone(), image_size: [f0.width, f0.height], jet_scale: 1.0 / pose.scale(), source: "0000.png".into(), person: String::new() };
-    let ep = dir.path().join("e.npz");
-    mimic_formats::Enrollment::new(Scheme::paper38(), vec![view]).write(&ep).unwrap();
+    let ep = enrollment_file(dir.path(), &video, &truth[0]);
     let mut m = CurateMode::open(video, track.clone(), None, Some(ep), None).unwrap();
     m.seek(6);
     m.start_rerun().unwrap();
-    let t0 = std::time::Instant::now();
-    while m.poll_rerun() {
-        assert!(t0.elapsed().as_secs() < 120, "re-run too slow");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    finish_rerun(&mut m);
     assert!(!m.status.error, "{}", m.status.text);
     assert!(m.track_dirty);
     // The re-tracked frames are close to the truth.
-    for i in 7..12 {
-        let err = m.track.rows[i].points.iter().zip(&truth[i]).map(|(p, t)| ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).sqrt()).sum::<f64>() / 38.0;
+    for (i, (row, t)) in m.track.rows.iter().zip(&truth).enumerate().skip(7) {
+        let err = mean_error(&row.points, t);
         assert!(err < 4.0, "frame {i}: mean error {err:.2} px");
     }
     m.save().unwrap();

@@ -1,22 +1,39 @@
 //! Enroll mode driven through its `ui` by egui_kittest: clicks, drags, keys,
-//! undo, pre-fill, save and reload, autosave recovery, bad files.
+//! undo, pre-fill (Auto, eyes, face box), save and reload, autosave recovery,
+//! bad files.
 
 mod support;
 
 use egui::{Key, Modifiers, PointerButton};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
-use mimic_annotator::enroll::EnrollMode;
+use mimic_annotator::enroll::{EnrollMode, EnrollOptions};
 use mimic_formats::{Enrollment, Points, Scheme};
 use mimic_tracker::synthetic::FacePose;
 use support::*;
 
+/// A session on a synthetic face, without Auto on opening (these tests place
+/// the points themselves; Auto has its own tests below).
 fn new_mode(dir: &std::path::Path) -> (EnrollMode, Vec<[f64; 2]>) {
     let scheme = Scheme::paper38();
     let (frame, truth) = face(&scheme, FacePose::default(), 3);
     let img = dir.join("face.png");
     save_png(&img, &frame);
-    (EnrollMode::new(scheme, img, None, dir.to_path_buf(), frame), truth)
+    let options = EnrollOptions { auto: false, ..EnrollOptions::default() };
+    (EnrollMode::with_options(scheme, img, None, dir.to_path_buf(), frame, options), truth)
+}
+
+/// A session with the defaults (Auto on opening) on an image file.
+fn open_image(image: &std::path::Path, out: &std::path::Path) -> EnrollMode {
+    let frame = mimic_annotator::io::load_frame(image, None).unwrap();
+    EnrollMode::new(Scheme::paper38(), image.to_path_buf(), None, out.to_path_buf(), frame)
+}
+
+/// A session with the defaults on the synthetic image without a face.
+fn open_no_face(dir: &std::path::Path) -> EnrollMode {
+    let img = dir.join("wall.png");
+    save_png(&img, &no_face_frame());
+    open_image(&img, dir)
 }
 
 fn harness(m: EnrollMode) -> Harness<'static, EnrollMode> {
@@ -148,13 +165,20 @@ fn prefill_from_two_eye_clicks_and_from_a_face_box() {
     let geom = h.state().last_geom.unwrap();
     let scheme = Scheme::paper38();
     let (r, l) = mimic_annotator::enroll::eye_centres(&scheme, &truth).unwrap();
+    let eye_px = (r[0] - l[0]).hypot(r[1] - l[1]);
     key(&mut h, Modifiers::NONE, Key::E);
     click(&mut h, geom.to_screen(l), PointerButton::Primary);
     click(&mut h, geom.to_screen(r), PointerButton::Primary);
     let st = h.state();
     assert_eq!(st.placed_count(), 38, "{}", st.status.text);
-    let err = st.doc.points.iter().zip(&truth).map(|(p, t)| ((p.unwrap()[0] - t[0]).powi(2) + (p.unwrap()[1] - t[1]).powi(2)).sqrt()).fold(0.0, f64::max);
-    assert!(err < 2.0, "pre-filled shape off by {err:.2} px");
+    // The mean shape (the default model's, of real people) lands with its eye
+    // centres on the clicks; the rest is near the synthetic face.
+    let placed: Vec<[f64; 2]> = st.doc.points.iter().map(|p| p.unwrap()).collect();
+    let (pr, pl) = mimic_annotator::enroll::eye_centres(&scheme, &placed).unwrap();
+    let tol = 1.0 / geom.scale as f64 + 0.01;
+    assert!(near(pr, r, tol) && near(pl, l, tol), "eye centres {pr:?} {pl:?} vs clicks {r:?} {l:?}");
+    let err = placed.iter().zip(&truth).map(|(p, t)| (p[0] - t[0]).hypot(p[1] - t[1])).fold(0.0, f64::max);
+    assert!(err < 0.35 * eye_px, "pre-filled shape off by {err:.2} px (eye distance {eye_px:.1} px)");
     // One undo takes the whole pre-fill back.
     key(&mut h, Modifiers::COMMAND, Key::Z);
     assert_eq!(h.state().placed_count(), 0);
@@ -169,7 +193,7 @@ fn prefill_from_two_eye_clicks_and_from_a_face_box() {
     let st = h.state();
     assert_eq!(st.placed_count(), 38, "{}", st.status.text);
     let err = st.doc.points.iter().zip(&truth).map(|(p, t)| ((p.unwrap()[0] - t[0]).powi(2) + (p.unwrap()[1] - t[1]).powi(2)).sqrt()).fold(0.0, f64::max);
-    assert!(err < 3.0, "box pre-fill off by {err:.2} px");
+    assert!(err < 0.35 * eye_px, "box pre-fill off by {err:.2} px (eye distance {eye_px:.1} px)");
 }
 
 #[test]
@@ -247,4 +271,142 @@ fn help_panel_lists_the_shortcuts() {
     assert!(h.state().help_open);
     let _ = h.get_by_label("ctrl+z / ctrl+shift+z");
     snapshot(&mut h, "enroll_help");
+}
+
+#[test]
+fn default_mean_shape_is_the_default_models_and_upright() {
+    let scheme = Scheme::paper38();
+    let mean = mimic_annotator::enroll::scheme_mean(&scheme).expect("assets/default/model.npz gives paper38's mean");
+    assert_eq!(mean.len(), 38);
+    let (r, l) = mimic_annotator::enroll::eye_centres(&scheme, &mean).unwrap();
+    let chin = mean[scheme.index_of("chin").unwrap()];
+    assert!(r[0] < l[0], "subject's right eye on the image left: {r:?} {l:?}");
+    assert!(chin[1] > r[1] && chin[1] > l[1], "y down: chin {chin:?} below the eyes");
+    // iBUG-68 has its own default model; a scheme without one is converted from it.
+    let ibug = mimic_annotator::enroll::scheme_mean(&Scheme::ibug68()).unwrap();
+    assert_eq!(ibug.len(), 68);
+}
+
+#[test]
+fn auto_on_an_image_without_a_face_says_so_and_leaves_the_clicking() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = open_no_face(dir.path());
+    assert_eq!(m.placed_count(), 0);
+    assert!(m.status.error, "{}", m.status.text);
+    assert!(m.status.text.contains("no face found"), "{}", m.status.text);
+    assert!(m.status.text.contains("click the 38 points"), "{}", m.status.text);
+    assert!(!m.history.can_undo(), "nothing placed, nothing to undo");
+    assert!(!m.autosave.path.exists());
+    // The Auto button says it again, and changes nothing.
+    let mut h = harness(m);
+    h.state_mut().status.info("");
+    h.get_by_label("Auto").click();
+    h.run();
+    assert!(h.state().status.text.contains("no face found"), "{}", h.state().status.text);
+    assert_eq!(h.state().placed_count(), 0);
+    assert!(!h.state().history.can_undo());
+    // Clicking works as before.
+    let geom = h.state().last_geom.unwrap();
+    click(&mut h, geom.to_screen([100.0, 100.0]), PointerButton::Primary);
+    assert_eq!(h.state().placed_count(), 1);
+}
+
+#[test]
+fn auto_without_the_fit_files_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let (frame, _) = face(&Scheme::paper38(), FacePose::default(), 3);
+    let img = dir.path().join("face.png");
+    save_png(&img, &frame);
+    let missing = dir.path().join("no-such-map.npz");
+    let options = EnrollOptions { auto: true, fit_map: Some(missing) };
+    let mut m = EnrollMode::with_options(Scheme::paper38(), img, None, dir.path().to_path_buf(), frame, options);
+    assert_eq!(m.placed_count(), 0);
+    assert!(m.status.error, "{}", m.status.text);
+    assert!(m.status.text.contains("Auto unavailable") && m.status.text.contains("no-such-map.npz"), "{}", m.status.text);
+    assert!(!m.auto_prefill());
+    assert!(m.status.text.contains("no-such-map.npz"), "{}", m.status.text);
+}
+
+#[test]
+fn auto_never_replaces_autosaved_or_saved_points() {
+    let dir = tempfile::tempdir().unwrap();
+    // Unsaved clicks, then a crash.
+    let mut m = open_no_face(dir.path());
+    m.place_next([50.0, 60.0]);
+    m.place_next([70.0, 60.0]);
+    let doc = m.doc.clone();
+    drop(m);
+    let m2 = open_no_face(dir.path());
+    assert_eq!(m2.restore_offer.as_ref(), Some(&doc));
+    assert_eq!(m2.placed_count(), 0);
+    assert!(!m2.status.text.starts_with("Auto") && !m2.status.text.contains("no face"), "Auto waits for the answer: {}", m2.status.text);
+    let mut h = harness(m2);
+    h.get_by_label("Restore").click();
+    h.run();
+    assert_eq!(h.state().doc, doc);
+    // Saved points are read back, and Auto leaves them.
+    key(&mut h, Modifiers::COMMAND, Key::S);
+    let m3 = open_no_face(dir.path());
+    assert_eq!(m3.doc, doc);
+    assert!(m3.status.text.contains("read the saved points"), "{}", m3.status.text);
+    assert!(!m3.history.can_undo());
+}
+
+/// Mean distance between two shapes over the outer-eye-corner distance of `b`.
+fn nme(scheme: &Scheme, a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let (r, l) = (scheme.index_of("eye_r_outer").unwrap(), scheme.index_of("eye_l_outer").unwrap());
+    let d = (b[r][0] - b[l][0]).hypot(b[r][1] - b[l][1]);
+    a.iter().zip(b).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1])).sum::<f64>() / a.len() as f64 / d
+}
+
+#[test]
+fn auto_prefills_a_real_face_on_opening_undo_redo_and_the_button() {
+    let Some(lenna) = shared_still("lenna.png") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let scheme = Scheme::paper38();
+    let truth68 = Points::read_pts(lenna.with_extension("pts"), Some(&Scheme::ibug68())).unwrap().placed().unwrap();
+    let truth = scheme.from_ibug68(&truth68).unwrap();
+    let m = open_image(&lenna, dir.path());
+    assert!(!m.status.error, "{}", m.status.text);
+    assert!(m.status.text.starts_with("Auto:"), "{}", m.status.text);
+    assert_eq!(m.placed_count(), 38, "{}", m.status.text);
+    let auto: Vec<[f64; 2]> = m.doc.points.iter().map(|p| p.unwrap()).collect();
+    let e = nme(&scheme, &auto, &truth);
+    eprintln!("Auto on lenna: NME {e:.4} (outer eye corners)");
+    assert!(e < 0.08, "Auto's points off the annotation: NME {e:.3}");
+    assert!(m.dirty, "not saved yet");
+    assert!(!m.autosave.path.exists(), "Auto on opening is not the user's work to autosave");
+    let mut h = harness(m);
+    // One undo takes the whole pre-fill back; redo puts it again.
+    key(&mut h, Modifiers::COMMAND, Key::Z);
+    assert_eq!(h.state().placed_count(), 0);
+    key(&mut h, Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    assert_eq!(h.state().placed_count(), 38);
+    // Drag one point that is off; the Auto button (or a) places the fit again,
+    // as one more undoable edit.
+    let geom = h.state().last_geom.unwrap();
+    let nose = scheme.index_of("nose_tip").unwrap();
+    let from = geom.to_screen(auto[nose]);
+    drag(&mut h, from, from + egui::vec2(15.0, 0.0));
+    let moved = h.state().doc.points[nose].unwrap();
+    assert!(moved[0] > auto[nose][0] + 5.0, "{moved:?}");
+    assert!(h.state().autosave.path.exists(), "the user's drag is autosaved");
+    h.get_by_label("Auto").click();
+    h.run();
+    assert!(near(h.state().doc.points[nose].unwrap(), auto[nose], 1e-6));
+    key(&mut h, Modifiers::COMMAND, Key::Z);
+    assert!(near(h.state().doc.points[nose].unwrap(), moved, 1e-9));
+    // A crash now: the next session offers the drag back instead of a new Auto.
+    let doc = h.state().doc.clone();
+    drop(h);
+    let m2 = open_image(&lenna, dir.path());
+    let offer = m2.restore_offer.as_ref().expect("the autosave is offered");
+    assert!(offer.points.iter().zip(&doc.points).all(|(a, b)| near(a.unwrap(), b.unwrap(), 1e-9)), "{offer:?}");
+    assert_eq!(m2.placed_count(), 0, "Auto waits for the answer");
+    // Discarding the autosave starts as a fresh image does: with Auto.
+    let mut h = harness(m2);
+    h.get_by_label("Discard").click();
+    h.run();
+    assert_eq!(h.state().placed_count(), 38, "{}", h.state().status.text);
+    assert!(!h.state().autosave.path.exists());
 }

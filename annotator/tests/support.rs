@@ -13,6 +13,31 @@ use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
 pub const W: u32 = 256;
 pub const H: u32 = 256;
 
+/// A real face from the shared data (`../shared/data/stills/NAME`), or None with
+/// the reason printed (the shared data is not part of the repository).
+pub fn shared_still(name: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/stills").join(name);
+    if p.is_file() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} is absent (the shared data is not part of the repository)", p.display());
+        None
+    }
+}
+
+/// An image without a face: a smooth gradient with some texture.
+pub fn no_face_frame() -> Frame {
+    let mut rgb = Vec::with_capacity((W * H * 3) as usize);
+    for y in 0..H {
+        for x in 0..W {
+            let t = ((x * 7 + y * 13) % 29) as f64 / 29.0;
+            let v = 60.0 + 120.0 * (x as f64 / W as f64) + 30.0 * t;
+            rgb.extend([v as u8, (v * 0.8) as u8, (200.0 - 0.5 * v) as u8]);
+        }
+    }
+    Frame { index: 0, timestamp: 0.0, width: W, height: H, rgb }
+}
+
 /// A synthetic face and its ground-truth points in `scheme`.
 pub fn face(scheme: &Scheme, pose: FacePose, seed: u32) -> (Frame, Vec<[f64; 2]>) {
     let s68 = face_shape(&pose);
