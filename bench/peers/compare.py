@@ -3,22 +3,30 @@
 Runs in the main .venv (the peers run in .venv-peers through run_peer.py):
 
     .venv/bin/python bench/peers/compare.py [--data ../shared/data] [--out out/peers]
-        [--franck-frames 1000] [--readme README.md]
+        [--franck-frames 1000] [--stills N] [--people | --no-people] [--people-clips N]
+        [--readme README.md] [--reuse]
 
 Inputs, the same frames for every system:
   * the annotated stills moved through the synthetic sequences of `tracker bench`
     (bench/peers/sequences.py, a port of bench.rs): exact ground truth that is no
     system's output;
   * franck.webm (its first --franck-frames frames) and hamilton.mp4, against the
-    dlib reference tracks of shared/data (agreement, not accuracy).
+    dlib reference tracks of shared/data (agreement, not accuracy);
+  * the people clips (--people, on when shared/data/people exists): every
+    people/videos/*.mp4, plus franck and hamilton, through mimic's defaults and
+    MediaPipe, against their dlib references (agreement, not accuracy). dlib is
+    the reference itself (0 by construction) and is not run on them.
 Systems:
   * mimic, enrolled per input: `tracker enroll` on the sequence's frame 0 with its
     true points (the video's frame 0 with the reference's points) and `--init`
     from them, as `tracker bench` does — help the peers do not get;
-  * mimic, default enrollment (assets/default: franck, five frames of the clip),
-    started automatically (its own detector); with the default expression model,
-    and on the stills also without it (--no-model), since that model was built
-    from these stills' annotations and both reference tracks;
+  * mimic, defaults: `tracker track INPUT` and nothing else — no enrollment: the
+    face is found by the neural detector (BlazeFace), fitted by the face mesh and
+    the learnt map, the person enrolled from frames it trusts, then tracked by
+    their own jets; with the default expression model, and on the stills also
+    without it (--no-model). The defaults (model, map) were built from people
+    stills whose person appears in no people video: every input here is a
+    stranger to them;
   * dlib (HOG detector every frame + 68-point predictor), MediaPipe Face Mesh
     (video mode), through run_peer.py.
 Everything runs one process at a time, pinned to one CPU, one thread.
@@ -26,12 +34,13 @@ Points are compared in paper38 (38 points): the peers' iBUG 68 are converted wit
 mimic_formats.ibug68_to_scheme. NME: mean point error / outer-eye-corner distance
 of the truth (or reference); a frame with no face counts as a failure.
 Writes OUT/peers.json, OUT/peers.md, OUT/peers.png, and (with --readme) the
-section "## Compared with the peers" of the README.
+section "## Compared with the peers" of the README (given a copy, only that file).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import platform
@@ -40,29 +49,29 @@ import sys
 import time
 from pathlib import Path
 
+import mimic_formats as mf
 import numpy as np
 
-import mimic_formats as mf
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import sequences  # noqa: E402
+import sequences
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEME = mf.builtin_scheme("paper38")
 EYES = (SCHEME.index("eye_r_outer"), SCHEME.index("eye_l_outer"))
 LIMIT = 0.08
+CONFIDENT = 0.5  # the confidence below which a mimic frame counts as flagged
 
 SYSTEMS = {
     "mimic_enrolled": "mimic tracker, enrolled on frame 0 with its true points, --init (as `tracker bench`)",
-    "mimic_default": "mimic tracker, default enrollment (franck) and model, automatic start",
-    "mimic_default_nomodel": "mimic tracker, default enrollment, --no-model, automatic start",
+    "mimic_default": "mimic tracker, defaults: `tracker track INPUT`, no enrollment (detector, fit, enrolled from the input itself), default model",
+    "mimic_default_nomodel": "mimic tracker, defaults as mimic_default but --no-model",
     "dlib": "dlib 68-point shape predictor on its HOG face detector, every frame",
     "mediapipe": "MediaPipe Face Mesh 0.10.21, video mode, 468→68 mapping",
 }
 LABELS = {
     "mimic_enrolled": "mimic (enrolled per input, started from the true points)",
-    "mimic_default": "mimic (default enrollment + model, automatic start)",
-    "mimic_default_nomodel": "mimic (default enrollment, no model, automatic start)",
+    "mimic_default": "mimic (defaults: no enrollment, automatic start)",
+    "mimic_default_nomodel": "mimic (defaults, --no-model)",
     "dlib": "dlib HOG + 68-pt predictor",
     "mediapipe": "MediaPipe Face Mesh (video mode)",
     "reference": "dlib reference track (shared/data)",
@@ -84,7 +93,7 @@ def run(cmd: list[str], cpu: int, env: dict | None = None) -> None:
     e.update({"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
     if env:
         e.update(env)
-    r = subprocess.run([str(c) for c in cmd], preexec_fn=pin(cpu), env=e, capture_output=True, text=True)
+    r = subprocess.run([str(c) for c in cmd], preexec_fn=pin(cpu), env=e, capture_output=True, text=True, check=False)
     if r.returncode != 0:
         raise RuntimeError(f"{' '.join(map(str, cmd))} exited {r.returncode}:\n{r.stderr[-3000:]}")
 
@@ -94,8 +103,10 @@ def run(cmd: list[str], cpu: int, env: dict | None = None) -> None:
 
 def run_mimic(a, name: str, inp: Path, work: Path, kind: str, max_frames: int | None, init68: np.ndarray | None,
               enroll_image: Path | None, enroll_frame: int | None) -> dict:
-    """Runs `tracker track` (and `tracker enroll` for kind == 'enrolled'). Returns
-    {'points': (F, 38, 2) NaN where lost, 'stats': …}."""
+    """Runs `tracker track` (and `tracker enroll` for kind == 'enrolled'); kind
+    'default' is `tracker track INPUT` with no enrollment, 'default_nomodel' the
+    same with --no-model. Returns {'points': (F, 38, 2) NaN where lost,
+    'confidence': (F,), 'success': (F,), 'stats': …}, row k = frame k."""
     csv, stats = work / f"{name}.{kind}.csv", work / f"{name}.{kind}.stats.json"
     cmd = [a.tracker, "track", inp, "-o", csv, "--stats", stats, "--threads", "1", "-q"]
     if kind == "enrolled":
@@ -114,20 +125,27 @@ def run_mimic(a, name: str, inp: Path, work: Path, kind: str, max_frames: int | 
     if not (a.reuse and csv.exists() and stats.exists()):
         run(cmd, a.cpu)
     t = mf.read_track(csv)
-    pts = np.array(t.points, dtype=np.float64)
-    pts[~np.asarray(t.success, bool)] = np.nan
+    fr = np.asarray(t.frame, dtype=np.int64)
+    n = int(fr.max()) + 1 if fr.size else 0
+    pts = np.full((n, SCHEME.n, 2), np.nan)
+    conf, ok = np.zeros(n), np.zeros(n, bool)
+    pts[fr] = np.array(t.points, dtype=np.float64)
+    conf[fr] = np.asarray(t.confidence, dtype=np.float64)
+    ok[fr] = np.asarray(t.success, bool)
+    pts[~ok] = np.nan
     st = json.loads(stats.read_text())
-    return {"points": pts, "frames": np.asarray(t.frame), "stats": st}
+    return {"points": pts, "confidence": conf, "success": ok, "frames": np.arange(n), "stats": st}
 
 
-def run_peer(a, system: str, name: str, inp: Path, work: Path, max_frames: int | None) -> dict:
+def run_peer(a, system: str, name: str, inp: Path, work: Path, max_frames: int | None,
+             static_frames: int | None = None) -> dict:
     csv, js = work / f"{name}.{system}.csv", work / f"{name}.{system}.json"
     cmd = [a.peers_python, ROOT / "bench/peers/run_peer.py", system, inp, "--out", csv, "--json", js,
            "--threads", "1", "--cpu", str(a.cpu)]
     if max_frames is not None:
         cmd += ["--max-frames", str(max_frames)]
     if system == "mediapipe":
-        cmd += ["--static-frames", str(a.static_frames)]
+        cmd += ["--static-frames", str(a.static_frames if static_frames is None else static_frames)]
     if not (a.reuse and csv.exists() and js.exists()):
         run(cmd, a.cpu)
     ref = mf.read_ref68(csv)
@@ -175,23 +193,132 @@ def jitter(pts: np.ndarray) -> dict:
     return {"pairs": len(v), "mean": float(np.mean(v)) if v else None, "median": float(np.median(v)) if v else None}
 
 
+def mimic_ms(st: dict) -> tuple[int, float, int, float]:
+    """From a `tracker track --stats` JSON: (frames tracked by the jets alone, their
+    total ms, frames that ran the detector or the fit, their total ms). The
+    tracker's `ms_per_frame` is over the first kind only (an older stats file,
+    without `frames_with_fit_or_detection`, counts every frame as the first kind)."""
+    n = int(st["frames"])
+    k = int(st.get("frames_with_fit_or_detection", 0))
+    jet = st.get("ms_per_frame")
+    jet_ms = (n - k) * jet if (n - k) > 0 and jet is not None else 0.0
+    fit_ms = k * (st.get("ms_per_fit_or_detection_frame") or 0.0)
+    return n - k, jet_ms, k, fit_ms
+
+
+def late_start(n: int) -> int:
+    """Where the 'late' mean NME of a clip starts: frame 250, or the second half
+    of a clip shorter than 500 frames."""
+    return 250 if n >= 500 else n // 2
+
+
+def people_metrics(r: dict, rpts: np.ndarray, found: np.ndarray, system: str) -> dict:
+    """One system on one clip against its reference, over the frames where the
+    reference has a face: found rate, mean NME, failures (NME > LIMIT or no face),
+    the mean NME from late_start() on and fps; for mimic also the honesty of its
+    `success` and `confidence` columns."""
+    n = len(rpts)
+    pts = r["points"][:n]
+    if len(pts) < n:
+        pts = np.concatenate([pts, np.full((n - len(pts), SCHEME.n, 2), np.nan)])
+    idx = np.nonzero(found)[0]
+    e = np.array([nme(pts[k], rpts[k]) for k in idx])
+    fin = np.isfinite(e)
+    bad = ~(e <= LIMIT)
+    late = (idx >= late_start(n)) & fin
+    t = timing(system, [r])
+    out = {
+        "reference_frames": int(idx.size),
+        "found_rate": float(fin.mean()) if idx.size else None,
+        "mean_nme": float(e[fin].mean()) if fin.any() else None,
+        "median_nme": float(np.median(e)) if idx.size and np.isfinite(np.median(e)) else None,
+        "failure_rate": float(bad.mean()) if idx.size else None,
+        "late_from_frame": late_start(n),
+        "late_mean_nme": float(e[late].mean()) if late.any() else None,
+        "fps": t.get("tracking_fps"),
+        "timing": t,
+    }
+    if "confidence" in r:
+        conf, ok = np.zeros(n), np.zeros(n, bool)
+        m = min(n, len(r["confidence"]))
+        conf[:m], ok[:m] = r["confidence"][:m], r["success"][:m]
+        conf, ok = conf[idx], ok[idx]
+        flagged = ~ok | (conf < CONFIDENT)
+        confident = ok & (conf >= CONFIDENT)
+        out["honesty"] = {
+            "bad_frames": int(bad.sum()),
+            "bad_flagged": float((bad & flagged).sum() / bad.sum()) if bad.any() else None,
+            "bad_flagged_note": f"of the frames with NME > {LIMIT} (a lost frame has no points, so counts), "
+                                f"the share reported lost or with confidence < {CONFIDENT}",
+            "bad_with_points": int((bad & ok).sum()),
+            "bad_with_points_flagged": float((bad & ok & flagged).sum() / (bad & ok).sum()) if (bad & ok).any() else None,
+            "confident_frames": int(confident.sum()),
+            "confident_bad": float((confident & bad).sum() / confident.sum()) if confident.any() else None,
+            "confident_bad_note": f"of the frames found with confidence >= {CONFIDENT}, the share with NME > {LIMIT}",
+        }
+    return out
+
+
+PEOPLE_KEYS = {  # column -> which way is worse
+    "found_rate": min, "mean_nme": max, "failure_rate": max, "late_mean_nme": max, "fps": min,
+}
+
+
+def people_summary(clips: dict, system: str) -> dict:
+    """Mean over the clips (each clip weighs the same) and the worst value of each
+    column (each from its own clip, named)."""
+    rows = {k: v["systems"][system] for k, v in clips.items() if system in v["systems"]}
+    mean, worst = {}, {}
+    cols = dict(PEOPLE_KEYS)
+    if system.startswith("mimic"):
+        cols.update({"honesty.bad_flagged": min, "honesty.confident_bad": max})
+
+    def get(x, key):
+        for part in key.split("."):
+            x = x.get(part) if isinstance(x, dict) else None
+        return x
+
+    for key, worse in cols.items():
+        vals = {k: get(x, key) for k, x in rows.items() if get(x, key) is not None}
+        if not vals:
+            continue
+        mean[key] = float(np.mean(list(vals.values())))
+        clip = worse(vals, key=vals.get)
+        worst[key] = {"value": vals[clip], "clip": clip}
+    out = {"clips": len(rows), "reference_frames": int(sum(x["reference_frames"] for x in rows.values())),
+           "mean": mean, "worst": worst}
+    hs = [x["honesty"] for x in rows.values() if x.get("honesty")]
+    if hs:  # the honesty figures over the frames of every clip together (the mean over clips skips clips without failures)
+        bad = sum(h["bad_frames"] for h in hs)
+        conf = sum(h["confident_frames"] for h in hs)
+        out["pooled"] = {
+            "bad_frames": bad,
+            "bad_flagged": sum((h["bad_flagged"] or 0) * h["bad_frames"] for h in hs) / bad if bad else None,
+            "confident_frames": conf,
+            "confident_bad": sum((h["confident_bad"] or 0) * h["confident_frames"] for h in hs) / conf if conf else None,
+        }
+    return out
+
+
 def timing(system: str, results: list[dict]) -> dict:
     """Frames per second over several runs (frame-weighted): 'landmarks' (the
     landmark step alone) and 'with_detection' (a detector run for every frame)
-    and, for the trackers, 'tracking' (detector only when needed)."""
+    and, for the trackers, 'tracking' (every frame, detector only when needed)."""
     if system.startswith("mimic"):
+        parts = [mimic_ms(r["stats"]) for r in results]
+        jn, jms, fn, fms = (sum(p[i] for p in parts) for i in range(4))
         frames = sum(r["stats"]["frames"] for r in results)
-        total_ms = sum(r["stats"]["ms_per_frame"] * r["stats"]["frames"] for r in results)
-        det_ms = sum(r["stats"]["stage_ms_per_frame"]["detect"] * r["stats"]["frames"] for r in results)
-        dets = sum(r["stats"]["detections"] for r in results)
-        lm = (total_ms - det_ms) / frames
-        out = {"frames": frames, "landmarks_fps": 1e3 / lm, "tracking_fps": 1e3 * frames / total_ms,
-               "detections": dets}
-        if dets:
-            per_det = det_ms / dets
-            out["ms_per_detection"] = per_det
-            out["with_detection_fps"] = 1e3 / (lm + per_det)
-            out["with_detection_note"] = "estimated: landmarks + the mean time of one of its detections"
+        total = jms + fms
+        out = {"frames": frames, "tracking_fps": 1e3 * frames / total if total > 0 else None,
+               "landmarks_fps": 1e3 * jn / jms if jms > 0 else None,
+               "landmarks_note": "frames that ran neither the detector nor the fit (the jets alone)",
+               "frames_with_fit_or_detection": fn,
+               "detections": sum(r["stats"]["detections"] for r in results)}
+        if fn:
+            out["ms_per_fit_or_detection_frame"] = fms / fn
+            out["with_detection_fps"] = 1e3 * fn / fms if fms > 0 else None
+            out["with_detection_note"] = ("the mean time of its frames that ran the detector or the fit "
+                                          "(it runs them to start, to enroll, to verify and to recover)")
         return out
 
     def agg(key):
@@ -209,13 +336,104 @@ def timing(system: str, results: list[dict]) -> dict:
     return out
 
 
+# ----------------------------------------------------------------------------- the people clips
+
+
+PEOPLE_SYSTEMS = ["mimic_default", "mediapipe"]
+
+
+def defaults_training(pdir: Path) -> dict | None:
+    """Whom the defaults were built from, by the rule of scripts/make_defaults: the
+    still faces of shared/data/people whose person_cluster appears in no video."""
+    try:
+        ent = json.loads((pdir / "MANIFEST.json").read_text()).get("entries", [])
+        in_videos = {e["person_cluster"] for e in ent if e.get("kind") == "video"}
+        keep = [e for e in ent if e.get("kind") == "still" and e.get("person_cluster") not in in_videos]
+    except (OSError, ValueError, KeyError, AttributeError):
+        return None
+    return {"faces": len(keep), "people": len({e["person_cluster"] for e in keep}),
+            "rule": "people/stills faces whose person_cluster appears in none of people/videos (scripts/make_defaults)"}
+
+
+def run_people(a, pdir: Path, peers: list[str], video_runs: dict) -> tuple[dict, dict]:
+    """Every people/videos clip (the first --people-clips), then franck and hamilton
+    (the runs of the videos part, the same commands), through mimic's defaults
+    (`tracker track CLIP`, no enrollment, no --init) and MediaPipe (video mode).
+    dlib is the reference itself and is not run. Returns (the report's 'people'
+    part, {(clip, system): per-frame NME} for the plot)."""
+    systems = [s for s in PEOPLE_SYSTEMS if s.startswith("mimic") or s in peers]
+    paths = sorted(p for p in (pdir / "videos").glob("*.mp4") if p.with_suffix(".ref68.csv").exists())
+    if a.people_clips is not None:
+        paths = paths[: a.people_clips]
+    pw = a.out / "work" / "people"
+    pw.mkdir(parents=True, exist_ok=True)
+    log(f"{len(paths)} people clips (+ franck, hamilton): {', '.join(systems)}")
+    clips, errs = {}, {}
+
+    def add(name: str, source: str, rpts: np.ndarray, found: np.ndarray, runs: dict) -> None:
+        c = {"source": source, "frames": len(rpts), "reference_found": int(found.sum()), "systems": {}}
+        for s, r in runs.items():
+            c["systems"][s] = people_metrics(r, rpts, found, s)
+            pts = r["points"][: len(rpts)]
+            errs[(name, s)] = [nme(pts[k], rpts[k]) if k < len(pts) else float("inf") for k in np.nonzero(found)[0]]
+        clips[name] = c
+        log("  " + name + ": " + ", ".join(
+            f"{s} NME {f4(x.get('mean_nme'))} fail {pct(x.get('failure_rate'))} fps {f0(x.get('fps'))}"
+            for s, x in c["systems"].items()))
+
+    for path in paths:
+        name = path.stem
+        ref = mf.read_ref68(path.with_suffix(".ref68.csv"))
+        rpts = np.array([mf.ibug68_to_scheme(p, SCHEME) for p in ref.points])
+        found = np.asarray(ref.found, bool)
+        runs = {}
+        for s in systems:
+            if s == "mimic_default":
+                runs[s] = run_mimic(a, name, path, pw, "default", None, None, None, None)
+            else:
+                runs[s] = run_peer(a, s, name, path, pw, None, static_frames=0)
+        add(name, f"people/videos/{path.name}", rpts, found, runs)
+    for name, v in video_runs.items():
+        runs = {s: v["runs"][s] for s in systems if s in v["runs"]}
+        if runs:
+            add(name, f"video/{v['path'].name}" + (f", first {len(v['rpts'])} frames" if name == "franck" else ""),
+                v["rpts"], v["found"], runs)
+            clips[name]["first_frames"] = len(v["rpts"])
+    out = {
+        "systems": systems,
+        "reference": "dlib's track of each clip (people/videos/*.ref68.csv, video/*.ref68.csv): agreement, not accuracy",
+        "dlib": "the reference itself: NME 0 by construction; not run on these clips",
+        "defaults_built_from": defaults_training(pdir),
+        "conventions": {"failure": f"NME > {LIMIT} or no face, over the frames where the reference has a face",
+                        "late": "mean NME from frame 250 on (from the middle of a clip shorter than 500 frames)",
+                        "fps": "every frame (mimic: its detector and fit included where it runs them; MediaPipe: video "
+                               "mode), one thread, one pinned CPU, decoding excluded",
+                        "mean": "each clip weighs the same", "worst": "the worst value of each column, each from its own clip"},
+        "clips": clips,
+        "summary": {s: people_summary(clips, s) for s in systems},
+    }
+    only = {k: c for k, c in clips.items() if c["source"].startswith("people/")}
+    if only and len(only) < len(clips):
+        out["summary_people_videos"] = {s: people_summary(only, s) for s in systems}
+    return out, errs
+
+
 # ----------------------------------------------------------------------------- main
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def machine() -> str:
     cpu = ""
     try:
-        cpu = next(l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name"))
+        with open("/proc/cpuinfo") as f:
+            cpu = next(l.split(":", 1)[1].strip() for l in f if l.startswith("model name"))
     except (OSError, StopIteration):
         pass
     return f"{cpu or platform.processor()} ({os.cpu_count()} cores), one process at a time pinned to one CPU"
@@ -231,6 +449,10 @@ def main(argv=None) -> int:
     ap.add_argument("--static-frames", type=int, default=200, help="mediapipe frames also timed in static-image mode, per input")
     ap.add_argument("--cpu", type=int, default=max(os.sched_getaffinity(0)))
     ap.add_argument("--stills", type=int, default=None, help="only the first N stills (a quick look)")
+    ap.add_argument("--people", action=argparse.BooleanOptionalAction, default=None,
+                    help="the people clips of DATA/people/videos, plus franck and hamilton, through mimic's defaults "
+                         "and MediaPipe (default: on when DATA/people exists)")
+    ap.add_argument("--people-clips", type=int, default=None, help="only the first N people clips (a quick look)")
     ap.add_argument("--reuse", action="store_true", help="keep outputs already in OUT/work")
     ap.add_argument("--readme", type=Path, default=None, help="README to update (its '## Compared with the peers' section)")
     a = ap.parse_args(argv)
@@ -241,13 +463,14 @@ def main(argv=None) -> int:
     if not a.tracker.exists():
         log(f"{a.tracker} is missing: cargo build --release -p mimic-tracker")
         return 2
+    sha0 = sha256(a.tracker)
     if not (a.data / "stills").is_dir():
         log(f"{a.data}/stills not found: nothing to compare on")
         return 2
     peers = []
     if a.peers_python.exists():
         for system, mod in (("dlib", "dlib"), ("mediapipe", "mediapipe")):
-            ok = subprocess.run([a.peers_python, "-c", f"import {mod}, cv2"], capture_output=True).returncode == 0
+            ok = subprocess.run([a.peers_python, "-c", f"import {mod}, cv2"], capture_output=True, check=False).returncode == 0
             (peers.append(system) if ok else log(f"{system} does not import in {a.peers_python}: left out"))
     else:
         log(f"{a.peers_python} missing (bash bench/peers/setup.sh): the peers are left out")
@@ -280,7 +503,7 @@ def main(argv=None) -> int:
 
     # -- 2. the videos against the reference
     video_systems = ["mimic_enrolled", "mimic_default"] + peers
-    videos, vid_errs = {}, {}
+    videos, vid_errs, video_runs = {}, {}, {}
     vw = work / "video"
     vw.mkdir(exist_ok=True)
     for name, file, limit in (("franck", "franck.webm", a.franck_frames), ("hamilton", "hamilton.mp4", None)):
@@ -296,6 +519,7 @@ def main(argv=None) -> int:
         first = int(np.nonzero(found)[0][0])
         v = {"frames": n, "reference_found": int(found.sum()), "systems": {}}
         v["systems"]["reference"] = {"jitter": jitter(rpts)}
+        video_runs[name] = {"path": path, "rpts": rpts, "found": found, "runs": {}}
         for s in video_systems:
             log(f"  {name}: {s}")
             if s.startswith("mimic"):
@@ -305,6 +529,7 @@ def main(argv=None) -> int:
                 r = run_mimic(a, name, path, vw, s[len("mimic_"):], limit, ref.points[0], path, 0)
             else:
                 r = run_peer(a, s, name, path, vw, limit)
+            video_runs[name]["runs"][s] = r
             pts = r["points"][:n]
             if len(pts) < n:
                 pts = np.concatenate([pts, np.full((n - len(pts), SCHEME.n, 2), np.nan)])
@@ -314,14 +539,21 @@ def main(argv=None) -> int:
                                "timing": timing(s, [r])}
         videos[name] = v
 
-    # -- 3. the report
+    # -- 3. the people clips: anyone, out of the box
+    people, people_errs = None, {}
+    pdir = a.data / "people"
+    if a.people is None:
+        a.people = (pdir / "videos").is_dir()
+    if a.people:
+        people, people_errs = run_people(a, pdir, peers, video_runs)
+
+    # -- 4. the report
     report = {
         "machine": machine(),
         "date_unix": int(time.time()),
         "runtime_s": None,
         "systems": SYSTEMS,
-        "tracker_binary": {"path": str(a.tracker), "sha256": __import__("hashlib").sha256(a.tracker.read_bytes()).hexdigest(),
-                           "mtime_unix": int(a.tracker.stat().st_mtime)},
+        "tracker_binary": {"path": str(a.tracker), "sha256": sha0, "mtime_unix": int(a.tracker.stat().st_mtime)},
         "peer_versions": (ROOT / ".venv-peers/versions.txt").read_text().split("\n") if (ROOT / ".venv-peers/versions.txt").exists() else [],
         "conventions": {"scheme": "paper38 (38 points; the peers' iBUG 68 converted by mimic_formats.ibug68_to_scheme)",
                         "nme": "mean point error / outer-eye-corner distance of the truth or reference; no face = failure",
@@ -331,15 +563,27 @@ def main(argv=None) -> int:
         "stills": {s: {"all": summary(errs[s]), "per_still": per_still[s], "timing": timing(s, runs[s])} for s in still_systems},
         "videos": videos,
     }
+    if people is not None:
+        report["people"] = people
+    if sha256(a.tracker) != sha0:
+        report["tracker_binary"]["changed_during_the_run"] = True
+        log(f"warning: {a.tracker} changed during the run (rebuilt?): its results may mix two binaries; "
+            "copy it elsewhere (its folder's ../../assets/default must be the assets) and pass --tracker")
     report["runtime_s"] = time.time() - t0
     report["load_average_1min"] = {"start": load0, "end": os.getloadavg()[0],
                                    "note": "with --reuse: when the tables were remade, not when the systems ran"}
+    if a.reuse:  # keep what the run that made the outputs recorded (runtime, load)
+        try:
+            old = json.loads((a.out / "peers.json").read_text())
+            report["systems_ran"] = old.get("systems_ran") or {k: old[k] for k in ("date_unix", "runtime_s", "load_average_1min")}
+        except (OSError, ValueError, KeyError):
+            pass
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "peers.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
     cmdline = "bash bench/peers/run_all.sh"
     md = markdown(report, cmdline)
     (a.out / "peers.md").write_text(md)
-    plot(report, errs, vid_errs, a.out / "peers.png")
+    plot(report, errs, vid_errs, a.out / "peers.png", people_errs)
     if a.readme:
         update_readme(a.readme, md)
     print(md)
@@ -364,7 +608,9 @@ def markdown(r: dict, cmdline: str) -> str:
     order = [s for s in ["mimic_enrolled", "mimic_default", "mimic_default_nomodel", "dlib", "mediapipe"] if s in st]
     nfr = next(iter(st.values()))["all"]["frames"]
     L = []
-    la = r.get("load_average_1min", {})
+    la = (r.get("systems_ran") or r).get("load_average_1min", {})
+    if r.get("tracker_binary", {}).get("changed_during_the_run"):
+        L.append("**Warning: the tracker binary changed during this run; its rows may mix two builds.**\n")
     L.append(f"Made by `{cmdline}` on {r['machine']}; every system on the same frames, one thread. "
              f"Load average {la.get('start', 0):.1f} at the start and {la.get('end', 0):.1f} at the end: fps are indicative on a shared machine.\n")
     L.append(f"**Accuracy** against ground truth that is no system's output: the {len(next(iter(st.values()))['per_still'])} "
@@ -377,6 +623,14 @@ def markdown(r: dict, cmdline: str) -> str:
         x, t = st[s]["all"], st[s]["timing"]
         L.append(f"| {LABELS[s]} | {f4(x.get('mean_nme'))} | {f4(x.get('median_nme'))} | {pct(x.get('failure_rate'))} | "
                  f"{f4(x.get('auc_0_08'))} | {f0(t.get('landmarks_fps'))} | {f0(t.get('with_detection_fps'))} |")
+    if "mimic_default" in st:
+        t = st["mimic_default"]["timing"]
+        share = (t.get("frames_with_fit_or_detection") or 0) / max(1, t.get("frames") or 0)
+        if share >= 0.5:
+            L.append("")
+            L.append(f"On these {sequences.FRAMES}-frame sequences the defaults are mostly still enrolling: "
+                     f"{100 * share:.0f}% of their frames ran the fit (detector + face mesh + map), whose points are "
+                     "the output there, not the jets'; so the model changes little, and *fps, with detection* is the fit's.")
     L.append("")
     if vid:
         L.append("**Videos** against the dlib reference track of shared/data — agreement with dlib, *not* accuracy: "
@@ -397,29 +651,117 @@ def markdown(r: dict, cmdline: str) -> str:
                 L.append(f"| {k} | {LABELS[s]} | {pct(x['found_rate'])} | {f4(g.get('mean_nme'))} | {f4(g.get('median_nme'))} | "
                          f"{pct(g.get('failure_rate'))} | {f4(j['mean'])} | {f4(j['median'])} | {f0(t.get('landmarks_fps'))} | {f0(t.get('with_detection_fps'))} |")
         L.append("")
+    if r.get("people"):
+        L += people_markdown(r["people"])
     L.append("Notes. *mimic (enrolled…)* is enrolled on each input's frame 0 with its true (on the videos: reference) points "
-             "and started from them, as `tracker bench` does: help the peers do not get. The default enrollment is franck "
-             "himself (five frames of franck.webm, two of them within its first 1000), and the default expression model was "
-             "built from both reference tracks and these stills' annotations: on franck the default line is person-specific, "
-             "and the *no model* line is the one on the stills that has seen none of their points. "
-             "fps, landmarks: mimic without its detector stage; dlib's predictor alone (on the previous frame's box); "
-             "MediaPipe in video mode (its detector runs only on the first frame and after a loss). "
-             "fps, with detection: dlib's HOG detector (upsample 1) + predictor on every frame; MediaPipe in static-image "
-             "mode; mimic: estimated as landmarks + the mean time of one of its own detections (it detects only to start "
-             "and to recover). MediaPipe's landmarks are its 468 mesh vertices mapped to iBUG 68 by a published table "
-             "(PeizhiYan/Mediapipe_2_Dlib_Landmarks), which lays the jaw and brows a little differently from iBUG annotators. "
-             "Full numbers per still and per video: `out/peers/peers.json`; plot: `out/peers/peers.png`.\n")
+             "and started from them, as `tracker bench` does: help the peers do not get. *mimic (defaults…)* is "
+             "`tracker track INPUT` and nothing else: no enrollment; it finds the face with its neural detector (BlazeFace), "
+             "fits it with the face mesh and the learnt map, enrolls the person from frames it trusts, then tracks them "
+             "with their own Gabor jets, checked by the fit now and then; *no model* is the same with `--no-model`. "
+             f"{'' if r.get('people') else defaults_sentence(r)}"
+             "fps, landmarks: mimic on its frames that ran neither the detector nor the fit (the jets alone); dlib's "
+             "predictor alone (on the previous frame's box); MediaPipe in video mode (its detector runs only on the first "
+             "frame and after a loss). fps, with detection: dlib's HOG detector (upsample 1) + predictor on every frame; "
+             "MediaPipe in static-image mode; mimic: the mean time of its frames that ran the detector or the fit (it runs "
+             "them to start, to enroll, to check and to recover). MediaPipe's landmarks are its 468 mesh vertices mapped to "
+             "iBUG 68 by a published table (PeizhiYan/Mediapipe_2_Dlib_Landmarks), which lays the jaw and brows a little "
+             "differently from iBUG annotators. Full numbers per still, per video and per clip: `out/peers/peers.json`; "
+             "plot: `out/peers/peers.png`.\n")
     return "\n".join(L)
 
 
-def plot(r: dict, errs: dict, vid_errs: dict, path: Path) -> None:
+def defaults_sentence(r: dict) -> str:
+    b = (r.get("people") or {}).get("defaults_built_from")
+    who = (f"{b['faces']} still faces of {b['people']} people of shared/data/people" if b
+           else "still faces of shared/data/people")
+    return (f"The defaults (expression model, fit map) were built by `scripts/make_defaults` from {who} whose person "
+            "appears in none of its videos: franck, hamilton, the 16 stills and every people clip are strangers to them. ")
+
+
+SHORT = {"mimic_default": "mimic", "mediapipe": "MediaPipe"}
+
+
+def people_markdown(p: dict) -> list[str]:
+    """The table 'Anyone, out of the box: the people clips'."""
+    systems, clips = p["systems"], p["clips"]
+    if not clips:
+        return []
+    names = " / ".join(SHORT.get(s, s) for s in systems)
+    nref = sum(c["reference_found"] for c in clips.values())
+    people_n = sum(1 for c in clips.values() if c["source"].startswith("people/"))
+    extra = [f"{k} ({c['source'].split('/', 1)[1].split(',')[0]}"
+             + (f", its first {c['first_frames']} frames)" if k == "franck" else ")")
+             for k, c in clips.items() if not c["source"].startswith("people/")]
+    L = [("**Anyone, out of the box: the people clips.** mimic with its defaults (`tracker track CLIP`: no enrollment, "
+         f"no `--init`) and MediaPipe Face Mesh (video mode) on {people_n} clips of shared/data/people/videos"
+         + (" and " + " and ".join(extra) if extra else "") + f": {nref} frames where the reference has a face. "
+         "The reference is dlib's track of each clip, so this is agreement with dlib, not accuracy; dlib itself is the "
+         "reference (0 by construction) and is not run here. " + defaults_sentence({"people": p})
+         + "Found: share of the reference's face frames with a face. NME in paper38 (38 points, / the reference's "
+         "outer-eye distance), mean over the frames found; failures: NME > 0.08 or no face; NME from 250: the mean from "
+         "frame 250 on (from the middle of a clip shorter than 500 frames). fps: every frame, one thread on one pinned "
+         "CPU, decoding excluded (mimic's detector and fit included where it runs them). mimic's honesty, from its track's "
+         "`success` and `confidence`: *failures flagged* = of its failures, the share it reported lost or with confidence "
+         "< 0.5; *confident but wrong* = of the frames it found with confidence ≥ 0.5, the share with NME > 0.08. "
+         "Mean: each clip weighs the same, except in the two honesty columns, which pool the frames of every clip "
+         "(\"x% of n\": n failures, or n confident frames); worst: the worst value of each column, each from its own clip. "
+         + ("hamilton has scene cuts between people: a system that follows another face there scores an NME above 1, "
+            "which dominates its mean (and the mean over the clips)." if "hamilton" in clips else "")).rstrip() + "\n"]
+    L.append(f"| clip | frames with a face (ref) | found: {names} | mean NME: {names} | failures: {names} | "
+             f"NME from 250: {names} | fps: {names} | mimic: failures flagged | mimic: confident but wrong |")
+    L.append("|---|---|---|---|---|---|---|---|---|")
+    fmt = {"found_rate": pct, "mean_nme": f4, "failure_rate": pct, "late_mean_nme": f4, "fps": f0}
+
+    def row(label, frames, get, pooled=None):
+        cells = [" / ".join(fmt[k](get(s, k)) for s in systems) for k in fmt]
+        if pooled:  # the honesty of the mean rows: every clip's frames together
+            hon = [f"{pct(pooled.get('bad_flagged'))} of {pooled['bad_frames']}",
+                   f"{pct(pooled.get('confident_bad'))} of {pooled['confident_frames']}"]
+        else:
+            hon = [pct(get("mimic_default", "honesty.bad_flagged")), pct(get("mimic_default", "honesty.confident_bad"))]
+        return f"| {label} | {frames} | " + " | ".join(cells + hon) + " |"
+
+    def deep(x, key):
+        for part in key.split("."):
+            x = x.get(part) if isinstance(x, dict) else None
+        return x
+
+    for k, c in clips.items():
+        L.append(row(k, c["reference_found"], lambda s, key, c=c: deep(c["systems"].get(s, {}), key)))
+    sm = p["summary"]
+    L.append(row(f"**mean over {len(clips)} clips**", nref, lambda s, key: sm.get(s, {}).get("mean", {}).get(key),
+                 sm.get("mimic_default", {}).get("pooled")))
+    if p.get("summary_people_videos"):
+        sp = p["summary_people_videos"]
+        n_sp = next(iter(sp.values()))
+        L.append(row(f"**mean over the {n_sp['clips']} people/videos clips**", n_sp["reference_frames"],
+                     lambda s, key: sp.get(s, {}).get("mean", {}).get(key), sp.get("mimic_default", {}).get("pooled")))
+    L.append(row("**worst clip**", "–", lambda s, key: (sm.get(s, {}).get("worst", {}).get(key) or {}).get("value")))
+    L.append("| dlib HOG + 68-pt predictor | – | – | reference (by construction 0) | 0 | 0 | not run | – | – |")
+    worst = sm.get("mimic_default", {}).get("worst", {})
+    if worst:
+        L.append("")
+        L.append("Worst clips, mimic: " + "; ".join(
+            f"{lab} {worst[k]['clip']}" for k, lab in (("mean_nme", "mean NME"), ("failure_rate", "failures"),
+                                                        ("late_mean_nme", "NME from 250")) if k in worst)
+                 + (". MediaPipe: " + "; ".join(
+                     f"{lab} {sm['mediapipe']['worst'][k]['clip']}" for k, lab in
+                     (("mean_nme", "mean NME"), ("failure_rate", "failures")) if k in sm["mediapipe"]["worst"])
+                    if "mediapipe" in sm and sm["mediapipe"].get("worst") else "") + ".")
+    L.append("")
+    return L
+
+
+def plot(r: dict, errs: dict, vid_errs: dict, path: Path, people_errs: dict | None = None) -> None:
     """CED on the stills' sequences, CED of the agreement with the reference on the
-    videos, and the frames per second."""
+    videos (and, with them, on the people clips), and the frames per second."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
-    fig, ax = plt.subplots(1, 3, figsize=(18, 5.2))
+    n = 4 if people_errs else 3
+    fig, ax = plt.subplots(1, n, figsize=(6 * n, 5.2))
     xs = np.linspace(0, 0.15, 301)
     colors = {s: f"C{i}" for i, s in enumerate(["mimic_enrolled", "mimic_default", "mimic_default_nomodel", "dlib", "mediapipe"])}
     for s, e in errs.items():
@@ -444,8 +786,20 @@ def plot(r: dict, errs: dict, vid_errs: dict, path: Path) -> None:
     ax[2].set_yticks(y, [LABELS[s].replace(" (", "\n(") for s in sysn], fontsize=7)
     ax[2].invert_yaxis()
     ax[2].set_xscale("log")
+    ax[2].xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax[2].set(title="Frames per second, one thread (stills' sequences)", xlabel="fps (log scale)")
     ax[2].legend(fontsize=7)
+    if people_errs:
+        pooled = {}
+        for (_, s), e in people_errs.items():
+            pooled.setdefault(s, []).extend(e)
+        for s, e in pooled.items():
+            e = np.array(e)
+            ax[3].plot(xs, [(e <= x).mean() for x in xs], color=colors.get(s, "k"), label=f"{LABELS[s]} ({e.size} frames)")
+        ax[3].axvline(LIMIT, color="grey", ls=":")
+        ax[3].set(title=f"People clips ({len({k for k, _ in people_errs})}): agreement with dlib (CED)",
+                  xlabel="NME vs reference (paper38)", ylim=(0, 1))
+        ax[3].legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

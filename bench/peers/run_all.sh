@@ -3,10 +3,14 @@
 #   1. .venv-peers/ with dlib and MediaPipe (bench/peers/setup.sh; idempotent)
 #   2. target/release/tracker (built if missing)
 #   3. bench/peers/compare.py: the stills' sequences, franck (first 1000 frames)
-#      and hamilton through every system, one thread on one CPU
+#      and hamilton through every system, then the people clips (every
+#      shared/data/people/videos clip, plus franck and hamilton) through mimic's
+#      defaults and MediaPipe; one thread on one CPU
 #   4. out/peers/peers.{json,md,png} and the README section "## Compared with the peers"
-# Extra arguments go to compare.py (e.g. --franck-frames 300, --stills 4, --reuse).
-# About 6 minutes on a 2-core machine.
+# Extra arguments go to compare.py (e.g. --franck-frames 300, --stills 4,
+# --people-clips 2, --no-people, --reuse, --readme /tmp/README.copy.md: the last
+# --readme given wins).
+# 7.5 to 10 minutes on a loaded 2-core machine (see bench/peers/README.md).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 DATA="${DATA:-../shared/data}"

@@ -63,8 +63,8 @@ if ARGS is not None and ARGS.threads == 1:
     allowed = sorted(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {ARGS.cpu if ARGS.cpu is not None else allowed[-1]})
 
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
+import cv2
+import numpy as np
 
 if ARGS is not None and ARGS.threads == 1:
     cv2.setNumThreads(1)

@@ -29,9 +29,8 @@ import sys
 from pathlib import Path
 
 import cv2
-import numpy as np
-
 import mimic_formats as mf
+import numpy as np
 
 FRAMES = 40
 
