@@ -69,6 +69,10 @@ pub struct AutoParams {
     pub offset_rate: f64,
     /// Learn the person's views from frames the fit is sure of.
     pub learn: bool,
+    /// The jets come from the person's own enrollment (clicked points, usually
+    /// more accurate than the fit): the fit corrects them only where they are
+    /// unsure themselves (their confidence < 0.5) or lost.
+    pub trust_jets: bool,
     /// At most this many views.
     pub max_views: usize,
     /// Frames between two learnt views.
@@ -97,8 +101,9 @@ impl Default for AutoParams {
             verify_below: 0.85,
             verify_from: VerifyFrom::LastFit,
             drift: 0.06,
-            offset_rate: 0.3,
+            offset_rate: 0.0,
             learn: true,
+            trust_jets: false,
             max_views: 5,
             view_spacing: 15,
             view_presence: 0.9,
@@ -251,7 +256,7 @@ impl AutoTracker {
             auto.auto.learn = false;
             auto.auto.relocate = 0.06;
             auto.auto.drift = 0.08;
-            auto.auto.offset_rate = 0.0;
+            auto.auto.trust_jets = true;
             auto.tracker = Some(auto.make_tracker(reference)?);
         }
         Ok(auto)
@@ -413,6 +418,12 @@ impl AutoTracker {
         let fit_ms = t.elapsed().as_secs_f64() * 1e3;
         let tracker = self.tracker.as_mut().expect("jets_on");
         let Some((fit, points)) = fit else {
+            if self.auto.trust_jets && r.success && r.confidence >= 0.5 {
+                // The person's own jets are sure and the fit sees no face (poor
+                // light, a turned head): the jets stand.
+                r.times.fit_ms += fit_ms;
+                return AutoResult { frame: r, mode: Mode::Tracked, verified: true, corrected: false, views: self.views.len(), disagreement: None };
+            }
             tracker.reset();
             self.last_fit = None;
             let mut lost = self.lost(fit_ms);
@@ -430,7 +441,9 @@ impl AutoTracker {
                 o[1] += a * ((qf[1] - qj[1]) - o[1]);
             }
         }
-        if !r.success || d.is_nan() || d > self.auto.relocate {
+        let jets_sure = r.success && r.confidence >= 0.5;
+        let disagree = d.is_nan() || d > self.auto.relocate;
+        if !r.success || (disagree && !(self.auto.trust_jets && jets_sure)) {
             // The jets drifted (or lost the face): the fit is this frame's answer,
             // and the jets go on from it (keeping what they adapted), their
             // features placed where the offset says they lie. A large
@@ -472,8 +485,10 @@ impl AutoTracker {
         }
         r.times.fit_ms += fit_ms;
         self.interval = (self.interval * 2).min(self.auto.verify_every);
-        // The fit agrees: a sure answer, whatever the jets' own level says.
-        r.confidence = r.confidence.max(fit.mesh.presence);
+        if !disagree {
+            // The fit agrees: a sure answer, whatever the jets' own level says.
+            r.confidence = r.confidence.max(fit.mesh.presence);
+        }
         if self.auto.learn {
             self.maybe_learn(frame, &fit, &points);
         }
