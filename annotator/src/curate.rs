@@ -516,8 +516,8 @@ impl CurateMode {
             return Ok(ModelChoice::None);
         }
         let Some(named) = &self.track.header.model else { return Ok(ModelChoice::Default) };
-        // `tracker track` writes a space as %20 (SPEC.md, track); the reader keeps it.
-        let named = named.replace("%20", " ");
+        // (The track reader has already decoded the header's percent-encoding.)
+        let named = named.clone();
         let beside = self.track_path.parent().unwrap_or(Path::new(".")).join(&named);
         [PathBuf::from(&named), beside].into_iter().find(|p| p.is_file()).map(ModelChoice::Path).ok_or_else(|| {
             format!(

@@ -29,6 +29,12 @@ pub fn search_dirs() -> Vec<PathBuf> {
     dirs
 }
 
+/// The default expression model of a scheme: `model_<scheme>.npz`, else
+/// `model.npz` (paper38). The rule every tool follows.
+pub fn default_model(scheme: Option<&str>) -> Option<PathBuf> {
+    scheme.and_then(|n| find(&format!("model_{n}.npz"))).or_else(|| find(MODEL))
+}
+
 /// The first existing default file of this name.
 pub fn find(name: &str) -> Option<PathBuf> {
     search_dirs().into_iter().map(|d| d.join(name)).find(|p| p.is_file())

@@ -725,6 +725,11 @@ impl FaceTracker {
         }
     }
 
+    /// Whether it learns the person from the video (no enrollment was given).
+    pub fn learns(&self) -> bool {
+        matches!(self, FaceTracker::Auto(a) if a.auto.learn)
+    }
+
     /// Views learnt from the video (none for the paper's tracker alone).
     pub fn views(&self) -> &[View] {
         match self {

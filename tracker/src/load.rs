@@ -99,9 +99,7 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
                 .as_ref()
                 .map(|(e, _)| e.scheme.name.clone())
                 .or(explicit_scheme.as_ref().map(|s| s.name.clone()));
-            let path = wanted
-                .and_then(|n| assets::find(&format!("model_{n}.npz")))
-                .or_else(|| assets::find(assets::MODEL));
+            let path = assets::default_model(wanted.as_deref());
             match path {
                 Some(p) => Some((ModelFile::read(&p, None).map_err(|e| e.to_string())?, p)),
                 None => None,
@@ -183,6 +181,12 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
 /// Writes the views a tracker learnt as an enrollment (`--save-enrollment`).
 /// Errors when there are none.
 pub fn save_views(tracker: &FaceTracker, scheme: &Scheme, source: &str, path: &Path) -> Result<usize, String> {
+    if !tracker.learns() {
+        return Err(format!(
+            "{}: not written: the tracker learns nothing from the video when an enrollment is given (or with --no-fit)",
+            path.display()
+        ));
+    }
     let views = tracker.views();
     if views.is_empty() {
         return Err(format!(

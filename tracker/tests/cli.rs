@@ -123,6 +123,21 @@ fn enroll_auto_learns_the_person_from_a_clip() {
 }
 
 #[test]
+fn a_model_path_with_a_space_reads_back_as_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = synthetic_clip(dir.path(), 2);
+    let spaced = dir.path().join("my models");
+    std::fs::create_dir_all(&spaced).unwrap();
+    let model = spaced.join("face model.npz");
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz"), &model).unwrap();
+    let csv = dir.path().join("t.csv");
+    let o = tracker(&["track", clip.to_str().unwrap(), "--model", model.to_str().unwrap(), "-o", csv.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t = Track::read(&csv, Some(&Scheme::paper38())).unwrap();
+    assert_eq!(t.header.model.as_deref(), Some(model.to_str().unwrap()));
+}
+
+#[test]
 fn defaults_left_out_never_break_a_run() {
     let dir = tempfile::tempdir().unwrap();
     let clip = synthetic_clip(dir.path(), 4);

@@ -79,9 +79,7 @@ pub fn remote_model(args: &cli::Args) -> Result<(Option<ExpressionModel>, Vec<St
                 Some(s) => Some(Scheme::from_name_or_path(s).map_err(|e| e.to_string())?.name),
                 None => None,
             };
-            scheme
-                .and_then(|n| mimic_tracker::assets::find(&format!("model_{n}.npz")))
-                .or_else(|| mimic_tracker::assets::find(mimic_tracker::assets::MODEL))
+            mimic_tracker::assets::default_model(scheme.as_deref())
         }
     };
     match path {

@@ -204,8 +204,8 @@ pub fn run(args: TrackArgs) -> CliResult {
     let mut writer = match &args.output {
         Some(path) => {
             let mut header = TrackHeader::new(&scheme, m);
-            header.model = model_path.as_ref().map(|p| p.display().to_string().replace(' ', "%20"));
-            header.source = Some(spec.to_string().replace(' ', "%20"));
+            header.model = model_path.as_ref().map(|p| p.display().to_string());
+            header.source = Some(spec.to_string());
             if m > 0 {
                 header.e_origin = Some(tracker.e_origin().into());
             }
