@@ -96,6 +96,9 @@ pub struct TrackerParams {
     /// While lost, a full-range detection runs every this many frames (cheaper
     /// detections near the last size run in between).
     pub full_detect_every: u64,
+    /// Median jet similarity (eq. 5) a detected face needs, tracked, to count as
+    /// found (a plain frame's edges matched at 0.31 on franck; his face at ≥ 0.6).
+    pub detect_min_similarity: f32,
 }
 
 impl Default for TrackerParams {
@@ -128,6 +131,7 @@ impl Default for TrackerParams {
             detect_above: 0.72,
             full_detect_every: 10,
             detect_candidates: 3,
+            detect_min_similarity: 0.4,
         }
     }
 }
@@ -585,8 +589,14 @@ impl Tracker {
             let mut best: Option<(FrameResult, Snapshot)> = None;
             let mut evaluations = 0;
             for (pose, _) in found {
-                let r = self.track_from(&frame, pose);
+                let mut r = self.track_from(&frame, pose);
                 evaluations += r.evaluations;
+                // A found face must match the enrolled jets in absolute terms too: the
+                // confidence of a fresh start is relative to itself, so an empty
+                // frame's edges could otherwise pass for a face.
+                if r.median_similarity < self.params.detect_min_similarity {
+                    r.success = false;
+                }
                 let margin = self.params.recheck_margin;
                 let better = best.as_ref().map_or(true, |(b, _)| {
                     (r.success && !b.success) || (r.success == b.success && r.median_similarity > b.median_similarity + margin)

@@ -522,70 +522,92 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
     };
     let mut out = serde_json::Map::new();
 
+    // 1–3 for the paper's tracker enrolled on frame 0 (jets alone, the model given),
+    // and for the default front end (no enrollment: it learns franck, then checks
+    // the jets with the fit), started from nothing.
+    type Make<'a> = Box<dyn Fn() -> CliResult<mimic_tracker::auto::FaceTracker> + 'a>;
+    let makers: Vec<(&str, Make)> = vec![
+        ("", Box::new(|| Ok(mimic_tracker::auto::FaceTracker::Jets(Box::new(fresh()?))))),
+        (
+            "front_end",
+            Box::new(|| {
+                let files = mimic_tracker::load::TrackerFiles { fit: true, ..Default::default() };
+                Ok(mimic_tracker::load::load_tracker(&files, TrackerParams::default())?.tracker)
+            }),
+        ),
+    ];
+    for (name, make) in makers {
+        let mut part = serde_json::Map::new();
     // 1. The face hidden for one second (25 frames of a plain background) and back.
-    {
-        let mut t = fresh()?;
-        let (hide_from, hide_to) = (100usize, 125usize);
-        let mut lost_while_hidden = 0;
-        let mut recovered = None;
-        for k in 0..250 {
-            if (hide_from..hide_to).contains(&k) {
-                let f = &frames[k];
-                let blank = Frame { rgb: f.rgb.chunks(3).flat_map(|_| [40u8, 60, 200]).collect(), ..f.clone() };
-                lost_while_hidden += (!track(&mut t, &blank).success) as usize;
-                continue;
-            }
-            let r = track(&mut t, &frames[k]);
-            if k >= hide_to && recovered.is_none() && r.success && nme(&r.points, &truth[k], &all, eyes) < 0.08 {
-                recovered = Some(k - hide_to + 1);
-            }
-        }
-        out.insert("hidden_1s".into(), json!({"frames_hidden": hide_to - hide_from, "reported_lost": lost_while_hidden, "frames_to_recover": recovered}));
-    }
-    // 2. A third of the face covered for two seconds: the subject's right side.
-    {
-        let mut t = fresh()?;
-        let (from, to) = (100usize, 150usize);
-        let (mut covered_err, mut visible_err) = (vec![], vec![]);
-        for k in 0..200 {
-            let mut f = frames[k].clone();
-            let tr = &truth[k];
-            let (xmin, xmax) = tr.iter().fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
-            let cut = xmin + (xmax - xmin) / 3.0;
-            let covered: Vec<usize> = (0..tr.len()).filter(|&i| tr[i][0] <= cut).collect();
-            let visible: Vec<usize> = (0..tr.len()).filter(|&i| tr[i][0] > cut).collect();
-            if (from..to).contains(&k) {
-                let w = f.width as usize;
-                for y in 0..f.height as usize {
-                    for x in 0..(cut.max(0.0) as usize).min(w) {
-                        let o = (y * w + x) * 3;
-                        f.rgb[o..o + 3].copy_from_slice(&[90, 90, 90]);
-                    }
+        {
+            let mut t = make()?;
+            let (hide_from, hide_to) = (100usize, 125usize);
+            let mut lost_while_hidden = 0;
+            let mut recovered = None;
+            for k in 0..250 {
+                if (hide_from..hide_to).contains(&k) {
+                    let f = &frames[k];
+                    let blank = Frame { rgb: f.rgb.chunks(3).flat_map(|_| [40u8, 60, 200]).collect(), ..f.clone() };
+                    lost_while_hidden += (!t.track_rgb(blank.width as usize, blank.height as usize, &blank.rgb).success) as usize;
+                    continue;
+                }
+                let r = t.track_rgb(frames[k].width as usize, frames[k].height as usize, &frames[k].rgb);
+                if k >= hide_to && recovered.is_none() && r.success && nme(&r.points, &truth[k], &all, eyes) < 0.08 {
+                    recovered = Some(k - hide_to + 1);
                 }
             }
-            let r = track(&mut t, &f);
-            if (from..to).contains(&k) {
-                let (c, v) = if r.success { (nme(&r.points, tr, &covered, eyes), nme(&r.points, tr, &visible, eyes)) } else { (f64::INFINITY, f64::INFINITY) };
-                covered_err.push(c);
-                visible_err.push(v);
-            }
+            part.insert("hidden_1s".into(), json!({"frames_hidden": hide_to - hide_from, "reported_lost": lost_while_hidden, "frames_to_recover": recovered}));
         }
-        out.insert("third_covered_2s".into(), json!({"covered_points": summary(&covered_err, 0.08), "visible_points": summary(&visible_err, 0.08)}));
-    }
-    // 3. A lighting ramp to half brightness over four seconds.
-    {
-        let mut t = fresh()?;
-        let mut errs = vec![];
-        for k in 0..200 {
-            let light = 1.0 - 0.5 * (k as f64 / 100.0).min(1.0);
-            let mut f = frames[k].clone();
-            f.rgb.iter_mut().for_each(|v| *v = (*v as f64 * light).round() as u8);
-            let r = track(&mut t, &f);
-            if k >= 100 {
-                errs.push(if r.success { nme(&r.points, &truth[k], &all, eyes) } else { f64::INFINITY });
+        // 2. A third of the face covered for two seconds: the subject's right side.
+        {
+            let mut t = make()?;
+            let (from, to) = (100usize, 150usize);
+            let (mut covered_err, mut visible_err) = (vec![], vec![]);
+            for k in 0..200 {
+                let mut f = frames[k].clone();
+                let tr = &truth[k];
+                let (xmin, xmax) = tr.iter().fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
+                let cut = xmin + (xmax - xmin) / 3.0;
+                let covered: Vec<usize> = (0..tr.len()).filter(|&i| tr[i][0] <= cut).collect();
+                let visible: Vec<usize> = (0..tr.len()).filter(|&i| tr[i][0] > cut).collect();
+                if (from..to).contains(&k) {
+                    let w = f.width as usize;
+                    for y in 0..f.height as usize {
+                        for x in 0..(cut.max(0.0) as usize).min(w) {
+                            let o = (y * w + x) * 3;
+                            f.rgb[o..o + 3].copy_from_slice(&[90, 90, 90]);
+                        }
+                    }
+                }
+                let r = t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
+                if (from..to).contains(&k) {
+                    let (c, v) = if r.success { (nme(&r.points, tr, &covered, eyes), nme(&r.points, tr, &visible, eyes)) } else { (f64::INFINITY, f64::INFINITY) };
+                    covered_err.push(c);
+                    visible_err.push(v);
+                }
             }
+            part.insert("third_covered_2s".into(), json!({"covered_points": summary(&covered_err, 0.08), "visible_points": summary(&visible_err, 0.08)}));
         }
-        out.insert("half_brightness".into(), summary(&errs, 0.08));
+        // 3. A lighting ramp to half brightness over four seconds.
+        {
+            let mut t = make()?;
+            let mut errs = vec![];
+            for k in 0..200 {
+                let light = 1.0 - 0.5 * (k as f64 / 100.0).min(1.0);
+                let mut f = frames[k].clone();
+                f.rgb.iter_mut().for_each(|v| *v = (*v as f64 * light).round() as u8);
+                let r = t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
+                if k >= 100 {
+                    errs.push(if r.success { nme(&r.points, &truth[k], &all, eyes) } else { f64::INFINITY });
+                }
+            }
+            part.insert("half_brightness".into(), summary(&errs, 0.08));
+        }
+        if name.is_empty() {
+            out.extend(part);
+        } else {
+            out.insert(name.into(), Value::Object(part));
+        }
     }
     // 4. One person's enrollment tracking another: every annotated still enrolls
     //    in turn, franck is tracked from its reference start.
@@ -694,12 +716,21 @@ fn markdown(r: &Value) -> String {
         s.push_str(&format!("## Exact ground truth (annotated stills through synthetic sequences)\n\nmean NME {}, median {}, failures {}, over {} frames.\n\n", f(&x["mean_nme"]), f(&x["median_nme"]), f(&x["failure_rate"]), x["frames"]));
     }
     if let Some(rb) = r["robustness"].as_object() {
-        s.push_str("## Robustness (franck, paper38)\n\n");
+        s.push_str("## Robustness (franck, paper38; the paper's tracker enrolled on frame 0 with the model given, and the default front end)\n\n");
         let h = &rb["hidden_1s"];
         s.push_str(&format!("- face hidden for 1 s: reported lost in {}/{} hidden frames; frames until NME < 0.08 again: {}\n", h["reported_lost"], h["frames_hidden"], h["frames_to_recover"]));
         let c = &rb["third_covered_2s"];
         s.push_str(&format!("- a third covered for 2 s: visible points mean NME {}, covered points (placed by the model) {}\n", f(&c["visible_points"]["mean_nme"]), f(&c["covered_points"]["mean_nme"])));
         s.push_str(&format!("- lighting ramp to half brightness: mean NME {} (failures {})\n", f(&rb["half_brightness"]["mean_nme"]), f(&rb["half_brightness"]["failure_rate"])));
+        if let Some(fe) = rb.get("front_end") {
+            let h = &fe["hidden_1s"];
+            let c = &fe["third_covered_2s"];
+            s.push_str(&format!(
+                "- the default front end (no enrollment, no start), the same three: hidden 1 s reported lost in {}/{}, back within {} frames; a third covered: visible {}, covered {}; half brightness {} (failures {})\n",
+                h["reported_lost"], h["frames_hidden"], h["frames_to_recover"], f(&c["visible_points"]["mean_nme"]), f(&c["covered_points"]["mean_nme"]),
+                f(&fe["half_brightness"]["mean_nme"]), f(&fe["half_brightness"]["failure_rate"])
+            ));
+        }
         if let Some(o) = rb["other_person_enrollment"].as_object() {
             for (k, v) in o {
                 s.push_str(&format!("- enrolled on {k}, tracking franck: mean NME {} (failures {})\n", f(&v["mean_nme"]), f(&v["failure_rate"])));
