@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import ModelerError
 
-__all__ = ["MP_TO_IBUG68", "learn_landmark_map", "apply_landmark_map", "table_map"]
+__all__ = ["MP_TO_IBUG68", "apply_landmark_map", "learn_landmark_map", "table_map"]
 
 #: MediaPipe Face Mesh (468 points) → iBUG 68, one or two mesh vertices per iBUG
 #: point (two are averaged). Source: Peizhi Yan, "Mediapipe_2_Dlib_Landmarks"

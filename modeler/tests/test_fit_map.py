@@ -2,12 +2,17 @@
 
 import io
 
+import mimic_formats as mf
 import numpy as np
 import pytest
 
-import mimic_formats as mf
 from modeler.cli import main
-from modeler.landmark_map import MP_TO_IBUG68, apply_landmark_map, learn_landmark_map, table_map
+from modeler.landmark_map import (
+    MP_TO_IBUG68,
+    apply_landmark_map,
+    learn_landmark_map,
+    table_map,
+)
 
 
 def _mesh_scheme():

@@ -87,7 +87,8 @@ def densify(values: np.ndarray, shape: list[int], sparsity) -> np.ndarray:
 
 class Converter:
     def __init__(self, path: str):
-        buf = open(path, "rb").read()
+        with open(path, "rb") as fh:
+            buf = fh.read()
         self.model = tflite.Model.GetRootAsModel(buf, 0)
         self.graph = self.model.Subgraphs(0)
         self.nodes: list = []
@@ -318,8 +319,8 @@ class Converter:
 
 
 def check(tfl: str, onx: str) -> float:
-    from ai_edge_litert.interpreter import Interpreter
     import onnxruntime as ort
+    from ai_edge_litert.interpreter import Interpreter
 
     it = Interpreter(tfl)
     it.allocate_tensors()
