@@ -57,8 +57,14 @@ pub struct AutoParams {
     pub relocate: f64,
     /// …and at once when the jets' confidence falls below this.
     pub verify_below: f32,
+    /// A correction whose disagreement exceeds `relocate` by this much is reported
+    /// unsure (confidence 0.5 × presence; 0 at twice as far): jets and fit that far
+    /// apart mean one of them is well off, and the fit is not always the right one.
+    pub unsure_beyond: f64,
     /// Where a verification's fit starts.
     pub verify_from: VerifyFrom,
+    /// Face-mesh passes of a verification (each re-crops from the last).
+    pub verify_passes: usize,
     /// Jets and fit disagreeing by more than this (mean point distance over the
     /// eye-corner distance) means the jets drifted: they are re-placed at the fit.
     pub drift: f64,
@@ -98,8 +104,10 @@ impl Default for AutoParams {
             verify_every: 10,
             trusted_interval: 4,
             relocate: 0.03,
-            verify_below: 0.85,
+            verify_below: 0.95,
+            unsure_beyond: 0.015,
             verify_from: VerifyFrom::LastFit,
+            verify_passes: 2,
             drift: 0.06,
             offset_rate: 0.0,
             learn: true,
@@ -414,7 +422,7 @@ impl AutoTracker {
             VerifyFrom::LastFit => self.last_fit.as_ref().map(|(f, _)| Roi::from_vertices(&f.mesh.vertices)),
             VerifyFrom::Jets => self.last_fit.as_ref().and_then(|(f, p)| moved_roi(&f.mesh.roi, p, &r.points)),
         };
-        let fit = self.fit(frame, roi, 2);
+        let fit = self.fit(frame, roi, self.auto.verify_passes);
         let fit_ms = t.elapsed().as_secs_f64() * 1e3;
         let tracker = self.tracker.as_mut().expect("jets_on");
         let Some((fit, points)) = fit else {
@@ -467,7 +475,8 @@ impl AutoTracker {
             self.interval = if drifted { 1 } else { (self.interval / 2).max(1) };
             let mut f = self.fit_result(&fit, &points);
             // Jets and fit disagree: how sure the answer is says so.
-            f.confidence = fit.mesh.presence * (1.0 - (d / (2.0 * self.auto.drift)) as f32).clamp(0.0, 1.0);
+            let excess = (d - self.auto.relocate).max(0.0) / self.auto.unsure_beyond.max(1e-9);
+            f.confidence = fit.mesh.presence * (1.0 - 0.5 * excess as f32).clamp(0.0, 1.0);
             f.times = r.times;
             f.times.fit_ms += fit_ms;
             f.evaluations = r.evaluations;

@@ -142,11 +142,23 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
             sure += 1;
             sure_off += (e > OFF) as u64;
         }
-        rows.push(format!("{},{:.5},{},{:.3},{:?}", f.index, e, r.success as u8, r.confidence, mode));
+        let (verified, corrected, dis) = auto.as_ref().map_or((false, false, None), |a| (a.verified, a.corrected, a.disagreement));
+        rows.push(format!(
+            "{},{:.5},{},{:.3},{:?},{},{},{:.4},{:.4}",
+            f.index,
+            e,
+            r.success as u8,
+            r.confidence,
+            mode,
+            verified as u8,
+            corrected as u8,
+            dis.unwrap_or(f64::NAN),
+            r.median_similarity
+        ));
     }
     write_csv(
         &args.output.join(format!("people_{name}.csv")),
-        "frame,nme,success,confidence,mode",
+        "frame,nme,success,confidence,mode,verified,corrected,disagreement,median_similarity",
         &rows,
     )?;
     let ratio = |a: u64, b: u64| if b > 0 { json!(a as f64 / b as f64) } else { json!(null) };
@@ -201,8 +213,11 @@ pub fn people(args: &BenchArgs) -> CliResult<Value> {
         "worst_failure_rate": worst("failure_rate", true),
         "worst_mean_nme_late": worst("mean_nme_late", true),
         "off_frames_flagged": if off > 0.0 { json!(flagged / off) } else { json!(null) },
+        // The targets hold per clip: the worst clip beside the pooled figure.
+        "worst_off_frames_flagged": out.values().filter_map(|v| v["off_frames_flagged"].as_f64()).fold(f64::NAN, f64::min),
+        "worst_sure_frames_off": worst("sure_frames_off", false),
         "sure_frames_off": if sure > 0.0 { json!(sure_off / sure) } else { json!(null) },
-        "note": "worst_* leave hamilton out (it has its own target); the honesty figures pool every clip",
+        "note": "worst_mean_nme, worst_failure_rate and worst_mean_nme_late leave hamilton out (it has its own target); off_frames_flagged and sure_frames_off pool every clip, their worst_* are per clip",
     });
     Ok(json!({"clips": Value::Object(out), "summary": summary}))
 }
