@@ -61,6 +61,18 @@ impl Imitator {
         &self.shape
     }
 
+    /// The character for expression `e` with the head moved from `reference` to
+    /// `current` (none: the rest pose), without touching the imitator's state:
+    /// for callers that keep the reference pose themselves (l·dims, character pixels).
+    pub fn shape_for(&self, e: &[f64], pose: Option<(&FacePose, &FacePose)>) -> Vec<f64> {
+        let mut shape = self.imitation.character_shape(e, &self.face_sigma);
+        if let Some((reference, current)) = pose {
+            let canvas_centre = [self.canvas[0] / 2.0, self.canvas[1] / 2.0];
+            PoseTransfer::new(*reference, canvas_centre, self.imitation.size()).apply(current, &mut shape, self.imitation.dims());
+        }
+        shape
+    }
+
     /// The last shape, and whether any frame has set it yet.
     pub fn shape(&self) -> (&[f64], bool) {
         (&self.shape, self.has_shape)

@@ -5,12 +5,16 @@
 pub mod image;
 pub mod gabor;
 pub mod jet;
+pub mod distinctiveness;
 pub mod search;
 pub mod align;
+pub mod sampling;
 pub mod model;
 pub mod convert;
 pub mod imitate;
 pub mod render;
+pub mod render3d;
+pub mod character_view;
 pub mod sink;
 pub mod pipeline;
 pub mod detect;

@@ -6,10 +6,11 @@
 
 use std::path::{Path, PathBuf};
 
-use mimic_formats::{Enrollment, ExpressionModel as ModelFile, Scheme};
+use mimic_formats::{Character, Enrollment, ExpressionModel as ModelFile, Scheme};
 
 use crate::assets;
 use crate::auto::{AutoTracker, FaceTracker};
+use crate::character_view::LoadedCharacter;
 use crate::convert;
 use crate::gabor::GaborParams;
 use crate::pipeline::{Tracker, TrackerParams};
@@ -197,4 +198,13 @@ pub fn save_views(tracker: &FaceTracker, scheme: &Scheme, source: &str, path: &P
     let e = convert::enrollment_of_views(scheme, views, source);
     e.write(path).map_err(|e| e.to_string())?;
     Ok(views.len())
+}
+
+/// The one way in for characters: reads a character file and makes it ready to
+/// imitate the face of `model` and to draw (2D or 3D, the 3D axis convention
+/// applied). Errors are one line naming the file, the field and what was expected
+/// (see [`LoadedCharacter::from_character`]).
+pub fn load_character(path: &Path, model: &ModelFile) -> Result<LoadedCharacter, String> {
+    let character = Character::read(path).map_err(|e| e.to_string())?;
+    LoadedCharacter::from_character(character, path, model)
 }
