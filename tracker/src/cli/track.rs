@@ -7,10 +7,10 @@ use std::time::Instant;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use mimic_formats::{Character, Packet, Points, TrackHeader, TrackWriter};
+use mimic_formats::{Packet, Points, TrackHeader, TrackWriter};
+use mimic_tracker::character_view::LoadedCharacter;
 use mimic_tracker::convert;
-use mimic_tracker::imitate::Imitator;
-use mimic_tracker::render::{draw_points, render_character, side_by_side, Canvas, CharacterStrokes, PointStyle, Rgba, Transform2D};
+use mimic_tracker::render::{draw_points, side_by_side, Canvas, PointStyle, Rgba, Transform2D};
 use mimic_tracker::pipeline::{FrameResult, StageTimes, TrackerParams};
 use mimic_tracker::source::{Frame, FrameSource};
 
@@ -171,16 +171,10 @@ pub fn run(args: TrackArgs) -> CliResult {
     }
     let character = match &args.character {
         Some(c) => {
-            let character = Character::read(c).map_err(|e| e.to_string())?;
             let Some(m) = &model_file else {
                 return Err(format!("{}: a character needs an expression model (--model)", c.display()));
             };
-            if character.model.m != m.m() {
-                return Err(format!("{}: drawn for a model with m = {}, but the model has m = {}", c.display(), character.model.m, m.m()));
-            }
-            let imitation = convert::imitation(&character).map_err(|e| format!("{}: {e}", c.display()))?;
-            let strokes = CharacterStrokes::from_character(&character).map_err(|e| format!("{}: {e}", c.display()))?;
-            Some((Imitator::new(imitation, m.sigmas(), character.canvas), strokes))
+            Some(mimic_tracker::load::load_character(c, m)?)
         }
         None => None,
     };
@@ -363,7 +357,7 @@ pub fn run(args: TrackArgs) -> CliResult {
 struct SideBySide {
     writer: mimic_tracker::sink::VideoWriter,
     path: PathBuf,
-    character: Option<(Imitator, CharacterStrokes)>,
+    character: Option<LoadedCharacter>,
     lines: Vec<mimic_formats::Line>,
     size: (u32, u32),
 }
@@ -374,7 +368,7 @@ impl SideBySide {
         w: u32,
         h: u32,
         fps: f64,
-        character: Option<(Imitator, CharacterStrokes)>,
+        character: Option<LoadedCharacter>,
         lines: Vec<mimic_formats::Line>,
     ) -> CliResult<SideBySide> {
         let writer = mimic_tracker::sink::VideoWriter::create(path, 2 * w, h, fps).map_err(|e| e.to_string())?;
@@ -387,9 +381,9 @@ impl SideBySide {
         let conf: Vec<f64> = result.point_confidence.iter().map(|c| *c as f64).collect();
         draw_points(&mut left, &result.points, &conf, !result.success, Some(&self.lines), &Transform2D::IDENTITY, &PointStyle::default());
         let right = match &mut self.character {
-            Some((imitator, strokes)) => {
-                let shape = imitator.update(result, params).to_vec();
-                render_character(strokes, &shape, imitator.dims(), w, h, 10.0)
+            Some(character) => {
+                character.update(result, params);
+                character.render(character.shape(), w, h, 10.0)
             }
             None => {
                 let mut c = Canvas::new(w, h);
