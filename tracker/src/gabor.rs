@@ -47,87 +47,13 @@
 //! Eq. 1 is discretised as `J_j(x) = Σ_n I(n) ψ_j(x − n)` (unit pixel area), the fast path
 //! uses the matching continuous transform `2π·ψ̂_j`.
 
+pub use crate::kernels::{GaborParams, NUM_FREQS, NUM_ORIENTS};
 use crate::image::GrayImage;
 use crate::jet::{Jet, NormJet, JET_LEN};
 use num_complex::{Complex32, Complex64};
 use rustfft::{Fft, FftDirection, FftPlanner};
 use std::f64::consts::PI;
 use std::sync::Arc;
-
-/// Number of frequency levels ν.
-pub const NUM_FREQS: usize = 4;
-/// Number of orientations μ.
-pub const NUM_ORIENTS: usize = 6;
-
-/// Parameters of the kernel family, paper eqs. 2–3 (with Wiskott's sign of the exponent:
-/// `k_ν = k_max · k_ratio^ν`, `k_max = π/2`, `k_ratio = 1/√2`, i.e. `k_ν = 2^(−(ν+2)/2)·π`),
-/// `φ_μ = μ·π/6`, `σ = 2π`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct GaborParams {
-    pub k_max: f64,
-    pub k_ratio: f64,
-    pub sigma: f64,
-}
-
-impl Default for GaborParams {
-    fn default() -> Self {
-        GaborParams {
-            k_max: PI / 2.0,
-            k_ratio: std::f64::consts::FRAC_1_SQRT_2,
-            sigma: 2.0 * PI,
-        }
-    }
-}
-
-impl GaborParams {
-    /// `k_ν` (eq. 3), radians per pixel.
-    pub fn k(&self, nu: usize) -> f64 {
-        self.k_max * self.k_ratio.powi(nu as i32)
-    }
-
-    /// `φ_μ = μ·π/6` (eq. 3).
-    pub fn phi(&self, mu: usize) -> f64 {
-        mu as f64 * PI / NUM_ORIENTS as f64
-    }
-
-    /// Wave vector `k_j = k_ν (cos φ_μ, sin φ_μ)`, `j = μ + 6ν` (eq. 3).
-    pub fn wave_vector(&self, j: usize) -> (f64, f64) {
-        let (nu, mu) = (j / NUM_ORIENTS, j % NUM_ORIENTS);
-        let (k, p) = (self.k(nu), self.phi(mu));
-        (k * p.cos(), k * p.sin())
-    }
-
-    pub fn wave_vectors(&self) -> [(f64, f64); JET_LEN] {
-        let mut v = [(0.0, 0.0); JET_LEN];
-        for (j, v) in v.iter_mut().enumerate() {
-            *v = self.wave_vector(j);
-        }
-        v
-    }
-
-    /// The kernel `ψ_j(x)` of eq. 2 (DC-free Gabor wavelet).
-    pub fn kernel(&self, j: usize, x: f64, y: f64) -> Complex64 {
-        let (kx, ky) = self.wave_vector(j);
-        let k2 = kx * kx + ky * ky;
-        let s2 = self.sigma * self.sigma;
-        let env = k2 / s2 * (-k2 * (x * x + y * y) / (2.0 * s2)).exp();
-        env * (Complex64::from_polar(1.0, kx * x + ky * y) - (-s2 / 2.0).exp())
-    }
-
-    /// Continuous Fourier transform of eq. 2, `∫ψ_j(x) e^{−iω·x} d²x =
-    /// 2π [exp(−σ²|ω − k_j|²/(2k²)) − exp(−σ²(|ω|² + k²)/(2k²))]`: real, zero at ω = 0.
-    pub fn kernel_spectrum(&self, j: usize, wx: f64, wy: f64) -> f64 {
-        let (kx, ky) = self.wave_vector(j);
-        spectrum_at(kx, ky, self.sigma, wx, wy)
-    }
-}
-
-fn spectrum_at(kx: f64, ky: f64, sigma: f64, wx: f64, wy: f64) -> f64 {
-    let k2 = kx * kx + ky * ky;
-    let c = sigma * sigma / (2.0 * k2);
-    let d2 = (wx - kx) * (wx - kx) + (wy - ky) * (wy - ky);
-    2.0 * PI * ((-c * d2).exp() - (-c * (wx * wx + wy * wy + k2)).exp())
-}
 
 /// Symmetric mirror index into `0..n` (period `2n`): `−1 → 0`, `n → n − 1`.
 #[inline]
@@ -1057,7 +983,7 @@ impl JetTransform {
                 let lv = &self.levels[l % NUM_FREQS];
                 ((if l < NUM_FREQS { lv.cols } else { lv.rows }) - self.spline.taps()) as i32
             }),
-            avx2: detect_avx2(),
+            avx2: crate::cpu::has_avx2_fma(),
         }
     }
 
@@ -1298,21 +1224,6 @@ fn fast_mean(v: &[f32]) -> f32 {
     (total / v.len().max(1) as f64) as f32
 }
 
-/// AVX2 and FMA at run time (cached by std), for the other modules' vector paths.
-pub(crate) fn has_avx2_fma() -> bool {
-    detect_avx2()
-}
-
-fn detect_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
 
 #[cfg(test)]
 mod tests {

@@ -311,7 +311,7 @@ pub fn warp_rgb8_to_gray(rgb: &[u8], width: usize, height: usize, t: &Similarity
     #[cfg(target_arch = "x86_64")]
     {
         // The gather offsets are i32: frames up to ~700 Mpx.
-        if width >= 3 && height >= 2 && 3 * width * height < (i32::MAX as usize) / 2 && crate::gabor::has_avx2_fma() {
+        if width >= 3 && height >= 2 && 3 * width * height < (i32::MAX as usize) / 2 && crate::cpu::has_avx2_fma() {
             for v in 0..oh {
                 let row = &mut out.data[v * ow..(v + 1) * ow];
                 // SAFETY: avx2 and fma are present (checked above); the row function keeps

@@ -1,11 +1,10 @@
 //! Jets and their comparison (paper §2.2; Wiskott et al. 1997, "Face recognition by
 //! elastic bunch graph matching", for the amplitude and phase-sensitive similarities).
 
-use crate::gabor::{GaborParams, NUM_FREQS, NUM_ORIENTS};
+pub use crate::kernels::JET_LEN;
+use crate::kernels::{GaborParams, NUM_FREQS, NUM_ORIENTS};
 use num_complex::Complex32;
 
-/// Number of coefficients in a jet: 4 frequencies × 6 orientations (paper eq. 3).
-pub const JET_LEN: usize = NUM_FREQS * NUM_ORIENTS;
 
 /// A jet (paper eq. 4): the 24 complex Gabor coefficients at one point, index
 /// `j = μ + 6ν` (ν = frequency, 0 = highest; μ = orientation).

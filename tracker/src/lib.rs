@@ -2,7 +2,9 @@
 //!
 //! The core never opens files or cameras: frames come in as pixel buffers.
 
+pub mod cpu;
 pub mod image;
+pub mod kernels;
 pub mod gabor;
 pub mod jet;
 pub mod distinctiveness;
@@ -17,7 +19,7 @@ pub mod render3d;
 pub mod character_view;
 pub mod sink;
 pub mod pipeline;
-pub mod detect;
+pub use pipeline::detect;
 pub mod mouth;
 pub mod metrics;
 pub mod face;

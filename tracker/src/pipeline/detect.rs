@@ -13,7 +13,7 @@ use std::collections::HashMap;
 use crate::align::Similarity;
 use crate::gabor::{GaborParams, JetTransform};
 use crate::image::{GrayImage, SimilarityTransform};
-use crate::pipeline::{Reference, TrackerParams};
+use super::{Reference, TrackerParams};
 
 /// Most pixels of a resampled frame; larger scales are skipped (their faces
 /// would be tiny in the input anyway).

@@ -1,0 +1,393 @@
+//! The per-frame tracker: frames → jets → saccadic search → model adjustment → e.
+//!
+//! Every frame is first resampled into a *face-normalised region*: a fixed-size
+//! image in which the face has the enrollment's size and is upright, cut out
+//! around where the face was in the previous frame. Jets are computed there, so
+//! (1) faces of any size in the input meet the enrolled jets at their own scale,
+//! (2) in-plane head rotation does not rotate the jets' orientations, and (3) the
+//! cost per frame does not depend on the input's size.
+//!
+//! Coordinates: the region's pixels are "normalised" coordinates; `pose` maps
+//! image → normalised. The enrolled reference shape sits at the region's centre
+//! with an RMS radius of [`TrackerParams::rms_radius`] pixels.
+
+mod frame;
+mod params;
+mod pass;
+mod reference;
+pub mod detect;
+
+use std::time::Instant;
+
+use crate::align::{align_weighted, Similarity};
+use crate::gabor::{GaborParams, JetField, JetLanes, JetTransform};
+use crate::image::GrayImage;
+use crate::jet::{Jet, NormJet};
+use crate::model::{AdjustWorkspace, Adjustment, ExpressionModel};
+use crate::search::{RetinotopicGrid, SearchScratch};
+
+pub use frame::{FrameResult, FrameView, StageTimes};
+pub use params::{TrackerError, TrackerParams};
+pub use reference::{canonical_pose, enroll_jets, region_to_image, Reference};
+
+/// State carried from one frame to the next.
+#[derive(Clone, Debug)]
+struct Track {
+    points: Vec<[f64; 2]>,
+    pose: Similarity,
+}
+
+/// What trying a candidate face changes (see [`Tracker::snapshot`]).
+struct Snapshot {
+    track: Option<Track>,
+    adapted: Vec<Option<(Jet, NormJet)>>,
+    level: Option<f32>,
+    last_pose: Option<Similarity>,
+}
+
+/// The tracker: an enrollment, optionally an expression model, and the state.
+pub struct Tracker {
+    pub params: TrackerParams,
+    gabor: GaborParams,
+    reference: Reference,
+    model: Option<ExpressionModel>,
+    /// Alignment-only model of the reference shape, used without an expression
+    /// model so that drifting points are still pulled back.
+    rigid: ExpressionModel,
+    grid: RetinotopicGrid,
+    transform: JetTransform,
+    region: GrayImage,
+    field: JetField,
+    scratch: SearchScratch,
+    workspace: AdjustWorkspace,
+    rigid_workspace: AdjustWorkspace,
+    adjustment: Adjustment,
+    track: Option<Track>,
+    last_pose: Option<Similarity>,
+    frames_lost: u64,
+    detector: crate::detect::Detector,
+    /// Running level of the median jet similarity (see `TrackerParams`).
+    level: Option<f32>,
+    frames_since_check: u64,
+    checks: u64,
+    mouth: Option<crate::mouth::MouthLayout>,
+    mouth_ws: crate::mouth::MouthWorkspace,
+    /// The pose whose region `field` holds.
+    field_pose: Similarity,
+    /// Per point, the adapting jet (raw and normalised), when `params.adapt`.
+    adapted: Vec<Option<(Jet, NormJet)>>,
+    // Per-frame buffers.
+    searched: Vec<[f64; 2]>,
+    similarity: Vec<f32>,
+    confidence: Vec<f64>,
+    image_points: Vec<[f64; 2]>,
+    weights: Vec<f64>,
+    sort_buf: Vec<f32>,
+    /// Per point, its bunch in the field's lane layout (for the fused similarity).
+    bunch_lanes: Vec<Vec<JetLanes>>,
+    /// One point's search targets: its bunch and, when there is one, its adapting jet.
+    targets: Vec<JetLanes>,
+}
+
+impl Tracker {
+    pub fn new(
+        reference: Reference,
+        model: Option<ExpressionModel>,
+        params: TrackerParams,
+        gabor: GaborParams,
+    ) -> Result<Tracker, TrackerError> {
+        let n = reference.len();
+        if let Some(m) = &model {
+            if m.n() != n {
+                return Err(TrackerError(format!("the expression model has {} points and the enrollment {n}", m.n())));
+            }
+        }
+        if let Some(subset) = &params.subset {
+            if model.is_none() {
+                return Err(TrackerError("tracking a subset of the points needs an expression model to fill in the rest".into()));
+            }
+            if subset.len() < 3 || subset.iter().any(|&i| i >= n) {
+                return Err(TrackerError(format!("the tracked subset must name at least 3 of the {n} points")));
+            }
+        }
+        let model = match model {
+            Some(m) if params.recentres() => Some(
+                m.recentred(&reference.shape)
+                    .map_err(|e| TrackerError(format!("the expression model cannot be re-centred on the enrolled face: {e}")))?,
+            ),
+            m => m,
+        };
+        let rigid = ExpressionModel::new(reference.shape.clone(), vec![], vec![], vec![1.0; n])
+            .map_err(|e| TrackerError(format!("the enrolled shape cannot serve as a model: {e}")))?;
+        let size = params.region_size;
+        let options = params.transform_options();
+        let transform = JetTransform::with_options(size, size, &gabor, &options);
+        let bunch_lanes = reference.bunches.iter().map(|b| b.iter().map(JetLanes::from_norm).collect()).collect();
+        let field = transform.new_field();
+        let workspace = AdjustWorkspace::new(model.as_ref().unwrap_or(&rigid));
+        let rigid_workspace = AdjustWorkspace::new(&rigid);
+        let detector = crate::detect::Detector::new(&reference, &params);
+        Ok(Tracker {
+            grid: RetinotopicGrid::new(&params.grid),
+            gabor,
+            model,
+            rigid,
+            transform,
+            region: GrayImage::new(size, size),
+            field,
+            scratch: SearchScratch::new(),
+            workspace,
+            rigid_workspace,
+            adjustment: Adjustment::default(),
+            track: None,
+            last_pose: None,
+            frames_lost: 0,
+            detector,
+            level: None,
+            frames_since_check: 0,
+            checks: 0,
+            mouth: None,
+            mouth_ws: crate::mouth::MouthWorkspace::default(),
+            field_pose: Similarity::IDENTITY,
+            adapted: vec![None; n],
+            searched: vec![[0.0; 2]; n],
+            similarity: vec![0.0; n],
+            confidence: vec![0.0; n],
+            image_points: vec![[0.0; 2]; n],
+            weights: vec![0.0; n],
+            sort_buf: Vec::with_capacity(n),
+            bunch_lanes,
+            targets: Vec::new(),
+            reference,
+            params,
+        })
+    }
+
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+
+    /// Lets the mouth use colour (RGB frames only): the scheme says which points
+    /// are the lips. A scheme without a recognisable mouth leaves it off.
+    pub fn set_scheme(&mut self, scheme: &mimic_formats::Scheme) {
+        self.mouth = if self.params.mouth { crate::mouth::MouthLayout::from_scheme(scheme) } else { None };
+    }
+
+    pub fn model(&self) -> Option<&ExpressionModel> {
+        self.model.as_ref()
+    }
+
+    /// Starts tracking from known points (image pixels), e.g. `--init`.
+    pub fn init(&mut self, points: &[[f64; 2]]) -> Result<(), TrackerError> {
+        if points.len() != self.reference.len() {
+            return Err(TrackerError(format!("{} initial points given, the enrollment has {}", points.len(), self.reference.len())));
+        }
+        let pose = align_weighted(points, &self.reference.shape, &vec![1.0; points.len()])
+            .map_err(|e| TrackerError(format!("the initial points cannot be aligned: {e}")))?;
+        self.track = Some(Track { points: points.to_vec(), pose });
+        self.last_pose = Some(pose);
+        self.adapted.iter_mut().for_each(|a| *a = None);
+        self.level = None;
+        Ok(())
+    }
+
+    /// Moves the face being followed to `points` (image pixels) and keeps what the
+    /// tracker learnt of it (adapting jets, matching level), unlike [`Tracker::init`]:
+    /// for a correction from an independent fit of the same face.
+    pub fn relocate(&mut self, points: &[[f64; 2]]) -> Result<(), TrackerError> {
+        if points.len() != self.reference.len() {
+            return Err(TrackerError(format!("{} points given, the enrollment has {}", points.len(), self.reference.len())));
+        }
+        let pose = align_weighted(points, &self.reference.shape, &vec![1.0; points.len()])
+            .map_err(|e| TrackerError(format!("the points cannot be aligned: {e}")))?;
+        self.track = Some(Track { points: points.to_vec(), pose });
+        self.last_pose = Some(pose);
+        Ok(())
+    }
+
+    /// Forgets the face: the next frame starts with a detection.
+    pub fn reset(&mut self) {
+        self.track = None;
+    }
+
+    /// Whether a face is being followed (false: the next frame starts with a detection).
+    pub fn has_face(&self) -> bool {
+        self.track.is_some()
+    }
+
+    /// The Gabor parameters of the enrollment.
+    pub fn gabor(&self) -> &GaborParams {
+        &self.gabor
+    }
+
+    /// Tracks one grey frame (any size); the mouth gets no colour help.
+    pub fn track(&mut self, gray: &GrayImage) -> FrameResult {
+        self.track_view(FrameView::Gray(gray))
+    }
+
+    /// Tracks one 8-bit RGB frame (rows of `3·width` bytes).
+    pub fn track_rgb(&mut self, width: usize, height: usize, rgb: &[u8]) -> FrameResult {
+        self.track_view(FrameView::Rgb { width, height, data: rgb })
+    }
+
+    /// The whole frame in grey, for detection (the tracking itself never needs it).
+    fn whole_gray<'a>(frame: &FrameView<'a>, buffer: &'a mut Option<GrayImage>) -> &'a GrayImage {
+        match frame {
+            FrameView::Gray(g) => g,
+            FrameView::Rgb { width, height, data } => buffer.get_or_insert_with(|| GrayImage::from_rgb8(*width, *height, data)),
+        }
+    }
+
+    /// Tracks one frame.
+    pub fn track_view(&mut self, frame: FrameView) -> FrameResult {
+        let mut result = FrameResult::default();
+        let mut gray_buffer: Option<GrayImage> = None;
+        if self.track.is_none() {
+            let t = Instant::now();
+            let full = self.last_pose.is_none() || self.frames_lost % self.params.full_detect_every == 0;
+            let hint = if full { None } else { self.last_pose };
+            let gray = Self::whole_gray(&frame, &mut gray_buffer);
+            let found = self.detector.candidates(gray, &self.reference, hint, &self.gabor, &self.params, self.params.detect_candidates);
+            let detect_ms = t.elapsed().as_secs_f64() * 1e3;
+            if found.is_empty() {
+                result.times.detect_ms = detect_ms;
+                self.frames_lost += 1;
+                result.points = self.last_points();
+                result.point_confidence = vec![0.0; self.reference.len()];
+                result.pose = self.last_pose.unwrap_or_default();
+                return result;
+            }
+            // Each candidate is tracked and the one whose points match the enrolled
+            // jets best is kept; the detector's own order stands unless a later
+            // candidate matches clearly better (as for a re-check).
+            let mut best: Option<(FrameResult, Snapshot)> = None;
+            let mut evaluations = 0;
+            for (pose, _) in found {
+                let mut r = self.track_from(&frame, pose);
+                evaluations += r.evaluations;
+                // A found face must match the enrolled jets in absolute terms too: the
+                // confidence of a fresh start is relative to itself, so an empty
+                // frame's edges could otherwise pass for a face.
+                if r.median_similarity < self.params.detect_min_similarity {
+                    r.success = false;
+                }
+                let margin = self.params.recheck_margin;
+                let better = best.as_ref().map_or(true, |(b, _)| {
+                    (r.success && !b.success) || (r.success == b.success && r.median_similarity > b.median_similarity + margin)
+                });
+                if better {
+                    best = Some((r, self.snapshot()));
+                }
+            }
+            if let Some((r, state)) = best {
+                self.restore(state);
+                result = r;
+            }
+            result.evaluations = evaluations;
+            result.times.detect_ms = detect_ms;
+        } else {
+            self.track_pass(&frame, &mut result);
+        }
+        self.frames_since_check += 1;
+        if !result.detected
+            && result.confidence < self.params.recheck_below
+            && self.frames_since_check >= self.params.recheck_every
+        {
+            // Unsure: is there a better match elsewhere (drift, a scene cut)?
+            self.frames_since_check = 0;
+            self.checks += 1;
+            let t = Instant::now();
+            let current = self.current_detection_score();
+            // Mostly near the current size (cheap); every fourth time all sizes.
+            let hint = if self.checks % 4 == 0 { None } else { Some(result.pose) };
+            let gray = Self::whole_gray(&frame, &mut gray_buffer);
+            let found = self.detector.detect(gray, &self.reference, hint, &self.gabor, &self.params);
+            result.times.detect_ms += t.elapsed().as_secs_f64() * 1e3;
+            if let Some((pose, score)) = found {
+                if score > current + 0.02 {
+                    // The detector's few probes can prefer a wrong place (a turned or
+                    // laughing face matches its frontal probes poorly everywhere), so
+                    // the candidate is tracked and kept only if all its points match
+                    // the enrolled jets clearly better than the current face's do.
+                    let saved = self.snapshot();
+                    let mut again = self.track_from(&frame, pose);
+                    if again.success && again.median_similarity > result.median_similarity + self.params.recheck_margin {
+                        again.times.add(&result.times);
+                        again.evaluations += result.evaluations;
+                        result = again;
+                    } else {
+                        self.restore(saved);
+                        result.evaluations += again.evaluations;
+                    }
+                }
+            }
+        }
+        if result.success {
+            self.frames_lost = 0;
+            self.update_level(&result);
+        } else {
+            self.last_pose = self.track.as_ref().map(|t| t.pose).or(self.last_pose);
+            self.track = None;
+            self.frames_lost = 1;
+        }
+        result
+    }
+
+    /// Starts at a detected pose and tracks this frame from there, searching twice
+    /// (the start is only the reference shape).
+    fn track_from(&mut self, frame: &FrameView, pose: Similarity) -> FrameResult {
+        let mut r = FrameResult::default();
+        self.start_at(pose, &mut r);
+        self.track_pass(frame, &mut r);
+        self.track_pass(frame, &mut r);
+        r
+    }
+
+    /// The state a tentative [`Tracker::track_from`] changes, to undo it with.
+    fn snapshot(&self) -> Snapshot {
+        Snapshot { track: self.track.clone(), adapted: self.adapted.clone(), level: self.level, last_pose: self.last_pose }
+    }
+
+    fn restore(&mut self, s: Snapshot) {
+        (self.track, self.adapted, self.level, self.last_pose) = (s.track, s.adapted, s.level, s.last_pose);
+    }
+
+    /// Places the reference shape at a detected pose and forgets what adapted.
+    fn start_at(&mut self, pose: Similarity, result: &mut FrameResult) {
+        let inv = pose.inverse();
+        self.track = Some(Track { points: inv.apply_all(&self.reference.shape), pose });
+        self.adapted.iter_mut().for_each(|a| *a = None);
+        self.level = None;
+        result.detected = true;
+    }
+
+    /// The detector's score of the face where it is tracked now (on this frame's field).
+    fn current_detection_score(&self) -> f32 {
+        match &self.track {
+            Some(t) => {
+                // The field was computed in the region of the pass's starting pose.
+                let region_points: Vec<[f64; 2]> = t.points.iter().map(|p| self.field_pose.apply(*p)).collect();
+                self.detector.score_points(&self.field, &region_points)
+            }
+            None => f32::NEG_INFINITY,
+        }
+    }
+
+    fn update_level(&mut self, result: &FrameResult) {
+        let (lo, hi) = (self.params.level_range[0], self.params.level_range[1]);
+        let m = result.median_similarity.clamp(lo, hi);
+        self.level = match self.level {
+            None => Some(m),
+            Some(l) => Some(l + self.params.level_rate * (m - l)),
+        };
+    }
+
+    fn last_points(&self) -> Vec<[f64; 2]> {
+        match (&self.track, self.last_pose) {
+            (Some(t), _) => t.points.clone(),
+            (None, Some(p)) => p.inverse().apply_all(&self.reference.shape),
+            (None, None) => vec![[f64::NAN; 2]; self.reference.len()],
+        }
+    }
+
+}

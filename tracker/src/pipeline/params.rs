@@ -1,0 +1,147 @@
+//! What the tracker is tuned by, and what it cannot be built from.
+
+use crate::gabor::{Spline, TransformOptions};
+use crate::model::AdjustParams;
+use crate::search::{GridParams, SearchParams};
+
+/// Everything the tracker can be tuned by.
+#[derive(Clone, Debug)]
+pub struct TrackerParams {
+    /// Side of the square face-normalised region, pixels.
+    pub region_size: usize,
+    /// RMS distance of the reference shape's points from their centroid in the
+    /// region, pixels. 50 puts ~62 px between the outer eye corners of a face.
+    pub rms_radius: f64,
+    /// Mirrored border of the region's jet transform, pixels. The points never
+    /// come near the region's edge, so a narrow border costs no accuracy where it
+    /// matters and saves FFT work.
+    pub jet_pad: usize,
+    /// Interpolating spline of the per-frame jets. Cubic: its ~1e-3–6e-3 relative jet
+    /// error changes similarities by ~1e-5, nothing the search can see, for 2.25× fewer
+    /// taps per jet (enrollment stays exact, quintic).
+    pub jet_spline: Spline,
+    /// Coarse-grid spacing of the per-frame jets (see [`TransformOptions::spacing`]).
+    pub jet_spacing: [f64; 4],
+    pub grid: GridParams,
+    pub search: SearchParams,
+    pub adjust: AdjustParams,
+    /// Refine each searched point by Wiskott's phase-based displacement estimate.
+    pub subpixel: bool,
+    /// Largest sub-pixel correction accepted, normalised pixels.
+    pub max_subpixel_step: f64,
+    /// A point's confidence is its jet similarity (eq. 5) relative to the level
+    /// this face has been matching at lately (a running mean of the median
+    /// similarity of good frames): confidence 1 at that level, 0 this far below
+    /// it. Relative, because another person's or a turned face's jets match at a
+    /// lower level than the enrolled frame's own, without being lost.
+    pub similarity_span: f32,
+    /// Bounds of that running level.
+    pub level_range: [f32; 2],
+    /// Weight of a new frame in the running level.
+    pub level_rate: f32,
+    /// Overall confidence below which the face counts as lost.
+    pub lost_below: f32,
+    /// Below this overall confidence (but not lost) a detection runs every
+    /// `recheck_every` frames, and the face moves there if it matches better —
+    /// which recovers from drift and follows scene cuts.
+    pub recheck_below: f32,
+    pub recheck_every: u64,
+    /// How much better (median jet similarity, eq. 5) a re-check's candidate must
+    /// match than the face tracked now to replace it.
+    pub recheck_margin: f32,
+    /// Keep a second, adapting jet per point, updated from confident frames, and
+    /// match against the better of it and the enrolled jets (beyond the paper:
+    /// follows slow appearance change such as head turns; the enrolled jets stay,
+    /// so it cannot drift away from them for good).
+    pub adapt: bool,
+    /// Sparse tracking (sec. 3.4): search only these points and fill in the
+    /// others from the expression model (needs a model). `None`: every point.
+    pub subset: Option<Vec<usize>>,
+    /// Colour-assisted mouth (sec. 2.2) on RGB frames.
+    pub mouth: bool,
+    pub lips: crate::mouth::LipParams,
+    /// Beyond the paper: re-centre the expression model on the enrolled face
+    /// (see [`ExpressionModel::recentred`]), so that a model of other people's faces
+    /// does not pull this person's features towards theirs every frame; `e = 0` is
+    /// then the enrolled expression. Not in sparse tracking (see [`TrackerParams::recentres`]).
+    /// Measured on franck: with a model of other people it cut the failures from 3.2%
+    /// to 1.6%; with a model that holds franck's own samples it costs ~10% of NME
+    /// (0.0205 → 0.023), which is when `tracker track --keep-model-mean` is the better choice.
+    pub recentre_model: bool,
+    /// Weight of a new jet in the adapting one.
+    pub adapt_rate: f32,
+    /// Point confidence needed to update its adapting jet.
+    pub adapt_above: f32,
+    /// Detection score (mean similarity of the probe points) needed to accept a face.
+    pub detect_above: f32,
+    /// Detected faces tracked to choose from (the best detection scores, one per
+    /// scale): the one whose points then match the enrolled jets best is kept.
+    pub detect_candidates: usize,
+    /// While lost, a full-range detection runs every this many frames (cheaper
+    /// detections near the last size run in between).
+    pub full_detect_every: u64,
+    /// Median jet similarity (eq. 5) a detected face needs, tracked, to count as
+    /// found (a plain frame's edges matched at 0.31 on franck; his face at ≥ 0.6).
+    pub detect_min_similarity: f32,
+}
+
+impl Default for TrackerParams {
+    fn default() -> Self {
+        TrackerParams {
+            region_size: 160,
+            rms_radius: 42.0,
+            jet_pad: 16,
+            jet_spline: Spline::Cubic,
+            jet_spacing: TransformOptions::default().spacing,
+            grid: GridParams { r0: 1.0, ratio: 1.6, r_max: 11.0, points_per_ring: 6 },
+            search: SearchParams { max_steps: 8, quantum: 0.5 },
+            adjust: AdjustParams::default(),
+            subpixel: true,
+            max_subpixel_step: 1.5,
+            similarity_span: 0.3,
+            level_range: [0.55, 0.95],
+            level_rate: 0.05,
+            lost_below: 0.15,
+            recheck_below: 0.3,
+            recheck_every: 5,
+            recheck_margin: 0.1,
+            adapt: true,
+            subset: None,
+            mouth: true,
+            lips: crate::mouth::LipParams::default(),
+            recentre_model: true,
+            adapt_rate: 0.05,
+            adapt_above: 0.6,
+            detect_above: 0.72,
+            full_detect_every: 10,
+            detect_candidates: 3,
+            detect_min_similarity: 0.4,
+        }
+    }
+}
+
+impl TrackerParams {
+    /// Whether the tracker re-centres the model: `recentre_model`, except in sparse
+    /// tracking, where the untracked points come from the mean alone and would carry
+    /// the enrolled frame's expression (on franck, sparse NME 0.052 → 0.085).
+    pub fn recentres(&self) -> bool {
+        self.recentre_model && self.subset.is_none()
+    }
+
+    /// The per-frame jet transform's options (enrollment uses the exact defaults).
+    pub fn transform_options(&self) -> TransformOptions {
+        TransformOptions { pad: Some(self.jet_pad), spline: self.jet_spline, spacing: self.jet_spacing }
+    }
+}
+
+/// Something the tracker cannot be built from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackerError(pub String);
+
+impl std::fmt::Display for TrackerError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for TrackerError {}

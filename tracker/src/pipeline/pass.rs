@@ -1,0 +1,285 @@
+//! One tracking pass over a frame: warp, jets, search, mouth, model, confidence,
+//! adaptation.
+
+use std::time::Instant;
+
+use super::frame::{FrameResult, FrameView};
+use super::reference::region_to_image;
+use super::{Track, Tracker};
+use crate::align::align_weighted;
+use crate::gabor::JetLanes;
+use crate::jet::estimate_displacement;
+use crate::search::{saccadic_search_with, Bounds};
+
+impl Tracker {
+    /// One pass over the frame from the last track: the stages in the paper's order.
+    pub(super) fn track_pass(&mut self, frame: &FrameView, result: &mut FrameResult) {
+        let Some(track) = self.track.take() else { return };
+        let pose = track.pose;
+        let n = self.reference.len();
+
+        let t0 = Instant::now();
+        frame.warp_into(&region_to_image(&pose), &mut self.region);
+        let t1 = Instant::now();
+        self.transform.transform_into(&self.region, &mut self.field);
+        self.field_pose = pose;
+        let t2 = Instant::now();
+        let evaluations = self.search_points(&track);
+        let t3 = Instant::now();
+        self.point_confidences();
+        let inv = pose.inverse();
+        for i in 0..n {
+            self.image_points[i] = inv.apply(self.searched[i]);
+        }
+        let tm = Instant::now();
+        self.fit_mouth(frame);
+        result.times.mouth_ms += tm.elapsed().as_secs_f64() * 1e3;
+        let adjusted = self.adjust_points();
+        let t4 = Instant::now();
+        let final_points = self.final_points(adjusted);
+
+        let (confidence, median_similarity) = self.overall_confidence();
+        let mut success = adjusted && confidence >= self.params.lost_below;
+
+        for i in 0..n {
+            let w = self.model.as_ref().map_or(1.0, |m| m.weights()[i]);
+            self.weights[i] = w * self.confidence[i].max(1e-3);
+        }
+        let new_pose = align_weighted(&final_points, &self.reference.shape, &self.weights).unwrap_or(pose);
+        // A face smaller than a few pixels or larger than the frame is no face: a
+        // shape that locked onto itself can grow without bound while its points
+        // still match a big bunch of jets somewhere.
+        let (w, h) = frame.size();
+        let face_rms = self.params.rms_radius / new_pose.scale();
+        if !(face_rms >= 3.0 && face_rms <= w.max(h) as f64) || final_points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+            success = false;
+        }
+
+        if success && self.params.adapt {
+            self.adapt_jets(&pose, &final_points);
+        }
+
+        result.success = success;
+        result.confidence = confidence;
+        result.median_similarity = median_similarity;
+        result.point_confidence = self.confidence.iter().map(|c| *c as f32).collect();
+        result.e = if adjusted && self.model.is_some() { Some(self.adjustment.e.clone()) } else { None };
+        result.pose = new_pose;
+        result.points = final_points.clone();
+        result.evaluations += evaluations;
+        result.times.warp_ms += (t1 - t0).as_secs_f64() * 1e3;
+        result.times.jets_ms += (t2 - t1).as_secs_f64() * 1e3;
+        result.times.search_ms += (t3 - t2).as_secs_f64() * 1e3;
+        result.times.adjust_ms += (t4 - t3).as_secs_f64() * 1e3;
+        self.track = Some(Track { points: final_points, pose: new_pose });
+        self.last_pose = Some(new_pose);
+    }
+
+    /// Saccadic search of every tracked point from where it was (sec. 2.1), with
+    /// the sub-pixel step of the phase estimate; `searched` and `similarity` get
+    /// the region positions and the enrolled jets' similarity there. Returns the
+    /// jets evaluated.
+    fn search_points(&mut self, track: &Track) -> usize {
+        let pose = track.pose;
+        let n = self.reference.len();
+        let size = self.params.region_size as f32;
+        let bounds = Bounds::new([2.0, 2.0], [size - 3.0, size - 3.0]);
+        let mut evaluations = 0;
+        for i in 0..n {
+            let start = pose.apply(track.points[i]);
+            if let Some(subset) = &self.params.subset {
+                if !subset.contains(&i) {
+                    // Not tracked: the model fills it in below.
+                    self.searched[i] = start;
+                    self.similarity[i] = f32::NAN;
+                    continue;
+                }
+            }
+            let reference = &self.reference;
+            let field = &self.field;
+            let adapted = self.adapted[i].as_ref();
+            // The best of the bunch and the adapting jet, in one fused evaluation.
+            self.targets.clear();
+            self.targets.extend_from_slice(&self.bunch_lanes[i]);
+            if let Some((_, a)) = adapted {
+                self.targets.push(JetLanes::from_norm(a));
+            }
+            let targets = &self.targets;
+            let score = |p: [f32; 2]| -> f32 { field.best_similarity(p[0], p[1], targets) };
+            let found = saccadic_search_with(
+                &mut self.scratch,
+                [start[0] as f32, start[1] as f32],
+                &self.grid,
+                &self.params.search,
+                bounds,
+                score,
+            );
+            evaluations += found.evaluations;
+            let mut p = [found.position[0] as f64, found.position[1] as f64];
+            let mut s = found.score;
+            if self.params.subpixel && s.is_finite() {
+                let observed = field.jet_at(p[0] as f32, p[1] as f32);
+                let normed = observed.normalized();
+                let (sr, v) = reference.similarity(i, &normed);
+                let target = match adapted {
+                    Some((raw, a)) if a.dot(&normed) > sr => raw,
+                    _ => &reference.raw[i][v],
+                };
+                let d = estimate_displacement(target, &observed, &self.gabor);
+                let step = (d.dx as f64).hypot(d.dy as f64);
+                if step.is_finite() && step <= self.params.max_subpixel_step {
+                    let q = [p[0] + d.dx as f64, p[1] + d.dy as f64];
+                    let s2 = score([q[0] as f32, q[1] as f32]);
+                    if s2 >= s - 0.01 {
+                        p = q;
+                        s = s.max(s2);
+                    }
+                }
+            }
+            self.searched[i] = p;
+            // Confidence comes from the enrolled jets alone: the adapting jet helps
+            // the search find the point, but if it drifted with the point, the
+            // enrolled similarity says so (and a re-check can recover the face).
+            let enrolled = if s.is_finite() {
+                reference.similarity(i, &field.jet_at(p[0] as f32, p[1] as f32).normalized()).0
+            } else {
+                0.0
+            };
+            self.similarity[i] = if enrolled.is_finite() { enrolled } else { 0.0 };
+        }
+        evaluations
+    }
+
+    /// Per-point confidence from the similarity, relative to this face's level.
+    fn point_confidences(&mut self) {
+        let n = self.reference.len();
+        // Confidence relative to the level this face matches at (see TrackerParams).
+        // The first frame after a start sets the level itself: another person's
+        // jets match at a lower level than the enrolled frame's, without being lost.
+        let level = self.level.unwrap_or_else(|| {
+            self.sort_buf.clear();
+            self.sort_buf.extend(self.similarity.iter().filter(|s| !s.is_nan()));
+            self.sort_buf.sort_by(|a, b| a.total_cmp(b));
+            self.sort_buf[self.sort_buf.len() / 2].clamp(self.params.level_range[0], self.params.level_range[1])
+        });
+        let span = self.params.similarity_span;
+        for i in 0..n {
+            let s = self.similarity[i];
+            self.confidence[i] = if s.is_nan() { 0.0 } else { (((s - (level - span)) / span).clamp(0.0, 1.0)) as f64 };
+        }
+    }
+
+    /// The paper's colour-assisted mouth: lip boundaries as two quartics, the
+    /// mouth points moved onto them — before the model, so that e sees it.
+    fn fit_mouth(&mut self, frame: &FrameView) {
+        if let (Some(layout), FrameView::Rgb { width, height, data }) = (&self.mouth, frame) {
+            let rgb = crate::mouth::Rgb8::new(*width, *height, data);
+            if let Some(fit) = crate::mouth::fit_lips_with(&mut self.mouth_ws, &rgb, &self.image_points, layout, &self.params.lips) {
+                crate::mouth::adjust_mouth(&mut self.image_points, &fit, layout, fit.quality);
+                for i in layout.outer() {
+                    self.confidence[i] = self.confidence[i].max(fit.quality);
+                }
+            }
+        }
+    }
+
+    /// The model-based adjustment (sec. 2.3; sparse: sec. 3.4) of `image_points`,
+    /// weighted by confidence; false when it could not be done.
+    fn adjust_points(&mut self) -> bool {
+        let n = self.reference.len();
+        // A point at confidence 0 still counts a little: never all-zero weights.
+        for i in 0..n {
+            self.weights[i] = self.confidence[i].max(1e-3);
+        }
+        match (&self.model, &self.params.subset) {
+            (Some(model), Some(subset)) => {
+                // Sec. 3.4: e from the tracked points alone (joint least squares),
+                // the others filled in.
+                let observed: Vec<[f64; 2]> = subset.iter().map(|&i| self.image_points[i]).collect();
+                match model.fit_subset(subset, &observed, &crate::model::sparse::SparseParams::default()) {
+                    Ok(a) => {
+                        self.adjustment = a;
+                        true
+                    }
+                    Err(_) => false,
+                }
+            }
+            (Some(model), None) => model
+                .adjust_with(&mut self.workspace, &self.image_points, &self.weights, &self.params.adjust, &mut self.adjustment)
+                .is_ok(),
+            (None, _) => self
+                .rigid
+                .adjust_with(&mut self.rigid_workspace, &self.image_points, &self.weights, &self.params.adjust, &mut self.adjustment)
+                .is_ok(),
+        }
+    }
+
+    /// The points a frame reports: the model's reconstruction, or without a model
+    /// the searched points with the rigid fit's rejects replaced.
+    fn final_points(&self, adjusted: bool) -> Vec<[f64; 2]> {
+        let n = self.reference.len();
+        let mut final_points = self.image_points.clone();
+        if adjusted {
+            if self.model.is_some() {
+                final_points.copy_from_slice(&self.adjustment.shape);
+            } else {
+                // Without an expression model the rigid fit cannot follow expressions,
+                // so it only replaces the points it rejected (or that matched poorly).
+                for i in 0..n {
+                    if self.adjustment.point_weights[i] < 0.05 {
+                        final_points[i] = self.adjustment.shape[i];
+                    }
+                }
+            }
+        }
+        final_points
+    }
+
+    /// Blends each confident point's jet where it ended up into its adapting jet.
+    fn adapt_jets(&mut self, pose: &crate::align::Similarity, final_points: &[[f64; 2]]) {
+        let n = self.reference.len();
+        let rate = self.params.adapt_rate;
+        for i in 0..n {
+            if self.confidence[i] < self.params.adapt_above as f64 {
+                continue;
+            }
+            // The jet where the point ended up (after the model's correction).
+            let q = pose.apply(final_points[i]);
+            let jet = self.field.jet_at(q[0] as f32, q[1] as f32);
+            let norm = jet.norm();
+            if !(norm > 0.0) {
+                continue;
+            }
+            let blended = match &self.adapted[i] {
+                None => jet,
+                Some((old, _)) => {
+                    // Blend unit jets, so that contrast changes do not weigh in.
+                    let (a, b) = (old.norm().max(1e-12), norm);
+                    let mut out = *old;
+                    for (o, (x, y)) in out.0.iter_mut().zip(old.0.iter().zip(jet.0.iter())) {
+                        *o = x * ((1.0 - rate) / a) + y * (rate / b);
+                    }
+                    out
+                }
+            };
+            let normed = blended.normalized();
+            self.adapted[i] = Some((blended, normed));
+        }
+    }
+
+    /// Overall confidence: the median point confidence, so that an occluded third
+    /// of the face does not by itself say "lost"; and the median similarity.
+    fn overall_confidence(&mut self) -> (f32, f32) {
+        let n = self.reference.len();
+        let tracked = |i: &usize| self.similarity[*i].is_finite();
+        self.sort_buf.clear();
+        self.sort_buf.extend((0..n).filter(tracked).map(|i| self.confidence[i] as f32));
+        self.sort_buf.sort_by(|a, b| a.total_cmp(b));
+        let confidence = self.sort_buf.get(self.sort_buf.len() / 2).copied().unwrap_or(0.0);
+        self.sort_buf.clear();
+        self.sort_buf.extend((0..n).filter(tracked).map(|i| self.similarity[i]));
+        self.sort_buf.sort_by(|a, b| a.total_cmp(b));
+        let median_similarity = self.sort_buf.get(self.sort_buf.len() / 2).copied().unwrap_or(0.0);
+        (confidence, median_similarity)
+    }
+}
