@@ -1,0 +1,200 @@
+"""The Python module built from the tracker crate (python/, `mimic_tracker`):
+tracking synthetic faces whose points are known, errors, rendering (against the
+`tracker` binary's own side-by-side video), and the README's example."""
+
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mimic_tracker as mt
+
+ROOT = Path(__file__).resolve().parents[1]
+ASSETS = ROOT / "assets" / "default"
+MODEL = ASSETS / "model.npz"
+CHARACTER = ASSETS / "character.json"
+
+
+def moving_face(k, seed=3):
+    """Frame k of a short synthetic sequence: the face drifts, the mouth opens."""
+    t = 0.1 * k
+    return mt.synthetic_face(256, 256, center=(128 + 12 * np.sin(0.9 * t), 110 + 6 * np.sin(0.7 * t)),
+                             eye_distance=80 + 5 * np.sin(0.5 * t), roll=0.1 * np.sin(0.6 * t),
+                             mouth_open=0.06 * (0.5 + 0.5 * np.sin(1.3 * t)), seed=seed)
+
+
+def nme(points, truth):
+    """Mean point error over the width of the true face."""
+    width = np.ptp(truth[:, 0])
+    return float(np.mean(np.linalg.norm(points - truth, axis=1)) / width)
+
+
+@pytest.fixture(scope="module")
+def enrollment(tmp_path_factory):
+    path = tmp_path_factory.mktemp("enroll") / "face.npz"
+    frame, points = moving_face(0)
+    mt.enroll(frame, points, path, person="synthetic")
+    return path
+
+
+def test_tracks_a_synthetic_face_near_the_truth(enrollment):
+    tracker = mt.Tracker.from_files(enrollment, MODEL, fit=False)
+    assert len(tracker.scheme) == 38 and tracker.scheme_name == "paper38"
+    m = tracker.model["m"]
+    assert m > 0 and tracker.model["sigmas"].shape == (m,)
+    errors = []
+    for k in range(12):
+        frame, truth = moving_face(k)
+        r = tracker.track(frame)
+        assert r.success, f"frame {k}: lost (confidence {r.confidence})"
+        assert r.mode == "tracked" and 0.0 <= r.confidence <= 1.0
+        assert r.points.shape == (38, 2) and r.points.dtype == np.float64
+        assert r.e.shape == (m,) and np.all(np.isfinite(r.e))
+        assert set(r.pose) == {"x", "y", "scale", "roll"}
+        errors.append(nme(r.points, truth))
+    assert np.mean(errors) < 0.03, errors
+    # The head's pose follows the face: its centre is near the drawn face's.
+    assert abs(r.pose["x"] - truth[:, 0].mean()) < 15 and abs(r.pose["y"] - truth[:, 1].mean()) < 25
+
+
+def test_grey_frames_and_strided_views_track_too(enrollment):
+    tracker = mt.Tracker.from_files(enrollment, model=False, fit=False)
+    assert tracker.model is None
+    frame, truth = moving_face(2)
+    grey = np.ascontiguousarray(frame.mean(axis=2).astype(np.uint8))
+    r = tracker.track(grey)
+    assert r.success and r.e is None and nme(r.points, truth) < 0.05
+    tracker.reset()
+    wide = np.zeros((256, 512, 3), np.uint8)
+    wide[:, ::2] = frame
+    r = tracker.track(wide[:, ::2])  # a strided view, not contiguous
+    assert r.success and nme(r.points, truth) < 0.05
+
+
+def test_the_automatic_front_end_needs_no_enrollment():
+    tracker = mt.Tracker.from_files()
+    frame, _ = moving_face(0)
+    r = tracker.track(frame)
+    assert r.mode in ("lost", "fitted", "tracked")
+    assert r.points.shape == (len(tracker.scheme), 2)
+    assert tracker.e_origin in ("model", "enrolled")
+
+
+def test_bad_files_and_arrays_raise_one_clear_error(tmp_path, enrollment):
+    with pytest.raises(FileNotFoundError, match=r"nothere\.npz: enrollment: no such file"):
+        mt.Tracker.from_files(tmp_path / "nothere.npz")
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match=re.escape(str(bad))):
+        mt.Tracker.from_files(bad, fit=False)
+    with pytest.raises(ValueError, match="model: expected a path"):
+        mt.Tracker.from_files(enrollment, model=True)
+    with pytest.raises(ValueError, match="needs the person's --enrollment"):
+        mt.Tracker.from_files(fit=False)
+    with pytest.raises(ValueError, match="face: expected 'largest' or 'center'"):
+        mt.Tracker.from_files(enrollment, face="left")
+    tracker = mt.Tracker.from_files(enrollment, fit=False)
+    with pytest.raises(ValueError, match=r"frame: expected an HxWx3 uint8 array.*float64"):
+        tracker.track(np.zeros((64, 64, 3)))
+    with pytest.raises(ValueError, match="too small"):
+        tracker.track(np.zeros((8, 8, 3), np.uint8))
+    with pytest.raises(ValueError, match="points: expected 38 points"):
+        tracker.init(np.zeros((5, 2)))
+    with pytest.raises(FileNotFoundError, match="character: no such file"):
+        mt.Character.from_file(tmp_path / "none.json")
+    wrong_m = tmp_path / "wrong_m.json"
+    wrong_m.write_text(CHARACTER.read_text())
+    with pytest.raises(ValueError, match=r"model\.m: drawn for a model with m = \d+"):
+        mt.Character.from_file(wrong_m, eigenvalues=[1.0])
+    with pytest.raises(ValueError, match=r"pose: expected a number at key 'scale'"):
+        mt.TrackResult(e=[0.0], pose={"x": 1, "y": 2})
+
+
+def test_render_draws_the_character_and_follows_e(enrollment):
+    tracker = mt.Tracker.from_files(enrollment, MODEL, fit=False)
+    character = mt.Character.from_file(CHARACTER, MODEL)
+    assert character.dims == 2 and character.shape.shape == character.rest_shape.shape
+    images = []
+    for k in (0, 8):
+        images.append(mt.render(character, tracker.track(moving_face(k)[0]), size=(200, 150)))
+    for img in images:
+        assert img.shape == (150, 200, 3) and img.dtype == np.uint8
+        assert int(np.sum(np.any(img < 200, axis=2))) > 300  # drawn, not blank
+    assert not np.array_equal(images[0], images[1])  # the mouth opened
+    # By hand, as from a track file's row: e = 0 at the first pose is the rest shape.
+    still = mt.Character.from_file(CHARACTER, MODEL)
+    row = mt.TrackResult(e=np.zeros(tracker.model["m"]), pose={"x": 100, "y": 100, "scale": 50, "roll": 0})
+    np.testing.assert_allclose(still.update(row), still.rest_shape, atol=1e-9)
+
+
+def test_draw_strokes_draws_sketches_without_an_imitation():
+    strokes = [{"points": [0, 1, 2], "width": 3.0, "color": "#102030"}]
+    img = mt.draw_strokes(strokes, [[5, 5], [20, 25], [35, 5]], (40, 30))
+    assert img.shape == (30, 40, 3)
+    assert img[5, 5].tolist() != [255, 255, 255] and img[28, 2].tolist() == [255, 255, 255]
+    with pytest.raises(ValueError, match=r"strokes\[0\]\.color"):
+        mt.draw_strokes([{"points": [0, 1], "color": "red"}], [[0, 0], [1, 1]], (4, 4))
+    with pytest.raises(ValueError, match="shape: expected at least 3 landmarks"):
+        mt.draw_strokes(strokes, [[0, 0]], (40, 30))
+
+
+def tracker_binary():
+    built = [p for p in (ROOT / "target/release/tracker", ROOT / "target/debug/tracker") if p.exists()]
+    if not built:
+        pytest.skip("no tracker binary built yet (cargo build -p mimic-tracker)")
+    return max(built, key=lambda p: p.stat().st_mtime)
+
+
+def test_render_matches_the_tracker_binarys_video_out(tmp_path, enrollment):
+    import cv2
+
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for k in range(6):
+        cv2.imwrite(str(frames / f"{k:04d}.png"), moving_face(k)[0][:, :, ::-1])
+    video = tmp_path / "side.y4m"
+    run = subprocess.run([str(tracker_binary()), "track", str(frames), "--enrollment", str(enrollment),
+                          "--no-fit", "--model", str(MODEL), "--character", str(CHARACTER),
+                          "--video-out", str(video), "-q"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    tracker = mt.Tracker.from_files(enrollment, MODEL, fit=False)
+    character = mt.Character.from_file(CHARACTER, MODEL)
+    cap = cv2.VideoCapture(str(video))
+    compared = 0
+    for k in range(6):
+        ok, side = cap.read()
+        assert ok, f"frame {k} of {video}"
+        ours = mt.render(character, tracker.track(moving_face(k)[0]), size=(256, 256))
+        theirs = cv2.cvtColor(side[:, 256:], cv2.COLOR_BGR2GRAY).astype(float)
+        mine = cv2.cvtColor(ours, cv2.COLOR_RGB2GRAY).astype(float)
+        # The video went through 4:2:0 YUV: grey levels agree to a few units, and
+        # the drawn pixels are the same ones.
+        assert np.mean(np.abs(theirs - mine)) < 3.0
+        a, b = theirs < 160, mine < 160
+        assert (a & b).sum() / max(1, (a | b).sum()) > 0.85
+        compared += 1
+    cap.release()
+    assert compared == 6
+
+
+def readme_example():
+    text = (ROOT / "README.md").read_text()
+    section = text.split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
+    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+
+
+def test_the_readme_example_runs(tmp_path, capsys):
+    # It runs from the repository root (it names assets/default/…); here, from a
+    # scratch folder that links to them, so that its outputs land there.
+    (tmp_path / "assets").symlink_to(ROOT / "assets")
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        exec(compile(readme_example(), "README.md", "exec"), {})
+    finally:
+        os.chdir(cwd)
+    out = capsys.readouterr().out.split()
+    assert out[0] == "True" and "(38, 2)" in " ".join(out)
