@@ -30,7 +30,7 @@ from .prefill import (Correspondence, prefill_sketches, read_correspondence,
                       remove_pose, resolve_correspondence)
 from .mesh3d import (decimate_mesh, find_targets, load_mesh, load_targets,
                      mesh_view, prefill_mesh)
-from .render import (catmull_rom, offscreen_backend, pose_transforms,
+from .render import (offscreen_backend, pose_transforms,
                      render_shape, render_sheet, render_track, track_shapes)
 from .classify import (ExpressionClassifier, classifier_from_dict,
                        classifier_to_dict, cross_validate, fit_classifier,
@@ -48,7 +48,7 @@ __all__ = [
     "remove_pose", "prefill_sketches",
     "load_mesh", "decimate_mesh", "find_targets", "load_targets", "mesh_view",
     "prefill_mesh",
-    "catmull_rom", "track_shapes", "pose_transforms", "render_shape",
+    "track_shapes", "pose_transforms", "render_shape",
     "render_sheet", "render_track", "offscreen_backend",
     "ExpressionClassifier", "fit_classifier", "predict", "stratified_folds",
     "cross_validate", "classifier_to_dict", "classifier_from_dict",

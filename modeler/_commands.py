@@ -211,8 +211,8 @@ def cmd_render(args, out, err):
                      pose=track.pose, eigenvalues=eigen, fps=fps)
     lost = int(np.sum(~np.asarray(track.success, dtype=bool)))
     what = f"MP4 at {fps:.3g} fps" if outp.suffix.lower() == ".mp4" else "PNG frames"
-    print(f"{args.output}: {n} frames ({what}; {lost} lost rows greyed"
-          + ("; roll and scale from the pose columns" if track.pose is not None
+    print(f"{args.output}: {n} frames ({what}; {lost} lost rows faded"
+          + ("; the head's pose from the pose columns" if track.pose is not None
              else "") + ")", file=out)
     return 0
 

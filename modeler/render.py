@@ -1,17 +1,17 @@
 """Off-screen rendering of characters: slot sheets and track-driven frames.
 
-2D characters are drawn with matplotlib (Agg): every stroke is a Catmull-Rom
-curve through its landmarks, with the file's width, colour and fill.  3D
-characters are drawn with pyvista (VTK) off-screen; `offscreen_backend`
-finds an OpenGL that works without a display (EGL, else a private Xvfb, else
-OSMesa) and says clearly when there is none.
+2D characters are drawn by the tracker itself, through its Python module
+`mimic_tracker` (built into the venv by scripts/deps): the same curves, the same
+imitation (section 3.3) and the same head-pose transfer as ``tracker track
+--character … --video-out``, so a track rendered here and there looks the same.
+Rows where the face is lost repeat the last good shape, faded.
 
-Driven by a track, the character shape of row ``t`` is
-``u = ū + Σ (e_i/σ^V_i) σ_i ũ_i`` (section 3.3, with ``e`` clamped to
-``±3σ^V`` as eq. 7); rows where the face is lost repeat the last good shape,
-greyed.  The pose columns turn and scale the drawing about the canvas centre
-relative to the first row with a pose (roll and scale only: the track's
-translation is in source pixels, which have no meaning on the canvas).
+3D characters are drawn with pyvista (VTK) off-screen; `offscreen_backend`
+finds an OpenGL that works without a display (EGL, else a private Xvfb, else
+OSMesa) and says clearly when there is none.  Driven by a track, the mesh of row
+``t`` is ``u = ū + Σ (e_i/σ^V_i) σ_i ũ_i`` (``e`` clamped to ``±3σ^V`` as eq.
+7), turned and scaled about its centre by the pose columns relative to the first
+row with a pose (roll and scale only).
 """
 
 import atexit
@@ -19,15 +19,17 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from . import _formats
 from .character import character_shape
 from .errors import ModelerError
 
-__all__ = ["catmull_rom", "track_shapes", "pose_transforms", "render_sheet",
-           "render_track", "render_shape", "offscreen_backend"]
+__all__ = ["offscreen_backend", "pose_transforms", "render_shape", "render_sheet",
+           "render_track", "track_shapes"]
 
 #: Longest side of one panel of a slot sheet, in pixels.
 SHEET_PANEL = 320
@@ -35,48 +37,15 @@ _BG = (255, 255, 255)
 _GREY = np.array([0.72, 0.72, 0.72])
 
 
-# --------------------------------------------------------------------- curves
-
-def catmull_rom(points, closed=False, samples=12):
-    """A smooth curve through `points` (uniform Catmull-Rom spline).
-
-    Parameters
-    ----------
-    points : (k, 2) array_like
-    closed : bool
-        Join the last point back to the first, smoothly.
-    samples : int
-        Points per segment.
-
-    Returns
-    -------
-    (q, 2) ndarray
-        Passes through every input point; the first and (open curves) last
-        output points are the first and last input points.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> c = catmull_rom([[0, 0], [1, 1], [2, 0]], samples=4)
-    >>> len(c), c[0].tolist(), c[4].tolist(), c[-1].tolist()
-    (9, [0.0, 0.0], [1.0, 1.0], [2.0, 0.0])
-    """
-    p = np.asarray(points, dtype=np.float64)
-    k = len(p)
-    if k < 2:
-        return p.copy()
-    if closed:
-        ext = np.vstack([p[-1:], p, p[:2]])
-        segs = k
-    else:
-        ext = np.vstack([p[:1], p, p[-1:]])
-        segs = k - 1
-    t = np.linspace(0.0, 1.0, samples, endpoint=False)[:, None]
-    h = np.hstack([-0.5 * t**3 + t**2 - 0.5 * t, 1.5 * t**3 - 2.5 * t**2 + 1,
-                   -1.5 * t**3 + 2 * t**2 + 0.5 * t, 0.5 * t**3 - 0.5 * t**2])
-    out = [h @ ext[i:i + 4] for i in range(segs)]
-    out.append(ext[segs + 1][None] if not closed else ext[1][None])
-    return np.vstack(out)
+def _tracker_module():
+    """`mimic_tracker`, the tracker's Python module, which draws 2D characters."""
+    try:
+        import mimic_tracker
+    except ImportError as exc:
+        raise ModelerError(
+            "2D characters are drawn by the tracker's Python module mimic_tracker, "
+            f"which does not import ({exc}); build it with 'bash scripts/deps'") from None
+    return mimic_tracker
 
 
 # ------------------------------------------------------------ track -> shapes
@@ -85,6 +54,22 @@ def _sigma_v(character, eigenvalues=None):
     lam = np.asarray(character.model.eigenvalues if eigenvalues is None
                      else eigenvalues, dtype=np.float64)
     return lam
+
+
+def _checked_e(character, e):
+    """`e` as an (F, m) float array, or the error a track that does not fit gives."""
+    im = character.imitation
+    if im is None:
+        raise ModelerError(
+            "character: has no imitation model (run 'modeler character' or "
+            "'modeler prefill' first)")
+    e = np.asarray(e, dtype=np.float64)
+    m = int(np.asarray(im.modes).shape[0])
+    if e.ndim != 2 or e.shape[1] != m:
+        raise ModelerError(
+            f"track: has {e.shape[-1] if e.ndim == 2 else 0} expression "
+            f"columns, the character's model has m = {m}")
+    return e
 
 
 def track_shapes(character, e, success=None, eigenvalues=None, k=3.0):
@@ -119,17 +104,8 @@ def track_shapes(character, e, success=None, eigenvalues=None, k=3.0):
     >>> s[:, 0, 0].tolist(), lost.tolist()
     ([2.0, 2.0, 6.0], [False, True, False])
     """
+    e = _checked_e(character, e)
     im = character.imitation
-    if im is None:
-        raise ModelerError(
-            "character: has no imitation model (run 'modeler character' or "
-            "'modeler prefill' first)")
-    e = np.asarray(e, dtype=np.float64)
-    m = int(np.asarray(im.modes).shape[0])
-    if e.ndim != 2 or e.shape[1] != m:
-        raise ModelerError(
-            f"track: has {e.shape[-1] if e.ndim == 2 else 0} expression "
-            f"columns, the character's model has m = {m}")
     lam = _sigma_v(character, eigenvalues)
     lost = ~np.all(np.isfinite(e), axis=1)
     if success is not None:
@@ -190,13 +166,6 @@ def pose_transforms(pose, lost=None):
     return roll, scale
 
 
-def _apply_pose_2d(pts, centre, roll, scale):
-    c, s = np.cos(roll), np.sin(roll)
-    # y down: this matrix turns clockwise on screen for roll > 0.
-    rot = np.array([[c, -s], [s, c]])
-    return centre + scale * (pts - centre) @ rot.T
-
-
 def _apply_pose_3d(verts, centre, roll, scale):
     c, s = np.cos(-roll), np.sin(-roll)  # y up: clockwise on screen is -z
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -205,74 +174,56 @@ def _apply_pose_3d(verts, centre, roll, scale):
 
 # ----------------------------------------------------------------- 2D drawing
 
-def _rgba(color):
-    h = color.lstrip("#")
-    vals = [int(h[i:i + 2], 16) / 255.0 for i in range(0, len(h), 2)]
-    return tuple(vals) if len(vals) == 4 else tuple(vals) + (1.0,)
-
-
 def _greyed(rgba):
     rgb = 0.35 * np.asarray(rgba[:3]) + 0.65 * _GREY
     return tuple(rgb) + (rgba[3],)
 
 
+def _faded(img):
+    """A lost frame's drawing: the same image, faded towards the white ground."""
+    return (255.0 - 0.35 * (255.0 - img.astype(np.float64))).round().astype(np.uint8)
+
+
 class _Canvas2D:
-    """A reusable matplotlib figure with one artist per stroke."""
+    """Sketches drawn by the tracker's renderer, the canvas scaled by `scale`."""
 
     def __init__(self, character, scale=1.0):
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-        from matplotlib.lines import Line2D
-        from matplotlib.patches import Polygon
-
         w, h = character.canvas
-        self.size = (max(2, int(round(w * scale))), max(2, int(round(h * scale))))
-        dpi = 100.0
-        self.fig = Figure(figsize=(self.size[0] / dpi, self.size[1] / dpi),
-                          dpi=dpi, facecolor="white")
-        self.agg = FigureCanvasAgg(self.fig)
-        ax = self.fig.add_axes([0, 0, 1, 1])
-        ax.set_xlim(-0.5, w - 0.5)
-        ax.set_ylim(h - 0.5, -0.5)  # y down, pixel centres at integers
-        ax.set_axis_off()
-        self.ax = ax
-        self.strokes = character.strokes
-        self.colors = []
-        self.lines, self.fills = [], []
-        for st in self.strokes:
-            col = _rgba(st.color)
-            fill = _rgba(st.fill) if (st.fill and st.closed) else None
-            self.colors.append((col, fill))
-            lw = st.width * scale * 72.0 / dpi
-            line = Line2D([], [], color=col, linewidth=lw,
-                          solid_capstyle="round", solid_joinstyle="round",
-                          zorder=2)
-            ax.add_line(line)
-            self.lines.append(line)
-            if fill is not None:
-                poly = Polygon(np.zeros((3, 2)), closed=True, facecolor=fill,
-                               edgecolor="none", zorder=1)
-                ax.add_patch(poly)
-                self.fills.append(poly)
-            else:
-                self.fills.append(None)
+        self.size = (max(2, round(w * scale)), max(2, round(h * scale)))
+        self.character = character
+        self.module = _tracker_module()
 
     def draw(self, pts, grey=False):
         """RGB image (H, W, 3) uint8 of the strokes through `pts`."""
-        for st, line, poly, (col, fill) in zip(self.strokes, self.lines,
-                                               self.fills, self.colors):
-            curve = catmull_rom(pts[st.points], st.closed)
-            line.set_data(curve[:, 0], curve[:, 1])
-            line.set_color(_greyed(col) if grey else col)
-            if poly is not None:
-                poly.set_xy(curve)
-                poly.set_facecolor(_greyed(fill) if grey else fill)
-        self.agg.draw()
-        buf = np.asarray(self.agg.buffer_rgba())
-        return np.ascontiguousarray(buf[:, :, :3])
+        c = self.character
+        img = self.module.draw_strokes(c.strokes, np.asarray(pts, dtype=np.float64)[:, :2],
+                                       tuple(map(float, c.canvas)), size=self.size,
+                                       margin=0.0)
+        return _faded(img) if grey else img
 
     def close(self):
-        self.fig.clear()
+        pass
+
+
+def _frames_2d(character, e, success, pose, eigenvalues):
+    """The track's frames of a 2D character, imitated and drawn by the tracker."""
+    mt = _tracker_module()
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "character.json"
+        _formats.get("write_character")(path, character)
+        drawn = mt.Character.from_file(
+            path, eigenvalues=None if eigenvalues is None else np.asarray(eigenvalues, dtype=np.float64))
+    size = _Canvas2D(character).size
+    e = np.asarray(e, dtype=np.float64)
+    ok = np.all(np.isfinite(e), axis=1)
+    if success is not None:
+        ok &= np.asarray(success, dtype=bool)
+    pose = None if pose is None else np.asarray(pose, dtype=np.float64)
+    for t in range(len(e)):
+        p = None if pose is None else dict(zip(("x", "y", "scale", "roll"), map(float, pose[t])))
+        row = mt.TrackResult(e=e[t] if ok[t] else None, pose=p, success=bool(ok[t]))
+        img = mt.render(drawn, row, size=size, margin=0.0)
+        yield _faded(img) if not row.success else img
 
 
 # ----------------------------------------------------------------- 3D drawing
@@ -570,24 +521,20 @@ def render_track(character, e, out, success=None, pose=None, eigenvalues=None,
     >>> sorted(os.listdir(d))[0]
     'frame_000000.png'
     """
-    shapes, lost = track_shapes(character, e, success, eigenvalues)
-    roll, scale = pose_transforms(pose, lost)
+    e = _checked_e(character, e)
     out = Path(out)
     mp4 = out.suffix.lower() == ".mp4"
     if not mp4:
         out.mkdir(parents=True, exist_ok=True)
-    cv = _canvas(character)
+    if character.dims == 2:
+        frames = _frames_2d(character, e, success, pose, eigenvalues)
+    else:
+        frames = _frames_3d(character, *track_shapes(character, e, success, eigenvalues), pose)
     writer = None
+    n = 0
     try:
-        if character.dims == 2:
-            centre = np.array(character.canvas, dtype=np.float64) / 2 - 0.5
-        else:
-            centre = np.asarray(character.imitation.mean).mean(axis=0)
-        for t, shape in enumerate(shapes):
-            if roll is not None:
-                f = _apply_pose_2d if character.dims == 2 else _apply_pose_3d
-                shape = f(shape, centre, roll[t], scale[t])
-            img = cv.draw(shape, bool(lost[t]))
+        for t, img in enumerate(frames):
+            n += 1
             if mp4:
                 import cv2
 
@@ -602,7 +549,21 @@ def render_track(character, e, out, success=None, pose=None, eigenvalues=None,
             else:
                 _write_png(out / f"frame_{t:06d}.png", img)
     finally:
-        cv.close()
+        frames.close()
         if writer is not None:
             writer.release()
-    return len(shapes)
+    return n
+
+
+def _frames_3d(character, shapes, lost, pose):
+    """The track's frames of a 3D character (pyvista)."""
+    roll, scale = pose_transforms(pose, lost)
+    cv = _canvas(character)
+    try:
+        centre = np.asarray(character.imitation.mean).mean(axis=0)
+        for t, shape in enumerate(shapes):
+            if roll is not None:
+                shape = _apply_pose_3d(shape, centre, roll[t], scale[t])
+            yield cv.draw(shape, bool(lost[t]))
+    finally:
+        cv.close()

@@ -7,10 +7,9 @@ import re
 import subprocess
 from pathlib import Path
 
+import mimic_tracker as mt
 import numpy as np
 import pytest
-
-import mimic_tracker as mt
 
 ROOT = Path(__file__).resolve().parents[1]
 ASSETS = ROOT / "assets" / "default"
@@ -158,7 +157,7 @@ def test_render_matches_the_tracker_binarys_video_out(tmp_path, enrollment):
     video = tmp_path / "side.y4m"
     run = subprocess.run([str(tracker_binary()), "track", str(frames), "--enrollment", str(enrollment),
                           "--no-fit", "--model", str(MODEL), "--character", str(CHARACTER),
-                          "--video-out", str(video), "-q"], capture_output=True, text=True)
+                          "--video-out", str(video), "-q"], capture_output=True, text=True, check=False)
     assert run.returncode == 0, run.stderr
     tracker = mt.Tracker.from_files(enrollment, MODEL, fit=False)
     character = mt.Character.from_file(CHARACTER, MODEL)
@@ -183,7 +182,7 @@ def test_render_matches_the_tracker_binarys_video_out(tmp_path, enrollment):
 def readme_example():
     text = (ROOT / "README.md").read_text()
     section = text.split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
-    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    return re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
 
 
 def test_the_readme_example_runs(tmp_path, capsys):
@@ -193,7 +192,8 @@ def test_the_readme_example_runs(tmp_path, capsys):
     cwd = os.getcwd()
     os.chdir(tmp_path)
     try:
-        exec(compile(readme_example(), "README.md", "exec"), {})
+        # The README's own code, run as written: that is the point of the test.
+        exec(compile(readme_example(), "README.md", "exec"), {})  # noqa: S102
     finally:
         os.chdir(cwd)
     out = capsys.readouterr().out.split()
