@@ -179,6 +179,37 @@ def test_render_matches_the_tracker_binarys_video_out(tmp_path, enrollment):
     assert compared == 6
 
 
+def test_modeler_render_draws_a_track_as_the_live_tracker_does(tmp_path, enrollment):
+    """A track file rendered by `modeler render` is the character the tracker
+    drew live, frame by frame (same curves, imitation and head-pose transfer)."""
+    import cv2
+
+    from modeler.cli import main
+
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for k in range(5):
+        cv2.imwrite(str(frames / f"{k:04d}.png"), moving_face(k)[0][:, :, ::-1])
+    track = tmp_path / "t.csv"
+    run = subprocess.run([str(tracker_binary()), "track", str(frames), "--enrollment", str(enrollment),
+                          "--no-fit", "--model", str(MODEL), "-o", str(track), "-q"],
+                         capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr
+    rc = main(["render", str(CHARACTER), "--track", str(track), "--model", str(MODEL),
+               "-o", str(tmp_path / "drawn")])
+    assert rc == 0
+    drawn = sorted((tmp_path / "drawn").glob("*.png"))
+    assert len(drawn) == 5
+    tracker = mt.Tracker.from_files(enrollment, MODEL, fit=False)
+    character = mt.Character.from_file(CHARACTER, MODEL)
+    for k, path in enumerate(drawn):
+        live = mt.render(character, tracker.track(moving_face(k)[0]), size=(400, 480), margin=0.0)
+        rendered = cv2.imread(str(path))[:, :, ::-1]
+        # The same pixels (the track file's decimals of e and the pose change none
+        # here); another frame differs by several grey levels on average.
+        assert np.mean(np.abs(rendered.astype(float) - live)) < 0.05, path.name
+
+
 def readme_example():
     text = (ROOT / "README.md").read_text()
     section = text.split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
