@@ -214,6 +214,40 @@ pub fn align(from: &[[f64; 2]], to: &[[f64; 2]]) -> Result<Similarity, AlignErro
     align_weighted(from, to, &w)
 }
 
+/// The point-wise mean of shapes of equal length; None when there are none.
+pub fn mean_shape(shapes: &[Vec<[f64; 2]>]) -> Option<Vec<[f64; 2]>> {
+    let first = shapes.first()?;
+    let n = shapes.len() as f64;
+    let mut mean = vec![[0.0; 2]; first.len()];
+    for s in shapes {
+        assert_eq!(s.len(), mean.len(), "mean_shape: shapes differ in length");
+        for (m, p) in mean.iter_mut().zip(s) {
+            m[0] += p[0] / n;
+            m[1] += p[1] / n;
+        }
+    }
+    Some(mean)
+}
+
+/// Shapes brought into one frame for comparing them with each other (e.g. to
+/// pick diverse samples): each aligned with equal weights onto the first, the
+/// mean of those taken, and each aligned onto that mean, so that the frame does
+/// not depend on the first shape's expression. Not the modeler's generalised
+/// Procrustes analysis (two passes, no normalisation): good enough to rank
+/// distances, not to build a model from. `None` where a shape cannot be aligned
+/// (its points coincide).
+pub fn align_to_common_mean(shapes: &[Vec<[f64; 2]>]) -> Vec<Option<Vec<[f64; 2]>>> {
+    let Some(first) = shapes.first() else { return vec![] };
+    let onto = |target: &[[f64; 2]]| -> Vec<Option<Vec<[f64; 2]>>> {
+        shapes.iter().map(|s| align(s, target).ok().map(|t| t.apply_all(s))).collect()
+    };
+    let pass1: Vec<Vec<[f64; 2]>> = onto(first).into_iter().flatten().collect();
+    match mean_shape(&pass1) {
+        Some(mean) => onto(&mean),
+        None => vec![None; shapes.len()],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -354,5 +388,34 @@ mod tests {
         ));
         // only one point carries weight: degenerate too
         assert_eq!(align_weighted(&pts, &pts, &[1.0, 0.0, 0.0]), Err(AlignError::Degenerate));
+    }
+
+    #[test]
+    fn common_mean_frame_removes_pose_and_skips_degenerate_shapes() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let base = face(&mut rng, 12);
+        // the same two expressions, each drawn under several poses
+        let mut other = base.clone();
+        other[3][1] += 9.0;
+        let poses = [(1.0, 0.0, 0.0, 0.0), (2.5, 0.7, 40.0, -10.0), (0.4, -1.2, -5.0, 300.0)];
+        let mut shapes = vec![];
+        for (k, &(s, th, tx, ty)) in poses.iter().enumerate() {
+            let t = Similarity::from_params(s, th, tx, ty);
+            shapes.push(t.apply_all(if k % 2 == 0 { &base } else { &other }));
+            shapes.push(t.apply_all(if k % 2 == 0 { &other } else { &base }));
+        }
+        shapes.push(vec![[7.0, 7.0]; 12]); // all points in one place
+        let out = align_to_common_mean(&shapes);
+        assert_eq!(out.len(), shapes.len());
+        assert!(out[6].is_none());
+        let got: Vec<&Vec<[f64; 2]>> = out[..6].iter().map(|s| s.as_ref().unwrap()).collect();
+        // same expression, any pose: the same aligned shape
+        for (a, b) in [(0, 3), (0, 4), (1, 2), (1, 5)] {
+            assert!(max_dist(got[a], got[b]) < 1e-9, "{a} vs {b}");
+        }
+        // different expressions stay apart
+        assert!(max_dist(got[0], got[1]) > 1.0);
+        assert_eq!(mean_shape(&[]), None);
+        assert!(align_to_common_mean(&[]).is_empty());
     }
 }

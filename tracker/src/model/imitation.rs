@@ -4,7 +4,7 @@
 //! the transfer of the head's scale, roll and position onto the character.
 
 use super::ModelError;
-use crate::align::{align, Similarity};
+use crate::align::{align, AlignError, Similarity};
 
 /// Tolerance on `|ũ_i| = 1`.
 const UNIT_TOLERANCE: f64 = 1e-6;
@@ -269,11 +269,23 @@ impl Default for SketchOptions {
     }
 }
 
-/// Aligns the (x, y) part of `x` onto `x0`'s by a similarity (equal weights).
+/// Brings the (x, y) part of the sketch `x` into `x0`'s frame ("after alignment
+/// to x⁰", sec. 3.3): the similarity that fits `x0` best onto the sketch (equal
+/// weights), undone (eq. 18). Fitting the sketch onto `x0` instead would shrink
+/// every sketch that differs from `x0` by an expression (least squares pulls the
+/// moved points in by about `|d|²/|x0|²`), so `x0 + 3σũ` drawn at any place, size
+/// and roll would not satisfy eq. 9; this way it comes back exactly as drawn.
+/// The modeler's `character.align_sketch` does the same (shared test vectors
+/// hold the two to the same numbers).
 fn align_sketch(x: &[f64], x0: &[f64], dims: usize) -> Result<Vec<f64>, ModelError> {
     let p: Vec<[f64; 2]> = x.chunks_exact(dims).map(|c| [c[0], c[1]]).collect();
     let q: Vec<[f64; 2]> = x0.chunks_exact(dims).map(|c| [c[0], c[1]]).collect();
-    let a = align(&p, &q)?;
+    let fit = align(&q, &p)?;
+    if !(fit.scale() > 0.0) {
+        // The sketch's points coincide: no frame to bring it from.
+        return Err(ModelError::Align(AlignError::Degenerate));
+    }
+    let a = fit.inverse();
     let mut out = x.to_vec();
     for (o, pt) in out.chunks_exact_mut(dims).zip(&p) {
         let r = a.apply(*pt);

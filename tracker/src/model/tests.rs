@@ -444,18 +444,14 @@ fn sketches_give_back_modes_and_sigma_exactly() {
         let v = orthonormalise(v, &basis);
         basis.push(v);
     }
-    let xc2: f64 = xc.iter().map(|x| x * x).sum();
     let (mut plus, mut minus, mut us, mut sig) = (vec![], vec![], vec![], vec![]);
     for i in 0..m {
         let u = orthonormalise((0..2 * l).map(|_| rng.gen_range(-1.0..1.0)).collect(), &basis);
         basis.push(u.clone());
         let s = 4.0 + i as f64;
-        // x± = x0 + (k−1)(x0 − centroid) ± 3σu with k chosen so that both sketches
-        // are fixed points of the alignment to x0: they are "already aligned".
-        let k = (1.0 + (1.0 - 36.0 * s * s / xc2).sqrt()) / 2.0;
-        let base: Vec<f64> = x0.iter().zip(&xc).map(|(x, d)| x + (k - 1.0) * d).collect();
-        let xp: Vec<f64> = base.iter().zip(&u).map(|(b, u)| b + 3.0 * s * u).collect();
-        let xm: Vec<f64> = base.iter().zip(&u).map(|(b, u)| b - 3.0 * s * u).collect();
+        // x± = x0 ± 3σu (eq. 9) with u free of pose: the alignment must give them back as drawn.
+        let xp: Vec<f64> = x0.iter().zip(&u).map(|(b, u)| b + 3.0 * s * u).collect();
+        let xm: Vec<f64> = x0.iter().zip(&u).map(|(b, u)| b - 3.0 * s * u).collect();
         // hand them over drawn at another scale, roll and place
         let t = Similarity::from_params(rng.gen_range(0.7..1.4), rng.gen_range(-0.4..0.4), rng.gen_range(-30.0..30.0), 9.0);
         let moved = |x: &Vec<f64>| -> Vec<f64> { x.chunks(2).flat_map(|p| t.apply([p[0], p[1]])).collect() };
@@ -524,7 +520,7 @@ fn character_shape_at_three_sigma_returns_the_sketches() {
 fn align_sketch_for_test(x: &[f64], x0: &[f64], dims: usize) -> Vec<f64> {
     let p: Vec<[f64; 2]> = x.chunks(dims).map(|c| [c[0], c[1]]).collect();
     let q: Vec<[f64; 2]> = x0.chunks(dims).map(|c| [c[0], c[1]]).collect();
-    let a = crate::align::align(&p, &q).unwrap();
+    let a = crate::align::align(&q, &p).unwrap().inverse();
     let mut out = x.to_vec();
     for (o, pt) in out.chunks_mut(dims).zip(&p) {
         let r = a.apply(*pt);
