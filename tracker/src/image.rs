@@ -483,24 +483,7 @@ impl RgbImage {
 
     /// Bilinear interpolation per channel; outside the image the border is repeated.
     pub fn sample(&self, x: f32, y: f32) -> [f32; 3] {
-        let (w, h) = (self.width, self.height);
-        if w == 0 || h == 0 {
-            return [0.0; 3];
-        }
-        let xc = x.clamp(0.0, (w - 1) as f32);
-        let yc = y.clamp(0.0, (h - 1) as f32);
-        let x0 = (xc as usize).min(w.saturating_sub(2));
-        let y0 = (yc as usize).min(h.saturating_sub(2));
-        let (fx, fy) = (xc - x0 as f32, yc - y0 as f32);
-        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-        let mut out = [0.0; 3];
-        for (c, o) in out.iter_mut().enumerate() {
-            let p = |xx: usize, yy: usize| self.data[3 * (yy * w + xx) + c];
-            let top = p(x0, y0) + fx * (p(x1, y0) - p(x0, y0));
-            let bot = p(x0, y1) + fx * (p(x1, y1) - p(x0, y1));
-            *o = top + fy * (bot - top);
-        }
-        out
+        sample_colour(self, x, y)
     }
 
     /// Bilinear resampling through a similarity transform, like [`GrayImage::warp_similarity`].
@@ -517,6 +500,93 @@ impl RgbImage {
         out
     }
 }
+
+/// An RGB image that can be sampled (the mouth's lip fit): [`RgbImage`] (f32) or [`Rgb8`] (a borrowed
+/// 8-bit frame, so that a tracker need not convert a whole frame to f32 for the mouth).
+pub trait ColourSource {
+    fn dims(&self) -> (usize, usize);
+    /// The pixel at `(x, y)`, both in range.
+    fn pixel(&self, x: usize, y: usize) -> [f32; 3];
+}
+
+impl ColourSource for RgbImage {
+    #[inline]
+    fn dims(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+    #[inline]
+    fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
+        let i = 3 * (y * self.width + x);
+        [self.data[i], self.data[i + 1], self.data[i + 2]]
+    }
+}
+
+/// A borrowed packed 8-bit RGB image (3 bytes a pixel, no padding), e.g. a
+/// [`crate::source::Frame`]'s `rgb`.
+#[derive(Clone, Copy, Debug)]
+pub struct Rgb8<'a> {
+    pub width: usize,
+    pub height: usize,
+    pub data: &'a [u8],
+}
+
+impl<'a> Rgb8<'a> {
+    /// Panics when `data` is shorter than `3·width·height`.
+    pub fn new(width: usize, height: usize, data: &'a [u8]) -> Self {
+        assert!(data.len() >= 3 * width * height, "Rgb8: buffer too short");
+        Rgb8 { width, height, data }
+    }
+}
+
+impl ColourSource for Rgb8<'_> {
+    #[inline]
+    fn dims(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+    #[inline]
+    fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
+        let i = 3 * (y * self.width + x);
+        [self.data[i] as f32, self.data[i + 1] as f32, self.data[i + 2] as f32]
+    }
+}
+
+/// Bilinear sample of any [`ColourSource`], per channel; outside the image the
+/// border is repeated (0 for an empty image).
+#[inline]
+pub fn sample_colour<S: ColourSource + ?Sized>(img: &S, x: f32, y: f32) -> [f32; 3] {
+    let (w, h) = img.dims();
+    if w == 0 || h == 0 {
+        return [0.0; 3];
+    }
+    if x >= 0.0 && y >= 0.0 && x < (w - 1) as f32 && y < (h - 1) as f32 {
+        // Fast path: all four neighbours exist.
+        let (x0, y0) = (x as usize, y as usize);
+        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+        let (a, b, c, d) = (img.pixel(x0, y0), img.pixel(x0 + 1, y0), img.pixel(x0, y0 + 1), img.pixel(x0 + 1, y0 + 1));
+        let mut out = [0.0; 3];
+        for k in 0..3 {
+            let top = a[k] + fx * (b[k] - a[k]);
+            let bot = c[k] + fx * (d[k] - c[k]);
+            out[k] = top + fy * (bot - top);
+        }
+        return out;
+    }
+    let xc = x.clamp(0.0, (w - 1) as f32);
+    let yc = y.clamp(0.0, (h - 1) as f32);
+    let x0 = (xc as usize).min(w.saturating_sub(2));
+    let y0 = (yc as usize).min(h.saturating_sub(2));
+    let (fx, fy) = (xc - x0 as f32, yc - y0 as f32);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (a, b, c, d) = (img.pixel(x0, y0), img.pixel(x1, y0), img.pixel(x0, y1), img.pixel(x1, y1));
+    let mut out = [0.0; 3];
+    for k in 0..3 {
+        let top = a[k] + fx * (b[k] - a[k]);
+        let bot = c[k] + fx * (d[k] - c[k]);
+        out[k] = top + fy * (bot - top);
+    }
+    out
+}
+
 
 #[cfg(test)]
 mod tests {

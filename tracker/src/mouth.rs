@@ -193,87 +193,8 @@ impl Default for LipParams {
 
 // ---------------------------------------------------------------------- images
 
-/// An RGB image the lip fit can sample: [`RgbImage`] (f32) or [`Rgb8`] (a borrowed
-/// 8-bit frame, so that a tracker need not convert a whole frame to f32 for the mouth).
-pub trait ColourSource {
-    fn dims(&self) -> (usize, usize);
-    /// The pixel at `(x, y)`, both in range.
-    fn pixel(&self, x: usize, y: usize) -> [f32; 3];
-}
-
-impl ColourSource for RgbImage {
-    #[inline]
-    fn dims(&self) -> (usize, usize) {
-        (self.width, self.height)
-    }
-    #[inline]
-    fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
-        let i = 3 * (y * self.width + x);
-        [self.data[i], self.data[i + 1], self.data[i + 2]]
-    }
-}
-
-/// A borrowed packed 8-bit RGB image (3 bytes a pixel, no padding), e.g. a
-/// [`crate::source::Frame`]'s `rgb`.
-#[derive(Clone, Copy, Debug)]
-pub struct Rgb8<'a> {
-    pub width: usize,
-    pub height: usize,
-    pub data: &'a [u8],
-}
-
-impl<'a> Rgb8<'a> {
-    /// Panics when `data` is shorter than `3·width·height`.
-    pub fn new(width: usize, height: usize, data: &'a [u8]) -> Self {
-        assert!(data.len() >= 3 * width * height, "Rgb8: buffer too short");
-        Rgb8 { width, height, data }
-    }
-}
-
-impl ColourSource for Rgb8<'_> {
-    #[inline]
-    fn dims(&self) -> (usize, usize) {
-        (self.width, self.height)
-    }
-    #[inline]
-    fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
-        let i = 3 * (y * self.width + x);
-        [self.data[i] as f32, self.data[i + 1] as f32, self.data[i + 2] as f32]
-    }
-}
-
-/// Bilinear sample, border repeated outside.
-#[inline]
-fn sample<S: ColourSource + ?Sized>(img: &S, x: f32, y: f32) -> [f32; 3] {
-    let (w, h) = img.dims();
-    if x >= 0.0 && y >= 0.0 && x < (w - 1) as f32 && y < (h - 1) as f32 {
-        // Fast path: all four neighbours exist.
-        let (x0, y0) = (x as usize, y as usize);
-        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-        let (a, b, c, d) = (img.pixel(x0, y0), img.pixel(x0 + 1, y0), img.pixel(x0, y0 + 1), img.pixel(x0 + 1, y0 + 1));
-        let mut out = [0.0; 3];
-        for k in 0..3 {
-            let top = a[k] + fx * (b[k] - a[k]);
-            let bot = c[k] + fx * (d[k] - c[k]);
-            out[k] = top + fy * (bot - top);
-        }
-        return out;
-    }
-    let xc = x.clamp(0.0, (w - 1) as f32);
-    let yc = y.clamp(0.0, (h - 1) as f32);
-    let x0 = (xc as usize).min(w.saturating_sub(2));
-    let y0 = (yc as usize).min(h.saturating_sub(2));
-    let (fx, fy) = (xc - x0 as f32, yc - y0 as f32);
-    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (a, b, c, d) = (img.pixel(x0, y0), img.pixel(x1, y0), img.pixel(x0, y1), img.pixel(x1, y1));
-    let mut out = [0.0; 3];
-    for k in 0..3 {
-        let top = a[k] + fx * (b[k] - a[k]);
-        let bot = c[k] + fx * (d[k] - c[k]);
-        out[k] = top + fy * (bot - top);
-    }
-    out
-}
+use crate::image::sample_colour as sample;
+pub use crate::image::{ColourSource, Rgb8};
 
 /// Dark pixels' chroma is mostly noise: this is added to the denominators (grey
 /// levels of 0..=255), so black reads as neutral instead of as any hue.
