@@ -430,77 +430,30 @@ impl CurateMode {
         });
     }
 
-    /// Aligned shapes of the usable frames (row index, shape): each aligned by
-    /// `align_weighted` onto the mean of the first pass's alignment to frame 0.
+    /// Aligned shapes of the usable frames (row index, shape), in one frame
+    /// (`mimic_tracker::align::align_to_common_mean`).
     pub fn aligned_shapes(&self) -> Vec<(usize, Vec<[f64; 2]>)> {
-        let shapes: Vec<(usize, Vec<[f64; 2]>)> = (0..self.track.rows.len()).filter_map(|i| {
-            let r = &self.track.rows[i];
-            (Self::usable(r) && r.confidence >= self.low_threshold).then(|| (i, self.shown_points(i).unwrap_or_else(|| r.points.clone())))
-        }).collect();
-        if shapes.is_empty() {
-            return vec![];
-        }
-        let w = vec![1.0; self.scheme.len()];
-        let align_to = |target: &[[f64; 2]]| -> Vec<(usize, Vec<[f64; 2]>)> {
-            shapes
-                .iter()
-                .filter_map(|(i, s)| mimic_tracker::align::align_weighted(s, target, &w).ok().map(|t| (*i, t.apply_all(s))))
-                .collect()
-        };
-        let first = align_to(&shapes[0].1);
-        let n = first.len() as f64;
-        let mut mean = vec![[0.0; 2]; self.scheme.len()];
-        for (_, s) in &first {
-            for (m, p) in mean.iter_mut().zip(s) {
-                m[0] += p[0] / n;
-                m[1] += p[1] / n;
-            }
-        }
-        align_to(&mean)
+        let (rows, shapes): (Vec<usize>, Vec<Vec<[f64; 2]>>) = (0..self.track.rows.len())
+            .filter_map(|i| {
+                let r = &self.track.rows[i];
+                (Self::usable(r) && r.confidence >= self.low_threshold).then(|| (i, self.shown_points(i).unwrap_or_else(|| r.points.clone())))
+            })
+            .unzip();
+        let aligned = mimic_tracker::align::align_to_common_mean(&shapes);
+        rows.into_iter().zip(aligned).filter_map(|(i, s)| Some((i, s?))).collect()
     }
 
-    /// Farthest-point sampling in the aligned shape space: `k` frames, each as
-    /// far as possible from the samples already taken and from each other.
+    /// Diverse frames to sample (`mimic_tracker::sampling::farthest_point_sampling`
+    /// in the aligned shape space): `k` frames, each as far as possible from the
+    /// samples already taken and from each other.
     pub fn suggest(&mut self, k: usize) -> Vec<usize> {
-        let shapes = self.aligned_shapes();
+        let (rows, shapes): (Vec<usize>, Vec<Vec<[f64; 2]>>) = self.aligned_shapes().into_iter().unzip();
         if shapes.is_empty() {
             self.status.error("no tracked frame above the confidence threshold to suggest from");
             return vec![];
         }
-        let dist = |a: &[[f64; 2]], b: &[[f64; 2]]| a.iter().zip(b).map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sum::<f64>();
-        let taken: Vec<usize> = shapes.iter().enumerate().filter(|(_, (i, _))| self.sample_at(self.track.rows[*i].frame).is_some()).map(|(j, _)| j).collect();
-        let mut min_d: Vec<f64> = vec![f64::INFINITY; shapes.len()];
-        let update = |min_d: &mut Vec<f64>, j: usize| {
-            for (d, (_, s)) in min_d.iter_mut().zip(&shapes) {
-                *d = d.min(dist(s, &shapes[j].1));
-            }
-        };
-        for &j in &taken {
-            update(&mut min_d, j);
-        }
-        let mut out = Vec::new();
-        if taken.is_empty() {
-            // Start from the frame nearest the mean shape (the most neutral one).
-            let n = shapes.len() as f64;
-            let mut mean = vec![[0.0; 2]; self.scheme.len()];
-            for (_, s) in &shapes {
-                for (m, p) in mean.iter_mut().zip(s) {
-                    m[0] += p[0] / n;
-                    m[1] += p[1] / n;
-                }
-            }
-            let j = (0..shapes.len()).min_by(|&a, &b| dist(&shapes[a].1, &mean).total_cmp(&dist(&shapes[b].1, &mean))).unwrap();
-            out.push(shapes[j].0);
-            update(&mut min_d, j);
-        }
-        while out.len() < k {
-            let Some((j, d)) = min_d.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1)) else { break };
-            if d <= 0.0 {
-                break;
-            }
-            out.push(shapes[j].0);
-            update(&mut min_d, j);
-        }
+        let taken: Vec<usize> = rows.iter().enumerate().filter(|(_, i)| self.sample_at(self.track.rows[**i].frame).is_some()).map(|(j, _)| j).collect();
+        let out: Vec<usize> = mimic_tracker::sampling::farthest_point_sampling(&shapes, &taken, k).into_iter().map(|j| rows[j]).collect();
         self.suggestions = out.clone();
         self.status.info(format!("{} diverse frames suggested: {}", out.len(), out.iter().map(|&i| self.track.rows[i].frame.to_string()).collect::<Vec<_>>().join(", ")));
         out

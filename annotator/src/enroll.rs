@@ -9,10 +9,11 @@ use std::path::{Path, PathBuf};
 
 use egui::{Align2, Color32, FontId, Key, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke, Vec2};
 use mimic_formats::{Enrollment, EnrollmentView, ImageRef, Points, Scheme};
+use mimic_tracker::distinctiveness::jet_distinctiveness;
 use mimic_tracker::face::finder::{FaceFinder, FacePick};
-use mimic_tracker::gabor::{GaborParams, JetTransform, TransformOptions};
+use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
-use mimic_tracker::pipeline::{canonical_pose, enroll_jets, region_to_image, FrameView, TrackerParams};
+use mimic_tracker::pipeline::{enroll_jets, FrameView, TrackerParams};
 use mimic_tracker::source::Frame;
 use serde_json::{json, Value};
 
@@ -133,24 +134,22 @@ pub enum AutoOutcome {
 }
 
 /// The scheme's mean face (model-frame units, y down), for the eye and face-box
-/// pre-fills and the diagram: the mean of the default expression model in this
-/// scheme (`assets/default/model_<scheme>.npz`, else `model.npz`), or, for another
-/// scheme with iBUG-68 correspondences, the iBUG-68 model's mean converted through
-/// them. None when no default model fits (or none is found).
+/// pre-fills and the diagram: the mean of the scheme's default expression model
+/// (`mimic_tracker::assets::default_model`, the one rule the tracker uses too), or,
+/// for another scheme with iBUG-68 correspondences, the default iBUG-68 model's
+/// mean converted through them. None when no default model fits (or none is found).
 pub fn scheme_mean(scheme: &Scheme) -> Option<Vec<[f64; 2]>> {
-    let names = [format!("model_{}.npz", scheme.name), mimic_tracker::assets::MODEL.to_string(), "model_ibug68.npz".to_string()];
-    let mut ibug = None;
-    for name in &names {
-        let Some(path) = mimic_tracker::assets::find(name) else { continue };
-        let Ok(model) = mimic_formats::ExpressionModel::read(&path, None) else { continue };
+    let read = |name: &str| {
+        let path = mimic_tracker::assets::default_model(Some(name))?;
+        mimic_formats::ExpressionModel::read(&path, None).ok()
+    };
+    if let Some(model) = read(&scheme.name) {
         if model.scheme.name == scheme.name && model.scheme.len() == scheme.len() && model.mean.len() == scheme.len() {
             return Some(model.mean);
         }
-        if model.scheme.name == "ibug68" && model.mean.len() == 68 && ibug.is_none() {
-            ibug = Some(model.mean);
-        }
     }
-    scheme.from_ibug68(&ibug?).ok()
+    let ibug = read("ibug68").filter(|m| m.scheme.name == "ibug68" && m.mean.len() == 68)?;
+    scheme.from_ibug68(&ibug.mean).ok()
 }
 
 /// The subject's right (image left) and left eye centres of a shape in `scheme`:
@@ -171,38 +170,6 @@ pub fn eye_centres(scheme: &Scheme, shape: &[[f64; 2]]) -> Option<([f64; 2], [f6
         }
     };
     Some((centroid('r')?, centroid('l')?))
-}
-
-/// Jet distinctiveness of each placed point: 1 − the mean jet amplitude similarity
-/// (`jet::magnitude_similarity`; eq. 5's phase turns within a pixel or two anywhere) between the point and 8 points 5 region pixels around it, with the jets computed
-/// like the enrollment's (in the face-normalised region of the placed points).
-/// Near 0: a flat patch.
-pub fn distinctiveness(gray: &GrayImage, points: &[Option<[f64; 2]>]) -> Vec<Option<f32>> {
-    let placed: Vec<[f64; 2]> = points.iter().flatten().copied().collect();
-    let params = TrackerParams::default();
-    let Ok(pose) = canonical_pose(&placed, &params) else { return vec![None; points.len()] };
-    let mut region = GrayImage::new(params.region_size, params.region_size);
-    gray.warp_similarity_into(&region_to_image(&pose), &mut region);
-    let options = TransformOptions { pad: Some(params.jet_pad), ..TransformOptions::default() };
-    let mut transform = JetTransform::with_options(params.region_size, params.region_size, &GaborParams::default(), &options);
-    let field = transform.transform(&region);
-    let r = 5.0f32;
-    points
-        .iter()
-        .map(|p| {
-            let p = (*p)?;
-            let q = pose.apply(p);
-            let (x, y) = (q[0] as f32, q[1] as f32);
-            let j0 = field.jet_at(x, y);
-            let mut sum = 0.0;
-            for k in 0..8 {
-                let a = k as f32 * std::f32::consts::FRAC_PI_4;
-                let j = field.jet_at(x + r * a.cos(), y + r * a.sin());
-                sum += mimic_tracker::jet::magnitude_similarity(&j0, &j);
-            }
-            Some(1.0 - sum / 8.0)
-        })
-        .collect()
 }
 
 impl EnrollMode {
@@ -991,15 +958,16 @@ impl EnrollMode {
     }
 }
 
-/// The distinctiveness below which a point counts as flat: [`FLAT_RATIO`] of the
-/// median over the placed points.
+/// Jet distinctiveness of each placed point, near 0 on a flat patch
+/// (`mimic_tracker::distinctiveness::jet_distinctiveness`).
+pub fn distinctiveness(gray: &GrayImage, points: &[Option<[f64; 2]>]) -> Vec<Option<f32>> {
+    jet_distinctiveness(gray, points)
+}
+
+/// The distinctiveness below which this mode marks a point as flat: [`FLAT_RATIO`]
+/// of the median over the placed points.
 pub fn flat_limit(d: &[Option<f32>]) -> f32 {
-    let mut v: Vec<f32> = d.iter().flatten().copied().collect();
-    if v.len() < 3 {
-        return 0.0;
-    }
-    v.sort_by(f32::total_cmp);
-    FLAT_RATIO * v[v.len() / 2]
+    mimic_tracker::distinctiveness::flat_limit(d, FLAT_RATIO)
 }
 
 fn bounds(pts: &[[f64; 2]]) -> (f64, f64, f64, f64) {
