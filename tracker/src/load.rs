@@ -1,6 +1,7 @@
 //! The one way in: a ready tracker from files (enrollment, expression model,
-//! scheme, the fit's networks), with the embedded defaults for what is left out.
-//! Every binary and GUI makes its tracker here, so they agree on the defaults.
+//! scheme, the fit's networks), with the embedded defaults for what is left out,
+//! and a ready character ([`load_character`]). Every binary and GUI makes its
+//! tracker and its characters here, so they agree on the defaults and conventions.
 //!
 //! Part of the I/O edge (it reads files); the tracking core stays file-free.
 
