@@ -13,6 +13,9 @@ use tracker::synthetic::{face_shape, render_face, FacePose};
 use crate::arrays::{frame_from, image_to, points_from, points_to, Frame};
 use crate::errors::{guarded, value_error};
 
+/// A frame (HxWx3 uint8) and its points (n×2 float64).
+type FaceAndPoints<'py> = (Bound<'py, PyArray3<u8>>, Bound<'py, PyArray2<f64>>);
+
 /// A synthetic face (skin, brows, eyes, nose, lips on a textured background)
 /// whose points are known: (frame HxWx3 uint8, points n×2 in `scheme`'s order).
 /// `center`: the middle of the outer eye corners; `eye_distance` between them,
@@ -33,7 +36,7 @@ pub fn synthetic_face<'py>(
     brow_raise: f64,
     seed: u32,
     scheme: &str,
-) -> PyResult<(Bound<'py, PyArray3<u8>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<FaceAndPoints<'py>> {
     if !(32..=4096).contains(&width) || !(32..=4096).contains(&height) {
         return Err(value_error(format!(
             "width, height: expected 32..4096 pixels, found {width}×{height}"

@@ -265,13 +265,11 @@ impl TrackResult {
         let face = match pose {
             Some(p) => {
                 let get = |k: &str| -> PyResult<f64> {
-                    p.get_item(k)
-                        .and_then(|v| v.extract::<f64>().map_err(Into::into))
-                        .map_err(|_| {
-                            value_error(format!(
-                                "pose: expected a number at key '{k}' (keys x, y, scale, roll)"
-                            ))
-                        })
+                    p.get_item(k).and_then(|v| v.extract::<f64>()).map_err(|_| {
+                        value_error(format!(
+                            "pose: expected a number at key '{k}' (keys x, y, scale, roll)"
+                        ))
+                    })
                 };
                 FacePose {
                     centre: [get("x")?, get("y")?],
