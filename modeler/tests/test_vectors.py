@@ -13,8 +13,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from modeler import (ExpressionModel, align_to_model, build_character,
-                     character_shape, clamp, fit, project, reconstruct)
+from modeler import (
+    ExpressionModel,
+    align_to_model,
+    build_character,
+    character_shape,
+    clamp,
+    fit,
+    project,
+    reconstruct,
+)
 
 VECTORS = (Path(__file__).resolve().parents[2] / "formats" / "testdata"
            / "math" / "per_frame.json")

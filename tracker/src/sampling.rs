@@ -49,7 +49,7 @@ pub fn farthest_point_sampling(shapes: &[Vec<[f64; 2]>], taken: &[usize], k: usi
         else {
             break;
         };
-        if !(d > 0.0) {
+        if d <= 0.0 || d.is_nan() {
             break;
         }
         out.push(j);

@@ -25,6 +25,14 @@ fn vectors_path() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../formats/testdata/math/per_frame.json")
 }
 
+/// The character's sketches: `x0`, the plus and the minus ones (flat, l·2).
+type Sketches = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
+/// `(s, θ, tx, ty)` of eq. 16.
+type Pose = (f64, f64, f64, f64);
+/// Everything the outputs are computed from: the model, the shapes to adjust,
+/// the sketches and the expressions to imitate.
+type Inputs = (ExpressionModel, Vec<Vec<[f64; 2]>>, Sketches, Vec<Vec<f64>>);
+
 // ------------------------------------------------------------------ inputs
 
 /// Deterministic values in [−1, 1] without a random number generator, so that
@@ -99,9 +107,10 @@ fn make_model() -> ExpressionModel {
 /// with noise outside the model, and one with a point far off.
 fn make_shapes(model: &ExpressionModel) -> Vec<Vec<[f64; 2]>> {
     let s = model.sigma().to_vec();
-    let cases: [([f64; 3], (f64, f64, f64, f64), f64); 4] = [
+    // (e, pose (s, θ, tx, ty), noise)
+    let cases: [([f64; 3], Pose, f64); 4] = [
         (
-            [0.5 * s[0], -1.0 * s[1], 0.25 * s[2]],
+            [0.5 * s[0], -s[1], 0.25 * s[2]],
             (80.0, 0.2, 320.0, 240.0),
             0.0,
         ),
@@ -136,7 +145,7 @@ fn make_shapes(model: &ExpressionModel) -> Vec<Vec<[f64; 2]>> {
 
 /// A 5-landmark 2D character, m = 3: each sketch drawn at its own place, size and
 /// roll, and the minus sketches not the mirror images of the plus ones.
-fn make_sketches() -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+fn make_sketches() -> Sketches {
     let x0 = vec![
         100.0, 120.0, 200.0, 118.0, 150.0, 160.0, 115.0, 210.0, 185.0, 212.0,
     ];
@@ -280,7 +289,7 @@ fn model_json(model: &ExpressionModel) -> Value {
 fn compute(
     model: &ExpressionModel,
     shapes: &[Vec<[f64; 2]>],
-    sketches: &(Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>),
+    sketches: &Sketches,
     es: &[Vec<f64>],
 ) -> Value {
     json!({
@@ -299,7 +308,7 @@ fn expressions(model: &ExpressionModel) -> Vec<Vec<f64>> {
         vec![3.0 * s[0], 0.0, 0.0],
         vec![0.0, -3.0 * s[1], 0.0],
         vec![1.2 * s[0], -0.7 * s[1], 2.9 * s[2]],
-        vec![-2.0 * s[0], 2.5 * s[1], -1.0 * s[2]],
+        vec![-2.0 * s[0], 2.5 * s[1], -s[2]],
     ]
 }
 
@@ -331,14 +340,7 @@ fn list(v: &Value) -> &Vec<Value> {
 }
 
 /// The inputs as the file holds them (not as `make_*` would make them today).
-fn read_inputs(
-    v: &Value,
-) -> (
-    ExpressionModel,
-    Vec<Vec<[f64; 2]>>,
-    (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>),
-    Vec<Vec<f64>>,
-) {
+fn read_inputs(v: &Value) -> Inputs {
     let m = get(v, "model");
     let modes: Vec<Vec<f64>> = list(get(m, "eigen_expressions")).iter().map(nums).collect();
     let model = ExpressionModel::new(

@@ -55,7 +55,7 @@ impl Imitation {
         if dims != 2 && dims != 3 {
             return Err(ModelError::Shape { what: "imitation dims (2 or 3)", expected: 2, found: dims });
         }
-        if mean.is_empty() || mean.len() % dims != 0 {
+        if mean.is_empty() || !mean.len().is_multiple_of(dims) {
             return Err(ModelError::Shape { what: "imitation mean (l × dims)", expected: dims, found: mean.len() });
         }
         if mean.iter().any(|x| !x.is_finite()) {
@@ -281,7 +281,7 @@ fn align_sketch(x: &[f64], x0: &[f64], dims: usize) -> Result<Vec<f64>, ModelErr
     let p: Vec<[f64; 2]> = x.chunks_exact(dims).map(|c| [c[0], c[1]]).collect();
     let q: Vec<[f64; 2]> = x0.chunks_exact(dims).map(|c| [c[0], c[1]]).collect();
     let fit = align(&q, &p)?;
-    if !(fit.scale() > 0.0) {
+    if fit.scale() == 0.0 {
         // The sketch's points coincide: no frame to bring it from.
         return Err(ModelError::Align(AlignError::Degenerate));
     }
