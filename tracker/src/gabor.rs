@@ -55,6 +55,10 @@ use rustfft::{Fft, FftDirection, FftPlanner};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
+/// A point located on the coarse grids: its clamped position, each level's first
+/// tap and the spline weights (see `JetField::locate`).
+type Located<const T: usize> = (f32, f32, [(usize, usize); NUM_FREQS], [[f32; 8]; T]);
+
 /// Symmetric mirror index into `0..n` (period `2n`): `−1 → 0`, `n → n − 1`.
 #[inline]
 pub fn reflect(i: i64, n: usize) -> usize {
@@ -147,10 +151,10 @@ impl Default for TransformOptions {
 fn fft_size(n: usize) -> usize {
     let mut m = n.max(2);
     loop {
-        if m % 2 == 0 {
+        if m.is_multiple_of(2) {
             let mut r = m;
             for p in [2, 3, 5] {
-                while r % p == 0 {
+                while r.is_multiple_of(p) {
                     r /= p;
                 }
             }
@@ -466,7 +470,7 @@ impl JetField {
     /// The point clamped to the frame, each level's first tap `(i0, j0)` and the spline
     /// weights of all levels and both axes (`w[tap][ν]` for x, `w[tap][4 + ν]` for y).
     #[inline(always)]
-    fn locate<const T: usize>(&self, x: f32, y: f32) -> (f32, f32, [(usize, usize); NUM_FREQS], [[f32; 8]; T]) {
+    fn locate<const T: usize>(&self, x: f32, y: f32) -> Located<T> {
         let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, (self.width - 1) as f32) };
         let y = if y.is_nan() { 0.0 } else { y.clamp(0.0, (self.height - 1) as f32) };
         let mut tv = [0.0f32; 8];

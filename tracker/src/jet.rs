@@ -162,7 +162,7 @@ pub fn best_of_normed(bunch: &[NormJet], j: &NormJet) -> Option<(usize, f32)> {
     let mut best: Option<(usize, f32)> = None;
     for (i, b) in bunch.iter().enumerate() {
         let s = b.dot(j);
-        if best.map_or(true, |(_, bs)| s > bs) {
+        if best.is_none_or(|(_, bs)| s > bs) {
             best = Some((i, s));
         }
     }

@@ -546,7 +546,7 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
     // contour, lips from inside it, dark samples (the mouth's interior) left out.
     let gap = params.ring_gap * width;
     // Every other column and row: the medians need a few hundred samples, not all.
-    let in_band = |j: usize| j % 2 == 0 && (u0 + j as f64 * step).abs() <= 0.8 * h;
+    let in_band = |j: usize| j.is_multiple_of(2) && (u0 + j as f64 * step).abs() <= 0.8 * h;
     ws.ring.clear();
     for j in (0..cols).filter(|&j| in_band(j)) {
         let u = u0 + j as f64 * step;
@@ -885,9 +885,7 @@ fn solve_quartic(t: &[f64], v: &[f64], inl: &[bool]) -> Option<[f64; 5]> {
         }
     }
     for r in 0..5 {
-        for c in 0..5 {
-            m[r][c] = pw[r + c];
-        }
+        m[r][..5].copy_from_slice(&pw[r..r + 5]);
         m[r][r] += 1e-9 * pw[0];
         m[r][5] = rhs[r];
     }

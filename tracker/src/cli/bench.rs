@@ -614,7 +614,8 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
     {
         let stills = args.data.join("stills");
         let mut results = serde_json::Map::new();
-        let views_of = |stem: &str| -> CliResult<Option<(Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>)>> {
+        type View = (Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>);
+        let views_of = |stem: &str| -> CliResult<Option<View>> {
             let Some(img) = ["jpg", "png", "ppm"].iter().map(|e| stills.join(format!("{stem}.{e}"))).find(|p| p.exists()) else { return Ok(None) };
             let (still, p68) = load_still(&img, &stills.join(format!("{stem}.pts")))?;
             let p = scheme.from_ibug68(&p68).map_err(|e| e.to_string())?;

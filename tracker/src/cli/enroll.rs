@@ -47,7 +47,7 @@ pub struct EnrollArgs {
 }
 
 /// The frame to enroll from: an image, or frame N of a video.
-fn load_frame(image: &PathBuf, frame: Option<u64>) -> CliResult<mimic_tracker::source::Frame> {
+fn load_frame(image: &std::path::Path, frame: Option<u64>) -> CliResult<mimic_tracker::source::Frame> {
     match frame {
         None => read_image_rgb(image).map_err(|e| e.to_string()),
         Some(n) => {

@@ -403,7 +403,7 @@ impl SideBySide {
 }
 
 
-fn write_stats(path: &PathBuf, s: &Stats, fps: f64, args: &TrackArgs) -> CliResult {
+fn write_stats(path: &std::path::Path, s: &Stats, fps: f64, args: &TrackArgs) -> CliResult {
     let per = |ms: f64| ms / s.frames as f64;
     let json = serde_json::json!({
         "input": args.input,

@@ -16,11 +16,11 @@ pub(crate) fn face_mean() -> Vec<[f64; 2]> {
     for i in 0..12 {
         // jaw line, ear to ear
         let t = std::f64::consts::PI * (0.05 + 0.9 * i as f64 / 11.0);
-        p.push([-1.0 * t.cos(), 0.2 + 1.1 * t.sin()]);
+        p.push([-t.cos(), 0.2 + 1.1 * t.sin()]);
     }
     for side in [-1.0, 1.0] {
         for k in 0..3 {
-            p.push([side * (0.25 + 0.2 * k as f64), -0.55 - 0.05 * (1 - (k as i32 - 1).abs()) as f64]); // brow
+            p.push([side * (0.25 + 0.2 * k as f64), -0.55 - 0.05 * (1 - (k - 1_i32).abs()) as f64]); // brow
         }
         for k in 0..4 {
             let t = std::f64::consts::FRAC_PI_2 * k as f64;
@@ -203,13 +203,16 @@ fn adjust_recovers_exact_expression_and_shape() {
     assert!(bias < 0.05 * model.sigma()[0] * 3.0);
 }
 
+/// The clean shape, the corrupted one, the moved points and the true e.
+type Corrupted = (Vec<[f64; 2]>, Vec<[f64; 2]>, Vec<usize>, Vec<f64>);
+
 /// A shape from known e under the test pose, plus noise, with `bad` points moved
 /// by 20–40 px in random directions.
 fn corrupted(
     model: &ExpressionModel,
     seed: u64,
     bad: usize,
-) -> (Vec<[f64; 2]>, Vec<[f64; 2]>, Vec<usize>, Vec<f64>) {
+) -> Corrupted {
     let mut rng = StdRng::seed_from_u64(seed);
     let e = random_e(&mut rng, model, 2.5);
     let truth = image_pose().apply_all(&model.reconstruct(&e));
@@ -578,7 +581,8 @@ fn timing_adjust() {
     let model = random_model(20, 10);
     let mut ws = AdjustWorkspace::new(&model);
     let mut out = Adjustment::default();
-    let cases: Vec<(&str, Vec<[f64; 2]>, Vec<f64>)> = vec![
+    type Case = (&'static str, Vec<[f64; 2]>, Vec<f64>);
+    let cases: Vec<Case> = vec![
         ("clean (0.5 px noise)", corrupted(&model, 300, 0).1, vec![1.0; 38]),
         ("uneven confidence", corrupted(&model, 301, 0).1, (0..38).map(|j| 0.5 + 0.5 * ((j % 5) as f64 / 4.0)).collect()),
         ("12 outliers, equal confidence", corrupted(&model, 302, 12).1, vec![1.0; 38]),

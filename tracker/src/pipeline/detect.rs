@@ -90,7 +90,7 @@ impl Detector {
         let ey = reference.shape.iter().map(|p| (p[1] - c[1]).abs()).fold(0.0, f64::max) as f32;
         let amplitudes = probes
             .iter()
-            .map(|&i| reference.raw[i].iter().map(|j| unit_amplitudes(j)).collect())
+            .map(|&i| reference.raw[i].iter().map(unit_amplitudes).collect())
             .collect();
         Detector {
             amplitudes,
@@ -266,7 +266,7 @@ impl Detector {
                 }
                 h /= 2.0;
             }
-            if best.map_or(true, |b| v > b.0) {
+            if best.is_none_or(|b| v > b.0) {
                 best = Some((v, c));
             }
         }

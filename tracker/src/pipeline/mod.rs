@@ -244,7 +244,7 @@ impl Tracker {
         let mut gray_buffer: Option<GrayImage> = None;
         if self.track.is_none() {
             let t = Instant::now();
-            let full = self.last_pose.is_none() || self.frames_lost % self.params.full_detect_every == 0;
+            let full = self.last_pose.is_none() || self.frames_lost.is_multiple_of(self.params.full_detect_every);
             let hint = if full { None } else { self.last_pose };
             let gray = Self::whole_gray(&frame, &mut gray_buffer);
             let found = self.detector.candidates(gray, &self.reference, hint, &self.gabor, &self.params, self.params.detect_candidates);
@@ -272,7 +272,7 @@ impl Tracker {
                     r.success = false;
                 }
                 let margin = self.params.recheck_margin;
-                let better = best.as_ref().map_or(true, |(b, _)| {
+                let better = best.as_ref().is_none_or(|(b, _)| {
                     (r.success && !b.success) || (r.success == b.success && r.median_similarity > b.median_similarity + margin)
                 });
                 if better {
@@ -299,7 +299,7 @@ impl Tracker {
             let t = Instant::now();
             let current = self.current_detection_score();
             // Mostly near the current size (cheap); every fourth time all sizes.
-            let hint = if self.checks % 4 == 0 { None } else { Some(result.pose) };
+            let hint = if self.checks.is_multiple_of(4) { None } else { Some(result.pose) };
             let gray = Self::whole_gray(&frame, &mut gray_buffer);
             let found = self.detector.detect(gray, &self.reference, hint, &self.gabor, &self.params);
             result.times.detect_ms += t.elapsed().as_secs_f64() * 1e3;
