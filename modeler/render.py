@@ -208,11 +208,17 @@ class _Canvas2D:
 def _frames_2d(character, e, success, pose, eigenvalues):
     """The track's frames of a 2D character, imitated and drawn by the tracker."""
     mt = _tracker_module()
+    # The tracker takes characters from files (its reader checks them as it does
+    # for `tracker track`), so the one in memory goes through a scratch copy.
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "character.json"
         _formats.get("write_character")(path, character)
-        drawn = mt.Character.from_file(
-            path, eigenvalues=None if eigenvalues is None else np.asarray(eigenvalues, dtype=np.float64))
+        try:
+            drawn = mt.Character.from_file(
+                path, eigenvalues=None if eigenvalues is None
+                else np.asarray(eigenvalues, dtype=np.float64))
+        except (ValueError, OSError) as exc:
+            raise ModelerError(str(exc).replace(str(path), f"character {character.name!r}")) from None
     size = _Canvas2D(character).size
     e = np.asarray(e, dtype=np.float64)
     ok = np.all(np.isfinite(e), axis=1)
