@@ -16,25 +16,37 @@ functions on numpy arrays, by topic:
 `modeler.cli` is the ``modeler`` command.
 """
 
-from .align import (Similarity, apply_similarity, compose_similarity,
-                    invert_similarity, similarity_align)
-from .character import (Imitation, build_character, character_shape,
-                        mode_inconsistency)
+from .align import Similarity, apply_similarity, compose_similarity, invert_similarity, similarity_align
+from .character import Imitation, build_character, character_shape, mode_inconsistency
+from .classify import (
+                    ExpressionClassifier,
+                    classifier_from_dict,
+                    classifier_to_dict,
+                    cross_validate,
+                    fit_classifier,
+                    predict,
+                    read_labels,
+                    stratified_folds,
+)
 from .errors import ModelerError
-from .pca import (ExpressionModel, align_to_model, build_model, choose_modes,
-                  clamp, fit, mahalanobis, pca, project, reconstruct,
-                  reconstruction_error)
+from .mesh3d import decimate_mesh, find_targets, load_mesh, load_targets, mesh_view, prefill_mesh
+from .pca import (
+                    ExpressionModel,
+                    align_to_model,
+                    build_model,
+                    choose_modes,
+                    clamp,
+                    fit,
+                    mahalanobis,
+                    pca,
+                    project,
+                    reconstruct,
+                    reconstruction_error,
+)
+from .prefill import Correspondence, prefill_sketches, read_correspondence, remove_pose, resolve_correspondence
 from .procrustes import generalized_procrustes, to_model_frame
+from .render import offscreen_backend, pose_transforms, render_shape, render_sheet, render_track, track_shapes
 from .tps import ThinPlateSpline, tps_eval, tps_fit
-from .prefill import (Correspondence, prefill_sketches, read_correspondence,
-                      remove_pose, resolve_correspondence)
-from .mesh3d import (decimate_mesh, find_targets, load_mesh, load_targets,
-                     mesh_view, prefill_mesh)
-from .render import (offscreen_backend, pose_transforms,
-                     render_shape, render_sheet, render_track, track_shapes)
-from .classify import (ExpressionClassifier, classifier_from_dict,
-                       classifier_to_dict, cross_validate, fit_classifier,
-                       predict, read_labels, stratified_folds)
 
 __all__ = [
     "ModelerError", "Similarity", "similarity_align", "apply_similarity",

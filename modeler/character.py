@@ -7,7 +7,6 @@ becomes a character shape ``u = ū + Σ (e_i / √λ_i) σ_i ũ_i``.
 """
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -44,9 +43,9 @@ class Imitation:
     mean: np.ndarray
     modes: np.ndarray
     sigma: np.ndarray
-    modes_negative: Optional[np.ndarray] = None
-    sigma_negative: Optional[np.ndarray] = None
-    inconsistency: Optional[np.ndarray] = None
+    modes_negative: np.ndarray | None = None
+    sigma_negative: np.ndarray | None = None
+    inconsistency: np.ndarray | None = None
 
     @property
     def m(self):

@@ -10,7 +10,6 @@ All shapes here are ``(n, 2)`` arrays in the model frame; eigen-expressions are
 """
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -52,7 +51,7 @@ class ExpressionModel:
     eigenvalues_all: np.ndarray
     weights: np.ndarray
     sample_count: int
-    sample_ids: Optional[list] = None
+    sample_ids: list | None = None
     scheme: object = None
     extra: dict = field(default_factory=dict, repr=False)
 

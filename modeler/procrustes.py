@@ -10,8 +10,7 @@ upright) until it stops moving.
 import numpy as np
 
 from ._checks import as_shapes, as_weights
-from .align import (Similarity, apply_similarity, similarity_align,
-                    similarity_align_many)
+from .align import Similarity, similarity_align, similarity_align_many
 from .errors import ModelerError
 
 __all__ = ["generalized_procrustes", "to_model_frame"]

@@ -4,14 +4,12 @@ Everything is drawn with matplotlib's Agg backend into files, so it runs
 without a display.
 """
 
-import os
 from pathlib import Path
 
 import numpy as np
 
-from .align import apply_similarity, invert_similarity
+from .align import apply_similarity, similarity_align_many
 from .pca import mahalanobis, project, reconstruct, reconstruction_error
-from .align import similarity_align_many
 
 __all__ = ["write_report", "variance_table", "worst_samples", "mode_measures",
            "measures_table"]

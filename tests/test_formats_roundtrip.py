@@ -19,9 +19,8 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import pytest
-
 import mimic_formats as mf
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 VALID = REPO / "formats" / "testdata" / "valid"

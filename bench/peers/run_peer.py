@@ -63,8 +63,9 @@ if ARGS is not None and ARGS.threads == 1:
     allowed = sorted(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {ARGS.cpu if ARGS.cpu is not None else allowed[-1]})
 
-import cv2
-import numpy as np
+# Imported only now: the thread limits above must be set before these load.
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
 
 if ARGS is not None and ARGS.threads == 1:
     cv2.setNumThreads(1)

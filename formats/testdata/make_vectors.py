@@ -13,19 +13,15 @@ their error must name in invalid/MANIFEST.json.
 
 from __future__ import annotations
 
-import copy
 import json
 import shutil
 import struct
 import zlib
 from pathlib import Path
 
-import numpy as np
-
 import mimic_formats as mf
+import numpy as np
 from mimic_formats import _check as C
-from mimic_formats import enrollment as enr_mod
-from mimic_formats import expression_model as model_mod
 
 HERE = Path(__file__).resolve().parent
 VALID = HERE / "valid"
@@ -150,7 +146,6 @@ def make_valid() -> dict:
     mf.write_landmark_map(VALID / "landmark_map_tiny6.npz", lmap)
 
     # 2D character, m = 2, symmetric imitation derived from its sketches (eq. 11-12)
-    l = 6
     base = np.array([[40, 60], [80, 60], [60, 80], [45, 100], [75, 100], [60, 30]], dtype=float)
     sk = {"mean": base}
     for k in (1, 2):

@@ -1,13 +1,12 @@
 """Tests of the ``modeler`` command line (build, report, character)."""
 
 import io
-import os
 from pathlib import Path
 
+import mimic_formats as mf
 import numpy as np
 import pytest
 
-import mimic_formats as mf
 from modeler import apply_similarity
 from modeler.cli import main
 

@@ -3,11 +3,25 @@
 import numpy as np
 import pytest
 
-from modeler import (ModelerError, Similarity, apply_similarity,
-                     build_character, build_model, character_shape,
-                     choose_modes, clamp, fit, generalized_procrustes,
-                     invert_similarity, mahalanobis, pca, project,
-                     reconstruct, reconstruction_error, similarity_align)
+from modeler import (
+    ModelerError,
+    Similarity,
+    apply_similarity,
+    build_character,
+    build_model,
+    character_shape,
+    choose_modes,
+    clamp,
+    fit,
+    generalized_procrustes,
+    invert_similarity,
+    mahalanobis,
+    pca,
+    project,
+    reconstruct,
+    reconstruction_error,
+    similarity_align,
+)
 
 
 def face_like(rng, n=12):
@@ -149,7 +163,8 @@ def test_pca_recovers_known_modes_and_variances():
 def test_pca_on_aligned_shapes_exact():
     rng = np.random.default_rng(8)
     base = rng.normal(size=(5, 2))
-    mode = np.zeros((5, 2)); mode[2, 0] = 1.0
+    mode = np.zeros((5, 2))
+    mode[2, 0] = 1.0
     shapes = np.stack([base + c * mode for c in (-2.0, -1.0, 0.0, 1.0, 2.0)])
     mu, vecs, lam = pca(shapes)
     assert np.allclose(mu, base)

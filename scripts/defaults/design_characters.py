@@ -14,9 +14,8 @@ face: its own landmarks, tied to the face by a short correspondence list.
 import sys
 from pathlib import Path
 
-import numpy as np
-
 import mimic_formats as mf
+import numpy as np
 
 CANVAS = (400.0, 480.0)
 SKIN, HAIR, INK = "#f4d3ae", "#4b2e1a", "#2b2118"
@@ -50,7 +49,6 @@ def character(name, landmarks, strokes):
 
 def boy(names, p):
     eye = np.linalg.norm(p["eye_l_outer"] - p["eye_r_outer"])
-    up = np.array([0.0, -1.0])
     brow_y = min(p[n][1] for n in names if n.startswith("brow"))
     cx = (p["contour_r1"][0] + p["contour_l1"][0]) / 2
     half = (p["contour_l1"][0] - p["contour_r1"][0]) / 2

@@ -11,8 +11,18 @@ Examples
 38
 """
 
-from .errors import FormatError
 from .atomic import atomic_open, atomic_write_bytes, atomic_write_text
+from .character import Character, Imitation, ModelRef, Sketch, Stroke, read_character, slot_names, write_character
+from .compare import first_difference
+from .enrollment import GABOR_K, GABOR_PHI, GABOR_SIGMA, Enrollment, read_enrollment, write_enrollment
+from .errors import FormatError
+from .expression_model import ExpressionModel, read_expression_model, write_expression_model
+from .kinds import KINDS, infer_kind, read_any, write_any
+from .landmark_map import LandmarkMap, read_landmark_map, write_landmark_map
+from .packet import Packet, decode_packet, encode_packet, packet_size, read_packet, write_packet
+from .points import ImageRef, Points, read_ljson, read_points, read_pts, write_ljson, write_points, write_pts
+from .ref68 import Ref68, read_ref68, write_ref68
+from .samples import Sample, SampleSet, read_samples, write_samples
 from .scheme import (
     BUILTIN_SCHEMES,
     SCHEMES_DIR,
@@ -26,17 +36,7 @@ from .scheme import (
     scheme_from_dict,
     write_scheme,
 )
-from .points import ImageRef, Points, read_ljson, read_points, read_pts, write_ljson, write_points, write_pts
-from .enrollment import GABOR_K, GABOR_PHI, GABOR_SIGMA, Enrollment, read_enrollment, write_enrollment
-from .samples import Sample, SampleSet, read_samples, write_samples
-from .expression_model import ExpressionModel, read_expression_model, write_expression_model
-from .landmark_map import LandmarkMap, read_landmark_map, write_landmark_map
-from .character import Character, Imitation, ModelRef, Sketch, Stroke, read_character, slot_names, write_character
 from .track import Track, read_track, write_track
-from .packet import Packet, decode_packet, encode_packet, packet_size, read_packet, write_packet
-from .ref68 import Ref68, read_ref68, write_ref68
-from .compare import first_difference
-from .kinds import KINDS, infer_kind, read_any, write_any
 
 __all__ = [
     "FormatError", "atomic_open", "atomic_write_bytes", "atomic_write_text",

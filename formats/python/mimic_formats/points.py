@@ -294,7 +294,7 @@ def write_pts(path, obj: Points) -> None:
     missing = np.flatnonzero(np.isnan(pts).any(axis=1))
     if len(missing):
         raise FormatError(path, f"points[{missing[0]}]", "a placed point (.pts has no 'not placed')", "null")
-    out = [f"version: 1", f"n_points: {len(pts)}", "{"]
+    out = ["version: 1", f"n_points: {len(pts)}", "{"]
     out += [f"{C.fmt_float(x + 1.0)} {C.fmt_float(y + 1.0)}" for x, y in pts]
     out.append("}")
     atomic_write_text(path, "\n".join(out) + "\n")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import copy
 import functools
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -230,7 +230,7 @@ def scheme_from_dict(doc, path="<scheme>", field: str = "") -> Scheme:
     return Scheme(name, description, tuple(groups), tuple(points), tuple(lines), tuple(mirror))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _builtin(name: str) -> Scheme:
     path = SCHEMES_DIR / f"{name}.json"
     s = scheme_from_dict(C.load_json_object(path), path)

@@ -82,7 +82,7 @@ class Track:
 def _enc(s: str) -> str:
     # Header values cannot hold spaces; percent-encode them (and '%' itself, so
     # that decoding gives the value back).
-    return "".join("%%%02X" % ord(ch) if ch == "%" or ch.isspace() else ch for ch in s)
+    return "".join(f"%{ord(ch):02X}" if ch == "%" or ch.isspace() else ch for ch in s)
 
 
 def _parse_header(line: str, path) -> dict:
@@ -204,7 +204,8 @@ def _parse(text: str, path, expected=None) -> Track:
         ts[r] = C.parse_float_cell(cells[where["timestamp"]].strip(), path, rf + ".timestamp")
         conf[r] = _cell(cells, where["confidence"], path, rf + ".confidence", True, (0.0, 1.0))
 
-        def get(j, name, rng=None):
+        # Bound now: the cells, row name and success of this row (B023).
+        def get(j, name, rng=None, cells=cells, rf=rf, ok=ok):
             return _cell(cells, j, path, f"{rf}.{name}", ok, rng)
 
         for i in range(n):

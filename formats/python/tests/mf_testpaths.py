@@ -3,7 +3,6 @@
 import json
 from pathlib import Path
 
-
 REPO = Path(__file__).resolve().parents[3]
 TESTDATA = REPO / "formats" / "testdata"
 VALID = TESTDATA / "valid"

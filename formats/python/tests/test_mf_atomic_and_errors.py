@@ -3,10 +3,9 @@
 import os
 import pickle
 
+import mimic_formats as mf
 import numpy as np
 import pytest
-
-import mimic_formats as mf
 from mimic_formats.atomic import atomic_open
 
 

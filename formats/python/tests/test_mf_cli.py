@@ -3,10 +3,8 @@
 import subprocess
 import sys
 
-import numpy as np
-import pytest
-
 import mimic_formats as mf
+import pytest
 from mf_testpaths import INVALID, VALID
 from mimic_formats.cli import main
 

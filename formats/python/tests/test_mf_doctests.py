@@ -4,9 +4,8 @@ import doctest
 import importlib
 import pkgutil
 
-import pytest
-
 import mimic_formats
+import pytest
 
 MODULES = sorted(m.name for m in pkgutil.iter_modules(mimic_formats.__path__, "mimic_formats.")
                  if m.name != "mimic_formats.__main__")

@@ -3,15 +3,13 @@
 import os
 import tempfile
 
+import mimic_formats as mf
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-import numpy as np
-
-import mimic_formats as mf
-from mimic_formats import _check as C
 from mf_testpaths import VALID, valid_files
+from mimic_formats import _check as C
 
 # Modest: two shared cores run the whole suite.
 FUZZ = settings(max_examples=int(os.environ.get("MIMIC_FUZZ_EXAMPLES", "60")), deadline=None,

@@ -1,9 +1,8 @@
 """Read -> write -> read gives the same content, for every format."""
 
+import mimic_formats as mf
 import numpy as np
 import pytest
-
-import mimic_formats as mf
 from mf_testpaths import VALID, valid_files
 
 

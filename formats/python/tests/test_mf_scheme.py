@@ -2,10 +2,9 @@
 
 import json
 
+import mimic_formats as mf
 import numpy as np
 import pytest
-
-import mimic_formats as mf
 from mf_testpaths import VALID
 
 

@@ -1,9 +1,8 @@
 """The real dlib reference tracks under ../shared/data (skipped where absent)."""
 
+import mimic_formats as mf
 import numpy as np
 import pytest
-
-import mimic_formats as mf
 from mf_testpaths import SHARED_DATA
 
 FRANCK = SHARED_DATA / "video" / "franck.ref68.csv"

@@ -2,9 +2,8 @@
 
 from collections import Counter
 
-import pytest
-
 import mimic_formats as mf
+import pytest
 from mf_testpaths import INVALID, VALID, manifest, valid_files
 
 KIND_OF_VALID = {
