@@ -19,7 +19,10 @@ pub struct AnnotatorApp {
 
 impl AnnotatorApp {
     pub fn new(mode: Mode) -> Self {
-        AnnotatorApp { mode, screenshot: None }
+        AnnotatorApp {
+            mode,
+            screenshot: None,
+        }
     }
 
     pub fn ui(&mut self, ui: &mut egui::Ui) {
@@ -63,5 +66,12 @@ impl eframe::App for AnnotatorApp {
 }
 
 fn save_rgba(path: &std::path::Path, w: usize, h: usize, rgba: &[u8]) -> Result<(), String> {
-    image::save_buffer(path, rgba, w as u32, h as u32, image::ExtendedColorType::Rgba8).map_err(|e| e.to_string())
+    image::save_buffer(
+        path,
+        rgba,
+        w as u32,
+        h as u32,
+        image::ExtendedColorType::Rgba8,
+    )
+    .map_err(|e| e.to_string())
 }

@@ -19,7 +19,11 @@ pub struct History<T> {
 
 impl<T: Clone> Default for History<T> {
     fn default() -> Self {
-        History { undo: Vec::new(), redo: Vec::new(), limit: 500 }
+        History {
+            undo: Vec::new(),
+            redo: Vec::new(),
+            limit: 500,
+        }
     }
 }
 
@@ -95,7 +99,11 @@ pub enum Found {
 
 impl Autosave {
     pub fn new(folder: &Path, mode: &str, key: &str) -> Autosave {
-        Autosave { path: folder.join(AUTOSAVE_NAME), mode: mode.to_string(), key: key.to_string() }
+        Autosave {
+            path: folder.join(AUTOSAVE_NAME),
+            mode: mode.to_string(),
+            key: key.to_string(),
+        }
     }
 
     pub fn write(&self, state: Value) -> Result<(), String> {
@@ -103,7 +111,8 @@ impl Autosave {
         let bytes = serde_json::to_vec(&v).map_err(|e| e.to_string())?;
         if let Some(dir) = self.path.parent() {
             if !dir.as_os_str().is_empty() && !dir.exists() {
-                std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the folder: {e}", dir.display()))?;
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| format!("{}: cannot create the folder: {e}", dir.display()))?;
             }
         }
         mimic_formats::atomic::write_atomic(&self.path, &bytes).map_err(|e| e.to_string())
@@ -114,8 +123,12 @@ impl Autosave {
     }
 
     fn aside(&self) -> PathBuf {
-        let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-        self.path.with_file_name(format!(".annotator-autosave.{stamp}.json"))
+        let stamp = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        self.path
+            .with_file_name(format!(".annotator-autosave.{stamp}.json"))
     }
 
     /// Looks for an autosave on start.
@@ -126,7 +139,10 @@ impl Autosave {
         };
         let parsed: Result<Value, _> = serde_json::from_slice(&bytes);
         match parsed {
-            Ok(v) if v.get("mode").and_then(Value::as_str) == Some(&self.mode) && v.get("key").and_then(Value::as_str) == Some(&self.key) => {
+            Ok(v)
+                if v.get("mode").and_then(Value::as_str) == Some(&self.mode)
+                    && v.get("key").and_then(Value::as_str) == Some(&self.key) =>
+            {
                 match v.get("state") {
                     Some(s) => Found::Restorable(s.clone()),
                     None => self.move_aside_broken("no 'state'".into()),
@@ -136,7 +152,10 @@ impl Autosave {
                 let to = self.aside();
                 match std::fs::rename(&self.path, &to) {
                     Ok(()) => Found::MovedAside(to),
-                    Err(e) => Found::Broken(format!("{}: belongs to other work and cannot be moved aside: {e}", self.path.display())),
+                    Err(e) => Found::Broken(format!(
+                        "{}: belongs to other work and cannot be moved aside: {e}",
+                        self.path.display()
+                    )),
                 }
             }
             Err(e) => self.move_aside_broken(format!("not JSON: {e}")),
@@ -146,7 +165,11 @@ impl Autosave {
     fn move_aside_broken(&self, why: String) -> Found {
         let to = self.aside();
         let _ = std::fs::rename(&self.path, &to);
-        Found::Broken(format!("{}: unreadable autosave ({why}); kept as {}", self.path.display(), to.display()))
+        Found::Broken(format!(
+            "{}: unreadable autosave ({why}); kept as {}",
+            self.path.display(),
+            to.display()
+        ))
     }
 }
 
@@ -183,7 +206,9 @@ pub fn restore_prompt(ui: &mut egui::Ui, what: &str) -> Option<bool> {
     let mut answer = None;
     egui::Modal::new(egui::Id::unique("restore_autosave")).show(ui.ctx(), |ui| {
         ui.heading("Restore unsaved work?");
-        ui.label(format!("The annotator was closed before {what} was saved. Restore the autosaved edits?"));
+        ui.label(format!(
+            "The annotator was closed before {what} was saved. Restore the autosaved edits?"
+        ));
         ui.horizontal(|ui| {
             if ui.button("Restore").clicked() {
                 answer = Some(true);
@@ -198,20 +223,33 @@ pub fn restore_prompt(ui: &mut egui::Ui, what: &str) -> Option<bool> {
 
 /// The keyboard shortcuts panel.
 pub fn help_window(ctx: &Context, open: &mut bool, title: &str, shortcuts: &[(&str, &str)]) {
-    egui::Window::new(format!("Help: {title}")).open(open).resizable(false).show(ctx, |ui| {
-        egui::Grid::new("shortcuts").striped(true).show(ui, |ui| {
-            for (k, what) in shortcuts {
-                ui.monospace(*k);
-                ui.label(*what);
-                ui.end_row();
-            }
+    egui::Window::new(format!("Help: {title}"))
+        .open(open)
+        .resizable(false)
+        .show(ctx, |ui| {
+            egui::Grid::new("shortcuts").striped(true).show(ui, |ui| {
+                for (k, what) in shortcuts {
+                    ui.monospace(*k);
+                    ui.label(*what);
+                    ui.end_row();
+                }
+            });
         });
-    });
 }
 
 /// Uploads an RGB image as a texture.
-pub fn rgb_texture(ctx: &Context, name: &str, width: usize, height: usize, rgb: &[u8]) -> TextureHandle {
-    ctx.load_texture(name, ColorImage::from_rgb([width, height], rgb), TextureOptions::LINEAR)
+pub fn rgb_texture(
+    ctx: &Context,
+    name: &str,
+    width: usize,
+    height: usize,
+    rgb: &[u8],
+) -> TextureHandle {
+    ctx.load_texture(
+        name,
+        ColorImage::from_rgb([width, height], rgb),
+        TextureOptions::LINEAR,
+    )
 }
 
 /// True when no text field has the keyboard, so single-key shortcuts may act.
@@ -257,7 +295,13 @@ pub fn take_key(ui: &egui::Ui, modifiers: egui::Modifiers, key: egui::Key) -> bo
 
 /// A path written relative to `folder` when it lies inside it, absolute otherwise.
 pub fn relative_to(path: &Path, folder: &Path) -> String {
-    let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| std::env::current_dir().map(|d| d.join(p)).unwrap_or(p.to_path_buf()));
+    let abs = |p: &Path| {
+        std::fs::canonicalize(p).unwrap_or_else(|_| {
+            std::env::current_dir()
+                .map(|d| d.join(p))
+                .unwrap_or(p.to_path_buf())
+        })
+    };
     let (p, f) = (abs(path), abs(folder));
     match p.strip_prefix(&f) {
         Ok(rel) => rel.display().to_string(),
@@ -267,5 +311,7 @@ pub fn relative_to(path: &Path, folder: &Path) -> String {
 
 /// `name.ext` of a path without its extension, for output names.
 pub fn stem(path: &Path) -> String {
-    path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "image".into())
+    path.file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "image".into())
 }

@@ -68,7 +68,8 @@ impl FrameCache {
                 }
                 let result = (|| -> Result<Frame, String> {
                     if src.is_none() || want < next {
-                        let spec = InputSpec::parse(&video.display().to_string()).map_err(|e| e.to_string())?;
+                        let spec = InputSpec::parse(&video.display().to_string())
+                            .map_err(|e| e.to_string())?;
                         src = Some(source::open(&spec, 25.0).map_err(|e| e.to_string())?);
                         next = 0;
                     }
@@ -93,7 +94,13 @@ impl FrameCache {
                 }
             }
         });
-        FrameCache { tx, rx, cache: HashMap::new(), order: Vec::new(), pending: None }
+        FrameCache {
+            tx,
+            rx,
+            cache: HashMap::new(),
+            order: Vec::new(),
+            pending: None,
+        }
     }
 
     /// The frame if decoded; otherwise asks for it. Errors are returned once.
@@ -190,7 +197,13 @@ pub struct CurateMode {
 }
 
 impl CurateMode {
-    pub fn open(video: PathBuf, track_path: PathBuf, samples: Option<PathBuf>, enrollment: Option<PathBuf>, model: Option<PathBuf>) -> Result<CurateMode, String> {
+    pub fn open(
+        video: PathBuf,
+        track_path: PathBuf,
+        samples: Option<PathBuf>,
+        enrollment: Option<PathBuf>,
+        model: Option<PathBuf>,
+    ) -> Result<CurateMode, String> {
         if !video.exists() {
             return Err(format!("{}: no such video or folder", video.display()));
         }
@@ -198,8 +211,17 @@ impl CurateMode {
         let (scheme, scheme_source) = match Scheme::builtin(&track.header.scheme) {
             Some(s) => (s, track.header.scheme.clone()),
             None => {
-                let p = track_path.parent().unwrap_or(Path::new(".")).join(&track.header.scheme);
-                let s = Scheme::read(&p).map_err(|e| format!("{}: scheme '{}': {e}", track_path.display(), track.header.scheme))?;
+                let p = track_path
+                    .parent()
+                    .unwrap_or(Path::new("."))
+                    .join(&track.header.scheme);
+                let s = Scheme::read(&p).map_err(|e| {
+                    format!(
+                        "{}: scheme '{}': {e}",
+                        track_path.display(),
+                        track.header.scheme
+                    )
+                })?;
                 (s, p.display().to_string())
             }
         };
@@ -213,16 +235,31 @@ impl CurateMode {
         let set = if samples_path.exists() {
             SampleSet::read(&samples_path, Some(&scheme)).map_err(|e| e.to_string())?
         } else {
-            SampleSet { scheme: scheme.clone(), samples: vec![] }
+            SampleSet {
+                scheme: scheme.clone(),
+                samples: vec![],
+            }
         };
         for p in [&enrollment, &model].into_iter().flatten() {
             if !p.exists() {
                 return Err(format!("{}: no such file", p.display()));
             }
         }
-        let folder = samples_path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")).to_path_buf();
+        let folder = samples_path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."))
+            .to_path_buf();
         let video_id = common::relative_to(&video, &folder);
-        let autosave = Autosave::new(&folder, "curate", &format!("curate:{}:{}", video_id, common::relative_to(&track_path, &folder)));
+        let autosave = Autosave::new(
+            &folder,
+            "curate",
+            &format!(
+                "curate:{}:{}",
+                video_id,
+                common::relative_to(&track_path, &folder)
+            ),
+        );
         let mut m = CurateMode {
             frames: FrameCache::new(video.clone()),
             video,
@@ -234,7 +271,10 @@ impl CurateMode {
             scheme_source,
             track,
             track_dirty: false,
-            doc: Doc { samples: set.samples, edits: BTreeMap::new() },
+            doc: Doc {
+                samples: set.samples,
+                edits: BTreeMap::new(),
+            },
             history: History::default(),
             current: 0,
             playing: false,
@@ -256,15 +296,26 @@ impl CurateMode {
             last_geom: None,
             video_id,
         };
-        m.status.info(format!("{} frames; {} samples in {}", m.track.rows.len(), m.doc.samples.len(), m.samples_path.display()));
+        m.status.info(format!(
+            "{} frames; {} samples in {}",
+            m.track.rows.len(),
+            m.doc.samples.len(),
+            m.samples_path.display()
+        ));
         match m.autosave.check() {
             Found::Nothing => {}
             Found::Restorable(v) => match doc_from_json(&v, &m.scheme) {
                 Some(d) if d != m.doc => m.restore_offer = Some(d),
                 Some(_) => {}
-                None => m.status.error(format!("{}: not a curate autosave for this scheme; ignored", m.autosave.path.display())),
+                None => m.status.error(format!(
+                    "{}: not a curate autosave for this scheme; ignored",
+                    m.autosave.path.display()
+                )),
             },
-            Found::MovedAside(p) => m.status.info(format!("an autosave of other work was kept as {}", p.display())),
+            Found::MovedAside(p) => m.status.info(format!(
+                "an autosave of other work was kept as {}",
+                p.display()
+            )),
             Found::Broken(e) => m.status.error(e),
         }
         Ok(m)
@@ -284,7 +335,11 @@ impl CurateMode {
     }
 
     fn usable(row: &TrackRow) -> bool {
-        row.success && row.points.iter().all(|p| p[0].is_finite() && p[1].is_finite())
+        row.success
+            && row
+                .points
+                .iter()
+                .all(|p| p[0].is_finite() && p[1].is_finite())
     }
 
     /// The points shown for row `i`: an uncommitted edit, else the sample's, else the track's.
@@ -336,7 +391,11 @@ impl CurateMode {
 
     pub fn step(&mut self, forward: bool) {
         let n = self.track.rows.len();
-        let i = if forward { (self.current + 1).min(n - 1) } else { self.current.saturating_sub(1) };
+        let i = if forward {
+            (self.current + 1).min(n - 1)
+        } else {
+            self.current.saturating_sub(1)
+        };
         self.seek(i);
     }
 
@@ -353,11 +412,19 @@ impl CurateMode {
         match found {
             Some(i) => {
                 self.seek(i);
-                self.status.info(format!("frame {}: confidence {:.2}", self.frame_number(), self.track.rows[i].confidence));
+                self.status.info(format!(
+                    "frame {}: confidence {:.2}",
+                    self.frame_number(),
+                    self.track.rows[i].confidence
+                ));
                 true
             }
             None => {
-                self.status.info(format!("no {} frame below confidence {:.2}", if forward { "later" } else { "earlier" }, self.low_threshold));
+                self.status.info(format!(
+                    "no {} frame below confidence {:.2}",
+                    if forward { "later" } else { "earlier" },
+                    self.low_threshold
+                ));
                 false
             }
         }
@@ -365,7 +432,9 @@ impl CurateMode {
 
     /// Moves point `k` of the current frame (an uncommitted correction).
     pub fn move_point(&mut self, k: usize, p: [f64; 2]) {
-        let Some(mut pts) = self.shown_points(self.current) else { return };
+        let Some(mut pts) = self.shown_points(self.current) else {
+            return;
+        };
         pts[k] = p;
         let f = self.frame_number();
         self.edit(|d| {
@@ -376,7 +445,12 @@ impl CurateMode {
     fn put_sample(&mut self, status: SampleStatus) -> Result<(), String> {
         let i = self.current;
         let row = self.track.rows[i].clone();
-        let points = self.shown_points(i).ok_or_else(|| format!("frame {}: the face was lost; place its points by dragging first", row.frame))?;
+        let points = self.shown_points(i).ok_or_else(|| {
+            format!(
+                "frame {}: the face was lost; place its points by dragging first",
+                row.frame
+            )
+        })?;
         let id = self.sample_id(row.frame);
         let status = match status {
             SampleStatus::Rejected => SampleStatus::Rejected,
@@ -389,10 +463,18 @@ impl CurateMode {
                 }
             }
         };
-        let person = self.doc.samples.first().map(|s| s.person.clone()).unwrap_or_default();
+        let person = self
+            .doc
+            .samples
+            .first()
+            .map(|s| s.person.clone())
+            .unwrap_or_default();
         let sample = Sample {
             id: id.clone(),
-            source: SampleSource::Video { path: self.video_id.clone(), frame: row.frame },
+            source: SampleSource::Video {
+                path: self.video_id.clone(),
+                frame: row.frame,
+            },
             person,
             status,
             points,
@@ -405,7 +487,8 @@ impl CurateMode {
                 None => d.samples.push(sample),
             }
         });
-        self.status.info(format!("frame {}: {}", row.frame, status.as_str()));
+        self.status
+            .info(format!("frame {}: {}", row.frame, status.as_str()));
         Ok(())
     }
 
@@ -436,26 +519,47 @@ impl CurateMode {
         let (rows, shapes): (Vec<usize>, Vec<Vec<[f64; 2]>>) = (0..self.track.rows.len())
             .filter_map(|i| {
                 let r = &self.track.rows[i];
-                (Self::usable(r) && r.confidence >= self.low_threshold).then(|| (i, self.shown_points(i).unwrap_or_else(|| r.points.clone())))
+                (Self::usable(r) && r.confidence >= self.low_threshold)
+                    .then(|| (i, self.shown_points(i).unwrap_or_else(|| r.points.clone())))
             })
             .unzip();
         let aligned = mimic_tracker::align::align_to_common_mean(&shapes);
-        rows.into_iter().zip(aligned).filter_map(|(i, s)| Some((i, s?))).collect()
+        rows.into_iter()
+            .zip(aligned)
+            .filter_map(|(i, s)| Some((i, s?)))
+            .collect()
     }
 
     /// Diverse frames to sample (`mimic_tracker::sampling::farthest_point_sampling`
     /// in the aligned shape space): `k` frames, each as far as possible from the
     /// samples already taken and from each other.
     pub fn suggest(&mut self, k: usize) -> Vec<usize> {
-        let (rows, shapes): (Vec<usize>, Vec<Vec<[f64; 2]>>) = self.aligned_shapes().into_iter().unzip();
+        let (rows, shapes): (Vec<usize>, Vec<Vec<[f64; 2]>>) =
+            self.aligned_shapes().into_iter().unzip();
         if shapes.is_empty() {
-            self.status.error("no tracked frame above the confidence threshold to suggest from");
+            self.status
+                .error("no tracked frame above the confidence threshold to suggest from");
             return vec![];
         }
-        let taken: Vec<usize> = rows.iter().enumerate().filter(|(_, i)| self.sample_at(self.track.rows[**i].frame).is_some()).map(|(j, _)| j).collect();
-        let out: Vec<usize> = mimic_tracker::sampling::farthest_point_sampling(&shapes, &taken, k).into_iter().map(|j| rows[j]).collect();
+        let taken: Vec<usize> = rows
+            .iter()
+            .enumerate()
+            .filter(|(_, i)| self.sample_at(self.track.rows[**i].frame).is_some())
+            .map(|(j, _)| j)
+            .collect();
+        let out: Vec<usize> = mimic_tracker::sampling::farthest_point_sampling(&shapes, &taken, k)
+            .into_iter()
+            .map(|j| rows[j])
+            .collect();
         self.suggestions = out.clone();
-        self.status.info(format!("{} diverse frames suggested: {}", out.len(), out.iter().map(|&i| self.track.rows[i].frame.to_string()).collect::<Vec<_>>().join(", ")));
+        self.status.info(format!(
+            "{} diverse frames suggested: {}",
+            out.len(),
+            out.iter()
+                .map(|&i| self.track.rows[i].frame.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
         out
     }
 
@@ -468,10 +572,16 @@ impl CurateMode {
         if self.track.header.m == 0 {
             return Ok(ModelChoice::None);
         }
-        let Some(named) = &self.track.header.model else { return Ok(ModelChoice::Default) };
+        let Some(named) = &self.track.header.model else {
+            return Ok(ModelChoice::Default);
+        };
         // (The track reader has already decoded the header's percent-encoding.)
         let named = named.clone();
-        let beside = self.track_path.parent().unwrap_or(Path::new(".")).join(&named);
+        let beside = self
+            .track_path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(&named);
         [PathBuf::from(&named), beside].into_iter().find(|p| p.is_file()).map(ModelChoice::Path).ok_or_else(|| {
             format!(
                 "{}: the track was made with the model '{named}', which is not found (as written, nor beside the track); pass --model M",
@@ -485,9 +595,14 @@ impl CurateMode {
     /// track's scheme, with the person-independent fit (which finds the face
     /// without an enrollment). With an enrollment and no fit files, the jets alone.
     /// Returns the tracker, the model's m and notices for the status line.
-    pub fn rerun_tracker(&self) -> Result<(FaceTracker, usize, TrackerParams, Vec<String>), String> {
+    pub fn rerun_tracker(
+        &self,
+    ) -> Result<(FaceTracker, usize, TrackerParams, Vec<String>), String> {
         // e measured as the track measured it (SPEC.md, track: e_origin).
-        let params = TrackerParams { recentre_model: self.track.header.e_origin.as_deref() != Some("model"), ..TrackerParams::default() };
+        let params = TrackerParams {
+            recentre_model: self.track.header.e_origin.as_deref() != Some("model"),
+            ..TrackerParams::default()
+        };
         let mut files = TrackerFiles {
             enrollment: self.enrollment_path.clone(),
             model: self.rerun_model()?,
@@ -501,25 +616,45 @@ impl CurateMode {
             Err(e) if files.enrollment.is_some() => {
                 files.fit = false;
                 let l = load_tracker(&files, params.clone())?;
-                notices.push(format!("without the person-independent fit ({e}): the enrollment's jets alone"));
+                notices.push(format!(
+                    "without the person-independent fit ({e}): the enrollment's jets alone"
+                ));
                 l
             }
-            Err(e) => return Err(format!("{e} (without --enrollment the re-run needs the person-independent fit)")),
+            Err(e) => {
+                return Err(format!(
+                    "{e} (without --enrollment the re-run needs the person-independent fit)"
+                ))
+            }
         };
         notices.extend(loaded.notices);
         if loaded.scheme.name != self.scheme.name || loaded.scheme.len() != self.scheme.len() {
-            return Err(format!("the tracker works in scheme '{}', the track is in '{}'", loaded.scheme.name, self.scheme.name));
+            return Err(format!(
+                "the tracker works in scheme '{}', the track is in '{}'",
+                loaded.scheme.name, self.scheme.name
+            ));
         }
         let m = loaded.model.as_ref().map_or(0, |(mm, _)| mm.m());
         if m != self.track.header.m {
-            let from = loaded.model.as_ref().map_or("no model".to_string(), |(_, p)| format!("the model {}", p.display()));
+            let from = loaded
+                .model
+                .as_ref()
+                .map_or("no model".to_string(), |(_, p)| {
+                    format!("the model {}", p.display())
+                });
             return Err(format!("the track has {} expression columns and {from} gives {m}; pass the track's --model", self.track.header.m));
         }
         if let Some(origin) = self.track.header.e_origin.as_deref().filter(|_| m > 0) {
             let now = loaded.tracker.e_origin();
             if origin != now {
-                let hint = if now == "model" { " (give the track's --enrollment for the same origin)" } else { "" };
-                notices.push(format!("the track's e are from the '{origin}' origin, the re-run's from '{now}'{hint}"));
+                let hint = if now == "model" {
+                    " (give the track's --enrollment for the same origin)"
+                } else {
+                    ""
+                };
+                notices.push(format!(
+                    "the track's e are from the '{origin}' origin, the re-run's from '{now}'{hint}"
+                ));
             }
         }
         Ok((loaded.tracker, m, params, notices))
@@ -547,7 +682,8 @@ impl CurateMode {
         let (tx, rx) = channel();
         std::thread::spawn(move || {
             let mut run = || -> Result<(), String> {
-                let spec = InputSpec::parse(&video.display().to_string()).map_err(|e| e.to_string())?;
+                let spec =
+                    InputSpec::parse(&video.display().to_string()).map_err(|e| e.to_string())?;
                 let mut src = source::open(&spec, 25.0).map_err(|e| e.to_string())?;
                 while let Some(f) = src.next_frame().map_err(|e| e.to_string())? {
                     if c2.load(Ordering::Relaxed) {
@@ -560,7 +696,15 @@ impl CurateMode {
                     if f.index < first_kept {
                         continue;
                     }
-                    let row = mimic_tracker::convert::track_row(f.index, f.timestamp, &r, m, &params, has_pose, has_pc);
+                    let row = mimic_tracker::convert::track_row(
+                        f.index,
+                        f.timestamp,
+                        &r,
+                        m,
+                        &params,
+                        has_pose,
+                        has_pc,
+                    );
                     if tx.send(Ok(row)).is_err() {
                         break;
                     }
@@ -571,17 +715,42 @@ impl CurateMode {
                 let _ = tx.send(Err(e));
             }
         });
-        let total = self.track.rows.iter().filter(|r| r.frame >= first_kept).count();
-        let notes = if notices.is_empty() { String::new() } else { format!(" ({})", notices.join("; ")) };
-        let how = if points.is_some() { "from its points" } else { "the fit looks for the face" };
-        self.status.info(format!("re-running the tracker from frame {start}, {how}{notes}"));
-        self.rerun = Some(Rerun { rx, cancel, from_row: self.current, done_rows: 0, total_rows: total, finished: false, notes });
+        let total = self
+            .track
+            .rows
+            .iter()
+            .filter(|r| r.frame >= first_kept)
+            .count();
+        let notes = if notices.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", notices.join("; "))
+        };
+        let how = if points.is_some() {
+            "from its points"
+        } else {
+            "the fit looks for the face"
+        };
+        self.status.info(format!(
+            "re-running the tracker from frame {start}, {how}{notes}"
+        ));
+        self.rerun = Some(Rerun {
+            rx,
+            cancel,
+            from_row: self.current,
+            done_rows: 0,
+            total_rows: total,
+            finished: false,
+            notes,
+        });
         Ok(())
     }
 
     /// Takes the rows the re-run produced so far. Returns true while it runs.
     pub fn poll_rerun(&mut self) -> bool {
-        let Some(job) = &mut self.rerun else { return false };
+        let Some(job) = &mut self.rerun else {
+            return false;
+        };
         let mut err = None;
         loop {
             match job.rx.try_recv() {
@@ -611,18 +780,25 @@ impl CurateMode {
         if job.finished {
             let (n, notes) = (job.done_rows, job.notes.clone());
             self.rerun = None;
-            self.status.info(format!("re-run done: {n} frames re-tracked (ctrl+s saves the track too){notes}"));
+            self.status.info(format!(
+                "re-run done: {n} frames re-tracked (ctrl+s saves the track too){notes}"
+            ));
             return false;
         }
         true
     }
 
     pub fn save(&mut self) -> Result<Vec<PathBuf>, String> {
-        let set = SampleSet { scheme: self.scheme.clone(), samples: self.doc.samples.clone() };
+        let set = SampleSet {
+            scheme: self.scheme.clone(),
+            samples: self.doc.samples.clone(),
+        };
         set.write(&self.samples_path).map_err(|e| e.to_string())?;
         let mut written = vec![self.samples_path.clone()];
         if self.track_dirty {
-            self.track.write(&self.track_path).map_err(|e| e.to_string())?;
+            self.track
+                .write(&self.track_path)
+                .map_err(|e| e.to_string())?;
             self.track_dirty = false;
             written.push(self.track_path.clone());
         }
@@ -630,12 +806,28 @@ impl CurateMode {
         if self.doc.edits.is_empty() {
             self.autosave.clear();
         }
-        let used = self.doc.samples.iter().filter(|s| s.status.is_used()).count();
+        let used = self
+            .doc
+            .samples
+            .iter()
+            .filter(|s| s.status.is_used())
+            .count();
         self.status.info(format!(
             "saved {} ({} samples, {used} used by the modeler){}",
-            written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+            written
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
             self.doc.samples.len(),
-            if self.doc.edits.is_empty() { String::new() } else { format!("; {} corrected frames not yet accepted", self.doc.edits.len()) }
+            if self.doc.edits.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; {} corrected frames not yet accepted",
+                    self.doc.edits.len()
+                )
+            }
         ));
         Ok(written)
     }
@@ -711,7 +903,10 @@ impl CurateMode {
 
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         if self.restore_offer.is_some() {
-            if let Some(a) = common::restore_prompt(ui, &format!("the samples of {}", self.samples_path.display())) {
+            if let Some(a) = common::restore_prompt(
+                ui,
+                &format!("the samples of {}", self.samples_path.display()),
+            ) {
                 self.restore(a);
             }
         }
@@ -734,8 +929,12 @@ impl CurateMode {
         }
         egui::Panel::top("curate_top").show(ui, |ui| self.toolbar(ui));
         egui::Panel::bottom("curate_status").show(ui, |ui| self.status.ui(ui));
-        egui::Panel::bottom("curate_timeline").default_size(170.0).show(ui, |ui| self.timeline(ui));
-        egui::Panel::right("curate_side").default_size(240.0).show(ui, |ui| self.side(ui));
+        egui::Panel::bottom("curate_timeline")
+            .default_size(170.0)
+            .show(ui, |ui| self.timeline(ui));
+        egui::Panel::right("curate_side")
+            .default_size(240.0)
+            .show(ui, |ui| self.side(ui));
         egui::CentralPanel::default().show(ui, |ui| self.canvas(ui));
         common::help_window(ui.ctx(), &mut self.help_open, "curate", SHORTCUTS);
     }
@@ -744,12 +943,27 @@ impl CurateMode {
         ui.horizontal_wrapped(|ui| {
             ui.strong("Curate");
             let row = &self.track.rows[self.current];
-            ui.label(format!("frame {} ({}/{}), confidence {:.2}{}", row.frame, self.current + 1, self.track.rows.len(), row.confidence, if row.success { "" } else { ", lost" }));
+            ui.label(format!(
+                "frame {} ({}/{}), confidence {:.2}{}",
+                row.frame,
+                self.current + 1,
+                self.track.rows.len(),
+                row.confidence,
+                if row.success { "" } else { ", lost" }
+            ));
             ui.separator();
-            if ui.button("Prev").on_hover_text("previous frame (k)").clicked() {
+            if ui
+                .button("Prev")
+                .on_hover_text("previous frame (k)")
+                .clicked()
+            {
                 self.step(false);
             }
-            if ui.button(if self.playing { "Pause" } else { "Play" }).on_hover_text("space").clicked() {
+            if ui
+                .button(if self.playing { "Pause" } else { "Play" })
+                .on_hover_text("space")
+                .clicked()
+            {
                 self.playing = !self.playing;
             }
             if ui.button("Next").on_hover_text("next frame (j)").clicked() {
@@ -769,13 +983,29 @@ impl CurateMode {
                 self.remove_sample();
             }
             ui.separator();
-            if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("ctrl+z").clicked() {
+            if ui
+                .add_enabled(self.history.can_undo(), egui::Button::new("Undo"))
+                .on_hover_text("ctrl+z")
+                .clicked()
+            {
                 self.undo();
             }
-            if ui.add_enabled(self.history.can_redo(), egui::Button::new("Redo")).on_hover_text("ctrl+shift+z").clicked() {
+            if ui
+                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
+                .on_hover_text("ctrl+shift+z")
+                .clicked()
+            {
                 self.redo();
             }
-            if ui.button(if self.dirty || self.track_dirty { "Save*" } else { "Save" }).on_hover_text("ctrl+s").clicked() {
+            if ui
+                .button(if self.dirty || self.track_dirty {
+                    "Save*"
+                } else {
+                    "Save"
+                })
+                .on_hover_text("ctrl+s")
+                .clicked()
+            {
                 if let Err(e) = self.save() {
                     self.status.error(format!("not saved: {e}"));
                 }
@@ -790,45 +1020,83 @@ impl CurateMode {
         let f = self.frame_number();
         match self.sample_at(f) {
             Some(s) => ui.label(format!("this frame: {}", s.status.as_str())),
-            None if self.doc.edits.contains_key(&f) => ui.label("this frame: corrected, not yet accepted (a)"),
+            None if self.doc.edits.contains_key(&f) => {
+                ui.label("this frame: corrected, not yet accepted (a)")
+            }
             None => ui.label("this frame: not in the sample set"),
         };
-        let used = self.doc.samples.iter().filter(|s| s.status.is_used()).count();
-        ui.label(format!("samples: {} ({used} used, {} rejected)", self.doc.samples.len(), self.doc.samples.len() - used));
+        let used = self
+            .doc
+            .samples
+            .iter()
+            .filter(|s| s.status.is_used())
+            .count();
+        ui.label(format!(
+            "samples: {} ({used} used, {} rejected)",
+            self.doc.samples.len(),
+            self.doc.samples.len() - used
+        ));
         ui.separator();
         ui.add(egui::Slider::new(&mut self.low_threshold, 0.0..=1.0).text("low confidence"));
         ui.horizontal(|ui| {
-            ui.add(egui::DragValue::new(&mut self.suggest_count).range(1..=200)).on_hover_text("how many frames to suggest");
-            if ui.button("Suggest diverse frames").on_hover_text("g").clicked() {
+            ui.add(egui::DragValue::new(&mut self.suggest_count).range(1..=200))
+                .on_hover_text("how many frames to suggest");
+            if ui
+                .button("Suggest diverse frames")
+                .on_hover_text("g")
+                .clicked()
+            {
                 let k = self.suggest_count;
                 self.suggest(k);
             }
         });
         let mut go = None;
-        egui::ScrollArea::vertical().max_height(200.0).show(ui, |ui| {
-            for &i in &self.suggestions {
-                let fr = self.track.rows[i].frame;
-                let done = self.sample_at(fr).is_some();
-                if ui.selectable_label(i == self.current, format!("frame {fr}{}", if done { " (sampled)" } else { "" })).clicked() {
-                    go = Some(i);
+        egui::ScrollArea::vertical()
+            .max_height(200.0)
+            .show(ui, |ui| {
+                for &i in &self.suggestions {
+                    let fr = self.track.rows[i].frame;
+                    let done = self.sample_at(fr).is_some();
+                    if ui
+                        .selectable_label(
+                            i == self.current,
+                            format!("frame {fr}{}", if done { " (sampled)" } else { "" }),
+                        )
+                        .clicked()
+                    {
+                        go = Some(i);
+                    }
                 }
-            }
-        });
+            });
         if let Some(i) = go {
             self.seek(i);
         }
         ui.separator();
         match &self.rerun {
             Some(job) => {
-                ui.label(format!("re-running from frame {}", self.track.rows[job.from_row].frame));
-                ui.add(egui::ProgressBar::new(job.done_rows as f32 / job.total_rows.max(1) as f32).show_percentage());
+                ui.label(format!(
+                    "re-running from frame {}",
+                    self.track.rows[job.from_row].frame
+                ));
+                ui.add(
+                    egui::ProgressBar::new(job.done_rows as f32 / job.total_rows.max(1) as f32)
+                        .show_percentage(),
+                );
                 if ui.button("Cancel").clicked() {
                     job.cancel.store(true, Ordering::Relaxed);
                 }
             }
             None => {
-                let hint = if self.enrollment_path.is_some() { "t: with the --enrollment's jets" } else { "t: the fit finds the face, the person is learnt (or give --enrollment E)" };
-                if ui.button("Re-run tracker from here").on_hover_text(hint).clicked() {
+                let hint = if self.enrollment_path.is_some() {
+                    "t: with the --enrollment's jets"
+                } else {
+                    "t: the fit finds the face, the person is learnt (or give --enrollment E)"
+                };
+                if ui
+                    .button("Re-run tracker from here")
+                    .on_hover_text(hint)
+                    .clicked()
+                {
                     if let Err(e) = self.start_rerun() {
                         self.status.error(e);
                     }
@@ -841,21 +1109,42 @@ impl CurateMode {
         let n = self.track.rows.len();
         let mut cur = self.current;
         ui.spacing_mut().slider_width = ui.available_width() - 80.0;
-        if ui.add(egui::Slider::new(&mut cur, 0..=n - 1).text("frame")).changed() {
+        if ui
+            .add(egui::Slider::new(&mut cur, 0..=n - 1).text("frame"))
+            .changed()
+        {
             self.seek(cur);
         }
-        let conf: Vec<[f64; 2]> = self.track.rows.iter().map(|r| [r.frame as f64, if r.success { r.confidence } else { 0.0 }]).collect();
+        let conf: Vec<[f64; 2]> = self
+            .track
+            .rows
+            .iter()
+            .map(|r| [r.frame as f64, if r.success { r.confidence } else { 0.0 }])
+            .collect();
         let mut accepted = vec![];
         let mut rejected = vec![];
         for s in &self.doc.samples {
             if let SampleSource::Video { frame, .. } = s.source {
                 if let Some(r) = self.track.rows.iter().find(|r| r.frame == frame) {
                     let p = [frame as f64, r.confidence];
-                    if s.status.is_used() { accepted.push(p) } else { rejected.push(p) }
+                    if s.status.is_used() {
+                        accepted.push(p)
+                    } else {
+                        rejected.push(p)
+                    }
                 }
             }
         }
-        let suggested: Vec<[f64; 2]> = self.suggestions.iter().map(|&i| [self.track.rows[i].frame as f64, self.track.rows[i].confidence]).collect();
+        let suggested: Vec<[f64; 2]> = self
+            .suggestions
+            .iter()
+            .map(|&i| {
+                [
+                    self.track.rows[i].frame as f64,
+                    self.track.rows[i].confidence,
+                ]
+            })
+            .collect();
         let x = self.frame_number() as f64;
         let thr = self.low_threshold;
         let resp = Plot::new("confidence")
@@ -868,10 +1157,31 @@ impl CurateMode {
             .allow_boxed_zoom(false)
             .show(ui, |p| {
                 p.line(Line::new("confidence", PlotPoints::from(conf)));
-                p.line(Line::new("threshold", PlotPoints::from(vec![[0.0, thr], [self.track.rows[n - 1].frame as f64, thr]])).color(Color32::from_rgb(200, 120, 40)));
-                p.points(Points::new("accepted", PlotPoints::from(accepted)).radius(4.0).color(Color32::GREEN));
-                p.points(Points::new("rejected", PlotPoints::from(rejected)).radius(4.0).color(Color32::RED));
-                p.points(Points::new("suggested", PlotPoints::from(suggested)).radius(3.0).color(Color32::LIGHT_BLUE));
+                p.line(
+                    Line::new(
+                        "threshold",
+                        PlotPoints::from(vec![
+                            [0.0, thr],
+                            [self.track.rows[n - 1].frame as f64, thr],
+                        ]),
+                    )
+                    .color(Color32::from_rgb(200, 120, 40)),
+                );
+                p.points(
+                    Points::new("accepted", PlotPoints::from(accepted))
+                        .radius(4.0)
+                        .color(Color32::GREEN),
+                );
+                p.points(
+                    Points::new("rejected", PlotPoints::from(rejected))
+                        .radius(4.0)
+                        .color(Color32::RED),
+                );
+                p.points(
+                    Points::new("suggested", PlotPoints::from(suggested))
+                        .radius(3.0)
+                        .color(Color32::LIGHT_BLUE),
+                );
                 p.vline(VLine::new("current", x).color(Color32::YELLOW));
                 if p.response().clicked() || p.response().dragged() {
                     p.pointer_coordinate()
@@ -881,7 +1191,12 @@ impl CurateMode {
             });
         if let Some(c) = resp.inner {
             let target = c.x.round().max(0.0) as u64;
-            let i = self.track.rows.iter().position(|r| r.frame >= target).unwrap_or(n - 1);
+            let i = self
+                .track
+                .rows
+                .iter()
+                .position(|r| r.frame >= target)
+                .unwrap_or(n - 1);
             self.seek(i);
         }
     }
@@ -891,17 +1206,31 @@ impl CurateMode {
         match self.frames.get(index) {
             Ok(Some(f)) => {
                 if self.texture.as_ref().map(|t| t.0) != Some(index) {
-                    let tex = common::rgb_texture(ui.ctx(), "curate_frame", f.width as usize, f.height as usize, &f.rgb);
+                    let tex = common::rgb_texture(
+                        ui.ctx(),
+                        "curate_frame",
+                        f.width as usize,
+                        f.height as usize,
+                        &f.rgb,
+                    );
                     self.texture = Some((index, tex));
                     self.frame_size = Some([f.width, f.height]);
                 }
             }
-            Ok(None) => ui.ctx().request_repaint_after(std::time::Duration::from_millis(10)),
+            Ok(None) => ui
+                .ctx()
+                .request_repaint_after(std::time::Duration::from_millis(10)),
             Err(e) => self.status.error(e),
         }
         let (response, painter) = ui.allocate_painter(ui.available_size(), Sense::click_and_drag());
         let Some(size) = self.frame_size else {
-            painter.text(response.rect.center(), egui::Align2::CENTER_CENTER, "decoding…", egui::FontId::proportional(16.0), Color32::GRAY);
+            painter.text(
+                response.rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "decoding…",
+                egui::FontId::proportional(16.0),
+                Color32::GRAY,
+            );
             return;
         };
         let size = [size[0] as f32, size[1] as f32];
@@ -910,16 +1239,29 @@ impl CurateMode {
         self.last_geom = Some(geom);
         let painter = painter.with_clip_rect(response.rect);
         if let Some((_, tex)) = &self.texture {
-            painter.image(tex.id(), geom.image_rect(size), Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
+            painter.image(
+                tex.id(),
+                geom.image_rect(size),
+                Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+                Color32::WHITE,
+            );
         }
         let pts = self.shown_points(self.current);
         // Dragging a point corrects it.
         if response.drag_started_by(PointerButton::Primary) {
             if let (Some(origin), Some(pts)) = (ui.input(|i| i.pointer.press_origin()), &pts) {
-                let hit = pts.iter().enumerate().map(|(k, p)| (k, geom.to_screen(*p).distance(origin))).filter(|(_, d)| *d < 9.0).min_by(|a, b| a.1.total_cmp(&b.1));
+                let hit = pts
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| (k, geom.to_screen(*p).distance(origin)))
+                    .filter(|(_, d)| *d < 9.0)
+                    .min_by(|a, b| a.1.total_cmp(&b.1));
                 if let Some((k, _)) = hit {
                     self.selected = Some(k);
-                    self.drag = Some(Drag { index: k, before: self.doc.clone() });
+                    self.drag = Some(Drag {
+                        index: k,
+                        before: self.doc.clone(),
+                    });
                 }
             }
         }
@@ -936,7 +1278,10 @@ impl CurateMode {
                 if self.doc != d.before {
                     self.history.record(d.before);
                     self.after_edit();
-                    self.status.info(format!("moved {} — press a to accept the corrected frame", self.scheme.points[d.index].name));
+                    self.status.info(format!(
+                        "moved {} — press a to accept the corrected frame",
+                        self.scheme.points[d.index].name
+                    ));
                 }
             }
         }
@@ -944,15 +1289,27 @@ impl CurateMode {
         if let Some(pts) = pts {
             let row = &self.track.rows[self.current];
             for line in &self.scheme.lines {
-                let mut l: Vec<Pos2> = line.points.iter().map(|&i| geom.to_screen(pts[i])).collect();
+                let mut l: Vec<Pos2> = line
+                    .points
+                    .iter()
+                    .map(|&i| geom.to_screen(pts[i]))
+                    .collect();
                 if line.closed {
                     l.push(l[0]);
                 }
-                painter.add(egui::Shape::line(l, Stroke::new(1.0, Color32::from_rgba_unmultiplied(120, 220, 255, 140))));
+                painter.add(egui::Shape::line(
+                    l,
+                    Stroke::new(1.0, Color32::from_rgba_unmultiplied(120, 220, 255, 140)),
+                ));
             }
             for (k, p) in pts.iter().enumerate() {
                 let c = geom.to_screen(*p);
-                let pc = row.point_confidence.as_ref().and_then(|v| v.get(k)).copied().unwrap_or(1.0);
+                let pc = row
+                    .point_confidence
+                    .as_ref()
+                    .and_then(|v| v.get(k))
+                    .copied()
+                    .unwrap_or(1.0);
                 let col = mimic_tracker::render::confidence_colour(pc);
                 painter.circle_filled(c, 3.5, Color32::from_rgb(col.r, col.g, col.b));
                 painter.circle_stroke(c, 3.5, Stroke::new(1.0, Color32::BLACK));
@@ -961,7 +1318,13 @@ impl CurateMode {
                 }
             }
         } else {
-            painter.text(response.rect.left_top() + Vec2::new(10.0, 10.0), egui::Align2::LEFT_TOP, "face lost in this frame", egui::FontId::proportional(16.0), Color32::from_rgb(230, 80, 60));
+            painter.text(
+                response.rect.left_top() + Vec2::new(10.0, 10.0),
+                egui::Align2::LEFT_TOP,
+                "face lost in this frame",
+                egui::FontId::proportional(16.0),
+                Color32::from_rgb(230, 80, 60),
+            );
         }
     }
 
@@ -975,7 +1338,10 @@ impl CurateMode {
 }
 
 pub fn doc_to_json(d: &Doc, scheme: &Scheme) -> Value {
-    let set = SampleSet { scheme: scheme.clone(), samples: d.samples.clone() };
+    let set = SampleSet {
+        scheme: scheme.clone(),
+        samples: d.samples.clone(),
+    };
     json!({
         "set": set.to_value(),
         "edits": d.edits.iter().map(|(f, p)| json!({"frame": f, "points": p})).collect::<Vec<_>>(),
@@ -996,5 +1362,8 @@ pub fn doc_from_json(v: &Value, scheme: &Scheme) -> Option<Doc> {
         }
         edits.insert(f, pts);
     }
-    Some(Doc { samples: set.samples, edits })
+    Some(Doc {
+        samples: set.samples,
+        edits,
+    })
 }

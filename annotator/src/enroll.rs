@@ -7,7 +7,9 @@
 
 use std::path::{Path, PathBuf};
 
-use egui::{Align2, Color32, FontId, Key, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke, Vec2};
+use egui::{
+    Align2, Color32, FontId, Key, Modifiers, PointerButton, Pos2, Rect, Sense, Stroke, Vec2,
+};
 use mimic_formats::{Enrollment, EnrollmentView, ImageRef, Points, Scheme};
 use mimic_tracker::distinctiveness::jet_distinctiveness;
 use mimic_tracker::face::finder::{FaceFinder, FacePick};
@@ -22,7 +24,10 @@ use crate::view::{Geom, ZoomPan};
 
 /// The shortcuts of this mode, for the help panel.
 pub const SHORTCUTS: &[(&str, &str)] = &[
-    ("click / right-click", "place the next point (on a point: select it)"),
+    (
+        "click / right-click",
+        "place the next point (on a point: select it)",
+    ),
     ("drag a point", "move it"),
     ("arrows", "nudge the selected point 1 px (shift: 10 px)"),
     ("j / k", "select the next / previous point"),
@@ -120,7 +125,10 @@ pub struct EnrollOptions {
 
 impl Default for EnrollOptions {
     fn default() -> Self {
-        EnrollOptions { auto: true, fit_map: None }
+        EnrollOptions {
+            auto: true,
+            fit_map: None,
+        }
     }
 }
 
@@ -128,7 +136,10 @@ impl Default for EnrollOptions {
 #[derive(Debug, Clone, PartialEq)]
 pub enum AutoOutcome {
     /// The scheme's points, and the fit's face-presence score.
-    Face { points: Vec<[f64; 2]>, presence: f32 },
+    Face {
+        points: Vec<[f64; 2]>,
+        presence: f32,
+    },
     /// No face: nothing detected (None), or a fit whose face-presence score is too low.
     NoFace(Option<f32>),
 }
@@ -144,7 +155,10 @@ pub fn scheme_mean(scheme: &Scheme) -> Option<Vec<[f64; 2]>> {
         mimic_formats::ExpressionModel::read(&path, None).ok()
     };
     if let Some(model) = read(&scheme.name) {
-        if model.scheme.name == scheme.name && model.scheme.len() == scheme.len() && model.mean.len() == scheme.len() {
+        if model.scheme.name == scheme.name
+            && model.scheme.len() == scheme.len()
+            && model.mean.len() == scheme.len()
+        {
             return Some(model.mean);
         }
     }
@@ -158,15 +172,25 @@ pub fn eye_centres(scheme: &Scheme, shape: &[[f64; 2]]) -> Option<([f64; 2], [f6
     let side = |name: &str, s: char| {
         let mid = format!("_{s}_");
         let end = format!("_{s}");
-        (name.contains("eye") || name.contains("pupil")) && (name.contains(&mid) || name.ends_with(&end))
+        (name.contains("eye") || name.contains("pupil"))
+            && (name.contains(&mid) || name.ends_with(&end))
     };
     let centroid = |s: char| {
-        let pts: Vec<[f64; 2]> = scheme.points.iter().zip(shape).filter(|(p, _)| side(&p.name, s)).map(|(_, q)| *q).collect();
+        let pts: Vec<[f64; 2]> = scheme
+            .points
+            .iter()
+            .zip(shape)
+            .filter(|(p, _)| side(&p.name, s))
+            .map(|(_, q)| *q)
+            .collect();
         if pts.is_empty() {
             None
         } else {
             let n = pts.len() as f64;
-            Some([pts.iter().map(|p| p[0]).sum::<f64>() / n, pts.iter().map(|p| p[1]).sum::<f64>() / n])
+            Some([
+                pts.iter().map(|p| p[0]).sum::<f64>() / n,
+                pts.iter().map(|p| p[1]).sum::<f64>() / n,
+            ])
         }
     };
     Some((centroid('r')?, centroid('l')?))
@@ -175,15 +199,39 @@ pub fn eye_centres(scheme: &Scheme, shape: &[[f64; 2]]) -> Option<([f64; 2], [f6
 impl EnrollMode {
     /// A fresh session on `frame` (already loaded), with Auto on opening: see
     /// [`EnrollMode::with_options`].
-    pub fn new(scheme: Scheme, image_path: PathBuf, frame_index: Option<u64>, out_dir: PathBuf, frame: Frame) -> EnrollMode {
-        EnrollMode::with_options(scheme, image_path, frame_index, out_dir, frame, EnrollOptions::default())
+    pub fn new(
+        scheme: Scheme,
+        image_path: PathBuf,
+        frame_index: Option<u64>,
+        out_dir: PathBuf,
+        frame: Frame,
+    ) -> EnrollMode {
+        EnrollMode::with_options(
+            scheme,
+            image_path,
+            frame_index,
+            out_dir,
+            frame,
+            EnrollOptions::default(),
+        )
     }
 
     /// A fresh session on `frame` (already loaded); reads back earlier saved
     /// points from the output folder, and looks for an autosave. With neither,
     /// and `options.auto`, the points are pre-filled by Auto (one undo step).
-    pub fn with_options(scheme: Scheme, image_path: PathBuf, frame_index: Option<u64>, out_dir: PathBuf, frame: Frame, options: EnrollOptions) -> EnrollMode {
-        let key = format!("enroll:{}:{}", common::relative_to(&image_path, &out_dir), frame_index.map(|f| f.to_string()).unwrap_or_default());
+    pub fn with_options(
+        scheme: Scheme,
+        image_path: PathBuf,
+        frame_index: Option<u64>,
+        out_dir: PathBuf,
+        frame: Frame,
+        options: EnrollOptions,
+    ) -> EnrollMode {
+        let key = format!(
+            "enroll:{}:{}",
+            common::relative_to(&image_path, &out_dir),
+            frame_index.map(|f| f.to_string()).unwrap_or_default()
+        );
         let autosave = Autosave::new(&out_dir, "enroll", &key);
         let n = scheme.len();
         let mut m = EnrollMode {
@@ -195,7 +243,9 @@ impl EnrollMode {
             frame,
             gray: None,
             texture: None,
-            doc: Doc { points: vec![None; n] },
+            doc: Doc {
+                points: vec![None; n],
+            },
             history: History::default(),
             selected: None,
             show_names: false,
@@ -223,7 +273,8 @@ impl EnrollMode {
             match Points::read(&pts, Some(&m.scheme)) {
                 Ok(p) => {
                     m.doc.points = p.points;
-                    m.status.info(format!("read the saved points of {}", pts.display()));
+                    m.status
+                        .info(format!("read the saved points of {}", pts.display()));
                 }
                 Err(e) => m.status.error(format!("{e} (starting with no points)")),
             }
@@ -237,9 +288,22 @@ impl EnrollMode {
             Found::Restorable(v) => match doc_from_json(&v, n) {
                 Some(d) if d != m.doc => m.restore_offer = Some(d),
                 Some(_) => {}
-                None => note = Some((format!("{}: not an enroll autosave of {n} points; ignored", m.autosave.path.display()), true)),
+                None => {
+                    note = Some((
+                        format!(
+                            "{}: not an enroll autosave of {n} points; ignored",
+                            m.autosave.path.display()
+                        ),
+                        true,
+                    ))
+                }
             },
-            Found::MovedAside(p) => note = Some((format!("an autosave of other work was kept as {}", p.display()), false)),
+            Found::MovedAside(p) => {
+                note = Some((
+                    format!("an autosave of other work was kept as {}", p.display()),
+                    false,
+                ))
+            }
             Found::Broken(e) => note = Some((e, true)),
         }
         if let Some((text, error)) = &note {
@@ -265,7 +329,11 @@ impl EnrollMode {
     }
 
     fn click_hint(&self) -> String {
-        format!("click the {} points of {} in order, or pre-fill them (a: Auto, e: eyes, b: face box)", self.scheme.len(), self.scheme.name)
+        format!(
+            "click the {} points of {} in order, or pre-fill them (a: Auto, e: eyes, b: face box)",
+            self.scheme.len(),
+            self.scheme.name
+        )
     }
 
     /// Runs the person-independent fit on the image (detector, face mesh, the
@@ -273,22 +341,48 @@ impl EnrollMode {
     /// iBUG-68 points to the scheme. Loads the fit's files on first use.
     pub fn auto_fit(&mut self) -> Result<AutoOutcome, String> {
         if self.finder.is_none() {
-            let finder = mimic_tracker::assets::face_finder(self.fit_map.as_deref()).map_err(|e| format!("the fit's files are missing or unreadable: {e}"))?;
+            let finder = mimic_tracker::assets::face_finder(self.fit_map.as_deref())
+                .map_err(|e| format!("the fit's files are missing or unreadable: {e}"))?;
             self.finder = Some(finder);
         }
         let finder = self.finder.as_ref().expect("loaded above");
-        let view = FrameView::Rgb { width: self.frame.width as usize, height: self.frame.height as usize, data: &self.frame.rgb };
-        let fit = finder.find(&view, FacePick::Largest, None).map_err(|e| format!("{}: the fit failed: {e}", self.image_path.display()))?;
+        let view = FrameView::Rgb {
+            width: self.frame.width as usize,
+            height: self.frame.height as usize,
+            data: &self.frame.rgb,
+        };
+        let fit = finder
+            .find(&view, FacePick::Largest, None)
+            .map_err(|e| format!("{}: the fit failed: {e}", self.image_path.display()))?;
         let min_presence = mimic_tracker::auto::AutoParams::default().min_presence;
         match fit {
             None => Ok(AutoOutcome::NoFace(None)),
-            Some(f) if f.mesh.presence.is_nan() || f.mesh.presence < min_presence => Ok(AutoOutcome::NoFace(Some(f.mesh.presence))),
+            Some(f) if f.mesh.presence.is_nan() || f.mesh.presence < min_presence => {
+                Ok(AutoOutcome::NoFace(Some(f.mesh.presence)))
+            }
             Some(f) => {
-                let points = self.scheme.from_ibug68(&f.points68).map_err(|e| format!("scheme {} cannot take the fit's points: {e}", self.scheme.name))?;
-                if points.len() != self.scheme.len() || points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
-                    return Err(format!("the fit gave {} points for the {} of scheme {}", points.len(), self.scheme.len(), self.scheme.name));
+                let points = self.scheme.from_ibug68(&f.points68).map_err(|e| {
+                    format!(
+                        "scheme {} cannot take the fit's points: {e}",
+                        self.scheme.name
+                    )
+                })?;
+                if points.len() != self.scheme.len()
+                    || points
+                        .iter()
+                        .any(|p| !p[0].is_finite() || !p[1].is_finite())
+                {
+                    return Err(format!(
+                        "the fit gave {} points for the {} of scheme {}",
+                        points.len(),
+                        self.scheme.len(),
+                        self.scheme.name
+                    ));
                 }
-                Ok(AutoOutcome::Face { points, presence: f.mesh.presence })
+                Ok(AutoOutcome::Face {
+                    points,
+                    presence: f.mesh.presence,
+                })
             }
         }
     }
@@ -308,7 +402,8 @@ impl EnrollMode {
     fn auto_apply(&mut self, on_open: bool) -> bool {
         match self.auto_fit() {
             Ok(AutoOutcome::Face { points, presence }) => {
-                let shape: Vec<Option<[f64; 2]>> = points.into_iter().map(|p| Some(self.clamp(p))).collect();
+                let shape: Vec<Option<[f64; 2]>> =
+                    points.into_iter().map(|p| Some(self.clamp(p))).collect();
                 if on_open {
                     let before = std::mem::replace(&mut self.doc.points, shape);
                     self.history.record(Doc { points: before });
@@ -329,11 +424,15 @@ impl EnrollMode {
                     Some(p) => format!(" (the fit's face-presence score is {p:.2})"),
                     None => String::new(),
                 };
-                self.status.error(format!("Auto: no face found in this image{why}; {}", self.click_hint()));
+                self.status.error(format!(
+                    "Auto: no face found in this image{why}; {}",
+                    self.click_hint()
+                ));
                 false
             }
             Err(e) => {
-                self.status.error(format!("Auto unavailable: {e}; {}", self.click_hint()));
+                self.status
+                    .error(format!("Auto unavailable: {e}; {}", self.click_hint()));
                 false
             }
         }
@@ -348,7 +447,8 @@ impl EnrollMode {
     }
 
     pub fn points_path(&self) -> PathBuf {
-        self.out_dir.join(format!("{}.points.json", self.base_name()))
+        self.out_dir
+            .join(format!("{}.points.json", self.base_name()))
     }
 
     pub fn pts_path(&self) -> PathBuf {
@@ -356,12 +456,17 @@ impl EnrollMode {
     }
 
     pub fn enrollment_path(&self) -> PathBuf {
-        self.out_dir.join(format!("{}.enrollment.npz", self.base_name()))
+        self.out_dir
+            .join(format!("{}.enrollment.npz", self.base_name()))
     }
 
     fn gray(&mut self) -> &GrayImage {
         if self.gray.is_none() {
-            self.gray = Some(GrayImage::from_rgb8(self.frame.width as usize, self.frame.height as usize, &self.frame.rgb));
+            self.gray = Some(GrayImage::from_rgb8(
+                self.frame.width as usize,
+                self.frame.height as usize,
+                &self.frame.rgb,
+            ));
         }
         self.gray.as_ref().unwrap()
     }
@@ -397,7 +502,10 @@ impl EnrollMode {
     }
 
     fn clamp(&self, p: [f64; 2]) -> [f64; 2] {
-        [p[0].clamp(0.0, self.frame.width as f64 - 1.0), p[1].clamp(0.0, self.frame.height as f64 - 1.0)]
+        [
+            p[0].clamp(0.0, self.frame.width as f64 - 1.0),
+            p[1].clamp(0.0, self.frame.height as f64 - 1.0),
+        ]
     }
 
     /// Places the next point at `p` (image pixels); returns its index.
@@ -411,8 +519,15 @@ impl EnrollMode {
             self.selected = if n != i { Some(i) } else { None };
         }
         self.status.info(match self.next_index() {
-            Some(n) => format!("placed {}; next: {}", self.scheme.points[i].name, self.scheme.points[n].name),
-            None => format!("placed {}; all {} points placed — drag to correct, ctrl+s to save", self.scheme.points[i].name, self.scheme.len()),
+            Some(n) => format!(
+                "placed {}; next: {}",
+                self.scheme.points[i].name, self.scheme.points[n].name
+            ),
+            None => format!(
+                "placed {}; all {} points placed — drag to correct, ctrl+s to save",
+                self.scheme.points[i].name,
+                self.scheme.len()
+            ),
         });
         Some(i)
     }
@@ -445,7 +560,8 @@ impl EnrollMode {
             (Some(i), false) => (i + n - 1) % n,
         });
         let i = self.selected.unwrap();
-        self.status.info(format!("selected {} ({i})", self.scheme.points[i].name));
+        self.status
+            .info(format!("selected {} ({i})", self.scheme.points[i].name));
     }
 
     pub fn undo(&mut self) {
@@ -465,10 +581,21 @@ impl EnrollMode {
     /// Places the whole mean shape by the similarity that takes its eye centres
     /// onto the two clicked ones (the one further left is the subject's right).
     pub fn prefill_from_eyes(&mut self, a: [f64; 2], b: [f64; 2]) -> Result<(), String> {
-        let mean = self.mean_shape.clone().ok_or_else(|| format!("scheme {} has no iBUG-68 mean shape to pre-fill with", self.scheme.name))?;
-        let (mr, ml) = eye_centres(&self.scheme, &mean).ok_or_else(|| format!("scheme {} names no right and left eye points", self.scheme.name))?;
+        let mean = self.mean_shape.clone().ok_or_else(|| {
+            format!(
+                "scheme {} has no iBUG-68 mean shape to pre-fill with",
+                self.scheme.name
+            )
+        })?;
+        let (mr, ml) = eye_centres(&self.scheme, &mean).ok_or_else(|| {
+            format!(
+                "scheme {} names no right and left eye points",
+                self.scheme.name
+            )
+        })?;
         let (r, l) = if a[0] <= b[0] { (a, b) } else { (b, a) };
-        let t = mimic_tracker::align::align(&[mr, ml], &[r, l]).map_err(|e| format!("the eye clicks cannot be used: {e}"))?;
+        let t = mimic_tracker::align::align(&[mr, ml], &[r, l])
+            .map_err(|e| format!("the eye clicks cannot be used: {e}"))?;
         self.place_shape(t.apply_all(&mean));
         Ok(())
     }
@@ -476,7 +603,12 @@ impl EnrollMode {
     /// Places the mean shape so that its bounding box fills the dragged box
     /// (least-squares similarity of the box corners).
     pub fn prefill_from_box(&mut self, a: [f64; 2], b: [f64; 2]) -> Result<(), String> {
-        let mean = self.mean_shape.clone().ok_or_else(|| format!("scheme {} has no iBUG-68 mean shape to pre-fill with", self.scheme.name))?;
+        let mean = self.mean_shape.clone().ok_or_else(|| {
+            format!(
+                "scheme {} has no iBUG-68 mean shape to pre-fill with",
+                self.scheme.name
+            )
+        })?;
         let (x0, x1) = (a[0].min(b[0]), a[0].max(b[0]));
         let (y0, y1) = (a[1].min(b[1]), a[1].max(b[1]));
         if x1 - x0 < 4.0 || y1 - y0 < 4.0 {
@@ -488,7 +620,8 @@ impl EnrollMode {
         let my1 = mean.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
         let from = [[mx0, my0], [mx1, my0], [mx1, my1], [mx0, my1]];
         let to = [[x0, y0], [x1, y0], [x1, y1], [x0, y1]];
-        let t = mimic_tracker::align::align(&from, &to).map_err(|e| format!("the face box cannot be used: {e}"))?;
+        let t = mimic_tracker::align::align(&from, &to)
+            .map_err(|e| format!("the face box cannot be used: {e}"))?;
         self.place_shape(t.apply_all(&mean));
         Ok(())
     }
@@ -498,7 +631,8 @@ impl EnrollMode {
         self.edit(|d| d.points = shape);
         self.tool = Tool::Place;
         self.selected = None;
-        self.status.info("pre-filled the mean shape: drag the points that are off (ctrl+z undoes)");
+        self.status
+            .info("pre-filled the mean shape: drag the points that are off (ctrl+z undoes)");
     }
 
     /// Recomputes the jet distinctiveness if the points changed.
@@ -516,27 +650,47 @@ impl EnrollMode {
     pub fn flat_points(&mut self) -> Vec<usize> {
         let d = self.update_distinctiveness().to_vec();
         let limit = flat_limit(&d);
-        d.iter().enumerate().filter(|(_, v)| matches!(v, Some(v) if *v < limit)).map(|(i, _)| i).collect()
+        d.iter()
+            .enumerate()
+            .filter(|(_, v)| matches!(v, Some(v) if *v < limit))
+            .map(|(i, _)| i)
+            .collect()
     }
 
     /// Writes the points (and `.pts` when asked) and, when every point is
     /// placed, the enrollment. Returns the files written.
     pub fn save(&mut self) -> Result<Vec<PathBuf>, String> {
         if !self.out_dir.exists() {
-            std::fs::create_dir_all(&self.out_dir).map_err(|e| format!("{}: cannot create the folder: {e}", self.out_dir.display()))?;
+            std::fs::create_dir_all(&self.out_dir).map_err(|e| {
+                format!("{}: cannot create the folder: {e}", self.out_dir.display())
+            })?;
         }
         let mut written = Vec::new();
         let image = ImageRef {
             path: common::relative_to(&self.image_path, &self.out_dir)
-                + &self.frame_index.map(|f| format!("#frame={f}")).unwrap_or_default(),
+                + &self
+                    .frame_index
+                    .map(|f| format!("#frame={f}"))
+                    .unwrap_or_default(),
             width: self.frame.width,
             height: self.frame.height,
         };
-        let points = Points { scheme: self.scheme.clone(), image: Some(image), points: self.doc.points.clone() };
+        let points = Points {
+            scheme: self.scheme.clone(),
+            image: Some(image),
+            points: self.doc.points.clone(),
+        };
         let path = self.points_path();
         points.write(&path).map_err(|e| e.to_string())?;
         written.push(path);
-        let missing: Vec<String> = self.doc.points.iter().zip(&self.scheme.points).filter(|(p, _)| p.is_none()).map(|(_, s)| s.name.clone()).collect();
+        let missing: Vec<String> = self
+            .doc
+            .points
+            .iter()
+            .zip(&self.scheme.points)
+            .filter(|(p, _)| p.is_none())
+            .map(|(_, s)| s.name.clone())
+            .collect();
         if missing.is_empty() {
             if self.write_pts {
                 let p = self.pts_path();
@@ -550,7 +704,13 @@ impl EnrollMode {
                 Some(n) => format!("{}#frame={n}", self.image_path.display()),
                 None => self.image_path.display().to_string(),
             };
-            let (jets, pose) = enroll_jets(self.gray(), &placed, &TrackerParams::default(), &GaborParams::default()).map_err(|e| e.to_string())?;
+            let (jets, pose) = enroll_jets(
+                self.gray(),
+                &placed,
+                &TrackerParams::default(),
+                &GaborParams::default(),
+            )
+            .map_err(|e| e.to_string())?;
             let view = EnrollmentView {
                 jets: jets.iter().map(|j| j.0).collect(),
                 points: placed,
@@ -622,7 +782,12 @@ impl EnrollMode {
         if !common::keys_free(ui) {
             return;
         }
-        for (key, dx, dy) in [(Key::ArrowLeft, -1.0, 0.0), (Key::ArrowRight, 1.0, 0.0), (Key::ArrowUp, 0.0, -1.0), (Key::ArrowDown, 0.0, 1.0)] {
+        for (key, dx, dy) in [
+            (Key::ArrowLeft, -1.0, 0.0),
+            (Key::ArrowRight, 1.0, 0.0),
+            (Key::ArrowUp, 0.0, -1.0),
+            (Key::ArrowDown, 0.0, 1.0),
+        ] {
             if common::take_key(ui, shift, key) {
                 self.nudge(10.0 * dx, 10.0 * dy);
             }
@@ -651,11 +816,14 @@ impl EnrollMode {
         }
         if plain(Key::E) {
             self.tool = Tool::Eyes(Vec::new());
-            self.status.info("click the centre of the subject's right eye (image left), then the left one");
+            self.status.info(
+                "click the centre of the subject's right eye (image left), then the left one",
+            );
         }
         if plain(Key::B) {
             self.tool = Tool::FaceBox;
-            self.status.info("drag a box from the top of the brows to the chin, cheek to cheek");
+            self.status
+                .info("drag a box from the top of the brows to the chin, cheek to cheek");
         }
         if plain(Key::Escape) {
             self.tool = Tool::Place;
@@ -687,14 +855,18 @@ impl EnrollMode {
 
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         if self.restore_offer.is_some() {
-            if let Some(answer) = common::restore_prompt(ui, &format!("the points of {}", self.image_path.display())) {
+            if let Some(answer) =
+                common::restore_prompt(ui, &format!("the points of {}", self.image_path.display()))
+            {
                 self.restore(answer);
             }
         }
         self.handle_keys(ui);
         egui::Panel::top("enroll_top").show(ui, |ui| self.toolbar(ui));
         egui::Panel::bottom("enroll_status").show(ui, |ui| self.status.ui(ui));
-        egui::Panel::right("enroll_diagram").default_size(300.0).show(ui, |ui| self.diagram(ui));
+        egui::Panel::right("enroll_diagram")
+            .default_size(300.0)
+            .show(ui, |ui| self.diagram(ui));
         egui::CentralPanel::default().show(ui, |ui| self.canvas(ui));
         common::help_window(ui.ctx(), &mut self.help_open, "enroll", SHORTCUTS);
     }
@@ -702,32 +874,61 @@ impl EnrollMode {
     fn toolbar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             ui.strong("Enroll");
-            ui.label(format!("{} — {} of {} points", self.image_path.display(), self.placed_count(), self.scheme.len()));
+            ui.label(format!(
+                "{} — {} of {} points",
+                self.image_path.display(),
+                self.placed_count(),
+                self.scheme.len()
+            ));
             ui.separator();
-            if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("ctrl+z").clicked() {
+            if ui
+                .add_enabled(self.history.can_undo(), egui::Button::new("Undo"))
+                .on_hover_text("ctrl+z")
+                .clicked()
+            {
                 self.undo();
             }
-            if ui.add_enabled(self.history.can_redo(), egui::Button::new("Redo")).on_hover_text("ctrl+shift+z").clicked() {
+            if ui
+                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
+                .on_hover_text("ctrl+shift+z")
+                .clicked()
+            {
                 self.redo();
             }
             ui.separator();
-            if ui.button("Auto").on_hover_text("a: detect and fit the face, place every point (ctrl+z undoes)").clicked() {
+            if ui
+                .button("Auto")
+                .on_hover_text("a: detect and fit the face, place every point (ctrl+z undoes)")
+                .clicked()
+            {
                 self.auto_prefill();
             }
-            if ui.selectable_label(matches!(self.tool, Tool::Eyes(_)), "Pre-fill: eyes").on_hover_text("e").clicked() {
+            if ui
+                .selectable_label(matches!(self.tool, Tool::Eyes(_)), "Pre-fill: eyes")
+                .on_hover_text("e")
+                .clicked()
+            {
                 self.tool = Tool::Eyes(Vec::new());
-                self.status.info("click the centre of the subject's right eye (image left), then the left one");
+                self.status.info(
+                    "click the centre of the subject's right eye (image left), then the left one",
+                );
             }
-            if ui.selectable_label(self.tool == Tool::FaceBox, "Pre-fill: face box").on_hover_text("b").clicked() {
+            if ui
+                .selectable_label(self.tool == Tool::FaceBox, "Pre-fill: face box")
+                .on_hover_text("b")
+                .clicked()
+            {
                 self.tool = Tool::FaceBox;
-                self.status.info("drag a box from the top of the brows to the chin, cheek to cheek");
+                self.status
+                    .info("drag a box from the top of the brows to the chin, cheek to cheek");
             }
             ui.separator();
             ui.checkbox(&mut self.show_names, "Names");
             ui.checkbox(&mut self.show_jets, "Jet check");
             ui.checkbox(&mut self.write_pts, ".pts too");
             ui.label("Person:");
-            ui.add(egui::TextEdit::singleline(&mut self.person).desired_width(80.0)).on_hover_text("who the image shows");
+            ui.add(egui::TextEdit::singleline(&mut self.person).desired_width(80.0))
+                .on_hover_text("who the image shows");
             ui.separator();
             let label = if self.dirty { "Save*" } else { "Save" };
             if ui.button(label).on_hover_text("ctrl+s").clicked() {
@@ -746,7 +947,12 @@ impl EnrollMode {
         match next {
             Some(i) => {
                 ui.heading(format!("Next: {}", self.scheme.points[i].name));
-                ui.label(format!("point {} of {}, group {}", i + 1, self.scheme.len(), self.scheme.points[i].group));
+                ui.label(format!(
+                    "point {} of {}, group {}",
+                    i + 1,
+                    self.scheme.len(),
+                    self.scheme.points[i].group
+                ));
             }
             None => {
                 ui.heading("All points placed");
@@ -761,7 +967,13 @@ impl EnrollMode {
         let rect = response.rect.shrink(16.0);
         let (x0, x1, y0, y1) = bounds(&mean);
         let s = (rect.width() / (x1 - x0) as f32).min(rect.height() / (y1 - y0) as f32);
-        let to = |p: [f64; 2]| rect.center() + Vec2::new((p[0] - (x0 + x1) / 2.0) as f32 * s, (p[1] - (y0 + y1) / 2.0) as f32 * s);
+        let to = |p: [f64; 2]| {
+            rect.center()
+                + Vec2::new(
+                    (p[0] - (x0 + x1) / 2.0) as f32 * s,
+                    (p[1] - (y0 + y1) / 2.0) as f32 * s,
+                )
+        };
         painter.rect_filled(response.rect, 4.0, ui.visuals().extreme_bg_color);
         for line in &self.scheme.lines {
             let mut pts: Vec<Pos2> = line.points.iter().map(|&i| to(mean[i])).collect();
@@ -775,7 +987,13 @@ impl EnrollMode {
             let placed = self.doc.points[i].is_some();
             if Some(i) == next {
                 painter.circle_stroke(c, 8.0, Stroke::new(2.0, Color32::YELLOW));
-                painter.text(c + Vec2::new(10.0, -10.0), Align2::LEFT_BOTTOM, &self.scheme.points[i].name, FontId::proportional(13.0), Color32::YELLOW);
+                painter.text(
+                    c + Vec2::new(10.0, -10.0),
+                    Align2::LEFT_BOTTOM,
+                    &self.scheme.points[i].name,
+                    FontId::proportional(13.0),
+                    Color32::YELLOW,
+                );
             }
             if Some(i) == self.selected {
                 painter.circle_stroke(c, 6.0, Stroke::new(1.5, Color32::LIGHT_BLUE));
@@ -788,10 +1006,16 @@ impl EnrollMode {
         }
         if response.clicked() {
             if let Some(pos) = response.interact_pointer_pos() {
-                let hit = mean.iter().enumerate().map(|(i, p)| (i, to(*p).distance(pos))).filter(|(_, d)| *d < 10.0).min_by(|a, b| a.1.total_cmp(&b.1));
+                let hit = mean
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (i, to(*p).distance(pos)))
+                    .filter(|(_, d)| *d < 10.0)
+                    .min_by(|a, b| a.1.total_cmp(&b.1));
                 if let Some((i, _)) = hit {
                     self.selected = Some(i);
-                    self.status.info(format!("selected {}", self.scheme.points[i].name));
+                    self.status
+                        .info(format!("selected {}", self.scheme.points[i].name));
                 }
             }
         }
@@ -801,7 +1025,10 @@ impl EnrollMode {
             if flat.is_empty() {
                 ui.label("Jet check: every placed point has a distinctive jet.");
             } else {
-                ui.colored_label(Color32::from_rgb(240, 160, 40), "Flat (indistinct jet) points:");
+                ui.colored_label(
+                    Color32::from_rgb(240, 160, 40),
+                    "Flat (indistinct jet) points:",
+                );
                 for i in flat {
                     ui.label(format!("  {} ({i})", self.scheme.points[i].name));
                 }
@@ -811,7 +1038,13 @@ impl EnrollMode {
 
     fn canvas(&mut self, ui: &mut egui::Ui) {
         if self.texture.is_none() {
-            self.texture = Some(common::rgb_texture(ui.ctx(), "enroll_image", self.frame.width as usize, self.frame.height as usize, &self.frame.rgb));
+            self.texture = Some(common::rgb_texture(
+                ui.ctx(),
+                "enroll_image",
+                self.frame.width as usize,
+                self.frame.height as usize,
+                &self.frame.rgb,
+            ));
         }
         let (response, painter) = ui.allocate_painter(ui.available_size(), Sense::click_and_drag());
         let size = [self.frame.width as f32, self.frame.height as f32];
@@ -844,7 +1077,11 @@ impl EnrollMode {
                 } else if let Some(i) = self.hit(geom, origin) {
                     let p = self.doc.points[i].unwrap();
                     self.selected = Some(i);
-                    self.drag = Some(Drag { index: i, before: self.doc.clone(), grab: [p[0] - img[0], p[1] - img[1]] });
+                    self.drag = Some(Drag {
+                        index: i,
+                        before: self.doc.clone(),
+                        grab: [p[0] - img[0], p[1] - img[1]],
+                    });
                 }
             }
         }
@@ -869,7 +1106,8 @@ impl EnrollMode {
                 if self.doc != d.before {
                     self.history.record(d.before);
                     self.after_edit();
-                    self.status.info(format!("moved {}", self.scheme.points[d.index].name));
+                    self.status
+                        .info(format!("moved {}", self.scheme.points[d.index].name));
                 }
             }
         }
@@ -899,11 +1137,18 @@ impl EnrollMode {
                 Tool::Place => {
                     // Only a click right on a point selects it, so that rapid entry can place
                     // points close to others; a right click always places.
-                    let hit = if secondary { None } else { self.hit_within(geom, pos, 4.5) };
+                    let hit = if secondary {
+                        None
+                    } else {
+                        self.hit_within(geom, pos, 4.5)
+                    };
                     match hit {
                         Some(i) => {
                             self.selected = Some(i);
-                            self.status.info(format!("selected {} (arrows nudge, Delete removes)", self.scheme.points[i].name));
+                            self.status.info(format!(
+                                "selected {} (arrows nudge, Delete removes)",
+                                self.scheme.points[i].name
+                            ));
                         }
                         None => {
                             if self.place_next(img).is_none() {
@@ -919,36 +1164,73 @@ impl EnrollMode {
 
     fn draw_points(&mut self, painter: &egui::Painter, geom: &Geom) {
         for line in &self.scheme.lines {
-            let pts: Vec<Pos2> = line.points.iter().filter_map(|&i| self.doc.points[i]).map(|p| geom.to_screen(p)).collect();
+            let pts: Vec<Pos2> = line
+                .points
+                .iter()
+                .filter_map(|&i| self.doc.points[i])
+                .map(|p| geom.to_screen(p))
+                .collect();
             if pts.len() == line.points.len() {
                 let mut pts = pts;
                 if line.closed {
                     pts.push(pts[0]);
                 }
-                painter.add(egui::Shape::line(pts, Stroke::new(1.0, Color32::from_rgba_unmultiplied(120, 220, 255, 140))));
+                painter.add(egui::Shape::line(
+                    pts,
+                    Stroke::new(1.0, Color32::from_rgba_unmultiplied(120, 220, 255, 140)),
+                ));
             }
         }
-        let distinct: Option<Vec<Option<f32>>> = if self.show_jets { Some(self.update_distinctiveness().to_vec()) } else { None };
+        let distinct: Option<Vec<Option<f32>>> = if self.show_jets {
+            Some(self.update_distinctiveness().to_vec())
+        } else {
+            None
+        };
         let limit = distinct.as_deref().map(flat_limit).unwrap_or(0.0);
         for (i, p) in self.doc.points.iter().enumerate() {
             let Some(p) = p else { continue };
             let c = geom.to_screen(*p);
-            let flat = distinct.as_ref().and_then(|d| d[i]).map(|v| v < limit).unwrap_or(false);
-            let fill = if flat { Color32::from_rgb(255, 150, 30) } else { Color32::from_rgb(80, 230, 120) };
+            let flat = distinct
+                .as_ref()
+                .and_then(|d| d[i])
+                .map(|v| v < limit)
+                .unwrap_or(false);
+            let fill = if flat {
+                Color32::from_rgb(255, 150, 30)
+            } else {
+                Color32::from_rgb(80, 230, 120)
+            };
             painter.circle_filled(c, 3.5, fill);
             painter.circle_stroke(c, 3.5, Stroke::new(1.0, Color32::BLACK));
             if Some(i) == self.selected {
                 painter.circle_stroke(c, 7.0, Stroke::new(2.0, Color32::LIGHT_BLUE));
             }
             if self.show_names || Some(i) == self.selected {
-                painter.text(c + Vec2::new(6.0, -6.0), Align2::LEFT_BOTTOM, &self.scheme.points[i].name, FontId::proportional(12.0), Color32::WHITE);
+                painter.text(
+                    c + Vec2::new(6.0, -6.0),
+                    Align2::LEFT_BOTTOM,
+                    &self.scheme.points[i].name,
+                    FontId::proportional(12.0),
+                    Color32::WHITE,
+                );
             }
             if let Some(Some(v)) = distinct.as_ref().map(|d| d[i]) {
-                painter.text(c + Vec2::new(6.0, 6.0), Align2::LEFT_TOP, format!("{:.0}", 1000.0 * v), FontId::monospace(10.0), fill);
+                painter.text(
+                    c + Vec2::new(6.0, 6.0),
+                    Align2::LEFT_TOP,
+                    format!("{:.0}", 1000.0 * v),
+                    FontId::monospace(10.0),
+                    fill,
+                );
             }
         }
         if let Some((a, b)) = self.box_drag {
-            painter.rect_stroke(Rect::from_two_pos(geom.to_screen(a), geom.to_screen(b)), 0.0, Stroke::new(1.5, Color32::YELLOW), egui::StrokeKind::Middle);
+            painter.rect_stroke(
+                Rect::from_two_pos(geom.to_screen(a), geom.to_screen(b)),
+                0.0,
+                Stroke::new(1.5, Color32::YELLOW),
+                egui::StrokeKind::Middle,
+            );
         }
         if let Tool::Eyes(clicks) = &self.tool {
             for c in clicks {
@@ -1004,5 +1286,9 @@ pub fn doc_from_json(v: &Value, n: usize) -> Option<Doc> {
 
 /// The output folder default: the image's folder.
 pub fn default_out_dir(image: &Path) -> PathBuf {
-    image.parent().filter(|p| !p.as_os_str().is_empty()).map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."))
+    image
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
 }

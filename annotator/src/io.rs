@@ -15,7 +15,9 @@ pub fn load_frame(path: &Path, frame: Option<u64>) -> Result<Frame, String> {
             loop {
                 match src.next_frame().map_err(|e| e.to_string())? {
                     Some(fr) if fr.index == n => return Ok(fr),
-                    Some(fr) if fr.index > n => return Err(format!("{}: has no frame {n}", path.display())),
+                    Some(fr) if fr.index > n => {
+                        return Err(format!("{}: has no frame {n}", path.display()))
+                    }
                     Some(_) => {}
                     None => return Err(format!("{}: has no frame {n}", path.display())),
                 }
@@ -27,7 +29,10 @@ pub fn load_frame(path: &Path, frame: Option<u64>) -> Result<Frame, String> {
 /// True for file names the image reader takes (not videos).
 pub fn is_image(path: &Path) -> bool {
     matches!(
-        path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref(),
+        path.extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .as_deref(),
         Some("png" | "jpg" | "jpeg" | "bmp" | "pgm" | "ppm" | "pnm")
     )
 }

@@ -7,7 +7,10 @@ use mimic_annotator::app::{AnnotatorApp, Mode};
 use mimic_annotator::{curate, enroll, sketch};
 
 #[derive(Parser)]
-#[command(name = "annotator", about = "Enroll a person, curate samples, author a character")]
+#[command(
+    name = "annotator",
+    about = "Enroll a person, curate samples, author a character"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -74,30 +77,67 @@ enum Command {
 
 fn run(cli: Cli) -> Result<(), String> {
     let mode = match cli.command {
-        Command::Enroll { image, frame, scheme, output, person, no_auto, fit_map } => {
-            let scheme = mimic_formats::Scheme::from_name_or_path(&scheme).map_err(|e| e.to_string())?;
+        Command::Enroll {
+            image,
+            frame,
+            scheme,
+            output,
+            person,
+            no_auto,
+            fit_map,
+        } => {
+            let scheme =
+                mimic_formats::Scheme::from_name_or_path(&scheme).map_err(|e| e.to_string())?;
             let fr = mimic_annotator::io::load_frame(&image, frame)?;
             let out = output.unwrap_or_else(|| enroll::default_out_dir(&image));
-            let options = enroll::EnrollOptions { auto: !no_auto, fit_map };
+            let options = enroll::EnrollOptions {
+                auto: !no_auto,
+                fit_map,
+            };
             let mut m = enroll::EnrollMode::with_options(scheme, image, frame, out, fr, options);
             m.person = person;
             Mode::Enroll(Box::new(m))
         }
-        Command::Curate { video, track, samples, enrollment, model } => {
-            Mode::Curate(Box::new(curate::CurateMode::open(video, track, samples, enrollment, model)?))
-        }
-        Command::Sketch { character_dir, model, name } => Mode::Sketch(Box::new(sketch::SketchMode::open(character_dir, model, name)?)),
+        Command::Curate {
+            video,
+            track,
+            samples,
+            enrollment,
+            model,
+        } => Mode::Curate(Box::new(curate::CurateMode::open(
+            video, track, samples, enrollment, model,
+        )?)),
+        Command::Sketch {
+            character_dir,
+            model,
+            name,
+        } => Mode::Sketch(Box::new(sketch::SketchMode::open(
+            character_dir,
+            model,
+            name,
+        )?)),
     };
     let (w, h) = cli
         .size
         .split_once(['x', 'X'])
         .and_then(|(w, h)| Some((w.trim().parse::<f32>().ok()?, h.trim().parse::<f32>().ok()?)))
-        .ok_or_else(|| format!("--size: expected WIDTHxHEIGHT, e.g. 1280x800; found '{}'", cli.size))?;
+        .ok_or_else(|| {
+            format!(
+                "--size: expected WIDTHxHEIGHT, e.g. 1280x800; found '{}'",
+                cli.size
+            )
+        })?;
     let mut app = AnnotatorApp::new(mode);
     app.screenshot = cli.screenshot.map(|p| (p, 10));
     let title = app.title();
-    let options = eframe::NativeOptions { viewport: egui::ViewportBuilder::default().with_inner_size([w, h]).with_title(&title), ..Default::default() };
-    eframe::run_native(&title, options, Box::new(move |_cc| Ok(Box::new(app)))).map_err(|e| format!("cannot open a window: {e}"))
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([w, h])
+            .with_title(&title),
+        ..Default::default()
+    };
+    eframe::run_native(&title, options, Box::new(move |_cc| Ok(Box::new(app))))
+        .map_err(|e| format!("cannot open a window: {e}"))
 }
 
 fn main() {

@@ -15,16 +15,25 @@ pub struct Geom {
 
 impl Geom {
     pub fn to_screen(&self, p: [f64; 2]) -> Pos2 {
-        Pos2::new(self.origin.x + (p[0] as f32 + 0.5) * self.scale, self.origin.y + (p[1] as f32 + 0.5) * self.scale)
+        Pos2::new(
+            self.origin.x + (p[0] as f32 + 0.5) * self.scale,
+            self.origin.y + (p[1] as f32 + 0.5) * self.scale,
+        )
     }
 
     pub fn to_image(&self, s: Pos2) -> [f64; 2] {
-        [((s.x - self.origin.x) / self.scale - 0.5) as f64, ((s.y - self.origin.y) / self.scale - 0.5) as f64]
+        [
+            ((s.x - self.origin.x) / self.scale - 0.5) as f64,
+            ((s.y - self.origin.y) / self.scale - 0.5) as f64,
+        ]
     }
 
     /// The screen rectangle the whole image covers.
     pub fn image_rect(&self, size: [f32; 2]) -> Rect {
-        Rect::from_min_size(self.origin, Vec2::new(size[0] * self.scale, size[1] * self.scale))
+        Rect::from_min_size(
+            self.origin,
+            Vec2::new(size[0] * self.scale, size[1] * self.scale),
+        )
     }
 }
 
@@ -38,7 +47,10 @@ pub struct ZoomPan {
 
 impl Default for ZoomPan {
     fn default() -> Self {
-        ZoomPan { zoom: 1.0, pan: Vec2::ZERO }
+        ZoomPan {
+            zoom: 1.0,
+            pan: Vec2::ZERO,
+        }
     }
 }
 
@@ -52,7 +64,11 @@ impl ZoomPan {
         let scale = fit * self.zoom;
         let centre = rect.center() + self.pan;
         let origin = centre - Vec2::new(size[0] * scale / 2.0, size[1] * scale / 2.0);
-        Geom { origin, scale, rect }
+        Geom {
+            origin,
+            scale,
+            rect,
+        }
     }
 
     /// Zooms by `factor` keeping the screen point `about` fixed.
@@ -71,7 +87,13 @@ impl ZoomPan {
         let rect = response.rect;
         let before = *self;
         if response.hovered() {
-            let (scroll, zoom, pos) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta(), i.pointer.hover_pos()));
+            let (scroll, zoom, pos) = ui.input(|i| {
+                (
+                    i.smooth_scroll_delta.y,
+                    i.zoom_delta(),
+                    i.pointer.hover_pos(),
+                )
+            });
             let factor = zoom * (scroll * 0.0025).exp();
             if (factor - 1.0).abs() > 1e-4 {
                 if let Some(p) = pos {
@@ -80,13 +102,16 @@ impl ZoomPan {
             }
         }
         let space = ui.input(|i| i.key_down(egui::Key::Space));
-        if response.dragged_by(egui::PointerButton::Middle) || (space && response.dragged_by(egui::PointerButton::Primary)) {
+        if response.dragged_by(egui::PointerButton::Middle)
+            || (space && response.dragged_by(egui::PointerButton::Primary))
+        {
             self.pan += response.drag_delta();
         }
         if keys {
             let (plus, minus, zero) = ui.input_mut(|i| {
                 (
-                    i.consume_key(egui::Modifiers::NONE, egui::Key::Plus) || i.consume_key(egui::Modifiers::NONE, egui::Key::Equals),
+                    i.consume_key(egui::Modifiers::NONE, egui::Key::Plus)
+                        || i.consume_key(egui::Modifiers::NONE, egui::Key::Equals),
                     i.consume_key(egui::Modifiers::NONE, egui::Key::Minus),
                     i.consume_key(egui::Modifiers::NONE, egui::Key::Num0),
                 )

@@ -6,33 +6,59 @@ use egui::{Key, Modifiers, PointerButton};
 use egui_kittest::Harness;
 use mimic_annotator::curate::CurateMode;
 use mimic_annotator::sketch::SketchMode;
-use mimic_formats::{Character, ExpressionModel, SampleSet, SampleStatus, Scheme, Track, TrackHeader, TrackRow};
+use mimic_formats::{
+    Character, ExpressionModel, SampleSet, SampleStatus, Scheme, Track, TrackHeader, TrackRow,
+};
 use mimic_tracker::synthetic::FacePose;
 use support::*;
 
 /// A folder of 12 synthetic frames (the mouth opens, then smiles) and their track.
-fn synthetic_video(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf, Vec<Vec<[f64; 2]>>) {
+fn synthetic_video(
+    dir: &std::path::Path,
+) -> (std::path::PathBuf, std::path::PathBuf, Vec<Vec<[f64; 2]>>) {
     synthetic_video_with(dir, 0, None)
 }
 
 /// The same, with `m` expression columns and the first line naming `model`.
-fn synthetic_video_with(dir: &std::path::Path, m: usize, model: Option<&str>) -> (std::path::PathBuf, std::path::PathBuf, Vec<Vec<[f64; 2]>>) {
+fn synthetic_video_with(
+    dir: &std::path::Path,
+    m: usize,
+    model: Option<&str>,
+) -> (std::path::PathBuf, std::path::PathBuf, Vec<Vec<[f64; 2]>>) {
     let scheme = Scheme::paper38();
     let frames = dir.join("frames");
     std::fs::create_dir_all(&frames).unwrap();
     let mut rows = vec![];
     let mut truth = vec![];
     for i in 0..12u64 {
-        let pose = FacePose { mouth_open: if i < 6 { i as f64 * 0.03 } else { 0.0 }, smile: if i >= 6 { (i - 6) as f64 * 0.02 } else { 0.0 }, ..Default::default() };
+        let pose = FacePose {
+            mouth_open: if i < 6 { i as f64 * 0.03 } else { 0.0 },
+            smile: if i >= 6 { (i - 6) as f64 * 0.02 } else { 0.0 },
+            ..Default::default()
+        };
         let (f, pts) = face(&scheme, pose, 1);
         save_png(&frames.join(format!("{i:04}.png")), &f);
         let conf = if i == 4 || i == 9 { 0.3 } else { 0.9 };
-        rows.push(TrackRow { frame: i, timestamp: i as f64 / 25.0, confidence: conf, success: true, points: pts.clone(), expression: vec![0.0; m], pose: None, point_confidence: None });
+        rows.push(TrackRow {
+            frame: i,
+            timestamp: i as f64 / 25.0,
+            confidence: conf,
+            success: true,
+            points: pts.clone(),
+            expression: vec![0.0; m],
+            pose: None,
+            point_confidence: None,
+        });
         truth.push(pts);
     }
     let mut header = TrackHeader::new(&scheme, m);
     header.model = model.map(str::to_string);
-    let track = Track { header, has_pose: false, has_point_confidence: false, rows };
+    let track = Track {
+        header,
+        has_pose: false,
+        has_point_confidence: false,
+        rows,
+    };
     let tp = dir.join("track.csv");
     track.write(&tp).unwrap();
     (frames, tp, truth)
@@ -44,7 +70,9 @@ fn curate_scrub_accept_correct_reject_undo_suggest_save() {
     let (video, track, truth) = synthetic_video(dir.path());
     let mut m = CurateMode::open(video.clone(), track.clone(), None, None, None).unwrap();
     m.wait_frame().unwrap();
-    let mut h = Harness::builder().with_size([1200.0, 800.0]).build_ui_state(|ui, m: &mut CurateMode| m.ui(ui), m);
+    let mut h = Harness::builder()
+        .with_size([1200.0, 800.0])
+        .build_ui_state(|ui, m: &mut CurateMode| m.ui(ui), m);
     h.run();
     // j steps, l jumps to the next low-confidence frame.
     key(&mut h, Modifiers::NONE, Key::J);
@@ -53,7 +81,10 @@ fn curate_scrub_accept_correct_reject_undo_suggest_save() {
     assert_eq!(h.state().frame_number(), 4);
     // Accept frame 4 as it is.
     key(&mut h, Modifiers::NONE, Key::A);
-    assert_eq!(h.state().sample_at(4).unwrap().status, SampleStatus::Accepted);
+    assert_eq!(
+        h.state().sample_at(4).unwrap().status,
+        SampleStatus::Accepted
+    );
     // Next low frame: 9. Drag a point, then accept: corrected.
     key(&mut h, Modifiers::NONE, Key::L);
     assert_eq!(h.state().frame_number(), 9);
@@ -71,7 +102,10 @@ fn curate_scrub_accept_correct_reject_undo_suggest_save() {
     // Reject frame 10; undo the rejection.
     key(&mut h, Modifiers::NONE, Key::J);
     key(&mut h, Modifiers::NONE, Key::R);
-    assert_eq!(h.state().sample_at(10).unwrap().status, SampleStatus::Rejected);
+    assert_eq!(
+        h.state().sample_at(10).unwrap().status,
+        SampleStatus::Rejected
+    );
     key(&mut h, Modifiers::COMMAND, Key::Z);
     assert!(h.state().sample_at(10).is_none());
     // Diverse frames: not the ones already sampled, and spread over the sequence.
@@ -80,7 +114,10 @@ fn curate_scrub_accept_correct_reject_undo_suggest_save() {
     assert_eq!(sug.len(), 3);
     let frames: Vec<u64> = sug.iter().map(|&i| h.state().track.rows[i].frame).collect();
     assert!(!frames.contains(&4) && !frames.contains(&9), "{frames:?}");
-    assert!(frames.contains(&5) || frames.contains(&11) || frames.contains(&0), "extremes first: {frames:?}");
+    assert!(
+        frames.contains(&5) || frames.contains(&11) || frames.contains(&0),
+        "extremes first: {frames:?}"
+    );
     h.run();
     snapshot(&mut h, "curate");
     // Save and read back.
@@ -88,7 +125,10 @@ fn curate_scrub_accept_correct_reject_undo_suggest_save() {
     assert!(!h.state().status.error, "{}", h.state().status.text);
     let set = SampleSet::read(&h.state().samples_path, Some(&Scheme::paper38())).unwrap();
     assert_eq!(set.samples.len(), 2);
-    assert!(set.samples.iter().any(|s| s.id == "frames#9" && s.status == SampleStatus::Corrected));
+    assert!(set
+        .samples
+        .iter()
+        .any(|s| s.id == "frames#9" && s.status == SampleStatus::Corrected));
     // Reopening reads the samples back; no autosave is left to restore.
     let m2 = CurateMode::open(video, track, None, None, None).unwrap();
     assert_eq!(m2.doc.samples.len(), 2);
@@ -110,13 +150,19 @@ fn curate_recovers_unsaved_work_and_names_bad_files() {
     // A broken track gives a message naming the file.
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, "frame,confidence\n0,1\n").unwrap();
-    let err = CurateMode::open(video.clone(), bad, None, None, None).err().unwrap();
+    let err = CurateMode::open(video.clone(), bad, None, None, None)
+        .err()
+        .unwrap();
     assert!(err.contains("bad.csv"), "{err}");
 }
 
 /// Mean point distance, pixels.
 fn mean_error(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1])).sum::<f64>() / a.len() as f64
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .sum::<f64>()
+        / a.len() as f64
 }
 
 /// Waits for a re-run to end.
@@ -137,10 +183,20 @@ fn curate_rerun_without_an_enrollment_runs_the_fit() {
     // No enrollment: the tracker comes from the person-independent fit (the
     // person is learnt from the frame's points), through load_tracker.
     m.start_rerun().unwrap();
-    assert!(m.status.text.contains("re-running the tracker from frame 8"), "{}", m.status.text);
+    assert!(
+        m.status
+            .text
+            .contains("re-running the tracker from frame 8"),
+        "{}",
+        m.status.text
+    );
     finish_rerun(&mut m);
     assert!(!m.status.error, "{}", m.status.text);
-    assert!(m.status.text.contains("3 frames re-tracked"), "{}", m.status.text);
+    assert!(
+        m.status.text.contains("3 frames re-tracked"),
+        "{}",
+        m.status.text
+    );
     assert!(m.track_dirty);
     for (i, (row, t)) in m.track.rows.iter().zip(&truth).enumerate().skip(9) {
         assert!(row.success, "frame {i} lost");
@@ -155,9 +211,12 @@ fn curate_rerun_uses_the_model_the_track_names() {
     model_file(dir.path());
     let (video, track, truth) = synthetic_video_with(dir.path(), 2, Some("model.npz"));
     let ep = enrollment_file(dir.path(), &video, &truth[0]);
-    let mut m = CurateMode::open(video.clone(), track.clone(), None, Some(ep.clone()), None).unwrap();
+    let mut m =
+        CurateMode::open(video.clone(), track.clone(), None, Some(ep.clone()), None).unwrap();
     // The first line's model (beside the track), not "0 expression columns".
-    assert!(matches!(m.rerun_model().unwrap(), mimic_tracker::load::ModelChoice::Path(p) if p.ends_with("model.npz")));
+    assert!(
+        matches!(m.rerun_model().unwrap(), mimic_tracker::load::ModelChoice::Path(p) if p.ends_with("model.npz"))
+    );
     m.seek(9);
     m.start_rerun().unwrap();
     finish_rerun(&mut m);
@@ -173,7 +232,11 @@ fn curate_rerun_uses_the_model_the_track_names() {
     m.start_rerun().unwrap();
     finish_rerun(&mut m);
     assert!(!m.status.error, "{}", m.status.text);
-    assert!(m.status.text.contains("'enrolled' origin") && m.status.text.contains("--enrollment"), "{}", m.status.text);
+    assert!(
+        m.status.text.contains("'enrolled' origin") && m.status.text.contains("--enrollment"),
+        "{}",
+        m.status.text
+    );
     // A model the first line names but that is gone: the message says which, and what to do.
     std::fs::remove_file(dir.path().join("model.npz")).unwrap();
     let e = m.start_rerun().unwrap_err();
@@ -183,17 +246,40 @@ fn curate_rerun_uses_the_model_the_track_names() {
     let other_model = model_file(&dir.path().join("other"));
     let mut m = CurateMode::open(video2, track2, None, Some(ep), Some(other_model)).unwrap();
     let e = m.start_rerun().unwrap_err();
-    assert!(e.contains("3 expression columns") && e.contains("gives 2"), "{e}");
+    assert!(
+        e.contains("3 expression columns") && e.contains("gives 2"),
+        "{e}"
+    );
 }
 
 /// An enrollment of frame 0 at its true points, made with the library.
-fn enrollment_file(dir: &std::path::Path, video: &std::path::Path, points: &[[f64; 2]]) -> std::path::PathBuf {
+fn enrollment_file(
+    dir: &std::path::Path,
+    video: &std::path::Path,
+    points: &[[f64; 2]],
+) -> std::path::PathBuf {
     let f0 = mimic_annotator::io::load_frame(&video.join("0000.png"), None).unwrap();
-    let gray = mimic_tracker::image::GrayImage::from_rgb8(f0.width as usize, f0.height as usize, &f0.rgb);
-    let (jets, pose) = mimic_tracker::pipeline::enroll_jets(&gray, points, &Default::default(), &Default::default()).unwrap();
-    let view = mimic_formats::EnrollmentView { jets: jets.iter().map(|j| j.0).collect(), points: points.to_vec(), image_size: [f0.width, f0.height], jet_scale: 1.0 / pose.scale(), source: "0000.png".into(), person: String::new() };
+    let gray =
+        mimic_tracker::image::GrayImage::from_rgb8(f0.width as usize, f0.height as usize, &f0.rgb);
+    let (jets, pose) = mimic_tracker::pipeline::enroll_jets(
+        &gray,
+        points,
+        &Default::default(),
+        &Default::default(),
+    )
+    .unwrap();
+    let view = mimic_formats::EnrollmentView {
+        jets: jets.iter().map(|j| j.0).collect(),
+        points: points.to_vec(),
+        image_size: [f0.width, f0.height],
+        jet_scale: 1.0 / pose.scale(),
+        source: "0000.png".into(),
+        person: String::new(),
+    };
     let ep = dir.join("e.npz");
-    mimic_formats::Enrollment::new(Scheme::paper38(), vec![view]).write(&ep).unwrap();
+    mimic_formats::Enrollment::new(Scheme::paper38(), vec![view])
+        .write(&ep)
+        .unwrap();
     ep
 }
 
@@ -222,9 +308,19 @@ fn curate_rerun_tracker_from_a_corrected_frame() {
 fn model_file(dir: &std::path::Path) -> std::path::PathBuf {
     let scheme = Scheme::paper38();
     let mean = mimic_annotator::enroll::scheme_mean(&scheme).unwrap();
-    let c = mean.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / 38.0, a[1] + p[1] / 38.0]);
-    let rms = (mean.iter().map(|p| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sum::<f64>() / 38.0).sqrt();
-    let mean: Vec<[f64; 2]> = mean.iter().map(|p| [(p[0] - c[0]) / rms, (p[1] - c[1]) / rms]).collect();
+    let c = mean
+        .iter()
+        .fold([0.0, 0.0], |a, p| [a[0] + p[0] / 38.0, a[1] + p[1] / 38.0]);
+    let rms = (mean
+        .iter()
+        .map(|p| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2))
+        .sum::<f64>()
+        / 38.0)
+        .sqrt();
+    let mean: Vec<[f64; 2]> = mean
+        .iter()
+        .map(|p| [(p[0] - c[0]) / rms, (p[1] - c[1]) / rms])
+        .collect();
     let mut v1 = vec![[0.0; 2]; 38];
     v1[34][1] = 1.0; // lip_lower_mid down
     let mut v2 = vec![[0.0; 2]; 38];
@@ -254,11 +350,18 @@ fn sketch_landmarks_strokes_slots_preview_save_reload() {
     std::fs::create_dir_all(&cdir).unwrap();
     let m = SketchMode::open(cdir.clone(), model.clone(), Some("cat".into())).unwrap();
     assert_eq!(m.slots.len(), 5);
-    let mut h = Harness::builder().with_size([1200.0, 800.0]).build_ui_state(|ui, m: &mut SketchMode| m.ui(ui), m);
+    let mut h = Harness::builder()
+        .with_size([1200.0, 800.0])
+        .build_ui_state(|ui, m: &mut SketchMode| m.ui(ui), m);
     h.run();
     let geom = h.state().last_geom.unwrap();
     // Landmark tool: three clicks place three landmarks in every sketch.
-    let pts = [[150.0, 250.0], [256.0, 300.0], [362.0, 250.0], [256.0, 150.0]];
+    let pts = [
+        [150.0, 250.0],
+        [256.0, 300.0],
+        [362.0, 250.0],
+        [256.0, 150.0],
+    ];
     for p in &pts {
         click(&mut h, geom.to_screen(*p), PointerButton::Primary);
     }

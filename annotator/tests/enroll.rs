@@ -19,14 +19,26 @@ fn new_mode(dir: &std::path::Path) -> (EnrollMode, Vec<[f64; 2]>) {
     let (frame, truth) = face(&scheme, FacePose::default(), 3);
     let img = dir.join("face.png");
     save_png(&img, &frame);
-    let options = EnrollOptions { auto: false, ..EnrollOptions::default() };
-    (EnrollMode::with_options(scheme, img, None, dir.to_path_buf(), frame, options), truth)
+    let options = EnrollOptions {
+        auto: false,
+        ..EnrollOptions::default()
+    };
+    (
+        EnrollMode::with_options(scheme, img, None, dir.to_path_buf(), frame, options),
+        truth,
+    )
 }
 
 /// A session with the defaults (Auto on opening) on an image file.
 fn open_image(image: &std::path::Path, out: &std::path::Path) -> EnrollMode {
     let frame = mimic_annotator::io::load_frame(image, None).unwrap();
-    EnrollMode::new(Scheme::paper38(), image.to_path_buf(), None, out.to_path_buf(), frame)
+    EnrollMode::new(
+        Scheme::paper38(),
+        image.to_path_buf(),
+        None,
+        out.to_path_buf(),
+        frame,
+    )
 }
 
 /// A session with the defaults on the synthetic image without a face.
@@ -37,7 +49,9 @@ fn open_no_face(dir: &std::path::Path) -> EnrollMode {
 }
 
 fn harness(m: EnrollMode) -> Harness<'static, EnrollMode> {
-    let mut h = Harness::builder().with_size([1100.0, 700.0]).build_ui_state(|ui, m: &mut EnrollMode| m.ui(ui), m);
+    let mut h = Harness::builder()
+        .with_size([1100.0, 700.0])
+        .build_ui_state(|ui, m: &mut EnrollMode| m.ui(ui), m);
     h.run();
     h
 }
@@ -55,16 +69,30 @@ fn clicks_place_points_in_order_then_drag_undo_redo_nudge_save_reload() {
     // Left click places the next point; right click (landmarker.io) too, even on
     // top of a placed point (the inner lips coincide when the mouth is closed).
     for (i, p) in truth.iter().enumerate() {
-        let button = if i < 20 { PointerButton::Primary } else { PointerButton::Secondary };
+        let button = if i < 20 {
+            PointerButton::Primary
+        } else {
+            PointerButton::Secondary
+        };
         click(&mut h, geom.to_screen(*p), button);
-        assert_eq!(h.state().placed_count(), i + 1, "click {i}: {}", h.state().status.text);
+        assert_eq!(
+            h.state().placed_count(),
+            i + 1,
+            "click {i}: {}",
+            h.state().status.text
+        );
     }
     let tol = 1.0 / geom.scale as f64 + 0.01;
     {
         let st = h.state();
         assert_eq!(st.placed_count(), 38, "status: {}", st.status.text);
         for (i, p) in truth.iter().enumerate() {
-            assert!(near(st.doc.points[i].unwrap(), *p, tol), "point {i}: {:?} vs {:?}", st.doc.points[i], p);
+            assert!(
+                near(st.doc.points[i].unwrap(), *p, tol),
+                "point {i}: {:?} vs {:?}",
+                st.doc.points[i],
+                p
+            );
         }
         assert!(st.next_index().is_none());
         assert!(st.autosave.path.exists(), "autosave after each edit");
@@ -76,7 +104,10 @@ fn clicks_place_points_in_order_then_drag_undo_redo_nudge_save_reload() {
     let from = geom.to_screen(truth[nose]);
     drag(&mut h, from, from + egui::vec2(12.0, 0.0));
     let moved = h.state().doc.points[nose].unwrap();
-    assert!((moved[0] - truth[nose][0] - 12.0 / geom.scale as f64).abs() < tol, "{moved:?}");
+    assert!(
+        (moved[0] - truth[nose][0] - 12.0 / geom.scale as f64).abs() < tol,
+        "{moved:?}"
+    );
     assert_eq!(h.state().selected, Some(nose));
 
     // Undo, redo.
@@ -87,9 +118,17 @@ fn clicks_place_points_in_order_then_drag_undo_redo_nudge_save_reload() {
 
     // Arrow nudges the selected point by one pixel, shift by ten.
     key(&mut h, Modifiers::NONE, Key::ArrowLeft);
-    assert!(near(h.state().doc.points[nose].unwrap(), [moved[0] - 1.0, moved[1]], 1e-9));
+    assert!(near(
+        h.state().doc.points[nose].unwrap(),
+        [moved[0] - 1.0, moved[1]],
+        1e-9
+    ));
     key(&mut h, Modifiers::SHIFT, Key::ArrowUp);
-    assert!(near(h.state().doc.points[nose].unwrap(), [moved[0] - 1.0, moved[1] - 10.0], 1e-9));
+    assert!(near(
+        h.state().doc.points[nose].unwrap(),
+        [moved[0] - 1.0, moved[1] - 10.0],
+        1e-9
+    ));
 
     // j / k select the next / previous point; n toggles the names.
     key(&mut h, Modifiers::NONE, Key::J);
@@ -112,7 +151,11 @@ fn clicks_place_points_in_order_then_drag_undo_redo_nudge_save_reload() {
     }
     assert_eq!(pts.image.as_ref().unwrap().path, "face.png");
     let pts2 = Points::read_pts(st.pts_path(), Some(&Scheme::paper38())).unwrap();
-    assert!(near(pts2.points[3].unwrap(), st.doc.points[3].unwrap(), 1e-6));
+    assert!(near(
+        pts2.points[3].unwrap(),
+        st.doc.points[3].unwrap(),
+        1e-6
+    ));
     let e = Enrollment::read(st.enrollment_path(), Some(&Scheme::paper38())).unwrap();
     assert_eq!(e.views.len(), 1);
     assert_eq!(e.views[0].jets.len(), 38);
@@ -141,7 +184,11 @@ fn click_on_a_point_selects_it_and_delete_removes_it() {
     assert_eq!(h.state().placed_count(), 3);
     click(&mut h, geom.to_screen(truth[1]), PointerButton::Primary);
     assert_eq!(h.state().selected, Some(1));
-    assert_eq!(h.state().placed_count(), 3, "a click on a point selects, it does not place");
+    assert_eq!(
+        h.state().placed_count(),
+        3,
+        "a click on a point selects, it does not place"
+    );
     key(&mut h, Modifiers::NONE, Key::Delete);
     assert!(h.state().doc.points[1].is_none());
     // The next click places the removed point again.
@@ -154,7 +201,11 @@ fn click_on_a_point_selects_it_and_delete_removes_it() {
     let st = h.state();
     assert!(st.points_path().exists());
     assert!(!st.enrollment_path().exists());
-    assert!(st.status.text.contains("no enrollment yet"), "{}", st.status.text);
+    assert!(
+        st.status.text.contains("no enrollment yet"),
+        "{}",
+        st.status.text
+    );
 }
 
 #[test]
@@ -176,9 +227,19 @@ fn prefill_from_two_eye_clicks_and_from_a_face_box() {
     let placed: Vec<[f64; 2]> = st.doc.points.iter().map(|p| p.unwrap()).collect();
     let (pr, pl) = mimic_annotator::enroll::eye_centres(&scheme, &placed).unwrap();
     let tol = 1.0 / geom.scale as f64 + 0.01;
-    assert!(near(pr, r, tol) && near(pl, l, tol), "eye centres {pr:?} {pl:?} vs clicks {r:?} {l:?}");
-    let err = placed.iter().zip(&truth).map(|(p, t)| (p[0] - t[0]).hypot(p[1] - t[1])).fold(0.0, f64::max);
-    assert!(err < 0.35 * eye_px, "pre-filled shape off by {err:.2} px (eye distance {eye_px:.1} px)");
+    assert!(
+        near(pr, r, tol) && near(pl, l, tol),
+        "eye centres {pr:?} {pl:?} vs clicks {r:?} {l:?}"
+    );
+    let err = placed
+        .iter()
+        .zip(&truth)
+        .map(|(p, t)| (p[0] - t[0]).hypot(p[1] - t[1]))
+        .fold(0.0, f64::max);
+    assert!(
+        err < 0.35 * eye_px,
+        "pre-filled shape off by {err:.2} px (eye distance {eye_px:.1} px)"
+    );
     // One undo takes the whole pre-fill back.
     key(&mut h, Modifiers::COMMAND, Key::Z);
     assert_eq!(h.state().placed_count(), 0);
@@ -192,8 +253,17 @@ fn prefill_from_two_eye_clicks_and_from_a_face_box() {
     drag(&mut h, geom.to_screen([x0, y0]), geom.to_screen([x1, y1]));
     let st = h.state();
     assert_eq!(st.placed_count(), 38, "{}", st.status.text);
-    let err = st.doc.points.iter().zip(&truth).map(|(p, t)| ((p.unwrap()[0] - t[0]).powi(2) + (p.unwrap()[1] - t[1]).powi(2)).sqrt()).fold(0.0, f64::max);
-    assert!(err < 0.35 * eye_px, "box pre-fill off by {err:.2} px (eye distance {eye_px:.1} px)");
+    let err = st
+        .doc
+        .points
+        .iter()
+        .zip(&truth)
+        .map(|(p, t)| ((p.unwrap()[0] - t[0]).powi(2) + (p.unwrap()[1] - t[1]).powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    assert!(
+        err < 0.35 * eye_px,
+        "box pre-fill off by {err:.2} px (eye distance {eye_px:.1} px)"
+    );
 }
 
 #[test]
@@ -225,19 +295,44 @@ fn jet_check_flags_a_point_on_a_flat_patch() {
     for p in &truth {
         m.place_next(*p);
     }
-    for (name, p) in [("bg", [40.0, 128.0]), ("forehead", [128.0, 50.0]), ("cheek", [95.0, 150.0]), ("corner", [8.0, 8.0])] {
+    for (name, p) in [
+        ("bg", [40.0, 128.0]),
+        ("forehead", [128.0, 50.0]),
+        ("cheek", [95.0, 150.0]),
+        ("corner", [8.0, 8.0]),
+    ] {
         let mut pts = m.doc.points.clone();
         pts[0] = Some(p);
-        eprintln!("{name}: {:?}", mimic_annotator::enroll::distinctiveness(&mimic_tracker::image::GrayImage::from_rgb8(256, 256, &m.frame.rgb), &pts)[0]);
+        eprintln!(
+            "{name}: {:?}",
+            mimic_annotator::enroll::distinctiveness(
+                &mimic_tracker::image::GrayImage::from_rgb8(256, 256, &m.frame.rgb),
+                &pts
+            )[0]
+        );
     }
     let d = m.update_distinctiveness().to_vec();
-    eprintln!("distinctiveness: {:?}", d.iter().map(|v| format!("{:.3}", v.unwrap())).collect::<Vec<_>>());
+    eprintln!(
+        "distinctiveness: {:?}",
+        d.iter()
+            .map(|v| format!("{:.3}", v.unwrap()))
+            .collect::<Vec<_>>()
+    );
     // The eye corners and mouth corners are distinctive.
     for i in [13, 15, 18, 20, 28, 32] {
-        assert!(d[i].unwrap() >= mimic_annotator::enroll::flat_limit(&d), "point {i}: {:?}", d[i]);
+        assert!(
+            d[i].unwrap() >= mimic_annotator::enroll::flat_limit(&d),
+            "point {i}: {:?}",
+            d[i]
+        );
     }
     // Move a point onto the flat background, far from the face.
-    for (name, p) in [("bg", [40.0, 128.0]), ("forehead", [128.0, 50.0]), ("cheek", [95.0, 150.0]), ("corner", [8.0, 8.0])] {
+    for (name, p) in [
+        ("bg", [40.0, 128.0]),
+        ("forehead", [128.0, 50.0]),
+        ("cheek", [95.0, 150.0]),
+        ("corner", [8.0, 8.0]),
+    ] {
         m.move_point(0, p);
         eprintln!("{name}: {:?}", m.update_distinctiveness()[0]);
     }
@@ -252,13 +347,25 @@ fn a_bad_points_file_gives_a_message_not_a_panic() {
     std::fs::write(dir.path().join("face.points.json"), b"{\"format\": \"mimic.points\", \"version\": 1, \"scheme\": \"paper38\", \"points\": [[1, 2]]}").unwrap();
     let (m, _) = new_mode(dir.path());
     assert!(m.status.error);
-    assert!(m.status.text.contains("face.points.json"), "{}", m.status.text);
+    assert!(
+        m.status.text.contains("face.points.json"),
+        "{}",
+        m.status.text
+    );
     assert_eq!(m.placed_count(), 0);
     // A broken autosave is set aside, not restored.
-    std::fs::write(dir.path().join(mimic_annotator::common::AUTOSAVE_NAME), b"{not json").unwrap();
+    std::fs::write(
+        dir.path().join(mimic_annotator::common::AUTOSAVE_NAME),
+        b"{not json",
+    )
+    .unwrap();
     let (m, _) = new_mode(dir.path());
     assert!(m.restore_offer.is_none());
-    assert!(m.status.error && m.status.text.contains("unreadable autosave"), "{}", m.status.text);
+    assert!(
+        m.status.error && m.status.text.contains("unreadable autosave"),
+        "{}",
+        m.status.text
+    );
 }
 
 #[test]
@@ -276,12 +383,19 @@ fn help_panel_lists_the_shortcuts() {
 #[test]
 fn default_mean_shape_is_the_default_models_and_upright() {
     let scheme = Scheme::paper38();
-    let mean = mimic_annotator::enroll::scheme_mean(&scheme).expect("assets/default/model.npz gives paper38's mean");
+    let mean = mimic_annotator::enroll::scheme_mean(&scheme)
+        .expect("assets/default/model.npz gives paper38's mean");
     assert_eq!(mean.len(), 38);
     let (r, l) = mimic_annotator::enroll::eye_centres(&scheme, &mean).unwrap();
     let chin = mean[scheme.index_of("chin").unwrap()];
-    assert!(r[0] < l[0], "subject's right eye on the image left: {r:?} {l:?}");
-    assert!(chin[1] > r[1] && chin[1] > l[1], "y down: chin {chin:?} below the eyes");
+    assert!(
+        r[0] < l[0],
+        "subject's right eye on the image left: {r:?} {l:?}"
+    );
+    assert!(
+        chin[1] > r[1] && chin[1] > l[1],
+        "y down: chin {chin:?} below the eyes"
+    );
     // iBUG-68 has its own default model; a scheme without one is converted from it.
     let ibug = mimic_annotator::enroll::scheme_mean(&Scheme::ibug68()).unwrap();
     assert_eq!(ibug.len(), 68);
@@ -294,7 +408,11 @@ fn auto_on_an_image_without_a_face_says_so_and_leaves_the_clicking() {
     assert_eq!(m.placed_count(), 0);
     assert!(m.status.error, "{}", m.status.text);
     assert!(m.status.text.contains("no face found"), "{}", m.status.text);
-    assert!(m.status.text.contains("click the 38 points"), "{}", m.status.text);
+    assert!(
+        m.status.text.contains("click the 38 points"),
+        "{}",
+        m.status.text
+    );
     assert!(!m.history.can_undo(), "nothing placed, nothing to undo");
     assert!(!m.autosave.path.exists());
     // The Auto button says it again, and changes nothing.
@@ -302,12 +420,20 @@ fn auto_on_an_image_without_a_face_says_so_and_leaves_the_clicking() {
     h.state_mut().status.info("");
     h.get_by_label("Auto").click();
     h.run();
-    assert!(h.state().status.text.contains("no face found"), "{}", h.state().status.text);
+    assert!(
+        h.state().status.text.contains("no face found"),
+        "{}",
+        h.state().status.text
+    );
     assert_eq!(h.state().placed_count(), 0);
     assert!(!h.state().history.can_undo());
     // Clicking works as before.
     let geom = h.state().last_geom.unwrap();
-    click(&mut h, geom.to_screen([100.0, 100.0]), PointerButton::Primary);
+    click(
+        &mut h,
+        geom.to_screen([100.0, 100.0]),
+        PointerButton::Primary,
+    );
     assert_eq!(h.state().placed_count(), 1);
 }
 
@@ -318,13 +444,31 @@ fn auto_without_the_fit_files_says_so() {
     let img = dir.path().join("face.png");
     save_png(&img, &frame);
     let missing = dir.path().join("no-such-map.npz");
-    let options = EnrollOptions { auto: true, fit_map: Some(missing) };
-    let mut m = EnrollMode::with_options(Scheme::paper38(), img, None, dir.path().to_path_buf(), frame, options);
+    let options = EnrollOptions {
+        auto: true,
+        fit_map: Some(missing),
+    };
+    let mut m = EnrollMode::with_options(
+        Scheme::paper38(),
+        img,
+        None,
+        dir.path().to_path_buf(),
+        frame,
+        options,
+    );
     assert_eq!(m.placed_count(), 0);
     assert!(m.status.error, "{}", m.status.text);
-    assert!(m.status.text.contains("Auto unavailable") && m.status.text.contains("no-such-map.npz"), "{}", m.status.text);
+    assert!(
+        m.status.text.contains("Auto unavailable") && m.status.text.contains("no-such-map.npz"),
+        "{}",
+        m.status.text
+    );
     assert!(!m.auto_prefill());
-    assert!(m.status.text.contains("no-such-map.npz"), "{}", m.status.text);
+    assert!(
+        m.status.text.contains("no-such-map.npz"),
+        "{}",
+        m.status.text
+    );
 }
 
 #[test]
@@ -339,7 +483,11 @@ fn auto_never_replaces_autosaved_or_saved_points() {
     let m2 = open_no_face(dir.path());
     assert_eq!(m2.restore_offer.as_ref(), Some(&doc));
     assert_eq!(m2.placed_count(), 0);
-    assert!(!m2.status.text.starts_with("Auto") && !m2.status.text.contains("no face"), "Auto waits for the answer: {}", m2.status.text);
+    assert!(
+        !m2.status.text.starts_with("Auto") && !m2.status.text.contains("no face"),
+        "Auto waits for the answer: {}",
+        m2.status.text
+    );
     let mut h = harness(m2);
     h.get_by_label("Restore").click();
     h.run();
@@ -348,23 +496,40 @@ fn auto_never_replaces_autosaved_or_saved_points() {
     key(&mut h, Modifiers::COMMAND, Key::S);
     let m3 = open_no_face(dir.path());
     assert_eq!(m3.doc, doc);
-    assert!(m3.status.text.contains("read the saved points"), "{}", m3.status.text);
+    assert!(
+        m3.status.text.contains("read the saved points"),
+        "{}",
+        m3.status.text
+    );
     assert!(!m3.history.can_undo());
 }
 
 /// Mean distance between two shapes over the outer-eye-corner distance of `b`.
 fn nme(scheme: &Scheme, a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    let (r, l) = (scheme.index_of("eye_r_outer").unwrap(), scheme.index_of("eye_l_outer").unwrap());
+    let (r, l) = (
+        scheme.index_of("eye_r_outer").unwrap(),
+        scheme.index_of("eye_l_outer").unwrap(),
+    );
     let d = (b[r][0] - b[l][0]).hypot(b[r][1] - b[l][1]);
-    a.iter().zip(b).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1])).sum::<f64>() / a.len() as f64 / d
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .sum::<f64>()
+        / a.len() as f64
+        / d
 }
 
 #[test]
 fn auto_prefills_a_real_face_on_opening_undo_redo_and_the_button() {
-    let Some(lenna) = shared_still("lenna.png") else { return };
+    let Some(lenna) = shared_still("lenna.png") else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
     let scheme = Scheme::paper38();
-    let truth68 = Points::read_pts(lenna.with_extension("pts"), Some(&Scheme::ibug68())).unwrap().placed().unwrap();
+    let truth68 = Points::read_pts(lenna.with_extension("pts"), Some(&Scheme::ibug68()))
+        .unwrap()
+        .placed()
+        .unwrap();
     let truth = scheme.from_ibug68(&truth68).unwrap();
     let m = open_image(&lenna, dir.path());
     assert!(!m.status.error, "{}", m.status.text);
@@ -375,7 +540,10 @@ fn auto_prefills_a_real_face_on_opening_undo_redo_and_the_button() {
     eprintln!("Auto on lenna: NME {e:.4} (outer eye corners)");
     assert!(e < 0.08, "Auto's points off the annotation: NME {e:.3}");
     assert!(m.dirty, "not saved yet");
-    assert!(!m.autosave.path.exists(), "Auto on opening is not the user's work to autosave");
+    assert!(
+        !m.autosave.path.exists(),
+        "Auto on opening is not the user's work to autosave"
+    );
     let mut h = harness(m);
     // One undo takes the whole pre-fill back; redo puts it again.
     key(&mut h, Modifiers::COMMAND, Key::Z);
@@ -390,7 +558,10 @@ fn auto_prefills_a_real_face_on_opening_undo_redo_and_the_button() {
     drag(&mut h, from, from + egui::vec2(15.0, 0.0));
     let moved = h.state().doc.points[nose].unwrap();
     assert!(moved[0] > auto[nose][0] + 5.0, "{moved:?}");
-    assert!(h.state().autosave.path.exists(), "the user's drag is autosaved");
+    assert!(
+        h.state().autosave.path.exists(),
+        "the user's drag is autosaved"
+    );
     h.get_by_label("Auto").click();
     h.run();
     assert!(near(h.state().doc.points[nose].unwrap(), auto[nose], 1e-6));
@@ -401,7 +572,14 @@ fn auto_prefills_a_real_face_on_opening_undo_redo_and_the_button() {
     drop(h);
     let m2 = open_image(&lenna, dir.path());
     let offer = m2.restore_offer.as_ref().expect("the autosave is offered");
-    assert!(offer.points.iter().zip(&doc.points).all(|(a, b)| near(a.unwrap(), b.unwrap(), 1e-9)), "{offer:?}");
+    assert!(
+        offer
+            .points
+            .iter()
+            .zip(&doc.points)
+            .all(|(a, b)| near(a.unwrap(), b.unwrap(), 1e-9)),
+        "{offer:?}"
+    );
     assert_eq!(m2.placed_count(), 0, "Auto waits for the answer");
     // Discarding the autosave starts as a fresh image does: with Auto.
     let mut h = harness(m2);

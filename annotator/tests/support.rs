@@ -16,11 +16,16 @@ pub const H: u32 = 256;
 /// A real face from the shared data (`../shared/data/stills/NAME`), or None with
 /// the reason printed (the shared data is not part of the repository).
 pub fn shared_still(name: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/stills").join(name);
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/data/stills")
+        .join(name);
     if p.is_file() {
         Some(p)
     } else {
-        eprintln!("skipped: {} is absent (the shared data is not part of the repository)", p.display());
+        eprintln!(
+            "skipped: {} is absent (the shared data is not part of the repository)",
+            p.display()
+        );
         None
     }
 }
@@ -35,7 +40,13 @@ pub fn no_face_frame() -> Frame {
             rgb.extend([v as u8, (v * 0.8) as u8, (200.0 - 0.5 * v) as u8]);
         }
     }
-    Frame { index: 0, timestamp: 0.0, width: W, height: H, rgb }
+    Frame {
+        index: 0,
+        timestamp: 0.0,
+        width: W,
+        height: H,
+        rgb,
+    }
 }
 
 /// A synthetic face and its ground-truth points in `scheme`.
@@ -46,14 +57,31 @@ pub fn face(scheme: &Scheme, pose: FacePose, seed: u32) -> (Frame, Vec<[f64; 2]>
 }
 
 pub fn save_png(path: &Path, f: &Frame) {
-    image::save_buffer(path, &f.rgb, f.width, f.height, image::ExtendedColorType::Rgb8).unwrap();
+    image::save_buffer(
+        path,
+        &f.rgb,
+        f.width,
+        f.height,
+        image::ExtendedColorType::Rgb8,
+    )
+    .unwrap();
 }
 
 pub fn click<S>(h: &mut Harness<'_, S>, pos: Pos2, button: PointerButton) {
     h.event(Event::PointerMoved(pos));
-    h.event(Event::PointerButton { pos, button, pressed: true, modifiers: Modifiers::NONE });
+    h.event(Event::PointerButton {
+        pos,
+        button,
+        pressed: true,
+        modifiers: Modifiers::NONE,
+    });
     h.step();
-    h.event(Event::PointerButton { pos, button, pressed: false, modifiers: Modifiers::NONE });
+    h.event(Event::PointerButton {
+        pos,
+        button,
+        pressed: false,
+        modifiers: Modifiers::NONE,
+    });
     h.step();
     h.step();
 }
@@ -61,14 +89,24 @@ pub fn click<S>(h: &mut Harness<'_, S>, pos: Pos2, button: PointerButton) {
 pub fn drag<S>(h: &mut Harness<'_, S>, from: Pos2, to: Pos2) {
     h.event(Event::PointerMoved(from));
     h.step();
-    h.event(Event::PointerButton { pos: from, button: PointerButton::Primary, pressed: true, modifiers: Modifiers::NONE });
+    h.event(Event::PointerButton {
+        pos: from,
+        button: PointerButton::Primary,
+        pressed: true,
+        modifiers: Modifiers::NONE,
+    });
     h.step();
     for k in 1..=10 {
         let t = k as f32 / 10.0;
         h.event(Event::PointerMoved(from + (to - from) * t));
         h.step();
     }
-    h.event(Event::PointerButton { pos: to, button: PointerButton::Primary, pressed: false, modifiers: Modifiers::NONE });
+    h.event(Event::PointerButton {
+        pos: to,
+        button: PointerButton::Primary,
+        pressed: false,
+        modifiers: Modifiers::NONE,
+    });
     h.step();
     h.step();
 }

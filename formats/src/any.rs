@@ -7,8 +7,8 @@ use std::path::Path;
 use crate::compare::Tree;
 use crate::error::{read_file, Ctx, Result, FILE_FIELD};
 use crate::{
-    Character, Enrollment, ExpressionModel, LandmarkMap, Packet, Points, PointsFormat, Ref68, SampleSet, Scheme,
-    Track,
+    Character, Enrollment, ExpressionModel, LandmarkMap, Packet, Points, PointsFormat, Ref68,
+    SampleSet, Scheme, Track,
 };
 
 /// A kind of file, named as on the command line.
@@ -74,7 +74,11 @@ impl Kind {
 
     pub fn infer_bytes(path: &Path, bytes: &[u8]) -> Result<Kind> {
         let ctx = Ctx::new(path.display());
-        let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).unwrap_or_default();
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .unwrap_or_default();
         match ext.as_str() {
             "pts" => return Ok(Kind::Pts),
             "ljson" => return Ok(Kind::Ljson),
@@ -95,7 +99,11 @@ impl Kind {
         } else if bytes.starts_with(b"#") || bytes.starts_with(b"frame,found") {
             Ok(infer_csv(bytes))
         } else {
-            Err(ctx.err(FILE_FIELD, "a mimic file (by extension or content)", "an unknown kind"))
+            Err(ctx.err(
+                FILE_FIELD,
+                "a mimic file (by extension or content)",
+                "an unknown kind",
+            ))
         }
     }
 }
@@ -171,7 +179,11 @@ pub enum AnyFile {
 impl AnyFile {
     /// Reads `path` as `kind` (inferred when `None`). `scheme` is the expected
     /// scheme of files that have one, and the scheme `.pts`/`.ljson` are read in.
-    pub fn read(path: impl AsRef<Path>, kind: Option<Kind>, scheme: Option<&Scheme>) -> Result<(Kind, AnyFile)> {
+    pub fn read(
+        path: impl AsRef<Path>,
+        kind: Option<Kind>,
+        scheme: Option<&Scheme>,
+    ) -> Result<(Kind, AnyFile)> {
         let path = path.as_ref();
         let kind = match kind {
             Some(k) => k,
@@ -201,8 +213,12 @@ impl AnyFile {
         match self {
             AnyFile::Scheme(x) => x.write(path),
             AnyFile::Points(x) => match (kind, PointsFormat::from_path(path)) {
-                (Some(Kind::Pts), _) | (None | Some(Kind::Points), PointsFormat::Pts) => x.write_pts(path),
-                (Some(Kind::Ljson), _) | (None | Some(Kind::Points), PointsFormat::Ljson) => x.write_ljson(path),
+                (Some(Kind::Pts), _) | (None | Some(Kind::Points), PointsFormat::Pts) => {
+                    x.write_pts(path)
+                }
+                (Some(Kind::Ljson), _) | (None | Some(Kind::Points), PointsFormat::Ljson) => {
+                    x.write_ljson(path)
+                }
                 _ => x.write(path),
             },
             AnyFile::Enrollment(x) => x.write(path),
@@ -234,7 +250,12 @@ impl AnyFile {
                 p.points.iter().filter(|x| x.is_some()).count()
             ),
             AnyFile::Enrollment(e) => {
-                format!("enrollment, scheme {}, n={}, V={}", e.scheme.name, e.scheme.len(), e.views.len())
+                format!(
+                    "enrollment, scheme {}, n={}, V={}",
+                    e.scheme.name,
+                    e.scheme.len(),
+                    e.views.len()
+                )
             }
             AnyFile::Samples(s) => format!(
                 "sample set, scheme {}, n={}, {} samples ({} used)",
@@ -244,7 +265,12 @@ impl AnyFile {
                 s.used().count()
             ),
             AnyFile::Model(m) => {
-                format!("expression model, scheme {}, n={}, m={}", m.scheme.name, m.scheme.len(), m.m())
+                format!(
+                    "expression model, scheme {}, n={}, m={}",
+                    m.scheme.name,
+                    m.scheme.len(),
+                    m.m()
+                )
             }
             AnyFile::LandmarkMap(l) => format!(
                 "landmark map, scheme {}, {} points from {} (K = {}), {} training faces",
@@ -323,7 +349,12 @@ impl AnyFile {
                                                 .map(|j| {
                                                     Tree::List(
                                                         j.iter()
-                                                            .flat_map(|c| [Tree::F32(c.re as f64), Tree::F32(c.im as f64)])
+                                                            .flat_map(|c| {
+                                                                [
+                                                                    Tree::F32(c.re as f64),
+                                                                    Tree::F32(c.im as f64),
+                                                                ]
+                                                            })
                                                             .collect(),
                                                     )
                                                 })
@@ -331,7 +362,15 @@ impl AnyFile {
                                         ),
                                     ),
                                     ("points", Tree::pts(&v.points)),
-                                    ("image_size", Tree::List(v.image_size.iter().map(|&s| Tree::I(s as i64)).collect())),
+                                    (
+                                        "image_size",
+                                        Tree::List(
+                                            v.image_size
+                                                .iter()
+                                                .map(|&s| Tree::I(s as i64))
+                                                .collect(),
+                                        ),
+                                    ),
                                     ("jet_scale", Tree::F(v.jet_scale)),
                                     ("source", Tree::S(v.source.clone())),
                                     ("person", Tree::S(v.person.clone())),
@@ -347,7 +386,10 @@ impl AnyFile {
             AnyFile::Model(m) => Tree::map(vec![
                 ("scheme", scheme(&m.scheme)),
                 ("mean", Tree::pts(&m.mean)),
-                ("eigen_expressions", Tree::List(m.eigen_expressions.iter().map(|e| Tree::pts(e)).collect())),
+                (
+                    "eigen_expressions",
+                    Tree::List(m.eigen_expressions.iter().map(|e| Tree::pts(e)).collect()),
+                ),
                 ("eigenvalues", Tree::f64s(&m.eigenvalues)),
                 ("eigenvalues_all", Tree::f64s(&m.eigenvalues_all)),
                 ("variance_explained", Tree::F(m.variance_explained)),
@@ -421,7 +463,10 @@ impl AnyFile {
                                     ),
                                     (
                                         "point_confidence",
-                                        r.point_confidence.as_ref().map(|p| Tree::f64s(p)).unwrap_or(Tree::Null),
+                                        r.point_confidence
+                                            .as_ref()
+                                            .map(|p| Tree::f64s(p))
+                                            .unwrap_or(Tree::Null),
                                     ),
                                 ])
                             })
@@ -438,9 +483,20 @@ impl AnyFile {
                     ("timestamp", Tree::F(p.timestamp)),
                     ("confidence", Tree::F32(p.confidence as f64)),
                     ("pose", f32s(&p.pose)),
-                    ("points", Tree::List(p.points.iter().map(|q| f32s(q)).collect())),
+                    (
+                        "points",
+                        Tree::List(p.points.iter().map(|q| f32s(q)).collect()),
+                    ),
                     ("expression", f32s(&p.expression)),
-                    ("point_confidence", Tree::List(p.point_confidence.iter().map(|&c| Tree::I(c as i64)).collect())),
+                    (
+                        "point_confidence",
+                        Tree::List(
+                            p.point_confidence
+                                .iter()
+                                .map(|&c| Tree::I(c as i64))
+                                .collect(),
+                        ),
+                    ),
                 ])
             }
             AnyFile::Ref68(r) => Tree::List(
@@ -463,4 +519,3 @@ impl AnyFile {
 pub fn same_content(a: &AnyFile, b: &AnyFile) -> Option<String> {
     crate::compare::diff(&a.tree(), &b.tree())
 }
-

@@ -124,7 +124,9 @@ pub struct Character {
 }
 
 fn is_color(s: &str) -> bool {
-    let Some(h) = s.strip_prefix('#') else { return false };
+    let Some(h) = s.strip_prefix('#') else {
+        return false;
+    };
     (h.len() == 6 || h.len() == 8) && h.bytes().all(|b| b.is_ascii_hexdigit())
 }
 
@@ -164,14 +166,27 @@ impl Character {
             canvas[k] = x;
         }
         let mo = j.obj(j.get(o, "", "model")?, "model")?;
-        let mpath = j.str(j.get(mo, "model", "path")?, "model.path")?.to_string();
+        let mpath = j
+            .str(j.get(mo, "model", "path")?, "model.path")?
+            .to_string();
         let m = j.usize(j.get(mo, "model", "m")?, "model.m")?;
-        let mscheme = j.str(j.get(mo, "model", "scheme")?, "model.scheme")?.to_string();
-        let evs = j.f64s(j.get(mo, "model", "eigenvalues")?, "model.eigenvalues", Some(m))?;
+        let mscheme = j
+            .str(j.get(mo, "model", "scheme")?, "model.scheme")?
+            .to_string();
+        let evs = j.f64s(
+            j.get(mo, "model", "eigenvalues")?,
+            "model.eigenvalues",
+            Some(m),
+        )?;
         if let Some(i) = evs.iter().position(|&x| x <= 0.0) {
             return Err(j.err(&idx("model.eigenvalues", i), "an eigenvalue > 0", evs[i]));
         }
-        let model = ModelRef { path: mpath, m, scheme: mscheme, eigenvalues: evs };
+        let model = ModelRef {
+            path: mpath,
+            m,
+            scheme: mscheme,
+            eigenvalues: evs,
+        };
 
         let la = j.arr(j.get(o, "", "landmarks")?, "landmarks")?;
         if la.is_empty() {
@@ -196,7 +211,11 @@ impl Character {
         };
 
         let mut strokes = Vec::new();
-        for (i, s) in j.arr(j.get(o, "", "strokes")?, "strokes")?.iter().enumerate() {
+        for (i, s) in j
+            .arr(j.get(o, "", "strokes")?, "strokes")?
+            .iter()
+            .enumerate()
+        {
             let f = idx("strokes", i);
             let so = j.obj(s, &f)?;
             let fp = join(&f, "points");
@@ -204,7 +223,11 @@ impl Character {
             if pa.len() < 2 {
                 return Err(j.err(&fp, "at least 2 landmark indices", pa.len()));
             }
-            let points = pa.iter().enumerate().map(|(k, x)| lindex(x, &idx(&fp, k))).collect::<Result<Vec<_>>>()?;
+            let points = pa
+                .iter()
+                .enumerate()
+                .map(|(k, x)| lindex(x, &idx(&fp, k)))
+                .collect::<Result<Vec<_>>>()?;
             let closed = j.bool(j.get(so, &f, "closed")?, &join(&f, "closed"))?;
             let fw = join(&f, "width");
             let width = j.f64(j.get(so, &f, "width")?, &fw)?;
@@ -222,12 +245,22 @@ impl Character {
                 Some(fv) => {
                     let s = j.str(fv, &join(&f, "fill"))?.to_string();
                     if !is_color(&s) {
-                        return Err(j.err(&join(&f, "fill"), "a colour \"#rrggbb\" or \"#rrggbbaa\", or null", describe(fv)));
+                        return Err(j.err(
+                            &join(&f, "fill"),
+                            "a colour \"#rrggbb\" or \"#rrggbbaa\", or null",
+                            describe(fv),
+                        ));
                     }
                     Some(s)
                 }
             };
-            strokes.push(Stroke { points, closed, width, color, fill });
+            strokes.push(Stroke {
+                points,
+                closed,
+                width,
+                color,
+                fill,
+            });
         }
 
         let coords = |v: &Value, f: &str| -> Result<Vec<[f64; 3]>> {
@@ -248,7 +281,11 @@ impl Character {
         let sv = j.get(o, "", "sketches")?;
         let sa = j.arr(sv, "sketches")?;
         if sa.len() != 2 * m + 1 {
-            return Err(j.err("sketches", format!("2m+1 = {} sketches (m = {m})", 2 * m + 1), describe(sv)));
+            return Err(j.err(
+                "sketches",
+                format!("2m+1 = {} sketches (m = {m})", 2 * m + 1),
+                describe(sv),
+            ));
         }
         let mut sketches = Vec::with_capacity(sa.len());
         let mut slots = HashSet::new();
@@ -262,7 +299,13 @@ impl Character {
                     Slot::Mean => true,
                     Slot::Plus(k) | Slot::Minus(k) => *k <= m,
                 })
-                .ok_or_else(|| j.err(&fs, format!("\"mean\", \"+k\" or \"-k\" with k in 1..{m}"), describe(slv)))?;
+                .ok_or_else(|| {
+                    j.err(
+                        &fs,
+                        format!("\"mean\", \"+k\" or \"-k\" with k in 1..{m}"),
+                        describe(slv),
+                    )
+                })?;
             if !slots.insert(slot) {
                 return Err(j.err(&fs, "each slot once", format!("\"{slot}\" again")));
             }
@@ -271,13 +314,21 @@ impl Character {
                 Some(b) => Some(j.str(b, &join(&f, "background"))?.to_string()),
                 None => None,
             };
-            sketches.push(Sketch { slot, landmarks, background });
+            sketches.push(Sketch {
+                slot,
+                landmarks,
+                background,
+            });
         }
 
         let mesh = match j.opt(o, "mesh") {
             None => {
                 if dims == 3 {
-                    return Err(j.err("mesh", "a mesh {\"faces\": [[i, j, k], …]} (dims is 3)", "null"));
+                    return Err(j.err(
+                        "mesh",
+                        "a mesh {\"faces\": [[i, j, k], …]} (dims is 3)",
+                        "null",
+                    ));
                 }
                 None
             }
@@ -288,10 +339,18 @@ impl Character {
                 for (i, t) in fa.iter().enumerate() {
                     let f = idx("mesh.faces", i);
                     let a = j.arr_n(t, &f, 3)?;
-                    faces.push([lindex(&a[0], &idx(&f, 0))?, lindex(&a[1], &idx(&f, 1))?, lindex(&a[2], &idx(&f, 2))?]);
+                    faces.push([
+                        lindex(&a[0], &idx(&f, 0))?,
+                        lindex(&a[1], &idx(&f, 1))?,
+                        lindex(&a[2], &idx(&f, 2))?,
+                    ]);
                 }
                 if dims == 3 && faces.is_empty() {
-                    return Err(j.err("mesh.faces", "at least one triangle (dims is 3)", "an empty list"));
+                    return Err(j.err(
+                        "mesh.faces",
+                        "at least one triangle (dims is 3)",
+                        "an empty list",
+                    ));
                 }
                 Some(faces)
             }
@@ -305,7 +364,10 @@ impl Character {
                 let modes_of = |key: &str| -> Result<Vec<Vec<[f64; 3]>>> {
                     let f = join("imitation", key);
                     let a = j.arr_n(j.get(io, "imitation", key)?, &f, m)?;
-                    a.iter().enumerate().map(|(i, x)| coords(x, &idx(&f, i))).collect()
+                    a.iter()
+                        .enumerate()
+                        .map(|(i, x)| coords(x, &idx(&f, i)))
+                        .collect()
                 };
                 let sigma_of = |key: &str| -> Result<Vec<f64>> {
                     let f = join("imitation", key);
@@ -318,22 +380,52 @@ impl Character {
                 let modes = modes_of("modes")?;
                 let sigma = sigma_of("sigma")?;
                 check_unit(&j, &modes, &sigma, "imitation.modes")?;
-                let (modes_negative, sigma_negative) =
-                    match (j.opt(io, "modes_negative").is_some(), j.opt(io, "sigma_negative").is_some()) {
-                        (false, false) => (None, None),
-                        (true, true) => {
-                            let mn = modes_of("modes_negative")?;
-                            let sn = sigma_of("sigma_negative")?;
-                            check_unit(&j, &mn, &sn, "imitation.modes_negative")?;
-                            (Some(mn), Some(sn))
-                        }
-                        (true, false) => return Err(j.err("imitation.sigma_negative", "a list (modes_negative is given)", "nothing (missing)")),
-                        (false, true) => return Err(j.err("imitation.modes_negative", "a list (sigma_negative is given)", "nothing (missing)")),
-                    };
-                Some(Imitation { mean, modes, sigma, modes_negative, sigma_negative })
+                let (modes_negative, sigma_negative) = match (
+                    j.opt(io, "modes_negative").is_some(),
+                    j.opt(io, "sigma_negative").is_some(),
+                ) {
+                    (false, false) => (None, None),
+                    (true, true) => {
+                        let mn = modes_of("modes_negative")?;
+                        let sn = sigma_of("sigma_negative")?;
+                        check_unit(&j, &mn, &sn, "imitation.modes_negative")?;
+                        (Some(mn), Some(sn))
+                    }
+                    (true, false) => {
+                        return Err(j.err(
+                            "imitation.sigma_negative",
+                            "a list (modes_negative is given)",
+                            "nothing (missing)",
+                        ))
+                    }
+                    (false, true) => {
+                        return Err(j.err(
+                            "imitation.modes_negative",
+                            "a list (sigma_negative is given)",
+                            "nothing (missing)",
+                        ))
+                    }
+                };
+                Some(Imitation {
+                    mean,
+                    modes,
+                    sigma,
+                    modes_negative,
+                    sigma_negative,
+                })
             }
         };
-        Ok(Character { name: cname, dims, canvas, model, landmarks, strokes, sketches, mesh, imitation })
+        Ok(Character {
+            name: cname,
+            dims,
+            canvas,
+            model,
+            landmarks,
+            strokes,
+            sketches,
+            mesh,
+            imitation,
+        })
     }
 
     pub fn to_value(&self) -> Value {
@@ -344,21 +436,28 @@ impl Character {
         let strokes: Vec<Value> = self
             .strokes
             .iter()
-            .map(|s| json!({"points": s.points, "closed": s.closed, "width": num(s.width),
-                            "color": s.color, "fill": s.fill}))
+            .map(|s| {
+                json!({"points": s.points, "closed": s.closed, "width": num(s.width),
+                            "color": s.color, "fill": s.fill})
+            })
             .collect();
         let sketches: Vec<Value> = self
             .sketches
             .iter()
-            .map(|s| json!({"slot": s.slot.to_string(), "landmarks": shape(&s.landmarks),
-                            "background": s.background}))
+            .map(|s| {
+                json!({"slot": s.slot.to_string(), "landmarks": shape(&s.landmarks),
+                            "background": s.background})
+            })
             .collect();
         let mut o = Map::new();
         o.insert("format".into(), json!("mimic.character"));
         o.insert("version".into(), json!(1));
         o.insert("name".into(), json!(self.name));
         o.insert("dims".into(), json!(self.dims));
-        o.insert("canvas".into(), json!({"width": num(self.canvas[0]), "height": num(self.canvas[1])}));
+        o.insert(
+            "canvas".into(),
+            json!({"width": num(self.canvas[0]), "height": num(self.canvas[1])}),
+        );
         o.insert(
             "model".into(),
             json!({"path": self.model.path, "m": self.model.m, "scheme": self.model.scheme,
@@ -415,7 +514,12 @@ impl Character {
 /// sketches coincide) may be all zeros.
 fn check_unit(j: &J<'_>, modes: &[Vec<[f64; 3]>], sigma: &[f64], field: &str) -> Result<()> {
     for (i, md) in modes.iter().enumerate() {
-        let norm = md.iter().flat_map(|p| p.iter()).map(|x| x * x).sum::<f64>().sqrt();
+        let norm = md
+            .iter()
+            .flat_map(|p| p.iter())
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt();
         let zero_ok = sigma.get(i).copied() == Some(0.0) && norm == 0.0;
         if !zero_ok && (norm - 1.0).abs() > TOLERANCE {
             return Err(j.err(&idx(field, i), "unit norm", format!("norm {norm}")));

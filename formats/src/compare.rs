@@ -52,7 +52,11 @@ impl Tree {
             },
             Value::String(s) => Tree::S(s.clone()),
             Value::Array(a) => Tree::List(a.iter().map(Tree::from_json).collect()),
-            Value::Object(o) => Tree::Map(o.iter().map(|(k, v)| (k.clone(), Tree::from_json(v))).collect()),
+            Value::Object(o) => Tree::Map(
+                o.iter()
+                    .map(|(k, v)| (k.clone(), Tree::from_json(v)))
+                    .collect(),
+            ),
         }
     }
 }
@@ -82,7 +86,13 @@ pub fn diff(a: &Tree, b: &Tree) -> Option<String> {
 }
 
 fn diff_at(a: &Tree, b: &Tree, path: &str) -> Option<String> {
-    let here = || if path.is_empty() { "(root)".to_string() } else { path.to_string() };
+    let here = || {
+        if path.is_empty() {
+            "(root)".to_string()
+        } else {
+            path.to_string()
+        }
+    };
     let num = |t: &Tree| match t {
         Tree::F(x) => Some((*x, F64_TOL)),
         Tree::F32(x) => Some((*x, F32_TOL)),
@@ -90,18 +100,29 @@ fn diff_at(a: &Tree, b: &Tree, path: &str) -> Option<String> {
         _ => None,
     };
     if let (Some((x, t1)), Some((y, t2))) = (num(a), num(b)) {
-        return if close(x, y, t1.max(t2)) { None } else { Some(format!("{}: {} vs {}", here(), show(a), show(b))) };
+        return if close(x, y, t1.max(t2)) {
+            None
+        } else {
+            Some(format!("{}: {} vs {}", here(), show(a), show(b)))
+        };
     }
     match (a, b) {
         (Tree::List(x), Tree::List(y)) => {
             if x.len() != y.len() {
                 return Some(format!("{}: {} items vs {}", here(), x.len(), y.len()));
             }
-            x.iter().zip(y).enumerate().find_map(|(i, (p, q))| diff_at(p, q, &format!("{path}[{i}]")))
+            x.iter()
+                .zip(y)
+                .enumerate()
+                .find_map(|(i, (p, q))| diff_at(p, q, &format!("{path}[{i}]")))
         }
         (Tree::Map(x), Tree::Map(y)) => {
             for (k, v) in x {
-                let sub = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                let sub = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
                 match y.iter().find(|(k2, _)| k2 == k) {
                     Some((_, w)) => {
                         if let Some(d) = diff_at(v, w, &sub) {
@@ -113,7 +134,11 @@ fn diff_at(a: &Tree, b: &Tree, path: &str) -> Option<String> {
             }
             for (k, _) in y {
                 if !x.iter().any(|(k2, _)| k2 == k) {
-                    let sub = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                    let sub = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
                     return Some(format!("{sub}: missing vs present"));
                 }
             }

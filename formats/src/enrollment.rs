@@ -61,7 +61,13 @@ impl Enrollment {
     /// An enrollment with the paper's Gabor parameters.
     pub fn new(scheme: Scheme, views: Vec<EnrollmentView>) -> Enrollment {
         let (gabor_k, gabor_phi, gabor_sigma) = default_gabor();
-        Enrollment { scheme, views, gabor_k, gabor_phi, gabor_sigma }
+        Enrollment {
+            scheme,
+            views,
+            gabor_k,
+            gabor_phi,
+            gabor_sigma,
+        }
     }
 
     pub fn read(path: impl AsRef<Path>, expected: Option<&Scheme>) -> Result<Enrollment> {
@@ -102,23 +108,29 @@ impl Enrollment {
                     norm += z.norm_sqr();
                 }
                 if norm <= 0.0 || !c_is_finite(&jet) {
-                    return Err(ctx.err(format!("jets[{vi}][{pi}]"), "a finite jet with a non-zero norm", "a zero (or non-finite complex64) jet"));
+                    return Err(ctx.err(
+                        format!("jets[{vi}][{pi}]"),
+                        "a finite jet with a non-zero norm",
+                        "a zero (or non-finite complex64) jet",
+                    ));
                 }
                 vj.push(jet);
             }
             let pts: Vec<[f64; 2]> = (0..n)
                 .map(|pi| {
                     let b = (vi * n + pi) * 2;
-                    [points.get(b).copied().unwrap_or(0.0), points.get(b + 1).copied().unwrap_or(0.0)]
+                    [
+                        points.get(b).copied().unwrap_or(0.0),
+                        points.get(b + 1).copied().unwrap_or(0.0),
+                    ]
                 })
                 .collect();
             let mut size = [0u32; 2];
             for (k, s) in size.iter_mut().enumerate() {
                 let x = sizes.get(vi * 2 + k).copied().unwrap_or(0);
-                *s = u32::try_from(x)
-                    .ok()
-                    .filter(|&x| x > 0)
-                    .ok_or_else(|| ctx.err(format!("image_size[{vi}][{k}]"), "a positive size", x))?;
+                *s = u32::try_from(x).ok().filter(|&x| x > 0).ok_or_else(|| {
+                    ctx.err(format!("image_size[{vi}][{k}]"), "a positive size", x)
+                })?;
             }
             let jet_scale = scales.get(vi).copied().unwrap_or(0.0);
             if jet_scale <= 0.0 {
@@ -137,7 +149,13 @@ impl Enrollment {
         gabor_k.copy_from_slice(gk);
         let mut gabor_phi = [0.0; 6];
         gabor_phi.copy_from_slice(gp);
-        Ok(Enrollment { scheme, views, gabor_k, gabor_phi, gabor_sigma })
+        Ok(Enrollment {
+            scheme,
+            views,
+            gabor_k,
+            gabor_phi,
+            gabor_sigma,
+        })
     }
 
     /// The NPZ bytes (not validated; [`Enrollment::write`] validates).
@@ -161,8 +179,16 @@ impl Enrollment {
         // the read-back check names the field.
         let jn = if v > 0 { jets.len() / (v * JET_LEN) } else { n };
         let pn = if v > 0 { pts.len() / (v * 2) } else { n };
-        let jets_shape = if jets.len() == v * jn * JET_LEN { vec![v, jn, JET_LEN] } else { vec![jets.len() / JET_LEN, JET_LEN] };
-        let pts_shape = if pts.len() == v * pn * 2 { vec![v, pn, 2] } else { vec![pts.len() / 2, 2] };
+        let jets_shape = if jets.len() == v * jn * JET_LEN {
+            vec![v, jn, JET_LEN]
+        } else {
+            vec![jets.len() / JET_LEN, JET_LEN]
+        };
+        let pts_shape = if pts.len() == v * pn * 2 {
+            vec![v, pn, 2]
+        } else {
+            vec![pts.len() / 2, 2]
+        };
         m.push(("jets", npy_bytes(&jets_shape, Out::C64(&jets))));
         m.push(("points", npy_bytes(&pts_shape, Out::F64(&pts))));
         m.push(("image_size", npy_bytes(&[v, 2], Out::I64(&sizes))));

@@ -75,10 +75,17 @@ pub(crate) struct Ctx {
 
 impl Ctx {
     pub fn new(path: impl Display) -> Self {
-        Ctx { path: path.to_string() }
+        Ctx {
+            path: path.to_string(),
+        }
     }
 
-    pub fn err(&self, field: impl Display, expected: impl Display, found: impl Display) -> FormatError {
+    pub fn err(
+        &self,
+        field: impl Display,
+        expected: impl Display,
+        found: impl Display,
+    ) -> FormatError {
         FormatError::new(&self.path, field, expected, found)
     }
 }

@@ -49,7 +49,11 @@ impl ExpressionModel {
         ExpressionModel::from_bytes(&read_file(path)?, &path.display().to_string(), expected)
     }
 
-    pub fn from_bytes(bytes: &[u8], name: &str, expected: Option<&Scheme>) -> Result<ExpressionModel> {
+    pub fn from_bytes(
+        bytes: &[u8],
+        name: &str,
+        expected: Option<&Scheme>,
+    ) -> Result<ExpressionModel> {
         let ctx = Ctx::new(name);
         let z = npz::read_npz(&ctx, bytes)?;
         let ar = Arrays { ctx: &ctx, npz: &z };
@@ -69,41 +73,69 @@ impl ExpressionModel {
         let (ev, _) = ar.floats("eigenvalues", &[Some(m)])?;
         let (eva, _) = ar.floats("eigenvalues_all", &[None])?;
         if eva.len() < m {
-            return Err(ctx.err("eigenvalues_all", format!("shape (k,) with k ≥ m = {m}"), format!("({},)", eva.len())));
+            return Err(ctx.err(
+                "eigenvalues_all",
+                format!("shape (k,) with k ≥ m = {m}"),
+                format!("({},)", eva.len()),
+            ));
         }
         for i in 0..m {
             if ev[i] <= 0.0 {
                 return Err(ctx.err(format!("eigenvalues[{i}]"), "a value > 0", ev[i]));
             }
             if i > 0 && ev[i] > ev[i - 1] {
-                return Err(ctx.err(format!("eigenvalues[{i}]"), format!("≤ eigenvalues[{}] = {} (decreasing)", i - 1, ev[i - 1]), ev[i]));
+                return Err(ctx.err(
+                    format!("eigenvalues[{i}]"),
+                    format!("≤ eigenvalues[{}] = {} (decreasing)", i - 1, ev[i - 1]),
+                    ev[i],
+                ));
             }
             if (eva[i] - ev[i]).abs() > 1e-9 * ev[i].abs().max(eva[i].abs()) {
-                return Err(ctx.err(format!("eigenvalues_all[{i}]"), format!("eigenvalues[{i}] = {}", ev[i]), eva[i]));
+                return Err(ctx.err(
+                    format!("eigenvalues_all[{i}]"),
+                    format!("eigenvalues[{i}] = {}", ev[i]),
+                    eva[i],
+                ));
             }
         }
         for i in 1..eva.len() {
             if eva[i] > eva[i - 1] {
-                return Err(ctx.err(format!("eigenvalues_all[{i}]"), format!("≤ eigenvalues_all[{}] = {} (decreasing)", i - 1, eva[i - 1]), eva[i]));
+                return Err(ctx.err(
+                    format!("eigenvalues_all[{i}]"),
+                    format!("≤ eigenvalues_all[{}] = {} (decreasing)", i - 1, eva[i - 1]),
+                    eva[i],
+                ));
             }
         }
         let modes: Vec<&[f64]> = ee.chunks_exact(2 * n).collect();
         for (i, a) in modes.iter().enumerate() {
             let norm = a.iter().map(|x| x * x).sum::<f64>().sqrt();
             if (norm - 1.0).abs() > TOLERANCE {
-                return Err(ctx.err(format!("eigen_expressions[{i}]"), "unit norm", format!("norm {norm}")));
+                return Err(ctx.err(
+                    format!("eigen_expressions[{i}]"),
+                    "unit norm",
+                    format!("norm {norm}"),
+                ));
             }
             for (k, b) in modes.iter().enumerate().take(i) {
                 let dot: f64 = a.iter().zip(b.iter()).map(|(x, y)| x * y).sum();
                 if dot.abs() > TOLERANCE {
-                    return Err(ctx.err(format!("eigen_expressions[{i}]"), format!("orthogonal to eigen_expressions[{k}]"), format!("dot product {dot}")));
+                    return Err(ctx.err(
+                        format!("eigen_expressions[{i}]"),
+                        format!("orthogonal to eigen_expressions[{k}]"),
+                        format!("dot product {dot}"),
+                    ));
                 }
             }
         }
         let variance_explained = ar.float0("variance_explained")?;
         let sum_m: f64 = ev.iter().sum();
         let sum_all: f64 = eva.iter().sum();
-        let ratio = if sum_all > 0.0 { sum_m / sum_all } else { f64::NAN };
+        let ratio = if sum_all > 0.0 {
+            sum_m / sum_all
+        } else {
+            f64::NAN
+        };
         let in_range = variance_explained > 0.0 && variance_explained <= 1.0 + 1e-12;
         let matches = (variance_explained - ratio).abs() <= TOLERANCE; // false for a NaN ratio
         if !(in_range && matches) {
@@ -129,7 +161,8 @@ impl ExpressionModel {
         } else {
             None
         };
-        let pairs = |v: &[f64]| -> Vec<[f64; 2]> { v.chunks_exact(2).map(|c| [c[0], c[1]]).collect() };
+        let pairs =
+            |v: &[f64]| -> Vec<[f64; 2]> { v.chunks_exact(2).map(|c| [c[0], c[1]]).collect() };
         Ok(ExpressionModel {
             scheme,
             mean: pairs(mean),
@@ -148,17 +181,43 @@ impl ExpressionModel {
         let n = self.mean.len();
         let m = self.m();
         let mut a = npz::header_members(FORMAT, &self.scheme);
-        let flat = |v: &[[f64; 2]]| -> Vec<f64> { v.iter().flat_map(|p| p.iter().copied()).collect() };
+        let flat =
+            |v: &[[f64; 2]]| -> Vec<f64> { v.iter().flat_map(|p| p.iter().copied()).collect() };
         a.push(("mean", npy_bytes(&[n, 2], Out::F64(&flat(&self.mean)))));
-        let ee: Vec<f64> = self.eigen_expressions.iter().flat_map(|e| flat(e)).collect();
+        let ee: Vec<f64> = self
+            .eigen_expressions
+            .iter()
+            .flat_map(|e| flat(e))
+            .collect();
         let en = if m > 0 { ee.len() / (2 * m) } else { n };
         a.push(("eigen_expressions", npy_bytes(&[m, en, 2], Out::F64(&ee))));
-        a.push(("eigenvalues", npy_bytes(&[self.eigenvalues.len()], Out::F64(&self.eigenvalues))));
-        a.push(("eigenvalues_all", npy_bytes(&[self.eigenvalues_all.len()], Out::F64(&self.eigenvalues_all))));
+        a.push((
+            "eigenvalues",
+            npy_bytes(&[self.eigenvalues.len()], Out::F64(&self.eigenvalues)),
+        ));
+        a.push((
+            "eigenvalues_all",
+            npy_bytes(
+                &[self.eigenvalues_all.len()],
+                Out::F64(&self.eigenvalues_all),
+            ),
+        ));
         a.push(("m", npy_bytes(&[], Out::I64(&[m as i64]))));
-        a.push(("variance_explained", npy_bytes(&[], Out::F64(&[self.variance_explained]))));
-        a.push(("weights", npy_bytes(&[self.weights.len()], Out::F64(&self.weights))));
-        a.push(("sample_count", npy_bytes(&[], Out::I64(&[self.sample_count.min(i64::MAX as u64) as i64]))));
+        a.push((
+            "variance_explained",
+            npy_bytes(&[], Out::F64(&[self.variance_explained])),
+        ));
+        a.push((
+            "weights",
+            npy_bytes(&[self.weights.len()], Out::F64(&self.weights)),
+        ));
+        a.push((
+            "sample_count",
+            npy_bytes(
+                &[],
+                Out::I64(&[self.sample_count.min(i64::MAX as u64) as i64]),
+            ),
+        ));
         if let Some(ids) = &self.sample_ids {
             a.push(("sample_ids", npy_bytes(&[ids.len()], Out::Str(ids))));
         }

@@ -58,8 +58,7 @@ fn replace_nonfinite(text: &str) -> String {
 
 /// Parses JSON bytes into a [`Value`], with NaN/Infinity kept as markers.
 pub(crate) fn parse(ctx: &Ctx, bytes: &[u8]) -> Result<Value> {
-    let text = std::str::from_utf8(bytes)
-        .map_err(|e| ctx.err(FILE_FIELD, "UTF-8 JSON text", e))?;
+    let text = std::str::from_utf8(bytes).map_err(|e| ctx.err(FILE_FIELD, "UTF-8 JSON text", e))?;
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let text = if text.contains("NaN") || text.contains("Infinity") {
         replace_nonfinite(text)
@@ -108,13 +107,22 @@ impl<'c> J<'c> {
         J { ctx }
     }
 
-    pub fn err(&self, field: &str, expected: impl std::fmt::Display, found: impl std::fmt::Display) -> FormatError {
+    pub fn err(
+        &self,
+        field: &str,
+        expected: impl std::fmt::Display,
+        found: impl std::fmt::Display,
+    ) -> FormatError {
         self.ctx.err(field, expected, found)
     }
 
     pub fn obj<'v>(&self, v: &'v Value, field: &str) -> Result<&'v Map<String, Value>> {
         v.as_object().ok_or_else(|| {
-            self.err(if field.is_empty() { FILE_FIELD } else { field }, "an object", describe(v))
+            self.err(
+                if field.is_empty() { FILE_FIELD } else { field },
+                "an object",
+                describe(v),
+            )
         })
     }
 
@@ -140,7 +148,8 @@ impl<'c> J<'c> {
     }
 
     pub fn bool(&self, v: &Value, field: &str) -> Result<bool> {
-        v.as_bool().ok_or_else(|| self.err(field, "true or false", describe(v)))
+        v.as_bool()
+            .ok_or_else(|| self.err(field, "true or false", describe(v)))
     }
 
     /// A finite number.
@@ -172,7 +181,8 @@ impl<'c> J<'c> {
     }
 
     pub fn arr<'v>(&self, v: &'v Value, field: &str) -> Result<&'v Vec<Value>> {
-        v.as_array().ok_or_else(|| self.err(field, "a list", describe(v)))
+        v.as_array()
+            .ok_or_else(|| self.err(field, "a list", describe(v)))
     }
 
     /// A list of exactly `n` items.
@@ -187,7 +197,10 @@ impl<'c> J<'c> {
     /// `[x, y]` with finite numbers.
     pub fn point2(&self, v: &Value, field: &str) -> Result<[f64; 2]> {
         let a = self.arr_n(v, field, 2)?;
-        Ok([self.f64(&a[0], &idx(field, 0))?, self.f64(&a[1], &idx(field, 1))?])
+        Ok([
+            self.f64(&a[0], &idx(field, 0))?,
+            self.f64(&a[1], &idx(field, 1))?,
+        ])
     }
 
     /// A list of `[x, y]`, with `n` items when given.
@@ -231,7 +244,9 @@ impl<'c> J<'c> {
 
 /// A finite f64 as a JSON number (callers validate finiteness before writing).
 pub(crate) fn num(x: f64) -> Value {
-    serde_json::Number::from_f64(x).map(Value::Number).unwrap_or(Value::Null)
+    serde_json::Number::from_f64(x)
+        .map(Value::Number)
+        .unwrap_or(Value::Null)
 }
 
 pub(crate) fn pt2(p: &[f64; 2]) -> Value {

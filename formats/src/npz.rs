@@ -53,7 +53,11 @@ pub(crate) fn shape_str(shape: &[usize]) -> String {
         [a] => format!("({a},)"),
         _ => format!(
             "({})",
-            shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
+            shape
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     }
 }
@@ -92,7 +96,9 @@ fn read_zip_entries(ctx: &Ctx, bytes: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
             continue;
         }
         let fname = f.name().to_string();
-        let Some(name) = fname.strip_suffix(".npy") else { continue };
+        let Some(name) = fname.strip_suffix(".npy") else {
+            continue;
+        };
         let name = name.to_string();
         let declared = f.size();
         if declared > MAX_ARRAY_BYTES {
@@ -147,7 +153,11 @@ fn parse_descr(d: &str) -> std::result::Result<Descr, String> {
         ('U', n) if n <= 1 << 20 => (Kind::Unicode, n.checked_mul(4).ok_or_else(bad)?),
         _ => return Err(bad()),
     };
-    Ok(Descr { kind, big_endian, size })
+    Ok(Descr {
+        kind,
+        big_endian,
+        size,
+    })
 }
 
 /// Minimal parser for the header dict numpy writes:
@@ -164,7 +174,11 @@ fn parse_header(h: &str) -> std::result::Result<(String, bool, Vec<usize>), Stri
     let mut rest = inner.trim_start();
     while !rest.is_empty() {
         let (key, r) = quoted(rest).ok_or("expected a quoted key")?;
-        let r = r.trim_start().strip_prefix(':').ok_or("expected ':'")?.trim_start();
+        let r = r
+            .trim_start()
+            .strip_prefix(':')
+            .ok_or("expected ':'")?
+            .trim_start();
         let r = match key {
             "descr" => {
                 let (v, r) = quoted(r).ok_or("descr must be a simple type string")?;
@@ -192,7 +206,10 @@ fn parse_header(h: &str) -> std::result::Result<(String, bool, Vec<usize>), Stri
                         continue;
                     }
                     let p = p.strip_suffix('L').unwrap_or(p);
-                    dims.push(p.parse::<usize>().map_err(|_| format!("bad dimension '{p}'"))?);
+                    dims.push(
+                        p.parse::<usize>()
+                            .map_err(|_| format!("bad dimension '{p}'"))?,
+                    );
                 }
                 shape = Some(dims);
                 &r[end + 1..]
@@ -243,7 +260,9 @@ pub(crate) fn parse_npy(b: &[u8]) -> std::result::Result<Array, String> {
     let hend = start.checked_add(hlen).ok_or("bad header length")?;
     let hbytes = b.get(start..hend).ok_or("truncated header")?;
     let header: String = if major == 3 {
-        std::str::from_utf8(hbytes).map_err(|_| "header is not UTF-8")?.to_string()
+        std::str::from_utf8(hbytes)
+            .map_err(|_| "header is not UTF-8")?
+            .to_string()
     } else {
         hbytes.iter().map(|&c| c as char).collect()
     };
@@ -268,7 +287,11 @@ pub(crate) fn parse_npy(b: &[u8]) -> std::result::Result<Array, String> {
     if fortran && shape.len() > 1 {
         data = fortran_to_c(data, &shape);
     }
-    Ok(Array { shape, data, descr: descr_s })
+    Ok(Array {
+        shape,
+        data,
+        descr: descr_s,
+    })
 }
 
 fn chunk<const N: usize>(c: &[u8], big: bool) -> [u8; N] {
@@ -336,7 +359,8 @@ fn decode(d: &Descr, body: &[u8], count: usize) -> std::result::Result<Data, Str
                 let mut s = String::new();
                 for cp in c.chunks_exact(4) {
                     let u = u32::from_le_bytes(chunk::<4>(cp, big));
-                    let ch = char::from_u32(u).ok_or_else(|| format!("invalid code point {u:#x}"))?;
+                    let ch =
+                        char::from_u32(u).ok_or_else(|| format!("invalid code point {u:#x}"))?;
                     s.push(ch);
                 }
                 // numpy strips trailing NULs of fixed-width strings.
@@ -401,8 +425,14 @@ pub(crate) enum Out<'a> {
 /// Encodes one array as NPY 1.0, the way `np.save` does.
 pub(crate) fn npy_bytes(shape: &[usize], data: Out<'_>) -> Vec<u8> {
     let (descr, body): (String, Vec<u8>) = match data {
-        Out::F64(v) => ("<f8".into(), v.iter().flat_map(|x| x.to_le_bytes()).collect()),
-        Out::I64(v) => ("<i8".into(), v.iter().flat_map(|x| x.to_le_bytes()).collect()),
+        Out::F64(v) => (
+            "<f8".into(),
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        ),
+        Out::I64(v) => (
+            "<i8".into(),
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        ),
         Out::C64(v) => (
             "<c8".into(),
             v.iter()
@@ -410,7 +440,12 @@ pub(crate) fn npy_bytes(shape: &[usize], data: Out<'_>) -> Vec<u8> {
                 .collect(),
         ),
         Out::Str(v) => {
-            let width = v.iter().map(|s| s.chars().count()).max().unwrap_or(0).max(1);
+            let width = v
+                .iter()
+                .map(|s| s.chars().count())
+                .max()
+                .unwrap_or(0)
+                .max(1);
             let mut body = Vec::with_capacity(v.len() * width * 4);
             for s in v {
                 let mut k = 0;
@@ -486,7 +521,10 @@ impl<'a> Arrays<'a> {
 
     fn check_shape(&self, key: &str, a: &Array, shape: &[Option<usize>]) -> Result<()> {
         let ok = a.shape.len() == shape.len()
-            && a.shape.iter().zip(shape).all(|(s, e)| e.is_none_or(|e| e == *s));
+            && a.shape
+                .iter()
+                .zip(shape)
+                .all(|(s, e)| e.is_none_or(|e| e == *s));
         if !ok {
             let exp: Vec<String> = shape
                 .iter()
@@ -510,18 +548,18 @@ impl<'a> Arrays<'a> {
         };
         self.check_shape(key, a, shape)?;
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(self.ctx.err(
-                elem_field(key, &a.shape, i),
-                "a finite number",
-                v[i],
-            ));
+            return Err(self
+                .ctx
+                .err(elem_field(key, &a.shape, i), "a finite number", v[i]));
         }
         Ok((v, a.shape.clone()))
     }
 
     pub fn float0(&self, key: &str) -> Result<f64> {
         let (v, _) = self.floats(key, &[])?;
-        v.first().copied().ok_or_else(|| self.ctx.err(key, "a value", "none"))
+        v.first()
+            .copied()
+            .ok_or_else(|| self.ctx.err(key, "a value", "none"))
     }
 
     pub fn ints(&self, key: &str, shape: &[Option<usize>]) -> Result<(&'a [i64], Vec<usize>)> {
@@ -535,16 +573,25 @@ impl<'a> Arrays<'a> {
 
     pub fn int0(&self, key: &str) -> Result<i64> {
         let (v, _) = self.ints(key, &[])?;
-        v.first().copied().ok_or_else(|| self.ctx.err(key, "a value", "none"))
+        v.first()
+            .copied()
+            .ok_or_else(|| self.ctx.err(key, "a value", "none"))
     }
 
-    pub fn complex(&self, key: &str, shape: &[Option<usize>]) -> Result<(&'a [Complex64], Vec<usize>)> {
+    pub fn complex(
+        &self,
+        key: &str,
+        shape: &[Option<usize>],
+    ) -> Result<(&'a [Complex64], Vec<usize>)> {
         let a = self.get(key)?;
         let (Data::Complex(v), true) = (&a.data, a.descr.ends_with("c8")) else {
             return Err(self.ctx.err(key, "dtype complex64", &a.descr));
         };
         self.check_shape(key, a, shape)?;
-        if let Some(i) = v.iter().position(|x| !x.re.is_finite() || !x.im.is_finite()) {
+        if let Some(i) = v
+            .iter()
+            .position(|x| !x.re.is_finite() || !x.im.is_finite())
+        {
             return Err(self.ctx.err(
                 elem_field(key, &a.shape, i),
                 "a finite complex number",
@@ -565,14 +612,18 @@ impl<'a> Arrays<'a> {
 
     pub fn str0(&self, key: &str) -> Result<&'a str> {
         let v = self.strs(key, &[])?;
-        v.first().map(|s| s.as_str()).ok_or_else(|| self.ctx.err(key, "a value", "none"))
+        v.first()
+            .map(|s| s.as_str())
+            .ok_or_else(|| self.ctx.err(key, "a value", "none"))
     }
 
     /// The `format` and `version` arrays every NPZ file has.
     pub fn header(&self, format: &str) -> Result<()> {
         let f = self.str0("format")?;
         if f != format {
-            return Err(self.ctx.err("format", format!("\"{format}\""), format!("\"{f}\"")));
+            return Err(self
+                .ctx
+                .err("format", format!("\"{format}\""), format!("\"{f}\"")));
         }
         let v = self.int0("version")?;
         if v != 1 {
@@ -602,13 +653,19 @@ pub(crate) fn flat_index_str(shape: &[usize], mut i: usize) -> String {
         ix[k] = i % s;
         i /= s;
     }
-    ix.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("][")
+    ix.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join("][")
 }
 
 /// The `scheme` and `scheme_json` arrays of an NPZ file (SPEC.md, "Schemes in
 /// files"): the embedded scheme, whose name must equal `scheme`, checked
 /// against `expected`.
-pub(crate) fn read_scheme(ar: &Arrays<'_>, expected: Option<&crate::Scheme>) -> Result<crate::Scheme> {
+pub(crate) fn read_scheme(
+    ar: &Arrays<'_>,
+    expected: Option<&crate::Scheme>,
+) -> Result<crate::Scheme> {
     let name = ar.str0("scheme")?;
     let text = ar.str0("scheme_json")?;
     let sc = crate::Scheme::from_bytes(text.as_bytes(), &ar.ctx.path)
@@ -629,7 +686,13 @@ pub(crate) fn header_members(format: &str, scheme: &crate::Scheme) -> Vec<(&'sta
     vec![
         ("format", npy_bytes(&[], Out::Str(&[format.to_string()]))),
         ("version", npy_bytes(&[], Out::I64(&[1]))),
-        ("scheme", npy_bytes(&[], Out::Str(std::slice::from_ref(&scheme.name)))),
-        ("scheme_json", npy_bytes(&[], Out::Str(&[scheme.to_json_string()]))),
+        (
+            "scheme",
+            npy_bytes(&[], Out::Str(std::slice::from_ref(&scheme.name))),
+        ),
+        (
+            "scheme_json",
+            npy_bytes(&[], Out::Str(&[scheme.to_json_string()])),
+        ),
     ]
 }

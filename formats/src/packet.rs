@@ -64,7 +64,11 @@ impl Packet {
             return Err(ctx.err("m", format!("0 … {MAX_MODES} coefficients"), m));
         }
         if self.point_confidence.len() != n {
-            return Err(ctx.err("point_confidence", format!("{n} values"), self.point_confidence.len()));
+            return Err(ctx.err(
+                "point_confidence",
+                format!("{n} values"),
+                self.point_confidence.len(),
+            ));
         }
         let mut b = Vec::with_capacity(packet_len(n, m));
         b.extend_from_slice(MAGIC);
@@ -98,7 +102,10 @@ impl Packet {
     pub fn decode(b: &[u8], name: &str) -> Result<Packet> {
         let ctx = Ctx::new(name);
         let u16at = |o: usize| b.get(o..o + 2).map(|s| u16::from_le_bytes([s[0], s[1]]));
-        let u32at = |o: usize| b.get(o..o + 4).map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]]));
+        let u32at = |o: usize| {
+            b.get(o..o + 4)
+                .map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
+        };
         let f32at = |o: usize| u32at(o).map(f32::from_bits);
         if b.len() < 48 {
             return Err(ctx.err("length", "at least 48 bytes", b.len()));
@@ -154,13 +161,20 @@ impl Packet {
             return Err(ctx.err("confidence", "a value in [0, 1]", confidence));
         }
         let mut pose = [0f32; 4];
-        for (k, (p, nm)) in pose.iter_mut().zip(["pose.x", "pose.y", "pose.scale", "pose.roll"]).enumerate() {
+        for (k, (p, nm)) in pose
+            .iter_mut()
+            .zip(["pose.x", "pose.y", "pose.scale", "pose.roll"])
+            .enumerate()
+        {
             *p = finite(28 + 4 * k, nm.into())?;
         }
         let mut points = Vec::with_capacity(n);
         for i in 0..n {
             let o = 44 + 8 * i;
-            points.push([finite(o, format!("points[{i}].x"))?, finite(o + 4, format!("points[{i}].y"))?]);
+            points.push([
+                finite(o, format!("points[{i}].x"))?,
+                finite(o + 4, format!("points[{i}].y"))?,
+            ]);
         }
         let eo = 44 + 8 * n;
         let expression = (0..m)
@@ -200,11 +214,21 @@ impl Packet {
         let z = |x: f64| if x.is_finite() { x as f32 } else { 0.0 };
         Packet {
             success: row.success,
-            pose_valid: row.success && row.pose.is_some_and(|p| [p.x, p.y, p.scale, p.roll].iter().all(|v| v.is_finite())),
+            pose_valid: row.success
+                && row
+                    .pose
+                    .is_some_and(|p| [p.x, p.y, p.scale, p.roll].iter().all(|v| v.is_finite())),
             sequence,
-            timestamp: if row.timestamp.is_finite() { row.timestamp } else { 0.0 },
+            timestamp: if row.timestamp.is_finite() {
+                row.timestamp
+            } else {
+                0.0
+            },
             confidence: z(row.confidence.clamp(0.0, 1.0)),
-            pose: row.pose.map(|p| [z(p.x), z(p.y), z(p.scale), z(p.roll)]).unwrap_or([0.0; 4]),
+            pose: row
+                .pose
+                .map(|p| [z(p.x), z(p.y), z(p.scale), z(p.roll)])
+                .unwrap_or([0.0; 4]),
             points: row.points.iter().map(|p| [z(p[0]), z(p[1])]).collect(),
             expression: row.expression.iter().map(|&e| z(e)).collect(),
             point_confidence: match &row.point_confidence {

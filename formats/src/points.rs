@@ -42,7 +42,11 @@ pub enum PointsFormat {
 impl PointsFormat {
     /// `.pts` → Pts, `.ljson` → Ljson, anything else → Json.
     pub fn from_path(path: &Path) -> PointsFormat {
-        match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()) {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+        {
             Some(e) if e == "pts" => PointsFormat::Pts,
             Some(e) if e == "ljson" => PointsFormat::Ljson,
             _ => PointsFormat::Json,
@@ -57,14 +61,23 @@ fn name_of(path: &Path) -> String {
 /// Fits `pts` read from an interchange file to `scheme`: equal counts pass,
 /// 68 points for a scheme other than `ibug68` are converted through its
 /// correspondences (SPEC.md, "Interchange").
-fn fit_to_scheme(ctx: &Ctx, pts: Vec<Option<[f64; 2]>>, scheme: &Scheme, field: &str) -> Result<Vec<Option<[f64; 2]>>> {
+fn fit_to_scheme(
+    ctx: &Ctx,
+    pts: Vec<Option<[f64; 2]>>,
+    scheme: &Scheme,
+    field: &str,
+) -> Result<Vec<Option<[f64; 2]>>> {
     if pts.len() == 68 && scheme.name != "ibug68" {
         let mut full = Vec::with_capacity(68);
         for (i, p) in pts.iter().enumerate() {
             match p {
                 Some(p) => full.push(*p),
                 None => {
-                    return Err(ctx.err(idx(field, i), "a placed point (to convert 68 points into the scheme)", "null"))
+                    return Err(ctx.err(
+                        idx(field, i),
+                        "a placed point (to convert 68 points into the scheme)",
+                        "null",
+                    ))
                 }
             }
         }
@@ -76,7 +89,11 @@ fn fit_to_scheme(ctx: &Ctx, pts: Vec<Option<[f64; 2]>>, scheme: &Scheme, field: 
     if pts.len() != scheme.len() {
         return Err(ctx.err(
             field,
-            format!("{} points (scheme {}) or 68 iBUG-68 points", scheme.len(), scheme.name),
+            format!(
+                "{} points (scheme {}) or 68 iBUG-68 points",
+                scheme.len(),
+                scheme.name
+            ),
             pts.len(),
         ));
     }
@@ -86,7 +103,11 @@ fn fit_to_scheme(ctx: &Ctx, pts: Vec<Option<[f64; 2]>>, scheme: &Scheme, field: 
 impl Points {
     /// A shape with every point placed.
     pub fn new(scheme: Scheme, points: Vec<[f64; 2]>) -> Points {
-        Points { scheme, image: None, points: points.into_iter().map(Some).collect() }
+        Points {
+            scheme,
+            image: None,
+            points: points.into_iter().map(Some).collect(),
+        }
     }
 
     /// The coordinates if every point is placed.
@@ -113,7 +134,9 @@ impl Points {
             None => None,
             Some(iv) => {
                 let io = j.obj(iv, "image")?;
-                let path = j.str(j.get(io, "image", "path")?, "image.path")?.to_string();
+                let path = j
+                    .str(j.get(io, "image", "path")?, "image.path")?
+                    .to_string();
                 let dim = |k: &str| -> Result<u32> {
                     let f = join("image", k);
                     let x = j.i64(j.get(io, "image", k)?, &f)?;
@@ -122,19 +145,31 @@ impl Points {
                         .filter(|&x| x > 0)
                         .ok_or_else(|| j.err(&f, "a positive integer", x))
                 };
-                Some(ImageRef { path, width: dim("width")?, height: dim("height")? })
+                Some(ImageRef {
+                    path,
+                    width: dim("width")?,
+                    height: dim("height")?,
+                })
             }
         };
         let pv = j.get(o, "", "points")?;
         let arr = j.arr(pv, "points")?;
         if arr.len() != scheme.len() {
-            return Err(j.err("points", format!("{} points (scheme {})", scheme.len(), scheme.name), describe(pv)));
+            return Err(j.err(
+                "points",
+                format!("{} points (scheme {})", scheme.len(), scheme.name),
+                describe(pv),
+            ));
         }
         let mut points = Vec::with_capacity(arr.len());
         for (i, p) in arr.iter().enumerate() {
             points.push(opt_point(&j, p, &idx("points", i))?);
         }
-        Ok(Points { scheme, image, points })
+        Ok(Points {
+            scheme,
+            image,
+            points,
+        })
     }
 
     pub fn to_value(&self) -> Value {
@@ -149,7 +184,10 @@ impl Points {
                 None => Value::Null,
             },
         );
-        o.insert("points".into(), Value::Array(self.points.iter().map(opt_point_value).collect()));
+        o.insert(
+            "points".into(),
+            Value::Array(self.points.iter().map(opt_point_value).collect()),
+        );
         Value::Object(o)
     }
 
@@ -204,11 +242,15 @@ impl Points {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
         let mut header = |key: &str| -> Result<String> {
-            let l = lines.next().ok_or_else(|| ctx.err(key, format!("a '{key}:' line"), "end of file"))?;
+            let l = lines
+                .next()
+                .ok_or_else(|| ctx.err(key, format!("a '{key}:' line"), "end of file"))?;
             let v = l
                 .strip_prefix(key)
                 .and_then(|r| r.trim_start().strip_prefix(':'))
-                .ok_or_else(|| ctx.err(key, format!("a '{key}:' line"), format!("'{}'", short(l))))?;
+                .ok_or_else(|| {
+                    ctx.err(key, format!("a '{key}:' line"), format!("'{}'", short(l)))
+                })?;
             Ok(v.trim().to_string())
         };
         let ver = header("version")?;
@@ -220,15 +262,31 @@ impl Points {
             .parse()
             .ok()
             .filter(|&n| n > 0 && n <= 100_000)
-            .ok_or_else(|| ctx.err("n_points", "a positive point count", format!("'{}'", short(&np))))?;
+            .ok_or_else(|| {
+                ctx.err(
+                    "n_points",
+                    "a positive point count",
+                    format!("'{}'", short(&np)),
+                )
+            })?;
         match lines.next() {
             Some("{") => {}
-            other => return Err(ctx.err("{", "a '{' line", other.map(|l| format!("'{}'", short(l))).unwrap_or("end of file".into()))),
+            other => {
+                return Err(ctx.err(
+                    "{",
+                    "a '{' line",
+                    other
+                        .map(|l| format!("'{}'", short(l)))
+                        .unwrap_or("end of file".into()),
+                ))
+            }
         }
         let mut pts = Vec::with_capacity(n);
         for i in 0..n {
             let f = idx("points", i);
-            let l = lines.next().ok_or_else(|| ctx.err(&f, "an 'x y' line", "end of file"))?;
+            let l = lines
+                .next()
+                .ok_or_else(|| ctx.err(&f, "an 'x y' line", "end of file"))?;
             let mut it = l.split_whitespace();
             let (Some(a), Some(b), None) = (it.next(), it.next(), it.next()) else {
                 return Err(ctx.err(&f, "an 'x y' line", format!("'{}'", short(l))));
@@ -245,7 +303,9 @@ impl Points {
                 return Err(ctx.err(
                     "}",
                     format!("a '}}' line after {n} points"),
-                    other.map(|l| format!("'{}'", short(l))).unwrap_or("end of file".into()),
+                    other
+                        .map(|l| format!("'{}'", short(l)))
+                        .unwrap_or("end of file".into()),
                 ))
             }
         }
@@ -254,7 +314,11 @@ impl Points {
             None => default_scheme(&ctx, n)?,
         };
         let points = fit_to_scheme(&ctx, pts, &scheme, "points")?;
-        Ok(Points { scheme, image: None, points })
+        Ok(Points {
+            scheme,
+            image: None,
+            points,
+        })
     }
 
     /// The `.pts` text; every point must be placed.
@@ -265,9 +329,21 @@ impl Points {
                 Some([x, y]) if x.is_finite() && y.is_finite() => {
                     s.push_str(&format!("{} {}\n", x + 1.0, y + 1.0))
                 }
-                Some(_) => return Err(FormatError::new(name, idx("points", i), "a finite point", "NaN or infinity")),
+                Some(_) => {
+                    return Err(FormatError::new(
+                        name,
+                        idx("points", i),
+                        "a finite point",
+                        "NaN or infinity",
+                    ))
+                }
                 None => {
-                    return Err(FormatError::new(name, idx("points", i), "a placed point (.pts cannot hold unplaced points)", "null"))
+                    return Err(FormatError::new(
+                        name,
+                        idx("points", i),
+                        "a placed point (.pts cannot hold unplaced points)",
+                        "null",
+                    ))
                 }
             }
         }
@@ -311,10 +387,17 @@ impl Points {
         }
         let scheme = match scheme {
             Some(s) => s.clone(),
-            None => default_scheme(&ctx, pts.len()).map_err(|e| FormatError { field: "landmarks.points".into(), ..e })?,
+            None => default_scheme(&ctx, pts.len()).map_err(|e| FormatError {
+                field: "landmarks.points".into(),
+                ..e
+            })?,
         };
         let points = fit_to_scheme(&ctx, pts, &scheme, "landmarks.points")?;
-        Ok(Points { scheme, image: None, points })
+        Ok(Points {
+            scheme,
+            image: None,
+            points,
+        })
     }
 
     pub fn to_ljson_value(&self) -> Value {

@@ -49,12 +49,24 @@ impl Ref68 {
         let mut records = rdr.records();
         let head = match records.next() {
             Some(Ok(r)) => r,
-            Some(Err(e)) => return Err(ctx.err("header", "a header 'frame,found,x0,y0,…,x67,y67'", e)),
-            None => return Err(ctx.err("header", "a header 'frame,found,x0,y0,…,x67,y67'", "end of file")),
+            Some(Err(e)) => {
+                return Err(ctx.err("header", "a header 'frame,found,x0,y0,…,x67,y67'", e))
+            }
+            None => {
+                return Err(ctx.err(
+                    "header",
+                    "a header 'frame,found,x0,y0,…,x67,y67'",
+                    "end of file",
+                ))
+            }
         };
         let names = column_names();
         if head.len() != names.len() {
-            return Err(ctx.err("header", format!("{} columns 'frame,found,x0,y0,…,x67,y67'", names.len()), head.len()));
+            return Err(ctx.err(
+                "header",
+                format!("{} columns 'frame,found,x0,y0,…,x67,y67'", names.len()),
+                head.len(),
+            ));
         }
         for (i, (h, e)) in head.iter().zip(&names).enumerate() {
             if h != e {
@@ -73,12 +85,20 @@ impl Ref68 {
                 return Err(ctx.err(&fr, format!("{} cells", names.len()), rec.len()));
             }
             let cell = |c: usize| rec.get(c).unwrap_or("");
-            let frame = cell(0)
-                .parse::<u64>()
-                .map_err(|_| ctx.err(format!("{fr}.frame"), "an integer ≥ 0", format!("'{}'", cell(0))))?;
+            let frame = cell(0).parse::<u64>().map_err(|_| {
+                ctx.err(
+                    format!("{fr}.frame"),
+                    "an integer ≥ 0",
+                    format!("'{}'", cell(0)),
+                )
+            })?;
             if let Some(p) = prev {
                 if frame <= p {
-                    return Err(ctx.err(format!("{fr}.frame"), format!("a frame number > {p} (increasing)"), frame));
+                    return Err(ctx.err(
+                        format!("{fr}.frame"),
+                        format!("a frame number > {p} (increasing)"),
+                        frame,
+                    ));
                 }
             }
             prev = Some(frame);
@@ -102,7 +122,11 @@ impl Ref68 {
                         _ => {
                             return Err(ctx.err(
                                 format!("{fr}.{col}"),
-                                if found { "a finite number (found = 1)" } else { "a finite number or empty" },
+                                if found {
+                                    "a finite number (found = 1)"
+                                } else {
+                                    "a finite number or empty"
+                                },
                                 format!("'{s}'"),
                             ))
                         }
@@ -110,7 +134,11 @@ impl Ref68 {
                 }
                 points.push(p);
             }
-            frames.push(Ref68Frame { frame, found, points });
+            frames.push(Ref68Frame {
+                frame,
+                found,
+                points,
+            });
         }
         Ok(Ref68 { frames })
     }

@@ -107,22 +107,46 @@ impl SampleSet {
                     let path = j.str(vp, &join(&fs, "video"))?.to_string();
                     let ff = join(&fs, "frame");
                     let frame = j.i64(j.get(src, &fs, "frame")?, &ff)?;
-                    let frame = u64::try_from(frame).map_err(|_| j.err(&ff, "a frame number ≥ 0", frame))?;
+                    let frame = u64::try_from(frame)
+                        .map_err(|_| j.err(&ff, "a frame number ≥ 0", frame))?;
                     SampleSource::Video { path, frame }
                 }
-                (None, Some(ip)) => SampleSource::Image { path: j.str(ip, &join(&fs, "image"))?.to_string() },
-                _ => return Err(j.err(&fs, "{\"video\": path, \"frame\": n} or {\"image\": path}", describe(&Value::Object(src.clone())))),
+                (None, Some(ip)) => SampleSource::Image {
+                    path: j.str(ip, &join(&fs, "image"))?.to_string(),
+                },
+                _ => {
+                    return Err(j.err(
+                        &fs,
+                        "{\"video\": path, \"frame\": n} or {\"image\": path}",
+                        describe(&Value::Object(src.clone())),
+                    ))
+                }
             };
-            let person = j.str(j.get(so, &f, "person")?, &join(&f, "person"))?.to_string();
+            let person = j
+                .str(j.get(so, &f, "person")?, &join(&f, "person"))?
+                .to_string();
             let stv = j.get(so, &f, "status")?;
-            let status = SampleStatus::parse(j.str(stv, &join(&f, "status"))?)
-                .ok_or_else(|| j.err(&join(&f, "status"), "\"accepted\", \"corrected\" or \"rejected\"", describe(stv)))?;
+            let status =
+                SampleStatus::parse(j.str(stv, &join(&f, "status"))?).ok_or_else(|| {
+                    j.err(
+                        &join(&f, "status"),
+                        "\"accepted\", \"corrected\" or \"rejected\"",
+                        describe(stv),
+                    )
+                })?;
             let points = j.points2(j.get(so, &f, "points")?, &join(&f, "points"), Some(n))?;
             let note = match j.opt(so, "note") {
                 Some(nv) => Some(j.str(nv, &join(&f, "note"))?.to_string()),
                 None => None,
             };
-            samples.push(Sample { id, source, person, status, points, note });
+            samples.push(Sample {
+                id,
+                source,
+                person,
+                status,
+                points,
+                note,
+            });
         }
         Ok(SampleSet { scheme, samples })
     }
@@ -137,7 +161,9 @@ impl SampleSet {
                 o.insert(
                     "source".into(),
                     match &s.source {
-                        SampleSource::Video { path, frame } => json!({"video": path, "frame": frame}),
+                        SampleSource::Video { path, frame } => {
+                            json!({"video": path, "frame": frame})
+                        }
                         SampleSource::Image { path } => json!({"image": path}),
                     },
                 );

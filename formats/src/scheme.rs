@@ -98,7 +98,10 @@ impl Scheme {
             return Err(FormatError::new(
                 s,
                 "scheme",
-                format!("a built-in scheme name ({}) or a scheme file", BUILTIN_NAMES.join(", ")),
+                format!(
+                    "a built-in scheme name ({}) or a scheme file",
+                    BUILTIN_NAMES.join(", ")
+                ),
                 format!("\"{s}\""),
             ));
         }
@@ -224,7 +227,11 @@ impl Scheme {
         let mut seen = HashSet::new();
         for (i, g) in groups.iter().enumerate() {
             if !seen.insert(g.as_str()) {
-                return Err(j.err(&idx(&fg, i), "a unique group name", format!("\"{g}\" again")));
+                return Err(j.err(
+                    &idx(&fg, i),
+                    "a unique group name",
+                    format!("\"{g}\" again"),
+                ));
             }
         }
         let fp = join(field, "points");
@@ -237,14 +244,24 @@ impl Scheme {
         for (i, p) in pts.iter().enumerate() {
             let fi = idx(&fp, i);
             let po = j.obj(p, &fi)?;
-            let pname = j.str(j.get(po, &fi, "name")?, &join(&fi, "name"))?.to_string();
+            let pname = j
+                .str(j.get(po, &fi, "name")?, &join(&fi, "name"))?
+                .to_string();
             if !names.insert(pname.clone()) {
-                return Err(j.err(&join(&fi, "name"), "a unique point name", format!("\"{pname}\" again")));
+                return Err(j.err(
+                    &join(&fi, "name"),
+                    "a unique point name",
+                    format!("\"{pname}\" again"),
+                ));
             }
             let gv = j.get(po, &fi, "group")?;
             let group = j.str(gv, &join(&fi, "group"))?.to_string();
             if !groups.contains(&group) {
-                return Err(j.err(&join(&fi, "group"), "one of the scheme's groups", describe(gv)));
+                return Err(j.err(
+                    &join(&fi, "group"),
+                    "one of the scheme's groups",
+                    describe(gv),
+                ));
             }
             let fib = join(&fi, "ibug68");
             let ibug68 = match j.opt(po, "ibug68") {
@@ -252,7 +269,11 @@ impl Scheme {
                 Some(a) => {
                     let a = j.arr(a, &fib)?;
                     if a.is_empty() {
-                        return Err(j.err(&fib, "a non-empty list of iBUG-68 indices or null", "an empty list"));
+                        return Err(j.err(
+                            &fib,
+                            "a non-empty list of iBUG-68 indices or null",
+                            "an empty list",
+                        ));
                     }
                     let mut ids = Vec::with_capacity(a.len());
                     for (k, x) in a.iter().enumerate() {
@@ -265,7 +286,11 @@ impl Scheme {
                     Some(ids)
                 }
             };
-            points.push(SchemePoint { name: pname, group, ibug68 });
+            points.push(SchemePoint {
+                name: pname,
+                group,
+                ibug68,
+            });
         }
         let n = points.len();
         let index = |x: &Value, f: &str| -> Result<usize> {
@@ -295,7 +320,10 @@ impl Scheme {
                     Some(c) => j.bool(c, &join(&fi, "closed"))?,
                     None => false,
                 };
-                lines.push(Line { points: lpts, closed });
+                lines.push(Line {
+                    points: lpts,
+                    closed,
+                });
             }
         }
         let fm = join(field, "mirror");
@@ -308,17 +336,32 @@ impl Scheme {
                 let p = index(&a[0], &idx(&fi, 0))?;
                 let q = index(&a[1], &idx(&fi, 1))?;
                 if p == q {
-                    return Err(j.err(&fi, "a pair of two different points", format!("[{p}, {q}]")));
+                    return Err(j.err(
+                        &fi,
+                        "a pair of two different points",
+                        format!("[{p}, {q}]"),
+                    ));
                 }
                 for (k, x) in [(0, p), (1, q)] {
                     if !mirrored.insert(x) {
-                        return Err(j.err(&idx(&fi, k), "a point in at most one mirror pair", format!("{x} again")));
+                        return Err(j.err(
+                            &idx(&fi, k),
+                            "a point in at most one mirror pair",
+                            format!("{x} again"),
+                        ));
                     }
                 }
                 mirror.push([p, q]);
             }
         }
-        Ok(Scheme { name, description, groups, points, lines, mirror })
+        Ok(Scheme {
+            name,
+            description,
+            groups,
+            points,
+            lines,
+            mirror,
+        })
     }
 
     /// The scheme as a JSON object (with `format` and `version`).
@@ -384,7 +427,10 @@ pub(crate) fn scheme_from_value(
         Value::String(s) => Scheme::builtin(s).ok_or_else(|| {
             ctx.err(
                 field,
-                format!("a built-in scheme name ({}) or a scheme object", BUILTIN_NAMES.join(", ")),
+                format!(
+                    "a built-in scheme name ({}) or a scheme object",
+                    BUILTIN_NAMES.join(", ")
+                ),
                 describe(v),
             )
         })?,

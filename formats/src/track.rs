@@ -27,7 +27,14 @@ pub struct TrackHeader {
 
 impl TrackHeader {
     pub fn new(scheme: &Scheme, m: usize) -> TrackHeader {
-        TrackHeader { scheme: scheme.name.clone(), n: scheme.len(), m, model: None, source: None, e_origin: None }
+        TrackHeader {
+            scheme: scheme.name.clone(),
+            n: scheme.len(),
+            m,
+            model: None,
+            source: None,
+            e_origin: None,
+        }
     }
 }
 
@@ -115,7 +122,9 @@ fn pct_decode(s: &str) -> String {
     let mut i = 0;
     while i < b.len() {
         if b[i] == b'%' && i + 2 < b.len() {
-            let h = std::str::from_utf8(&b[i + 1..i + 3]).ok().and_then(|h| u8::from_str_radix(h, 16).ok());
+            let h = std::str::from_utf8(&b[i + 1..i + 3])
+                .ok()
+                .and_then(|h| u8::from_str_radix(h, 16).ok());
             if let Some(v) = h {
                 out.push(v);
                 i += 3;
@@ -130,12 +139,19 @@ fn pct_decode(s: &str) -> String {
 
 /// Column names in the order the writer uses.
 pub fn column_names(h: &TrackHeader, has_pose: bool, has_point_confidence: bool) -> Vec<String> {
-    let mut c: Vec<String> = ["frame", "timestamp", "confidence", "success"].iter().map(|s| s.to_string()).collect();
+    let mut c: Vec<String> = ["frame", "timestamp", "confidence", "success"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     c.extend((0..h.n).map(|i| format!("x_{i}")));
     c.extend((0..h.n).map(|i| format!("y_{i}")));
     c.extend((1..=h.m).map(|k| format!("e_{k}")));
     if has_pose {
-        c.extend(["pose_x", "pose_y", "pose_scale", "pose_roll"].iter().map(|s| s.to_string()));
+        c.extend(
+            ["pose_x", "pose_y", "pose_scale", "pose_roll"]
+                .iter()
+                .map(|s| s.to_string()),
+        );
     }
     if has_point_confidence {
         c.extend((0..h.n).map(|i| format!("p_{i}")));
@@ -172,7 +188,12 @@ fn cell(x: f64) -> String {
 }
 
 fn row_line(r: &TrackRow, has_pose: bool, has_pc: bool) -> String {
-    let mut c: Vec<String> = vec![r.frame.to_string(), cell(r.timestamp), cell(r.confidence), (r.success as u8).to_string()];
+    let mut c: Vec<String> = vec![
+        r.frame.to_string(),
+        cell(r.timestamp),
+        cell(r.confidence),
+        (r.success as u8).to_string(),
+    ];
     c.extend(r.points.iter().map(|p| cell(p[0])));
     c.extend(r.points.iter().map(|p| cell(p[1])));
     c.extend(r.expression.iter().map(|&e| cell(e)));
@@ -194,7 +215,12 @@ fn row_line(r: &TrackRow, has_pose: bool, has_pc: bool) -> String {
 /// Checks the header as a reader would: n ≥ 1, and n equal to a built-in
 /// scheme's count; with `expected`, the scheme must match (by name, or, for a
 /// scheme path, by the name of the scheme file it names).
-fn check_header(ctx: &Ctx, h: &TrackHeader, base: Option<&Path>, expected: Option<&Scheme>) -> Result<()> {
+fn check_header(
+    ctx: &Ctx,
+    h: &TrackHeader,
+    base: Option<&Path>,
+    expected: Option<&Scheme>,
+) -> Result<()> {
     if h.n == 0 {
         return Err(ctx.err("n", "at least 1 point", 0));
     }
@@ -212,7 +238,9 @@ fn check_header(ctx: &Ctx, h: &TrackHeader, base: Option<&Path>, expected: Optio
                 Some(b) if p.is_relative() => b.join(p),
                 _ => p,
             };
-            Scheme::read(&p).map(|s| s.name).unwrap_or_else(|_| h.scheme.clone())
+            Scheme::read(&p)
+                .map(|s| s.name)
+                .unwrap_or_else(|_| h.scheme.clone())
         };
         if name != e.name || h.n != e.len() {
             return Err(ctx.err(
@@ -226,34 +254,70 @@ fn check_header(ctx: &Ctx, h: &TrackHeader, base: Option<&Path>, expected: Optio
 }
 
 /// Checks one row against the header (counts, finiteness, ranges, increasing frames).
-fn check_row(ctx: &Ctx, i: usize, r: &TrackRow, h: &TrackHeader, has_pose: bool, has_pc: bool, prev: Option<u64>) -> Result<()> {
+fn check_row(
+    ctx: &Ctx,
+    i: usize,
+    r: &TrackRow,
+    h: &TrackHeader,
+    has_pose: bool,
+    has_pc: bool,
+    prev: Option<u64>,
+) -> Result<()> {
     let f = |c: &str| format!("rows[{i}].{c}");
     if let Some(p) = prev {
         if r.frame <= p {
-            return Err(ctx.err(f("frame"), format!("a frame number > {p} (increasing)"), r.frame));
+            return Err(ctx.err(
+                f("frame"),
+                format!("a frame number > {p} (increasing)"),
+                r.frame,
+            ));
         }
     }
     if r.points.len() != h.n {
         return Err(ctx.err(f("x_0"), format!("{} points", h.n), r.points.len()));
     }
     if r.expression.len() != h.m {
-        return Err(ctx.err(f("e_1"), format!("{} expression coefficients", h.m), r.expression.len()));
+        return Err(ctx.err(
+            f("e_1"),
+            format!("{} expression coefficients", h.m),
+            r.expression.len(),
+        ));
     }
     if !has_pose && r.pose.is_some() {
-        return Err(ctx.err(f("pose_x"), "no pose (the track has no pose columns)", "a pose"));
+        return Err(ctx.err(
+            f("pose_x"),
+            "no pose (the track has no pose columns)",
+            "a pose",
+        ));
     }
     if let Some(pc) = &r.point_confidence {
         if !has_pc {
-            return Err(ctx.err(f("p_0"), "no point confidences (the track has no p_i columns)", "some"));
+            return Err(ctx.err(
+                f("p_0"),
+                "no point confidences (the track has no p_i columns)",
+                "some",
+            ));
         }
         if pc.len() != h.n {
             return Err(ctx.err(f("p_0"), format!("{} point confidences", h.n), pc.len()));
         }
     }
     let num = |c: &str, x: f64, unit: bool| -> Result<()> {
-        let ok = if r.success { x.is_finite() } else { x.is_nan() || x.is_finite() };
+        let ok = if r.success {
+            x.is_finite()
+        } else {
+            x.is_nan() || x.is_finite()
+        };
         if !ok {
-            return Err(ctx.err(f(c), if r.success { "a finite number (success = 1)" } else { "a finite number or empty" }, x));
+            return Err(ctx.err(
+                f(c),
+                if r.success {
+                    "a finite number (success = 1)"
+                } else {
+                    "a finite number or empty"
+                },
+                x,
+            ));
         }
         if unit && x.is_finite() && !(0.0..=1.0).contains(&x) {
             return Err(ctx.err(f(c), "a value in [0, 1]", x));
@@ -276,7 +340,10 @@ fn check_row(ctx: &Ctx, i: usize, r: &TrackRow, h: &TrackHeader, has_pose: bool,
     if has_pose {
         match &r.pose {
             Some(p) => {
-                for (c, x) in ["pose_x", "pose_y", "pose_scale", "pose_roll"].iter().zip(p.values()) {
+                for (c, x) in ["pose_x", "pose_y", "pose_scale", "pose_roll"]
+                    .iter()
+                    .zip(p.values())
+                {
                     num(c, x, false)?;
                 }
             }
@@ -291,7 +358,9 @@ fn check_row(ctx: &Ctx, i: usize, r: &TrackRow, h: &TrackHeader, has_pose: bool,
                     num(&format!("p_{k}"), x, true)?;
                 }
             }
-            None if r.success => return Err(ctx.err(f("p_0"), "point confidences (success = 1)", "empty")),
+            None if r.success => {
+                return Err(ctx.err(f("p_0"), "point confidences (success = 1)", "empty"))
+            }
             None => {}
         }
     }
@@ -302,7 +371,12 @@ impl Track {
     /// Reads a track; with `expected`, its scheme must match.
     pub fn read(path: impl AsRef<Path>, expected: Option<&Scheme>) -> Result<Track> {
         let path = path.as_ref();
-        Track::parse(&read_file(path)?, &path.display().to_string(), path.parent(), expected)
+        Track::parse(
+            &read_file(path)?,
+            &path.display().to_string(),
+            path.parent(),
+            expected,
+        )
     }
 
     /// Parses track bytes; `name` is used in errors.
@@ -310,16 +384,28 @@ impl Track {
         Track::parse(bytes, name, None, expected)
     }
 
-    fn parse(bytes: &[u8], name: &str, base: Option<&Path>, expected: Option<&Scheme>) -> Result<Track> {
+    fn parse(
+        bytes: &[u8],
+        name: &str,
+        base: Option<&Path>,
+        expected: Option<&Scheme>,
+    ) -> Result<Track> {
         let ctx = Ctx::new(name);
         let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
-        let nl = bytes.iter().position(|&b| b == b'\n').unwrap_or(bytes.len());
+        let nl = bytes
+            .iter()
+            .position(|&b| b == b'\n')
+            .unwrap_or(bytes.len());
         let first = std::str::from_utf8(&bytes[..nl])
             .map_err(|e| ctx.err("format", "a '# format=mimic.track …' first line", e))?
             .trim_end_matches('\r');
         let rest = bytes.get(nl + 1..).unwrap_or(&[]);
         let Some(comment) = first.strip_prefix('#') else {
-            return Err(ctx.err("format", "a '# format=mimic.track …' first line", format!("'{}'", first.chars().take(40).collect::<String>())));
+            return Err(ctx.err(
+                "format",
+                "a '# format=mimic.track …' first line",
+                format!("'{}'", first.chars().take(40).collect::<String>()),
+            ));
         };
         let mut kv: HashMap<&str, String> = HashMap::new();
         for tok in comment.split_whitespace() {
@@ -327,7 +413,15 @@ impl Track {
                 kv.insert(k, pct_decode(v));
             }
         }
-        let get = |k: &str| kv.get(k).ok_or_else(|| ctx.err(k, format!("a '{k}=' key in the first line"), "nothing (missing)"));
+        let get = |k: &str| {
+            kv.get(k).ok_or_else(|| {
+                ctx.err(
+                    k,
+                    format!("a '{k}=' key in the first line"),
+                    "nothing (missing)",
+                )
+            })
+        };
         let fmt = get("format")?;
         if fmt != "mimic.track" {
             return Err(ctx.err("format", "\"mimic.track\"", format!("\"{fmt}\"")));
@@ -342,7 +436,10 @@ impl Track {
         }
         let count = |k: &str| -> Result<usize> {
             let v = get(k)?;
-            v.parse::<usize>().ok().filter(|&x| x <= 1 << 20).ok_or_else(|| ctx.err(k, "a count ≥ 0", format!("\"{v}\"")))
+            v.parse::<usize>()
+                .ok()
+                .filter(|&x| x <= 1 << 20)
+                .ok_or_else(|| ctx.err(k, "a count ≥ 0", format!("\"{v}\"")))
         };
         let header = TrackHeader {
             scheme,
@@ -374,38 +471,71 @@ impl Track {
             // Indexed columns must lie in their group's range.
             let bad = if let Some(k) = c.strip_prefix("e_") {
                 k.parse::<usize>().map(|k| k == 0 || k > m).ok()
-            } else if let Some(k) = c.strip_prefix("x_").or(c.strip_prefix("y_")).or(c.strip_prefix("p_")) {
+            } else if let Some(k) = c
+                .strip_prefix("x_")
+                .or(c.strip_prefix("y_"))
+                .or(c.strip_prefix("p_"))
+            {
                 k.parse::<usize>().map(|k| k >= n).ok()
             } else {
                 None
             };
             if bad == Some(true) {
-                return Err(ctx.err(c, format!("columns for n = {n} points and m = {m} coefficients"), "a column outside them"));
+                return Err(ctx.err(
+                    c,
+                    format!("columns for n = {n} points and m = {m} coefficients"),
+                    "a column outside them",
+                ));
             }
         }
-        let need = |c: &str| pos.get(c).copied().ok_or_else(|| ctx.err(c, "a column", "nothing (missing)"));
+        let need = |c: &str| {
+            pos.get(c)
+                .copied()
+                .ok_or_else(|| ctx.err(c, "a column", "nothing (missing)"))
+        };
         let c_frame = need("frame")?;
         let c_ts = need("timestamp")?;
         let c_conf = need("confidence")?;
         let c_succ = need("success")?;
-        let c_x = (0..n).map(|i| need(&format!("x_{i}"))).collect::<Result<Vec<_>>>()?;
-        let c_y = (0..n).map(|i| need(&format!("y_{i}"))).collect::<Result<Vec<_>>>()?;
-        let c_e = (1..=m).map(|k| need(&format!("e_{k}"))).collect::<Result<Vec<_>>>()?;
+        let c_x = (0..n)
+            .map(|i| need(&format!("x_{i}")))
+            .collect::<Result<Vec<_>>>()?;
+        let c_y = (0..n)
+            .map(|i| need(&format!("y_{i}")))
+            .collect::<Result<Vec<_>>>()?;
+        let c_e = (1..=m)
+            .map(|k| need(&format!("e_{k}")))
+            .collect::<Result<Vec<_>>>()?;
         let pose_names = ["pose_x", "pose_y", "pose_scale", "pose_roll"];
         let npose = pose_names.iter().filter(|c| pos.contains_key(**c)).count();
         let c_pose = match npose {
             0 => None,
-            4 => Some(pose_names.iter().map(|c| need(c)).collect::<Result<Vec<_>>>()?),
+            4 => Some(
+                pose_names
+                    .iter()
+                    .map(|c| need(c))
+                    .collect::<Result<Vec<_>>>()?,
+            ),
             _ => {
-                let missing = pose_names.iter().find(|c| !pos.contains_key(**c)).copied().unwrap_or("pose_x");
+                let missing = pose_names
+                    .iter()
+                    .find(|c| !pos.contains_key(**c))
+                    .copied()
+                    .unwrap_or("pose_x");
                 return Err(ctx.err(missing, "all four pose columns or none", "some of them"));
             }
         };
-        let npc = (0..n).filter(|i| pos.contains_key(&format!("p_{i}"))).count();
+        let npc = (0..n)
+            .filter(|i| pos.contains_key(&format!("p_{i}")))
+            .count();
         let c_pc = if npc == 0 {
             None
         } else {
-            Some((0..n).map(|i| need(&format!("p_{i}"))).collect::<Result<Vec<_>>>()?)
+            Some(
+                (0..n)
+                    .map(|i| need(&format!("p_{i}")))
+                    .collect::<Result<Vec<_>>>()?,
+            )
         };
         let ncols = cols.len();
         let mut rows = Vec::new();
@@ -422,7 +552,13 @@ impl Track {
             let cellv = |c: usize| rec.get(c).unwrap_or("");
             let colname = |c: usize| cols.get(c).unwrap_or("?");
             let int = |c: usize| -> Result<u64> {
-                cellv(c).parse::<u64>().map_err(|_| ctx.err(format!("{fr}.{}", colname(c)), "an integer ≥ 0", format!("'{}'", cellv(c))))
+                cellv(c).parse::<u64>().map_err(|_| {
+                    ctx.err(
+                        format!("{fr}.{}", colname(c)),
+                        "an integer ≥ 0",
+                        format!("'{}'", cellv(c)),
+                    )
+                })
             };
             let float = |c: usize, allow_empty: bool| -> Result<f64> {
                 let s = cellv(c);
@@ -433,7 +569,11 @@ impl Track {
                     Ok(x) if x.is_finite() => Ok(x),
                     _ => Err(ctx.err(
                         format!("{fr}.{}", colname(c)),
-                        if allow_empty { "a finite number or empty" } else { "a finite number" },
+                        if allow_empty {
+                            "a finite number or empty"
+                        } else {
+                            "a finite number"
+                        },
                         format!("'{s}'"),
                     )),
                 }
@@ -451,31 +591,71 @@ impl Track {
             for (&cx, &cy) in c_x.iter().zip(&c_y) {
                 points.push([float(cx, lax)?, float(cy, lax)?]);
             }
-            let expression = c_e.iter().map(|&c| float(c, lax)).collect::<Result<Vec<_>>>()?;
+            let expression = c_e
+                .iter()
+                .map(|&c| float(c, lax))
+                .collect::<Result<Vec<_>>>()?;
             let pose = match &c_pose {
                 None => None,
                 Some(cp) => {
-                    let v = cp.iter().map(|&c| float(c, lax)).collect::<Result<Vec<_>>>()?;
+                    let v = cp
+                        .iter()
+                        .map(|&c| float(c, lax))
+                        .collect::<Result<Vec<_>>>()?;
                     if v.iter().all(|x| x.is_nan()) {
                         None
                     } else {
-                        Some(Pose { x: v[0], y: v[1], scale: v[2], roll: v[3] })
+                        Some(Pose {
+                            x: v[0],
+                            y: v[1],
+                            scale: v[2],
+                            roll: v[3],
+                        })
                     }
                 }
             };
             let point_confidence = match &c_pc {
                 None => None,
                 Some(cp) => {
-                    let v = cp.iter().map(|&c| float(c, lax)).collect::<Result<Vec<_>>>()?;
-                    if v.iter().all(|x| x.is_nan()) { None } else { Some(v) }
+                    let v = cp
+                        .iter()
+                        .map(|&c| float(c, lax))
+                        .collect::<Result<Vec<_>>>()?;
+                    if v.iter().all(|x| x.is_nan()) {
+                        None
+                    } else {
+                        Some(v)
+                    }
                 }
             };
-            let row = TrackRow { frame, timestamp, confidence, success, points, expression, pose, point_confidence };
-            check_row(&ctx, rows.len(), &row, &header, c_pose.is_some(), c_pc.is_some(), prev)?;
+            let row = TrackRow {
+                frame,
+                timestamp,
+                confidence,
+                success,
+                points,
+                expression,
+                pose,
+                point_confidence,
+            };
+            check_row(
+                &ctx,
+                rows.len(),
+                &row,
+                &header,
+                c_pose.is_some(),
+                c_pc.is_some(),
+                prev,
+            )?;
             prev = Some(frame);
             rows.push(row);
         }
-        Ok(Track { header, has_pose: c_pose.is_some(), has_point_confidence: c_pc.is_some(), rows })
+        Ok(Track {
+            header,
+            has_pose: c_pose.is_some(),
+            has_point_confidence: c_pc.is_some(),
+            rows,
+        })
     }
 
     /// The CSV text, after validating every row.
@@ -488,7 +668,15 @@ impl Track {
         s.push('\n');
         let mut prev = None;
         for (i, r) in self.rows.iter().enumerate() {
-            check_row(&ctx, i, r, &self.header, self.has_pose, self.has_point_confidence, prev)?;
+            check_row(
+                &ctx,
+                i,
+                r,
+                &self.header,
+                self.has_pose,
+                self.has_point_confidence,
+                prev,
+            )?;
             prev = Some(r.frame);
             s.push_str(&row_line(r, self.has_pose, self.has_point_confidence));
             s.push('\n');
@@ -499,7 +687,12 @@ impl Track {
     /// Writes the whole track atomically.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        let mut w = TrackWriter::create(path, self.header.clone(), self.has_pose, self.has_point_confidence)?;
+        let mut w = TrackWriter::create(
+            path,
+            self.header.clone(),
+            self.has_pose,
+            self.has_point_confidence,
+        )?;
         for r in &self.rows {
             w.write_row(r)?;
         }
@@ -523,7 +716,12 @@ pub struct TrackWriter {
 }
 
 impl TrackWriter {
-    pub fn create(path: impl AsRef<Path>, header: TrackHeader, has_pose: bool, has_point_confidence: bool) -> Result<TrackWriter> {
+    pub fn create(
+        path: impl AsRef<Path>,
+        header: TrackHeader,
+        has_pose: bool,
+        has_point_confidence: bool,
+    ) -> Result<TrackWriter> {
         let path = path.as_ref().to_path_buf();
         let ctx = Ctx::new(path.display());
         check_header(&ctx, &header, None, None)?;
@@ -534,13 +732,31 @@ impl TrackWriter {
             comment_line(&header),
             column_names(&header, has_pose, has_point_confidence).join(",")
         );
-        out.write_all(head.as_bytes()).map_err(|e| FormatError::io(&path, "a writable file", &e))?;
-        Ok(TrackWriter { path, ctx, header, has_pose, has_pc: has_point_confidence, out, rows: 0, prev: None })
+        out.write_all(head.as_bytes())
+            .map_err(|e| FormatError::io(&path, "a writable file", &e))?;
+        Ok(TrackWriter {
+            path,
+            ctx,
+            header,
+            has_pose,
+            has_pc: has_point_confidence,
+            out,
+            rows: 0,
+            prev: None,
+        })
     }
 
     /// Appends one row (validated as a reader would).
     pub fn write_row(&mut self, row: &TrackRow) -> Result<()> {
-        check_row(&self.ctx, self.rows, row, &self.header, self.has_pose, self.has_pc, self.prev)?;
+        check_row(
+            &self.ctx,
+            self.rows,
+            row,
+            &self.header,
+            self.has_pose,
+            self.has_pc,
+            self.prev,
+        )?;
         let mut line = row_line(row, self.has_pose, self.has_pc);
         line.push('\n');
         self.out
@@ -559,7 +775,10 @@ impl TrackWriter {
     /// Flushes, syncs and renames the file into place.
     pub fn finish(self) -> Result<()> {
         let path = self.path;
-        let tmp = self.out.into_inner().map_err(|e| FormatError::io(&path, "a writable file", e.error()))?;
+        let tmp = self
+            .out
+            .into_inner()
+            .map_err(|e| FormatError::io(&path, "a writable file", e.error()))?;
         persist(tmp, &path)
     }
 }

@@ -32,7 +32,11 @@ fn invalid_content_leaves_the_old_file() {
     bad.samples[0].points.clear();
     assert!(bad.write(&s).is_err());
     assert_eq!(std::fs::read(&s).unwrap(), before);
-    let names: Vec<_> = std::fs::read_dir(d.path()).unwrap().flatten().map(|e| e.file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(d.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
     assert_eq!(names.len(), 2, "no temporaries left: {names:?}");
 }
 
@@ -46,7 +50,11 @@ fn failed_rename_leaves_the_old_target() {
     std::fs::write(target.join("keep"), b"x").unwrap();
     assert!(track().write(&target).is_err());
     assert_eq!(std::fs::read(target.join("keep")).unwrap(), b"x");
-    let names: Vec<_> = std::fs::read_dir(d.path()).unwrap().flatten().map(|e| e.file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(d.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
     assert_eq!(names.len(), 1, "no temporaries left: {names:?}");
 }
 

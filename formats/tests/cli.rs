@@ -26,10 +26,18 @@ fn check_summarises_and_rejects() {
     model().write(&m).unwrap();
     let (code, out, _) = run(&["check".as_ref(), m.as_os_str()]);
     assert_eq!(code, 0);
-    assert_eq!(out.trim(), "ok: expression model, scheme paper38, n=38, m=3");
+    assert_eq!(
+        out.trim(),
+        "ok: expression model, scheme paper38, n=38, m=3"
+    );
     let bad = d.path().join("bad.npz");
     std::fs::write(&bad, b"PK\x03\x04garbage").unwrap();
-    let (code, _, err) = run(&["check".as_ref(), bad.as_os_str(), "--kind".as_ref(), "model".as_ref()]);
+    let (code, _, err) = run(&[
+        "check".as_ref(),
+        bad.as_os_str(),
+        "--kind".as_ref(),
+        "model".as_ref(),
+    ]);
     assert_eq!(code, 1);
     assert!(err.contains("bad.npz"), "{err}");
 }
@@ -77,7 +85,12 @@ fn convert_and_same_as() {
     let t2 = d.path().join("t2.csv");
     let (code, _, err) = run(&["convert".as_ref(), t.as_os_str(), t2.as_os_str()]);
     assert_eq!(code, 0, "{err}");
-    let (code, out, err) = run(&["check".as_ref(), t2.as_os_str(), "--same-as".as_ref(), t.as_os_str()]);
+    let (code, out, err) = run(&[
+        "check".as_ref(),
+        t2.as_os_str(),
+        "--same-as".as_ref(),
+        t.as_os_str(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(out.starts_with("ok: track"), "{out}");
     // Points: the output's extension picks the container.
@@ -88,7 +101,12 @@ fn convert_and_same_as() {
         let q = d.path().join(format!("q.{ext}"));
         let (code, _, err) = run(&["convert".as_ref(), pj.as_os_str(), q.as_os_str()]);
         assert_eq!(code, 0, "{err}");
-        let (code, _, err) = run(&["check".as_ref(), q.as_os_str(), "--same-as".as_ref(), pj.as_os_str()]);
+        let (code, _, err) = run(&[
+            "check".as_ref(),
+            q.as_os_str(),
+            "--same-as".as_ref(),
+            pj.as_os_str(),
+        ]);
         assert_eq!(code, 0, "{ext}: {err}");
     }
     // Different content: exit 1 and the field named.
@@ -96,14 +114,24 @@ fn convert_and_same_as() {
     other.rows[1].points[4][1] += 1.0;
     let t3 = d.path().join("t3.csv");
     other.write(&t3).unwrap();
-    let (code, _, err) = run(&["check".as_ref(), t3.as_os_str(), "--same-as".as_ref(), t.as_os_str()]);
+    let (code, _, err) = run(&[
+        "check".as_ref(),
+        t3.as_os_str(),
+        "--same-as".as_ref(),
+        t.as_os_str(),
+    ]);
     assert_eq!(code, 1);
     assert!(err.contains("rows[1].points[4][1]"), "{err}");
 }
 
 #[test]
 fn unknown_kind_is_a_usage_error() {
-    let (code, _, err) = run(&["check".as_ref(), "x.json".as_ref(), "--kind".as_ref(), "nope".as_ref()]);
+    let (code, _, err) = run(&[
+        "check".as_ref(),
+        "x.json".as_ref(),
+        "--kind".as_ref(),
+        "nope".as_ref(),
+    ]);
     assert_eq!(code, 2);
     assert!(err.contains("unknown kind"), "{err}");
 }

@@ -20,7 +20,10 @@ fn npyz_reads_our_npz_with_spec_dtypes() {
     assert_eq!(v[0], m.mean[0][0]);
     let f = z.by_name("format").unwrap().unwrap();
     assert_eq!(f.shape(), &[] as &[u64]);
-    assert_eq!(f.into_vec::<String>().unwrap(), vec!["mimic.expression_model".to_string()]);
+    assert_eq!(
+        f.into_vec::<String>().unwrap(),
+        vec!["mimic.expression_model".to_string()]
+    );
     let ver = z.by_name("version").unwrap().unwrap();
     assert_eq!(ver.into_vec::<i64>().unwrap(), vec![1]);
 
@@ -31,8 +34,16 @@ fn npyz_reads_our_npz_with_spec_dtypes() {
     assert_eq!(jets.shape(), &[2, 38, 24]);
     let j: Vec<num_complex::Complex32> = jets.into_vec().unwrap();
     assert_eq!(j[24 * 38 + 5], e.views[1].jets[0][5]);
-    let s = z.by_name("sources").unwrap().unwrap().into_vec::<String>().unwrap();
-    assert_eq!(s, vec!["a.png".to_string(), "franck.webm#frame=12".to_string()]);
+    let s = z
+        .by_name("sources")
+        .unwrap()
+        .unwrap()
+        .into_vec::<String>()
+        .unwrap();
+    assert_eq!(
+        s,
+        vec!["a.png".to_string(), "franck.webm#frame=12".to_string()]
+    );
 
     let lm = landmark_map();
     let bytes = lm.to_bytes("map.npz").unwrap();

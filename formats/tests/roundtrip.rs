@@ -60,27 +60,58 @@ fn scheme_round_trip_and_errors() {
     assert_eq!(Scheme::from_name_or_path(f.to_str().unwrap()).unwrap(), s);
     let text = String::from_utf8(s.to_bytes()).unwrap();
     let bad = |from: &str, to: &str| text.replacen(from, to, 1).into_bytes();
-    let e = assert_field(Scheme::from_bytes(&bad("\"mimic.scheme\"", "\"mimic.points\""), "s.json"), "format");
-    assert!(e.to_string().starts_with("s.json: field 'format': expected"), "{e}");
-    assert_field(Scheme::from_bytes(&bad("\"version\": 1", "\"version\": 2"), "s.json"), "version");
-    assert_field(Scheme::from_bytes(&bad("\"contour_r2\"", "\"contour_r1\""), "s.json"), "points[1].name");
-    assert_field(Scheme::from_bytes(&bad("\"group\": \"brows\"", "\"group\": \"hair\""), "s.json"), "points[7].group");
+    let e = assert_field(
+        Scheme::from_bytes(&bad("\"mimic.scheme\"", "\"mimic.points\""), "s.json"),
+        "format",
+    );
+    assert!(
+        e.to_string()
+            .starts_with("s.json: field 'format': expected"),
+        "{e}"
+    );
+    assert_field(
+        Scheme::from_bytes(&bad("\"version\": 1", "\"version\": 2"), "s.json"),
+        "version",
+    );
+    assert_field(
+        Scheme::from_bytes(&bad("\"contour_r2\"", "\"contour_r1\""), "s.json"),
+        "points[1].name",
+    );
+    assert_field(
+        Scheme::from_bytes(
+            &bad("\"group\": \"brows\"", "\"group\": \"hair\""),
+            "s.json",
+        ),
+        "points[7].group",
+    );
     let mut t = s.clone();
     t.points[0].ibug68 = Some(vec![68]);
-    assert_field(Scheme::from_bytes(&t.to_bytes(), "s.json"), "points[0].ibug68[0]");
+    assert_field(
+        Scheme::from_bytes(&t.to_bytes(), "s.json"),
+        "points[0].ibug68[0]",
+    );
     let mut t = s.clone();
     t.lines[0].points.push(38);
-    assert_field(Scheme::from_bytes(&t.to_bytes(), "s.json"), "lines[0].points[7]");
+    assert_field(
+        Scheme::from_bytes(&t.to_bytes(), "s.json"),
+        "lines[0].points[7]",
+    );
     let mut t = s.clone();
     t.lines[0].points.truncate(1);
-    assert_field(Scheme::from_bytes(&t.to_bytes(), "s.json"), "lines[0].points");
+    assert_field(
+        Scheme::from_bytes(&t.to_bytes(), "s.json"),
+        "lines[0].points",
+    );
     let mut t = s.clone();
     t.mirror.push([0, 1]);
     assert_field(Scheme::from_bytes(&t.to_bytes(), "s.json"), "mirror[15]");
     let mut t = s.clone();
     t.name = "Bad Name".into();
     assert_field(Scheme::from_bytes(&t.to_bytes(), "s.json"), "name");
-    assert_field(Scheme::from_bytes(&text.as_bytes()[..100], "s.json"), "(file)");
+    assert_field(
+        Scheme::from_bytes(&text.as_bytes()[..100], "s.json"),
+        "(file)",
+    );
     assert_field(Scheme::from_name_or_path("nosuchscheme"), "scheme");
 }
 
@@ -102,14 +133,23 @@ fn points_round_trip_json_pts_ljson() {
     let pts = d.path().join("p.pts");
     full.write_any(&pts).unwrap();
     let text = std::fs::read_to_string(&pts).unwrap();
-    assert!(text.starts_with("version: 1\nn_points: 38\n{\n101 201\n"), "{text}");
+    assert!(
+        text.starts_with("version: 1\nn_points: 38\n{\n101 201\n"),
+        "{text}"
+    );
     let back = Points::read_any(&pts, None).unwrap();
     assert_eq!(back, full);
     // ljson stores [y, x].
     let v: serde_json::Value = serde_json::from_slice(&full.to_ljson_bytes()).unwrap();
-    assert_eq!(v["landmarks"]["points"][0], serde_json::json!([200.0, 100.0]));
+    assert_eq!(
+        v["landmarks"]["points"][0],
+        serde_json::json!([200.0, 100.0])
+    );
     assert_eq!(v["labels"][0]["label"], "contour");
-    assert!(!v["landmarks"]["connectivity"].as_array().unwrap().is_empty());
+    assert!(!v["landmarks"]["connectivity"]
+        .as_array()
+        .unwrap()
+        .is_empty());
 }
 
 #[test]
@@ -127,12 +167,24 @@ fn pts_68_converts_crlf_and_1_0_header() {
     assert_eq!(p.scheme.name, "ibug68");
     assert_eq!(p.points[0], Some([0.0, 0.0]));
     // Errors.
-    assert_field(Points::pts_from_bytes(b"version: 2\nn_points: 1\n{\n1 1\n}\n", "f.pts", None), "version");
-    assert_field(Points::pts_from_bytes(&s.as_bytes()[..200], "f.pts", None), "points[");
+    assert_field(
+        Points::pts_from_bytes(b"version: 2\nn_points: 1\n{\n1 1\n}\n", "f.pts", None),
+        "version",
+    );
+    assert_field(
+        Points::pts_from_bytes(&s.as_bytes()[..200], "f.pts", None),
+        "points[",
+    );
     let bad = s.replace("5 9\r\n", "5 nan\r\n");
-    assert_field(Points::pts_from_bytes(bad.as_bytes(), "f.pts", None), "points[4]");
+    assert_field(
+        Points::pts_from_bytes(bad.as_bytes(), "f.pts", None),
+        "points[4]",
+    );
     let five = "version: 1\nn_points: 5\n{\n1 1\n2 2\n3 3\n4 4\n5 5\n}\n";
-    assert_field(Points::pts_from_bytes(five.as_bytes(), "f.pts", Some(&Scheme::paper38())), "points");
+    assert_field(
+        Points::pts_from_bytes(five.as_bytes(), "f.pts", Some(&Scheme::paper38())),
+        "points",
+    );
 }
 
 #[test]
@@ -140,13 +192,25 @@ fn points_errors() {
     let p = points();
     let text = String::from_utf8(p.to_bytes()).unwrap();
     let r = |t: &str| Points::from_bytes(t.as_bytes(), "p.json", None);
-    assert_field(r(&text.replacen("mimic.points", "mimic.samples", 1)), "format");
-    assert_field(r(&text.replacen("\"version\": 1", "\"version\": 3", 1)), "version");
+    assert_field(
+        r(&text.replacen("mimic.points", "mimic.samples", 1)),
+        "format",
+    );
+    assert_field(
+        r(&text.replacen("\"version\": 1", "\"version\": 3", 1)),
+        "version",
+    );
     assert_field(r(&text.replacen("100.0", "NaN", 1)), "points[0][0]");
-    assert_field(r(&text.replacen("\"width\": 640", "\"width\": 0", 1)), "image.width");
+    assert_field(
+        r(&text.replacen("\"width\": 640", "\"width\": 0", 1)),
+        "image.width",
+    );
     assert_field(r(&text.replacen("\"paper38\"", "\"ibug68\"", 1)), "points");
     assert_field(r(&text.replacen("\"paper38\"", "\"nope\"", 1)), "scheme");
-    let e = assert_field(Points::from_bytes(text.as_bytes(), "p.json", Some(&Scheme::ibug68())), "scheme");
+    let e = assert_field(
+        Points::from_bytes(text.as_bytes(), "p.json", Some(&Scheme::ibug68())),
+        "scheme",
+    );
     assert!(e.to_string().contains("ibug68"), "{e}");
     let mut q = p.clone();
     q.points[2] = Some([f64::NAN, 1.0]);
@@ -171,15 +235,59 @@ fn enrollment_round_trip_and_errors() {
     let r = |b: &[u8]| Enrollment::from_bytes(b, "e.npz", None);
     assert_field(r(&good[..good.len() / 2]), "(file)");
     assert_field(r(b"not a zip"), "(file)");
-    assert_field(r(&npz_replace(&good, "version", Some(npy_i64(&[], &[2])))), "version");
-    assert_field(r(&npz_replace(&good, "format", Some(npy_str("mimic.expression_model")))), "format");
+    assert_field(
+        r(&npz_replace(&good, "version", Some(npy_i64(&[], &[2])))),
+        "version",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "format",
+            Some(npy_str("mimic.expression_model")),
+        )),
+        "format",
+    );
     assert_field(r(&npz_replace(&good, "jet_scale", None)), "jet_scale");
-    assert_field(r(&npz_replace(&good, "jet_scale", Some(npy_f64(&[3], &[1.0, 1.0, 1.0])))), "jet_scale");
-    assert_field(r(&npz_replace(&good, "jet_scale", Some(npy_f64(&[2], &[1.0, 0.0])))), "jet_scale[1]");
-    assert_field(r(&npz_replace(&good, "jet_scale", Some(npy_f64(&[2], &[1.0, f64::NAN])))), "jet_scale[1]");
-    assert_field(r(&npz_replace(&good, "gabor_sigma", Some(npy_i64(&[], &[6])))), "gabor_sigma");
-    assert_field(r(&npz_replace(&good, "image_size", Some(npy_i64(&[2, 2], &[640, 0, 1, 1])))), "image_size[0][1]");
-    assert_field(r(&npz_replace(&good, "scheme", Some(npy_str("ibug68")))), "scheme");
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "jet_scale",
+            Some(npy_f64(&[3], &[1.0, 1.0, 1.0])),
+        )),
+        "jet_scale",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "jet_scale",
+            Some(npy_f64(&[2], &[1.0, 0.0])),
+        )),
+        "jet_scale[1]",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "jet_scale",
+            Some(npy_f64(&[2], &[1.0, f64::NAN])),
+        )),
+        "jet_scale[1]",
+    );
+    assert_field(
+        r(&npz_replace(&good, "gabor_sigma", Some(npy_i64(&[], &[6])))),
+        "gabor_sigma",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "image_size",
+            Some(npy_i64(&[2, 2], &[640, 0, 1, 1])),
+        )),
+        "image_size[0][1]",
+    );
+    assert_field(
+        r(&npz_replace(&good, "scheme", Some(npy_str("ibug68")))),
+        "scheme",
+    );
     // Corrupt member bytes.
     let mut members = npz_members(&good);
     for (n, b) in &mut members {
@@ -204,18 +312,69 @@ fn model_round_trip_and_errors() {
     let f = d.path().join("m.npz");
     let m = model();
     m.write(&f).unwrap();
-    assert_eq!(ExpressionModel::read(&f, Some(&Scheme::paper38())).unwrap(), m);
+    assert_eq!(
+        ExpressionModel::read(&f, Some(&Scheme::paper38())).unwrap(),
+        m
+    );
     let good = std::fs::read(&f).unwrap();
     let r = |b: &[u8]| ExpressionModel::from_bytes(b, "m.npz", None);
-    let e = assert_field(r(&npz_replace(&good, "eigenvalues", Some(npy_f64(&[2], &[4.0, 2.0])))), "eigenvalues");
-    assert_eq!(e.to_string(), "m.npz: field 'eigenvalues': expected shape (3,), found (2,)");
-    assert_field(r(&npz_replace(&good, "eigenvalues", Some(npy_f64(&[3], &[4.0, 5.0, 1.0])))), "eigenvalues[1]");
+    let e = assert_field(
+        r(&npz_replace(
+            &good,
+            "eigenvalues",
+            Some(npy_f64(&[2], &[4.0, 2.0])),
+        )),
+        "eigenvalues",
+    );
+    assert_eq!(
+        e.to_string(),
+        "m.npz: field 'eigenvalues': expected shape (3,), found (2,)"
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "eigenvalues",
+            Some(npy_f64(&[3], &[4.0, 5.0, 1.0])),
+        )),
+        "eigenvalues[1]",
+    );
     assert_field(r(&npz_replace(&good, "m", Some(npy_i64(&[], &[2])))), "m");
-    assert_field(r(&npz_replace(&good, "variance_explained", Some(npy_f64(&[], &[0.5])))), "variance_explained");
-    assert_field(r(&npz_replace(&good, "weights", Some(npy_f64(&[38], &[0.0; 38])))), "weights");
-    assert_field(r(&npz_replace(&good, "sample_count", Some(npy_i64(&[], &[1])))), "sample_count");
-    assert_field(r(&npz_replace(&good, "sample_count", Some(npy_i64(&[], &[5])))), "sample_ids");
-    assert!(r(&npz_replace(&good, "sample_ids", None)).unwrap().sample_ids.is_none());
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "variance_explained",
+            Some(npy_f64(&[], &[0.5])),
+        )),
+        "variance_explained",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "weights",
+            Some(npy_f64(&[38], &[0.0; 38])),
+        )),
+        "weights",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "sample_count",
+            Some(npy_i64(&[], &[1])),
+        )),
+        "sample_count",
+    );
+    assert_field(
+        r(&npz_replace(
+            &good,
+            "sample_count",
+            Some(npy_i64(&[], &[5])),
+        )),
+        "sample_ids",
+    );
+    assert!(r(&npz_replace(&good, "sample_ids", None))
+        .unwrap()
+        .sample_ids
+        .is_none());
     let mut bad = m.clone();
     bad.eigen_expressions[1] = bad.eigen_expressions[0].clone(); // not orthogonal to mode 0
     assert_field(bad.write(d.path().join("b.npz")), "eigen_expressions[1]");
@@ -228,7 +387,10 @@ fn model_round_trip_and_errors() {
     let mut bad = m.clone();
     bad.eigenvalues_all[1] = 2.5;
     assert_field(bad.write(d.path().join("b.npz")), "eigenvalues_all[1]");
-    assert_field(ExpressionModel::read(d.path().join("missing.npz"), None), "(file)");
+    assert_field(
+        ExpressionModel::read(d.path().join("missing.npz"), None),
+        "(file)",
+    );
 }
 
 #[test]
@@ -401,10 +563,22 @@ fn samples_round_trip_and_errors() {
     assert_eq!(s.used().count(), 2);
     let text = String::from_utf8(s.to_bytes()).unwrap();
     let r = |t: String| SampleSet::from_bytes(t.as_bytes(), "s.json", None);
-    assert_field(r(text.replacen("\"me\"", "\"franck#0\"", 1)), "samples[1].id");
-    assert_field(r(text.replacen("\"corrected\"", "\"maybe\"", 1)), "samples[1].status");
-    assert_field(r(text.replacen("\"frame\": 9", "\"frame\": -1", 1)), "samples[2].source.frame");
-    assert_field(r(text.replacen("105.25", "Infinity", 1)), "samples[1].points[1][0]");
+    assert_field(
+        r(text.replacen("\"me\"", "\"franck#0\"", 1)),
+        "samples[1].id",
+    );
+    assert_field(
+        r(text.replacen("\"corrected\"", "\"maybe\"", 1)),
+        "samples[1].status",
+    );
+    assert_field(
+        r(text.replacen("\"frame\": 9", "\"frame\": -1", 1)),
+        "samples[2].source.frame",
+    );
+    assert_field(
+        r(text.replacen("105.25", "Infinity", 1)),
+        "samples[1].points[1][0]",
+    );
     let mut b = s.clone();
     b.samples[2].points.pop();
     assert_field(b.write(d.path().join("b.json")), "samples[2].points");
@@ -463,7 +637,10 @@ fn character_round_trip_and_errors() {
     // 2D files have [x, y]; [x, y, z] in a 2D file is a wrong shape.
     let text = String::from_utf8(character2d().to_bytes()).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    assert_eq!(v["sketches"][0]["landmarks"][0].as_array().unwrap().len(), 2);
+    assert_eq!(
+        v["sketches"][0]["landmarks"][0].as_array().unwrap().len(),
+        2
+    );
     let three = text.replacen("\"dims\": 2", "\"dims\": 3", 1);
     assert!(Character::from_bytes(three.as_bytes(), "c.json").is_err());
 }
@@ -483,7 +660,10 @@ fn track_round_trip_and_errors() {
     assert!(back.rows[2].points[0][0].is_nan());
     assert!(back.rows[2].pose.is_none());
     let r = |s: String| Track::from_bytes(s.as_bytes(), "t.csv", None);
-    assert_field(r(text.replacen("format=mimic.track", "format=mimic.trick", 1)), "format");
+    assert_field(
+        r(text.replacen("format=mimic.track", "format=mimic.trick", 1)),
+        "format",
+    );
     assert_field(r(text.replacen("version=1", "version=2", 1)), "version");
     assert_field(r(text.replacen("n=38", "n=37", 1)), "n");
     assert_field(r(text.replacen("# format", "format", 1)), "format");
@@ -607,7 +787,10 @@ fn ref68_round_trip_and_errors() {
     same(AnyFile::Ref68(back), AnyFile::Ref68(r.clone()));
     let text = std::fs::read_to_string(&f).unwrap();
     let rd = |s: String| Ref68::from_bytes(s.as_bytes(), "r.csv");
-    assert_field(rd(text.replacen("frame,found", "frame,fond", 1)), "header[1]");
+    assert_field(
+        rd(text.replacen("frame,found", "frame,fond", 1)),
+        "header[1]",
+    );
     assert_field(rd(text.replacen("\n1,0,", "\n1,2,", 1)), "rows[1].found");
     assert_field(rd(text.replacen("\n2,1,101.5", "\n2,1,", 1)), "rows[2].x0");
     assert_field(rd(text.replacen("\n2,1,", "\n0,1,", 1)), "rows[2].frame");
@@ -616,7 +799,9 @@ fn ref68_round_trip_and_errors() {
 #[test]
 fn reads_the_shared_reference_tracks_if_present() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/video");
-    let Ok(entries) = std::fs::read_dir(&dir) else { return };
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return;
+    };
     for e in entries.flatten() {
         let p = e.path();
         if p.to_string_lossy().ends_with(".ref68.csv") {
@@ -630,5 +815,8 @@ fn reads_the_shared_reference_tracks_if_present() {
 #[test]
 fn error_display_follows_the_spec() {
     let e = FormatError::new("model.npz", "eigenvalues", "shape (10,)", "(9,)");
-    assert_eq!(e.to_string(), "model.npz: field 'eigenvalues': expected shape (10,), found (9,)");
+    assert_eq!(
+        e.to_string(),
+        "model.npz: field 'eigenvalues': expected shape (10,), found (9,)"
+    );
 }

@@ -13,15 +13,27 @@ fn testdata() -> PathBuf {
 #[test]
 fn every_valid_vector_reads() {
     let dir = testdata().join("valid");
-    let entries = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{} is missing ({e}): the shared test vectors must exist", dir.display()));
+    let entries = std::fs::read_dir(&dir).unwrap_or_else(|e| {
+        panic!(
+            "{} is missing ({e}): the shared test vectors must exist",
+            dir.display()
+        )
+    });
     let mut count = 0;
     let mut failures = Vec::new();
-    let mut files: Vec<PathBuf> = entries.flatten().map(|e| e.path()).filter(|p| p.is_file()).collect();
+    let mut files: Vec<PathBuf> = entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.is_file())
+        .collect();
     files.sort();
     for p in files {
         let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        if name.starts_with('.') || name.ends_with(".md") || name.ends_with(".py") || name == "MANIFEST.json" {
+        if name.starts_with('.')
+            || name.ends_with(".md")
+            || name.ends_with(".py")
+            || name == "MANIFEST.json"
+        {
             continue;
         }
         // Scheme files other than the built-ins, used by other vectors, read as schemes.
@@ -47,7 +59,11 @@ fn every_valid_vector_reads() {
         }
         count += 1;
     }
-    assert!(failures.is_empty(), "valid vectors rejected:\n{}", failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "valid vectors rejected:\n{}",
+        failures.join("\n")
+    );
     assert!(count > 0, "no valid vectors in {}", dir.display());
 }
 
@@ -55,8 +71,12 @@ fn every_valid_vector_reads() {
 fn every_invalid_vector_fails_naming_the_field() {
     let dir = testdata().join("invalid");
     let mpath = dir.join("MANIFEST.json");
-    let text = std::fs::read_to_string(&mpath)
-        .unwrap_or_else(|e| panic!("{} is missing ({e}): the shared test vectors must exist", mpath.display()));
+    let text = std::fs::read_to_string(&mpath).unwrap_or_else(|e| {
+        panic!(
+            "{} is missing ({e}): the shared test vectors must exist",
+            mpath.display()
+        )
+    });
     let manifest: serde_json::Value = serde_json::from_str(&text).expect("MANIFEST.json is JSON");
     let entries = manifest.as_array().expect("MANIFEST.json is a list");
     assert!(!entries.is_empty());
@@ -82,14 +102,24 @@ fn every_invalid_vector_fails_naming_the_field() {
             None => None,
         };
         match AnyFile::read(&p, Some(kind), scheme.as_ref()) {
-            Ok(_) => failures.push(format!("{file}: read as {kind_s} without error (expected field '{field}')")),
+            Ok(_) => failures.push(format!(
+                "{file}: read as {kind_s} without error (expected field '{field}')"
+            )),
             Err(err) => {
                 let msg = err.to_string();
                 if !msg.contains(file) || !err.field.contains(field) {
-                    failures.push(format!("{file}: error should name '{file}' and field '{field}': {msg}"));
+                    failures.push(format!(
+                        "{file}: error should name '{file}' and field '{field}': {msg}"
+                    ));
                 }
             }
         }
     }
-    assert!(failures.is_empty(), "{} of {} invalid vectors:\n{}", failures.len(), entries.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} invalid vectors:\n{}",
+        failures.len(),
+        entries.len(),
+        failures.join("\n")
+    );
 }

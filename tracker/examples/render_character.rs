@@ -14,12 +14,19 @@ use std::process::ExitCode;
 
 use mimic_formats::{Character, Scheme, Slot, Stroke};
 use mimic_tracker::render::{
-    draw_character, draw_points, render_character, side_by_side, CharacterStrokes, Canvas, PointStyle, Transform2D,
+    draw_character, draw_points, render_character, side_by_side, Canvas, CharacterStrokes,
+    PointStyle, Transform2D,
 };
 use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
 
 fn stroke(points: &[usize], closed: bool, width: f64, color: &str, fill: Option<&str>) -> Stroke {
-    Stroke { points: points.to_vec(), closed, width, color: color.into(), fill: fill.map(String::from) }
+    Stroke {
+        points: points.to_vec(),
+        closed,
+        width,
+        color: color.into(),
+        fill: fill.map(String::from),
+    }
 }
 
 /// A hand-made cartoon face on a 400 × 480 canvas: landmarks and strokes.
@@ -42,18 +49,64 @@ fn builtin_face() -> (CharacterStrokes, Vec<[f64; 2]>) {
         })
         .collect();
     let head = add(&head);
-    let hair = add(&[[45.0, 215.0], [75.0, 105.0], [200.0, 42.0], [325.0, 105.0], [355.0, 215.0], [290.0, 130.0], [200.0, 112.0], [110.0, 130.0]]);
-    let eye = |cx: f64| [[cx - 40.0, 220.0], [cx - 15.0, 200.0], [cx + 18.0, 202.0], [cx + 40.0, 220.0], [cx + 15.0, 236.0], [cx - 18.0, 235.0]];
+    let hair = add(&[
+        [45.0, 215.0],
+        [75.0, 105.0],
+        [200.0, 42.0],
+        [325.0, 105.0],
+        [355.0, 215.0],
+        [290.0, 130.0],
+        [200.0, 112.0],
+        [110.0, 130.0],
+    ]);
+    let eye = |cx: f64| {
+        [
+            [cx - 40.0, 220.0],
+            [cx - 15.0, 200.0],
+            [cx + 18.0, 202.0],
+            [cx + 40.0, 220.0],
+            [cx + 15.0, 236.0],
+            [cx - 18.0, 235.0],
+        ]
+    };
     let eye_r = add(&eye(130.0));
     let eye_l = add(&eye(270.0));
-    let pupil = |cx: f64| [[cx, 206.0], [cx + 12.0, 218.0], [cx, 230.0], [cx - 12.0, 218.0]];
+    let pupil = |cx: f64| {
+        [
+            [cx, 206.0],
+            [cx + 12.0, 218.0],
+            [cx, 230.0],
+            [cx - 12.0, 218.0],
+        ]
+    };
     let pupil_r = add(&pupil(135.0));
     let pupil_l = add(&pupil(265.0));
     let brow_r = add(&[[85.0, 180.0], [125.0, 158.0], [170.0, 170.0]]);
     let brow_l = add(&[[230.0, 170.0], [275.0, 158.0], [315.0, 180.0]]);
-    let nose = add(&[[200.0, 230.0], [192.0, 280.0], [180.0, 305.0], [200.0, 315.0], [218.0, 308.0]]);
-    let mouth = add(&[[140.0, 350.0], [175.0, 342.0], [200.0, 347.0], [225.0, 342.0], [260.0, 350.0], [225.0, 385.0], [175.0, 385.0]]);
-    let cheek = |cx: f64| [[cx - 25.0, 300.0], [cx, 288.0], [cx + 25.0, 300.0], [cx, 312.0]];
+    let nose = add(&[
+        [200.0, 230.0],
+        [192.0, 280.0],
+        [180.0, 305.0],
+        [200.0, 315.0],
+        [218.0, 308.0],
+    ]);
+    let mouth = add(&[
+        [140.0, 350.0],
+        [175.0, 342.0],
+        [200.0, 347.0],
+        [225.0, 342.0],
+        [260.0, 350.0],
+        [225.0, 385.0],
+        [175.0, 385.0],
+    ]);
+    let cheek = |cx: f64| {
+        [
+            [cx - 25.0, 300.0],
+            [cx, 288.0],
+            [cx + 25.0, 300.0],
+            [cx, 312.0],
+        ]
+    };
     let cheek_r = add(&cheek(105.0));
     let cheek_l = add(&cheek(295.0));
     let strokes = vec![
@@ -70,12 +123,21 @@ fn builtin_face() -> (CharacterStrokes, Vec<[f64; 2]>) {
         stroke(&nose, false, 3.0, "#a06040", None),
         stroke(&mouth, true, 3.0, "#801020", Some("#c03040")),
     ];
-    (CharacterStrokes::from_strokes(&strokes, [400.0, 480.0]).expect("valid built-in strokes"), pts)
+    (
+        CharacterStrokes::from_strokes(&strokes, [400.0, 480.0]).expect("valid built-in strokes"),
+        pts,
+    )
 }
 
 fn save_png(path: &Path, c: &Canvas) -> Result<(), String> {
-    image::save_buffer(path, &c.to_rgb(), c.width(), c.height(), image::ColorType::Rgb8)
-        .map_err(|e| format!("{}: cannot write the PNG: {e}", path.display()))
+    image::save_buffer(
+        path,
+        &c.to_rgb(),
+        c.width(),
+        c.height(),
+        image::ColorType::Rgb8,
+    )
+    .map_err(|e| format!("{}: cannot write the PNG: {e}", path.display()))
 }
 
 fn run() -> Result<(), String> {
@@ -89,9 +151,16 @@ fn run() -> Result<(), String> {
     let (strokes, shape, dims) = match char_arg.filter(|c| c != "-" && Path::new(c).exists()) {
         Some(c) => {
             let ch = Character::read(&c).map_err(|e| e.to_string())?;
-            let mean = ch.sketch(Slot::Mean).ok_or_else(|| format!("{c}: has no mean sketch"))?;
+            let mean = ch
+                .sketch(Slot::Mean)
+                .ok_or_else(|| format!("{c}: has no mean sketch"))?;
             let strokes = CharacterStrokes::from_character(&ch).map_err(|e| format!("{c}: {e}"))?;
-            eprintln!("{c}: {} strokes, {} landmarks, canvas {:?}", ch.strokes.len(), ch.landmarks.len(), ch.canvas);
+            eprintln!(
+                "{c}: {} strokes, {} landmarks, canvas {:?}",
+                ch.strokes.len(),
+                ch.landmarks.len(),
+                ch.canvas
+            );
             (strokes, mean.landmarks.as_flattened().to_vec(), 3)
         }
         None => {
@@ -108,7 +177,14 @@ fn run() -> Result<(), String> {
     eprintln!("wrote {} ({w}×{h})", out.display());
 
     // Side by side: synthetic frame with points | the same, lost | the character.
-    let pose = FacePose { center: [160.0, 140.0], eye_distance: 110.0, roll: 0.12, mouth_open: 0.12, smile: 0.05, ..FacePose::default() };
+    let pose = FacePose {
+        center: [160.0, 140.0],
+        eye_distance: 110.0,
+        roll: 0.12,
+        mouth_open: 0.12,
+        smile: 0.05,
+        ..FacePose::default()
+    };
     let face = face_shape(&pose);
     let frame = render_face(&face, 320, 320, 7);
     let scheme = Scheme::builtin("ibug68").ok_or("no built-in ibug68 scheme")?;
@@ -117,10 +193,28 @@ fn run() -> Result<(), String> {
         .iter()
         .map(|p| 1.0 - (((p[0] - face[30][0]).hypot(p[1] - face[30][1])) / 170.0).min(1.0))
         .collect();
-    let mut tracked = Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
-    draw_points(&mut tracked, &face, &conf, false, Some(&scheme.lines), &Transform2D::IDENTITY, &PointStyle::default());
-    let mut lost = Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
-    draw_points(&mut lost, &face, &[], true, Some(&scheme.lines), &Transform2D::IDENTITY, &PointStyle::default());
+    let mut tracked =
+        Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
+    draw_points(
+        &mut tracked,
+        &face,
+        &conf,
+        false,
+        Some(&scheme.lines),
+        &Transform2D::IDENTITY,
+        &PointStyle::default(),
+    );
+    let mut lost =
+        Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
+    draw_points(
+        &mut lost,
+        &face,
+        &[],
+        true,
+        Some(&scheme.lines),
+        &Transform2D::IDENTITY,
+        &PointStyle::default(),
+    );
     let mut panel = Canvas::new(320, 320);
     panel.clear(mimic_tracker::render::Rgba::WHITE);
     let fit = Transform2D::fit(strokes.canvas(), [0.0, 0.0, 320.0, 320.0], 10.0);
@@ -130,16 +224,33 @@ fn run() -> Result<(), String> {
     let t0 = std::time::Instant::now();
     let reps = 50;
     for _ in 0..reps {
-        let mut a = Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
-        draw_points(&mut a, &face, &conf, false, Some(&scheme.lines), &Transform2D::IDENTITY, &PointStyle::default());
+        let mut a =
+            Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
+        draw_points(
+            &mut a,
+            &face,
+            &conf,
+            false,
+            Some(&scheme.lines),
+            &Transform2D::IDENTITY,
+            &PointStyle::default(),
+        );
         let b = render_character(&strokes, &shape, dims, 320, 320, 10.0);
         std::hint::black_box(side_by_side(&a, &b).to_rgb());
     }
-    eprintln!("one 640×320 side-by-side frame: {:.2} ms", t0.elapsed().as_secs_f64() * 1e3 / reps as f64);
+    eprintln!(
+        "one 640×320 side-by-side frame: {:.2} ms",
+        t0.elapsed().as_secs_f64() * 1e3 / reps as f64
+    );
     let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
     let side = out.with_file_name(format!("{stem}_side.png"));
     save_png(&side, &both)?;
-    eprintln!("wrote {} ({}×{})", side.display(), both.width(), both.height());
+    eprintln!(
+        "wrote {} ({}×{})",
+        side.display(),
+        both.width(),
+        both.height()
+    );
     Ok(())
 }
 

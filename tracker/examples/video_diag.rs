@@ -15,9 +15,9 @@ use std::sync::Arc;
 
 use mimic_formats::{ExpressionModel as ModelFile, Ref68, Scheme};
 use mimic_tracker::convert;
-use mimic_tracker::metrics;
 use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
+use mimic_tracker::metrics;
 use mimic_tracker::pipeline::{enroll_jets, Reference, Tracker, TrackerParams};
 use mimic_tracker::source::{self, Frame, InputSpec};
 
@@ -30,7 +30,11 @@ fn main() {
     let (video, model, scheme, out) = (&args[0], &args[1], &args[2], &args[3]);
     let scheme = Scheme::builtin(scheme).expect("scheme");
     let reference = Ref68::read(format!("{video}.ref68.csv")).expect("reference");
-    let path = ["webm", "mp4"].iter().map(|e| format!("{video}.{e}")).find(|p| Path::new(p).exists()).expect("video");
+    let path = ["webm", "mp4"]
+        .iter()
+        .map(|e| format!("{video}.{e}"))
+        .find(|p| Path::new(p).exists())
+        .expect("video");
     let mut src = source::open(&InputSpec::parse(&path).unwrap(), 25.0).unwrap();
     let mut frames: Vec<Frame> = vec![];
     while let Some(f) = src.next_frame().unwrap() {
@@ -38,9 +42,23 @@ fn main() {
     }
     let frames = Arc::new(frames);
     // DATA/video/NAME → DATA/stills, for enrollments of other people (`stills=`).
-    let stills_dir = Path::new(video).parent().and_then(Path::parent).unwrap_or(Path::new(".")).join("stills");
+    let stills_dir = Path::new(video)
+        .parent()
+        .and_then(Path::parent)
+        .unwrap_or(Path::new("."))
+        .join("stills");
     let truth: Arc<Vec<Option<Vec<[f64; 2]>>>> = Arc::new(
-        reference.frames.iter().map(|f| if f.found { scheme.from_ibug68(&f.points).ok() } else { None }).collect(),
+        reference
+            .frames
+            .iter()
+            .map(|f| {
+                if f.found {
+                    scheme.from_ibug68(&f.points).ok()
+                } else {
+                    None
+                }
+            })
+            .collect(),
     );
     let model = if model == "-" {
         None
@@ -56,9 +74,17 @@ fn main() {
             .iter()
             .cloned()
             .map(|c| {
-                let (frames, truth, model, scheme, out) = (frames.clone(), truth.clone(), model.clone(), scheme.clone(), out.clone());
+                let (frames, truth, model, scheme, out) = (
+                    frames.clone(),
+                    truth.clone(),
+                    model.clone(),
+                    scheme.clone(),
+                    out.clone(),
+                );
                 let stills_dir = stills_dir.clone();
-                std::thread::spawn(move || run(&c, &frames, &truth, model, &scheme, &out, &stills_dir))
+                std::thread::spawn(move || {
+                    run(&c, &frames, &truth, model, &scheme, &out, &stills_dir)
+                })
             })
             .collect();
         for (k, h) in handles.into_iter().enumerate() {
@@ -125,7 +151,10 @@ fn run(
         .iter()
         .map(|&v| {
             let pts = truth[v].clone().expect("view has a reference");
-            (enroll_jets(&gray(&frames[v]), &pts, &p, &gabor).unwrap().0, pts)
+            (
+                enroll_jets(&gray(&frames[v]), &pts, &p, &gabor).unwrap().0,
+                pts,
+            )
         })
         .collect();
     let mut enrolled = enrolled;
@@ -135,9 +164,19 @@ fn run(
         enrolled = stills
             .iter()
             .map(|stem| {
-                let img = ["jpg", "png", "ppm"].iter().map(|e| dir.join(format!("{stem}.{e}"))).find(|p| p.exists()).expect("still");
+                let img = ["jpg", "png", "ppm"]
+                    .iter()
+                    .map(|e| dir.join(format!("{stem}.{e}")))
+                    .find(|p| p.exists())
+                    .expect("still");
                 let frame = source::read_image_rgb(&img).unwrap();
-                let p68 = mimic_formats::Points::read_pts(dir.join(format!("{stem}.pts")), Some(&Scheme::ibug68())).unwrap().placed().unwrap();
+                let p68 = mimic_formats::Points::read_pts(
+                    dir.join(format!("{stem}.pts")),
+                    Some(&Scheme::ibug68()),
+                )
+                .unwrap()
+                .placed()
+                .unwrap();
                 let pts = scheme.from_ibug68(&p68).unwrap();
                 (enroll_jets(&gray(&frame), &pts, &p, &gabor).unwrap().0, pts)
             })
@@ -146,13 +185,23 @@ fn run(
     let reference = Reference::new(&enrolled, &p).unwrap();
     let mut t = Tracker::new(reference, if use_model { model } else { None }, p, gabor).unwrap();
     t.set_scheme(scheme);
-    let start: Vec<[f64; 2]> = truth[0].as_ref().unwrap().iter().map(|q| [q[0] + shift, q[1] + shift]).collect();
+    let start: Vec<[f64; 2]> = truth[0]
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|q| [q[0] + shift, q[1] + shift])
+        .collect();
     t.init(&start).unwrap();
     let eyes = metrics::eye_corners(scheme).expect("the scheme names its outer eye corners");
     let inner = metrics::inner_points(scheme);
     let mut rows = String::from("frame,success,nme_inner,confidence,median_similarity,detected,oracle_tracked,oracle_truth,eyes_tracked,eyes_truth\n");
     let params = t.params.clone();
-    let mut transform = mimic_tracker::gabor::JetTransform::with_options(params.region_size, params.region_size, &gabor, &params.transform_options());
+    let mut transform = mimic_tracker::gabor::JetTransform::with_options(
+        params.region_size,
+        params.region_size,
+        &gabor,
+        &params.transform_options(),
+    );
     let mut region = GrayImage::new(params.region_size, params.region_size);
     let mut nmes = vec![];
     let mut points = String::new();
@@ -164,26 +213,44 @@ fn run(
             points.push_str(&format!(",{:.2},{:.2}", q[0], q[1]));
         }
         points.push('\n');
-        let Some(Some(gt)) = truth.get(k) else { continue };
-        let e = if r.success { metrics::nme(&r.points, gt, &inner, eyes) } else { f64::INFINITY };
+        let Some(Some(gt)) = truth.get(k) else {
+            continue;
+        };
+        let e = if r.success {
+            metrics::nme(&r.points, gt, &inner, eyes)
+        } else {
+            f64::INFINITY
+        };
         nmes.push(e);
         // Oracle: enrolled similarity at the tracked and at the true points, in the
         // region of this frame's pose.
         let gray_frame = gray(f);
-        gray_frame.warp_similarity_into(&mimic_tracker::pipeline::region_to_image(&r.pose), &mut region);
+        gray_frame.warp_similarity_into(
+            &mimic_tracker::pipeline::region_to_image(&r.pose),
+            &mut region,
+        );
         let field = transform.transform(&region);
         let sims = |pts: &[[f64; 2]], idx: &mut dyn Iterator<Item = usize>| -> f32 {
             let mut v: Vec<f32> = idx
                 .map(|i| {
                     let q = r.pose.apply(pts[i]);
-                    t.reference().similarity(i, &field.jet_at(q[0] as f32, q[1] as f32).normalized()).0
+                    t.reference()
+                        .similarity(i, &field.jet_at(q[0] as f32, q[1] as f32).normalized())
+                        .0
                 })
                 .collect();
             v.sort_by(|a, b| a.total_cmp(b));
             v.iter().sum::<f32>() / v.len() as f32
         };
-        let (ot, og) = (sims(&r.points, &mut inner.iter().copied()), sims(gt, &mut inner.iter().copied()));
-        let (et, eg) = if gt.len() == 68 { (sims(&r.points, &mut (36..48)), sims(gt, &mut (36..48))) } else { (0.0, 0.0) };
+        let (ot, og) = (
+            sims(&r.points, &mut inner.iter().copied()),
+            sims(gt, &mut inner.iter().copied()),
+        );
+        let (et, eg) = if gt.len() == 68 {
+            (sims(&r.points, &mut (36..48)), sims(gt, &mut (36..48)))
+        } else {
+            (0.0, 0.0)
+        };
         rows.push_str(&format!(
             "{k},{},{e:.5},{:.4},{:.4},{},{ot:.4},{og:.4},{et:.4},{eg:.4}\n",
             r.success as u8, r.confidence, r.median_similarity, r.detected as u8
@@ -197,6 +264,9 @@ fn run(
     let mean = finite.iter().sum::<f64>() / finite.len().max(1) as f64;
     let fail = nmes.iter().filter(|v| !(**v <= 0.08)).count() as f64 / n;
     let lost = nmes.iter().filter(|v| !v.is_finite()).count();
-    format!("{name:>14}: inner mean {mean:.4} failures {:.2}% lost {lost} ({:.0} fps)", fail * 100.0, frames.len() as f64 / secs)
+    format!(
+        "{name:>14}: inner mean {mean:.4} failures {:.2}% lost {lost} ({:.0} fps)",
+        fail * 100.0,
+        frames.len() as f64 / secs
+    )
 }
-

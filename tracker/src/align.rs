@@ -12,7 +12,11 @@ use std::fmt;
 #[derive(Clone, Debug, PartialEq)]
 pub enum AlignError {
     /// `from`, `to` and `weights` differ in length.
-    LengthMismatch { from: usize, to: usize, weights: usize },
+    LengthMismatch {
+        from: usize,
+        to: usize,
+        weights: usize,
+    },
     /// No points, or every weight is zero.
     NoWeight,
     /// A weight is negative or not finite, or a coordinate is not finite.
@@ -30,10 +34,16 @@ impl fmt::Display for AlignError {
             ),
             AlignError::NoWeight => write!(f, "alignment: no point has a positive weight"),
             AlignError::NotFinite => {
-                write!(f, "alignment: a coordinate or weight is not finite, or a weight is negative")
+                write!(
+                    f,
+                    "alignment: a coordinate or weight is not finite, or a weight is negative"
+                )
             }
             AlignError::Degenerate => {
-                write!(f, "alignment: the weighted points coincide; rotation and scale are undetermined")
+                write!(
+                    f,
+                    "alignment: the weighted points coincide; rotation and scale are undetermined"
+                )
             }
         }
     }
@@ -60,11 +70,21 @@ impl Default for Similarity {
 }
 
 impl Similarity {
-    pub const IDENTITY: Similarity = Similarity { a: 1.0, b: 0.0, tx: 0.0, ty: 0.0 };
+    pub const IDENTITY: Similarity = Similarity {
+        a: 1.0,
+        b: 0.0,
+        tx: 0.0,
+        ty: 0.0,
+    };
 
     /// From the paper's parameters `(s, θ, tx, ty)` of eq. 16.
     pub fn from_params(s: f64, theta: f64, tx: f64, ty: f64) -> Similarity {
-        Similarity { a: s * theta.cos(), b: s * theta.sin(), tx, ty }
+        Similarity {
+            a: s * theta.cos(),
+            b: s * theta.sin(),
+            tx,
+            ty,
+        }
     }
 
     /// Scale `s = √(a² + b²)`.
@@ -237,9 +257,14 @@ pub fn mean_shape(shapes: &[Vec<[f64; 2]>]) -> Option<Vec<[f64; 2]>> {
 /// distances, not to build a model from. `None` where a shape cannot be aligned
 /// (its points coincide).
 pub fn align_to_common_mean(shapes: &[Vec<[f64; 2]>]) -> Vec<Option<Vec<[f64; 2]>>> {
-    let Some(first) = shapes.first() else { return vec![] };
+    let Some(first) = shapes.first() else {
+        return vec![];
+    };
     let onto = |target: &[[f64; 2]]| -> Vec<Option<Vec<[f64; 2]>>> {
-        shapes.iter().map(|s| align(s, target).ok().map(|t| t.apply_all(s))).collect()
+        shapes
+            .iter()
+            .map(|s| align(s, target).ok().map(|t| t.apply_all(s)))
+            .collect()
     };
     let pass1: Vec<Vec<[f64; 2]>> = onto(first).into_iter().flatten().collect();
     match mean_shape(&pass1) {
@@ -294,7 +319,12 @@ mod tests {
         let to: Vec<[f64; 2]> = truth
             .apply_all(&from)
             .into_iter()
-            .map(|p| [p[0] + rng.gen_range(-1.0..1.0), p[1] + rng.gen_range(-1.0..1.0)])
+            .map(|p| {
+                [
+                    p[0] + rng.gen_range(-1.0..1.0),
+                    p[1] + rng.gen_range(-1.0..1.0),
+                ]
+            })
             .collect();
         let got = align(&from, &to).unwrap();
         assert!((got.scale() - 0.8).abs() < 0.02, "{got:?}");
@@ -379,15 +409,24 @@ mod tests {
         let far = vec![[1e6 + 0.1, -1e6]; 5];
         assert_eq!(align(&far, &q), Err(AlignError::Degenerate));
         let pts = vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
-        assert_eq!(align_weighted(&pts, &pts, &[0.0; 3]), Err(AlignError::NoWeight));
+        assert_eq!(
+            align_weighted(&pts, &pts, &[0.0; 3]),
+            Err(AlignError::NoWeight)
+        );
         assert_eq!(align_weighted(&[], &[], &[]), Err(AlignError::NoWeight));
-        assert_eq!(align_weighted(&pts, &pts, &[1.0, -1.0, 1.0]), Err(AlignError::NotFinite));
+        assert_eq!(
+            align_weighted(&pts, &pts, &[1.0, -1.0, 1.0]),
+            Err(AlignError::NotFinite)
+        );
         assert!(matches!(
             align_weighted(&pts, &pts[..2], &[1.0; 3]),
             Err(AlignError::LengthMismatch { .. })
         ));
         // only one point carries weight: degenerate too
-        assert_eq!(align_weighted(&pts, &pts, &[1.0, 0.0, 0.0]), Err(AlignError::Degenerate));
+        assert_eq!(
+            align_weighted(&pts, &pts, &[1.0, 0.0, 0.0]),
+            Err(AlignError::Degenerate)
+        );
     }
 
     #[test]
@@ -397,7 +436,11 @@ mod tests {
         // the same two expressions, each drawn under several poses
         let mut other = base.clone();
         other[3][1] += 9.0;
-        let poses = [(1.0, 0.0, 0.0, 0.0), (2.5, 0.7, 40.0, -10.0), (0.4, -1.2, -5.0, 300.0)];
+        let poses = [
+            (1.0, 0.0, 0.0, 0.0),
+            (2.5, 0.7, 40.0, -10.0),
+            (0.4, -1.2, -5.0, 300.0),
+        ];
         let mut shapes = vec![];
         for (k, &(s, th, tx, ty)) in poses.iter().enumerate() {
             let t = Similarity::from_params(s, th, tx, ty);

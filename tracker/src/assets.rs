@@ -25,26 +25,40 @@ pub fn search_dirs() -> Vec<PathBuf> {
     }
     dirs.push(PathBuf::from("assets/default"));
     // Where this crate was built from: tests and `cargo run` inside the repository.
-    dirs.push(PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/default")));
+    dirs.push(PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/default"
+    )));
     dirs
 }
 
 /// The default expression model of a scheme: `model_<scheme>.npz`, else
 /// `model.npz` (paper38). The rule every tool follows.
 pub fn default_model(scheme: Option<&str>) -> Option<PathBuf> {
-    scheme.and_then(|n| find(&format!("model_{n}.npz"))).or_else(|| find(MODEL))
+    scheme
+        .and_then(|n| find(&format!("model_{n}.npz")))
+        .or_else(|| find(MODEL))
 }
 
 /// The first existing default file of this name.
 pub fn find(name: &str) -> Option<PathBuf> {
-    search_dirs().into_iter().map(|d| d.join(name)).find(|p| p.is_file())
+    search_dirs()
+        .into_iter()
+        .map(|d| d.join(name))
+        .find(|p| p.is_file())
 }
 
 /// [`find`], or an error saying where it looked and how to make one.
 pub fn require(name: &str, what: &str, how: &str) -> Result<PathBuf, String> {
     find(name).ok_or_else(|| {
-        let looked: Vec<String> = search_dirs().iter().map(|d| d.display().to_string()).collect();
-        format!("no {what} given and no default {name} found (looked in {}); {how}", looked.join(", "))
+        let looked: Vec<String> = search_dirs()
+            .iter()
+            .map(|d| d.display().to_string())
+            .collect();
+        format!(
+            "no {what} given and no default {name} found (looked in {}); {how}",
+            looked.join(", ")
+        )
     })
 }
 
@@ -57,7 +71,9 @@ pub const FIT_MAP: &str = "fit.npz";
 
 /// The face finder from the embedded defaults (`map`: another landmark map file
 /// instead of the default one). The one way every tool makes it.
-pub fn face_finder(map: Option<&std::path::Path>) -> Result<crate::face::finder::FaceFinder, String> {
+pub fn face_finder(
+    map: Option<&std::path::Path>,
+) -> Result<crate::face::finder::FaceFinder, String> {
     let how = "the person-independent fit's files come with the repository (assets/default; see MODELS.md)";
     let read = |name: &str| -> Result<Vec<u8>, String> {
         let p = require(name, name, how)?;
@@ -68,10 +84,15 @@ pub fn face_finder(map: Option<&std::path::Path>) -> Result<crate::face::finder:
     let mesh = read(MESH)?;
     let map_path = match map {
         Some(p) => p.to_path_buf(),
-        None => require(FIT_MAP, "landmark map", "make it with scripts/make_defaults (see the README)")?,
+        None => require(
+            FIT_MAP,
+            "landmark map",
+            "make it with scripts/make_defaults (see the README)",
+        )?,
     };
     let file = mimic_formats::LandmarkMap::read(&map_path, None).map_err(|e| e.to_string())?;
-    let map = crate::convert::landmark_map(&file).map_err(|e| format!("{}: {e}", map_path.display()))?;
+    let map =
+        crate::convert::landmark_map(&file).map_err(|e| format!("{}: {e}", map_path.display()))?;
     crate::face::finder::FaceFinder::new(crate::face::finder::FinderFiles {
         detector_short: &short,
         detector_full: Some(&full),

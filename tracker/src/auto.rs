@@ -28,7 +28,10 @@ use crate::gabor::GaborParams;
 use crate::image::GrayImage;
 use crate::jet::Jet;
 use crate::model::ExpressionModel;
-use crate::pipeline::{canonical_pose, enroll_jets, FrameResult, FrameView, Reference, Tracker, TrackerError, TrackerParams};
+use crate::pipeline::{
+    canonical_pose, enroll_jets, FrameResult, FrameView, Reference, Tracker, TrackerError,
+    TrackerParams,
+};
 
 /// Where a verification's fit starts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -168,7 +171,11 @@ pub fn mesh_angles(v: &[[f64; 3]]) -> (f64, f64) {
     let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
     let x = sub(v[263], v[33]);
     let y = sub(v[152], v[10]);
-    let n = [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]];
+    let n = [
+        x[1] * y[2] - x[2] * y[1],
+        x[2] * y[0] - x[0] * y[2],
+        x[0] * y[1] - x[1] * y[0],
+    ];
     let nz = n[2].abs().max(1e-12);
     (n[0].atan2(nz).to_degrees(), n[1].atan2(nz).to_degrees())
 }
@@ -300,7 +307,11 @@ impl AutoTracker {
     /// Starts from known points on the next frame (`--init`): not enrolled yet,
     /// that frame becomes the first view at these points.
     pub fn init(&mut self, points: &[[f64; 2]]) -> Result<(), TrackerError> {
-        if points.len() != self.scheme.len() || points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+        if points.len() != self.scheme.len()
+            || points
+                .iter()
+                .any(|p| !p[0].is_finite() || !p[1].is_finite())
+        {
             return Err(TrackerError(format!(
                 "{} initial points given, scheme '{}' has {}",
                 points.len(),
@@ -321,7 +332,12 @@ impl AutoTracker {
     }
 
     fn make_tracker(&self, reference: Reference) -> Result<Tracker, TrackerError> {
-        let mut t = Tracker::new(reference, self.model.clone(), self.params.clone(), self.gabor)?;
+        let mut t = Tracker::new(
+            reference,
+            self.model.clone(),
+            self.params.clone(),
+            self.gabor,
+        )?;
         t.set_scheme(&self.scheme);
         Ok(t)
     }
@@ -341,7 +357,11 @@ impl AutoTracker {
             }
         }
         let jets_on = self.tracker.as_ref().is_some_and(|t| t.has_face());
-        let out = if jets_on { self.track_jets(&frame) } else { self.track_fit(&frame) };
+        let out = if jets_on {
+            self.track_jets(&frame)
+        } else {
+            self.track_fit(&frame)
+        };
         if out.mode != Mode::Lost {
             self.frames_with_face += 1;
         }
@@ -352,7 +372,10 @@ impl AutoTracker {
     /// detection), learn a view if the frame is good, and start the jets.
     fn track_fit(&mut self, frame: &FrameView) -> AutoResult {
         let t = Instant::now();
-        let from = self.last_fit.as_ref().map(|(f, _)| Roi::from_vertices(&f.mesh.vertices));
+        let from = self
+            .last_fit
+            .as_ref()
+            .map(|(f, _)| Roi::from_vertices(&f.mesh.vertices));
         let fit = self.fit(frame, from, 1);
         let fit_ms = t.elapsed().as_secs_f64() * 1e3;
         let Some((fit, points)) = fit else {
@@ -419,8 +442,14 @@ impl AutoTracker {
         // started from the jets' points, a fit would partly follow jets that
         // drifted and confirm them. (Two passes: the second re-centres on the face.)
         let roi = match self.auto.verify_from {
-            VerifyFrom::LastFit => self.last_fit.as_ref().map(|(f, _)| Roi::from_vertices(&f.mesh.vertices)),
-            VerifyFrom::Jets => self.last_fit.as_ref().and_then(|(f, p)| moved_roi(&f.mesh.roi, p, &r.points)),
+            VerifyFrom::LastFit => self
+                .last_fit
+                .as_ref()
+                .map(|(f, _)| Roi::from_vertices(&f.mesh.vertices)),
+            VerifyFrom::Jets => self
+                .last_fit
+                .as_ref()
+                .and_then(|(f, p)| moved_roi(&f.mesh.roi, p, &r.points)),
         };
         let fit = self.fit(frame, roi, self.auto.verify_passes);
         let fit_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -430,7 +459,14 @@ impl AutoTracker {
                 // The person's own jets are sure and the fit sees no face (poor
                 // light, a turned head): the jets stand.
                 r.times.fit_ms += fit_ms;
-                return AutoResult { frame: r, mode: Mode::Tracked, verified: true, corrected: false, views: self.views.len(), disagreement: None };
+                return AutoResult {
+                    frame: r,
+                    mode: Mode::Tracked,
+                    verified: true,
+                    corrected: false,
+                    views: self.views.len(),
+                    disagreement: None,
+                };
             }
             tracker.reset();
             self.last_fit = None;
@@ -456,23 +492,28 @@ impl AutoTracker {
             // and the jets go on from it (keeping what they adapted), their
             // features placed where the offset says they lie. A large
             // disagreement puts them on probation: verified every frame again.
-            let target: Vec<[f64; 2]> = match align_weighted(&points, &tracker.reference().shape, &vec![1.0; n]) {
-                Ok(pose) => {
-                    let inv = pose.inverse();
-                    points
-                        .iter()
-                        .zip(&self.offsets)
-                        .map(|(p, o)| {
-                            let q = pose.apply(*p);
-                            inv.apply([q[0] - o[0], q[1] - o[1]])
-                        })
-                        .collect()
-                }
-                Err(_) => points.clone(),
-            };
+            let target: Vec<[f64; 2]> =
+                match align_weighted(&points, &tracker.reference().shape, &vec![1.0; n]) {
+                    Ok(pose) => {
+                        let inv = pose.inverse();
+                        points
+                            .iter()
+                            .zip(&self.offsets)
+                            .map(|(p, o)| {
+                                let q = pose.apply(*p);
+                                inv.apply([q[0] - o[0], q[1] - o[1]])
+                            })
+                            .collect()
+                    }
+                    Err(_) => points.clone(),
+                };
             let _ = tracker.relocate(&target);
             let drifted = !r.success || d.is_nan() || d > self.auto.drift;
-            self.interval = if drifted { 1 } else { (self.interval / 2).max(1) };
+            self.interval = if drifted {
+                1
+            } else {
+                (self.interval / 2).max(1)
+            };
             let mut f = self.fit_result(&fit, &points);
             // Jets and fit disagree: how sure the answer is says so.
             let excess = (d - self.auto.relocate).max(0.0) / self.auto.unsure_beyond.max(1e-9);
@@ -513,7 +554,12 @@ impl AutoTracker {
 
     /// The fit in `from` (`passes` mesh passes) or, failing that, from a
     /// detection (two passes).
-    fn fit(&self, frame: &FrameView, from: Option<Roi>, passes: usize) -> Option<(FaceFit, Vec<[f64; 2]>)> {
+    fn fit(
+        &self,
+        frame: &FrameView,
+        from: Option<Roi>,
+        passes: usize,
+    ) -> Option<(FaceFit, Vec<[f64; 2]>)> {
         if let Some(roi) = from {
             if let Ok(mesh) = self.finder.mesh_passes(frame, roi, passes) {
                 if mesh.presence >= self.auto.min_presence {
@@ -526,11 +572,17 @@ impl AutoTracker {
         // Keep the face we had while it stays: the detection nearest it, else the pick.
         let near = from.and_then(|roi| {
             dets.iter()
-                .filter(|d| (d.center()[0] - roi.center[0]).hypot(d.center()[1] - roi.center[1]) < roi.size / 2.0)
+                .filter(|d| {
+                    (d.center()[0] - roi.center[0]).hypot(d.center()[1] - roi.center[1])
+                        < roi.size / 2.0
+                })
                 .max_by(|a, b| a.score.total_cmp(&b.score))
         });
         let d = near.or_else(|| FaceFinder::pick(&dets, self.auto.pick, frame.size()))?;
-        let fit = self.finder.fit_roi(frame, Roi::from_detection(d), Some(d.clone())).ok()?;
+        let fit = self
+            .finder
+            .fit_roi(frame, Roi::from_detection(d), Some(d.clone()))
+            .ok()?;
         if fit.mesh.presence < self.auto.min_presence {
             return None;
         }
@@ -539,7 +591,10 @@ impl AutoTracker {
 
     fn in_scheme(&self, fit: FaceFit) -> Option<(FaceFit, Vec<[f64; 2]>)> {
         let points = self.scheme.from_ibug68(&fit.points68).ok()?;
-        if points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+        if points
+            .iter()
+            .any(|p| !p[0].is_finite() || !p[1].is_finite())
+        {
             return None;
         }
         Some((fit, points))
@@ -574,7 +629,10 @@ impl AutoTracker {
             None => {
                 // Not enrolled: the model's mean (or the shape itself) placed as an
                 // enrollment would be.
-                let shape = self.model.as_ref().map_or_else(|| points.to_vec(), |m| m.mean().to_vec());
+                let shape = self
+                    .model
+                    .as_ref()
+                    .map_or_else(|| points.to_vec(), |m| m.mean().to_vec());
                 match canonical_pose(&shape, &self.params) {
                     Ok(p) => p.apply_all(&shape),
                     Err(_) => return Similarity::IDENTITY,
@@ -587,7 +645,10 @@ impl AutoTracker {
     fn lost(&self, fit_ms: f64) -> AutoResult {
         let n = self.scheme.len();
         let mut r = FrameResult {
-            points: self.last_fit.as_ref().map_or(vec![[f64::NAN; 2]; n], |(_, p)| p.clone()),
+            points: self
+                .last_fit
+                .as_ref()
+                .map_or(vec![[f64::NAN; 2]; n], |(_, p)| p.clone()),
             point_confidence: vec![0.0; n],
             ..FrameResult::default()
         };
@@ -641,9 +702,14 @@ impl AutoTracker {
         let (w, h) = frame.size();
         let gray = match frame {
             FrameView::Gray(g) => (*g).clone(),
-            FrameView::Rgb { width, height, data } => GrayImage::from_rgb8(*width, *height, data),
+            FrameView::Rgb {
+                width,
+                height,
+                data,
+            } => GrayImage::from_rgb8(*width, *height, data),
         };
-        let Ok((jets, pose)) = enroll_jets(&gray, points, &self.params, &GaborParams::default()) else {
+        let Ok((jets, pose)) = enroll_jets(&gray, points, &self.params, &GaborParams::default())
+        else {
             return;
         };
         if jets.iter().any(|j| j.norm().is_nan() || j.norm() <= 0.0) {
@@ -656,7 +722,11 @@ impl AutoTracker {
             jet_scale: 1.0 / pose.scale(),
             frame: self.frame_index,
         });
-        let pairs: Vec<(Vec<Jet>, Vec<[f64; 2]>)> = self.views.iter().map(|v| (v.jets.clone(), v.points.clone())).collect();
+        let pairs: Vec<(Vec<Jet>, Vec<[f64; 2]>)> = self
+            .views
+            .iter()
+            .map(|v| (v.jets.clone(), v.points.clone()))
+            .collect();
         let Ok(reference) = Reference::new(&pairs, &self.params) else {
             self.views.pop();
             return;
@@ -695,7 +765,12 @@ impl FaceTracker {
     }
 
     pub fn track_rgb(&mut self, width: usize, height: usize, rgb: &[u8]) -> FrameResult {
-        self.track_view(FrameView::Rgb { width, height, data: rgb }).0
+        self.track_view(FrameView::Rgb {
+            width,
+            height,
+            data: rgb,
+        })
+        .0
     }
 
     pub fn init(&mut self, points: &[[f64; 2]]) -> Result<(), TrackerError> {
@@ -724,7 +799,9 @@ impl FaceTracker {
     /// is re-centred on a given enrollment, else `model`.
     pub fn e_origin(&self) -> &'static str {
         let recentred = match self {
-            FaceTracker::Auto(a) => a.tracker.as_ref().is_some_and(|t| t.params.recentres()) && !a.auto.learn,
+            FaceTracker::Auto(a) => {
+                a.tracker.as_ref().is_some_and(|t| t.params.recentres()) && !a.auto.learn
+            }
             FaceTracker::Jets(t) => t.params.recentres(),
         };
         if recentred {

@@ -20,14 +20,25 @@ pub fn expression_model(file: &formats::ExpressionModel) -> Result<ExpressionMod
         .iter()
         .map(|mode| mode.iter().flat_map(|p| [p[0], p[1]]).collect())
         .collect();
-    ExpressionModel::new(file.mean.clone(), modes, file.eigenvalues.clone(), file.weights.clone())
-        .map_err(|e| TrackerError(format!("the expression model cannot be used: {e}")))
+    ExpressionModel::new(
+        file.mean.clone(),
+        modes,
+        file.eigenvalues.clone(),
+        file.weights.clone(),
+    )
+    .map_err(|e| TrackerError(format!("the expression model cannot be used: {e}")))
 }
 
 /// The tracker's reference jets of an enrollment file.
-pub fn reference(file: &formats::Enrollment, params: &TrackerParams) -> Result<Reference, TrackerError> {
-    let views: Vec<(Vec<Jet>, Vec<[f64; 2]>)> =
-        file.views.iter().map(|v| (v.jets.iter().map(|j| Jet(*j)).collect(), v.points.clone())).collect();
+pub fn reference(
+    file: &formats::Enrollment,
+    params: &TrackerParams,
+) -> Result<Reference, TrackerError> {
+    let views: Vec<(Vec<Jet>, Vec<[f64; 2]>)> = file
+        .views
+        .iter()
+        .map(|v| (v.jets.iter().map(|j| Jet(*j)).collect(), v.points.clone()))
+        .collect();
     Reference::new(&views, params)
 }
 
@@ -35,15 +46,23 @@ pub fn reference(file: &formats::Enrollment, params: &TrackerParams) -> Result<R
 /// the family the tracker computes (`k_max·k_ratio^ν`, `μπ/6`).
 pub fn gabor_params(file: &formats::Enrollment) -> Result<GaborParams, TrackerError> {
     let ratio = file.gabor_k[1] / file.gabor_k[0];
-    let p = GaborParams { k_max: file.gabor_k[0], k_ratio: ratio, sigma: file.gabor_sigma };
+    let p = GaborParams {
+        k_max: file.gabor_k[0],
+        k_ratio: ratio,
+        sigma: file.gabor_sigma,
+    };
     for nu in 0..4 {
         if (p.k(nu) - file.gabor_k[nu]).abs() > 1e-6 * file.gabor_k[nu].abs() {
-            return Err(TrackerError("the enrollment's gabor_k are not a geometric series".into()));
+            return Err(TrackerError(
+                "the enrollment's gabor_k are not a geometric series".into(),
+            ));
         }
     }
     for mu in 0..6 {
         if (p.phi(mu) - file.gabor_phi[mu]).abs() > 1e-6 {
-            return Err(TrackerError("the enrollment's gabor_phi are not μπ/6".into()));
+            return Err(TrackerError(
+                "the enrollment's gabor_phi are not μπ/6".into(),
+            ));
         }
     }
     Ok(p)
@@ -51,14 +70,22 @@ pub fn gabor_params(file: &formats::Enrollment) -> Result<GaborParams, TrackerEr
 
 /// The character's imitation model, when it has been built (`modeler character`).
 pub fn imitation(file: &formats::Character) -> Result<Imitation, TrackerError> {
-    let imi = file
-        .imitation
-        .as_ref()
-        .ok_or_else(|| TrackerError(format!("character '{}' has no imitation model yet: run `modeler character` on it", file.name)))?;
+    let imi = file.imitation.as_ref().ok_or_else(|| {
+        TrackerError(format!(
+            "character '{}' has no imitation model yet: run `modeler character` on it",
+            file.name
+        ))
+    })?;
     let dims = file.dims as usize;
-    let flat = |pts: &[[f64; 3]]| -> Vec<f64> { pts.iter().flat_map(|p| p[..dims].to_vec()).collect() };
-    let mut model = Imitation::new(dims, flat(&imi.mean), imi.modes.iter().map(|m| flat(m)).collect(), imi.sigma.clone())
-        .map_err(|e| TrackerError(format!("character '{}': {e}", file.name)))?;
+    let flat =
+        |pts: &[[f64; 3]]| -> Vec<f64> { pts.iter().flat_map(|p| p[..dims].to_vec()).collect() };
+    let mut model = Imitation::new(
+        dims,
+        flat(&imi.mean),
+        imi.modes.iter().map(|m| flat(m)).collect(),
+        imi.sigma.clone(),
+    )
+    .map_err(|e| TrackerError(format!("character '{}': {e}", file.name)))?;
     if let (Some(modes), Some(sigma)) = (&imi.modes_negative, &imi.sigma_negative) {
         model = model
             .with_negative(modes.iter().map(|m| flat(m)).collect(), sigma.clone())
@@ -75,12 +102,21 @@ pub fn imitation(file: &formats::Character) -> Result<Imitation, TrackerError> {
 pub fn face_pose(region_pose: &Similarity, params: &TrackerParams) -> FacePose {
     let inv = region_pose.inverse();
     let half = params.region_size as f64 / 2.0;
-    FacePose { centre: inv.apply([half, half]), scale: inv.scale() * params.rms_radius, roll: inv.rotation() }
+    FacePose {
+        centre: inv.apply([half, half]),
+        scale: inv.scale() * params.rms_radius,
+        roll: inv.rotation(),
+    }
 }
 
 /// The track file's pose columns.
 pub fn track_pose(pose: &FacePose) -> formats::Pose {
-    formats::Pose { x: pose.centre[0], y: pose.centre[1], scale: pose.scale, roll: pose.roll }
+    formats::Pose {
+        x: pose.centre[0],
+        y: pose.centre[1],
+        scale: pose.scale,
+        roll: pose.roll,
+    }
 }
 
 /// One frame's row of a track file (SPEC "track"): a lost frame leaves every value
@@ -106,7 +142,8 @@ pub fn track_row(
         points: r.points.clone(),
         expression: r.e.clone().unwrap_or_default(),
         pose: with_pose.then(|| track_pose(&face_pose(&r.pose, params))),
-        point_confidence: with_point_confidence.then(|| r.point_confidence.iter().map(|c| *c as f64).collect()),
+        point_confidence: with_point_confidence
+            .then(|| r.point_confidence.iter().map(|c| *c as f64).collect()),
     }
 }
 
@@ -115,7 +152,9 @@ pub fn track_row(
 /// packet's pose fields drive the same `Imitator` as a local frame. None for a
 /// pose that is not one (scale ≤ 0, non-finite).
 pub fn region_pose(pose: &FacePose, params: &TrackerParams) -> Option<Similarity> {
-    let finite = pose.centre.iter().all(|v| v.is_finite()) && pose.scale.is_finite() && pose.roll.is_finite();
+    let finite = pose.centre.iter().all(|v| v.is_finite())
+        && pose.scale.is_finite()
+        && pose.roll.is_finite();
     if !finite || pose.scale <= 0.0 || params.rms_radius <= 0.0 {
         return None;
     }
@@ -130,9 +169,14 @@ pub fn region_pose(pose: &FacePose, params: &TrackerParams) -> Option<Similarity
 
 /// The tracker's landmark map from a landmark-map file: it must take the Face
 /// Mesh's 468 vertices to the 68 iBUG points.
-pub fn landmark_map(file: &formats::LandmarkMap) -> Result<crate::face::map::LandmarkMap, TrackerError> {
+pub fn landmark_map(
+    file: &formats::LandmarkMap,
+) -> Result<crate::face::map::LandmarkMap, TrackerError> {
     if file.scheme.name != "ibug68" || file.scheme.len() != 68 {
-        return Err(TrackerError(format!("the landmark map gives scheme '{}', expected ibug68", file.scheme.name)));
+        return Err(TrackerError(format!(
+            "the landmark map gives scheme '{}', expected ibug68",
+            file.scheme.name
+        )));
     }
     if file.source_points != crate::face::mesh::VERTICES {
         return Err(TrackerError(format!(
@@ -142,11 +186,16 @@ pub fn landmark_map(file: &formats::LandmarkMap) -> Result<crate::face::map::Lan
             crate::face::mesh::VERTICES
         )));
     }
-    crate::face::map::LandmarkMap::new(file.indices.clone(), file.weights.clone()).map_err(TrackerError)
+    crate::face::map::LandmarkMap::new(file.indices.clone(), file.weights.clone())
+        .map_err(TrackerError)
 }
 
 /// The enrollment file of views learnt by the automatic front end.
-pub fn enrollment_of_views(scheme: &formats::Scheme, views: &[crate::auto::View], source: &str) -> formats::Enrollment {
+pub fn enrollment_of_views(
+    scheme: &formats::Scheme,
+    views: &[crate::auto::View],
+    source: &str,
+) -> formats::Enrollment {
     let views = views
         .iter()
         .map(|v| formats::EnrollmentView {

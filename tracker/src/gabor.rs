@@ -47,9 +47,9 @@
 //! Eq. 1 is discretised as `J_j(x) = Σ_n I(n) ψ_j(x − n)` (unit pixel area), the fast path
 //! uses the matching continuous transform `2π·ψ̂_j`.
 
-pub use crate::kernels::{GaborParams, NUM_FREQS, NUM_ORIENTS};
 use crate::image::GrayImage;
 use crate::jet::{Jet, NormJet, JET_LEN};
+pub use crate::kernels::{GaborParams, NUM_FREQS, NUM_ORIENTS};
 use num_complex::{Complex32, Complex64};
 use rustfft::{Fft, FftDirection, FftPlanner};
 use std::f64::consts::PI;
@@ -332,7 +332,8 @@ impl JetLanes {
         let mut out = Jet::ZERO;
         for nu in 0..NUM_FREQS {
             for mu in 0..NUM_ORIENTS {
-                out.0[mu + NUM_ORIENTS * nu] = Complex32::new(self.v[2 * nu][mu], self.v[2 * nu + 1][mu]);
+                out.0[mu + NUM_ORIENTS * nu] =
+                    Complex32::new(self.v[2 * nu][mu], self.v[2 * nu + 1][mu]);
             }
         }
         out
@@ -425,7 +426,12 @@ impl JetField {
         let inv = if n2 > 0.0 { 1.0 / n2.sqrt() } else { 0.0 };
         let mut best = f32::NEG_INFINITY;
         for t in targets {
-            let d: f32 = t.v.iter().flatten().zip(j.v.iter().flatten()).map(|(a, b)| a * b).sum();
+            let d: f32 =
+                t.v.iter()
+                    .flatten()
+                    .zip(j.v.iter().flatten())
+                    .map(|(a, b)| a * b)
+                    .sum();
             best = best.max(d * inv);
         }
         best
@@ -471,8 +477,16 @@ impl JetField {
     /// weights of all levels and both axes (`w[tap][ν]` for x, `w[tap][4 + ν]` for y).
     #[inline(always)]
     fn locate<const T: usize>(&self, x: f32, y: f32) -> Located<T> {
-        let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, (self.width - 1) as f32) };
-        let y = if y.is_nan() { 0.0 } else { y.clamp(0.0, (self.height - 1) as f32) };
+        let x = if x.is_nan() {
+            0.0
+        } else {
+            x.clamp(0.0, (self.width - 1) as f32)
+        };
+        let y = if y.is_nan() {
+            0.0
+        } else {
+            y.clamp(0.0, (self.height - 1) as f32)
+        };
         let mut tv = [0.0f32; 8];
         let mut idx = [(0usize, 0usize); NUM_FREQS];
         for (nu, lv) in self.levels.iter().enumerate() {
@@ -509,7 +523,8 @@ impl JetField {
                 }
             }
             for l in 0..8 {
-                let (cs, sn) = carrier_cos_sin(self.carrier_x[8 * nu + l], self.carrier_y[8 * nu + l], x, y);
+                let (cs, sn) =
+                    carrier_cos_sin(self.carrier_x[8 * nu + l], self.carrier_y[8 * nu + l], x, y);
                 let (re, im) = (acc[l], acc[8 + l]);
                 out.v[2 * nu][l] = cs * re - sn * im;
                 out.v[2 * nu + 1][l] = cs * im + sn * re;
@@ -524,16 +539,34 @@ impl JetField {
     /// and its cos/sin by polynomials.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn lanes_avx2<const T: usize>(&self, x: f32, y: f32) -> [std::arch::x86_64::__m256; 2 * NUM_FREQS] {
+    unsafe fn lanes_avx2<const T: usize>(
+        &self,
+        x: f32,
+        y: f32,
+    ) -> [std::arch::x86_64::__m256; 2 * NUM_FREQS] {
         use std::arch::x86_64::*;
         debug_assert_eq!(T, self.spline.taps());
         // Clamp, then all levels' grid positions at once (the scalar per-level form, with
         // Rust's saturating float → usize casts, was a third of the instructions).
-        let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, (self.width - 1) as f32) };
-        let y = if y.is_nan() { 0.0 } else { y.clamp(0.0, (self.height - 1) as f32) };
-        let uv = _mm256_mul_ps(_mm256_setr_ps(x, x, x, x, y, y, y, y), _mm256_loadu_ps(self.inv_h.as_ptr()));
+        let x = if x.is_nan() {
+            0.0
+        } else {
+            x.clamp(0.0, (self.width - 1) as f32)
+        };
+        let y = if y.is_nan() {
+            0.0
+        } else {
+            y.clamp(0.0, (self.height - 1) as f32)
+        };
+        let uv = _mm256_mul_ps(
+            _mm256_setr_ps(x, x, x, x, y, y, y, y),
+            _mm256_loadu_ps(self.inv_h.as_ptr()),
+        );
         // uv ≥ 0, so truncation is floor; the margin keeps the first tap + T − 1 in range.
-        let first = _mm256_min_epi32(_mm256_cvttps_epi32(uv), _mm256_loadu_si256(self.first_max.as_ptr() as *const __m256i));
+        let first = _mm256_min_epi32(
+            _mm256_cvttps_epi32(uv),
+            _mm256_loadu_si256(self.first_max.as_ptr() as *const __m256i),
+        );
         let t = _mm256_sub_ps(uv, _mm256_cvtepi32_ps(first));
         let mut idx = [0i32; 8];
         _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, first);
@@ -568,10 +601,24 @@ impl JetField {
             // Carrier phase of the eight lanes, as half angles in radians.
             let cx = self.carrier_x.as_ptr().add(8 * nu);
             let cy = self.carrier_y.as_ptr().add(8 * nu);
-            let t0 = _mm256_fmadd_pd(_mm256_loadu_pd(cx), xd, _mm256_mul_pd(_mm256_loadu_pd(cy), yd));
-            let t1 = _mm256_fmadd_pd(_mm256_loadu_pd(cx.add(4)), xd, _mm256_mul_pd(_mm256_loadu_pd(cy.add(4)), yd));
-            let h0 = _mm256_mul_pd(_mm256_sub_pd(t0, _mm256_floor_pd(_mm256_add_pd(t0, half_turn))), pi);
-            let h1 = _mm256_mul_pd(_mm256_sub_pd(t1, _mm256_floor_pd(_mm256_add_pd(t1, half_turn))), pi);
+            let t0 = _mm256_fmadd_pd(
+                _mm256_loadu_pd(cx),
+                xd,
+                _mm256_mul_pd(_mm256_loadu_pd(cy), yd),
+            );
+            let t1 = _mm256_fmadd_pd(
+                _mm256_loadu_pd(cx.add(4)),
+                xd,
+                _mm256_mul_pd(_mm256_loadu_pd(cy.add(4)), yd),
+            );
+            let h0 = _mm256_mul_pd(
+                _mm256_sub_pd(t0, _mm256_floor_pd(_mm256_add_pd(t0, half_turn))),
+                pi,
+            );
+            let h1 = _mm256_mul_pd(
+                _mm256_sub_pd(t1, _mm256_floor_pd(_mm256_add_pd(t1, half_turn))),
+                pi,
+            );
             let a = _mm256_set_m128(_mm256_cvtpd_ps(h1), _mm256_cvtpd_ps(h0));
             let (cs, sn) = cos_sin_double_avx2(a);
             // (cs + i sn)(re + i im)
@@ -583,7 +630,12 @@ impl JetField {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn best_similarity_avx2<const T: usize>(&self, x: f32, y: f32, targets: &[JetLanes]) -> f32 {
+    unsafe fn best_similarity_avx2<const T: usize>(
+        &self,
+        x: f32,
+        y: f32,
+        targets: &[JetLanes],
+    ) -> f32 {
         use std::arch::x86_64::*;
         let j = self.lanes_avx2::<T>(x, y);
         let mut n0 = _mm256_mul_ps(j[0], j[0]);
@@ -677,7 +729,9 @@ unsafe fn hsum_avx2(v: std::arch::x86_64::__m256) -> f32 {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
-unsafe fn cos_sin_double_avx2(a: std::arch::x86_64::__m256) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+unsafe fn cos_sin_double_avx2(
+    a: std::arch::x86_64::__m256,
+) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
     use std::arch::x86_64::*;
     let z = _mm256_mul_ps(a, a);
     let c = |v: f32| _mm256_set1_ps(v);
@@ -1228,7 +1282,6 @@ fn fast_mean(v: &[f32]) -> f32 {
     (total / v.len().max(1) as f64) as f32
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1297,7 +1350,11 @@ mod tests {
             let w = cubic_weights(t);
             assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
             // Taps at g = −1..2.
-            let m: f32 = w.iter().enumerate().map(|(g, &w)| w * (g as f32 - 1.0 - t)).sum();
+            let m: f32 = w
+                .iter()
+                .enumerate()
+                .map(|(g, &w)| w * (g as f32 - 1.0 - t))
+                .sum();
             assert!(m.abs() < 1e-5, "{t}: {m}");
             let r = cubic_weights(1.0 - t);
             for g in 0..4 {
@@ -1314,19 +1371,33 @@ mod tests {
             *c = Complex32::new((k as f32 * 0.7).sin(), (k as f32 * 1.3).cos());
         }
         assert_eq!(JetLanes::from_jet(&j).to_jet(), j);
-        assert_eq!(JetLanes::from_norm(&j.normalized()).to_jet(), Jet::from_floats(&j.normalized().v));
-        let img = GrayImage::from_fn(64, 48, |x, y| ((x * 7 + y * 13) % 23) as f32 + (x as f32 * 0.3).sin() * 40.0);
+        assert_eq!(
+            JetLanes::from_norm(&j.normalized()).to_jet(),
+            Jet::from_floats(&j.normalized().v)
+        );
+        let img = GrayImage::from_fn(64, 48, |x, y| {
+            ((x * 7 + y * 13) % 23) as f32 + (x as f32 * 0.3).sin() * 40.0
+        });
         for spline in [Spline::Cubic, Spline::Quintic] {
-            let opt = TransformOptions { spline, ..TransformOptions::default() };
+            let opt = TransformOptions {
+                spline,
+                ..TransformOptions::default()
+            };
             let mut t = JetTransform::with_options(64, 48, &GaborParams::default(), &opt);
             let f = t.transform(&img);
-            let refs = [f.jet_at(20.0, 20.0).normalized(), f.jet_at(30.5, 21.2).normalized()];
+            let refs = [
+                f.jet_at(20.0, 20.0).normalized(),
+                f.jet_at(30.5, 21.2).normalized(),
+            ];
             let lanes: Vec<JetLanes> = refs.iter().map(JetLanes::from_norm).collect();
             for &(x, y) in &[(20.0f32, 20.0f32), (30.4, 21.0), (5.2, 40.7)] {
                 let o = f.jet_at(x, y).normalized();
                 let want = refs[0].dot(&o).max(refs[1].dot(&o));
                 let got = f.best_similarity(x, y, &lanes);
-                assert!((got - want).abs() < 1e-5, "{spline:?} {x},{y}: {got} vs {want}");
+                assert!(
+                    (got - want).abs() < 1e-5,
+                    "{spline:?} {x},{y}: {got} vs {want}"
+                );
             }
         }
     }

@@ -302,7 +302,13 @@ impl GrayImage {
 /// into a grey region through `t` (region → frame, see [`SimilarityTransform`]):
 /// the tracker's per-frame warp, whose cost is the region's size, not the frame's
 /// (no whole-frame grey conversion). Outside the frame the border is repeated.
-pub fn warp_rgb8_to_gray(rgb: &[u8], width: usize, height: usize, t: &SimilarityTransform, out: &mut GrayImage) {
+pub fn warp_rgb8_to_gray(
+    rgb: &[u8],
+    width: usize,
+    height: usize,
+    t: &SimilarityTransform,
+    out: &mut GrayImage,
+) {
     let (ow, oh) = (out.width, out.height);
     if width == 0 || height == 0 || rgb.len() < 3 * width * height {
         out.data.iter_mut().for_each(|v| *v = 0.0);
@@ -311,7 +317,11 @@ pub fn warp_rgb8_to_gray(rgb: &[u8], width: usize, height: usize, t: &Similarity
     #[cfg(target_arch = "x86_64")]
     {
         // The gather offsets are i32: frames up to ~700 Mpx.
-        if width >= 3 && height >= 2 && 3 * width * height < (i32::MAX as usize) / 2 && crate::cpu::has_avx2_fma() {
+        if width >= 3
+            && height >= 2
+            && 3 * width * height < (i32::MAX as usize) / 2
+            && crate::cpu::has_avx2_fma()
+        {
             for v in 0..oh {
                 let row = &mut out.data[v * ow..(v + 1) * ow];
                 // SAFETY: avx2 and fma are present (checked above); the row function keeps
@@ -332,10 +342,22 @@ pub fn warp_rgb8_to_gray(rgb: &[u8], width: usize, height: usize, t: &Similarity
 /// One output pixel of [`warp_rgb8_to_gray`], with clamps (the border path). The position
 /// is computed directly (not incrementally) so that it matches the vector path's lanes.
 #[inline]
-fn sample_rgb8_luma(rgb: &[u8], width: usize, height: usize, t: &SimilarityTransform, u: usize, v: usize) -> f32 {
-    let luma = |i: usize| LUMA[0] * rgb[i] as f32 + LUMA[1] * rgb[i + 1] as f32 + LUMA[2] * rgb[i + 2] as f32;
+fn sample_rgb8_luma(
+    rgb: &[u8],
+    width: usize,
+    height: usize,
+    t: &SimilarityTransform,
+    u: usize,
+    v: usize,
+) -> f32 {
+    let luma = |i: usize| {
+        LUMA[0] * rgb[i] as f32 + LUMA[1] * rgb[i + 1] as f32 + LUMA[2] * rgb[i + 2] as f32
+    };
     let (x, y) = t.apply(u as f32, v as f32);
-    let (cx, cy) = (x.clamp(0.0, (width - 1) as f32), y.clamp(0.0, (height - 1) as f32));
+    let (cx, cy) = (
+        x.clamp(0.0, (width - 1) as f32),
+        y.clamp(0.0, (height - 1) as f32),
+    );
     let x0 = (cx as usize).min(width.saturating_sub(2));
     let y0 = (cy as usize).min(height.saturating_sub(2));
     let (x1, y1) = ((x0 + 1).min(width - 1), (y0 + 1).min(height - 1));
@@ -359,7 +381,14 @@ fn sample_rgb8_luma(rgb: &[u8], width: usize, height: usize, t: &SimilarityTrans
 /// clamped scalar path. Same arithmetic as the scalar path up to FMA rounding.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn warp_rgb8_row_avx2(rgb: &[u8], width: usize, height: usize, t: &SimilarityTransform, v: usize, row: &mut [f32]) {
+unsafe fn warp_rgb8_row_avx2(
+    rgb: &[u8],
+    width: usize,
+    height: usize,
+    t: &SimilarityTransform,
+    v: usize,
+    row: &mut [f32],
+) {
     use std::arch::x86_64::*;
     let ow = row.len();
     let (rx, ry) = t.apply(0.0, v as f32);
@@ -378,7 +407,11 @@ unsafe fn warp_rgb8_row_avx2(rgb: &[u8], width: usize, height: usize, t: &Simila
     let three = _mm256_set1_epi32(3);
     let vstride = _mm256_set1_epi32(stride);
     let mask = _mm256_set1_epi32(0xff);
-    let (l0, l1, l2) = (_mm256_set1_ps(LUMA[0]), _mm256_set1_ps(LUMA[1]), _mm256_set1_ps(LUMA[2]));
+    let (l0, l1, l2) = (
+        _mm256_set1_ps(LUMA[0]),
+        _mm256_set1_ps(LUMA[1]),
+        _mm256_set1_ps(LUMA[2]),
+    );
     let luma = |g: __m256i| -> __m256 {
         let r = _mm256_cvtepi32_ps(_mm256_and_si256(g, mask));
         let gg = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32::<8>(g), mask));
@@ -397,7 +430,10 @@ unsafe fn warp_rgb8_row_avx2(rgb: &[u8], width: usize, height: usize, t: &Simila
             let yi = _mm256_cvttps_epi32(y);
             let fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(xi));
             let fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(yi));
-            let i00 = _mm256_add_epi32(_mm256_mullo_epi32(yi, vstride), _mm256_mullo_epi32(xi, three));
+            let i00 = _mm256_add_epi32(
+                _mm256_mullo_epi32(yi, vstride),
+                _mm256_mullo_epi32(xi, three),
+            );
             let i01 = _mm256_add_epi32(i00, three);
             let i10 = _mm256_add_epi32(i00, vstride);
             let i11 = _mm256_add_epi32(i10, three);
@@ -534,7 +570,11 @@ impl<'a> Rgb8<'a> {
     /// Panics when `data` is shorter than `3·width·height`.
     pub fn new(width: usize, height: usize, data: &'a [u8]) -> Self {
         assert!(data.len() >= 3 * width * height, "Rgb8: buffer too short");
-        Rgb8 { width, height, data }
+        Rgb8 {
+            width,
+            height,
+            data,
+        }
     }
 }
 
@@ -546,7 +586,11 @@ impl ColourSource for Rgb8<'_> {
     #[inline]
     fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
         let i = 3 * (y * self.width + x);
-        [self.data[i] as f32, self.data[i + 1] as f32, self.data[i + 2] as f32]
+        [
+            self.data[i] as f32,
+            self.data[i + 1] as f32,
+            self.data[i + 2] as f32,
+        ]
     }
 }
 
@@ -562,7 +606,12 @@ pub fn sample_colour<S: ColourSource + ?Sized>(img: &S, x: f32, y: f32) -> [f32;
         // Fast path: all four neighbours exist.
         let (x0, y0) = (x as usize, y as usize);
         let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-        let (a, b, c, d) = (img.pixel(x0, y0), img.pixel(x0 + 1, y0), img.pixel(x0, y0 + 1), img.pixel(x0 + 1, y0 + 1));
+        let (a, b, c, d) = (
+            img.pixel(x0, y0),
+            img.pixel(x0 + 1, y0),
+            img.pixel(x0, y0 + 1),
+            img.pixel(x0 + 1, y0 + 1),
+        );
         let mut out = [0.0; 3];
         for k in 0..3 {
             let top = a[k] + fx * (b[k] - a[k]);
@@ -577,7 +626,12 @@ pub fn sample_colour<S: ColourSource + ?Sized>(img: &S, x: f32, y: f32) -> [f32;
     let y0 = (yc as usize).min(h.saturating_sub(2));
     let (fx, fy) = (xc - x0 as f32, yc - y0 as f32);
     let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (a, b, c, d) = (img.pixel(x0, y0), img.pixel(x1, y0), img.pixel(x0, y1), img.pixel(x1, y1));
+    let (a, b, c, d) = (
+        img.pixel(x0, y0),
+        img.pixel(x1, y0),
+        img.pixel(x0, y1),
+        img.pixel(x1, y1),
+    );
     let mut out = [0.0; 3];
     for k in 0..3 {
         let top = a[k] + fx * (b[k] - a[k]);
@@ -586,7 +640,6 @@ pub fn sample_colour<S: ColourSource + ?Sized>(img: &S, x: f32, y: f32) -> [f32;
     }
     out
 }
-
 
 #[cfg(test)]
 mod tests {

@@ -27,7 +27,15 @@ impl Imitator {
     /// character's drawing area (its centre is the centre of pose transfer).
     pub fn new(imitation: Imitation, face_sigma: Vec<f64>, canvas: [f64; 2]) -> Imitator {
         let shape = imitation.mean().to_vec();
-        Imitator { imitation, face_sigma, canvas, transfer: None, follow_pose: true, shape, has_shape: false }
+        Imitator {
+            imitation,
+            face_sigma,
+            canvas,
+            transfer: None,
+            follow_pose: true,
+            shape,
+            has_shape: false,
+        }
     }
 
     pub fn dims(&self) -> usize {
@@ -48,12 +56,15 @@ impl Imitator {
     /// shape. Returns the shape (l·dims, character pixels).
     pub fn update(&mut self, result: &FrameResult, params: &TrackerParams) -> &[f64] {
         if let (true, Some(e)) = (result.success, result.e.as_ref()) {
-            self.imitation.character_shape_into(e, &self.face_sigma, &mut self.shape);
+            self.imitation
+                .character_shape_into(e, &self.face_sigma, &mut self.shape);
             let pose: FacePose = face_pose(&result.pose, params);
             if self.follow_pose {
                 let canvas_centre = [self.canvas[0] / 2.0, self.canvas[1] / 2.0];
                 let size = self.imitation.size();
-                let transfer = *self.transfer.get_or_insert_with(|| PoseTransfer::new(pose, canvas_centre, size));
+                let transfer = *self
+                    .transfer
+                    .get_or_insert_with(|| PoseTransfer::new(pose, canvas_centre, size));
                 transfer.apply(&pose, &mut self.shape, self.imitation.dims());
             }
             self.has_shape = true;
@@ -68,7 +79,11 @@ impl Imitator {
         let mut shape = self.imitation.character_shape(e, &self.face_sigma);
         if let Some((reference, current)) = pose {
             let canvas_centre = [self.canvas[0] / 2.0, self.canvas[1] / 2.0];
-            PoseTransfer::new(*reference, canvas_centre, self.imitation.size()).apply(current, &mut shape, self.imitation.dims());
+            PoseTransfer::new(*reference, canvas_centre, self.imitation.size()).apply(
+                current,
+                &mut shape,
+                self.imitation.dims(),
+            );
         }
         shape
     }

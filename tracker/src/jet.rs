@@ -5,7 +5,6 @@ pub use crate::kernels::JET_LEN;
 use crate::kernels::{GaborParams, NUM_FREQS, NUM_ORIENTS};
 use num_complex::Complex32;
 
-
 /// A jet (paper eq. 4): the 24 complex Gabor coefficients at one point, index
 /// `j = μ + 6ν` (ν = frequency, 0 = highest; μ = orientation).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -218,7 +217,8 @@ pub fn phase_similarity(
 /// [`GaborParams::wave_vectors`], cached for the default parameters: computing them
 /// (72 transcendental calls) cost more than the displacement estimate itself.
 fn wave_vectors(params: &GaborParams) -> [(f64, f64); JET_LEN] {
-    static DEFAULT: std::sync::OnceLock<(GaborParams, [(f64, f64); JET_LEN])> = std::sync::OnceLock::new();
+    static DEFAULT: std::sync::OnceLock<(GaborParams, [(f64, f64); JET_LEN])> =
+        std::sync::OnceLock::new();
     let (p, kv) = DEFAULT.get_or_init(|| {
         let p = GaborParams::default();
         (p, p.wave_vectors())

@@ -81,4 +81,3 @@ fn spectrum_at(kx: f64, ky: f64, sigma: f64, wx: f64, wy: f64) -> f64 {
     let d2 = (wx - kx) * (wx - kx) + (wy - ky) * (wy - ky);
     2.0 * PI * ((-c * d2).exp() - (-c * (wx * wx + wy * wy + k2)).exp())
 }
-

@@ -67,7 +67,8 @@ pub fn scheme_for(files: &TrackerFiles) -> Result<Scheme, String> {
     };
     match model {
         Some(p) => Ok(ModelFile::read(&p, None).map_err(|e| e.to_string())?.scheme),
-        None => Scheme::builtin("paper38").ok_or_else(|| "the built-in scheme paper38 is missing".to_string()),
+        None => Scheme::builtin("paper38")
+            .ok_or_else(|| "the built-in scheme paper38 is missing".to_string()),
     }
 }
 
@@ -75,7 +76,10 @@ pub fn scheme_for(files: &TrackerFiles) -> Result<Scheme, String> {
 pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loaded, String> {
     let mut notices = vec![];
     let enrollment = match &files.enrollment {
-        Some(p) => Some((Enrollment::read(p, None).map_err(|e| e.to_string())?, p.clone())),
+        Some(p) => Some((
+            Enrollment::read(p, None).map_err(|e| e.to_string())?,
+            p.clone(),
+        )),
         None => None,
     };
     let explicit_scheme = match &files.scheme {
@@ -94,7 +98,10 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
     }
     let model = match &files.model {
         ModelChoice::None => None,
-        ModelChoice::Path(p) => Some((ModelFile::read(p, None).map_err(|e| e.to_string())?, p.clone())),
+        ModelChoice::Path(p) => Some((
+            ModelFile::read(p, None).map_err(|e| e.to_string())?,
+            p.clone(),
+        )),
         ModelChoice::Default => {
             // The default model of the scheme asked for (model_<scheme>.npz), else model.npz.
             let wanted = enrollment
@@ -113,7 +120,9 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
         (Some((e, _)), _, _) => e.scheme.clone(),
         (None, Some(s), _) => s.clone(),
         (None, None, Some((m, _))) => m.scheme.clone(),
-        (None, None, None) => Scheme::builtin("paper38").ok_or("the built-in scheme paper38 is missing")?,
+        (None, None, None) => {
+            Scheme::builtin("paper38").ok_or("the built-in scheme paper38 is missing")?
+        }
     };
     let model = match model {
         Some((m, p)) if m.scheme.name != scheme.name || m.scheme.len() != scheme.len() => {
@@ -138,7 +147,9 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
         m => m,
     };
     let tracker_model = match &model {
-        Some((m, p)) => Some(convert::expression_model(m).map_err(|e| format!("{}: {e}", p.display()))?),
+        Some((m, p)) => {
+            Some(convert::expression_model(m).map_err(|e| format!("{}: {e}", p.display()))?)
+        }
         None => None,
     };
     let reference = match &enrollment {
@@ -148,7 +159,8 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
         )),
         None => None,
     };
-    let fittable = scheme.points.iter().all(|p| p.ibug68.is_some()) && crate::metrics::eye_corners(&scheme).is_some();
+    let fittable = scheme.points.iter().all(|p| p.ibug68.is_some())
+        && crate::metrics::eye_corners(&scheme).is_some();
     let fit = files.fit && (fittable || reference.is_none());
     if files.fit && !fit {
         notices.push(format!(
@@ -162,13 +174,24 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
             Some((r, g)) => (Some(r), g),
             None => (None, GaborParams::default()),
         };
-        let auto = AutoTracker::new(finder, scheme.clone(), tracker_model, params, gabor, reference).map_err(|e| e.to_string())?;
+        let auto = AutoTracker::new(
+            finder,
+            scheme.clone(),
+            tracker_model,
+            params,
+            gabor,
+            reference,
+        )
+        .map_err(|e| e.to_string())?;
         FaceTracker::Auto(Box::new(auto))
     } else {
         let Some((reference, gabor)) = reference else {
-            return Err("the paper's tracker alone (--no-fit) needs the person's --enrollment".into());
+            return Err(
+                "the paper's tracker alone (--no-fit) needs the person's --enrollment".into(),
+            );
         };
-        let mut t = Tracker::new(reference, tracker_model, params, gabor).map_err(|e| e.to_string())?;
+        let mut t =
+            Tracker::new(reference, tracker_model, params, gabor).map_err(|e| e.to_string())?;
         t.set_scheme(&scheme);
         FaceTracker::Jets(Box::new(t))
     };
@@ -182,7 +205,12 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
 
 /// Writes the views a tracker learnt as an enrollment (`--save-enrollment`).
 /// Errors when there are none.
-pub fn save_views(tracker: &FaceTracker, scheme: &Scheme, source: &str, path: &Path) -> Result<usize, String> {
+pub fn save_views(
+    tracker: &FaceTracker,
+    scheme: &Scheme,
+    source: &str,
+    path: &Path,
+) -> Result<usize, String> {
     if !tracker.learns() {
         return Err(format!(
             "{}: not written: the tracker learns nothing from the video when an enrollment is given (or with --no-fit)",

@@ -7,7 +7,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "tracker", version, about = "Gabor-jet face tracking and imitation (Cao & Guo)")]
+#[command(
+    name = "tracker",
+    version,
+    about = "Gabor-jet face tracking and imitation (Cao & Guo)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

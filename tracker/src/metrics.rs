@@ -7,13 +7,19 @@ use mimic_formats::Scheme;
 /// The outer eye corners of a scheme (right, left), by their names in the built-ins.
 pub fn eye_corners(scheme: &Scheme) -> Option<(usize, usize)> {
     let find = |names: &[&str]| names.iter().find_map(|n| scheme.index_of(n));
-    Some((find(&["eye_r_outer", "eye_r_0"])?, find(&["eye_l_outer", "eye_l_3"])?))
+    Some((
+        find(&["eye_r_outer", "eye_r_0"])?,
+        find(&["eye_l_outer", "eye_l_3"])?,
+    ))
 }
 
 /// Indices of the inner points.
 pub fn inner_points(scheme: &Scheme) -> Vec<usize> {
     (0..scheme.len())
-        .filter(|&i| scheme.points[i].group != "contour" && !(scheme.name == "ibug68" && (i == 60 || i == 64)))
+        .filter(|&i| {
+            scheme.points[i].group != "contour"
+                && !(scheme.name == "ibug68" && (i == 60 || i == 64))
+        })
         .collect()
 }
 

@@ -83,9 +83,11 @@ impl MouthLayout {
                 inner_corners: all(&["lip_inner_r_corner", "lip_inner_l_corner"]),
             }
         } else {
-            let outer: Option<Vec<usize>> = (0..12).map(|k| idx(&format!("lip_outer_{k}"))).collect();
+            let outer: Option<Vec<usize>> =
+                (0..12).map(|k| idx(&format!("lip_outer_{k}"))).collect();
             let outer = outer?;
-            let inner: Option<Vec<usize>> = (0..8).map(|k| idx(&format!("lip_inner_{k}"))).collect();
+            let inner: Option<Vec<usize>> =
+                (0..8).map(|k| idx(&format!("lip_inner_{k}"))).collect();
             let (inner_upper, inner_lower, inner_corners) = match inner {
                 Some(i) => (i[1..4].to_vec(), i[5..8].to_vec(), vec![i[0], i[4]]),
                 None => (vec![], vec![], vec![]),
@@ -107,24 +109,39 @@ impl MouthLayout {
         !self.upper.is_empty()
             && !self.lower.is_empty()
             && self.right_corner != self.left_corner
-            && [&self.upper, &self.lower, &self.inner_upper, &self.inner_lower, &self.inner_corners]
-                .iter()
-                .all(|v| v.len() <= MAX_POINTS_PER_KIND)
+            && [
+                &self.upper,
+                &self.lower,
+                &self.inner_upper,
+                &self.inner_lower,
+                &self.inner_corners,
+            ]
+            .iter()
+            .all(|v| v.len() <= MAX_POINTS_PER_KIND)
     }
 
     /// The largest point index used, plus one.
     pub fn min_points(&self) -> usize {
-        [&self.upper, &self.lower, &self.inner_upper, &self.inner_lower, &self.inner_corners]
-            .iter()
-            .flat_map(|v| v.iter())
-            .chain([&self.right_corner, &self.left_corner])
-            .max()
-            .map_or(0, |m| m + 1)
+        [
+            &self.upper,
+            &self.lower,
+            &self.inner_upper,
+            &self.inner_lower,
+            &self.inner_corners,
+        ]
+        .iter()
+        .flat_map(|v| v.iter())
+        .chain([&self.right_corner, &self.left_corner])
+        .max()
+        .map_or(0, |m| m + 1)
     }
 
     /// Indices of the outer-lip points: corners, upper, lower.
     pub fn outer(&self) -> impl Iterator<Item = usize> + '_ {
-        [self.right_corner, self.left_corner].into_iter().chain(self.upper.iter().copied()).chain(self.lower.iter().copied())
+        [self.right_corner, self.left_corner]
+            .into_iter()
+            .chain(self.upper.iter().copied())
+            .chain(self.lower.iter().copied())
     }
 }
 
@@ -253,7 +270,10 @@ impl LipFit {
     /// Image point → mouth frame `(u, v)`.
     pub fn to_mouth(&self, p: [f64; 2]) -> [f64; 2] {
         let (dx, dy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
-        [dx * self.axis[0] + dy * self.axis[1], -dx * self.axis[1] + dy * self.axis[0]]
+        [
+            dx * self.axis[0] + dy * self.axis[1],
+            -dx * self.axis[1] + dy * self.axis[0],
+        ]
     }
 
     /// Mouth frame `(u, v)` → image point.
@@ -267,12 +287,18 @@ impl LipFit {
     /// The upper boundary's `v` at `u` (mouth frame, pixels), held constant beyond
     /// the range of its edges.
     pub fn upper_at(&self, u: f64) -> f64 {
-        poly(&self.upper, u.clamp(self.upper_range[0], self.upper_range[1]) / self.half_width)
+        poly(
+            &self.upper,
+            u.clamp(self.upper_range[0], self.upper_range[1]) / self.half_width,
+        )
     }
 
     /// The lower boundary's `v` at `u`, likewise.
     pub fn lower_at(&self, u: f64) -> f64 {
-        poly(&self.lower, u.clamp(self.lower_range[0], self.lower_range[1]) / self.half_width)
+        poly(
+            &self.lower,
+            u.clamp(self.lower_range[0], self.lower_range[1]) / self.half_width,
+        )
     }
 
     /// The corner where the curves end: `0` right, `1` left; image pixels.
@@ -287,8 +313,16 @@ impl LipFit {
         let n = n.max(2);
         (0..n)
             .map(|i| {
-                let u = self.extent[0] + (self.extent[1] - self.extent[0]) * i as f64 / (n - 1) as f64;
-                self.to_image([u, if lower { self.lower_at(u) } else { self.upper_at(u) }])
+                let u =
+                    self.extent[0] + (self.extent[1] - self.extent[0]) * i as f64 / (n - 1) as f64;
+                self.to_image([
+                    u,
+                    if lower {
+                        self.lower_at(u)
+                    } else {
+                        self.upper_at(u)
+                    },
+                ])
             })
             .collect()
     }
@@ -338,7 +372,10 @@ struct Polyline {
 
 impl Polyline {
     fn new() -> Self {
-        Polyline { pts: [[0.0; 2]; MAX_POINTS_PER_KIND + 2], n: 0 }
+        Polyline {
+            pts: [[0.0; 2]; MAX_POINTS_PER_KIND + 2],
+            n: 0,
+        }
     }
 
     fn push(&mut self, p: [f64; 2]) {
@@ -364,18 +401,28 @@ impl Polyline {
         for w in p.windows(2) {
             if u <= w[1][0] {
                 let d = w[1][0] - w[0][0];
-                return if d > 1e-12 { w[0][1] + (u - w[0][0]) / d * (w[1][1] - w[0][1]) } else { w[1][1] };
+                return if d > 1e-12 {
+                    w[0][1] + (u - w[0][0]) / d * (w[1][1] - w[0][1])
+                } else {
+                    w[1][1]
+                };
             }
         }
         p[p.len() - 1][1]
     }
 
     fn min_v(&self) -> f64 {
-        self.pts[..self.n].iter().map(|p| p[1]).fold(f64::INFINITY, f64::min)
+        self.pts[..self.n]
+            .iter()
+            .map(|p| p[1])
+            .fold(f64::INFINITY, f64::min)
     }
 
     fn max_v(&self) -> f64 {
-        self.pts[..self.n].iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max)
+        self.pts[..self.n]
+            .iter()
+            .map(|p| p[1])
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 }
 
@@ -415,7 +462,10 @@ impl Frame {
                     return None;
                 }
                 let (dx, dy) = (p[0] - f.origin[0], p[1] - f.origin[1]);
-                poly.push([dx * f.axis[0] + dy * f.axis[1], -dx * f.axis[1] + dy * f.axis[0]]);
+                poly.push([
+                    dx * f.axis[0] + dy * f.axis[1],
+                    -dx * f.axis[1] + dy * f.axis[0],
+                ]);
             }
             poly.sort();
         }
@@ -432,7 +482,12 @@ fn quantile(buf: &mut [f32], q: f64) -> f32 {
 // ---------------------------------------------------------------------- fitting
 
 /// [`fit_lips_with`] with a fresh workspace (allocates; for one-off use).
-pub fn fit_lips(rgb: &RgbImage, points: &[[f64; 2]], layout: &MouthLayout, params: &LipParams) -> Option<LipFit> {
+pub fn fit_lips(
+    rgb: &RgbImage,
+    points: &[[f64; 2]],
+    layout: &MouthLayout,
+    params: &LipParams,
+) -> Option<LipFit> {
     fit_lips_with(&mut MouthWorkspace::new(), rgb, points, layout, params)
 }
 
@@ -514,7 +569,11 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
     let (ax, ay) = (frame.axis[0] as f32, frame.axis[1] as f32);
     let st = step as f32;
     // Above ~1.25 px a step skips pixels: average four sub-samples (a box prefilter).
-    let (sub, q) = if step > 1.25 { (true, 0.25 * st) } else { (false, 0.0) };
+    let (sub, q) = if step > 1.25 {
+        (true, 0.25 * st)
+    } else {
+        (false, 0.0)
+    };
     let (ox, oy) = (frame.origin[0] as f32, frame.origin[1] as f32);
     for j in 0..cols {
         let u = u0 as f32 + j as f32 * st;
@@ -574,7 +633,11 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
             for i in (0..rows).step_by(2) {
                 let v = v0 + i as f64 * step;
                 let k = j * rows + i;
-                let (skin_here, lip_here) = if half == 0 { (v < vu - gap, v > vu && v < mid) } else { (v > vl + gap, v >= mid && v < vl) };
+                let (skin_here, lip_here) = if half == 0 {
+                    (v < vu - gap, v > vu && v < mid)
+                } else {
+                    (v > vl + gap, v >= mid && v < vl)
+                };
                 if skin_here {
                     ws.ring.push(ws.lik[k]);
                 } else if lip_here && ws.tmp[k] >= dark {
@@ -594,7 +657,10 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
         let diff = (lip - skin) as f64;
         let c = diff / spread as f64;
         if !(diff >= params.min_chroma_difference && c >= params.min_contrast) {
-            return Err(LowContrast { difference: diff, contrast: c });
+            return Err(LowContrast {
+                difference: diff,
+                contrast: c,
+            });
         }
         contrast = contrast.min(c);
         *st_out = (skin, 1.0 / (lip - skin), c);
@@ -615,7 +681,8 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
     for j in 0..cols {
         let (jl, jr) = (j.saturating_sub(1), (j + 1).min(cols - 1));
         for i in 0..rows {
-            ws.tmp[j * rows + i] = 0.25 * (ws.lik[jl * rows + i] + 2.0 * ws.lik[j * rows + i] + ws.lik[jr * rows + i]);
+            ws.tmp[j * rows + i] =
+                0.25 * (ws.lik[jl * rows + i] + 2.0 * ws.lik[j * rows + i] + ws.lik[jr * rows + i]);
         }
     }
     for j in 0..cols {
@@ -633,10 +700,13 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
     ws.presence.clear();
     for j in 0..cols {
         let col = &ws.lik[j * rows..(j + 1) * rows];
-        ws.presence.push(col.iter().copied().fold(f32::NEG_INFINITY, f32::max));
+        ws.presence
+            .push(col.iter().copied().fold(f32::NEG_INFINITY, f32::max));
     }
     let jc = ((-u0) / step).round() as usize;
-    let jc = (jc.saturating_sub(2)..=(jc + 2).min(cols - 1)).find(|&j| ws.presence[j] >= 0.5).ok_or(NoCentre)?;
+    let jc = (jc.saturating_sub(2)..=(jc + 2).min(cols - 1))
+        .find(|&j| ws.presence[j] >= 0.5)
+        .ok_or(NoCentre)?;
     let walk = |dir: isize| -> f64 {
         let p = &ws.presence;
         let mut j = jc as isize;
@@ -721,8 +791,12 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
 
     // 6. Robust quartics.
     let floor = params.outlier_steps * step;
-    let (upper, up_n, up_ss) = robust_quartic(&ws.up_t, &ws.up_v, &mut ws.up_in, &mut ws.resid, floor).ok_or(NoCurve { lower: false })?;
-    let (lower, lo_n, lo_ss) = robust_quartic(&ws.lo_t, &ws.lo_v, &mut ws.lo_in, &mut ws.resid, floor).ok_or(NoCurve { lower: true })?;
+    let (upper, up_n, up_ss) =
+        robust_quartic(&ws.up_t, &ws.up_v, &mut ws.up_in, &mut ws.resid, floor)
+            .ok_or(NoCurve { lower: false })?;
+    let (lower, lo_n, lo_ss) =
+        robust_quartic(&ws.lo_t, &ws.lo_v, &mut ws.lo_in, &mut ws.resid, floor)
+            .ok_or(NoCurve { lower: true })?;
     let coverage = (up_n + lo_n) as f64 / (2 * n_cols) as f64;
     let residual = ((up_ss + lo_ss) / (up_n + lo_n) as f64).sqrt();
     if coverage < params.min_coverage {
@@ -752,11 +826,20 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
     // The curves may move the contour but not reshape it wildly: the points of each
     // lip must move by similar amounts (a tracker's error is mostly a shift).
     let limit = params.max_shape_change * width;
-    for (ids, a, r) in [(&layout.upper, &upper, upper_range), (&layout.lower, &lower, lower_range)] {
+    for (ids, a, r) in [
+        (&layout.upper, &upper, upper_range),
+        (&layout.lower, &lower, lower_range),
+    ] {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for &i in ids.iter() {
-            let (dx, dy) = (points[i][0] - frame.origin[0], points[i][1] - frame.origin[1]);
-            let (u, v) = (dx * frame.axis[0] + dy * frame.axis[1], -dx * frame.axis[1] + dy * frame.axis[0]);
+            let (dx, dy) = (
+                points[i][0] - frame.origin[0],
+                points[i][1] - frame.origin[1],
+            );
+            let (u, v) = (
+                dx * frame.axis[0] + dy * frame.axis[1],
+                -dx * frame.axis[1] + dy * frame.axis[0],
+            );
             if u < r[0] - step || u > r[1] + step {
                 continue;
             }
@@ -819,7 +902,13 @@ fn first_rise(col: &[f32], reverse: bool, min_edge: f32) -> Option<f64> {
 
 /// Least-squares quartic `v(t)` with outlier rejection; returns the coefficients,
 /// the inlier count and the inliers' sum of squared residuals.
-fn robust_quartic(t: &[f64], v: &[f64], inl: &mut Vec<bool>, resid: &mut Vec<f64>, floor: f64) -> Option<([f64; 5], usize, f64)> {
+fn robust_quartic(
+    t: &[f64],
+    v: &[f64],
+    inl: &mut Vec<bool>,
+    resid: &mut Vec<f64>,
+    floor: f64,
+) -> Option<([f64; 5], usize, f64)> {
     let n = t.len();
     if n < 6 {
         return None;
@@ -932,13 +1021,20 @@ fn solve_quartic(t: &[f64], v: &[f64], inl: &[bool]) -> Option<[f64; 5]> {
 ///   the inner one moves with it. Their relative position between the curves would
 ///   instead stretch the lips as the mouth opens.
 pub fn adjust_mouth(points: &mut [[f64; 2]], fit: &LipFit, layout: &MouthLayout, weight: f64) {
-    let w = if weight.is_finite() { weight.clamp(0.0, 1.0) } else { 0.0 };
+    let w = if weight.is_finite() {
+        weight.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     if w == 0.0 || layout.min_points() > points.len() {
         return;
     }
     // Old outer contour, in the fit's frame (before anything moves).
     let (mut old_up, mut old_lo) = (Polyline::new(), Polyline::new());
-    let (cr, cl) = (fit.to_mouth(points[layout.right_corner]), fit.to_mouth(points[layout.left_corner]));
+    let (cr, cl) = (
+        fit.to_mouth(points[layout.right_corner]),
+        fit.to_mouth(points[layout.left_corner]),
+    );
     for (poly, ids) in [(&mut old_up, &layout.upper), (&mut old_lo, &layout.lower)] {
         poly.push(cr);
         poly.push(cl);
@@ -968,7 +1064,10 @@ pub fn adjust_mouth(points: &mut [[f64; 2]], fit: &LipFit, layout: &MouthLayout,
     }
     for (side, i) in [(0, layout.right_corner), (1, layout.left_corner)] {
         let u = fit.extent[side];
-        move_to(&mut points[i], [u, 0.5 * (fit.upper_at(u) + fit.lower_at(u))]);
+        move_to(
+            &mut points[i],
+            [u, 0.5 * (fit.upper_at(u) + fit.lower_at(u))],
+        );
     }
     let du = |u: f64| fit.upper_at(u) - old_up.at(u);
     let dl = |u: f64| fit.lower_at(u) - old_lo.at(u);
@@ -1000,7 +1099,15 @@ mod tests {
         let s = Scheme::paper38();
         assert_eq!(p.right_corner, s.index_of("mouth_r_corner").unwrap());
         assert_eq!(p.left_corner, s.index_of("mouth_l_corner").unwrap());
-        assert_eq!((p.upper.len(), p.lower.len(), p.inner_upper.len(), p.inner_lower.len()), (3, 3, 1, 1));
+        assert_eq!(
+            (
+                p.upper.len(),
+                p.lower.len(),
+                p.inner_upper.len(),
+                p.inner_lower.len()
+            ),
+            (3, 3, 1, 1)
+        );
         let i = MouthLayout::from_scheme(&Scheme::ibug68()).expect("ibug68 has a mouth");
         assert_eq!((i.right_corner, i.left_corner), (48, 54));
         assert_eq!(i.upper, vec![49, 50, 51, 52, 53]);

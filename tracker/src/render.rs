@@ -45,7 +45,9 @@ impl fmt::Display for RenderError {
 impl std::error::Error for RenderError {}
 
 fn err(message: impl Into<String>) -> RenderError {
-    RenderError { message: message.into() }
+    RenderError {
+        message: message.into(),
+    }
 }
 
 /// An 8-bit colour with straight (not premultiplied) alpha.
@@ -60,7 +62,12 @@ pub struct Rgba {
 impl Rgba {
     pub const WHITE: Rgba = Rgba::rgb(255, 255, 255);
     pub const BLACK: Rgba = Rgba::rgb(0, 0, 0);
-    pub const TRANSPARENT: Rgba = Rgba { r: 0, g: 0, b: 0, a: 0 };
+    pub const TRANSPARENT: Rgba = Rgba {
+        r: 0,
+        g: 0,
+        b: 0,
+        a: 0,
+    };
 
     pub const fn rgb(r: u8, g: u8, b: u8) -> Rgba {
         Rgba { r, g, b, a: 255 }
@@ -78,14 +85,28 @@ impl Rgba {
         }
         let byte = |i: usize| u8::from_str_radix(&h[i..i + 2], 16).ok();
         let a = if h.len() == 8 { byte(6)? } else { 255 };
-        Some(Rgba { r: byte(0)?, g: byte(2)?, b: byte(4)?, a })
+        Some(Rgba {
+            r: byte(0)?,
+            g: byte(2)?,
+            b: byte(4)?,
+            a,
+        })
     }
 
     /// Linear mix: `t = 0` gives `self`, `t = 1` gives `other`.
     pub fn lerp(self, other: Rgba, t: f64) -> Rgba {
-        let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+        let t = if t.is_finite() {
+            t.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let m = |a: u8, b: u8| (a as f64 + (b as f64 - a as f64) * t).round() as u8;
-        Rgba { r: m(self.r, other.r), g: m(self.g, other.g), b: m(self.b, other.b), a: m(self.a, other.a) }
+        Rgba {
+            r: m(self.r, other.r),
+            g: m(self.g, other.g),
+            b: m(self.b, other.b),
+            a: m(self.a, other.a),
+        }
     }
 
     fn paint(self) -> Paint<'static> {
@@ -119,11 +140,25 @@ impl Default for Transform2D {
 }
 
 impl Transform2D {
-    pub const IDENTITY: Transform2D = Transform2D { a: 1.0, b: 0.0, c: 0.0, d: 1.0, tx: 0.0, ty: 0.0 };
+    pub const IDENTITY: Transform2D = Transform2D {
+        a: 1.0,
+        b: 0.0,
+        c: 0.0,
+        d: 1.0,
+        tx: 0.0,
+        ty: 0.0,
+    };
 
     /// Uniform scale `s` then translation.
     pub fn scale_translate(s: f64, tx: f64, ty: f64) -> Transform2D {
-        Transform2D { a: s, b: 0.0, c: 0.0, d: s, tx, ty }
+        Transform2D {
+            a: s,
+            b: 0.0,
+            c: 0.0,
+            d: s,
+            tx,
+            ty,
+        }
     }
 
     pub fn translate(tx: f64, ty: f64) -> Transform2D {
@@ -139,7 +174,11 @@ impl Transform2D {
     pub fn fit(source: [f64; 2], target: [f64; 4], margin: f64) -> Transform2D {
         let [sw, sh] = source;
         let [x, y, w, h] = target;
-        let margin = if margin.is_finite() { margin.max(0.0) } else { 0.0 };
+        let margin = if margin.is_finite() {
+            margin.max(0.0)
+        } else {
+            0.0
+        };
         let (aw, ah) = ((w - 2.0 * margin).max(0.0), (h - 2.0 * margin).max(0.0));
         if !(sw > 0.0 && sh > 0.0 && aw.is_finite() && ah.is_finite()) {
             return Transform2D::scale_translate(0.0, x, y);
@@ -152,7 +191,10 @@ impl Transform2D {
     }
 
     pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
-        [self.a * p[0] + self.c * p[1] + self.tx, self.b * p[0] + self.d * p[1] + self.ty]
+        [
+            self.a * p[0] + self.c * p[1] + self.tx,
+            self.b * p[0] + self.d * p[1] + self.ty,
+        ]
     }
 
     /// `self` after `first`: `(self ∘ first)(p) = self(first(p))`.
@@ -207,7 +249,12 @@ impl Canvas {
     pub fn from_rgb(rgb: &[u8], width: u32, height: u32) -> Result<Canvas, RenderError> {
         check_rgb(rgb, width, height)?;
         let mut c = Canvas::new(width, height);
-        for (dst, src) in c.pixmap.data_mut().chunks_exact_mut(4).zip(rgb.chunks_exact(3)) {
+        for (dst, src) in c
+            .pixmap
+            .data_mut()
+            .chunks_exact_mut(4)
+            .zip(rgb.chunks_exact(3))
+        {
             dst.copy_from_slice(&[src[0], src[1], src[2], 255]);
         }
         Ok(c)
@@ -223,7 +270,9 @@ impl Canvas {
 
     /// Fills the whole canvas with a colour (replacing, not blending).
     pub fn clear(&mut self, colour: Rgba) {
-        self.pixmap.fill(tiny_skia::Color::from_rgba8(colour.r, colour.g, colour.b, colour.a));
+        self.pixmap.fill(tiny_skia::Color::from_rgba8(
+            colour.r, colour.g, colour.b, colour.a,
+        ));
     }
 
     /// 8-bit RGB, rows top to bottom, no padding; transparent parts come out as if
@@ -272,7 +321,9 @@ impl Canvas {
 fn check_rgb(rgb: &[u8], width: u32, height: u32) -> Result<(), RenderError> {
     let want = width as usize * height as usize * 3;
     if width == 0 || height == 0 {
-        return Err(err(format!("an RGB image of {width}×{height} pixels is empty")));
+        return Err(err(format!(
+            "an RGB image of {width}×{height} pixels is empty"
+        )));
     }
     if rgb.len() != want {
         return Err(err(format!(
@@ -286,7 +337,13 @@ fn check_rgb(rgb: &[u8], width: u32, height: u32) -> Result<(), RenderError> {
 /// Copies an 8-bit RGB image onto the canvas with its top-left pixel at `at`
 /// (canvas pixels; may be negative or hang over the edge: clipped). Opaque copy,
 /// no blending or scaling.
-pub fn blit_frame(canvas: &mut Canvas, rgb: &[u8], width: u32, height: u32, at: [i32; 2]) -> Result<(), RenderError> {
+pub fn blit_frame(
+    canvas: &mut Canvas,
+    rgb: &[u8],
+    width: u32,
+    height: u32,
+    at: [i32; 2],
+) -> Result<(), RenderError> {
     check_rgb(rgb, width, height)?;
     let (cw, ch) = (canvas.width() as i64, canvas.height() as i64);
     let (x0, y0) = (at[0] as i64, at[1] as i64);
@@ -316,8 +373,12 @@ pub fn blit_frame(canvas: &mut Canvas, rgb: &[u8], width: u32, height: u32, at: 
 pub fn draw_canvas(dst: &mut Canvas, src: &Canvas, transform: &Transform2D) {
     // tiny-skia maps pixel *edges*; shift so that pixel centres map as documented.
     let t = transform.after(&Transform2D::translate(-0.5, -0.5));
-    let paint = PixmapPaint { quality: tiny_skia::FilterQuality::Bilinear, ..PixmapPaint::default() };
-    dst.pixmap.draw_pixmap(0, 0, src.pixmap.as_ref(), &paint, t.skia(), None);
+    let paint = PixmapPaint {
+        quality: tiny_skia::FilterQuality::Bilinear,
+        ..PixmapPaint::default()
+    };
+    dst.pixmap
+        .draw_pixmap(0, 0, src.pixmap.as_ref(), &paint, t.skia(), None);
 }
 
 /// The two canvases next to each other, `left | right`, on a white background; a
@@ -329,8 +390,22 @@ pub fn side_by_side(left: &Canvas, right: &Canvas) -> Canvas {
     let paint = PixmapPaint::default();
     let ly = ((h - left.height()) / 2) as i32;
     let ry = ((h - right.height()) / 2) as i32;
-    out.pixmap.draw_pixmap(0, ly, left.pixmap.as_ref(), &paint, Transform::identity(), None);
-    out.pixmap.draw_pixmap(left.width() as i32, ry, right.pixmap.as_ref(), &paint, Transform::identity(), None);
+    out.pixmap.draw_pixmap(
+        0,
+        ly,
+        left.pixmap.as_ref(),
+        &paint,
+        Transform::identity(),
+        None,
+    );
+    out.pixmap.draw_pixmap(
+        left.width() as i32,
+        ry,
+        right.pixmap.as_ref(),
+        &paint,
+        Transform::identity(),
+        None,
+    );
     out
 }
 
@@ -350,22 +425,38 @@ pub struct RenderStroke {
 impl RenderStroke {
     /// From a stroke of a character file; `i` only names it in errors.
     pub fn from_stroke(s: &Stroke, i: usize) -> Result<RenderStroke, RenderError> {
-        let colour = Rgba::parse_hex(&s.color)
-            .ok_or_else(|| err(format!("strokes[{i}].color: expected #rrggbb or #rrggbbaa, found {:?}", s.color)))?;
+        let colour = Rgba::parse_hex(&s.color).ok_or_else(|| {
+            err(format!(
+                "strokes[{i}].color: expected #rrggbb or #rrggbbaa, found {:?}",
+                s.color
+            ))
+        })?;
         let fill = match &s.fill {
             None => None,
-            Some(f) => Some(
-                Rgba::parse_hex(f)
-                    .ok_or_else(|| err(format!("strokes[{i}].fill: expected #rrggbb or #rrggbbaa, found {f:?}")))?,
-            ),
+            Some(f) => Some(Rgba::parse_hex(f).ok_or_else(|| {
+                err(format!(
+                    "strokes[{i}].fill: expected #rrggbb or #rrggbbaa, found {f:?}"
+                ))
+            })?),
         };
         if !(s.width > 0.0 && s.width.is_finite()) {
-            return Err(err(format!("strokes[{i}].width: expected a number > 0, found {}", s.width)));
+            return Err(err(format!(
+                "strokes[{i}].width: expected a number > 0, found {}",
+                s.width
+            )));
         }
         if s.points.is_empty() {
-            return Err(err(format!("strokes[{i}].points: expected at least one landmark index")));
+            return Err(err(format!(
+                "strokes[{i}].points: expected at least one landmark index"
+            )));
         }
-        Ok(RenderStroke { points: s.points.clone(), closed: s.closed, width: s.width, colour, fill })
+        Ok(RenderStroke {
+            points: s.points.clone(),
+            closed: s.closed,
+            width: s.width,
+            colour,
+            fill,
+        })
     }
 }
 
@@ -380,17 +471,34 @@ pub struct CharacterStrokes {
 impl CharacterStrokes {
     /// `canvas`: the character's `[width, height]`, for [`Transform2D::fit`].
     pub fn new(strokes: Vec<RenderStroke>, canvas: [f64; 2]) -> CharacterStrokes {
-        let min_landmarks = strokes.iter().flat_map(|s| s.points.iter()).map(|&i| i + 1).max().unwrap_or(0);
-        CharacterStrokes { strokes, canvas, min_landmarks }
+        let min_landmarks = strokes
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .map(|&i| i + 1)
+            .max()
+            .unwrap_or(0);
+        CharacterStrokes {
+            strokes,
+            canvas,
+            min_landmarks,
+        }
     }
 
-    pub fn from_strokes(strokes: &[Stroke], canvas: [f64; 2]) -> Result<CharacterStrokes, RenderError> {
-        let v = strokes.iter().enumerate().map(|(i, s)| RenderStroke::from_stroke(s, i)).collect::<Result<Vec<_>, _>>()?;
+    pub fn from_strokes(
+        strokes: &[Stroke],
+        canvas: [f64; 2],
+    ) -> Result<CharacterStrokes, RenderError> {
+        let v = strokes
+            .iter()
+            .enumerate()
+            .map(|(i, s)| RenderStroke::from_stroke(s, i))
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(CharacterStrokes::new(v, canvas))
     }
 
     pub fn from_character(c: &Character) -> Result<CharacterStrokes, RenderError> {
-        CharacterStrokes::from_strokes(&c.strokes, c.canvas).map_err(|e| err(format!("character {:?}: {}", c.name, e.message)))
+        CharacterStrokes::from_strokes(&c.strokes, c.canvas)
+            .map_err(|e| err(format!("character {:?}: {}", c.name, e.message)))
     }
 
     pub fn strokes(&self) -> &[RenderStroke] {
@@ -415,7 +523,13 @@ impl CharacterStrokes {
 /// `Imitation::character_shape`; `transform` maps character pixels to canvas
 /// pixels and scales the widths with it. A stroke that names a landmark beyond
 /// `shape` or one with a non-finite coordinate is skipped.
-pub fn draw_character(canvas: &mut Canvas, strokes: &CharacterStrokes, shape: &[f64], dims: usize, transform: &Transform2D) {
+pub fn draw_character(
+    canvas: &mut Canvas,
+    strokes: &CharacterStrokes,
+    shape: &[f64],
+    dims: usize,
+    transform: &Transform2D,
+) {
     if dims < 2 {
         return;
     }
@@ -455,14 +569,20 @@ pub fn draw_character(canvas: &mut Canvas, strokes: &CharacterStrokes, shape: &[
             // A stroke collapsed to a point: a round dot of its width.
             let r = (s.width * 0.5) as f32;
             if let Some(path) = PathBuilder::from_circle(pts[0][0] as f32, pts[0][1] as f32, r) {
-                canvas.pixmap.fill_path(&path, &s.colour.paint(), FillRule::Winding, ts, None);
+                canvas
+                    .pixmap
+                    .fill_path(&path, &s.colour.paint(), FillRule::Winding, ts, None);
             }
             continue;
         }
         smooth_path(&mut pb, &pts, closed);
-        let Some(path) = std::mem::take(&mut pb).finish() else { continue };
+        let Some(path) = std::mem::take(&mut pb).finish() else {
+            continue;
+        };
         if let Some(fill) = s.fill {
-            canvas.pixmap.fill_path(&path, &fill.paint(), FillRule::Winding, ts, None);
+            canvas
+                .pixmap
+                .fill_path(&path, &fill.paint(), FillRule::Winding, ts, None);
         }
         let stroke = tiny_skia::Stroke {
             width: s.width as f32,
@@ -470,22 +590,40 @@ pub fn draw_character(canvas: &mut Canvas, strokes: &CharacterStrokes, shape: &[
             line_join: LineJoin::Round,
             ..tiny_skia::Stroke::default()
         };
-        canvas.pixmap.stroke_path(&path, &s.colour.paint(), &stroke, ts, None);
+        canvas
+            .pixmap
+            .stroke_path(&path, &s.colour.paint(), &stroke, ts, None);
         pb = path.clear();
     }
 }
 
 /// [`draw_character`] for a shape as `[x, y]` pairs.
-pub fn draw_character_xy(canvas: &mut Canvas, strokes: &CharacterStrokes, shape: &[[f64; 2]], transform: &Transform2D) {
+pub fn draw_character_xy(
+    canvas: &mut Canvas,
+    strokes: &CharacterStrokes,
+    shape: &[[f64; 2]],
+    transform: &Transform2D,
+) {
     draw_character(canvas, strokes, shape.as_flattened(), 2, transform);
 }
 
 /// A new canvas of the given size, white, with the character fitted into it
 /// (`margin` pixels clear on every side): the imitation panel.
-pub fn render_character(strokes: &CharacterStrokes, shape: &[f64], dims: usize, width: u32, height: u32, margin: f64) -> Canvas {
+pub fn render_character(
+    strokes: &CharacterStrokes,
+    shape: &[f64],
+    dims: usize,
+    width: u32,
+    height: u32,
+    margin: f64,
+) -> Canvas {
     let mut c = Canvas::new(width, height);
     c.clear(Rgba::WHITE);
-    let t = Transform2D::fit(strokes.canvas, [0.0, 0.0, c.width() as f64, c.height() as f64], margin);
+    let t = Transform2D::fit(
+        strokes.canvas,
+        [0.0, 0.0, c.width() as f64, c.height() as f64],
+        margin,
+    );
     draw_character(&mut c, strokes, shape, dims, &t);
     c
 }
@@ -496,7 +634,12 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 /// The two inner Bézier control points of the centripetal Catmull-Rom segment
 /// p1 → p2 with neighbours p0, p3 (Yuksel, Schaefer & Keyser 2011, α = ½).
-pub fn catmull_rom_controls(p0: [f64; 2], p1: [f64; 2], p2: [f64; 2], p3: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+pub fn catmull_rom_controls(
+    p0: [f64; 2],
+    p1: [f64; 2],
+    p2: [f64; 2],
+    p3: [f64; 2],
+) -> ([f64; 2], [f64; 2]) {
     // d_i = |P_i − P_{i−1}|^α with α = ½.
     let d1 = dist(p0, p1).sqrt();
     let d2 = dist(p1, p2).sqrt();
@@ -505,12 +648,14 @@ pub fn catmull_rom_controls(p0: [f64; 2], p1: [f64; 2], p2: [f64; 2], p3: [f64; 
     let mut b2 = [0.0; 2];
     for k in 0..2 {
         b1[k] = if d1 > 1e-12 && d2 > 1e-12 {
-            (d1 * d1 * p2[k] - d2 * d2 * p0[k] + (2.0 * d1 * d1 + 3.0 * d1 * d2 + d2 * d2) * p1[k]) / (3.0 * d1 * (d1 + d2))
+            (d1 * d1 * p2[k] - d2 * d2 * p0[k] + (2.0 * d1 * d1 + 3.0 * d1 * d2 + d2 * d2) * p1[k])
+                / (3.0 * d1 * (d1 + d2))
         } else {
             p1[k] + (p2[k] - p1[k]) / 3.0
         };
         b2[k] = if d3 > 1e-12 && d2 > 1e-12 {
-            (d3 * d3 * p1[k] - d2 * d2 * p3[k] + (2.0 * d3 * d3 + 3.0 * d3 * d2 + d2 * d2) * p2[k]) / (3.0 * d3 * (d3 + d2))
+            (d3 * d3 * p1[k] - d2 * d2 * p3[k] + (2.0 * d3 * d3 + 3.0 * d3 * d2 + d2 * d2) * p2[k])
+                / (3.0 * d3 * (d3 + d2))
         } else {
             p2[k] + (p1[k] - p2[k]) / 3.0
         };
@@ -544,7 +689,14 @@ fn smooth_path(pb: &mut PathBuilder, pts: &[[f64; 2]], closed: bool) {
     for i in 0..segments as isize {
         let (p0, p1, p2, p3) = (get(i - 1), get(i), get(i + 1), get(i + 2));
         let (b1, b2) = catmull_rom_controls(p0, p1, p2, p3);
-        pb.cubic_to(b1[0] as f32, b1[1] as f32, b2[0] as f32, b2[1] as f32, p2[0] as f32, p2[1] as f32);
+        pb.cubic_to(
+            b1[0] as f32,
+            b1[1] as f32,
+            b2[0] as f32,
+            b2[1] as f32,
+            p2[0] as f32,
+            p2[1] as f32,
+        );
     }
     if closed {
         pb.close();
@@ -582,7 +734,11 @@ pub fn confidence_colour(c: f64) -> Rgba {
     const RED: Rgba = Rgba::rgb(230, 30, 30);
     const YELLOW: Rgba = Rgba::rgb(240, 220, 0);
     const GREEN: Rgba = Rgba::rgb(30, 210, 60);
-    let c = if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 };
+    let c = if c.is_finite() {
+        c.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     if c < 0.5 {
         RED.lerp(YELLOW, c * 2.0)
     } else {
@@ -609,7 +765,12 @@ pub fn draw_points(
     let mut pb = PathBuilder::with_capacity(64, 128);
     if let Some(lines) = lines {
         for line in lines {
-            if line.points.len() < 2 || !line.points.iter().all(|&i| points.get(i).is_some_and(finite)) {
+            if line.points.len() < 2
+                || !line
+                    .points
+                    .iter()
+                    .all(|&i| points.get(i).is_some_and(finite))
+            {
                 continue;
             }
             for (k, &i) in line.points.iter().enumerate() {
@@ -625,14 +786,20 @@ pub fn draw_points(
             }
         }
         if let Some(path) = std::mem::take(&mut pb).finish() {
-            let colour = if lost { style.lost_colour } else { style.line_colour };
+            let colour = if lost {
+                style.lost_colour
+            } else {
+                style.line_colour
+            };
             let stroke = tiny_skia::Stroke {
                 width: style.line_width as f32,
                 line_join: LineJoin::Round,
                 line_cap: LineCap::Round,
                 ..tiny_skia::Stroke::default()
             };
-            canvas.pixmap.stroke_path(&path, &colour.paint(), &stroke, Transform::identity(), None);
+            canvas
+                .pixmap
+                .stroke_path(&path, &colour.paint(), &stroke, Transform::identity(), None);
             pb = path.clear();
         }
     }
@@ -643,12 +810,24 @@ pub fn draw_points(
             pb.push_circle(q[0] as f32 + 0.5, q[1] as f32 + 0.5, r);
         }
         if let Some(path) = pb.finish() {
-            let stroke = tiny_skia::Stroke { width: (r * 0.5).clamp(1.0, 2.0), ..tiny_skia::Stroke::default() };
-            canvas.pixmap.stroke_path(&path, &style.lost_colour.paint(), &stroke, Transform::identity(), None);
+            let stroke = tiny_skia::Stroke {
+                width: (r * 0.5).clamp(1.0, 2.0),
+                ..tiny_skia::Stroke::default()
+            };
+            canvas.pixmap.stroke_path(
+                &path,
+                &style.lost_colour.paint(),
+                &stroke,
+                Transform::identity(),
+                None,
+            );
         }
         return;
     }
-    let rim = tiny_skia::Stroke { width: 1.0, ..tiny_skia::Stroke::default() };
+    let rim = tiny_skia::Stroke {
+        width: 1.0,
+        ..tiny_skia::Stroke::default()
+    };
     let rim_paint = Rgba::new(0, 0, 0, 150).paint();
     for (i, p) in points.iter().enumerate() {
         if !finite(p) {
@@ -661,8 +840,16 @@ pub fn draw_points(
         };
         let q = transform.apply(*p);
         if let Some(path) = PathBuilder::from_circle(q[0] as f32 + 0.5, q[1] as f32 + 0.5, r) {
-            canvas.pixmap.fill_path(&path, &confidence_colour(c).paint(), FillRule::Winding, Transform::identity(), None);
-            canvas.pixmap.stroke_path(&path, &rim_paint, &rim, Transform::identity(), None);
+            canvas.pixmap.fill_path(
+                &path,
+                &confidence_colour(c).paint(),
+                FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
+            canvas
+                .pixmap
+                .stroke_path(&path, &rim_paint, &rim, Transform::identity(), None);
         }
     }
 }
@@ -671,24 +858,50 @@ pub fn draw_points(
 mod tests {
     use super::*;
 
-    fn stroke(points: Vec<usize>, closed: bool, width: f64, color: &str, fill: Option<&str>) -> Stroke {
-        Stroke { points, closed, width, color: color.into(), fill: fill.map(|s| s.into()) }
+    fn stroke(
+        points: Vec<usize>,
+        closed: bool,
+        width: f64,
+        color: &str,
+        fill: Option<&str>,
+    ) -> Stroke {
+        Stroke {
+            points,
+            closed,
+            width,
+            color: color.into(),
+            fill: fill.map(|s| s.into()),
+        }
     }
 
     fn count(c: &Canvas, pred: impl Fn([u8; 3]) -> bool) -> usize {
-        c.to_rgb().chunks_exact(3).filter(|p| pred([p[0], p[1], p[2]])).count()
+        c.to_rgb()
+            .chunks_exact(3)
+            .filter(|p| pred([p[0], p[1], p[2]]))
+            .count()
     }
 
     #[test]
     fn colours_parse() {
         assert_eq!(Rgba::parse_hex("#ff8000"), Some(Rgba::rgb(255, 128, 0)));
-        assert_eq!(Rgba::parse_hex("#FF800040"), Some(Rgba::new(255, 128, 0, 64)));
+        assert_eq!(
+            Rgba::parse_hex("#FF800040"),
+            Some(Rgba::new(255, 128, 0, 64))
+        );
         for bad in ["ff8000", "#ff80", "#ff80001", "#gg8000", "", "#ff8000ff00"] {
             assert_eq!(Rgba::parse_hex(bad), None, "{bad}");
         }
-        let e = CharacterStrokes::from_strokes(&[stroke(vec![0, 1], false, 1.0, "red", None)], [10.0, 10.0]).unwrap_err();
+        let e = CharacterStrokes::from_strokes(
+            &[stroke(vec![0, 1], false, 1.0, "red", None)],
+            [10.0, 10.0],
+        )
+        .unwrap_err();
         assert!(e.message.contains("strokes[0].color"), "{e}");
-        let e = CharacterStrokes::from_strokes(&[stroke(vec![0, 1], true, 1.0, "#000000", Some("#12"))], [10.0, 10.0]).unwrap_err();
+        let e = CharacterStrokes::from_strokes(
+            &[stroke(vec![0, 1], true, 1.0, "#000000", Some("#12"))],
+            [10.0, 10.0],
+        )
+        .unwrap_err();
         assert!(e.message.contains("strokes[0].fill"), "{e}");
     }
 
@@ -716,7 +929,10 @@ mod tests {
         // Into the right panel of a side-by-side, with a margin.
         let t = Transform2D::fit([100.0, 100.0], [50.0, 0.0, 50.0, 50.0], 5.0);
         let c = t.apply([49.5, 49.5]);
-        assert!((c[0] - 74.5).abs() < 1e-9 && (c[1] - 24.5).abs() < 1e-9, "{c:?}");
+        assert!(
+            (c[0] - 74.5).abs() < 1e-9 && (c[1] - 24.5).abs() < 1e-9,
+            "{c:?}"
+        );
         assert!((t.a - 0.4).abs() < 1e-12);
         // Degenerate input: finite, no NaN.
         let t = Transform2D::fit([0.0, 10.0], [0.0, 0.0, 10.0, 10.0], 0.0);
@@ -733,7 +949,10 @@ mod tests {
         let u = [p[2][0] - b2[0], p[2][1] - b2[1]];
         let v = [c1[0] - p[2][0], c1[1] - p[2][1]];
         let cross = u[0] * v[1] - u[1] * v[0];
-        assert!(cross.abs() < 1e-9 * (u[0].hypot(u[1]) * v[0].hypot(v[1])), "cross {cross}");
+        assert!(
+            cross.abs() < 1e-9 * (u[0].hypot(u[1]) * v[0].hypot(v[1])),
+            "cross {cross}"
+        );
         assert!(u[0] * v[0] + u[1] * v[1] > 0.0);
         // Evenly spaced collinear points give a straight line with thirds.
         let (b1, b2) = catmull_rom_controls([0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]);
@@ -750,8 +969,17 @@ mod tests {
                 [50.0 + 30.0 * a.cos(), 50.0 + 30.0 * a.sin()]
             })
             .collect();
-        let strokes =
-            CharacterStrokes::from_strokes(&[stroke((0..8).collect(), true, 3.0, "#000000", Some("#ff0000"))], [100.0, 100.0]).unwrap();
+        let strokes = CharacterStrokes::from_strokes(
+            &[stroke(
+                (0..8).collect(),
+                true,
+                3.0,
+                "#000000",
+                Some("#ff0000"),
+            )],
+            [100.0, 100.0],
+        )
+        .unwrap();
         let mut c = Canvas::new(100, 100);
         c.clear(Rgba::WHITE);
         draw_character_xy(&mut c, &strokes, &shape, &Transform2D::IDENTITY);
@@ -760,26 +988,44 @@ mod tests {
         // The line passes through every landmark, including the closing segment's
         // midpoint region (no gap between the last and first point).
         for p in &shape {
-            let px = c.pixel_rgb(p[0].round() as u32, p[1].round() as u32).unwrap();
-            assert!(px.iter().all(|&v| v < 80), "landmark {p:?} not on the line: {px:?}");
+            let px = c
+                .pixel_rgb(p[0].round() as u32, p[1].round() as u32)
+                .unwrap();
+            assert!(
+                px.iter().all(|&v| v < 80),
+                "landmark {p:?} not on the line: {px:?}"
+            );
         }
-        let mid = [(shape[7][0] + shape[0][0]) / 2.0, (shape[7][1] + shape[0][1]) / 2.0];
+        let mid = [
+            (shape[7][0] + shape[0][0]) / 2.0,
+            (shape[7][1] + shape[0][1]) / 2.0,
+        ];
         // The smooth curve bulges out of the chord by ≲ 1.5 px at this radius.
         let near_dark = (-2..=3).any(|dx| {
-            c.pixel_rgb((mid[0] + dx as f64).round() as u32, mid[1].round() as u32).unwrap().iter().all(|&v| v < 100)
+            c.pixel_rgb((mid[0] + dx as f64).round() as u32, mid[1].round() as u32)
+                .unwrap()
+                .iter()
+                .all(|&v| v < 100)
         });
         assert!(near_dark, "gap at the closing segment");
         // Round, smooth: the radius at 22.5° (between landmarks) is close to 30.
         let a = std::f64::consts::TAU / 16.0;
         let (x, y) = (50.0 + 30.0 * a.cos(), 50.0 + 30.0 * a.sin());
         let px = c.pixel_rgb(x.round() as u32, y.round() as u32).unwrap();
-        assert!(px.iter().all(|&v| v < 120), "curve off the circle between landmarks: {px:?}");
+        assert!(
+            px.iter().all(|&v| v < 120),
+            "curve off the circle between landmarks: {px:?}"
+        );
     }
 
     #[test]
     fn widths_scale_with_the_transform() {
         let shape = [[10.0, 50.0], [90.0, 50.0]];
-        let strokes = CharacterStrokes::from_strokes(&[stroke(vec![0, 1], false, 8.0, "#000000", None)], [100.0, 100.0]).unwrap();
+        let strokes = CharacterStrokes::from_strokes(
+            &[stroke(vec![0, 1], false, 8.0, "#000000", None)],
+            [100.0, 100.0],
+        )
+        .unwrap();
         let dark = |c: &Canvas| count(c, |p| p[0] < 128);
         let mut c = Canvas::new(100, 100);
         c.clear(Rgba::WHITE);
@@ -789,14 +1035,25 @@ mod tests {
         assert!((600..780).contains(&n1), "{n1}");
         // Column 50 is covered by 8 pixels' worth of ink, centred on row 50
         // (rows 47..=53 full, 46 and 54 half: the line's edges are at 46 and 54).
-        let ink: Vec<f64> = (0..100).map(|y| 1.0 - c.pixel_rgb(50, y).unwrap()[0] as f64 / 255.0).collect();
+        let ink: Vec<f64> = (0..100)
+            .map(|y| 1.0 - c.pixel_rgb(50, y).unwrap()[0] as f64 / 255.0)
+            .collect();
         let total: f64 = ink.iter().sum();
         assert!((total - 8.0).abs() < 0.1, "{total}");
         assert!(ink[47..=53].iter().all(|&v| v > 0.99), "{:?}", &ink[44..57]);
-        assert!((ink[46] - 0.5).abs() < 0.1 && (ink[54] - 0.5).abs() < 0.1, "{:?}", &ink[44..57]);
+        assert!(
+            (ink[46] - 0.5).abs() < 0.1 && (ink[54] - 0.5).abs() < 0.1,
+            "{:?}",
+            &ink[44..57]
+        );
         let mut c2 = Canvas::new(100, 100);
         c2.clear(Rgba::WHITE);
-        draw_character_xy(&mut c2, &strokes, &shape, &Transform2D::scale_translate(0.5, 0.0, 0.0));
+        draw_character_xy(
+            &mut c2,
+            &strokes,
+            &shape,
+            &Transform2D::scale_translate(0.5, 0.0, 0.0),
+        );
         let n2 = dark(&c2);
         assert!((n1 as f64 / n2 as f64 - 4.0).abs() < 0.6, "{n1} vs {n2}");
     }
@@ -867,11 +1124,31 @@ mod tests {
     #[test]
     fn points_by_confidence_and_lost() {
         let pts = [[10.0, 10.0], [30.0, 10.0], [f64::NAN, 0.0]];
-        let lines = [Line { points: vec![0, 1], closed: false }, Line { points: vec![0, 2], closed: false }];
-        let style = PointStyle { radius: 3.0, ..PointStyle::default() };
+        let lines = [
+            Line {
+                points: vec![0, 1],
+                closed: false,
+            },
+            Line {
+                points: vec![0, 2],
+                closed: false,
+            },
+        ];
+        let style = PointStyle {
+            radius: 3.0,
+            ..PointStyle::default()
+        };
         let mut c = Canvas::new(40, 20);
         c.clear(Rgba::BLACK);
-        draw_points(&mut c, &pts, &[1.0, 0.0, 0.5], false, Some(&lines), &Transform2D::IDENTITY, &style);
+        draw_points(
+            &mut c,
+            &pts,
+            &[1.0, 0.0, 0.5],
+            false,
+            Some(&lines),
+            &Transform2D::IDENTITY,
+            &style,
+        );
         let g = c.pixel_rgb(10, 10).unwrap();
         assert!(g[1] > 150 && g[0] < 80, "{g:?}");
         let r = c.pixel_rgb(30, 10).unwrap();
@@ -882,10 +1159,21 @@ mod tests {
 
         let mut c = Canvas::new(40, 20);
         c.clear(Rgba::BLACK);
-        draw_points(&mut c, &pts, &[], true, None, &Transform2D::translate(1.0, 0.0), &style);
+        draw_points(
+            &mut c,
+            &pts,
+            &[],
+            true,
+            None,
+            &Transform2D::translate(1.0, 0.0),
+            &style,
+        );
         // Hollow: the centre stays black, the rim is grey.
         assert_eq!(c.pixel_rgb(11, 10), Some([0, 0, 0]));
         let rim = c.pixel_rgb(14, 10).unwrap();
-        assert!(rim[0] > 60 && rim[0] == rim[1] && rim[1] == rim[2], "{rim:?}");
+        assert!(
+            rim[0] > 60 && rim[0] == rim[1] && rim[1] == rim[2],
+            "{rim:?}"
+        );
     }
 }

@@ -35,7 +35,12 @@ impl Default for GridParams {
     /// one saccade reaches 16 px and the inner ring gives a 1 px step. Rings at
     /// 1, 1.5, 2.25, 3.4, 5.1, 7.6, 11.4 px, 8 points each: 57 points.
     fn default() -> Self {
-        GridParams { r0: 1.0, ratio: 1.5, r_max: 16.0, points_per_ring: 8 }
+        GridParams {
+            r0: 1.0,
+            ratio: 1.5,
+            r_max: 16.0,
+            points_per_ring: 8,
+        }
     }
 }
 
@@ -43,7 +48,11 @@ impl GridParams {
     /// The same grid for a face `factor` times as large (radii scale, the ring
     /// count stays): e.g. `factor = eye_corner_distance / 125.0`.
     pub fn scaled(&self, factor: f32) -> GridParams {
-        GridParams { r0: self.r0 * factor, r_max: self.r_max * factor, ..*self }
+        GridParams {
+            r0: self.r0 * factor,
+            r_max: self.r_max * factor,
+            ..*self
+        }
     }
 }
 
@@ -59,7 +68,11 @@ impl RetinotopicGrid {
     /// grid always exists: `ratio` below 1.05 becomes 1.05, fewer than 3 points per
     /// ring become 3, and a non-positive `r0` gives the centre alone.
     pub fn new(params: &GridParams) -> RetinotopicGrid {
-        let ratio = if params.ratio.is_finite() { params.ratio.max(1.05) } else { 1.5 };
+        let ratio = if params.ratio.is_finite() {
+            params.ratio.max(1.05)
+        } else {
+            1.5
+        };
         let n = params.points_per_ring.max(3);
         let mut offsets = vec![[0.0, 0.0]];
         let mut r = params.r0;
@@ -76,7 +89,14 @@ impl RetinotopicGrid {
             r *= ratio;
             k += 1;
         }
-        RetinotopicGrid { params: GridParams { ratio, points_per_ring: n, ..*params }, offsets }
+        RetinotopicGrid {
+            params: GridParams {
+                ratio,
+                points_per_ring: n,
+                ..*params
+            },
+            offsets,
+        }
     }
 
     /// The grid for a face `factor` times as large (see [`GridParams::scaled`]).
@@ -130,7 +150,10 @@ impl Bounds {
     }
 
     pub fn unbounded() -> Bounds {
-        Bounds { min: [f32::NEG_INFINITY; 2], max: [f32::INFINITY; 2] }
+        Bounds {
+            min: [f32::NEG_INFINITY; 2],
+            max: [f32::INFINITY; 2],
+        }
     }
 
     #[inline]
@@ -139,7 +162,10 @@ impl Bounds {
     }
 
     fn clamp(&self, p: [f32; 2]) -> [f32; 2] {
-        [p[0].clamp(self.min[0], self.max[0]), p[1].clamp(self.min[1], self.max[1])]
+        [
+            p[0].clamp(self.min[0], self.max[0]),
+            p[1].clamp(self.min[1], self.max[1]),
+        ]
     }
 }
 
@@ -157,7 +183,10 @@ pub struct SearchParams {
 
 impl Default for SearchParams {
     fn default() -> Self {
-        SearchParams { max_steps: 10, quantum: 0.5 }
+        SearchParams {
+            max_steps: 10,
+            quantum: 0.5,
+        }
     }
 }
 
@@ -289,13 +318,23 @@ pub fn saccadic_search_with(
     bounds: Bounds,
     mut score: impl FnMut([f32; 2]) -> f32,
 ) -> SearchResult {
-    let quantum = if params.quantum > 0.0 && params.quantum.is_finite() { params.quantum } else { 0.5 };
+    let quantum = if params.quantum > 0.0 && params.quantum.is_finite() {
+        params.quantum
+    } else {
+        0.5
+    };
     let max_steps = params.max_steps.max(1);
     scratch.begin(max_steps.saturating_mul(grid.len()).min(1 << 20));
 
     if !(bounds.min[0] <= bounds.max[0] && bounds.min[1] <= bounds.max[1]) {
         // Empty (or NaN) bounds: nothing can be scored.
-        return SearchResult { position: start, score: f32::NEG_INFINITY, steps: 0, evaluations: 0, converged: false };
+        return SearchResult {
+            position: start,
+            score: f32::NEG_INFINITY,
+            steps: 0,
+            evaluations: 0,
+            converged: false,
+        };
     }
     let mut centre = site(bounds.clamp(start), quantum).0;
     if !bounds.contains(centre) {
@@ -337,7 +376,13 @@ pub fn saccadic_search_with(
         }
         centre = best;
     }
-    SearchResult { position: best, score: best_score, steps, evaluations, converged }
+    SearchResult {
+        position: best,
+        score: best_score,
+        steps,
+        evaluations,
+        converged,
+    }
 }
 
 #[cfg(test)]
@@ -385,7 +430,14 @@ mod tests {
             for dist in [3.0f32, 8.0, 15.0, 22.0, 28.0] {
                 let target = [200.0 + dist * ang.cos(), 150.0 + dist * ang.sin()];
                 let f = bump(target, 12.0);
-                let r = saccadic_search_with(&mut scratch, [200.0, 150.0], &grid, &params, Bounds::unbounded(), &f);
+                let r = saccadic_search_with(
+                    &mut scratch,
+                    [200.0, 150.0],
+                    &grid,
+                    &params,
+                    Bounds::unbounded(),
+                    &f,
+                );
                 let err = (r.position[0] - target[0]).hypot(r.position[1] - target[1]);
                 assert!(err <= 0.5, "dist {dist}: error {err} ({r:?})");
                 assert!(r.converged);
@@ -395,8 +447,13 @@ mod tests {
                 runs += 1;
             }
         }
-        let (e, s) = (total_evals as f32 / runs as f32, total_steps as f32 / runs as f32);
-        eprintln!("saccadic search, smooth bump, 3–28 px: {e:.1} evaluations, {s:.2} steps per search");
+        let (e, s) = (
+            total_evals as f32 / runs as f32,
+            total_steps as f32 / runs as f32,
+        );
+        eprintln!(
+            "saccadic search, smooth bump, 3–28 px: {e:.1} evaluations, {s:.2} steps per search"
+        );
         // far fewer than a raster search over ±28 px at 0.5 px (~12 800 points)
         assert!(e < 400.0, "{e} evaluations per search");
     }
@@ -405,11 +462,17 @@ mod tests {
     fn never_evaluates_a_point_twice() {
         let grid = RetinotopicGrid::default();
         for q in [0.5f32, 1.0] {
-            let params = SearchParams { max_steps: 20, quantum: q };
+            let params = SearchParams {
+                max_steps: 20,
+                quantum: q,
+            };
             let mut seen = HashSet::new();
             let f = bump([230.0, 120.0], 10.0);
             let r = saccadic_search([200.0, 150.0], &grid, &params, Bounds::unbounded(), |p| {
-                assert!(seen.insert((p[0].to_bits(), p[1].to_bits())), "{p:?} scored twice");
+                assert!(
+                    seen.insert((p[0].to_bits(), p[1].to_bits())),
+                    "{p:?} scored twice"
+                );
                 f(p)
             });
             assert_eq!(r.evaluations, seen.len());
@@ -424,12 +487,18 @@ mod tests {
         // maximum outside the bounds: the search ends on the nearest edge, never outside
         let f = bump([200.0, 120.0], 20.0);
         let mut outside = 0;
-        let r = saccadic_search([120.0, 120.0], &grid, &SearchParams::default(), bounds, |p| {
-            if !bounds.contains(p) {
-                outside += 1;
-            }
-            f(p)
-        });
+        let r = saccadic_search(
+            [120.0, 120.0],
+            &grid,
+            &SearchParams::default(),
+            bounds,
+            |p| {
+                if !bounds.contains(p) {
+                    outside += 1;
+                }
+                f(p)
+            },
+        );
         assert_eq!(outside, 0);
         assert!((r.position[0] - 160.0).abs() <= 0.5, "{r:?}");
         // a start outside is clamped inside
@@ -437,7 +506,10 @@ mod tests {
         assert!(bounds.contains(r2.position));
         // max_steps caps placements; far target, 2 steps only reaches ~2 × 16 px
         let far = bump([300.0, 150.0], 60.0);
-        let p = SearchParams { max_steps: 2, quantum: 0.5 };
+        let p = SearchParams {
+            max_steps: 2,
+            quantum: 0.5,
+        };
         let r3 = saccadic_search([200.0, 150.0], &grid, &p, Bounds::unbounded(), &far);
         assert_eq!(r3.steps, 2);
         assert!(!r3.converged);
@@ -452,14 +524,30 @@ mod tests {
     #[test]
     fn nan_and_flat_scores_are_safe() {
         let grid = RetinotopicGrid::default();
-        let r = saccadic_search([50.0, 50.0], &grid, &SearchParams::default(), Bounds::unbounded(), |_| 1.0);
+        let r = saccadic_search(
+            [50.0, 50.0],
+            &grid,
+            &SearchParams::default(),
+            Bounds::unbounded(),
+            |_| 1.0,
+        );
         assert_eq!(r.position, [50.0, 50.0]);
         assert_eq!(r.steps, 1);
         assert!(r.converged);
         let f = bump([60.0, 50.0], 10.0);
-        let r = saccadic_search([50.0, 50.0], &grid, &SearchParams::default(), Bounds::unbounded(), |p| {
-            if p[1] > 50.0 { f32::NAN } else { f(p) }
-        });
+        let r = saccadic_search(
+            [50.0, 50.0],
+            &grid,
+            &SearchParams::default(),
+            Bounds::unbounded(),
+            |p| {
+                if p[1] > 50.0 {
+                    f32::NAN
+                } else {
+                    f(p)
+                }
+            },
+        );
         assert!(r.score.is_finite() && r.position[1] <= 50.0);
     }
 }

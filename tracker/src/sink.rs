@@ -19,8 +19,8 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use ffmpeg_next as ffmpeg;
 use ffmpeg::{codec, encoder, format, frame, software::scaling, Dictionary, Packet, Rational};
+use ffmpeg_next as ffmpeg;
 
 /// A video that cannot be created or written; names the file.
 #[derive(Clone, Debug, PartialEq)]
@@ -56,19 +56,42 @@ struct Plan {
 }
 
 fn plan_for(path: &Path) -> Result<Plan, String> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
     match ext.as_deref() {
-        Some("mp4") => Ok(Plan { muxer: "mp4", encoders: &["libx264", "h264", "mpeg4"] }),
-        Some("mkv") => Ok(Plan { muxer: "matroska", encoders: &["libx264", "h264", "mpeg4"] }),
-        Some("webm") => Ok(Plan { muxer: "webm", encoders: &["libvpx-vp9", "libvpx"] }),
-        Some("y4m") => Ok(Plan { muxer: "yuv4mpegpipe", encoders: &["wrapped_avframe"] }),
+        Some("mp4") => Ok(Plan {
+            muxer: "mp4",
+            encoders: &["libx264", "h264", "mpeg4"],
+        }),
+        Some("mkv") => Ok(Plan {
+            muxer: "matroska",
+            encoders: &["libx264", "h264", "mpeg4"],
+        }),
+        Some("webm") => Ok(Plan {
+            muxer: "webm",
+            encoders: &["libvpx-vp9", "libvpx"],
+        }),
+        Some("y4m") => Ok(Plan {
+            muxer: "yuv4mpegpipe",
+            encoders: &["wrapped_avframe"],
+        }),
         Some(other) => Err(format!(
             "cannot write video with the extension '.{other}' (known: {})",
-            EXTENSIONS.iter().map(|e| format!(".{e}")).collect::<Vec<_>>().join(", ")
+            EXTENSIONS
+                .iter()
+                .map(|e| format!(".{e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         )),
         None => Err(format!(
             "has no extension to choose a video format by (known: {})",
-            EXTENSIONS.iter().map(|e| format!(".{e}")).collect::<Vec<_>>().join(", ")
+            EXTENSIONS
+                .iter()
+                .map(|e| format!(".{e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         )),
     }
 }
@@ -78,14 +101,20 @@ fn plan_for(path: &Path) -> Result<Plan, String> {
 pub fn encoder_for(path: &Path) -> Result<&'static str, SinkError> {
     init_ffmpeg();
     let name = path.display().to_string();
-    let plan = plan_for(path).map_err(|message| SinkError { output: name.clone(), message })?;
+    let plan = plan_for(path).map_err(|message| SinkError {
+        output: name.clone(),
+        message,
+    })?;
     plan.encoders
         .iter()
         .copied()
         .find(|e| encoder::find_by_name(e).is_some())
         .ok_or_else(|| SinkError {
             output: name,
-            message: format!("this FFmpeg has none of the encoders {}", plan.encoders.join(", ")),
+            message: format!(
+                "this FFmpeg has none of the encoders {}",
+                plan.encoders.join(", ")
+            ),
         })
 }
 
@@ -127,32 +156,58 @@ impl fmt::Debug for VideoWriter {
 impl VideoWriter {
     /// Starts a video of `width × height` frames at `fps` frames per second. The
     /// codec is chosen by the extension; the folder must exist.
-    pub fn create(path: impl AsRef<Path>, width: u32, height: u32, fps: f64) -> Result<VideoWriter, SinkError> {
+    pub fn create(
+        path: impl AsRef<Path>,
+        width: u32,
+        height: u32,
+        fps: f64,
+    ) -> Result<VideoWriter, SinkError> {
         VideoWriter::create_with(path.as_ref(), width, height, fps, None)
     }
 
     /// `only`: use just this one of the plan's encoders (tests of the fallbacks).
-    fn create_with(path: &Path, width: u32, height: u32, fps: f64, only: Option<&str>) -> Result<VideoWriter, SinkError> {
+    fn create_with(
+        path: &Path,
+        width: u32,
+        height: u32,
+        fps: f64,
+        only: Option<&str>,
+    ) -> Result<VideoWriter, SinkError> {
         let name = path.display().to_string();
-        let fail = |message: String| SinkError { output: name.clone(), message };
-        let ff = |what: &str, e: ffmpeg::Error| SinkError { output: name.clone(), message: format!("{what}: {e}") };
+        let fail = |message: String| SinkError {
+            output: name.clone(),
+            message,
+        };
+        let ff = |what: &str, e: ffmpeg::Error| SinkError {
+            output: name.clone(),
+            message: format!("{what}: {e}"),
+        };
 
         if path.to_str().is_none() {
             return Err(fail("the path is not valid UTF-8".into()));
         }
         let plan = plan_for(path).map_err(fail)?;
         if width == 0 || height == 0 || width > 16384 || height > 16384 {
-            return Err(fail(format!("cannot write {width}×{height} frames (1 … 16384 pixels a side)")));
+            return Err(fail(format!(
+                "cannot write {width}×{height} frames (1 … 16384 pixels a side)"
+            )));
         }
         if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-            return Err(fail(format!("cannot write at {fps} frames per second (expected 0 < fps ≤ 1000)")));
+            return Err(fail(format!(
+                "cannot write at {fps} frames per second (expected 0 < fps ≤ 1000)"
+            )));
         }
         let (codec_name, codec) = plan
             .encoders
             .iter()
             .filter(|e| !matches!(only, Some(o) if o != **e))
             .find_map(|e| encoder::find_by_name(e).map(|c| (*e, c)))
-            .ok_or_else(|| fail(format!("this FFmpeg has none of the encoders {}", plan.encoders.join(", "))))?;
+            .ok_or_else(|| {
+                fail(format!(
+                    "this FFmpeg has none of the encoders {}",
+                    plan.encoders.join(", ")
+                ))
+            })?;
         let padded = (width + width % 2, height + height % 2);
 
         // The temporary file: in the target's folder, same extension (for tools
@@ -161,7 +216,10 @@ impl VideoWriter {
             Some(p) if !p.as_os_str().is_empty() => p,
             _ => Path::new("."),
         };
-        let suffix = format!(".{}", path.extension().and_then(|e| e.to_str()).unwrap_or("tmp"));
+        let suffix = format!(
+            ".{}",
+            path.extension().and_then(|e| e.to_str()).unwrap_or("tmp")
+        );
         let mut builder = tempfile::Builder::new();
         builder.prefix(".mimic-tmp-").suffix(&suffix);
         // An ordinary file once renamed (tempfile's default is owner-only); the
@@ -175,14 +233,20 @@ impl VideoWriter {
             .tempfile_in(dir)
             .map_err(|e| fail(format!("cannot create a file in {}: {e}", dir.display())))?
             .into_temp_path();
-        let temp_str = temp.to_str().ok_or_else(|| fail("the temporary path is not valid UTF-8".into()))?.to_string();
+        let temp_str = temp
+            .to_str()
+            .ok_or_else(|| fail("the temporary path is not valid UTF-8".into()))?
+            .to_string();
 
-        let mut octx = format::output_as(&temp_str, plan.muxer).map_err(|e| ff("cannot open for writing", e))?;
+        let mut octx = format::output_as(&temp_str, plan.muxer)
+            .map_err(|e| ff("cannot open for writing", e))?;
         let global_header = octx.format().flags().contains(format::Flags::GLOBAL_HEADER);
 
         let frame_rate = Rational::from(fps);
         if frame_rate.numerator() <= 0 || frame_rate.denominator() <= 0 {
-            return Err(fail(format!("cannot express {fps} frames per second as a ratio")));
+            return Err(fail(format!(
+                "cannot express {fps} frames per second as a ratio"
+            )));
         }
         let time_base = frame_rate.invert();
 
@@ -225,10 +289,14 @@ impl VideoWriter {
                 enc.set_gop(12);
             }
         }
-        let encoder = enc.open_with(opts).map_err(|e| ff(&format!("cannot open the {codec_name} encoder"), e))?;
+        let encoder = enc
+            .open_with(opts)
+            .map_err(|e| ff(&format!("cannot open the {codec_name} encoder"), e))?;
 
         {
-            let mut ost = octx.add_stream(codec).map_err(|e| ff("cannot add a video stream", e))?;
+            let mut ost = octx
+                .add_stream(codec)
+                .map_err(|e| ff("cannot add a video stream", e))?;
             ost.set_parameters(&encoder);
             ost.set_time_base(time_base);
             ost.set_avg_frame_rate(frame_rate);
@@ -241,7 +309,8 @@ impl VideoWriter {
                 (*st.parameters().as_mut_ptr()).codec_tag = 0;
             }
         }
-        octx.write_header().map_err(|e| ff("cannot write the file header", e))?;
+        octx.write_header()
+            .map_err(|e| ff("cannot write the file header", e))?;
         let stream_time_base = octx.stream(0).map(|s| s.time_base()).unwrap_or(time_base);
 
         let scaler = scaling::Context::get(
@@ -276,7 +345,10 @@ impl VideoWriter {
     }
 
     fn err(&self, message: String) -> SinkError {
-        SinkError { output: self.name.clone(), message }
+        SinkError {
+            output: self.name.clone(),
+            message,
+        }
     }
 
     /// (width, height) of the frames [`VideoWriter::write_rgb`] takes.
@@ -331,29 +403,42 @@ impl VideoWriter {
         // The encoder may still hold a reference to the last frame's buffers.
         let r = unsafe { ffmpeg::ffi::av_frame_make_writable(self.yuv.as_mut_ptr()) };
         if r < 0 {
-            return Err(self.err(format!("cannot get a frame buffer: {}", ffmpeg::Error::from(r))));
+            return Err(self.err(format!(
+                "cannot get a frame buffer: {}",
+                ffmpeg::Error::from(r)
+            )));
         }
         self.scaler
             .run(&self.rgb, &mut self.yuv)
-            .map_err(|e| SinkError { output: self.name.clone(), message: format!("RGB to YUV conversion failed: {e}") })?;
+            .map_err(|e| SinkError {
+                output: self.name.clone(),
+                message: format!("RGB to YUV conversion failed: {e}"),
+            })?;
         self.yuv.set_pts(Some(self.frames as i64));
-        self.encoder
-            .send_frame(&self.yuv)
-            .map_err(|e| SinkError { output: self.name.clone(), message: format!("the {} encoder refused frame {}: {e}", self.codec_name, self.frames) })?;
+        self.encoder.send_frame(&self.yuv).map_err(|e| SinkError {
+            output: self.name.clone(),
+            message: format!(
+                "the {} encoder refused frame {}: {e}",
+                self.codec_name, self.frames
+            ),
+        })?;
         self.frames += 1;
         self.drain()
     }
 
     /// Writes the packets the encoder has ready.
     fn drain(&mut self) -> Result<(), SinkError> {
-        let Some(octx) = self.octx.as_mut() else { return Ok(()) };
+        let Some(octx) = self.octx.as_mut() else {
+            return Ok(());
+        };
         let mut packet = Packet::empty();
         while self.encoder.receive_packet(&mut packet).is_ok() {
             packet.set_stream(0);
             packet.rescale_ts(self.time_base, self.stream_time_base);
-            packet
-                .write_interleaved(octx)
-                .map_err(|e| SinkError { output: self.name.clone(), message: format!("cannot write to the file: {e}") })?;
+            packet.write_interleaved(octx).map_err(|e| SinkError {
+                output: self.name.clone(),
+                message: format!("cannot write to the file: {e}"),
+            })?;
         }
         Ok(())
     }
@@ -364,17 +449,26 @@ impl VideoWriter {
         if self.octx.is_none() {
             return Err(self.err("the video is already finished".into()));
         }
-        self.encoder
-            .send_eof()
-            .map_err(|e| SinkError { output: self.name.clone(), message: format!("cannot flush the {} encoder: {e}", self.codec_name) })?;
+        self.encoder.send_eof().map_err(|e| SinkError {
+            output: self.name.clone(),
+            message: format!("cannot flush the {} encoder: {e}", self.codec_name),
+        })?;
         self.drain()?;
         let mut octx = self.octx.take().expect("checked above");
-        octx.write_trailer().map_err(|e| self.err(format!("cannot write the file trailer: {e}")))?;
+        octx.write_trailer()
+            .map_err(|e| self.err(format!("cannot write the file trailer: {e}")))?;
         // Close the file (avio_close) before renaming it.
         drop(octx);
         let temp = self.temp.take().expect("present until finish");
-        std::fs::File::open(&temp).and_then(|f| f.sync_all()).map_err(|e| self.err(format!("cannot sync the file: {e}")))?;
-        temp.persist(&self.target).map_err(|e| self.err(format!("cannot rename the finished file into place: {}", e.error)))?;
+        std::fs::File::open(&temp)
+            .and_then(|f| f.sync_all())
+            .map_err(|e| self.err(format!("cannot sync the file: {e}")))?;
+        temp.persist(&self.target).map_err(|e| {
+            self.err(format!(
+                "cannot rename the finished file into place: {}",
+                e.error
+            ))
+        })?;
         Ok(self.frames)
     }
 }
@@ -401,11 +495,16 @@ mod tests {
         let mut v = Vec::with_capacity((w * h * 3) as usize);
         for y in 0..h {
             for x in 0..w {
-                let in_square = (x as i64 - (8 + 4 * t) as i64).unsigned_abs() < 6 && (y as i64 - h as i64 / 2).unsigned_abs() < 6;
+                let in_square = (x as i64 - (8 + 4 * t) as i64).unsigned_abs() < 6
+                    && (y as i64 - h as i64 / 2).unsigned_abs() < 6;
                 if in_square {
                     v.extend_from_slice(&[250, 250, 250]);
                 } else {
-                    v.extend_from_slice(&[(x * 255 / w) as u8, (y * 255 / h) as u8, (((x + y) * 2 + t * 10) % 256) as u8 / 2 + 40]);
+                    v.extend_from_slice(&[
+                        (x * 255 / w) as u8,
+                        (y * 255 / h) as u8,
+                        (((x + y) * 2 + t * 10) % 256) as u8 / 2 + 40,
+                    ]);
                 }
             }
         }
@@ -413,7 +512,11 @@ mod tests {
     }
 
     fn mean_abs_diff(a: &[u8], b: &[u8]) -> f64 {
-        a.iter().zip(b).map(|(&x, &y)| (x as f64 - y as f64).abs()).sum::<f64>() / a.len() as f64
+        a.iter()
+            .zip(b)
+            .map(|(&x, &y)| (x as f64 - y as f64).abs())
+            .sum::<f64>()
+            / a.len() as f64
     }
 
     fn round_trip(ext: &str, w: u32, h: u32, tolerance: f64) -> String {
@@ -439,7 +542,10 @@ mod tests {
             assert_eq!(mode & 0o600, 0o600, "mode {mode:o}");
         }
         // No temporary file is left beside it.
-        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names.len(), 1, "{names:?}");
 
         let mut src = VideoSource::open(&path).unwrap();
@@ -451,15 +557,23 @@ mod tests {
         while let Some(f) = src.next_frame().unwrap() {
             // Crop the padding off and compare.
             let crop: Vec<u8> = (0..h as usize)
-                .flat_map(|y| f.rgb[y * pw as usize * 3..(y * pw as usize + w as usize) * 3].to_vec())
+                .flat_map(|y| {
+                    f.rgb[y * pw as usize * 3..(y * pw as usize + w as usize) * 3].to_vec()
+                })
                 .collect();
             let want = pattern(w, h, n);
             let d = mean_abs_diff(&crop, &want);
-            assert!(d < tolerance, "{ext} ({codec}) frame {n}: mean abs diff {d}");
+            assert!(
+                d < tolerance,
+                "{ext} ({codec}) frame {n}: mean abs diff {d}"
+            );
             // The square is where it was drawn.
             let (sx, sy) = ((8 + 4 * n) as usize, (h / 2) as usize);
             let px = &crop[(sy * w as usize + sx) * 3..][..3];
-            assert!(px.iter().all(|&v| v > 200), "{ext} frame {n}: square missing, {px:?}");
+            assert!(
+                px.iter().all(|&v| v > 200),
+                "{ext} frame {n}: square missing, {px:?}"
+            );
             n += 1;
         }
         assert_eq!(n, 10, "{ext}: frame count");
@@ -505,7 +619,10 @@ mod tests {
     fn errors_name_the_file_and_leave_nothing() {
         let dir = tempfile::tempdir().unwrap();
         let e = VideoWriter::create(dir.path().join("a.gif"), 64, 48, 25.0).unwrap_err();
-        assert!(e.to_string().contains("a.gif") && e.message.contains(".gif"), "{e}");
+        assert!(
+            e.to_string().contains("a.gif") && e.message.contains(".gif"),
+            "{e}"
+        );
         let e = VideoWriter::create(dir.path().join("noext"), 64, 48, 25.0).unwrap_err();
         assert!(e.message.contains("extension"), "{e}");
         let e = VideoWriter::create(dir.path().join("missing/a.y4m"), 64, 48, 25.0).unwrap_err();

@@ -31,10 +31,13 @@ impl InputSpec {
     /// `camera:N`, a folder, or anything else as a video file.
     pub fn parse(s: &str) -> Result<InputSpec, SourceError> {
         if let Some(rest) = s.strip_prefix("camera:") {
-            return rest.parse::<u32>().map(InputSpec::Camera).map_err(|_| SourceError {
-                input: s.to_string(),
-                message: "expected camera:N with N a device number, e.g. camera:0".into(),
-            });
+            return rest
+                .parse::<u32>()
+                .map(InputSpec::Camera)
+                .map_err(|_| SourceError {
+                    input: s.to_string(),
+                    message: "expected camera:N with N a device number, e.g. camera:0".into(),
+                });
         }
         let path = PathBuf::from(s);
         if path.is_dir() {
@@ -42,7 +45,10 @@ impl InputSpec {
         } else if path.is_file() {
             Ok(InputSpec::Video(path))
         } else {
-            Err(SourceError { input: s.to_string(), message: "no such file or folder".into() })
+            Err(SourceError {
+                input: s.to_string(),
+                message: "no such file or folder".into(),
+            })
         }
     }
 
@@ -122,7 +128,10 @@ pub struct VideoSource {
 unsafe impl Send for VideoSource {}
 
 fn ff_err(name: &str, what: &str, e: ffmpeg::Error) -> SourceError {
-    SourceError { input: name.to_string(), message: format!("{what}: {e}") }
+    SourceError {
+        input: name.to_string(),
+        message: format!("{what}: {e}"),
+    }
 }
 
 fn init_ffmpeg() {
@@ -140,7 +149,10 @@ impl VideoSource {
         init_ffmpeg();
         let name = path.display().to_string();
         if path.to_str().is_none() {
-            return Err(SourceError { input: name, message: "the path is not valid UTF-8".into() });
+            return Err(SourceError {
+                input: name,
+                message: "the path is not valid UTF-8".into(),
+            });
         }
         let input = ffmpeg::format::input(path)
             .map_err(|e| ff_err(&name, "not a video FFmpeg can read", e))?;
@@ -152,10 +164,17 @@ impl VideoSource {
         let name = format!("camera:{n}");
         let device = format!("/dev/video{n}");
         if !Path::new(&device).exists() {
-            return Err(SourceError { input: name, message: format!("no camera at {device}") });
+            return Err(SourceError {
+                input: name,
+                message: format!("no camera at {device}"),
+            });
         }
         let format = ffmpeg::device::input::video()
-            .find(|f| f.name().split(',').any(|n| n == "v4l2" || n == "video4linux2"))
+            .find(|f| {
+                f.name()
+                    .split(',')
+                    .any(|n| n == "v4l2" || n == "video4linux2")
+            })
             .ok_or_else(|| SourceError {
                 input: name.clone(),
                 message: "this FFmpeg has no V4L2 input device".into(),
@@ -164,18 +183,31 @@ impl VideoSource {
             .map_err(|e| ff_err(&name, "cannot open the camera", e))?;
         match ctx {
             ffmpeg::format::context::Context::Input(input) => Self::from_input(name, input),
-            _ => Err(SourceError { input: name, message: "the camera opened as an output".into() }),
+            _ => Err(SourceError {
+                input: name,
+                message: "the camera opened as an output".into(),
+            }),
         }
     }
 
-    fn from_input(name: String, input: ffmpeg::format::context::Input) -> Result<VideoSource, SourceError> {
-        let stream = input.streams().best(ffmpeg::media::Type::Video).ok_or_else(|| SourceError {
-            input: name.clone(),
-            message: "has no video stream".into(),
-        })?;
+    fn from_input(
+        name: String,
+        input: ffmpeg::format::context::Input,
+    ) -> Result<VideoSource, SourceError> {
+        let stream = input
+            .streams()
+            .best(ffmpeg::media::Type::Video)
+            .ok_or_else(|| SourceError {
+                input: name.clone(),
+                message: "has no video stream".into(),
+            })?;
         let stream_index = stream.index();
         let tb = stream.time_base();
-        let time_base = if tb.denominator() != 0 { tb.numerator() as f64 / tb.denominator() as f64 } else { 0.0 };
+        let time_base = if tb.denominator() != 0 {
+            tb.numerator() as f64 / tb.denominator() as f64
+        } else {
+            0.0
+        };
         let rate = stream.avg_frame_rate();
         let fps = (rate.denominator() != 0 && rate.numerator() > 0)
             .then(|| rate.numerator() as f64 / rate.denominator() as f64);
@@ -185,13 +217,20 @@ impl VideoSource {
             Some(stream.frames() as u64)
         } else {
             let seconds = input.duration() as f64 / f64::from(ffmpeg::ffi::AV_TIME_BASE);
-            fps.filter(|_| seconds > 0.0).map(|f| (seconds * f).round() as u64)
+            fps.filter(|_| seconds > 0.0)
+                .map(|f| (seconds * f).round() as u64)
         };
         let ctx = ffmpeg::codec::context::Context::from_parameters(stream.parameters())
             .map_err(|e| ff_err(&name, "cannot set up a decoder", e))?;
-        let decoder = ctx.decoder().video().map_err(|e| ff_err(&name, "no decoder for its video codec", e))?;
+        let decoder = ctx
+            .decoder()
+            .video()
+            .map_err(|e| ff_err(&name, "no decoder for its video codec", e))?;
         if decoder.width() == 0 || decoder.height() == 0 {
-            return Err(SourceError { input: name, message: "its video stream has no frame size".into() });
+            return Err(SourceError {
+                input: name,
+                message: "its video stream has no frame size".into(),
+            });
         }
         let scaler = ffmpeg::software::scaling::Context::get(
             decoder.format(),
@@ -238,7 +277,13 @@ impl VideoSource {
             (_, Some(fps)) => index as f64 / fps,
             _ => 0.0,
         };
-        Ok(Frame { width: w, height: h, rgb, index, timestamp })
+        Ok(Frame {
+            width: w,
+            height: h,
+            rgb,
+            index,
+            timestamp,
+        })
     }
 }
 
@@ -295,8 +340,10 @@ pub struct FolderSource {
 impl FolderSource {
     pub fn open(dir: &Path, fps: f64) -> Result<FolderSource, SourceError> {
         let name = dir.display().to_string();
-        let entries = std::fs::read_dir(dir)
-            .map_err(|e| SourceError { input: name.clone(), message: format!("cannot list the folder: {e}") })?;
+        let entries = std::fs::read_dir(dir).map_err(|e| SourceError {
+            input: name.clone(),
+            message: format!("cannot list the folder: {e}"),
+        })?;
         let mut files: Vec<PathBuf> = entries
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| {
@@ -308,26 +355,47 @@ impl FolderSource {
         files.sort();
         let first = files.first().ok_or_else(|| SourceError {
             input: name.clone(),
-            message: format!("holds no images (looked for {})", IMAGE_EXTENSIONS.join(", ")),
+            message: format!(
+                "holds no images (looked for {})",
+                IMAGE_EXTENSIONS.join(", ")
+            ),
         })?;
-        let size = image::image_dimensions(first)
-            .map_err(|e| SourceError { input: first.display().to_string(), message: format!("not a readable image: {e}") })?;
-        Ok(FolderSource { files, fps, next: 0, size })
+        let size = image::image_dimensions(first).map_err(|e| SourceError {
+            input: first.display().to_string(),
+            message: format!("not a readable image: {e}"),
+        })?;
+        Ok(FolderSource {
+            files,
+            fps,
+            next: 0,
+            size,
+        })
     }
 }
 
 /// Reads one image file as 8-bit RGB.
 pub fn read_image_rgb(path: &Path) -> Result<Frame, SourceError> {
     let img = image::open(path)
-        .map_err(|e| SourceError { input: path.display().to_string(), message: format!("not a readable image: {e}") })?
+        .map_err(|e| SourceError {
+            input: path.display().to_string(),
+            message: format!("not a readable image: {e}"),
+        })?
         .into_rgb8();
     let (width, height) = img.dimensions();
-    Ok(Frame { width, height, rgb: img.into_raw(), index: 0, timestamp: 0.0 })
+    Ok(Frame {
+        width,
+        height,
+        rgb: img.into_raw(),
+        index: 0,
+        timestamp: 0.0,
+    })
 }
 
 impl FrameSource for FolderSource {
     fn next_frame(&mut self) -> Result<Option<Frame>, SourceError> {
-        let Some(path) = self.files.get(self.next) else { return Ok(None) };
+        let Some(path) = self.files.get(self.next) else {
+            return Ok(None);
+        };
         let mut frame = read_image_rgb(path)?;
         frame.index = self.next as u64;
         frame.timestamp = self.next as f64 / self.fps;

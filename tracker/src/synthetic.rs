@@ -53,7 +53,15 @@ pub struct FacePose {
 
 impl Default for FacePose {
     fn default() -> Self {
-        FacePose { center: [128.0, 110.0], eye_distance: 90.0, roll: 0.0, mouth_open: 0.0, smile: 0.0, brow_raise: 0.0, yaw: 0.0 }
+        FacePose {
+            center: [128.0, 110.0],
+            eye_distance: 90.0,
+            roll: 0.0,
+            mouth_open: 0.0,
+            smile: 0.0,
+            brow_raise: 0.0,
+            yaw: 0.0,
+        }
     }
 }
 
@@ -65,7 +73,9 @@ pub fn face_shape(pose: &FacePose) -> Vec<[f64; 2]> {
             17..=26 => p[1] -= pose.brow_raise,
             // Lower lip and jaw follow an opening mouth, the jaw by less.
             55..=59 | 65..=67 => p[1] += pose.mouth_open,
-            5..=11 => p[1] += 0.5 * pose.mouth_open * (1.0 - ((i as f64 - 8.0) / 4.0).abs()).max(0.2),
+            5..=11 => {
+                p[1] += 0.5 * pose.mouth_open * (1.0 - ((i as f64 - 8.0) / 4.0).abs()).max(0.2)
+            }
             _ => {}
         }
         if matches!(i, 48 | 54 | 60 | 64) {
@@ -82,7 +92,10 @@ pub fn face_shape(pose: &FacePose) -> Vec<[f64; 2]> {
         .map(|p| {
             let x = p[0] * pose.eye_distance;
             let y = p[1] * pose.eye_distance;
-            [pose.center[0] + c * x - s * y, pose.center[1] + s * x + c * y]
+            [
+                pose.center[0] + c * x - s * y,
+                pose.center[1] + s * x + c * y,
+            ]
         })
         .collect()
 }
@@ -90,7 +103,9 @@ pub fn face_shape(pose: &FacePose) -> Vec<[f64; 2]> {
 /// Deterministic value noise in [0, 1): smooth at `scale` pixels.
 fn value_noise(x: f64, y: f64, scale: f64, seed: u32) -> f64 {
     fn hash(ix: i64, iy: i64, seed: u32) -> f64 {
-        let mut h = (ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (iy as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F) ^ (seed as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
+        let mut h = (ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ (iy as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+            ^ (seed as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
         h ^= h >> 29;
         h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
         h ^= h >> 32;
@@ -110,7 +125,9 @@ fn point_in_polygon(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
     let mut j = poly.len() - 1;
     for i in 0..poly.len() {
         let (a, b) = (poly[i], poly[j]);
-        if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0] {
+        if (a[1] > p[1]) != (b[1] > p[1])
+            && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0]
+        {
             inside = !inside;
         }
         j = i;
@@ -124,7 +141,11 @@ fn distance_to_polyline(p: [f64; 2], line: &[[f64; 2]]) -> f64 {
         let (a, b) = (w[0], w[1]);
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let len2 = dx * dx + dy * dy;
-        let t = if len2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+        let t = if len2 > 0.0 {
+            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let (qx, qy) = (a[0] + t * dx - p[0], a[1] + t * dy - p[1]);
         best = best.min((qx * qx + qy * qy).sqrt());
     }
@@ -133,7 +154,10 @@ fn distance_to_polyline(p: [f64; 2], line: &[[f64; 2]]) -> f64 {
 
 fn centroid(pts: &[[f64; 2]]) -> [f64; 2] {
     let n = pts.len() as f64;
-    [pts.iter().map(|p| p[0]).sum::<f64>() / n, pts.iter().map(|p| p[1]).sum::<f64>() / n]
+    [
+        pts.iter().map(|p| p[0]).sum::<f64>() / n,
+        pts.iter().map(|p| p[1]).sum::<f64>() / n,
+    ]
 }
 
 /// Renders a synthetic face whose iBUG-68 points are `shape` (pixels) into an RGB
@@ -141,16 +165,24 @@ fn centroid(pts: &[[f64; 2]]) -> [f64; 2] {
 /// texture (different "people"); the landmarks sit exactly where `shape` says.
 pub fn render_face(shape: &[[f64; 2]], width: u32, height: u32, seed: u32) -> Frame {
     assert_eq!(shape.len(), 68, "render_face takes an iBUG-68 shape");
-    let eye_d = ((shape[45][0] - shape[36][0]).powi(2) + (shape[45][1] - shape[36][1]).powi(2)).sqrt().max(1.0);
+    let eye_d = ((shape[45][0] - shape[36][0]).powi(2) + (shape[45][1] - shape[36][1]).powi(2))
+        .sqrt()
+        .max(1.0);
     // Face outline: the jaw, closed over the forehead by the brows lifted.
     let brow_lift = 0.45 * eye_d;
     let up = {
-        let (dx, dy) = ((shape[45][0] - shape[36][0]) / eye_d, (shape[45][1] - shape[36][1]) / eye_d);
+        let (dx, dy) = (
+            (shape[45][0] - shape[36][0]) / eye_d,
+            (shape[45][1] - shape[36][1]) / eye_d,
+        );
         [dy, -dx]
     };
     let mut outline: Vec<[f64; 2]> = shape[0..17].to_vec();
     for i in (17..27).rev() {
-        outline.push([shape[i][0] + up[0] * brow_lift, shape[i][1] + up[1] * brow_lift]);
+        outline.push([
+            shape[i][0] + up[0] * brow_lift,
+            shape[i][1] + up[1] * brow_lift,
+        ]);
     }
     let eye_r: Vec<[f64; 2]> = shape[36..42].to_vec();
     let eye_l: Vec<[f64; 2]> = shape[42..48].to_vec();
@@ -162,18 +194,27 @@ pub fn render_face(shape: &[[f64; 2]], width: u32, height: u32, seed: u32) -> Fr
     let brow_l: Vec<[f64; 2]> = shape[22..27].to_vec();
     let bridge: Vec<[f64; 2]> = shape[27..31].to_vec();
     let nostrils: Vec<[f64; 2]> = shape[31..36].to_vec();
-    let skin_tone = [0.85 + 0.1 * value_noise(1.0, 2.0, 1.0, seed), 0.66, 0.55 + 0.1 * value_noise(3.0, 1.0, 1.0, seed)];
+    let skin_tone = [
+        0.85 + 0.1 * value_noise(1.0, 2.0, 1.0, seed),
+        0.66,
+        0.55 + 0.1 * value_noise(3.0, 1.0, 1.0, seed),
+    ];
 
     let colour_at = |x: f64, y: f64| -> [f64; 3] {
         let p = [x, y];
-        let bg = 0.35 + 0.35 * value_noise(x, y, 23.0, seed ^ 0xB0B) + 0.1 * value_noise(x, y, 5.0, seed ^ 0xF00);
+        let bg = 0.35
+            + 0.35 * value_noise(x, y, 23.0, seed ^ 0xB0B)
+            + 0.1 * value_noise(x, y, 5.0, seed ^ 0xF00);
         let mut c = [bg * 0.8, bg * 0.9, bg];
         if point_in_polygon(p, &outline) {
-            let t = 0.9 + 0.1 * value_noise(x, y, 3.0, seed) + 0.05 * value_noise(x, y, 11.0, seed ^ 7);
+            let t =
+                0.9 + 0.1 * value_noise(x, y, 3.0, seed) + 0.05 * value_noise(x, y, 11.0, seed ^ 7);
             c = [skin_tone[0] * t, skin_tone[1] * t, skin_tone[2] * t];
         }
         let dim = |c: &mut [f64; 3], k: f64| c.iter_mut().for_each(|v| *v *= k);
-        if distance_to_polyline(p, &brow_r) < 0.045 * eye_d || distance_to_polyline(p, &brow_l) < 0.045 * eye_d {
+        if distance_to_polyline(p, &brow_r) < 0.045 * eye_d
+            || distance_to_polyline(p, &brow_l) < 0.045 * eye_d
+        {
             c = [0.25, 0.18, 0.12];
         }
         if distance_to_polyline(p, &bridge) < 0.02 * eye_d {
@@ -185,7 +226,13 @@ pub fn render_face(shape: &[[f64; 2]], width: u32, height: u32, seed: u32) -> Fr
         for (eye, pupil) in [(&eye_r, pupil_r), (&eye_l, pupil_l)] {
             if point_in_polygon(p, eye) {
                 let d = ((x - pupil[0]).powi(2) + (y - pupil[1]).powi(2)).sqrt();
-                c = if d < iris * 0.45 { [0.05, 0.05, 0.05] } else if d < iris { [0.3, 0.22, 0.12] } else { [0.95, 0.95, 0.92] };
+                c = if d < iris * 0.45 {
+                    [0.05, 0.05, 0.05]
+                } else if d < iris {
+                    [0.3, 0.22, 0.12]
+                } else {
+                    [0.95, 0.95, 0.92]
+                };
             }
             let mut closed = eye.to_vec();
             closed.push(eye[0]);
@@ -219,7 +266,13 @@ pub fn render_face(shape: &[[f64; 2]], width: u32, height: u32, seed: u32) -> Fr
             }
         }
     }
-    Frame { width, height, rgb, index: 0, timestamp: 0.0 }
+    Frame {
+        width,
+        height,
+        rgb,
+        index: 0,
+        timestamp: 0.0,
+    }
 }
 
 /// A thin-plate spline from `from` to `to` (both n × 2), with an affine part.
@@ -230,7 +283,11 @@ pub struct ThinPlateSpline {
 }
 
 fn tps_kernel(r2: f64) -> f64 {
-    if r2 <= 0.0 { 0.0 } else { 0.5 * r2 * r2.ln() }
+    if r2 <= 0.0 {
+        0.0
+    } else {
+        0.5 * r2 * r2.ln()
+    }
 }
 
 impl ThinPlateSpline {
@@ -263,7 +320,11 @@ impl ThinPlateSpline {
         Some(ThinPlateSpline {
             centres: from.to_vec(),
             weights: (0..n).map(|i| [sol[(i, 0)], sol[(i, 1)]]).collect(),
-            affine: [[sol[(n, 0)], sol[(n, 1)]], [sol[(n + 1, 0)], sol[(n + 1, 1)]], [sol[(n + 2, 0)], sol[(n + 2, 1)]]],
+            affine: [
+                [sol[(n, 0)], sol[(n, 1)]],
+                [sol[(n + 1, 0)], sol[(n + 1, 1)]],
+                [sol[(n + 2, 0)], sol[(n + 2, 1)]],
+            ],
         })
     }
 
@@ -287,7 +348,16 @@ impl ThinPlateSpline {
 /// is the nearest edge pixel.
 pub fn warp_by_points(frame: &Frame, from: &[[f64; 2]], to: &[[f64; 2]]) -> Option<Frame> {
     let (w, h) = (frame.width as f64, frame.height as f64);
-    let anchors = [[0.0, 0.0], [w - 1.0, 0.0], [0.0, h - 1.0], [w - 1.0, h - 1.0], [w / 2.0, 0.0], [w / 2.0, h - 1.0], [0.0, h / 2.0], [w - 1.0, h / 2.0]];
+    let anchors = [
+        [0.0, 0.0],
+        [w - 1.0, 0.0],
+        [0.0, h - 1.0],
+        [w - 1.0, h - 1.0],
+        [w / 2.0, 0.0],
+        [w / 2.0, h - 1.0],
+        [0.0, h / 2.0],
+        [w - 1.0, h / 2.0],
+    ];
     let mut src: Vec<[f64; 2]> = from.to_vec();
     let mut dst: Vec<[f64; 2]> = to.to_vec();
     src.extend_from_slice(&anchors);
@@ -306,12 +376,21 @@ pub fn warp_by_points(frame: &Frame, from: &[[f64; 2]], to: &[[f64; 2]]) -> Opti
             let (tx, ty) = (sx - x0 as f64, sy - y0 as f64);
             for k in 0..3 {
                 let at = |xx: usize, yy: usize| frame.rgb[(yy * fw + xx) * 3 + k] as f64;
-                let v = at(x0, y0) * (1.0 - tx) * (1.0 - ty) + at(x1, y0) * tx * (1.0 - ty) + at(x0, y1) * (1.0 - tx) * ty + at(x1, y1) * tx * ty;
+                let v = at(x0, y0) * (1.0 - tx) * (1.0 - ty)
+                    + at(x1, y0) * tx * (1.0 - ty)
+                    + at(x0, y1) * (1.0 - tx) * ty
+                    + at(x1, y1) * tx * ty;
                 rgb[(y * fw + x) * 3 + k] = v.round().clamp(0.0, 255.0) as u8;
             }
         }
     }
-    Some(Frame { width: frame.width, height: frame.height, rgb, index: frame.index, timestamp: frame.timestamp })
+    Some(Frame {
+        width: frame.width,
+        height: frame.height,
+        rgb,
+        index: frame.index,
+        timestamp: frame.timestamp,
+    })
 }
 
 #[cfg(test)]
@@ -326,7 +405,12 @@ mod tests {
 
     #[test]
     fn pose_places_eye_corners() {
-        let pose = FacePose { center: [100.0, 80.0], eye_distance: 60.0, roll: 0.3, ..Default::default() };
+        let pose = FacePose {
+            center: [100.0, 80.0],
+            eye_distance: 60.0,
+            roll: 0.3,
+            ..Default::default()
+        };
         let s = face_shape(&pose);
         let d = ((s[45][0] - s[36][0]).powi(2) + (s[45][1] - s[36][1]).powi(2)).sqrt();
         assert!((d - 60.0).abs() < 1e-6, "eye distance {d}");
@@ -352,19 +436,42 @@ mod tests {
 
     #[test]
     fn tps_interpolates_its_points_and_warp_moves_content() {
-        let from = [[10.0, 10.0], [50.0, 12.0], [30.0, 40.0], [12.0, 50.0], [52.0, 48.0]];
-        let to = [[12.0, 11.0], [49.0, 14.0], [33.0, 42.0], [10.0, 49.0], [55.0, 50.0]];
+        let from = [
+            [10.0, 10.0],
+            [50.0, 12.0],
+            [30.0, 40.0],
+            [12.0, 50.0],
+            [52.0, 48.0],
+        ];
+        let to = [
+            [12.0, 11.0],
+            [49.0, 14.0],
+            [33.0, 42.0],
+            [10.0, 49.0],
+            [55.0, 50.0],
+        ];
         let tps = ThinPlateSpline::fit(&from, &to).unwrap();
         for (a, b) in from.iter().zip(&to) {
             let q = tps.apply(*a);
             assert!((q[0] - b[0]).abs() < 1e-6 && (q[1] - b[1]).abs() < 1e-6);
         }
         // A single bright pixel moved by the warp lands where its point went.
-        let mut frame = Frame { width: 64, height: 64, rgb: vec![0; 64 * 64 * 3], index: 0, timestamp: 0.0 };
+        let mut frame = Frame {
+            width: 64,
+            height: 64,
+            rgb: vec![0; 64 * 64 * 3],
+            index: 0,
+            timestamp: 0.0,
+        };
         for k in 0..3 {
             frame.rgb[(30 * 64 + 30) * 3 + k] = 255;
         }
-        let warped = warp_by_points(&frame, &[[30.0, 30.0], [10.0, 10.0], [50.0, 50.0]], &[[34.0, 28.0], [10.0, 10.0], [50.0, 50.0]]).unwrap();
+        let warped = warp_by_points(
+            &frame,
+            &[[30.0, 30.0], [10.0, 10.0], [50.0, 50.0]],
+            &[[34.0, 28.0], [10.0, 10.0], [50.0, 50.0]],
+        )
+        .unwrap();
         let brightest = (0..64 * 64).max_by_key(|i| warped.rgb[i * 3]).unwrap();
         assert_eq!((brightest % 64, brightest / 64), (34, 28));
     }

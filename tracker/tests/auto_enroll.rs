@@ -27,7 +27,11 @@ fn shape(person: &Person, pose: &FacePose) -> Vec<[f64; 2]> {
     });
     for q in p.iter_mut() {
         q[0] *= if q[1] > 0.2 { person.width } else { 1.0 };
-        q[1] = if q[1] > 0.0 { q[1] * person.length } else { q[1] };
+        q[1] = if q[1] > 0.0 {
+            q[1] * person.length
+        } else {
+            q[1]
+        };
     }
     let (c, s) = (pose.roll.cos(), pose.roll.sin());
     p.iter()
@@ -44,10 +48,17 @@ fn shape(person: &Person, pose: &FacePose) -> Vec<[f64; 2]> {
 fn pose_at(k: usize) -> FacePose {
     let t = k as f64;
     FacePose {
-        center: [160.0 + 12.0 * (t / 17.0).sin(), 120.0 + 6.0 * (t / 23.0).sin()],
+        center: [
+            160.0 + 12.0 * (t / 17.0).sin(),
+            120.0 + 6.0 * (t / 23.0).sin(),
+        ],
         eye_distance: 80.0 + 4.0 * (t / 31.0).sin(),
         roll: 0.06 * (t / 19.0).sin(),
-        mouth_open: if k < 8 { 0.0 } else { 0.06 * (0.5 + 0.5 * (t / 5.0).sin()) },
+        mouth_open: if k < 8 {
+            0.0
+        } else {
+            0.06 * (0.5 + 0.5 * (t / 5.0).sin())
+        },
         ..FacePose::default()
     }
 }
@@ -60,8 +71,17 @@ struct Run {
 
 fn run(person: &Person, frames: usize) -> Run {
     let scheme = Scheme::ibug68();
-    let finder = mimic_tracker::assets::face_finder(None).expect("the fit's files ship in assets/default");
-    let mut tracker = AutoTracker::new(finder, scheme.clone(), None, TrackerParams::default(), GaborParams::default(), None).unwrap();
+    let finder =
+        mimic_tracker::assets::face_finder(None).expect("the fit's files ship in assets/default");
+    let mut tracker = AutoTracker::new(
+        finder,
+        scheme.clone(),
+        None,
+        TrackerParams::default(),
+        GaborParams::default(),
+        None,
+    )
+    .unwrap();
     let eyes = eye_corners(&scheme).unwrap();
     let inner: Vec<usize> = (17..68).collect();
     let (mut modes, mut errors) = (vec![], vec![]);
@@ -80,7 +100,11 @@ fn run(person: &Person, frames: usize) -> Run {
             f64::INFINITY
         });
     }
-    Run { modes, errors, tracker }
+    Run {
+        modes,
+        errors,
+        tracker,
+    }
 }
 
 #[test]
@@ -109,7 +133,10 @@ fn automatic_enrollment_switches_from_the_fit_to_each_persons_own_jets() {
         assert!(!views.is_empty(), "person {name}: no view learnt");
         assert!(views.len() <= r.tracker.auto.max_views);
         let tracked = r.modes.iter().filter(|m| **m == Mode::Tracked).count();
-        assert!(tracked >= 40, "person {name}: only {tracked} of 60 frames tracked by the jets");
+        assert!(
+            tracked >= 40,
+            "person {name}: only {tracked} of 60 frames tracked by the jets"
+        );
         let first_tracked = r.modes.iter().position(|m| *m == Mode::Tracked).unwrap();
         assert!(
             first_tracked <= 10,
@@ -124,8 +151,14 @@ fn automatic_enrollment_switches_from_the_fit_to_each_persons_own_jets() {
             .map(|(_, e)| *e)
             .collect();
         let mean = jets_err.iter().sum::<f64>() / jets_err.len() as f64;
-        assert!(mean < 0.06, "person {name}: mean NME of the jets' frames {mean:.4}");
-        assert!(r.errors.iter().all(|e| e.is_finite()), "person {name}: a frame was lost");
+        assert!(
+            mean < 0.06,
+            "person {name}: mean NME of the jets' frames {mean:.4}"
+        );
+        assert!(
+            r.errors.iter().all(|e| e.is_finite()),
+            "person {name}: a frame was lost"
+        );
     }
     // Each run enrolled its own person: the views' shapes differ as the people do.
     let wa = |r: &Run| {

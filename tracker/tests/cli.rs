@@ -7,7 +7,10 @@ use mimic_formats::{Points, Scheme, Track};
 use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
 
 fn tracker(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tracker")).args(args).output().expect("the tracker binary runs")
+    Command::new(env!("CARGO_BIN_EXE_tracker"))
+        .args(args)
+        .output()
+        .expect("the tracker binary runs")
 }
 
 fn stderr(o: &Output) -> String {
@@ -15,7 +18,9 @@ fn stderr(o: &Output) -> String {
 }
 
 fn testdata(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../formats/testdata/valid").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../formats/testdata/valid")
+        .join(name)
 }
 
 /// A folder of synthetic frames of a face moving a little, and the first frame's
@@ -25,11 +30,26 @@ fn synthetic_clip(dir: &Path, frames: usize) -> PathBuf {
     std::fs::create_dir_all(&clip).unwrap();
     for k in 0..frames {
         let t = k as f64 * 0.15;
-        let pose = FacePose { center: [128.0 + 10.0 * t.sin(), 112.0 + 4.0 * t.cos()], mouth_open: 0.04 * (1.0 + t.sin()), ..FacePose::default() };
+        let pose = FacePose {
+            center: [128.0 + 10.0 * t.sin(), 112.0 + 4.0 * t.cos()],
+            mouth_open: 0.04 * (1.0 + t.sin()),
+            ..FacePose::default()
+        };
         let f = render_face(&face_shape(&pose), 256, 256, 2);
-        image::save_buffer(clip.join(format!("{k:04}.png")), &f.rgb, f.width, f.height, image::ColorType::Rgb8).unwrap();
+        image::save_buffer(
+            clip.join(format!("{k:04}.png")),
+            &f.rgb,
+            f.width,
+            f.height,
+            image::ColorType::Rgb8,
+        )
+        .unwrap();
     }
-    let pts68 = face_shape(&FacePose { center: [128.0, 116.0], mouth_open: 0.04, ..FacePose::default() });
+    let pts68 = face_shape(&FacePose {
+        center: [128.0, 116.0],
+        mouth_open: 0.04,
+        ..FacePose::default()
+    });
     let p = Points::new(Scheme::ibug68(), pts68);
     let path = dir.join("first.pts");
     p.write_pts(&path).unwrap();
@@ -56,12 +76,29 @@ fn enroll_then_track_a_folder_writes_track_and_stats() {
     let clip = synthetic_clip(dir.path(), 12);
     let enr = dir.path().join("me.npz");
     let first = clip.join("0000.png");
-    let o = tracker(&["enroll", first.to_str().unwrap(), "--points", dir.path().join("first.pts").to_str().unwrap(), "-o", enr.to_str().unwrap()]);
+    let o = tracker(&[
+        "enroll",
+        first.to_str().unwrap(),
+        "--points",
+        dir.path().join("first.pts").to_str().unwrap(),
+        "-o",
+        enr.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "enroll: {}", stderr(&o));
     // Without --init: the tracker finds the face itself.
     let csv = dir.path().join("track.csv");
     let stats = dir.path().join("stats.json");
-    let o = tracker(&["track", clip.to_str().unwrap(), "--enrollment", enr.to_str().unwrap(), "-o", csv.to_str().unwrap(), "--stats", stats.to_str().unwrap(), "-q"]);
+    let o = tracker(&[
+        "track",
+        clip.to_str().unwrap(),
+        "--enrollment",
+        enr.to_str().unwrap(),
+        "-o",
+        csv.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+        "-q",
+    ]);
     assert!(o.status.success(), "track: {}", stderr(&o));
     let track = Track::read(&csv, Some(&Scheme::paper38())).expect("a valid track");
     assert_eq!(track.rows.len(), 12);
@@ -71,25 +108,49 @@ fn enroll_then_track_a_folder_writes_track_and_stats() {
     assert_eq!(s["frames"], 12);
     assert!(s["fps"].as_f64().unwrap() > 0.0);
     for stage in ["warp", "jets", "search", "adjust", "detect"] {
-        assert!(s["stage_ms_per_frame"][stage].is_number(), "stage {stage} missing");
+        assert!(
+            s["stage_ms_per_frame"][stage].is_number(),
+            "stage {stage} missing"
+        );
     }
 }
 
 #[test]
 fn fit_places_the_points_of_a_still_and_says_when_there_is_no_face() {
     let dir = tempfile::tempdir().unwrap();
-    let pose = FacePose { center: [128.0, 112.0], ..FacePose::default() };
+    let pose = FacePose {
+        center: [128.0, 112.0],
+        ..FacePose::default()
+    };
     let truth = face_shape(&pose);
     let f = render_face(&truth, 256, 256, 4);
     let img = dir.path().join("face.png");
     image::save_buffer(&img, &f.rgb, f.width, f.height, image::ColorType::Rgb8).unwrap();
     let out = dir.path().join("face.pts");
-    let o = tracker(&["fit", img.to_str().unwrap(), "--scheme", "ibug68", "-o", out.to_str().unwrap()]);
+    let o = tracker(&[
+        "fit",
+        img.to_str().unwrap(),
+        "--scheme",
+        "ibug68",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "fit: {}", stderr(&o));
-    let p = Points::read_any(&out, Some(&Scheme::ibug68())).unwrap().placed().unwrap();
-    let eye = ((truth[36][0] - truth[45][0]).powi(2) + (truth[36][1] - truth[45][1]).powi(2)).sqrt();
-    let err = (17..68).map(|i| ((p[i][0] - truth[i][0]).powi(2) + (p[i][1] - truth[i][1]).powi(2)).sqrt()).sum::<f64>() / 51.0 / eye;
-    assert!(err < 0.06, "inner NME of the fit on a synthetic face: {err:.4}");
+    let p = Points::read_any(&out, Some(&Scheme::ibug68()))
+        .unwrap()
+        .placed()
+        .unwrap();
+    let eye =
+        ((truth[36][0] - truth[45][0]).powi(2) + (truth[36][1] - truth[45][1]).powi(2)).sqrt();
+    let err = (17..68)
+        .map(|i| ((p[i][0] - truth[i][0]).powi(2) + (p[i][1] - truth[i][1]).powi(2)).sqrt())
+        .sum::<f64>()
+        / 51.0
+        / eye;
+    assert!(
+        err < 0.06,
+        "inner NME of the fit on a synthetic face: {err:.4}"
+    );
     // The default scheme, to standard output.
     let o = tracker(&["fit", img.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -97,10 +158,26 @@ fn fit_places_the_points_of_a_still_and_says_when_there_is_no_face() {
     // No face: exit 2 and a clear line.
     let blank = render_face(&[[-1000.0, -1000.0]; 68], 256, 256, 4);
     let none = dir.path().join("none.png");
-    image::save_buffer(&none, &blank.rgb, blank.width, blank.height, image::ColorType::Rgb8).unwrap();
-    let o = tracker(&["fit", none.to_str().unwrap(), "-o", dir.path().join("x.pts").to_str().unwrap()]);
+    image::save_buffer(
+        &none,
+        &blank.rgb,
+        blank.width,
+        blank.height,
+        image::ColorType::Rgb8,
+    )
+    .unwrap();
+    let o = tracker(&[
+        "fit",
+        none.to_str().unwrap(),
+        "-o",
+        dir.path().join("x.pts").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("no face found") && stderr(&o).contains("none.png"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("no face found") && stderr(&o).contains("none.png"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!dir.path().join("x.pts").exists());
     let o = tracker(&["fit", img.to_str().unwrap(), "--box", "1,2,3"]);
     assert_eq!(o.status.code(), Some(2));
@@ -112,13 +189,28 @@ fn enroll_auto_learns_the_person_from_a_clip() {
     let dir = tempfile::tempdir().unwrap();
     let clip = synthetic_clip(dir.path(), 20);
     let enr = dir.path().join("auto.npz");
-    let o = tracker(&["enroll", "--auto", clip.to_str().unwrap(), "-o", enr.to_str().unwrap()]);
+    let o = tracker(&[
+        "enroll",
+        "--auto",
+        clip.to_str().unwrap(),
+        "-o",
+        enr.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "enroll --auto: {}", stderr(&o));
     let e = mimic_formats::Enrollment::read(&enr, Some(&Scheme::paper38())).unwrap();
     assert!(!e.views.is_empty());
-    assert!(e.views.iter().all(|v| v.person == "auto" && v.source.contains("#frame=")));
+    assert!(e
+        .views
+        .iter()
+        .all(|v| v.person == "auto" && v.source.contains("#frame=")));
     // And the enrollment tracks the clip.
-    let o = tracker(&["track", clip.to_str().unwrap(), "--enrollment", enr.to_str().unwrap(), "-q"]);
+    let o = tracker(&[
+        "track",
+        clip.to_str().unwrap(),
+        "--enrollment",
+        enr.to_str().unwrap(),
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
@@ -129,9 +221,21 @@ fn a_model_path_with_a_space_reads_back_as_written() {
     let spaced = dir.path().join("my models");
     std::fs::create_dir_all(&spaced).unwrap();
     let model = spaced.join("face model.npz");
-    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz"), &model).unwrap();
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz"),
+        &model,
+    )
+    .unwrap();
     let csv = dir.path().join("t.csv");
-    let o = tracker(&["track", clip.to_str().unwrap(), "--model", model.to_str().unwrap(), "-o", csv.to_str().unwrap(), "-q"]);
+    let o = tracker(&[
+        "track",
+        clip.to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "-o",
+        csv.to_str().unwrap(),
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let t = Track::read(&csv, Some(&Scheme::paper38())).unwrap();
     assert_eq!(t.header.model.as_deref(), Some(model.to_str().unwrap()));
@@ -143,16 +247,43 @@ fn defaults_left_out_never_break_a_run() {
     let clip = synthetic_clip(dir.path(), 4);
     // No enrollment at all: the person-independent fit finds the face.
     let csv = dir.path().join("auto.csv");
-    let o = tracker(&["track", clip.to_str().unwrap(), "-o", csv.to_str().unwrap(), "-q"]);
-    assert!(o.status.success(), "track without an enrollment: {}", stderr(&o));
+    let o = tracker(&[
+        "track",
+        clip.to_str().unwrap(),
+        "-o",
+        csv.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(
+        o.status.success(),
+        "track without an enrollment: {}",
+        stderr(&o)
+    );
     let track = Track::read(&csv, Some(&Scheme::paper38())).expect("a valid track");
-    assert!(track.rows.iter().filter(|r| r.success).count() >= 3, "the fit found the synthetic face in too few frames");
+    assert!(
+        track.rows.iter().filter(|r| r.success).count() >= 3,
+        "the fit found the synthetic face in too few frames"
+    );
     // An enrollment in a scheme the default model is not in: the model is skipped
     // with a one-line notice, not an error.
     let tiny = testdata("enrollment_tiny6.npz");
-    let o = tracker(&["track", clip.to_str().unwrap(), "--enrollment", tiny.to_str().unwrap(), "-q"]);
-    assert!(o.status.success(), "tiny6 enrollment with the default model: {}", stderr(&o));
-    assert!(stderr(&o).contains("note:") && stderr(&o).contains("without a model"), "{}", stderr(&o));
+    let o = tracker(&[
+        "track",
+        clip.to_str().unwrap(),
+        "--enrollment",
+        tiny.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(
+        o.status.success(),
+        "tiny6 enrollment with the default model: {}",
+        stderr(&o)
+    );
+    assert!(
+        stderr(&o).contains("note:") && stderr(&o).contains("without a model"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -160,40 +291,119 @@ fn bad_input_gives_a_clear_error_and_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let clip = synthetic_clip(dir.path(), 2);
     let enr = dir.path().join("me.npz");
-    let o = tracker(&["enroll", clip.join("0000.png").to_str().unwrap(), "--points", dir.path().join("first.pts").to_str().unwrap(), "-o", enr.to_str().unwrap()]);
+    let o = tracker(&[
+        "enroll",
+        clip.join("0000.png").to_str().unwrap(),
+        "--points",
+        dir.path().join("first.pts").to_str().unwrap(),
+        "-o",
+        enr.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let e = enr.to_str().unwrap();
 
     let check = |args: &[&str], must: &[&str]| {
         let o = tracker(args);
-        assert_eq!(o.status.code(), Some(2), "{args:?} should fail with 2: {}", stderr(&o));
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{args:?} should fail with 2: {}",
+            stderr(&o)
+        );
         let msg = stderr(&o);
         assert!(!msg.contains("panicked"), "{args:?} panicked: {msg}");
         for m in must {
-            assert!(msg.contains(m), "{args:?}: the error should mention '{m}': {msg}");
+            assert!(
+                msg.contains(m),
+                "{args:?}: the error should mention '{m}': {msg}"
+            );
         }
     };
     // A missing file.
-    check(&["track", "/no/such/video.mp4", "--enrollment", e], &["/no/such/video.mp4"]);
-    check(&["track", clip.to_str().unwrap(), "--enrollment", "/no/such/e.npz"], &["/no/such/e.npz"]);
+    check(
+        &["track", "/no/such/video.mp4", "--enrollment", e],
+        &["/no/such/video.mp4"],
+    );
+    check(
+        &[
+            "track",
+            clip.to_str().unwrap(),
+            "--enrollment",
+            "/no/such/e.npz",
+        ],
+        &["/no/such/e.npz"],
+    );
     // An undecodable video.
     let junk = dir.path().join("junk.mp4");
     std::fs::write(&junk, b"this is not a video").unwrap();
-    check(&["track", junk.to_str().unwrap(), "--enrollment", e], &["junk.mp4"]);
+    check(
+        &["track", junk.to_str().unwrap(), "--enrollment", e],
+        &["junk.mp4"],
+    );
     // A missing camera.
     check(&["track", "camera:97", "--enrollment", e], &["camera:97"]);
     // An enrollment and a model of different schemes.
     let model = testdata("model_tiny6.npz");
-    check(&["track", clip.to_str().unwrap(), "--enrollment", e, "--model", model.to_str().unwrap()], &["model_tiny6.npz", "scheme"]);
+    check(
+        &[
+            "track",
+            clip.to_str().unwrap(),
+            "--enrollment",
+            e,
+            "--model",
+            model.to_str().unwrap(),
+        ],
+        &["model_tiny6.npz", "scheme"],
+    );
     // An input too small for the jets.
     let tiny = dir.path().join("tiny");
     std::fs::create_dir_all(&tiny).unwrap();
-    image::save_buffer(tiny.join("a.png"), &[128u8; 16 * 16 * 3], 16, 16, image::ColorType::Rgb8).unwrap();
-    check(&["track", tiny.to_str().unwrap(), "--enrollment", e], &["too small"]);
+    image::save_buffer(
+        tiny.join("a.png"),
+        &[128u8; 16 * 16 * 3],
+        16,
+        16,
+        image::ColorType::Rgb8,
+    )
+    .unwrap();
+    check(
+        &["track", tiny.to_str().unwrap(), "--enrollment", e],
+        &["too small"],
+    );
     // Points of the wrong scheme for the enrollment.
-    check(&["enroll", clip.join("0000.png").to_str().unwrap(), "--points", testdata("points_tiny6_embedded.json").to_str().unwrap(), "-o", dir.path().join("x.npz").to_str().unwrap()], &["points_tiny6_embedded.json"]);
+    check(
+        &[
+            "enroll",
+            clip.join("0000.png").to_str().unwrap(),
+            "--points",
+            testdata("points_tiny6_embedded.json").to_str().unwrap(),
+            "-o",
+            dir.path().join("x.npz").to_str().unwrap(),
+        ],
+        &["points_tiny6_embedded.json"],
+    );
     // Sparse tracking without a model.
-    check(&["track", clip.to_str().unwrap(), "--enrollment", e, "--sparse", "--no-model"], &["--model"]);
+    check(
+        &[
+            "track",
+            clip.to_str().unwrap(),
+            "--enrollment",
+            e,
+            "--sparse",
+            "--no-model",
+        ],
+        &["--model"],
+    );
     // A bad stream address.
-    check(&["track", clip.to_str().unwrap(), "--enrollment", e, "--stream", "tcp://x"], &["udp://"]);
+    check(
+        &[
+            "track",
+            clip.to_str().unwrap(),
+            "--enrollment",
+            e,
+            "--stream",
+            "tcp://x",
+        ],
+        &["udp://"],
+    );
 }

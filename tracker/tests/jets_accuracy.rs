@@ -2,9 +2,9 @@
 //! properties the tracker relies on (paper §2.1–2.2).
 
 use mimic_tracker::gabor::{jet_direct, GaborParams, JetTransform, TransformOptions};
-use mimic_tracker::pipeline::TrackerParams;
 use mimic_tracker::image::GrayImage;
 use mimic_tracker::jet::{estimate_displacement, similarity, Jet};
+use mimic_tracker::pipeline::TrackerParams;
 
 use rand::{Rng, SeedableRng};
 
@@ -62,7 +62,13 @@ fn worst_error(img: &GrayImage, n: usize, margin: f32, seed: u64) -> f64 {
     worst_error_with(img, &TransformOptions::default(), n, margin, seed)
 }
 
-fn worst_error_with(img: &GrayImage, opt: &TransformOptions, n: usize, margin: f32, seed: u64) -> f64 {
+fn worst_error_with(
+    img: &GrayImage,
+    opt: &TransformOptions,
+    n: usize,
+    margin: f32,
+    seed: u64,
+) -> f64 {
     let p = GaborParams::default();
     let mut tr = JetTransform::with_options(img.width, img.height, &p, opt);
     let field = tr.transform(img);

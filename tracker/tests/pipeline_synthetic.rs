@@ -11,20 +11,33 @@ fn gray(f: &mimic_tracker::source::Frame) -> GrayImage {
 }
 
 fn paper38(shape68: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    Scheme::paper38().from_ibug68(shape68).expect("paper38 converts from ibug68")
+    Scheme::paper38()
+        .from_ibug68(shape68)
+        .expect("paper38 converts from ibug68")
 }
 
 /// Mean point error over the outer-eye-corner distance.
 fn nme(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     let s = Scheme::paper38();
-    let (r, l) = (s.index_of("eye_r_outer").unwrap(), s.index_of("eye_l_outer").unwrap());
+    let (r, l) = (
+        s.index_of("eye_r_outer").unwrap(),
+        s.index_of("eye_l_outer").unwrap(),
+    );
     let d = ((b[r][0] - b[l][0]).powi(2) + (b[r][1] - b[l][1]).powi(2)).sqrt();
-    a.iter().zip(b).map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()).sum::<f64>() / a.len() as f64 / d
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())
+        .sum::<f64>()
+        / a.len() as f64
+        / d
 }
 
 fn sequence(t: f64) -> FacePose {
     FacePose {
-        center: [128.0 + 20.0 * (t * 0.9).sin(), 112.0 + 10.0 * (t * 0.7).sin()],
+        center: [
+            128.0 + 20.0 * (t * 0.9).sin(),
+            112.0 + 10.0 * (t * 0.7).sin(),
+        ],
         eye_distance: 80.0 + 8.0 * (t * 0.5).sin(),
         roll: 0.15 * (t * 0.6).sin(),
         mouth_open: 0.08 * (0.5 + 0.5 * (t * 1.3).sin()),
@@ -69,23 +82,42 @@ fn tracks_a_moving_synthetic_face_from_init() {
 #[test]
 fn finds_the_face_without_init_and_after_it_was_gone() {
     let (mut tracker, _) = make_tracker(5);
-    let pose = FacePose { center: [150.0, 120.0], eye_distance: 70.0, ..FacePose::default() };
+    let pose = FacePose {
+        center: [150.0, 120.0],
+        eye_distance: 70.0,
+        ..FacePose::default()
+    };
     let s68 = face_shape(&pose);
     let frame = render_face(&s68, 320, 256, 5);
     let r = tracker.track(&gray(&frame));
-    assert!(r.detected && r.success, "not found: {:?} {}", r.detected, r.confidence);
+    assert!(
+        r.detected && r.success,
+        "not found: {:?} {}",
+        r.detected,
+        r.confidence
+    );
     let e = nme(&r.points, &paper38(&s68));
     eprintln!("detected NME {e:.4}");
     assert!(e < 0.06, "detected NME {e}");
 
     // The face leaves: a blank textured frame says lost.
-    let empty = GrayImage::from_fn(320, 256, |x, y| (((x / 7 + y / 5) % 3) as f32) * 40.0 + 60.0);
+    let empty = GrayImage::from_fn(320, 256, |x, y| {
+        (((x / 7 + y / 5) % 3) as f32) * 40.0 + 60.0
+    });
     for _ in 0..5 {
         let r = tracker.track(&empty);
-        assert!(!r.success, "tracked a face that is not there (confidence {})", r.confidence);
+        assert!(
+            !r.success,
+            "tracked a face that is not there (confidence {})",
+            r.confidence
+        );
     }
     // … and comes back somewhere else.
-    let pose = FacePose { center: [120.0, 130.0], eye_distance: 75.0, ..FacePose::default() };
+    let pose = FacePose {
+        center: [120.0, 130.0],
+        eye_distance: 75.0,
+        ..FacePose::default()
+    };
     let s68 = face_shape(&pose);
     let frame = render_face(&s68, 320, 256, 5);
     let mut recovered_after = None;
@@ -96,7 +128,10 @@ fn finds_the_face_without_init_and_after_it_was_gone() {
             break;
         }
     }
-    assert!(matches!(recovered_after, Some(k) if k <= 5), "recovered after {recovered_after:?} frames");
+    assert!(
+        matches!(recovered_after, Some(k) if k <= 5),
+        "recovered after {recovered_after:?} frames"
+    );
 }
 
 #[test]

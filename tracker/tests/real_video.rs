@@ -26,7 +26,10 @@ fn defaults_track_franck_a_stranger_to_them() {
         return;
     };
     // No enrollment, no start: the defaults were built from other people only.
-    let files = TrackerFiles { fit: true, ..TrackerFiles::default() };
+    let files = TrackerFiles {
+        fit: true,
+        ..TrackerFiles::default()
+    };
     let loaded = load_tracker(&files, TrackerParams::default()).unwrap();
     let scheme = loaded.scheme.clone();
     assert_eq!(scheme.name, "paper38");
@@ -37,8 +40,14 @@ fn defaults_track_franck_a_stranger_to_them() {
     let mut video = VideoSource::open(&dir.join("franck.webm")).unwrap();
     let (mut tracked, mut nmes, mut jets) = (0, vec![], 0);
     for k in 0..300 {
-        let Some(f) = video.next_frame().unwrap() else { break };
-        let (res, auto) = tracker.track_view(FrameView::Rgb { width: f.width as usize, height: f.height as usize, data: &f.rgb });
+        let Some(f) = video.next_frame().unwrap() else {
+            break;
+        };
+        let (res, auto) = tracker.track_view(FrameView::Rgb {
+            width: f.width as usize,
+            height: f.height as usize,
+            data: &f.rgb,
+        });
         jets += (auto.map(|a| a.mode) == Some(Mode::Tracked)) as usize;
         let truth = scheme.from_ibug68(&reference.frames[k].points).unwrap();
         if res.success {
@@ -48,7 +57,13 @@ fn defaults_track_franck_a_stranger_to_them() {
     }
     let mean = nmes.iter().sum::<f64>() / nmes.len().max(1) as f64;
     eprintln!("franck, 300 frames: tracked {tracked}, by his own jets {jets}, mean NME {mean:.4}, views {}", tracker.views().len());
-    assert!(tracked >= 295, "face tracked in only {tracked} of 300 frames");
-    assert!(jets >= 200, "only {jets} of 300 frames tracked by the jets learnt from the video");
+    assert!(
+        tracked >= 295,
+        "face tracked in only {tracked} of 300 frames"
+    );
+    assert!(
+        jets >= 200,
+        "only {jets} of 300 frames tracked by the jets learnt from the video"
+    );
     assert!(mean < 0.045, "mean NME {mean:.4}");
 }

@@ -29,9 +29,18 @@ pub const DEFAULT_SAVE_PATH: &str = "enrollment_learnt.npz";
 /// Where frames come from.
 pub enum Mode {
     /// Tracking here: a worker thread decodes and tracks `input`.
-    Local { worker: Worker, input: String, can_track: bool },
+    Local {
+        worker: Worker,
+        input: String,
+        can_track: bool,
+    },
     /// Drawing from the stream packets arriving at `address`.
-    Remote { listener: Listener, address: String, raw_size: (u32, u32), stats: RemoteStats },
+    Remote {
+        listener: Listener,
+        address: String,
+        raw_size: (u32, u32),
+        stats: RemoteStats,
+    },
 }
 
 /// The state of the controls (what the buttons and check boxes show).
@@ -271,14 +280,34 @@ impl ViewerApp {
     }
 
     /// Tracking here, frames from `worker`.
-    pub fn local(worker: Worker, input: impl Into<String>, can_track: bool, config: Config) -> ViewerApp {
-        ViewerApp::with_mode(Mode::Local { worker, input: input.into(), can_track }, config)
+    pub fn local(
+        worker: Worker,
+        input: impl Into<String>,
+        can_track: bool,
+        config: Config,
+    ) -> ViewerApp {
+        ViewerApp::with_mode(
+            Mode::Local {
+                worker,
+                input: input.into(),
+                can_track,
+            },
+            config,
+        )
     }
 
     /// Remote mode: packets from `listener`; `raw_size` is the sender's frame size.
     pub fn remote(listener: Listener, address: impl Into<String>, config: Config) -> ViewerApp {
         let raw_size = config.frame_size;
-        ViewerApp::with_mode(Mode::Remote { listener, address: address.into(), raw_size, stats: RemoteStats::default() }, config)
+        ViewerApp::with_mode(
+            Mode::Remote {
+                listener,
+                address: address.into(),
+                raw_size,
+                stats: RemoteStats::default(),
+            },
+            config,
+        )
     }
 
     pub fn notify(&mut self, text: impl Into<String>, error: bool) {
@@ -292,7 +321,13 @@ impl ViewerApp {
 
     fn set_character(&mut self, c: Character, path: &Path) -> bool {
         let Some(model) = &self.model else {
-            self.notify(format!("{}: a character needs an expression model (--model) to imitate", path.display()), true);
+            self.notify(
+                format!(
+                    "{}: a character needs an expression model (--model) to imitate",
+                    path.display()
+                ),
+                true,
+            );
             return false;
         };
         match CharacterView::new(c, path, model) {
@@ -321,8 +356,15 @@ impl ViewerApp {
                 if ok {
                     self.character_path = path.display().to_string();
                     self.refresh_character_list();
-                    let name = self.character.as_ref().map(|c| c.name.clone()).unwrap_or_default();
-                    self.notify(format!("character '{name}' loaded from {}", path.display()), false);
+                    let name = self
+                        .character
+                        .as_ref()
+                        .map(|c| c.name.clone())
+                        .unwrap_or_default();
+                    self.notify(
+                        format!("character '{name}' loaded from {}", path.display()),
+                        false,
+                    );
                 }
                 ok
             }
@@ -334,12 +376,23 @@ impl ViewerApp {
     }
 
     fn refresh_character_list(&mut self) {
-        let dir = self.character.as_ref().and_then(|c| c.path.parent().map(Path::to_path_buf));
+        let dir = self
+            .character
+            .as_ref()
+            .and_then(|c| c.path.parent().map(Path::to_path_buf));
         self.character_list = match dir {
             Some(d) => {
-                let d = if d.as_os_str().is_empty() { PathBuf::from(".") } else { d };
+                let d = if d.as_os_str().is_empty() {
+                    PathBuf::from(".")
+                } else {
+                    d
+                };
                 let mut v: Vec<PathBuf> = std::fs::read_dir(&d)
-                    .map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "json")).collect())
+                    .map(|rd| {
+                        rd.filter_map(|e| e.ok().map(|e| e.path()))
+                            .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                            .collect()
+                    })
                     .unwrap_or_default();
                 v.sort();
                 v.truncate(40);
@@ -355,7 +408,13 @@ impl ViewerApp {
 
     /// Local, with a tracker.
     pub fn can_track(&self) -> bool {
-        matches!(self.mode, Mode::Local { can_track: true, .. })
+        matches!(
+            self.mode,
+            Mode::Local {
+                can_track: true,
+                ..
+            }
+        )
     }
 
     /// Stops tracking (writing `--save-enrollment`, saying so) and finishes a
@@ -430,11 +489,25 @@ impl ViewerApp {
             }
             Action::SaveEnrollment => {
                 let given = self.controls.save_path.trim();
-                let path = PathBuf::from(if given.is_empty() { DEFAULT_SAVE_PATH } else { given });
+                let path = PathBuf::from(if given.is_empty() {
+                    DEFAULT_SAVE_PATH
+                } else {
+                    given
+                });
                 match &self.mode {
-                    Mode::Local { worker, can_track: true, .. } => worker.send(Command::SaveEnrollment(path)),
-                    Mode::Local { .. } => self.notify(format!("{}: not written: nothing is tracked", path.display()), true),
-                    Mode::Remote { .. } => self.notify("remote mode tracks nothing here, so there is no enrollment to save", true),
+                    Mode::Local {
+                        worker,
+                        can_track: true,
+                        ..
+                    } => worker.send(Command::SaveEnrollment(path)),
+                    Mode::Local { .. } => self.notify(
+                        format!("{}: not written: nothing is tracked", path.display()),
+                        true,
+                    ),
+                    Mode::Remote { .. } => self.notify(
+                        "remote mode tracks nothing here, so there is no enrollment to save",
+                        true,
+                    ),
                 }
             }
             Action::Redraw => self.dirty = true,
@@ -452,12 +525,32 @@ impl ViewerApp {
         let path = PathBuf::from(self.controls.record_path.trim());
         let (w, h) = self.panel_size();
         let sbs = self.controls.record_side_by_side;
-        let fps = self.shown.source_fps.filter(|f| f.is_finite() && *f > 0.0).unwrap_or(25.0);
+        let fps = self
+            .shown
+            .source_fps
+            .filter(|f| f.is_finite() && *f > 0.0)
+            .unwrap_or(25.0);
         let width = if sbs { 2 * w } else { w };
         match VideoWriter::create(&path, width, h, fps) {
             Ok(writer) => {
-                self.notify(format!("recording {} to {}", if sbs { "the side-by-side view" } else { "the imitation" }, path.display()), false);
-                self.recorder = Some(Recorder { writer, path, side_by_side: sbs, size: (w, h) });
+                self.notify(
+                    format!(
+                        "recording {} to {}",
+                        if sbs {
+                            "the side-by-side view"
+                        } else {
+                            "the imitation"
+                        },
+                        path.display()
+                    ),
+                    false,
+                );
+                self.recorder = Some(Recorder {
+                    writer,
+                    path,
+                    side_by_side: sbs,
+                    size: (w, h),
+                });
             }
             Err(e) => self.notify(format!("cannot record: {e}"), true),
         }
@@ -482,8 +575,18 @@ impl ViewerApp {
     }
 
     fn frame_canvas(&self) -> Canvas {
-        let rgb = self.shown.frame.as_ref().map(|f| (f.rgb.as_slice(), f.width, f.height));
-        frame_canvas(rgb, self.panel_size(), self.shown.result.as_ref(), &self.lines, self.controls.overlays)
+        let rgb = self
+            .shown
+            .frame
+            .as_ref()
+            .map(|f| (f.rgb.as_slice(), f.width, f.height));
+        frame_canvas(
+            rgb,
+            self.panel_size(),
+            self.shown.result.as_ref(),
+            &self.lines,
+            self.controls.overlays,
+        )
     }
 
     fn character_canvas(&self) -> Option<Canvas> {
@@ -518,7 +621,11 @@ impl ViewerApp {
             }
             if let (true, Some(e)) = (r.success, &r.e) {
                 let sig = self.model.as_ref().map(|m| m.sigmas()).unwrap_or_default();
-                let norm: Vec<f64> = e.iter().enumerate().map(|(i, v)| v / sig.get(i).copied().filter(|s| *s > 0.0).unwrap_or(1.0)).collect();
+                let norm: Vec<f64> = e
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| v / sig.get(i).copied().filter(|s| *s > 0.0).unwrap_or(1.0))
+                    .collect();
                 self.history.push_back(norm);
                 while self.history.len() > HISTORY {
                     self.history.pop_front();
@@ -552,7 +659,11 @@ impl ViewerApp {
             if (left.width(), left.height()) != (w, h) {
                 // The frame size changed (another input): keep the recording's size.
                 let mut fit = Canvas::new(w, h);
-                let t = mimic_tracker::render::Transform2D::fit([left.width() as f64, left.height() as f64], [0.0, 0.0, w as f64, h as f64], 0.0);
+                let t = mimic_tracker::render::Transform2D::fit(
+                    [left.width() as f64, left.height() as f64],
+                    [0.0, 0.0, w as f64, h as f64],
+                    0.0,
+                );
                 mimic_tracker::render::draw_canvas(&mut fit, &left, &t);
                 side_by_side(&fit, &right)
             } else {
@@ -561,7 +672,10 @@ impl ViewerApp {
         } else {
             right
         };
-        let res = self.recorder.as_mut().map(|r| r.writer.write_rgb(&img.to_rgb()));
+        let res = self
+            .recorder
+            .as_mut()
+            .map(|r| r.writer.write_rgb(&img.to_rgb()));
         if let Some(Err(e)) = res {
             self.notify(format!("recording stopped: {e}"), true);
             self.recorder = None;
@@ -570,12 +684,20 @@ impl ViewerApp {
 
     fn update_banner(&mut self) {
         self.banner = match &self.mode {
-            Mode::Local { can_track: false, .. } => Banner::CannotTrack,
+            Mode::Local {
+                can_track: false, ..
+            } => Banner::CannotTrack,
             Mode::Remote { .. } if self.frames == 0 => Banner::Waiting,
             _ => match &self.shown.result {
                 Some(r) if !r.success => Banner::Lost,
                 Some(r) if r.confidence.is_nan() || r.confidence < UNSURE_BELOW => Banner::Unsure,
-                Some(_) if self.found_at.is_some_and(|f| self.frames < f + FOUND_BANNER_FRAMES) => Banner::FoundAgain,
+                Some(_)
+                    if self
+                        .found_at
+                        .is_some_and(|f| self.frames < f + FOUND_BANNER_FRAMES) =>
+                {
+                    Banner::FoundAgain
+                }
                 _ => Banner::None,
             },
         };
@@ -599,7 +721,8 @@ impl ViewerApp {
                             self.shown.decode_ms = p.decode_ms;
                             self.shown.track_ms = p.track_ms;
                             self.shown.source_fps = p.source_fps;
-                            self.shown.times = p.result.as_ref().map(|r| r.times).unwrap_or_default();
+                            self.shown.times =
+                                p.result.as_ref().map(|r| r.times).unwrap_or_default();
                             self.shown.front = p.front;
                             if p.result.is_some() {
                                 // Frames that ran the detector or the fit are counted apart from the jets'.
@@ -628,7 +751,9 @@ impl ViewerApp {
                     }
                 }
             }
-            Mode::Remote { listener, stats, .. } => {
+            Mode::Remote {
+                listener, stats, ..
+            } => {
                 let (packets, now) = listener.drain_with_stats();
                 *stats = now;
                 let params = self.params.clone();
@@ -648,7 +773,9 @@ impl ViewerApp {
         if self.arrivals.len() < 2 {
             return 0.0;
         }
-        let span = self.arrivals[self.arrivals.len() - 1].duration_since(self.arrivals[0]).as_secs_f64();
+        let span = self.arrivals[self.arrivals.len() - 1]
+            .duration_since(self.arrivals[0])
+            .as_secs_f64();
         if span > 0.0 {
             (self.arrivals.len() - 1) as f64 / span
         } else {
@@ -659,7 +786,9 @@ impl ViewerApp {
     /// Frames per second since the first frame.
     pub fn mean_fps(&self) -> f64 {
         match (self.started, self.arrivals.back()) {
-            (Some(s), Some(l)) if self.frames > 1 => (self.frames - 1) as f64 / l.duration_since(s).as_secs_f64().max(1e-9),
+            (Some(s), Some(l)) if self.frames > 1 => {
+                (self.frames - 1) as f64 / l.duration_since(s).as_secs_f64().max(1e-9)
+            }
             _ => 0.0,
         }
     }
@@ -671,7 +800,10 @@ impl ViewerApp {
         self.dirty = false;
         let t = Instant::now();
         let put = |slot: &mut Option<TextureHandle>, name: &str, c: &Canvas| {
-            let img = egui::ColorImage::from_rgba_unmultiplied([c.width() as usize, c.height() as usize], &c.to_rgba());
+            let img = egui::ColorImage::from_rgba_unmultiplied(
+                [c.width() as usize, c.height() as usize],
+                &c.to_rgba(),
+            );
             match slot {
                 Some(tex) => tex.set(img, TextureOptions::LINEAR),
                 None => *slot = Some(ctx.load_texture(name, img, TextureOptions::LINEAR)),
@@ -691,7 +823,9 @@ impl ViewerApp {
         self.passes += 1;
         let now = Instant::now();
         self.pass_times.push_back(now);
-        while self.pass_times.len() > 2 && now.duration_since(self.pass_times[0]).as_secs_f64() > 1.0 {
+        while self.pass_times.len() > 2
+            && now.duration_since(self.pass_times[0]).as_secs_f64() > 1.0
+        {
             self.pass_times.pop_front();
         }
         self.poll();
@@ -704,22 +838,26 @@ impl ViewerApp {
                 self.apply(a);
             }
         });
-        egui::Panel::right("side").default_size(300.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| {
-                if let Some(a) = self.character_ui(ui) {
-                    self.apply(a);
-                }
-                ui.separator();
-                if let Some(a) = self.front_end_ui(ui) {
-                    self.apply(a);
-                }
-                ui.separator();
-                self.stats_ui(ui);
-                ui.separator();
-                self.notices_ui(ui);
+        egui::Panel::right("side")
+            .default_size(300.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    if let Some(a) = self.character_ui(ui) {
+                        self.apply(a);
+                    }
+                    ui.separator();
+                    if let Some(a) = self.front_end_ui(ui) {
+                        self.apply(a);
+                    }
+                    ui.separator();
+                    self.stats_ui(ui);
+                    ui.separator();
+                    self.notices_ui(ui);
+                });
             });
-        });
-        egui::Panel::bottom("expression").exact_size(190.0).show(ui, |ui| self.expression_ui(ui));
+        egui::Panel::bottom("expression")
+            .exact_size(190.0)
+            .show(ui, |ui| self.expression_ui(ui));
         egui::CentralPanel::default().show(ui, |ui| {
             self.banner_ui(ui);
             self.views_ui(ui);
@@ -742,7 +880,12 @@ impl ViewerApp {
         if ui.ctx().egui_wants_keyboard_input() {
             return;
         }
-        let (space, right) = ui.input(|i| (i.key_pressed(egui::Key::Space), i.key_pressed(egui::Key::ArrowRight)));
+        let (space, right) = ui.input(|i| {
+            (
+                i.key_pressed(egui::Key::Space),
+                i.key_pressed(egui::Key::ArrowRight),
+            )
+        });
         if space {
             self.apply(Action::SetPaused(!self.controls.paused));
         }
@@ -783,28 +926,49 @@ impl ViewerApp {
                 _ => return,
             },
         };
-        egui::Frame::new().fill(colour).inner_margin(6.0).corner_radius(4.0).show(ui, |ui| {
-            ui.set_width(ui.available_width());
-            ui.label(RichText::new(text).color(Color32::WHITE).strong().size(18.0));
-        });
+        egui::Frame::new()
+            .fill(colour)
+            .inner_margin(6.0)
+            .corner_radius(4.0)
+            .show(ui, |ui| {
+                ui.set_width(ui.available_width());
+                ui.label(
+                    RichText::new(text)
+                        .color(Color32::WHITE)
+                        .strong()
+                        .size(18.0),
+                );
+            });
     }
 
     fn views_ui(&mut self, ui: &mut egui::Ui) {
         let (w, h) = self.panel_size();
         let avail = ui.available_size();
         let gap = 8.0;
-        let scale = ((avail.x - gap) / (2.0 * w as f32)).min((avail.y - 24.0) / h as f32).max(0.05);
+        let scale = ((avail.x - gap) / (2.0 * w as f32))
+            .min((avail.y - 24.0) / h as f32)
+            .max(0.05);
         let size = egui::vec2(w as f32 * scale, h as f32 * scale);
         ui.horizontal_top(|ui| {
             ui.spacing_mut().item_spacing.x = gap;
             ui.vertical(|ui| {
-                ui.label(if self.is_remote() { "received points (no video is sent)" } else { "frame and tracked points" });
+                ui.label(if self.is_remote() {
+                    "received points (no video is sent)"
+                } else {
+                    "frame and tracked points"
+                });
                 if let Some(t) = &self.frame_tex {
                     ui.add(egui::Image::from_texture((t.id(), size)));
                 }
             });
             ui.vertical(|ui| {
-                let name = self.character.as_ref().map(|c| format!("{} (imitation{})", c.name, if c.dims == 3 { ", 3D mesh" } else { "" }));
+                let name = self.character.as_ref().map(|c| {
+                    format!(
+                        "{} (imitation{})",
+                        c.name,
+                        if c.dims == 3 { ", 3D mesh" } else { "" }
+                    )
+                });
                 ui.label(name.unwrap_or_else(|| "no character".into()));
                 match &self.char_tex {
                     Some(t) => {
@@ -835,17 +999,26 @@ impl ViewerApp {
         };
         ui.horizontal(|ui| {
             let label = ui.label("file");
-            ui.add(egui::TextEdit::singleline(&mut self.character_path).hint_text("path/to/character.json").desired_width(190.0))
-                .labelled_by(label.id);
+            ui.add(
+                egui::TextEdit::singleline(&mut self.character_path)
+                    .hint_text("path/to/character.json")
+                    .desired_width(190.0),
+            )
+            .labelled_by(label.id);
             if ui.button("Load").clicked() {
-                action = Some(Action::LoadCharacter(PathBuf::from(self.character_path.trim())));
+                action = Some(Action::LoadCharacter(PathBuf::from(
+                    self.character_path.trim(),
+                )));
             }
         });
         if !self.character_list.is_empty() {
             ui.label("in the same folder:");
             let current = self.character.as_ref().map(|c| c.path.clone());
             for p in &self.character_list {
-                let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                let name = p
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
                 let selected = current.as_deref() == Some(p.as_path());
                 if ui.selectable_label(selected, name).clicked() && !selected {
                     action = Some(Action::LoadCharacter(p.clone()));
@@ -864,7 +1037,15 @@ impl ViewerApp {
     pub fn front_end_status(&self) -> FrontStatus {
         let r = self.shown.result.as_ref();
         let confidence = match r {
-            Some(r) if r.success => format!("{:.2}{}", r.confidence, if r.confidence >= UNSURE_BELOW { "" } else { " (unsure)" }),
+            Some(r) if r.success => format!(
+                "{:.2}{}",
+                r.confidence,
+                if r.confidence >= UNSURE_BELOW {
+                    ""
+                } else {
+                    " (unsure)"
+                }
+            ),
             Some(_) => "no face".into(),
             None => "—".into(),
         };
@@ -874,10 +1055,20 @@ impl ViewerApp {
                 Some(r) if r.success => "the sender tracks a face",
                 Some(_) => "the sender has no face",
             };
-            return FrontStatus { mode: mode.into(), enrollment: "the sender's".into(), frame: "—".into(), confidence };
+            return FrontStatus {
+                mode: mode.into(),
+                enrollment: "the sender's".into(),
+                frame: "—".into(),
+                confidence,
+            };
         }
         if !self.can_track() {
-            return FrontStatus { mode: "not tracking (see the messages)".into(), enrollment: "—".into(), frame: "—".into(), confidence };
+            return FrontStatus {
+                mode: "not tracking (see the messages)".into(),
+                enrollment: "—".into(),
+                frame: "—".into(),
+                confidence,
+            };
         }
         let enrolled = |views: usize| match (&self.enrollment, views) {
             (Some(p), _) => format!("given: {}", p.display()),
@@ -885,7 +1076,11 @@ impl ViewerApp {
             (None, 1) => "enrolled from 1 frame".to_string(),
             (None, n) => format!("enrolled from {n} frames"),
         };
-        let own = if self.enrollment.is_some() { "tracking with the enrolled jets" } else { "tracking with your jets" };
+        let own = if self.enrollment.is_some() {
+            "tracking with the enrolled jets"
+        } else {
+            "tracking with your jets"
+        };
         match (self.shown.front, r) {
             (_, None) => FrontStatus {
                 mode: "starting".into(),
@@ -896,26 +1091,50 @@ impl ViewerApp {
             (Some(f), Some(_)) => {
                 let mode = match f.mode {
                     FrontMode::Lost => "searching for a face".to_string(),
-                    FrontMode::Fitted if f.views == 0 && self.enrollment.is_none() => "fitting (not enrolled yet)".to_string(),
-                    FrontMode::Fitted if f.corrected => "fitted (the jets were re-placed on the fit)".to_string(),
+                    FrontMode::Fitted if f.views == 0 && self.enrollment.is_none() => {
+                        "fitting (not enrolled yet)".to_string()
+                    }
+                    FrontMode::Fitted if f.corrected => {
+                        "fitted (the jets were re-placed on the fit)".to_string()
+                    }
                     FrontMode::Fitted => "fitting (the jets take over next frame)".to_string(),
                     FrontMode::Tracked => own.to_string(),
                 };
-                let d = f.disagreement.map(|d| format!(", off by {:.1}% of the eye distance", 100.0 * d)).unwrap_or_default();
+                let d = f
+                    .disagreement
+                    .map(|d| format!(", off by {:.1}% of the eye distance", 100.0 * d))
+                    .unwrap_or_default();
                 let frame = match (f.mode, f.verified, f.corrected) {
-                    (FrontMode::Lost, true, _) => "verified: the fit found no face where the jets were".to_string(),
+                    (FrontMode::Lost, true, _) => {
+                        "verified: the fit found no face where the jets were".to_string()
+                    }
                     (FrontMode::Lost, false, _) => "no face found".to_string(),
                     (_, _, true) => format!("corrected by the fit{d}"),
                     (_, true, false) => format!("verified by the fit{d}"),
                     (FrontMode::Fitted, false, false) => "placed by the fit".to_string(),
-                    (FrontMode::Tracked, false, false) => "jets alone (not checked this frame)".to_string(),
+                    (FrontMode::Tracked, false, false) => {
+                        "jets alone (not checked this frame)".to_string()
+                    }
                 };
-                FrontStatus { mode, enrollment: enrolled(f.views), frame, confidence }
+                FrontStatus {
+                    mode,
+                    enrollment: enrolled(f.views),
+                    frame,
+                    confidence,
+                }
             }
             (None, Some(r)) => FrontStatus {
-                mode: if r.success { format!("{own} (no fit)") } else { "searching with the enrolled jets (no fit)".into() },
+                mode: if r.success {
+                    format!("{own} (no fit)")
+                } else {
+                    "searching with the enrolled jets (no fit)".into()
+                },
                 enrollment: enrolled(0),
-                frame: if r.detected { "found by the jets' detector".into() } else { "jets alone (nothing checks them)".into() },
+                frame: if r.detected {
+                    "found by the jets' detector".into()
+                } else {
+                    "jets alone (nothing checks them)".into()
+                },
                 confidence,
             },
         }
@@ -930,7 +1149,9 @@ impl ViewerApp {
             s.enrollment,
             self.fit_frames,
             self.jet_frames,
-            self.jet_fps().map(|f| format!(" ({f:.0} fps)")).unwrap_or_default()
+            self.jet_fps()
+                .map(|f| format!(" ({f:.0} fps)"))
+                .unwrap_or_default()
         )
     }
 
@@ -938,7 +1159,12 @@ impl ViewerApp {
         ui.heading("Face");
         let s = self.front_end_status();
         egui::Grid::new("front_end").num_columns(2).show(ui, |ui| {
-            for (k, v) in [("mode", &s.mode), ("enrollment", &s.enrollment), ("this frame", &s.frame), ("confidence", &s.confidence)] {
+            for (k, v) in [
+                ("mode", &s.mode),
+                ("enrollment", &s.enrollment),
+                ("this frame", &s.frame),
+                ("confidence", &s.confidence),
+            ] {
                 ui.label(k);
                 ui.label(v.as_str());
                 ui.end_row();
@@ -971,24 +1197,39 @@ impl ViewerApp {
             };
             row(ui, "frames per second", format!("{:.1}", self.fps()));
             let redraws = match (self.pass_times.front(), self.pass_times.back()) {
-                (Some(a), Some(b)) if self.pass_times.len() > 1 => (self.pass_times.len() - 1) as f64 / b.duration_since(*a).as_secs_f64().max(1e-9),
+                (Some(a), Some(b)) if self.pass_times.len() > 1 => {
+                    (self.pass_times.len() - 1) as f64
+                        / b.duration_since(*a).as_secs_f64().max(1e-9)
+                }
                 _ => 0.0,
             };
             row(ui, "window redraws per second", format!("{redraws:.1}"));
             if let Some(f) = self.shown.source_fps {
                 row(ui, "video frame rate", format!("{f:.1}"));
             }
-            row(ui, "frames", format!("{} ({} tracked)", self.frames, self.tracked));
+            row(
+                ui,
+                "frames",
+                format!("{} ({} tracked)", self.frames, self.tracked),
+            );
             if let Mode::Local { .. } = self.mode {
-                row(ui, "jets alone", match self.jet_fps() {
-                    Some(f) => format!("{f:.0} fps ({} frames)", self.jet_frames),
-                    None => "no frame yet".into(),
-                });
-                row(ui, "fit or detection", match self.fit_frames {
-                    0 => "no frame yet".into(),
-                    1 => format!("1 frame, {:.1} ms", self.fit_ms),
-                    n => format!("{n} frames, {:.1} ms each", self.fit_ms / n as f64),
-                });
+                row(
+                    ui,
+                    "jets alone",
+                    match self.jet_fps() {
+                        Some(f) => format!("{f:.0} fps ({} frames)", self.jet_frames),
+                        None => "no frame yet".into(),
+                    },
+                );
+                row(
+                    ui,
+                    "fit or detection",
+                    match self.fit_frames {
+                        0 => "no frame yet".into(),
+                        1 => format!("1 frame, {:.1} ms", self.fit_ms),
+                        n => format!("{n} frames, {:.1} ms each", self.fit_ms / n as f64),
+                    },
+                );
                 row(ui, "decode", format!("{:.1} ms", self.shown.decode_ms));
                 row(ui, "tracking", format!("{:.1} ms", self.shown.track_ms));
                 let t = &self.shown.times;
@@ -1005,9 +1246,19 @@ impl ViewerApp {
                 }
             }
             row(ui, "imitate + draw", format!("{:.1} ms", self.render_ms));
-            row(ui, "losses / recoveries", format!("{} / {}", self.losses, self.recoveries));
+            row(
+                ui,
+                "losses / recoveries",
+                format!("{} / {}", self.losses, self.recoveries),
+            );
         });
-        if let Mode::Remote { stats, raw_size, address, .. } = &self.mode {
+        if let Mode::Remote {
+            stats,
+            raw_size,
+            address,
+            ..
+        } = &self.mode
+        {
             ui.separator();
             ui.heading("Stream");
             ui.label(format!("listening on udp://{address}"));
@@ -1038,20 +1289,30 @@ impl ViewerApp {
                 }
             });
             if let Some(e) = &stats.last_error {
-                ui.label(RichText::new(format!("last bad packet: {e}")).color(Color32::from_rgb(200, 120, 40)));
+                ui.label(
+                    RichText::new(format!("last bad packet: {e}"))
+                        .color(Color32::from_rgb(200, 120, 40)),
+                );
             }
         }
     }
 
     fn notices_ui(&self, ui: &mut egui::Ui) {
         if let Some(r) = self.recording() {
-            ui.label(RichText::new(format!("REC: recording to {}", r.display())).color(Color32::from_rgb(220, 40, 40)));
+            ui.label(
+                RichText::new(format!("REC: recording to {}", r.display()))
+                    .color(Color32::from_rgb(220, 40, 40)),
+            );
         }
         if self.ended {
             ui.label("end of the input: Play or Step starts it again");
         }
         for n in self.notices.iter().rev() {
-            let colour = if n.error { Color32::from_rgb(230, 90, 70) } else { ui.visuals().text_color() };
+            let colour = if n.error {
+                Color32::from_rgb(230, 90, 70)
+            } else {
+                ui.visuals().text_color()
+            };
             ui.label(RichText::new(&n.text).color(colour));
         }
     }
@@ -1060,7 +1321,9 @@ impl ViewerApp {
         use egui_plot::{Bar, BarChart, Legend, Line, Plot, PlotPoints};
         let m = self.history.back().map_or(0, |e| e.len());
         if m == 0 {
-            ui.label("expression vector: none yet (it needs an expression model and a tracked face)");
+            ui.label(
+                "expression vector: none yet (it needs an expression model and a tracked face)",
+            );
             return;
         }
         let height = ui.available_height().max(80.0);
@@ -1077,13 +1340,22 @@ impl ViewerApp {
                 .show(&mut cols[0], |plot| {
                     let n = self.history.len();
                     for i in 0..m.min(6) {
-                        let pts: PlotPoints = self.history.iter().enumerate().map(|(k, e)| [k as f64 - n as f64, e.get(i).copied().unwrap_or(0.0)]).collect();
+                        let pts: PlotPoints = self
+                            .history
+                            .iter()
+                            .enumerate()
+                            .map(|(k, e)| [k as f64 - n as f64, e.get(i).copied().unwrap_or(0.0)])
+                            .collect();
                         plot.line(Line::new(format!("e{}", i + 1), pts));
                     }
                 });
             cols[1].label("expression now (e_i / σ_i, clamped to ±3)");
             let now = self.history.back().cloned().unwrap_or_default();
-            let bars: Vec<Bar> = now.iter().enumerate().map(|(i, v)| Bar::new((i + 1) as f64, *v).width(0.7)).collect();
+            let bars: Vec<Bar> = now
+                .iter()
+                .enumerate()
+                .map(|(i, v)| Bar::new((i + 1) as f64, *v).width(0.7))
+                .collect();
             Plot::new("e_now")
                 .height(height - 20.0)
                 .include_y(-3.0)
@@ -1091,7 +1363,9 @@ impl ViewerApp {
                 .allow_drag(false)
                 .allow_zoom(false)
                 .allow_scroll(false)
-                .show(&mut cols[1], |plot| plot.bar_chart(BarChart::new("e", bars).color(Color32::from_rgb(80, 140, 220))));
+                .show(&mut cols[1], |plot| {
+                    plot.bar_chart(BarChart::new("e", bars).color(Color32::from_rgb(80, 140, 220)))
+                });
         });
     }
 }
@@ -1104,7 +1378,12 @@ impl Drop for ViewerApp {
 
 /// The top bar. Edits of plain settings (overlays, recording path) go straight
 /// into `c`; what the worker or the character must hear about is returned.
-pub fn controls_ui(ui: &mut egui::Ui, c: &mut Controls, remote: bool, recording: bool) -> Vec<Action> {
+pub fn controls_ui(
+    ui: &mut egui::Ui,
+    c: &mut Controls,
+    remote: bool,
+    recording: bool,
+) -> Vec<Action> {
     let mut out = Vec::new();
     ui.horizontal_wrapped(|ui| {
         if ui.button(if c.paused { "Play" } else { "Pause" }).clicked() {
@@ -1129,7 +1408,11 @@ pub fn controls_ui(ui: &mut egui::Ui, c: &mut Controls, remote: bool, recording:
             out.push(Action::Redraw);
         }
         let mut f = c.follow_pose;
-        if ui.checkbox(&mut f, "Head pose").on_hover_text("carry the head's position, scale and roll into the character").changed() {
+        if ui
+            .checkbox(&mut f, "Head pose")
+            .on_hover_text("carry the head's position, scale and roll into the character")
+            .changed()
+        {
             out.push(Action::FollowPose(f));
         }
         ui.separator();
@@ -1141,8 +1424,15 @@ pub fn controls_ui(ui: &mut egui::Ui, c: &mut Controls, remote: bool, recording:
             out.push(Action::StartRecording);
         }
         let to = ui.label("to");
-        ui.add_enabled(!recording, egui::TextEdit::singleline(&mut c.record_path).desired_width(160.0)).labelled_by(to.id);
-        ui.add_enabled(!recording, egui::Checkbox::new(&mut c.record_side_by_side, "side by side"));
+        ui.add_enabled(
+            !recording,
+            egui::TextEdit::singleline(&mut c.record_path).desired_width(160.0),
+        )
+        .labelled_by(to.id);
+        ui.add_enabled(
+            !recording,
+            egui::Checkbox::new(&mut c.record_side_by_side, "side by side"),
+        );
     });
     out
 }

@@ -16,7 +16,10 @@ pub const HOW_TO_MAKE_CHARACTER: &str =
 /// Where defaults are looked for, in order (the tracker's own search:
 /// `$MIMIC_ASSETS`, `<dir of the exe>/../../assets/default`, `./assets/default`).
 pub fn asset_dirs() -> Vec<PathBuf> {
-    mimic_tracker::assets::search_dirs().into_iter().filter(|d| !d.as_os_str().is_empty()).collect()
+    mimic_tracker::assets::search_dirs()
+        .into_iter()
+        .filter(|d| !d.as_os_str().is_empty())
+        .collect()
 }
 
 /// The first `dirs[i]/character.json` that exists, or a message naming where it
@@ -29,7 +32,10 @@ pub fn find_character(dirs: &[PathBuf]) -> Result<PathBuf, String> {
             return Ok(p.canonicalize().unwrap_or(p));
         }
     }
-    let looked: Vec<String> = dirs.iter().map(|d| d.join(CHARACTER).display().to_string()).collect();
+    let looked: Vec<String> = dirs
+        .iter()
+        .map(|d| d.join(CHARACTER).display().to_string())
+        .collect();
     Err(format!("no character given (--character) and no default {CHARACTER} (looked in {}); {HOW_TO_MAKE_CHARACTER}", looked.join(", ")))
 }
 
@@ -39,13 +45,25 @@ pub type CharacterFile = (PathBuf, Character);
 /// The character to start with, and what to tell the user. A file named on the
 /// command line that cannot be read is an error (the caller exits non-zero); a
 /// missing or bad default is a notice.
-pub fn load_character(given: Option<&Path>, dirs: &[PathBuf]) -> Result<(Option<CharacterFile>, Vec<String>), String> {
+pub fn load_character(
+    given: Option<&Path>,
+    dirs: &[PathBuf],
+) -> Result<(Option<CharacterFile>, Vec<String>), String> {
     match given {
-        Some(p) => Ok((Some((p.to_path_buf(), Character::read(p).map_err(|e| e.to_string())?)), vec![])),
+        Some(p) => Ok((
+            Some((
+                p.to_path_buf(),
+                Character::read(p).map_err(|e| e.to_string())?,
+            )),
+            vec![],
+        )),
         None => match find_character(dirs) {
             Ok(p) => match Character::read(&p) {
                 Ok(c) => Ok((Some((p, c)), vec![])),
-                Err(e) => Ok((None, vec![format!("no character: the default is unusable: {e}")])),
+                Err(e) => Ok((
+                    None,
+                    vec![format!("no character: the default is unusable: {e}")],
+                )),
             },
             Err(m) => Ok((None, vec![format!("no character to imitate: {m}")])),
         },

@@ -26,7 +26,10 @@ impl BenchReport {
 pub fn run(app: &mut ViewerApp, n: u64, window: (f32, f32)) -> BenchReport {
     let ctx = egui::Context::default();
     let input = || egui::RawInput {
-        screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(window.0, window.1))),
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(window.0, window.1),
+        )),
         ..Default::default()
     };
     let start = Instant::now();
@@ -47,5 +50,10 @@ pub fn run(app: &mut ViewerApp, n: u64, window: (f32, f32)) -> BenchReport {
             idle_since = Instant::now();
         }
     }
-    BenchReport { frames: app.frames, seconds: start.elapsed().as_secs_f64(), passes: app.passes, tracked: app.tracked }
+    BenchReport {
+        frames: app.frames,
+        seconds: start.elapsed().as_secs_f64(),
+        passes: app.passes,
+        tracked: app.tracked,
+    }
 }

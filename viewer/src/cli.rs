@@ -89,9 +89,17 @@ fn parse_face(s: &str) -> Result<FacePick, String> {
 }
 
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WxH, e.g. 640x480, got '{s}'"))?;
-    let w: u32 = w.trim().parse().map_err(|_| format!("expected WxH with whole numbers, got '{s}'"))?;
-    let h: u32 = h.trim().parse().map_err(|_| format!("expected WxH with whole numbers, got '{s}'"))?;
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WxH, e.g. 640x480, got '{s}'"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected WxH with whole numbers, got '{s}'"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected WxH with whole numbers, got '{s}'"))?;
     if w == 0 || h == 0 || w > 8192 || h > 8192 {
         return Err(format!("expected WxH between 1 and 8192, got '{s}'"));
     }
@@ -103,8 +111,15 @@ pub fn parse_udp(flag: &str, target: &str) -> Result<String, String> {
     let addr = target
         .strip_prefix("udp://")
         .ok_or_else(|| format!("{flag} {target}: expected udp://HOST:PORT"))?;
-    if addr.rsplit_once(':').and_then(|(h, p)| (!h.is_empty()).then_some(p)).and_then(|p| p.parse::<u16>().ok()).is_none() {
-        return Err(format!("{flag} {target}: expected udp://HOST:PORT with a host and a port number"));
+    if addr
+        .rsplit_once(':')
+        .and_then(|(h, p)| (!h.is_empty()).then_some(p))
+        .and_then(|p| p.parse::<u16>().ok())
+        .is_none()
+    {
+        return Err(format!(
+            "{flag} {target}: expected udp://HOST:PORT with a host and a port number"
+        ));
     }
     Ok(addr.to_string())
 }
@@ -128,7 +143,11 @@ impl Args {
     /// then a tracker that cannot be made is an error of the command line, not
     /// a notice in the window.
     pub fn names_tracker_files(&self) -> bool {
-        self.enrollment.is_some() || self.model.is_some() || self.scheme.is_some() || self.fit_map.is_some() || self.no_fit
+        self.enrollment.is_some()
+            || self.model.is_some()
+            || self.scheme.is_some()
+            || self.fit_map.is_some()
+            || self.no_fit
     }
 
     /// Checks what clap cannot: one of INPUT and --listen, and the address.
@@ -153,7 +172,9 @@ impl Args {
             return Err("--save-enrollment writes what was learnt from the video: it needs neither --enrollment nor --no-fit".into());
         }
         if self.no_fit && self.enrollment.is_none() {
-            return Err("--no-fit (the paper's tracker alone) needs the person's --enrollment".into());
+            return Err(
+                "--no-fit (the paper's tracker alone) needs the person's --enrollment".into(),
+            );
         }
         if !(self.fps.is_finite() && self.fps > 0.0) {
             return Err(format!("--fps {}: expected a positive number", self.fps));

@@ -47,7 +47,12 @@ pub fn load_local(args: &cli::Args, input: &str) -> Result<LocalSetup, String> {
         Err(e) => {
             notices.push(format!("cannot track: {e}"));
             let lines = scheme_for(&files).map(|s| s.lines).unwrap_or_default();
-            return Ok(LocalSetup { tracking: None, model: None, lines, notices });
+            return Ok(LocalSetup {
+                tracking: None,
+                model: None,
+                lines,
+                notices,
+            });
         }
     };
     notices.extend(loaded.notices);
@@ -57,26 +62,49 @@ pub fn load_local(args: &cli::Args, input: &str) -> Result<LocalSetup, String> {
     }
     if let Some(init) = &args.init {
         let pts = Points::read_any(init, Some(&loaded.scheme)).map_err(|e| e.to_string())?;
-        let placed = pts.placed().ok_or_else(|| format!("{}: not every point is placed", init.display()))?;
-        tracker.init(&placed).map_err(|e| format!("{}: {e}", init.display()))?;
+        let placed = pts
+            .placed()
+            .ok_or_else(|| format!("{}: not every point is placed", init.display()))?;
+        tracker
+            .init(&placed)
+            .map_err(|e| format!("{}: {e}", init.display()))?;
     }
     if files.enrollment.is_none() {
         notices.push("no enrollment: the face is found and fitted by the person-independent fit, and the person is enrolled from the video itself".into());
     }
     let lines = loaded.scheme.lines.clone();
-    let tracking = Tracking { tracker, scheme: loaded.scheme, source: input.to_string(), enrollment: files.enrollment.clone() };
-    Ok(LocalSetup { tracking: Some(tracking), model: loaded.model.map(|(m, _)| m), lines, notices })
+    let tracking = Tracking {
+        tracker,
+        scheme: loaded.scheme,
+        source: input.to_string(),
+        enrollment: files.enrollment.clone(),
+    };
+    Ok(LocalSetup {
+        tracking: Some(tracking),
+        model: loaded.model.map(|(m, _)| m),
+        lines,
+        notices,
+    })
 }
 
 /// Remote mode tracks nothing here: only the expression model, for the
 /// character (`--model`, else the embedded default of `--scheme`, else model.npz).
 pub fn remote_model(args: &cli::Args) -> Result<(Option<ExpressionModel>, Vec<String>), String> {
     let path = match args.tracker_files().model {
-        ModelChoice::Path(p) => return Ok((Some(ExpressionModel::read(&p, None).map_err(|e| e.to_string())?), vec![])),
+        ModelChoice::Path(p) => {
+            return Ok((
+                Some(ExpressionModel::read(&p, None).map_err(|e| e.to_string())?),
+                vec![],
+            ))
+        }
         ModelChoice::None => None,
         ModelChoice::Default => {
             let scheme = match &args.scheme {
-                Some(s) => Some(Scheme::from_name_or_path(s).map_err(|e| e.to_string())?.name),
+                Some(s) => Some(
+                    Scheme::from_name_or_path(s)
+                        .map_err(|e| e.to_string())?
+                        .name,
+                ),
                 None => None,
             };
             mimic_tracker::assets::default_model(scheme.as_deref())
@@ -98,7 +126,10 @@ pub fn source_factory(input: &str, folder_fps: f64) -> Result<(SourceFactory, (u
     let first = source::open(&spec, folder_fps).map_err(|e| e.to_string())?;
     let size = first.size();
     if size.0 < 32 || size.1 < 32 {
-        return Err(format!("{input}: frames of {}×{} are too small for the jets (at least 32×32)", size.0, size.1));
+        return Err(format!(
+            "{input}: frames of {}×{} are too small for the jets (at least 32×32)",
+            size.0, size.1
+        ));
     }
     let mut first: Option<Box<dyn FrameSource>> = Some(first);
     let factory: SourceFactory = Box::new(move || match first.take() {
@@ -109,13 +140,20 @@ pub fn source_factory(input: &str, folder_fps: f64) -> Result<(SourceFactory, (u
 }
 
 /// The local viewer for the command line `args`, frames from `input`.
-pub fn local_app(args: &cli::Args, input: &str, waker: Option<Waker>, worker_config: WorkerConfig) -> Result<ViewerApp, String> {
+pub fn local_app(
+    args: &cli::Args,
+    input: &str,
+    waker: Option<Waker>,
+    worker_config: WorkerConfig,
+) -> Result<ViewerApp, String> {
     // The tracker first: a bad file named on the command line is the first thing said.
     let setup = load_local(args, input)?;
     let (open, size) = source_factory(input, args.fps)?;
     let (character, more) = match &setup.model {
         Some(_) => assets::load_character(args.character.as_deref(), &assets::asset_dirs())?,
-        None if args.character.is_some() => assets::load_character(args.character.as_deref(), &assets::asset_dirs())?,
+        None if args.character.is_some() => {
+            assets::load_character(args.character.as_deref(), &assets::asset_dirs())?
+        }
         None => (None, vec![]),
     };
     let can_track = setup.tracking.is_some();
@@ -129,7 +167,10 @@ pub fn local_app(args: &cli::Args, input: &str, waker: Option<Waker>, worker_con
             paused: worker_config.paused,
             looping: worker_config.looping,
             record_side_by_side: args.side_by_side,
-            save_path: args.save_enrollment.as_ref().map_or_else(|| Controls::default().save_path, |p| p.display().to_string()),
+            save_path: args.save_enrollment.as_ref().map_or_else(
+                || Controls::default().save_path,
+                |p| p.display().to_string(),
+            ),
             ..Controls::default()
         },
         record: args.record.clone(),
@@ -141,19 +182,31 @@ pub fn local_app(args: &cli::Args, input: &str, waker: Option<Waker>, worker_con
 }
 
 /// The remote viewer: packets arriving at `--listen`.
-pub fn remote_app(args: &cli::Args, listen: &str, waker: Option<Waker>) -> Result<ViewerApp, String> {
+pub fn remote_app(
+    args: &cli::Args,
+    listen: &str,
+    waker: Option<Waker>,
+) -> Result<ViewerApp, String> {
     let addr = cli::parse_udp("--listen", listen)?;
     let (model, mut notices) = remote_model(args)?;
-    let (character, more) = assets::load_character(args.character.as_deref(), &assets::asset_dirs())?;
+    let (character, more) =
+        assets::load_character(args.character.as_deref(), &assets::asset_dirs())?;
     notices.extend(more);
     let listener = remote::Listener::bind(&addr, waker)?;
-    let lines = model.as_ref().map(|m| m.scheme.lines.clone()).unwrap_or_default();
+    let lines = model
+        .as_ref()
+        .map(|m| m.scheme.lines.clone())
+        .unwrap_or_default();
     let config = Config {
         model,
         character,
         lines,
         notices,
-        controls: Controls { paused: args.paused, record_side_by_side: args.side_by_side, ..Controls::default() },
+        controls: Controls {
+            paused: args.paused,
+            record_side_by_side: args.side_by_side,
+            ..Controls::default()
+        },
         record: args.record.clone(),
         quit_after: args.frames,
         frame_size: args.frame_size,

@@ -24,10 +24,23 @@ fn run(args: Args) -> Result<(), String> {
 
     if let Some(n) = args.bench {
         let input = args.input.clone().unwrap_or_default();
-        let config = WorkerConfig { paused: false, looping: true, realtime: false, max_frames: Some(n), save_on_exit: args.save_enrollment.clone() };
+        let config = WorkerConfig {
+            paused: false,
+            looping: true,
+            realtime: false,
+            max_frames: Some(n),
+            save_on_exit: args.save_enrollment.clone(),
+        };
         let mut app = mimic_viewer::local_app(&args, &input, None, config)?;
         if !app.can_track() {
-            return Err(format!("--bench: cannot track: {}", app.notices.iter().map(|n| n.text.as_str()).collect::<Vec<_>>().join("; ")));
+            return Err(format!(
+                "--bench: cannot track: {}",
+                app.notices
+                    .iter()
+                    .map(|n| n.text.as_str())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ));
         }
         let r = mimic_viewer::bench::run(&mut app, n, (args.window.0 as f32, args.window.1 as f32));
         println!(

@@ -86,14 +86,30 @@ pub use mimic_tracker::convert::region_pose;
 
 /// A `FrameResult` carrying what a packet says: success, e, pose, points.
 pub fn packet_result(p: &Packet, params: &TrackerParams) -> FrameResult {
-    let face = FacePose { centre: [p.pose[0] as f64, p.pose[1] as f64], scale: p.pose[2] as f64, roll: p.pose[3] as f64 };
-    let pose = if p.pose_valid { region_pose(&face, params) } else { None };
+    let face = FacePose {
+        centre: [p.pose[0] as f64, p.pose[1] as f64],
+        scale: p.pose[2] as f64,
+        roll: p.pose[3] as f64,
+    };
+    let pose = if p.pose_valid {
+        region_pose(&face, params)
+    } else {
+        None
+    };
     let success = p.success && pose.is_some() && !p.expression.is_empty();
     FrameResult {
         success,
         confidence: p.confidence,
-        points: p.points.iter().map(|q| [q[0] as f64, q[1] as f64]).collect(),
-        point_confidence: p.point_confidence.iter().map(|&c| c as f32 / 255.0).collect(),
+        points: p
+            .points
+            .iter()
+            .map(|q| [q[0] as f64, q[1] as f64])
+            .collect(),
+        point_confidence: p
+            .point_confidence
+            .iter()
+            .map(|&c| c as f32 / 255.0)
+            .collect(),
         e: (!p.expression.is_empty()).then(|| p.expression.iter().map(|&v| v as f64).collect()),
         pose: pose.unwrap_or_default(),
         ..FrameResult::default()
@@ -112,11 +128,14 @@ pub struct Listener {
 impl Listener {
     /// Binds `HOST:PORT` (as from `--listen udp://HOST:PORT`).
     pub fn bind(addr: &str, waker: Option<Waker>) -> Result<Listener, String> {
-        let socket = UdpSocket::bind(addr).map_err(|e| format!("--listen udp://{addr}: cannot listen there: {e}"))?;
+        let socket = UdpSocket::bind(addr)
+            .map_err(|e| format!("--listen udp://{addr}: cannot listen there: {e}"))?;
         socket
             .set_read_timeout(Some(Duration::from_millis(100)))
             .map_err(|e| format!("--listen udp://{addr}: {e}"))?;
-        let local_addr = socket.local_addr().map_err(|e| format!("--listen udp://{addr}: {e}"))?;
+        let local_addr = socket
+            .local_addr()
+            .map_err(|e| format!("--listen udp://{addr}: {e}"))?;
         let (tx, rx) = mpsc::channel();
         let filter = Arc::new(Mutex::new(PacketFilter::default()));
         let stop = Arc::new(AtomicBool::new(false));
@@ -143,7 +162,13 @@ impl Listener {
                                 w();
                             }
                         }
-                        Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted) => {}
+                        Err(e)
+                            if matches!(
+                                e.kind(),
+                                std::io::ErrorKind::WouldBlock
+                                    | std::io::ErrorKind::TimedOut
+                                    | std::io::ErrorKind::Interrupted
+                            ) => {}
                         Err(_) => {
                             // e.g. ICMP errors surfacing on some systems: keep listening.
                             std::thread::sleep(Duration::from_millis(10));
@@ -152,7 +177,13 @@ impl Listener {
                 }
             })
             .map_err(|e| format!("cannot start the receiving thread: {e}"))?;
-        Ok(Listener { packets: rx, stats: filter, stop, handle: Some(handle), local_addr })
+        Ok(Listener {
+            packets: rx,
+            stats: filter,
+            stop,
+            handle: Some(handle),
+            local_addr,
+        })
     }
 
     /// Every packet accepted since the last call, oldest first.
@@ -172,7 +203,6 @@ impl Listener {
             Err(_) => (self.drain(), RemoteStats::default()),
         }
     }
-
 }
 
 impl Drop for Listener {

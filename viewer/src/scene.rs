@@ -20,7 +20,10 @@ pub struct Overlays {
 
 impl Default for Overlays {
     fn default() -> Self {
-        Overlays { points: true, lines: true }
+        Overlays {
+            points: true,
+            lines: true,
+        }
     }
 }
 
@@ -44,9 +47,24 @@ pub fn frame_canvas(
     if let Some(r) = result {
         if overlays.points && !r.points.is_empty() {
             let conf: Vec<f64> = r.point_confidence.iter().map(|&c| c as f64).collect();
-            let lines = if overlays.lines && !lines.is_empty() { Some(lines) } else { None };
-            let style = PointStyle { radius: 2.5, ..PointStyle::default() };
-            draw_points(&mut canvas, &r.points, &conf, !r.success, lines, &Transform2D::IDENTITY, &style);
+            let lines = if overlays.lines && !lines.is_empty() {
+                Some(lines)
+            } else {
+                None
+            };
+            let style = PointStyle {
+                radius: 2.5,
+                ..PointStyle::default()
+            };
+            draw_points(
+                &mut canvas,
+                &r.points,
+                &conf,
+                !r.success,
+                lines,
+                &Transform2D::IDENTITY,
+                &style,
+            );
         }
     }
     canvas
@@ -76,7 +94,11 @@ impl CharacterView {
         mimic_tracker::load::load_character(path, model).map(CharacterView)
     }
 
-    pub fn new(character: Character, path: &Path, model: &ExpressionModel) -> Result<CharacterView, String> {
+    pub fn new(
+        character: Character,
+        path: &Path,
+        model: &ExpressionModel,
+    ) -> Result<CharacterView, String> {
         LoadedCharacter::from_character(character, path, model).map(CharacterView)
     }
 
@@ -84,6 +106,7 @@ impl CharacterView {
     pub fn render(&self, width: u32, height: u32) -> Canvas {
         // A margin so that a head moving away from where it started stays in view.
         let margin = 0.08 * width.min(height) as f64;
-        self.0.render(self.0.shape(), width.max(1), height.max(1), margin)
+        self.0
+            .render(self.0.shape(), width.max(1), height.max(1), margin)
     }
 }

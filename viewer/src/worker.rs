@@ -55,7 +55,10 @@ impl Tracking {
             });
         }
         let n = mimic_tracker::load::save_views(&self.tracker, &self.scheme, &self.source, path)?;
-        Ok(format!("enrollment learnt from the video: {n} view(s) written to {}", path.display()))
+        Ok(format!(
+            "enrollment learnt from the video: {n} view(s) written to {}",
+            path.display()
+        ))
     }
 }
 
@@ -75,7 +78,13 @@ pub struct FrontEnd {
 
 impl From<&AutoResult> for FrontEnd {
     fn from(a: &AutoResult) -> FrontEnd {
-        FrontEnd { mode: a.mode, verified: a.verified, corrected: a.corrected, views: a.views, disagreement: a.disagreement }
+        FrontEnd {
+            mode: a.mode,
+            verified: a.verified,
+            corrected: a.corrected,
+            views: a.views,
+            disagreement: a.disagreement,
+        }
     }
 }
 
@@ -118,7 +127,13 @@ pub struct WorkerConfig {
 
 impl Default for WorkerConfig {
     fn default() -> Self {
-        WorkerConfig { paused: false, looping: false, realtime: true, max_frames: None, save_on_exit: None }
+        WorkerConfig {
+            paused: false,
+            looping: false,
+            realtime: true,
+            max_frames: None,
+            save_on_exit: None,
+        }
     }
 }
 
@@ -132,7 +147,12 @@ pub struct Worker {
 }
 
 impl Worker {
-    pub fn spawn(mut open: SourceFactory, tracking: Option<Tracking>, config: WorkerConfig, waker: Option<Waker>) -> Worker {
+    pub fn spawn(
+        mut open: SourceFactory,
+        tracking: Option<Tracking>,
+        config: WorkerConfig,
+        waker: Option<Waker>,
+    ) -> Worker {
         let (ctx, crx) = mpsc::channel();
         // A short queue: the tracker does not run far ahead of what is shown, yet
         // a window that redraws slower than the video (a software renderer)
@@ -146,7 +166,10 @@ impl Worker {
                     let path = save_on_exit.as_ref()?;
                     Some(match t {
                         Some(t) => t.save(path),
-                        None => Err(format!("{}: not written: nothing was tracked", path.display())),
+                        None => Err(format!(
+                            "{}: not written: nothing was tracked",
+                            path.display()
+                        )),
                     })
                 };
                 let source = match open() {
@@ -159,13 +182,27 @@ impl Worker {
                         return save(&tracking);
                     }
                 };
-                let mut run =
-                    Run { open, source, tracking, config, commands: crx, events: etx, waker, frames: 0, restarted: false, ended: false };
+                let mut run = Run {
+                    open,
+                    source,
+                    tracking,
+                    config,
+                    commands: crx,
+                    events: etx,
+                    waker,
+                    frames: 0,
+                    restarted: false,
+                    ended: false,
+                };
                 run.main();
                 save(&run.tracking)
             })
             .expect("spawning the tracking thread");
-        Worker { commands: ctx, events: Some(erx), handle: Some(handle) }
+        Worker {
+            commands: ctx,
+            events: Some(erx),
+            handle: Some(handle),
+        }
     }
 
     pub fn send(&self, c: Command) {
@@ -195,7 +232,8 @@ impl Worker {
         // Dropping the receiver unblocks a worker waiting to send.
         self.events.take();
         let h = self.handle.take()?;
-        h.join().unwrap_or_else(|_| Some(Err("the tracking thread panicked".into())))
+        h.join()
+            .unwrap_or_else(|_| Some(Err("the tracking thread panicked".into())))
     }
 }
 
@@ -251,7 +289,10 @@ impl Run {
             Command::SaveEnrollment(path) => {
                 let r = match &self.tracking {
                     Some(t) => t.save(&path),
-                    None => Err(format!("{}: not written: nothing is tracked", path.display())),
+                    None => Err(format!(
+                        "{}: not written: nothing is tracked",
+                        path.display()
+                    )),
                 };
                 return self.emit(Event::Saved(r));
             }
@@ -327,7 +368,11 @@ impl Run {
             };
             let decode_ms = t0.elapsed().as_secs_f64() * 1e3;
             let t1 = Instant::now();
-            let view = FrameView::Rgb { width: frame.width as usize, height: frame.height as usize, data: &frame.rgb };
+            let view = FrameView::Rgb {
+                width: frame.width as usize,
+                height: frame.height as usize,
+                data: &frame.rgb,
+            };
             let (result, front) = match self.tracking.as_mut().map(|t| t.tracker.track_view(view)) {
                 Some((r, a)) => (Some(r), a.as_ref().map(FrontEnd::from)),
                 None => (None, None),
@@ -336,7 +381,15 @@ impl Run {
             let source_fps = self.source.fps();
             let restarted = std::mem::take(&mut self.restarted);
             self.frames += 1;
-            let p = Processed { frame, result, front, decode_ms, track_ms, source_fps, restarted };
+            let p = Processed {
+                frame,
+                result,
+                front,
+                decode_ms,
+                track_ms,
+                source_fps,
+                restarted,
+            };
             if let Flow::Stop = self.emit(Event::Frame(Box::new(p))) {
                 return;
             }

@@ -21,7 +21,9 @@ fn packet(seq: u32, e: [f32; 2], x: f32) -> Packet {
         timestamp: seq as f64 / 25.0,
         confidence: 0.9,
         pose: [x, 110.0, 40.0, 0.05],
-        points: (0..38).map(|i| [100.0 + i as f32, 100.0 + (i % 7) as f32 * 5.0]).collect(),
+        points: (0..38)
+            .map(|i| [100.0 + i as f32, 100.0 + (i % 7) as f32 * 5.0])
+            .collect(),
         expression: e.to_vec(),
         point_confidence: vec![230; 38],
     }
@@ -31,15 +33,46 @@ fn packet(seq: u32, e: [f32; 2], x: f32) -> Packet {
 fn region_pose_inverts_face_pose() {
     let params = TrackerParams::default();
     for fp in [
-        FacePose { centre: [120.0, 80.0], scale: 35.0, roll: 0.2 },
-        FacePose { centre: [-5.0, 300.0], scale: 120.0, roll: -1.3 },
+        FacePose {
+            centre: [120.0, 80.0],
+            scale: 35.0,
+            roll: 0.2,
+        },
+        FacePose {
+            centre: [-5.0, 300.0],
+            scale: 120.0,
+            roll: -1.3,
+        },
     ] {
         let back = face_pose(&region_pose(&fp, &params).unwrap(), &params);
-        assert!((back.centre[0] - fp.centre[0]).abs() < 1e-9 && (back.centre[1] - fp.centre[1]).abs() < 1e-9, "{back:?}");
-        assert!((back.scale - fp.scale).abs() < 1e-9 && (back.roll - fp.roll).abs() < 1e-12, "{back:?}");
+        assert!(
+            (back.centre[0] - fp.centre[0]).abs() < 1e-9
+                && (back.centre[1] - fp.centre[1]).abs() < 1e-9,
+            "{back:?}"
+        );
+        assert!(
+            (back.scale - fp.scale).abs() < 1e-9 && (back.roll - fp.roll).abs() < 1e-12,
+            "{back:?}"
+        );
     }
-    assert!(region_pose(&FacePose { centre: [0.0, 0.0], scale: 0.0, roll: 0.0 }, &params).is_none());
-    assert!(region_pose(&FacePose { centre: [f64::NAN, 0.0], scale: 1.0, roll: 0.0 }, &params).is_none());
+    assert!(region_pose(
+        &FacePose {
+            centre: [0.0, 0.0],
+            scale: 0.0,
+            roll: 0.0
+        },
+        &params
+    )
+    .is_none());
+    assert!(region_pose(
+        &FacePose {
+            centre: [f64::NAN, 0.0],
+            scale: 1.0,
+            roll: 0.0
+        },
+        &params
+    )
+    .is_none());
     // A lost packet is an unsuccessful frame.
     let mut p = packet(1, [0.0, 0.0], 100.0);
     p.success = false;
@@ -70,7 +103,18 @@ fn filter_counts_what_it_drops() {
     assert!(g.accept(&good(0)).is_some());
     assert_eq!(g.stats.lost, 0);
     let s = &f.stats;
-    assert_eq!((s.received, s.accepted, s.stale, s.malformed, s.lost, s.restarts), (9, 3, 2, 4, 2, 0), "{s:?}");
+    assert_eq!(
+        (
+            s.received,
+            s.accepted,
+            s.stale,
+            s.malformed,
+            s.lost,
+            s.restarts
+        ),
+        (9, 3, 2, 4, 2, 0),
+        "{s:?}"
+    );
     // A sender that starts again from 0 (far back) is followed.
     let mut h = PacketFilter::default();
     assert!(h.accept(&good(5000)).is_some());
@@ -88,7 +132,12 @@ fn loopback_stream_drives_the_character() {
     let listener = Listener::bind("127.0.0.1:0", None).unwrap();
     let addr = listener.local_addr;
     assert!(addr.ip().is_loopback());
-    let config = Config { model: Some(m), character: Some(("alpha.json".into(), character)), frame_size: (360, 288), ..Config::default() };
+    let config = Config {
+        model: Some(m),
+        character: Some(("alpha.json".into(), character)),
+        frame_size: (360, 288),
+        ..Config::default()
+    };
     let mut app = ViewerApp::remote(listener, addr.to_string(), config);
     assert_eq!(app.banner, Banner::Waiting);
     let rest = app.character.as_ref().unwrap().shape().to_vec();
@@ -109,7 +158,7 @@ fn loopback_stream_drives_the_character() {
     send(&packet(2, [0.0, 0.0], 100.0).encode().unwrap()); // late: older than 4
     send(&packet(4, [0.0, 0.0], 100.0).encode().unwrap()); // repeated
     send(&packet(7, [0.04, 0.01], 115.0).encode().unwrap()); // 5, 6 lost
-    // Garbage that starts like a packet.
+                                                             // Garbage that starts like a packet.
     let mut fake = b"MIMC".to_vec();
     fake.extend_from_slice(&[1, 0, 3, 0, 8, 0, 0, 0]);
     fake.resize(200, 0xab);
@@ -137,8 +186,15 @@ fn loopback_stream_drives_the_character() {
     assert_eq!(app.frames, 3);
     assert_eq!(app.banner, Banner::None);
     let now = app.character.as_ref().unwrap().shape().to_vec();
-    let moved = rest.iter().zip(&now).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-    assert!(moved > 1.0, "the character follows the stream (moved {moved:.2} px)");
+    let moved = rest
+        .iter()
+        .zip(&now)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        moved > 1.0,
+        "the character follows the stream (moved {moved:.2} px)"
+    );
     // And a frame drawn headless with the stream panel: no panic, sizes right.
     let ctx = egui::Context::default();
     let mut out = ctx.run_ui(egui::RawInput::default(), |ui| app.ui(ui));

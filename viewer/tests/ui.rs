@@ -12,14 +12,19 @@ use mimic_viewer::app::{Banner, ViewerApp};
 use mimic_viewer::worker::WorkerConfig;
 
 fn harness(app: ViewerApp) -> Harness<'static, ViewerApp> {
-    Harness::builder().with_size(egui::vec2(1280.0, 820.0)).build_ui_state(|ui, app: &mut ViewerApp| app.ui(ui), app)
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 820.0))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.ui(ui), app)
 }
 
 /// Steps the harness until `cond` holds (the worker runs on its own thread).
 fn wait_until(h: &mut Harness<'_, ViewerApp>, what: &str, cond: impl Fn(&ViewerApp) -> bool) {
     let start = Instant::now();
     while !cond(h.state()) {
-        assert!(start.elapsed() < Duration::from_secs(60), "timed out waiting for: {what}");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "timed out waiting for: {what}"
+        );
         std::thread::sleep(Duration::from_millis(5));
         h.step();
     }
@@ -37,7 +42,15 @@ fn with_character() -> (tempfile::TempDir, ViewerApp) {
     let dir = tempfile::tempdir().unwrap();
     let (_, _, alpha, _) = common::write_files(dir.path());
     let c = mimic_formats::Character::read(&alpha).unwrap();
-    let app = common::local_app(common::sequence(120), Some((alpha, c)), WorkerConfig { realtime: false, looping: true, ..Default::default() });
+    let app = common::local_app(
+        common::sequence(120),
+        Some((alpha, c)),
+        WorkerConfig {
+            realtime: false,
+            looping: true,
+            ..Default::default()
+        },
+    );
     (dir, app)
 }
 
@@ -91,7 +104,11 @@ fn overlay_toggles_and_loop() {
     assert!(!h.state().controls.follow_pose);
     h.get_by_label("Re-initialise").click();
     h.step();
-    assert!(h.state().notices.iter().any(|n| n.text.contains("re-initialised")));
+    assert!(h
+        .state()
+        .notices
+        .iter()
+        .any(|n| n.text.contains("re-initialised")));
 }
 
 #[test]
@@ -103,7 +120,11 @@ fn switch_character_at_run_time() {
     // From the list of the character's folder.
     h.get_by_label("beta.json").click();
     h.step();
-    assert_eq!(h.state().character.as_ref().unwrap().name, "beta", "clicking beta.json loads it");
+    assert_eq!(
+        h.state().character.as_ref().unwrap().name,
+        "beta",
+        "clicking beta.json loads it"
+    );
     // From the text field and Load.
     let alpha = dir.path().join("alpha.json");
     h.state_mut().character_path = alpha.display().to_string();
@@ -131,19 +152,33 @@ fn banner_when_the_face_is_lost_and_found_again() {
     let mut frames = common::sequence(20);
     frames.extend((20..32).map(common::empty_frame));
     frames.extend((32..80).map(|k| common::face_frame(&common::pose_at(k as usize), k)));
-    let app = common::local_app(frames, None, WorkerConfig { realtime: false, ..Default::default() });
+    let app = common::local_app(
+        frames,
+        None,
+        WorkerConfig {
+            realtime: false,
+            ..Default::default()
+        },
+    );
     let mut h = harness(app);
     wait_until(&mut h, "tracking", |a| a.tracked >= 5);
     wait_until(&mut h, "the face lost", |a| a.banner == Banner::Lost);
     assert!(h.get_by_label_contains("FACE LOST").rect().width() > 100.0);
-    wait_until(&mut h, "the face found again", |a| a.banner == Banner::FoundAgain);
+    wait_until(&mut h, "the face found again", |a| {
+        a.banner == Banner::FoundAgain
+    });
     assert!(h.query_by_label_contains("Face found again").is_some());
     assert!(h.state().losses >= 1 && h.state().recoveries >= 1);
 }
 
 #[test]
 fn without_a_tracker_it_says_so() {
-    let w = mimic_viewer::worker::Worker::spawn(common::factory(common::sequence(5), None), None, WorkerConfig::default(), None);
+    let w = mimic_viewer::worker::Worker::spawn(
+        common::factory(common::sequence(5), None),
+        None,
+        WorkerConfig::default(),
+        None,
+    );
     let config = mimic_viewer::app::Config {
         notices: vec!["cannot track: no face_detection_short_range.onnx given and no default face_detection_short_range.onnx found".into()],
         ..Default::default()
@@ -153,13 +188,21 @@ fn without_a_tracker_it_says_so() {
     wait_until(&mut h, "frames", |a| a.frames >= 3);
     assert_eq!(h.state().banner, Banner::CannotTrack);
     assert!(h.query_by_label_contains("Cannot track").is_some());
-    assert!(h.query_by_label_contains("face_detection_short_range.onnx").is_some());
-    assert_eq!(h.state().front_end_status().mode, "not tracking (see the messages)");
+    assert!(h
+        .query_by_label_contains("face_detection_short_range.onnx")
+        .is_some());
+    assert_eq!(
+        h.state().front_end_status().mode,
+        "not tracking (see the messages)"
+    );
     // Nothing to save, and it says so.
     h.get_by_label("Save enrollment…").click();
     h.step();
     let last = h.state().notices.last().unwrap().clone();
-    assert!(last.error && last.text.contains("nothing is tracked"), "{last:?}");
+    assert!(
+        last.error && last.text.contains("nothing is tracked"),
+        "{last:?}"
+    );
 }
 
 /// Plain `viewer INPUT`: no enrollment, the person-independent front end. The
@@ -173,7 +216,14 @@ fn the_face_panel_shows_the_front_end() {
     let mut frames = common::sequence(24);
     frames.extend((24..30).map(common::empty_frame));
     let n = frames.len() as u64;
-    let app = common::auto_app(frames, WorkerConfig { realtime: false, paused: true, ..Default::default() });
+    let app = common::auto_app(
+        frames,
+        WorkerConfig {
+            realtime: false,
+            paused: true,
+            ..Default::default()
+        },
+    );
     let mut h = harness(app);
     assert!(h.state().can_track(), "{:?}", h.state().notices);
     assert!(h.query_by_label("Face").is_some(), "the Face panel");
@@ -207,9 +257,15 @@ fn the_face_panel_shows_the_front_end() {
             (FrontMode::Fitted, false, false) => "placed by the fit",
             (FrontMode::Tracked, false, false) => "jets alone",
         };
-        assert!(s.frame.starts_with(frame) || f.mode == FrontMode::Lost, "frame {k}: {s:?} for {f:?}");
+        assert!(
+            s.frame.starts_with(frame) || f.mode == FrontMode::Lost,
+            "frame {k}: {s:?} for {f:?}"
+        );
         for label in [&s.mode, &s.enrollment, &s.frame, &s.confidence] {
-            assert!(h.query_by_label(label).is_some(), "frame {k}: '{label}' shown");
+            assert!(
+                h.query_by_label(label).is_some(),
+                "frame {k}: '{label}' shown"
+            );
         }
         // The banner follows success and confidence.
         let banner = if !r.success {
@@ -220,23 +276,52 @@ fn the_face_panel_shows_the_front_end() {
             a.banner
         };
         assert_eq!(a.banner, banner, "frame {k}: confidence {}", r.confidence);
-        assert_eq!(s.confidence.ends_with("(unsure)"), r.success && r.confidence < 0.5, "frame {k}: {s:?}");
+        assert_eq!(
+            s.confidence.ends_with("(unsure)"),
+            r.success && r.confidence < 0.5,
+            "frame {k}: {s:?}"
+        );
         assert_eq!(r.success, f.mode != FrontMode::Lost);
         // Frames that ran the fit are counted apart from the jets'.
         assert_eq!(a.fit_frames + a.jet_frames, a.frames);
         if f.mode == FrontMode::Fitted || f.verified || f.mode == FrontMode::Lost {
-            assert!(r.times.fit_ms > 0.0, "frame {k}: the fit ran, and its time is shown");
+            assert!(
+                r.times.fit_ms > 0.0,
+                "frame {k}: the fit ran, and its time is shown"
+            );
         }
         seen.push(f);
     }
     let faces = &seen[..24];
-    assert_eq!(faces[0].mode, FrontMode::Fitted, "the first face is placed by the fit");
-    assert!(faces.iter().all(|f| f.mode != FrontMode::Lost), "the synthetic face is found in every frame: {faces:?}");
-    assert!(faces.iter().any(|f| f.mode == FrontMode::Tracked && !f.verified), "the person's jets alone");
-    assert!(faces.iter().any(|f| f.mode == FrontMode::Tracked && f.verified), "the jets verified by the fit");
+    assert_eq!(
+        faces[0].mode,
+        FrontMode::Fitted,
+        "the first face is placed by the fit"
+    );
+    assert!(
+        faces.iter().all(|f| f.mode != FrontMode::Lost),
+        "the synthetic face is found in every frame: {faces:?}"
+    );
+    assert!(
+        faces
+            .iter()
+            .any(|f| f.mode == FrontMode::Tracked && !f.verified),
+        "the person's jets alone"
+    );
+    assert!(
+        faces
+            .iter()
+            .any(|f| f.mode == FrontMode::Tracked && f.verified),
+        "the jets verified by the fit"
+    );
     assert!(faces[23].views >= 1, "enrolled from the video");
     let a = h.state();
-    assert!(a.fit_frames >= 2 && a.jet_frames >= 5, "fit {} jets {}", a.fit_frames, a.jet_frames);
+    assert!(
+        a.fit_frames >= 2 && a.jet_frames >= 5,
+        "fit {} jets {}",
+        a.fit_frames,
+        a.jet_frames
+    );
     assert!(a.jet_fps().is_some());
     // The frames without a face: searching, the person kept.
     assert_eq!(seen.last().unwrap().mode, FrontMode::Lost);
@@ -251,14 +336,21 @@ fn the_face_panel_shows_the_front_end() {
     let before = h.state().notices.len();
     wait_until(&mut h, "the answer", |a| a.notices.len() > before);
     let last = h.state().notices.last().unwrap().clone();
-    assert!(!last.error && last.text.contains("me.npz") && last.text.contains("view(s)"), "{last:?}");
+    assert!(
+        !last.error && last.text.contains("me.npz") && last.text.contains("view(s)"),
+        "{last:?}"
+    );
     let e = mimic_formats::Enrollment::read(&path, None).unwrap();
     assert_eq!(e.views.len(), faces[23].views);
     assert_eq!(e.scheme.name, "paper38");
     // Re-initialise forgets the face, not the person.
     h.get_by_label("Re-initialise").click();
     h.step();
-    assert!(h.state().notices.iter().any(|n| n.text.contains("enrollment is kept")));
+    assert!(h
+        .state()
+        .notices
+        .iter()
+        .any(|n| n.text.contains("enrollment is kept")));
 }
 
 /// "Save enrollment…": with nothing learnt it says so and writes nothing; with
@@ -269,7 +361,13 @@ fn save_enrollment_says_what_it_wrote() {
     let path = dir.path().join("me.npz");
     // Frames without a face: nothing can be learnt.
     let frames: Vec<_> = (0..6).map(common::empty_frame).collect();
-    let app = common::auto_app(frames, WorkerConfig { realtime: false, ..Default::default() });
+    let app = common::auto_app(
+        frames,
+        WorkerConfig {
+            realtime: false,
+            ..Default::default()
+        },
+    );
     let mut h = harness(app);
     wait_until(&mut h, "the end", |a| a.ended);
     h.state_mut().controls.save_path = path.display().to_string();
@@ -277,7 +375,12 @@ fn save_enrollment_says_what_it_wrote() {
     let n = h.state().notices.len();
     wait_until(&mut h, "the answer", |a| a.notices.len() > n);
     let last = h.state().notices.last().unwrap().clone();
-    assert!(last.error && last.text.contains("me.npz") && last.text.contains("no frame was good enough"), "{last:?}");
+    assert!(
+        last.error
+            && last.text.contains("me.npz")
+            && last.text.contains("no frame was good enough"),
+        "{last:?}"
+    );
     assert!(!path.exists());
     // The paper's tracker with a given enrollment learns nothing.
     let (_d, app) = with_character();
@@ -288,7 +391,10 @@ fn save_enrollment_says_what_it_wrote() {
     let n = h.state().notices.len();
     wait_until(&mut h, "the answer", |a| a.notices.len() > n);
     let last = h.state().notices.last().unwrap().clone();
-    assert!(last.error && last.text.contains("given enrollment"), "{last:?}");
+    assert!(
+        last.error && last.text.contains("given enrollment"),
+        "{last:?}"
+    );
     assert!(!path.exists());
 }
 
@@ -312,7 +418,11 @@ fn records_the_imitation_and_the_side_by_side() {
         assert!(h.state().recording().is_none());
         let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
         assert!(len > 1000, "{name}: {len} bytes");
-        assert!(h.state().notices.iter().any(|n| n.text.contains("recorded") && n.text.contains(name)));
+        assert!(h
+            .state()
+            .notices
+            .iter()
+            .any(|n| n.text.contains("recorded") && n.text.contains(name)));
     }
 }
 
@@ -322,7 +432,10 @@ fn records_the_imitation_and_the_side_by_side() {
 #[test]
 fn snapshot_of_the_main_view() {
     let (_dir, app) = with_character();
-    let mut h = Harness::builder().with_size(egui::vec2(1280.0, 820.0)).wgpu().build_ui_state(|ui, app: &mut ViewerApp| app.ui(ui), app);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 820.0))
+        .wgpu()
+        .build_ui_state(|ui, app: &mut ViewerApp| app.ui(ui), app);
     wait_until(&mut h, "frames", |a| a.tracked >= 15);
     h.get_by_label("Pause").click();
     settle(&mut h);
@@ -358,5 +471,8 @@ fn snapshot_of_the_main_view() {
         }
     }
     assert!(green > 50, "green point markers on the face: {green}");
-    assert!(white_on_right > 50_000 && dark_on_right > 300, "character: {white_on_right} white, {dark_on_right} dark");
+    assert!(
+        white_on_right > 50_000 && dark_on_right > 300,
+        "character: {white_on_right} white, {dark_on_right} dark"
+    );
 }

@@ -9,7 +9,10 @@ use mimic_formats::any::same_content;
 use mimic_formats::{AnyFile, Kind, Scheme};
 
 #[derive(Parser)]
-#[command(name = "mimic-formats", about = "Check and convert mimic files (see formats/SPEC.md)")]
+#[command(
+    name = "mimic-formats",
+    about = "Check and convert mimic files (see formats/SPEC.md)"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -48,7 +51,11 @@ fn parse_kind(k: &Option<String>) -> Result<Option<Kind>, String> {
         Some(s) => Kind::parse(s).map(Some).ok_or_else(|| {
             format!(
                 "unknown kind '{s}'; kinds: {}",
-                Kind::ALL.iter().map(|k| k.name()).collect::<Vec<_>>().join(", ")
+                Kind::ALL
+                    .iter()
+                    .map(|k| k.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )
         }),
     }
@@ -57,7 +64,9 @@ fn parse_kind(k: &Option<String>) -> Result<Option<Kind>, String> {
 fn parse_scheme(s: &Option<String>) -> Result<Option<Scheme>, String> {
     match s {
         None => Ok(None),
-        Some(s) => Scheme::from_name_or_path(s).map(Some).map_err(|e| e.to_string()),
+        Some(s) => Scheme::from_name_or_path(s)
+            .map(Some)
+            .map_err(|e| e.to_string()),
     }
 }
 
@@ -65,7 +74,12 @@ fn run(cli: Cli) -> Result<String, (u8, String)> {
     let usage = |e: String| (2u8, e);
     let bad = |e: mimic_formats::FormatError| (1u8, e.to_string());
     match cli.cmd {
-        Cmd::Check { file, kind, same_as, scheme } => {
+        Cmd::Check {
+            file,
+            kind,
+            same_as,
+            scheme,
+        } => {
             let kind = parse_kind(&kind).map_err(usage)?;
             let scheme = parse_scheme(&scheme).map_err(usage)?;
             let (k, a) = AnyFile::read(&file, kind, scheme.as_ref()).map_err(bad)?;
@@ -75,24 +89,53 @@ fn run(cli: Cli) -> Result<String, (u8, String)> {
                 // p.json), and must be the same kind of content.
                 let other_kind = if kind.is_some() { Some(k) } else { None };
                 let (k2, b) = AnyFile::read(&other, other_kind, scheme.as_ref()).map_err(bad)?;
-                let family = |k: Kind| if matches!(k, Kind::Pts | Kind::Ljson) { Kind::Points } else { k };
+                let family = |k: Kind| {
+                    if matches!(k, Kind::Pts | Kind::Ljson) {
+                        Kind::Points
+                    } else {
+                        k
+                    }
+                };
                 if family(k) != family(k2) {
-                    return Err((1, format!("{} is a {k} file, {} a {k2} file", file.display(), other.display())));
+                    return Err((
+                        1,
+                        format!(
+                            "{} is a {k} file, {} a {k2} file",
+                            file.display(),
+                            other.display()
+                        ),
+                    ));
                 }
                 if let Some(d) = same_content(&a, &b) {
-                    return Err((1, format!("{} and {} differ: {d}", file.display(), other.display())));
+                    return Err((
+                        1,
+                        format!("{} and {} differ: {d}", file.display(), other.display()),
+                    ));
                 }
-                return Ok(format!("ok: {} (same content as {})", a.summary(), other.display()));
+                return Ok(format!(
+                    "ok: {} (same content as {})",
+                    a.summary(),
+                    other.display()
+                ));
             }
             Ok(format!("ok: {}", a.summary()))
         }
-        Cmd::Convert { input, output, kind, scheme } => {
+        Cmd::Convert {
+            input,
+            output,
+            kind,
+            scheme,
+        } => {
             let kind = parse_kind(&kind).map_err(usage)?;
             let scheme = parse_scheme(&scheme).map_err(usage)?;
             let (k, a) = AnyFile::read(&input, kind, scheme.as_ref()).map_err(bad)?;
             // A kind given for the input that is a points container does not
             // force the output's container: the output's extension picks it.
-            let out_kind = if matches!(k, Kind::Pts | Kind::Ljson | Kind::Points) { None } else { Some(k) };
+            let out_kind = if matches!(k, Kind::Pts | Kind::Ljson | Kind::Points) {
+                None
+            } else {
+                Some(k)
+            };
             a.write(&output, out_kind).map_err(bad)?;
             Ok(format!("ok: wrote {} ({})", output.display(), a.summary()))
         }

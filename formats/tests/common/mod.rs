@@ -7,13 +7,24 @@ use mimic_formats::*;
 use num_complex::Complex32;
 
 pub fn shape(n: usize, seed: f64) -> Vec<[f64; 2]> {
-    (0..n).map(|i| [100.0 + i as f64 * 3.25 + seed, 200.0 - i as f64 * 1.5 + seed * 0.5]).collect()
+    (0..n)
+        .map(|i| {
+            [
+                100.0 + i as f64 * 3.25 + seed,
+                200.0 - i as f64 * 1.5 + seed * 0.5,
+            ]
+        })
+        .collect()
 }
 
 pub fn points() -> Points {
     let mut p = Points::new(Scheme::paper38(), shape(38, 0.0));
     p.points[5] = None;
-    p.image = Some(ImageRef { path: "me.png".into(), width: 640, height: 480 });
+    p.image = Some(ImageRef {
+        path: "me.png".into(),
+        width: 640,
+        height: 480,
+    });
     p
 }
 
@@ -33,8 +44,16 @@ pub fn enrollment() -> Enrollment {
             points: shape(38, v as f64),
             image_size: [640, 480],
             jet_scale: 1.0 + v as f64,
-            source: if v == 0 { "a.png".into() } else { "franck.webm#frame=12".into() },
-            person: if v == 0 { "franck".into() } else { String::new() },
+            source: if v == 0 {
+                "a.png".into()
+            } else {
+                "franck.webm#frame=12".into()
+            },
+            person: if v == 0 {
+                "franck".into()
+            } else {
+                String::new()
+            },
         })
         .collect();
     Enrollment::new(sc, views)
@@ -46,7 +65,10 @@ pub fn samples() -> SampleSet {
         samples: vec![
             Sample {
                 id: "franck#0".into(),
-                source: SampleSource::Video { path: "franck.webm".into(), frame: 0 },
+                source: SampleSource::Video {
+                    path: "franck.webm".into(),
+                    frame: 0,
+                },
                 person: "franck".into(),
                 status: SampleStatus::Accepted,
                 points: shape(38, 0.0),
@@ -54,7 +76,9 @@ pub fn samples() -> SampleSet {
             },
             Sample {
                 id: "me".into(),
-                source: SampleSource::Image { path: "/abs/me.png".into() },
+                source: SampleSource::Image {
+                    path: "/abs/me.png".into(),
+                },
                 person: String::new(),
                 status: SampleStatus::Corrected,
                 points: shape(38, 2.0),
@@ -62,7 +86,10 @@ pub fn samples() -> SampleSet {
             },
             Sample {
                 id: "franck#9".into(),
-                source: SampleSource::Video { path: "franck.webm".into(), frame: 9 },
+                source: SampleSource::Video {
+                    path: "franck.webm".into(),
+                    frame: 9,
+                },
                 person: "franck".into(),
                 status: SampleStatus::Rejected,
                 points: shape(38, 1.0),
@@ -88,7 +115,10 @@ pub fn model() -> ExpressionModel {
     let eigenvalues_all = vec![4.0, 2.0, 1.0, 0.5, 0.5];
     ExpressionModel {
         scheme: Scheme::paper38(),
-        mean: shape(n, 0.0).iter().map(|p| [p[0] / 100.0, p[1] / 100.0]).collect(),
+        mean: shape(n, 0.0)
+            .iter()
+            .map(|p| [p[0] / 100.0, p[1] / 100.0])
+            .collect(),
         eigen_expressions,
         variance_explained: 7.0 / 8.0,
         eigenvalues,
@@ -132,21 +162,46 @@ fn unit_mode(l: usize, k: usize, d: usize) -> Vec<[f64; 3]> {
 pub fn character2d() -> Character {
     let l = 5;
     let m = 2;
-    let lm = |s: f64| -> Vec<[f64; 3]> { (0..l).map(|i| [10.0 * i as f64 + s, 20.0 + s, 0.0]).collect() };
+    let lm = |s: f64| -> Vec<[f64; 3]> {
+        (0..l)
+            .map(|i| [10.0 * i as f64 + s, 20.0 + s, 0.0])
+            .collect()
+    };
     Character {
         name: "cat".into(),
         dims: 2,
         canvas: [400.0, 300.0],
-        model: ModelRef { path: "../model.npz".into(), m, scheme: "paper38".into(), eigenvalues: vec![4.0, 2.0] },
+        model: ModelRef {
+            path: "../model.npz".into(),
+            m,
+            scheme: "paper38".into(),
+            eigenvalues: vec![4.0, 2.0],
+        },
         landmarks: (0..l).map(|i| format!("lm{i}")).collect(),
         strokes: vec![
-            Stroke { points: vec![0, 1, 2], closed: false, width: 2.5, color: "#112233".into(), fill: None },
-            Stroke { points: vec![2, 3, 4], closed: true, width: 1.0, color: "#aabbccdd".into(), fill: Some("#ffffff".into()) },
+            Stroke {
+                points: vec![0, 1, 2],
+                closed: false,
+                width: 2.5,
+                color: "#112233".into(),
+                fill: None,
+            },
+            Stroke {
+                points: vec![2, 3, 4],
+                closed: true,
+                width: 1.0,
+                color: "#aabbccdd".into(),
+                fill: Some("#ffffff".into()),
+            },
         ],
         sketches: Slot::all(m)
             .into_iter()
             .enumerate()
-            .map(|(i, slot)| Sketch { slot, landmarks: lm(i as f64), background: if i == 0 { Some("bg.png".into()) } else { None } })
+            .map(|(i, slot)| Sketch {
+                slot,
+                landmarks: lm(i as f64),
+                background: if i == 0 { Some("bg.png".into()) } else { None },
+            })
             .collect(),
         mesh: None,
         imitation: Some(Imitation {
@@ -198,14 +253,24 @@ pub fn track() -> Track {
         success: true,
         points: shape(n, s),
         expression: vec![0.1 * s, -0.2],
-        pose: Some(Pose { x: 160.0, y: 120.0, scale: 80.5, roll: -0.05 }),
+        pose: Some(Pose {
+            x: 160.0,
+            y: 120.0,
+            scale: 80.5,
+            roll: -0.05,
+        }),
         point_confidence: Some((0..n).map(|i| i as f64 / n as f64).collect()),
     };
     Track {
         header,
         has_pose: true,
         has_point_confidence: true,
-        rows: vec![row(0, 0.0), row(1, 1.0), TrackRow::lost(2, 0.08, 0.0, n, m), row(4, 2.0)],
+        rows: vec![
+            row(0, 0.0),
+            row(1, 1.0),
+            TrackRow::lost(2, 0.08, 0.0, n, m),
+            row(4, 2.0),
+        ],
     }
 }
 
@@ -217,7 +282,10 @@ pub fn packet() -> Packet {
         timestamp: 1.25,
         confidence: 0.75,
         pose: [160.0, 120.0, 80.0, -0.1],
-        points: shape(38, 0.0).iter().map(|p| [p[0] as f32, p[1] as f32]).collect(),
+        points: shape(38, 0.0)
+            .iter()
+            .map(|p| [p[0] as f32, p[1] as f32])
+            .collect(),
         expression: (0..10).map(|i| i as f32 * 0.1).collect(),
         point_confidence: (0..38).map(|i| (i * 6) as u8).collect(),
     }
@@ -226,9 +294,21 @@ pub fn packet() -> Packet {
 pub fn ref68() -> Ref68 {
     Ref68 {
         frames: vec![
-            Ref68Frame { frame: 0, found: true, points: shape(68, 0.0) },
-            Ref68Frame { frame: 1, found: false, points: vec![[f64::NAN; 2]; 68] },
-            Ref68Frame { frame: 2, found: true, points: shape(68, 1.5) },
+            Ref68Frame {
+                frame: 0,
+                found: true,
+                points: shape(68, 0.0),
+            },
+            Ref68Frame {
+                frame: 1,
+                found: false,
+                points: vec![[f64::NAN; 2]; 68],
+            },
+            Ref68Frame {
+                frame: 2,
+                found: true,
+                points: shape(68, 1.5),
+            },
         ],
     }
 }
@@ -239,7 +319,10 @@ pub fn assert_field<T: std::fmt::Debug>(r: mimic_formats::Result<T>, field: &str
     match r {
         Ok(v) => panic!("expected an error naming '{field}', got Ok({v:?})"),
         Err(e) => {
-            assert!(e.field.contains(field), "error should name field '{field}': {e}");
+            assert!(
+                e.field.contains(field),
+                "error should name field '{field}': {e}"
+            );
             e
         }
     }
@@ -250,7 +333,14 @@ pub fn npy(descr: &str, shape: &[usize], data: &[u8]) -> Vec<u8> {
     let shape_s = match shape {
         [] => "()".to_string(),
         [a] => format!("({a},)"),
-        _ => format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     };
     let mut h = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_s}, }}");
     while (10 + h.len() + 1) % 64 != 0 {
@@ -265,11 +355,19 @@ pub fn npy(descr: &str, shape: &[usize], data: &[u8]) -> Vec<u8> {
 }
 
 pub fn npy_f64(shape: &[usize], v: &[f64]) -> Vec<u8> {
-    npy("<f8", shape, &v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>())
+    npy(
+        "<f8",
+        shape,
+        &v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>(),
+    )
 }
 
 pub fn npy_i64(shape: &[usize], v: &[i64]) -> Vec<u8> {
-    npy("<i8", shape, &v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>())
+    npy(
+        "<i8",
+        shape,
+        &v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>(),
+    )
 }
 
 pub fn npy_str(s: &str) -> Vec<u8> {
@@ -296,7 +394,11 @@ pub fn npz_members(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
 pub fn npz_build(members: &[(String, Vec<u8>)], compressed: bool) -> Vec<u8> {
     use std::io::Write;
     let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
-    let method = if compressed { zip::CompressionMethod::Deflated } else { zip::CompressionMethod::Stored };
+    let method = if compressed {
+        zip::CompressionMethod::Deflated
+    } else {
+        zip::CompressionMethod::Stored
+    };
     let o = zip::write::FileOptions::default().compression_method(method);
     for (n, d) in members {
         w.start_file(format!("{n}.npy"), o).unwrap();
@@ -307,7 +409,10 @@ pub fn npz_build(members: &[(String, Vec<u8>)], compressed: bool) -> Vec<u8> {
 
 /// A copy of an NPZ with member `name` replaced (or removed with `None`).
 pub fn npz_replace(bytes: &[u8], name: &str, with: Option<Vec<u8>>) -> Vec<u8> {
-    let mut m: Vec<(String, Vec<u8>)> = npz_members(bytes).into_iter().filter(|(n, _)| n != name).collect();
+    let mut m: Vec<(String, Vec<u8>)> = npz_members(bytes)
+        .into_iter()
+        .filter(|(n, _)| n != name)
+        .collect();
     if let Some(w) = with {
         m.push((name.to_string(), w));
     }

@@ -13,9 +13,9 @@ use std::time::Instant;
 use clap::Args;
 use mimic_formats::{ExpressionModel as ModelFile, Points, Ref68, Scheme};
 use mimic_tracker::convert;
-use mimic_tracker::metrics::{self, dist, inner_points, nme};
 use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
+use mimic_tracker::metrics::{self, dist, inner_points, nme};
 use mimic_tracker::model::ExpressionModel;
 use mimic_tracker::pipeline::{enroll_jets, Reference, Tracker, TrackerParams};
 use mimic_tracker::source::{self, Frame, FrameSource, InputSpec};
@@ -54,14 +54,21 @@ pub struct BenchArgs {
 }
 
 pub fn run(args: BenchArgs) -> CliResult {
-    std::fs::create_dir_all(&args.output).map_err(|e| format!("{}: cannot create: {e}", args.output.display()))?;
+    std::fs::create_dir_all(&args.output)
+        .map_err(|e| format!("{}: cannot create: {e}", args.output.display()))?;
     let mut models = vec![];
     for p in &args.model {
         let file = ModelFile::read(p, None).map_err(|e| e.to_string())?;
-        let model = convert::expression_model(&file).map_err(|e| format!("{}: {e}", p.display()))?;
+        let model =
+            convert::expression_model(&file).map_err(|e| format!("{}: {e}", p.display()))?;
         models.push((file.scheme.name.clone(), model, p.display().to_string()));
     }
-    let model_for = |scheme: &str| models.iter().find(|m| m.0 == scheme).map(|m| (m.1.clone(), m.2.clone()));
+    let model_for = |scheme: &str| {
+        models
+            .iter()
+            .find(|m| m.0 == scheme)
+            .map(|m| (m.1.clone(), m.2.clone()))
+    };
     let want = |s: &str| args.only.is_empty() || args.only.iter().any(|o| o == s);
     let mut report = json!({
         "machine": machine(),
@@ -70,7 +77,10 @@ pub fn run(args: BenchArgs) -> CliResult {
     });
     let data_ok = args.data.join("video").is_dir();
     if !data_ok && (want("video") || want("stills") || want("robustness")) {
-        eprintln!("bench: {} not found: the real-data sections are skipped", args.data.display());
+        eprintln!(
+            "bench: {} not found: the real-data sections are skipped",
+            args.data.display()
+        );
     }
     if want("speed") {
         eprintln!("bench: speed");
@@ -85,7 +95,10 @@ pub fn run(args: BenchArgs) -> CliResult {
                     if use_model && model.is_none() {
                         continue;
                     }
-                    eprintln!("bench: video {video} {scheme}{}", if use_model { " with model" } else { "" });
+                    eprintln!(
+                        "bench: video {video} {scheme}{}",
+                        if use_model { " with model" } else { "" }
+                    );
                     let key = format!("{video}/{scheme}{}", if use_model { "+model" } else { "" });
                     let r = video_accuracy(&args, video, scheme, model.map(|m| m.0), &key)?;
                     out.insert(key, r);
@@ -105,7 +118,10 @@ pub fn run(args: BenchArgs) -> CliResult {
     // Anyone, out of the box: the person-independent defaults on held-out people.
     let people_ok = args.data.join("people/MANIFEST.json").is_file();
     if !people_ok && (want("people") || want("fit") || want("detect")) {
-        eprintln!("bench: {} not found: the cross-person sections are skipped", args.data.join("people").display());
+        eprintln!(
+            "bench: {} not found: the cross-person sections are skipped",
+            args.data.join("people").display()
+        );
     }
     if want("people") && people_ok {
         report["people"] = super::bench_people::people(&args)?;
@@ -125,14 +141,26 @@ pub fn run(args: BenchArgs) -> CliResult {
     let md_path = args.output.join("bench.md");
     mimic_formats::atomic::write_atomic(&md_path, md.as_bytes()).map_err(|e| e.to_string())?;
     println!("{md}");
-    eprintln!("bench: wrote {} and {}", json_path.display(), md_path.display());
+    eprintln!(
+        "bench: wrote {} and {}",
+        json_path.display(),
+        md_path.display()
+    );
     let plot = Path::new("bench/plot.py");
     let python = Path::new(".venv/bin/python");
     let has_curves = report.get("video").is_some() || report.get("stills").is_some();
     if has_curves && plot.exists() && python.exists() {
-        let status = std::process::Command::new(python).arg(plot).arg(&args.output).status();
+        let status = std::process::Command::new(python)
+            .arg(plot)
+            .arg(&args.output)
+            .status();
         if !matches!(status, Ok(s) if s.success()) {
-            eprintln!("bench: plotting failed; run {} {} {}", python.display(), plot.display(), args.output.display());
+            eprintln!(
+                "bench: plotting failed; run {} {} {}",
+                python.display(),
+                plot.display(),
+                args.output.display()
+            );
         }
     }
     Ok(())
@@ -141,9 +169,15 @@ pub fn run(args: BenchArgs) -> CliResult {
 fn machine() -> Value {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_default();
-    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
     json!({"cpu": cpu, "cores": cores, "build": if cfg!(debug_assertions) { "debug" } else { "release" }})
 }
 
@@ -173,7 +207,8 @@ fn read_frames(path: &Path, limit: usize) -> CliResult<Vec<Frame>> {
 
 /// Outer eye corners of a scheme, for NME.
 fn eye_corners(scheme: &Scheme) -> CliResult<(usize, usize)> {
-    metrics::eye_corners(scheme).ok_or_else(|| format!("scheme {} names no outer eye corners", scheme.name))
+    metrics::eye_corners(scheme)
+        .ok_or_else(|| format!("scheme {} names no outer eye corners", scheme.name))
 }
 
 /// Mean (failures counted at the threshold), median, AUC up to `limit`, failure rate.
@@ -214,9 +249,14 @@ fn make_tracker(
 ) -> CliResult<Tracker> {
     let gabor = GaborParams::default();
     let (jets, _) = enroll_jets(&gray(frame), points, params, &gabor).map_err(|e| e.to_string())?;
-    let reference = Reference::new(&[(jets, points.to_vec())], params).map_err(|e| e.to_string())?;
+    let reference =
+        Reference::new(&[(jets, points.to_vec())], params).map_err(|e| e.to_string())?;
     let mut t = Tracker::new(reference, model, params.clone(), gabor).map_err(|e| e.to_string())?;
-    let scheme = if points.len() == 68 { Scheme::ibug68() } else { Scheme::paper38() };
+    let scheme = if points.len() == 68 {
+        Scheme::ibug68()
+    } else {
+        Scheme::paper38()
+    };
     t.set_scheme(&scheme);
     Ok(t)
 }
@@ -263,27 +303,41 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
     for (w, h) in [(256u32, 256u32), (640, 480)] {
         let eye = w.min(h) as f64 * 0.3;
         let pose = |t: f64| synthetic::FacePose {
-            center: [w as f64 / 2.0 + eye * 0.15 * (t * 0.9).sin(), h as f64 * 0.42 + eye * 0.08 * (t * 0.7).sin()],
+            center: [
+                w as f64 / 2.0 + eye * 0.15 * (t * 0.9).sin(),
+                h as f64 * 0.42 + eye * 0.08 * (t * 0.7).sin(),
+            ],
             eye_distance: eye * (1.0 + 0.05 * (t * 0.5).sin()),
             roll: 0.1 * (t * 0.6).sin(),
             mouth_open: 0.08 * (0.5 + 0.5 * (t * 1.3).sin()),
             ..Default::default()
         };
         // 30 distinct frames, cycled: rendering is slow and not what is measured.
-        let frames: Vec<Frame> = (0..30).map(|k| synthetic::render_face(&synthetic::face_shape(&pose(k as f64 * 0.2)), w, h, 1)).collect();
-        let pts = scheme.from_ibug68(&synthetic::face_shape(&pose(0.0))).map_err(|e| e.to_string())?;
+        let frames: Vec<Frame> = (0..30)
+            .map(|k| synthetic::render_face(&synthetic::face_shape(&pose(k as f64 * 0.2)), w, h, 1))
+            .collect();
+        let pts = scheme
+            .from_ibug68(&synthetic::face_shape(&pose(0.0)))
+            .map_err(|e| e.to_string())?;
         cases.push((format!("synthetic {w}x{h}"), frames, pts));
     }
     let franck = args.data.join("video/franck.webm");
     if franck.exists() {
-        let reference = Ref68::read(args.data.join("video/franck.ref68.csv")).map_err(|e| e.to_string())?;
+        let reference =
+            Ref68::read(args.data.join("video/franck.ref68.csv")).map_err(|e| e.to_string())?;
         let frames = read_frames(&franck, 300)?;
-        let pts = scheme.from_ibug68(&reference.frames[0].points).map_err(|e| e.to_string())?;
+        let pts = scheme
+            .from_ibug68(&reference.frames[0].points)
+            .map_err(|e| e.to_string())?;
         cases.push(("franck 360x288 (native)".into(), frames, pts));
     }
     for (name, frames, pts) in &cases {
         for with_model in [false, true] {
-            let m = if with_model { model.as_ref().map(|m| m.0.clone()) } else { None };
+            let m = if with_model {
+                model.as_ref().map(|m| m.0.clone())
+            } else {
+                None
+            };
             if with_model && m.is_none() {
                 continue;
             }
@@ -300,9 +354,17 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
                 }
                 fps_runs.push(args.speed_frames as f64 / t.elapsed().as_secs_f64());
                 let n = args.speed_frames as f64;
-                stage = [times.warp_ms / n, times.jets_ms / n, times.search_ms / n, times.adjust_ms / n, times.detect_ms / n];
+                stage = [
+                    times.warp_ms / n,
+                    times.jets_ms / n,
+                    times.search_ms / n,
+                    times.adjust_ms / n,
+                    times.detect_ms / n,
+                ];
             }
-            let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+            let threads = std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1);
             let params = &params;
             // All threads: one tracker per thread on its own copy of the stream.
             let all = {
@@ -321,14 +383,18 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
                         }));
                     }
                     for h in handles {
-                        h.join().map_err(|_| "a benchmark thread panicked".to_string())??;
+                        h.join()
+                            .map_err(|_| "a benchmark thread panicked".to_string())??;
                     }
                     Ok(())
                 })?;
                 (threads * args.speed_frames) as f64 / t.elapsed().as_secs_f64()
             };
             let key = format!("{name}{}", if with_model { " +model" } else { "" });
-            eprintln!("  {key}: {:.0} fps (one thread), {all:.0} fps ({threads} threads)", median(fps_runs.clone()));
+            eprintln!(
+                "  {key}: {:.0} fps (one thread), {all:.0} fps ({threads} threads)",
+                median(fps_runs.clone())
+            );
             out.insert(
                 key,
                 json!({
@@ -347,10 +413,21 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
 // ---------------------------------------------------------------------------
 // Real video against the reference track
 
-fn video_accuracy(args: &BenchArgs, video: &str, scheme_name: &str, model: Option<ExpressionModel>, key: &str) -> CliResult<Value> {
+fn video_accuracy(
+    args: &BenchArgs,
+    video: &str,
+    scheme_name: &str,
+    model: Option<ExpressionModel>,
+    key: &str,
+) -> CliResult<Value> {
     let dir = args.data.join("video");
-    let path = ["webm", "mp4"].iter().map(|e| dir.join(format!("{video}.{e}"))).find(|p| p.exists()).ok_or_else(|| format!("{video}: no video in {}", dir.display()))?;
-    let reference = Ref68::read(dir.join(format!("{video}.ref68.csv"))).map_err(|e| e.to_string())?;
+    let path = ["webm", "mp4"]
+        .iter()
+        .map(|e| dir.join(format!("{video}.{e}")))
+        .find(|p| p.exists())
+        .ok_or_else(|| format!("{video}: no video in {}", dir.display()))?;
+    let reference =
+        Ref68::read(dir.join(format!("{video}.ref68.csv"))).map_err(|e| e.to_string())?;
     let scheme = Scheme::builtin(scheme_name).ok_or("unknown scheme")?;
     let eyes = eye_corners(&scheme)?;
     let inner = inner_points(&scheme);
@@ -358,9 +435,18 @@ fn video_accuracy(args: &BenchArgs, video: &str, scheme_name: &str, model: Optio
     let truth: Vec<Option<Vec<[f64; 2]>>> = reference
         .frames
         .iter()
-        .map(|f| if f.found { scheme.from_ibug68(&f.points).ok() } else { None })
+        .map(|f| {
+            if f.found {
+                scheme.from_ibug68(&f.points).ok()
+            } else {
+                None
+            }
+        })
         .collect();
-    let first = truth.iter().position(|t| t.is_some()).ok_or_else(|| format!("{video}: the reference never finds a face"))?;
+    let first = truth
+        .iter()
+        .position(|t| t.is_some())
+        .ok_or_else(|| format!("{video}: the reference never finds a face"))?;
     let params = TrackerParams::default();
     let mut src = open_video(&path)?;
     let mut tracker: Option<Tracker> = None;
@@ -384,7 +470,14 @@ fn video_accuracy(args: &BenchArgs, video: &str, scheme_name: &str, model: Optio
         let r = track(t, &frame);
         seconds += clock.elapsed().as_secs_f64();
         if let Some(Some(truth)) = truth.get(idx) {
-            let (a, i) = if r.success { (nme(&r.points, truth, &all, eyes), nme(&r.points, truth, &inner, eyes)) } else { (f64::INFINITY, f64::INFINITY) };
+            let (a, i) = if r.success {
+                (
+                    nme(&r.points, truth, &all, eyes),
+                    nme(&r.points, truth, &inner, eyes),
+                )
+            } else {
+                (f64::INFINITY, f64::INFINITY)
+            };
             nme_all.push(a);
             nme_inner.push(i);
             rows.push(format!(
@@ -393,8 +486,14 @@ fn video_accuracy(args: &BenchArgs, video: &str, scheme_name: &str, model: Optio
             ));
         }
     }
-    let csv = args.output.join(format!("nme_{}.csv", key.replace(['/', '+'], "_")));
-    write_csv(&csv, "frame,success,nme_all,nme_inner,confidence,median_similarity,detected", &rows)?;
+    let csv = args
+        .output
+        .join(format!("nme_{}.csv", key.replace(['/', '+'], "_")));
+    write_csv(
+        &csv,
+        "frame,success,nme_all,nme_inner,confidence,median_similarity,detected",
+        &rows,
+    )?;
     let evaluated = nme_all.len();
     Ok(json!({
         "all": summary(&nme_all, 0.08),
@@ -412,28 +511,63 @@ fn video_accuracy(args: &BenchArgs, video: &str, scheme_name: &str, model: Optio
 fn load_still(path: &Path, pts: &Path) -> CliResult<(Frame, Vec<[f64; 2]>)> {
     let frame = source::read_image_rgb(path).map_err(|e| e.to_string())?;
     let p = Points::read_pts(pts, Some(&Scheme::ibug68())).map_err(|e| e.to_string())?;
-    let points = p.placed().ok_or_else(|| format!("{}: unplaced points", pts.display()))?;
+    let points = p
+        .placed()
+        .ok_or_else(|| format!("{}: unplaced points", pts.display()))?;
     // Crop a square of 2.4 face widths around the face, resized so that the outer
     // eye corners are ~70 px apart: sequences of a few hundred pixels.
-    let (xmin, xmax) = points.iter().fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
-    let (ymin, ymax) = points.iter().fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
+    let (xmin, xmax) = points
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
+    let (ymin, ymax) = points
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
     let c = [(xmin + xmax) / 2.0, (ymin + ymax) / 2.0];
     let size = (xmax - xmin).max(ymax - ymin) * 2.4;
     let eye = dist(points[36], points[45]).max(1.0);
     let scale = 70.0 / eye; // output px per input px
     let out = ((size * scale).round() as usize).clamp(96, 400);
-    let g = mimic_tracker::image::RgbImage::from_rgb8(frame.width as usize, frame.height as usize, &frame.rgb);
-    let t = mimic_tracker::image::SimilarityTransform::centered((c[0] as f32, c[1] as f32), (out as f32 / 2.0, out as f32 / 2.0), (1.0 / scale) as f32, 0.0);
+    let g = mimic_tracker::image::RgbImage::from_rgb8(
+        frame.width as usize,
+        frame.height as usize,
+        &frame.rgb,
+    );
+    let t = mimic_tracker::image::SimilarityTransform::centered(
+        (c[0] as f32, c[1] as f32),
+        (out as f32 / 2.0, out as f32 / 2.0),
+        (1.0 / scale) as f32,
+        0.0,
+    );
     let warped = g.warp_similarity(&t, out, out);
-    let rgb: Vec<u8> = warped.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
+    let rgb: Vec<u8> = warped
+        .data
+        .iter()
+        .map(|v| v.round().clamp(0.0, 255.0) as u8)
+        .collect();
     let inv = t.inverse();
-    let pts_out = points.iter().map(|p| { let (x, y) = inv.apply(p[0] as f32, p[1] as f32); [x as f64, y as f64] }).collect();
-    Ok((Frame { width: out as u32, height: out as u32, rgb, index: 0, timestamp: 0.0 }, pts_out))
+    let pts_out = points
+        .iter()
+        .map(|p| {
+            let (x, y) = inv.apply(p[0] as f32, p[1] as f32);
+            [x as f64, y as f64]
+        })
+        .collect();
+    Ok((
+        Frame {
+            width: out as u32,
+            height: out as u32,
+            rgb,
+            index: 0,
+            timestamp: 0.0,
+        },
+        pts_out,
+    ))
 }
 
 fn stills(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Value> {
     let dir = args.data.join("stills");
-    let mut names: Vec<PathBuf> = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?
+    let mut names: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|e| e == "pts"))
         .collect();
@@ -446,8 +580,18 @@ fn stills(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Value> 
     let mut every = vec![];
     let mut rows = vec![];
     for pts_path in names {
-        let stem = pts_path.file_stem().and_then(|s| s.to_str()).unwrap_or("").to_string();
-        let Some(img) = ["jpg", "png", "ppm"].iter().map(|e| dir.join(format!("{stem}.{e}"))).find(|p| p.exists()) else { continue };
+        let stem = pts_path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("")
+            .to_string();
+        let Some(img) = ["jpg", "png", "ppm"]
+            .iter()
+            .map(|e| dir.join(format!("{stem}.{e}")))
+            .find(|p| p.exists())
+        else {
+            continue;
+        };
         let (frame0, p68) = load_still(&img, &pts_path)?;
         let p0 = scheme.from_ibug68(&p68).map_err(|e| e.to_string())?;
         let mut tracker = make_tracker(&frame0, &p0, model.clone(), &params)?;
@@ -462,7 +606,10 @@ fn stills(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Value> 
             // moving those points), a lighting ramp to 60% and sensor noise.
             let ang = 0.12 * (t * 6.0).sin();
             let s = 1.0 + 0.08 * (t * 4.0).sin();
-            let shift = [0.06 * w * (t * 5.0).sin(), 0.04 * h * (t * 3.0).cos() - 0.04 * h];
+            let shift = [
+                0.06 * w * (t * 5.0).sin(),
+                0.04 * h * (t * 3.0).cos() - 0.04 * h,
+            ];
             let open = 0.12 * dist(p68[36], p68[45]) * (t * std::f64::consts::PI).sin();
             let moved: Vec<[f64; 2]> = p68
                 .iter()
@@ -476,10 +623,15 @@ fn stills(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Value> 
                         q[1] -= 0.3 * open;
                     }
                     let (dx, dy) = (q[0] - c[0], q[1] - c[1]);
-                    [c[0] + shift[0] + s * (ang.cos() * dx - ang.sin() * dy), c[1] + shift[1] + s * (ang.sin() * dx + ang.cos() * dy)]
+                    [
+                        c[0] + shift[0] + s * (ang.cos() * dx - ang.sin() * dy),
+                        c[1] + shift[1] + s * (ang.sin() * dx + ang.cos() * dy),
+                    ]
                 })
                 .collect();
-            let Some(mut frame) = synthetic::warp_by_points(&frame0, &p68, &moved) else { continue };
+            let Some(mut frame) = synthetic::warp_by_points(&frame0, &p68, &moved) else {
+                continue;
+            };
             let light = 1.0 - 0.4 * t;
             let mut noise = (k as u32).wrapping_mul(2654435761);
             for v in frame.rgb.iter_mut() {
@@ -491,15 +643,26 @@ fn stills(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Value> 
             }
             let truth = scheme.from_ibug68(&moved).map_err(|e| e.to_string())?;
             let r = track(&mut tracker, &frame);
-            let e = if r.success { nme(&r.points, &truth, &all, eyes) } else { f64::INFINITY };
+            let e = if r.success {
+                nme(&r.points, &truth, &all, eyes)
+            } else {
+                f64::INFINITY
+            };
             rows.push(format!("{stem},{k},{e:.5}"));
             nmes.push(e);
         }
-        eprintln!("  {stem}: mean NME {:.4}", nmes.iter().filter(|v| v.is_finite()).sum::<f64>() / nmes.len().max(1) as f64);
+        eprintln!(
+            "  {stem}: mean NME {:.4}",
+            nmes.iter().filter(|v| v.is_finite()).sum::<f64>() / nmes.len().max(1) as f64
+        );
         per_still.insert(stem, summary(&nmes, 0.08));
         every.extend(nmes);
     }
-    write_csv(&args.output.join("nme_stills.csv"), "still,frame,nme", &rows)?;
+    write_csv(
+        &args.output.join("nme_stills.csv"),
+        "still,frame,nme",
+        &rows,
+    )?;
     Ok(json!({"all": summary(&every, 0.08), "per_still": per_still}))
 }
 
@@ -512,7 +675,11 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
     let scheme = Scheme::paper38();
     let eyes = eye_corners(&scheme)?;
     let all: Vec<usize> = (0..scheme.len()).collect();
-    let truth: Vec<Vec<[f64; 2]>> = reference.frames.iter().map(|f| scheme.from_ibug68(&f.points).unwrap_or_default()).collect();
+    let truth: Vec<Vec<[f64; 2]>> = reference
+        .frames
+        .iter()
+        .map(|f| scheme.from_ibug68(&f.points).unwrap_or_default())
+        .collect();
     let frames = read_frames(&dir.join("franck.webm"), 400)?;
     let params = TrackerParams::default();
     let fresh = || -> CliResult<Tracker> {
@@ -527,18 +694,24 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
     // the jets with the fit), started from nothing.
     type Make<'a> = Box<dyn Fn() -> CliResult<mimic_tracker::auto::FaceTracker> + 'a>;
     let makers: Vec<(&str, Make)> = vec![
-        ("", Box::new(|| Ok(mimic_tracker::auto::FaceTracker::Jets(Box::new(fresh()?))))),
+        (
+            "",
+            Box::new(|| Ok(mimic_tracker::auto::FaceTracker::Jets(Box::new(fresh()?)))),
+        ),
         (
             "front_end",
             Box::new(|| {
-                let files = mimic_tracker::load::TrackerFiles { fit: true, ..Default::default() };
+                let files = mimic_tracker::load::TrackerFiles {
+                    fit: true,
+                    ..Default::default()
+                };
                 Ok(mimic_tracker::load::load_tracker(&files, TrackerParams::default())?.tracker)
             }),
         ),
     ];
     for (name, make) in makers {
         let mut part = serde_json::Map::new();
-    // 1. The face hidden for one second (25 frames of a plain background) and back.
+        // 1. The face hidden for one second (25 frames of a plain background) and back.
         {
             let mut t = make()?;
             let (hide_from, hide_to) = (100usize, 125usize);
@@ -547,12 +720,25 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
             for k in 0..250 {
                 if (hide_from..hide_to).contains(&k) {
                     let f = &frames[k];
-                    let blank = Frame { rgb: f.rgb.chunks(3).flat_map(|_| [40u8, 60, 200]).collect(), ..f.clone() };
-                    lost_while_hidden += (!t.track_rgb(blank.width as usize, blank.height as usize, &blank.rgb).success) as usize;
+                    let blank = Frame {
+                        rgb: f.rgb.chunks(3).flat_map(|_| [40u8, 60, 200]).collect(),
+                        ..f.clone()
+                    };
+                    lost_while_hidden += (!t
+                        .track_rgb(blank.width as usize, blank.height as usize, &blank.rgb)
+                        .success) as usize;
                     continue;
                 }
-                let r = t.track_rgb(frames[k].width as usize, frames[k].height as usize, &frames[k].rgb);
-                if k >= hide_to && recovered.is_none() && r.success && nme(&r.points, &truth[k], &all, eyes) < 0.08 {
+                let r = t.track_rgb(
+                    frames[k].width as usize,
+                    frames[k].height as usize,
+                    &frames[k].rgb,
+                );
+                if k >= hide_to
+                    && recovered.is_none()
+                    && r.success
+                    && nme(&r.points, &truth[k], &all, eyes) < 0.08
+                {
                     recovered = Some(k - hide_to + 1);
                 }
             }
@@ -566,7 +752,9 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
             for k in 0..200 {
                 let mut f = frames[k].clone();
                 let tr = &truth[k];
-                let (xmin, xmax) = tr.iter().fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
+                let (xmin, xmax) = tr
+                    .iter()
+                    .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
                 let cut = xmin + (xmax - xmin) / 3.0;
                 let covered: Vec<usize> = (0..tr.len()).filter(|&i| tr[i][0] <= cut).collect();
                 let visible: Vec<usize> = (0..tr.len()).filter(|&i| tr[i][0] > cut).collect();
@@ -581,7 +769,14 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
                 }
                 let r = t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
                 if (from..to).contains(&k) {
-                    let (c, v) = if r.success { (nme(&r.points, tr, &covered, eyes), nme(&r.points, tr, &visible, eyes)) } else { (f64::INFINITY, f64::INFINITY) };
+                    let (c, v) = if r.success {
+                        (
+                            nme(&r.points, tr, &covered, eyes),
+                            nme(&r.points, tr, &visible, eyes),
+                        )
+                    } else {
+                        (f64::INFINITY, f64::INFINITY)
+                    };
                     covered_err.push(c);
                     visible_err.push(v);
                 }
@@ -595,10 +790,16 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
             for k in 0..200 {
                 let light = 1.0 - 0.5 * (k as f64 / 100.0).min(1.0);
                 let mut f = frames[k].clone();
-                f.rgb.iter_mut().for_each(|v| *v = (*v as f64 * light).round() as u8);
+                f.rgb
+                    .iter_mut()
+                    .for_each(|v| *v = (*v as f64 * light).round() as u8);
                 let r = t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
                 if k >= 100 {
-                    errs.push(if r.success { nme(&r.points, &truth[k], &all, eyes) } else { f64::INFINITY });
+                    errs.push(if r.success {
+                        nme(&r.points, &truth[k], &all, eyes)
+                    } else {
+                        f64::INFINITY
+                    });
                 }
             }
             part.insert("half_brightness".into(), summary(&errs, 0.08));
@@ -616,15 +817,30 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
         let mut results = serde_json::Map::new();
         type View = (Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>);
         let views_of = |stem: &str| -> CliResult<Option<View>> {
-            let Some(img) = ["jpg", "png", "ppm"].iter().map(|e| stills.join(format!("{stem}.{e}"))).find(|p| p.exists()) else { return Ok(None) };
+            let Some(img) = ["jpg", "png", "ppm"]
+                .iter()
+                .map(|e| stills.join(format!("{stem}.{e}")))
+                .find(|p| p.exists())
+            else {
+                return Ok(None);
+            };
             let (still, p68) = load_still(&img, &stills.join(format!("{stem}.pts")))?;
             let p = scheme.from_ibug68(&p68).map_err(|e| e.to_string())?;
-            let (jets, _) = enroll_jets(&gray(&still), &p, &params, &GaborParams::default()).map_err(|e| e.to_string())?;
+            let (jets, _) = enroll_jets(&gray(&still), &p, &params, &GaborParams::default())
+                .map_err(|e| e.to_string())?;
             Ok(Some((jets, p)))
         };
-        let run_from = |views: &[(Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>)], init: bool| -> CliResult<Value> {
+        let run_from = |views: &[(Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>)],
+                        init: bool|
+         -> CliResult<Value> {
             let reference = Reference::new(views, &params).map_err(|e| e.to_string())?;
-            let mut t = Tracker::new(reference, model.clone(), params.clone(), GaborParams::default()).map_err(|e| e.to_string())?;
+            let mut t = Tracker::new(
+                reference,
+                model.clone(),
+                params.clone(),
+                GaborParams::default(),
+            )
+            .map_err(|e| e.to_string())?;
             t.set_scheme(&scheme);
             if init {
                 t.init(&truth[0]).map_err(|e| e.to_string())?;
@@ -632,7 +848,11 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
             let mut errs = vec![];
             for k in 0..frames.len() {
                 let r = track(&mut t, &frames[k]);
-                errs.push(if r.success { nme(&r.points, &truth[k], &all, eyes) } else { f64::INFINITY });
+                errs.push(if r.success {
+                    nme(&r.points, &truth[k], &all, eyes)
+                } else {
+                    f64::INFINITY
+                });
             }
             Ok(summary(&errs, 0.08))
         };
@@ -646,7 +866,12 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
         let mut stems: Vec<String> = std::fs::read_dir(&stills)
             .map_err(|e| format!("{}: {e}", stills.display()))?
             .filter_map(|e| e.ok())
-            .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_suffix(".pts")).map(String::from))
+            .filter_map(|e| {
+                e.file_name()
+                    .to_str()
+                    .and_then(|n| n.strip_suffix(".pts"))
+                    .map(String::from)
+            })
             .collect();
         stems.sort();
         let mut bunch = vec![];
@@ -656,8 +881,17 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
             }
         }
         if bunch.len() > 1 {
-            results.insert(format!("a bunch of all {} stills", bunch.len()), run(&bunch)?);
-            results.insert(format!("a bunch of all {} stills, found by itself (no start)", bunch.len()), run_from(&bunch, false)?);
+            results.insert(
+                format!("a bunch of all {} stills", bunch.len()),
+                run(&bunch)?,
+            );
+            results.insert(
+                format!(
+                    "a bunch of all {} stills, found by itself (no start)",
+                    bunch.len()
+                ),
+                run_from(&bunch, false)?,
+            );
         }
         out.insert("other_person_enrollment".into(), Value::Object(results));
     }
@@ -681,7 +915,11 @@ fn robustness(args: &BenchArgs, model: Option<ExpressionModel>) -> CliResult<Val
 fn rss_kib() -> u64 {
     std::fs::read_to_string("/proc/self/statm")
         .ok()
-        .and_then(|s| s.split_whitespace().nth(1).and_then(|v| v.parse::<u64>().ok()))
+        .and_then(|s| {
+            s.split_whitespace()
+                .nth(1)
+                .and_then(|v| v.parse::<u64>().ok())
+        })
         .map(|pages| pages * 4)
         .unwrap_or(0)
 }
@@ -691,14 +929,35 @@ fn rss_kib() -> u64 {
 
 fn markdown(r: &Value) -> String {
     let mut s = String::from("# tracker bench\n\n");
-    s.push_str(&format!("Machine: {} ({} cores), {} build.\n\n", r["machine"]["cpu"].as_str().unwrap_or("?"), r["machine"]["cores"], r["machine"]["build"].as_str().unwrap_or("?")));
-    let f = |v: &Value| v.as_f64().map(|x| format!("{x:.4}")).unwrap_or_else(|| "–".into());
-    let f0 = |v: &Value| v.as_f64().map(|x| format!("{x:.0}")).unwrap_or_else(|| "–".into());
+    s.push_str(&format!(
+        "Machine: {} ({} cores), {} build.\n\n",
+        r["machine"]["cpu"].as_str().unwrap_or("?"),
+        r["machine"]["cores"],
+        r["machine"]["build"].as_str().unwrap_or("?")
+    ));
+    let f = |v: &Value| {
+        v.as_f64()
+            .map(|x| format!("{x:.4}"))
+            .unwrap_or_else(|| "–".into())
+    };
+    let f0 = |v: &Value| {
+        v.as_f64()
+            .map(|x| format!("{x:.0}"))
+            .unwrap_or_else(|| "–".into())
+    };
     if let Some(speed) = r["speed"].as_object() {
         s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, all threads | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|\n");
         for (k, v) in speed {
             let st = &v["ms_per_frame_stage"];
-            s.push_str(&format!("| {k} | {} | {} | {} | {} | {} | {} |\n", f0(&v["fps_one_thread_median"]), f0(&v["fps_all_threads"]), f(&st["warp"]), f(&st["jets"]), f(&st["search"]), f(&st["adjust"])));
+            s.push_str(&format!(
+                "| {k} | {} | {} | {} | {} | {} | {} |\n",
+                f0(&v["fps_one_thread_median"]),
+                f0(&v["fps_all_threads"]),
+                f(&st["warp"]),
+                f(&st["jets"]),
+                f(&st["search"]),
+                f(&st["adjust"])
+            ));
         }
         s.push('\n');
     }
@@ -707,7 +966,14 @@ fn markdown(r: &Value) -> String {
         for (k, v) in video {
             for part in ["all", "inner"] {
                 let x = &v[part];
-                s.push_str(&format!("| {k} | {part} | {} | {} | {} | {} | {} |\n", f(&x["mean_nme"]), f(&x["median_nme"]), f(&x["auc_0_08"]), f(&x["failure_rate"]), x["lost_frames"]));
+                s.push_str(&format!(
+                    "| {k} | {part} | {} | {} | {} | {} | {} |\n",
+                    f(&x["mean_nme"]),
+                    f(&x["median_nme"]),
+                    f(&x["auc_0_08"]),
+                    f(&x["failure_rate"]),
+                    x["lost_frames"]
+                ));
             }
         }
         s.push('\n');
@@ -722,7 +988,11 @@ fn markdown(r: &Value) -> String {
         s.push_str(&format!("- face hidden for 1 s: reported lost in {}/{} hidden frames; frames until NME < 0.08 again: {}\n", h["reported_lost"], h["frames_hidden"], h["frames_to_recover"]));
         let c = &rb["third_covered_2s"];
         s.push_str(&format!("- a third covered for 2 s: visible points mean NME {}, covered points (placed by the model) {}\n", f(&c["visible_points"]["mean_nme"]), f(&c["covered_points"]["mean_nme"])));
-        s.push_str(&format!("- lighting ramp to half brightness: mean NME {} (failures {})\n", f(&rb["half_brightness"]["mean_nme"]), f(&rb["half_brightness"]["failure_rate"])));
+        s.push_str(&format!(
+            "- lighting ramp to half brightness: mean NME {} (failures {})\n",
+            f(&rb["half_brightness"]["mean_nme"]),
+            f(&rb["half_brightness"]["failure_rate"])
+        ));
         if let Some(fe) = rb.get("front_end") {
             let h = &fe["hidden_1s"];
             let c = &fe["third_covered_2s"];
@@ -734,11 +1004,18 @@ fn markdown(r: &Value) -> String {
         }
         if let Some(o) = rb["other_person_enrollment"].as_object() {
             for (k, v) in o {
-                s.push_str(&format!("- enrolled on {k}, tracking franck: mean NME {} (failures {})\n", f(&v["mean_nme"]), f(&v["failure_rate"])));
+                s.push_str(&format!(
+                    "- enrolled on {k}, tracking franck: mean NME {} (failures {})\n",
+                    f(&v["mean_nme"]),
+                    f(&v["failure_rate"])
+                ));
             }
         }
         let so = &rb["soak"];
-        s.push_str(&format!("- memory over {} frames: {} KiB at the start, {} KiB at the end\n", so["frames"], so["rss_kib_start"], so["rss_kib_end"]));
+        s.push_str(&format!(
+            "- memory over {} frames: {} KiB at the start, {} KiB at the end\n",
+            so["frames"], so["rss_kib_start"], so["rss_kib_end"]
+        ));
     }
     s
 }

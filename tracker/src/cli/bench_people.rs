@@ -54,14 +54,26 @@ fn clips(data: &Path) -> Vec<(String, PathBuf, PathBuf)> {
             .collect();
         names.sort();
         for p in names {
-            let stem = p.file_stem().unwrap_or_default().to_string_lossy().to_string();
-            out.push((stem.clone(), p.clone(), dir.join(format!("{stem}.ref68.csv"))));
+            let stem = p
+                .file_stem()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .to_string();
+            out.push((
+                stem.clone(),
+                p.clone(),
+                dir.join(format!("{stem}.ref68.csv")),
+            ));
         }
     }
     for (name, file) in [("franck", "franck.webm"), ("hamilton", "hamilton.mp4")] {
         let p = data.join("video").join(file);
         if p.exists() {
-            out.push((name.into(), p, data.join("video").join(format!("{name}.ref68.csv"))));
+            out.push((
+                name.into(),
+                p,
+                data.join("video").join(format!("{name}.ref68.csv")),
+            ));
         }
     }
     out
@@ -142,7 +154,9 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
             sure += 1;
             sure_off += (e > OFF) as u64;
         }
-        let (verified, corrected, dis) = auto.as_ref().map_or((false, false, None), |a| (a.verified, a.corrected, a.disagreement));
+        let (verified, corrected, dis) = auto.as_ref().map_or((false, false, None), |a| {
+            (a.verified, a.corrected, a.disagreement)
+        });
         rows.push(format!(
             "{},{:.5},{},{:.3},{:?},{},{},{:.4},{:.4}",
             f.index,
@@ -161,7 +175,13 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
         "frame,nme,success,confidence,mode,verified,corrected,disagreement,median_similarity",
         &rows,
     )?;
-    let ratio = |a: u64, b: u64| if b > 0 { json!(a as f64 / b as f64) } else { json!(null) };
+    let ratio = |a: u64, b: u64| {
+        if b > 0 {
+            json!(a as f64 / b as f64)
+        } else {
+            json!(null)
+        }
+    };
     Ok(json!({
         "frames": total,
         "frames_with_reference_face": with_face,
@@ -235,7 +255,11 @@ fn stills_list(data: &Path) -> Vec<(PathBuf, PathBuf)> {
             .collect();
         pts.sort();
         for p in pts {
-            let stem = p.file_stem().unwrap_or_default().to_string_lossy().to_string();
+            let stem = p
+                .file_stem()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .to_string();
             let img = ["jpg", "png", "ppm"]
                 .iter()
                 .map(|e| dir.join(format!("{stem}.{e}")))
@@ -252,7 +276,8 @@ fn stills_list(data: &Path) -> Vec<(PathBuf, PathBuf)> {
 /// people stills whose person appears in none of the people videos.
 fn training_faces(data: &Path) -> CliResult<Vec<(PathBuf, PathBuf)>> {
     let root = data.join("people");
-    let text = std::fs::read_to_string(root.join("MANIFEST.json")).map_err(|e| format!("{}: {e}", root.join("MANIFEST.json").display()))?;
+    let text = std::fs::read_to_string(root.join("MANIFEST.json"))
+        .map_err(|e| format!("{}: {e}", root.join("MANIFEST.json").display()))?;
     let m: Value = serde_json::from_str(&text).map_err(|e| format!("people/MANIFEST.json: {e}"))?;
     let entries = m["entries"].as_array().cloned().unwrap_or_default();
     let in_videos: std::collections::HashSet<String> = entries
@@ -262,8 +287,18 @@ fn training_faces(data: &Path) -> CliResult<Vec<(PathBuf, PathBuf)>> {
         .collect();
     Ok(entries
         .iter()
-        .filter(|e| e["kind"] == "still" && e["person_cluster"].as_str().is_some_and(|c| !in_videos.contains(c)))
-        .filter_map(|e| Some((root.join(e["file"].as_str()?), root.join(e["pts"].as_str()?))))
+        .filter(|e| {
+            e["kind"] == "still"
+                && e["person_cluster"]
+                    .as_str()
+                    .is_some_and(|c| !in_videos.contains(c))
+        })
+        .filter_map(|e| {
+            Some((
+                root.join(e["file"].as_str()?),
+                root.join(e["pts"].as_str()?),
+            ))
+        })
         .collect())
 }
 
@@ -291,7 +326,11 @@ impl BunchGraph {
                 .map_err(|e| e.to_string())?
                 .placed()
                 .ok_or("unplaced points")?;
-            let gray = mimic_tracker::image::GrayImage::from_rgb8(frame.width as usize, frame.height as usize, &frame.rgb);
+            let gray = mimic_tracker::image::GrayImage::from_rgb8(
+                frame.width as usize,
+                frame.height as usize,
+                &frame.rgb,
+            );
             if let Ok((jets, _)) = enroll_jets(&gray, &points, &params, &gabor) {
                 views.push((jets, points));
             }
@@ -327,20 +366,30 @@ impl BunchGraph {
                 ix.iter().map(|&i| s[i][1]).sum::<f64>() / ix.len() as f64,
             ]
         };
-        let eyes = (c(&(36..42).collect::<Vec<_>>()), c(&(42..48).collect::<Vec<_>>()));
+        let eyes = (
+            c(&(36..42).collect::<Vec<_>>()),
+            c(&(42..48).collect::<Vec<_>>()),
+        );
         Ok(BunchGraph { tracker, eyes })
     }
 
     /// The points on a still: the graph placed by the detection's eye keypoints.
-    fn fit(&mut self, frame: &Frame, det: &mimic_tracker::face::blazeface::Detection) -> Vec<[f64; 2]> {
+    fn fit(
+        &mut self,
+        frame: &Frame,
+        det: &mimic_tracker::face::blazeface::Detection,
+    ) -> Vec<[f64; 2]> {
         let from = [self.eyes.0, self.eyes.1];
         let to = [det.keypoints[0], det.keypoints[1]];
-        let place = mimic_tracker::align::align(&from, &to).unwrap_or(mimic_tracker::align::Similarity::IDENTITY);
+        let place = mimic_tracker::align::align(&from, &to)
+            .unwrap_or(mimic_tracker::align::Similarity::IDENTITY);
         let start = place.apply_all(&self.tracker.reference().shape.clone());
         let _ = self.tracker.init(&start);
         let mut points = start;
         for _ in 0..4 {
-            let r = self.tracker.track_rgb(frame.width as usize, frame.height as usize, &frame.rgb);
+            let r = self
+                .tracker
+                .track_rgb(frame.width as usize, frame.height as usize, &frame.rgb);
             points = r.points;
         }
         points
@@ -354,14 +403,21 @@ pub fn fit(args: &BenchArgs) -> CliResult<Value> {
     let mut bunch = BunchGraph::build(&args.data, &ibug)?;
     let table_map = {
         let ix: Vec<Vec<usize>> = TABLE.iter().map(|r| r.to_vec()).collect();
-        let w: Vec<Vec<f64>> = TABLE.iter().map(|r| vec![1.0 / r.len() as f64; r.len()]).collect();
+        let w: Vec<Vec<f64>> = TABLE
+            .iter()
+            .map(|r| vec![1.0 / r.len() as f64; r.len()])
+            .collect();
         mimic_tracker::face::map::LandmarkMap::new(ix, w)?
     };
     let mut per = serde_json::Map::new();
     let (mut learnt, mut table, mut graph, mut missed) = (vec![], vec![], vec![], 0);
     let mut times = vec![];
     for (img, pts) in stills_list(&args.data) {
-        let name = img.file_name().unwrap_or_default().to_string_lossy().to_string();
+        let name = img
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .to_string();
         let frame = read_image_rgb(&img).map_err(|e| e.to_string())?;
         let truth = Points::read_pts(&pts, Some(&ibug))
             .map_err(|e| e.to_string())?
@@ -495,7 +551,8 @@ pub fn detect(args: &BenchArgs) -> CliResult<Value> {
     }
     let root = args.data.join("people");
     if let Ok(text) = std::fs::read_to_string(root.join("MANIFEST.json")) {
-        let m: Value = serde_json::from_str(&text).map_err(|e| format!("people/MANIFEST.json: {e}"))?;
+        let m: Value =
+            serde_json::from_str(&text).map_err(|e| format!("people/MANIFEST.json: {e}"))?;
         for e in m["entries"].as_array().cloned().unwrap_or_default() {
             if e["kind"] == "still" {
                 let (Some(f), Some(p)) = (e["file"].as_str(), e["pts"].as_str()) else {
@@ -511,7 +568,10 @@ pub fn detect(args: &BenchArgs) -> CliResult<Value> {
         }
     }
     let mut video_faces = 0;
-    for (name, video, reference) in clips(&args.data).into_iter().filter(|(n, _, _)| n != "franck" && n != "hamilton") {
+    for (name, video, reference) in clips(&args.data)
+        .into_iter()
+        .filter(|(n, _, _)| n != "franck" && n != "hamilton")
+    {
         let reference = Ref68::read(&reference).map_err(|e| e.to_string())?;
         let mut src = open_video(&video)?;
         while let Some(f) = src.next_frame().map_err(|e| e.to_string())? {
@@ -544,8 +604,13 @@ pub fn detect(args: &BenchArgs) -> CliResult<Value> {
             [s[0] / n, s[1] / n]
         };
         let (er, el) = (c(36..42), c(42..48));
-        let inside = |b: &[f64; 4], p: [f64; 2]| p[0] >= b[0] && p[0] <= b[2] && p[1] >= b[1] && p[1] <= b[3];
-        if !dets.iter().any(|d| inside(&d.bbox, er) && inside(&d.bbox, el)) {
+        let inside = |b: &[f64; 4], p: [f64; 2]| {
+            p[0] >= b[0] && p[0] <= b[2] && p[1] >= b[1] && p[1] <= b[3]
+        };
+        if !dets
+            .iter()
+            .any(|d| inside(&d.bbox, er) && inside(&d.bbox, el))
+        {
             missed.push(name.clone());
         }
     }
@@ -582,9 +647,21 @@ pub fn detect(args: &BenchArgs) -> CliResult<Value> {
 }
 
 pub fn markdown(r: &Value) -> String {
-    let f = |v: &Value| v.as_f64().map(|x| format!("{x:.4}")).unwrap_or_else(|| "–".into());
-    let pc = |v: &Value| v.as_f64().map(|x| format!("{:.1}%", 100.0 * x)).unwrap_or_else(|| "–".into());
-    let f0 = |v: &Value| v.as_f64().map(|x| format!("{x:.0}")).unwrap_or_else(|| "–".into());
+    let f = |v: &Value| {
+        v.as_f64()
+            .map(|x| format!("{x:.4}"))
+            .unwrap_or_else(|| "–".into())
+    };
+    let pc = |v: &Value| {
+        v.as_f64()
+            .map(|x| format!("{:.1}%", 100.0 * x))
+            .unwrap_or_else(|| "–".into())
+    };
+    let f0 = |v: &Value| {
+        v.as_f64()
+            .map(|x| format!("{x:.0}"))
+            .unwrap_or_else(|| "–".into())
+    };
     let mut s = String::new();
     if let Some(p) = r["people"].as_object() {
         s.push_str("## Anyone, out of the box (defaults, no enrollment, no start; against the dlib reference)\n\n");

@@ -47,7 +47,10 @@ pub struct EnrollArgs {
 }
 
 /// The frame to enroll from: an image, or frame N of a video.
-fn load_frame(image: &std::path::Path, frame: Option<u64>) -> CliResult<mimic_tracker::source::Frame> {
+fn load_frame(
+    image: &std::path::Path,
+    frame: Option<u64>,
+) -> CliResult<mimic_tracker::source::Frame> {
     match frame {
         None => read_image_rgb(image).map_err(|e| e.to_string()),
         Some(n) => {
@@ -67,7 +70,13 @@ fn load_frame(image: &std::path::Path, frame: Option<u64>) -> CliResult<mimic_tr
 /// `tracker enroll --auto INPUT [--frames N] -o me.npz`.
 fn run_auto(args: &EnrollArgs) -> CliResult {
     use mimic_tracker::load::{load_tracker, save_views, ModelChoice, TrackerFiles};
-    let files = TrackerFiles { enrollment: None, model: ModelChoice::Default, scheme: Some(args.scheme.clone()), fit_map: None, fit: true };
+    let files = TrackerFiles {
+        enrollment: None,
+        model: ModelChoice::Default,
+        scheme: Some(args.scheme.clone()),
+        fit_map: None,
+        fit: true,
+    };
     let loaded = load_tracker(&files, TrackerParams::default())?;
     let mut tracker = loaded.tracker;
     let input = args.image.display().to_string();
@@ -75,7 +84,9 @@ fn run_auto(args: &EnrollArgs) -> CliResult {
     let max_views = tracker.auto().map_or(0, |a| a.auto.max_views);
     let mut frames = 0;
     while frames < args.frames {
-        let Some(frame) = source.next_frame().map_err(|e| e.to_string())? else { break };
+        let Some(frame) = source.next_frame().map_err(|e| e.to_string())? else {
+            break;
+        };
         tracker.track_rgb(frame.width as usize, frame.height as usize, &frame.rgb);
         frames += 1;
         if tracker.views().len() >= max_views {
@@ -85,8 +96,15 @@ fn run_auto(args: &EnrollArgs) -> CliResult {
     if frames == 0 {
         return Err(format!("{input}: no frames could be read"));
     }
-    let n = save_views(&tracker, &loaded.scheme, &input, &args.output).map_err(|e| format!("{e} in the {frames} frames looked at (try more --frames, or face the camera)"))?;
-    eprintln!("enrolled {} points ({}) from {n} frame(s) of the first {frames} of {input}: {}", loaded.scheme.len(), loaded.scheme.name, args.output.display());
+    let n = save_views(&tracker, &loaded.scheme, &input, &args.output).map_err(|e| {
+        format!("{e} in the {frames} frames looked at (try more --frames, or face the camera)")
+    })?;
+    eprintln!(
+        "enrolled {} points ({}) from {n} frame(s) of the first {frames} of {input}: {}",
+        loaded.scheme.len(),
+        loaded.scheme.name,
+        args.output.display()
+    );
     Ok(())
 }
 
@@ -95,14 +113,25 @@ pub fn run(args: EnrollArgs) -> CliResult {
         return run_auto(&args);
     }
     let scheme = Scheme::from_name_or_path(&args.scheme).map_err(|e| e.to_string())?;
-    let points_path = args.points.clone().ok_or("give --points (the marked points) or --auto")?;
+    let points_path = args
+        .points
+        .clone()
+        .ok_or("give --points (the marked points) or --auto")?;
     let points = Points::read_any(&points_path, Some(&scheme)).map_err(|e| e.to_string())?;
-    let placed = points
-        .placed()
-        .ok_or_else(|| format!("{}: not every point is placed; enrollment needs all {}", points_path.display(), scheme.len()))?;
+    let placed = points.placed().ok_or_else(|| {
+        format!(
+            "{}: not every point is placed; enrollment needs all {}",
+            points_path.display(),
+            scheme.len()
+        )
+    })?;
     let frame = load_frame(&args.image, args.frame)?;
     let (w, h) = (frame.width as f64, frame.height as f64);
-    if let Some((i, p)) = placed.iter().enumerate().find(|(_, p)| p[0] < 0.0 || p[1] < 0.0 || p[0] > w - 1.0 || p[1] > h - 1.0) {
+    if let Some((i, p)) = placed
+        .iter()
+        .enumerate()
+        .find(|(_, p)| p[0] < 0.0 || p[1] < 0.0 || p[0] > w - 1.0 || p[1] > h - 1.0)
+    {
         return Err(format!(
             "{}: point {i} ({}) at ({:.1}, {:.1}) lies outside the {}×{} image",
             points_path.display(),
@@ -115,7 +144,8 @@ pub fn run(args: EnrollArgs) -> CliResult {
     }
     let gray = GrayImage::from_rgb8(frame.width as usize, frame.height as usize, &frame.rgb);
     let params = TrackerParams::default();
-    let (jets, pose) = enroll_jets(&gray, &placed, &params, &GaborParams::default()).map_err(|e| format!("{}: {e}", points_path.display()))?;
+    let (jets, pose) = enroll_jets(&gray, &placed, &params, &GaborParams::default())
+        .map_err(|e| format!("{}: {e}", points_path.display()))?;
     let source = match args.frame {
         Some(n) => format!("{}#frame={n}", args.image.display()),
         None => args.image.display().to_string(),

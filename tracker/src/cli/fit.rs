@@ -62,9 +62,14 @@ pub fn run(args: FitArgs) -> CliResult {
     let pick: FacePick = args.face.parse().map_err(|e| format!("--face: {e}"))?;
     let within = match &args.r#box {
         Some(text) => {
-            let b: Vec<f64> = text.split(',').filter_map(|v| v.trim().parse::<f64>().ok()).collect();
+            let b: Vec<f64> = text
+                .split(',')
+                .filter_map(|v| v.trim().parse::<f64>().ok())
+                .collect();
             if b.len() != 4 || b[2] <= 0.0 || b[3] <= 0.0 || b.iter().any(|v| !v.is_finite()) {
-                return Err(format!("--box {text}: expected x,y,w,h (four numbers, w and h > 0)"));
+                return Err(format!(
+                    "--box {text}: expected x,y,w,h (four numbers, w and h > 0)"
+                ));
             }
             Some([b[0], b[1], b[0] + b[2], b[1] + b[3]])
         }
@@ -101,19 +106,25 @@ pub fn run(args: FitArgs) -> CliResult {
         }
     }
     if let Some(p) = &args.mesh_out {
-        let mesh = Points::new(mesh_scheme(), fit.mesh.vertices.iter().map(|v| [v[0], v[1]]).collect());
+        let mesh = Points::new(
+            mesh_scheme(),
+            fit.mesh.vertices.iter().map(|v| [v[0], v[1]]).collect(),
+        );
         mesh.write_pts(p).map_err(|e| e.to_string())?;
     }
-    let d = fit.detection.as_ref().map_or("no detection, the box itself".to_string(), |d| {
-        format!(
-            "face at {:.0},{:.0} {:.0}×{:.0} (detector score {:.2})",
-            d.bbox[0],
-            d.bbox[1],
-            d.width(),
-            d.height(),
-            d.score
-        )
-    });
+    let d = fit
+        .detection
+        .as_ref()
+        .map_or("no detection, the box itself".to_string(), |d| {
+            format!(
+                "face at {:.0},{:.0} {:.0}×{:.0} (detector score {:.2})",
+                d.bbox[0],
+                d.bbox[1],
+                d.width(),
+                d.height(),
+                d.score
+            )
+        });
     eprintln!(
         "{}: {d}; {} points ({}) fitted, face presence {:.2}, eye-corner distance {:.0} px{}",
         args.image.display(),
@@ -121,7 +132,9 @@ pub fn run(args: FitArgs) -> CliResult {
         scheme.name,
         fit.mesh.presence,
         fit.eye_distance(),
-        args.output.as_ref().map_or(String::new(), |p| format!(" → {}", p.display()))
+        args.output
+            .as_ref()
+            .map_or(String::new(), |p| format!(" → {}", p.display()))
     );
     Ok(())
 }

@@ -20,7 +20,12 @@ pub fn scheme(name: &str) -> CliResult {
 }
 
 /// Opens an input (video file, folder, `camera:N`) with a clear error.
-pub fn open_input(input: &str) -> CliResult<(mimic_tracker::source::InputSpec, Box<dyn mimic_tracker::source::FrameSource>)> {
+pub fn open_input(
+    input: &str,
+) -> CliResult<(
+    mimic_tracker::source::InputSpec,
+    Box<dyn mimic_tracker::source::FrameSource>,
+)> {
     let spec = mimic_tracker::source::InputSpec::parse(input).map_err(|e| e.to_string())?;
     let source = mimic_tracker::source::open(&spec, 25.0).map_err(|e| e.to_string())?;
     Ok((spec, source))

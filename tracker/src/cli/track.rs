@@ -10,8 +10,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use mimic_formats::{Packet, Points, TrackHeader, TrackWriter};
 use mimic_tracker::character_view::LoadedCharacter;
 use mimic_tracker::convert;
-use mimic_tracker::render::{draw_points, side_by_side, Canvas, PointStyle, Rgba, Transform2D};
 use mimic_tracker::pipeline::{FrameResult, StageTimes, TrackerParams};
+use mimic_tracker::render::{draw_points, side_by_side, Canvas, PointStyle, Rgba, Transform2D};
 use mimic_tracker::source::{Frame, FrameSource};
 
 use super::CliResult;
@@ -97,8 +97,17 @@ pub struct TrackArgs {
 
 /// The nine points of `--sparse` (paper sec. 4: "nine points, which contain most
 /// information of facial expression and head pose").
-const SPARSE9: [&str; 9] =
-    ["brow_r_mid", "brow_l_mid", "pupil_r", "pupil_l", "nose_tip", "mouth_r_corner", "mouth_l_corner", "lip_lower_mid", "chin"];
+const SPARSE9: [&str; 9] = [
+    "brow_r_mid",
+    "brow_l_mid",
+    "pupil_r",
+    "pupil_l",
+    "nose_tip",
+    "mouth_r_corner",
+    "mouth_l_corner",
+    "lip_lower_mid",
+    "chin",
+];
 
 /// What `--stats` writes.
 #[derive(Default)]
@@ -119,19 +128,30 @@ fn parse_udp(target: &str) -> CliResult<String> {
     let addr = target
         .strip_prefix("udp://")
         .ok_or_else(|| format!("--stream {target}: expected udp://HOST:PORT"))?;
-    if addr.rsplit_once(':').and_then(|(_, p)| p.parse::<u16>().ok()).is_none() {
-        return Err(format!("--stream {target}: expected udp://HOST:PORT with a port number"));
+    if addr
+        .rsplit_once(':')
+        .and_then(|(_, p)| p.parse::<u16>().ok())
+        .is_none()
+    {
+        return Err(format!(
+            "--stream {target}: expected udp://HOST:PORT with a port number"
+        ));
     }
     Ok(addr.to_string())
 }
 
 pub fn run(args: TrackArgs) -> CliResult {
     use mimic_tracker::load::{load_tracker, ModelChoice, TrackerFiles};
-    let pick: mimic_tracker::face::finder::FacePick = args.face.parse().map_err(|e| format!("--face: {e}"))?;
+    let pick: mimic_tracker::face::finder::FacePick =
+        args.face.parse().map_err(|e| format!("--face: {e}"))?;
     if args.save_enrollment.is_some() && (args.enrollment.is_some() || args.no_fit) {
         return Err("--save-enrollment writes what was learnt from the video: it needs neither --enrollment nor --no-fit".into());
     }
-    let mut params = TrackerParams { mouth: !args.no_mouth, recentre_model: !args.keep_model_mean, ..TrackerParams::default() };
+    let mut params = TrackerParams {
+        mouth: !args.no_mouth,
+        recentre_model: !args.keep_model_mean,
+        ..TrackerParams::default()
+    };
     let files = TrackerFiles {
         enrollment: args.enrollment.clone(),
         model: match (&args.model, args.no_model) {
@@ -143,13 +163,26 @@ pub fn run(args: TrackArgs) -> CliResult {
         fit_map: args.fit_map.clone(),
         fit: !args.no_fit,
     };
-    let names: Vec<String> = if args.sparse { SPARSE9.iter().map(|s| s.to_string()).collect() } else { args.subset.clone() };
+    let names: Vec<String> = if args.sparse {
+        SPARSE9.iter().map(|s| s.to_string()).collect()
+    } else {
+        args.subset.clone()
+    };
     if !names.is_empty() {
         let scheme = mimic_tracker::load::scheme_for(&files)?;
         let mut idx = vec![];
         for name in &names {
             let i = scheme.index_of(name).ok_or_else(|| {
-                format!("--subset: scheme '{}' has no point '{name}' (its points: {})", scheme.name, scheme.points.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "))
+                format!(
+                    "--subset: scheme '{}' has no point '{name}' (its points: {})",
+                    scheme.name,
+                    scheme
+                        .points
+                        .iter()
+                        .map(|p| p.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
             })?;
             idx.push(i);
         }
@@ -172,7 +205,10 @@ pub fn run(args: TrackArgs) -> CliResult {
     let character = match &args.character {
         Some(c) => {
             let Some(m) = &model_file else {
-                return Err(format!("{}: a character needs an expression model (--model)", c.display()));
+                return Err(format!(
+                    "{}: a character needs an expression model (--model)",
+                    c.display()
+                ));
             };
             Some(mimic_tracker::load::load_character(c, m)?)
         }
@@ -184,16 +220,25 @@ pub fn run(args: TrackArgs) -> CliResult {
 
     if let Some(init) = &args.init {
         let pts = Points::read_any(init, Some(&scheme)).map_err(|e| e.to_string())?;
-        let placed = pts.placed().ok_or_else(|| format!("{}: not every point is placed", init.display()))?;
-        tracker.init(&placed).map_err(|e| format!("{}: {e}", init.display()))?;
+        let placed = pts
+            .placed()
+            .ok_or_else(|| format!("{}: not every point is placed", init.display()))?;
+        tracker
+            .init(&placed)
+            .map_err(|e| format!("{}: {e}", init.display()))?;
     }
 
     let (spec, source) = super::open_input(&args.input)?;
     let (w, h) = source.size();
     if w < 32 || h < 32 {
-        return Err(format!("{}: frames of {w}×{h} are too small for the jets (at least 32×32)", args.input));
+        return Err(format!(
+            "{}: frames of {w}×{h} are too small for the jets (at least 32×32)",
+            args.input
+        ));
     }
-    let total = source.frame_count().map(|n| args.max_frames.map_or(n, |m| m.min(n)));
+    let total = source
+        .frame_count()
+        .map(|n| args.max_frames.map_or(n, |m| m.min(n)));
     let m = model_file.as_ref().map_or(0, |m| m.m());
     let mut writer = match &args.output {
         Some(path) => {
@@ -210,8 +255,11 @@ pub fn run(args: TrackArgs) -> CliResult {
     let socket = match &args.stream {
         Some(target) => {
             let addr = parse_udp(target)?;
-            let socket = UdpSocket::bind("0.0.0.0:0").map_err(|e| format!("--stream: cannot open a UDP socket: {e}"))?;
-            socket.connect(&addr).map_err(|e| format!("--stream {target}: {e}"))?;
+            let socket = UdpSocket::bind("0.0.0.0:0")
+                .map_err(|e| format!("--stream: cannot open a UDP socket: {e}"))?;
+            socket
+                .connect(&addr)
+                .map_err(|e| format!("--stream {target}: {e}"))?;
             Some(socket)
         }
         None => None,
@@ -221,16 +269,29 @@ pub fn run(args: TrackArgs) -> CliResult {
         ProgressBar::hidden()
     } else if let Some(n) = total {
         let b = ProgressBar::new(n);
-        b.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {msg}  eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+        b.set_style(
+            ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {msg}  eta {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
         b
     } else {
         let b = ProgressBar::new_spinner();
-        b.set_style(ProgressStyle::with_template("{spinner} {pos} frames  {msg}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+        b.set_style(
+            ProgressStyle::with_template("{spinner} {pos} frames  {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+        );
         b
     };
 
     let mut video = match &args.video_out {
-        Some(path) => Some(SideBySide::new(path, w, h, source.fps().unwrap_or(25.0), character, scheme.lines.clone())?),
+        Some(path) => Some(SideBySide::new(
+            path,
+            w,
+            h,
+            source.fps().unwrap_or(25.0),
+            character,
+            scheme.lines.clone(),
+        )?),
         None => None,
     };
     let mut stats = Stats::default();
@@ -252,7 +313,15 @@ pub fn run(args: TrackArgs) -> CliResult {
         stats.evaluations += result.evaluations as u64;
         stats.tracked += result.success as u64;
         stats.detections += result.detected as u64;
-        let row = convert::track_row(frame.index, frame.timestamp, &result, m, &params, true, true);
+        let row = convert::track_row(
+            frame.index,
+            frame.timestamp,
+            &result,
+            m,
+            &params,
+            true,
+            true,
+        );
         if let Some(w) = writer.as_mut() {
             w.write_row(&row).map_err(|e| e.to_string())?;
         }
@@ -271,7 +340,11 @@ pub fn run(args: TrackArgs) -> CliResult {
             bar.set_message(format!(
                 "{:.0} fps tracking, {}",
                 (stats.frames - stats.fit_frames) as f64 / stats.tracking_seconds.max(1e-9),
-                if result.success { "tracking" } else { "face lost" }
+                if result.success {
+                    "tracking"
+                } else {
+                    "face lost"
+                }
             ));
         }
         Ok(stats.frames < max_frames)
@@ -347,7 +420,10 @@ pub fn run(args: TrackArgs) -> CliResult {
     );
     if let Some(path) = &args.save_enrollment {
         let n = mimic_tracker::load::save_views(&tracker, &scheme, &args.input, path)?;
-        eprintln!("enrollment learnt from the video: {n} view(s) in {}", path.display());
+        eprintln!(
+            "enrollment learnt from the video: {n} view(s) in {}",
+            path.display()
+        );
     }
     Ok(())
 }
@@ -371,15 +447,31 @@ impl SideBySide {
         character: Option<LoadedCharacter>,
         lines: Vec<mimic_formats::Line>,
     ) -> CliResult<SideBySide> {
-        let writer = mimic_tracker::sink::VideoWriter::create(path, 2 * w, h, fps).map_err(|e| e.to_string())?;
-        Ok(SideBySide { writer, path: path.clone(), character, lines, size: (w, h) })
+        let writer = mimic_tracker::sink::VideoWriter::create(path, 2 * w, h, fps)
+            .map_err(|e| e.to_string())?;
+        Ok(SideBySide {
+            writer,
+            path: path.clone(),
+            character,
+            lines,
+            size: (w, h),
+        })
     }
 
     fn write(&mut self, frame: &Frame, result: &FrameResult, params: &TrackerParams) -> CliResult {
         let (w, h) = self.size;
-        let mut left = Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
+        let mut left =
+            Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
         let conf: Vec<f64> = result.point_confidence.iter().map(|c| *c as f64).collect();
-        draw_points(&mut left, &result.points, &conf, !result.success, Some(&self.lines), &Transform2D::IDENTITY, &PointStyle::default());
+        draw_points(
+            &mut left,
+            &result.points,
+            &conf,
+            !result.success,
+            Some(&self.lines),
+            &Transform2D::IDENTITY,
+            &PointStyle::default(),
+        );
         let right = match &mut self.character {
             Some(character) => {
                 character.update(result, params);
@@ -388,12 +480,22 @@ impl SideBySide {
             None => {
                 let mut c = Canvas::new(w, h);
                 c.clear(Rgba::WHITE);
-                draw_points(&mut c, &result.points, &conf, !result.success, Some(&self.lines), &Transform2D::IDENTITY, &PointStyle::default());
+                draw_points(
+                    &mut c,
+                    &result.points,
+                    &conf,
+                    !result.success,
+                    Some(&self.lines),
+                    &Transform2D::IDENTITY,
+                    &PointStyle::default(),
+                );
                 c
             }
         };
         let both = side_by_side(&left, &right);
-        self.writer.write_rgb(&both.to_rgb()).map_err(|e| e.to_string())
+        self.writer
+            .write_rgb(&both.to_rgb())
+            .map_err(|e| e.to_string())
     }
 
     fn finish(self) -> CliResult<PathBuf> {
@@ -401,7 +503,6 @@ impl SideBySide {
         Ok(self.path)
     }
 }
-
 
 fn write_stats(path: &std::path::Path, s: &Stats, fps: f64, args: &TrackArgs) -> CliResult {
     let per = |ms: f64| ms / s.frames as f64;

@@ -26,7 +26,10 @@ impl Detection {
         self.bbox[3] - self.bbox[1]
     }
     pub fn center(&self) -> [f64; 2] {
-        [(self.bbox[0] + self.bbox[2]) / 2.0, (self.bbox[1] + self.bbox[3]) / 2.0]
+        [
+            (self.bbox[0] + self.bbox[2]) / 2.0,
+            (self.bbox[1] + self.bbox[3]) / 2.0,
+        ]
     }
     pub fn area(&self) -> f64 {
         self.width().max(0.0) * self.height().max(0.0)
@@ -85,7 +88,10 @@ fn anchors(size: usize, strides: &[usize]) -> Vec<[f32; 2]> {
         for y in 0..cells {
             for x in 0..cells {
                 for _ in 0..per_cell {
-                    out.push([(x as f32 + 0.5) / cells as f32, (y as f32 + 0.5) / cells as f32]);
+                    out.push([
+                        (x as f32 + 0.5) / cells as f32,
+                        (y as f32 + 0.5) / cells as f32,
+                    ]);
                 }
             }
         }
@@ -98,7 +104,11 @@ impl BlazeFace {
         let (size, anchors, min_score) = match range {
             Range::Short => (128, anchors(128, &[8, 16, 16, 16]), 0.5),
             // One layer with the interpolated anchor switched off (interpolated_scale_aspect_ratio 0).
-            Range::Full => (192, anchors(192, &[4]).into_iter().step_by(2).collect(), 0.6),
+            Range::Full => (
+                192,
+                anchors(192, &[4]).into_iter().step_by(2).collect(),
+                0.6,
+            ),
         };
         let net = Net::from_onnx(onnx, 3, size, size)?;
         Ok(BlazeFace {
@@ -139,7 +149,11 @@ impl BlazeFace {
         let out = self.net.run(input)?;
         let (reg, cls) = (&out[0], &out[1]);
         if reg.len() != 16 * self.anchors.len() || cls.len() != self.anchors.len() {
-            return Err(format!("the detector gave {} boxes for {} anchors", cls.len(), self.anchors.len()));
+            return Err(format!(
+                "the detector gave {} boxes for {} anchors",
+                cls.len(),
+                self.anchors.len()
+            ));
         }
         // Input-normalised (0..1) → frame pixels.
         let to_frame = |x: f32, y: f32| -> [f64; 2] {
@@ -179,7 +193,8 @@ fn weighted_nms(mut dets: Vec<Detection>, min_iou: f64) -> Vec<Detection> {
     let mut out = vec![];
     while !dets.is_empty() {
         let top = dets[0].clone();
-        let (group, rest): (Vec<Detection>, Vec<Detection>) = dets.into_iter().partition(|d| d.iou(&top.bbox) > min_iou);
+        let (group, rest): (Vec<Detection>, Vec<Detection>) =
+            dets.into_iter().partition(|d| d.iou(&top.bbox) > min_iou);
         dets = rest;
         let total: f64 = group.iter().map(|d| d.score as f64).sum();
         let mut merged = top.clone();

@@ -9,7 +9,13 @@ use crate::pipeline::FrameView;
 /// becomes `x·gain + offset`. Where an output pixel covers k ≥ 2 frame pixels, the
 /// part of the frame it looks at is first averaged over k×k blocks, so that a large
 /// face shrunk to the network's size does not alias (and the warp stays cheap).
-pub fn warp_to_tensor(frame: &FrameView, t: &SimilarityTransform, size: usize, gain: f32, offset: f32) -> Vec<f32> {
+pub fn warp_to_tensor(
+    frame: &FrameView,
+    t: &SimilarityTransform,
+    size: usize,
+    gain: f32,
+    offset: f32,
+) -> Vec<f32> {
     let (w, h) = frame.size();
     let k = (t.scale().floor() as usize).max(1);
     // The frame region the output square covers, in whole pixels.
@@ -136,7 +142,10 @@ mod tests {
         for y in 0..h {
             for x in 0..w {
                 for c in 0..3 {
-                    assert!((out[c * 25 + y * 5 + x] - (data[3 * (y * w + x) + c] as f32 - 1.0)).abs() < 1e-4);
+                    assert!(
+                        (out[c * 25 + y * 5 + x] - (data[3 * (y * w + x) + c] as f32 - 1.0)).abs()
+                            < 1e-4
+                    );
                 }
             }
         }

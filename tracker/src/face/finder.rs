@@ -69,9 +69,13 @@ pub struct FaceFinder {
 impl FaceFinder {
     pub fn new(files: FinderFiles) -> Result<FaceFinder, String> {
         Ok(FaceFinder {
-            short: BlazeFace::new(files.detector_short, Range::Short).map_err(|e| format!("short-range detector: {e}"))?,
+            short: BlazeFace::new(files.detector_short, Range::Short)
+                .map_err(|e| format!("short-range detector: {e}"))?,
             full: match files.detector_full {
-                Some(b) => Some(BlazeFace::new(b, Range::Full).map_err(|e| format!("full-range detector: {e}"))?),
+                Some(b) => Some(
+                    BlazeFace::new(b, Range::Full)
+                        .map_err(|e| format!("full-range detector: {e}"))?,
+                ),
                 None => None,
             },
             mesh: FaceMesh::new(files.mesh).map_err(|e| format!("face mesh: {e}"))?,
@@ -90,7 +94,9 @@ impl FaceFinder {
     pub fn detect(&self, frame: &FrameView) -> Result<Vec<Detection>, String> {
         let found = self.short.detect(frame)?;
         let (w, h) = frame.size();
-        let small = found.iter().all(|d| d.width().max(d.height()) < 0.2 * w.min(h) as f64);
+        let small = found
+            .iter()
+            .all(|d| d.width().max(d.height()) < 0.2 * w.min(h) as f64);
         match &self.full {
             Some(full) if small => Ok(merge(found, full.detect(frame)?)),
             _ => Ok(found),
@@ -102,7 +108,9 @@ impl FaceFinder {
     /// small for either graph at the photo's scale). Slower: for stills.
     pub fn detect_all(&self, frame: &FrameView) -> Result<Vec<Detection>, String> {
         let found = self.short.detect(frame)?;
-        let Some(full) = &self.full else { return Ok(found) };
+        let Some(full) = &self.full else {
+            return Ok(found);
+        };
         let mut more = full.detect(frame)?;
         let (w, h) = frame.size();
         let long = w.max(h) as f64;
@@ -116,7 +124,9 @@ impl FaceFinder {
                 for i in 0..nx.max(1) {
                     let x = (i as f64 * 0.75 * side).min((w as f64 - side).max(0.0));
                     let y = (j as f64 * 0.75 * side).min((h as f64 - side).max(0.0));
-                    more.extend(full.detect_in(frame, [x, y, side.min(w as f64), side.min(h as f64)])?);
+                    more.extend(
+                        full.detect_in(frame, [x, y, side.min(w as f64), side.min(h as f64)])?,
+                    );
                 }
             }
         }
@@ -124,10 +134,16 @@ impl FaceFinder {
     }
 
     /// The face to follow among `detections`.
-    pub fn pick(detections: &[Detection], pick: FacePick, frame_size: (usize, usize)) -> Option<&Detection> {
+    pub fn pick(
+        detections: &[Detection],
+        pick: FacePick,
+        frame_size: (usize, usize),
+    ) -> Option<&Detection> {
         let c = [frame_size.0 as f64 / 2.0, frame_size.1 as f64 / 2.0];
         match pick {
-            FacePick::Largest => detections.iter().max_by(|a, b| a.area().total_cmp(&b.area())),
+            FacePick::Largest => detections
+                .iter()
+                .max_by(|a, b| a.area().total_cmp(&b.area())),
             FacePick::Center => detections.iter().min_by(|a, b| {
                 let d = |d: &Detection| (d.center()[0] - c[0]).hypot(d.center()[1] - c[1]);
                 d(a).total_cmp(&d(b))
@@ -141,7 +157,12 @@ impl FaceFinder {
     }
 
     /// `passes` passes of the mesh from `roi` (one: following a face from frame to frame).
-    pub fn mesh_passes(&self, frame: &FrameView, roi: Roi, passes: usize) -> Result<MeshFit, String> {
+    pub fn mesh_passes(
+        &self,
+        frame: &FrameView,
+        roi: Roi,
+        passes: usize,
+    ) -> Result<MeshFit, String> {
         let mut fit = self.mesh.fit(frame, &roi)?;
         for _ in 1..passes {
             fit = self.mesh.fit(frame, &Roi::from_vertices(&fit.vertices))?;
@@ -152,21 +173,39 @@ impl FaceFinder {
     /// The map applied to a mesh.
     pub fn fit_from_mesh(&self, mesh: MeshFit, detection: Option<Detection>) -> FaceFit {
         let points68 = self.map.apply(&mesh.vertices);
-        FaceFit { points68, mesh, detection }
+        FaceFit {
+            points68,
+            mesh,
+            detection,
+        }
     }
 
     /// A full fit from a region: the mesh, then the map.
-    pub fn fit_roi(&self, frame: &FrameView, roi: Roi, detection: Option<Detection>) -> Result<FaceFit, String> {
+    pub fn fit_roi(
+        &self,
+        frame: &FrameView,
+        roi: Roi,
+        detection: Option<Detection>,
+    ) -> Result<FaceFit, String> {
         let mesh = self.mesh_at(frame, roi)?;
         let points68 = self.map.apply(&mesh.vertices);
-        Ok(FaceFit { points68, mesh, detection })
+        Ok(FaceFit {
+            points68,
+            mesh,
+            detection,
+        })
     }
 
     /// Detects (every face, as on a still), picks one and fits it; `None` when
     /// no face is found.
     /// `within`: only detections overlapping this box `[x0, y0, x1, y1]` count,
     /// and without one, the box itself is the region.
-    pub fn find(&self, frame: &FrameView, pick: FacePick, within: Option<[f64; 4]>) -> Result<Option<FaceFit>, String> {
+    pub fn find(
+        &self,
+        frame: &FrameView,
+        pick: FacePick,
+        within: Option<[f64; 4]>,
+    ) -> Result<Option<FaceFit>, String> {
         let mut dets = self.detect_all(frame)?;
         if let Some(b) = within {
             dets.retain(|d| d.iou(&b) > 0.1);
@@ -177,7 +216,8 @@ impl FaceFinder {
         let Some(d) = Self::pick(&dets, pick, frame.size()) else {
             return Ok(None);
         };
-        self.fit_roi(frame, Roi::from_detection(d), Some(d.clone())).map(Some)
+        self.fit_roi(frame, Roi::from_detection(d), Some(d.clone()))
+            .map(Some)
     }
 }
 

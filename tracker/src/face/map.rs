@@ -15,14 +15,23 @@ impl LandmarkMap {
     /// Checks the shape of a map: 68 rows, vertices < 468, weights summing to one.
     pub fn new(indices: Vec<Vec<usize>>, weights: Vec<Vec<f64>>) -> Result<LandmarkMap, String> {
         if indices.len() != 68 || weights.len() != 68 {
-            return Err(format!("a landmark map has 68 rows, found {}", indices.len()));
+            return Err(format!(
+                "a landmark map has 68 rows, found {}",
+                indices.len()
+            ));
         }
         for (j, (ix, w)) in indices.iter().zip(&weights).enumerate() {
             if ix.is_empty() || ix.len() != w.len() {
-                return Err(format!("point {j}: {} vertices and {} weights", ix.len(), w.len()));
+                return Err(format!(
+                    "point {j}: {} vertices and {} weights",
+                    ix.len(),
+                    w.len()
+                ));
             }
             if let Some(&v) = ix.iter().find(|&&v| v >= VERTICES) {
-                return Err(format!("point {j}: vertex {v} is not one of the mesh's {VERTICES}"));
+                return Err(format!(
+                    "point {j}: vertex {v} is not one of the mesh's {VERTICES}"
+                ));
             }
             let s: f64 = w.iter().sum();
             if !s.is_finite() || (s - 1.0).abs() > 1e-3 {

@@ -116,7 +116,11 @@ impl FaceMesh {
         let out = self.net.run(input)?;
         let (pts, flag) = (&out[0], &out[1]);
         if pts.len() != 3 * VERTICES || flag.is_empty() {
-            return Err(format!("the mesh network gave {} values, expected {}", pts.len(), 3 * VERTICES));
+            return Err(format!(
+                "the mesh network gave {} values, expected {}",
+                pts.len(),
+                3 * VERTICES
+            ));
         }
         let s = t.scale() as f64;
         let vertices = pts
@@ -157,7 +161,11 @@ mod tests {
     fn roi_from_vertices_is_upright_for_a_level_face() {
         let mut v = vec![[0.0, 0.0, 0.0]; VERTICES];
         for (i, p) in v.iter_mut().enumerate() {
-            *p = [10.0 + (i % 20) as f64 * 4.0, 20.0 + (i / 20) as f64 * 3.0, 0.0];
+            *p = [
+                10.0 + (i % 20) as f64 * 4.0,
+                20.0 + (i / 20) as f64 * 3.0,
+                0.0,
+            ];
         }
         v[EYE_R] = [30.0, 40.0, 0.0];
         v[EYE_L] = [70.0, 40.0, 0.0];

@@ -21,13 +21,20 @@ impl std::fmt::Debug for Net {
 
 impl Net {
     /// Loads an ONNX graph whose input is `[1, channels, height, width]`.
-    pub fn from_onnx(bytes: &[u8], channels: usize, height: usize, width: usize) -> Result<Net, String> {
+    pub fn from_onnx(
+        bytes: &[u8],
+        channels: usize,
+        height: usize,
+        width: usize,
+    ) -> Result<Net, String> {
         let mut reader = std::io::Cursor::new(bytes);
         let model = tract_onnx::onnx()
             .model_for_read(&mut reader)
             .map_err(|e| format!("not an ONNX graph this runtime reads: {e}"))?
             .with_input_fact(0, f32::fact([1, channels, height, width]).into())
-            .map_err(|e| format!("the graph does not take a 1×{channels}×{height}×{width} input: {e}"))?
+            .map_err(|e| {
+                format!("the graph does not take a 1×{channels}×{height}×{width} input: {e}")
+            })?
             .into_optimized()
             .map_err(|e| format!("the graph cannot be prepared: {e}"))?
             .into_runnable()
@@ -45,9 +52,13 @@ impl Net {
     pub fn run(&self, input: Vec<f32>) -> Result<Vec<Vec<f32>>, String> {
         let expected = self.channels * self.height * self.width;
         if input.len() != expected {
-            return Err(format!("the network wants {expected} input values, got {}", input.len()));
+            return Err(format!(
+                "the network wants {expected} input values, got {}",
+                input.len()
+            ));
         }
-        let tensor = Tensor::from_shape(&[1, self.channels, self.height, self.width], &input).map_err(|e| e.to_string())?;
+        let tensor = Tensor::from_shape(&[1, self.channels, self.height, self.width], &input)
+            .map_err(|e| e.to_string())?;
         let outputs = self
             .plan
             .run(tvec!(tensor.into()))

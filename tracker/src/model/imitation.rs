@@ -24,12 +24,20 @@ pub struct Imitation {
 
 fn flatten_modes(modes: Vec<Vec<f64>>, sigma: &[f64], len: usize) -> Result<Vec<f64>, ModelError> {
     if modes.len() != sigma.len() {
-        return Err(ModelError::Shape { what: "imitation sigma", expected: modes.len(), found: sigma.len() });
+        return Err(ModelError::Shape {
+            what: "imitation sigma",
+            expected: modes.len(),
+            found: sigma.len(),
+        });
     }
     let mut flat = Vec::with_capacity(modes.len() * len);
     for (i, (u, &s)) in modes.iter().zip(sigma).enumerate() {
         if u.len() != len {
-            return Err(ModelError::Shape { what: "imitation mode", expected: len, found: u.len() });
+            return Err(ModelError::Shape {
+                what: "imitation mode",
+                expected: len,
+                found: u.len(),
+            });
         }
         if u.iter().any(|x| !x.is_finite()) || !s.is_finite() {
             return Err(ModelError::NotFinite("imitation mode or sigma"));
@@ -41,7 +49,11 @@ fn flatten_modes(modes: Vec<Vec<f64>>, sigma: &[f64], len: usize) -> Result<Vec<
         // σ_i = 0 (identical ± sketches) carries a zero mode; otherwise unit norm.
         let ok = (norm2.sqrt() - 1.0).abs() <= UNIT_TOLERANCE || (s == 0.0 && norm2 == 0.0);
         if !ok {
-            return Err(ModelError::NotOrthonormal { i, j: i, dot: norm2 });
+            return Err(ModelError::NotOrthonormal {
+                i,
+                j: i,
+                dot: norm2,
+            });
         }
         flat.extend_from_slice(u);
     }
@@ -51,25 +63,52 @@ fn flatten_modes(modes: Vec<Vec<f64>>, sigma: &[f64], len: usize) -> Result<Vec<
 impl Imitation {
     /// `mean` = `ū` (l·dims), `modes` = `ũ_i` (m of length l·dims, unit norm, or
     /// zero with `σ_i = 0`), `sigma` = `σ_i ≥ 0`.
-    pub fn new(dims: usize, mean: Vec<f64>, modes: Vec<Vec<f64>>, sigma: Vec<f64>) -> Result<Imitation, ModelError> {
+    pub fn new(
+        dims: usize,
+        mean: Vec<f64>,
+        modes: Vec<Vec<f64>>,
+        sigma: Vec<f64>,
+    ) -> Result<Imitation, ModelError> {
         if dims != 2 && dims != 3 {
-            return Err(ModelError::Shape { what: "imitation dims (2 or 3)", expected: 2, found: dims });
+            return Err(ModelError::Shape {
+                what: "imitation dims (2 or 3)",
+                expected: 2,
+                found: dims,
+            });
         }
         if mean.is_empty() || !mean.len().is_multiple_of(dims) {
-            return Err(ModelError::Shape { what: "imitation mean (l × dims)", expected: dims, found: mean.len() });
+            return Err(ModelError::Shape {
+                what: "imitation mean (l × dims)",
+                expected: dims,
+                found: mean.len(),
+            });
         }
         if mean.iter().any(|x| !x.is_finite()) {
             return Err(ModelError::NotFinite("imitation mean"));
         }
         let modes = flatten_modes(modes, &sigma, mean.len())?;
-        Ok(Imitation { dims, mean, modes, sigma, negative: None })
+        Ok(Imitation {
+            dims,
+            mean,
+            modes,
+            sigma,
+            negative: None,
+        })
     }
 
     /// Adds the asymmetric set (`imitation.modes_negative`, `sigma_negative`),
     /// used for `e_i < 0`.
-    pub fn with_negative(mut self, modes: Vec<Vec<f64>>, sigma: Vec<f64>) -> Result<Imitation, ModelError> {
+    pub fn with_negative(
+        mut self,
+        modes: Vec<Vec<f64>>,
+        sigma: Vec<f64>,
+    ) -> Result<Imitation, ModelError> {
         if modes.len() != self.m() {
-            return Err(ModelError::Shape { what: "imitation negative modes", expected: self.m(), found: modes.len() });
+            return Err(ModelError::Shape {
+                what: "imitation negative modes",
+                expected: self.m(),
+                found: modes.len(),
+            });
         }
         let flat = flatten_modes(modes, &sigma, self.mean.len())?;
         self.negative = Some((flat, sigma));
@@ -133,7 +172,11 @@ impl Imitation {
 
     /// [`Imitation::character_shape`] into `out` (l·dims).
     pub fn character_shape_into(&self, e: &[f64], face_sigma: &[f64], out: &mut [f64]) {
-        assert_eq!(out.len(), self.mean.len(), "character_shape_into: wrong output length");
+        assert_eq!(
+            out.len(),
+            self.mean.len(),
+            "character_shape_into: wrong output length"
+        );
         out.copy_from_slice(&self.mean);
         let d = self.mean.len();
         let m = self.m().min(e.len()).min(face_sigma.len());
@@ -169,7 +212,10 @@ fn rms_radius(flat: &[f64], dims: usize) -> f64 {
     }
     cx /= l as f64;
     cy /= l as f64;
-    let s: f64 = flat.chunks_exact(dims).map(|p| (p[0] - cx).powi(2) + (p[1] - cy).powi(2)).sum();
+    let s: f64 = flat
+        .chunks_exact(dims)
+        .map(|p| (p[0] - cx).powi(2) + (p[1] - cy).powi(2))
+        .sum();
     (s / l as f64).sqrt()
 }
 
@@ -190,7 +236,11 @@ impl FacePose {
     /// From `Adjustment::alignment` (image → model).
     pub fn from_alignment(alignment: &Similarity) -> FacePose {
         let inv = alignment.inverse();
-        FacePose { centre: [inv.tx, inv.ty], scale: inv.scale(), roll: inv.rotation() }
+        FacePose {
+            centre: [inv.tx, inv.ty],
+            scale: inv.scale(),
+            roll: inv.rotation(),
+        }
     }
 }
 
@@ -218,14 +268,26 @@ impl PoseTransfer {
     /// `character_size`: e.g. [`Imitation::size`] (character pixels, RMS radius),
     /// so that the gain is the ratio of character size to face size.
     pub fn new(reference: FacePose, canvas_centre: [f64; 2], character_size: f64) -> PoseTransfer {
-        let gain = if reference.scale > 0.0 { character_size / reference.scale } else { 0.0 };
-        PoseTransfer { reference, canvas_centre, translation_gain: gain }
+        let gain = if reference.scale > 0.0 {
+            character_size / reference.scale
+        } else {
+            0.0
+        };
+        PoseTransfer {
+            reference,
+            canvas_centre,
+            translation_gain: gain,
+        }
     }
 
     /// The transfer as a similarity of the canvas plane (see the type's formula).
     pub fn similarity(&self, current: &FacePose) -> Similarity {
         let r = &self.reference;
-        let s = if r.scale > 0.0 { current.scale / r.scale } else { 1.0 };
+        let s = if r.scale > 0.0 {
+            current.scale / r.scale
+        } else {
+            1.0
+        };
         let rot = Similarity::from_params(s, current.roll - r.roll, 0.0, 0.0);
         let c = self.canvas_centre;
         let k = self.translation_gain;
@@ -241,7 +303,10 @@ impl PoseTransfer {
 
     /// Applies the transfer to a flat character shape (`dims` 2 or 3), in place.
     pub fn apply(&self, current: &FacePose, shape: &mut [f64], dims: usize) {
-        assert!(dims == 2 || dims == 3, "PoseTransfer::apply: dims must be 2 or 3");
+        assert!(
+            dims == 2 || dims == 3,
+            "PoseTransfer::apply: dims must be 2 or 3"
+        );
         let t = self.similarity(current);
         for p in shape.chunks_exact_mut(dims) {
             let q = t.apply([p[0], p[1]]);
@@ -265,7 +330,10 @@ pub struct SketchOptions {
 
 impl Default for SketchOptions {
     fn default() -> Self {
-        SketchOptions { align: true, asymmetric: false }
+        SketchOptions {
+            align: true,
+            asymmetric: false,
+        }
     }
 }
 
@@ -319,14 +387,26 @@ pub fn imitation_from_sketches(
     options: &SketchOptions,
 ) -> Result<Imitation, ModelError> {
     if x_plus.len() != x_minus.len() {
-        return Err(ModelError::Shape { what: "minus sketches", expected: x_plus.len(), found: x_minus.len() });
+        return Err(ModelError::Shape {
+            what: "minus sketches",
+            expected: x_plus.len(),
+            found: x_minus.len(),
+        });
     }
     if dims != 2 && dims != 3 {
-        return Err(ModelError::Shape { what: "imitation dims (2 or 3)", expected: 2, found: dims });
+        return Err(ModelError::Shape {
+            what: "imitation dims (2 or 3)",
+            expected: 2,
+            found: dims,
+        });
     }
     for x in x_plus.iter().chain(x_minus) {
         if x.len() != x0.len() {
-            return Err(ModelError::Shape { what: "sketch", expected: x0.len(), found: x.len() });
+            return Err(ModelError::Shape {
+                what: "sketch",
+                expected: x0.len(),
+                found: x.len(),
+            });
         }
         if x.iter().any(|v| !v.is_finite()) {
             return Err(ModelError::NotFinite("sketch"));

@@ -58,7 +58,9 @@ mod tests {
     fn solves_spd_and_rejects_singular() {
         // A = M Mᵀ + I
         let m = 4;
-        let mm = [1.0, 2.0, 0.0, 1.0, 0.5, -1.0, 3.0, 0.0, 2.0, 0.0, 1.0, 1.0, 0.0, 1.0, -2.0, 4.0];
+        let mm = [
+            1.0, 2.0, 0.0, 1.0, 0.5, -1.0, 3.0, 0.0, 2.0, 0.0, 1.0, 1.0, 0.0, 1.0, -2.0, 4.0,
+        ];
         let mut a = vec![0.0; 16];
         for i in 0..m {
             for j in 0..m {
@@ -67,7 +69,9 @@ mod tests {
             }
         }
         let x = [1.0, -2.0, 0.5, 3.0];
-        let mut b: Vec<f64> = (0..m).map(|i| (0..m).map(|j| a[i * m + j] * x[j]).sum()).collect();
+        let mut b: Vec<f64> = (0..m)
+            .map(|i| (0..m).map(|j| a[i * m + j] * x[j]).sum())
+            .collect();
         let mut f = a.clone();
         assert!(cholesky_solve(&mut f, &mut b, m));
         for i in 0..m {

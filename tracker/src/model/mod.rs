@@ -24,7 +24,11 @@ pub enum ModelError {
     /// Fewer than 2 points.
     TooFewPoints(usize),
     /// A vector has the wrong length.
-    Shape { what: &'static str, expected: usize, found: usize },
+    Shape {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    },
     /// A value is NaN or infinite.
     NotFinite(&'static str),
     /// Eigen-expressions `i`, `j` are not orthonormal: `ṽ_iᵀṽ_j = dot`.
@@ -115,7 +119,11 @@ impl ExpressionModel {
         let mut flat = Vec::with_capacity(modes.len() * 2 * n);
         for v in &modes {
             if v.len() != 2 * n {
-                return Err(ModelError::Shape { what: "eigen-expression", expected: 2 * n, found: v.len() });
+                return Err(ModelError::Shape {
+                    what: "eigen-expression",
+                    expected: 2 * n,
+                    found: v.len(),
+                });
             }
             flat.extend_from_slice(v);
         }
@@ -136,10 +144,18 @@ impl ExpressionModel {
         }
         let m = eigenvalues.len();
         if modes.len() != m * 2 * n {
-            return Err(ModelError::Shape { what: "eigen-expressions (m × 2n)", expected: m * 2 * n, found: modes.len() });
+            return Err(ModelError::Shape {
+                what: "eigen-expressions (m × 2n)",
+                expected: m * 2 * n,
+                found: modes.len(),
+            });
         }
         if weights.len() != n {
-            return Err(ModelError::Shape { what: "weights", expected: n, found: weights.len() });
+            return Err(ModelError::Shape {
+                what: "weights",
+                expected: n,
+                found: weights.len(),
+            });
         }
         if mean.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
             return Err(ModelError::NotFinite("mean"));
@@ -152,7 +168,9 @@ impl ExpressionModel {
                 return Err(ModelError::BadEigenvalue { i, value: l });
             }
         }
-        if weights.iter().any(|w| !(*w >= 0.0) || !w.is_finite()) || !weights.iter().any(|w| *w > 0.0) {
+        if weights.iter().any(|w| !(*w >= 0.0) || !w.is_finite())
+            || !weights.iter().any(|w| *w > 0.0)
+        {
             return Err(ModelError::BadWeights);
         }
         let d = 2 * n;
@@ -170,7 +188,12 @@ impl ExpressionModel {
         let sigma = eigenvalues.iter().map(|l| l.sqrt()).collect();
         let point_var = (0..n)
             .map(|j| {
-                (0..m).map(|i| eigenvalues[i] * (modes[i * d + 2 * j].powi(2) + modes[i * d + 2 * j + 1].powi(2))).sum()
+                (0..m)
+                    .map(|i| {
+                        eigenvalues[i]
+                            * (modes[i * d + 2 * j].powi(2) + modes[i * d + 2 * j + 1].powi(2))
+                    })
+                    .sum()
             })
             .collect();
         // Point-major copy of the modes and per-point Gram matrices, for the
@@ -193,7 +216,16 @@ impl ExpressionModel {
                 }
             }
         }
-        Ok(ExpressionModel { mean, modes, eigenvalues, sigma, weights, point_var, modes_pm, gram })
+        Ok(ExpressionModel {
+            mean,
+            modes,
+            eigenvalues,
+            sigma,
+            weights,
+            point_var,
+            modes_pm,
+            gram,
+        })
     }
 
     /// The model re-centred on one person's face (beyond the paper): `shape` (e.g.
@@ -205,10 +237,19 @@ impl ExpressionModel {
     /// over. `e = 0` is then `shape`'s expression.
     pub fn recentred(&self, shape: &[[f64; 2]]) -> Result<ExpressionModel, ModelError> {
         if shape.len() != self.n() {
-            return Err(ModelError::Shape { what: "re-centring shape", expected: self.n(), found: shape.len() });
+            return Err(ModelError::Shape {
+                what: "re-centring shape",
+                expected: self.n(),
+                found: shape.len(),
+            });
         }
         let aligned = align_weighted(shape, &self.mean, &self.weights)?.apply_all(shape);
-        Self::from_flat(aligned, self.modes.clone(), self.eigenvalues.clone(), self.weights.clone())
+        Self::from_flat(
+            aligned,
+            self.modes.clone(),
+            self.eigenvalues.clone(),
+            self.weights.clone(),
+        )
     }
 
     /// Number of points `n`.
@@ -261,7 +302,11 @@ impl ExpressionModel {
 
     /// [`ExpressionModel::project`] into `e` (length m). Panics on wrong lengths.
     pub fn project_into(&self, aligned: &[[f64; 2]], e: &mut [f64]) {
-        assert_eq!(aligned.len(), self.n(), "project: shape has the wrong number of points");
+        assert_eq!(
+            aligned.len(),
+            self.n(),
+            "project: shape has the wrong number of points"
+        );
         assert_eq!(e.len(), self.m(), "project: e has the wrong length");
         let m = self.m();
         e.iter_mut().for_each(|x| *x = 0.0);
@@ -280,7 +325,11 @@ impl ExpressionModel {
     pub fn clamp(&self, e: &mut [f64], limit_sigmas: f64) {
         for (ei, s) in e.iter_mut().zip(&self.sigma) {
             let lim = limit_sigmas * s;
-            *ei = if ei.is_nan() { 0.0 } else { ei.clamp(-lim, lim) };
+            *ei = if ei.is_nan() {
+                0.0
+            } else {
+                ei.clamp(-lim, lim)
+            };
         }
     }
 
@@ -294,7 +343,11 @@ impl ExpressionModel {
     /// [`ExpressionModel::reconstruct`] into `out` (n points).
     pub fn reconstruct_into(&self, e: &[f64], out: &mut [[f64; 2]]) {
         assert_eq!(e.len(), self.m(), "reconstruct: e has the wrong length");
-        assert_eq!(out.len(), self.n(), "reconstruct: out has the wrong number of points");
+        assert_eq!(
+            out.len(),
+            self.n(),
+            "reconstruct: out has the wrong number of points"
+        );
         let m = self.m();
         for (j, (o, q)) in out.iter_mut().zip(&self.mean).enumerate() {
             let vx = &self.modes_pm[2 * j * m..(2 * j + 1) * m];
@@ -365,10 +418,20 @@ impl ExpressionModel {
 
     /// The model-based adjustment with default parameters and a fresh workspace
     /// (allocates; a per-frame loop should use [`ExpressionModel::adjust_with`]).
-    pub fn adjust(&self, shape: &[[f64; 2]], point_confidence: &[f64]) -> Result<Adjustment, ModelError> {
+    pub fn adjust(
+        &self,
+        shape: &[[f64; 2]],
+        point_confidence: &[f64],
+    ) -> Result<Adjustment, ModelError> {
         let mut ws = AdjustWorkspace::new(self);
         let mut out = Adjustment::default();
-        self.adjust_with(&mut ws, shape, point_confidence, &AdjustParams::default(), &mut out)?;
+        self.adjust_with(
+            &mut ws,
+            shape,
+            point_confidence,
+            &AdjustParams::default(),
+            &mut out,
+        )?;
         Ok(out)
     }
 
@@ -413,10 +476,18 @@ impl ExpressionModel {
         let n = self.n();
         let m = self.m();
         if shape.len() != n {
-            return Err(ModelError::Shape { what: "shape", expected: n, found: shape.len() });
+            return Err(ModelError::Shape {
+                what: "shape",
+                expected: n,
+                found: shape.len(),
+            });
         }
         if point_confidence.len() != n {
-            return Err(ModelError::Shape { what: "point confidence", expected: n, found: point_confidence.len() });
+            return Err(ModelError::Shape {
+                what: "point confidence",
+                expected: n,
+                found: point_confidence.len(),
+            });
         }
         ws.resize(n, m);
         out.resize(n, m);
@@ -484,7 +555,13 @@ impl ExpressionModel {
             ws.e_prev.copy_from_slice(&ws.e);
             if uniform || m == 0 {
                 self.project_into(&ws.aligned, &mut ws.e);
-            } else if !self.project_weighted(&ws.aligned, &ws.proj, params.prior_var, &mut ws.normal, &mut ws.e) {
+            } else if !self.project_weighted(
+                &ws.aligned,
+                &ws.proj,
+                params.prior_var,
+                &mut ws.normal,
+                &mut ws.e,
+            ) {
                 // Singular even with the prior (prior_var = 0 and modes unobserved):
                 // the orthogonal projection is the best we can do.
                 self.project_into(&ws.aligned, &mut ws.e);
@@ -494,7 +571,11 @@ impl ExpressionModel {
 
             // Change since the last iteration, in model units: e, and the
             // alignment's drift `A_new ∘ A_old⁻¹` near the model origin.
-            let de = ws.e.iter().zip(&ws.e_prev).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            let de =
+                ws.e.iter()
+                    .zip(&ws.e_prev)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max);
             let drift = a.compose(&alignment.inverse());
             let da = (drift.a - 1.0).abs() + drift.b.abs() + drift.tx.abs() + drift.ty.abs();
             alignment = a;
@@ -514,7 +595,9 @@ impl ExpressionModel {
                     }
                 }
                 let mid = k / 2;
-                let med = *ws.sort[..k].select_nth_unstable_by(mid, |x, y| x.total_cmp(y)).1;
+                let med = *ws.sort[..k]
+                    .select_nth_unstable_by(mid, |x, y| x.total_cmp(y))
+                    .1;
                 residual_scale = (1.4826 * med).max(params.min_residual_scale);
                 for j in 0..n {
                     ws.robust[j] = params.robust.weight(ws.resid[j] / residual_scale);
@@ -533,7 +616,11 @@ impl ExpressionModel {
         let inv = alignment.inverse();
         for j in 0..n {
             out.shape[j] = inv.apply(ws.recon[j]);
-            out.residuals[j] = if ws.base[j] > 0.0 { dist(shape[j], out.shape[j]) } else { f64::INFINITY };
+            out.residuals[j] = if ws.base[j] > 0.0 {
+                dist(shape[j], out.shape[j])
+            } else {
+                f64::INFINITY
+            };
             out.point_weights[j] = ws.base[j] * ws.robust[j];
         }
         out.e.copy_from_slice(&ws.e);
@@ -545,7 +632,13 @@ impl ExpressionModel {
 
 impl ExpressionModel {
     /// See [`AdjustParams::prior_gate`]: sets `ws.robust` from rigid fits to the mean.
-    fn prior_gate(&self, ws: &mut AdjustWorkspace, cutoff: f64, floor: f64, wmean: f64) -> Result<(), ModelError> {
+    fn prior_gate(
+        &self,
+        ws: &mut AdjustWorkspace,
+        cutoff: f64,
+        floor: f64,
+        wmean: f64,
+    ) -> Result<(), ModelError> {
         let n = self.n();
         let floor2 = floor * floor;
         for round in 0..3 {
@@ -559,7 +652,8 @@ impl ExpressionModel {
             };
             let mut kept = 0;
             for j in 0..n {
-                let z = dist(a.apply(ws.shape[j]), self.mean[j]) / (self.point_var[j] + floor2).sqrt();
+                let z =
+                    dist(a.apply(ws.shape[j]), self.mean[j]) / (self.point_var[j] + floor2).sqrt();
                 ws.robust[j] = RobustLoss::Tukey { c: cutoff }.weight(z);
                 if ws.robust[j] > 0.0 && ws.base[j] > 0.0 {
                     kept += 1;
@@ -734,10 +828,22 @@ impl AdjustWorkspace {
     }
 
     fn resize(&mut self, n: usize, m: usize) {
-        for v in [&mut self.shape, &mut self.target, &mut self.aligned, &mut self.recon] {
+        for v in [
+            &mut self.shape,
+            &mut self.target,
+            &mut self.aligned,
+            &mut self.recon,
+        ] {
             v.resize(n, [0.0; 2]);
         }
-        for v in [&mut self.base, &mut self.robust, &mut self.omega, &mut self.proj, &mut self.resid, &mut self.sort] {
+        for v in [
+            &mut self.base,
+            &mut self.robust,
+            &mut self.omega,
+            &mut self.proj,
+            &mut self.resid,
+            &mut self.sort,
+        ] {
             v.resize(n, 0.0);
         }
         self.e.resize(m, 0.0);

@@ -53,7 +53,11 @@ impl Default for SparseParams {
 impl ExpressionModel {
     fn check_subset(&self, subset: &[usize], observed: usize) -> Result<(), ModelError> {
         if subset.len() != observed {
-            return Err(ModelError::Shape { what: "observed subset points", expected: subset.len(), found: observed });
+            return Err(ModelError::Shape {
+                what: "observed subset points",
+                expected: subset.len(),
+                found: observed,
+            });
         }
         let mut seen = vec![false; self.n()];
         for &j in subset {
@@ -69,7 +73,11 @@ impl ExpressionModel {
     /// `subset` whose coordinates, already aligned to the model frame, are
     /// `observed_aligned` (same order). A mode that does not move the subset at all
     /// gets `e_i = 0`. Not clamped.
-    pub fn estimate_e_eq15(&self, subset: &[usize], observed_aligned: &[[f64; 2]]) -> Result<Vec<f64>, ModelError> {
+    pub fn estimate_e_eq15(
+        &self,
+        subset: &[usize],
+        observed_aligned: &[[f64; 2]],
+    ) -> Result<Vec<f64>, ModelError> {
         self.check_subset(subset, observed_aligned.len())?;
         let mut e = vec![0.0; self.m()];
         self.eq15_into(subset, observed_aligned, &mut e);
@@ -116,7 +124,14 @@ impl ExpressionModel {
         }
     }
 
-    fn joint_into(&self, subset: &[usize], obs: &[[f64; 2]], ridge: f64, normal: &mut [f64], e: &mut [f64]) -> bool {
+    fn joint_into(
+        &self,
+        subset: &[usize],
+        obs: &[[f64; 2]],
+        ridge: f64,
+        normal: &mut [f64],
+        e: &mut [f64],
+    ) -> bool {
         let m = self.m();
         for i in 0..m {
             let vi = self.mode(i);
@@ -143,7 +158,10 @@ impl ExpressionModel {
     /// the image onto the model frame: `A⁻¹(v̄ + Σ e_i ṽ_i)` (eq. 8, 18).
     pub fn fill_untracked(&self, e: &[f64], alignment: &Similarity) -> Vec<[f64; 2]> {
         let inv = alignment.inverse();
-        self.reconstruct(e).into_iter().map(|p| inv.apply(p)).collect()
+        self.reconstruct(e)
+            .into_iter()
+            .map(|p| inv.apply(p))
+            .collect()
     }
 
     /// Minimises `Σ_{j∈S} w_j |x_j − T(v̄_j + Σ_i e_i ṽ_ij)|² + ridge·s²·Σ_i e_i²/λ_i`
@@ -250,7 +268,10 @@ impl ExpressionModel {
         params: &SparseParams,
     ) -> Result<Adjustment, ModelError> {
         self.check_subset(subset, observed.len())?;
-        if observed.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+        if observed
+            .iter()
+            .any(|p| !p[0].is_finite() || !p[1].is_finite())
+        {
             return Err(ModelError::NotFinite("observed points"));
         }
         let (n, m, k) = (self.n(), self.m(), subset.len());
@@ -287,7 +308,11 @@ impl ExpressionModel {
             }
             self.clamp(&mut e, params.sigma_limit);
             self.reconstruct_into(&e, &mut recon);
-            let de = e.iter().zip(&e_prev).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            let de = e
+                .iter()
+                .zip(&e_prev)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
             let drift = a.compose(&alignment.inverse());
             let da = (drift.a - 1.0).abs() + drift.b.abs() + drift.tx.abs() + drift.ty.abs();
             alignment = a;
@@ -306,7 +331,15 @@ impl ExpressionModel {
             // expression trade off. Gauss–Newton on pose and expression together
             // (in the image frame, where shrinking the shape is not free) settles
             // it in a few steps.
-            let (t, it) = self.gauss_newton_subset(subset, observed, &w, ridge, params, alignment.inverse(), &mut e)?;
+            let (t, it) = self.gauss_newton_subset(
+                subset,
+                observed,
+                &w,
+                ridge,
+                params,
+                alignment.inverse(),
+                &mut e,
+            )?;
             alignment = t.inverse();
             iterations += it;
             self.reconstruct_into(&e, &mut recon);
@@ -319,6 +352,14 @@ impl ExpressionModel {
             residuals[j] = (p[0] - shape[j][0]).hypot(p[1] - shape[j][1]);
             point_weights[j] = 1.0;
         }
-        Ok(Adjustment { shape, e, alignment, residuals, point_weights, residual_scale: 0.0, iterations })
+        Ok(Adjustment {
+            shape,
+            e,
+            alignment,
+            residuals,
+            point_weights,
+            residual_scale: 0.0,
+            iterations,
+        })
     }
 }

@@ -8,7 +8,9 @@ use crate::align::Similarity;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-pub(crate) const LAMBDA: [f64; 10] = [0.04, 0.025, 0.015, 0.01, 0.006, 0.004, 0.0025, 0.0015, 0.001, 0.0006];
+pub(crate) const LAMBDA: [f64; 10] = [
+    0.04, 0.025, 0.015, 0.01, 0.006, 0.004, 0.0025, 0.0015, 0.001, 0.0006,
+];
 
 /// 38 face-like points: contour, brows, eyes, nose, mouth; centred, unit RMS.
 pub(crate) fn face_mean() -> Vec<[f64; 2]> {
@@ -20,7 +22,10 @@ pub(crate) fn face_mean() -> Vec<[f64; 2]> {
     }
     for side in [-1.0, 1.0] {
         for k in 0..3 {
-            p.push([side * (0.25 + 0.2 * k as f64), -0.55 - 0.05 * (1 - (k - 1_i32).abs()) as f64]); // brow
+            p.push([
+                side * (0.25 + 0.2 * k as f64),
+                -0.55 - 0.05 * (1 - (k - 1_i32).abs()) as f64,
+            ]); // brow
         }
         for k in 0..4 {
             let t = std::f64::consts::FRAC_PI_2 * k as f64;
@@ -45,7 +50,12 @@ fn normalise(p: &mut [[f64; 2]]) {
     let n = p.len() as f64;
     let cx = p.iter().map(|q| q[0]).sum::<f64>() / n;
     let cy = p.iter().map(|q| q[1]).sum::<f64>() / n;
-    let r = (p.iter().map(|q| (q[0] - cx).powi(2) + (q[1] - cy).powi(2)).sum::<f64>() / n).sqrt();
+    let r = (p
+        .iter()
+        .map(|q| (q[0] - cx).powi(2) + (q[1] - cy).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
     for q in p.iter_mut() {
         *q = [(q[0] - cx) / r, (q[1] - cy) / r];
     }
@@ -71,8 +81,12 @@ pub(crate) fn random_model(seed: u64, m: usize) -> ExpressionModel {
     let n = mean.len();
     let mut rng = StdRng::seed_from_u64(seed);
     let mut basis: Vec<Vec<f64>> = Vec::new();
-    let tx: Vec<f64> = (0..2 * n).map(|k| if k % 2 == 0 { 1.0 } else { 0.0 }).collect();
-    let ty: Vec<f64> = (0..2 * n).map(|k| if k % 2 == 1 { 1.0 } else { 0.0 }).collect();
+    let tx: Vec<f64> = (0..2 * n)
+        .map(|k| if k % 2 == 0 { 1.0 } else { 0.0 })
+        .collect();
+    let ty: Vec<f64> = (0..2 * n)
+        .map(|k| if k % 2 == 1 { 1.0 } else { 0.0 })
+        .collect();
     let sc: Vec<f64> = mean.iter().flat_map(|p| [p[0], p[1]]).collect();
     let ro: Vec<f64> = mean.iter().flat_map(|p| [-p[1], p[0]]).collect();
     for v in [tx, ty, sc, ro] {
@@ -91,11 +105,16 @@ pub(crate) fn random_model(seed: u64, m: usize) -> ExpressionModel {
 }
 
 pub(crate) fn random_e(rng: &mut impl Rng, model: &ExpressionModel, within: f64) -> Vec<f64> {
-    model.sigma().iter().map(|s| rng.gen_range(-within..within) * s).collect()
+    model
+        .sigma()
+        .iter()
+        .map(|s| rng.gen_range(-within..within) * s)
+        .collect()
 }
 
 fn max_err(a: &[[f64; 2]], b: &[[f64; 2]], idx: impl Iterator<Item = usize>) -> f64 {
-    idx.map(|j| (a[j][0] - b[j][0]).hypot(a[j][1] - b[j][1])).fold(0.0, f64::max)
+    idx.map(|j| (a[j][0] - b[j][0]).hypot(a[j][1] - b[j][1]))
+        .fold(0.0, f64::max)
 }
 
 fn image_pose() -> Similarity {
@@ -112,7 +131,12 @@ fn project_reconstruct_roundtrip_and_clamp() {
     for (a, b) in e.iter().zip(&back) {
         assert!((a - b).abs() < 1e-12);
     }
-    let mut big: Vec<f64> = model.sigma().iter().enumerate().map(|(i, s)| if i % 2 == 0 { 5.0 * s } else { -4.0 * s }).collect();
+    let mut big: Vec<f64> = model
+        .sigma()
+        .iter()
+        .enumerate()
+        .map(|(i, s)| if i % 2 == 0 { 5.0 * s } else { -4.0 * s })
+        .collect();
     big[3] = 0.5 * model.sigma()[3];
     big[5] = f64::NAN;
     model.clamp(&mut big, 3.0);
@@ -145,7 +169,10 @@ fn validation_rejects_bad_models() {
     ));
     let mut m3 = modes.clone();
     m3[2].iter_mut().for_each(|x| *x *= 1.01);
-    assert!(matches!(ExpressionModel::new(mean.clone(), m3, lam.clone(), w.clone()), Err(ModelError::NotOrthonormal { .. })));
+    assert!(matches!(
+        ExpressionModel::new(mean.clone(), m3, lam.clone(), w.clone()),
+        Err(ModelError::NotOrthonormal { .. })
+    ));
     assert!(matches!(
         ExpressionModel::new(mean.clone(), modes.clone(), vec![1.0, 0.0, 1.0], w.clone()),
         Err(ModelError::BadEigenvalue { i: 1, .. })
@@ -162,7 +189,10 @@ fn validation_rejects_bad_models() {
         ExpressionModel::new(vec![[1.0, 1.0]; 38], vec![], vec![], w.clone()),
         Err(ModelError::Align(_))
     ));
-    assert!(matches!(ExpressionModel::new(vec![[0.0, 0.0]], vec![], vec![], vec![1.0]), Err(ModelError::TooFewPoints(1))));
+    assert!(matches!(
+        ExpressionModel::new(vec![[0.0, 0.0]], vec![], vec![], vec![1.0]),
+        Err(ModelError::TooFewPoints(1))
+    ));
 }
 
 #[test]
@@ -185,8 +215,16 @@ fn adjust_recovers_exact_expression_and_shape() {
             assert!(max_err(&adj.shape, &truth, 0..38) < 1e-4);
             let inv = adj.alignment.inverse();
             let (ds, dr) = ((inv.scale() - 60.0).abs(), (inv.rotation() - 0.2).abs());
-            assert!(ds < 1e-4 && dr < 1e-6, "scale off {ds}, roll off {dr}, {} iterations", adj.iterations);
-            assert!(adj.point_weights.iter().zip(&c).all(|(w, c)| (w - c).abs() < 1e-9));
+            assert!(
+                ds < 1e-4 && dr < 1e-6,
+                "scale off {ds}, roll off {dr}, {} iterations",
+                adj.iterations
+            );
+            assert!(adj
+                .point_weights
+                .iter()
+                .zip(&c)
+                .all(|(w, c)| (w - c).abs() < 1e-9));
         }
     }
     eprintln!("adjust on exact model shapes: |Δe| ≤ {worst_e:.1e}, shape ≤ {worst_px:.1e} px");
@@ -196,8 +234,21 @@ fn adjust_recovers_exact_expression_and_shape() {
     let truth = image_pose().apply_all(&model.reconstruct(&e));
     let mut ws = AdjustWorkspace::new(&model);
     let mut out = Adjustment::default();
-    model.adjust_with(&mut ws, &truth, &[1.0; 38], &AdjustParams::paper(), &mut out).unwrap();
-    let bias = out.e.iter().zip(&e).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    model
+        .adjust_with(
+            &mut ws,
+            &truth,
+            &[1.0; 38],
+            &AdjustParams::paper(),
+            &mut out,
+        )
+        .unwrap();
+    let bias = out
+        .e
+        .iter()
+        .zip(&e)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(bias > 1e-4, "paper pass bias {bias}");
     // and it is still a good first answer
     assert!(bias < 0.05 * model.sigma()[0] * 3.0);
@@ -208,16 +259,19 @@ type Corrupted = (Vec<[f64; 2]>, Vec<[f64; 2]>, Vec<usize>, Vec<f64>);
 
 /// A shape from known e under the test pose, plus noise, with `bad` points moved
 /// by 20–40 px in random directions.
-fn corrupted(
-    model: &ExpressionModel,
-    seed: u64,
-    bad: usize,
-) -> Corrupted {
+fn corrupted(model: &ExpressionModel, seed: u64, bad: usize) -> Corrupted {
     let mut rng = StdRng::seed_from_u64(seed);
     let e = random_e(&mut rng, model, 2.5);
     let truth = image_pose().apply_all(&model.reconstruct(&e));
-    let mut obs: Vec<[f64; 2]> =
-        truth.iter().map(|p| [p[0] + rng.gen_range(-0.5..0.5), p[1] + rng.gen_range(-0.5..0.5)]).collect();
+    let mut obs: Vec<[f64; 2]> = truth
+        .iter()
+        .map(|p| {
+            [
+                p[0] + rng.gen_range(-0.5..0.5),
+                p[1] + rng.gen_range(-0.5..0.5),
+            ]
+        })
+        .collect();
     let mut idx: Vec<usize> = (0..model.n()).collect();
     for i in 0..bad {
         let j = rng.gen_range(i..idx.len());
@@ -225,7 +279,10 @@ fn corrupted(
     }
     let bad_idx = idx[..bad].to_vec();
     for &j in &bad_idx {
-        let (r, t) = (rng.gen_range(20.0..40.0), rng.gen_range(0.0..std::f64::consts::TAU));
+        let (r, t) = (
+            rng.gen_range(20.0..40.0),
+            rng.gen_range(0.0..std::f64::consts::TAU),
+        );
         obs[j][0] += r * f64::cos(t);
         obs[j][1] += r * f64::sin(t);
     }
@@ -244,17 +301,36 @@ fn low_confidence_outliers_do_not_spoil_the_good_points() {
             conf[j] = 0.05;
         }
         let good: Vec<usize> = (0..38).filter(|j| !bad.contains(j)).collect();
-        model.adjust_with(&mut ws, &obs, &conf, &AdjustParams::default(), &mut out).unwrap();
+        model
+            .adjust_with(&mut ws, &obs, &conf, &AdjustParams::default(), &mut out)
+            .unwrap();
         let err_good = max_err(&out.shape, &truth, good.iter().copied());
         let err_bad = max_err(&out.shape, &truth, bad.iter().copied());
         // noise is ±0.5 px per coordinate; the displaced points were 20–40 px off
-        assert!(err_good < 1.5, "seed {seed}: good points off by {err_good} px");
-        assert!(err_bad < 3.0, "seed {seed}: displaced points still {err_bad} px off");
+        assert!(
+            err_good < 1.5,
+            "seed {seed}: good points off by {err_good} px"
+        );
+        assert!(
+            err_bad < 3.0,
+            "seed {seed}: displaced points still {err_bad} px off"
+        );
         // the paper's plain pass with equal confidences does far worse
         let mut plain = Adjustment::default();
-        model.adjust_with(&mut ws, &obs, &[1.0; 38], &AdjustParams::paper(), &mut plain).unwrap();
+        model
+            .adjust_with(
+                &mut ws,
+                &obs,
+                &[1.0; 38],
+                &AdjustParams::paper(),
+                &mut plain,
+            )
+            .unwrap();
         let plain_good = max_err(&plain.shape, &truth, good.iter().copied());
-        assert!(plain_good > 2.0 * err_good, "seed {seed}: plain {plain_good} vs {err_good}");
+        assert!(
+            plain_good > 2.0 * err_good,
+            "seed {seed}: plain {plain_good} vs {err_good}"
+        );
     }
 }
 
@@ -266,24 +342,46 @@ fn irls_rejects_outliers_with_equal_confidence() {
     let mut worst: f64 = 0.0;
     for seed in 0..8 {
         let (truth, obs, bad, _) = corrupted(&model, 200 + seed, 12);
-        model.adjust_with(&mut ws, &obs, &[1.0; 38], &AdjustParams::default(), &mut out).unwrap();
+        model
+            .adjust_with(
+                &mut ws,
+                &obs,
+                &[1.0; 38],
+                &AdjustParams::default(),
+                &mut out,
+            )
+            .unwrap();
         let err_all = max_err(&out.shape, &truth, 0..38);
         let err_bad = max_err(&out.shape, &truth, bad.iter().copied());
         worst = worst.max(err_all);
-        assert!(err_bad < 3.0, "seed {seed}: corrupted points {err_bad} px from truth");
+        assert!(
+            err_bad < 3.0,
+            "seed {seed}: corrupted points {err_bad} px from truth"
+        );
         assert!(err_all < 3.0, "seed {seed}: {err_all}");
         // the outliers are flagged: zero weight, large residual
         for &j in &bad {
-            assert!(out.point_weights[j] < 0.05, "seed {seed}: point {j} weight {}", out.point_weights[j]);
+            assert!(
+                out.point_weights[j] < 0.05,
+                "seed {seed}: point {j} weight {}",
+                out.point_weights[j]
+            );
             assert!(out.residuals[j] > 15.0);
         }
         // without re-weighting the same input leaves them far off
-        let p = AdjustParams { robust: RobustLoss::None, ..AdjustParams::default() };
+        let p = AdjustParams {
+            robust: RobustLoss::None,
+            ..AdjustParams::default()
+        };
         let mut ls = Adjustment::default();
-        model.adjust_with(&mut ws, &obs, &[1.0; 38], &p, &mut ls).unwrap();
+        model
+            .adjust_with(&mut ws, &obs, &[1.0; 38], &p, &mut ls)
+            .unwrap();
         assert!(max_err(&ls.shape, &truth, bad.iter().copied()) > 2.0 * err_bad);
     }
-    eprintln!("IRLS, 12 of 38 points 20–40 px off, equal confidence: worst point error {worst:.2} px");
+    eprintln!(
+        "IRLS, 12 of 38 points 20–40 px off, equal confidence: worst point error {worst:.2} px"
+    );
 }
 
 #[test]
@@ -301,8 +399,16 @@ fn missing_points_are_filled_and_weighted_projection_helps() {
     obs[7] = [obs[7][0] + 25.0, obs[7][1]];
     conf[7] = 0.0;
     let adj = model.adjust(&obs, &conf).unwrap();
-    assert!(max_err(&adj.shape, &truth, 0..38) < 1e-3, "{}", max_err(&adj.shape, &truth, 0..38));
-    assert!(adj.residuals[3].is_infinite() && adj.point_weights[3] == 0.0 && adj.point_weights[7] == 0.0);
+    assert!(
+        max_err(&adj.shape, &truth, 0..38) < 1e-3,
+        "{}",
+        max_err(&adj.shape, &truth, 0..38)
+    );
+    assert!(
+        adj.residuals[3].is_infinite()
+            && adj.point_weights[3] == 0.0
+            && adj.point_weights[7] == 0.0
+    );
 
     // Uneven confidence without re-weighting: the weighted projection beats the
     // plain one (which lets the unreliable point leak into every mode).
@@ -312,16 +418,38 @@ fn missing_points_are_filled_and_weighted_projection_helps() {
     conf2[12] = 0.01;
     let mut ws = AdjustWorkspace::new(&model);
     let (mut wls, mut plain) = (Adjustment::default(), Adjustment::default());
-    let p = AdjustParams { robust: RobustLoss::None, ..AdjustParams::default() };
-    model.adjust_with(&mut ws, &obs2, &conf2, &p, &mut wls).unwrap();
+    let p = AdjustParams {
+        robust: RobustLoss::None,
+        ..AdjustParams::default()
+    };
+    model
+        .adjust_with(&mut ws, &obs2, &conf2, &p, &mut wls)
+        .unwrap();
     let mut proj_plain = model.project(&wls.alignment.apply_all(&obs2));
     model.clamp(&mut proj_plain, 3.0);
     plain.e = proj_plain;
-    let err = |x: &[f64]| x.iter().zip(&e).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-    assert!(err(&wls.e) < 0.1 * err(&plain.e), "wls {} plain {}", err(&wls.e), err(&plain.e));
+    let err = |x: &[f64]| {
+        x.iter()
+            .zip(&e)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    assert!(
+        err(&wls.e) < 0.1 * err(&plain.e),
+        "wls {} plain {}",
+        err(&wls.e),
+        err(&plain.e)
+    );
 
-    assert_eq!(model.adjust(&obs, &[0.0; 38]), Err(ModelError::NoConfidence));
-    assert!(matches!(model.adjust(&obs[..5], &conf[..5]), Err(ModelError::Shape { .. })));
+    assert_eq!(
+        model.adjust(&obs, &[0.0; 38]),
+        Err(ModelError::NoConfidence)
+    );
+    assert!(matches!(
+        model.adjust(&obs[..5], &conf[..5]),
+        Err(ModelError::Shape { .. })
+    ));
 }
 
 // ---- sparse (sec. 3.4) ----
@@ -339,7 +467,13 @@ fn joint_is_exact_and_beats_eq15_on_a_subset() {
         let obs: Vec<[f64; 2]> = NINE.iter().map(|&j| full[j]).collect();
         let a = model.estimate_e_eq15(&NINE, &obs).unwrap();
         let b = model.estimate_e_joint(&NINE, &obs, 0.0).unwrap();
-        let norm = |x: &[f64]| x.iter().zip(&e).map(|(p, q)| (p - q).powi(2)).sum::<f64>().sqrt();
+        let norm = |x: &[f64]| {
+            x.iter()
+                .zip(&e)
+                .map(|(p, q)| (p - q).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
         e15 = e15.max(norm(&a));
         ej = ej.max(norm(&b));
         // with all points both are the orthogonal projection: exact
@@ -349,14 +483,23 @@ fn joint_is_exact_and_beats_eq15_on_a_subset() {
         assert!(norm(&c) < 1e-12 && norm(&d) < 1e-12);
     }
     assert!(ej < 1e-8, "joint error {ej}");
-    assert!(e15 > 1e-2, "eq.15 error {e15}: the modes are not orthogonal on 9 points");
+    assert!(
+        e15 > 1e-2,
+        "eq.15 error {e15}: the modes are not orthogonal on 9 points"
+    );
     assert!(ej < 1e-3 * e15);
     // 4 points (8 coordinates) cannot determine 10 modes without the prior
     let four = [0, 10, 20, 30];
     let obs: Vec<[f64; 2]> = four.iter().map(|&j| model.mean()[j]).collect();
-    assert_eq!(model.estimate_e_joint(&four, &obs, 0.0), Err(ModelError::Underdetermined));
+    assert_eq!(
+        model.estimate_e_joint(&four, &obs, 0.0),
+        Err(ModelError::Underdetermined)
+    );
     assert!(model.estimate_e_joint(&four, &obs, 1e-4).is_ok());
-    assert_eq!(model.estimate_e_joint(&[0, 0], &obs[..2], 0.0), Err(ModelError::BadSubset(0)));
+    assert_eq!(
+        model.estimate_e_joint(&[0, 0], &obs[..2], 0.0),
+        Err(ModelError::BadSubset(0))
+    );
 }
 
 #[test]
@@ -369,13 +512,34 @@ fn eq15_is_exact_when_modes_are_orthogonal_on_the_subset() {
     let ins: Vec<bool> = (0..n).map(|j| NINE.contains(&j)).collect();
     let (mut a_basis, mut b_basis, mut modes) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..6 {
-        let a: Vec<f64> = (0..2 * n).map(|k| if ins[k / 2] { rng.gen_range(-1.0..1.0) } else { 0.0 }).collect();
-        let b: Vec<f64> = (0..2 * n).map(|k| if !ins[k / 2] { rng.gen_range(-1.0..1.0) } else { 0.0 }).collect();
+        let a: Vec<f64> = (0..2 * n)
+            .map(|k| {
+                if ins[k / 2] {
+                    rng.gen_range(-1.0..1.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let b: Vec<f64> = (0..2 * n)
+            .map(|k| {
+                if !ins[k / 2] {
+                    rng.gen_range(-1.0..1.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         let a = orthonormalise(a, &a_basis);
         let b = orthonormalise(b, &b_basis);
         a_basis.push(a.clone());
         b_basis.push(b.clone());
-        modes.push(a.iter().zip(&b).map(|(x, y)| (x + y) / 2f64.sqrt()).collect::<Vec<f64>>());
+        modes.push(
+            a.iter()
+                .zip(&b)
+                .map(|(x, y)| (x + y) / 2f64.sqrt())
+                .collect::<Vec<f64>>(),
+        );
     }
     let model = ExpressionModel::new(mean, modes, LAMBDA[..6].to_vec(), vec![1.0; n]).unwrap();
     let e = random_e(&mut rng, &model, 2.5);
@@ -395,17 +559,32 @@ fn fit_subset_fills_untracked_points() {
     let e = random_e(&mut rng, &model, 2.0);
     let truth = image_pose().apply_all(&model.reconstruct(&e));
     let obs: Vec<[f64; 2]> = NINE.iter().map(|&j| truth[j]).collect();
-    let exact = SparseParams { method: SparseMethod::Joint { ridge: 0.0 }, ..SparseParams::default() };
+    let exact = SparseParams {
+        method: SparseMethod::Joint { ridge: 0.0 },
+        ..SparseParams::default()
+    };
     let fit = model.fit_subset(&NINE, &obs, &exact).unwrap();
-    assert!(max_err(&fit.shape, &truth, 0..38) < 1e-3, "{}", max_err(&fit.shape, &truth, 0..38));
+    assert!(
+        max_err(&fit.shape, &truth, 0..38) < 1e-3,
+        "{}",
+        max_err(&fit.shape, &truth, 0..38)
+    );
     for (a, b) in fit.e.iter().zip(&e) {
         assert!((a - b).abs() < 1e-5);
     }
     // The default (ridge prior) is close; the paper's eq. 15 is noticeably worse.
-    let ridge = model.fit_subset(&NINE, &obs, &SparseParams::default()).unwrap();
-    let p15 = SparseParams { method: SparseMethod::Eq15, ..SparseParams::default() };
+    let ridge = model
+        .fit_subset(&NINE, &obs, &SparseParams::default())
+        .unwrap();
+    let p15 = SparseParams {
+        method: SparseMethod::Eq15,
+        ..SparseParams::default()
+    };
     let f15 = model.fit_subset(&NINE, &obs, &p15).unwrap();
-    let (er, e15) = (max_err(&ridge.shape, &truth, 0..38), max_err(&f15.shape, &truth, 0..38));
+    let (er, e15) = (
+        max_err(&ridge.shape, &truth, 0..38),
+        max_err(&f15.shape, &truth, 0..38),
+    );
     assert!(er < 0.5 * e15, "ridge {er} px vs eq.15 {e15} px");
     let filled = model.fill_untracked(&fit.e, &fit.alignment);
     assert!(max_err(&filled, &fit.shape, 0..38) < 1e-9);
@@ -418,7 +597,10 @@ fn char_mean(l: usize, dims: usize) -> Vec<f64> {
     (0..l)
         .flat_map(|j| {
             let t = std::f64::consts::TAU * j as f64 / l as f64;
-            let mut p = vec![300.0 + 90.0 * t.cos() + 7.0 * (3.0 * t).sin(), 200.0 + 120.0 * t.sin()];
+            let mut p = vec![
+                300.0 + 90.0 * t.cos() + 7.0 * (3.0 * t).sin(),
+                200.0 + 120.0 * t.sin(),
+            ];
             if dims == 3 {
                 p.push(10.0 * (2.0 * t).cos());
             }
@@ -439,7 +621,9 @@ fn sketches_give_back_modes_and_sigma_exactly() {
     let xc: Vec<f64> = c.iter().flat_map(|p| [p[0] - cx, p[1] - cy]).collect();
     let mut basis = Vec::new();
     for v in [
-        (0..2 * l).map(|k| (k % 2 == 0) as u8 as f64).collect::<Vec<f64>>(),
+        (0..2 * l)
+            .map(|k| (k % 2 == 0) as u8 as f64)
+            .collect::<Vec<f64>>(),
         (0..2 * l).map(|k| (k % 2 == 1) as u8 as f64).collect(),
         xc.clone(),
         xc.chunks(2).flat_map(|p| [-p[1], p[0]]).collect(),
@@ -449,15 +633,25 @@ fn sketches_give_back_modes_and_sigma_exactly() {
     }
     let (mut plus, mut minus, mut us, mut sig) = (vec![], vec![], vec![], vec![]);
     for i in 0..m {
-        let u = orthonormalise((0..2 * l).map(|_| rng.gen_range(-1.0..1.0)).collect(), &basis);
+        let u = orthonormalise(
+            (0..2 * l).map(|_| rng.gen_range(-1.0..1.0)).collect(),
+            &basis,
+        );
         basis.push(u.clone());
         let s = 4.0 + i as f64;
         // x± = x0 ± 3σu (eq. 9) with u free of pose: the alignment must give them back as drawn.
         let xp: Vec<f64> = x0.iter().zip(&u).map(|(b, u)| b + 3.0 * s * u).collect();
         let xm: Vec<f64> = x0.iter().zip(&u).map(|(b, u)| b - 3.0 * s * u).collect();
         // hand them over drawn at another scale, roll and place
-        let t = Similarity::from_params(rng.gen_range(0.7..1.4), rng.gen_range(-0.4..0.4), rng.gen_range(-30.0..30.0), 9.0);
-        let moved = |x: &Vec<f64>| -> Vec<f64> { x.chunks(2).flat_map(|p| t.apply([p[0], p[1]])).collect() };
+        let t = Similarity::from_params(
+            rng.gen_range(0.7..1.4),
+            rng.gen_range(-0.4..0.4),
+            rng.gen_range(-30.0..30.0),
+            9.0,
+        );
+        let moved = |x: &Vec<f64>| -> Vec<f64> {
+            x.chunks(2).flat_map(|p| t.apply([p[0], p[1]])).collect()
+        };
         plus.push(moved(&xp));
         minus.push(moved(&xm));
         us.push(u);
@@ -465,13 +659,33 @@ fn sketches_give_back_modes_and_sigma_exactly() {
     }
     let im = imitation_from_sketches(&x0, &plus, &minus, 2, &SketchOptions::default()).unwrap();
     for i in 0..m {
-        assert!((im.sigma()[i] - sig[i]).abs() < 1e-9, "sigma {} vs {}", im.sigma()[i], sig[i]);
-        let d = im.mode(i).iter().zip(&us[i]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(
+            (im.sigma()[i] - sig[i]).abs() < 1e-9,
+            "sigma {} vs {}",
+            im.sigma()[i],
+            sig[i]
+        );
+        let d = im
+            .mode(i)
+            .iter()
+            .zip(&us[i])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(d < 1e-9, "mode {i} off by {d}");
     }
     assert_eq!(im.mean(), x0.as_slice());
     // without alignment the moved sketches give wrong modes: the test can fail
-    let raw = imitation_from_sketches(&x0, &plus, &minus, 2, &SketchOptions { align: false, asymmetric: false }).unwrap();
+    let raw = imitation_from_sketches(
+        &x0,
+        &plus,
+        &minus,
+        2,
+        &SketchOptions {
+            align: false,
+            asymmetric: false,
+        },
+    )
+    .unwrap();
     assert!((raw.sigma()[0] - sig[0]).abs() > 0.1);
 }
 
@@ -492,21 +706,57 @@ fn character_shape_at_three_sigma_returns_the_sketches() {
             minus.push(x0.iter().zip(&d2).map(|(x, d)| x + d).collect::<Vec<f64>>());
         }
         // Symmetric, unaligned, consistent (x⁻ mirrors x⁺ about x⁰): exact.
-        let mirror: Vec<Vec<f64>> = plus.iter().map(|p| x0.iter().zip(p).map(|(a, b)| 2.0 * a - b).collect()).collect();
-        let sym = imitation_from_sketches(&x0, &plus, &mirror, dims, &SketchOptions { align: false, asymmetric: false }).unwrap();
+        let mirror: Vec<Vec<f64>> = plus
+            .iter()
+            .map(|p| x0.iter().zip(p).map(|(a, b)| 2.0 * a - b).collect())
+            .collect();
+        let sym = imitation_from_sketches(
+            &x0,
+            &plus,
+            &mirror,
+            dims,
+            &SketchOptions {
+                align: false,
+                asymmetric: false,
+            },
+        )
+        .unwrap();
         // Asymmetric and aligned: exact against the aligned sketches.
-        let asym = imitation_from_sketches(&x0, &plus, &minus, dims, &SketchOptions { align: true, asymmetric: true }).unwrap();
+        let asym = imitation_from_sketches(
+            &x0,
+            &plus,
+            &minus,
+            dims,
+            &SketchOptions {
+                align: true,
+                asymmetric: true,
+            },
+        )
+        .unwrap();
         for i in 0..4 {
-            for (sign, want_sym, want_asym) in [(3.0, &plus[i], &plus[i]), (-3.0, &mirror[i], &minus[i])] {
+            for (sign, want_sym, want_asym) in
+                [(3.0, &plus[i], &plus[i]), (-3.0, &mirror[i], &minus[i])]
+            {
                 let mut e = vec![0.0; 4];
                 e[i] = sign * sv[i];
                 let u = sym.character_shape(&e, &sv);
-                let err = u.iter().zip(want_sym).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                let err = u
+                    .iter()
+                    .zip(want_sym)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
                 assert!(err < 1e-9, "dims {dims} mode {i} sign {sign}: {err}");
                 let aligned = align_sketch_for_test(want_asym, &x0, dims);
                 let ua = asym.character_shape(&e, &sv);
-                let err = ua.iter().zip(&aligned).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-                assert!(err < 1e-9, "asymmetric dims {dims} mode {i} sign {sign}: {err}");
+                let err = ua
+                    .iter()
+                    .zip(&aligned)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(
+                    err < 1e-9,
+                    "asymmetric dims {dims} mode {i} sign {sign}: {err}"
+                );
             }
             // halfway is halfway
             let mut e = vec![0.0; 4];
@@ -539,8 +789,12 @@ fn pose_transfer_follows_the_face() {
     let e = vec![0.0; 4];
     let reference_img = Similarity::from_params(60.0, 0.0, 160.0, 120.0);
     let current_img = Similarity::from_params(90.0, 0.3, 190.0, 100.0); // 1.5× bigger, rolled, moved
-    let adj0 = model.adjust(&reference_img.apply_all(&model.reconstruct(&e)), &[1.0; 38]).unwrap();
-    let adj1 = model.adjust(&current_img.apply_all(&model.reconstruct(&e)), &[1.0; 38]).unwrap();
+    let adj0 = model
+        .adjust(&reference_img.apply_all(&model.reconstruct(&e)), &[1.0; 38])
+        .unwrap();
+    let adj1 = model
+        .adjust(&current_img.apply_all(&model.reconstruct(&e)), &[1.0; 38])
+        .unwrap();
     let p0 = FacePose::from_alignment(&adj0.alignment);
     let p1 = FacePose::from_alignment(&adj1.alignment);
     assert!((p0.scale - 60.0).abs() < 1e-9 && (p1.roll - 0.3).abs() < 1e-12);
@@ -554,7 +808,10 @@ fn pose_transfer_follows_the_face() {
         // at the reference pose nothing moves
         let mut same = im.mean().to_vec();
         tr.apply(&p0, &mut same, dims);
-        assert!(same.iter().zip(im.mean()).all(|(a, b)| (a - b).abs() < 1e-9));
+        assert!(same
+            .iter()
+            .zip(im.mean())
+            .all(|(a, b)| (a - b).abs() < 1e-9));
         let mut u = im.mean().to_vec();
         tr.apply(&p1, &mut u, dims);
         for (p, q) in im.mean().chunks(dims).zip(u.chunks(dims)) {
@@ -572,7 +829,6 @@ fn pose_transfer_follows_the_face() {
     }
 }
 
-
 /// Timing of the per-frame adjustment (run in release:
 /// `cargo test -p mimic-tracker --release -- --ignored timing_adjust --nocapture`).
 #[test]
@@ -583,20 +839,43 @@ fn timing_adjust() {
     let mut out = Adjustment::default();
     type Case = (&'static str, Vec<[f64; 2]>, Vec<f64>);
     let cases: Vec<Case> = vec![
-        ("clean (0.5 px noise)", corrupted(&model, 300, 0).1, vec![1.0; 38]),
-        ("uneven confidence", corrupted(&model, 301, 0).1, (0..38).map(|j| 0.5 + 0.5 * ((j % 5) as f64 / 4.0)).collect()),
-        ("12 outliers, equal confidence", corrupted(&model, 302, 12).1, vec![1.0; 38]),
+        (
+            "clean (0.5 px noise)",
+            corrupted(&model, 300, 0).1,
+            vec![1.0; 38],
+        ),
+        (
+            "uneven confidence",
+            corrupted(&model, 301, 0).1,
+            (0..38)
+                .map(|j| 0.5 + 0.5 * ((j % 5) as f64 / 4.0))
+                .collect(),
+        ),
+        (
+            "12 outliers, equal confidence",
+            corrupted(&model, 302, 12).1,
+            vec![1.0; 38],
+        ),
     ];
     for (name, obs, conf) in &cases {
         for params in [AdjustParams::default(), AdjustParams::paper()] {
             let reps = 20000;
             let t0 = std::time::Instant::now();
             for _ in 0..reps {
-                model.adjust_with(&mut ws, std::hint::black_box(obs), conf, &params, &mut out).unwrap();
+                model
+                    .adjust_with(&mut ws, std::hint::black_box(obs), conf, &params, &mut out)
+                    .unwrap();
             }
             let us = t0.elapsed().as_secs_f64() * 1e6 / reps as f64;
-            let which = if params.max_iterations == 1 { "paper pass" } else { "default" };
-            eprintln!("adjust n=38 m=10, {name}, {which}: {us:.2} µs/call, {} iterations", out.iterations);
+            let which = if params.max_iterations == 1 {
+                "paper pass"
+            } else {
+                "default"
+            };
+            eprintln!(
+                "adjust n=38 m=10, {name}, {which}: {us:.2} µs/call, {} iterations",
+                out.iterations
+            );
         }
     }
 }
@@ -618,7 +897,10 @@ fn recentred_model_keeps_the_persons_build() {
         let own = model.reconstruct(&model.project(&build));
         max_err(&own, &build, EYES.into_iter())
     };
-    assert!(off_modes > 0.03, "the build offset is spanned by the modes ({off_modes})");
+    assert!(
+        off_modes > 0.03,
+        "the build offset is spanned by the modes ({off_modes})"
+    );
     let pose = image_pose();
     let enrolled = pose.apply_all(&build);
     let centred = model.recentred(&enrolled).unwrap();
@@ -630,7 +912,10 @@ fn recentred_model_keeps_the_persons_build() {
     assert!(max_err(&adj.shape, &enrolled, 0..38) < 1e-6);
     let plain = model.adjust(&enrolled, &[1.0; 38]).unwrap();
     let pulled = max_err(&plain.shape, &enrolled, EYES.into_iter());
-    assert!(pulled > 1.0, "the plain model moved the eyes only {pulled} px");
+    assert!(
+        pulled > 1.0,
+        "the plain model moved the eyes only {pulled} px"
+    );
     // An expression of this person: its e comes back, its shape exactly.
     let mut rng = StdRng::seed_from_u64(71);
     let e = random_e(&mut rng, &centred, 2.5);

@@ -10,10 +10,10 @@
 
 use std::collections::HashMap;
 
+use super::{Reference, TrackerParams};
 use crate::align::Similarity;
 use crate::gabor::{GaborParams, JetTransform};
 use crate::image::{GrayImage, SimilarityTransform};
-use super::{Reference, TrackerParams};
 
 /// Most pixels of a resampled frame; larger scales are skipped (their faces
 /// would be tiny in the input anyway).
@@ -71,7 +71,10 @@ fn unit_amplitudes(j: &crate::jet::Jet) -> [f32; 24] {
 
 fn centroid(shape: &[[f64; 2]]) -> [f64; 2] {
     let n = shape.len().max(1) as f64;
-    [shape.iter().map(|p| p[0]).sum::<f64>() / n, shape.iter().map(|p| p[1]).sum::<f64>() / n]
+    [
+        shape.iter().map(|p| p[0]).sum::<f64>() / n,
+        shape.iter().map(|p| p[1]).sum::<f64>() / n,
+    ]
 }
 
 fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -84,10 +87,23 @@ impl Detector {
         let c = centroid(&reference.shape);
         let offsets = probes
             .iter()
-            .map(|&i| [(reference.shape[i][0] - c[0]) as f32, (reference.shape[i][1] - c[1]) as f32])
+            .map(|&i| {
+                [
+                    (reference.shape[i][0] - c[0]) as f32,
+                    (reference.shape[i][1] - c[1]) as f32,
+                ]
+            })
             .collect();
-        let ex = reference.shape.iter().map(|p| (p[0] - c[0]).abs()).fold(0.0, f64::max) as f32;
-        let ey = reference.shape.iter().map(|p| (p[1] - c[1]).abs()).fold(0.0, f64::max) as f32;
+        let ex = reference
+            .shape
+            .iter()
+            .map(|p| (p[0] - c[0]).abs())
+            .fold(0.0, f64::max) as f32;
+        let ey = reference
+            .shape
+            .iter()
+            .map(|p| (p[1] - c[1]).abs())
+            .fold(0.0, f64::max) as f32;
         let amplitudes = probes
             .iter()
             .map(|&i| reference.raw[i].iter().map(unit_amplitudes).collect())
@@ -113,7 +129,9 @@ impl Detector {
         gabor: &GaborParams,
         params: &TrackerParams,
     ) -> Option<(Similarity, f32)> {
-        self.candidates(gray, reference, hint, gabor, params, 1).into_iter().next()
+        self.candidates(gray, reference, hint, gabor, params, 1)
+            .into_iter()
+            .next()
     }
 
     /// The best `k` faces (at most one per scale), best first, each good enough
@@ -158,7 +176,12 @@ impl Detector {
                 // Pose: image → scaled is x·s; then move the found centre to the
                 // region's centre (where the reference centroid sits).
                 let half = params.region_size as f64 / 2.0;
-                let pose = Similarity { a: s, b: 0.0, tx: half - centre[0] as f64, ty: half - centre[1] as f64 };
+                let pose = Similarity {
+                    a: s,
+                    b: 0.0,
+                    tx: half - centre[0] as f64,
+                    ty: half - centre[1] as f64,
+                };
                 found.push((score, pose));
             }
         }
@@ -166,7 +189,12 @@ impl Detector {
         if std::env::var_os("MIMIC_DEBUG_DETECT").is_some() {
             eprintln!("detect: best {:?}", found.first());
         }
-        found.into_iter().filter(|b| b.0 >= params.detect_above).take(k).map(|b| (b.1, b.0)).collect()
+        found
+            .into_iter()
+            .filter(|b| b.0 >= params.detect_above)
+            .take(k)
+            .map(|b| (b.1, b.0))
+            .collect()
     }
 
     /// The detection score of a face whose points are at `points` (in the field's
@@ -175,7 +203,9 @@ impl Detector {
     pub fn score_points(&self, field: &crate::gabor::JetField, points: &[[f64; 2]]) -> f32 {
         let mut sum = 0.0;
         for (k, &i) in self.probes.iter().enumerate() {
-            let Some(p) = points.get(i) else { return f32::NEG_INFINITY };
+            let Some(p) = points.get(i) else {
+                return f32::NEG_INFINITY;
+            };
             let a = unit_amplitudes(&field.jet_at(p[0] as f32, p[1] as f32));
             sum += self.amplitudes[k]
                 .iter()
@@ -198,14 +228,22 @@ impl Detector {
         if self.scaled.width != sw || self.scaled.height != sh {
             self.scaled = GrayImage::new(sw, sh);
         }
-        let to_image = SimilarityTransform { a: (1.0 / s) as f32, b: 0.0, tx: 0.0, ty: 0.0 };
+        let to_image = SimilarityTransform {
+            a: (1.0 / s) as f32,
+            b: 0.0,
+            tx: 0.0,
+            ty: 0.0,
+        };
         gray.warp_similarity_into(&to_image, &mut self.scaled);
         // Each size's transform holds its FFT plans and kernel spectra (megabytes):
         // keep those of the last few sizes only.
         if !self.transforms.contains_key(&(sw, sh)) && self.transforms.len() >= 4 {
             self.transforms.clear();
         }
-        let transform = self.transforms.entry((sw, sh)).or_insert_with(|| JetTransform::new(sw, sh, gabor));
+        let transform = self
+            .transforms
+            .entry((sw, sh))
+            .or_insert_with(|| JetTransform::new(sw, sh, gabor));
         let field = transform.transform(&self.scaled);
         // Most of the reference shape must fit in the scaled frame.
         let (ex, ey) = (self.extent[0] * 0.7, self.extent[1] * 0.7);

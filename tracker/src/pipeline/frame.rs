@@ -8,7 +8,11 @@ use crate::image::{GrayImage, SimilarityTransform};
 #[derive(Clone, Copy)]
 pub enum FrameView<'a> {
     Gray(&'a GrayImage),
-    Rgb { width: usize, height: usize, data: &'a [u8] },
+    Rgb {
+        width: usize,
+        height: usize,
+        data: &'a [u8],
+    },
 }
 
 impl<'a> FrameView<'a> {
@@ -22,7 +26,11 @@ impl<'a> FrameView<'a> {
     pub(super) fn warp_into(&self, t: &SimilarityTransform, out: &mut GrayImage) {
         match self {
             FrameView::Gray(g) => g.warp_similarity_into(t, out),
-            FrameView::Rgb { width, height, data } => crate::image::warp_rgb8_to_gray(data, *width, *height, t, out),
+            FrameView::Rgb {
+                width,
+                height,
+                data,
+            } => crate::image::warp_rgb8_to_gray(data, *width, *height, t, out),
         }
     }
 }
@@ -42,7 +50,13 @@ pub struct StageTimes {
 
 impl StageTimes {
     pub fn total_ms(&self) -> f64 {
-        self.warp_ms + self.jets_ms + self.search_ms + self.adjust_ms + self.detect_ms + self.mouth_ms + self.fit_ms
+        self.warp_ms
+            + self.jets_ms
+            + self.search_ms
+            + self.adjust_ms
+            + self.detect_ms
+            + self.mouth_ms
+            + self.fit_ms
     }
 
     pub fn add(&mut self, o: &StageTimes) {

@@ -11,11 +11,11 @@
 //! image → normalised. The enrolled reference shape sits at the region's centre
 //! with an RMS radius of [`TrackerParams::rms_radius`] pixels.
 
+pub mod detect;
 mod frame;
 mod params;
 mod pass;
 mod reference;
-pub mod detect;
 
 use std::time::Instant;
 
@@ -99,30 +99,45 @@ impl Tracker {
         let n = reference.len();
         if let Some(m) = &model {
             if m.n() != n {
-                return Err(TrackerError(format!("the expression model has {} points and the enrollment {n}", m.n())));
+                return Err(TrackerError(format!(
+                    "the expression model has {} points and the enrollment {n}",
+                    m.n()
+                )));
             }
         }
         if let Some(subset) = &params.subset {
             if model.is_none() {
-                return Err(TrackerError("tracking a subset of the points needs an expression model to fill in the rest".into()));
+                return Err(TrackerError(
+                    "tracking a subset of the points needs an expression model to fill in the rest"
+                        .into(),
+                ));
             }
             if subset.len() < 3 || subset.iter().any(|&i| i >= n) {
-                return Err(TrackerError(format!("the tracked subset must name at least 3 of the {n} points")));
+                return Err(TrackerError(format!(
+                    "the tracked subset must name at least 3 of the {n} points"
+                )));
             }
         }
         let model = match model {
-            Some(m) if params.recentres() => Some(
-                m.recentred(&reference.shape)
-                    .map_err(|e| TrackerError(format!("the expression model cannot be re-centred on the enrolled face: {e}")))?,
-            ),
+            Some(m) if params.recentres() => Some(m.recentred(&reference.shape).map_err(|e| {
+                TrackerError(format!(
+                    "the expression model cannot be re-centred on the enrolled face: {e}"
+                ))
+            })?),
             m => m,
         };
         let rigid = ExpressionModel::new(reference.shape.clone(), vec![], vec![], vec![1.0; n])
-            .map_err(|e| TrackerError(format!("the enrolled shape cannot serve as a model: {e}")))?;
+            .map_err(|e| {
+                TrackerError(format!("the enrolled shape cannot serve as a model: {e}"))
+            })?;
         let size = params.region_size;
         let options = params.transform_options();
         let transform = JetTransform::with_options(size, size, &gabor, &options);
-        let bunch_lanes = reference.bunches.iter().map(|b| b.iter().map(JetLanes::from_norm).collect()).collect();
+        let bunch_lanes = reference
+            .bunches
+            .iter()
+            .map(|b| b.iter().map(JetLanes::from_norm).collect())
+            .collect();
         let field = transform.new_field();
         let workspace = AdjustWorkspace::new(model.as_ref().unwrap_or(&rigid));
         let rigid_workspace = AdjustWorkspace::new(&rigid);
@@ -170,7 +185,11 @@ impl Tracker {
     /// Lets the mouth use colour (RGB frames only): the scheme says which points
     /// are the lips. A scheme without a recognisable mouth leaves it off.
     pub fn set_scheme(&mut self, scheme: &mimic_formats::Scheme) {
-        self.mouth = if self.params.mouth { crate::mouth::MouthLayout::from_scheme(scheme) } else { None };
+        self.mouth = if self.params.mouth {
+            crate::mouth::MouthLayout::from_scheme(scheme)
+        } else {
+            None
+        };
     }
 
     pub fn model(&self) -> Option<&ExpressionModel> {
@@ -180,11 +199,18 @@ impl Tracker {
     /// Starts tracking from known points (image pixels), e.g. `--init`.
     pub fn init(&mut self, points: &[[f64; 2]]) -> Result<(), TrackerError> {
         if points.len() != self.reference.len() {
-            return Err(TrackerError(format!("{} initial points given, the enrollment has {}", points.len(), self.reference.len())));
+            return Err(TrackerError(format!(
+                "{} initial points given, the enrollment has {}",
+                points.len(),
+                self.reference.len()
+            )));
         }
         let pose = align_weighted(points, &self.reference.shape, &vec![1.0; points.len()])
             .map_err(|e| TrackerError(format!("the initial points cannot be aligned: {e}")))?;
-        self.track = Some(Track { points: points.to_vec(), pose });
+        self.track = Some(Track {
+            points: points.to_vec(),
+            pose,
+        });
         self.last_pose = Some(pose);
         self.adapted.iter_mut().for_each(|a| *a = None);
         self.level = None;
@@ -196,11 +222,18 @@ impl Tracker {
     /// for a correction from an independent fit of the same face.
     pub fn relocate(&mut self, points: &[[f64; 2]]) -> Result<(), TrackerError> {
         if points.len() != self.reference.len() {
-            return Err(TrackerError(format!("{} points given, the enrollment has {}", points.len(), self.reference.len())));
+            return Err(TrackerError(format!(
+                "{} points given, the enrollment has {}",
+                points.len(),
+                self.reference.len()
+            )));
         }
         let pose = align_weighted(points, &self.reference.shape, &vec![1.0; points.len()])
             .map_err(|e| TrackerError(format!("the points cannot be aligned: {e}")))?;
-        self.track = Some(Track { points: points.to_vec(), pose });
+        self.track = Some(Track {
+            points: points.to_vec(),
+            pose,
+        });
         self.last_pose = Some(pose);
         Ok(())
     }
@@ -227,14 +260,22 @@ impl Tracker {
 
     /// Tracks one 8-bit RGB frame (rows of `3·width` bytes).
     pub fn track_rgb(&mut self, width: usize, height: usize, rgb: &[u8]) -> FrameResult {
-        self.track_view(FrameView::Rgb { width, height, data: rgb })
+        self.track_view(FrameView::Rgb {
+            width,
+            height,
+            data: rgb,
+        })
     }
 
     /// The whole frame in grey, for detection (the tracking itself never needs it).
     fn whole_gray<'a>(frame: &FrameView<'a>, buffer: &'a mut Option<GrayImage>) -> &'a GrayImage {
         match frame {
             FrameView::Gray(g) => g,
-            FrameView::Rgb { width, height, data } => buffer.get_or_insert_with(|| GrayImage::from_rgb8(*width, *height, data)),
+            FrameView::Rgb {
+                width,
+                height,
+                data,
+            } => buffer.get_or_insert_with(|| GrayImage::from_rgb8(*width, *height, data)),
         }
     }
 
@@ -244,10 +285,20 @@ impl Tracker {
         let mut gray_buffer: Option<GrayImage> = None;
         if self.track.is_none() {
             let t = Instant::now();
-            let full = self.last_pose.is_none() || self.frames_lost.is_multiple_of(self.params.full_detect_every);
+            let full = self.last_pose.is_none()
+                || self
+                    .frames_lost
+                    .is_multiple_of(self.params.full_detect_every);
             let hint = if full { None } else { self.last_pose };
             let gray = Self::whole_gray(&frame, &mut gray_buffer);
-            let found = self.detector.candidates(gray, &self.reference, hint, &self.gabor, &self.params, self.params.detect_candidates);
+            let found = self.detector.candidates(
+                gray,
+                &self.reference,
+                hint,
+                &self.gabor,
+                &self.params,
+                self.params.detect_candidates,
+            );
             let detect_ms = t.elapsed().as_secs_f64() * 1e3;
             if found.is_empty() {
                 result.times.detect_ms = detect_ms;
@@ -273,7 +324,9 @@ impl Tracker {
                 }
                 let margin = self.params.recheck_margin;
                 let better = best.as_ref().is_none_or(|(b, _)| {
-                    (r.success && !b.success) || (r.success == b.success && r.median_similarity > b.median_similarity + margin)
+                    (r.success && !b.success)
+                        || (r.success == b.success
+                            && r.median_similarity > b.median_similarity + margin)
                 });
                 if better {
                     best = Some((r, self.snapshot()));
@@ -299,9 +352,15 @@ impl Tracker {
             let t = Instant::now();
             let current = self.current_detection_score();
             // Mostly near the current size (cheap); every fourth time all sizes.
-            let hint = if self.checks.is_multiple_of(4) { None } else { Some(result.pose) };
+            let hint = if self.checks.is_multiple_of(4) {
+                None
+            } else {
+                Some(result.pose)
+            };
             let gray = Self::whole_gray(&frame, &mut gray_buffer);
-            let found = self.detector.detect(gray, &self.reference, hint, &self.gabor, &self.params);
+            let found =
+                self.detector
+                    .detect(gray, &self.reference, hint, &self.gabor, &self.params);
             result.times.detect_ms += t.elapsed().as_secs_f64() * 1e3;
             if let Some((pose, score)) = found {
                 if score > current + 0.02 {
@@ -311,7 +370,10 @@ impl Tracker {
                     // the enrolled jets clearly better than the current face's do.
                     let saved = self.snapshot();
                     let mut again = self.track_from(&frame, pose);
-                    if again.success && again.median_similarity > result.median_similarity + self.params.recheck_margin {
+                    if again.success
+                        && again.median_similarity
+                            > result.median_similarity + self.params.recheck_margin
+                    {
                         again.times.add(&result.times);
                         again.evaluations += result.evaluations;
                         result = again;
@@ -345,17 +407,26 @@ impl Tracker {
 
     /// The state a tentative [`Tracker::track_from`] changes, to undo it with.
     fn snapshot(&self) -> Snapshot {
-        Snapshot { track: self.track.clone(), adapted: self.adapted.clone(), level: self.level, last_pose: self.last_pose }
+        Snapshot {
+            track: self.track.clone(),
+            adapted: self.adapted.clone(),
+            level: self.level,
+            last_pose: self.last_pose,
+        }
     }
 
     fn restore(&mut self, s: Snapshot) {
-        (self.track, self.adapted, self.level, self.last_pose) = (s.track, s.adapted, s.level, s.last_pose);
+        (self.track, self.adapted, self.level, self.last_pose) =
+            (s.track, s.adapted, s.level, s.last_pose);
     }
 
     /// Places the reference shape at a detected pose and forgets what adapted.
     fn start_at(&mut self, pose: Similarity, result: &mut FrameResult) {
         let inv = pose.inverse();
-        self.track = Some(Track { points: inv.apply_all(&self.reference.shape), pose });
+        self.track = Some(Track {
+            points: inv.apply_all(&self.reference.shape),
+            pose,
+        });
         self.adapted.iter_mut().for_each(|a| *a = None);
         self.level = None;
         result.detected = true;
@@ -366,7 +437,8 @@ impl Tracker {
         match &self.track {
             Some(t) => {
                 // The field was computed in the region of the pass's starting pose.
-                let region_points: Vec<[f64; 2]> = t.points.iter().map(|p| self.field_pose.apply(*p)).collect();
+                let region_points: Vec<[f64; 2]> =
+                    t.points.iter().map(|p| self.field_pose.apply(*p)).collect();
                 self.detector.score_points(&self.field, &region_points)
             }
             None => f32::NEG_INFINITY,
@@ -389,5 +461,4 @@ impl Tracker {
             (None, None) => vec![[f64::NAN; 2]; self.reference.len()],
         }
     }
-
 }

@@ -93,8 +93,16 @@ impl Default for TrackerParams {
             jet_pad: 16,
             jet_spline: Spline::Cubic,
             jet_spacing: TransformOptions::default().spacing,
-            grid: GridParams { r0: 1.0, ratio: 1.6, r_max: 11.0, points_per_ring: 6 },
-            search: SearchParams { max_steps: 8, quantum: 0.5 },
+            grid: GridParams {
+                r0: 1.0,
+                ratio: 1.6,
+                r_max: 11.0,
+                points_per_ring: 6,
+            },
+            search: SearchParams {
+                max_steps: 8,
+                quantum: 0.5,
+            },
             adjust: AdjustParams::default(),
             subpixel: true,
             max_subpixel_step: 1.5,
@@ -130,7 +138,11 @@ impl TrackerParams {
 
     /// The per-frame jet transform's options (enrollment uses the exact defaults).
     pub fn transform_options(&self) -> TransformOptions {
-        TransformOptions { pad: Some(self.jet_pad), spline: self.jet_spline, spacing: self.jet_spacing }
+        TransformOptions {
+            pad: Some(self.jet_pad),
+            spline: self.jet_spline,
+            spacing: self.jet_spacing,
+        }
     }
 }
 

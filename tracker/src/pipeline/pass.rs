@@ -14,7 +14,9 @@ use crate::search::{saccadic_search_with, Bounds};
 impl Tracker {
     /// One pass over the frame from the last track: the stages in the paper's order.
     pub(super) fn track_pass(&mut self, frame: &FrameView, result: &mut FrameResult) {
-        let Some(track) = self.track.take() else { return };
+        let Some(track) = self.track.take() else {
+            return;
+        };
         let pose = track.pose;
         let n = self.reference.len();
 
@@ -45,13 +47,18 @@ impl Tracker {
             let w = self.model.as_ref().map_or(1.0, |m| m.weights()[i]);
             self.weights[i] = w * self.confidence[i].max(1e-3);
         }
-        let new_pose = align_weighted(&final_points, &self.reference.shape, &self.weights).unwrap_or(pose);
+        let new_pose =
+            align_weighted(&final_points, &self.reference.shape, &self.weights).unwrap_or(pose);
         // A face smaller than a few pixels or larger than the frame is no face: a
         // shape that locked onto itself can grow without bound while its points
         // still match a big bunch of jets somewhere.
         let (w, h) = frame.size();
         let face_rms = self.params.rms_radius / new_pose.scale();
-        if !(face_rms >= 3.0 && face_rms <= w.max(h) as f64) || final_points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+        if !(face_rms >= 3.0 && face_rms <= w.max(h) as f64)
+            || final_points
+                .iter()
+                .any(|p| !p[0].is_finite() || !p[1].is_finite())
+        {
             success = false;
         }
 
@@ -63,7 +70,11 @@ impl Tracker {
         result.confidence = confidence;
         result.median_similarity = median_similarity;
         result.point_confidence = self.confidence.iter().map(|c| *c as f32).collect();
-        result.e = if adjusted && self.model.is_some() { Some(self.adjustment.e.clone()) } else { None };
+        result.e = if adjusted && self.model.is_some() {
+            Some(self.adjustment.e.clone())
+        } else {
+            None
+        };
         result.pose = new_pose;
         result.points = final_points.clone();
         result.evaluations += evaluations;
@@ -71,7 +82,10 @@ impl Tracker {
         result.times.jets_ms += (t2 - t1).as_secs_f64() * 1e3;
         result.times.search_ms += (t3 - t2).as_secs_f64() * 1e3;
         result.times.adjust_ms += (t4 - t3).as_secs_f64() * 1e3;
-        self.track = Some(Track { points: final_points, pose: new_pose });
+        self.track = Some(Track {
+            points: final_points,
+            pose: new_pose,
+        });
         self.last_pose = Some(new_pose);
     }
 
@@ -141,7 +155,9 @@ impl Tracker {
             // the search find the point, but if it drifted with the point, the
             // enrolled similarity says so (and a re-check can recover the face).
             let enrolled = if s.is_finite() {
-                reference.similarity(i, &field.jet_at(p[0] as f32, p[1] as f32).normalized()).0
+                reference
+                    .similarity(i, &field.jet_at(p[0] as f32, p[1] as f32).normalized())
+                    .0
             } else {
                 0.0
             };
@@ -158,23 +174,43 @@ impl Tracker {
         // jets match at a lower level than the enrolled frame's, without being lost.
         let level = self.level.unwrap_or_else(|| {
             self.sort_buf.clear();
-            self.sort_buf.extend(self.similarity.iter().filter(|s| !s.is_nan()));
+            self.sort_buf
+                .extend(self.similarity.iter().filter(|s| !s.is_nan()));
             self.sort_buf.sort_by(|a, b| a.total_cmp(b));
-            self.sort_buf[self.sort_buf.len() / 2].clamp(self.params.level_range[0], self.params.level_range[1])
+            self.sort_buf[self.sort_buf.len() / 2]
+                .clamp(self.params.level_range[0], self.params.level_range[1])
         });
         let span = self.params.similarity_span;
         for i in 0..n {
             let s = self.similarity[i];
-            self.confidence[i] = if s.is_nan() { 0.0 } else { (((s - (level - span)) / span).clamp(0.0, 1.0)) as f64 };
+            self.confidence[i] = if s.is_nan() {
+                0.0
+            } else {
+                (((s - (level - span)) / span).clamp(0.0, 1.0)) as f64
+            };
         }
     }
 
     /// The paper's colour-assisted mouth: lip boundaries as two quartics, the
     /// mouth points moved onto them — before the model, so that e sees it.
     fn fit_mouth(&mut self, frame: &FrameView) {
-        if let (Some(layout), FrameView::Rgb { width, height, data }) = (&self.mouth, frame) {
+        if let (
+            Some(layout),
+            FrameView::Rgb {
+                width,
+                height,
+                data,
+            },
+        ) = (&self.mouth, frame)
+        {
             let rgb = crate::mouth::Rgb8::new(*width, *height, data);
-            if let Some(fit) = crate::mouth::fit_lips_with(&mut self.mouth_ws, &rgb, &self.image_points, layout, &self.params.lips) {
+            if let Some(fit) = crate::mouth::fit_lips_with(
+                &mut self.mouth_ws,
+                &rgb,
+                &self.image_points,
+                layout,
+                &self.params.lips,
+            ) {
                 crate::mouth::adjust_mouth(&mut self.image_points, &fit, layout, fit.quality);
                 for i in layout.outer() {
                     self.confidence[i] = self.confidence[i].max(fit.quality);
@@ -195,8 +231,13 @@ impl Tracker {
             (Some(model), Some(subset)) => {
                 // Sec. 3.4: e from the tracked points alone (joint least squares),
                 // the others filled in.
-                let observed: Vec<[f64; 2]> = subset.iter().map(|&i| self.image_points[i]).collect();
-                match model.fit_subset(subset, &observed, &crate::model::sparse::SparseParams::default()) {
+                let observed: Vec<[f64; 2]> =
+                    subset.iter().map(|&i| self.image_points[i]).collect();
+                match model.fit_subset(
+                    subset,
+                    &observed,
+                    &crate::model::sparse::SparseParams::default(),
+                ) {
                     Ok(a) => {
                         self.adjustment = a;
                         true
@@ -205,11 +246,23 @@ impl Tracker {
                 }
             }
             (Some(model), None) => model
-                .adjust_with(&mut self.workspace, &self.image_points, &self.weights, &self.params.adjust, &mut self.adjustment)
+                .adjust_with(
+                    &mut self.workspace,
+                    &self.image_points,
+                    &self.weights,
+                    &self.params.adjust,
+                    &mut self.adjustment,
+                )
                 .is_ok(),
             (None, _) => self
                 .rigid
-                .adjust_with(&mut self.rigid_workspace, &self.image_points, &self.weights, &self.params.adjust, &mut self.adjustment)
+                .adjust_with(
+                    &mut self.rigid_workspace,
+                    &self.image_points,
+                    &self.weights,
+                    &self.params.adjust,
+                    &mut self.adjustment,
+                )
                 .is_ok(),
         }
     }
@@ -273,13 +326,23 @@ impl Tracker {
         let n = self.reference.len();
         let tracked = |i: &usize| self.similarity[*i].is_finite();
         self.sort_buf.clear();
-        self.sort_buf.extend((0..n).filter(tracked).map(|i| self.confidence[i] as f32));
+        self.sort_buf
+            .extend((0..n).filter(tracked).map(|i| self.confidence[i] as f32));
         self.sort_buf.sort_by(|a, b| a.total_cmp(b));
-        let confidence = self.sort_buf.get(self.sort_buf.len() / 2).copied().unwrap_or(0.0);
+        let confidence = self
+            .sort_buf
+            .get(self.sort_buf.len() / 2)
+            .copied()
+            .unwrap_or(0.0);
         self.sort_buf.clear();
-        self.sort_buf.extend((0..n).filter(tracked).map(|i| self.similarity[i]));
+        self.sort_buf
+            .extend((0..n).filter(tracked).map(|i| self.similarity[i]));
         self.sort_buf.sort_by(|a, b| a.total_cmp(b));
-        let median_similarity = self.sort_buf.get(self.sort_buf.len() / 2).copied().unwrap_or(0.0);
+        let median_similarity = self
+            .sort_buf
+            .get(self.sort_buf.len() / 2)
+            .copied()
+            .unwrap_or(0.0);
         (confidence, median_similarity)
     }
 }

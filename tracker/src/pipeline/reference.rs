@@ -10,26 +10,55 @@ use crate::jet::{Jet, NormJet};
 /// The image → normalised transform that puts `points` at the region's centre with
 /// the configured RMS radius, without rotating them: the frame in which an
 /// enrollment's jets are computed.
-pub fn canonical_pose(points: &[[f64; 2]], params: &TrackerParams) -> Result<Similarity, TrackerError> {
+pub fn canonical_pose(
+    points: &[[f64; 2]],
+    params: &TrackerParams,
+) -> Result<Similarity, TrackerError> {
     let n = points.len() as f64;
-    if points.is_empty() || points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
-        return Err(TrackerError("the points must be finite and at least one".into()));
+    if points.is_empty()
+        || points
+            .iter()
+            .any(|p| !p[0].is_finite() || !p[1].is_finite())
+    {
+        return Err(TrackerError(
+            "the points must be finite and at least one".into(),
+        ));
     }
-    let c = [points.iter().map(|p| p[0]).sum::<f64>() / n, points.iter().map(|p| p[1]).sum::<f64>() / n];
-    let rms = (points.iter().map(|p| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sum::<f64>() / n).sqrt();
+    let c = [
+        points.iter().map(|p| p[0]).sum::<f64>() / n,
+        points.iter().map(|p| p[1]).sum::<f64>() / n,
+    ];
+    let rms = (points
+        .iter()
+        .map(|p| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
     if rms < 1.0 {
-        return Err(TrackerError(format!("the points span {rms:.2} px: too small a face to track")));
+        return Err(TrackerError(format!(
+            "the points span {rms:.2} px: too small a face to track"
+        )));
     }
     let s = params.rms_radius / rms;
     let half = params.region_size as f64 / 2.0;
-    Ok(Similarity { a: s, b: 0.0, tx: half - s * c[0], ty: half - s * c[1] })
+    Ok(Similarity {
+        a: s,
+        b: 0.0,
+        tx: half - s * c[0],
+        ty: half - s * c[1],
+    })
 }
 
 /// The region → image map that [`GrayImage::warp_similarity_into`] wants, from an
 /// image → region pose.
 pub fn region_to_image(pose: &Similarity) -> SimilarityTransform {
     let inv = pose.inverse();
-    SimilarityTransform { a: inv.a as f32, b: inv.b as f32, tx: inv.tx as f32, ty: inv.ty as f32 }
+    SimilarityTransform {
+        a: inv.a as f32,
+        b: inv.b as f32,
+        tx: inv.tx as f32,
+        ty: inv.ty as f32,
+    }
 }
 
 /// Jets of `points` (image pixels) of one image, computed in the canonical region.
@@ -43,8 +72,12 @@ pub fn enroll_jets(
     let pose = canonical_pose(points, params)?;
     let mut region = GrayImage::new(params.region_size, params.region_size);
     gray.warp_similarity_into(&region_to_image(&pose), &mut region);
-    let options = TransformOptions { pad: Some(params.jet_pad), ..TransformOptions::default() };
-    let mut transform = JetTransform::with_options(params.region_size, params.region_size, gabor, &options);
+    let options = TransformOptions {
+        pad: Some(params.jet_pad),
+        ..TransformOptions::default()
+    };
+    let mut transform =
+        JetTransform::with_options(params.region_size, params.region_size, gabor, &options);
     let field = transform.transform(&region);
     let jets = points
         .iter()
@@ -71,15 +104,26 @@ pub struct Reference {
 impl Reference {
     /// From the views' jets and points (image pixels). The first view defines the
     /// reference shape; every view's jets must come from [`enroll_jets`].
-    pub fn new(views: &[(Vec<Jet>, Vec<[f64; 2]>)], params: &TrackerParams) -> Result<Reference, TrackerError> {
-        let (first_jets, first_points) = views.first().ok_or_else(|| TrackerError("the enrollment has no views".into()))?;
+    pub fn new(
+        views: &[(Vec<Jet>, Vec<[f64; 2]>)],
+        params: &TrackerParams,
+    ) -> Result<Reference, TrackerError> {
+        let (first_jets, first_points) = views
+            .first()
+            .ok_or_else(|| TrackerError("the enrollment has no views".into()))?;
         let n = first_points.len();
         if n < 3 {
-            return Err(TrackerError(format!("the enrollment has {n} points; at least 3 are needed")));
+            return Err(TrackerError(format!(
+                "the enrollment has {n} points; at least 3 are needed"
+            )));
         }
         for (k, (jets, pts)) in views.iter().enumerate() {
             if jets.len() != n || pts.len() != n {
-                return Err(TrackerError(format!("enrollment view {k} has {} jets and {} points, expected {n}", jets.len(), pts.len())));
+                return Err(TrackerError(format!(
+                    "enrollment view {k} has {} jets and {} points, expected {n}",
+                    jets.len(),
+                    pts.len()
+                )));
             }
         }
         let pose = canonical_pose(first_points, params)?;
@@ -95,10 +139,16 @@ impl Reference {
             }
         }
         if let Some(i) = bunches.iter().position(|b| b.is_empty()) {
-            return Err(TrackerError(format!("point {i} has no usable (non-zero) jet in any view")));
+            return Err(TrackerError(format!(
+                "point {i} has no usable (non-zero) jet in any view"
+            )));
         }
         let _ = first_jets;
-        Ok(Reference { bunches, raw, shape })
+        Ok(Reference {
+            bunches,
+            raw,
+            shape,
+        })
     }
 
     pub fn len(&self) -> usize {

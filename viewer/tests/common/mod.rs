@@ -6,7 +6,10 @@
 
 use std::path::{Path, PathBuf};
 
-use mimic_formats::{Character, Enrollment, EnrollmentView, ExpressionModel, Imitation, ModelRef, Scheme, Sketch, Slot, Stroke};
+use mimic_formats::{
+    Character, Enrollment, EnrollmentView, ExpressionModel, Imitation, ModelRef, Scheme, Sketch,
+    Slot, Stroke,
+};
 use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
 use mimic_tracker::pipeline::{enroll_jets, Reference, TrackerParams};
@@ -27,14 +30,19 @@ pub const W: u32 = 256;
 pub const H: u32 = 224;
 
 pub fn paper38(shape68: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    Scheme::paper38().from_ibug68(shape68).expect("paper38 converts from ibug68")
+    Scheme::paper38()
+        .from_ibug68(shape68)
+        .expect("paper38 converts from ibug68")
 }
 
 /// The pose of frame `k` of the test sequence: a face that moves, opens its mouth and smiles.
 pub fn pose_at(k: usize) -> FacePose {
     let t = k as f64 * 0.12;
     FacePose {
-        center: [128.0 + 12.0 * (t * 0.9).sin(), 108.0 + 6.0 * (t * 0.7).sin()],
+        center: [
+            128.0 + 12.0 * (t * 0.9).sin(),
+            108.0 + 6.0 * (t * 0.7).sin(),
+        ],
         eye_distance: 78.0,
         roll: 0.1 * (t * 0.6).sin(),
         mouth_open: 0.09 * (0.5 + 0.5 * (t * 1.3).sin()),
@@ -58,7 +66,13 @@ pub fn empty_frame(index: u64) -> Frame {
         s = s.wrapping_mul(1103515245).wrapping_add(12345);
         *v = 90 + ((s >> 24) % 40) as u8;
     }
-    Frame { width: W, height: H, rgb, index, timestamp: index as f64 / 25.0 }
+    Frame {
+        width: W,
+        height: H,
+        rgb,
+        index,
+        timestamp: index as f64 / 25.0,
+    }
 }
 
 /// Frames from memory.
@@ -84,7 +98,12 @@ impl FrameSource for VecSource {
 
 /// A factory that plays `frames` (again on every restart); `fps` None: as fast as possible.
 pub fn factory(frames: Vec<Frame>, fps: Option<f64>) -> SourceFactory {
-    Box::new(move || Ok(Box::new(VecSource { frames: frames.clone().into_iter(), fps }) as Box<dyn FrameSource>))
+    Box::new(move || {
+        Ok(Box::new(VecSource {
+            frames: frames.clone().into_iter(),
+            fps,
+        }) as Box<dyn FrameSource>)
+    })
 }
 
 pub fn sequence(n: usize) -> Vec<Frame> {
@@ -117,17 +136,34 @@ fn normalise(pts: &[[f64; 2]]) -> Vec<f64> {
     let n = pts.len() as f64;
     let cx = pts.iter().map(|p| p[0]).sum::<f64>() / n;
     let cy = pts.iter().map(|p| p[1]).sum::<f64>() / n;
-    let r = (pts.iter().map(|p| (p[0] - cx).powi(2) + (p[1] - cy).powi(2)).sum::<f64>() / n).sqrt();
-    pts.iter().flat_map(|p| [(p[0] - cx) / r, (p[1] - cy) / r]).collect()
+    let r = (pts
+        .iter()
+        .map(|p| (p[0] - cx).powi(2) + (p[1] - cy).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    pts.iter()
+        .flat_map(|p| [(p[0] - cx) / r, (p[1] - cy) / r])
+        .collect()
 }
 
 /// A paper38 model with two modes: mouth opening and smile, each ±3σ at the
 /// sequence's extremes.
 pub fn model() -> ExpressionModel {
-    let base = FacePose { center: [0.0, 0.0], eye_distance: 1.0, ..FacePose::default() };
+    let base = FacePose {
+        center: [0.0, 0.0],
+        eye_distance: 1.0,
+        ..FacePose::default()
+    };
     let mean = normalise(&paper38(&face_shape(&base)));
-    let open = normalise(&paper38(&face_shape(&FacePose { mouth_open: 0.09, ..base })));
-    let smile = normalise(&paper38(&face_shape(&FacePose { smile: 0.03, ..base })));
+    let open = normalise(&paper38(&face_shape(&FacePose {
+        mouth_open: 0.09,
+        ..base
+    })));
+    let smile = normalise(&paper38(&face_shape(&FacePose {
+        smile: 0.03,
+        ..base
+    })));
     let sub = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<f64>>();
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
     let d1 = sub(&open, &mean);
@@ -138,7 +174,11 @@ pub fn model() -> ExpressionModel {
     let d2: Vec<f64> = d2.iter().zip(&m1).map(|(x, y)| x - p * y).collect();
     let n2 = dot(&d2, &d2).sqrt();
     let m2: Vec<f64> = d2.iter().map(|x| x / n2).collect();
-    let pairs = |v: &[f64]| v.chunks_exact(2).map(|c| [c[0], c[1]]).collect::<Vec<[f64; 2]>>();
+    let pairs = |v: &[f64]| {
+        v.chunks_exact(2)
+            .map(|c| [c[0], c[1]])
+            .collect::<Vec<[f64; 2]>>()
+    };
     let lambdas = vec![(n1 / 3.0).powi(2), (n2 / 3.0).powi(2)];
     let (l1, l2) = (lambdas[0], lambdas[1]);
     let l = 38;
@@ -146,7 +186,11 @@ pub fn model() -> ExpressionModel {
         scheme: Scheme::paper38(),
         mean: pairs(&mean),
         eigen_expressions: vec![pairs(&m1), pairs(&m2)],
-        eigenvalues: if l1 >= l2 { lambdas.clone() } else { vec![l2, l1] },
+        eigenvalues: if l1 >= l2 {
+            lambdas.clone()
+        } else {
+            vec![l2, l1]
+        },
         eigenvalues_all: {
             let mut v = lambdas.clone();
             v.sort_by(|a, b| b.total_cmp(a));
@@ -182,33 +226,79 @@ impl Sorted for ExpressionModel {
 pub fn character(model: &ExpressionModel, name: &str, colour: &str) -> Character {
     let scale = 70.0;
     let (cx, cy) = (100.0, 110.0);
-    let mean: Vec<[f64; 3]> = model.mean.iter().map(|p| [cx + scale * p[0], cy + scale * p[1], 0.0]).collect();
+    let mean: Vec<[f64; 3]> = model
+        .mean
+        .iter()
+        .map(|p| [cx + scale * p[0], cy + scale * p[1], 0.0])
+        .collect();
     let sig: Vec<f64> = model.eigenvalues.iter().map(|l| l.sqrt() * scale).collect();
-    let modes: Vec<Vec<[f64; 3]>> = model.eigen_expressions.iter().map(|m| m.iter().map(|p| [p[0], p[1], 0.0]).collect()).collect();
+    let modes: Vec<Vec<[f64; 3]>> = model
+        .eigen_expressions
+        .iter()
+        .map(|m| m.iter().map(|p| [p[0], p[1], 0.0]).collect())
+        .collect();
     let shift = |k: usize, s: f64| -> Vec<[f64; 3]> {
-        mean.iter().zip(&modes[k]).map(|(p, d)| [p[0] + s * 3.0 * sig[k] * d[0], p[1] + s * 3.0 * sig[k] * d[1], 0.0]).collect()
+        mean.iter()
+            .zip(&modes[k])
+            .map(|(p, d)| {
+                [
+                    p[0] + s * 3.0 * sig[k] * d[0],
+                    p[1] + s * 3.0 * sig[k] * d[1],
+                    0.0,
+                ]
+            })
+            .collect()
     };
-    let mut sketches = vec![Sketch { slot: Slot::Mean, landmarks: mean.clone(), background: None }];
+    let mut sketches = vec![Sketch {
+        slot: Slot::Mean,
+        landmarks: mean.clone(),
+        background: None,
+    }];
     for k in 0..modes.len() {
-        sketches.push(Sketch { slot: Slot::Plus(k + 1), landmarks: shift(k, 1.0), background: None });
-        sketches.push(Sketch { slot: Slot::Minus(k + 1), landmarks: shift(k, -1.0), background: None });
+        sketches.push(Sketch {
+            slot: Slot::Plus(k + 1),
+            landmarks: shift(k, 1.0),
+            background: None,
+        });
+        sketches.push(Sketch {
+            slot: Slot::Minus(k + 1),
+            landmarks: shift(k, -1.0),
+            background: None,
+        });
     }
     let strokes = model
         .scheme
         .lines
         .iter()
-        .map(|l| Stroke { points: l.points.clone(), closed: l.closed, width: 3.0, color: colour.into(), fill: None })
+        .map(|l| Stroke {
+            points: l.points.clone(),
+            closed: l.closed,
+            width: 3.0,
+            color: colour.into(),
+            fill: None,
+        })
         .collect();
     Character {
         name: name.into(),
         dims: 2,
         canvas: [200.0, 220.0],
-        model: ModelRef { path: "model.npz".into(), m: modes.len(), scheme: "paper38".into(), eigenvalues: model.eigenvalues.clone() },
+        model: ModelRef {
+            path: "model.npz".into(),
+            m: modes.len(),
+            scheme: "paper38".into(),
+            eigenvalues: model.eigenvalues.clone(),
+        },
         landmarks: model.scheme.points.iter().map(|p| p.name.clone()).collect(),
         strokes,
         sketches,
         mesh: None,
-        imitation: Some(Imitation { mean, modes, sigma: sig, modes_negative: None, sigma_negative: None }),
+        imitation: Some(Imitation {
+            mean,
+            modes,
+            sigma: sig,
+            modes_negative: None,
+            sigma_negative: None,
+        }),
     }
 }
 
@@ -238,7 +328,12 @@ pub fn tracking(model: Option<&ExpressionModel>) -> Tracking {
         m.write(&p).unwrap();
         p
     });
-    let args = Args { enrollment: Some(ep), model: mp, no_fit: true, ..Args::default() };
+    let args = Args {
+        enrollment: Some(ep),
+        model: mp,
+        no_fit: true,
+        ..Args::default()
+    };
     let setup = mimic_viewer::load_local(&args, "synthetic").unwrap();
     setup.tracking.expect("a tracker from the test enrollment")
 }
@@ -247,12 +342,19 @@ pub fn tracking(model: Option<&ExpressionModel>) -> Tracking {
 /// `viewer INPUT` makes it (no enrollment: fit, learn, verify).
 pub fn auto_tracking() -> (Tracking, Option<ExpressionModel>) {
     let setup = mimic_viewer::load_local(&Args::default(), "synthetic").unwrap();
-    (setup.tracking.expect("a tracker from the defaults"), setup.model)
+    (
+        setup.tracking.expect("a tracker from the defaults"),
+        setup.model,
+    )
 }
 
 /// A local viewer playing `frames` with the test model and `character`,
 /// tracked by the test enrollment's jets alone.
-pub fn local_app(frames: Vec<Frame>, character: Option<(PathBuf, Character)>, worker: WorkerConfig) -> ViewerApp {
+pub fn local_app(
+    frames: Vec<Frame>,
+    character: Option<(PathBuf, Character)>,
+    worker: WorkerConfig,
+) -> ViewerApp {
     let m = model();
     let t = tracking(Some(&m));
     let w = Worker::spawn(factory(frames, None), Some(t), worker.clone(), None);
@@ -260,7 +362,11 @@ pub fn local_app(frames: Vec<Frame>, character: Option<(PathBuf, Character)>, wo
         model: Some(m),
         character,
         lines: Scheme::paper38().lines,
-        controls: Controls { paused: worker.paused, looping: worker.looping, ..Controls::default() },
+        controls: Controls {
+            paused: worker.paused,
+            looping: worker.looping,
+            ..Controls::default()
+        },
         frame_size: (W, H),
         enrollment: Some(PathBuf::from("enrollment.npz")),
         ..Config::default()
@@ -277,7 +383,11 @@ pub fn auto_app(frames: Vec<Frame>, worker: WorkerConfig) -> ViewerApp {
     let config = Config {
         model,
         lines,
-        controls: Controls { paused: worker.paused, looping: worker.looping, ..Controls::default() },
+        controls: Controls {
+            paused: worker.paused,
+            looping: worker.looping,
+            ..Controls::default()
+        },
         frame_size: (W, H),
         ..Config::default()
     };
