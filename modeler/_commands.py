@@ -82,8 +82,7 @@ def _canvas_size(text):
 
 def cmd_character3d(args, out, err):
     """``modeler character3d``: a dims = 3 character from a mesh (see `modeler.mesh3d`)."""
-    from .mesh3d import (MAX_VERTICES, decimate_mesh, load_mesh, load_targets,
-                         prefill_mesh)
+    from .mesh3d import MAX_VERTICES, decimate_mesh, load_mesh, load_targets, prefill_mesh
     from .prefill import read_correspondence, resolve_correspondence
 
     _check_output(args.output)
