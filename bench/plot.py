@@ -3,6 +3,7 @@
 Usage: python bench/plot.py OUT_DIR   (the folder tracker bench wrote)
 Writes OUT_DIR/nme_per_frame.png and OUT_DIR/ced.png.
 """
+
 import csv
 import sys
 from pathlib import Path

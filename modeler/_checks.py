@@ -33,8 +33,7 @@ def as_shapes(shapes, name="shapes", dims=(2,)):
     if isinstance(shapes, np.ndarray) and shapes.ndim == 3:
         arr = np.asarray(shapes, dtype=np.float64)
         if arr.shape[2] not in dims:
-            raise ModelerError(
-                f"{name}: expected shape (N, n, {dims[0]}), found {arr.shape}")
+            raise ModelerError(f"{name}: expected shape (N, n, {dims[0]}), found {arr.shape}")
     else:
         items = [as_shape(s, f"{name}[{i}]", dims) for i, s in enumerate(shapes)]
         if not items:
@@ -45,7 +44,8 @@ def as_shapes(shapes, name="shapes", dims=(2,)):
                 raise ModelerError(
                     f"{name}[{i}]: has {s.shape[0]} points of {s.shape[1]} "
                     f"coordinates, but {name}[0] has {n0[0]} of {n0[1]} "
-                    f"(mixed point counts)")
+                    f"(mixed point counts)"
+                )
         arr = np.stack(items)
     if arr.shape[0] < 1:
         raise ModelerError(f"{name}: no shapes given")
@@ -72,5 +72,4 @@ def _check_finite(arr, name):
     if bad.any():
         idx = np.argwhere(bad)[0]
         where = "".join(f"[{i}]" for i in idx[:-1])
-        raise ModelerError(
-            f"{name}{where}: point is not finite (NaN or infinity)")
+        raise ModelerError(f"{name}{where}: point is not finite (NaN or infinity)")

@@ -10,8 +10,7 @@ import importlib
 from .errors import ModelerError
 
 # Where each name lives, in case the package's __init__ does not re-export it.
-_SUBMODULES = ("scheme", "samples", "points", "track", "ref68",
-               "expression_model", "character", "errors")
+_SUBMODULES = ("scheme", "samples", "points", "track", "ref68", "expression_model", "character", "errors")
 
 
 def get(name):

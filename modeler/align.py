@@ -17,9 +17,15 @@ import numpy as np
 from ._checks import as_shape, as_weights
 from .errors import ModelerError
 
-__all__ = ["Similarity", "similarity_align", "similarity_align_many",
-           "apply_similarity",
-           "invert_similarity", "compose_similarity", "IDENTITY"]
+__all__ = [
+    "Similarity",
+    "similarity_align",
+    "similarity_align_many",
+    "apply_similarity",
+    "invert_similarity",
+    "compose_similarity",
+    "IDENTITY",
+]
 
 
 class Similarity(NamedTuple):
@@ -76,8 +82,7 @@ def similarity_align(src, dst, weights=None):
     src = as_shape(src, "src")
     dst = as_shape(dst, "dst")
     if src.shape != dst.shape:
-        raise ModelerError(
-            f"dst: has {dst.shape[0]} points but src has {src.shape[0]}")
+        raise ModelerError(f"dst: has {dst.shape[0]} points but src has {src.shape[0]}")
     w = as_weights(weights, src.shape[0])
     wsum = w.sum()
     cs = w @ src / wsum
@@ -86,15 +91,12 @@ def similarity_align(src, dst, weights=None):
     y = dst - cd
     norm = np.sum(w * np.sum(x * x, axis=1))
     if norm <= 1e-300 * max(1.0, np.abs(src).max()) or norm == 0.0:
-        raise ModelerError(
-            "src: all weighted points coincide, so no scale or rotation can "
-            "be found")
+        raise ModelerError("src: all weighted points coincide, so no scale or rotation can be found")
     a = np.sum(w * (x[:, 0] * y[:, 0] + x[:, 1] * y[:, 1])) / norm
     b = np.sum(w * (x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0])) / norm
     s = float(np.hypot(a, b))
     if s == 0.0:
-        raise ModelerError(
-            "dst: all weighted points coincide, so the best scale is 0")
+        raise ModelerError("dst: all weighted points coincide, so the best scale is 0")
     theta = float(np.arctan2(b, a))
     # t = cd - R(s, theta) cs: the centroids correspond.
     tx = float(cd[0] - (a * cs[0] - b * cs[1]))
@@ -126,8 +128,7 @@ def similarity_align_many(src, dst, weights=None):
     x = np.asarray(src, dtype=np.float64)
     y = as_shape(dst, "dst")
     if x.ndim != 3 or x.shape[1:] != y.shape:
-        raise ModelerError(
-            f"src: expected shape (N, {y.shape[0]}, 2), found {x.shape}")
+        raise ModelerError(f"src: expected shape (N, {y.shape[0]}, 2), found {x.shape}")
     w = as_weights(weights, y.shape[0])
     wsum = w.sum()
     cs = np.einsum("j,ijk->ik", w, x) / wsum
@@ -137,9 +138,7 @@ def similarity_align_many(src, dst, weights=None):
     norm = np.einsum("j,ijk->i", w, xc * xc)
     bad = np.flatnonzero(~(norm > 0))
     if bad.size:
-        raise ModelerError(
-            f"src[{bad[0]}]: all weighted points coincide, so no scale or "
-            f"rotation can be found")
+        raise ModelerError(f"src[{bad[0]}]: all weighted points coincide, so no scale or rotation can be found")
     a = np.einsum("j,ij->i", w, xc[..., 0] * yc[:, 0] + xc[..., 1] * yc[:, 1]) / norm
     b = np.einsum("j,ij->i", w, xc[..., 0] * yc[:, 1] - xc[..., 1] * yc[:, 0]) / norm
     tx = cd[0] - (a * cs[:, 0] - b * cs[:, 1])
@@ -207,8 +206,7 @@ def invert_similarity(t):
     if not np.isfinite(s) or s <= 0:
         raise ModelerError(f"transform: scale must be > 0, found {s}")
     c, sn = np.cos(theta), np.sin(theta)
-    return Similarity(1.0 / s, -theta, -(tx * c + ty * sn) / s,
-                      (tx * sn - ty * c) / s)
+    return Similarity(1.0 / s, -theta, -(tx * c + ty * sn) / s, (tx * sn - ty * c) / s)
 
 
 def compose_similarity(first, then):

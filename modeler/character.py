@@ -14,8 +14,7 @@ from ._checks import as_shape, as_shapes
 from .align import apply_similarity, invert_similarity, similarity_align
 from .errors import ModelerError
 
-__all__ = ["Imitation", "build_character", "character_shape",
-           "mode_inconsistency", "align_sketch"]
+__all__ = ["Imitation", "build_character", "character_shape", "mode_inconsistency", "align_sketch"]
 
 
 @dataclass
@@ -158,13 +157,13 @@ def build_character(x0, x_plus, x_minus, asymmetric=False, align=None):
     xm = as_shapes(x_minus, "x_minus", dims=(2, 3))
     if xp.shape[0] != xm.shape[0]:
         raise ModelerError(
-            f"sketches: {xp.shape[0]} '+' sketches but {xm.shape[0]} '-' "
-            f"sketches; need one of each per mode")
+            f"sketches: {xp.shape[0]} '+' sketches but {xm.shape[0]} '-' sketches; need one of each per mode"
+        )
     for name, arr in (("x_plus", xp), ("x_minus", xm)):
         if arr.shape[1:] != (l, d):
             raise ModelerError(
-                f"{name}: sketches have {arr.shape[1]} landmarks of "
-                f"{arr.shape[2]} coordinates, x0 has {l} of {d}")
+                f"{name}: sketches have {arr.shape[1]} landmarks of {arr.shape[2]} coordinates, x0 has {l} of {d}"
+            )
     if align is None:
         align = d == 2
     if align:
@@ -182,12 +181,10 @@ def build_character(x0, x_plus, x_minus, asymmetric=False, align=None):
     down = x0 - xm
     sig_p = np.linalg.norm(up.reshape(len(up), -1), axis=1) / 3.0
     sig_m = np.linalg.norm(down.reshape(len(down), -1), axis=1) / 3.0
-    return Imitation(x0, _unit(up, 3.0 * sig_p), sig_p,
-                     _unit(down, 3.0 * sig_m), sig_m, inconsistency=incons)
+    return Imitation(x0, _unit(up, 3.0 * sig_p), sig_p, _unit(down, 3.0 * sig_m), sig_m, inconsistency=incons)
 
 
-def character_shape(e, face_eigenvalues, mean, modes, sigma,
-                    modes_negative=None, sigma_negative=None):
+def character_shape(e, face_eigenvalues, mean, modes, sigma, modes_negative=None, sigma_negative=None):
     """Character shape for a face expression: ``u = ū + Σ (e_i/√λ_i) σ_i ũ_i``.
 
     Parameters
@@ -222,7 +219,8 @@ def character_shape(e, face_eigenvalues, mean, modes, sigma,
     if e.shape[-1] != m or lam.shape != (m,) or sigma.shape != (m,):
         raise ModelerError(
             f"e: expected {m} coefficients with {m} face eigenvalues and "
-            f"{m} sigmas, found {e.shape[-1]}, {lam.shape[0]}, {sigma.shape[0]}")
+            f"{m} sigmas, found {e.shape[-1]}, {lam.shape[0]}, {sigma.shape[0]}"
+        )
     if np.any(lam <= 0):
         raise ModelerError("face_eigenvalues: must all be > 0")
     z = e / np.sqrt(lam)  # the expression in standard deviations
@@ -233,5 +231,4 @@ def character_shape(e, face_eigenvalues, mean, modes, sigma,
     sneg = np.asarray(sigma_negative, dtype=np.float64)
     pos_part = np.where(z >= 0, z, 0.0) * sigma
     neg_part = np.where(z < 0, z, 0.0) * sneg
-    return (mean + np.tensordot(pos_part, modes, axes=([-1], [0]))
-            + np.tensordot(neg_part, neg, axes=([-1], [0])))
+    return mean + np.tensordot(pos_part, modes, axes=([-1], [0])) + np.tensordot(neg_part, neg, axes=([-1], [0]))

@@ -23,9 +23,16 @@ import numpy as np
 
 from .errors import ModelerError
 
-__all__ = ["ExpressionClassifier", "fit_classifier", "predict",
-           "stratified_folds", "cross_validate", "classifier_to_dict",
-           "classifier_from_dict", "read_labels"]
+__all__ = [
+    "ExpressionClassifier",
+    "fit_classifier",
+    "predict",
+    "stratified_folds",
+    "cross_validate",
+    "classifier_to_dict",
+    "classifier_from_dict",
+    "read_labels",
+]
 
 
 @dataclass
@@ -109,9 +116,7 @@ def predict(classifier, e):
     """
     e = np.atleast_2d(np.asarray(e, dtype=np.float64))
     if e.shape[1] != classifier.means.shape[1]:
-        raise ModelerError(
-            f"e: {e.shape[1]} coefficients, the classifier has "
-            f"{classifier.means.shape[1]}")
+        raise ModelerError(f"e: {e.shape[1]} coefficients, the classifier has {classifier.means.shape[1]}")
     z = e / classifier.sigma
     mu = classifier.means / classifier.sigma
     d2 = np.sum((z[:, None, :] - mu[None]) ** 2, axis=-1)
@@ -168,14 +173,14 @@ def cross_validate(e, labels, sigma, k=5, seed=0):
     lab = np.array(labels)
     classes = sorted(set(labels))
     if len(classes) < 2:
-        raise ModelerError(
-            f"labels: need at least 2 classes, found {len(classes)}")
+        raise ModelerError(f"labels: need at least 2 classes, found {len(classes)}")
     smallest = min(int(np.sum(lab == c)) for c in classes)
     if smallest < 2:
         bad = [c for c in classes if np.sum(lab == c) < 2]
         raise ModelerError(
             f"labels: class {', '.join(repr(b) for b in bad)} has fewer than 2 "
-            f"samples; cross-validation needs at least 2 per class")
+            f"samples; cross-validation needs at least 2 per class"
+        )
     k = int(max(2, min(k, smallest)))
     folds = stratified_folds(labels, k, seed)
     pred = np.empty(len(lab), dtype=object)
@@ -185,12 +190,16 @@ def cross_validate(e, labels, sigma, k=5, seed=0):
         clf = fit_classifier(e[~test], lab[~test], sigma)
         pred[test] = predict(clf, e[test])
         accs.append(float(np.mean(pred[test] == lab[test])))
-    confusion = {c: {d: int(np.sum((lab == c) & (pred == d))) for d in classes}
-                 for c in classes}
+    confusion = {c: {d: int(np.sum((lab == c) & (pred == d))) for d in classes} for c in classes}
     chance = max(np.sum(lab == c) for c in classes) / len(lab)
-    return {"folds": k, "accuracy": float(np.mean(pred == lab)),
-            "accuracy_sd": float(np.std(accs)), "chance": float(chance),
-            "n": int(len(lab)), "confusion": confusion}
+    return {
+        "folds": k,
+        "accuracy": float(np.mean(pred == lab)),
+        "accuracy_sd": float(np.std(accs)),
+        "chance": float(chance),
+        "n": int(len(lab)),
+        "confusion": confusion,
+    }
 
 
 def classifier_to_dict(classifier):
@@ -203,12 +212,19 @@ def classifier_to_dict(classifier):
     ['a', 'b']
     """
     c = classifier
-    return {"format": "mimic.classifier", "version": 1,
-            "method": "nearest_class_mean", "metric": "sigma_normalised",
-            "m": int(c.means.shape[1]), "sigma": c.sigma.tolist(),
-            "model": c.model, "classes": list(c.classes),
-            "means": c.means.tolist(), "counts": [int(x) for x in c.counts],
-            "cv": c.cv}
+    return {
+        "format": "mimic.classifier",
+        "version": 1,
+        "method": "nearest_class_mean",
+        "metric": "sigma_normalised",
+        "m": int(c.means.shape[1]),
+        "sigma": c.sigma.tolist(),
+        "model": c.model,
+        "classes": list(c.classes),
+        "means": c.means.tolist(),
+        "counts": [int(x) for x in c.counts],
+        "cv": c.cv,
+    }
 
 
 def classifier_from_dict(doc):
@@ -220,8 +236,7 @@ def classifier_from_dict(doc):
     >>> classifier_from_dict(classifier_to_dict(c)).classes
     ['a', 'b']
     """
-    if not isinstance(doc, dict) or doc.get("format") != "mimic.classifier" \
-            or doc.get("version") != 1:
+    if not isinstance(doc, dict) or doc.get("format") != "mimic.classifier" or doc.get("version") != 1:
         raise ModelerError("classifier: not a mimic.classifier version 1 object")
     try:
         means = np.asarray(doc["means"], dtype=np.float64)
@@ -232,8 +247,7 @@ def classifier_from_dict(doc):
         raise ModelerError(f"classifier: bad field ({exc})") from None
     if means.shape != (len(classes), sigma.shape[0]):
         raise ModelerError("classifier: means do not match classes and sigma")
-    return ExpressionClassifier(classes, means, sigma, counts,
-                                dict(doc.get("cv") or {}), doc.get("model"))
+    return ExpressionClassifier(classes, means, sigma, counts, dict(doc.get("cv") or {}), doc.get("model"))
 
 
 def read_labels(path):
@@ -259,11 +273,8 @@ def read_labels(path):
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ModelerError(f"{path}: not a JSON file ({exc})") from None
     if not isinstance(doc, dict) or not doc:
-        raise ModelerError(
-            f"{path}: expected a non-empty JSON object {{sample_id or frame: "
-            f"label}}")
+        raise ModelerError(f"{path}: expected a non-empty JSON object {{sample_id or frame: label}}")
     for k, v in doc.items():
         if not isinstance(v, (str, int)) or isinstance(v, bool):
-            raise ModelerError(f"{path}: label of '{k}': expected a string, "
-                               f"found {json.dumps(v)[:40]}")
+            raise ModelerError(f"{path}: label of '{k}': expected a string, found {json.dumps(v)[:40]}")
     return {str(k): str(v) for k, v in doc.items()}

@@ -76,7 +76,8 @@ def input_kind(path):
         return "pts"
     raise ModelerError(
         f"{path}: not a sample set (.json), track (.csv), reference track "
-        f"(.ref68.csv), .pts file or folder of .pts files")
+        f"(.ref68.csv), .pts file or folder of .pts files"
+    )
 
 
 def _stem(path):
@@ -97,8 +98,7 @@ class _Progress:
     def update(self, done):
         if self.active and (done % self.every == 0 or done == self.total):
             end = "\n" if done == self.total else ""
-            print(f"\r{self.label}: {done}/{self.total}", end=end,
-                  file=self.stream, flush=True)
+            print(f"\r{self.label}: {done}/{self.total}", end=end, file=self.stream, flush=True)
 
 
 def _from_samples(path, scheme, accepted_only):
@@ -174,8 +174,7 @@ def _from_reference(path, scheme):
     return scheme, pts, ids, srcs
 
 
-def load_inputs(paths, scheme=None, accepted_only=False,
-                progress_stream=sys.stderr, max_per_input=None):
+def load_inputs(paths, scheme=None, accepted_only=False, progress_stream=sys.stderr, max_per_input=None):
     """Gather training shapes from every input.
 
     Parameters
@@ -241,22 +240,22 @@ def load_inputs(paths, scheme=None, accepted_only=False,
         if sch.name != target.name or sch.n != target.n:
             raise ModelerError(
                 f"{p}: is in scheme '{sch.name}' ({sch.n} points), the other "
-                f"inputs are in '{target.name}' ({target.n} points)")
+                f"inputs are in '{target.name}' ({target.n} points)"
+            )
         if max_per_input is not None and len(pts) > max_per_input:
             keep = np.unique(np.linspace(0, len(pts) - 1, max_per_input).round().astype(int))
             pts, i, s = [pts[k] for k in keep], [i[k] for k in keep], [s[k] for k in keep]
         for j, shape in enumerate(pts):
             if not np.all(np.isfinite(shape)):
-                raise ModelerError(
-                    f"{p}: shape {i[j]} has unplaced or non-finite points")
+                raise ModelerError(f"{p}: shape {i[j]} has unplaced or non-finite points")
         all_pts += pts
         ids += i
         srcs += s
         counts[str(p)] = len(pts)
     if not all_pts:
         raise ModelerError(
-            "no usable shapes in the inputs (no accepted samples, successful "
-            "track rows or found reference rows)")
+            "no usable shapes in the inputs (no accepted samples, successful track rows or found reference rows)"
+        )
     # Ids must be unique for reports; the same video in two inputs repeats them.
     seen = {}
     for j, x in enumerate(ids):

@@ -26,20 +26,79 @@ __all__ = ["MP_TO_IBUG68", "apply_landmark_map", "learn_landmark_map", "table_ma
 #: Sep. 2024), table ``mp2dlib_correspondence``; 0-based, iBUG order.
 MP_TO_IBUG68 = (
     # jaw 0-16
-    (127,), (234,), (93,), (132, 58), (58, 172), (136,), (150,), (176,), (152,),
-    (400,), (379,), (365,), (397, 288), (361,), (323,), (454,), (356,),
+    (127,),
+    (234,),
+    (93,),
+    (132, 58),
+    (58, 172),
+    (136,),
+    (150,),
+    (176,),
+    (152,),
+    (400,),
+    (379,),
+    (365,),
+    (397, 288),
+    (361,),
+    (323,),
+    (454,),
+    (356,),
     # brows 17-21 (subject's right), 22-26
-    (70,), (63,), (105,), (66,), (107,),
-    (336,), (296,), (334,), (293,), (300,),
+    (70,),
+    (63,),
+    (105,),
+    (66,),
+    (107,),
+    (336,),
+    (296,),
+    (334,),
+    (293,),
+    (300,),
     # nose 27-35
-    (168, 6), (197, 195), (5,), (4,), (75,), (97,), (2,), (326,), (305,),
+    (168, 6),
+    (197, 195),
+    (5,),
+    (4,),
+    (75,),
+    (97,),
+    (2,),
+    (326,),
+    (305,),
     # right eye 36-41, left eye 42-47
-    (33,), (160,), (158,), (133,), (153,), (144,),
-    (362,), (385,), (387,), (263,), (373,), (380,),
+    (33,),
+    (160,),
+    (158,),
+    (133,),
+    (153,),
+    (144,),
+    (362,),
+    (385,),
+    (387,),
+    (263,),
+    (373,),
+    (380,),
     # outer mouth 48-59
-    (61,), (39,), (37,), (0,), (267,), (269,), (291,), (321,), (314,), (17,), (84,), (91,),
+    (61,),
+    (39,),
+    (37,),
+    (0,),
+    (267,),
+    (269,),
+    (291,),
+    (321,),
+    (314,),
+    (17,),
+    (84,),
+    (91,),
     # inner mouth 60-67
-    (78,), (82,), (13,), (312,), (308,), (317,), (14,), (87,),
+    (78,),
+    (82,),
+    (13,),
+    (312,),
+    (308,),
+    (317,),
+    (14,),
+    (87,),
 )
 
 
@@ -83,7 +142,7 @@ def table_map(table=MP_TO_IBUG68):
     for j, row in enumerate(table):
         for c in range(k):
             ix[j, c] = row[min(c, len(row) - 1)]
-        w[j, :len(row)] = 1.0 / len(row)
+        w[j, : len(row)] = 1.0 / len(row)
     return ix, w
 
 
@@ -126,9 +185,13 @@ def learn_landmark_map(meshes, targets, neighbours=16, ridge=1e-3, table=MP_TO_I
     meshes = np.asarray(meshes, dtype=np.float64)[:, :, :2]
     targets = np.asarray(targets, dtype=np.float64)
     if meshes.ndim != 3 or targets.ndim != 3 or len(meshes) != len(targets):
-        raise ModelerError(f"landmark map: {len(meshes)} meshes and {len(targets)} point sets, expected as many of each")
+        raise ModelerError(
+            f"landmark map: {len(meshes)} meshes and {len(targets)} point sets, expected as many of each"
+        )
     if len(meshes) < 2:
-        raise ModelerError(f"landmark map: {len(meshes)} training faces; at least 2 are needed (dozens for a useful map)")
+        raise ModelerError(
+            f"landmark map: {len(meshes)} training faces; at least 2 are needed (dozens for a useful map)"
+        )
     n, v = targets.shape[1], meshes.shape[1]
     if n != len(table):
         raise ModelerError(f"landmark map: the points have {n} entries, the table {len(table)}")
@@ -146,7 +209,7 @@ def learn_landmark_map(meshes, targets, neighbours=16, ridge=1e-3, table=MP_TO_I
         base = list(row)
         centre = ref[base].mean(axis=0)
         order = [int(i) for i in np.argsort(np.linalg.norm(ref - centre, axis=1))]
-        cand = base + [i for i in order if i not in base][:k - len(base)]
+        cand = base + [i for i in order if i not in base][: k - len(base)]
         w0 = np.zeros(k)
         for b in base:
             w0[cand.index(b)] += 1.0 / len(base)

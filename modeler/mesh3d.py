@@ -18,8 +18,16 @@ import numpy as np
 from .errors import ModelerError
 from .prefill import prefill_sketches
 
-__all__ = ["MAX_VERTICES", "MESH_SUFFIXES", "load_mesh", "decimate_mesh",
-           "find_targets", "load_targets", "prefill_mesh", "mesh_view"]
+__all__ = [
+    "MAX_VERTICES",
+    "MESH_SUFFIXES",
+    "load_mesh",
+    "decimate_mesh",
+    "find_targets",
+    "load_targets",
+    "prefill_mesh",
+    "mesh_view",
+]
 
 #: Meshes above this many vertices are decimated (no targets) or refused.
 MAX_VERTICES = 5000
@@ -61,17 +69,14 @@ def load_mesh(path):
     if not p.is_file():
         raise ModelerError(f"{path}: no such file")
     if p.suffix.lower() not in MESH_SUFFIXES:
-        raise ModelerError(
-            f"{path}: not a mesh file (expected one of "
-            f"{', '.join(MESH_SUFFIXES)})")
+        raise ModelerError(f"{path}: not a mesh file (expected one of {', '.join(MESH_SUFFIXES)})")
     try:
         mesh = trimesh.load(str(p), force="mesh", process=False)
     except Exception as exc:  # trimesh raises many kinds for bad files
         raise ModelerError(f"{path}: cannot read the mesh ({exc})") from None
     v = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64)
     f = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
-    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 3 or f.ndim != 2 \
-            or f.shape[1] != 3 or len(f) < 1:
+    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 3 or f.ndim != 2 or f.shape[1] != 3 or len(f) < 1:
         raise ModelerError(f"{path}: no triangles in the file")
     if not np.all(np.isfinite(v)):
         raise ModelerError(f"{path}: vertex coordinates are not all finite")
@@ -154,9 +159,7 @@ def find_targets(folder, m):
             continue
         key = (mt.group(1), int(mt.group(2)))
         if key in slots:
-            raise ModelerError(
-                f"{folder}: slot {key[0]}{key[1]} given twice ({slots[key].name} "
-                f"and {f.name})")
+            raise ModelerError(f"{folder}: slot {key[0]}{key[1]} given twice ({slots[key].name} and {f.name})")
         slots[key] = f
     want = [(s, k) for k in range(1, m + 1) for s in ("plus", "minus")]
     missing = [f"{s}{k}" for s, k in want if (s, k) not in slots]
@@ -164,10 +167,10 @@ def find_targets(folder, m):
         raise ModelerError(
             f"{folder}: the model has m = {m} modes, so 2m = {2 * m} targets "
             f"plus1 … plus{m}, minus1 … minus{m} are needed; missing "
-            f"{', '.join(missing)}")
+            f"{', '.join(missing)}"
+        )
     extra = sorted(f.name for (s, k), f in slots.items() if k > m)
-    return ([slots[("plus", k)] for k in range(1, m + 1)],
-            [slots[("minus", k)] for k in range(1, m + 1)], extra)
+    return ([slots[("plus", k)] for k in range(1, m + 1)], [slots[("minus", k)] for k in range(1, m + 1)], extra)
 
 
 def load_targets(folder, m, vertex_count):
@@ -199,7 +202,8 @@ def load_targets(folder, m, vertex_count):
                 raise ModelerError(
                     f"{f}: has {len(v)} vertices, the mean mesh has "
                     f"{vertex_count} (targets must keep the mean's vertices, "
-                    f"in order)")
+                    f"in order)"
+                )
             arrs.append(v)
         out.append(np.stack(arrs) if arrs else np.zeros((0, vertex_count, 3)))
     return out[0], out[1], extra
@@ -217,8 +221,7 @@ def mesh_view(vertices):
     return np.stack([v[:, 0], -v[:, 1]], axis=1)
 
 
-def prefill_mesh(vertices, face_mean, face_modes, face_sigma, correspondence,
-                 k=3.0):
+def prefill_mesh(vertices, face_mean, face_modes, face_sigma, correspondence, k=3.0):
     """Targets at ``e_i = ±kσ_i`` for a mesh, carried over from the face.
 
     The 2D warp of `modeler.prefill.prefill_sketches` on the vertices'
@@ -250,8 +253,7 @@ def prefill_mesh(vertices, face_mean, face_modes, face_sigma, correspondence,
     """
     v = np.asarray(vertices, dtype=np.float64)
     view = mesh_view(v)
-    xp2, xm2 = prefill_sketches(view, face_mean, face_modes, face_sigma,
-                                correspondence, k=k)
+    xp2, xm2 = prefill_sketches(view, face_mean, face_modes, face_sigma, correspondence, k=k)
 
     def back(s2):
         out = np.repeat(v[None], len(s2), axis=0)

@@ -18,9 +18,19 @@ from .align import apply_similarity, invert_similarity, similarity_align
 from .errors import ModelerError
 from .procrustes import generalized_procrustes
 
-__all__ = ["ExpressionModel", "pca", "choose_modes", "project", "clamp",
-           "reconstruct", "mahalanobis", "reconstruction_error",
-           "build_model", "align_to_model", "fit"]
+__all__ = [
+    "ExpressionModel",
+    "pca",
+    "choose_modes",
+    "project",
+    "clamp",
+    "reconstruct",
+    "mahalanobis",
+    "reconstruction_error",
+    "build_model",
+    "align_to_model",
+    "fit",
+]
 
 
 @dataclass
@@ -107,9 +117,7 @@ def pca(aligned):
     x = as_shapes(aligned, "aligned")
     n_shapes, n, d = x.shape
     if n_shapes < 2:
-        raise ModelerError(
-            f"aligned: need at least 2 samples for a covariance, found "
-            f"{n_shapes}")
+        raise ModelerError(f"aligned: need at least 2 samples for a covariance, found {n_shapes}")
     flat = x.reshape(n_shapes, n * d)
     mu = flat.mean(axis=0)
     dev = flat - mu
@@ -160,9 +168,7 @@ def choose_modes(eigenvalues, variance=0.97, modes=None):
     lam = np.asarray(eigenvalues, dtype=np.float64).reshape(-1)
     total = lam.sum() if lam.size else 0.0
     if not total > 0:
-        raise ModelerError(
-            "samples: no variation at all (all samples are identical after "
-            "alignment)")
+        raise ModelerError("samples: no variation at all (all samples are identical after alignment)")
     # Eigenvalues below this are rounding noise, not modes.
     positive = int(np.sum(lam > total * 1e-12))
     if modes is not None:
@@ -172,7 +178,8 @@ def choose_modes(eigenvalues, variance=0.97, modes=None):
         if modes > positive:
             raise ModelerError(
                 f"modes: {modes} asked, but the samples give only {positive} "
-                f"non-zero modes (too few samples, or too little variation)")
+                f"non-zero modes (too few samples, or too little variation)"
+            )
         return modes
     if not 0 < variance <= 1:
         raise ModelerError(f"variance: must be in (0, 1], found {variance}")
@@ -213,8 +220,8 @@ def project(shape_aligned, model):
     v = np.asarray(shape_aligned, dtype=np.float64)
     if v.shape[-2:] != mean.shape:
         raise ModelerError(
-            f"shape: expected {mean.shape[0]} points of the model, found "
-            f"{v.shape[-2] if v.ndim >= 2 else v.shape}")
+            f"shape: expected {mean.shape[0]} points of the model, found {v.shape[-2] if v.ndim >= 2 else v.shape}"
+        )
     dev = (v - mean).reshape(v.shape[:-2] + (-1,))
     return dev @ modes.reshape(modes.shape[0], dev.shape[-1]).T
 
@@ -257,8 +264,7 @@ def reconstruct(e, model):
     mean, modes = _model_arrays(model)
     e = np.asarray(e, dtype=np.float64)
     if e.shape[-1] != modes.shape[0]:
-        raise ModelerError(
-            f"e: expected {modes.shape[0]} coefficients, found {e.shape[-1]}")
+        raise ModelerError(f"e: expected {modes.shape[0]} coefficients, found {e.shape[-1]}")
     return mean + np.tensordot(e, modes, axes=([-1], [0]))
 
 
@@ -318,8 +324,7 @@ def align_to_model(shape, model):
     mean, _ = _model_arrays(model)
     v = as_shape(shape, "shape")
     if v.shape != mean.shape:
-        raise ModelerError(
-            f"shape: has {v.shape[0]} points, the model has {mean.shape[0]}")
+        raise ModelerError(f"shape: has {v.shape[0]} points, the model has {mean.shape[0]}")
     w = getattr(model, "weights", None)
     t = similarity_align(v, mean, w)
     return apply_similarity(v, t), t
@@ -355,8 +360,7 @@ def fit(shape, model, k=3.0):
     return e, apply_similarity(reconstruct(e, model), invert_similarity(t))
 
 
-def build_model(shapes, weights=None, variance=0.97, modes=None,
-                sample_ids=None, scheme=None, tol=1e-10, max_iter=100):
+def build_model(shapes, weights=None, variance=0.97, modes=None, sample_ids=None, scheme=None, tol=1e-10, max_iter=100):
     """Build an expression model from sample shapes (section 3.1).
 
     Aligns the shapes to their mean (`generalized_procrustes`), runs `pca`
@@ -401,24 +405,20 @@ def build_model(shapes, weights=None, variance=0.97, modes=None,
     x = as_shapes(shapes, "samples")
     n_shapes, n = x.shape[:2]
     if n_shapes < 2:
-        raise ModelerError(
-            f"samples: need at least 2 samples, found {n_shapes}")
+        raise ModelerError(f"samples: need at least 2 samples, found {n_shapes}")
     if modes is not None and modes >= n_shapes:
         raise ModelerError(
-            f"modes: {modes} asked, but {n_shapes} samples give at most "
-            f"{n_shapes - 1} modes (too few samples)")
+            f"modes: {modes} asked, but {n_shapes} samples give at most {n_shapes - 1} modes (too few samples)"
+        )
     if sample_ids is not None and len(sample_ids) != n_shapes:
-        raise ModelerError(
-            f"sample_ids: {len(sample_ids)} ids for {n_shapes} samples")
+        raise ModelerError(f"sample_ids: {len(sample_ids)} ids for {n_shapes} samples")
     w = as_weights(weights, n)
     aligned, mean, _ = generalized_procrustes(x, w, tol=tol, max_iter=max_iter)
     _, vecs, lam = pca(aligned)
     # Alignment removes 4 degrees of freedom and rounding leaves ~1e-30
     # eigenvalues; "no variation" is relative to the shape's own size (1).
     if not lam.sum() > 1e-20 * n:
-        raise ModelerError(
-            f"samples: all {n_shapes} samples are identical after alignment "
-            f"(no variation to model)")
+        raise ModelerError(f"samples: all {n_shapes} samples are identical after alignment (no variation to model)")
     m = choose_modes(lam, variance=variance, modes=modes)
     return ExpressionModel(
         mean=mean,

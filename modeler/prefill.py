@@ -34,8 +34,7 @@ from .align import apply_similarity, similarity_align
 from .errors import ModelerError
 from .tps import tps_eval, tps_fit
 
-__all__ = ["Correspondence", "read_correspondence", "resolve_correspondence",
-           "remove_pose", "prefill_sketches"]
+__all__ = ["Correspondence", "read_correspondence", "resolve_correspondence", "remove_pose", "prefill_sketches"]
 
 
 @dataclass
@@ -92,22 +91,19 @@ def read_correspondence(path):
     if isinstance(doc, dict) and doc.get("version", 1) != 1:
         raise ModelerError(f"{path}: field 'version': expected 1, found {doc['version']!r}")
     if not isinstance(doc, dict) or not isinstance(doc.get("pairs"), list):
-        raise ModelerError(
-            f"{path}: expected a JSON object {{\"pairs\": [[character_landmark, "
-            f"face_point], ...]}}")
+        raise ModelerError(f'{path}: expected a JSON object {{"pairs": [[character_landmark, face_point], ...]}}')
     out = []
     for i, pr in enumerate(doc["pairs"]):
-        if (not isinstance(pr, list) or len(pr) != 2
-                or not all(isinstance(x, str) for x in pr)):
+        if not isinstance(pr, list) or len(pr) != 2 or not all(isinstance(x, str) for x in pr):
             raise ModelerError(
                 f"{path}: field 'pairs[{i}]': expected [character_landmark_name, "
-                f"face_point_name], found {json.dumps(pr)[:60]}")
+                f"face_point_name], found {json.dumps(pr)[:60]}"
+            )
         out.append((pr[0], pr[1]))
     return out
 
 
-def resolve_correspondence(character_names, face_names, pairs=None,
-                           source="correspondence"):
+def resolve_correspondence(character_names, face_names, pairs=None, source="correspondence"):
     """Turn names into index pairs, with the fallbacks of ``modeler prefill``.
 
     Parameters
@@ -146,35 +142,33 @@ def resolve_correspondence(character_names, face_names, pairs=None,
         ci, fi, seen = [], [], set()
         for j, (cn, fn) in enumerate(pairs):
             if cn not in cidx:
-                raise ModelerError(
-                    f"{source}: pairs[{j}]: the character has no landmark "
-                    f"'{cn}'")
+                raise ModelerError(f"{source}: pairs[{j}]: the character has no landmark '{cn}'")
             if fn not in fidx:
-                raise ModelerError(
-                    f"{source}: pairs[{j}]: the face scheme has no point '{fn}'")
+                raise ModelerError(f"{source}: pairs[{j}]: the face scheme has no point '{fn}'")
             if cn in seen:
-                raise ModelerError(
-                    f"{source}: pairs[{j}]: landmark '{cn}' is paired twice")
+                raise ModelerError(f"{source}: pairs[{j}]: landmark '{cn}' is paired twice")
             seen.add(cn)
             ci.append(cidx[cn])
             fi.append(fidx[fn])
         if len(ci) < 3:
-            raise ModelerError(
-                f"{source}: {len(ci)} pairs; the warp needs at least 3")
-        return Correspondence(np.array(ci), np.array(fi), "file",
-                              f"correspondence from {source}: {len(ci)} pairs")
+            raise ModelerError(f"{source}: {len(ci)} pairs; the warp needs at least 3")
+        return Correspondence(np.array(ci), np.array(fi), "file", f"correspondence from {source}: {len(ci)} pairs")
     common = [n for n in character_names if n in fidx]
     if len(common) >= 3:
         return Correspondence(
             np.array([cidx[n] for n in common]),
-            np.array([fidx[n] for n in common]), "names",
-            f"correspondence by name: {len(common)} landmarks named like "
-            f"face points")
+            np.array([fidx[n] for n in common]),
+            "names",
+            f"correspondence by name: {len(common)} landmarks named like face points",
+        )
     return Correspondence(
-        None, None, "bbox",
+        None,
+        None,
+        "bbox",
         "no correspondence (no file, and fewer than 3 landmarks named like "
         "face points): the character's landmark bounding box is fitted to "
-        "the face mean's")
+        "the face mean's",
+    )
 
 
 def remove_pose(x0, delta):
@@ -196,10 +190,15 @@ def remove_pose(x0, delta):
     x0 = np.asarray(x0, dtype=np.float64)
     d = np.asarray(delta, dtype=np.float64)
     c = x0 - x0.mean(axis=0)
-    basis = np.stack([
-        np.tile([1.0, 0.0], len(x0)), np.tile([0.0, 1.0], len(x0)),
-        c.reshape(-1), np.stack([-c[:, 1], c[:, 0]], axis=1).reshape(-1)],
-        axis=1)
+    basis = np.stack(
+        [
+            np.tile([1.0, 0.0], len(x0)),
+            np.tile([0.0, 1.0], len(x0)),
+            c.reshape(-1),
+            np.stack([-c[:, 1], c[:, 0]], axis=1).reshape(-1),
+        ],
+        axis=1,
+    )
     q, r = np.linalg.qr(basis)
     keep = np.abs(np.diag(r)) > 1e-12 * max(1.0, np.abs(r).max())
     q = q[:, keep]
@@ -213,8 +212,7 @@ def _bbox_fit(face_mean, x0):
     clo, chi = x0.min(axis=0), x0.max(axis=0)
     fs, cs = fhi - flo, chi - clo
     if not np.any(cs > 0):
-        raise ModelerError(
-            "character: all landmarks at one place; nothing to fit the face to")
+        raise ModelerError("character: all landmarks at one place; nothing to fit the face to")
     scale = np.where((fs > 0) & (cs > 0), cs / np.where(fs > 0, fs, 1.0), 0.0)
     # A flat box on one axis takes the other axis's scale.
     scale[scale == 0] = scale.max()
@@ -222,8 +220,7 @@ def _bbox_fit(face_mean, x0):
     return scale, offset
 
 
-def prefill_sketches(x0, face_mean, face_modes, face_sigma, correspondence,
-                     k=3.0, regularization=0.0):
+def prefill_sketches(x0, face_mean, face_modes, face_sigma, correspondence, k=3.0, regularization=0.0):
     """The 2m sketches ``x^{i±}`` at ``e_i = ±kσ_i``, carried from the face.
 
     Parameters
@@ -269,13 +266,13 @@ def prefill_sketches(x0, face_mean, face_modes, face_sigma, correspondence,
     """
     x0 = as_shape(x0, "mean sketch")
     fm = as_shape(face_mean, "face mean")
-    modes = as_shapes(face_modes, "face modes") if len(face_modes) else \
-        np.zeros((0,) + fm.shape)
+    modes = as_shapes(face_modes, "face modes") if len(face_modes) else np.zeros((0,) + fm.shape)
     sig = np.asarray(face_sigma, dtype=np.float64).reshape(-1)
     if modes.shape[1:] != fm.shape or sig.shape[0] != modes.shape[0]:
         raise ModelerError(
             f"face model: {modes.shape[0]} modes of {modes.shape[1:]} and "
-            f"{sig.shape[0]} sigmas for a mean of {fm.shape}")
+            f"{sig.shape[0]} sigmas for a mean of {fm.shape}"
+        )
     m = modes.shape[0]
     if correspondence.method == "bbox":
         scale, offset = _bbox_fit(fm, x0)

@@ -10,7 +10,12 @@ upright) until it stops moving.
 import numpy as np
 
 from ._checks import as_shapes, as_weights
-from .align import Similarity, similarity_align, similarity_align_many
+from .align import (
+    Similarity,
+    apply_similarity,  # noqa: F401 (the docstring examples use it)
+    similarity_align,
+    similarity_align_many,
+)
 from .errors import ModelerError
 
 __all__ = ["generalized_procrustes", "to_model_frame"]
@@ -115,12 +120,10 @@ def generalized_procrustes(shapes, weights=None, tol=1e-10, max_iter=100):
     for i in range(n_shapes):
         spread = np.ptp(x[i][w > 0], axis=0)
         if not np.any(spread > 0):
-            raise ModelerError(
-                f"shapes[{i}]: all weighted points coincide")
+            raise ModelerError(f"shapes[{i}]: all weighted points coincide")
 
     # Upright reference: shapes centred and scaled, never rotated, averaged.
-    reference = to_model_frame(
-        np.mean([to_model_frame(s) for s in x], axis=0))
+    reference = to_model_frame(np.mean([to_model_frame(s) for s in x], axis=0))
     mean = reference
 
     def align_all(target):

@@ -28,8 +28,7 @@ from . import _formats
 from .character import character_shape
 from .errors import ModelerError
 
-__all__ = ["offscreen_backend", "pose_transforms", "render_shape", "render_sheet",
-           "render_track", "track_shapes"]
+__all__ = ["offscreen_backend", "pose_transforms", "render_shape", "render_sheet", "render_track", "track_shapes"]
 
 #: Longest side of one panel of a slot sheet, in pixels.
 SHEET_PANEL = 320
@@ -44,15 +43,16 @@ def _tracker_module():
     except ImportError as exc:
         raise ModelerError(
             "2D characters are drawn by the tracker's Python module mimic_tracker, "
-            f"which does not import ({exc}); build it with 'bash scripts/deps'") from None
+            f"which does not import ({exc}); build it with 'bash scripts/deps'"
+        ) from None
     return mimic_tracker
 
 
 # ------------------------------------------------------------ track -> shapes
 
+
 def _sigma_v(character, eigenvalues=None):
-    lam = np.asarray(character.model.eigenvalues if eigenvalues is None
-                     else eigenvalues, dtype=np.float64)
+    lam = np.asarray(character.model.eigenvalues if eigenvalues is None else eigenvalues, dtype=np.float64)
     return lam
 
 
@@ -60,15 +60,13 @@ def _checked_e(character, e):
     """`e` as an (F, m) float array, or the error a track that does not fit gives."""
     im = character.imitation
     if im is None:
-        raise ModelerError(
-            "character: has no imitation model (run 'modeler character' or "
-            "'modeler prefill' first)")
+        raise ModelerError("character: has no imitation model (run 'modeler character' or 'modeler prefill' first)")
     e = np.asarray(e, dtype=np.float64)
     m = int(np.asarray(im.modes).shape[0])
     if e.ndim != 2 or e.shape[1] != m:
         raise ModelerError(
-            f"track: has {e.shape[-1] if e.ndim == 2 else 0} expression "
-            f"columns, the character's model has m = {m}")
+            f"track: has {e.shape[-1] if e.ndim == 2 else 0} expression columns, the character's model has m = {m}"
+        )
     return e
 
 
@@ -115,9 +113,9 @@ def track_shapes(character, e, success=None, eigenvalues=None, k=3.0):
     last = np.asarray(im.mean, dtype=np.float64)
     for t in range(len(e)):
         if not lost[t]:
-            last = character_shape(np.clip(e[t], -limit, limit), lam, im.mean,
-                                   im.modes, im.sigma, im.modes_negative,
-                                   im.sigma_negative)
+            last = character_shape(
+                np.clip(e[t], -limit, limit), lam, im.mean, im.modes, im.sigma, im.modes_negative, im.sigma_negative
+            )
         shapes[t] = last
     return shapes, lost
 
@@ -174,6 +172,7 @@ def _apply_pose_3d(verts, centre, roll, scale):
 
 # ----------------------------------------------------------------- 2D drawing
 
+
 def _greyed(rgba):
     rgb = 0.35 * np.asarray(rgba[:3]) + 0.65 * _GREY
     return tuple(rgb) + (rgba[3],)
@@ -196,9 +195,9 @@ class _Canvas2D:
     def draw(self, pts, grey=False):
         """RGB image (H, W, 3) uint8 of the strokes through `pts`."""
         c = self.character
-        img = self.module.draw_strokes(c.strokes, np.asarray(pts, dtype=np.float64)[:, :2],
-                                       tuple(map(float, c.canvas)), size=self.size,
-                                       margin=0.0)
+        img = self.module.draw_strokes(
+            c.strokes, np.asarray(pts, dtype=np.float64)[:, :2], tuple(map(float, c.canvas)), size=self.size, margin=0.0
+        )
         return _faded(img) if grey else img
 
     def close(self):
@@ -215,8 +214,8 @@ def _frames_2d(character, e, success, pose, eigenvalues):
         _formats.get("write_character")(path, character)
         try:
             drawn = mt.Character.from_file(
-                path, eigenvalues=None if eigenvalues is None
-                else np.asarray(eigenvalues, dtype=np.float64))
+                path, eigenvalues=None if eigenvalues is None else np.asarray(eigenvalues, dtype=np.float64)
+            )
         except (ValueError, OSError) as exc:
             raise ModelerError(str(exc).replace(str(path), f"character {character.name!r}")) from None
     size = _Canvas2D(character).size
@@ -239,14 +238,15 @@ _XVFB = None
 
 
 def _probe(env):
-    code = ("import pyvista as pv\n"
-            "p = pv.Plotter(off_screen=True, window_size=(32, 32))\n"
-            "p.add_mesh(pv.Sphere())\n"
-            "img = p.screenshot(return_img=True)\n"
-            "assert img.std() > 0\nprint('ok')\n")
+    code = (
+        "import pyvista as pv\n"
+        "p = pv.Plotter(off_screen=True, window_size=(32, 32))\n"
+        "p.add_mesh(pv.Sphere())\n"
+        "img = p.screenshot(return_img=True)\n"
+        "assert img.std() > 0\nprint('ok')\n"
+    )
     try:
-        r = subprocess.run([sys.executable, "-c", code], env=env, timeout=90,
-                           capture_output=True, text=True)
+        r = subprocess.run([sys.executable, "-c", code], env=env, timeout=90, capture_output=True, text=True)
     except (OSError, subprocess.TimeoutExpired):
         return False
     return r.returncode == 0 and "ok" in r.stdout
@@ -258,12 +258,15 @@ def _start_xvfb():
     if exe is None:
         return None
     import time
+
     for num in range(90 + os.getpid() % 50, 250):
         if os.path.exists(f"/tmp/.X{num}-lock"):
             continue
-        proc = subprocess.Popen([exe, f":{num}", "-screen", "0", "1280x1024x24",
-                                 "-nolisten", "tcp"], stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            [exe, f":{num}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         time.sleep(1.0)
         if proc.poll() is None:
             _XVFB = proc
@@ -321,15 +324,14 @@ def offscreen_backend():
         return _BACKEND
     display = _start_xvfb()
     if display is not None:
-        env = dict(os.environ, DISPLAY=display,
-                   VTK_DEFAULT_OPENGL_WINDOW="vtkXOpenGLRenderWindow")
+        env = dict(os.environ, DISPLAY=display, VTK_DEFAULT_OPENGL_WINDOW="vtkXOpenGLRenderWindow")
         if _probe(env):
-            os.environ.update(DISPLAY=display,
-                              VTK_DEFAULT_OPENGL_WINDOW="vtkXOpenGLRenderWindow")
+            os.environ.update(DISPLAY=display, VTK_DEFAULT_OPENGL_WINDOW="vtkXOpenGLRenderWindow")
             _BACKEND = "xvfb"
             return _BACKEND
         _stop_xvfb()
     import ctypes.util
+
     if ctypes.util.find_library("OSMesa"):
         env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
         if _probe(env):
@@ -339,7 +341,8 @@ def offscreen_backend():
     raise ModelerError(
         "3D rendering: no off-screen OpenGL works here (tried EGL, Xvfb and "
         "OSMesa); install Mesa's EGL (libegl1, libgl1-mesa-dri), or Xvfb, or "
-        "libosmesa6")
+        "libosmesa6"
+    )
 
 
 class _Canvas3D:
@@ -353,14 +356,12 @@ class _Canvas3D:
         self.size = size
         faces = np.asarray(character.mesh, dtype=np.int64)
         self.poly = pv.PolyData(
-            np.asarray(mean_vertices, dtype=np.float64),
-            np.hstack([np.full((len(faces), 1), 3), faces]).ravel())
+            np.asarray(mean_vertices, dtype=np.float64), np.hstack([np.full((len(faces), 1), 3), faces]).ravel()
+        )
         self.plotter = pv.Plotter(off_screen=True, window_size=list(size))
         self.plotter.set_background("white")
         self.color = (0.93, 0.78, 0.62)
-        self.actor = self.plotter.add_mesh(self.poly, color=self.color,
-                                           smooth_shading=True,
-                                           show_edges=False)
+        self.actor = self.plotter.add_mesh(self.poly, color=self.color, smooth_shading=True, show_edges=False)
         self.plotter.camera_position = "xy"
         self.plotter.reset_camera()
         self.plotter.camera.zoom(1.0)
@@ -368,8 +369,7 @@ class _Canvas3D:
     def draw(self, verts, grey=False):
         self.poly.points = np.asarray(verts, dtype=np.float64)
         self.poly.compute_normals(inplace=True)
-        self.actor.prop.color = tuple(_greyed(self.color + (1.0,))[:3]) \
-            if grey else self.color
+        self.actor.prop.color = tuple(_greyed(self.color + (1.0,))[:3]) if grey else self.color
         self.plotter.render()
         img = self.plotter.screenshot(return_img=True)
         return np.ascontiguousarray(img[:, :, :3])
@@ -383,8 +383,11 @@ def _canvas(character, scale=1.0):
         return _Canvas2D(character, scale)
     w, h = character.canvas
     size = (max(16, int(round(w * scale))), max(16, int(round(h * scale))))
-    return _Canvas3D(character, size, character.sketch("mean").landmarks
-                     if _has_slot(character, "mean") else character.imitation.mean)
+    return _Canvas3D(
+        character,
+        size,
+        character.sketch("mean").landmarks if _has_slot(character, "mean") else character.imitation.mean,
+    )
 
 
 def _has_slot(character, slot):
@@ -392,6 +395,7 @@ def _has_slot(character, slot):
 
 
 # -------------------------------------------------------------------- outputs
+
 
 def _write_png(path, rgb):
     import cv2
@@ -404,8 +408,7 @@ def _label(img, text):
     import cv2
 
     strip = np.full((22, img.shape[1], 3), 255, dtype=np.uint8)
-    cv2.putText(strip, text, (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                (40, 40, 40), 1, cv2.LINE_AA)
+    cv2.putText(strip, text, (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (40, 40, 40), 1, cv2.LINE_AA)
     return np.vstack([strip, img])
 
 
@@ -474,9 +477,11 @@ def render_sheet(character, path):
     if m == 0:
         rows.append(_label(get("mean"), "mean"))
     for k in range(1, m + 1):
-        cells = [_label(get(f"-{k}"), f"-{k}  (e{k} = -3 sigma)"),
-                 _label(get("mean"), "mean"),
-                 _label(get(f"+{k}"), f"+{k}  (e{k} = +3 sigma)")]
+        cells = [
+            _label(get(f"-{k}"), f"-{k}  (e{k} = -3 sigma)"),
+            _label(get("mean"), "mean"),
+            _label(get(f"+{k}"), f"+{k}  (e{k} = +3 sigma)"),
+        ]
         rows.append(np.hstack([cells[0], sep, cells[1], sep, cells[2]]))
         rows.append(np.full((4, rows[-1].shape[1], 3), 200, dtype=np.uint8))
     if m:
@@ -486,8 +491,7 @@ def render_sheet(character, path):
     return sheet.shape[:2]
 
 
-def render_track(character, e, out, success=None, pose=None, eigenvalues=None,
-                 fps=25.0):
+def render_track(character, e, out, success=None, pose=None, eigenvalues=None, fps=25.0):
     """Frames of the character driven by a track's expression vectors.
 
     Parameters
@@ -546,9 +550,7 @@ def render_track(character, e, out, success=None, pose=None, eigenvalues=None,
 
                 if writer is None:
                     hh, ww = img.shape[0] // 2 * 2, img.shape[1] // 2 * 2
-                    writer = cv2.VideoWriter(
-                        str(out), cv2.VideoWriter_fourcc(*"mp4v"), float(fps),
-                        (ww, hh))
+                    writer = cv2.VideoWriter(str(out), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (ww, hh))
                     if not writer.isOpened():
                         raise ModelerError(f"{out}: cannot open an MP4 writer")
                 writer.write(np.ascontiguousarray(img[:hh, :ww, ::-1]))

@@ -92,14 +92,12 @@ def tps_fit(sources, values, regularization=0.0):
     if val.ndim == 1:
         val = val[:, None]
     if val.shape[0] != src.shape[0]:
-        raise ModelerError(
-            f"values: {val.shape[0]} values for {src.shape[0]} control points")
+        raise ModelerError(f"values: {val.shape[0]} values for {src.shape[0]} control points")
     if not np.all(np.isfinite(val)):
         raise ModelerError("values: not all finite")
     c = src.shape[0]
     if c < 3:
-        raise ModelerError(
-            f"control points: a thin-plate spline needs at least 3, found {c}")
+        raise ModelerError(f"control points: a thin-plate spline needs at least 3, found {c}")
     offset = src.mean(axis=0)
     scale = float(np.sqrt(np.mean(np.sum((src - offset) ** 2, axis=1))))
     if not scale > 0:
@@ -108,9 +106,7 @@ def tps_fit(sources, values, regularization=0.0):
     p = np.hstack([np.ones((c, 1)), x])
     sv = np.linalg.svd(p, compute_uv=False)
     if sv[-1] < 1e-9 * sv[0]:
-        raise ModelerError(
-            "control points: all on one line (a 2D warp needs points that "
-            "span the plane)")
+        raise ModelerError("control points: all on one line (a 2D warp needs points that span the plane)")
     k = _kernel(x, x) + float(regularization) * np.eye(c)
     a = np.zeros((c + 3, c + 3))
     a[:c, :c] = k
@@ -121,9 +117,7 @@ def tps_fit(sources, values, regularization=0.0):
     fitted = a @ sol
     tol = 1e-6 * max(1.0, float(np.abs(val).max()))
     if regularization == 0 and np.abs(fitted - b).max() > tol:
-        raise ModelerError(
-            "control points: the same point is given twice with different "
-            "values")
+        raise ModelerError("control points: the same point is given twice with different values")
     return ThinPlateSpline(x, sol[:c], sol[c:], offset, scale)
 
 

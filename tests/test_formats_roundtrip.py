@@ -30,12 +30,15 @@ VECTORS = sorted(p for p in VALID.iterdir() if p.is_file())
 
 @pytest.fixture(scope="module")
 def rust_binary() -> Path:
-    cargo = shutil.which("cargo") or (str(Path.home() / ".cargo/bin/cargo") if (Path.home() / ".cargo/bin/cargo").exists() else None)
+    cargo = shutil.which("cargo") or (
+        str(Path.home() / ".cargo/bin/cargo") if (Path.home() / ".cargo/bin/cargo").exists() else None
+    )
     if cargo is None:
         pytest.skip("cargo is not installed: the Rust side of the round trip cannot be built")
     # Always ask cargo: it is quick when nothing changed, and a stale binary would test old code.
-    r = subprocess.run([cargo, "build", "-q", "-p", "mimic-formats"], cwd=REPO, capture_output=True, text=True,
-                       timeout=1800)
+    r = subprocess.run(
+        [cargo, "build", "-q", "-p", "mimic-formats"], cwd=REPO, capture_output=True, text=True, timeout=1800
+    )
     assert r.returncode == 0, f"cargo build -p mimic-formats failed:\n{r.stderr[-4000:]}"
     assert BINARY.exists(), f"cargo built, but {BINARY} is missing"
     return BINARY

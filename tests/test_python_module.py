@@ -20,9 +20,15 @@ CHARACTER = ASSETS / "character.json"
 def moving_face(k, seed=3):
     """Frame k of a short synthetic sequence: the face drifts, the mouth opens."""
     t = 0.1 * k
-    return mt.synthetic_face(256, 256, center=(128 + 12 * np.sin(0.9 * t), 110 + 6 * np.sin(0.7 * t)),
-                             eye_distance=80 + 5 * np.sin(0.5 * t), roll=0.1 * np.sin(0.6 * t),
-                             mouth_open=0.06 * (0.5 + 0.5 * np.sin(1.3 * t)), seed=seed)
+    return mt.synthetic_face(
+        256,
+        256,
+        center=(128 + 12 * np.sin(0.9 * t), 110 + 6 * np.sin(0.7 * t)),
+        eye_distance=80 + 5 * np.sin(0.5 * t),
+        roll=0.1 * np.sin(0.6 * t),
+        mouth_open=0.06 * (0.5 + 0.5 * np.sin(1.3 * t)),
+        seed=seed,
+    )
 
 
 def nme(points, truth):
@@ -155,9 +161,26 @@ def test_render_matches_the_tracker_binarys_video_out(tmp_path, enrollment):
     for k in range(6):
         cv2.imwrite(str(frames / f"{k:04d}.png"), moving_face(k)[0][:, :, ::-1])
     video = tmp_path / "side.y4m"
-    run = subprocess.run([str(tracker_binary()), "track", str(frames), "--enrollment", str(enrollment),
-                          "--no-fit", "--model", str(MODEL), "--character", str(CHARACTER),
-                          "--video-out", str(video), "-q"], capture_output=True, text=True, check=False)
+    run = subprocess.run(
+        [
+            str(tracker_binary()),
+            "track",
+            str(frames),
+            "--enrollment",
+            str(enrollment),
+            "--no-fit",
+            "--model",
+            str(MODEL),
+            "--character",
+            str(CHARACTER),
+            "--video-out",
+            str(video),
+            "-q",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert run.returncode == 0, run.stderr
     tracker = mt.Tracker.from_files(enrollment, MODEL, fit=False)
     character = mt.Character.from_file(CHARACTER, MODEL)
@@ -191,12 +214,26 @@ def test_modeler_render_draws_a_track_as_the_live_tracker_does(tmp_path, enrollm
     for k in range(5):
         cv2.imwrite(str(frames / f"{k:04d}.png"), moving_face(k)[0][:, :, ::-1])
     track = tmp_path / "t.csv"
-    run = subprocess.run([str(tracker_binary()), "track", str(frames), "--enrollment", str(enrollment),
-                          "--no-fit", "--model", str(MODEL), "-o", str(track), "-q"],
-                         capture_output=True, text=True, check=False)
+    run = subprocess.run(
+        [
+            str(tracker_binary()),
+            "track",
+            str(frames),
+            "--enrollment",
+            str(enrollment),
+            "--no-fit",
+            "--model",
+            str(MODEL),
+            "-o",
+            str(track),
+            "-q",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert run.returncode == 0, run.stderr
-    rc = main(["render", str(CHARACTER), "--track", str(track), "--model", str(MODEL),
-               "-o", str(tmp_path / "drawn")])
+    rc = main(["render", str(CHARACTER), "--track", str(track), "--model", str(MODEL), "-o", str(tmp_path / "drawn")])
     assert rc == 0
     drawn = sorted((tmp_path / "drawn").glob("*.png"))
     assert len(drawn) == 5

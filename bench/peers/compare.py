@@ -85,6 +85,7 @@ def log(msg: str) -> None:
 def pin(cpu: int):
     def f():
         os.sched_setaffinity(0, {cpu})
+
     return f
 
 
@@ -101,8 +102,17 @@ def run(cmd: list[str], cpu: int, env: dict | None = None) -> None:
 # ----------------------------------------------------------------------------- running
 
 
-def run_mimic(a, name: str, inp: Path, work: Path, kind: str, max_frames: int | None, init68: np.ndarray | None,
-              enroll_image: Path | None, enroll_frame: int | None) -> dict:
+def run_mimic(
+    a,
+    name: str,
+    inp: Path,
+    work: Path,
+    kind: str,
+    max_frames: int | None,
+    init68: np.ndarray | None,
+    enroll_image: Path | None,
+    enroll_frame: int | None,
+) -> dict:
     """Runs `tracker track` (and `tracker enroll` for kind == 'enrolled'); kind
     'default' is `tracker track INPUT` with no enrollment, 'default_nomodel' the
     same with --no-model. Returns {'points': (F, 38, 2) NaN where lost,
@@ -137,11 +147,24 @@ def run_mimic(a, name: str, inp: Path, work: Path, kind: str, max_frames: int | 
     return {"points": pts, "confidence": conf, "success": ok, "frames": np.arange(n), "stats": st}
 
 
-def run_peer(a, system: str, name: str, inp: Path, work: Path, max_frames: int | None,
-             static_frames: int | None = None) -> dict:
+def run_peer(
+    a, system: str, name: str, inp: Path, work: Path, max_frames: int | None, static_frames: int | None = None
+) -> dict:
     csv, js = work / f"{name}.{system}.csv", work / f"{name}.{system}.json"
-    cmd = [a.peers_python, ROOT / "bench/peers/run_peer.py", system, inp, "--out", csv, "--json", js,
-           "--threads", "1", "--cpu", str(a.cpu)]
+    cmd = [
+        a.peers_python,
+        ROOT / "bench/peers/run_peer.py",
+        system,
+        inp,
+        "--out",
+        csv,
+        "--json",
+        js,
+        "--threads",
+        "1",
+        "--cpu",
+        str(a.cpu),
+    ]
     if max_frames is not None:
         cmd += ["--max-frames", str(max_frames)]
     if system == "mediapipe":
@@ -249,9 +272,11 @@ def people_metrics(r: dict, rpts: np.ndarray, found: np.ndarray, system: str) ->
             "bad_frames": int(bad.sum()),
             "bad_flagged": float((bad & flagged).sum() / bad.sum()) if bad.any() else None,
             "bad_flagged_note": f"of the frames with NME > {LIMIT} (a lost frame has no points, so counts), "
-                                f"the share reported lost or with confidence < {CONFIDENT}",
+            f"the share reported lost or with confidence < {CONFIDENT}",
             "bad_with_points": int((bad & ok).sum()),
-            "bad_with_points_flagged": float((bad & ok & flagged).sum() / (bad & ok).sum()) if (bad & ok).any() else None,
+            "bad_with_points_flagged": float((bad & ok & flagged).sum() / (bad & ok).sum())
+            if (bad & ok).any()
+            else None,
             "confident_frames": int(confident.sum()),
             "confident_bad": float((confident & bad).sum() / confident.sum()) if confident.any() else None,
             "confident_bad_note": f"of the frames found with confidence >= {CONFIDENT}, the share with NME > {LIMIT}",
@@ -260,7 +285,11 @@ def people_metrics(r: dict, rpts: np.ndarray, found: np.ndarray, system: str) ->
 
 
 PEOPLE_KEYS = {  # column -> which way is worse
-    "found_rate": min, "mean_nme": max, "failure_rate": max, "late_mean_nme": max, "fps": min,
+    "found_rate": min,
+    "mean_nme": max,
+    "failure_rate": max,
+    "late_mean_nme": max,
+    "fps": min,
 }
 
 
@@ -285,17 +314,25 @@ def people_summary(clips: dict, system: str) -> dict:
         mean[key] = float(np.mean(list(vals.values())))
         clip = worse(vals, key=vals.get)
         worst[key] = {"value": vals[clip], "clip": clip}
-    out = {"clips": len(rows), "reference_frames": int(sum(x["reference_frames"] for x in rows.values())),
-           "mean": mean, "worst": worst}
+    out = {
+        "clips": len(rows),
+        "reference_frames": int(sum(x["reference_frames"] for x in rows.values())),
+        "mean": mean,
+        "worst": worst,
+    }
     hs = [x["honesty"] for x in rows.values() if x.get("honesty")]
-    if hs:  # the honesty figures over the frames of every clip together (the mean over clips skips clips without failures)
+    if (
+        hs
+    ):  # the honesty figures over the frames of every clip together (the mean over clips skips clips without failures)
         bad = sum(h["bad_frames"] for h in hs)
         conf = sum(h["confident_frames"] for h in hs)
         out["pooled"] = {
             "bad_frames": bad,
             "bad_flagged": sum((h["bad_flagged"] or 0) * h["bad_frames"] for h in hs) / bad if bad else None,
             "confident_frames": conf,
-            "confident_bad": sum((h["confident_bad"] or 0) * h["confident_frames"] for h in hs) / conf if conf else None,
+            "confident_bad": sum((h["confident_bad"] or 0) * h["confident_frames"] for h in hs) / conf
+            if conf
+            else None,
         }
     return out
 
@@ -309,16 +346,21 @@ def timing(system: str, results: list[dict]) -> dict:
         jn, jms, fn, fms = (sum(p[i] for p in parts) for i in range(4))
         frames = sum(r["stats"]["frames"] for r in results)
         total = jms + fms
-        out = {"frames": frames, "tracking_fps": 1e3 * frames / total if total > 0 else None,
-               "landmarks_fps": 1e3 * jn / jms if jms > 0 else None,
-               "landmarks_note": "frames that ran neither the detector nor the fit (the jets alone)",
-               "frames_with_fit_or_detection": fn,
-               "detections": sum(r["stats"]["detections"] for r in results)}
+        out = {
+            "frames": frames,
+            "tracking_fps": 1e3 * frames / total if total > 0 else None,
+            "landmarks_fps": 1e3 * jn / jms if jms > 0 else None,
+            "landmarks_note": "frames that ran neither the detector nor the fit (the jets alone)",
+            "frames_with_fit_or_detection": fn,
+            "detections": sum(r["stats"]["detections"] for r in results),
+        }
         if fn:
             out["ms_per_fit_or_detection_frame"] = fms / fn
             out["with_detection_fps"] = 1e3 * fn / fms if fms > 0 else None
-            out["with_detection_note"] = ("the mean time of its frames that ran the detector or the fit "
-                                          "(it runs them to start, to enroll, to verify and to recover)")
+            out["with_detection_note"] = (
+                "the mean time of its frames that ran the detector or the fit "
+                "(it runs them to start, to enroll, to verify and to recover)"
+            )
         return out
 
     def agg(key):
@@ -328,9 +370,14 @@ def timing(system: str, results: list[dict]) -> dict:
 
     lm, n_lm = agg("landmarks")
     wd, n_wd = agg("with_detection")
-    out = {"landmarks_fps": lm, "landmarks_frames": n_lm, "with_detection_fps": wd, "with_detection_frames": n_wd,
-           "landmarks_note": results[0]["stats"].get("landmarks_note"),
-           "with_detection_note": results[0]["stats"].get("with_detection_note", "detector + predictor, every frame")}
+    out = {
+        "landmarks_fps": lm,
+        "landmarks_frames": n_lm,
+        "with_detection_fps": wd,
+        "with_detection_frames": n_wd,
+        "landmarks_note": results[0]["stats"].get("landmarks_note"),
+        "with_detection_note": results[0]["stats"].get("with_detection_note", "detector + predictor, every frame"),
+    }
     if system == "mediapipe":
         out["tracking_fps"] = lm
     return out
@@ -351,8 +398,11 @@ def defaults_training(pdir: Path) -> dict | None:
         keep = [e for e in ent if e.get("kind") == "still" and e.get("person_cluster") not in in_videos]
     except (OSError, ValueError, KeyError, AttributeError):
         return None
-    return {"faces": len(keep), "people": len({e["person_cluster"] for e in keep}),
-            "rule": "people/stills faces whose person_cluster appears in none of people/videos (scripts/make_defaults)"}
+    return {
+        "faces": len(keep),
+        "people": len({e["person_cluster"] for e in keep}),
+        "rule": "people/stills faces whose person_cluster appears in none of people/videos (scripts/make_defaults)",
+    }
 
 
 def run_people(a, pdir: Path, peers: list[str], video_runs: dict) -> tuple[dict, dict]:
@@ -377,9 +427,15 @@ def run_people(a, pdir: Path, peers: list[str], video_runs: dict) -> tuple[dict,
             pts = r["points"][: len(rpts)]
             errs[(name, s)] = [nme(pts[k], rpts[k]) if k < len(pts) else float("inf") for k in np.nonzero(found)[0]]
         clips[name] = c
-        log("  " + name + ": " + ", ".join(
-            f"{s} NME {f4(x.get('mean_nme'))} fail {pct(x.get('failure_rate'))} fps {f0(x.get('fps'))}"
-            for s, x in c["systems"].items()))
+        log(
+            "  "
+            + name
+            + ": "
+            + ", ".join(
+                f"{s} NME {f4(x.get('mean_nme'))} fail {pct(x.get('failure_rate'))} fps {f0(x.get('fps'))}"
+                for s, x in c["systems"].items()
+            )
+        )
 
     for path in paths:
         name = path.stem
@@ -396,19 +452,27 @@ def run_people(a, pdir: Path, peers: list[str], video_runs: dict) -> tuple[dict,
     for name, v in video_runs.items():
         runs = {s: v["runs"][s] for s in systems if s in v["runs"]}
         if runs:
-            add(name, f"video/{v['path'].name}" + (f", first {len(v['rpts'])} frames" if name == "franck" else ""),
-                v["rpts"], v["found"], runs)
+            add(
+                name,
+                f"video/{v['path'].name}" + (f", first {len(v['rpts'])} frames" if name == "franck" else ""),
+                v["rpts"],
+                v["found"],
+                runs,
+            )
             clips[name]["first_frames"] = len(v["rpts"])
     out = {
         "systems": systems,
         "reference": "dlib's track of each clip (people/videos/*.ref68.csv, video/*.ref68.csv): agreement, not accuracy",
         "dlib": "the reference itself: NME 0 by construction; not run on these clips",
         "defaults_built_from": defaults_training(pdir),
-        "conventions": {"failure": f"NME > {LIMIT} or no face, over the frames where the reference has a face",
-                        "late": "mean NME from frame 250 on (from the middle of a clip shorter than 500 frames)",
-                        "fps": "every frame (mimic: its detector and fit included where it runs them; MediaPipe: video "
-                               "mode), one thread, one pinned CPU, decoding excluded",
-                        "mean": "each clip weighs the same", "worst": "the worst value of each column, each from its own clip"},
+        "conventions": {
+            "failure": f"NME > {LIMIT} or no face, over the frames where the reference has a face",
+            "late": "mean NME from frame 250 on (from the middle of a clip shorter than 500 frames)",
+            "fps": "every frame (mimic: its detector and fit included where it runs them; MediaPipe: video "
+            "mode), one thread, one pinned CPU, decoding excluded",
+            "mean": "each clip weighs the same",
+            "worst": "the worst value of each column, each from its own clip",
+        },
         "clips": clips,
         "summary": {s: people_summary(clips, s) for s in systems},
     }
@@ -446,15 +510,23 @@ def main(argv=None) -> int:
     ap.add_argument("--tracker", type=Path, default=ROOT / "target/release/tracker")
     ap.add_argument("--peers-python", type=Path, default=ROOT / ".venv-peers/bin/python")
     ap.add_argument("--franck-frames", type=int, default=1000)
-    ap.add_argument("--static-frames", type=int, default=200, help="mediapipe frames also timed in static-image mode, per input")
+    ap.add_argument(
+        "--static-frames", type=int, default=200, help="mediapipe frames also timed in static-image mode, per input"
+    )
     ap.add_argument("--cpu", type=int, default=max(os.sched_getaffinity(0)))
     ap.add_argument("--stills", type=int, default=None, help="only the first N stills (a quick look)")
-    ap.add_argument("--people", action=argparse.BooleanOptionalAction, default=None,
-                    help="the people clips of DATA/people/videos, plus franck and hamilton, through mimic's defaults "
-                         "and MediaPipe (default: on when DATA/people exists)")
+    ap.add_argument(
+        "--people",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the people clips of DATA/people/videos, plus franck and hamilton, through mimic's defaults "
+        "and MediaPipe (default: on when DATA/people exists)",
+    )
     ap.add_argument("--people-clips", type=int, default=None, help="only the first N people clips (a quick look)")
     ap.add_argument("--reuse", action="store_true", help="keep outputs already in OUT/work")
-    ap.add_argument("--readme", type=Path, default=None, help="README to update (its '## Compared with the peers' section)")
+    ap.add_argument(
+        "--readme", type=Path, default=None, help="README to update (its '## Compared with the peers' section)"
+    )
     a = ap.parse_args(argv)
     t0 = time.time()
     load0 = os.getloadavg()[0]
@@ -470,7 +542,12 @@ def main(argv=None) -> int:
     peers = []
     if a.peers_python.exists():
         for system, mod in (("dlib", "dlib"), ("mediapipe", "mediapipe")):
-            ok = subprocess.run([a.peers_python, "-c", f"import {mod}, cv2"], capture_output=True, check=False).returncode == 0
+            ok = (
+                subprocess.run(
+                    [a.peers_python, "-c", f"import {mod}, cv2"], capture_output=True, check=False
+                ).returncode
+                == 0
+            )
             (peers.append(system) if ok else log(f"{system} does not import in {a.peers_python}: left out"))
     else:
         log(f"{a.peers_python} missing (bash bench/peers/setup.sh): the peers are left out")
@@ -492,14 +569,17 @@ def main(argv=None) -> int:
         p0 = np.asarray(mf.read_pts(d / "enroll.pts", "ibug68").points, dtype=np.float64)
         for s in still_systems:
             if s.startswith("mimic"):
-                r = run_mimic(a, stem, d / "frames", sw, s[len("mimic_"):], None, p0, d / "enroll.png", None)
+                r = run_mimic(a, stem, d / "frames", sw, s[len("mimic_") :], None, p0, d / "enroll.png", None)
             else:
                 r = run_peer(a, s, stem, d / "frames", sw, None)
             e = [nme(r["points"][i], truth[i]) for i in range(len(truth))]
             errs[s] += e
             per_still[s][stem] = summary(e)
             runs[s].append(r)
-        log(f"  {stem}: " + ", ".join(f"{s} {per_still[s][stem].get('mean_nme') or float('nan'):.4f}" for s in still_systems))
+        log(
+            f"  {stem}: "
+            + ", ".join(f"{s} {per_still[s][stem].get('mean_nme') or float('nan'):.4f}" for s in still_systems)
+        )
 
     # -- 2. the videos against the reference
     video_systems = ["mimic_enrolled", "mimic_default"] + peers
@@ -526,7 +606,7 @@ def main(argv=None) -> int:
                 if s == "mimic_enrolled" and first != 0:
                     log(f"  {name}: the reference misses frame 0: mimic_enrolled skipped")
                     continue
-                r = run_mimic(a, name, path, vw, s[len("mimic_"):], limit, ref.points[0], path, 0)
+                r = run_mimic(a, name, path, vw, s[len("mimic_") :], limit, ref.points[0], path, 0)
             else:
                 r = run_peer(a, s, name, path, vw, limit)
             video_runs[name]["runs"][s] = r
@@ -535,8 +615,12 @@ def main(argv=None) -> int:
                 pts = np.concatenate([pts, np.full((n - len(pts), SCHEME.n, 2), np.nan)])
             e = [nme(pts[k], rpts[k]) for k in range(n) if found[k]]
             vid_errs[(name, s)] = e
-            v["systems"][s] = {"agreement": summary(e), "jitter": jitter(pts), "found_rate": float((~np.isnan(pts).any(axis=(1, 2))).mean()),
-                               "timing": timing(s, [r])}
+            v["systems"][s] = {
+                "agreement": summary(e),
+                "jitter": jitter(pts),
+                "found_rate": float((~np.isnan(pts).any(axis=(1, 2))).mean()),
+                "timing": timing(s, [r]),
+            }
         videos[name] = v
 
     # -- 3. the people clips: anyone, out of the box
@@ -554,28 +638,41 @@ def main(argv=None) -> int:
         "runtime_s": None,
         "systems": SYSTEMS,
         "tracker_binary": {"path": str(a.tracker), "sha256": sha0, "mtime_unix": int(a.tracker.stat().st_mtime)},
-        "peer_versions": (ROOT / ".venv-peers/versions.txt").read_text().split("\n") if (ROOT / ".venv-peers/versions.txt").exists() else [],
-        "conventions": {"scheme": "paper38 (38 points; the peers' iBUG 68 converted by mimic_formats.ibug68_to_scheme)",
-                        "nme": "mean point error / outer-eye-corner distance of the truth or reference; no face = failure",
-                        "failure": f"NME > {LIMIT} or no face",
-                        "jitter": "mean frame-to-frame point motion / own outer-eye distance, consecutive frames both found",
-                        "fps": "one thread on one pinned CPU, decoding excluded"},
-        "stills": {s: {"all": summary(errs[s]), "per_still": per_still[s], "timing": timing(s, runs[s])} for s in still_systems},
+        "peer_versions": (ROOT / ".venv-peers/versions.txt").read_text().split("\n")
+        if (ROOT / ".venv-peers/versions.txt").exists()
+        else [],
+        "conventions": {
+            "scheme": "paper38 (38 points; the peers' iBUG 68 converted by mimic_formats.ibug68_to_scheme)",
+            "nme": "mean point error / outer-eye-corner distance of the truth or reference; no face = failure",
+            "failure": f"NME > {LIMIT} or no face",
+            "jitter": "mean frame-to-frame point motion / own outer-eye distance, consecutive frames both found",
+            "fps": "one thread on one pinned CPU, decoding excluded",
+        },
+        "stills": {
+            s: {"all": summary(errs[s]), "per_still": per_still[s], "timing": timing(s, runs[s])} for s in still_systems
+        },
         "videos": videos,
     }
     if people is not None:
         report["people"] = people
     if sha256(a.tracker) != sha0:
         report["tracker_binary"]["changed_during_the_run"] = True
-        log(f"warning: {a.tracker} changed during the run (rebuilt?): its results may mix two binaries; "
-            "copy it elsewhere (its folder's ../../assets/default must be the assets) and pass --tracker")
+        log(
+            f"warning: {a.tracker} changed during the run (rebuilt?): its results may mix two binaries; "
+            "copy it elsewhere (its folder's ../../assets/default must be the assets) and pass --tracker"
+        )
     report["runtime_s"] = time.time() - t0
-    report["load_average_1min"] = {"start": load0, "end": os.getloadavg()[0],
-                                   "note": "with --reuse: when the tables were remade, not when the systems ran"}
+    report["load_average_1min"] = {
+        "start": load0,
+        "end": os.getloadavg()[0],
+        "note": "with --reuse: when the tables were remade, not when the systems ran",
+    }
     if a.reuse:  # keep what the run that made the outputs recorded (runtime, load)
         try:
             old = json.loads((a.out / "peers.json").read_text())
-            report["systems_ran"] = old.get("systems_ran") or {k: old[k] for k in ("date_unix", "runtime_s", "load_average_1min")}
+            report["systems_ran"] = old.get("systems_ran") or {
+                k: old[k] for k in ("date_unix", "runtime_s", "load_average_1min")
+            }
         except (OSError, ValueError, KeyError):
             pass
     a.out.mkdir(parents=True, exist_ok=True)
@@ -611,71 +708,97 @@ def markdown(r: dict, cmdline: str) -> str:
     la = (r.get("systems_ran") or r).get("load_average_1min", {})
     if r.get("tracker_binary", {}).get("changed_during_the_run"):
         L.append("**Warning: the tracker binary changed during this run; its rows may mix two builds.**\n")
-    L.append(f"Made by `{cmdline}` on {r['machine']}; every system on the same frames, one thread. "
-             f"Load average {la.get('start', 0):.1f} at the start and {la.get('end', 0):.1f} at the end: fps are indicative on a shared machine.\n")
-    L.append(f"**Accuracy** against ground truth that is no system's output: the {len(next(iter(st.values()))['per_still'])} "
-             f"human-annotated stills moved through the synthetic sequences of `tracker bench` ({nfr} frames; "
-             "similarity motion, mouth opening, a lighting ramp, noise). NME in paper38 (38 points), "
-             "failure = NME > 0.08 or no face.\n")
+    L.append(
+        f"Made by `{cmdline}` on {r['machine']}; every system on the same frames, one thread. "
+        f"Load average {la.get('start', 0):.1f} at the start and {la.get('end', 0):.1f} at the end: fps are indicative on a shared machine.\n"
+    )
+    L.append(
+        f"**Accuracy** against ground truth that is no system's output: the {len(next(iter(st.values()))['per_still'])} "
+        f"human-annotated stills moved through the synthetic sequences of `tracker bench` ({nfr} frames; "
+        "similarity motion, mouth opening, a lighting ramp, noise). NME in paper38 (38 points), "
+        "failure = NME > 0.08 or no face.\n"
+    )
     L.append("| system | mean NME | median NME | failures | AUC@0.08 | fps, landmarks | fps, with detection |")
     L.append("|---|---|---|---|---|---|---|")
     for s in order:
         x, t = st[s]["all"], st[s]["timing"]
-        L.append(f"| {LABELS[s]} | {f4(x.get('mean_nme'))} | {f4(x.get('median_nme'))} | {pct(x.get('failure_rate'))} | "
-                 f"{f4(x.get('auc_0_08'))} | {f0(t.get('landmarks_fps'))} | {f0(t.get('with_detection_fps'))} |")
+        L.append(
+            f"| {LABELS[s]} | {f4(x.get('mean_nme'))} | {f4(x.get('median_nme'))} | {pct(x.get('failure_rate'))} | "
+            f"{f4(x.get('auc_0_08'))} | {f0(t.get('landmarks_fps'))} | {f0(t.get('with_detection_fps'))} |"
+        )
     if "mimic_default" in st:
         t = st["mimic_default"]["timing"]
         share = (t.get("frames_with_fit_or_detection") or 0) / max(1, t.get("frames") or 0)
         if share >= 0.5:
             L.append("")
-            L.append(f"On these {sequences.FRAMES}-frame sequences the defaults are mostly still enrolling: "
-                     f"{100 * share:.0f}% of their frames ran the fit (detector + face mesh + map), whose points are "
-                     "the output there, not the jets'; so the model changes little, and *fps, with detection* is the fit's.")
+            L.append(
+                f"On these {sequences.FRAMES}-frame sequences the defaults are mostly still enrolling: "
+                f"{100 * share:.0f}% of their frames ran the fit (detector + face mesh + map), whose points are "
+                "the output there, not the jets'; so the model changes little, and *fps, with detection* is the fit's."
+            )
     L.append("")
     if vid:
-        L.append("**Videos** against the dlib reference track of shared/data — agreement with dlib, *not* accuracy: "
-                 + ", ".join(f"{k} ({v['frames']} frames, the reference finds a face in {v['reference_found']})" for k, v in vid.items())
-                 + ". Failures: NME vs the reference > 0.08, or no face, over the frames the reference has one. "
-                 "Jitter: frame-to-frame motion of the points / eye distance, real motion included (the reference's own "
-                 "is the yardstick; hamilton's scene cuts dominate its mean, hence the median too).\n")
-        L.append("| video | system | face found | NME vs ref, mean | median | failures | jitter, mean | jitter, median | fps, landmarks | fps, with detection |")
+        L.append(
+            "**Videos** against the dlib reference track of shared/data — agreement with dlib, *not* accuracy: "
+            + ", ".join(
+                f"{k} ({v['frames']} frames, the reference finds a face in {v['reference_found']})"
+                for k, v in vid.items()
+            )
+            + ". Failures: NME vs the reference > 0.08, or no face, over the frames the reference has one. "
+            "Jitter: frame-to-frame motion of the points / eye distance, real motion included (the reference's own "
+            "is the yardstick; hamilton's scene cuts dominate its mean, hence the median too).\n"
+        )
+        L.append(
+            "| video | system | face found | NME vs ref, mean | median | failures | jitter, mean | jitter, median | fps, landmarks | fps, with detection |"
+        )
         L.append("|---|---|---|---|---|---|---|---|---|---|")
         for k, v in vid.items():
             for s in ["reference"] + [s for s in order if s in v["systems"]]:
                 x = v["systems"][s]
                 j = x["jitter"]
                 if s == "reference":
-                    L.append(f"| {k} | {LABELS[s]} | {pct(v['reference_found'] / v['frames'])} | – | – | – | {f4(j['mean'])} | {f4(j['median'])} | – | – |")
+                    L.append(
+                        f"| {k} | {LABELS[s]} | {pct(v['reference_found'] / v['frames'])} | – | – | – | {f4(j['mean'])} | {f4(j['median'])} | – | – |"
+                    )
                     continue
                 g, t = x["agreement"], x["timing"]
-                L.append(f"| {k} | {LABELS[s]} | {pct(x['found_rate'])} | {f4(g.get('mean_nme'))} | {f4(g.get('median_nme'))} | "
-                         f"{pct(g.get('failure_rate'))} | {f4(j['mean'])} | {f4(j['median'])} | {f0(t.get('landmarks_fps'))} | {f0(t.get('with_detection_fps'))} |")
+                L.append(
+                    f"| {k} | {LABELS[s]} | {pct(x['found_rate'])} | {f4(g.get('mean_nme'))} | {f4(g.get('median_nme'))} | "
+                    f"{pct(g.get('failure_rate'))} | {f4(j['mean'])} | {f4(j['median'])} | {f0(t.get('landmarks_fps'))} | {f0(t.get('with_detection_fps'))} |"
+                )
         L.append("")
     if r.get("people"):
         L += people_markdown(r["people"])
-    L.append("Notes. *mimic (enrolled…)* is enrolled on each input's frame 0 with its true (on the videos: reference) points "
-             "and started from them, as `tracker bench` does: help the peers do not get. *mimic (defaults…)* is "
-             "`tracker track INPUT` and nothing else: no enrollment; it finds the face with its neural detector (BlazeFace), "
-             "fits it with the face mesh and the learnt map, enrolls the person from frames it trusts, then tracks them "
-             "with their own Gabor jets, checked by the fit now and then; *no model* is the same with `--no-model`. "
-             f"{'' if r.get('people') else defaults_sentence(r)}"
-             "fps, landmarks: mimic on its frames that ran neither the detector nor the fit (the jets alone); dlib's "
-             "predictor alone (on the previous frame's box); MediaPipe in video mode (its detector runs only on the first "
-             "frame and after a loss). fps, with detection: dlib's HOG detector (upsample 1) + predictor on every frame; "
-             "MediaPipe in static-image mode; mimic: the mean time of its frames that ran the detector or the fit (it runs "
-             "them to start, to enroll, to check and to recover). MediaPipe's landmarks are its 468 mesh vertices mapped to "
-             "iBUG 68 by a published table (PeizhiYan/Mediapipe_2_Dlib_Landmarks), which lays the jaw and brows a little "
-             "differently from iBUG annotators. Full numbers per still, per video and per clip: `out/peers/peers.json`; "
-             "plot: `out/peers/peers.png`.\n")
+    L.append(
+        "Notes. *mimic (enrolled…)* is enrolled on each input's frame 0 with its true (on the videos: reference) points "
+        "and started from them, as `tracker bench` does: help the peers do not get. *mimic (defaults…)* is "
+        "`tracker track INPUT` and nothing else: no enrollment; it finds the face with its neural detector (BlazeFace), "
+        "fits it with the face mesh and the learnt map, enrolls the person from frames it trusts, then tracks them "
+        "with their own Gabor jets, checked by the fit now and then; *no model* is the same with `--no-model`. "
+        f"{'' if r.get('people') else defaults_sentence(r)}"
+        "fps, landmarks: mimic on its frames that ran neither the detector nor the fit (the jets alone); dlib's "
+        "predictor alone (on the previous frame's box); MediaPipe in video mode (its detector runs only on the first "
+        "frame and after a loss). fps, with detection: dlib's HOG detector (upsample 1) + predictor on every frame; "
+        "MediaPipe in static-image mode; mimic: the mean time of its frames that ran the detector or the fit (it runs "
+        "them to start, to enroll, to check and to recover). MediaPipe's landmarks are its 468 mesh vertices mapped to "
+        "iBUG 68 by a published table (PeizhiYan/Mediapipe_2_Dlib_Landmarks), which lays the jaw and brows a little "
+        "differently from iBUG annotators. Full numbers per still, per video and per clip: `out/peers/peers.json`; "
+        "plot: `out/peers/peers.png`.\n"
+    )
     return "\n".join(L)
 
 
 def defaults_sentence(r: dict) -> str:
     b = (r.get("people") or {}).get("defaults_built_from")
-    who = (f"{b['faces']} still faces of {b['people']} people of shared/data/people" if b
-           else "still faces of shared/data/people")
-    return (f"The defaults (expression model, fit map) were built by `scripts/make_defaults` from {who} whose person "
-            "appears in none of its videos: franck, hamilton, the 16 stills and every people clip are strangers to them. ")
+    who = (
+        f"{b['faces']} still faces of {b['people']} people of shared/data/people"
+        if b
+        else "still faces of shared/data/people"
+    )
+    return (
+        f"The defaults (expression model, fit map) were built by `scripts/make_defaults` from {who} whose person "
+        "appears in none of its videos: franck, hamilton, the 16 stills and every people clip are strangers to them. "
+    )
 
 
 SHORT = {"mimic_default": "mimic", "mediapipe": "MediaPipe"}
@@ -689,34 +812,52 @@ def people_markdown(p: dict) -> list[str]:
     names = " / ".join(SHORT.get(s, s) for s in systems)
     nref = sum(c["reference_found"] for c in clips.values())
     people_n = sum(1 for c in clips.values() if c["source"].startswith("people/"))
-    extra = [f"{k} ({c['source'].split('/', 1)[1].split(',')[0]}"
-             + (f", its first {c['first_frames']} frames)" if k == "franck" else ")")
-             for k, c in clips.items() if not c["source"].startswith("people/")]
-    L = [("**Anyone, out of the box: the people clips.** mimic with its defaults (`tracker track CLIP`: no enrollment, "
-         f"no `--init`) and MediaPipe Face Mesh (video mode) on {people_n} clips of shared/data/people/videos"
-         + (" and " + " and ".join(extra) if extra else "") + f": {nref} frames where the reference has a face. "
-         "The reference is dlib's track of each clip, so this is agreement with dlib, not accuracy; dlib itself is the "
-         "reference (0 by construction) and is not run here. " + defaults_sentence({"people": p})
-         + "Found: share of the reference's face frames with a face. NME in paper38 (38 points, / the reference's "
-         "outer-eye distance), mean over the frames found; failures: NME > 0.08 or no face; NME from 250: the mean from "
-         "frame 250 on (from the middle of a clip shorter than 500 frames). fps: every frame, one thread on one pinned "
-         "CPU, decoding excluded (mimic's detector and fit included where it runs them). mimic's honesty, from its track's "
-         "`success` and `confidence`: *failures flagged* = of its failures, the share it reported lost or with confidence "
-         "< 0.5; *confident but wrong* = of the frames it found with confidence ≥ 0.5, the share with NME > 0.08. "
-         "Mean: each clip weighs the same, except in the two honesty columns, which pool the frames of every clip "
-         "(\"x% of n\": n failures, or n confident frames); worst: the worst value of each column, each from its own clip. "
-         + ("hamilton has scene cuts between people: a system that follows another face there scores an NME above 1, "
-            "which dominates its mean (and the mean over the clips)." if "hamilton" in clips else "")).rstrip() + "\n"]
-    L.append(f"| clip | frames with a face (ref) | found: {names} | mean NME: {names} | failures: {names} | "
-             f"NME from 250: {names} | fps: {names} | mimic: failures flagged | mimic: confident but wrong |")
+    extra = [
+        f"{k} ({c['source'].split('/', 1)[1].split(',')[0]}"
+        + (f", its first {c['first_frames']} frames)" if k == "franck" else ")")
+        for k, c in clips.items()
+        if not c["source"].startswith("people/")
+    ]
+    L = [
+        (
+            "**Anyone, out of the box: the people clips.** mimic with its defaults (`tracker track CLIP`: no enrollment, "
+            f"no `--init`) and MediaPipe Face Mesh (video mode) on {people_n} clips of shared/data/people/videos"
+            + (" and " + " and ".join(extra) if extra else "")
+            + f": {nref} frames where the reference has a face. "
+            "The reference is dlib's track of each clip, so this is agreement with dlib, not accuracy; dlib itself is the "
+            "reference (0 by construction) and is not run here. "
+            + defaults_sentence({"people": p})
+            + "Found: share of the reference's face frames with a face. NME in paper38 (38 points, / the reference's "
+            "outer-eye distance), mean over the frames found; failures: NME > 0.08 or no face; NME from 250: the mean from "
+            "frame 250 on (from the middle of a clip shorter than 500 frames). fps: every frame, one thread on one pinned "
+            "CPU, decoding excluded (mimic's detector and fit included where it runs them). mimic's honesty, from its track's "
+            "`success` and `confidence`: *failures flagged* = of its failures, the share it reported lost or with confidence "
+            "< 0.5; *confident but wrong* = of the frames it found with confidence ≥ 0.5, the share with NME > 0.08. "
+            "Mean: each clip weighs the same, except in the two honesty columns, which pool the frames of every clip "
+            '("x% of n": n failures, or n confident frames); worst: the worst value of each column, each from its own clip. '
+            + (
+                "hamilton has scene cuts between people: a system that follows another face there scores an NME above 1, "
+                "which dominates its mean (and the mean over the clips)."
+                if "hamilton" in clips
+                else ""
+            )
+        ).rstrip()
+        + "\n"
+    ]
+    L.append(
+        f"| clip | frames with a face (ref) | found: {names} | mean NME: {names} | failures: {names} | "
+        f"NME from 250: {names} | fps: {names} | mimic: failures flagged | mimic: confident but wrong |"
+    )
     L.append("|---|---|---|---|---|---|---|---|---|")
     fmt = {"found_rate": pct, "mean_nme": f4, "failure_rate": pct, "late_mean_nme": f4, "fps": f0}
 
     def row(label, frames, get, pooled=None):
         cells = [" / ".join(fmt[k](get(s, k)) for s in systems) for k in fmt]
         if pooled:  # the honesty of the mean rows: every clip's frames together
-            hon = [f"{pct(pooled.get('bad_flagged'))} of {pooled['bad_frames']}",
-                   f"{pct(pooled.get('confident_bad'))} of {pooled['confident_frames']}"]
+            hon = [
+                f"{pct(pooled.get('bad_flagged'))} of {pooled['bad_frames']}",
+                f"{pct(pooled.get('confident_bad'))} of {pooled['confident_frames']}",
+            ]
         else:
             hon = [pct(get("mimic_default", "honesty.bad_flagged")), pct(get("mimic_default", "honesty.confident_bad"))]
         return f"| {label} | {frames} | " + " | ".join(cells + hon) + " |"
@@ -729,25 +870,53 @@ def people_markdown(p: dict) -> list[str]:
     for k, c in clips.items():
         L.append(row(k, c["reference_found"], lambda s, key, c=c: deep(c["systems"].get(s, {}), key)))
     sm = p["summary"]
-    L.append(row(f"**mean over {len(clips)} clips**", nref, lambda s, key: sm.get(s, {}).get("mean", {}).get(key),
-                 sm.get("mimic_default", {}).get("pooled")))
+    L.append(
+        row(
+            f"**mean over {len(clips)} clips**",
+            nref,
+            lambda s, key: sm.get(s, {}).get("mean", {}).get(key),
+            sm.get("mimic_default", {}).get("pooled"),
+        )
+    )
     if p.get("summary_people_videos"):
         sp = p["summary_people_videos"]
         n_sp = next(iter(sp.values()))
-        L.append(row(f"**mean over the {n_sp['clips']} people/videos clips**", n_sp["reference_frames"],
-                     lambda s, key: sp.get(s, {}).get("mean", {}).get(key), sp.get("mimic_default", {}).get("pooled")))
+        L.append(
+            row(
+                f"**mean over the {n_sp['clips']} people/videos clips**",
+                n_sp["reference_frames"],
+                lambda s, key: sp.get(s, {}).get("mean", {}).get(key),
+                sp.get("mimic_default", {}).get("pooled"),
+            )
+        )
     L.append(row("**worst clip**", "–", lambda s, key: (sm.get(s, {}).get("worst", {}).get(key) or {}).get("value")))
     L.append("| dlib HOG + 68-pt predictor | – | – | reference (by construction 0) | 0 | 0 | not run | – | – |")
     worst = sm.get("mimic_default", {}).get("worst", {})
     if worst:
         L.append("")
-        L.append("Worst clips, mimic: " + "; ".join(
-            f"{lab} {worst[k]['clip']}" for k, lab in (("mean_nme", "mean NME"), ("failure_rate", "failures"),
-                                                        ("late_mean_nme", "NME from 250")) if k in worst)
-                 + (". MediaPipe: " + "; ".join(
-                     f"{lab} {sm['mediapipe']['worst'][k]['clip']}" for k, lab in
-                     (("mean_nme", "mean NME"), ("failure_rate", "failures")) if k in sm["mediapipe"]["worst"])
-                    if "mediapipe" in sm and sm["mediapipe"].get("worst") else "") + ".")
+        L.append(
+            "Worst clips, mimic: "
+            + "; ".join(
+                f"{lab} {worst[k]['clip']}"
+                for k, lab in (
+                    ("mean_nme", "mean NME"),
+                    ("failure_rate", "failures"),
+                    ("late_mean_nme", "NME from 250"),
+                )
+                if k in worst
+            )
+            + (
+                ". MediaPipe: "
+                + "; ".join(
+                    f"{lab} {sm['mediapipe']['worst'][k]['clip']}"
+                    for k, lab in (("mean_nme", "mean NME"), ("failure_rate", "failures"))
+                    if k in sm["mediapipe"]["worst"]
+                )
+                if "mediapipe" in sm and sm["mediapipe"].get("worst")
+                else ""
+            )
+            + "."
+        )
     L.append("")
     return L
 
@@ -756,6 +925,7 @@ def plot(r: dict, errs: dict, vid_errs: dict, path: Path, people_errs: dict | No
     """CED on the stills' sequences, CED of the agreement with the reference on the
     videos (and, with them, on the people clips), and the frames per second."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import matplotlib.ticker
@@ -763,17 +933,31 @@ def plot(r: dict, errs: dict, vid_errs: dict, path: Path, people_errs: dict | No
     n = 4 if people_errs else 3
     fig, ax = plt.subplots(1, n, figsize=(6 * n, 5.2))
     xs = np.linspace(0, 0.15, 301)
-    colors = {s: f"C{i}" for i, s in enumerate(["mimic_enrolled", "mimic_default", "mimic_default_nomodel", "dlib", "mediapipe"])}
+    colors = {
+        s: f"C{i}"
+        for i, s in enumerate(["mimic_enrolled", "mimic_default", "mimic_default_nomodel", "dlib", "mediapipe"])
+    }
     for s, e in errs.items():
         e = np.array(e)
         ax[0].plot(xs, [(e <= x).mean() for x in xs], color=colors[s], label=LABELS[s])
     ax[0].axvline(LIMIT, color="grey", ls=":")
-    ax[0].set(title="Stills' sequences vs ground truth (CED)", xlabel="NME (paper38)", ylabel="fraction of frames", ylim=(0, 1))
+    ax[0].set(
+        title="Stills' sequences vs ground truth (CED)",
+        xlabel="NME (paper38)",
+        ylabel="fraction of frames",
+        ylim=(0, 1),
+    )
     ax[0].legend(fontsize=7, loc="lower right")
     styles = {"franck": "-", "hamilton": "--"}
     for (name, s), e in vid_errs.items():
         e = np.array(e)
-        ax[1].plot(xs, [(e <= x).mean() for x in xs], styles.get(name, ":"), color=colors[s], label=f"{LABELS[s].split(' (')[0]}{' (enrolled)' if s == 'mimic_enrolled' else ' (default)' if s == 'mimic_default' else ''} — {name}")
+        ax[1].plot(
+            xs,
+            [(e <= x).mean() for x in xs],
+            styles.get(name, ":"),
+            color=colors[s],
+            label=f"{LABELS[s].split(' (')[0]}{' (enrolled)' if s == 'mimic_enrolled' else ' (default)' if s == 'mimic_default' else ''} — {name}",
+        )
     ax[1].axvline(LIMIT, color="grey", ls=":")
     ax[1].set(title="Videos: agreement with the dlib reference (CED)", xlabel="NME vs reference (paper38)", ylim=(0, 1))
     ax[1].legend(fontsize=6, loc="lower right")
@@ -795,10 +979,15 @@ def plot(r: dict, errs: dict, vid_errs: dict, path: Path, people_errs: dict | No
             pooled.setdefault(s, []).extend(e)
         for s, e in pooled.items():
             e = np.array(e)
-            ax[3].plot(xs, [(e <= x).mean() for x in xs], color=colors.get(s, "k"), label=f"{LABELS[s]} ({e.size} frames)")
+            ax[3].plot(
+                xs, [(e <= x).mean() for x in xs], color=colors.get(s, "k"), label=f"{LABELS[s]} ({e.size} frames)"
+            )
         ax[3].axvline(LIMIT, color="grey", ls=":")
-        ax[3].set(title=f"People clips ({len({k for k, _ in people_errs})}): agreement with dlib (CED)",
-                  xlabel="NME vs reference (paper38)", ylim=(0, 1))
+        ax[3].set(
+            title=f"People clips ({len({k for k, _ in people_errs})}): agreement with dlib (CED)",
+            xlabel="NME vs reference (paper38)",
+            ylim=(0, 1),
+        )
         ax[3].legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -49,14 +49,23 @@ def parse_args(argv=None):
     ap.add_argument("--threads", type=int, default=1, help="1: one CPU (the only setting measured)")
     ap.add_argument("--cpu", type=int, default=None, help="which CPU --threads 1 pins to (default: the last allowed)")
     ap.add_argument("--max-frames", type=int, default=None)
-    ap.add_argument("--static-frames", type=int, default=200, help="mediapipe: frames timed in static-image mode too (0: none)")
+    ap.add_argument(
+        "--static-frames", type=int, default=200, help="mediapipe: frames timed in static-image mode too (0: none)"
+    )
     return ap.parse_args(argv)
 
 
 ARGS = parse_args() if __name__ == "__main__" else None
 if ARGS is not None and ARGS.threads == 1:
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "TF_NUM_INTRAOP_THREADS",
-                "TF_NUM_INTEROP_THREADS", "XNNPACK_NUM_THREADS", "DLIB_NUM_THREADS"):
+    for var in (
+        "OMP_NUM_THREADS",
+        "OPENBLAS_NUM_THREADS",
+        "MKL_NUM_THREADS",
+        "TF_NUM_INTRAOP_THREADS",
+        "TF_NUM_INTEROP_THREADS",
+        "XNNPACK_NUM_THREADS",
+        "DLIB_NUM_THREADS",
+    ):
         os.environ[var] = "1"
     os.environ.setdefault("GLOG_minloglevel", "2")
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
@@ -77,20 +86,79 @@ if ARGS is not None and ARGS.threads == 1:
 # iBUG index order. Every index is < 468 (no iris points needed).
 MP_TO_IBUG68 = (
     # jaw 0-16
-    (127,), (234,), (93,), (132, 58), (58, 172), (136,), (150,), (176,), (152,),
-    (400,), (379,), (365,), (397, 288), (361,), (323,), (454,), (356,),
+    (127,),
+    (234,),
+    (93,),
+    (132, 58),
+    (58, 172),
+    (136,),
+    (150,),
+    (176,),
+    (152,),
+    (400,),
+    (379,),
+    (365,),
+    (397, 288),
+    (361,),
+    (323,),
+    (454,),
+    (356,),
     # brows 17-21 (subject's right), 22-26
-    (70,), (63,), (105,), (66,), (107,),
-    (336,), (296,), (334,), (293,), (300,),
+    (70,),
+    (63,),
+    (105,),
+    (66,),
+    (107,),
+    (336,),
+    (296,),
+    (334,),
+    (293,),
+    (300,),
     # nose 27-35
-    (168, 6), (197, 195), (5,), (4,), (75,), (97,), (2,), (326,), (305,),
+    (168, 6),
+    (197, 195),
+    (5,),
+    (4,),
+    (75,),
+    (97,),
+    (2,),
+    (326,),
+    (305,),
     # right eye 36-41, left eye 42-47
-    (33,), (160,), (158,), (133,), (153,), (144,),
-    (362,), (385,), (387,), (263,), (373,), (380,),
+    (33,),
+    (160,),
+    (158,),
+    (133,),
+    (153,),
+    (144,),
+    (362,),
+    (385,),
+    (387,),
+    (263,),
+    (373,),
+    (380,),
     # outer mouth 48-59
-    (61,), (39,), (37,), (0,), (267,), (269,), (291,), (321,), (314,), (17,), (84,), (91,),
+    (61,),
+    (39,),
+    (37,),
+    (0,),
+    (267,),
+    (269,),
+    (291,),
+    (321,),
+    (314,),
+    (17,),
+    (84,),
+    (91,),
     # inner mouth 60-67
-    (78,), (82,), (13,), (312,), (308,), (317,), (14,), (87,),
+    (78,),
+    (82,),
+    (13,),
+    (312,),
+    (308,),
+    (317,),
+    (14,),
+    (87,),
 )
 assert len(MP_TO_IBUG68) == 68
 
@@ -143,7 +211,12 @@ def stats_ms(v: list[float]) -> dict:
     if not v:
         return {"frames": 0}
     a = np.array(v) * 1e3
-    return {"frames": len(v), "mean_ms": float(a.mean()), "median_ms": float(np.median(a)), "fps": float(1e3 / a.mean())}
+    return {
+        "frames": len(v),
+        "mean_ms": float(a.mean()),
+        "median_ms": float(np.median(a)),
+        "fps": float(1e3 / a.mean()),
+    }
 
 
 def run_dlib(path: Path, limit: int | None):
@@ -196,8 +269,13 @@ def run_mediapipe(path: Path, limit: int | None, static_frames: int):
     fm = mp.solutions.face_mesh
     rows, t = [], []
     imgs_for_static = []
-    with fm.FaceMesh(static_image_mode=False, max_num_faces=1, refine_landmarks=False,
-                     min_detection_confidence=0.5, min_tracking_confidence=0.5) as mesh:
+    with fm.FaceMesh(
+        static_image_mode=False,
+        max_num_faces=1,
+        refine_landmarks=False,
+        min_detection_confidence=0.5,
+        min_tracking_confidence=0.5,
+    ) as mesh:
         for rgb in frames(path, limit):
             h, w = rgb.shape[:2]
             c = time.perf_counter()
@@ -214,8 +292,9 @@ def run_mediapipe(path: Path, limit: int | None, static_frames: int):
             rows.append(mesh_to_ibug68(pts))
     t_static = []
     if imgs_for_static:
-        with fm.FaceMesh(static_image_mode=True, max_num_faces=1, refine_landmarks=False,
-                         min_detection_confidence=0.5) as mesh:
+        with fm.FaceMesh(
+            static_image_mode=True, max_num_faces=1, refine_landmarks=False, min_detection_confidence=0.5
+        ) as mesh:
             for rgb in imgs_for_static:
                 c = time.perf_counter()
                 mesh.process(rgb)
@@ -245,19 +324,24 @@ def main(args) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_csv(out, rows)
-    info.update({
-        "input": str(path),
-        "frames": len(rows),
-        "found": int(sum(p is not None for p in rows)),
-        "threads": args.threads,
-        "cpu_affinity": sorted(os.sched_getaffinity(0)),
-        "opencv": cv2.__version__,
-    })
+    info.update(
+        {
+            "input": str(path),
+            "frames": len(rows),
+            "found": int(sum(p is not None for p in rows)),
+            "threads": args.threads,
+            "cpu_affinity": sorted(os.sched_getaffinity(0)),
+            "opencv": cv2.__version__,
+        }
+    )
     js = Path(args.json) if args.json else out.with_suffix(".json")
     js.write_text(json.dumps(info, indent=2) + "\n")
-    print(f"run_peer: {args.system} {path.name}: {info['found']}/{info['frames']} found, "
-          f"landmarks {info['landmarks'].get('fps', float('nan')):.1f} fps, "
-          f"with detection {info['with_detection'].get('fps', float('nan')):.1f} fps", file=sys.stderr)
+    print(
+        f"run_peer: {args.system} {path.name}: {info['found']}/{info['frames']} found, "
+        f"landmarks {info['landmarks'].get('fps', float('nan')):.1f} fps, "
+        f"with detection {info['with_detection'].get('fps', float('nan')):.1f} fps",
+        file=sys.stderr,
+    )
     return 0
 
 

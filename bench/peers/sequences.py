@@ -141,7 +141,9 @@ def warp_by_points(frame: np.ndarray, src_pts: np.ndarray, dst_pts: np.ndarray) 
     and edge midpoints stay put; inverse mapping through a thin-plate spline."""
     h, w = frame.shape[:2]
     W, H = float(w), float(h)
-    anchors = np.array([[0, 0], [W - 1, 0], [0, H - 1], [W - 1, H - 1], [W / 2, 0], [W / 2, H - 1], [0, H / 2], [W - 1, H / 2]])
+    anchors = np.array(
+        [[0, 0], [W - 1, 0], [0, H - 1], [W - 1, H - 1], [W / 2, 0], [W / 2, H - 1], [0, H / 2], [W - 1, H / 2]]
+    )
     back = tps_fit(np.vstack([dst_pts, anchors]), np.vstack([src_pts, anchors]))
     if back is None:
         return None
@@ -210,8 +212,13 @@ def sequence(frame0: np.ndarray, p68: np.ndarray):
         q[mouth, 1] += open_ * np.where(jaw[mouth], 0.5, 1.0)
         q[brows, 1] -= 0.3 * open_
         dx, dy = q[:, 0] - c[0], q[:, 1] - c[1]
-        moved = np.stack([c[0] + shift[0] + s * (np.cos(ang) * dx - np.sin(ang) * dy),
-                          c[1] + shift[1] + s * (np.sin(ang) * dx + np.cos(ang) * dy)], axis=1)
+        moved = np.stack(
+            [
+                c[0] + shift[0] + s * (np.cos(ang) * dx - np.sin(ang) * dy),
+                c[1] + shift[1] + s * (np.sin(ang) * dx + np.cos(ang) * dy),
+            ],
+            axis=1,
+        )
         frame = warp_by_points(frame0, p68, moved)
         if frame is None:  # degenerate points: bench.rs skips the frame (`continue`)
             continue
@@ -220,7 +227,11 @@ def sequence(frame0: np.ndarray, p68: np.ndarray):
         noise = (xorshift_stream(seed, frame.size) % np.uint32(9)).astype(np.float64) - 4.0
         flat = frame.reshape(-1).astype(np.float64) * light + noise
         # Rust rounds half away from zero, then clamps; below zero both give 0 after the clamp.
-        frame = np.clip(np.where(flat >= 0, np.floor(flat + 0.5), np.ceil(flat - 0.5)), 0, 255).astype(np.uint8).reshape(frame.shape)
+        frame = (
+            np.clip(np.where(flat >= 0, np.floor(flat + 0.5), np.ceil(flat - 0.5)), 0, 255)
+            .astype(np.uint8)
+            .reshape(frame.shape)
+        )
         yield k, frame, moved
 
 
@@ -232,7 +243,14 @@ def write_pts(path: Path, pts0: np.ndarray) -> None:
 def stills(stills_dir: Path) -> list[tuple[str, Path, Path]]:
     out = []
     for pts in sorted(stills_dir.glob("*.pts")):
-        img = next((stills_dir / f"{pts.stem}.{e}" for e in ("jpg", "png", "ppm") if (stills_dir / f"{pts.stem}.{e}").exists()), None)
+        img = next(
+            (
+                stills_dir / f"{pts.stem}.{e}"
+                for e in ("jpg", "png", "ppm")
+                if (stills_dir / f"{pts.stem}.{e}").exists()
+            ),
+            None,
+        )
         if img is not None:
             out.append((pts.stem, img, pts))
     return out

@@ -56,21 +56,25 @@ def face68() -> np.ndarray:
     return r2(pts + rng.normal(0, 0.7, pts.shape))
 
 
-TINY = mf.scheme_from_dict({
-    "format": "mimic.scheme", "version": 1, "name": "tiny6",
-    "description": "Six test points: eye corners, pupils' centroid, mouth corners, a point with no iBUG-68 match",
-    "groups": ["eyes", "mouth", "other"],
-    "points": [
-        {"name": "eye_r_outer", "group": "eyes", "ibug68": [36]},
-        {"name": "eye_l_outer", "group": "eyes", "ibug68": [45]},
-        {"name": "eyes_centre", "group": "eyes", "ibug68": [36, 39, 42, 45]},
-        {"name": "mouth_r_corner", "group": "mouth", "ibug68": [48]},
-        {"name": "mouth_l_corner", "group": "mouth", "ibug68": [54]},
-        {"name": "ear_tip", "group": "other", "ibug68": None},
-    ],
-    "lines": [{"points": [0, 2, 1], "closed": False}, {"points": [3, 4, 2], "closed": True}],
-    "mirror": [[0, 1], [3, 4]],
-})
+TINY = mf.scheme_from_dict(
+    {
+        "format": "mimic.scheme",
+        "version": 1,
+        "name": "tiny6",
+        "description": "Six test points: eye corners, pupils' centroid, mouth corners, a point with no iBUG-68 match",
+        "groups": ["eyes", "mouth", "other"],
+        "points": [
+            {"name": "eye_r_outer", "group": "eyes", "ibug68": [36]},
+            {"name": "eye_l_outer", "group": "eyes", "ibug68": [45]},
+            {"name": "eyes_centre", "group": "eyes", "ibug68": [36, 39, 42, 45]},
+            {"name": "mouth_r_corner", "group": "mouth", "ibug68": [48]},
+            {"name": "mouth_l_corner", "group": "mouth", "ibug68": [54]},
+            {"name": "ear_tip", "group": "other", "ibug68": None},
+        ],
+        "lines": [{"points": [0, 2, 1], "closed": False}, {"points": [3, 4, 2], "closed": True}],
+        "mirror": [[0, 1], [3, 4]],
+    }
+)
 P38 = mf.builtin_scheme("paper38")
 I68 = mf.builtin_scheme("ibug68")
 
@@ -94,7 +98,9 @@ def make_valid() -> dict:
     pts[17] = np.nan  # pupil_r not placed
     v["points"] = mf.Points(P38, pts, mf.ImageRef("face.png", 400, 300))
     mf.write_points(VALID / "points_paper38.json", v["points"])
-    tiny_pts = r2(np.vstack([shape[36], shape[45], shape[[36, 39, 42, 45]].mean(0), shape[48], shape[54], [300.5, 140.0]]))
+    tiny_pts = r2(
+        np.vstack([shape[36], shape[45], shape[[36, 39, 42, 45]].mean(0), shape[48], shape[54], [300.5, 140.0]])
+    )
     mf.write_points(VALID / "points_tiny6_embedded.json", mf.Points(TINY, tiny_pts, None))
 
     mf.write_pts(VALID / "face68.pts", mf.Points(I68, shape))
@@ -108,14 +114,27 @@ def make_valid() -> dict:
     V, n = 2, TINY.n
     jets = (rng.normal(size=(V, n, 24)) + 1j * rng.normal(size=(V, n, 24))).astype(np.complex64)
     jets = (np.round(jets.real * 64) / 64 + 1j * np.round(jets.imag * 64) / 64).astype(np.complex64)
-    enr = mf.Enrollment(TINY, jets, np.stack([tiny_pts, r2(tiny_pts + 3.0)]), np.array([[400, 300], [640, 480]]),
-                        np.array([1.0, 2.0]), ["face.png", "franck.webm#frame=120"], ["franck", ""])
+    enr = mf.Enrollment(
+        TINY,
+        jets,
+        np.stack([tiny_pts, r2(tiny_pts + 3.0)]),
+        np.array([[400, 300], [640, 480]]),
+        np.array([1.0, 2.0]),
+        ["face.png", "franck.webm#frame=120"],
+        ["franck", ""],
+    )
     mf.write_enrollment(VALID / "enrollment_tiny6.npz", enr)
 
     samples = [
         mf.Sample("franck#0", {"video": "franck.webm", "frame": 0}, "franck", "accepted", s38),
-        mf.Sample("franck#120", {"video": "franck.webm", "frame": 120}, "franck", "corrected", r2(s38 + rng.normal(0, 2, s38.shape)),
-                  note="moved the mouth corners"),
+        mf.Sample(
+            "franck#120",
+            {"video": "franck.webm", "frame": 120},
+            "franck",
+            "corrected",
+            r2(s38 + rng.normal(0, 2, s38.shape)),
+            note="moved the mouth corners",
+        ),
         mf.Sample("still", {"image": "/data/still.png"}, "", "rejected", r2(s38 * 1.1 - 20)),
     ]
     mf.write_samples(VALID / "samples_paper38.json", mf.SampleSet(P38, samples))
@@ -129,20 +148,40 @@ def make_valid() -> dict:
     lam_all[-1] = 0.0  # rank 7 of 8 centred samples: the last one is exactly 0
     m = 2
     modes = Vt[:m]
-    model = mf.ExpressionModel(TINY, np.round(mean.reshape(6, 2), 6), modes.reshape(m, 6, 2), lam_all[:m], lam_all,
-                               float(lam_all[:m].sum() / lam_all.sum()), np.array([1, 1, 0.5, 1, 1, 0.0]), 8,
-                               [f"franck#{10 * i}" for i in range(8)])
+    model = mf.ExpressionModel(
+        TINY,
+        np.round(mean.reshape(6, 2), 6),
+        modes.reshape(m, 6, 2),
+        lam_all[:m],
+        lam_all,
+        float(lam_all[:m].sum() / lam_all.sum()),
+        np.array([1, 1, 0.5, 1, 1, 0.0]),
+        8,
+        [f"franck#{10 * i}" for i in range(8)],
+    )
     mf.write_expression_model(VALID / "model_tiny6.npz", model)
     lam = [float(x) for x in lam_all[:2]]
 
     # landmark map: tiny6 from a made-up 10-vertex source, K = 3; weights on a short
     # binary grid (rows sum to exactly 1), one negative weight, one repeated index
     lmap = mf.LandmarkMap(
-        TINY, "toy.mesh.10", 10,
+        TINY,
+        "toy.mesh.10",
+        10,
         np.array([[0, 1, 2], [3, 4, 5], [0, 3, 9], [6, 7, 7], [7, 8, 6], [9, 2, 5]], dtype=np.int64),
-        np.array([[0.5, 0.25, 0.25], [0.625, 0.25, 0.125], [0.25, 0.25, 0.5], [1.0, 0.0, 0.0],
-                  [1.25, -0.5, 0.25], [0.375, 0.375, 0.25]]),
-        4, [f"face{i}" for i in range(4)])
+        np.array(
+            [
+                [0.5, 0.25, 0.25],
+                [0.625, 0.25, 0.125],
+                [0.25, 0.25, 0.5],
+                [1.0, 0.0, 0.0],
+                [1.25, -0.5, 0.25],
+                [0.375, 0.375, 0.25],
+            ]
+        ),
+        4,
+        [f"face{i}" for i in range(4)],
+    )
     mf.write_landmark_map(VALID / "landmark_map_tiny6.npz", lmap)
 
     # 2D character, m = 2, symmetric imitation derived from its sketches (eq. 11-12)
@@ -160,7 +199,10 @@ def make_valid() -> dict:
         sig_c.append(np.linalg.norm(diff) / 6)
         modes_c.append(diff / np.linalg.norm(diff))
     c2 = mf.Character(
-        "blob", 2, (120.0, 140.0), mf.ModelRef("model_tiny6.npz", 2, "tiny6", np.array(lam)),
+        "blob",
+        2,
+        (120.0, 140.0),
+        mf.ModelRef("model_tiny6.npz", 2, "tiny6", np.array(lam)),
         ["eye_r", "eye_l", "nose", "mouth_r", "mouth_l", "hair"],
         [mf.Stroke([0, 2, 1], False, 2.0, "#202020", None), mf.Stroke([3, 4, 2], True, 1.5, "#c04040ff", "#ff808080")],
         [mf.Sketch(s, sk[s], "bg_mean.png" if s == "mean" else None) for s in ["mean", "+1", "-1", "-2", "+2"]],
@@ -176,12 +218,21 @@ def make_valid() -> dict:
     dn = np.zeros_like(b3)
     dn[4, 2] = -0.25
     c3 = mf.Character(
-        "pyramid", 3, (320.0, 240.0), mf.ModelRef("/models/model_tiny6.npz", 1, "tiny6", np.array(lam[:1])),
-        ["a", "b", "c", "d", "apex"], [mf.Stroke([0, 1, 3, 2], True, 1.0, "#000000", None)],
+        "pyramid",
+        3,
+        (320.0, 240.0),
+        mf.ModelRef("/models/model_tiny6.npz", 1, "tiny6", np.array(lam[:1])),
+        ["a", "b", "c", "d", "apex"],
+        [mf.Stroke([0, 1, 3, 2], True, 1.0, "#000000", None)],
         [mf.Sketch("-1", b3 + dn), mf.Sketch("mean", b3), mf.Sketch("+1", b3 + d3)],
         np.array([[0, 1, 4], [1, 3, 4], [3, 2, 4], [2, 0, 4], [0, 2, 1], [1, 2, 3]]),
-        mf.Imitation(b3, (d3 / np.linalg.norm(d3))[None], np.array([np.linalg.norm(d3) / 3]),
-                     (-dn / np.linalg.norm(dn))[None], np.array([np.linalg.norm(dn) / 3])),  # from x0 - x-
+        mf.Imitation(
+            b3,
+            (d3 / np.linalg.norm(d3))[None],
+            np.array([np.linalg.norm(d3) / 3]),
+            (-dn / np.linalg.norm(dn))[None],
+            np.array([np.linalg.norm(dn) / 3]),
+        ),  # from x0 - x-
     )
     mf.write_character(VALID / "character_3d.json", c3)
 
@@ -191,12 +242,26 @@ def make_valid() -> dict:
     pts_t[2] = np.nan
     e = np.round(rng.normal(0, 0.1, (F, 3)), 4)
     e[2] = np.nan
-    pose = np.array([[200.5, 160.25, 150.0, 0.01], [201.5, 161.25, 151.0, 0.02], [np.nan] * 4, [203.5, 163.25, 152.5, -0.015]])
+    pose = np.array(
+        [[200.5, 160.25, 150.0, 0.01], [201.5, 161.25, 151.0, 0.02], [np.nan] * 4, [203.5, 163.25, 152.5, -0.015]]
+    )
     p = np.round(rng.uniform(0.5, 1.0, (F, 38)), 2)
     p[2] = np.nan
-    trk = mf.Track("paper38", 38, 3, np.array([0, 1, 2, 3]), np.array([0.0, 0.04, 0.08, 0.12]),
-                   np.array([0.93, 0.91, 0.0, 0.88]), np.array([True, True, False, True]), pts_t, e, pose, p,
-                   "model.npz", "franck.webm")
+    trk = mf.Track(
+        "paper38",
+        38,
+        3,
+        np.array([0, 1, 2, 3]),
+        np.array([0.0, 0.04, 0.08, 0.12]),
+        np.array([0.93, 0.91, 0.0, 0.88]),
+        np.array([True, True, False, True]),
+        pts_t,
+        e,
+        pose,
+        p,
+        "model.npz",
+        "franck.webm",
+    )
     mf.write_track(VALID / "track_paper38.csv", trk)
     # tiny6 through a scheme file path, m = 0, optional groups in another order (p before pose)
     F = 3
@@ -211,13 +276,24 @@ def make_valid() -> dict:
     (VALID / "track_tiny6_reordered.csv").write_text("\n".join(lines) + "\n")
 
     pts_f32 = s38.astype(np.float32)
-    pk = mf.Packet(41, 1.64, True, True, 0.93, np.array([200.5, 160.25, 150.0, 0.01], np.float32), pts_f32,
-                   np.array([0.1, -0.2, 0.05, 0, 0, 0, 0, 0, 0, 0.3], np.float32), np.round(np.linspace(0.2, 1.0, 38) * 255) / 255)
+    pk = mf.Packet(
+        41,
+        1.64,
+        True,
+        True,
+        0.93,
+        np.array([200.5, 160.25, 150.0, 0.01], np.float32),
+        pts_f32,
+        np.array([0.1, -0.2, 0.05, 0, 0, 0, 0, 0, 0, 0.3], np.float32),
+        np.round(np.linspace(0.2, 1.0, 38) * 255) / 255,
+    )
     mf.write_packet(VALID / "packet_38x10.bin", pk)
     v["packet"] = pk
 
     ref = np.stack([shape, np.full((68, 2), np.nan), shape + 1])
-    mf.write_ref68(VALID / "small.ref68.csv", mf.Ref68(np.array([0, 1, 2]), np.array([True, False, True]), np.round(ref)))
+    mf.write_ref68(
+        VALID / "small.ref68.csv", mf.Ref68(np.array([0, 1, 2]), np.array([True, False, True]), np.round(ref))
+    )
     v.update(shape=shape, s38=s38, enr=enr, samples=samples, model=model, c2=c2, c3=c3, trk=trk, tiny_pts=tiny_pts)
     return v
 
@@ -264,8 +340,14 @@ def npz_with(name, **changes) -> bytes:
 
 def packet_with(data: bytes, fix_crc: bool = True, **fields) -> bytes:
     b = bytearray(data)
-    offsets = {"magic": (0, "4s"), "version": (4, "<H"), "flags": (6, "<H"), "n": (20, "<H"), "m": (22, "<H"),
-               "point0x": (44, "<f")}
+    offsets = {
+        "magic": (0, "4s"),
+        "version": (4, "<H"),
+        "flags": (6, "<H"),
+        "n": (20, "<H"),
+        "m": (22, "<H"),
+        "point0x": (44, "<f"),
+    }
     for k, val in fields.items():
         off, fmt = offsets[k]
         struct.pack_into(fmt, b, off, val)
@@ -276,160 +358,341 @@ def packet_with(data: bytes, fix_crc: bool = True, **fields) -> bytes:
 
 def make_invalid(v: dict) -> None:
     # ---- scheme
-    d = jload("scheme_tiny6.json"); d["name"] = "Tiny Six"
+    d = jload("scheme_tiny6.json")
+    d["name"] = "Tiny Six"
     bad("scheme_bad_name.json", "scheme", "name", "name has upper case and a space", d)
-    d = jload("scheme_tiny6.json"); d["lines"][0]["points"][1] = 6
+    d = jload("scheme_tiny6.json")
+    d["lines"][0]["points"][1] = 6
     bad("scheme_line_index.json", "scheme", "lines[0].points", "line point index 6 of a 6-point scheme", d)
-    d = jload("scheme_tiny6.json"); d["points"][2]["ibug68"] = [36, 68]
+    d = jload("scheme_tiny6.json")
+    d["points"][2]["ibug68"] = [36, 68]
     bad("scheme_ibug68_range.json", "scheme", "points[2].ibug68", "iBUG-68 index 68 is out of 0..67", d)
-    d = jload("scheme_tiny6.json"); d["points"][4]["group"] = "nose"
+    d = jload("scheme_tiny6.json")
+    d["points"][4]["group"] = "nose"
     bad("scheme_group.json", "scheme", "points[4].group", "group not among groups", d)
-    d = jload("scheme_tiny6.json"); d["format"] = "mimic.points"
+    d = jload("scheme_tiny6.json")
+    d["format"] = "mimic.points"
     bad("scheme_wrong_format.json", "scheme", "format", "format name of another file kind", d)
 
     # ---- points
-    d = jload("points_paper38.json"); d["points"] = d["points"][:37]
+    d = jload("points_paper38.json")
+    d["points"] = d["points"][:37]
     bad("points_count.json", "points", "points", "37 points for the 38-point scheme", d)
-    d = jload("points_paper38.json"); d["points"][3] = [101.5, None]
+    d = jload("points_paper38.json")
+    d["points"][3] = [101.5, None]
     bad("points_half_null.json", "points", "points[3]", "only one coordinate null", d)
-    d = jload("points_paper38.json"); d["version"] = 2
+    d = jload("points_paper38.json")
+    d["version"] = 2
     bad("points_version.json", "points", "version", "version 2", d)
-    d = jload("points_paper38.json"); d["scheme"] = "paper39"
+    d = jload("points_paper38.json")
+    d["scheme"] = "paper39"
     bad("points_unknown_scheme.json", "points", "scheme", "no built-in scheme paper39", d)
     text = (VALID / "points_paper38.json").read_text()
     bad("points_truncated.json", "points", "(file)", "file cut in half: not valid JSON", text[: len(text) // 2])
-    bad("points_scheme_mismatch.json", "points", "scheme", "paper38 points read where ibug68 is expected",
-        jload("points_paper38.json"), scheme="ibug68")
+    bad(
+        "points_scheme_mismatch.json",
+        "points",
+        "scheme",
+        "paper38 points read where ibug68 is expected",
+        jload("points_paper38.json"),
+        scheme="ibug68",
+    )
 
     # ---- pts
     lines = (VALID / "face68.pts").read_text().splitlines()
-    bad("pts_missing_line.pts", "pts", "points[67]", "n_points 68 but 67 point lines: '}' where point 67 should be", "\n".join(lines[:-2] + lines[-1:]) + "\n")
-    l2 = list(lines); l2[8] = "12.5 abc"
+    bad(
+        "pts_missing_line.pts",
+        "pts",
+        "points[67]",
+        "n_points 68 but 67 point lines: '}' where point 67 should be",
+        "\n".join(lines[:-2] + lines[-1:]) + "\n",
+    )
+    l2 = list(lines)
+    l2[8] = "12.5 abc"
     bad("pts_bad_number.pts", "pts", "points[5]", "a coordinate that is not a number", "\n".join(l2) + "\n")
-    l3 = list(lines); l3[5] = "nan 17"
+    l3 = list(lines)
+    l3[5] = "nan 17"
     bad("pts_nan.pts", "pts", "points[2]", "NaN coordinate", "\n".join(l3) + "\n")
-    l4 = list(lines); l4[0] = "version: 2"
+    l4 = list(lines)
+    l4[0] = "version: 2"
     bad("pts_version.pts", "pts", "version", "version 2", "\n".join(l4) + "\n")
 
     # ---- ljson
-    d = jload("face38.ljson"); d["version"] = 3
+    d = jload("face38.ljson")
+    d["version"] = 3
     bad("ljson_version.ljson", "ljson", "version", "menpo version 3", d)
-    d = jload("face38.ljson"); d["landmarks"]["points"][0] = [1.0, 2.0, 3.0]
+    d = jload("face38.ljson")
+    d["landmarks"]["points"][0] = [1.0, 2.0, 3.0]
     bad("ljson_point_dims.ljson", "ljson", "landmarks.points", "a 3D point", d)
 
     # ---- enrollment
-    bad("enrollment_wrong_format.npz", "enrollment", "format", "format name of the expression model",
-        npz_with("enrollment_tiny6.npz", format=C.u0("mimic.expression_model")))
+    bad(
+        "enrollment_wrong_format.npz",
+        "enrollment",
+        "format",
+        "format name of the expression model",
+        npz_with("enrollment_tiny6.npz", format=C.u0("mimic.expression_model")),
+    )
     arrs = npz_arrays("enrollment_tiny6.npz")
-    bad("enrollment_jets_dtype.npz", "enrollment", "jets", "jets complex128 instead of complex64",
-        npz_with("enrollment_tiny6.npz", jets=arrs["jets"].astype(np.complex128)))
-    bad("enrollment_points_shape.npz", "enrollment", "points", "points (2, 5, 2) for 6 points",
-        npz_with("enrollment_tiny6.npz", points=arrs["points"][:, :5]))
-    j = arrs["jets"].copy(); j[1, 4] = 0
-    bad("enrollment_zero_jet.npz", "enrollment", "jets", "a jet with zero norm", npz_with("enrollment_tiny6.npz", jets=j))
-    bad("enrollment_jet_scale.npz", "enrollment", "jet_scale", "jet_scale 0",
-        npz_with("enrollment_tiny6.npz", jet_scale=np.array([1.0, 0.0])))
-    bad("enrollment_scheme_name.npz", "enrollment", "scheme", "scheme says paper38, scheme_json is tiny6",
-        npz_with("enrollment_tiny6.npz", scheme=C.u0("paper38")))
+    bad(
+        "enrollment_jets_dtype.npz",
+        "enrollment",
+        "jets",
+        "jets complex128 instead of complex64",
+        npz_with("enrollment_tiny6.npz", jets=arrs["jets"].astype(np.complex128)),
+    )
+    bad(
+        "enrollment_points_shape.npz",
+        "enrollment",
+        "points",
+        "points (2, 5, 2) for 6 points",
+        npz_with("enrollment_tiny6.npz", points=arrs["points"][:, :5]),
+    )
+    j = arrs["jets"].copy()
+    j[1, 4] = 0
+    bad(
+        "enrollment_zero_jet.npz",
+        "enrollment",
+        "jets",
+        "a jet with zero norm",
+        npz_with("enrollment_tiny6.npz", jets=j),
+    )
+    bad(
+        "enrollment_jet_scale.npz",
+        "enrollment",
+        "jet_scale",
+        "jet_scale 0",
+        npz_with("enrollment_tiny6.npz", jet_scale=np.array([1.0, 0.0])),
+    )
+    bad(
+        "enrollment_scheme_name.npz",
+        "enrollment",
+        "scheme",
+        "scheme says paper38, scheme_json is tiny6",
+        npz_with("enrollment_tiny6.npz", scheme=C.u0("paper38")),
+    )
     raw = (VALID / "enrollment_tiny6.npz").read_bytes()
     bad("enrollment_truncated.npz", "enrollment", "(file)", "archive cut in half", raw[: len(raw) // 2])
-    bad("enrollment_version_float.npz", "enrollment", "version", "version is a float64 array",
-        npz_with("enrollment_tiny6.npz", version=np.array(1.0)))
+    bad(
+        "enrollment_version_float.npz",
+        "enrollment",
+        "version",
+        "version is a float64 array",
+        npz_with("enrollment_tiny6.npz", version=np.array(1.0)),
+    )
 
     # ---- samples
-    d = jload("samples_paper38.json"); d["samples"][1]["status"] = "maybe"
+    d = jload("samples_paper38.json")
+    d["samples"][1]["status"] = "maybe"
     bad("samples_status.json", "samples", "samples[1].status", "unknown status", d)
-    d = jload("samples_paper38.json"); d["samples"][2]["id"] = d["samples"][0]["id"]
+    d = jload("samples_paper38.json")
+    d["samples"][2]["id"] = d["samples"][0]["id"]
     bad("samples_duplicate_id.json", "samples", "samples[2].id", "id used twice", d)
-    d = jload("samples_paper38.json"); d["samples"][0]["points"].pop()
+    d = jload("samples_paper38.json")
+    d["samples"][0]["points"].pop()
     bad("samples_point_count.json", "samples", "samples[0].points", "37 points", d)
-    d = jload("samples_paper38.json"); d["samples"][1]["points"][12] = [float("nan"), 5.0]
+    d = jload("samples_paper38.json")
+    d["samples"][1]["points"][12] = [float("nan"), 5.0]
     bad("samples_nan.json", "samples", "samples[1].points[12]", "a NaN token (not JSON, but some writers emit it)", d)
-    d = jload("samples_paper38.json"); d["samples"][0]["source"] = {"video": "a.webm", "frame": -1}
+    d = jload("samples_paper38.json")
+    d["samples"][0]["source"] = {"video": "a.webm", "frame": -1}
     bad("samples_negative_frame.json", "samples", "samples[0].source.frame", "frame -1", d)
-    bad("samples_scheme_mismatch.json", "samples", "scheme", "paper38 samples read where ibug68 is expected",
-        jload("samples_paper38.json"), scheme="ibug68")
+    bad(
+        "samples_scheme_mismatch.json",
+        "samples",
+        "scheme",
+        "paper38 samples read where ibug68 is expected",
+        jload("samples_paper38.json"),
+        scheme="ibug68",
+    )
 
     # ---- expression model
     arrs = npz_arrays("model_tiny6.npz")
-    bad("model_eigenvalues_shape.npz", "model", "eigenvalues", "1 eigenvalue for m = 2",
-        npz_with("model_tiny6.npz", eigenvalues=arrs["eigenvalues"][:1]))
-    ee = arrs["eigen_expressions"].copy(); ee[1] = (ee[0] + ee[1]) / np.sqrt(2)
-    bad("model_not_orthogonal.npz", "model", "eigen_expressions", "modes 0 and 1 are not orthogonal",
-        npz_with("model_tiny6.npz", eigen_expressions=ee))
-    ee = arrs["eigen_expressions"].copy(); ee[0] *= 2
-    bad("model_not_unit.npz", "model", "eigen_expressions", "mode 0 has norm 2", npz_with("model_tiny6.npz", eigen_expressions=ee))
-    ev = arrs["eigenvalues"][::-1].copy(); ea = arrs["eigenvalues_all"].copy(); ea[:2] = ev
-    bad("model_increasing.npz", "model", "eigenvalues", "eigenvalues increase",
-        npz_with("model_tiny6.npz", eigenvalues=ev, eigenvalues_all=ea))
-    bad("model_variance.npz", "model", "variance_explained", "variance_explained 1.5",
-        npz_with("model_tiny6.npz", variance_explained=np.array(1.5)))
-    mean = arrs["mean"].copy(); mean[5, 1] = np.nan
+    bad(
+        "model_eigenvalues_shape.npz",
+        "model",
+        "eigenvalues",
+        "1 eigenvalue for m = 2",
+        npz_with("model_tiny6.npz", eigenvalues=arrs["eigenvalues"][:1]),
+    )
+    ee = arrs["eigen_expressions"].copy()
+    ee[1] = (ee[0] + ee[1]) / np.sqrt(2)
+    bad(
+        "model_not_orthogonal.npz",
+        "model",
+        "eigen_expressions",
+        "modes 0 and 1 are not orthogonal",
+        npz_with("model_tiny6.npz", eigen_expressions=ee),
+    )
+    ee = arrs["eigen_expressions"].copy()
+    ee[0] *= 2
+    bad(
+        "model_not_unit.npz",
+        "model",
+        "eigen_expressions",
+        "mode 0 has norm 2",
+        npz_with("model_tiny6.npz", eigen_expressions=ee),
+    )
+    ev = arrs["eigenvalues"][::-1].copy()
+    ea = arrs["eigenvalues_all"].copy()
+    ea[:2] = ev
+    bad(
+        "model_increasing.npz",
+        "model",
+        "eigenvalues",
+        "eigenvalues increase",
+        npz_with("model_tiny6.npz", eigenvalues=ev, eigenvalues_all=ea),
+    )
+    bad(
+        "model_variance.npz",
+        "model",
+        "variance_explained",
+        "variance_explained 1.5",
+        npz_with("model_tiny6.npz", variance_explained=np.array(1.5)),
+    )
+    mean = arrs["mean"].copy()
+    mean[5, 1] = np.nan
     bad("model_nan_mean.npz", "model", "mean", "NaN in the mean", npz_with("model_tiny6.npz", mean=mean))
-    bad("model_version.npz", "model", "version", "version 2", npz_with("model_tiny6.npz", version=np.array(2, dtype=np.int64)))
+    bad(
+        "model_version.npz",
+        "model",
+        "version",
+        "version 2",
+        npz_with("model_tiny6.npz", version=np.array(2, dtype=np.int64)),
+    )
     bad("model_missing_weights.npz", "model", "weights", "no weights array", npz_with("model_tiny6.npz", weights=None))
-    bad("model_pickled.npz", "model", "weights", "weights is a pickled object array",
-        npz_with("model_tiny6.npz", weights=np.array([{"w": 1}, None], dtype=object)))
-    bad("model_scheme_mismatch.npz", "model", "scheme", "tiny6 model read where paper38 is expected",
-        (VALID / "model_tiny6.npz").read_bytes(), scheme="paper38")
+    bad(
+        "model_pickled.npz",
+        "model",
+        "weights",
+        "weights is a pickled object array",
+        npz_with("model_tiny6.npz", weights=np.array([{"w": 1}, None], dtype=object)),
+    )
+    bad(
+        "model_scheme_mismatch.npz",
+        "model",
+        "scheme",
+        "tiny6 model read where paper38 is expected",
+        (VALID / "model_tiny6.npz").read_bytes(),
+        scheme="paper38",
+    )
     bad("model_not_npz.npz", "model", "(file)", "a JSON file named .npz", (VALID / "samples_paper38.json").read_bytes())
 
     # ---- landmark map
     arrs = npz_arrays("landmark_map_tiny6.npz")
-    w = arrs["weights"].copy(); w[2, 2] = 0.4
-    bad("landmark_map_weights_sum.npz", "landmark_map", "weights[2]", "row 2 of weights sums to 0.9",
-        npz_with("landmark_map_tiny6.npz", weights=w))
-    ix = arrs["indices"].copy(); ix[4, 1] = 10
-    bad("landmark_map_index_range.npz", "landmark_map", "indices[4][1]", "vertex index 10 of a 10-vertex source",
-        npz_with("landmark_map_tiny6.npz", indices=ix))
-    bad("landmark_map_shape_mismatch.npz", "landmark_map", "weights", "weights (6, 2) for indices (6, 3)",
-        npz_with("landmark_map_tiny6.npz", weights=np.full((6, 2), 0.5)))
-    bad("landmark_map_wrong_format.npz", "landmark_map", "format", "format name of the expression model",
-        npz_with("landmark_map_tiny6.npz", format=C.u0("mimic.expression_model")))
+    w = arrs["weights"].copy()
+    w[2, 2] = 0.4
+    bad(
+        "landmark_map_weights_sum.npz",
+        "landmark_map",
+        "weights[2]",
+        "row 2 of weights sums to 0.9",
+        npz_with("landmark_map_tiny6.npz", weights=w),
+    )
+    ix = arrs["indices"].copy()
+    ix[4, 1] = 10
+    bad(
+        "landmark_map_index_range.npz",
+        "landmark_map",
+        "indices[4][1]",
+        "vertex index 10 of a 10-vertex source",
+        npz_with("landmark_map_tiny6.npz", indices=ix),
+    )
+    bad(
+        "landmark_map_shape_mismatch.npz",
+        "landmark_map",
+        "weights",
+        "weights (6, 2) for indices (6, 3)",
+        npz_with("landmark_map_tiny6.npz", weights=np.full((6, 2), 0.5)),
+    )
+    bad(
+        "landmark_map_wrong_format.npz",
+        "landmark_map",
+        "format",
+        "format name of the expression model",
+        npz_with("landmark_map_tiny6.npz", format=C.u0("mimic.expression_model")),
+    )
 
     # ---- character
-    d = jload("character_2d.json"); d["strokes"][0]["points"][2] = 6
+    d = jload("character_2d.json")
+    d["strokes"][0]["points"][2] = 6
     bad("character_stroke_index.json", "character", "strokes[0].points", "landmark index 6 of 6", d)
-    d = jload("character_2d.json"); d["sketches"].pop()
+    d = jload("character_2d.json")
+    d["sketches"].pop()
     bad("character_sketch_count.json", "character", "sketches", "4 sketches for m = 2 (needs 5)", d)
-    d = jload("character_2d.json"); d["sketches"][4]["slot"] = "+1"
+    d = jload("character_2d.json")
+    d["sketches"][4]["slot"] = "+1"
     bad("character_duplicate_slot.json", "character", "sketches[4].slot", "slot +1 twice, +2 missing", d)
-    d = jload("character_2d.json"); d["strokes"][1]["color"] = "red"
+    d = jload("character_2d.json")
+    d["strokes"][1]["color"] = "red"
     bad("character_color.json", "character", "strokes[1].color", "colour is not #rrggbb", d)
-    d = jload("character_3d.json"); d["mesh"] = None
+    d = jload("character_3d.json")
+    d["mesh"] = None
     bad("character_3d_no_mesh.json", "character", "mesh", "dims 3 without a mesh", d)
-    d = jload("character_2d.json"); d["model"]["eigenvalues"] = d["model"]["eigenvalues"][:1]
+    d = jload("character_2d.json")
+    d["model"]["eigenvalues"] = d["model"]["eigenvalues"][:1]
     bad("character_eigenvalue_count.json", "character", "model.eigenvalues", "1 eigenvalue for m = 2", d)
-    d = jload("character_2d.json"); d["sketches"][0]["landmarks"][1] = [80.0, 60.0, 0.0]
+    d = jload("character_2d.json")
+    d["sketches"][0]["landmarks"][1] = [80.0, 60.0, 0.0]
     bad("character_landmark_dims.json", "character", "sketches[0].landmarks", "a 3D landmark in a 2D character", d)
-    d = jload("character_2d.json"); d["canvas"]["width"] = float("inf")
+    d = jload("character_2d.json")
+    d["canvas"]["width"] = float("inf")
     bad("character_infinite.json", "character", "canvas.width", "an Infinity token", d)
-    d = jload("character_2d.json"); d["imitation"]["sigma"][1] = -1.0
+    d = jload("character_2d.json")
+    d["imitation"]["sigma"][1] = -1.0
     bad("character_negative_sigma.json", "character", "imitation.sigma", "sigma < 0", d)
 
     # ---- track
     text = (VALID / "track_paper38.csv").read_text()
     tl = text.splitlines()
-    bad("track_wrong_format.csv", "track", "format", "format=mimic.points in the first line",
-        text.replace("format=mimic.track", "format=mimic.points", 1))
+    bad(
+        "track_wrong_format.csv",
+        "track",
+        "format",
+        "format=mimic.points in the first line",
+        text.replace("format=mimic.track", "format=mimic.points", 1),
+    )
     bad("track_version.csv", "track", "version", "version=2", text.replace("version=1", "version=2", 1))
-    cells = tl[3].split(","); cells[4 + 2] = ""
-    bad("track_empty_in_success.csv", "track", "x_2", "an empty x_2 in a success = 1 row", "\n".join(tl[:3] + [",".join(cells)] + tl[4:]) + "\n")
-    cells = tl[2].split(","); cells[4 + 38] = "nan"
+    cells = tl[3].split(",")
+    cells[4 + 2] = ""
+    bad(
+        "track_empty_in_success.csv",
+        "track",
+        "x_2",
+        "an empty x_2 in a success = 1 row",
+        "\n".join(tl[:3] + [",".join(cells)] + tl[4:]) + "\n",
+    )
+    cells = tl[2].split(",")
+    cells[4 + 38] = "nan"
     bad("track_nan.csv", "track", "y_0", "a nan cell", "\n".join(tl[:2] + [",".join(cells)] + tl[3:]) + "\n")
-    hdr = tl[1].split(","); k = hdr.index("e_3")
+    hdr = tl[1].split(",")
+    k = hdr.index("e_3")
     drop = lambda line: ",".join(c for j, c in enumerate(line.split(",")) if j != k)  # noqa: E731
-    bad("track_missing_e.csv", "track", "e_3", "m=3 but no e_3 column", "\n".join(tl[:1] + [drop(l) for l in tl[1:]]) + "\n")
+    bad(
+        "track_missing_e.csv",
+        "track",
+        "e_3",
+        "m=3 but no e_3 column",
+        "\n".join(tl[:1] + [drop(l) for l in tl[1:]]) + "\n",
+    )
     rows = tl[2:]
     rows[1], rows[2] = rows[2], rows[1]
     bad("track_frame_order.csv", "track", "frame", "frames 0, 2, 1", "\n".join(tl[:2] + rows) + "\n")
-    cells = tl[2].split(","); cells[2] = "1.5"
-    bad("track_confidence.csv", "track", "confidence", "confidence 1.5", "\n".join(tl[:2] + [",".join(cells)] + tl[3:]) + "\n")
+    cells = tl[2].split(",")
+    cells[2] = "1.5"
+    bad(
+        "track_confidence.csv",
+        "track",
+        "confidence",
+        "confidence 1.5",
+        "\n".join(tl[:2] + [",".join(cells)] + tl[3:]) + "\n",
+    )
     bad("track_missing_n.csv", "track", "n", "no n= in the first line", text.replace(" n=38", "", 1))
 
     # ---- packet
     raw = (VALID / "packet_38x10.bin").read_bytes()
-    b = bytearray(raw); b[100] ^= 0x40
+    b = bytearray(raw)
+    b[100] ^= 0x40
     bad("packet_crc.bin", "packet", "crc", "one payload byte flipped, CRC not updated", bytes(b))
     bad("packet_truncated.bin", "packet", "length", "last 10 bytes missing", raw[:-10])
     bad("packet_magic.bin", "packet", "magic", "magic MIMD", packet_with(raw, magic=b"MIMD"))
@@ -437,15 +700,35 @@ def make_invalid(v: dict) -> None:
     bad("packet_flags.bin", "packet", "flags", "flag bit 2 set", packet_with(raw, flags=7))
     bad("packet_nan.bin", "packet", "points", "x_0 is NaN", packet_with(raw, point0x=float("nan")))
     empty = struct.pack("<4sHHIdHHf4f", b"MIMC", 1, 0, 0, 0.0, 0, 0, 0.0, 0, 0, 0, 0)
-    bad("packet_no_points.bin", "packet", "n", "n = 0 (valid length and CRC)", empty + struct.pack("<I", zlib.crc32(empty)))
+    bad(
+        "packet_no_points.bin",
+        "packet",
+        "n",
+        "n = 0 (valid length and CRC)",
+        empty + struct.pack("<I", zlib.crc32(empty)),
+    )
 
     # ---- ref68
     text = (VALID / "small.ref68.csv").read_text()
     rl = text.splitlines()
-    bad("ref68_header.csv", "ref68", "header", "header stops at y66", ",".join(rl[0].split(",")[:-1]) + "\n" + "\n".join(rl[1:]) + "\n")
-    cells = rl[1].split(","); cells[2 + 10] = ""
-    bad("ref68_empty_when_found.csv", "ref68", "x5", "found = 1 with an empty x5", "\n".join(rl[:1] + [",".join(cells)] + rl[2:]) + "\n")
-    cells = rl[3].split(","); cells[1] = "2"
+    bad(
+        "ref68_header.csv",
+        "ref68",
+        "header",
+        "header stops at y66",
+        ",".join(rl[0].split(",")[:-1]) + "\n" + "\n".join(rl[1:]) + "\n",
+    )
+    cells = rl[1].split(",")
+    cells[2 + 10] = ""
+    bad(
+        "ref68_empty_when_found.csv",
+        "ref68",
+        "x5",
+        "found = 1 with an empty x5",
+        "\n".join(rl[:1] + [",".join(cells)] + rl[2:]) + "\n",
+    )
+    cells = rl[3].split(",")
+    cells[1] = "2"
     bad("ref68_found.csv", "ref68", "found", "found = 2", "\n".join(rl[:3] + [",".join(cells)]) + "\n")
 
 

@@ -29,16 +29,18 @@ def synthetic_faces(count=40, seed=0, scheme="paper38"):
     out = []
     for _ in range(count):
         shape = base + (rng.normal(size=2) @ modes.reshape(2, -1)).reshape(sch.n, 2)
-        out.append(apply_similarity(shape, (rng.uniform(40, 60), rng.uniform(-0.2, 0.2),
-                                            *rng.uniform(150, 250, size=2))))
+        out.append(
+            apply_similarity(shape, (rng.uniform(40, 60), rng.uniform(-0.2, 0.2), *rng.uniform(150, 250, size=2)))
+        )
     return sch, np.stack(out)
 
 
 def write_sample_set(path, statuses=None, **kw):
     sch, pts = synthetic_faces(**kw)
     statuses = statuses or ["accepted"] * len(pts)
-    samples = [mf.Sample(f"v#{i}", {"video": "v.webm", "frame": i}, "p", st, p)
-               for i, (st, p) in enumerate(zip(statuses, pts))]
+    samples = [
+        mf.Sample(f"v#{i}", {"video": "v.webm", "frame": i}, "p", st, p) for i, (st, p) in enumerate(zip(statuses, pts))
+    ]
     mf.write_samples(path, mf.SampleSet(sch, samples))
     return pts
 
@@ -46,8 +48,7 @@ def write_sample_set(path, statuses=None, **kw):
 def test_build_from_sample_set(tmp_path):
     statuses = ["accepted"] * 30 + ["corrected"] * 5 + ["rejected"] * 5
     write_sample_set(tmp_path / "s.json", statuses)
-    rc, out, err = run("build", tmp_path / "s.json", "--modes", "2",
-                       "-o", tmp_path / "m.npz")
+    rc, out, err = run("build", tmp_path / "s.json", "--modes", "2", "-o", tmp_path / "m.npz")
     assert rc == 0, err
     assert "35 samples" in out and "m = 2" in out
     model = mf.read_expression_model(tmp_path / "m.npz")
@@ -57,8 +58,7 @@ def test_build_from_sample_set(tmp_path):
     # were not made free of pose, and alignment is not linear).
     assert model.variance_explained > 0.95
     assert model.sample_ids[0] == "v#0"
-    rc, out, _ = run("build", tmp_path / "s.json", "--accepted-only",
-                     "-o", tmp_path / "m2.npz")
+    rc, out, _ = run("build", tmp_path / "s.json", "--accepted-only", "-o", tmp_path / "m2.npz")
     assert rc == 0 and "30 samples" in out
 
 
@@ -69,9 +69,10 @@ def test_build_from_track_ref68_and_pts(tmp_path):
     success[[3, 7]] = False
     tpts = pts.copy()
     tpts[~success] = np.nan
-    mf.write_track(tmp_path / "t.csv", mf.Track(
-        "paper38", sch.n, 0, np.arange(n), np.arange(n) * 0.04,
-        np.full(n, 0.9), success, tpts))
+    mf.write_track(
+        tmp_path / "t.csv",
+        mf.Track("paper38", sch.n, 0, np.arange(n), np.arange(n) * 0.04, np.full(n, 0.9), success, tpts),
+    )
     rc, out, err = run("build", tmp_path / "t.csv", "-o", tmp_path / "t.npz")
     assert rc == 0, err
     assert f"{n - 2} samples" in out
@@ -86,23 +87,25 @@ def test_build_from_track_ref68_and_pts(tmp_path):
     folder.mkdir()
     for i in range(6):  # iBUG-68 .pts files convert to the scheme too
         mf.write_pts(folder / f"{i:03d}.pts", mf.Points(mf.builtin_scheme("ibug68"), p68[i + 1]))
-    rc, out, err = run("build", tmp_path / "x.ref68.csv", folder,
-                       "-o", tmp_path / "r.npz")
+    rc, out, err = run("build", tmp_path / "x.ref68.csv", folder, "-o", tmp_path / "r.npz")
     assert rc == 0, err
     assert "30 samples" in out and "x.ref68.csv: 24" in out and "pts: 6" in out
     assert mf.read_expression_model(tmp_path / "r.npz").scheme.name == "paper38"
 
 
-@pytest.mark.parametrize("case, message", [
-    ("missing", "no such file"),
-    ("few", "too few samples"),
-    ("identical", "identical"),
-    ("badkind", "not a sample set"),
-    ("broken", "s.json"),
-    ("rejected", "no usable shapes"),
-    ("variance", "--variance"),
-    ("scheme", "scheme"),
-])
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("missing", "no such file"),
+        ("few", "too few samples"),
+        ("identical", "identical"),
+        ("badkind", "not a sample set"),
+        ("broken", "s.json"),
+        ("rejected", "no usable shapes"),
+        ("variance", "--variance"),
+        ("scheme", "scheme"),
+    ],
+)
 def test_build_user_errors_exit_2(tmp_path, case, message):
     args = [tmp_path / "s.json"]
     if case == "few":
@@ -111,9 +114,16 @@ def test_build_user_errors_exit_2(tmp_path, case, message):
     elif case == "identical":
         sch = mf.builtin_scheme("paper38")
         p = np.random.default_rng(3).normal(size=(38, 2))
-        mf.write_samples(tmp_path / "s.json", mf.SampleSet(sch, [
-            mf.Sample(f"a#{i}", {"image": "a.png"}, "", "accepted",
-                      apply_similarity(p, (1 + i, 0.1 * i, i, 0))) for i in range(5)]))
+        mf.write_samples(
+            tmp_path / "s.json",
+            mf.SampleSet(
+                sch,
+                [
+                    mf.Sample(f"a#{i}", {"image": "a.png"}, "", "accepted", apply_similarity(p, (1 + i, 0.1 * i, i, 0)))
+                    for i in range(5)
+                ],
+            ),
+        )
     elif case == "badkind":
         (tmp_path / "s.txt").write_text("hello")
         args = [tmp_path / "s.txt"]
@@ -145,11 +155,11 @@ def test_argparse_mistake_exits_2():
 def test_report(tmp_path):
     write_sample_set(tmp_path / "s.json", count=40)
     assert run("build", tmp_path / "s.json", "-o", tmp_path / "m.npz")[0] == 0
-    rc, out, err = run("report", tmp_path / "m.npz", "-o", tmp_path / "rep",
-                       "--samples", tmp_path / "s.json", "--worst", "3")
+    rc, out, err = run(
+        "report", tmp_path / "m.npz", "-o", tmp_path / "rep", "--samples", tmp_path / "s.json", "--worst", "3"
+    )
     assert rc == 0, err
-    for f in ("variance.md", "scree.png", "modes.png", "index.md",
-              "worst_mahalanobis.png", "worst_reconstruction.png"):
+    for f in ("variance.md", "scree.png", "modes.png", "index.md", "worst_mahalanobis.png", "worst_reconstruction.png"):
         assert (tmp_path / "rep" / f).stat().st_size > 0, f
     index = (tmp_path / "rep" / "index.md").read_text()
     assert "Worst-explained" in index and "v.webm#frame=" in index
@@ -171,9 +181,15 @@ def make_character(path, model_path, m, eigenvalues, count=None, bend=None):
         sketches += [mf.Sketch(f"+{k}", x0 + d), mf.Sketch(f"-{k}", minus)]
     if count is not None:
         sketches = sketches[:count]
-    c = mf.Character("toy", 2, (40.0, 40.0),
-                     mf.ModelRef(str(model_path), m, "paper38", np.asarray(eigenvalues)),
-                     ["a", "b", "c", "d", "e"], [mf.Stroke([0, 1, 2])], sketches)
+    c = mf.Character(
+        "toy",
+        2,
+        (40.0, 40.0),
+        mf.ModelRef(str(model_path), m, "paper38", np.asarray(eigenvalues)),
+        ["a", "b", "c", "d", "e"],
+        [mf.Stroke([0, 1, 2])],
+        sketches,
+    )
     mf.write_character(path, c)
 
 
@@ -182,29 +198,25 @@ def test_character(tmp_path):
     assert run("build", tmp_path / "s.json", "--modes", "2", "-o", tmp_path / "m.npz")[0] == 0
     model = mf.read_expression_model(tmp_path / "m.npz")
     make_character(tmp_path / "c.json", "m.npz", 2, model.eigenvalues, bend=2)
-    rc, out, err = run("character", tmp_path / "c.json", "--model", tmp_path / "m.npz",
-                       "-o", tmp_path / "out.json")
+    rc, out, err = run("character", tmp_path / "c.json", "--model", tmp_path / "m.npz", "-o", tmp_path / "out.json")
     assert rc == 0, err
     assert "mode 2" in err and "not mirror images" in err and "mode 1:" not in err
     c = mf.read_character(tmp_path / "out.json")
     assert c.imitation is not None and c.imitation.modes.shape == (2, 5, 2)
-    assert np.allclose(c.imitate(3 * np.sqrt(model.eigenvalues) * [1, 0]),
-                       c.sketch("+1").landmarks)
-    rc, out, err = run("character", tmp_path / "c.json", "--model", tmp_path / "m.npz",
-                       "-o", tmp_path / "asym.json", "--asymmetric")
+    assert np.allclose(c.imitate(3 * np.sqrt(model.eigenvalues) * [1, 0]), c.sketch("+1").landmarks)
+    rc, out, err = run(
+        "character", tmp_path / "c.json", "--model", tmp_path / "m.npz", "-o", tmp_path / "asym.json", "--asymmetric"
+    )
     assert rc == 0, err
     c = mf.read_character(tmp_path / "asym.json")
-    assert np.allclose(c.imitate(-3 * np.sqrt(model.eigenvalues) * [0, 1]),
-                       c.sketch("-2").landmarks)
+    assert np.allclose(c.imitate(-3 * np.sqrt(model.eigenvalues) * [0, 1]), c.sketch("-2").landmarks)
     # Sketches drawn for another m: one clear error.
     assert run("build", tmp_path / "s.json", "--modes", "3", "-o", tmp_path / "m3.npz")[0] == 0
-    rc, _, err = run("character", tmp_path / "c.json", "--model", tmp_path / "m3.npz",
-                     "-o", tmp_path / "bad.json")
+    rc, _, err = run("character", tmp_path / "c.json", "--model", tmp_path / "m3.npz", "-o", tmp_path / "bad.json")
     assert rc == 2 and "m = 2" in err and "m = 3" in err
 
 
-@pytest.mark.skipif(not (DATA / "franck.ref68.csv").exists(),
-                    reason="shared data (franck.ref68.csv) not present")
+@pytest.mark.skipif(not (DATA / "franck.ref68.csv").exists(), reason="shared data (franck.ref68.csv) not present")
 def test_build_from_franck(tmp_path):
     rc, out, err = run("build", DATA / "franck.ref68.csv", "-q", "-o", tmp_path / "f.npz")
     assert rc == 0, err

@@ -17,6 +17,7 @@ from modeler.landmark_map import (
 
 def _mesh_scheme():
     from modeler._commands import _mesh_scheme
+
     return _mesh_scheme()
 
 
@@ -64,8 +65,19 @@ def test_fit_map_command_writes_a_map_both_languages_read(tmp_path):
         mf.write_pts(tmp_path / "mesh" / f"f{k}.pts", mf.Points(_mesh_scheme(), v))
         mf.write_pts(tmp_path / "pts" / f"f{k}.pts", mf.Points(mf.builtin_scheme("ibug68"), p))
     out, err = io.StringIO(), io.StringIO()
-    rc = main(["fit-map", "--mesh", str(tmp_path / "mesh"), "--points", str(tmp_path / "pts"),
-               "-o", str(tmp_path / "fit.npz")], out=out, err=err)
+    rc = main(
+        [
+            "fit-map",
+            "--mesh",
+            str(tmp_path / "mesh"),
+            "--points",
+            str(tmp_path / "pts"),
+            "-o",
+            str(tmp_path / "fit.npz"),
+        ],
+        out=out,
+        err=err,
+    )
     assert rc == 0, err.getvalue()
     lm = mf.read_landmark_map(tmp_path / "fit.npz")
     assert lm.scheme.name == "ibug68" and lm.source_points == 468 and lm.sample_count == 30

@@ -37,6 +37,7 @@ def rms(a, b):
 
 # --- alignment -------------------------------------------------------------
 
+
 def test_alignment_recovers_known_similarity():
     rng = np.random.default_rng(1)
     src = face_like(rng) * 40 + 100
@@ -50,8 +51,9 @@ def test_alignment_inverse_is_eq18():
     inv = invert_similarity(t)
     # Written out as in eq. 18.
     s, th, tx, ty = t
-    assert np.allclose(inv, (1 / s, -th, -(tx * np.cos(th) + ty * np.sin(th)) / s,
-                             (tx * np.sin(th) - ty * np.cos(th)) / s))
+    assert np.allclose(
+        inv, (1 / s, -th, -(tx * np.cos(th) + ty * np.sin(th)) / s, (tx * np.sin(th) - ty * np.cos(th)) / s)
+    )
     p = np.random.default_rng(2).normal(size=(5, 2))
     assert np.allclose(apply_similarity(apply_similarity(p, t), inv), p)
 
@@ -86,16 +88,18 @@ def test_alignment_minimises_eq17():
 
 # --- Procrustes --------------------------------------------------------------
 
+
 def test_procrustes_recovers_known_mean():
     rng = np.random.default_rng(5)
     truth = face_like(rng)
-    shapes = [apply_similarity(truth, (rng.uniform(20, 80), rng.uniform(-0.5, 0.5),
-                                       *rng.uniform(-100, 300, size=2)))
-              for _ in range(15)]
+    shapes = [
+        apply_similarity(truth, (rng.uniform(20, 80), rng.uniform(-0.5, 0.5), *rng.uniform(-100, 300, size=2)))
+        for _ in range(15)
+    ]
     aligned, mean, ts = generalized_procrustes(shapes)
     # Model frame: centred, unit RMS radius.
     assert np.allclose(mean.mean(axis=0), 0, atol=1e-12)
-    assert np.isclose(np.sqrt(np.mean(np.sum(mean ** 2, axis=1))), 1.0)
+    assert np.isclose(np.sqrt(np.mean(np.sum(mean**2, axis=1))), 1.0)
     # truth is already in the model frame; the mean equals it up to a rotation.
     t = similarity_align(mean, truth)
     assert np.isclose(t.s, 1.0) and rms(apply_similarity(mean, t), truth) < 1e-9
@@ -116,23 +120,27 @@ def test_procrustes_mean_is_upright_on_average():
 
 # --- PCA -----------------------------------------------------------------------
 
+
 def synthetic_set(rng, n=10, n_samples=400, sds=(0.2, 0.1, 0.05)):
     """Samples from a known mean and known orthonormal modes (orthogonal also
     to the similarity directions of the mean, so alignment leaves them be)."""
     mean = face_like(rng, n)
     flat = mean.reshape(-1)
     # Similarity directions at the mean: translation x, y, scale, rotation.
-    sim = np.stack([np.tile([1.0, 0.0], n), np.tile([0.0, 1.0], n), flat,
-                    np.stack([-mean[:, 1], mean[:, 0]], axis=1).reshape(-1)])
+    sim = np.stack(
+        [np.tile([1.0, 0.0], n), np.tile([0.0, 1.0], n), flat, np.stack([-mean[:, 1], mean[:, 0]], axis=1).reshape(-1)]
+    )
     basis = np.concatenate([sim, rng.normal(size=(len(sds), 2 * n))])
     q, _ = np.linalg.qr(basis.T)
-    modes = q[:, 4:4 + len(sds)].T
+    modes = q[:, 4 : 4 + len(sds)].T
     coef = rng.normal(size=(n_samples, len(sds)))
     coef = (coef - coef.mean(0)) / coef.std(0, ddof=1) * np.array(sds)
     shapes = (flat + coef @ modes).reshape(n_samples, n, 2)
     # Then put every sample at some pixel pose, as a tracker would see it.
-    posed = [apply_similarity(s, (rng.uniform(50, 100), rng.uniform(-0.3, 0.3),
-                                  *rng.uniform(100, 200, size=2))) for s in shapes]
+    posed = [
+        apply_similarity(s, (rng.uniform(50, 100), rng.uniform(-0.3, 0.3), *rng.uniform(100, 200, size=2)))
+        for s in shapes
+    ]
     return mean, modes.reshape(len(sds), n, 2), np.array(sds) ** 2, posed
 
 
@@ -140,12 +148,13 @@ def test_pca_recovers_known_modes_and_variances():
     rng = np.random.default_rng(7)
     mean, modes, lam, posed = synthetic_set(rng)
     model = build_model(posed, modes=3)
-    assert rms(model.mean, mean) < 0.02 or rms(
-        apply_similarity(model.mean, similarity_align(model.mean, mean)), mean) < 0.02
+    assert (
+        rms(model.mean, mean) < 0.02
+        or rms(apply_similarity(model.mean, similarity_align(model.mean, mean)), mean) < 0.02
+    )
     # Compare in the frame of the true mean.
     t = similarity_align(model.mean, mean)
-    rot = np.array([[np.cos(t.theta), np.sin(t.theta)],
-                    [-np.sin(t.theta), np.cos(t.theta)]])
+    rot = np.array([[np.cos(t.theta), np.sin(t.theta)], [-np.sin(t.theta), np.cos(t.theta)]])
     got = np.stack([m @ rot for m in model.eigen_expressions])
     for i in range(3):
         cos = abs(np.dot(got[i].reshape(-1), modes[i].reshape(-1)))
@@ -193,11 +202,9 @@ def test_project_clamp_reconstruct_roundtrip():
     shape = reconstruct(e, model)
     assert np.allclose(project(shape, model), e)
     assert reconstruction_error(shape, model) < 1e-12
-    assert np.isclose(mahalanobis(e, model.eigenvalues),
-                      np.sqrt(np.sum(e ** 2 / model.eigenvalues)))
+    assert np.isclose(mahalanobis(e, model.eigenvalues), np.sqrt(np.sum(e**2 / model.eigenvalues)))
     big = 10 * model.sigma * np.array([1, -1, 0.01])
-    assert np.allclose(clamp(big, model.eigenvalues),
-                       [3 * model.sigma[0], -3 * model.sigma[1], big[2]])
+    assert np.allclose(clamp(big, model.eigenvalues), [3 * model.sigma[0], -3 * model.sigma[1], big[2]])
     # fit: a posed valid shape comes back (nearly) unchanged, in its own
     # pixels.  Not exactly: aligning mean + d to the mean moves it by O(|d|^2).
     posed_shape = apply_similarity(shape, (80.0, 0.2, 300.0, 200.0))
@@ -208,18 +215,24 @@ def test_project_clamp_reconstruct_roundtrip():
     broken = posed_shape.copy()
     broken[0] += [40.0, -40.0]
     _, fixed = fit(broken, model)
-    assert np.linalg.norm(fixed[0] - posed_shape[0]) < np.linalg.norm(
-        broken[0] - posed_shape[0]) / 2
+    assert np.linalg.norm(fixed[0] - posed_shape[0]) < np.linalg.norm(broken[0] - posed_shape[0]) / 2
 
 
 # --- character -----------------------------------------------------------------
+
 
 def pose_free(x0, v):
     """v (l, 2) minus its projection on x0's similarity directions."""
     c = x0 - x0.mean(axis=0)
     l = len(x0)
-    sim = np.stack([np.tile([1.0, 0.0], l), np.tile([0.0, 1.0], l), c.reshape(-1),
-                    np.stack([-c[:, 1], c[:, 0]], axis=1).reshape(-1)])
+    sim = np.stack(
+        [
+            np.tile([1.0, 0.0], l),
+            np.tile([0.0, 1.0], l),
+            c.reshape(-1),
+            np.stack([-c[:, 1], c[:, 0]], axis=1).reshape(-1),
+        ]
+    )
     q, _ = np.linalg.qr(sim.T)
     flat = v.reshape(-1)
     return (flat - q @ (q.T @ flat)).reshape(v.shape)
@@ -259,8 +272,7 @@ def test_character_shape_at_3sigma_reproduces_sketches():
         e[i] = 3 * np.sqrt(face_lam[i])
         assert np.allclose(character_shape(e, face_lam, im.mean, im.modes, im.sigma), xp[i])
         assert np.allclose(character_shape(-e, face_lam, im.mean, im.modes, im.sigma), xm[i])
-    assert np.allclose(character_shape(np.zeros(3), face_lam, im.mean, im.modes,
-                                       im.sigma), x0)
+    assert np.allclose(character_shape(np.zeros(3), face_lam, im.mean, im.modes, im.sigma), x0)
 
 
 def test_2d_sketches_are_aligned_to_mean_first():
@@ -273,8 +285,7 @@ def test_2d_sketches_are_aligned_to_mean_first():
     im = build_character(x0, moved, xm)
     assert np.allclose(im.sigma, sigma) and np.allclose(im.modes, u)
     face_lam = np.ones(3)
-    assert np.allclose(character_shape([3.0, 0, 0], face_lam, im.mean, im.modes,
-                                       im.sigma), xp[0])
+    assert np.allclose(character_shape([3.0, 0, 0], face_lam, im.mean, im.modes, im.sigma), xp[0])
     unaligned = build_character(x0, moved, xm, align=False)
     assert not np.allclose(unaligned.sigma, sigma, rtol=1e-3)
 
@@ -291,13 +302,13 @@ def test_3d_sketches_and_asymmetric_model():
     for i in range(3):
         e = np.zeros(3)
         e[i] = 3.0
-        args = (lam, asym.mean, asym.modes, asym.sigma, asym.modes_negative,
-                asym.sigma_negative)
+        args = (lam, asym.mean, asym.modes, asym.sigma, asym.modes_negative, asym.sigma_negative)
         assert np.allclose(character_shape(e, *args), xp[i])
         assert np.allclose(character_shape(-e, *args), xm[i])
 
 
 # --- bad input -------------------------------------------------------------------
+
 
 def test_too_few_samples_for_modes():
     rng = np.random.default_rng(14)

@@ -3,13 +3,12 @@
 import io
 import json
 
+import mimic_formats as mf
 import numpy as np
 import pytest
 
-import mimic_formats as mf
+from modeler import apply_similarity, cross_validate, remove_pose, tps_eval, tps_fit
 from modeler.character import align_sketch
-from modeler import (apply_similarity, cross_validate,
-                     remove_pose, tps_eval, tps_fit)
 from modeler.cli import main
 
 
@@ -30,10 +29,8 @@ def write_model(path, m=3, count=60, seed=0):
     samples = []
     for i in range(count):
         shape = base + np.tensordot(rng.normal(size=m), modes, axes=1)
-        shape = apply_similarity(shape, (rng.uniform(40, 60), rng.uniform(-0.2, 0.2),
-                                         *rng.uniform(150, 250, size=2)))
-        samples.append(mf.Sample(f"v#{i}", {"video": "v.webm", "frame": i}, "p",
-                                 "accepted", shape))
+        shape = apply_similarity(shape, (rng.uniform(40, 60), rng.uniform(-0.2, 0.2), *rng.uniform(150, 250, size=2)))
+        samples.append(mf.Sample(f"v#{i}", {"video": "v.webm", "frame": i}, "p", "accepted", shape))
     mf.write_samples(path.with_suffix(".json"), mf.SampleSet(SCHEME, samples))
     rc, _, err = run("build", path.with_suffix(".json"), "--modes", m, "-o", path)
     assert rc == 0, err
@@ -48,13 +45,22 @@ def face_character(path, model, scale=100.0, names=None, extra=0, copies=False):
         rng = np.random.default_rng(5)
         x0 = np.vstack([x0, 200 + rng.uniform(-80, 80, size=(extra, 2))])
         names += [f"extra{i}" for i in range(extra)]
-    strokes = [mf.Stroke(list(line.points), line.closed, 2.0, "#203040",
-                         "#e0c0a0" if line.closed else None) for line in SCHEME.lines]
+    strokes = [
+        mf.Stroke(list(line.points), line.closed, 2.0, "#203040", "#e0c0a0" if line.closed else None)
+        for line in SCHEME.lines
+    ]
     m = model.m if copies else 0
     ev = model.eigenvalues if copies else np.zeros(0)
     slots = mf.slot_names(m)
-    c = mf.Character("face", 2, (400.0, 400.0), mf.ModelRef("m.npz", m, "paper38", ev),
-                     names, strokes, [mf.Sketch(s, x0) for s in slots])
+    c = mf.Character(
+        "face",
+        2,
+        (400.0, 400.0),
+        mf.ModelRef("m.npz", m, "paper38", ev),
+        names,
+        strokes,
+        [mf.Sketch(s, x0) for s in slots],
+    )
     mf.write_character(path, c)
     return x0
 
@@ -67,6 +73,7 @@ def model_dir(tmp_path_factory):
 
 
 # ------------------------------------------------------------------ TPS
+
 
 def test_tps_interpolates_and_is_affine_exact():
     rng = np.random.default_rng(0)
@@ -82,11 +89,11 @@ def test_tps_interpolates_and_is_affine_exact():
 
 # ---------------------------------------------------------------- prefill
 
+
 def test_prefill_identity_correspondence_reproduces_face_modes(tmp_path, model_dir):
     d, model = model_dir
     x0 = face_character(tmp_path / "mean.json", model, scale=100.0)
-    rc, out, err = run("prefill", tmp_path / "mean.json", "--model", d / "m.npz",
-                       "-o", tmp_path / "c.json")
+    rc, out, err = run("prefill", tmp_path / "mean.json", "--model", d / "m.npz", "-o", tmp_path / "c.json")
     assert rc == 0, err
     assert "correspondence by name: 38 landmarks" in out
     c = mf.read_character(tmp_path / "c.json")
@@ -108,8 +115,7 @@ def test_prefill_output_is_valid_and_imitation_hits_sketches(tmp_path, model_dir
     # Start as the annotator does: every slot a copy of the mean; extra
     # landmarks that no face point names are carried by the warp.
     face_character(tmp_path / "mean.json", model, extra=5, copies=True)
-    rc, out, err = run("prefill", tmp_path / "mean.json", "--model", d / "m.npz",
-                       "-o", tmp_path / "c.json")
+    rc, out, err = run("prefill", tmp_path / "mean.json", "--model", d / "m.npz", "-o", tmp_path / "c.json")
     assert rc == 0, err
     c = mf.read_character(tmp_path / "c.json")  # valid per mimic_formats
     assert c.imitation is not None and c.model.m == model.m
@@ -128,14 +134,21 @@ def test_prefill_correspondence_file_and_bbox_fallback(tmp_path, model_dir):
     d, model = model_dir
     names = [f"p{i}" for i in range(SCHEME.n)]
     x0 = face_character(tmp_path / "mean.json", model, names=names)
-    rc, out, err = run("prefill", tmp_path / "mean.json", "--model", d / "m.npz",
-                       "-o", tmp_path / "bbox.json")
+    rc, out, err = run("prefill", tmp_path / "mean.json", "--model", d / "m.npz", "-o", tmp_path / "bbox.json")
     assert rc == 0, err
     assert "bounding box" in out
     pairs = [[f"p{i}", SCHEME.point_names[i]] for i in range(0, SCHEME.n, 2)]
     (tmp_path / "corr.json").write_text(json.dumps({"pairs": pairs}))
-    rc, out, err = run("prefill", tmp_path / "mean.json", "--model", d / "m.npz",
-                       "--correspondence", tmp_path / "corr.json", "-o", tmp_path / "c.json")
+    rc, out, err = run(
+        "prefill",
+        tmp_path / "mean.json",
+        "--model",
+        d / "m.npz",
+        "--correspondence",
+        tmp_path / "corr.json",
+        "-o",
+        tmp_path / "c.json",
+    )
     assert rc == 0, err
     assert f"{len(pairs)} pairs" in out
     c = mf.read_character(tmp_path / "c.json")
@@ -150,13 +163,16 @@ def test_prefill_correspondence_file_and_bbox_fallback(tmp_path, model_dir):
 
 # --------------------------------------------------------------------- 3D
 
+
 def box_mesh():
     import trimesh
+
     return trimesh.creation.box(extents=(2.0, 3.0, 1.0))
 
 
 def test_character3d_from_targets(tmp_path, model_dir):
     import trimesh
+
     d, model = model_dir
     box = box_mesh()
     v = np.asarray(box.vertices)
@@ -171,9 +187,20 @@ def test_character3d_from_targets(tmp_path, model_dir):
         dirs.append(u)
         for sgn, name in ((1, "plus"), (-1, "minus")):
             trimesh.Trimesh(v + sgn * amp[k] * u, box.faces, process=False).export(
-                tmp_path / "t" / f"{name}{k + 1}.{'obj' if k % 2 else 'ply'}")
-    rc, out, err = run("character3d", tmp_path / "mean.ply", "--targets", tmp_path / "t",
-                       "--model", d / "m.npz", "-o", tmp_path / "c.json", "--canvas", "120x90")
+                tmp_path / "t" / f"{name}{k + 1}.{'obj' if k % 2 else 'ply'}"
+            )
+    rc, out, err = run(
+        "character3d",
+        tmp_path / "mean.ply",
+        "--targets",
+        tmp_path / "t",
+        "--model",
+        d / "m.npz",
+        "-o",
+        tmp_path / "c.json",
+        "--canvas",
+        "120x90",
+    )
     assert rc == 0, err
     c = mf.read_character(tmp_path / "c.json")
     assert c.dims == 3 and c.canvas == (120.0, 90.0)
@@ -189,11 +216,11 @@ def test_character3d_from_targets(tmp_path, model_dir):
 
 def test_character3d_prefilled_keeps_z(tmp_path, model_dir):
     import trimesh
+
     d, model = model_dir
     s = trimesh.creation.icosphere(2)
     s.export(tmp_path / "head.obj")
-    rc, out, err = run("character3d", tmp_path / "head.obj", "--model", d / "m.npz",
-                       "-o", tmp_path / "c.json")
+    rc, out, err = run("character3d", tmp_path / "head.obj", "--model", d / "m.npz", "-o", tmp_path / "c.json")
     assert rc == 0, err
     assert "bounding box" in out
     c = mf.read_character(tmp_path / "c.json")
@@ -205,21 +232,30 @@ def test_character3d_prefilled_keeps_z(tmp_path, model_dir):
 
 def test_character3d_large_mesh(tmp_path, model_dir):
     import trimesh
+
     d, model = model_dir
     big = trimesh.creation.icosphere(5)  # 10242 vertices
     big.export(tmp_path / "big.ply")
-    rc, out, err = run("character3d", tmp_path / "big.ply", "--model", d / "m.npz",
-                       "-o", tmp_path / "c.json")
+    rc, out, err = run("character3d", tmp_path / "big.ply", "--model", d / "m.npz", "-o", tmp_path / "c.json")
     assert rc == 0, err
     assert "decimated" in err
     assert len(mf.read_character(tmp_path / "c.json").landmarks) <= 5000
     (tmp_path / "t").mkdir()
-    rc, _, err = run("character3d", tmp_path / "big.ply", "--targets", tmp_path / "t",
-                     "--model", d / "m.npz", "-o", tmp_path / "c2.json")
+    rc, _, err = run(
+        "character3d",
+        tmp_path / "big.ply",
+        "--targets",
+        tmp_path / "t",
+        "--model",
+        d / "m.npz",
+        "-o",
+        tmp_path / "c2.json",
+    )
     assert rc == 2 and "10242 vertices" in err
 
 
 # ----------------------------------------------------------------- render
+
 
 def write_track(path, model, rows=6, lost=(3,), pose=True):
     rng = np.random.default_rng(1)
@@ -230,12 +266,25 @@ def write_track(path, model, rows=6, lost=(3,), pose=True):
     pts = np.where(success[:, None, None], 100.0, np.nan) * np.ones((rows, SCHEME.n, 2))
     p = None
     if pose:
-        p = np.column_stack([np.full(rows, 150.0), np.full(rows, 150.0),
-                             np.linspace(50, 60, rows), np.linspace(0, 0.3, rows)])
+        p = np.column_stack(
+            [np.full(rows, 150.0), np.full(rows, 150.0), np.linspace(50, 60, rows), np.linspace(0, 0.3, rows)]
+        )
         p[~success] = np.nan
-    mf.write_track(path, mf.Track("paper38", SCHEME.n, model.m, np.arange(rows),
-                                  np.arange(rows) / 10.0, np.full(rows, 0.9), success,
-                                  pts, e, p))
+    mf.write_track(
+        path,
+        mf.Track(
+            "paper38",
+            SCHEME.n,
+            model.m,
+            np.arange(rows),
+            np.arange(rows) / 10.0,
+            np.full(rows, 0.9),
+            success,
+            pts,
+            e,
+            p,
+        ),
+    )
 
 
 def not_blank(img):
@@ -244,10 +293,10 @@ def not_blank(img):
 
 def test_render_2d_sheet_frames_and_mp4(tmp_path, model_dir):
     import cv2
+
     d, model = model_dir
     face_character(tmp_path / "mean.json", model)
-    assert run("prefill", tmp_path / "mean.json", "--model", d / "m.npz",
-               "-o", tmp_path / "c.json")[0] == 0
+    assert run("prefill", tmp_path / "mean.json", "--model", d / "m.npz", "-o", tmp_path / "c.json")[0] == 0
     rc, out, err = run("render", tmp_path / "c.json", "-o", tmp_path / "sheet.png")
     assert rc == 0, err
     sheet = cv2.imread(str(tmp_path / "sheet.png"))
@@ -255,17 +304,15 @@ def test_render_2d_sheet_frames_and_mp4(tmp_path, model_dir):
     assert sheet.shape == (model.m * 342 + (model.m - 1) * 4, 3 * 320 + 8, 3)
     assert not_blank(sheet) > 1000
     write_track(tmp_path / "t.csv", model)
-    rc, out, err = run("render", tmp_path / "c.json", "--track", tmp_path / "t.csv",
-                       "-o", tmp_path / "frames")
+    rc, out, err = run("render", tmp_path / "c.json", "--track", tmp_path / "t.csv", "-o", tmp_path / "frames")
     assert rc == 0, err
     files = sorted((tmp_path / "frames").glob("*.png"))
     assert len(files) == 6
     imgs = [cv2.imread(str(f)) for f in files]
     assert all(im.shape == (400, 400, 3) and not_blank(im) > 500 for im in imgs)
-    assert not np.array_equal(imgs[0], imgs[1])       # e moves the character
-    assert not np.array_equal(imgs[2], imgs[3])       # the lost row is greyed
-    rc, out, err = run("render", tmp_path / "c.json", "--track", tmp_path / "t.csv",
-                       "-o", tmp_path / "v.mp4")
+    assert not np.array_equal(imgs[0], imgs[1])  # e moves the character
+    assert not np.array_equal(imgs[2], imgs[3])  # the lost row is greyed
+    rc, out, err = run("render", tmp_path / "c.json", "--track", tmp_path / "t.csv", "-o", tmp_path / "v.mp4")
     assert rc == 0, err
     cap = cv2.VideoCapture(str(tmp_path / "v.mp4"))
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 6
@@ -274,17 +321,28 @@ def test_render_2d_sheet_frames_and_mp4(tmp_path, model_dir):
 
 def test_render_3d(tmp_path, model_dir):
     import cv2
+
     d, model = model_dir
     box_mesh().export(tmp_path / "mean.obj")
-    assert run("character3d", tmp_path / "mean.obj", "--model", d / "m.npz",
-               "--canvas", "160x120", "-o", tmp_path / "c.json")[0] == 0
+    assert (
+        run(
+            "character3d",
+            tmp_path / "mean.obj",
+            "--model",
+            d / "m.npz",
+            "--canvas",
+            "160x120",
+            "-o",
+            tmp_path / "c.json",
+        )[0]
+        == 0
+    )
     rc, out, err = run("render", tmp_path / "c.json", "-o", tmp_path / "sheet.png")
     assert rc == 0, err
     sheet = cv2.imread(str(tmp_path / "sheet.png"))
     assert sheet.shape[1] == 3 * 320 + 8 and not_blank(sheet) > 1000
     write_track(tmp_path / "t.csv", model, rows=3, lost=(1,))
-    rc, out, err = run("render", tmp_path / "c.json", "--track", tmp_path / "t.csv",
-                       "-o", tmp_path / "frames")
+    rc, out, err = run("render", tmp_path / "c.json", "--track", tmp_path / "t.csv", "-o", tmp_path / "frames")
     assert rc == 0, err
     imgs = [cv2.imread(str(f)) for f in sorted((tmp_path / "frames").glob("*.png"))]
     assert len(imgs) == 3
@@ -292,6 +350,7 @@ def test_render_3d(tmp_path, model_dir):
 
 
 # --------------------------------------------------------------- classify
+
 
 def labelled_track(path, labels_path, m=3, per_class=40, separable=True, seed=0):
     rng = np.random.default_rng(seed)
@@ -306,24 +365,33 @@ def labelled_track(path, labels_path, m=3, per_class=40, separable=True, seed=0)
     if not separable:
         e = rng.normal(size=e.shape)
     n = len(e)
-    mf.write_track(path, mf.Track("paper38", SCHEME.n, m, np.arange(n), np.arange(n) / 25.0,
-                                  np.full(n, 0.9), np.ones(n, dtype=bool),
-                                  np.zeros((n, SCHEME.n, 2)), e))
+    mf.write_track(
+        path,
+        mf.Track(
+            "paper38",
+            SCHEME.n,
+            m,
+            np.arange(n),
+            np.arange(n) / 25.0,
+            np.full(n, 0.9),
+            np.ones(n, dtype=bool),
+            np.zeros((n, SCHEME.n, 2)),
+            e,
+        ),
+    )
     labels_path.write_text(json.dumps(labels))
 
 
 def test_classify_separable_and_random(tmp_path):
     labelled_track(tmp_path / "t.csv", tmp_path / "l.json")
-    rc, out, err = run("classify", tmp_path / "t.csv", "--labels", tmp_path / "l.json",
-                       "-o", tmp_path / "clf.json")
+    rc, out, err = run("classify", tmp_path / "t.csv", "--labels", tmp_path / "l.json", "-o", tmp_path / "clf.json")
     assert rc == 0, err
     doc = json.loads((tmp_path / "clf.json").read_text())
     assert doc["format"] == "mimic.classifier" and doc["classes"] == ["neutral", "smile", "surprise"]
     assert doc["cv"]["accuracy"] > 0.9 and abs(doc["cv"]["chance"] - 1 / 3) < 1e-9
     assert "chance" in out
     labelled_track(tmp_path / "r.csv", tmp_path / "r.json", separable=False, seed=4)
-    rc, out, err = run("classify", tmp_path / "r.csv", "--labels", tmp_path / "r.json",
-                       "-o", tmp_path / "r_clf.json")
+    rc, out, err = run("classify", tmp_path / "r.csv", "--labels", tmp_path / "r.json", "-o", tmp_path / "r_clf.json")
     assert rc == 0, err
     cv = json.loads((tmp_path / "r_clf.json").read_text())["cv"]
     assert cv["accuracy"] < cv["chance"] + 0.15
@@ -334,14 +402,14 @@ def test_classify_sample_set_with_model(tmp_path, model_dir):
     # Samples of the model's own set, labelled by the sign of their e_1.
     sset = mf.read_samples(d / "m.json")
     from modeler import align_to_model, project
+
     labels = {}
     for s in sset.samples:
         e = project(align_to_model(s.points, model)[0], model)
         if abs(e[0]) > 0.5 * model.sigma[0]:
             labels[s.id] = "up" if e[0] > 0 else "down"
     (tmp_path / "l.json").write_text(json.dumps(labels))
-    rc, out, err = run("classify", d / "m.json", "--labels", tmp_path / "l.json",
-                       "--model", d / "m.npz", "--folds", 3)
+    rc, out, err = run("classify", d / "m.json", "--labels", tmp_path / "l.json", "--model", d / "m.npz", "--folds", 3)
     assert rc == 0, err
     acc = float(out.split("accuracy ")[1].split("%")[0])
     assert acc > 85
@@ -354,6 +422,7 @@ def test_cross_validate_needs_two_per_class():
 
 # ------------------------------------------------------------- bad inputs
 
+
 def bad_cases(tmp, d):
     (tmp / "bad.json").write_text("{not json")
     (tmp / "corr.json").write_text(json.dumps({"pairs": [["nope", "chin"]] * 3}))
@@ -363,15 +432,20 @@ def bad_cases(tmp, d):
     return [
         (["prefill", tmp / "nothere.json", "--model", m, "-o", tmp / "o.json"], "nothere.json"),
         (["prefill", tmp / "bad.json", "--model", m, "-o", tmp / "o.json"], "bad.json"),
-        (["prefill", tmp / "mean.json", "--model", m, "--correspondence", tmp / "corr.json",
-          "-o", tmp / "o.json"], "no landmark 'nope'"),
-        (["prefill", tmp / "mean.json", "--model", m, "--correspondence", tmp / "bad.json",
-          "-o", tmp / "o.json"], "not a JSON file"),
+        (
+            ["prefill", tmp / "mean.json", "--model", m, "--correspondence", tmp / "corr.json", "-o", tmp / "o.json"],
+            "no landmark 'nope'",
+        ),
+        (
+            ["prefill", tmp / "mean.json", "--model", m, "--correspondence", tmp / "bad.json", "-o", tmp / "o.json"],
+            "not a JSON file",
+        ),
         (["prefill", tmp / "mean.json", "--model", m, "-o", tmp / "no" / "o.json"], "does not exist"),
-        (["character3d", tmp / "mesh.obj", "--targets", tmp / "t", "--model", m,
-          "-o", tmp / "o.json"], "missing plus1"),
-        (["character3d", tmp / "mesh.obj", "--model", m, "--canvas", "big",
-          "-o", tmp / "o.json"], "--canvas"),
+        (
+            ["character3d", tmp / "mesh.obj", "--targets", tmp / "t", "--model", m, "-o", tmp / "o.json"],
+            "missing plus1",
+        ),
+        (["character3d", tmp / "mesh.obj", "--model", m, "--canvas", "big", "-o", tmp / "o.json"], "--canvas"),
         (["character3d", tmp / "bad.json", "--model", m, "-o", tmp / "o.json"], "not a mesh file"),
         (["render", tmp / "c.json", "-o", tmp / "sheet.jpg"], ".png"),
         (["render", tmp / "c.json", "--track", tmp / "t2.csv", "-o", tmp / "f"], "m = 2"),
@@ -386,13 +460,18 @@ def bad_cases(tmp, d):
 def test_new_commands_bad_input_one_line_exit_2(tmp_path, model_dir):
     d, model = model_dir
     face_character(tmp_path / "mean.json", model, copies=True)
-    assert run("prefill", tmp_path / "mean.json", "--model", d / "m.npz",
-               "-o", tmp_path / "c.json")[0] == 0
+    assert run("prefill", tmp_path / "mean.json", "--model", d / "m.npz", "-o", tmp_path / "c.json")[0] == 0
     box_mesh().export(tmp_path / "mesh.obj")
-    m2 = mf.ExpressionModel(model.scheme, model.mean, model.eigen_expressions[:2],
-                            model.eigenvalues[:2], model.eigenvalues_all,
-                            float(model.eigenvalues[:2].sum() / model.eigenvalues_all.sum()),
-                            model.weights, model.sample_count)
+    m2 = mf.ExpressionModel(
+        model.scheme,
+        model.mean,
+        model.eigen_expressions[:2],
+        model.eigenvalues[:2],
+        model.eigenvalues_all,
+        float(model.eigenvalues[:2].sum() / model.eigenvalues_all.sum()),
+        model.weights,
+        model.sample_count,
+    )
     write_track(tmp_path / "t2.csv", m2)
     write_track(tmp_path / "t3.csv", model)
     for argv, message in bad_cases(tmp_path, d):

@@ -24,8 +24,7 @@ from modeler import (
     reconstruct,
 )
 
-VECTORS = (Path(__file__).resolve().parents[2] / "formats" / "testdata"
-           / "math" / "per_frame.json")
+VECTORS = Path(__file__).resolve().parents[2] / "formats" / "testdata" / "math" / "per_frame.json"
 TOL = 1e-9
 
 
@@ -71,8 +70,7 @@ def test_alignment_projection_clamp_reconstruction(vectors, model):
         close(e, c["e"], f"case {k} e")
         ec = clamp(e, model.eigenvalues)
         close(ec, c["e_clamped"], f"case {k} clamped e")
-        close(reconstruct(ec, model), c["reconstruction"],
-              f"case {k} reconstruction")
+        close(reconstruct(ec, model), c["reconstruction"], f"case {k} reconstruction")
         e_fit, adjusted = fit(c["shape"], model)
         close(e_fit, c["e_clamped"], f"case {k} fit e")
         close(adjusted, c["adjusted"], f"case {k} inverse-aligned")
@@ -81,8 +79,7 @@ def test_alignment_projection_clamp_reconstruction(vectors, model):
 @pytest.mark.parametrize("kind", ["symmetric", "asymmetric"])
 def test_imitation_model_from_sketches(vectors, kind):
     ch = vectors["character"]
-    im = build_character(ch["x0"], ch["x_plus"], ch["x_minus"],
-                         asymmetric=kind == "asymmetric")
+    im = build_character(ch["x0"], ch["x_plus"], ch["x_minus"], asymmetric=kind == "asymmetric")
     want = ch[kind]
     close(im.mean, want["mean"], f"{kind} mean")
     close(im.modes, want["modes"], f"{kind} modes")

@@ -11,6 +11,7 @@ the 38 face points (named like the face's, so prefill pairs them by name) plus
 hair, ears, pupils, forehead and neck. The cat shares no structure with the
 face: its own landmarks, tied to the face by a short correspondence list.
 """
+
 import sys
 from pathlib import Path
 
@@ -38,13 +39,26 @@ def character(name, landmarks, strokes):
     index = {n: i for i, n in enumerate(names)}
     out = []
     for s in strokes:
-        out.append(mf.Stroke(points=[index[n] for n in s["points"]], closed=s.get("closed", False),
-                             width=s.get("width", 3.0), color=s.get("color", INK), fill=s.get("fill")))
+        out.append(
+            mf.Stroke(
+                points=[index[n] for n in s["points"]],
+                closed=s.get("closed", False),
+                width=s.get("width", 3.0),
+                color=s.get("color", INK),
+                fill=s.get("fill"),
+            )
+        )
     return mf.Character(
-        name=name, dims=2, canvas=CANVAS,
+        name=name,
+        dims=2,
+        canvas=CANVAS,
         model=mf.ModelRef(path="model.npz", m=0, scheme="paper38", eigenvalues=[]),
-        landmarks=names, strokes=out,
-        sketches=[mf.Sketch(slot="mean", landmarks=xy)], mesh=None, imitation=None)
+        landmarks=names,
+        strokes=out,
+        sketches=[mf.Sketch(slot="mean", landmarks=xy)],
+        mesh=None,
+        imitation=None,
+    )
 
 
 def boy(names, p):
@@ -56,31 +70,45 @@ def boy(names, p):
     # Forehead: an arc from temple to temple over the brows.
     forehead = []
     for k, t in enumerate(np.linspace(np.pi * 0.95, np.pi * 0.05, 7)):
-        forehead.append((f"forehead_{k}", np.array([cx + half * 1.02 * np.cos(t), brow_y - 0.25 * eye - 0.75 * eye * np.sin(t)])))
+        forehead.append(
+            (f"forehead_{k}", np.array([cx + half * 1.02 * np.cos(t), brow_y - 0.25 * eye - 0.75 * eye * np.sin(t)]))
+        )
     # Hair: a cap over the forehead, with a fringe.
     hair = []
     for k, t in enumerate(np.linspace(np.pi * 1.02, -0.02, 9)):
-        hair.append((f"hair_{k}", np.array([cx + half * 1.12 * np.cos(t), brow_y - 0.2 * eye - 0.95 * eye * np.sin(t)])))
-    fringe = [(f"fringe_{k}", np.array([cx + half * x, brow_y - 0.18 * eye + 0.08 * eye * np.sin(k * 1.7)]))
-              for k, x in enumerate(np.linspace(0.9, -0.9, 6))]
+        hair.append(
+            (f"hair_{k}", np.array([cx + half * 1.12 * np.cos(t), brow_y - 0.2 * eye - 0.95 * eye * np.sin(t)]))
+        )
+    fringe = [
+        (f"fringe_{k}", np.array([cx + half * x, brow_y - 0.18 * eye + 0.08 * eye * np.sin(k * 1.7)]))
+        for k, x in enumerate(np.linspace(0.9, -0.9, 6))
+    ]
     # Ears beside the upper contour.
     ears = []
     for side, sign, top in (("r", -1, "contour_r1"), ("l", 1, "contour_l1")):
         a = p[top]
-        ears += [(f"ear_{side}_0", a + np.array([0.0, -0.12 * eye])),
-                 (f"ear_{side}_1", a + np.array([sign * 0.22 * eye, -0.05 * eye])),
-                 (f"ear_{side}_2", a + np.array([sign * 0.18 * eye, 0.28 * eye])),
-                 (f"ear_{side}_3", a + np.array([0.0, 0.33 * eye]))]
+        ears += [
+            (f"ear_{side}_0", a + np.array([0.0, -0.12 * eye])),
+            (f"ear_{side}_1", a + np.array([sign * 0.22 * eye, -0.05 * eye])),
+            (f"ear_{side}_2", a + np.array([sign * 0.18 * eye, 0.28 * eye])),
+            (f"ear_{side}_3", a + np.array([0.0, 0.33 * eye])),
+        ]
     # Pupils: small closed curves around the pupil points.
     pupils = []
     for side in "rl":
         c = p[f"pupil_{side}"]
         r = 0.065 * eye
-        pupils += [(f"iris_{side}_{k}", c + r * np.array([np.cos(t), np.sin(t)]))
-                   for k, t in enumerate(np.linspace(0, 2 * np.pi, 6, endpoint=False))]
+        pupils += [
+            (f"iris_{side}_{k}", c + r * np.array([np.cos(t), np.sin(t)]))
+            for k, t in enumerate(np.linspace(0, 2 * np.pi, 6, endpoint=False))
+        ]
     # Neck below the jaw.
-    neck = [("neck_r_0", p["contour_r3"] + np.array([0.12 * eye, 0.1 * eye])), ("neck_r_1", p["contour_r3"] + np.array([0.16 * eye, 0.75 * eye])),
-            ("neck_l_0", p["contour_l3"] + np.array([-0.12 * eye, 0.1 * eye])), ("neck_l_1", p["contour_l3"] + np.array([-0.16 * eye, 0.75 * eye]))]
+    neck = [
+        ("neck_r_0", p["contour_r3"] + np.array([0.12 * eye, 0.1 * eye])),
+        ("neck_r_1", p["contour_r3"] + np.array([0.16 * eye, 0.75 * eye])),
+        ("neck_l_0", p["contour_l3"] + np.array([-0.12 * eye, 0.1 * eye])),
+        ("neck_l_1", p["contour_l3"] + np.array([-0.16 * eye, 0.75 * eye])),
+    ]
     lm += forehead + hair + fringe + ears + pupils + neck
     contour = ["contour_r1", "contour_r2", "contour_r3", "chin", "contour_l3", "contour_l2", "contour_l1"]
     strokes = [
@@ -88,19 +116,70 @@ def boy(names, p):
         {"points": ["neck_l_0", "neck_l_1"], "width": 3},
         {"points": [f"ear_r_{k}" for k in range(4)], "closed": True, "fill": SKIN, "width": 3},
         {"points": [f"ear_l_{k}" for k in range(4)], "closed": True, "fill": SKIN, "width": 3},
-        {"points": contour + [f"forehead_{k}" for k in range(6, -1, -1)][1:-1], "closed": True, "fill": SKIN, "width": 3.5},
-        {"points": [f"hair_{k}" for k in range(9)] + [f"fringe_{k}" for k in range(6)], "closed": True, "fill": HAIR, "color": HAIR, "width": 2},
-        {"points": ["eye_r_outer", "eye_r_upper", "eye_r_inner", "eye_r_lower"], "closed": True, "fill": "#ffffff", "width": 2.5},
-        {"points": ["eye_l_inner", "eye_l_upper", "eye_l_outer", "eye_l_lower"], "closed": True, "fill": "#ffffff", "width": 2.5},
-        {"points": [f"iris_r_{k}" for k in range(6)], "closed": True, "fill": "#3b2a20", "color": "#3b2a20", "width": 1},
-        {"points": [f"iris_l_{k}" for k in range(6)], "closed": True, "fill": "#3b2a20", "color": "#3b2a20", "width": 1},
+        {
+            "points": contour + [f"forehead_{k}" for k in range(6, -1, -1)][1:-1],
+            "closed": True,
+            "fill": SKIN,
+            "width": 3.5,
+        },
+        {
+            "points": [f"hair_{k}" for k in range(9)] + [f"fringe_{k}" for k in range(6)],
+            "closed": True,
+            "fill": HAIR,
+            "color": HAIR,
+            "width": 2,
+        },
+        {
+            "points": ["eye_r_outer", "eye_r_upper", "eye_r_inner", "eye_r_lower"],
+            "closed": True,
+            "fill": "#ffffff",
+            "width": 2.5,
+        },
+        {
+            "points": ["eye_l_inner", "eye_l_upper", "eye_l_outer", "eye_l_lower"],
+            "closed": True,
+            "fill": "#ffffff",
+            "width": 2.5,
+        },
+        {
+            "points": [f"iris_r_{k}" for k in range(6)],
+            "closed": True,
+            "fill": "#3b2a20",
+            "color": "#3b2a20",
+            "width": 1,
+        },
+        {
+            "points": [f"iris_l_{k}" for k in range(6)],
+            "closed": True,
+            "fill": "#3b2a20",
+            "color": "#3b2a20",
+            "width": 1,
+        },
         {"points": ["brow_r_outer", "brow_r_mid", "brow_r_inner"], "width": 7, "color": HAIR},
         {"points": ["brow_l_inner", "brow_l_mid", "brow_l_outer"], "width": 7, "color": HAIR},
         {"points": ["nose_bridge", "nose_tip", "nose_base"], "width": 2.5},
         {"points": ["nostril_r", "nose_base", "nostril_l"], "width": 2.5},
-        {"points": ["mouth_r_corner", "lip_upper_r", "lip_upper_mid", "lip_upper_l", "mouth_l_corner", "lip_lower_l", "lip_lower_mid", "lip_lower_r"],
-         "closed": True, "fill": "#c8553d", "width": 2.5},
-        {"points": ["mouth_r_corner", "lip_inner_upper", "mouth_l_corner", "lip_inner_lower"], "closed": True, "fill": "#5a1a14", "width": 1.5},
+        {
+            "points": [
+                "mouth_r_corner",
+                "lip_upper_r",
+                "lip_upper_mid",
+                "lip_upper_l",
+                "mouth_l_corner",
+                "lip_lower_l",
+                "lip_lower_mid",
+                "lip_lower_r",
+            ],
+            "closed": True,
+            "fill": "#c8553d",
+            "width": 2.5,
+        },
+        {
+            "points": ["mouth_r_corner", "lip_inner_upper", "mouth_l_corner", "lip_inner_lower"],
+            "closed": True,
+            "fill": "#5a1a14",
+            "width": 1.5,
+        },
     ]
     return character("boy", lm, strokes)
 
@@ -114,21 +193,40 @@ def cat(p):
         lm.append((f"head_{k}", c + np.array([1.15 * eye * np.cos(t), 0.95 * eye * np.sin(t)])))
     for side, sign in (("r", -1), ("l", 1)):
         base = c + np.array([sign * 0.75 * eye, -0.6 * eye])
-        lm += [(f"ear_{side}_a", base + np.array([-sign * 0.35 * eye, -0.05 * eye])),
-               (f"ear_{side}_tip", base + np.array([sign * 0.15 * eye, -0.75 * eye])),
-               (f"ear_{side}_b", base + np.array([sign * 0.35 * eye, 0.2 * eye]))]
+        lm += [
+            (f"ear_{side}_a", base + np.array([-sign * 0.35 * eye, -0.05 * eye])),
+            (f"ear_{side}_tip", base + np.array([sign * 0.15 * eye, -0.75 * eye])),
+            (f"ear_{side}_b", base + np.array([sign * 0.35 * eye, 0.2 * eye])),
+        ]
     for side in "rl":
         e = p[f"pupil_{side}"]
-        lm += [(f"eye_{side}_{k}", e + np.array([0.22 * eye * np.cos(t), 0.16 * eye * np.sin(t)]))
-               for k, t in enumerate(np.linspace(0, 2 * np.pi, 4, endpoint=False))]
-        lm += [(f"slit_{side}_top", e + np.array([0.0, -0.12 * eye])), (f"slit_{side}_bottom", e + np.array([0.0, 0.12 * eye]))]
+        lm += [
+            (f"eye_{side}_{k}", e + np.array([0.22 * eye * np.cos(t), 0.16 * eye * np.sin(t)]))
+            for k, t in enumerate(np.linspace(0, 2 * np.pi, 4, endpoint=False))
+        ]
+        lm += [
+            (f"slit_{side}_top", e + np.array([0.0, -0.12 * eye])),
+            (f"slit_{side}_bottom", e + np.array([0.0, 0.12 * eye])),
+        ]
     nose = p["nose_tip"] + np.array([0.0, 0.05 * eye])
-    lm += [("nose_l", nose + np.array([0.1 * eye, -0.05 * eye])), ("nose_r", nose + np.array([-0.1 * eye, -0.05 * eye])), ("nose_tip", nose + np.array([0.0, 0.07 * eye]))]
-    lm += [("mouth_r", p["mouth_r_corner"]), ("mouth_mid", p["lip_lower_mid"]), ("mouth_l", p["mouth_l_corner"]), ("chin", p["chin"] - np.array([0.0, 0.3 * eye]))]
+    lm += [
+        ("nose_l", nose + np.array([0.1 * eye, -0.05 * eye])),
+        ("nose_r", nose + np.array([-0.1 * eye, -0.05 * eye])),
+        ("nose_tip", nose + np.array([0.0, 0.07 * eye])),
+    ]
+    lm += [
+        ("mouth_r", p["mouth_r_corner"]),
+        ("mouth_mid", p["lip_lower_mid"]),
+        ("mouth_l", p["mouth_l_corner"]),
+        ("chin", p["chin"] - np.array([0.0, 0.3 * eye])),
+    ]
     for side, sign in (("r", -1), ("l", 1)):
         root = nose + np.array([sign * 0.3 * eye, 0.15 * eye])
         for k, dy in enumerate((-0.12, 0.05, 0.22)):
-            lm += [(f"whisker_{side}{k}_0", root + np.array([0.0, dy * eye])), (f"whisker_{side}{k}_1", root + np.array([sign * 0.9 * eye, (dy * 1.8 - 0.05) * eye]))]
+            lm += [
+                (f"whisker_{side}{k}_0", root + np.array([0.0, dy * eye])),
+                (f"whisker_{side}{k}_1", root + np.array([sign * 0.9 * eye, (dy * 1.8 - 0.05) * eye])),
+            ]
     strokes = [
         {"points": ["ear_r_a", "ear_r_tip", "ear_r_b"], "closed": True, "fill": "#d9822b", "width": 3},
         {"points": ["ear_l_a", "ear_l_tip", "ear_l_b"], "closed": True, "fill": "#d9822b", "width": 3},
@@ -141,11 +239,29 @@ def cat(p):
         {"points": ["mouth_r", "mouth_mid", "mouth_l"], "width": 3},
         {"points": ["nose_tip", "mouth_mid"], "width": 2.5},
     ] + [{"points": [f"whisker_{s}{k}_0", f"whisker_{s}{k}_1"], "width": 1.5} for s in "rl" for k in range(3)]
-    corr = {"format": "mimic.correspondence", "version": 1, "pairs": [["eye_r_0", "eye_r_inner"], ["eye_r_2", "eye_r_outer"], ["eye_l_0", "eye_l_outer"], ["eye_l_2", "eye_l_inner"],
-                      ["slit_r_top", "eye_r_upper"], ["slit_r_bottom", "eye_r_lower"], ["slit_l_top", "eye_l_upper"], ["slit_l_bottom", "eye_l_lower"],
-                      ["ear_r_tip", "brow_r_mid"], ["ear_l_tip", "brow_l_mid"], ["nose_tip", "nose_tip"],
-                      ["mouth_r", "mouth_r_corner"], ["mouth_l", "mouth_l_corner"], ["mouth_mid", "lip_lower_mid"],
-                      ["head_3", "chin"], ["head_0", "contour_l2"], ["head_6", "contour_r2"]]}
+    corr = {
+        "format": "mimic.correspondence",
+        "version": 1,
+        "pairs": [
+            ["eye_r_0", "eye_r_inner"],
+            ["eye_r_2", "eye_r_outer"],
+            ["eye_l_0", "eye_l_outer"],
+            ["eye_l_2", "eye_l_inner"],
+            ["slit_r_top", "eye_r_upper"],
+            ["slit_r_bottom", "eye_r_lower"],
+            ["slit_l_top", "eye_l_upper"],
+            ["slit_l_bottom", "eye_l_lower"],
+            ["ear_r_tip", "brow_r_mid"],
+            ["ear_l_tip", "brow_l_mid"],
+            ["nose_tip", "nose_tip"],
+            ["mouth_r", "mouth_r_corner"],
+            ["mouth_l", "mouth_l_corner"],
+            ["mouth_mid", "lip_lower_mid"],
+            ["head_3", "chin"],
+            ["head_0", "contour_l2"],
+            ["head_6", "contour_r2"],
+        ],
+    }
     return character("cat", lm, strokes), corr
 
 

@@ -28,9 +28,14 @@ import tflite
 from onnx import TensorProto, helper, numpy_helper
 
 OPNAMES = {v: k for k, v in tflite.BuiltinOperator.__dict__.items() if not k.startswith("_")}
-NP_TYPES = {tflite.TensorType.FLOAT32: np.float32, tflite.TensorType.FLOAT16: np.float16,
-            tflite.TensorType.INT32: np.int32, tflite.TensorType.INT64: np.int64,
-            tflite.TensorType.UINT8: np.uint8, tflite.TensorType.INT8: np.int8}
+NP_TYPES = {
+    tflite.TensorType.FLOAT32: np.float32,
+    tflite.TensorType.FLOAT16: np.float16,
+    tflite.TensorType.INT32: np.int32,
+    tflite.TensorType.INT64: np.int64,
+    tflite.TensorType.UINT8: np.uint8,
+    tflite.TensorType.INT8: np.int8,
+}
 
 
 def _index_vector(meta, which: str) -> np.ndarray:
@@ -52,8 +57,10 @@ def densify(values: np.ndarray, shape: list[int], sparsity) -> np.ndarray:
     n = len(shape)
     metas = [sparsity.DimMetadata(i) for i in range(sparsity.DimMetadataLength())]
     # Sizes of the traversed dimensions (original dims, then block dims).
-    block_sizes = [metas[order.index(n + k)].DenseSize() if metas[order.index(n + k)].Format() == 0 else None
-                   for k in range(len(block_map))]
+    block_sizes = [
+        metas[order.index(n + k)].DenseSize() if metas[order.index(n + k)].Format() == 0 else None
+        for k in range(len(block_map))
+    ]
     out = np.zeros(shape, dtype=values.dtype)
     coords = [0] * len(order)
     it = iter(values)
@@ -187,8 +194,9 @@ class Converter:
                 self.node("Identity", [src], nm)
             outputs.append(helper.make_tensor_value_info(nm, TensorProto.FLOAT, s))
         graph = helper.make_graph(self.nodes, "mediapipe", inputs, outputs, self.initializers)
-        self.onnx = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)],
-                                      producer_name="mimic scripts/models/tflite_to_onnx.py")
+        self.onnx = helper.make_model(
+            graph, opset_imports=[helper.make_opsetid("", 13)], producer_name="mimic scripts/models/tflite_to_onnx.py"
+        )
         self.onnx.ir_version = 8
         onnx.checker.check_model(self.onnx)
 
@@ -307,9 +315,12 @@ class Converter:
         o = self.shape(outs[0])
         sizes = np.array([o[0], o[3], o[1], o[2]], dtype=np.int64)
         empty = self.const(np.zeros(0, dtype=np.float32), "roi")
-        self.names[outs[0]] = self.node("Resize", [self.name(ins[0]), empty, self.const(np.zeros(0, np.float32), "scales"),
-                                                   self.const(sizes, "sizes")],
-                                        mode="linear", coordinate_transformation_mode=mode)
+        self.names[outs[0]] = self.node(
+            "Resize",
+            [self.name(ins[0]), empty, self.const(np.zeros(0, np.float32), "scales"), self.const(sizes, "sizes")],
+            mode="linear",
+            coordinate_transformation_mode=mode,
+        )
 
     def op_depth_to_space(self, op, ins, outs):
         opts = tflite.DepthToSpaceOptions()

@@ -12,8 +12,17 @@ from . import _check as C
 from .atomic import atomic_write_text
 from .errors import FormatError
 
-__all__ = ["ModelRef", "Stroke", "Sketch", "Imitation", "Character", "slot_names",
-           "read_character", "write_character", "character_from_dict"]
+__all__ = [
+    "ModelRef",
+    "Stroke",
+    "Sketch",
+    "Imitation",
+    "Character",
+    "slot_names",
+    "read_character",
+    "write_character",
+    "character_from_dict",
+]
 
 _COLOR = re.compile(r"#[0-9a-fA-F]{6}(?:[0-9a-fA-F]{2})?")
 #: Tolerance of the unit-norm check of imitation modes.
@@ -267,7 +276,9 @@ def character_from_dict(doc: dict, path="<character>") -> Character:
         s = C.as_obj(s, path, f)
         slot = C.need(s, "slot", path, f)
         if not isinstance(slot, str) or slot not in wanted:
-            raise FormatError(path, f + ".slot", f"one of mean, +1, -1, ... +{m}, -{m}" if m else '"mean"', C.describe(slot))
+            raise FormatError(
+                path, f + ".slot", f"one of mean, +1, -1, ... +{m}, -{m}" if m else '"mean"', C.describe(slot)
+            )
         if slot in seen:
             raise FormatError(path, f + ".slot", "each slot once", f"{slot} again")
         seen.add(slot)
@@ -289,7 +300,7 @@ def character_from_dict(doc: dict, path="<character>") -> Character:
             arr[i] = [lm_index(v, f"{f}[{j}]") for j, v in enumerate(t)]
         mesh = arr
     elif dims == 3:
-        raise FormatError(path, "mesh", "a mesh {\"faces\": [...]} (dims is 3)", "null")
+        raise FormatError(path, "mesh", 'a mesh {"faces": [...]} (dims is 3)', "null")
 
     imitation = doc.get("imitation")
     if imitation is not None:
@@ -361,13 +372,26 @@ def _to_dict(c: Character) -> dict:
         "name": c.name,
         "dims": int(c.dims),
         "canvas": {"width": float(c.canvas[0]), "height": float(c.canvas[1])},
-        "model": {"path": c.model.path, "m": int(c.model.m), "scheme": c.model.scheme,
-                  "eigenvalues": _lists(c.model.eigenvalues)},
+        "model": {
+            "path": c.model.path,
+            "m": int(c.model.m),
+            "scheme": c.model.scheme,
+            "eigenvalues": _lists(c.model.eigenvalues),
+        },
         "landmarks": list(c.landmarks),
-        "strokes": [{"points": [int(i) for i in s.points], "closed": bool(s.closed), "width": float(s.width),
-                     "color": s.color, "fill": s.fill} for s in c.strokes],
-        "sketches": [{"slot": s.slot, "landmarks": _lists(s.landmarks), "background": s.background}
-                     for s in c.sketches],
+        "strokes": [
+            {
+                "points": [int(i) for i in s.points],
+                "closed": bool(s.closed),
+                "width": float(s.width),
+                "color": s.color,
+                "fill": s.fill,
+            }
+            for s in c.strokes
+        ],
+        "sketches": [
+            {"slot": s.slot, "landmarks": _lists(s.landmarks), "background": s.background} for s in c.sketches
+        ],
         "mesh": None if c.mesh is None else {"faces": np.asarray(c.mesh, dtype=np.int64).tolist()},
         "imitation": None,
     }

@@ -57,12 +57,18 @@ def first_difference(a, b, field: str = "") -> str | None:
         if x.dtype.kind in "fc" or y.dtype.kind in "fc":
             low = {x.dtype, y.dtype} & {np.dtype(np.float32), np.dtype(np.complex64), np.dtype(np.float16)}
             tol = FLOAT32_RTOL if low else FLOAT_RTOL
-            xa = x.astype(np.complex128).ravel() if x.dtype.kind == "c" or y.dtype.kind == "c" else x.astype(np.float64).ravel()
+            xa = (
+                x.astype(np.complex128).ravel()
+                if x.dtype.kind == "c" or y.dtype.kind == "c"
+                else x.astype(np.float64).ravel()
+            )
             ya = y.astype(xa.dtype).ravel()
             for part in ((xa.real, ya.real), (xa.imag, ya.imag)) if xa.dtype.kind == "c" else ((xa, ya),):
                 p, q = part
                 nan_p, nan_q = np.isnan(p), np.isnan(q)
-                bad = (nan_p != nan_q) | (~nan_p & ~nan_q & (np.abs(p - q) > tol * np.maximum(1.0, np.maximum(np.abs(p), np.abs(q)))))
+                bad = (nan_p != nan_q) | (
+                    ~nan_p & ~nan_q & (np.abs(p - q) > tol * np.maximum(1.0, np.maximum(np.abs(p), np.abs(q))))
+                )
                 if bad.any():
                     idx = np.unravel_index(int(np.flatnonzero(bad)[0]), x.shape)
                     return name + "".join(f"[{i}]" for i in idx)

@@ -96,8 +96,9 @@ def _from_arrays(arrs: dict, path, scheme) -> Enrollment:
         raise FormatError(path, "gabor_k", "wave numbers > 0", gk.tolist())
     if not gs > 0:
         raise FormatError(path, "gabor_sigma", "> 0", repr(gs))
-    return Enrollment(sch, jets, points, image_size, jet_scale,
-                      [str(s) for s in sources], [str(s) for s in persons], gk, gp, gs)
+    return Enrollment(
+        sch, jets, points, image_size, jet_scale, [str(s) for s in sources], [str(s) for s in persons], gk, gp, gs
+    )
 
 
 def read_enrollment(path, scheme=None) -> Enrollment:

@@ -41,9 +41,7 @@ class FormatError(ValueError):
         self.field = str(field)
         self.expected = str(expected)
         self.found = str(found)
-        super().__init__(
-            f"{self.path}: field '{self.field}': expected {self.expected}, found {self.found}"
-        )
+        super().__init__(f"{self.path}: field '{self.field}': expected {self.expected}, found {self.found}")
 
     def __reduce__(self):
         # Keep the exception picklable (multiprocessing, pytest-xdist).

@@ -107,8 +107,12 @@ def _from_arrays(arrs: dict, path, scheme) -> ExpressionModel:
     for i in range(m):
         for j in range(i + 1, m):
             if abs(gram[i, j]) > MODEL_TOLERANCE:
-                raise FormatError(path, f"eigen_expressions[{j}]", f"orthogonal to eigen_expressions[{i}]",
-                                  f"dot product {gram[i, j]:.9g}")
+                raise FormatError(
+                    path,
+                    f"eigen_expressions[{j}]",
+                    f"orthogonal to eigen_expressions[{i}]",
+                    f"dot product {gram[i, j]:.9g}",
+                )
     ea = C.npz_need(arrs, "eigenvalues_all", path)
     if ea.ndim != 1 or ea.shape[0] < m:
         raise FormatError(path, "eigenvalues_all", f"shape (k,) with k >= m = {m}", str(ea.shape))

@@ -12,13 +12,32 @@ from .errors import FormatError
 __all__ = ["KINDS", "infer_kind", "read_any", "write_any", "summary"]
 
 #: Every kind the CLI knows, in the order of SPEC.md.
-KINDS = ("scheme", "points", "pts", "ljson", "enrollment", "samples", "model", "landmark_map", "character", "track",
-         "packet", "ref68")
+KINDS = (
+    "scheme",
+    "points",
+    "pts",
+    "ljson",
+    "enrollment",
+    "samples",
+    "model",
+    "landmark_map",
+    "character",
+    "track",
+    "packet",
+    "ref68",
+)
 
-_JSON_FORMATS = {"mimic.scheme": "scheme", "mimic.points": "points", "mimic.samples": "samples",
-                 "mimic.character": "character"}
-_NPZ_FORMATS = {"mimic.enrollment": "enrollment", "mimic.expression_model": "model",
-                "mimic.landmark_map": "landmark_map"}
+_JSON_FORMATS = {
+    "mimic.scheme": "scheme",
+    "mimic.points": "points",
+    "mimic.samples": "samples",
+    "mimic.character": "character",
+}
+_NPZ_FORMATS = {
+    "mimic.enrollment": "enrollment",
+    "mimic.expression_model": "model",
+    "mimic.landmark_map": "landmark_map",
+}
 
 
 def infer_kind(path) -> str:
@@ -48,22 +67,33 @@ def infer_kind(path) -> str:
         fmt = doc.get("format")
         if isinstance(fmt, str) and fmt in _JSON_FORMATS:
             return _JSON_FORMATS[fmt]
-        raise FormatError(path, "format", "one of " + ", ".join(_JSON_FORMATS), C.describe(fmt) if "format" in doc else "missing")
+        raise FormatError(
+            path, "format", "one of " + ", ".join(_JSON_FORMATS), C.describe(fmt) if "format" in doc else "missing"
+        )
     if ext == ".npz":
         arrs = C.load_npz(path)
         f = arrs.get("format")
         name = str(f[()]) if f is not None and f.dtype.kind == "U" and f.shape == () else None
         if name in _NPZ_FORMATS:
             return _NPZ_FORMATS[name]
-        raise FormatError(path, "format", "one of " + ", ".join(_NPZ_FORMATS), C.describe(name) if f is not None else "missing")
+        raise FormatError(
+            path, "format", "one of " + ", ".join(_NPZ_FORMATS), C.describe(name) if f is not None else "missing"
+        )
     if ext == ".csv":
         first = C.read_bytes(path).split(b"\n", 1)[0].lstrip(b"\xef\xbb\xbf")
         if first.startswith(b"# format=mimic.track"):
             return "track"
         if first.startswith(b"frame,found"):
             return "ref68"
-        raise FormatError(path, "format", "a first line '# format=mimic.track ...' or 'frame,found,...'", C.describe(first[:30].decode("utf-8", "replace")))
-    raise FormatError(path, C.FILE, "an extension .json, .npz, .csv, .pts, .ljson or .bin (or --kind)", C.describe(ext or "none"))
+        raise FormatError(
+            path,
+            "format",
+            "a first line '# format=mimic.track ...' or 'frame,found,...'",
+            C.describe(first[:30].decode("utf-8", "replace")),
+        )
+    raise FormatError(
+        path, C.FILE, "an extension .json, .npz, .csv, .pts, .ljson or .bin (or --kind)", C.describe(ext or "none")
+    )
 
 
 def _readers():
@@ -89,11 +119,18 @@ def _writers():
     from . import character, enrollment, expression_model, landmark_map, packet, points, ref68, samples, scheme, track
 
     return {
-        "scheme": scheme.write_scheme, "points": points.write_points, "pts": points.write_pts,
-        "ljson": points.write_ljson, "enrollment": enrollment.write_enrollment, "samples": samples.write_samples,
-        "model": expression_model.write_expression_model, "landmark_map": landmark_map.write_landmark_map,
+        "scheme": scheme.write_scheme,
+        "points": points.write_points,
+        "pts": points.write_pts,
+        "ljson": points.write_ljson,
+        "enrollment": enrollment.write_enrollment,
+        "samples": samples.write_samples,
+        "model": expression_model.write_expression_model,
+        "landmark_map": landmark_map.write_landmark_map,
         "character": character.write_character,
-        "track": track.write_track, "packet": packet.write_packet, "ref68": ref68.write_ref68,
+        "track": track.write_track,
+        "packet": packet.write_packet,
+        "ref68": ref68.write_ref68,
     }
 
 
@@ -149,20 +186,30 @@ def summary(path, kind: str, obj) -> str:
         usable = sum(s.usable for s in obj.samples)
         return f"{p}: samples, scheme {obj.scheme.name}, {len(obj.samples)} samples ({usable} usable)"
     if kind == "model":
-        return (f"{p}: expression model, scheme {obj.scheme.name}, m={obj.m}, n={obj.scheme.n}, "
-                f"{obj.sample_count} samples, variance explained {obj.variance_explained:.3f}")
+        return (
+            f"{p}: expression model, scheme {obj.scheme.name}, m={obj.m}, n={obj.scheme.n}, "
+            f"{obj.sample_count} samples, variance explained {obj.variance_explained:.3f}"
+        )
     if kind == "landmark_map":
-        return (f"{p}: landmark map, scheme {obj.scheme.name}, {obj.scheme.n} points from {obj.source} (K = {obj.k}), "
-                f"{obj.sample_count} training faces")
+        return (
+            f"{p}: landmark map, scheme {obj.scheme.name}, {obj.scheme.n} points from {obj.source} (K = {obj.k}), "
+            f"{obj.sample_count} training faces"
+        )
     if kind == "character":
-        return (f"{p}: character {obj.name!r}, {obj.dims}D, {len(obj.landmarks)} landmarks, m={obj.model.m}, "
-                f"{len(obj.strokes)} strokes, imitation {'yes' if obj.imitation is not None else 'no'}")
+        return (
+            f"{p}: character {obj.name!r}, {obj.dims}D, {len(obj.landmarks)} landmarks, m={obj.model.m}, "
+            f"{len(obj.strokes)} strokes, imitation {'yes' if obj.imitation is not None else 'no'}"
+        )
     if kind == "track":
-        return (f"{p}: track, scheme {obj.scheme}, n={obj.n}, m={obj.m}, {len(obj)} frames "
-                f"({int(np.sum(obj.success))} tracked)")
+        return (
+            f"{p}: track, scheme {obj.scheme}, n={obj.n}, m={obj.m}, {len(obj)} frames "
+            f"({int(np.sum(obj.success))} tracked)"
+        )
     if kind == "packet":
-        return (f"{p}: packet #{obj.sequence}, n={obj.n}, m={obj.m}, t={obj.timestamp:g}s, "
-                f"success={int(obj.success)}, pose={int(obj.pose_valid)}")
+        return (
+            f"{p}: packet #{obj.sequence}, n={obj.n}, m={obj.m}, t={obj.timestamp:g}s, "
+            f"success={int(obj.success)}, pose={int(obj.pose_valid)}"
+        )
     if kind == "ref68":
         return f"{p}: ref68, {len(obj)} frames ({int(np.sum(obj.found))} found)"
     return f"{p}: {kind}"

@@ -12,8 +12,17 @@ from . import _check as C
 from .atomic import atomic_write_bytes
 from .errors import FormatError
 
-__all__ = ["Packet", "encode_packet", "decode_packet", "read_packet", "write_packet", "packet_size",
-           "MAGIC", "MAX_POINTS", "MAX_MODES"]
+__all__ = [
+    "Packet",
+    "encode_packet",
+    "decode_packet",
+    "read_packet",
+    "write_packet",
+    "packet_size",
+    "MAGIC",
+    "MAX_POINTS",
+    "MAX_MODES",
+]
 
 MAGIC = b"MIMC"
 MAX_POINTS = 4096
@@ -180,8 +189,9 @@ def decode_packet(data: bytes, where: str = "<packet>") -> Packet:
         i = int(np.argwhere(~np.isfinite(e))[0][0])
         raise FormatError(where, f"e[{i}]", "a finite number", repr(float(e[i])))
     p = np.frombuffer(data, dtype=np.uint8, count=n, offset=44 + 8 * n + 4 * m).astype(np.float64) / 255.0
-    return Packet(seq, float(ts), bool(flags & FLAG_SUCCESS), bool(flags & FLAG_POSE), float(np.float32(conf)),
-                  pose_a, pts, e, p)
+    return Packet(
+        seq, float(ts), bool(flags & FLAG_SUCCESS), bool(flags & FLAG_POSE), float(np.float32(conf)), pose_a, pts, e, p
+    )
 
 
 def read_packet(path) -> Packet:

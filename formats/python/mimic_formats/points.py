@@ -143,8 +143,9 @@ def _points_to_dict(obj: Points) -> dict:
         "format": "mimic.points",
         "version": 1,
         "scheme": scheme_to_ref(obj.scheme),
-        "image": None if obj.image is None else {
-            "path": obj.image.path, "width": int(obj.image.width), "height": int(obj.image.height)},
+        "image": None
+        if obj.image is None
+        else {"path": obj.image.path, "width": int(obj.image.width), "height": int(obj.image.height)},
         "points": C.coords_to_json(pts),
     }
 
@@ -257,11 +258,17 @@ def read_pts(path, scheme=None) -> Points:
     # then '}'; the error names the first line that is not what it should be.
     for i in range(count):
         if i >= len(body) or body[i] == "}":
-            raise FormatError(path, f"points[{i}]", "an 'x y' line", C.describe(body[i]) if i < len(body) else "end of file")
+            raise FormatError(
+                path, f"points[{i}]", "an 'x y' line", C.describe(body[i]) if i < len(body) else "end of file"
+            )
     if len(body) <= count or body[count] != "}":
-        raise FormatError(path, "}", f"a closing '}}' after n_points = {count} lines",
-                          C.describe(body[count]) if len(body) > count else "end of file")
-    if body[count + 1:]:
+        raise FormatError(
+            path,
+            "}",
+            f"a closing '}}' after n_points = {count} lines",
+            C.describe(body[count]) if len(body) > count else "end of file",
+        )
+    if body[count + 1 :]:
         raise FormatError(path, "}", "nothing after the closing '}'", C.describe(body[count + 1]))
     pts = np.empty((count, 2))
     for i, line in enumerate(body[:count]):

@@ -89,7 +89,9 @@ def read_ref68(path) -> Ref68:
         raise FormatError(path, "header", "frame,found,x0,y0,...,x67,y67", "an empty file")
     cols = [c.strip() for c in lines[0].split(",")]
     if cols != REF68_COLUMNS:
-        bad = next((i for i, (a, b) in enumerate(zip(cols, REF68_COLUMNS)) if a != b), min(len(cols), len(REF68_COLUMNS)))
+        bad = next(
+            (i for i, (a, b) in enumerate(zip(cols, REF68_COLUMNS)) if a != b), min(len(cols), len(REF68_COLUMNS))
+        )
         want = REF68_COLUMNS[bad] if bad < len(REF68_COLUMNS) else "end of line"
         got = cols[bad] if bad < len(cols) else "end of line"
         raise FormatError(path, "header", f"frame,found,x0,y0,...,x67,y67 (column {bad}: {want})", C.describe(got))

@@ -134,8 +134,13 @@ def read_samples(path, scheme=None) -> SampleSet:
 def _to_dict(s: SampleSet) -> dict:
     samples = []
     for x in s.samples:
-        d = {"id": x.id, "source": dict(x.source), "person": x.person, "status": x.status,
-             "points": C.coords_to_json(np.asarray(x.points, dtype=np.float64))}
+        d = {
+            "id": x.id,
+            "source": dict(x.source),
+            "person": x.person,
+            "status": x.status,
+            "points": C.coords_to_json(np.asarray(x.points, dtype=np.float64)),
+        }
         if x.note is not None:
             d["note"] = x.note
         samples.append(d)

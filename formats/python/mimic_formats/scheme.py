@@ -307,7 +307,9 @@ def scheme_from_ref(value, path, field: str = "scheme") -> Scheme:
     """A JSON file's ``"scheme"`` value: a built-in name or an embedded object."""
     if isinstance(value, str):
         if value not in BUILTIN_SCHEMES:
-            raise FormatError(path, field, "a built-in scheme name (paper38, ibug68) or a scheme object", C.describe(value))
+            raise FormatError(
+                path, field, "a built-in scheme name (paper38, ibug68) or a scheme object", C.describe(value)
+            )
         return builtin_scheme(value)
     if isinstance(value, dict):
         return scheme_from_dict(value, path, field)
@@ -363,7 +365,8 @@ def ibug68_to_scheme(shape68, scheme) -> np.ndarray:
     out = np.empty((sch.n, 2), dtype=np.float64)
     for i, p in enumerate(sch.points):
         if p.ibug68 is None:
-            raise FormatError(f"<scheme {sch.name}>", f"points[{i}].ibug68",
-                              f"an iBUG-68 correspondence for point '{p.name}'", "null")
+            raise FormatError(
+                f"<scheme {sch.name}>", f"points[{i}].ibug68", f"an iBUG-68 correspondence for point '{p.name}'", "null"
+            )
         out[i] = a[list(p.ibug68)].mean(axis=0)
     return out

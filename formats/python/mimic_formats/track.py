@@ -158,8 +158,12 @@ def _parse(text: str, path, expected=None) -> Track:
             raise FormatError(path, c, f"e_1 ... e_{m} (m = {m})", c)
     # Lazily: a header claiming n = 10**12 fails at the first missing column
     # instead of building a trillion names.
-    required = itertools.chain(["frame", "timestamp", "confidence", "success"], (f"x_{i}" for i in range(n)),
-                               (f"y_{i}" for i in range(n)), (f"e_{k}" for k in range(1, m + 1)))
+    required = itertools.chain(
+        ["frame", "timestamp", "confidence", "success"],
+        (f"x_{i}" for i in range(n)),
+        (f"y_{i}" for i in range(n)),
+        (f"e_{k}" for k in range(1, m + 1)),
+    )
     for c in required:
         if c not in where:
             raise FormatError(path, c, "a column", "missing")
@@ -194,7 +198,9 @@ def _parse(text: str, path, expected=None) -> Track:
             raise FormatError(path, rf, f"{ncols} cells (line {r + 3})", str(len(cells)))
         fr = C.parse_int_cell(cells[where["frame"]], path, rf + ".frame")
         if fr < 0 or (r and fr <= frame[r - 1]):
-            raise FormatError(path, rf + ".frame", f"increasing frame numbers >= 0 (> {frame[r - 1]})" if r else ">= 0", str(fr))
+            raise FormatError(
+                path, rf + ".frame", f"increasing frame numbers >= 0 (> {frame[r - 1]})" if r else ">= 0", str(fr)
+            )
         frame[r] = fr
         s = cells[where["success"]].strip()
         if s not in ("0", "1"):
@@ -217,7 +223,22 @@ def _parse(text: str, path, expected=None) -> Track:
             pose[r, k] = get(j, POSE_COLUMNS[k])
         for i, j in enumerate(ip):
             pc[r, i] = get(j, f"p_{i}", (0.0, 1.0))
-    return Track(kv["scheme"], n, m, frame, ts, conf, succ, xy, e, pose, pc, kv.get("model"), kv.get("source"), kv.get("e_origin"))
+    return Track(
+        kv["scheme"],
+        n,
+        m,
+        frame,
+        ts,
+        conf,
+        succ,
+        xy,
+        e,
+        pose,
+        pc,
+        kv.get("model"),
+        kv.get("source"),
+        kv.get("e_origin"),
+    )
 
 
 def _cell(cells, j, path, field, required: bool, rng=None) -> float:
@@ -286,7 +307,10 @@ def _render(t: Track) -> str:
     out = [head, ",".join(cols)]
     F = len(t)
     pts = np.asarray(t.points, dtype=np.float64).reshape(F, n, 2)
-    parts = [np.asarray(t.timestamp, dtype=np.float64).reshape(F, 1), np.asarray(t.confidence, dtype=np.float64).reshape(F, 1)]
+    parts = [
+        np.asarray(t.timestamp, dtype=np.float64).reshape(F, 1),
+        np.asarray(t.confidence, dtype=np.float64).reshape(F, 1),
+    ]
     rest = [pts[:, :, 0], pts[:, :, 1]]
     if m:
         rest.append(np.asarray(t.e, dtype=np.float64).reshape(F, m))
@@ -313,7 +337,9 @@ def write_track(path, t: Track) -> None:
     See :func:`read_track`.
     """
     if (t.e is None) != (int(t.m) == 0):
-        raise FormatError(path, "m", "e given exactly when m > 0", f"m = {t.m}, e {'missing' if t.e is None else 'given'}")
+        raise FormatError(
+            path, "m", "e given exactly when m > 0", f"m = {t.m}, e {'missing' if t.e is None else 'given'}"
+        )
     text = _render(t)
     _parse(text, path)
     atomic_write_text(path, text)

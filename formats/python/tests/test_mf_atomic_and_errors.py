@@ -29,8 +29,16 @@ def test_invalid_object_is_not_written_over_a_good_file(tmp_path):
         mf.write_points(f, mf.Points(mf.builtin_scheme("paper38"), np.zeros((37, 2))))
     assert f.read_bytes() == before
     with pytest.raises(mf.FormatError, match="eigen_expressions"):
-        m = mf.ExpressionModel(mf.builtin_scheme("paper38"), np.zeros((38, 2)), np.ones((1, 38, 2)),
-                               np.array([1.0]), np.array([1.0]), 1.0, np.ones(38), 3)
+        m = mf.ExpressionModel(
+            mf.builtin_scheme("paper38"),
+            np.zeros((38, 2)),
+            np.ones((1, 38, 2)),
+            np.array([1.0]),
+            np.array([1.0]),
+            1.0,
+            np.ones(38),
+            3,
+        )
         mf.write_expression_model(tmp_path / "m.npz", m)
     assert not (tmp_path / "m.npz").exists()
 

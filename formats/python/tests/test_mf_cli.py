@@ -75,6 +75,7 @@ def test_convert_not_placed_to_pts_fails(tmp_path, capsys):
 
 
 def test_python_m_entry_point():
-    r = subprocess.run([sys.executable, "-m", "mimic_formats", "check", str(VALID / "small.ref68.csv")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "mimic_formats", "check", str(VALID / "small.ref68.csv")], capture_output=True, text=True
+    )
     assert r.returncode == 0 and "3 frames (2 found)" in r.stdout

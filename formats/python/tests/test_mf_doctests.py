@@ -7,8 +7,9 @@ import pkgutil
 import mimic_formats
 import pytest
 
-MODULES = sorted(m.name for m in pkgutil.iter_modules(mimic_formats.__path__, "mimic_formats.")
-                 if m.name != "mimic_formats.__main__")
+MODULES = sorted(
+    m.name for m in pkgutil.iter_modules(mimic_formats.__path__, "mimic_formats.") if m.name != "mimic_formats.__main__"
+)
 
 
 @pytest.mark.parametrize("name", ["mimic_formats"] + MODULES)

@@ -12,9 +12,12 @@ from mf_testpaths import VALID, valid_files
 from mimic_formats import _check as C
 
 # Modest: two shared cores run the whole suite.
-FUZZ = settings(max_examples=int(os.environ.get("MIMIC_FUZZ_EXAMPLES", "60")), deadline=None,
-                derandomize=not os.environ.get("MIMIC_FUZZ_EXAMPLES"),
-                suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=int(os.environ.get("MIMIC_FUZZ_EXAMPLES", "60")),
+    deadline=None,
+    derandomize=not os.environ.get("MIMIC_FUZZ_EXAMPLES"),
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 
 VECTORS = {p.name: (mf.read_any(p)[0], p.read_bytes()) for p in valid_files()}
 _DIR = tempfile.mkdtemp(prefix="mimic-fuzz-")
@@ -43,7 +46,7 @@ def mutated(draw, base: bytes):
         elif op == "truncate":
             del data[i:]
         elif op == "delete":
-            del data[i:i + draw(st.integers(1, 16))]
+            del data[i : i + draw(st.integers(1, 16))]
         elif op == "insert":
             data[i:i] = draw(st.binary(min_size=1, max_size=8))
         else:
@@ -65,9 +68,20 @@ def test_mutations_of_valid_vectors(name):
 
 @pytest.mark.parametrize("kind", mf.KINDS)
 def test_random_bytes(kind):
-    ext = {"scheme": ".json", "points": ".json", "pts": ".pts", "ljson": ".ljson", "enrollment": ".npz",
-           "samples": ".json", "model": ".npz", "landmark_map": ".npz", "character": ".json", "track": ".csv",
-           "packet": ".bin", "ref68": ".csv"}[kind]
+    ext = {
+        "scheme": ".json",
+        "points": ".json",
+        "pts": ".pts",
+        "ljson": ".ljson",
+        "enrollment": ".npz",
+        "samples": ".json",
+        "model": ".npz",
+        "landmark_map": ".npz",
+        "character": ".json",
+        "track": ".csv",
+        "packet": ".bin",
+        "ref68": ".csv",
+    }[kind]
 
     @FUZZ
     @given(st.binary(max_size=600))
@@ -81,26 +95,41 @@ _MAP_ARRAYS = C.load_npz(VALID / "landmark_map_tiny6.npz")
 
 
 @FUZZ
-@given(st.integers(1, 4), st.integers(-2, 40), st.integers(-2, 4), st.booleans(),
-       st.lists(st.tuples(st.integers(-3, 45), st.floats(-2, 2)), min_size=24, max_size=24),
-       st.sampled_from(["i8", "i4", "u2", "f8"]))
+@given(
+    st.integers(1, 4),
+    st.integers(-2, 40),
+    st.integers(-2, 4),
+    st.booleans(),
+    st.lists(st.tuples(st.integers(-3, 45), st.floats(-2, 2)), min_size=24, max_size=24),
+    st.sampled_from(["i8", "i4", "u2", "f8"]),
+)
 def test_landmark_map_random_arrays(k, source_points, sample_count, normalise, cells, index_dtype):
     """The reader accepts exactly the maps whose indices are in range and rows sum to 1; the rest name a field."""
-    ix = np.array([c[0] for c in cells[:6 * k]]).reshape(6, k)
-    w = np.array([c[1] for c in cells[:6 * k]]).reshape(6, k)
+    ix = np.array([c[0] for c in cells[: 6 * k]]).reshape(6, k)
+    w = np.array([c[1] for c in cells[: 6 * k]]).reshape(6, k)
     if normalise:
         w[:, 0] = 1.0 - w[:, 1:].sum(axis=1)
         ix = ix % max(source_points, 1)
     if index_dtype == "u2":
         ix = np.abs(ix)
-    arrs = {**_MAP_ARRAYS, "indices": ix.astype(index_dtype), "weights": w,
-            "source_points": np.array(source_points, dtype=np.int64), "sample_count": np.array(sample_count, dtype=np.int64)}
+    arrs = {
+        **_MAP_ARRAYS,
+        "indices": ix.astype(index_dtype),
+        "weights": w,
+        "source_points": np.array(source_points, dtype=np.int64),
+        "sample_count": np.array(sample_count, dtype=np.int64),
+    }
     del arrs["sample_ids"]
     path = os.path.join(_DIR, "map.npz")
     with open(path, "wb") as f:
         f.write(C.npz_bytes(arrs))
-    ok = (index_dtype != "f8" and source_points >= 1 and sample_count >= 0 and bool(np.all((ix >= 0) & (ix < source_points)))
-          and bool(np.all(np.abs(w.sum(axis=1) - 1) <= 1e-6)))
+    ok = (
+        index_dtype != "f8"
+        and source_points >= 1
+        and sample_count >= 0
+        and bool(np.all((ix >= 0) & (ix < source_points)))
+        and bool(np.all(np.abs(w.sum(axis=1) - 1) <= 1e-6))
+    )
     try:
         lm = mf.read_landmark_map(path)
     except mf.FormatError as exc:
@@ -123,14 +152,22 @@ def test_decode_packet_random(data):
 
 
 @FUZZ
-@given(st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(max_size=5),
-                    lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=6), c, max_size=4),
-                    max_leaves=20))
+@given(
+    st.recursive(
+        st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(max_size=5),
+        lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=6), c, max_size=4),
+        max_leaves=20,
+    )
+)
 def test_json_readers_on_random_documents(doc):
     import json
 
-    for kind, fmt in [("scheme", "mimic.scheme"), ("points", "mimic.points"), ("samples", "mimic.samples"),
-                      ("character", "mimic.character")]:
+    for kind, fmt in [
+        ("scheme", "mimic.scheme"),
+        ("points", "mimic.points"),
+        ("samples", "mimic.samples"),
+        ("character", "mimic.character"),
+    ]:
         if isinstance(doc, dict):
             doc = {**doc, "format": fmt, "version": 1}
         _try("doc.json", kind, json.dumps(doc).encode())
@@ -138,8 +175,19 @@ def test_json_readers_on_random_documents(doc):
     # Kind inference looks at "format" whatever it holds.
     _try("doc.json", None, json.dumps({"format": doc, "version": 1}).encode())
     if isinstance(doc, dict):
-        _try("doc.json", "character", json.dumps({**doc, "format": "mimic.character", "version": 1, "dims": 2,
-                                                  "sketches": [{"slot": doc, "landmarks": []}]}).encode())
+        _try(
+            "doc.json",
+            "character",
+            json.dumps(
+                {
+                    **doc,
+                    "format": "mimic.character",
+                    "version": 1,
+                    "dims": 2,
+                    "sketches": [{"slot": doc, "landmarks": []}],
+                }
+            ).encode(),
+        )
 
 
 def test_unknown_json_keys_are_ignored(tmp_path):

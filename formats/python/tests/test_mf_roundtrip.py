@@ -95,12 +95,21 @@ def test_ljson_swaps_y_x(tmp_path):
 
 
 def test_packet_bytes_layout():
-    pk = mf.Packet(2**32 - 1, 3.5, False, True, 0.5, np.array([1, 2, 3, 4], np.float32),
-                   np.array([[1, 2], [3, 4]], np.float32), np.array([0.25], np.float32), np.array([0.0, 1.0]))
+    pk = mf.Packet(
+        2**32 - 1,
+        3.5,
+        False,
+        True,
+        0.5,
+        np.array([1, 2, 3, 4], np.float32),
+        np.array([[1, 2], [3, 4]], np.float32),
+        np.array([0.25], np.float32),
+        np.array([0.0, 1.0]),
+    )
     b = mf.encode_packet(pk)
     assert len(b) == mf.packet_size(2, 1) == 48 + 18 + 4
     assert b[:4] == b"MIMC" and b[4:6] == b"\x01\x00" and b[6:8] == b"\x02\x00"
-    assert b[44 + 16 + 4:44 + 16 + 6] == b"\x00\xff"
+    assert b[44 + 16 + 4 : 44 + 16 + 6] == b"\x00\xff"
     import zlib
 
     assert int.from_bytes(b[-4:], "little") == zlib.crc32(b[:-4])
@@ -111,9 +120,18 @@ def test_packet_bytes_layout():
 
 
 def test_track_without_optional_groups(tmp_path):
-    t = mf.Track("ibug68", 68, 0, np.array([5, 7]), np.array([0.2, 0.28]), np.array([1.0, 0.0]),
-                 np.array([True, False]), np.stack([np.ones((68, 2)), np.full((68, 2), np.nan)]),
-                 model=None, source="a video.mp4")
+    t = mf.Track(
+        "ibug68",
+        68,
+        0,
+        np.array([5, 7]),
+        np.array([0.2, 0.28]),
+        np.array([1.0, 0.0]),
+        np.array([True, False]),
+        np.stack([np.ones((68, 2)), np.full((68, 2), np.nan)]),
+        model=None,
+        source="a video.mp4",
+    )
     f = tmp_path / "t.csv"
     mf.write_track(f, t)
     head = f.read_text().splitlines()[0]
@@ -127,8 +145,18 @@ def test_track_without_optional_groups(tmp_path):
 
 
 def test_track_e_origin_round_trips(tmp_path):
-    t = mf.Track("paper38", 38, 1, np.array([0]), np.array([0.0]), np.array([0.9]), np.array([True]),
-                 np.ones((1, 38, 2)), e=np.array([[0.25]]), e_origin="enrolled")
+    t = mf.Track(
+        "paper38",
+        38,
+        1,
+        np.array([0]),
+        np.array([0.0]),
+        np.array([0.9]),
+        np.array([True]),
+        np.ones((1, 38, 2)),
+        e=np.array([[0.25]]),
+        e_origin="enrolled",
+    )
     f = tmp_path / "t.csv"
     mf.write_track(f, t)
     assert f.read_text().splitlines()[0].endswith(" m=1 e_origin=enrolled")
@@ -171,7 +199,9 @@ def test_landmark_map_npz_keys_dtypes_and_apply():
         assert z["format"][()] == "mimic.landmark_map" and z["source"].dtype.kind == "U"
         assert z["indices"].dtype == np.int64 and z["indices"].shape == (6, 3)
         assert z["weights"].dtype == np.float64 and z["source_points"].dtype == np.int64
-    lm = mf.read_landmark_map(VALID / "landmark_map_tiny6.npz", expected_scheme=mf.read_scheme(VALID / "scheme_tiny6.json"))
+    lm = mf.read_landmark_map(
+        VALID / "landmark_map_tiny6.npz", expected_scheme=mf.read_scheme(VALID / "scheme_tiny6.json")
+    )
     assert (lm.n, lm.k, lm.source, lm.source_points, lm.sample_count) == (6, 3, "toy.mesh.10", 10, 4)
     assert lm.sample_ids == ["face0", "face1", "face2", "face3"]
     rng = np.random.default_rng(3)

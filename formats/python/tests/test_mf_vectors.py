@@ -7,12 +7,22 @@ import pytest
 from mf_testpaths import INVALID, VALID, manifest, valid_files
 
 KIND_OF_VALID = {
-    "scheme_tiny6.json": "scheme", "points_paper38.json": "points", "points_tiny6_embedded.json": "points",
-    "face68.pts": "pts", "face38_crlf.pts": "pts", "face38.ljson": "ljson", "enrollment_tiny6.npz": "enrollment",
-    "samples_paper38.json": "samples", "model_tiny6.npz": "model", "landmark_map_tiny6.npz": "landmark_map",
+    "scheme_tiny6.json": "scheme",
+    "points_paper38.json": "points",
+    "points_tiny6_embedded.json": "points",
+    "face68.pts": "pts",
+    "face38_crlf.pts": "pts",
+    "face38.ljson": "ljson",
+    "enrollment_tiny6.npz": "enrollment",
+    "samples_paper38.json": "samples",
+    "model_tiny6.npz": "model",
+    "landmark_map_tiny6.npz": "landmark_map",
     "character_2d.json": "character",
-    "character_3d.json": "character", "track_paper38.csv": "track", "track_tiny6_reordered.csv": "track",
-    "packet_38x10.bin": "packet", "small.ref68.csv": "ref68",
+    "character_3d.json": "character",
+    "track_paper38.csv": "track",
+    "track_tiny6_reordered.csv": "track",
+    "packet_38x10.bin": "packet",
+    "small.ref68.csv": "ref68",
 }
 
 
