@@ -1,7 +1,8 @@
 """The ``modeler`` command: build expression models, report on them, derive
 character imitation models (2D sketches, pre-filled sketches, 3D meshes),
-render characters and classify expressions.  The newer commands live in
-`modeler._commands`.
+render characters and classify expressions.  This module parses the command
+line and dispatches; the commands live by topic in `modeler._cmd_model`,
+`modeler._cmd_character` and `modeler._cmd_face`.
 
 A thin layer over the math modules and `mimic_formats`.  Every user mistake
 ends as one line on stderr and exit status 2 -- never a traceback.
@@ -10,19 +11,9 @@ ends as one line on stderr and exit status 2 -- never a traceback.
 import argparse
 import contextlib
 import sys
-from pathlib import Path
 
-import numpy as np
-
-from . import _formats
-from .character import build_character
+from . import _cmd_character, _cmd_face, _cmd_model, _formats
 from .errors import ModelerError
-from .inputs import load_inputs
-from .pca import build_model
-
-#: Inconsistency (see `modeler.character.mode_inconsistency`) above which a
-#: mode's two sketches are reported as not mirror images about the mean.
-INCONSISTENCY_WARNING = 0.25
 
 
 def _parser():
@@ -194,180 +185,6 @@ def _parser():
     return p
 
 
-def _check_output(path):
-    """Refuse an output whose folder is missing before any work is done."""
-    parent = Path(path).resolve().parent
-    if not parent.is_dir():
-        raise ModelerError(f"{path}: folder {parent} does not exist")
-    if Path(path).is_dir():
-        raise ModelerError(f"{path}: is a folder, expected a file name")
-
-
-def _cmd_build(args, out, err):
-    _check_output(args.output)
-    if args.modes is None and not 0 < args.variance <= 1:
-        raise ModelerError(f"--variance: must be in (0, 1], found {args.variance}")
-    if args.modes is not None and args.modes < 1:
-        raise ModelerError(f"--modes: must be >= 1, found {args.modes}")
-    progress = None if args.quiet else err
-    if args.max_per_input is not None and args.max_per_input < 2:
-        raise ModelerError(f"--max-per-input: must be >= 2, found {args.max_per_input}")
-    data = load_inputs(
-        args.inputs,
-        scheme=args.scheme,
-        accepted_only=args.accepted_only,
-        progress_stream=progress,
-        max_per_input=args.max_per_input,
-    )
-    if progress is not None:
-        print(f"aligning and analysing {len(data)} samples", file=err, flush=True)
-    model = build_model(data.points, variance=args.variance, modes=args.modes, sample_ids=data.ids)
-    write = _formats.get("write_expression_model")
-    MfModel = _formats.get("ExpressionModel")
-    write(
-        args.output,
-        MfModel(
-            scheme=data.scheme,
-            mean=model.mean,
-            eigen_expressions=model.eigen_expressions,
-            eigenvalues=model.eigenvalues,
-            eigenvalues_all=model.eigenvalues_all,
-            variance_explained=model.variance_explained,
-            weights=model.weights,
-            sample_count=model.sample_count,
-            sample_ids=model.sample_ids,
-        ),
-    )
-    per_input = ", ".join(f"{Path(p).name}: {n}" for p, n in data.counts.items())
-    print(
-        f"{args.output}: {len(data)} samples ({per_input}), scheme "
-        f"{data.scheme.name} ({data.scheme.n} points), m = {model.m} modes "
-        f"holding {100 * model.variance_explained:.2f}% of the variance",
-        file=out,
-    )
-    top = ", ".join(f"{100 * x:.1f}" for x in model.eigenvalues[:5] / model.eigenvalues_all.sum())
-    print(f"  first modes' share of the variance (%): {top}", file=out)
-    return 0
-
-
-def _cmd_report(args, out, err):
-    from .report import write_report
-
-    read = _formats.get("read_expression_model")
-    model = read(args.model)
-    samples = None
-    if args.samples:
-        samples = load_inputs(
-            args.samples,
-            scheme=model.scheme,
-            accepted_only=args.accepted_only,
-            progress_stream=None if args.quiet else err,
-        )
-    files = write_report(model, args.output, model.scheme, samples, model_name=Path(args.model).name, count=args.worst)
-    print(f"{args.output}: " + ", ".join(files), file=out)
-    return 0
-
-
-def _slot_shapes(character, m):
-    """x⁰, x⁺ (m, l, d) and x⁻ from the character's slot-named sketches."""
-    by_slot = {}
-    for i, s in enumerate(character.sketches):
-        by_slot.setdefault(s.slot, []).append(i)
-    want = ["mean"] + [f"{sgn}{k}" for k in range(1, m + 1) for sgn in "+-"]
-    missing = [w for w in want if w not in by_slot]
-    extra = sorted(set(by_slot) - set(want))
-    if len(character.sketches) != 2 * m + 1 or missing or extra:
-        raise ModelerError(
-            f"sketches: the model has m = {m} modes, so 2m+1 = {2 * m + 1} "
-            f"sketches are needed (slots mean, +1, -1, … +{m}, -{m}); found "
-            f"{len(character.sketches)}"
-            + (f", missing {', '.join(missing)}" if missing else "")
-            + (f", unexpected {', '.join(extra)}" if extra else "")
-        )
-    get = lambda slot: np.asarray(character.sketches[by_slot[slot][0]].landmarks, dtype=np.float64)
-    x0 = get("mean")
-    xp = np.stack([get(f"+{k}") for k in range(1, m + 1)])
-    xm = np.stack([get(f"-{k}") for k in range(1, m + 1)])
-    return x0, xp, xm
-
-
-def _rel_path(target, output):
-    """`target` relative to `output`'s folder when below it, else absolute."""
-    out_dir = Path(output).resolve().parent
-    path = Path(target).resolve()
-    try:
-        return str(path.relative_to(out_dir))
-    except ValueError:
-        return str(path)
-
-
-def _model_ref(model, model_path, output):
-    """Point a character at the model it pairs with: readers check the
-    eigenvalues, and the imitation divides by their square roots."""
-    ModelRef = _formats.get("ModelRef")
-    return ModelRef(
-        path=_rel_path(model_path, output),
-        m=model.m,
-        scheme=model.scheme.name,
-        eigenvalues=np.asarray(model.eigenvalues),
-    )
-
-
-def _mf_imitation(im):
-    MfImitation = _formats.get("Imitation")
-    return MfImitation(
-        mean=im.mean, modes=im.modes, sigma=im.sigma, modes_negative=im.modes_negative, sigma_negative=im.sigma_negative
-    )
-
-
-def _cmd_character(args, out, err):
-    _check_output(args.output)
-    read_character = _formats.get("read_character")
-    write_character = _formats.get("write_character")
-    character = read_character(args.sketches)
-    model = _formats.get("read_expression_model")(args.model)
-    ref = character.model
-    if ref is not None and int(ref.m) != model.m:
-        raise ModelerError(
-            f"{args.sketches}: drawn against a model with m = {ref.m}, but {args.model} has m = {model.m}"
-        )
-    if ref is not None and ref.eigenvalues is not None and len(ref.eigenvalues):
-        if not np.allclose(ref.eigenvalues, model.eigenvalues, rtol=1e-6):
-            print(
-                f"modeler: warning: {args.sketches} names eigenvalues that "
-                f"differ from {args.model}'s: drawn against another model?",
-                file=err,
-            )
-    x0, xp, xm = _slot_shapes(character, model.m)
-    im = build_character(x0, xp, xm, asymmetric=args.asymmetric)
-    for i, (c, s) in enumerate(zip(im.inconsistency, im.sigma)):
-        if s == 0:
-            print(
-                f"modeler: warning: mode {i + 1}: sketches +{i + 1} and "
-                f"-{i + 1} are the same; the character will not move for "
-                f"this mode",
-                file=err,
-            )
-        elif c > INCONSISTENCY_WARNING and not args.asymmetric:
-            print(
-                f"modeler: warning: mode {i + 1}: sketches +{i + 1} and "
-                f"-{i + 1} are not mirror images about the mean "
-                f"(inconsistency {c:.2f}); the symmetric model passes "
-                f"through neither; consider --asymmetric",
-                file=err,
-            )
-    character.model = _model_ref(model, args.model, args.output)
-    character.imitation = _mf_imitation(im)
-    write_character(args.output, character)
-    kind = "asymmetric" if args.asymmetric else "symmetric"
-    print(
-        f"{args.output}: {kind} imitation model, m = {im.m}, "
-        f"{x0.shape[0]} landmarks, sigma = " + " ".join(f"{s:.3g}" for s in im.sigma),
-        file=out,
-    )
-    return 0
-
-
 def main(argv=None, out=None, err=None):
     """Run the command line; return the exit status (0 ok, 2 user error)."""
     out = sys.stdout if out is None else out
@@ -381,17 +198,15 @@ def main(argv=None, out=None, err=None):
         return int(exc.code or 0)
     fmt_error = _formats.format_error()
     try:
-        from . import _commands
-
         return {
-            "build": _cmd_build,
-            "report": _cmd_report,
-            "character": _cmd_character,
-            "prefill": _commands.cmd_prefill,
-            "character3d": _commands.cmd_character3d,
-            "render": _commands.cmd_render,
-            "classify": _commands.cmd_classify,
-            "fit-map": _commands.cmd_fit_map,
+            "build": _cmd_model.cmd_build,
+            "report": _cmd_model.cmd_report,
+            "character": _cmd_character.cmd_character,
+            "prefill": _cmd_character.cmd_prefill,
+            "character3d": _cmd_character.cmd_character3d,
+            "render": _cmd_character.cmd_render,
+            "classify": _cmd_face.cmd_classify,
+            "fit-map": _cmd_face.cmd_fit_map,
         }[args.command](args, out, err)
     except (ModelerError, fmt_error) as exc:
         print(f"modeler: error: {exc}", file=err)

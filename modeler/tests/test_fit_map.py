@@ -16,7 +16,7 @@ from modeler.landmark_map import (
 
 
 def _mesh_scheme():
-    from modeler._commands import _mesh_scheme
+    from modeler._cmd_face import _mesh_scheme
 
     return _mesh_scheme()
 

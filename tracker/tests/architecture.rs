@@ -106,3 +106,123 @@ fn no_gui_depends_on_test_support() {
         );
     }
 }
+
+/// The top-level modules each top-level module of `tracker/src` names through
+/// `crate::` (its tests left out).
+fn module_graph() -> std::collections::BTreeMap<String, std::collections::BTreeSet<String>> {
+    let src = root().join("src");
+    let mut files = vec![];
+    rust_files(&src, &mut files);
+    let mut edges: std::collections::BTreeMap<String, std::collections::BTreeSet<String>> =
+        Default::default();
+    for f in &files {
+        let rel = relative(f);
+        let top = rel
+            .split('/')
+            .next()
+            .unwrap_or("")
+            .trim_end_matches(".rs")
+            .to_string();
+        if top == "lib" || top == "main" {
+            continue;
+        }
+        let mut code = code_of(f);
+        if let Some(i) = code.find("#[cfg(test)]") {
+            code.truncate(i);
+        }
+        let entry = edges.entry(top.clone()).or_default();
+        let mut add = |name: &str| {
+            if name != top && !name.is_empty() {
+                entry.insert(name.to_string());
+            }
+        };
+        for (i, _) in code.match_indices("crate::") {
+            let rest = &code[i + 7..];
+            if let Some(stripped) = rest.strip_prefix('{') {
+                // use crate::{a::X, b::{Y, Z}}: every first segment of the group.
+                let group: String = stripped.chars().take_while(|&c| c != ';').collect();
+                let mut depth = 0;
+                let mut token = String::new();
+                for c in group.chars() {
+                    match c {
+                        '{' => depth += 1,
+                        '}' => depth -= 1,
+                        _ => {}
+                    }
+                    if depth == 0 && (c.is_alphanumeric() || c == '_') {
+                        token.push(c);
+                    } else if depth == 0 && c == ':' && !token.is_empty() {
+                        add(&token);
+                        token.clear();
+                    } else if c == ',' || c.is_whitespace() {
+                        token.clear();
+                    }
+                }
+            } else {
+                let name: String = rest
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
+                add(&name);
+            }
+        }
+    }
+    edges
+}
+
+fn find_cycle(
+    edges: &std::collections::BTreeMap<String, std::collections::BTreeSet<String>>,
+) -> Option<Vec<String>> {
+    fn visit(
+        v: &str,
+        edges: &std::collections::BTreeMap<String, std::collections::BTreeSet<String>>,
+        path: &mut Vec<String>,
+        done: &mut std::collections::BTreeSet<String>,
+    ) -> Option<Vec<String>> {
+        if let Some(i) = path.iter().position(|p| p == v) {
+            let mut cycle = path[i..].to_vec();
+            cycle.push(v.to_string());
+            return Some(cycle);
+        }
+        if done.contains(v) {
+            return None;
+        }
+        path.push(v.to_string());
+        for w in edges.get(v).into_iter().flatten() {
+            if let Some(c) = visit(w, edges, path, done) {
+                return Some(c);
+            }
+        }
+        path.pop();
+        done.insert(v.to_string());
+        None
+    }
+    let mut done = Default::default();
+    edges
+        .keys()
+        .find_map(|v| visit(v, edges, &mut vec![], &mut done))
+}
+
+#[test]
+fn no_import_cycles_between_the_tracker_modules() {
+    let edges = module_graph();
+    assert!(edges.len() > 20, "found only {} modules", edges.len());
+    assert!(
+        edges["auto"].contains("pipeline"),
+        "the graph misses auto -> pipeline: {:?}",
+        edges["auto"]
+    );
+    assert_eq!(
+        find_cycle(&edges),
+        None,
+        "an import cycle between the tracker's modules"
+    );
+    // The finder itself finds one.
+    let mut toy = std::collections::BTreeMap::new();
+    toy.insert("a".to_string(), ["b".to_string()].into_iter().collect());
+    toy.insert("b".to_string(), ["a".to_string()].into_iter().collect());
+    assert_eq!(
+        find_cycle(&toy),
+        Some(vec!["a".into(), "b".into(), "a".into()])
+    );
+}

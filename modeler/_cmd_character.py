@@ -1,24 +1,96 @@
-"""The newer ``modeler`` commands: prefill, character3d, render, classify.
+"""The character commands: ``character`` (the imitation model from a
+character's sketches, eq. 11-12), ``prefill`` (sketches pre-filled from the
+mean), ``character3d`` (a mesh and its targets) and ``render``.
 
 Each ``cmd_*`` takes the parsed arguments and the two output streams, returns
 the exit status, and raises `ModelerError` (or a `mimic_formats.FormatError`)
 for bad input; `modeler.cli.main` turns those into one line and exit 2.
 """
 
-import json
 import re
 from pathlib import Path
 
 import numpy as np
 
 from . import _formats
+from ._files import _check_output, _mf_imitation, _model_ref, _read_model
 from .character import build_character
-from .cli import _check_output, _mf_imitation, _model_ref, _rel_path
 from .errors import ModelerError
 
+#: Inconsistency (see `modeler.character.mode_inconsistency`) above which a
+#: mode's two sketches are reported as not mirror images about the mean.
+INCONSISTENCY_WARNING = 0.25
 
-def _read_model(path):
-    return _formats.get("read_expression_model")(path)
+
+def _slot_shapes(character, m):
+    """x⁰, x⁺ (m, l, d) and x⁻ from the character's slot-named sketches."""
+    by_slot = {}
+    for i, s in enumerate(character.sketches):
+        by_slot.setdefault(s.slot, []).append(i)
+    want = ["mean"] + [f"{sgn}{k}" for k in range(1, m + 1) for sgn in "+-"]
+    missing = [w for w in want if w not in by_slot]
+    extra = sorted(set(by_slot) - set(want))
+    if len(character.sketches) != 2 * m + 1 or missing or extra:
+        raise ModelerError(
+            f"sketches: the model has m = {m} modes, so 2m+1 = {2 * m + 1} "
+            f"sketches are needed (slots mean, +1, -1, … +{m}, -{m}); found "
+            f"{len(character.sketches)}"
+            + (f", missing {', '.join(missing)}" if missing else "")
+            + (f", unexpected {', '.join(extra)}" if extra else "")
+        )
+    get = lambda slot: np.asarray(character.sketches[by_slot[slot][0]].landmarks, dtype=np.float64)
+    x0 = get("mean")
+    xp = np.stack([get(f"+{k}") for k in range(1, m + 1)])
+    xm = np.stack([get(f"-{k}") for k in range(1, m + 1)])
+    return x0, xp, xm
+
+
+def cmd_character(args, out, err):
+    _check_output(args.output)
+    read_character = _formats.get("read_character")
+    write_character = _formats.get("write_character")
+    character = read_character(args.sketches)
+    model = _formats.get("read_expression_model")(args.model)
+    ref = character.model
+    if ref is not None and int(ref.m) != model.m:
+        raise ModelerError(
+            f"{args.sketches}: drawn against a model with m = {ref.m}, but {args.model} has m = {model.m}"
+        )
+    if ref is not None and ref.eigenvalues is not None and len(ref.eigenvalues):
+        if not np.allclose(ref.eigenvalues, model.eigenvalues, rtol=1e-6):
+            print(
+                f"modeler: warning: {args.sketches} names eigenvalues that "
+                f"differ from {args.model}'s: drawn against another model?",
+                file=err,
+            )
+    x0, xp, xm = _slot_shapes(character, model.m)
+    im = build_character(x0, xp, xm, asymmetric=args.asymmetric)
+    for i, (c, s) in enumerate(zip(im.inconsistency, im.sigma)):
+        if s == 0:
+            print(
+                f"modeler: warning: mode {i + 1}: sketches +{i + 1} and "
+                f"-{i + 1} are the same; the character will not move for "
+                f"this mode",
+                file=err,
+            )
+        elif c > INCONSISTENCY_WARNING and not args.asymmetric:
+            print(
+                f"modeler: warning: mode {i + 1}: sketches +{i + 1} and "
+                f"-{i + 1} are not mirror images about the mean "
+                f"(inconsistency {c:.2f}); the symmetric model passes "
+                f"through neither; consider --asymmetric",
+                file=err,
+            )
+    character.model = _model_ref(model, args.model, args.output)
+    character.imitation = _mf_imitation(im)
+    write_character(args.output, character)
+    kind = "asymmetric" if args.asymmetric else "symmetric"
+    print(
+        f"{args.output}: {kind} imitation model, m = {im.m}, "
+        f"{x0.shape[0]} landmarks, sigma = " + " ".join(f"{s:.3g}" for s in im.sigma),
+        file=out,
+    )
+    return 0
 
 
 def cmd_prefill(args, out, err):
@@ -81,7 +153,13 @@ def _canvas_size(text):
 
 def cmd_character3d(args, out, err):
     """``modeler character3d``: a dims = 3 character from a mesh (see `modeler.mesh3d`)."""
-    from .mesh3d import MAX_VERTICES, decimate_mesh, load_mesh, load_targets, prefill_mesh
+    from .mesh3d import (
+        MAX_VERTICES,
+        decimate_mesh,
+        load_mesh,
+        load_targets,
+        prefill_mesh,
+    )
     from .prefill import read_correspondence, resolve_correspondence
 
     _check_output(args.output)
@@ -218,196 +296,6 @@ def cmd_render(args, out, err):
         f"{args.output}: {n} frames ({what}; {lost} lost rows faded"
         + ("; the head's pose from the pose columns" if track.pose is not None else "")
         + ")",
-        file=out,
-    )
-    return 0
-
-
-def _classify_data(args, err):
-    """(e, labels, sigma, note) for `cmd_classify`."""
-    from .classify import read_labels
-    from .inputs import input_kind, load_inputs
-    from .pca import align_to_model, project
-
-    labels = read_labels(args.labels)
-    model = _read_model(args.model) if args.model else None
-    kind = input_kind(args.train)
-    if not Path(args.train).exists():
-        raise ModelerError(f"{args.train}: no such file or folder")
-
-    def project_all(points):
-        return np.stack([project(align_to_model(p, model)[0], model) for p in points])
-
-    if kind == "track":
-        track = _formats.get("read_track")(args.train)
-        ok = np.asarray(track.success, dtype=bool)
-        keys = [str(int(f)) for f in track.frame]
-        if model is not None:
-            pts = np.asarray(track.points)
-            if pts.shape[1] != model.scheme.n:
-                raise ModelerError(f"{args.train}: has {pts.shape[1]} points, {args.model} has {model.scheme.n}")
-            rows = [i for i in range(len(keys)) if ok[i] and keys[i] in labels]
-            e = project_all(pts[rows]) if rows else np.zeros((0, model.m))
-            sigma, note = np.sqrt(model.eigenvalues), f"e projected with {args.model}"
-        else:
-            if track.m == 0 or track.e is None:
-                raise ModelerError(f"{args.train}: has no expression columns; give --model")
-            rows = [i for i in range(len(keys)) if ok[i] and keys[i] in labels]
-            e = np.asarray(track.e)[rows]
-            sigma = None
-            note = "e from the track's columns; sigma = their standard deviation (no --model)"
-        ids = [keys[i] for i in rows]
-    else:
-        if model is None:
-            raise ModelerError(f"{args.train}: points need a model to give expression vectors; give --model")
-        data = load_inputs([args.train], scheme=model.scheme, progress_stream=None)
-        rows = [i for i, x in enumerate(data.ids) if x in labels]
-        ids = [data.ids[i] for i in rows]
-        e = project_all(data.points[rows]) if rows else np.zeros((0, model.m))
-        sigma, note = np.sqrt(model.eigenvalues), f"e projected with {args.model}"
-    if not rows:
-        raise ModelerError(
-            f"{args.labels}: none of its {len(labels)} keys match a usable "
-            f"{'frame' if kind == 'track' else 'sample id'} of {args.train}"
-        )
-    unmatched = len(labels) - len(rows)
-    if unmatched:
-        print(
-            f"modeler: warning: {args.labels}: {unmatched} of {len(labels)} "
-            f"labels match no usable sample (lost frame or unknown id); "
-            f"left out",
-            file=err,
-        )
-    if sigma is None:
-        sigma = np.std(e, axis=0, ddof=1) if len(e) > 1 else np.ones(e.shape[1])
-        sigma = np.where(sigma > 0, sigma, 1.0)
-    return e, [labels[i] for i in ids], sigma, note, model
-
-
-def cmd_classify(args, out, err):
-    """``modeler classify``: nearest class mean in e / σ, cross-validated (see `modeler.classify`)."""
-    from .classify import classifier_to_dict, cross_validate, fit_classifier
-
-    if args.output:
-        _check_output(args.output)
-    if args.folds < 2:
-        raise ModelerError(f"--folds: must be >= 2, found {args.folds}")
-    e, labels, sigma, note, model = _classify_data(args, err)
-    cv = cross_validate(e, labels, sigma, k=args.folds)
-    clf = fit_classifier(e, labels, sigma)
-    clf.cv = cv
-    if args.model and args.output:
-        clf.model = _rel_path(args.model, args.output)
-    counts = ", ".join(f"{c}: {n}" for c, n in zip(clf.classes, clf.counts))
-    print(f"{len(labels)} labelled samples, {len(clf.classes)} classes ({counts}); {note}", file=out)
-    print(
-        f"nearest class mean (Mahalanobis, e / sigma): {cv['folds']}-fold "
-        f"stratified cross-validated accuracy {100 * cv['accuracy']:.1f}% "
-        f"(sd over folds {100 * cv['accuracy_sd']:.1f}); chance (most "
-        f"frequent class) {100 * cv['chance']:.1f}%, uniform guess "
-        f"{100 / len(clf.classes):.1f}%",
-        file=out,
-    )
-    width = max(len(c) for c in clf.classes)
-    print("confusion (rows: true, columns: predicted):", file=out)
-    print(" " * (width + 2) + " ".join(f"{c:>{max(5, len(c))}}" for c in clf.classes), file=out)
-    for c in clf.classes:
-        print(f"  {c:<{width}}" + "".join(f" {cv['confusion'][c][d]:>{max(5, len(d))}}" for d in clf.classes), file=out)
-    if args.output:
-        write = _formats.get("atomic_write_text")
-        write(args.output, json.dumps(classifier_to_dict(clf), indent=1) + "\n")
-        print(f"{args.output}: classifier written", file=out)
-    return 0
-
-
-def _mesh_scheme(vertices=468):
-    """The scheme of a face mesh's vertices as an interchange .pts (``tracker fit --mesh-out``)."""
-    return _formats.get("scheme_from_dict")(
-        {
-            "format": "mimic.scheme",
-            "version": 1,
-            "name": f"mediapipe{vertices}",
-            "description": "MediaPipe Face Mesh vertices",
-            "groups": ["mesh"],
-            "points": [{"name": f"v{i}", "group": "mesh", "ibug68": None} for i in range(vertices)],
-            "lines": [],
-            "mirror": [],
-        }
-    )
-
-
-def cmd_fit_map(args, out, err):
-    """``modeler fit-map --mesh DIR --points DIR -o fit.npz``."""
-    from .landmark_map import learn_landmark_map
-
-    _check_output(args.output)
-    LandmarkMap = _formats.get("LandmarkMap")
-    ibug = _formats.get("builtin_scheme")("ibug68")
-    if args.table:
-        from .landmark_map import table_map
-
-        indices, weights = table_map()
-        _formats.get("write_landmark_map")(
-            args.output,
-            LandmarkMap(
-                scheme=ibug,
-                source="mediapipe.face_mesh.468",
-                source_points=468,
-                indices=indices,
-                weights=weights,
-                sample_count=0,
-            ),
-        )
-        print(f"{args.output}: the published table (mesh 468 → ibug68, no training)", file=out)
-        return 0
-    if not args.mesh or not args.points:
-        raise ModelerError("fit-map: give --mesh and --points (or --table)")
-    mesh_dir, pts_dir = Path(args.mesh), Path(args.points)
-    for d, flag in ((mesh_dir, "--mesh"), (pts_dir, "--points")):
-        if not d.is_dir():
-            raise ModelerError(f"{flag} {d}: expected a folder of .pts files")
-    if args.neighbours < 1:
-        raise ModelerError(f"--neighbours: must be >= 1, found {args.neighbours}")
-    if not args.ridge >= 0:
-        raise ModelerError(f"--ridge: must be >= 0, found {args.ridge}")
-    read_pts = _formats.get("read_pts")
-    mesh_scheme = _mesh_scheme()
-    meshes, targets, ids = [], [], []
-    for mp in sorted(mesh_dir.glob("*.pts")):
-        tp = pts_dir / mp.name
-        if not tp.is_file():
-            raise ModelerError(f"{mp}: no points file {tp} for this mesh")
-        meshes.append(read_pts(mp, mesh_scheme).points)
-        targets.append(read_pts(tp, ibug).points)
-        ids.append(mp.stem)
-    if len(meshes) < 10:
-        raise ModelerError(
-            f"--mesh {mesh_dir}: {len(meshes)} meshes with points; a landmark map needs dozens of faces (at least 10)"
-        )
-    indices, weights = learn_landmark_map(
-        np.array(meshes), np.array(targets), neighbours=args.neighbours, ridge=args.ridge
-    )
-    _formats.get("write_landmark_map")(
-        args.output,
-        LandmarkMap(
-            scheme=ibug,
-            source="mediapipe.face_mesh.468",
-            source_points=468,
-            indices=indices,
-            weights=weights,
-            sample_count=len(ids),
-            sample_ids=ids,
-        ),
-    )
-    from .landmark_map import apply_landmark_map
-
-    err_px = [
-        np.linalg.norm(apply_landmark_map(indices, weights, m) - t, axis=1).mean() / np.linalg.norm(t[36] - t[45])
-        for m, t in zip(meshes, targets)
-    ]
-    print(
-        f"{args.output}: landmark map mesh 468 → ibug68 from {len(ids)} faces, "
-        f"K = {indices.shape[1]}; training NME {np.mean(err_px):.4f} (fit, not held out)",
         file=out,
     )
     return 0
