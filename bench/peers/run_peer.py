@@ -33,6 +33,7 @@ one core; dlib's HOG detector and predictor are single-threaded.
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import os
 import sys
@@ -79,87 +80,19 @@ import numpy as np  # noqa: E402
 if ARGS is not None and ARGS.threads == 1:
     cv2.setNumThreads(1)
 
-# MediaPipe Face Mesh (468 points) -> iBUG 68, one or two mesh vertices per
-# iBUG point (two are averaged). Source: Peizhi Yan, "Mediapipe_2_Dlib_Landmarks"
-# (github.com/PeizhiYan/Mediapipe_2_Dlib_Landmarks, mediapipe2dlib/mp2dlib.py,
-# Sep. 2024), table `mp2dlib_correspondence`; written out here as data, 0-based
-# iBUG index order. Every index is < 468 (no iris points needed).
-MP_TO_IBUG68 = (
-    # jaw 0-16
-    (127,),
-    (234,),
-    (93,),
-    (132, 58),
-    (58, 172),
-    (136,),
-    (150,),
-    (176,),
-    (152,),
-    (400,),
-    (379,),
-    (365,),
-    (397, 288),
-    (361,),
-    (323,),
-    (454,),
-    (356,),
-    # brows 17-21 (subject's right), 22-26
-    (70,),
-    (63,),
-    (105,),
-    (66,),
-    (107,),
-    (336,),
-    (296,),
-    (334,),
-    (293,),
-    (300,),
-    # nose 27-35
-    (168, 6),
-    (197, 195),
-    (5,),
-    (4,),
-    (75,),
-    (97,),
-    (2,),
-    (326,),
-    (305,),
-    # right eye 36-41, left eye 42-47
-    (33,),
-    (160,),
-    (158,),
-    (133,),
-    (153,),
-    (144,),
-    (362,),
-    (385,),
-    (387,),
-    (263,),
-    (373,),
-    (380,),
-    # outer mouth 48-59
-    (61,),
-    (39,),
-    (37,),
-    (0,),
-    (267,),
-    (269,),
-    (291,),
-    (321,),
-    (314,),
-    (17,),
-    (84,),
-    (91,),
-    # inner mouth 60-67
-    (78,),
-    (82,),
-    (13,),
-    (312,),
-    (308,),
-    (317,),
-    (14,),
-    (87,),
-)
+
+def _mp_to_ibug68():
+    """MediaPipe Face Mesh (468 points) -> iBUG 68: the published table of
+    modeler/landmark_map.py (`MP_TO_IBUG68`), read from that file as data: this
+    script runs in .venv-peers, which has not the modeler's dependencies."""
+    path = Path(__file__).resolve().parents[2] / "modeler" / "landmark_map.py"
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "MP_TO_IBUG68" for t in node.targets):
+            return ast.literal_eval(node.value)
+    raise SystemExit(f"run_peer.py: {path}: no MP_TO_IBUG68 table")
+
+
+MP_TO_IBUG68 = _mp_to_ibug68()
 assert len(MP_TO_IBUG68) == 68
 
 
