@@ -203,6 +203,22 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
     })
 }
 
+/// Starts `tracker` from the points of a file (`--init`: `.pts`, `.ljson` or a
+/// points JSON in `scheme`); every point must be placed.
+pub fn init_from_file(
+    tracker: &mut FaceTracker,
+    path: &Path,
+    scheme: &Scheme,
+) -> Result<(), String> {
+    let pts = mimic_formats::Points::read_any(path, Some(scheme)).map_err(|e| e.to_string())?;
+    let placed = pts
+        .placed()
+        .ok_or_else(|| format!("{}: not every point is placed", path.display()))?;
+    tracker
+        .init(&placed)
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// Writes the views a tracker learnt as an enrollment (`--save-enrollment`).
 /// Errors when there are none.
 pub fn save_views(

@@ -13,7 +13,7 @@ pub mod remote;
 pub mod scene;
 pub mod worker;
 
-use mimic_formats::{ExpressionModel, Line, Points, Scheme};
+use mimic_formats::{ExpressionModel, Line, Scheme};
 use mimic_tracker::auto::FaceTracker;
 use mimic_tracker::load::{load_tracker, scheme_for, ModelChoice};
 use mimic_tracker::pipeline::TrackerParams;
@@ -61,13 +61,7 @@ pub fn load_local(args: &cli::Args, input: &str) -> Result<LocalSetup, String> {
         a.auto.pick = args.face;
     }
     if let Some(init) = &args.init {
-        let pts = Points::read_any(init, Some(&loaded.scheme)).map_err(|e| e.to_string())?;
-        let placed = pts
-            .placed()
-            .ok_or_else(|| format!("{}: not every point is placed", init.display()))?;
-        tracker
-            .init(&placed)
-            .map_err(|e| format!("{}: {e}", init.display()))?;
+        mimic_tracker::load::init_from_file(&mut tracker, init, &loaded.scheme)?;
     }
     if files.enrollment.is_none() {
         notices.push("no enrollment: the face is found and fitted by the person-independent fit, and the person is enrolled from the video itself".into());

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use mimic_formats::{Packet, Points, TrackHeader, TrackWriter};
+use mimic_formats::{Packet, TrackHeader, TrackWriter};
 use mimic_tracker::character_view::LoadedCharacter;
 use mimic_tracker::convert;
 use mimic_tracker::pipeline::{FrameResult, StageTimes, TrackerParams};
@@ -219,13 +219,7 @@ pub fn run(args: TrackArgs) -> CliResult {
     }
 
     if let Some(init) = &args.init {
-        let pts = Points::read_any(init, Some(&scheme)).map_err(|e| e.to_string())?;
-        let placed = pts
-            .placed()
-            .ok_or_else(|| format!("{}: not every point is placed", init.display()))?;
-        tracker
-            .init(&placed)
-            .map_err(|e| format!("{}: {e}", init.display()))?;
+        mimic_tracker::load::init_from_file(&mut tracker, init, &scheme)?;
     }
 
     let (spec, source) = super::open_input(&args.input)?;
