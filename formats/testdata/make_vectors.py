@@ -236,6 +236,33 @@ def make_valid() -> dict:
     )
     mf.write_character(VALID / "character_3d.json", c3)
 
+    # 2D character, m = 2: the optional `edited` flags and `correspondence`; no
+    # imitation yet. +1 and -2 carry no flag: +1 differs from the mean (edited),
+    # -2 equals it up to float32 rounding (untouched); -1 is flagged edited
+    # although equal to the mean, +2 flagged not edited although it differs.
+    f32 = base.astype(np.float32).astype(np.float64) + 1e-5
+    moved = base.copy()
+    moved[2] += [0.5, -0.25]
+    c4 = mf.Character(
+        "tied",
+        2,
+        (120.0, 140.0),
+        mf.ModelRef("model_tiny6.npz", 2, "tiny6", np.array(lam)),
+        ["eye_r", "eye_l", "nose", "mouth_r", "mouth_l", "hair"],
+        [mf.Stroke([0, 2, 1], False, 2.0, "#202020", None)],
+        [
+            mf.Sketch("mean", base),
+            mf.Sketch("+1", moved),
+            mf.Sketch("-1", base, None, True),
+            mf.Sketch("+2", moved, None, False),
+            mf.Sketch("-2", f32),
+        ],
+        None,
+        None,
+        [("eye_r", "eye_r_outer"), ("eye_l", "eye_l_outer"), ("nose", "eyes_centre"), ("mouth_r", "mouth_r_corner")],
+    )
+    mf.write_character(VALID / "character_edited.json", c4)
+
     # track: paper38, m = 3, pose and per-point confidence; frame 2 lost, cells empty
     F = 4
     pts_t = np.stack([r2(s38 + i) for i in range(F)])
@@ -641,6 +668,33 @@ def make_invalid(v: dict) -> None:
     d = jload("character_2d.json")
     d["imitation"]["sigma"][1] = -1.0
     bad("character_negative_sigma.json", "character", "imitation.sigma", "sigma < 0", d)
+    d = jload("character_edited.json")
+    d["sketches"][1]["edited"] = "yes"
+    bad("character_edited_type.json", "character", "sketches[1].edited", "edited is not a bool", d)
+    d = jload("character_edited.json")
+    d["correspondence"]["pairs"][1][0] = "tail"
+    bad(
+        "character_correspondence_unknown.json",
+        "character",
+        "correspondence.pairs[1][0]",
+        "a tie of a landmark the character does not have",
+        d,
+    )
+    d = jload("character_edited.json")
+    d["correspondence"]["pairs"][2][0] = "eye_r"
+    bad(
+        "character_correspondence_twice.json",
+        "character",
+        "correspondence.pairs[2][0]",
+        "landmark eye_r tied twice",
+        d,
+    )
+    d = jload("character_edited.json")
+    d["correspondence"]["pairs"][0] = ["eye_r", "eye_r_outer", "x"]
+    bad("character_correspondence_pair.json", "character", "correspondence.pairs[0]", "a pair of three names", d)
+    d = jload("character_edited.json")
+    d["correspondence"] = {"ties": []}
+    bad("character_correspondence_no_pairs.json", "character", "correspondence.pairs", "no pairs key", d)
 
     # ---- track
     text = (VALID / "track_paper38.csv").read_text()

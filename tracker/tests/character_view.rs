@@ -56,6 +56,7 @@ fn triangle_3d(model: &ExpressionModel) -> Character {
                 slot,
                 landmarks: mean.clone(),
                 background: None,
+                edited: None,
             })
             .collect(),
         mesh: Some(vec![[0, 1, 2]]),
@@ -66,6 +67,7 @@ fn triangle_3d(model: &ExpressionModel) -> Character {
             modes_negative: None,
             sigma_negative: None,
         }),
+        correspondence: None,
     }
 }
 

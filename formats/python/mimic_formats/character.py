@@ -24,6 +24,11 @@ __all__ = [
     "character_from_dict",
 ]
 
+#: A ± sketch without an ``edited`` flag counts as edited when a coordinate
+#: differs from the mean sketch's by more than this (character units): GUIs hold
+#: positions in float32, so an untouched copy of the mean is off by far less,
+#: while no hand edit is that small.
+EDIT_TOLERANCE = 1e-3
 _COLOR = re.compile(r"#[0-9a-fA-F]{6}(?:[0-9a-fA-F]{2})?")
 #: Tolerance of the unit-norm check of imitation modes.
 MODE_TOLERANCE = 1e-6
@@ -71,6 +76,10 @@ class Sketch:
     slot: str
     landmarks: np.ndarray
     background: str | None = None
+    #: True: a person changed this slot by hand; False: a tool filled it
+    #: (``modeler prefill``); None (files from before the flag): see
+    #: :meth:`Character.is_edited`. Not written when None.
+    edited: bool | None = None
 
 
 @dataclass
@@ -102,6 +111,9 @@ class Character:
         Exactly 2m+1, file order kept; :meth:`sketch` finds one by slot.
     mesh : numpy.ndarray (F, 3) int64 or None
     imitation : Imitation or None
+    correspondence : list of (str, str) or None
+        Ties of character landmarks to face points (``(landmark, face_point)``,
+        each landmark at most once), for ``modeler prefill``. Not written when None.
 
     Examples
     --------
@@ -120,6 +132,7 @@ class Character:
     sketches: list
     mesh: np.ndarray | None = None
     imitation: Imitation | None = None
+    correspondence: list | None = None
 
     def sketch(self, slot: str) -> Sketch:
         """The sketch of ``slot`` (KeyError if absent)."""
@@ -127,6 +140,38 @@ class Character:
             if s.slot == slot:
                 return s
         raise KeyError(slot)
+
+    def is_edited(self, slot: str) -> bool:
+        """Whether a person changed ``slot`` by hand.
+
+        Its ``edited`` flag, or without one (files from before the flag)
+        whether a ± slot differs from the mean sketch by more than
+        :data:`EDIT_TOLERANCE`. The mean, always drawn and never pre-filled,
+        counts only by its flag; a slot the character lacks is not edited.
+
+        Examples
+        --------
+        >>> ref = ModelRef("m.npz", 1, "paper38", np.ones(1))
+        >>> sk = [Sketch("mean", np.zeros((1, 2))), Sketch("+1", np.ones((1, 2))),
+        ...       Sketch("-1", np.ones((1, 2)), edited=False)]
+        >>> c = Character("x", 2, (9.0, 9.0), ref, ["a"], [], sk)
+        >>> [c.is_edited(s) for s in ("mean", "+1", "-1", "+2")]
+        [False, True, False, False]
+        """
+        try:
+            s = self.sketch(slot)
+        except KeyError:
+            return False
+        if s.edited is not None:
+            return bool(s.edited)
+        if slot == "mean":
+            return False
+        try:
+            mean = np.asarray(self.sketch("mean").landmarks, dtype=np.float64)
+        except KeyError:
+            return False
+        here = np.asarray(s.landmarks, dtype=np.float64)
+        return here.shape != mean.shape or bool(np.any(np.abs(here - mean) > EDIT_TOLERANCE))
 
     def imitate(self, e) -> np.ndarray:
         """Character shape for expression ``e`` (model-frame units): ``ū + Σ (e_i/σ^V_i) σ_i ũ_i``.
@@ -286,7 +331,10 @@ def character_from_dict(doc: dict, path="<character>") -> Character:
         bg = s.get("background")
         if bg is not None:
             bg = C.as_str(bg, path, f + ".background")
-        sketches.append(Sketch(slot, lm, bg))
+        edited = s.get("edited")
+        if edited is not None:
+            edited = C.as_bool(edited, path, f + ".edited")
+        sketches.append(Sketch(slot, lm, bg, edited))
 
     mesh = doc.get("mesh")
     if mesh is not None:
@@ -325,7 +373,36 @@ def character_from_dict(doc: dict, path="<character>") -> Character:
                     raise FormatError(path, f"imitation.sigma_negative[{i}]", ">= 0", repr(float(x)))
             _unit_modes(mn, sn, path, "imitation.modes_negative")
         imitation = Imitation(mean, modes, sigma, mn, sn)
-    return Character(name, dims, (cw, ch), model, names, strokes, sketches, mesh, imitation)
+    corr = doc.get("correspondence")
+    if corr is not None:
+        corr = _correspondence(corr, names, path)
+    return Character(name, dims, (cw, ch), model, names, strokes, sketches, mesh, imitation, corr)
+
+
+def _correspondence(v, names, path) -> list:
+    """``{"pairs": [[landmark, face_point], ...]}``, each landmark at most once.
+
+    The face point is not checked here: its scheme comes with the model, which
+    the user of the ties reads.
+    """
+    co = C.as_obj(v, path, "correspondence")
+    pairs = C.as_list(C.need(co, "pairs", path, "correspondence"), path, "correspondence.pairs")
+    out, seen = [], set()
+    for i, p in enumerate(pairs):
+        f = f"correspondence.pairs[{i}]"
+        if not isinstance(p, list) or len(p) != 2:
+            raise FormatError(path, f, "a pair [character_landmark, face_point]", C.describe(p))
+        lm = C.as_str(p[0], path, f + "[0]")
+        if lm not in names:
+            raise FormatError(path, f + "[0]", "one of the character's landmarks", C.describe(lm))
+        if lm in seen:
+            raise FormatError(path, f + "[0]", "each landmark once", f'"{lm}" again')
+        seen.add(lm)
+        face = C.as_str(p[1], path, f + "[1]")
+        if not face:
+            raise FormatError(path, f + "[1]", "a face point name", "an empty string")
+        out.append((lm, face))
+    return out
 
 
 def read_character(path, scheme=None) -> Character:
@@ -389,9 +466,7 @@ def _to_dict(c: Character) -> dict:
             }
             for s in c.strokes
         ],
-        "sketches": [
-            {"slot": s.slot, "landmarks": _lists(s.landmarks), "background": s.background} for s in c.sketches
-        ],
+        "sketches": [_sketch_dict(s) for s in c.sketches],
         "mesh": None if c.mesh is None else {"faces": np.asarray(c.mesh, dtype=np.int64).tolist()},
         "imitation": None,
     }
@@ -402,7 +477,16 @@ def _to_dict(c: Character) -> dict:
             d["modes_negative"] = _lists(im.modes_negative)
             d["sigma_negative"] = _lists(im.sigma_negative)
         doc["imitation"] = d
+    if c.correspondence is not None:
+        doc["correspondence"] = {"pairs": [[str(a), str(b)] for a, b in c.correspondence]}
     return doc
+
+
+def _sketch_dict(s: Sketch) -> dict:
+    d = {"slot": s.slot, "landmarks": _lists(s.landmarks), "background": s.background}
+    if s.edited is not None:
+        d["edited"] = bool(s.edited)
+    return d
 
 
 def write_character(path, c: Character) -> None:

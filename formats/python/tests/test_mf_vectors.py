@@ -19,6 +19,7 @@ KIND_OF_VALID = {
     "landmark_map_tiny6.npz": "landmark_map",
     "character_2d.json": "character",
     "character_3d.json": "character",
+    "character_edited.json": "character",
     "track_paper38.csv": "track",
     "track_tiny6_reordered.csv": "track",
     "packet_38x10.bin": "packet",

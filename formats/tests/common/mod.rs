@@ -1,7 +1,9 @@
 //! Sample values of every format, shared by the integration tests.
 #![allow(dead_code)]
 
-use mimic_formats::character::{Character, Imitation, ModelRef, Sketch, Slot, Stroke};
+use mimic_formats::character::{
+    Character, Correspondence, Imitation, ModelRef, Sketch, Slot, Stroke,
+};
 use mimic_formats::track::{Pose, Track, TrackHeader, TrackRow};
 use mimic_formats::*;
 use num_complex::Complex32;
@@ -201,6 +203,8 @@ pub fn character2d() -> Character {
                 slot,
                 landmarks: lm(i as f64),
                 background: if i == 0 { Some("bg.png".into()) } else { None },
+                // All three states of the flag, so the round trip covers each.
+                edited: [None, Some(true), Some(false)][i % 3],
             })
             .collect(),
         mesh: None,
@@ -210,6 +214,12 @@ pub fn character2d() -> Character {
             sigma: vec![1.5, 0.0],
             modes_negative: None,
             sigma_negative: None,
+        }),
+        correspondence: Some(Correspondence {
+            pairs: vec![
+                ("lm0".into(), "left_eye_outer".into()),
+                ("lm3".into(), "mouth_left".into()),
+            ],
         }),
     }
 }

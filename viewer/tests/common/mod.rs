@@ -253,17 +253,20 @@ pub fn character(model: &ExpressionModel, name: &str, colour: &str) -> Character
         slot: Slot::Mean,
         landmarks: mean.clone(),
         background: None,
+        edited: None,
     }];
     for k in 0..modes.len() {
         sketches.push(Sketch {
             slot: Slot::Plus(k + 1),
             landmarks: shift(k, 1.0),
             background: None,
+            edited: None,
         });
         sketches.push(Sketch {
             slot: Slot::Minus(k + 1),
             landmarks: shift(k, -1.0),
             background: None,
+            edited: None,
         });
     }
     let strokes = model
@@ -299,6 +302,7 @@ pub fn character(model: &ExpressionModel, name: &str, colour: &str) -> Character
             modes_negative: None,
             sigma_negative: None,
         }),
+        correspondence: None,
     }
 }
 
