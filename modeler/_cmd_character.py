@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _formats
-from ._files import _check_output, _mf_imitation, _model_ref, _read_model
+from ._files import _check_output, _keep_backup, _mf_imitation, _model_ref, _read_model, _same_file
 from .character import build_character
 from .errors import ModelerError
 
@@ -45,6 +45,32 @@ def _slot_shapes(character, m):
     return x0, xp, xm
 
 
+def _static_modes(im):
+    """1-based modes for which the character does not move at all (σ = 0, and
+    in an asymmetric model σ⁻ = 0 too)."""
+    neg = im.sigma_negative if im.sigma_negative is not None else np.zeros_like(im.sigma)
+    return [i + 1 for i, (s, sn) in enumerate(zip(im.sigma, neg)) if s == 0 and sn == 0]
+
+
+def _warn_modes(im, static, asymmetric, err):
+    for i, c in enumerate(im.inconsistency):
+        k = i + 1
+        if k in static:
+            print(
+                f"modeler: warning: mode {k}: sketches +{k} and -{k} are the same "
+                f"as the mean; the character will not move for this mode",
+                file=err,
+            )
+        elif c > INCONSISTENCY_WARNING and not asymmetric:
+            print(
+                f"modeler: warning: mode {k}: sketches +{k} and "
+                f"-{k} are not mirror images about the mean "
+                f"(inconsistency {c:.2f}); the symmetric model passes "
+                f"through neither; consider --asymmetric",
+                file=err,
+            )
+
+
 def cmd_character(args, out, err):
     _check_output(args.output)
     read_character = _formats.get("read_character")
@@ -65,22 +91,17 @@ def cmd_character(args, out, err):
             )
     x0, xp, xm = _slot_shapes(character, model.m)
     im = build_character(x0, xp, xm, asymmetric=args.asymmetric)
-    for i, (c, s) in enumerate(zip(im.inconsistency, im.sigma)):
-        if s == 0:
-            print(
-                f"modeler: warning: mode {i + 1}: sketches +{i + 1} and "
-                f"-{i + 1} are the same; the character will not move for "
-                f"this mode",
-                file=err,
-            )
-        elif c > INCONSISTENCY_WARNING and not args.asymmetric:
-            print(
-                f"modeler: warning: mode {i + 1}: sketches +{i + 1} and "
-                f"-{i + 1} are not mirror images about the mean "
-                f"(inconsistency {c:.2f}); the symmetric model passes "
-                f"through neither; consider --asymmetric",
-                file=err,
-            )
+    static = _static_modes(im)
+    if static and not args.allow_static:
+        # A character that ignores a mode imitates nothing of it, silently; the
+        # usual cause is slots still holding copies of the mean.
+        raise ModelerError(
+            f"{args.sketches}: the character does not move for "
+            f"{'mode' if len(static) == 1 else 'modes'} {', '.join(map(str, static))} "
+            f"(sketches +k and -k equal the mean): draw them, pre-fill them with "
+            f"'modeler prefill', or pass --allow-static"
+        )
+    _warn_modes(im, static, args.asymmetric, err)
     character.model = _model_ref(model, args.model, args.output)
     character.imitation = _mf_imitation(im)
     write_character(args.output, character)
@@ -93,13 +114,67 @@ def cmd_character(args, out, err):
     return 0
 
 
+def _prefill_correspondence(args, character, model):
+    """The pairs pre-filling uses: the --correspondence file, else the
+    character's own ties, else equal names, else the bounding box."""
+    from .prefill import read_correspondence, resolve_correspondence
+
+    names = model.scheme.point_names
+    if args.correspondence:
+        pairs = read_correspondence(args.correspondence)
+        return resolve_correspondence(character.landmarks, names, pairs, source=str(args.correspondence))
+    own = getattr(character, "correspondence", None)
+    if own:
+        corr = resolve_correspondence(
+            character.landmarks, names, list(own), source=f"{args.mean_sketch}: correspondence"
+        )
+        corr.note = f"correspondence from the character's own ties: {len(own)} pairs"
+        return corr
+    return resolve_correspondence(character.landmarks, names, None)
+
+
+def _merge_prefilled(character, xp, xm, m, replace_edited, source):
+    """The 2m+1 sketches after pre-filling, and which slots were kept and
+    which edited ones replaced.
+
+    A slot a person edited (`Character.is_edited`) is kept unless
+    `replace_edited`; every slot filled here is marked ``edited = False``.
+    """
+    Sketch = _formats.get("Sketch")
+    wanted = {f"{sgn}{k + 1}": (xp if sgn == "+" else xm)[k] for k in range(m) for sgn in "+-"}
+    dropped = [s.slot for s in character.sketches if s.slot != "mean" and s.slot not in wanted]
+    dropped_edited = [slot for slot in dropped if character.is_edited(slot)]
+    if dropped_edited and not replace_edited:
+        raise ModelerError(
+            f"{source}: sketches {', '.join(dropped_edited)} are edited by hand and "
+            f"the model has m = {m} modes, so they would be dropped; pass "
+            f"--replace-edited to drop them"
+        )
+    old = {s.slot: s for s in character.sketches}
+    sketches, kept, replaced = [old["mean"]], [], []
+    for slot, shape in wanted.items():
+        prev = old.get(slot)
+        if prev is not None and character.is_edited(slot):
+            if not replace_edited:
+                sketches.append(prev)
+                kept.append(slot)
+                continue
+            replaced.append(slot)
+        bg = prev.background if prev is not None else None
+        sketches.append(Sketch(slot, shape, bg, False))
+    return sketches, kept, replaced + dropped_edited
+
+
 def cmd_prefill(args, out, err):
-    """``modeler prefill``: the 2m sketches from the mean one (see `modeler.prefill`)."""
-    from .prefill import prefill_sketches, read_correspondence, resolve_correspondence
+    """``modeler prefill``: the 2m sketches from the mean one (see `modeler.prefill`).
+
+    Only slots nobody edited are filled, unless --replace-edited; a run whose
+    output is its input keeps a backup of the input first.
+    """
+    from .prefill import prefill_sketches
 
     _check_output(args.output)
     read_character = _formats.get("read_character")
-    Sketch = _formats.get("Sketch")
     character = read_character(args.mean_sketch)
     if character.dims != 2:
         raise ModelerError(f"{args.mean_sketch}: is a 3D character (dims = 3); use 'modeler character3d'")
@@ -110,33 +185,39 @@ def cmd_prefill(args, out, err):
     model = _read_model(args.model)
     if model.m == 0:
         raise ModelerError(f"{args.model}: has no modes (m = 0)")
-    pairs = None
-    if args.correspondence:
-        pairs = read_correspondence(args.correspondence)
-    corr = resolve_correspondence(character.landmarks, model.scheme.point_names, pairs, source=str(args.correspondence))
+    corr = _prefill_correspondence(args, character, model)
     x0 = np.asarray(mean.landmarks, dtype=np.float64)
     xp, xm = prefill_sketches(x0, model.mean, model.eigen_expressions, np.sqrt(model.eigenvalues), corr)
-    drawn = [s.slot for s in character.sketches if s.slot != "mean" and not np.allclose(s.landmarks, x0)]
-    if drawn:
-        print(
-            f"modeler: warning: {args.mean_sketch}: sketches "
-            f"{', '.join(drawn)} differ from the mean and are replaced by "
-            f"pre-filled ones",
-            file=err,
-        )
-    sketches = [Sketch("mean", x0, mean.background)]
-    for i in range(model.m):
-        sketches += [Sketch(f"+{i + 1}", xp[i]), Sketch(f"-{i + 1}", xm[i])]
-    # The pre-filled sketches are already free of in-plane pose about x0
-    # (see modeler.prefill), so no further alignment: the imitation then
-    # passes through them exactly.
-    im = build_character(x0, xp, xm, align=False)
+    sketches, kept, replaced = _merge_prefilled(character, xp, xm, model.m, args.replace_edited, args.mean_sketch)
     character.sketches = sketches
+    by_slot = {s.slot: np.asarray(s.landmarks, dtype=np.float64) for s in sketches}
+    xp_all = np.stack([by_slot[f"+{k}"] for k in range(1, model.m + 1)])
+    xm_all = np.stack([by_slot[f"-{k}"] for k in range(1, model.m + 1)])
+    # Pre-filled sketches are already free of in-plane pose about x0 (see
+    # modeler.prefill), so without hand-drawn ones no alignment: the imitation
+    # then passes through them exactly. Hand-drawn ones are aligned as
+    # 'modeler character' aligns them.
+    im = build_character(x0, xp_all, xm_all, align=None if kept else False)
     character.model = _model_ref(model, args.model, args.output)
     character.imitation = _mf_imitation(im)
+    if _same_file(args.mean_sketch, args.output):
+        backup = _keep_backup(args.mean_sketch)
+        print(f"{backup}: backup of {args.mean_sketch} (pre-filled in place)", file=out)
     _formats.get("write_character")(args.output, character)
+    if replaced:
+        print(
+            f"modeler: warning: {args.mean_sketch}: sketches {', '.join(replaced)} were edited "
+            f"by hand and are replaced (--replace-edited)",
+            file=err,
+        )
+    if kept:
+        print(
+            f"{args.output}: kept {len(kept)} edited sketches ({', '.join(kept)}); --replace-edited pre-fills them too",
+            file=out,
+        )
+    filled = 2 * model.m - len(kept)
     print(
-        f"{args.output}: {2 * model.m} sketches pre-filled from "
+        f"{args.output}: {filled} sketches pre-filled from "
         f"{Path(args.model).name} (m = {model.m}, {len(x0)} landmarks); "
         f"{corr.note}; imitation model built, sigma = " + " ".join(f"{s:.3g}" for s in im.sigma),
         file=out,

@@ -14,6 +14,20 @@ from .errors import ModelerError
 from .inputs import load_inputs
 from .pca import build_model
 
+#: Fewer samples than this per kept mode and `modeler build` warns: the
+#: later modes are then mostly the noise of the few samples.
+SAMPLES_PER_MODE = 10
+
+
+def _warn_few_samples(n, m, err):
+    if n < SAMPLES_PER_MODE * m:
+        print(
+            f"modeler: warning: {n} samples for m = {m} modes, fewer than "
+            f"{SAMPLES_PER_MODE} per mode ({SAMPLES_PER_MODE * m} wanted): the "
+            f"modes are not reliable; add samples or keep fewer modes (--modes)",
+            file=err,
+        )
+
 
 def cmd_build(args, out, err):
     _check_output(args.output)
@@ -34,6 +48,7 @@ def cmd_build(args, out, err):
     if progress is not None:
         print(f"aligning and analysing {len(data)} samples", file=err, flush=True)
     model = build_model(data.points, variance=args.variance, modes=args.modes, sample_ids=data.ids)
+    _warn_few_samples(len(data), model.m, err)
     write = _formats.get("write_expression_model")
     MfModel = _formats.get("ExpressionModel")
     write(

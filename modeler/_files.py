@@ -1,8 +1,12 @@
 """What the ``modeler`` commands share about the files they read and write:
-reading a model, refusing an output path before any work is done, and the
-references a written file keeps to the files it came from.
+reading a model, refusing an output path before any work is done, the
+references a written file keeps to the files it came from, and the backup an
+in-place run keeps. Files themselves are written by `mimic_formats`, which
+checks what it writes and writes atomically (a temporary file beside the
+target, then a rename).
 """
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +22,31 @@ def _check_output(path):
         raise ModelerError(f"{path}: folder {parent} does not exist")
     if Path(path).is_dir():
         raise ModelerError(f"{path}: is a folder, expected a file name")
+
+
+def _same_file(a, b):
+    """Whether writing `b` would overwrite the file `a` (an in-place run)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return Path(a).resolve() == Path(b).resolve()
+
+
+def _keep_backup(path):
+    """Copy `path` to ``<path>.bak`` (or ``.bak.2``, ``.bak.3``, … when taken)
+    before it is overwritten; return the backup's path.
+
+    An earlier backup is never replaced: it may hold the only copy of work
+    that a later run would otherwise lose.
+    """
+    path = Path(path)
+    backup = path.with_name(path.name + ".bak")
+    n = 2
+    while backup.exists():
+        backup = path.with_name(f"{path.name}.bak.{n}")
+        n += 1
+    _formats.get("atomic_write_bytes")(backup, path.read_bytes())
+    return backup
 
 
 def _rel_path(target, output):

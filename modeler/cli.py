@@ -86,6 +86,12 @@ def _parser():
         action="store_true",
         help="model +i and -i halves separately, so the character passes through all three sketches of each mode",
     )
+    c.add_argument(
+        "--allow-static",
+        action="store_true",
+        help="write the character even when it does not move for some mode "
+        "(sketches +k and -k equal the mean); by default that is an error",
+    )
 
     f = sub.add_parser(
         "prefill",
@@ -94,7 +100,9 @@ def _parser():
         "the character's mean sketch with a thin-plate spline "
         "warp, write the 2m+1 sketches and build the imitation "
         "model.  The input is a character file whose 'mean' "
-        "sketch is drawn (other slots, if any, are replaced).",
+        "sketch is drawn; slots edited by hand are kept (see "
+        "--replace-edited).  Writing over the input keeps a backup "
+        "(INPUT.bak, or INPUT.bak.2, ...) first.",
     )
     f.add_argument("mean_sketch", metavar="MEAN_SKETCH.json")
     f.add_argument("--model", required=True, metavar="MODEL.npz")
@@ -102,10 +110,15 @@ def _parser():
         "--correspondence",
         metavar="FILE.json",
         help='{"pairs": [[character_landmark, face_point], ...]} '
-        "(default: landmarks named like face points, else a "
-        "bounding-box fit)",
+        "(default: the character's own 'correspondence', else "
+        "landmarks named like face points, else a bounding-box fit)",
     )
     f.add_argument("-o", "--output", required=True, metavar="CHARACTER.json")
+    f.add_argument(
+        "--replace-edited",
+        action="store_true",
+        help="pre-fill the slots edited by hand too (by default they are kept)",
+    )
 
     t = sub.add_parser(
         "character3d",
