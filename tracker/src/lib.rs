@@ -30,5 +30,7 @@ pub mod assets;
 pub mod load;
 pub mod source;
 
-// Test and benchmark support: faces drawn with known landmarks.
+// Test and benchmark support: faces drawn with known landmarks. Behind a feature so
+// that the shipping library and binary carry none of it.
+#[cfg(feature = "synthetic")]
 pub mod synthetic;

@@ -30,8 +30,14 @@ enum Command {
         /// Scheme name, or the path of a scheme file to validate and print.
         name: String,
     },
-    /// Speed, accuracy and robustness benchmark.
-    Bench(cli::bench::BenchArgs),
+    /// Speed, accuracy and robustness benchmark (runs `mimic-bench`, built beside
+    /// this binary; `tracker bench --help` lists its options).
+    #[command(disable_help_flag = true)]
+    Bench {
+        /// The benchmark's options, passed to `mimic-bench` as they are.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<std::ffi::OsString>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -41,7 +47,7 @@ fn main() -> ExitCode {
         Command::Fit(args) => cli::fit::run(args),
         Command::Track(args) => cli::track::run(args),
         Command::Scheme { name } => cli::scheme(&name),
-        Command::Bench(args) => cli::bench::run(args),
+        Command::Bench { args } => cli::bench::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

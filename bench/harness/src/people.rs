@@ -1,4 +1,4 @@
-//! `tracker bench` sections for anyone out of the box: the person-independent
+//! The benchmark's sections for anyone out of the box: the person-independent
 //! defaults on people they were not built from.
 //!
 //! - `people`: every clip of DATA/people/videos, franck and hamilton, no
@@ -27,8 +27,7 @@ use mimic_tracker::pipeline::{enroll_jets, FrameView, Reference, Tracker, Tracke
 use mimic_tracker::source::{read_image_rgb, Frame};
 use serde_json::{json, Value};
 
-use super::bench::{open_video, write_csv, BenchArgs};
-use super::CliResult;
+use crate::{open_video, write_csv, BenchArgs, CliResult};
 
 /// A frame is off when its NME against the reference exceeds this.
 const OFF: f64 = 0.08;
@@ -79,6 +78,98 @@ fn clips(data: &Path) -> Vec<(String, PathBuf, PathBuf)> {
     out
 }
 
+/// The counts and sums of one clip, frame by frame.
+#[derive(Default)]
+struct ClipTally {
+    with_face: u64,
+    found: u64,
+    fails: u64,
+    ok_found: u64,
+    sum: f64,
+    sum_inner: f64,
+    late_sum: f64,
+    late_n: u64,
+    off: u64,
+    off_flagged: u64,
+    sure: u64,
+    sure_off: u64,
+    jets_s: f64,
+    jets_n: u64,
+    fit_s: f64,
+    fit_n: u64,
+    tracked: u64,
+}
+
+impl ClipTally {
+    /// A frame's time, on the fit's account when the fit or detector ran.
+    fn time(&mut self, r: &mimic_tracker::pipeline::FrameResult, seconds: f64) {
+        if r.times.fit_ms > 0.0 || r.times.detect_ms > 0.0 {
+            self.fit_s += seconds;
+            self.fit_n += 1;
+        } else {
+            self.jets_s += seconds;
+            self.jets_n += 1;
+        }
+    }
+
+    /// A frame with a reference face: its NME over all points (`e`) and the inner
+    /// ones (`ei`), ∞ when lost; `late`: past the clip's enrolment period.
+    fn score(&mut self, r: &mimic_tracker::pipeline::FrameResult, e: f64, ei: f64, late: bool) {
+        self.with_face += 1;
+        if r.success {
+            self.found += 1;
+            self.sum += e;
+            self.sum_inner += ei;
+            self.ok_found += (e <= OFF) as u64;
+        }
+        self.fails += (e.is_nan() || e > OFF) as u64;
+        if late {
+            self.late_n += 1;
+            self.late_sum += if e.is_finite() { e } else { OFF };
+        }
+        let is_sure = r.success && r.confidence >= SURE;
+        if r.success && e > OFF {
+            self.off += 1;
+            self.off_flagged += !is_sure as u64;
+        }
+        if is_sure {
+            self.sure += 1;
+            self.sure_off += (e > OFF) as u64;
+        }
+    }
+
+    fn report(&self, total: usize, late_from: usize, views_learnt: usize) -> Value {
+        let ratio = |a: u64, b: u64| {
+            if b > 0 {
+                json!(a as f64 / b as f64)
+            } else {
+                json!(null)
+            }
+        };
+        let t = self;
+        json!({
+            "frames": total,
+            "frames_with_reference_face": t.with_face,
+            "found_rate": ratio(t.found, t.with_face),
+            "mean_nme": if t.found > 0 { json!(t.sum / t.found as f64) } else { json!(null) },
+            "mean_nme_inner": if t.found > 0 { json!(t.sum_inner / t.found as f64) } else { json!(null) },
+            "failure_rate": ratio(t.fails, t.with_face),
+            "found_and_within_0_08": ratio(t.ok_found, t.found),
+            "late_from_frame": late_from,
+            "mean_nme_late": if t.late_n > 0 { json!(t.late_sum / t.late_n as f64) } else { json!(null) },
+            "off_frames": t.off,
+            "off_frames_flagged": ratio(t.off_flagged, t.off),
+            "sure_frames": t.sure,
+            "sure_frames_off": ratio(t.sure_off, t.sure),
+            "frames_by_own_jets": ratio(t.tracked, total as u64),
+            "views_learnt": views_learnt,
+            "fps_jets_frames": if t.jets_s > 0.0 { json!(t.jets_n as f64 / t.jets_s) } else { json!(null) },
+            "fit_frames": t.fit_n,
+            "ms_per_fit_frame": if t.fit_n > 0 { json!(1e3 * t.fit_s / t.fit_n as f64) } else { json!(null) },
+        })
+    }
+}
+
 /// One clip with the defaults, as `tracker track clip` runs it.
 fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> CliResult<Value> {
     let reference = Ref68::read(reference).map_err(|e| e.to_string())?;
@@ -98,24 +189,14 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
     let mut src = open_video(video)?;
     let total = reference.frames.len();
     let late_from = if total >= 500 { 250 } else { total / 2 };
-    let (mut with_face, mut found, mut fails, mut ok_found) = (0u64, 0u64, 0u64, 0u64);
-    let (mut sum, mut sum_inner, mut late_sum, mut late_n) = (0.0, 0.0, 0.0, 0u64);
-    let (mut off, mut off_flagged, mut sure, mut sure_off) = (0u64, 0u64, 0u64, 0u64);
-    let (mut jets_s, mut jets_n, mut fit_s, mut fit_n, mut tracked) = (0.0, 0u64, 0.0, 0u64, 0u64);
+    let mut tally = ClipTally::default();
     let mut rows = vec![];
     while let Some(f) = src.next_frame().map_err(|e| e.to_string())? {
         let t = Instant::now();
         let (r, auto) = tracker.track_view(view(&f));
-        let dt = t.elapsed().as_secs_f64();
-        if r.times.fit_ms > 0.0 || r.times.detect_ms > 0.0 {
-            fit_s += dt;
-            fit_n += 1;
-        } else {
-            jets_s += dt;
-            jets_n += 1;
-        }
+        tally.time(&r, t.elapsed().as_secs_f64());
         let mode = auto.as_ref().map_or(Mode::Tracked, |a| a.mode);
-        tracked += (mode == Mode::Tracked) as u64;
+        tally.tracked += (mode == Mode::Tracked) as u64;
         let Some(rf) = reference.frames.get(f.index as usize) else {
             continue;
         };
@@ -123,37 +204,15 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
             continue;
         }
         let truth = scheme.from_ibug68(&rf.points).map_err(|e| e.to_string())?;
-        with_face += 1;
-        let e = if r.success {
-            nme(&r.points, &truth, &all, eyes)
-        } else {
-            f64::INFINITY
+        let error_over = |points: &[usize]| {
+            if r.success {
+                nme(&r.points, &truth, points, eyes)
+            } else {
+                f64::INFINITY
+            }
         };
-        let ei = if r.success {
-            nme(&r.points, &truth, &inner, eyes)
-        } else {
-            f64::INFINITY
-        };
-        if r.success {
-            found += 1;
-            sum += e;
-            sum_inner += ei;
-            ok_found += (e <= OFF) as u64;
-        }
-        fails += (e.is_nan() || e > OFF) as u64;
-        if f.index as usize >= late_from {
-            late_n += 1;
-            late_sum += if e.is_finite() { e } else { OFF };
-        }
-        let is_sure = r.success && r.confidence >= SURE;
-        if r.success && e > OFF {
-            off += 1;
-            off_flagged += !is_sure as u64;
-        }
-        if is_sure {
-            sure += 1;
-            sure_off += (e > OFF) as u64;
-        }
+        let (e, ei) = (error_over(&all), error_over(&inner));
+        tally.score(&r, e, ei, f.index as usize >= late_from);
         let (verified, corrected, dis) = auto.as_ref().map_or((false, false, None), |a| {
             (a.verified, a.corrected, a.disagreement)
         });
@@ -175,33 +234,7 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
         "frame,nme,success,confidence,mode,verified,corrected,disagreement,median_similarity",
         &rows,
     )?;
-    let ratio = |a: u64, b: u64| {
-        if b > 0 {
-            json!(a as f64 / b as f64)
-        } else {
-            json!(null)
-        }
-    };
-    Ok(json!({
-        "frames": total,
-        "frames_with_reference_face": with_face,
-        "found_rate": ratio(found, with_face),
-        "mean_nme": if found > 0 { json!(sum / found as f64) } else { json!(null) },
-        "mean_nme_inner": if found > 0 { json!(sum_inner / found as f64) } else { json!(null) },
-        "failure_rate": ratio(fails, with_face),
-        "found_and_within_0_08": ratio(ok_found, found),
-        "late_from_frame": late_from,
-        "mean_nme_late": if late_n > 0 { json!(late_sum / late_n as f64) } else { json!(null) },
-        "off_frames": off,
-        "off_frames_flagged": ratio(off_flagged, off),
-        "sure_frames": sure,
-        "sure_frames_off": ratio(sure_off, sure),
-        "frames_by_own_jets": ratio(tracked, total as u64),
-        "views_learnt": tracker.views().len(),
-        "fps_jets_frames": if jets_s > 0.0 { json!(jets_n as f64 / jets_s) } else { json!(null) },
-        "fit_frames": fit_n,
-        "ms_per_fit_frame": if fit_n > 0 { json!(1e3 * fit_s / fit_n as f64) } else { json!(null) },
-    }))
+    Ok(tally.report(total, late_from, tracker.views().len()))
 }
 
 pub fn people(args: &BenchArgs) -> CliResult<Value> {
@@ -455,7 +488,7 @@ pub fn fit(args: &BenchArgs) -> CliResult<Value> {
             "mesh_published_table": mean(&table),
             "bunch_graph": mean(&graph),
         },
-        "ms_per_still_median": super::bench::median_of(times),
+        "ms_per_still_median": crate::median_of(times),
         "per_still": Value::Object(per),
         "note": "human points of ../shared/data/stills, none used to build the fit; inner 49 = iBUG 68 without the jaw and the inner mouth corners",
     }))
@@ -641,7 +674,7 @@ pub fn detect(args: &BenchArgs) -> CliResult<Value> {
         "missed": missed.len(),
         "missed_faces": missed,
         "recall": if counted > 0 { json!(1.0 - missed.len() as f64 / counted as f64) } else { json!(null) },
-        "ms_per_detection_640x480_median": if times.is_empty() { json!(null) } else { json!(super::bench::median_of(times)) },
+        "ms_per_detection_640x480_median": if times.is_empty() { json!(null) } else { json!(crate::median_of(times)) },
         "note": "found = a detection whose box holds both eye centres of the reference; stills: every face (detect_all: both graphs, tiles on large photos); videos: every 10th frame, the tracker's detection; time: the tracker's detection, one thread",
     }))
 }
