@@ -2,7 +2,6 @@
 //! the library. No tracking math lives here.
 
 pub mod bench;
-mod bench_people;
 pub mod enroll;
 pub mod fit;
 pub mod track;
