@@ -24,6 +24,7 @@ pub mod auto;
 pub mod face;
 pub mod metrics;
 pub mod mouth;
+pub mod osc;
 
 // The I/O edge: the only modules that open files or devices.
 pub mod assets;

@@ -1,4 +1,5 @@
-//! Where drawn frames go: video files written with FFmpeg.
+//! Where results go: video files written with FFmpeg, and UDP datagrams
+//! ([`UdpSender`], for `--stream` and `--osc`; addresses by [`parse_udp`]).
 //!
 //! The I/O counterpart of [`crate::source`]. The codec follows the extension:
 //!
@@ -17,6 +18,7 @@
 //! half-written video under the final name.
 
 use std::fmt;
+use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::path::{Path, PathBuf};
 
 use ffmpeg::{codec, encoder, format, frame, software::scaling, Dictionary, Packet, Rational};
@@ -485,6 +487,160 @@ fn bit_rate(size: (u32, u32), fps: f64, bits_per_pixel: f64) -> usize {
     (size.0 as f64 * size.1 as f64 * fps * bits_per_pixel).clamp(200_000.0, 50_000_000.0) as usize
 }
 
+/// `udp://HOST:PORT` → `HOST:PORT`, the one parser of every UDP address the tools
+/// take (`tracker track --stream`, `--osc`, `viewer --listen`, `--osc`). HOST is a
+/// name, an IPv4 address or a bracketed IPv6 one (`udp://[::1]:8338`). Without a
+/// `:PORT`, `default_port` is used where the flag has one (`--osc`: FaceOSC's 8338),
+/// else it is an error. Errors are one line naming `flag`, the value and what was
+/// expected. Nothing is resolved here: a name that does not resolve fails where the
+/// socket is opened ([`UdpSender::connect`]), with the flag named as well.
+pub fn parse_udp(flag: &str, target: &str, default_port: Option<u16>) -> Result<String, String> {
+    let form = match default_port {
+        Some(p) => format!("udp://HOST[:PORT] (port {p} when left out)"),
+        None => "udp://HOST:PORT".to_string(),
+    };
+    let bad = |why: &str| format!("{flag} {target}: expected {form}{why}");
+    let addr = target.strip_prefix("udp://").ok_or_else(|| bad(""))?;
+    let (host, port) = if let Some(rest) = addr.strip_prefix('[') {
+        // A bracketed IPv6 host: its colons are not the port's.
+        let (inside, after) = rest
+            .split_once(']')
+            .ok_or_else(|| bad(", with a closing ] after an IPv6 host"))?;
+        if inside.is_empty() {
+            return Err(bad(", with a host"));
+        }
+        match after {
+            "" => (format!("[{inside}]"), None),
+            _ => match after.strip_prefix(':') {
+                Some(p) => (format!("[{inside}]"), Some(p)),
+                None => return Err(bad(", with a port number after the ]")),
+            },
+        }
+    } else {
+        match addr.split_once(':') {
+            Some((h, p)) if !p.contains(':') => (h.to_string(), Some(p)),
+            Some(_) => return Err(bad(" (an IPv6 host goes in brackets: udp://[::1]:PORT)")),
+            None => (addr.to_string(), None),
+        }
+    };
+    if host.is_empty() || host.contains(['/', ' ']) {
+        return Err(bad(", with a host and a port number"));
+    }
+    let port = match (port, default_port) {
+        (Some(p), _) => p
+            .parse::<u16>()
+            .map_err(|_| bad(", with a port number (0 … 65535)"))?,
+        (None, Some(d)) => d,
+        (None, None) => return Err(bad(", with a host and a port number")),
+    };
+    Ok(format!("{host}:{port}"))
+}
+
+/// Sends datagrams to one address and never waits: the socket is non-blocking,
+/// and a datagram that cannot go (nobody listening yet, a full buffer, a network
+/// that went away) is counted in [`UdpSender::dropped`] and forgotten, so that a
+/// receiver that is not there never stalls tracking. UDP is fire and forget.
+#[derive(Debug)]
+pub struct UdpSender {
+    socket: UdpSocket,
+    /// Where the datagrams go, resolved.
+    pub peer: SocketAddr,
+    sent: u64,
+    dropped: u64,
+}
+
+impl UdpSender {
+    /// Opens a socket for `HOST:PORT` (as from [`parse_udp`]); `flag` and `target`
+    /// (what the user wrote) name the errors: a host that does not resolve, no
+    /// socket to be had.
+    pub fn connect(flag: &str, target: &str, addr: &str) -> Result<UdpSender, String> {
+        let peer = addr
+            .to_socket_addrs()
+            .map_err(|e| format!("{flag} {target}: cannot resolve the host: {e}"))?
+            .next()
+            .ok_or_else(|| format!("{flag} {target}: the host has no address"))?;
+        let local: SocketAddr = if peer.is_ipv4() {
+            ([0, 0, 0, 0], 0).into()
+        } else {
+            (std::net::Ipv6Addr::UNSPECIFIED, 0).into()
+        };
+        let open = |e: std::io::Error| format!("{flag} {target}: cannot open a UDP socket: {e}");
+        let socket = UdpSocket::bind(local).map_err(open)?;
+        socket.connect(peer).map_err(open)?;
+        socket.set_nonblocking(true).map_err(open)?;
+        Ok(UdpSender {
+            socket,
+            peer,
+            sent: 0,
+            dropped: 0,
+        })
+    }
+
+    /// Sends one datagram; false (and counted) when it could not go.
+    pub fn send(&mut self, bytes: &[u8]) -> bool {
+        match self.socket.send(bytes) {
+            Ok(n) if n == bytes.len() => {
+                self.sent += 1;
+                true
+            }
+            _ => {
+                self.dropped += 1;
+                false
+            }
+        }
+    }
+
+    /// Datagrams handed to the network.
+    pub fn sent(&self) -> u64 {
+        self.sent
+    }
+
+    /// Datagrams that could not go (see the type's documentation).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+}
+
+/// `--osc`: one FaceOSC-compatible OSC bundle per frame ([`crate::osc`]) to a UDP
+/// address, never waiting (see [`UdpSender`]).
+#[derive(Debug)]
+pub struct OscSender {
+    map: crate::osc::FaceOscMap,
+    pub udp: UdpSender,
+}
+
+impl OscSender {
+    /// For points of `scheme`, to `target` (`udp://HOST[:PORT]`, FaceOSC's port
+    /// 8338 when none is given); `flag` names the errors.
+    pub fn connect(
+        flag: &str,
+        target: &str,
+        scheme: &mimic_formats::Scheme,
+    ) -> Result<OscSender, String> {
+        let addr = parse_udp(flag, target, Some(crate::osc::DEFAULT_PORT))?;
+        Ok(OscSender {
+            map: crate::osc::FaceOscMap::new(scheme),
+            udp: UdpSender::connect(flag, target, &addr)?,
+        })
+    }
+
+    /// The frame's bundle, with the character's landmarks when one is imitated;
+    /// false (and counted as dropped) when it could not go.
+    pub fn send(
+        &mut self,
+        result: &crate::pipeline::FrameResult,
+        character: Option<&[f64]>,
+    ) -> bool {
+        match crate::osc::frame_datagram(&self.map, result, character) {
+            Ok(bytes) => self.udp.send(&bytes),
+            Err(_) => {
+                self.udp.dropped += 1;
+                false
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -640,5 +796,80 @@ mod tests {
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
         assert!(encoder_for(Path::new("x.y4m")).is_ok());
         assert!(encoder_for(Path::new("x.avi")).is_err());
+    }
+
+    #[test]
+    fn udp_addresses_parse_with_and_without_a_default_port() {
+        let ok = |t: &str, d: Option<u16>| parse_udp("--osc", t, d).unwrap();
+        assert_eq!(ok("udp://127.0.0.1:9000", None), "127.0.0.1:9000");
+        assert_eq!(ok("udp://localhost:0", None), "localhost:0");
+        assert_eq!(ok("udp://127.0.0.1", Some(8338)), "127.0.0.1:8338");
+        assert_eq!(ok("udp://127.0.0.1:9", Some(8338)), "127.0.0.1:9");
+        assert_eq!(ok("udp://[::1]:7000", None), "[::1]:7000");
+        assert_eq!(ok("udp://[::1]", Some(8338)), "[::1]:8338");
+        let err = |t: &str, d: Option<u16>| parse_udp("--osc", t, d).unwrap_err();
+        for (t, d, want) in [
+            ("127.0.0.1:9", None, "expected udp://HOST:PORT"),
+            (
+                "tcp://x:1",
+                Some(8338),
+                "expected udp://HOST[:PORT] (port 8338",
+            ),
+            ("udp://127.0.0.1", None, "with a host and a port number"),
+            ("udp://:9000", None, "with a host"),
+            ("udp://127.0.0.1:notaport", None, "with a port number"),
+            ("udp://127.0.0.1:70000", Some(8338), "with a port number"),
+            ("udp://127.0.0.1:", Some(8338), "with a port number"),
+            ("udp://::1:9", None, "in brackets"),
+            ("udp://[::1:9", None, "closing ]"),
+            ("udp://[::1]9", None, "after the ]"),
+            ("udp://host/path:9", None, "with a host"),
+        ] {
+            let e = err(t, d);
+            assert!(e.starts_with(&format!("--osc {t}: ")), "{e}");
+            assert!(e.contains(want), "{t}: {e}");
+            assert!(!e.contains('\n'), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_sender_with_nobody_listening_never_blocks_and_counts_what_it_drops() {
+        // A port that was just free: nobody listens there.
+        let port = UdpSocket::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let addr = format!("127.0.0.1:{port}");
+        let mut s = UdpSender::connect("--osc", "udp://x", &addr).unwrap();
+        let t = std::time::Instant::now();
+        for _ in 0..2000 {
+            s.send(&[0u8; 1200]);
+        }
+        assert!(t.elapsed().as_secs_f64() < 2.0, "{:?}", t.elapsed());
+        assert_eq!(s.sent() + s.dropped(), 2000);
+        // The kernel's "port unreachable" answers make later sends fail: counted, not raised.
+        assert!(s.dropped() > 0, "sent {} dropped {}", s.sent(), s.dropped());
+    }
+
+    #[test]
+    fn a_sender_delivers_to_a_listener_and_names_a_bad_host() {
+        let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        rx.set_read_timeout(Some(std::time::Duration::from_secs(5)))
+            .unwrap();
+        let addr = rx.local_addr().unwrap().to_string();
+        let mut s = UdpSender::connect("--stream", "udp://here", &addr).unwrap();
+        assert!(s.send(b"hello"));
+        let mut buf = [0u8; 16];
+        let n = rx.recv(&mut buf).unwrap();
+        assert_eq!(&buf[..n], b"hello");
+        assert_eq!((s.sent(), s.dropped()), (1, 0));
+        let e = UdpSender::connect(
+            "--osc",
+            "udp://no-such-host.invalid",
+            "no-such-host.invalid:8338",
+        )
+        .unwrap_err();
+        assert!(e.starts_with("--osc udp://no-such-host.invalid: "), "{e}");
     }
 }

@@ -406,4 +406,77 @@ fn bad_input_gives_a_clear_error_and_exit_2() {
         ],
         &["udp://"],
     );
+    // Bad OSC addresses: one line naming the flag, the value and the form.
+    for (bad, why) in [
+        (
+            "tcp://127.0.0.1:8338",
+            "expected udp://HOST[:PORT] (port 8338 when left out)",
+        ),
+        ("udp://127.0.0.1:port", "with a port number"),
+        ("udp://::1:8338", "in brackets"),
+        ("udp://no-such-host.invalid", "cannot resolve the host"),
+    ] {
+        let args = [
+            "track",
+            clip.to_str().unwrap(),
+            "--enrollment",
+            e,
+            "--osc",
+            bad,
+        ];
+        check(&args, &[&format!("--osc {bad}: "), why]);
+        let o = tracker(&args);
+        assert_eq!(stderr(&o).trim_end().lines().count(), 1, "{}", stderr(&o));
+    }
+}
+
+#[test]
+fn osc_to_nobody_listening_never_stalls_tracking() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = synthetic_clip(dir.path(), 6);
+    // A port that was just free: nothing listens there, so the kernel answers
+    // "port unreachable" and later sends fail.
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let csv = dir.path().join("t.csv");
+    let target = format!("udp://127.0.0.1:{port}");
+    let enr = dir.path().join("me.npz");
+    let o = tracker(&[
+        "enroll",
+        clip.join("0000.png").to_str().unwrap(),
+        "--points",
+        dir.path().join("first.pts").to_str().unwrap(),
+        "-o",
+        enr.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "enroll: {}", stderr(&o));
+    let o = tracker(&[
+        "track",
+        clip.to_str().unwrap(),
+        "--enrollment",
+        enr.to_str().unwrap(),
+        "--no-fit",
+        "--osc",
+        &target,
+        "-o",
+        csv.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "track: {}", stderr(&o));
+    let track = Track::read(&csv, Some(&Scheme::paper38())).expect("a valid track");
+    assert_eq!(track.rows.len(), 6);
+    let msg = stderr(&o);
+    let line = msg
+        .lines()
+        .find(|l| l.contains("OSC bundles sent to 127.0.0.1:"))
+        .unwrap_or_else(|| panic!("no OSC line: {msg}"));
+    let sent: u64 = line.split_whitespace().next().unwrap().parse().unwrap();
+    let dropped: u64 = match line.split_once('(') {
+        Some((_, r)) => r.split_whitespace().next().unwrap().parse().unwrap(),
+        None => 0,
+    };
+    assert_eq!(sent + dropped, 6, "{line}");
 }

@@ -1,6 +1,5 @@
 //! `tracker track INPUT --enrollment E [--model M] …`.
 
-use std::net::UdpSocket;
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::Instant;
@@ -12,6 +11,7 @@ use mimic_tracker::character_view::LoadedCharacter;
 use mimic_tracker::convert;
 use mimic_tracker::pipeline::{FrameResult, StageTimes, TrackerParams};
 use mimic_tracker::render::{draw_points, side_by_side, Canvas, PointStyle, Rgba, Transform2D};
+use mimic_tracker::sink::{self, OscSender, UdpSender};
 use mimic_tracker::source::{Frame, FrameSource};
 
 use super::CliResult;
@@ -68,6 +68,11 @@ pub struct TrackArgs {
     /// Send every frame's result as a UDP packet to udp://HOST:PORT.
     #[arg(long)]
     pub stream: Option<String>,
+    /// Send every frame as a FaceOSC-compatible OSC bundle to udp://HOST[:PORT]
+    /// (port 8338, FaceOSC's, when left out): FaceOSC's addresses and units, and
+    /// /mimic/e, /mimic/confidence, /mimic/character (formats/SPEC.md, "OSC output").
+    #[arg(long, value_name = "udp://HOST[:PORT]")]
+    pub osc: Option<String>,
     /// Write a side-by-side video (frame with points | imitation).
     #[arg(long)]
     pub video_out: Option<PathBuf>,
@@ -124,23 +129,103 @@ struct Stats {
     evaluations: u64,
 }
 
-fn parse_udp(target: &str) -> CliResult<String> {
-    let addr = target
-        .strip_prefix("udp://")
-        .ok_or_else(|| format!("--stream {target}: expected udp://HOST:PORT"))?;
-    if addr
-        .rsplit_once(':')
-        .and_then(|(_, p)| p.parse::<u16>().ok())
-        .is_none()
-    {
-        return Err(format!(
-            "--stream {target}: expected udp://HOST:PORT with a port number"
-        ));
+impl Stats {
+    /// One frame's result, tracked in `seconds`.
+    fn add(&mut self, result: &FrameResult, seconds: f64) {
+        self.frames += 1;
+        if result.times.fit_ms > 0.0 || result.times.detect_ms > 0.0 {
+            // Frames that ran the detector or the fit are counted apart.
+            self.fit_frames += 1;
+            self.fit_seconds += seconds;
+        } else {
+            self.tracking_seconds += seconds;
+        }
+        self.times.add(&result.times);
+        self.evaluations += result.evaluations as u64;
+        self.tracked += result.success as u64;
+        self.detections += result.detected as u64;
     }
-    Ok(addr.to_string())
+
+    /// Frames per second of the jets alone (frames without the detector or the fit).
+    fn jet_fps(&self) -> f64 {
+        (self.frames - self.fit_frames) as f64 / self.tracking_seconds.max(1e-9)
+    }
+}
+
+/// What tracking is made of: the tracker and what its results are read with.
+struct Setup {
+    tracker: mimic_tracker::auto::FaceTracker,
+    scheme: mimic_formats::Scheme,
+    model_file: Option<mimic_formats::ExpressionModel>,
+    model_path: Option<PathBuf>,
+    params: TrackerParams,
+    character: Option<LoadedCharacter>,
 }
 
 pub fn run(args: TrackArgs) -> CliResult {
+    let mut setup = load(&args)?;
+    let (spec, source) = super::open_input(&args.input)?;
+    let (w, h) = source.size();
+    if w < 32 || h < 32 {
+        return Err(format!(
+            "{}: frames of {w}×{h} are too small for the jets (at least 32×32)",
+            args.input
+        ));
+    }
+    let total = source
+        .frame_count()
+        .map(|n| args.max_frames.map_or(n, |m| m.min(n)));
+    let fps = source.fps().unwrap_or(25.0);
+    let character = setup.character.take();
+    let mut out = Outputs::open(&args, &setup, &spec, (w, h, fps), character)?;
+    let bar = progress_bar(args.quiet, total);
+    let mut stats = Stats::default();
+    let wall = Instant::now();
+    let max_frames = args.max_frames.unwrap_or(u64::MAX);
+    let on_frame = |frame: &Frame| -> CliResult<bool> {
+        let t = Instant::now();
+        let result =
+            setup
+                .tracker
+                .track_rgb(frame.width as usize, frame.height as usize, &frame.rgb);
+        stats.add(&result, t.elapsed().as_secs_f64());
+        out.frame(frame, &result, &setup.params)?;
+        bar.inc(1);
+        if stats.frames % 10 == 0 {
+            bar.set_message(format!(
+                "{:.0} fps tracking, {}",
+                stats.jet_fps(),
+                if result.success {
+                    "tracking"
+                } else {
+                    "face lost"
+                }
+            ));
+        }
+        Ok(stats.frames < max_frames)
+    };
+    drive(source, args.threads, on_frame)?;
+    stats.wall_seconds = wall.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+
+    if stats.frames == 0 {
+        return Err(format!("{}: no frames could be read", args.input));
+    }
+    let notes = out.finish()?;
+    report(&args, &stats, &notes)?;
+    if let Some(path) = &args.save_enrollment {
+        let n = mimic_tracker::load::save_views(&setup.tracker, &setup.scheme, &args.input, path)?;
+        eprintln!(
+            "enrollment learnt from the video: {n} view(s) in {}",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// The tracker, its model and the character from the command line's files, and
+/// the points of `--subset` / `--sparse`; `--init` applied.
+fn load(args: &TrackArgs) -> CliResult<Setup> {
     use mimic_tracker::load::{load_tracker, ModelChoice, TrackerFiles};
     let pick: mimic_tracker::face::finder::FacePick =
         args.face.parse().map_err(|e| format!("--face: {e}"))?;
@@ -163,34 +248,7 @@ pub fn run(args: TrackArgs) -> CliResult {
         fit_map: args.fit_map.clone(),
         fit: !args.no_fit,
     };
-    let names: Vec<String> = if args.sparse {
-        SPARSE9.iter().map(|s| s.to_string()).collect()
-    } else {
-        args.subset.clone()
-    };
-    if !names.is_empty() {
-        let scheme = mimic_tracker::load::scheme_for(&files)?;
-        let mut idx = vec![];
-        for name in &names {
-            let i = scheme.index_of(name).ok_or_else(|| {
-                format!(
-                    "--subset: scheme '{}' has no point '{name}' (its points: {})",
-                    scheme.name,
-                    scheme
-                        .points
-                        .iter()
-                        .map(|p| p.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
-            })?;
-            idx.push(i);
-        }
-        if files.model == ModelChoice::None {
-            return Err("--subset/--sparse track only some points and fill in the rest from the expression model: give --model".into());
-        }
-        params.subset = Some(idx);
-    }
+    params.subset = subset(args, &files)?;
     let loaded = load_tracker(&files, params.clone())?;
     for n in &loaded.notices {
         eprintln!("tracker: note: {n}");
@@ -217,182 +275,247 @@ pub fn run(args: TrackArgs) -> CliResult {
     if let Some(v) = &args.video_out {
         mimic_tracker::sink::encoder_for(v).map_err(|e| e.to_string())?;
     }
-
     if let Some(init) = &args.init {
         mimic_tracker::load::init_from_file(&mut tracker, init, &scheme)?;
     }
+    Ok(Setup {
+        tracker,
+        scheme,
+        model_file,
+        model_path,
+        params,
+        character,
+    })
+}
 
-    let (spec, source) = super::open_input(&args.input)?;
-    let (w, h) = source.size();
-    if w < 32 || h < 32 {
-        return Err(format!(
-            "{}: frames of {w}×{h} are too small for the jets (at least 32×32)",
-            args.input
-        ));
+/// The scheme's indices of `--subset` (or `--sparse`'s nine), None for all points.
+fn subset(
+    args: &TrackArgs,
+    files: &mimic_tracker::load::TrackerFiles,
+) -> CliResult<Option<Vec<usize>>> {
+    let names: Vec<String> = if args.sparse {
+        SPARSE9.iter().map(|s| s.to_string()).collect()
+    } else {
+        args.subset.clone()
+    };
+    if names.is_empty() {
+        return Ok(None);
     }
-    let total = source
-        .frame_count()
-        .map(|n| args.max_frames.map_or(n, |m| m.min(n)));
-    let m = model_file.as_ref().map_or(0, |m| m.m());
-    let mut writer = match &args.output {
-        Some(path) => {
-            let mut header = TrackHeader::new(&scheme, m);
-            header.model = model_path.as_ref().map(|p| p.display().to_string());
-            header.source = Some(spec.to_string());
-            if m > 0 {
-                header.e_origin = Some(tracker.e_origin().into());
-            }
-            Some(TrackWriter::create(path, header, true, true).map_err(|e| e.to_string())?)
-        }
-        None => None,
-    };
-    let socket = match &args.stream {
-        Some(target) => {
-            let addr = parse_udp(target)?;
-            let socket = UdpSocket::bind("0.0.0.0:0")
-                .map_err(|e| format!("--stream: cannot open a UDP socket: {e}"))?;
-            socket
-                .connect(&addr)
-                .map_err(|e| format!("--stream {target}: {e}"))?;
-            Some(socket)
-        }
-        None => None,
-    };
+    let scheme = mimic_tracker::load::scheme_for(files)?;
+    let mut idx = vec![];
+    for name in &names {
+        let i = scheme.index_of(name).ok_or_else(|| {
+            format!(
+                "--subset: scheme '{}' has no point '{name}' (its points: {})",
+                scheme.name,
+                scheme
+                    .points
+                    .iter()
+                    .map(|p| p.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })?;
+        idx.push(i);
+    }
+    if files.model == mimic_tracker::load::ModelChoice::None {
+        return Err("--subset/--sparse track only some points and fill in the rest from the expression model: give --model".into());
+    }
+    Ok(Some(idx))
+}
 
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else if let Some(n) = total {
-        let b = ProgressBar::new(n);
-        b.set_style(
-            ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {msg}  eta {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        b
-    } else {
-        let b = ProgressBar::new_spinner();
-        b.set_style(
-            ProgressStyle::with_template("{spinner} {pos} frames  {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-        );
-        b
+fn progress_bar(quiet: bool, total: Option<u64>) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let (bar, template) = match total {
+        Some(n) => (
+            ProgressBar::new(n),
+            "{bar:40} {pos}/{len} frames  {msg}  eta {eta}",
+        ),
+        None => (ProgressBar::new_spinner(), "{spinner} {pos} frames  {msg}"),
     };
+    bar.set_style(
+        ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
 
-    let mut video = match &args.video_out {
-        Some(path) => Some(SideBySide::new(
-            path,
-            w,
-            h,
-            source.fps().unwrap_or(25.0),
-            character,
-            scheme.lines.clone(),
-        )?),
-        None => None,
-    };
-    let mut stats = Stats::default();
-    let wall = Instant::now();
-    let max_frames = args.max_frames.unwrap_or(u64::MAX);
-    let mut on_frame = |frame: &Frame| -> CliResult<bool> {
-        let t = Instant::now();
-        let result = tracker.track_rgb(frame.width as usize, frame.height as usize, &frame.rgb);
-        let dt = t.elapsed().as_secs_f64();
-        stats.frames += 1;
-        if result.times.fit_ms > 0.0 || result.times.detect_ms > 0.0 {
-            // Frames that ran the detector or the fit are counted apart.
-            stats.fit_frames += 1;
-            stats.fit_seconds += dt;
-        } else {
-            stats.tracking_seconds += dt;
-        }
-        stats.times.add(&result.times);
-        stats.evaluations += result.evaluations as u64;
-        stats.tracked += result.success as u64;
-        stats.detections += result.detected as u64;
-        let row = convert::track_row(
-            frame.index,
-            frame.timestamp,
-            &result,
-            m,
-            &params,
-            true,
-            true,
-        );
-        if let Some(w) = writer.as_mut() {
-            w.write_row(&row).map_err(|e| e.to_string())?;
-        }
-        if let Some(v) = video.as_mut() {
-            v.write(frame, &result, &params)?;
-        }
-        if let Some(s) = &socket {
-            let packet = Packet::from_track_row(&row, frame.index as u32);
-            if let Ok(bytes) = packet.encode() {
-                // A receiver that is not there yet is not an error: UDP is fire and forget.
-                let _ = s.send(&bytes);
-            }
-        }
-        bar.inc(1);
-        if stats.frames % 10 == 0 {
-            bar.set_message(format!(
-                "{:.0} fps tracking, {}",
-                (stats.frames - stats.fit_frames) as f64 / stats.tracking_seconds.max(1e-9),
-                if result.success {
-                    "tracking"
-                } else {
-                    "face lost"
-                }
-            ));
-        }
-        Ok(stats.frames < max_frames)
-    };
-
-    if args.threads >= 2 {
-        // Decode on another thread, two frames ahead, so that decoding and tracking overlap.
-        let (tx, rx) = mpsc::sync_channel::<Result<Frame, String>>(2);
+/// Runs `on_frame` on every frame of `source` until it says stop. With two or
+/// more threads, decoding runs on another one, two frames ahead, so that decoding
+/// and tracking overlap.
+fn drive(
+    source: Box<dyn FrameSource>,
+    threads: usize,
+    mut on_frame: impl FnMut(&Frame) -> CliResult<bool>,
+) -> CliResult {
+    if threads < 2 {
         let mut source = source;
-        let decoder = std::thread::spawn(move || loop {
-            match source.next_frame() {
-                Ok(Some(f)) => {
-                    if tx.send(Ok(f)).is_err() {
-                        break;
-                    }
-                }
-                Ok(None) => break,
-                Err(e) => {
-                    let _ = tx.send(Err(e.to_string()));
-                    break;
-                }
-            }
-        });
-        for frame in rx.iter() {
-            if !on_frame(&frame?)? {
-                break;
-            }
-        }
-        drop(decoder);
-    } else {
-        let mut source: Box<dyn FrameSource> = source;
         while let Some(frame) = source.next_frame().map_err(|e| e.to_string())? {
             if !on_frame(&frame)? {
                 break;
             }
         }
+        return Ok(());
     }
-    stats.wall_seconds = wall.elapsed().as_secs_f64();
-    bar.finish_and_clear();
+    let (tx, rx) = mpsc::sync_channel::<Result<Frame, String>>(2);
+    let mut source = source;
+    let decoder = std::thread::spawn(move || loop {
+        match source.next_frame() {
+            Ok(Some(f)) => {
+                if tx.send(Ok(f)).is_err() {
+                    break;
+                }
+            }
+            Ok(None) => break,
+            Err(e) => {
+                let _ = tx.send(Err(e.to_string()));
+                break;
+            }
+        }
+    });
+    for frame in rx.iter() {
+        if !on_frame(&frame?)? {
+            break;
+        }
+    }
+    drop(decoder);
+    Ok(())
+}
 
-    if stats.frames == 0 {
-        return Err(format!("{}: no frames could be read", args.input));
+/// Where every frame's result goes: the track file, the stream, OSC, the video.
+struct Outputs {
+    m: usize,
+    writer: Option<TrackWriter>,
+    stream: Option<UdpSender>,
+    osc: Option<OscSender>,
+    /// For the video and `/mimic/character`.
+    character: Option<LoadedCharacter>,
+    video: Option<SideBySide>,
+}
+
+impl Outputs {
+    /// Opens every output the command line asks for: a bad address or file is
+    /// an error before the first frame. `video` is the frames' width, height and rate.
+    fn open(
+        args: &TrackArgs,
+        setup: &Setup,
+        spec: &mimic_tracker::source::InputSpec,
+        video: (u32, u32, f64),
+        character: Option<LoadedCharacter>,
+    ) -> CliResult<Outputs> {
+        let m = setup.model_file.as_ref().map_or(0, |m| m.m());
+        let writer = match &args.output {
+            Some(path) => {
+                let mut header = TrackHeader::new(&setup.scheme, m);
+                header.model = setup.model_path.as_ref().map(|p| p.display().to_string());
+                header.source = Some(spec.to_string());
+                if m > 0 {
+                    header.e_origin = Some(setup.tracker.e_origin().into());
+                }
+                Some(TrackWriter::create(path, header, true, true).map_err(|e| e.to_string())?)
+            }
+            None => None,
+        };
+        let stream = match &args.stream {
+            Some(target) => {
+                let addr = sink::parse_udp("--stream", target, None)?;
+                Some(UdpSender::connect("--stream", target, &addr)?)
+            }
+            None => None,
+        };
+        let osc = match &args.osc {
+            Some(target) => Some(OscSender::connect("--osc", target, &setup.scheme)?),
+            None => None,
+        };
+        let video = match &args.video_out {
+            Some(path) => Some(SideBySide::new(
+                path,
+                video.0,
+                video.1,
+                video.2,
+                setup.scheme.lines.clone(),
+            )?),
+            None => None,
+        };
+        Ok(Outputs {
+            m,
+            writer,
+            stream,
+            osc,
+            character,
+            video,
+        })
     }
-    if let Some(w) = writer {
-        w.finish().map_err(|e| e.to_string())?;
+
+    fn frame(&mut self, frame: &Frame, result: &FrameResult, params: &TrackerParams) -> CliResult {
+        let row = convert::track_row(
+            frame.index,
+            frame.timestamp,
+            result,
+            self.m,
+            params,
+            true,
+            true,
+        );
+        if let Some(w) = self.writer.as_mut() {
+            w.write_row(&row).map_err(|e| e.to_string())?;
+        }
+        let imitated = match &mut self.character {
+            Some(c) if self.video.is_some() || self.osc.is_some() => {
+                c.update(result, params);
+                Some(&*c)
+            }
+            _ => None,
+        };
+        if let Some(v) = self.video.as_mut() {
+            v.write(frame, result, imitated)?;
+        }
+        if let Some(o) = self.osc.as_mut() {
+            o.send(result, imitated.map(|c| c.shape()));
+        }
+        if let Some(s) = self.stream.as_mut() {
+            if let Ok(bytes) = Packet::from_track_row(&row, frame.index as u32).encode() {
+                s.send(&bytes);
+            }
+        }
+        Ok(())
     }
-    if let Some(v) = video {
-        let path = v.finish()?;
-        eprintln!("side-by-side video: {}", path.display());
+
+    /// Closes the files; what to tell the user about them and the network.
+    fn finish(self) -> CliResult<Vec<String>> {
+        let mut notes = vec![];
+        if let Some(w) = self.writer {
+            w.finish().map_err(|e| e.to_string())?;
+        }
+        if let Some(v) = self.video {
+            let path = v.finish()?;
+            notes.push(format!("side-by-side video: {}", path.display()));
+        }
+        for (what, udp) in [
+            ("stream packets", self.stream.as_ref()),
+            ("OSC bundles", self.osc.as_ref().map(|o| &o.udp)),
+        ] {
+            if let Some(u) = udp {
+                let dropped = match u.dropped() {
+                    0 => String::new(),
+                    n => format!(" ({n} could not go: nobody listening?)"),
+                };
+                notes.push(format!("{} {what} sent to {}{dropped}", u.sent(), u.peer));
+            }
+        }
+        Ok(notes)
     }
-    let jet_frames = stats.frames - stats.fit_frames;
-    let fps = jet_frames as f64 / stats.tracking_seconds.max(1e-9);
+}
+
+/// The closing lines on stderr, and `--stats`.
+fn report(args: &TrackArgs, stats: &Stats, notes: &[String]) -> CliResult {
+    for n in notes {
+        eprintln!("{n}");
+    }
+    let fps = stats.jet_fps();
     if let Some(path) = &args.stats {
-        write_stats(path, &stats, fps, &args)?;
+        write_stats(path, stats, fps, args)?;
     }
     let fit_note = if stats.fit_frames > 0 {
         format!(
@@ -412,13 +535,6 @@ pub fn run(args: TrackArgs) -> CliResult {
         1e3 / fps.max(1e-9),
         args.output.as_ref().map(|p| format!("; track: {}", p.display())).unwrap_or_default()
     );
-    if let Some(path) = &args.save_enrollment {
-        let n = mimic_tracker::load::save_views(&tracker, &scheme, &args.input, path)?;
-        eprintln!(
-            "enrollment learnt from the video: {n} view(s) in {}",
-            path.display()
-        );
-    }
     Ok(())
 }
 
@@ -427,7 +543,6 @@ pub fn run(args: TrackArgs) -> CliResult {
 struct SideBySide {
     writer: mimic_tracker::sink::VideoWriter,
     path: PathBuf,
-    character: Option<LoadedCharacter>,
     lines: Vec<mimic_formats::Line>,
     size: (u32, u32),
 }
@@ -438,7 +553,6 @@ impl SideBySide {
         w: u32,
         h: u32,
         fps: f64,
-        character: Option<LoadedCharacter>,
         lines: Vec<mimic_formats::Line>,
     ) -> CliResult<SideBySide> {
         let writer = mimic_tracker::sink::VideoWriter::create(path, 2 * w, h, fps)
@@ -446,13 +560,18 @@ impl SideBySide {
         Ok(SideBySide {
             writer,
             path: path.clone(),
-            character,
             lines,
             size: (w, h),
         })
     }
 
-    fn write(&mut self, frame: &Frame, result: &FrameResult, params: &TrackerParams) -> CliResult {
+    /// One frame; `character` already updated with `result`.
+    fn write(
+        &mut self,
+        frame: &Frame,
+        result: &FrameResult,
+        character: Option<&LoadedCharacter>,
+    ) -> CliResult {
         let (w, h) = self.size;
         let mut left =
             Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
@@ -466,11 +585,8 @@ impl SideBySide {
             &Transform2D::IDENTITY,
             &PointStyle::default(),
         );
-        let right = match &mut self.character {
-            Some(character) => {
-                character.update(result, params);
-                character.render(character.shape(), w, h, 10.0)
-            }
+        let right = match character {
+            Some(character) => character.render(character.shape(), w, h, 10.0),
             None => {
                 let mut c = Canvas::new(w, h);
                 c.clear(Rgba::WHITE);
