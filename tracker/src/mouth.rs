@@ -538,49 +538,136 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
     layout: &MouthLayout,
     params: &LipParams,
 ) -> Result<LipFit, LipReject> {
-    use LipReject::*;
     let (iw, ih) = img.dims();
     if iw < 2 || ih < 2 || params.columns < 8 {
-        return Err(BadPoints);
+        return Err(LipReject::BadPoints);
     }
-    let frame = Frame::new(points, layout).ok_or(BadPoints)?;
+    let frame = Frame::new(points, layout).ok_or(LipReject::BadPoints)?;
     let h = frame.half_width;
     let width = 2.0 * h;
-    let step = width / params.columns as f64;
+    let grid = Grid::around(&frame, params)?;
+    let step = grid.step;
 
-    // The box.
-    let v_top = frame.upper.min_v().min(frame.lower.min_v());
-    let v_bot = frame.lower.max_v().max(frame.upper.max_v());
-    let u0 = -h * (1.0 + params.margin_x);
-    let v0 = v_top - params.margin_y * width;
-    let cols = ((2.0 * h * (1.0 + params.margin_x)) / step).ceil() as usize + 1;
-    let rows = (((v_bot - v_top) + 2.0 * params.margin_y * width) / step).ceil() as usize + 1;
-    // A contour taller than the mouth is wide is no mouth to fit.
-    if rows > 2 * params.columns + 8 || rows < 8 {
-        return Err(BadBox);
+    sample_colours(ws, img, &frame, &grid, params);
+    let (stats, contrast) = lip_statistics(ws, &frame, &grid, params)?;
+    lip_likelihood(ws, &frame, &grid, &stats);
+    let extent = lip_extent(ws, &grid, width)?;
+    let n_cols = boundary_edges(ws, &grid, extent, h, params)?;
+    let curves = fit_lip_curves(ws, n_cols, step, params)?;
+    check_makes_a_mouth(&curves, extent, h, step)?;
+    let upper_range = inlier_range(&ws.up_t, &ws.up_in, h);
+    let lower_range = inlier_range(&ws.lo_t, &ws.lo_in, h);
+    check_shape_kept(
+        points,
+        layout,
+        &frame,
+        [(&curves.upper, upper_range), (&curves.lower, lower_range)],
+        step,
+        params.max_shape_change * width,
+    )?;
+
+    let LipCurves {
+        upper,
+        lower,
+        coverage,
+        residual,
+    } = curves;
+    let res_factor = 1.0 / (1.0 + (residual / (params.residual_scale * width)).powi(2));
+    let contrast_factor = ((contrast - params.min_contrast) / params.min_contrast).clamp(0.0, 1.0);
+    let quality = (coverage.min(1.0) * res_factor * contrast_factor).clamp(0.0, 1.0);
+    Ok(LipFit {
+        origin: frame.origin,
+        axis: frame.axis,
+        half_width: h,
+        upper,
+        lower,
+        upper_range,
+        lower_range,
+        extent,
+        step,
+        quality,
+        coverage,
+        residual,
+        contrast,
+    })
+}
+
+/// The sampling grid over the mouth's box, in the mouth frame: column `j` at
+/// `u = u0 + j·step`, row `i` at `v = v0 + i·step`.
+#[derive(Clone, Copy)]
+struct Grid {
+    u0: f64,
+    v0: f64,
+    step: f64,
+    rows: usize,
+    cols: usize,
+}
+
+impl Grid {
+    /// The box around the current contour, with the margins of `params`.
+    fn around(frame: &Frame, params: &LipParams) -> Result<Grid, LipReject> {
+        let h = frame.half_width;
+        let width = 2.0 * h;
+        let step = width / params.columns as f64;
+        let v_top = frame.upper.min_v().min(frame.lower.min_v());
+        let v_bot = frame.lower.max_v().max(frame.upper.max_v());
+        let u0 = -h * (1.0 + params.margin_x);
+        let v0 = v_top - params.margin_y * width;
+        let cols = ((2.0 * h * (1.0 + params.margin_x)) / step).ceil() as usize + 1;
+        let rows = (((v_bot - v_top) + 2.0 * params.margin_y * width) / step).ceil() as usize + 1;
+        // A contour taller than the mouth is wide is no mouth to fit.
+        if rows > 2 * params.columns + 8 || rows < 8 {
+            return Err(LipReject::BadBox);
+        }
+        Ok(Grid {
+            u0,
+            v0,
+            step,
+            rows,
+            cols,
+        })
     }
 
-    // 1. Chroma (in `lik`) and intensity (in `tmp`) samples, column-major.
+    fn u(&self, j: usize) -> f64 {
+        self.u0 + j as f64 * self.step
+    }
+
+    fn v(&self, i: usize) -> f64 {
+        self.v0 + i as f64 * self.step
+    }
+}
+
+/// Step 1: chroma (into `ws.lik`) and intensity (into `ws.tmp`) samples over the
+/// grid, column-major.
+fn sample_colours<S: ColourSource + ?Sized>(
+    ws: &mut MouthWorkspace,
+    img: &S,
+    frame: &Frame,
+    grid: &Grid,
+    params: &LipParams,
+) {
+    let (rows, cols) = (grid.rows, grid.cols);
     let n = rows * cols;
+    // No likelihood to show until step 3 has made one.
     ws.rows = 0;
     ws.cols = 0;
     ws.lik.resize(n, 0.0);
     ws.tmp.resize(n, 0.0);
     let (ax, ay) = (frame.axis[0] as f32, frame.axis[1] as f32);
-    let st = step as f32;
+    let st = grid.step as f32;
     // Above ~1.25 px a step skips pixels: average four sub-samples (a box prefilter).
-    let (sub, q) = if step > 1.25 {
+    let (sub, q) = if grid.step > 1.25 {
         (true, 0.25 * st)
     } else {
         (false, 0.0)
     };
     let (ox, oy) = (frame.origin[0] as f32, frame.origin[1] as f32);
     for j in 0..cols {
-        let u = u0 as f32 + j as f32 * st;
+        let u = grid.u0 as f32 + j as f32 * st;
         let col = &mut ws.lik[j * rows..(j + 1) * rows];
         let ints = &mut ws.tmp[j * rows..(j + 1) * rows];
         for (i, (c, y_out)) in col.iter_mut().zip(ints.iter_mut()).enumerate() {
-            let v = v0 as f32 + i as f32 * st;
+            let v = grid.v0 as f32 + i as f32 * st;
             let x = ox + u * ax - v * ay;
             let y = oy + u * ay + v * ax;
             let p = if sub {
@@ -599,39 +686,61 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
             *y_out = p[0] + p[1] + p[2];
         }
     }
+}
 
-    // 2. Statistics, separately above and below the mouth line (upper lip and the
-    // skin above it, lower lip and the chin): skin from a ring outside the current
-    // contour, lips from inside it, dark samples (the mouth's interior) left out.
+/// The skin and lip chroma of one half of the mouth (above or below the mouth line).
+#[derive(Clone, Copy)]
+struct HalfStats {
+    skin: f32,
+    /// 1 / (lip − skin): the likelihood's scale.
+    inv_lip_minus_skin: f32,
+}
+
+/// Step 2: statistics, separately above and below the mouth line (upper lip and
+/// the skin above it, lower lip and the chin): skin from a ring outside the current
+/// contour, lips from inside it, dark samples (the mouth's interior) left out.
+/// Returns both halves' statistics and the lower of their contrasts.
+fn lip_statistics(
+    ws: &mut MouthWorkspace,
+    frame: &Frame,
+    grid: &Grid,
+    params: &LipParams,
+) -> Result<([HalfStats; 2], f64), LipReject> {
+    let (rows, cols) = (grid.rows, grid.cols);
+    let h = frame.half_width;
+    let width = 2.0 * h;
     let gap = params.ring_gap * width;
     // Every other column and row: the medians need a few hundred samples, not all.
-    let in_band = |j: usize| j.is_multiple_of(2) && (u0 + j as f64 * step).abs() <= 0.8 * h;
+    let in_band = |j: usize| j.is_multiple_of(2) && grid.u(j).abs() <= 0.8 * h;
     ws.ring.clear();
     for j in (0..cols).filter(|&j| in_band(j)) {
-        let u = u0 + j as f64 * step;
+        let u = grid.u(j);
         let (vu, vl) = (frame.upper.at(u), frame.lower.at(u));
         for i in (0..rows).step_by(2) {
-            let v = v0 + i as f64 * step;
+            let v = grid.v(i);
             if v < vu - gap || v > vl + gap {
                 ws.ring.push(ws.tmp[j * rows + i]);
             }
         }
     }
     if ws.ring.len() < 12 {
-        return Err(FewSamples);
+        return Err(LipReject::FewSamples);
     }
     let dark = 0.4 * quantile(&mut ws.ring, 0.5);
-    let mut stats = [(0.0f32, 1.0f32, 0.0f64); 2]; // (skin, 1 / (lip − skin), contrast) above, below
+    let mut stats = [HalfStats {
+        skin: 0.0,
+        inv_lip_minus_skin: 1.0,
+    }; 2];
     let mut contrast = f64::INFINITY;
     for (half, st_out) in stats.iter_mut().enumerate() {
         ws.ring.clear();
         ws.inside.clear();
         for j in (0..cols).filter(|&j| in_band(j)) {
-            let u = u0 + j as f64 * step;
+            let u = grid.u(j);
             let (vu, vl) = (frame.upper.at(u), frame.lower.at(u));
             let mid = 0.5 * (vu + vl);
             for i in (0..rows).step_by(2) {
-                let v = v0 + i as f64 * step;
+                let v = grid.v(i);
                 let k = j * rows + i;
                 let (skin_here, lip_here) = if half == 0 {
                     (v < vu - gap, v > vu && v < mid)
@@ -646,7 +755,7 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
             }
         }
         if ws.inside.len() < 6 || ws.ring.len() < 8 {
-            return Err(FewSamples);
+            return Err(LipReject::FewSamples);
         }
         let skin = quantile(&mut ws.ring, 0.5);
         let lip = quantile(&mut ws.inside, 0.75);
@@ -657,25 +766,32 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
         let diff = (lip - skin) as f64;
         let c = diff / spread as f64;
         if !(diff >= params.min_chroma_difference && c >= params.min_contrast) {
-            return Err(LowContrast {
+            return Err(LipReject::LowContrast {
                 difference: diff,
                 contrast: c,
             });
         }
         contrast = contrast.min(c);
-        *st_out = (skin, 1.0 / (lip - skin), c);
+        *st_out = HalfStats {
+            skin,
+            inv_lip_minus_skin: 1.0 / (lip - skin),
+        };
     }
+    Ok((stats, contrast))
+}
 
-    // 3. Likelihood (each half by its own statistics), smoothed by [1 2 1] along u,
-    // then along v.
+/// Step 3: the lip likelihood (each half by its own statistics), smoothed by
+/// [1 2 1] along u, then along v; left in `ws.lik`.
+fn lip_likelihood(ws: &mut MouthWorkspace, frame: &Frame, grid: &Grid, stats: &[HalfStats; 2]) {
+    let (rows, cols) = (grid.rows, grid.cols);
     for j in 0..cols {
-        let u = u0 + j as f64 * step;
+        let u = grid.u(j);
         let mid = 0.5 * (frame.upper.at(u) + frame.lower.at(u));
-        let split = (((mid - v0) / step).ceil().max(0.0) as usize).min(rows);
+        let split = (((mid - grid.v0) / grid.step).ceil().max(0.0) as usize).min(rows);
         let col = &mut ws.lik[j * rows..(j + 1) * rows];
         for (i, c) in col.iter_mut().enumerate() {
-            let (skin, inv, _) = stats[(i >= split) as usize];
-            *c = ((*c - skin) * inv).clamp(-0.5, 1.5);
+            let s = stats[(i >= split) as usize];
+            *c = ((*c - s.skin) * s.inv_lip_minus_skin).clamp(-0.5, 1.5);
         }
     }
     for j in 0..cols {
@@ -695,62 +811,84 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
     }
     ws.rows = rows;
     ws.cols = cols;
+}
 
-    // 4. Corners: where the lips end along u (column maximum of the likelihood).
+/// Step 4: the corners, where the lips end along u (`[right, left]` in u), from
+/// each column's maximum of the likelihood.
+fn lip_extent(ws: &mut MouthWorkspace, grid: &Grid, width: f64) -> Result<[f64; 2], LipReject> {
+    let (rows, cols) = (grid.rows, grid.cols);
     ws.presence.clear();
     for j in 0..cols {
         let col = &ws.lik[j * rows..(j + 1) * rows];
         ws.presence
             .push(col.iter().copied().fold(f32::NEG_INFINITY, f32::max));
     }
-    let jc = ((-u0) / step).round() as usize;
+    let jc = ((-grid.u0) / grid.step).round() as usize;
     let jc = (jc.saturating_sub(2)..=(jc + 2).min(cols - 1))
         .find(|&j| ws.presence[j] >= 0.5)
-        .ok_or(NoCentre)?;
-    let walk = |dir: isize| -> f64 {
-        let p = &ws.presence;
-        let mut j = jc as isize;
-        loop {
-            let n1 = j + dir;
-            let n2 = j + 2 * dir;
-            let ok = |k: isize| k >= 0 && (k as usize) < cols && p[k as usize] >= 0.5;
-            if ok(n1) {
-                j = n1;
-            } else if ok(n2) {
-                j = n2;
-            } else {
-                break;
-            }
-        }
-        // The thin wedge at a corner is blurred by the sampling and the smoothing:
-        // its peak falls below ½ before the wedge ends, so the end is taken where
-        // the peak falls through ¼ (at most two columns further).
-        const END: f32 = 0.25;
-        for _ in 0..2 {
-            let k = j + dir;
-            if k >= 0 && (k as usize) < cols && p[k as usize] >= END {
-                j = k;
-            } else {
-                break;
-            }
-        }
-        let u_j = u0 + j as f64 * step;
-        let nx = j + dir;
-        if nx < 0 || nx as usize >= cols {
-            return u_j; // the lips reach the box's edge
-        }
-        let (a, b) = (p[j as usize], p[nx as usize]);
-        if a < END || b >= END {
-            return u_j;
-        }
-        u_j + dir as f64 * step * ((a - END) / (a - b).max(1e-6)).clamp(0.0, 1.0) as f64
-    };
-    let extent = [walk(-1), walk(1)];
+        .ok_or(LipReject::NoCentre)?;
+    let extent = [
+        lip_end(&ws.presence, jc, -1, grid),
+        lip_end(&ws.presence, jc, 1, grid),
+    ];
     if extent[1] - extent[0] < 0.4 * width {
-        return Err(ShortExtent);
+        return Err(LipReject::ShortExtent);
     }
+    Ok(extent)
+}
 
-    // 5. Boundaries per column, between the corners.
+/// Where the lips end, walking from column `jc` in direction `dir` (±1) while the
+/// presence stays at or above ½ (one column's gap allowed); u of the end.
+fn lip_end(presence: &[f32], jc: usize, dir: isize, grid: &Grid) -> f64 {
+    let (cols, u0, step) = (grid.cols, grid.u0, grid.step);
+    let p = presence;
+    let mut j = jc as isize;
+    loop {
+        let n1 = j + dir;
+        let n2 = j + 2 * dir;
+        let ok = |k: isize| k >= 0 && (k as usize) < cols && p[k as usize] >= 0.5;
+        if ok(n1) {
+            j = n1;
+        } else if ok(n2) {
+            j = n2;
+        } else {
+            break;
+        }
+    }
+    // The thin wedge at a corner is blurred by the sampling and the smoothing:
+    // its peak falls below ½ before the wedge ends, so the end is taken where
+    // the peak falls through ¼ (at most two columns further).
+    const END: f32 = 0.25;
+    for _ in 0..2 {
+        let k = j + dir;
+        if k >= 0 && (k as usize) < cols && p[k as usize] >= END {
+            j = k;
+        } else {
+            break;
+        }
+    }
+    let u_j = u0 + j as f64 * step;
+    let nx = j + dir;
+    if nx < 0 || nx as usize >= cols {
+        return u_j; // the lips reach the box's edge
+    }
+    let (a, b) = (p[j as usize], p[nx as usize]);
+    if a < END || b >= END {
+        return u_j;
+    }
+    u_j + dir as f64 * step * ((a - END) / (a - b).max(1e-6)).clamp(0.0, 1.0) as f64
+}
+
+/// Step 5: the upper and lower boundary in each column between the corners, as
+/// `(t, v)` edges in `ws.up_*` and `ws.lo_*`. Returns the number of columns looked at.
+fn boundary_edges(
+    ws: &mut MouthWorkspace,
+    grid: &Grid,
+    extent: [f64; 2],
+    h: f64,
+    params: &LipParams,
+) -> Result<usize, LipReject> {
+    let (rows, cols, v0, step) = (grid.rows, grid.cols, grid.v0, grid.step);
     ws.up_t.clear();
     ws.up_v.clear();
     ws.lo_t.clear();
@@ -758,7 +896,7 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
     let min_edge = params.min_edge as f32;
     let mut n_cols = 0usize;
     for j in 0..cols {
-        let u = u0 + j as f64 * step;
+        let u = grid.u(j);
         if u <= extent[0] || u >= extent[1] {
             continue;
         }
@@ -786,50 +924,93 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
         }
     }
     if n_cols < 6 {
-        return Err(ShortExtent);
+        return Err(LipReject::ShortExtent);
     }
+    Ok(n_cols)
+}
 
-    // 6. Robust quartics.
+/// The two fitted lip boundaries and how well the edges support them.
+struct LipCurves {
+    upper: [f64; 5],
+    lower: [f64; 5],
+    /// Inlier edges over two per column looked at.
+    coverage: f64,
+    /// RMS distance of the inlier edges from their curve (pixels).
+    residual: f64,
+}
+
+/// Step 6: robust quartics through the edges of step 5 (inliers marked in
+/// `ws.up_in`, `ws.lo_in`).
+fn fit_lip_curves(
+    ws: &mut MouthWorkspace,
+    n_cols: usize,
+    step: f64,
+    params: &LipParams,
+) -> Result<LipCurves, LipReject> {
     let floor = params.outlier_steps * step;
     let (upper, up_n, up_ss) =
         robust_quartic(&ws.up_t, &ws.up_v, &mut ws.up_in, &mut ws.resid, floor)
-            .ok_or(NoCurve { lower: false })?;
+            .ok_or(LipReject::NoCurve { lower: false })?;
     let (lower, lo_n, lo_ss) =
         robust_quartic(&ws.lo_t, &ws.lo_v, &mut ws.lo_in, &mut ws.resid, floor)
-            .ok_or(NoCurve { lower: true })?;
+            .ok_or(LipReject::NoCurve { lower: true })?;
     let coverage = (up_n + lo_n) as f64 / (2 * n_cols) as f64;
     let residual = ((up_ss + lo_ss) / (up_n + lo_n) as f64).sqrt();
     if coverage < params.min_coverage {
-        return Err(LowCoverage(coverage));
+        return Err(LipReject::LowCoverage(coverage));
     }
-    // The curves must make a mouth: upper above lower between the corners.
+    Ok(LipCurves {
+        upper,
+        lower,
+        coverage,
+        residual,
+    })
+}
+
+/// The curves must make a mouth: upper above lower between the corners.
+fn check_makes_a_mouth(
+    curves: &LipCurves,
+    extent: [f64; 2],
+    h: f64,
+    step: f64,
+) -> Result<(), LipReject> {
+    let (upper, lower) = (&curves.upper, &curves.lower);
     for k in 0..=8 {
         let t = (extent[0] + (extent[1] - extent[0]) * (0.1 + 0.8 * k as f64 / 8.0)) / h;
-        if poly(&lower, t) < poly(&upper, t) - step {
-            return Err(NotAMouth);
+        if poly(lower, t) < poly(upper, t) - step {
+            return Err(LipReject::NotAMouth);
         }
     }
-    if poly(&lower, 0.0) - poly(&upper, 0.0) < step {
-        return Err(NotAMouth);
+    if poly(lower, 0.0) - poly(upper, 0.0) < step {
+        return Err(LipReject::NotAMouth);
     }
-    // Where each curve has inlier edges: beyond, the quartic is an extrapolation.
-    let range = |t: &[f64], inl: &[bool]| {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for (x, _) in t.iter().zip(inl).filter(|(_, &b)| b) {
-            lo = lo.min(*x * h);
-            hi = hi.max(*x * h);
-        }
-        [lo, hi]
-    };
-    let upper_range = range(&ws.up_t, &ws.up_in);
-    let lower_range = range(&ws.lo_t, &ws.lo_in);
-    // The curves may move the contour but not reshape it wildly: the points of each
-    // lip must move by similar amounts (a tracker's error is mostly a shift).
-    let limit = params.max_shape_change * width;
-    for (ids, a, r) in [
-        (&layout.upper, &upper, upper_range),
-        (&layout.lower, &lower, lower_range),
-    ] {
+    Ok(())
+}
+
+/// The u range where a curve has inlier edges: beyond, the quartic is an
+/// extrapolation.
+fn inlier_range(t: &[f64], inliers: &[bool], h: f64) -> [f64; 2] {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (x, _) in t.iter().zip(inliers).filter(|(_, &b)| b) {
+        lo = lo.min(*x * h);
+        hi = hi.max(*x * h);
+    }
+    [lo, hi]
+}
+
+/// The curves may move the contour but not reshape it wildly: the points of each
+/// lip must move by similar amounts (a tracker's error is mostly a shift), within
+/// `limit` pixels of each other.
+fn check_shape_kept(
+    points: &[[f64; 2]],
+    layout: &MouthLayout,
+    frame: &Frame,
+    curves: [(&[f64; 5], [f64; 2]); 2],
+    step: f64,
+    limit: f64,
+) -> Result<(), LipReject> {
+    let h = frame.half_width;
+    for (ids, (a, r)) in [&layout.upper, &layout.lower].into_iter().zip(curves) {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for &i in ids.iter() {
             let (dx, dy) = (
@@ -848,27 +1029,10 @@ pub fn fit_lips_explained<S: ColourSource + ?Sized>(
             hi = hi.max(d);
         }
         if hi - lo > limit {
-            return Err(Reshaped(hi - lo));
+            return Err(LipReject::Reshaped(hi - lo));
         }
     }
-    let res_factor = 1.0 / (1.0 + (residual / (params.residual_scale * width)).powi(2));
-    let contrast_factor = ((contrast - params.min_contrast) / params.min_contrast).clamp(0.0, 1.0);
-    let quality = (coverage.min(1.0) * res_factor * contrast_factor).clamp(0.0, 1.0);
-    Ok(LipFit {
-        origin: frame.origin,
-        axis: frame.axis,
-        half_width: h,
-        upper,
-        lower,
-        upper_range,
-        lower_range,
-        extent,
-        step,
-        quality,
-        coverage,
-        residual,
-        contrast,
-    })
+    Ok(())
 }
 
 /// Position (in samples, fractional) of the first persistent rise of `col` through ½,
