@@ -107,6 +107,88 @@ fn no_gui_depends_on_test_support() {
     }
 }
 
+/// The lines of a Cargo manifest that name the synthetic faces outside a
+/// `dev-dependencies` table (comments left out), with their table.
+fn synthetic_outside_dev_dependencies(manifest: &str) -> Vec<String> {
+    let mut table = String::new();
+    let mut out = vec![];
+    for line in manifest.lines() {
+        let code = line.split('#').next().unwrap_or("").trim();
+        if code.starts_with('[') {
+            table = code.trim_matches(|c| c == '[' || c == ']').to_string();
+        } else if code.contains("synthetic") && !table.ends_with("dev-dependencies") {
+            out.push(format!("[{table}] {code}"));
+        }
+    }
+    out
+}
+
+#[test]
+fn no_gui_enables_test_support_outside_dev_dependencies() {
+    for gui in ["viewer", "annotator"] {
+        let path = root().join("..").join(gui).join("Cargo.toml");
+        let manifest =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let offenders = synthetic_outside_dev_dependencies(&manifest);
+        assert!(
+            offenders.is_empty(),
+            "{gui} builds the synthetic faces into its binary: {offenders:?}"
+        );
+    }
+    // The finder itself finds one, and lets the tests have it.
+    let toy = "[dependencies]\nmimic-tracker = { path = \"../tracker\", features = [\"synthetic\"] }\n\
+               [dev-dependencies]\nmimic-tracker = { path = \"../tracker\", features = [\"synthetic\"] }\n";
+    assert_eq!(synthetic_outside_dev_dependencies(toy).len(), 1);
+}
+
+#[test]
+fn synthetic_faces_are_compiled_only_with_their_feature() {
+    // lib.rs declares the module under the feature's cfg.
+    let lib = code_of(&root().join("src/lib.rs"));
+    let lines: Vec<&str> = lib
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    let decl = lines
+        .iter()
+        .position(|l| *l == "pub mod synthetic;")
+        .expect("lib.rs declares the synthetic module");
+    assert!(
+        decl > 0 && lines[decl - 1] == "#[cfg(feature = \"synthetic\")]",
+        "lib.rs declares synthetic without #[cfg(feature = \"synthetic\")]"
+    );
+    // The feature is off unless asked for.
+    let manifest = std::fs::read_to_string(root().join("Cargo.toml")).expect("tracker/Cargo.toml");
+    let default = manifest
+        .lines()
+        .find(|l| l.trim_start().starts_with("default") && l.contains('='))
+        .unwrap_or("");
+    assert!(
+        !default.contains("synthetic"),
+        "the synthetic feature is on by default: {default}"
+    );
+    // No other module of the library uses it (it would not build without the feature).
+    let mut files = vec![];
+    rust_files(&root().join("src"), &mut files);
+    let offenders: Vec<String> = files
+        .iter()
+        .filter(|f| !["lib.rs", "synthetic.rs"].contains(&relative(f).as_str()))
+        .filter(|f| {
+            let mut code = code_of(f);
+            if let Some(i) = code.find("#[cfg(test)]") {
+                code.truncate(i);
+            }
+            code.contains("synthetic::")
+        })
+        .map(|f| relative(f))
+        .collect();
+    assert!(
+        offenders.is_empty(),
+        "modules of the library use the synthetic faces: {offenders:?}"
+    );
+}
+
 /// The top-level modules each top-level module of `tracker/src` names through
 /// `crate::` (its tests left out).
 fn module_graph() -> std::collections::BTreeMap<String, std::collections::BTreeSet<String>> {
