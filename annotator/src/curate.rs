@@ -208,23 +208,7 @@ impl CurateMode {
             return Err(format!("{}: no such video or folder", video.display()));
         }
         let track = Track::read(&track_path, None).map_err(|e| e.to_string())?;
-        let (scheme, scheme_source) = match Scheme::builtin(&track.header.scheme) {
-            Some(s) => (s, track.header.scheme.clone()),
-            None => {
-                let p = track_path
-                    .parent()
-                    .unwrap_or(Path::new("."))
-                    .join(&track.header.scheme);
-                let s = Scheme::read(&p).map_err(|e| {
-                    format!(
-                        "{}: scheme '{}': {e}",
-                        track_path.display(),
-                        track.header.scheme
-                    )
-                })?;
-                (s, p.display().to_string())
-            }
-        };
+        let (scheme, scheme_source) = track_scheme(&track, &track_path)?;
         if track.rows.is_empty() {
             return Err(format!("{}: the track has no frames", track_path.display()));
         }
@@ -302,23 +286,29 @@ impl CurateMode {
             m.doc.samples.len(),
             m.samples_path.display()
         ));
-        match m.autosave.check() {
+        m.check_autosave();
+        Ok(m)
+    }
+
+    /// Offers an autosave of unsaved work on these samples, or says what
+    /// became of one that is not.
+    fn check_autosave(&mut self) {
+        match self.autosave.check() {
             Found::Nothing => {}
-            Found::Restorable(v) => match doc_from_json(&v, &m.scheme) {
-                Some(d) if d != m.doc => m.restore_offer = Some(d),
+            Found::Restorable(v) => match doc_from_json(&v, &self.scheme) {
+                Some(d) if d != self.doc => self.restore_offer = Some(d),
                 Some(_) => {}
-                None => m.status.error(format!(
+                None => self.status.error(format!(
                     "{}: not a curate autosave for this scheme; ignored",
-                    m.autosave.path.display()
+                    self.autosave.path.display()
                 )),
             },
-            Found::MovedAside(p) => m.status.info(format!(
+            Found::MovedAside(p) => self.status.info(format!(
                 "an autosave of other work was kept as {}",
                 p.display()
             )),
-            Found::Broken(e) => m.status.error(e),
+            Found::Broken(e) => self.status.error(e),
         }
-        Ok(m)
     }
 
     pub fn frame_number(&self) -> u64 {
@@ -577,12 +567,16 @@ impl CurateMode {
         };
         // (The track reader has already decoded the header's percent-encoding.)
         let named = named.clone();
-        let beside = self
-            .track_path
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join(&named);
-        [PathBuf::from(&named), beside].into_iter().find(|p| p.is_file()).map(ModelChoice::Path).ok_or_else(|| {
+        let folder = self.track_path.parent().unwrap_or(Path::new("."));
+        // As written (relative to where the tracker ran, which is often here
+        // too), relative to the track, or its file name beside the track (a
+        // track moved or copied together with its model).
+        let candidates = [
+            Some(PathBuf::from(&named)),
+            Some(folder.join(&named)),
+            Path::new(&named).file_name().map(|f| folder.join(f)),
+        ];
+        candidates.into_iter().flatten().find(|p| p.is_file()).map(ModelChoice::Path).ok_or_else(|| {
             format!(
                 "{}: the track was made with the model '{named}', which is not found (as written, nor beside the track); pass --model M",
                 self.track_path.display()
@@ -846,58 +840,47 @@ impl CurateMode {
         }
     }
 
+    /// Applies every key press of this frame, in order, key repeats included:
+    /// five presses of j in one frame step five frames, and holding j scrubs at
+    /// the key-repeat rate. (egui's `consume_key` reports a key once per frame
+    /// however often it came, which dropped fast presses.)
     fn handle_keys(&mut self, ui: &egui::Ui) {
-        let shift = Modifiers::SHIFT;
-        for key in common::edit_keys(ui) {
-            match key {
-                common::EditKey::Redo => self.redo(),
-                common::EditKey::Undo => self.undo(),
-                common::EditKey::Save => {
-                    if let Err(e) = self.save() {
-                        self.status.error(format!("not saved: {e}"));
-                    }
+        for action in take_actions(ui, common::keys_free(ui)) {
+            self.apply(action);
+        }
+    }
+
+    fn apply(&mut self, action: Action) {
+        match action {
+            Action::Undo => self.undo(),
+            Action::Redo => self.redo(),
+            Action::Save => {
+                if let Err(e) = self.save() {
+                    self.status.error(format!("not saved: {e}"));
                 }
             }
-        }
-        if !common::keys_free(ui) {
-            return;
-        }
-        let plain = |k| common::take_key(ui, Modifiers::NONE, k);
-        if plain(Key::J) || plain(Key::ArrowRight) {
-            self.step(true);
-        }
-        if plain(Key::K) || plain(Key::ArrowLeft) {
-            self.step(false);
-        }
-        if plain(Key::Space) {
-            self.playing = !self.playing;
-        }
-        if common::take_key(ui, shift, Key::L) {
-            self.next_low(false);
-        }
-        if plain(Key::L) {
-            self.next_low(true);
-        }
-        if plain(Key::A) {
-            self.accept();
-        }
-        if plain(Key::R) {
-            self.reject();
-        }
-        if plain(Key::X) {
-            self.remove_sample();
-        }
-        if plain(Key::G) {
-            let k = self.suggest_count;
-            self.suggest(k);
-        }
-        if plain(Key::T) {
-            if let Err(e) = self.start_rerun() {
-                self.status.error(e);
+            Action::Next => self.step(true),
+            Action::Prev => self.step(false),
+            Action::Play => self.playing = !self.playing,
+            Action::NextLow => {
+                self.next_low(true);
             }
-        }
-        if plain(Key::F1) {
-            self.help_open = !self.help_open;
+            Action::PrevLow => {
+                self.next_low(false);
+            }
+            Action::Accept => self.accept(),
+            Action::Reject => self.reject(),
+            Action::Remove => self.remove_sample(),
+            Action::Suggest => {
+                let k = self.suggest_count;
+                self.suggest(k);
+            }
+            Action::Rerun => {
+                if let Err(e) = self.start_rerun() {
+                    self.status.error(e);
+                }
+            }
+            Action::Help => self.help_open = !self.help_open,
         }
     }
 
@@ -934,7 +917,12 @@ impl CurateMode {
             .show(ui, |ui| self.timeline(ui));
         egui::Panel::right("curate_side")
             .default_size(240.0)
-            .show(ui, |ui| self.side(ui));
+            .show(ui, |ui| {
+                // Scrolls rather than clips in a small window.
+                egui::ScrollArea::vertical()
+                    .id_salt("curate_side_scroll")
+                    .show(ui, |ui| self.side(ui))
+            });
         egui::CentralPanel::default().show(ui, |ui| self.canvas(ui));
         common::help_window(ui.ctx(), &mut self.help_open, "curate", SHORTCUTS);
     }
@@ -942,15 +930,7 @@ impl CurateMode {
     fn toolbar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             ui.strong("Curate");
-            let row = &self.track.rows[self.current];
-            ui.label(format!(
-                "frame {} ({}/{}), confidence {:.2}{}",
-                row.frame,
-                self.current + 1,
-                self.track.rows.len(),
-                row.confidence,
-                if row.success { "" } else { ", lost" }
-            ));
+            ui.monospace(self.frame_label());
             ui.separator();
             if ui
                 .button("Prev")
@@ -1016,6 +996,46 @@ impl CurateMode {
         });
     }
 
+    /// The toolbar's frame label, always as many characters long (padded to
+    /// the widest frame, count and confidence of this track), so that in a
+    /// monospace font the buttons after it stay put as the numbers change.
+    pub fn frame_label(&self) -> String {
+        let n = self.track.rows.len();
+        let last = self.track.rows.iter().map(|r| r.frame).max().unwrap_or(0);
+        let (fw, nw) = (last.to_string().len(), n.to_string().len());
+        let text = |frame: u64, at: usize, conf: f64, lost: bool| {
+            let conf = format!("{conf:.2}");
+            let lost = if lost { ", lost" } else { "" };
+            format!("frame {frame:>fw$} ({at:>nw$}/{n}), confidence {conf:>5}{lost}")
+        };
+        let widest = text(last, n, -0.99, true).chars().count();
+        let row = &self.track.rows[self.current];
+        let now = text(row.frame, self.current + 1, row.confidence, !row.success);
+        format!("{now:<widest$}")
+    }
+
+    /// What the colours mean: the points' (the tracker's per-point confidence,
+    /// `mimic_tracker::render::confidence_colour`) and the timeline's.
+    fn legend(&self, ui: &mut egui::Ui) {
+        ui.label("point colour: the tracker's confidence in the point");
+        ui.horizontal(|ui| {
+            for (c, name) in [(0.0, "0 (unsure)"), (0.5, "0.5"), (1.0, "1 (sure)")] {
+                let col = mimic_tracker::render::confidence_colour(c);
+                let (r, _) = ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
+                let centre = r.center();
+                ui.painter()
+                    .circle_filled(centre, 4.5, Color32::from_rgb(col.r, col.g, col.b));
+                ui.painter()
+                    .circle_stroke(centre, 4.5, Stroke::new(1.0, Color32::BLACK));
+                ui.label(name);
+            }
+        });
+        if self.track.rows[self.current].point_confidence.is_none() {
+            ui.weak("(this track has no per-point confidence: all green)");
+        }
+        ui.weak("timeline: green accepted, red rejected, blue suggested, yellow this frame, orange the low-confidence threshold");
+    }
+
     fn side(&mut self, ui: &mut egui::Ui) {
         let f = self.frame_number();
         match self.sample_at(f) {
@@ -1071,6 +1091,8 @@ impl CurateMode {
         if let Some(i) = go {
             self.seek(i);
         }
+        ui.separator();
+        self.legend(ui);
         ui.separator();
         match &self.rerun {
             Some(job) => {
@@ -1155,6 +1177,7 @@ impl CurateMode {
             .allow_zoom(false)
             .allow_scroll(false)
             .allow_boxed_zoom(false)
+            .legend(egui_plot::Legend::default())
             .show(ui, |p| {
                 p.line(Line::new("confidence", PlotPoints::from(conf)));
                 p.line(
@@ -1285,6 +1308,12 @@ impl CurateMode {
                 }
             }
         }
+        self.draw_points(&painter, geom, response.rect);
+    }
+
+    /// The shown points (coloured by confidence) and the scheme's lines, or
+    /// a note that the face is lost here.
+    fn draw_points(&self, painter: &egui::Painter, geom: Geom, rect: Rect) {
         let pts = self.shown_points(self.current);
         if let Some(pts) = pts {
             let row = &self.track.rows[self.current];
@@ -1319,7 +1348,7 @@ impl CurateMode {
             }
         } else {
             painter.text(
-                response.rect.left_top() + Vec2::new(10.0, 10.0),
+                rect.left_top() + Vec2::new(10.0, 10.0),
                 egui::Align2::LEFT_TOP,
                 "face lost in this frame",
                 egui::FontId::proportional(16.0),
@@ -1335,6 +1364,108 @@ impl CurateMode {
         self.frame_size = Some([f.width, f.height]);
         Ok(())
     }
+}
+
+/// The track's scheme: a built-in name, else a file relative to the track;
+/// and how to name it to the tracker.
+fn track_scheme(track: &Track, track_path: &Path) -> Result<(Scheme, String), String> {
+    if let Some(s) = Scheme::builtin(&track.header.scheme) {
+        return Ok((s, track.header.scheme.clone()));
+    }
+    let p = track_path
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(&track.header.scheme);
+    let s = Scheme::read(&p).map_err(|e| {
+        format!(
+            "{}: scheme '{}': {e}",
+            track_path.display(),
+            track.header.scheme
+        )
+    })?;
+    Ok((s, p.display().to_string()))
+}
+
+/// What a key press does in curate mode (SHORTCUTS).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Action {
+    Undo,
+    Redo,
+    Save,
+    Next,
+    Prev,
+    Play,
+    NextLow,
+    PrevLow,
+    Accept,
+    Reject,
+    Remove,
+    Suggest,
+    Rerun,
+    Help,
+}
+
+impl Action {
+    /// The action of a key with exactly these modifiers (shift counts; alt
+    /// and ctrl+alt combinations do nothing here).
+    pub fn of(key: Key, m: Modifiers) -> Option<Action> {
+        if m.alt {
+            return None;
+        }
+        let cmd = m.command || m.ctrl;
+        Some(match (cmd, m.shift, key) {
+            (true, true, Key::Z) | (true, false, Key::Y) => Action::Redo,
+            (true, false, Key::Z) => Action::Undo,
+            (true, false, Key::S) => Action::Save,
+            (true, _, _) => return None,
+            (false, false, Key::J | Key::ArrowRight) => Action::Next,
+            (false, false, Key::K | Key::ArrowLeft) => Action::Prev,
+            (false, false, Key::Space) => Action::Play,
+            (false, true, Key::L) => Action::PrevLow,
+            (false, false, Key::L) => Action::NextLow,
+            (false, false, Key::A) => Action::Accept,
+            (false, false, Key::R) => Action::Reject,
+            (false, false, Key::X) => Action::Remove,
+            (false, false, Key::G) => Action::Suggest,
+            (false, false, Key::T) => Action::Rerun,
+            (false, _, Key::F1) => Action::Help,
+            _ => return None,
+        })
+    }
+
+    /// Undo, redo and save work even while a text field has the keyboard.
+    fn always(self) -> bool {
+        matches!(self, Action::Undo | Action::Redo | Action::Save)
+    }
+}
+
+/// Takes this frame's key presses that curate handles, in the order they came,
+/// each one (key repeats included) and each consumed so no widget sees it too.
+/// With `keys_free` false (a text field has the keyboard) only undo, redo and
+/// save are taken.
+fn take_actions(ui: &egui::Ui, keys_free: bool) -> Vec<Action> {
+    ui.input_mut(|i| {
+        let mut out = vec![];
+        i.events.retain(|e| {
+            let egui::Event::Key {
+                key,
+                pressed: true,
+                modifiers,
+                ..
+            } = e
+            else {
+                return true;
+            };
+            match Action::of(*key, *modifiers) {
+                Some(a) if keys_free || a.always() => {
+                    out.push(a);
+                    false
+                }
+                _ => true,
+            }
+        });
+        out
+    })
 }
 
 pub fn doc_to_json(d: &Doc, scheme: &Scheme) -> Value {

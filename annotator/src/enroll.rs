@@ -78,7 +78,10 @@ pub struct EnrollMode {
     pub scheme: Scheme,
     pub image_path: PathBuf,
     pub frame_index: Option<u64>,
+    /// Where Save writes (the toolbar's "Save into" field edits it).
     pub out_dir: PathBuf,
+    /// The "Save into" field's text.
+    pub out_dir_text: String,
     pub frame: Frame,
     gray: Option<GrayImage>,
     texture: Option<egui::TextureHandle>,
@@ -239,6 +242,7 @@ impl EnrollMode {
             scheme,
             image_path,
             frame_index,
+            out_dir_text: out_dir.display().to_string(),
             out_dir,
             frame,
             gray: None,
@@ -930,14 +934,40 @@ impl EnrollMode {
             ui.add(egui::TextEdit::singleline(&mut self.person).desired_width(80.0))
                 .on_hover_text("who the image shows");
             ui.separator();
-            let label = if self.dirty { "Save*" } else { "Save" };
-            if ui.button(label).on_hover_text("ctrl+s").clicked() {
-                self.do_save();
-            }
+            self.save_controls(ui);
             if ui.button("Help").on_hover_text("F1").clicked() {
                 self.help_open = !self.help_open;
             }
         });
+    }
+
+    /// "Save into" (the output folder, in plain sight and editable: the
+    /// default is the working folder, never the image's own) and Save.
+    fn save_controls(&mut self, ui: &mut egui::Ui) {
+        ui.label("Save into:");
+        let field = ui
+            .add(
+                egui::TextEdit::singleline(&mut self.out_dir_text)
+                    .desired_width(180.0)
+                    .hint_text("folder"),
+            )
+            .on_hover_text(
+                "the folder Save writes the points and the enrollment into \
+                 (default: the working folder; created on Save)",
+            );
+        if field.changed() {
+            let t = self.out_dir_text.trim();
+            self.out_dir = PathBuf::from(if t.is_empty() { "." } else { t });
+        }
+        let label = if self.dirty { "Save*" } else { "Save" };
+        let names = format!(
+            "ctrl+s: {} and {}",
+            self.points_path().display(),
+            self.enrollment_path().display()
+        );
+        if ui.button(label).on_hover_text(names).clicked() {
+            self.do_save();
+        }
     }
 
     /// The scheme diagram: the mean shape with its lines, placed points filled,
@@ -1284,11 +1314,11 @@ pub fn doc_from_json(v: &Value, n: usize) -> Option<Doc> {
     Some(Doc { points })
 }
 
-/// The output folder default: the image's folder.
-pub fn default_out_dir(image: &Path) -> PathBuf {
-    image
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."))
+/// The output folder when `--output` is not given: the working folder, shown
+/// (and changeable) in the toolbar. Never the image's folder, whatever
+/// `_image` is: images often sit in a data folder that is not the user's to
+/// write into, and outputs appearing there unasked were a surprise. (The
+/// argument is kept for the callers.)
+pub fn default_out_dir(_image: &Path) -> PathBuf {
+    std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."))
 }

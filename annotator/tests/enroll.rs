@@ -588,3 +588,56 @@ fn auto_prefills_a_real_face_on_opening_undo_redo_and_the_button() {
     assert_eq!(h.state().placed_count(), 38, "{}", h.state().status.text);
     assert!(!h.state().autosave.path.exists());
 }
+
+#[test]
+fn outputs_go_to_the_working_folder_by_default_and_where_the_field_says() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    let scheme = Scheme::paper38();
+    let (frame, truth) = face(&scheme, FacePose::default(), 3);
+    let img = data.join("face.png");
+    save_png(&img, &frame);
+    // The default: the working folder, not the image's (a data folder).
+    let cwd = std::env::current_dir().unwrap();
+    let out = mimic_annotator::enroll::default_out_dir(&img);
+    assert_eq!(out, cwd);
+    let options = EnrollOptions {
+        auto: false,
+        ..EnrollOptions::default()
+    };
+    let m = EnrollMode::with_options(scheme, img, None, out, frame, options);
+    assert_eq!(m.points_path().parent(), Some(cwd.as_path()));
+    assert_eq!(m.enrollment_path().parent(), Some(cwd.as_path()));
+    let mut h = harness(m);
+    // The folder is in plain sight in the toolbar, and editable there.
+    let shown = cwd.display().to_string();
+    // (The field and its text run both carry the value; the field comes first.)
+    let field = |h: &Harness<'static, EnrollMode>| {
+        let f = h
+            .query_all_by_value(&shown)
+            .next()
+            .expect("the Save into field");
+        f.rect()
+    };
+    let r = field(&h);
+    click(&mut h, r.center(), PointerButton::Primary);
+    key(&mut h, Modifiers::COMMAND, Key::A);
+    let chosen = dir.path().join("mine");
+    h.event(egui::Event::Text(chosen.display().to_string()));
+    h.step();
+    h.run();
+    assert_eq!(h.state().out_dir, chosen);
+    h.state_mut()
+        .edit(|d| d.points = truth.iter().map(|p| Some(*p)).collect());
+    h.run();
+    h.get_by_label("Save*").click();
+    h.run();
+    let st = h.state();
+    assert!(!st.status.error, "{}", st.status.text);
+    for f in ["face.points.json", "face.enrollment.npz"] {
+        assert!(chosen.join(f).is_file(), "{f} not in the chosen folder");
+        assert!(!data.join(f).exists(), "{f} written beside the image");
+        assert!(!cwd.join(f).exists(), "{f} written into the working folder");
+    }
+}
