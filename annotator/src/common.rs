@@ -191,12 +191,15 @@ impl Status {
         self.error = true;
     }
 
+    /// The message, wrapped to the panel's width (a long error stays inside
+    /// the window).
     pub fn ui(&self, ui: &mut egui::Ui) {
-        if self.error {
-            ui.colored_label(Color32::from_rgb(230, 80, 60), &self.text);
+        let text = if self.error {
+            egui::RichText::new(&self.text).color(Color32::from_rgb(230, 80, 60))
         } else {
-            ui.label(&self.text);
-        }
+            egui::RichText::new(&self.text)
+        };
+        ui.add(egui::Label::new(text).wrap());
     }
 }
 

@@ -64,11 +64,15 @@ enum Command {
         #[arg(long)]
         model: Option<PathBuf>,
     },
-    /// Draw a character's 2m+1 sketches against an expression model.
+    /// Draw a character's 2m+1 sketches against an expression model; pre-fill
+    /// them, build the imitation model and save it for the viewer.
     Sketch {
-        character_dir: PathBuf,
+        /// A character file (FILE.json), or a folder (its character.json); a
+        /// new one is made on Save.
+        character: PathBuf,
+        /// The expression model (default: the one the character file names).
         #[arg(long)]
-        model: PathBuf,
+        model: Option<PathBuf>,
         /// Character name (new characters).
         #[arg(long)]
         name: Option<String>,
@@ -108,14 +112,16 @@ fn run(cli: Cli) -> Result<(), String> {
             video, track, samples, enrollment, model,
         )?)),
         Command::Sketch {
-            character_dir,
+            character,
             model,
             name,
-        } => Mode::Sketch(Box::new(sketch::SketchMode::open(
-            character_dir,
-            model,
-            name,
-        )?)),
+        } => {
+            let model = match model {
+                Some(m) => m,
+                None => sketch::model_of(&character)?,
+            };
+            Mode::Sketch(Box::new(sketch::SketchMode::open(character, model, name)?))
+        }
     };
     let (w, h) = cli
         .size

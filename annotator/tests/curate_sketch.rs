@@ -392,7 +392,7 @@ fn sketch_landmarks_strokes_slots_preview_save_reload() {
     // Preview at e_1 = +3σ gives the +1 sketch (up to the alignment).
     let s1 = 0.1f64 * 3.0;
     h.state_mut().preview_e = vec![s1, 0.0];
-    let u = h.state().preview_shape().unwrap();
+    let u = h.state_mut().preview_shape().unwrap();
     assert!(u[1][1] - u[0][1] > (pts[1][1] - pts[0][1]) + 3.0, "{u:?}");
     h.run();
     snapshot(&mut h, "sketch");
