@@ -367,6 +367,279 @@ fn check_row(
     Ok(())
 }
 
+/// The first line's text after its `#`, and the bytes after it (the CSV).
+fn split_comment_line<'a>(ctx: &Ctx, bytes: &'a [u8]) -> Result<(&'a str, &'a [u8])> {
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
+    let nl = bytes
+        .iter()
+        .position(|&b| b == b'\n')
+        .unwrap_or(bytes.len());
+    let first = std::str::from_utf8(&bytes[..nl])
+        .map_err(|e| ctx.err("format", "a '# format=mimic.track …' first line", e))?
+        .trim_end_matches('\r');
+    let rest = bytes.get(nl + 1..).unwrap_or(&[]);
+    let Some(comment) = first.strip_prefix('#') else {
+        return Err(ctx.err(
+            "format",
+            "a '# format=mimic.track …' first line",
+            format!("'{}'", first.chars().take(40).collect::<String>()),
+        ));
+    };
+    Ok((comment, rest))
+}
+
+/// The header from the first line's `key=value` tokens (format, version, scheme,
+/// counts); what it names is checked by [`check_header`].
+fn parse_comment_line(ctx: &Ctx, comment: &str) -> Result<TrackHeader> {
+    let mut kv: HashMap<&str, String> = HashMap::new();
+    for tok in comment.split_whitespace() {
+        if let Some((k, v)) = tok.split_once('=') {
+            kv.insert(k, pct_decode(v));
+        }
+    }
+    let get = |k: &str| {
+        kv.get(k).ok_or_else(|| {
+            ctx.err(
+                k,
+                format!("a '{k}=' key in the first line"),
+                "nothing (missing)",
+            )
+        })
+    };
+    let fmt = get("format")?;
+    if fmt != "mimic.track" {
+        return Err(ctx.err("format", "\"mimic.track\"", format!("\"{fmt}\"")));
+    }
+    let ver = get("version")?;
+    if ver != "1" {
+        return Err(ctx.err("version", "1", ver));
+    }
+    let scheme = get("scheme")?.clone();
+    if scheme.is_empty() {
+        return Err(ctx.err("scheme", "a scheme name or path", "an empty value"));
+    }
+    let count = |k: &str| -> Result<usize> {
+        let v = get(k)?;
+        v.parse::<usize>()
+            .ok()
+            .filter(|&x| x <= 1 << 20)
+            .ok_or_else(|| ctx.err(k, "a count ≥ 0", format!("\"{v}\"")))
+    };
+    Ok(TrackHeader {
+        scheme,
+        n: count("n")?,
+        m: count("m")?,
+        model: kv.get("model").cloned(),
+        source: kv.get("source").cloned(),
+        e_origin: kv.get("e_origin").cloned(),
+    })
+}
+
+/// Where each of a track's values sits in a row (columns are found by name).
+struct Columns {
+    names: csv::StringRecord,
+    frame: usize,
+    timestamp: usize,
+    confidence: usize,
+    success: usize,
+    x: Vec<usize>,
+    y: Vec<usize>,
+    e: Vec<usize>,
+    /// pose_x, pose_y, pose_scale, pose_roll, when the track has a pose.
+    pose: Option<Vec<usize>>,
+    point_confidence: Option<Vec<usize>>,
+}
+
+impl Columns {
+    /// Finds the columns of `n` points and `m` coefficients among `names`.
+    fn locate(ctx: &Ctx, names: csv::StringRecord, n: usize, m: usize) -> Result<Columns> {
+        let pos = column_positions(ctx, &names, n, m)?;
+        let need = |c: &str| {
+            pos.get(c)
+                .copied()
+                .ok_or_else(|| ctx.err(c, "a column", "nothing (missing)"))
+        };
+        let frame = need("frame")?;
+        let timestamp = need("timestamp")?;
+        let confidence = need("confidence")?;
+        let success = need("success")?;
+        let x = (0..n)
+            .map(|i| need(&format!("x_{i}")))
+            .collect::<Result<Vec<_>>>()?;
+        let y = (0..n)
+            .map(|i| need(&format!("y_{i}")))
+            .collect::<Result<Vec<_>>>()?;
+        let e = (1..=m)
+            .map(|k| need(&format!("e_{k}")))
+            .collect::<Result<Vec<_>>>()?;
+        let pose_names = ["pose_x", "pose_y", "pose_scale", "pose_roll"];
+        let npose = pose_names.iter().filter(|c| pos.contains_key(**c)).count();
+        let pose = match npose {
+            0 => None,
+            4 => Some(
+                pose_names
+                    .iter()
+                    .map(|c| need(c))
+                    .collect::<Result<Vec<_>>>()?,
+            ),
+            _ => {
+                let missing = pose_names
+                    .iter()
+                    .find(|c| !pos.contains_key(**c))
+                    .copied()
+                    .unwrap_or("pose_x");
+                return Err(ctx.err(missing, "all four pose columns or none", "some of them"));
+            }
+        };
+        let npc = (0..n)
+            .filter(|i| pos.contains_key(&format!("p_{i}")))
+            .count();
+        let point_confidence = if npc == 0 {
+            None
+        } else {
+            Some(
+                (0..n)
+                    .map(|i| need(&format!("p_{i}")))
+                    .collect::<Result<Vec<_>>>()?,
+            )
+        };
+        Ok(Columns {
+            names,
+            frame,
+            timestamp,
+            confidence,
+            success,
+            x,
+            y,
+            e,
+            pose,
+            point_confidence,
+        })
+    }
+
+    /// One CSV row (`fr` names it in errors) as a track row; its values' ranges
+    /// are checked by [`check_row`].
+    fn row(&self, ctx: &Ctx, fr: &str, rec: &csv::StringRecord) -> Result<TrackRow> {
+        let ncols = self.names.len();
+        if rec.len() != ncols {
+            return Err(ctx.err(fr, format!("{ncols} cells"), rec.len()));
+        }
+        let cellv = |c: usize| rec.get(c).unwrap_or("");
+        let colname = |c: usize| self.names.get(c).unwrap_or("?");
+        let int = |c: usize| -> Result<u64> {
+            cellv(c).parse::<u64>().map_err(|_| {
+                ctx.err(
+                    format!("{fr}.{}", colname(c)),
+                    "an integer ≥ 0",
+                    format!("'{}'", cellv(c)),
+                )
+            })
+        };
+        let float = |c: usize, allow_empty: bool| -> Result<f64> {
+            let s = cellv(c);
+            if allow_empty && (s.is_empty() || s.eq_ignore_ascii_case("nan")) {
+                return Ok(f64::NAN);
+            }
+            match s.parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                _ => Err(ctx.err(
+                    format!("{fr}.{}", colname(c)),
+                    if allow_empty {
+                        "a finite number or empty"
+                    } else {
+                        "a finite number"
+                    },
+                    format!("'{s}'"),
+                )),
+            }
+        };
+        let frame = int(self.frame)?;
+        let success = match int(self.success)? {
+            0 => false,
+            1 => true,
+            s => return Err(ctx.err(format!("{fr}.success"), "0 or 1", s)),
+        };
+        let timestamp = float(self.timestamp, false)?;
+        let confidence = float(self.confidence, false)?;
+        // A lost frame may leave its values empty.
+        let lax = !success;
+        let mut points = Vec::with_capacity(self.x.len());
+        for (&cx, &cy) in self.x.iter().zip(&self.y) {
+            points.push([float(cx, lax)?, float(cy, lax)?]);
+        }
+        let expression = self
+            .e
+            .iter()
+            .map(|&c| float(c, lax))
+            .collect::<Result<Vec<_>>>()?;
+        // An optional group with every cell empty is absent in that row.
+        let group = |cols: &Option<Vec<usize>>| -> Result<Option<Vec<f64>>> {
+            let Some(cp) = cols else { return Ok(None) };
+            let v = cp
+                .iter()
+                .map(|&c| float(c, lax))
+                .collect::<Result<Vec<_>>>()?;
+            Ok(if v.iter().all(|x| x.is_nan()) {
+                None
+            } else {
+                Some(v)
+            })
+        };
+        let pose = group(&self.pose)?.map(|v| Pose {
+            x: v[0],
+            y: v[1],
+            scale: v[2],
+            roll: v[3],
+        });
+        let point_confidence = group(&self.point_confidence)?;
+        Ok(TrackRow {
+            frame,
+            timestamp,
+            confidence,
+            success,
+            points,
+            expression,
+            pose,
+            point_confidence,
+        })
+    }
+}
+
+/// Column name → position, each name once and indexed columns within their
+/// group's range (`x_`, `y_`, `p_` below `n`; `e_` from 1 to `m`).
+fn column_positions(
+    ctx: &Ctx,
+    names: &csv::StringRecord,
+    n: usize,
+    m: usize,
+) -> Result<HashMap<String, usize>> {
+    let mut pos: HashMap<String, usize> = HashMap::new();
+    for (i, c) in names.iter().enumerate() {
+        if pos.insert(c.to_string(), i).is_some() {
+            return Err(ctx.err(c, "each column once", "a duplicate column"));
+        }
+        let bad = if let Some(k) = c.strip_prefix("e_") {
+            k.parse::<usize>().map(|k| k == 0 || k > m).ok()
+        } else if let Some(k) = c
+            .strip_prefix("x_")
+            .or(c.strip_prefix("y_"))
+            .or(c.strip_prefix("p_"))
+        {
+            k.parse::<usize>().map(|k| k >= n).ok()
+        } else {
+            None
+        };
+        if bad == Some(true) {
+            return Err(ctx.err(
+                c,
+                format!("columns for n = {n} points and m = {m} coefficients"),
+                "a column outside them",
+            ));
+        }
+    }
+    Ok(pos)
+}
+
 impl Track {
     /// Reads a track; with `expected`, its scheme must match.
     pub fn read(path: impl AsRef<Path>, expected: Option<&Scheme>) -> Result<Track> {
@@ -391,66 +664,9 @@ impl Track {
         expected: Option<&Scheme>,
     ) -> Result<Track> {
         let ctx = Ctx::new(name);
-        let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
-        let nl = bytes
-            .iter()
-            .position(|&b| b == b'\n')
-            .unwrap_or(bytes.len());
-        let first = std::str::from_utf8(&bytes[..nl])
-            .map_err(|e| ctx.err("format", "a '# format=mimic.track …' first line", e))?
-            .trim_end_matches('\r');
-        let rest = bytes.get(nl + 1..).unwrap_or(&[]);
-        let Some(comment) = first.strip_prefix('#') else {
-            return Err(ctx.err(
-                "format",
-                "a '# format=mimic.track …' first line",
-                format!("'{}'", first.chars().take(40).collect::<String>()),
-            ));
-        };
-        let mut kv: HashMap<&str, String> = HashMap::new();
-        for tok in comment.split_whitespace() {
-            if let Some((k, v)) = tok.split_once('=') {
-                kv.insert(k, pct_decode(v));
-            }
-        }
-        let get = |k: &str| {
-            kv.get(k).ok_or_else(|| {
-                ctx.err(
-                    k,
-                    format!("a '{k}=' key in the first line"),
-                    "nothing (missing)",
-                )
-            })
-        };
-        let fmt = get("format")?;
-        if fmt != "mimic.track" {
-            return Err(ctx.err("format", "\"mimic.track\"", format!("\"{fmt}\"")));
-        }
-        let ver = get("version")?;
-        if ver != "1" {
-            return Err(ctx.err("version", "1", ver));
-        }
-        let scheme = get("scheme")?.clone();
-        if scheme.is_empty() {
-            return Err(ctx.err("scheme", "a scheme name or path", "an empty value"));
-        }
-        let count = |k: &str| -> Result<usize> {
-            let v = get(k)?;
-            v.parse::<usize>()
-                .ok()
-                .filter(|&x| x <= 1 << 20)
-                .ok_or_else(|| ctx.err(k, "a count ≥ 0", format!("\"{v}\"")))
-        };
-        let header = TrackHeader {
-            scheme,
-            n: count("n")?,
-            m: count("m")?,
-            model: kv.get("model").cloned(),
-            source: kv.get("source").cloned(),
-            e_origin: kv.get("e_origin").cloned(),
-        };
+        let (comment, rest) = split_comment_line(&ctx, bytes)?;
+        let header = parse_comment_line(&ctx, comment)?;
         check_header(&ctx, &header, base, expected)?;
-        let (n, m) = (header.n, header.m);
 
         let mut rdr = csv::ReaderBuilder::new()
             .has_headers(false)
@@ -458,86 +674,12 @@ impl Track {
             .trim(csv::Trim::All)
             .from_reader(rest);
         let mut records = rdr.records();
-        let cols = match records.next() {
+        let names = match records.next() {
             Some(Ok(r)) => r,
             Some(Err(e)) => return Err(ctx.err("columns", "a header line of column names", e)),
             None => return Err(ctx.err("columns", "a header line of column names", "end of file")),
         };
-        let mut pos: HashMap<String, usize> = HashMap::new();
-        for (i, c) in cols.iter().enumerate() {
-            if pos.insert(c.to_string(), i).is_some() {
-                return Err(ctx.err(c, "each column once", "a duplicate column"));
-            }
-            // Indexed columns must lie in their group's range.
-            let bad = if let Some(k) = c.strip_prefix("e_") {
-                k.parse::<usize>().map(|k| k == 0 || k > m).ok()
-            } else if let Some(k) = c
-                .strip_prefix("x_")
-                .or(c.strip_prefix("y_"))
-                .or(c.strip_prefix("p_"))
-            {
-                k.parse::<usize>().map(|k| k >= n).ok()
-            } else {
-                None
-            };
-            if bad == Some(true) {
-                return Err(ctx.err(
-                    c,
-                    format!("columns for n = {n} points and m = {m} coefficients"),
-                    "a column outside them",
-                ));
-            }
-        }
-        let need = |c: &str| {
-            pos.get(c)
-                .copied()
-                .ok_or_else(|| ctx.err(c, "a column", "nothing (missing)"))
-        };
-        let c_frame = need("frame")?;
-        let c_ts = need("timestamp")?;
-        let c_conf = need("confidence")?;
-        let c_succ = need("success")?;
-        let c_x = (0..n)
-            .map(|i| need(&format!("x_{i}")))
-            .collect::<Result<Vec<_>>>()?;
-        let c_y = (0..n)
-            .map(|i| need(&format!("y_{i}")))
-            .collect::<Result<Vec<_>>>()?;
-        let c_e = (1..=m)
-            .map(|k| need(&format!("e_{k}")))
-            .collect::<Result<Vec<_>>>()?;
-        let pose_names = ["pose_x", "pose_y", "pose_scale", "pose_roll"];
-        let npose = pose_names.iter().filter(|c| pos.contains_key(**c)).count();
-        let c_pose = match npose {
-            0 => None,
-            4 => Some(
-                pose_names
-                    .iter()
-                    .map(|c| need(c))
-                    .collect::<Result<Vec<_>>>()?,
-            ),
-            _ => {
-                let missing = pose_names
-                    .iter()
-                    .find(|c| !pos.contains_key(**c))
-                    .copied()
-                    .unwrap_or("pose_x");
-                return Err(ctx.err(missing, "all four pose columns or none", "some of them"));
-            }
-        };
-        let npc = (0..n)
-            .filter(|i| pos.contains_key(&format!("p_{i}")))
-            .count();
-        let c_pc = if npc == 0 {
-            None
-        } else {
-            Some(
-                (0..n)
-                    .map(|i| need(&format!("p_{i}")))
-                    .collect::<Result<Vec<_>>>()?,
-            )
-        };
-        let ncols = cols.len();
+        let columns = Columns::locate(&ctx, names, header.n, header.m)?;
         let mut rows = Vec::new();
         let mut prev = None;
         for (i, rec) in records.enumerate() {
@@ -546,114 +688,23 @@ impl Track {
             if rec.len() == 1 && rec.get(0) == Some("") {
                 continue; // a blank line
             }
-            if rec.len() != ncols {
-                return Err(ctx.err(&fr, format!("{ncols} cells"), rec.len()));
-            }
-            let cellv = |c: usize| rec.get(c).unwrap_or("");
-            let colname = |c: usize| cols.get(c).unwrap_or("?");
-            let int = |c: usize| -> Result<u64> {
-                cellv(c).parse::<u64>().map_err(|_| {
-                    ctx.err(
-                        format!("{fr}.{}", colname(c)),
-                        "an integer ≥ 0",
-                        format!("'{}'", cellv(c)),
-                    )
-                })
-            };
-            let float = |c: usize, allow_empty: bool| -> Result<f64> {
-                let s = cellv(c);
-                if allow_empty && (s.is_empty() || s.eq_ignore_ascii_case("nan")) {
-                    return Ok(f64::NAN);
-                }
-                match s.parse::<f64>() {
-                    Ok(x) if x.is_finite() => Ok(x),
-                    _ => Err(ctx.err(
-                        format!("{fr}.{}", colname(c)),
-                        if allow_empty {
-                            "a finite number or empty"
-                        } else {
-                            "a finite number"
-                        },
-                        format!("'{s}'"),
-                    )),
-                }
-            };
-            let frame = int(c_frame)?;
-            let success = match int(c_succ)? {
-                0 => false,
-                1 => true,
-                s => return Err(ctx.err(format!("{fr}.success"), "0 or 1", s)),
-            };
-            let timestamp = float(c_ts, false)?;
-            let confidence = float(c_conf, false)?;
-            let lax = !success;
-            let mut points = Vec::with_capacity(n);
-            for (&cx, &cy) in c_x.iter().zip(&c_y) {
-                points.push([float(cx, lax)?, float(cy, lax)?]);
-            }
-            let expression = c_e
-                .iter()
-                .map(|&c| float(c, lax))
-                .collect::<Result<Vec<_>>>()?;
-            let pose = match &c_pose {
-                None => None,
-                Some(cp) => {
-                    let v = cp
-                        .iter()
-                        .map(|&c| float(c, lax))
-                        .collect::<Result<Vec<_>>>()?;
-                    if v.iter().all(|x| x.is_nan()) {
-                        None
-                    } else {
-                        Some(Pose {
-                            x: v[0],
-                            y: v[1],
-                            scale: v[2],
-                            roll: v[3],
-                        })
-                    }
-                }
-            };
-            let point_confidence = match &c_pc {
-                None => None,
-                Some(cp) => {
-                    let v = cp
-                        .iter()
-                        .map(|&c| float(c, lax))
-                        .collect::<Result<Vec<_>>>()?;
-                    if v.iter().all(|x| x.is_nan()) {
-                        None
-                    } else {
-                        Some(v)
-                    }
-                }
-            };
-            let row = TrackRow {
-                frame,
-                timestamp,
-                confidence,
-                success,
-                points,
-                expression,
-                pose,
-                point_confidence,
-            };
+            let row = columns.row(&ctx, &fr, &rec)?;
             check_row(
                 &ctx,
                 rows.len(),
                 &row,
                 &header,
-                c_pose.is_some(),
-                c_pc.is_some(),
+                columns.pose.is_some(),
+                columns.point_confidence.is_some(),
                 prev,
             )?;
-            prev = Some(frame);
+            prev = Some(row.frame);
             rows.push(row);
         }
         Ok(Track {
             header,
-            has_pose: c_pose.is_some(),
-            has_point_confidence: c_pc.is_some(),
+            has_pose: columns.pose.is_some(),
+            has_point_confidence: columns.point_confidence.is_some(),
             rows,
         })
     }
