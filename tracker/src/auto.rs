@@ -441,16 +441,7 @@ impl AutoTracker {
         // The fit looks where it last saw the face, not where the jets say it is:
         // started from the jets' points, a fit would partly follow jets that
         // drifted and confirm them. (Two passes: the second re-centres on the face.)
-        let roi = match self.auto.verify_from {
-            VerifyFrom::LastFit => self
-                .last_fit
-                .as_ref()
-                .map(|(f, _)| Roi::from_vertices(&f.mesh.vertices)),
-            VerifyFrom::Jets => self
-                .last_fit
-                .as_ref()
-                .and_then(|(f, p)| moved_roi(&f.mesh.roi, p, &r.points)),
-        };
+        let roi = self.verify_roi(&r.points);
         let fit = self.fit(frame, roi, self.auto.verify_passes);
         let fit_ms = t.elapsed().as_secs_f64() * 1e3;
         let tracker = self.tracker.as_mut().expect("jets_on");
@@ -478,60 +469,12 @@ impl AutoTracker {
         let d = crate::metrics::nme(&r.points, &points, &(0..n).collect::<Vec<_>>(), self.eyes);
         self.last_fit = Some((fit.clone(), points.clone()));
         if r.success && d <= self.auto.drift && self.auto.offset_rate > 0.0 {
-            let a = self.auto.offset_rate;
-            for ((o, f), j) in self.offsets.iter_mut().zip(&points).zip(&raw) {
-                let (qf, qj) = (r.pose.apply(*f), r.pose.apply(*j));
-                o[0] += a * ((qf[0] - qj[0]) - o[0]);
-                o[1] += a * ((qf[1] - qj[1]) - o[1]);
-            }
+            self.follow_offsets(&r.pose, &points, &raw);
         }
         let jets_sure = r.success && r.confidence >= 0.5;
         let disagree = d.is_nan() || d > self.auto.relocate;
         if !r.success || (disagree && !(self.auto.trust_jets && jets_sure)) {
-            // The jets drifted (or lost the face): the fit is this frame's answer,
-            // and the jets go on from it (keeping what they adapted), their
-            // features placed where the offset says they lie. A large
-            // disagreement puts them on probation: verified every frame again.
-            let target: Vec<[f64; 2]> =
-                match align_weighted(&points, &tracker.reference().shape, &vec![1.0; n]) {
-                    Ok(pose) => {
-                        let inv = pose.inverse();
-                        points
-                            .iter()
-                            .zip(&self.offsets)
-                            .map(|(p, o)| {
-                                let q = pose.apply(*p);
-                                inv.apply([q[0] - o[0], q[1] - o[1]])
-                            })
-                            .collect()
-                    }
-                    Err(_) => points.clone(),
-                };
-            let _ = tracker.relocate(&target);
-            let drifted = !r.success || d.is_nan() || d > self.auto.drift;
-            self.interval = if drifted {
-                1
-            } else {
-                (self.interval / 2).max(1)
-            };
-            let mut f = self.fit_result(&fit, &points);
-            // Jets and fit disagree: how sure the answer is says so.
-            let excess = (d - self.auto.relocate).max(0.0) / self.auto.unsure_beyond.max(1e-9);
-            f.confidence = fit.mesh.presence * (1.0 - 0.5 * excess as f32).clamp(0.0, 1.0);
-            f.times = r.times;
-            f.times.fit_ms += fit_ms;
-            f.evaluations = r.evaluations;
-            if self.auto.learn {
-                self.maybe_learn(frame, &fit, &points);
-            }
-            return AutoResult {
-                frame: f,
-                mode: Mode::Fitted,
-                verified: true,
-                corrected: true,
-                views: self.views.len(),
-                disagreement: Some(d),
-            };
+            return self.correct_by_fit(frame, r, &fit, &points, d, fit_ms);
         }
         r.times.fit_ms += fit_ms;
         self.interval = (self.interval * 2).min(self.auto.verify_every);
@@ -547,6 +490,90 @@ impl AutoTracker {
             mode: Mode::Tracked,
             verified: true,
             corrected: false,
+            views: self.views.len(),
+            disagreement: Some(d),
+        }
+    }
+
+    /// Where the fit looks to verify the jets: where it last saw the face, not
+    /// where the jets say it is (`verify_from`).
+    fn verify_roi(&self, jets_points: &[[f64; 2]]) -> Option<Roi> {
+        match self.auto.verify_from {
+            VerifyFrom::LastFit => self
+                .last_fit
+                .as_ref()
+                .map(|(f, _)| Roi::from_vertices(&f.mesh.vertices)),
+            VerifyFrom::Jets => self
+                .last_fit
+                .as_ref()
+                .and_then(|(f, p)| moved_roi(&f.mesh.roi, p, jets_points)),
+        }
+    }
+
+    /// The running offset between the jets' features (`raw`) and the fit's points
+    /// moves a step towards this frame's, in the face's frame (`pose`).
+    fn follow_offsets(&mut self, pose: &Similarity, points: &[[f64; 2]], raw: &[[f64; 2]]) {
+        let a = self.auto.offset_rate;
+        for ((o, f), j) in self.offsets.iter_mut().zip(points).zip(raw) {
+            let (qf, qj) = (pose.apply(*f), pose.apply(*j));
+            o[0] += a * ((qf[0] - qj[0]) - o[0]);
+            o[1] += a * ((qf[1] - qj[1]) - o[1]);
+        }
+    }
+
+    /// The fit corrects the jets (`r`, `d` apart from it): this frame's answer.
+    fn correct_by_fit(
+        &mut self,
+        frame: &FrameView,
+        r: FrameResult,
+        fit: &FaceFit,
+        points: &[[f64; 2]],
+        d: f64,
+        fit_ms: f64,
+    ) -> AutoResult {
+        let n = self.scheme.len();
+        let tracker = self.tracker.as_mut().expect("jets_on");
+        // The jets drifted (or lost the face): the fit is this frame's answer,
+        // and the jets go on from it (keeping what they adapted), their
+        // features placed where the offset says they lie. A large
+        // disagreement puts them on probation: verified every frame again.
+        let target: Vec<[f64; 2]> =
+            match align_weighted(points, &tracker.reference().shape, &vec![1.0; n]) {
+                Ok(pose) => {
+                    let inv = pose.inverse();
+                    points
+                        .iter()
+                        .zip(&self.offsets)
+                        .map(|(p, o)| {
+                            let q = pose.apply(*p);
+                            inv.apply([q[0] - o[0], q[1] - o[1]])
+                        })
+                        .collect()
+                }
+                Err(_) => points.to_vec(),
+            };
+        let _ = tracker.relocate(&target);
+        let drifted = !r.success || d.is_nan() || d > self.auto.drift;
+        self.interval = if drifted {
+            1
+        } else {
+            (self.interval / 2).max(1)
+        };
+        let mut f = self.fit_result(fit, points);
+        // Jets and fit disagree: how sure the answer is says so.
+        let excess = (d - self.auto.relocate).max(0.0) / self.auto.unsure_beyond.max(1e-9);
+        f.confidence = fit.mesh.presence * (1.0 - 0.5 * excess as f32).clamp(0.0, 1.0);
+        f.times = r.times;
+        f.times.fit_ms += fit_ms;
+        f.evaluations = r.evaluations;
+        if self.auto.learn {
+            self.maybe_learn(frame, fit, points);
+        }
+        AutoResult {
+            frame: f,
+            mode: Mode::Fitted,
+            verified: true,
+            corrected: true,
             views: self.views.len(),
             disagreement: Some(d),
         }

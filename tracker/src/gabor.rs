@@ -822,6 +822,94 @@ pub struct JetTransform {
     scratch: Vec<Complex32>,
 }
 
+/// For `len` samples padded to `n`, the sample each padded position mirrors.
+fn mirror_map(n: usize, len: usize) -> Vec<u32> {
+    (0..n)
+        .map(|p| {
+            // The pad serves both edges: its first half continues the far edge, its
+            // second half (which wraps to negative coordinates) the near one.
+            let signed = if p < len || p - len < n - p {
+                p as i64
+            } else {
+                p as i64 - n as i64
+            };
+            reflect(signed, len) as u32
+        })
+        .collect()
+}
+
+/// Each kernel's crop of the `nx × ny` spectrum and its separable weights, and the
+/// spectrum's extension past ω = 0 that the crops need.
+fn filter_plans(
+    levels: &[LevelPlan],
+    nx: usize,
+    ny: usize,
+    params: &GaborParams,
+    opt: &TransformOptions,
+    k_top: f64,
+) -> (Vec<FilterPlan>, usize) {
+    let mut filters = Vec::with_capacity(JET_LEN);
+    let mut ext = 0usize;
+    for j in 0..JET_LEN {
+        let nu = j / NUM_ORIENTS;
+        let lv = &levels[nu];
+        let (mut kx, mut ky) = params.wave_vector(j);
+        let flip = kx < -1e-9;
+        if flip {
+            kx = -kx;
+            ky = -ky;
+        }
+        let cx0 = (kx * nx as f64 / (2.0 * PI)).round() as i64;
+        let cy0 = (ky * ny as f64 / (2.0 * PI)).round() as i64;
+        let (hbx, hby) = ((lv.bx / 2) as i64, (lv.by / 2) as i64);
+        assert!(
+            cx0 + hbx <= (nx / 2) as i64 && (cy0.abs() + hby) <= (ny / 2) as i64,
+            "crop beyond Nyquist: spacing too small for k_max = {k_top}"
+        );
+        ext = ext.max((hbx - cx0).max(0) as usize);
+        // ψ̂ = 2π[e^{−c|ω−k|²} − e^{−c(|ω|²+k²)}]. The second (DC-correction) term is
+        // below e^{−σ²/2} ≈ 2.7e-9 of the peak everywhere, under f32 resolution, so it
+        // is left out here (in f32 its products would only be denormals, which are slow);
+        // DC itself is removed exactly by subtracting the mean before the FFT. The rest
+        // and the B-spline prefilter 1/(β̂β̂) are separable: w = ax[a]·ay[b].
+        let c = params.sigma * params.sigma / (2.0 * (kx * kx + ky * ky));
+        let norm = 2.0 * PI / (nx as f64 * ny as f64);
+        let mut ax = vec![0.0f32; lv.bx];
+        for (a, v) in ax.iter_mut().enumerate() {
+            let mpx = if (a as i64) < hbx {
+                a as i64
+            } else {
+                a as i64 - lv.bx as i64
+            };
+            let wx = 2.0 * PI * (cx0 + mpx) as f64 / nx as f64;
+            let bxh = opt.spline.hat(2.0 * PI * mpx as f64 / lv.bx as f64);
+            *v = (norm * (-c * (wx - kx) * (wx - kx)).exp() / bxh) as f32;
+        }
+        let mut ay = vec![0.0f32; 2 * lv.by];
+        for b in 0..lv.by {
+            let mpy = if (b as i64) < hby {
+                b as i64
+            } else {
+                b as i64 - lv.by as i64
+            };
+            let wy = 2.0 * PI * (cy0 + mpy) as f64 / ny as f64;
+            let byh = opt.spline.hat(2.0 * PI * mpy as f64 / lv.by as f64);
+            // Duplicated (re, im lanes) so that the crop loop is plain f32 arithmetic.
+            let v = ((-c * (wy - ky) * (wy - ky)).exp() / byh) as f32;
+            ay[2 * b] = v;
+            ay[2 * b + 1] = v;
+        }
+        filters.push(FilterPlan {
+            flip,
+            cx0,
+            cy0,
+            ax,
+            ay,
+        });
+    }
+    (filters, ext)
+}
+
 impl JetTransform {
     /// Plans for `width × height` frames with default [`TransformOptions`].
     pub fn new(width: usize, height: usize, params: &GaborParams) -> JetTransform {
@@ -849,20 +937,6 @@ impl JetTransform {
         let nx = fft_size(width + 2 * pad);
         let ny = fft_size(height + 2 * pad);
 
-        let mirror_map = |n: usize, len: usize| -> Vec<u32> {
-            (0..n)
-                .map(|p| {
-                    // The pad serves both edges: its first half continues the far edge, its
-                    // second half (which wraps to negative coordinates) the near one.
-                    let signed = if p < len || p - len < n - p {
-                        p as i64
-                    } else {
-                        p as i64 - n as i64
-                    };
-                    reflect(signed, len) as u32
-                })
-                .collect()
-        };
         let col_map = mirror_map(nx, width);
         let row_map = mirror_map(ny, height);
 
@@ -891,65 +965,7 @@ impl JetTransform {
             });
         }
 
-        let mut filters = Vec::with_capacity(JET_LEN);
-        let mut ext = 0usize;
-        for j in 0..JET_LEN {
-            let nu = j / NUM_ORIENTS;
-            let lv = &levels[nu];
-            let (mut kx, mut ky) = params.wave_vector(j);
-            let flip = kx < -1e-9;
-            if flip {
-                kx = -kx;
-                ky = -ky;
-            }
-            let cx0 = (kx * nx as f64 / (2.0 * PI)).round() as i64;
-            let cy0 = (ky * ny as f64 / (2.0 * PI)).round() as i64;
-            let (hbx, hby) = ((lv.bx / 2) as i64, (lv.by / 2) as i64);
-            assert!(
-                cx0 + hbx <= (nx / 2) as i64 && (cy0.abs() + hby) <= (ny / 2) as i64,
-                "crop beyond Nyquist: spacing too small for k_max = {k_top}"
-            );
-            ext = ext.max((hbx - cx0).max(0) as usize);
-            // ψ̂ = 2π[e^{−c|ω−k|²} − e^{−c(|ω|²+k²)}]. The second (DC-correction) term is
-            // below e^{−σ²/2} ≈ 2.7e-9 of the peak everywhere, under f32 resolution, so it
-            // is left out here (in f32 its products would only be denormals, which are slow);
-            // DC itself is removed exactly by subtracting the mean before the FFT. The rest
-            // and the B-spline prefilter 1/(β̂β̂) are separable: w = ax[a]·ay[b].
-            let c = params.sigma * params.sigma / (2.0 * (kx * kx + ky * ky));
-            let norm = 2.0 * PI / (nx as f64 * ny as f64);
-            let mut ax = vec![0.0f32; lv.bx];
-            for (a, v) in ax.iter_mut().enumerate() {
-                let mpx = if (a as i64) < hbx {
-                    a as i64
-                } else {
-                    a as i64 - lv.bx as i64
-                };
-                let wx = 2.0 * PI * (cx0 + mpx) as f64 / nx as f64;
-                let bxh = opt.spline.hat(2.0 * PI * mpx as f64 / lv.bx as f64);
-                *v = (norm * (-c * (wx - kx) * (wx - kx)).exp() / bxh) as f32;
-            }
-            let mut ay = vec![0.0f32; 2 * lv.by];
-            for b in 0..lv.by {
-                let mpy = if (b as i64) < hby {
-                    b as i64
-                } else {
-                    b as i64 - lv.by as i64
-                };
-                let wy = 2.0 * PI * (cy0 + mpy) as f64 / ny as f64;
-                let byh = opt.spline.hat(2.0 * PI * mpy as f64 / lv.by as f64);
-                // Duplicated (re, im lanes) so that the crop loop is plain f32 arithmetic.
-                let v = ((-c * (wy - ky) * (wy - ky)).exp() / byh) as f32;
-                ay[2 * b] = v;
-                ay[2 * b + 1] = v;
-            }
-            filters.push(FilterPlan {
-                flip,
-                cx0,
-                cy0,
-                ax,
-                ay,
-            });
-        }
+        let (filters, ext) = filter_plans(&levels, nx, ny, params, opt, k_top);
 
         let max_b = levels.iter().map(|l| l.bx * l.by).max().unwrap();
         let max_t = NUM_ORIENTS * levels.iter().map(|l| l.rows * l.bx).max().unwrap();

@@ -75,13 +75,7 @@ pub fn scheme_for(files: &TrackerFiles) -> Result<Scheme, String> {
 /// Builds the tracker. Errors are one line naming the file and what is wrong.
 pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loaded, String> {
     let mut notices = vec![];
-    let enrollment = match &files.enrollment {
-        Some(p) => Some((
-            Enrollment::read(p, None).map_err(|e| e.to_string())?,
-            p.clone(),
-        )),
-        None => None,
-    };
+    let enrollment = read_enrollment(files)?;
     let explicit_scheme = match &files.scheme {
         Some(s) => Some(Scheme::from_name_or_path(s).map_err(|e| e.to_string())?),
         None => None,
@@ -96,7 +90,64 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
             ));
         }
     }
-    let model = match &files.model {
+    let model = read_model(files, &enrollment, &explicit_scheme)?;
+    // The scheme: the enrollment's, else the one asked for, else the model's, else paper38.
+    let scheme = match (&enrollment, &explicit_scheme, &model) {
+        (Some((e, _)), _, _) => e.scheme.clone(),
+        (None, Some(s), _) => s.clone(),
+        (None, None, Some((m, _))) => m.scheme.clone(),
+        (None, None, None) => {
+            Scheme::builtin("paper38").ok_or("the built-in scheme paper38 is missing")?
+        }
+    };
+    let model = model_in_scheme(model, &scheme, files, &mut notices)?;
+    let tracker_model = match &model {
+        Some((m, p)) => {
+            Some(convert::expression_model(m).map_err(|e| format!("{}: {e}", p.display()))?)
+        }
+        None => None,
+    };
+    let reference = match &enrollment {
+        Some((e, p)) => Some((
+            convert::reference(e, &params).map_err(|err| format!("{}: {err}", p.display()))?,
+            convert::gabor_params(e).map_err(|err| format!("{}: {err}", p.display()))?,
+        )),
+        None => None,
+    };
+    let tracker = build_tracker(
+        files,
+        &scheme,
+        tracker_model,
+        reference,
+        params,
+        &mut notices,
+    )?;
+    Ok(Loaded {
+        tracker,
+        scheme,
+        model,
+        notices,
+    })
+}
+
+fn read_enrollment(files: &TrackerFiles) -> Result<Option<(Enrollment, PathBuf)>, String> {
+    Ok(match &files.enrollment {
+        Some(p) => Some((
+            Enrollment::read(p, None).map_err(|e| e.to_string())?,
+            p.clone(),
+        )),
+        None => None,
+    })
+}
+
+/// The model file asked for; for the default, the one of the enrollment's (else
+/// the asked-for) scheme when there is one.
+fn read_model(
+    files: &TrackerFiles,
+    enrollment: &Option<(Enrollment, PathBuf)>,
+    explicit_scheme: &Option<Scheme>,
+) -> Result<Option<(ModelFile, PathBuf)>, String> {
+    Ok(match &files.model {
         ModelChoice::None => None,
         ModelChoice::Path(p) => Some((
             ModelFile::read(p, None).map_err(|e| e.to_string())?,
@@ -114,17 +165,18 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
                 None => None,
             }
         }
-    };
-    // The scheme: the enrollment's, else the one asked for, else the model's, else paper38.
-    let scheme = match (&enrollment, &explicit_scheme, &model) {
-        (Some((e, _)), _, _) => e.scheme.clone(),
-        (None, Some(s), _) => s.clone(),
-        (None, None, Some((m, _))) => m.scheme.clone(),
-        (None, None, None) => {
-            Scheme::builtin("paper38").ok_or("the built-in scheme paper38 is missing")?
-        }
-    };
-    let model = match model {
+    })
+}
+
+/// The model, if it is in the tracker's scheme. A default in another scheme is
+/// dropped with a notice; a model the user named is an error.
+fn model_in_scheme(
+    model: Option<(ModelFile, PathBuf)>,
+    scheme: &Scheme,
+    files: &TrackerFiles,
+    notices: &mut Vec<String>,
+) -> Result<Option<(ModelFile, PathBuf)>, String> {
+    Ok(match model {
         Some((m, p)) if m.scheme.name != scheme.name || m.scheme.len() != scheme.len() => {
             let msg = format!(
                 "{}: the model is in scheme '{}' ({} points) but the tracker's is '{}' ({} points)",
@@ -145,22 +197,21 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
             }
         }
         m => m,
-    };
-    let tracker_model = match &model {
-        Some((m, p)) => {
-            Some(convert::expression_model(m).map_err(|e| format!("{}: {e}", p.display()))?)
-        }
-        None => None,
-    };
-    let reference = match &enrollment {
-        Some((e, p)) => Some((
-            convert::reference(e, &params).map_err(|err| format!("{}: {err}", p.display()))?,
-            convert::gabor_params(e).map_err(|err| format!("{}: {err}", p.display()))?,
-        )),
-        None => None,
-    };
+    })
+}
+
+/// The automatic front end when the fit is asked for and can place the scheme's
+/// points (or there is no enrollment to do without it), else the paper's tracker.
+fn build_tracker(
+    files: &TrackerFiles,
+    scheme: &Scheme,
+    tracker_model: Option<crate::model::ExpressionModel>,
+    reference: Option<(crate::pipeline::Reference, GaborParams)>,
+    params: TrackerParams,
+    notices: &mut Vec<String>,
+) -> Result<FaceTracker, String> {
     let fittable = scheme.points.iter().all(|p| p.ibug68.is_some())
-        && crate::metrics::eye_corners(&scheme).is_some();
+        && crate::metrics::eye_corners(scheme).is_some();
     let fit = files.fit && (fittable || reference.is_none());
     if files.fit && !fit {
         notices.push(format!(
@@ -168,7 +219,7 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
             scheme.name
         ));
     }
-    let tracker = if fit {
+    Ok(if fit {
         let finder = assets::face_finder(files.fit_map.as_deref())?;
         let (reference, gabor) = match reference {
             Some((r, g)) => (Some(r), g),
@@ -192,14 +243,8 @@ pub fn load_tracker(files: &TrackerFiles, params: TrackerParams) -> Result<Loade
         };
         let mut t =
             Tracker::new(reference, tracker_model, params, gabor).map_err(|e| e.to_string())?;
-        t.set_scheme(&scheme);
+        t.set_scheme(scheme);
         FaceTracker::Jets(Box::new(t))
-    };
-    Ok(Loaded {
-        tracker,
-        scheme,
-        model,
-        notices,
     })
 }
 

@@ -491,27 +491,7 @@ impl ExpressionModel {
         }
         ws.resize(n, m);
         out.resize(n, m);
-
-        // `base` = the confidence (0 for a missing point). The alignment weighs a
-        // point by W_j·c_j·r_j (W normalised to mean 1); the projection by c_j·r_j
-        // only: W says how well a point fixes the pose, not how noisy it is, and
-        // the paper projects with equal weights. At full confidence a point has
-        // projection weight 1, so `prior_var` is a noise variance per coordinate.
-        let wmean = self.weights.iter().sum::<f64>() / n as f64;
-        let mut total = 0.0;
-        for j in 0..n {
-            let c = point_confidence[j];
-            let ok = c.is_finite() && c > 0.0 && shape[j][0].is_finite() && shape[j][1].is_finite();
-            ws.base[j] = if ok { c.min(1.0) } else { 0.0 };
-            // A missing point still needs finite coordinates for the arithmetic
-            // below (it has weight 0 everywhere): use the origin.
-            ws.shape[j] = if ok { shape[j] } else { [0.0, 0.0] };
-            total += ws.base[j] * self.weights[j];
-            ws.robust[j] = 1.0;
-        }
-        if !(total > 0.0) {
-            return Err(ModelError::NoConfidence);
-        }
+        let wmean = self.start_weights(ws, shape, point_confidence)?;
         ws.target.copy_from_slice(&self.mean);
         if let (Some(gate), true) = (params.prior_gate, params.robust != RobustLoss::None) {
             self.prior_gate(ws, gate, params.min_residual_scale, wmean)?;
@@ -523,18 +503,7 @@ impl ExpressionModel {
 
         for it in 0..max_iter {
             iterations = it + 1;
-            let mut first = f64::NAN;
-            let mut uniform = true;
-            for j in 0..n {
-                let w = ws.base[j] * ws.robust[j];
-                ws.proj[j] = w;
-                ws.omega[j] = w * self.weights[j] / wmean;
-                if first.is_nan() {
-                    first = w;
-                } else if (w - first).abs() > 1e-12 * first.abs().max(1e-300) {
-                    uniform = false;
-                }
-            }
+            let mut uniform = self.iteration_weights(ws, wmean);
             let a = match align_weighted(&ws.shape, &ws.target, &ws.omega) {
                 Ok(a) => a,
                 // The robust weights may have left too few points: fall back to
@@ -580,30 +549,7 @@ impl ExpressionModel {
             let da = (drift.a - 1.0).abs() + drift.b.abs() + drift.tx.abs() + drift.ty.abs();
             alignment = a;
 
-            let mut residual_scale = 0.0;
-            for j in 0..n {
-                let r = dist(ws.aligned[j], ws.recon[j]);
-                ws.resid[j] = r;
-            }
-            if params.robust != RobustLoss::None {
-                // Robust scale: 1.4826 × median residual of the points that count.
-                let mut k = 0;
-                for j in 0..n {
-                    if ws.base[j] > 0.0 {
-                        ws.sort[k] = ws.resid[j];
-                        k += 1;
-                    }
-                }
-                let mid = k / 2;
-                let med = *ws.sort[..k]
-                    .select_nth_unstable_by(mid, |x, y| x.total_cmp(y))
-                    .1;
-                residual_scale = (1.4826 * med).max(params.min_residual_scale);
-                for j in 0..n {
-                    ws.robust[j] = params.robust.weight(ws.resid[j] / residual_scale);
-                }
-            }
-            out.residual_scale = residual_scale;
+            out.residual_scale = robust_reweight(ws, n, params);
 
             if params.align_to_reconstruction {
                 ws.target.copy_from_slice(&ws.recon);
@@ -631,6 +577,57 @@ impl ExpressionModel {
 }
 
 impl ExpressionModel {
+    /// Starts the weights of [`adjust_with`](Self::adjust_with); returns the mean
+    /// model weight.
+    ///
+    /// `base` = the confidence (0 for a missing point). The alignment weighs a
+    /// point by W_j·c_j·r_j (W normalised to mean 1); the projection by c_j·r_j
+    /// only: W says how well a point fixes the pose, not how noisy it is, and
+    /// the paper projects with equal weights. At full confidence a point has
+    /// projection weight 1, so `prior_var` is a noise variance per coordinate.
+    fn start_weights(
+        &self,
+        ws: &mut AdjustWorkspace,
+        shape: &[[f64; 2]],
+        point_confidence: &[f64],
+    ) -> Result<f64, ModelError> {
+        let n = self.n();
+        let wmean = self.weights.iter().sum::<f64>() / n as f64;
+        let mut total = 0.0;
+        for j in 0..n {
+            let c = point_confidence[j];
+            let ok = c.is_finite() && c > 0.0 && shape[j][0].is_finite() && shape[j][1].is_finite();
+            ws.base[j] = if ok { c.min(1.0) } else { 0.0 };
+            // A missing point still needs finite coordinates for the arithmetic
+            // below (it has weight 0 everywhere): use the origin.
+            ws.shape[j] = if ok { shape[j] } else { [0.0, 0.0] };
+            total += ws.base[j] * self.weights[j];
+            ws.robust[j] = 1.0;
+        }
+        if !(total > 0.0) {
+            return Err(ModelError::NoConfidence);
+        }
+        Ok(wmean)
+    }
+
+    /// One iteration's projection (`ws.proj`) and alignment (`ws.omega`) weights;
+    /// true when every point weighs the same (the plain projection then suffices).
+    fn iteration_weights(&self, ws: &mut AdjustWorkspace, wmean: f64) -> bool {
+        let mut first = f64::NAN;
+        let mut uniform = true;
+        for j in 0..self.n() {
+            let w = ws.base[j] * ws.robust[j];
+            ws.proj[j] = w;
+            ws.omega[j] = w * self.weights[j] / wmean;
+            if first.is_nan() {
+                first = w;
+            } else if (w - first).abs() > 1e-12 * first.abs().max(1e-300) {
+                uniform = false;
+            }
+        }
+        uniform
+    }
+
     /// See [`AdjustParams::prior_gate`]: sets `ws.robust` from rigid fits to the mean.
     fn prior_gate(
         &self,
@@ -850,6 +847,36 @@ impl AdjustWorkspace {
         self.e_prev.resize(m, 0.0);
         self.normal.resize(m * m, 0.0);
     }
+}
+
+/// The residuals `|A(shape_j) − v'_j|` (into `ws.resid`) and, with a robust loss,
+/// the robust weights from them (into `ws.robust`); returns the residual scale
+/// (0 without a robust loss).
+fn robust_reweight(ws: &mut AdjustWorkspace, n: usize, params: &AdjustParams) -> f64 {
+    let mut residual_scale = 0.0;
+    for j in 0..n {
+        let r = dist(ws.aligned[j], ws.recon[j]);
+        ws.resid[j] = r;
+    }
+    if params.robust != RobustLoss::None {
+        // Robust scale: 1.4826 × median residual of the points that count.
+        let mut k = 0;
+        for j in 0..n {
+            if ws.base[j] > 0.0 {
+                ws.sort[k] = ws.resid[j];
+                k += 1;
+            }
+        }
+        let mid = k / 2;
+        let med = *ws.sort[..k]
+            .select_nth_unstable_by(mid, |x, y| x.total_cmp(y))
+            .1;
+        residual_scale = (1.4826 * med).max(params.min_residual_scale);
+        for j in 0..n {
+            ws.robust[j] = params.robust.weight(ws.resid[j] / residual_scale);
+        }
+    }
+    residual_scale
 }
 
 #[cfg(test)]
