@@ -70,7 +70,16 @@ pub enum Action {
     /// Write the enrollment learnt from the video (to `Controls::save_path`).
     SaveEnrollment,
     Redraw,
+    /// Show or hide the shortcuts (F1).
+    ToggleHelp,
 }
+
+/// The window's keys, for the F1 help (as the annotator's).
+pub const SHORTCUTS: &[(&str, &str)] = &[
+    ("space", "pause / play"),
+    ("right arrow", "step one frame (local video)"),
+    ("F1", "this help"),
+];
 
 /// A message shown in the window (and printed on stderr).
 #[derive(Clone, Debug, PartialEq)]
@@ -183,8 +192,10 @@ pub struct ViewerApp {
     pub character: Option<CharacterView>,
     /// The character text field.
     pub character_path: String,
-    /// .json files next to the current character.
+    /// The character files (`mimic.character`) next to the current character.
     pub character_list: Vec<PathBuf>,
+    /// The F1 help is open.
+    pub help_open: bool,
     pub notices: Vec<Notice>,
     pub shown: Shown,
     /// Frames taken in (local: processed; remote: packets used).
@@ -234,6 +245,7 @@ impl ViewerApp {
             character: None,
             character_path: String::new(),
             character_list: Vec::new(),
+            help_open: false,
             notices: Vec::new(),
             shown: Shown::default(),
             frames: 0,
@@ -387,10 +399,18 @@ impl ViewerApp {
                 } else {
                     d
                 };
+                // Only characters: a folder of them also holds sample sets,
+                // points and correspondences, which the viewer cannot load.
                 let mut v: Vec<PathBuf> = std::fs::read_dir(&d)
                     .map(|rd| {
                         rd.filter_map(|e| e.ok().map(|e| e.path()))
                             .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                            .filter(|p| {
+                                matches!(
+                                    mimic_formats::Kind::infer(p),
+                                    Ok(mimic_formats::Kind::Character)
+                                )
+                            })
                             .collect()
                     })
                     .unwrap_or_default();
@@ -511,6 +531,7 @@ impl ViewerApp {
                 }
             }
             Action::Redraw => self.dirty = true,
+            Action::ToggleHelp => self.help_open = !self.help_open,
         }
     }
 
@@ -862,6 +883,7 @@ impl ViewerApp {
             self.banner_ui(ui);
             self.views_ui(ui);
         });
+        help_window(ui.ctx(), &mut self.help_open);
         if let Some(n) = self.quit_after {
             if self.frames >= n && !self.quit_sent {
                 self.quit_sent = true;
@@ -877,6 +899,10 @@ impl ViewerApp {
     }
 
     fn shortcuts(&mut self, ui: &mut egui::Ui) {
+        // F1 works even while a text field has the keyboard.
+        if ui.input_mut(|i| i.consume_key(egui::Modifiers::NONE, egui::Key::F1)) {
+            self.apply(Action::ToggleHelp);
+        }
         if ui.ctx().egui_wants_keyboard_input() {
             return;
         }
@@ -1378,6 +1404,24 @@ impl Drop for ViewerApp {
 
 /// The top bar. Edits of plain settings (overlays, recording path) go straight
 /// into `c`; what the worker or the character must hear about is returned.
+/// The shortcuts, in a window like the annotator's F1 help.
+fn help_window(ctx: &egui::Context, open: &mut bool) {
+    egui::Window::new("Help: viewer")
+        .open(open)
+        .resizable(false)
+        .show(ctx, |ui| {
+            egui::Grid::new("viewer_shortcuts")
+                .striped(true)
+                .show(ui, |ui| {
+                    for (k, what) in SHORTCUTS {
+                        ui.monospace(*k);
+                        ui.label(*what);
+                        ui.end_row();
+                    }
+                });
+        });
+}
+
 pub fn controls_ui(
     ui: &mut egui::Ui,
     c: &mut Controls,
@@ -1433,6 +1477,10 @@ pub fn controls_ui(
             !recording,
             egui::Checkbox::new(&mut c.record_side_by_side, "side by side"),
         );
+        ui.separator();
+        if ui.button("Help").on_hover_text("F1").clicked() {
+            out.push(Action::ToggleHelp);
+        }
     });
     out
 }
