@@ -5,7 +5,8 @@ here by a smooth warp, as a starting point to correct by hand (or to use as
 they are):
 
 1. Correspondence: which character landmarks stand for which face points
-   (a file, or equal names, or -- failing both -- a bounding-box fit).
+   (a file, else the character's own ``correspondence`` ties, else equal
+   names, or -- failing all -- a bounding-box fit).
 2. The face model's mean is placed onto the character by the similarity that
    fits its corresponding points onto the character's (eq. 16-17), and a
    thin-plate spline ``φ`` takes the placed points onto the character's

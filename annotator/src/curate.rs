@@ -1116,7 +1116,11 @@ impl CurateMode {
                 };
                 if ui
                     .button("Re-run tracker from here")
-                    .on_hover_text(hint)
+                    // Wrapped, so that at the window's right edge it stays inside.
+                    .on_hover_ui(|ui| {
+                        ui.set_max_width(220.0);
+                        ui.add(egui::Label::new(hint).wrap());
+                    })
                     .clicked()
                 {
                     if let Err(e) = self.start_rerun() {
