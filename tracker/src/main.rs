@@ -18,6 +18,8 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
+// One value per run, parsed once: its size costs nothing worth a Box.
+#[allow(clippy::large_enum_variant)]
 enum Command {
     /// Compute a person's reference jets from an image and its marked points.
     Enroll(cli::enroll::EnrollArgs),
