@@ -206,13 +206,15 @@ def cmd_prefill(args, out, err):
     _formats.get("write_character")(args.output, character)
     if replaced:
         print(
-            f"modeler: warning: {args.mean_sketch}: sketches {', '.join(replaced)} were edited "
-            f"by hand and are replaced (--replace-edited)",
+            f"modeler: warning: {args.mean_sketch}: sketches {', '.join(replaced)} count as "
+            f"edited (flagged, or without a flag differing from the mean) and are replaced "
+            f"(--replace-edited)",
             file=err,
         )
     if kept:
         print(
-            f"{args.output}: kept {len(kept)} edited sketches ({', '.join(kept)}); --replace-edited pre-fills them too",
+            f"{args.output}: kept {len(kept)} edited sketches ({', '.join(kept)}: flagged "
+            f"edited, or without a flag differing from the mean); --replace-edited pre-fills them too",
             file=out,
         )
     filled = 2 * model.m - len(kept)

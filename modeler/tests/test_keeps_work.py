@@ -71,7 +71,7 @@ def test_the_flag_decides_over_the_landmarks(tmp_path, model):
     o = mf.read_character(tmp_path / "o.json")
     assert not np.allclose(o.sketch("+1").landmarks, hand)
     assert np.array_equal(o.sketch("-1").landmarks, x0) and o.sketch("-1").edited is True
-    assert "(-1)" in out
+    assert "kept 1 edited sketches (-1:" in out
 
 
 def test_in_place_run_keeps_numbered_backups(tmp_path, model):
