@@ -232,6 +232,13 @@ fn load(args: &TrackArgs) -> CliResult<Setup> {
     if args.save_enrollment.is_some() && (args.enrollment.is_some() || args.no_fit) {
         return Err("--save-enrollment writes what was learnt from the video: it needs neither --enrollment nor --no-fit".into());
     }
+    // Addresses first: a typo is said before the models load, not after.
+    if let Some(t) = &args.stream {
+        sink::parse_udp("--stream", t, None)?;
+    }
+    if let Some(t) = &args.osc {
+        sink::parse_udp("--osc", t, Some(mimic_tracker::osc::DEFAULT_PORT))?;
+    }
     let mut params = TrackerParams {
         mouth: !args.no_mouth,
         recentre_model: !args.keep_model_mean,
