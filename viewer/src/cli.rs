@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use clap::Parser;
 use mimic_tracker::face::finder::FacePick;
 use mimic_tracker::load::{ModelChoice, TrackerFiles};
+use mimic_tracker::sink::parse_udp;
 
 /// Live preview of tracking and imitation, locally or over UDP.
 #[derive(Parser, Debug, Clone, Default)]
@@ -51,6 +52,12 @@ pub struct Args {
     /// `tracker track … --stream udp://HOST:PORT` arriving at this address.
     #[arg(long, value_name = "udp://HOST:PORT")]
     pub listen: Option<String>,
+    /// Send every tracked frame as a FaceOSC-compatible OSC bundle to
+    /// udp://HOST[:PORT] (port 8338, FaceOSC's, when left out): FaceOSC's
+    /// addresses and units, and /mimic/e, /mimic/confidence (formats/SPEC.md,
+    /// "OSC output"). Local tracking only.
+    #[arg(long, value_name = "udp://HOST[:PORT]")]
+    pub osc: Option<String>,
     /// Remote mode: the size of the sender's video frames, to compare bytes per frame.
     #[arg(long, value_name = "WxH", default_value = "360x288", value_parser = parse_size)]
     pub frame_size: (u32, u32),
@@ -106,24 +113,6 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((w, h))
 }
 
-/// `udp://HOST:PORT` → `HOST:PORT`.
-pub fn parse_udp(flag: &str, target: &str) -> Result<String, String> {
-    let addr = target
-        .strip_prefix("udp://")
-        .ok_or_else(|| format!("{flag} {target}: expected udp://HOST:PORT"))?;
-    if addr
-        .rsplit_once(':')
-        .and_then(|(h, p)| (!h.is_empty()).then_some(p))
-        .and_then(|p| p.parse::<u16>().ok())
-        .is_none()
-    {
-        return Err(format!(
-            "{flag} {target}: expected udp://HOST:PORT with a host and a port number"
-        ));
-    }
-    Ok(addr.to_string())
-}
-
 impl Args {
     /// What the tracker is made of (`mimic_tracker::load::load_tracker`).
     pub fn tracker_files(&self) -> TrackerFiles {
@@ -156,16 +145,22 @@ impl Args {
             (Some(_), Some(_)) => Err("give either INPUT (track locally) or --listen udp://HOST:PORT (remote mode), not both".into()),
             (None, None) => Err("nothing to show: give INPUT (a video, a folder of images or camera:N) or --listen udp://HOST:PORT".into()),
             (None, Some(l)) => {
-                parse_udp("--listen", l)?;
+                parse_udp("--listen", l, None)?;
                 if self.bench.is_some() {
                     return Err("--bench runs a local INPUT, not --listen".into());
                 }
                 if self.save_enrollment.is_some() || self.enrollment.is_some() || self.no_fit {
                     return Err("--enrollment, --save-enrollment and --no-fit are for tracking a local INPUT, not --listen".into());
                 }
+                if self.osc.is_some() {
+                    return Err("--osc sends what is tracked here: it is for a local INPUT, not --listen".into());
+                }
                 Ok(())
             }
-            (Some(_), None) => Ok(()),
+            (Some(_), None) => match &self.osc {
+                Some(o) => parse_udp("--osc", o, Some(mimic_tracker::osc::DEFAULT_PORT)).map(|_| ()),
+                None => Ok(()),
+            },
         };
         r?;
         if self.save_enrollment.is_some() && (self.enrollment.is_some() || self.no_fit) {
@@ -183,5 +178,39 @@ impl Args {
             mimic_tracker::sink::encoder_for(p).map_err(|e| format!("--record: {e}"))?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn local(osc: &str) -> Args {
+        Args {
+            input: Some("clip.webm".into()),
+            osc: Some(osc.into()),
+            fps: 25.0,
+            ..Args::default()
+        }
+    }
+
+    #[test]
+    fn osc_takes_a_udp_address_with_or_without_a_port_and_only_when_tracking_here() {
+        assert_eq!(local("udp://127.0.0.1").validate(), Ok(()));
+        assert_eq!(local("udp://[::1]:9000").validate(), Ok(()));
+        let e = local("tcp://127.0.0.1:8338").validate().unwrap_err();
+        assert!(
+            e.starts_with("--osc tcp://127.0.0.1:8338: expected udp://HOST[:PORT]"),
+            "{e}"
+        );
+        let e = local("udp://127.0.0.1:port").validate().unwrap_err();
+        assert!(e.contains("with a port number"), "{e}");
+        let remote = Args {
+            input: None,
+            listen: Some("udp://127.0.0.1:9000".into()),
+            ..local("udp://127.0.0.1")
+        };
+        let e = remote.validate().unwrap_err();
+        assert!(e.contains("--osc") && e.contains("not --listen"), "{e}");
     }
 }

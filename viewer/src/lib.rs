@@ -67,11 +67,20 @@ pub fn load_local(args: &cli::Args, input: &str) -> Result<LocalSetup, String> {
         notices.push("no enrollment: the face is found and fitted by the person-independent fit, and the person is enrolled from the video itself".into());
     }
     let lines = loaded.scheme.lines.clone();
+    let osc = match &args.osc {
+        Some(target) => Some(mimic_tracker::sink::OscSender::connect(
+            "--osc",
+            target,
+            &loaded.scheme,
+        )?),
+        None => None,
+    };
     let tracking = Tracking {
         tracker,
         scheme: loaded.scheme,
         source: input.to_string(),
         enrollment: files.enrollment.clone(),
+        osc,
     };
     Ok(LocalSetup {
         tracking: Some(tracking),
@@ -181,7 +190,7 @@ pub fn remote_app(
     listen: &str,
     waker: Option<Waker>,
 ) -> Result<ViewerApp, String> {
-    let addr = cli::parse_udp("--listen", listen)?;
+    let addr = mimic_tracker::sink::parse_udp("--listen", listen, None)?;
     let (model, mut notices) = remote_model(args)?;
     let (character, more) =
         assets::load_character(args.character.as_deref(), &assets::asset_dirs())?;

@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 use mimic_formats::Scheme;
 use mimic_tracker::auto::{AutoResult, FaceTracker, Mode};
 use mimic_tracker::pipeline::{FrameResult, FrameView};
+use mimic_tracker::sink::OscSender;
 use mimic_tracker::source::{Frame, FrameSource};
 
 /// Opens (and, for looping, re-opens) the input.
@@ -41,6 +42,9 @@ pub struct Tracking {
     pub source: String,
     /// The enrollment the user gave, if any (then nothing is learnt).
     pub enrollment: Option<PathBuf>,
+    /// `--osc`: every tracked frame as an OSC bundle, sent from this thread so that
+    /// a slow window drops none.
+    pub osc: Option<OscSender>,
 }
 
 impl Tracking {
@@ -373,8 +377,16 @@ impl Run {
                 height: frame.height as usize,
                 data: &frame.rgb,
             };
-            let (result, front) = match self.tracking.as_mut().map(|t| t.tracker.track_view(view)) {
-                Some((r, a)) => (Some(r), a.as_ref().map(FrontEnd::from)),
+            let (result, front) = match self.tracking.as_mut() {
+                Some(t) => {
+                    let (r, a) = t.tracker.track_view(view);
+                    if let Some(o) = t.osc.as_mut() {
+                        // The character is imitated on the window's thread: no
+                        // /mimic/character from here.
+                        o.send(&r, None);
+                    }
+                    (Some(r), a.as_ref().map(FrontEnd::from))
+                }
                 None => (None, None),
             };
             let track_ms = t1.elapsed().as_secs_f64() * 1e3;
