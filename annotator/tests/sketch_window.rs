@@ -376,7 +376,57 @@ fn sketch_authors_a_character_from_scratch_prefills_builds_saves() {
     assert_eq!(c.correspondence.as_ref().unwrap().pairs.len(), 5);
     assert_eq!(c.sketch(Slot::Plus(2)).unwrap().edited, Some(true));
     assert_eq!(c.sketch(Slot::Plus(1)).unwrap().edited, Some(false));
+    // The live preview, driven by a track: e_3 from -3σ to +3σ over 2 s.
+    let track = dir.path().join("t.csv");
+    let sig3 = h.state().face_sigma()[2];
+    let rows = (0..=20)
+        .map(|i| {
+            let mut e = vec![0.0; model.m()];
+            e[2] = sig3 * (-3.0 + 0.3 * i as f64);
+            let mut r = mimic_formats::TrackRow::lost(i, i as f64 * 0.1, 1.0, 38, model.m());
+            r.success = true;
+            r.points = model.mean.clone();
+            r.expression = e;
+            r
+        })
+        .collect();
+    let t = mimic_formats::Track {
+        header: mimic_formats::TrackHeader::new(&model.scheme, model.m()),
+        has_pose: false,
+        has_point_confidence: false,
+        rows,
+    };
+    t.write(&track).unwrap();
+    h.state_mut().track_input = track.display().to_string();
     h.run();
+    h.get_by_label("Play track").click();
+    // (It repaints while it plays: step, not run.)
+    h.step();
+    h.step();
+    assert!(h.state().playback.is_some(), "{}", h.state().status.text);
+    h.state_mut().playback_at(0.0);
+    let low = h.state_mut().preview_shape().unwrap();
+    h.state_mut().playback_at(1.95);
+    let high = h.state_mut().preview_shape().unwrap();
+    assert!(
+        (h.state().preview_e[2] - 2.7 * sig3).abs() < 1e-9,
+        "{:?}",
+        h.state().preview_e
+    );
+    let moved: f64 = low
+        .iter()
+        .zip(&high)
+        .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+        .sum::<f64>()
+        / low.len() as f64;
+    assert!(
+        moved > 1.0,
+        "the preview does not move with the track ({moved:.3} px)"
+    );
+    h.get_by_label("Stop").click();
+    h.step();
+    h.run();
+    assert!(h.state().playback.is_none());
     snapshot(&mut h, "sketch_authored");
     if let Some(keep) = std::env::var_os("MIMIC_SKETCH_KEEP") {
         // For screenshots under Xvfb: the authored character, model path absolute.
@@ -636,4 +686,60 @@ fn sketch_layout_fits_1024x700_and_1280x800() {
         h.run();
         snapshot(&mut h, &format!("sketch_{w}x{hgt}"));
     }
+}
+
+/// Open and Save as: the typed path's buttons, and the native dialogs, which
+/// come back empty where none can be shown (a bare X server, a test) and say so.
+#[test]
+fn open_and_save_as_by_path_and_by_dialog() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = default_model();
+    let other = dir.path().join("other.json");
+    let mut m = SketchMode::open(other.clone(), model.clone(), None).unwrap();
+    m.add_landmark([1.0, 2.0]);
+    m.add_landmark([3.0, 4.0]);
+    m.save().unwrap();
+    let mut h = harness(
+        SketchMode::open(dir.path().join("first.json"), model, None).unwrap(),
+        [1024.0, 700.0],
+    );
+    h.state_mut().add_landmark([5.0, 5.0]);
+    h.state_mut().path_input = other.display().to_string();
+    h.run();
+    // Unsaved edits: Open refuses (they stay autosaved).
+    h.get_by_label("Open").click();
+    h.run();
+    assert!(
+        h.state().status.error && h.state().status.text.contains("unsaved"),
+        "{}",
+        h.state().status.text
+    );
+    assert_eq!(h.state().file, dir.path().join("first.json"));
+    h.state_mut().undo();
+    h.state_mut().dirty = false;
+    h.get_by_label("Open").click();
+    h.run();
+    assert_eq!(h.state().file, other, "{}", h.state().status.text);
+    assert_eq!(h.state().doc.landmarks.len(), 2);
+    // The dialog: nothing to show it with here, so it comes back empty.
+    h.get_by_label("Save as…").click();
+    h.run();
+    for _ in 0..500 {
+        if h.state().dialog.is_none() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.step();
+    }
+    if h.state().dialog.is_some() {
+        eprintln!("skipped the dialog part: a file dialog is open on this desktop");
+        return;
+    }
+    h.run();
+    assert!(
+        h.state().status.text.contains("no file chosen"),
+        "{}",
+        h.state().status.text
+    );
+    assert_eq!(h.state().file, other);
 }

@@ -10,6 +10,7 @@
 //! [`preview`] (the built character, drawn by the tracker's renderer).
 
 pub mod canvas;
+pub mod dialog;
 pub mod doc;
 pub mod edit;
 pub mod modeler;
@@ -130,6 +131,11 @@ pub struct SketchMode {
     pub face_geom: Option<(Rect, Vec<egui::Pos2>)>,
     pub modeler: ModelerCommand,
     pub job: Option<modeler::Job>,
+    /// The track path typed for the preview, and the track playing.
+    pub track_input: String,
+    pub playback: Option<preview::Playback>,
+    /// A native file dialog in flight.
+    pub dialog: Option<dialog::Dialog>,
     preview: preview::PreviewCache,
     pub layout: Layout,
     scroll_to_slot: bool,
@@ -314,6 +320,9 @@ impl SketchMode {
             face_geom: None,
             modeler: modeler::find_modeler(),
             job: None,
+            dialog: None,
+            track_input: String::new(),
+            playback: None,
             preview: Default::default(),
             layout: Layout::default(),
             scroll_to_slot: false,
@@ -570,6 +579,7 @@ impl SketchMode {
             }
         }
         self.poll_job(ui.ctx());
+        self.poll_dialog(ui.ctx());
         self.handle_keys(ui);
         egui::Panel::top("sketch_top").show(ui, |ui| self.toolbar(ui));
         egui::Panel::bottom("sketch_status").show(ui, |ui| self.status.ui(ui));
@@ -584,6 +594,57 @@ impl SketchMode {
         let r = egui::CentralPanel::default().show(ui, |ui| self.canvas_ui(ui));
         self.layout.canvas = r.response.rect;
         common::help_window(ui.ctx(), &mut self.help_open, "sketch", SHORTCUTS);
+    }
+
+    /// Opens another character in this window (refused while there are
+    /// unsaved edits, which stay autosaved); its model is the one it names,
+    /// else this one.
+    pub fn open_other(&mut self, path: &Path) -> Result<(), String> {
+        if self.dirty {
+            return Err(
+                "there are unsaved edits (autosaved): Save them first, or undo them".into(),
+            );
+        }
+        let model = model_of(path).unwrap_or_else(|_| self.model_path.clone());
+        *self = SketchMode::open(path.to_path_buf(), model, None)?;
+        Ok(())
+    }
+
+    /// Starts a native dialog (see [`dialog`]).
+    pub fn ask(&mut self, ask: dialog::Ask) {
+        if self.dialog.is_none() {
+            let name = self
+                .file
+                .file_name()
+                .map(|n| n.to_string_lossy().to_string())
+                .unwrap_or_default();
+            self.dialog = Some(dialog::Dialog::start(
+                ask,
+                std::path::absolute(&self.dir).unwrap_or(self.dir.clone()),
+                name,
+            ));
+        }
+    }
+
+    fn poll_dialog(&mut self, ctx: &egui::Context) {
+        let Some(d) = &self.dialog else { return };
+        let Some(answer) = d.poll() else {
+            ctx.request_repaint_after(std::time::Duration::from_millis(100));
+            return;
+        };
+        let ask = d.ask;
+        self.dialog = None;
+        let r = match (ask, answer) {
+            (_, None) => {
+                self.status.info("no file chosen (where no file dialog can be shown, type the path in the field and use Open or Save as)");
+                return;
+            }
+            (dialog::Ask::Open, Some(p)) => self.open_other(&p),
+            (dialog::Ask::SaveAs, Some(p)) => self.save_as(&p).map(|_| ()),
+        };
+        if let Err(e) = r {
+            self.status.error(e);
+        }
     }
 
     fn texture(&mut self, ctx: &egui::Context, rel: &str) -> Option<egui::TextureId> {

@@ -158,15 +158,39 @@ impl SketchMode {
         }
         ui.add(egui::TextEdit::singleline(&mut self.path_input).desired_width(180.0))
             .on_hover_text("the character file (Save as writes here)");
+        let typed = std::path::PathBuf::from(self.path_input.trim());
+        if ui
+            .button("Open")
+            .on_hover_text("open the character file named on the left")
+            .clicked()
+        {
+            if let Err(e) = self.open_other(&typed) {
+                self.status.error(format!("not opened: {e}"));
+            }
+        }
         if ui
             .button("Save as")
             .on_hover_text("save to the file named on the left")
             .clicked()
         {
-            let p = std::path::PathBuf::from(self.path_input.trim());
-            if let Err(e) = self.save_as(&p) {
+            if let Err(e) = self.save_as(&typed) {
                 self.status.error(format!("not saved: {e}"));
             }
+        }
+        let idle = self.dialog.is_none();
+        if ui
+            .add_enabled(idle, egui::Button::new("Open…"))
+            .on_hover_text("choose a character file in a dialog")
+            .clicked()
+        {
+            self.ask(super::dialog::Ask::Open);
+        }
+        if ui
+            .add_enabled(idle, egui::Button::new("Save as…"))
+            .on_hover_text("choose where to save in a dialog")
+            .clicked()
+        {
+            self.ask(super::dialog::Ask::SaveAs);
         }
         if ui.button("Help").on_hover_text("F1").clicked() {
             self.help_open = !self.help_open;
@@ -217,6 +241,7 @@ impl SketchMode {
         egui::ScrollArea::vertical()
             .auto_shrink([false, false])
             .show(ui, |ui| {
+                self.track_controls(ui);
                 self.preview_controls(ui);
                 ui.separator();
                 self.landmark_panel(ui);

@@ -10,6 +10,24 @@ use mimic_tracker::model::imitation::{imitation_from_sketches, SketchOptions};
 
 use super::{draw_strokes, SketchMode};
 
+/// A track's expressions playing in the preview (`e` of its tracked rows, in
+/// the face model's units, at the track's timestamps).
+pub struct Playback {
+    pub path: String,
+    rows: Vec<(f64, Vec<f64>)>,
+    start: std::time::Instant,
+}
+
+impl Playback {
+    /// The expression at `t` seconds from the start (looping).
+    pub fn at(&self, t: f64) -> &[f64] {
+        let (t0, t1) = (self.rows[0].0, self.rows[self.rows.len() - 1].0);
+        let t = t0 + if t1 > t0 { t.rem_euclid(t1 - t0) } else { 0.0 };
+        let i = self.rows.partition_point(|r| r.0 <= t).saturating_sub(1);
+        &self.rows[i].1
+    }
+}
+
 /// The loaded character of the current Build and its last picture.
 #[derive(Default)]
 pub struct PreviewCache {
@@ -19,6 +37,68 @@ pub struct PreviewCache {
 }
 
 impl SketchMode {
+    /// Plays a track's expressions in the preview (a track of this model: m
+    /// expression columns).
+    pub fn play_track(&mut self, path: &str) -> Result<usize, String> {
+        let t = mimic_formats::Track::read(path.trim(), None).map_err(|e| e.to_string())?;
+        if t.header.m != self.model.m() {
+            return Err(format!(
+                "{}: has {} expression columns, the model {}",
+                path.trim(),
+                t.header.m,
+                self.model.m()
+            ));
+        }
+        let rows: Vec<(f64, Vec<f64>)> = t
+            .rows
+            .into_iter()
+            .filter(|r| r.success)
+            .map(|r| (r.timestamp, r.expression))
+            .collect();
+        if rows.is_empty() {
+            return Err(format!("{}: no tracked frame", path.trim()));
+        }
+        let n = rows.len();
+        self.playback = Some(Playback {
+            path: path.trim().to_string(),
+            rows,
+            start: std::time::Instant::now(),
+        });
+        Ok(n)
+    }
+
+    /// Sets the preview's expression from the playing track at `t` seconds.
+    pub fn playback_at(&mut self, t: f64) {
+        if let Some(p) = &self.playback {
+            self.preview_e = p.at(t).to_vec();
+        }
+    }
+
+    pub(super) fn track_controls(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.track_input).desired_width(150.0))
+                .on_hover_text("a track (tracker track … -o T.csv) made with this model");
+            if self.playback.is_some() {
+                if ui.button("Stop").clicked() {
+                    self.playback = None;
+                }
+            } else if ui.button("Play track").clicked() {
+                let p = self.track_input.clone();
+                match self.play_track(&p) {
+                    Ok(n) => self
+                        .status
+                        .info(format!("playing {n} frames of {} in the preview", p.trim())),
+                    Err(e) => self.status.error(e),
+                }
+            }
+        });
+        if let Some(p) = &self.playback {
+            let t = p.start.elapsed().as_secs_f64();
+            self.playback_at(t);
+            ui.ctx().request_repaint();
+        }
+    }
+
     /// The built character, made as the viewer makes it, while the Build is current.
     pub fn loaded_preview(&mut self) -> Option<Result<&LoadedCharacter, String>> {
         let im = self.doc.current_imitation()?.clone();
