@@ -76,6 +76,9 @@ enum Command {
         /// Character name (new characters).
         #[arg(long)]
         name: Option<String>,
+        /// The slot shown first: mean, +k or -k.
+        #[arg(long)]
+        slot: Option<String>,
     },
 }
 
@@ -115,12 +118,25 @@ fn run(cli: Cli) -> Result<(), String> {
             character,
             model,
             name,
+            slot,
         } => {
             let model = match model {
                 Some(m) => m,
                 None => sketch::model_of(&character)?,
             };
-            Mode::Sketch(Box::new(sketch::SketchMode::open(character, model, name)?))
+            let mut m = sketch::SketchMode::open(character, model, name)?;
+            if let Some(text) = slot {
+                let k = mimic_formats::Slot::parse(&text)
+                    .and_then(|sl| m.slots.iter().position(|x| *x == sl))
+                    .ok_or_else(|| {
+                        format!(
+                            "--slot: expected mean, +k or -k with k in 1..{}; found '{text}'",
+                            m.model.m()
+                        )
+                    })?;
+                m.set_slot(k);
+            }
+            Mode::Sketch(Box::new(m))
         }
     };
     let (w, h) = cli

@@ -76,8 +76,12 @@ impl SketchMode {
 
     pub(super) fn track_controls(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
-            ui.add(egui::TextEdit::singleline(&mut self.track_input).desired_width(150.0))
-                .on_hover_text("a track (tracker track … -o T.csv) made with this model");
+            ui.add(
+                egui::TextEdit::singleline(&mut self.track_input)
+                    .hint_text("track.csv")
+                    .desired_width(150.0),
+            )
+            .on_hover_text("a track (tracker track … -o T.csv) made with this model");
             if self.playback.is_some() {
                 if ui.button("Stop").clicked() {
                     self.playback = None;
