@@ -52,101 +52,106 @@ fn main() {
         (360, 288, 300),
         (640, 480, 100),
     ] {
-        let img = frame(w, h, 7);
-        let t0 = Instant::now();
-        let mut tr = JetTransform::new(w, h, &params);
-        let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let mut field = tr.new_field();
-        for _ in 0..10 {
-            tr.transform_into(&img, &mut field);
-        }
-        let mut times = Vec::with_capacity(reps);
-        for _ in 0..reps {
-            let t = Instant::now();
-            tr.transform_into(black_box(&img), &mut field);
-            times.push(t.elapsed().as_secs_f64());
-        }
-        let t_transform = median(times);
-
-        // Lookups at random sub-pixel points, in batches.
-        let mut rng = Lcg(3);
-        let pts: Vec<(f32, f32)> = (0..4096)
-            .map(|_| {
-                (
-                    rng.next_f32() * (w - 1) as f32,
-                    rng.next_f32() * (h - 1) as f32,
-                )
-            })
-            .collect();
-        let mut batch = Vec::new();
-        for _ in 0..30 {
-            let t = Instant::now();
-            let mut acc = 0.0f32;
-            for &(x, y) in &pts {
-                acc += black_box(field.jet_at(x, y)).0[7].re;
-            }
-            black_box(acc);
-            batch.push(t.elapsed().as_secs_f64() / pts.len() as f64);
-        }
-        let t_lookup = median(batch);
-        // The search's pattern: 38 feature points, ~50 probes each within ±8 px.
-        let mut cl = Vec::new();
-        for _ in 0..38 {
-            let (cx, cy) = (
-                20.0 + rng.next_f32() * (w - 41) as f32,
-                20.0 + rng.next_f32() * (h - 41) as f32,
-            );
-            for _ in 0..50 {
-                cl.push((
-                    cx + 16.0 * rng.next_f32() - 8.0,
-                    cy + 16.0 * rng.next_f32() - 8.0,
-                ));
-            }
-        }
-        let mut batch = Vec::new();
-        for _ in 0..30 {
-            let t = Instant::now();
-            let mut acc = 0.0f32;
-            for &(x, y) in &cl {
-                acc += black_box(field.jet_at(x, y)).0[7].re;
-            }
-            black_box(acc);
-            batch.push(t.elapsed().as_secs_f64() / cl.len() as f64);
-        }
-        let t_clustered = median(batch);
-
-        let mut worst = 0.0f64;
-        for &(x, y) in pts
-            .iter()
-            .filter(|p| p.0 > 20.0 && p.1 > 20.0 && p.0 < w as f32 - 21.0 && p.1 < h as f32 - 21.0)
-            .take(4)
-        {
-            let (a, b) = (field.jet_at(x, y), jet_direct(&img, x, y, &params));
-            let num: f64 =
-                a.0.iter()
-                    .zip(&b.0)
-                    .map(|(p, q)| ((p - q).norm() as f64).powi(2))
-                    .sum();
-            worst = worst.max(num.sqrt() / b.norm() as f64);
-        }
-        let (nx, ny) = tr.fft_size();
-        let grids: Vec<String> = (0..4)
-            .map(|nu| format!("{:.2}", tr.grid_spacing(nu).0))
-            .collect();
-        println!(
-            "{w:>4}x{h:<4} transform {:8.1} µs   jet_at {:6.1} ns random, {:6.1} ns clustered   (FFT {nx}x{ny}, grid spacing {} px, plan {:.1} ms, worst rel. error {:.1e})",
-            t_transform * 1e6,
-            t_lookup * 1e9,
-            t_clustered * 1e9,
-            grids.join("/"),
-            plan_ms,
-            worst
-        );
+        time_frame_size(w, h, reps, &params);
     }
+    time_similarity(&params);
+    time_warp();
+}
 
-    // Eq. 5 on normalised jets and on raw jets.
+/// The transform of a `w × h` frame (median of `reps`), jet lookups at random and
+/// at clustered points, and the worst error against the direct convolution.
+fn time_frame_size(w: usize, h: usize, reps: usize, params: &GaborParams) {
+    let img = frame(w, h, 7);
+    let t0 = Instant::now();
+    let mut tr = JetTransform::new(w, h, params);
+    let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let mut field = tr.new_field();
+    for _ in 0..10 {
+        tr.transform_into(&img, &mut field);
+    }
+    let mut times = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let t = Instant::now();
+        tr.transform_into(black_box(&img), &mut field);
+        times.push(t.elapsed().as_secs_f64());
+    }
+    let t_transform = median(times);
+
+    // Lookups at random sub-pixel points, in batches.
+    let mut rng = Lcg(3);
+    let pts: Vec<(f32, f32)> = (0..4096)
+        .map(|_| {
+            (
+                rng.next_f32() * (w - 1) as f32,
+                rng.next_f32() * (h - 1) as f32,
+            )
+        })
+        .collect();
+    let t_lookup = time_lookups(&field, &pts);
+    // The search's pattern: 38 feature points, ~50 probes each within ±8 px.
+    let mut cl = Vec::new();
+    for _ in 0..38 {
+        let (cx, cy) = (
+            20.0 + rng.next_f32() * (w - 41) as f32,
+            20.0 + rng.next_f32() * (h - 41) as f32,
+        );
+        for _ in 0..50 {
+            cl.push((
+                cx + 16.0 * rng.next_f32() - 8.0,
+                cy + 16.0 * rng.next_f32() - 8.0,
+            ));
+        }
+    }
+    let t_clustered = time_lookups(&field, &cl);
+
+    let mut worst = 0.0f64;
+    for &(x, y) in pts
+        .iter()
+        .filter(|p| p.0 > 20.0 && p.1 > 20.0 && p.0 < w as f32 - 21.0 && p.1 < h as f32 - 21.0)
+        .take(4)
+    {
+        let (a, b) = (field.jet_at(x, y), jet_direct(&img, x, y, params));
+        let num: f64 =
+            a.0.iter()
+                .zip(&b.0)
+                .map(|(p, q)| ((p - q).norm() as f64).powi(2))
+                .sum();
+        worst = worst.max(num.sqrt() / b.norm() as f64);
+    }
+    let (nx, ny) = tr.fft_size();
+    let grids: Vec<String> = (0..4)
+        .map(|nu| format!("{:.2}", tr.grid_spacing(nu).0))
+        .collect();
+    println!(
+        "{w:>4}x{h:<4} transform {:8.1} µs   jet_at {:6.1} ns random, {:6.1} ns clustered   (FFT {nx}x{ny}, grid spacing {} px, plan {:.1} ms, worst rel. error {:.1e})",
+        t_transform * 1e6,
+        t_lookup * 1e9,
+        t_clustered * 1e9,
+        grids.join("/"),
+        plan_ms,
+        worst
+    );
+}
+
+/// Seconds per jet lookup at `pts` (median of 30 batches).
+fn time_lookups(field: &mimic_tracker::gabor::JetField, pts: &[(f32, f32)]) -> f64 {
+    let mut batch = Vec::new();
+    for _ in 0..30 {
+        let t = Instant::now();
+        let mut acc = 0.0f32;
+        for &(x, y) in pts {
+            acc += black_box(field.jet_at(x, y)).0[7].re;
+        }
+        black_box(acc);
+        batch.push(t.elapsed().as_secs_f64() / pts.len() as f64);
+    }
+    median(batch)
+}
+
+/// Eq. 5 on normalised jets and on raw jets.
+fn time_similarity(params: &GaborParams) {
     let img = frame(256, 256, 1);
-    let mut tr = JetTransform::new(256, 256, &params);
+    let mut tr = JetTransform::new(256, 256, params);
     let field = tr.transform(&img);
     let jets: Vec<Jet> = (0..1024)
         .map(|i| field.jet_at((i % 200) as f32 + 20.5, (i / 200) as f32 * 30.0 + 20.0))
@@ -175,7 +180,10 @@ fn main() {
         median(tn) * 1e9,
         median(tr_) * 1e9
     );
+}
 
+/// One warp of a 256×256 region out of a 640×480 frame.
+fn time_warp() {
     let big = frame(640, 480, 2);
     let t = SimilarityTransform::centered((320.0, 240.0), (128.0, 128.0), 1.3, 0.2);
     let mut out = GrayImage::new(256, 256);

@@ -8,7 +8,7 @@
 //! Keys: mouth, adapt, recheck_below, recheck_every, lost_below, detect_above,
 //! region, rms, span, level_lo, level_hi, views (frames joined by '+', enrolled
 //! as a bunch from the reference), stills (names in DATA/stills joined by '+',
-//! enrolled instead: other people), shift (start offset, px), and more: see `run`.
+//! enrolled instead: other people), shift (start offset, px), and more: see `parse_config`.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -97,16 +97,20 @@ fn main() {
     }
 }
 
-fn run(
-    config: &str,
-    frames: &[Frame],
-    truth: &[Option<Vec<[f64; 2]>>],
-    model: Option<mimic_tracker::model::ExpressionModel>,
-    scheme: &Scheme,
-    out: &str,
-    stills_dir: &Path,
-) -> String {
-    let (name, kv) = config.split_once(':').unwrap_or((config, ""));
+/// One configuration of the harness: the tracker's parameters and how it starts.
+struct DiagConfig {
+    params: TrackerParams,
+    /// Frames whose reference points enroll the person.
+    views: Vec<usize>,
+    use_model: bool,
+    /// Pixels added to both coordinates of the starting points.
+    shift: f64,
+    /// Annotated stills (other people) to enroll instead of the views.
+    stills: Vec<String>,
+}
+
+/// `key=value,…` of a configuration (`NAME:key=value,…`) over the defaults.
+fn parse_config(kv: &str) -> DiagConfig {
     let mut p = TrackerParams::default();
     let mut views = vec![0usize];
     let mut use_model = true;
@@ -145,6 +149,26 @@ fn run(
             _ => panic!("unknown key {k}"),
         }
     }
+    DiagConfig {
+        params: p,
+        views,
+        use_model,
+        shift,
+        stills,
+    }
+}
+
+/// The enrolled views: the video's frames `views` at their reference points, or
+/// the annotated `stills` when there are any.
+fn enroll(
+    views: &[usize],
+    stills: &[String],
+    frames: &[Frame],
+    truth: &[Option<Vec<[f64; 2]>>],
+    scheme: &Scheme,
+    stills_dir: &Path,
+    p: &TrackerParams,
+) -> Vec<(Vec<mimic_tracker::jet::Jet>, Vec<[f64; 2]>)> {
     let gabor = GaborParams::default();
     let gray = |f: &Frame| GrayImage::from_rgb8(f.width as usize, f.height as usize, &f.rgb);
     let enrolled: Vec<_> = views
@@ -152,7 +176,7 @@ fn run(
         .map(|&v| {
             let pts = truth[v].clone().expect("view has a reference");
             (
-                enroll_jets(&gray(&frames[v]), &pts, &p, &gabor).unwrap().0,
+                enroll_jets(&gray(&frames[v]), &pts, p, &gabor).unwrap().0,
                 pts,
             )
         })
@@ -178,10 +202,33 @@ fn run(
                 .placed()
                 .unwrap();
                 let pts = scheme.from_ibug68(&p68).unwrap();
-                (enroll_jets(&gray(&frame), &pts, &p, &gabor).unwrap().0, pts)
+                (enroll_jets(&gray(&frame), &pts, p, &gabor).unwrap().0, pts)
             })
             .collect();
     }
+    enrolled
+}
+
+fn run(
+    config: &str,
+    frames: &[Frame],
+    truth: &[Option<Vec<[f64; 2]>>],
+    model: Option<mimic_tracker::model::ExpressionModel>,
+    scheme: &Scheme,
+    out: &str,
+    stills_dir: &Path,
+) -> String {
+    let (name, kv) = config.split_once(':').unwrap_or((config, ""));
+    let DiagConfig {
+        params: p,
+        views,
+        use_model,
+        shift,
+        stills,
+    } = parse_config(kv);
+    let gabor = GaborParams::default();
+    let gray = |f: &Frame| GrayImage::from_rgb8(f.width as usize, f.height as usize, &f.rgb);
+    let enrolled = enroll(&views, &stills, frames, truth, scheme, stills_dir, &p);
     let reference = Reference::new(&enrolled, &p).unwrap();
     let mut t = Tracker::new(reference, if use_model { model } else { None }, p, gabor).unwrap();
     t.set_scheme(scheme);
