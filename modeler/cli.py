@@ -16,14 +16,8 @@ from . import _cmd_character, _cmd_face, _cmd_model, _formats
 from .errors import ModelerError
 
 
-def _parser():
-    p = argparse.ArgumentParser(
-        prog="modeler",
-        description="Expression models (Cao & Guo, section 3.1) and character imitation models (section 3.3).",
-    )
-    sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    sub.required = True
-
+def _add_build(sub):
+    """`modeler build`: samples -> expression model (`_cmd_model.cmd_build`)."""
     b = sub.add_parser(
         "build",
         help="build an expression model from samples",
@@ -58,6 +52,9 @@ def _parser():
     b.add_argument("-o", "--output", required=True, metavar="MODEL.npz")
     b.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
 
+
+def _add_report(sub):
+    """`modeler report`: tables and plots of a model (`_cmd_model.cmd_report`)."""
     r = sub.add_parser(
         "report",
         help="variance table, scree plot and eigen-expression sheet",
@@ -71,6 +68,9 @@ def _parser():
     r.add_argument("--worst", type=int, default=8, metavar="K", help="how many worst samples to show (default 8)")
     r.add_argument("-q", "--quiet", action="store_true")
 
+
+def _add_character(sub):
+    """`modeler character`: drawn sketches -> imitation model (`_cmd_character.cmd_character`)."""
     c = sub.add_parser(
         "character",
         help="derive a character's imitation model",
@@ -93,6 +93,9 @@ def _parser():
         "(sketches +k and -k equal the mean); by default that is an error",
     )
 
+
+def _add_prefill(sub):
+    """`modeler prefill`: a mean sketch -> all 2m+1 sketches (`_cmd_character.cmd_prefill`)."""
     f = sub.add_parser(
         "prefill",
         help="pre-fill a character's 2m sketches from its mean",
@@ -120,6 +123,9 @@ def _parser():
         help="pre-fill the slots edited by hand too (by default they are kept)",
     )
 
+
+def _add_character3d(sub):
+    """`modeler character3d`: meshes -> a dims = 3 character (`_cmd_character.cmd_character3d`)."""
     t = sub.add_parser(
         "character3d",
         help="a 3D (mesh) character and its imitation model",
@@ -143,6 +149,9 @@ def _parser():
     t.add_argument("--name", help="character name (default: the mesh's stem)")
     t.add_argument("-o", "--output", required=True, metavar="CHARACTER.json")
 
+
+def _add_render(sub):
+    """`modeler render`: a slot sheet or a track's frames (`_cmd_character.cmd_render`)."""
     d = sub.add_parser(
         "render",
         help="draw a character: slot sheet, or frames from a track",
@@ -159,6 +168,9 @@ def _parser():
     d.add_argument("--fps", type=float, help="MP4 frame rate (default: from the track's timestamps, else 25)")
     d.add_argument("-o", "--output", required=True, metavar="OUT")
 
+
+def _add_classify(sub):
+    """`modeler classify`: nearest-class-mean expression classes (`_cmd_face.cmd_classify`)."""
     k = sub.add_parser(
         "classify",
         help="expression classes: nearest class mean in e / sigma",
@@ -182,6 +194,10 @@ def _parser():
     )
     k.add_argument("--folds", type=int, default=5, metavar="K", help="cross-validation folds (default 5)")
     k.add_argument("-o", "--output", metavar="CLASSIFIER.json")
+
+
+def _add_fit_map(sub):
+    """`modeler fit-map`: the face-mesh -> iBUG-68 map (`_cmd_face.cmd_fit_map`)."""
     fm = sub.add_parser(
         "fit-map",
         help="learn the map from face-mesh vertices to the 68 iBUG points",
@@ -195,6 +211,25 @@ def _parser():
     fm.add_argument("--neighbours", type=int, default=16, metavar="K", help="vertices per point (default 16)")
     fm.add_argument("--ridge", type=float, default=1e-3, help="pull towards the published table (default 1e-3)")
     fm.add_argument("-o", "--output", required=True, metavar="FIT.npz")
+
+
+def _parser():
+    p = argparse.ArgumentParser(
+        prog="modeler",
+        description="Expression models (Cao & Guo, section 3.1) and character imitation models (section 3.3).",
+    )
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    # One function per subcommand; the order of the calls is the order
+    # `modeler --help` lists them in, so keep it.
+    _add_build(sub)
+    _add_report(sub)
+    _add_character(sub)
+    _add_prefill(sub)
+    _add_character3d(sub)
+    _add_render(sub)
+    _add_classify(sub)
+    _add_fit_map(sub)
     return p
 
 
