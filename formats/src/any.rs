@@ -7,8 +7,8 @@ use std::path::Path;
 use crate::compare::Tree;
 use crate::error::{read_file, Ctx, Result, FILE_FIELD};
 use crate::{
-    Character, Enrollment, ExpressionModel, LandmarkMap, Packet, Points, PointsFormat, Ref68,
-    SampleSet, Scheme, Track,
+    Character, Enrollment, EnrollmentView, ExpressionModel, Jet, LandmarkMap, Packet, Points,
+    PointsFormat, Ref68, SampleSet, Scheme, Track, TrackRow,
 };
 
 /// A kind of file, named as on the command line.
@@ -315,204 +315,218 @@ impl AnyFile {
     /// The content as a [`Tree`] for comparison. Schemes are compared whole,
     /// whether a file named a built-in or embedded it.
     pub fn tree(&self) -> Tree {
-        let scheme = |s: &Scheme| Tree::from_json(&s.to_value());
-        let with_scheme = |v: serde_json::Value, s: &Scheme| {
-            let mut t = Tree::from_json(&v);
-            if let Tree::Map(m) = &mut t {
-                for (k, x) in m.iter_mut() {
-                    if k == "scheme" {
-                        *x = scheme(s);
-                    }
-                }
-            }
-            t
-        };
         match self {
-            AnyFile::Scheme(s) => scheme(s),
-            AnyFile::Points(p) => with_scheme(p.to_value(), &p.scheme),
-            AnyFile::Samples(s) => with_scheme(s.to_value(), &s.scheme),
+            AnyFile::Scheme(s) => scheme_tree(s),
+            AnyFile::Points(p) => json_tree_with_scheme(p.to_value(), &p.scheme),
+            AnyFile::Samples(s) => json_tree_with_scheme(s.to_value(), &s.scheme),
             AnyFile::Character(c) => Tree::from_json(&c.to_value()),
-            AnyFile::Enrollment(e) => Tree::map(vec![
-                ("scheme", scheme(&e.scheme)),
-                (
-                    "views",
-                    Tree::List(
-                        e.views
-                            .iter()
-                            .map(|v| {
-                                Tree::map(vec![
-                                    (
-                                        "jets",
-                                        Tree::List(
-                                            v.jets
-                                                .iter()
-                                                .map(|j| {
-                                                    Tree::List(
-                                                        j.iter()
-                                                            .flat_map(|c| {
-                                                                [
-                                                                    Tree::F32(c.re as f64),
-                                                                    Tree::F32(c.im as f64),
-                                                                ]
-                                                            })
-                                                            .collect(),
-                                                    )
-                                                })
-                                                .collect(),
-                                        ),
-                                    ),
-                                    ("points", Tree::pts(&v.points)),
-                                    (
-                                        "image_size",
-                                        Tree::List(
-                                            v.image_size
-                                                .iter()
-                                                .map(|&s| Tree::I(s as i64))
-                                                .collect(),
-                                        ),
-                                    ),
-                                    ("jet_scale", Tree::F(v.jet_scale)),
-                                    ("source", Tree::S(v.source.clone())),
-                                    ("person", Tree::S(v.person.clone())),
-                                ])
-                            })
-                            .collect(),
-                    ),
-                ),
-                ("gabor_k", Tree::f64s(&e.gabor_k)),
-                ("gabor_phi", Tree::f64s(&e.gabor_phi)),
-                ("gabor_sigma", Tree::F(e.gabor_sigma)),
-            ]),
-            AnyFile::Model(m) => Tree::map(vec![
-                ("scheme", scheme(&m.scheme)),
-                ("mean", Tree::pts(&m.mean)),
-                (
-                    "eigen_expressions",
-                    Tree::List(m.eigen_expressions.iter().map(|e| Tree::pts(e)).collect()),
-                ),
-                ("eigenvalues", Tree::f64s(&m.eigenvalues)),
-                ("eigenvalues_all", Tree::f64s(&m.eigenvalues_all)),
-                ("variance_explained", Tree::F(m.variance_explained)),
-                ("weights", Tree::f64s(&m.weights)),
-                ("sample_count", Tree::I(m.sample_count as i64)),
-                (
-                    "sample_ids",
-                    m.sample_ids
-                        .as_ref()
-                        .map(|v| Tree::List(v.iter().map(|s| Tree::S(s.clone())).collect()))
-                        .unwrap_or(Tree::Null),
-                ),
-            ]),
-            AnyFile::LandmarkMap(l) => Tree::map(vec![
-                ("scheme", scheme(&l.scheme)),
-                ("source", Tree::S(l.source.clone())),
-                ("source_points", Tree::I(l.source_points as i64)),
-                (
-                    "indices",
-                    Tree::List(
-                        l.indices
-                            .iter()
-                            .map(|r| Tree::List(r.iter().map(|&i| Tree::I(i as i64)).collect()))
-                            .collect(),
-                    ),
-                ),
-                (
-                    "weights",
-                    Tree::List(l.weights.iter().map(|r| Tree::f64s(r)).collect()),
-                ),
-                ("sample_count", Tree::I(l.sample_count as i64)),
-                (
-                    "sample_ids",
-                    l.sample_ids
-                        .as_ref()
-                        .map(|v| Tree::List(v.iter().map(|s| Tree::S(s.clone())).collect()))
-                        .unwrap_or(Tree::Null),
-                ),
-            ]),
-            AnyFile::Track(t) => Tree::map(vec![
-                (
-                    "header",
-                    Tree::map(vec![
-                        ("scheme", Tree::S(t.header.scheme.clone())),
-                        ("n", Tree::I(t.header.n as i64)),
-                        ("m", Tree::I(t.header.m as i64)),
-                        ("model", Tree::opt_s(&t.header.model)),
-                        ("source", Tree::opt_s(&t.header.source)),
-                    ]),
-                ),
-                ("has_pose", Tree::B(t.has_pose)),
-                ("has_point_confidence", Tree::B(t.has_point_confidence)),
-                (
-                    "rows",
-                    Tree::List(
-                        t.rows
-                            .iter()
-                            .map(|r| {
-                                Tree::map(vec![
-                                    ("frame", Tree::I(r.frame as i64)),
-                                    ("timestamp", Tree::F(r.timestamp)),
-                                    ("confidence", Tree::F(r.confidence)),
-                                    ("success", Tree::B(r.success)),
-                                    ("points", Tree::pts(&r.points)),
-                                    ("expression", Tree::f64s(&r.expression)),
-                                    (
-                                        "pose",
-                                        r.pose
-                                            .map(|p| Tree::f64s(&[p.x, p.y, p.scale, p.roll]))
-                                            .unwrap_or(Tree::Null),
-                                    ),
-                                    (
-                                        "point_confidence",
-                                        r.point_confidence
-                                            .as_ref()
-                                            .map(|p| Tree::f64s(p))
-                                            .unwrap_or(Tree::Null),
-                                    ),
-                                ])
-                            })
-                            .collect(),
-                    ),
-                ),
-            ]),
-            AnyFile::Packet(p) => {
-                let f32s = |v: &[f32]| Tree::List(v.iter().map(|&x| Tree::F32(x as f64)).collect());
-                Tree::map(vec![
-                    ("success", Tree::B(p.success)),
-                    ("pose_valid", Tree::B(p.pose_valid)),
-                    ("sequence", Tree::I(p.sequence as i64)),
-                    ("timestamp", Tree::F(p.timestamp)),
-                    ("confidence", Tree::F32(p.confidence as f64)),
-                    ("pose", f32s(&p.pose)),
-                    (
-                        "points",
-                        Tree::List(p.points.iter().map(|q| f32s(q)).collect()),
-                    ),
-                    ("expression", f32s(&p.expression)),
-                    (
-                        "point_confidence",
-                        Tree::List(
-                            p.point_confidence
-                                .iter()
-                                .map(|&c| Tree::I(c as i64))
-                                .collect(),
-                        ),
-                    ),
-                ])
-            }
-            AnyFile::Ref68(r) => Tree::List(
-                r.frames
-                    .iter()
-                    .map(|f| {
-                        Tree::map(vec![
-                            ("frame", Tree::I(f.frame as i64)),
-                            ("found", Tree::B(f.found)),
-                            ("points", Tree::pts(&f.points)),
-                        ])
-                    })
-                    .collect(),
-            ),
+            AnyFile::Enrollment(e) => enrollment_tree(e),
+            AnyFile::Model(m) => model_tree(m),
+            AnyFile::LandmarkMap(l) => landmark_map_tree(l),
+            AnyFile::Track(t) => track_tree(t),
+            AnyFile::Packet(p) => packet_tree(p),
+            AnyFile::Ref68(r) => ref68_tree(r),
         }
     }
+}
+
+// The trees of `AnyFile::tree`, one function per kind. The JSON kinds go
+// through their `to_value`; the others (npz, packet, CSV) have no JSON form, so
+// their fields are spelled out here, named as in SPEC.md so that a difference
+// names the field a reader would look for.
+
+/// A scheme compared whole: its full JSON, whether a file named a built-in or
+/// embedded it.
+fn scheme_tree(s: &Scheme) -> Tree {
+    Tree::from_json(&s.to_value())
+}
+
+/// A JSON file's tree with its top-level `scheme` (a name or an embedded
+/// scheme on disk) replaced by the whole scheme it resolved to.
+fn json_tree_with_scheme(v: serde_json::Value, s: &Scheme) -> Tree {
+    let mut t = Tree::from_json(&v);
+    if let Tree::Map(m) = &mut t {
+        for (k, x) in m.iter_mut() {
+            if k == "scheme" {
+                *x = scheme_tree(s);
+            }
+        }
+    }
+    t
+}
+
+/// Optional string lists (`sample_ids`) are `Null` when absent, so that a
+/// missing list and an empty one differ.
+fn opt_strings_tree(v: &Option<Vec<String>>) -> Tree {
+    v.as_ref()
+        .map(|v| Tree::List(v.iter().map(|s| Tree::S(s.clone())).collect()))
+        .unwrap_or(Tree::Null)
+}
+
+fn enrollment_tree(e: &Enrollment) -> Tree {
+    Tree::map(vec![
+        ("scheme", scheme_tree(&e.scheme)),
+        (
+            "views",
+            Tree::List(e.views.iter().map(enrollment_view_tree).collect()),
+        ),
+        ("gabor_k", Tree::f64s(&e.gabor_k)),
+        ("gabor_phi", Tree::f64s(&e.gabor_phi)),
+        ("gabor_sigma", Tree::F(e.gabor_sigma)),
+    ])
+}
+
+fn enrollment_view_tree(v: &EnrollmentView) -> Tree {
+    Tree::map(vec![
+        ("jets", Tree::List(v.jets.iter().map(jet_tree).collect())),
+        ("points", Tree::pts(&v.points)),
+        (
+            "image_size",
+            Tree::List(v.image_size.iter().map(|&s| Tree::I(s as i64)).collect()),
+        ),
+        ("jet_scale", Tree::F(v.jet_scale)),
+        ("source", Tree::S(v.source.clone())),
+        ("person", Tree::S(v.person.clone())),
+    ])
+}
+
+/// A jet as its re, im pairs, each `F32` (the looser tolerance): jets are
+/// single precision.
+fn jet_tree(j: &Jet) -> Tree {
+    Tree::List(
+        j.iter()
+            .flat_map(|c| [Tree::F32(c.re as f64), Tree::F32(c.im as f64)])
+            .collect(),
+    )
+}
+
+fn model_tree(m: &ExpressionModel) -> Tree {
+    Tree::map(vec![
+        ("scheme", scheme_tree(&m.scheme)),
+        ("mean", Tree::pts(&m.mean)),
+        (
+            "eigen_expressions",
+            Tree::List(m.eigen_expressions.iter().map(|e| Tree::pts(e)).collect()),
+        ),
+        ("eigenvalues", Tree::f64s(&m.eigenvalues)),
+        ("eigenvalues_all", Tree::f64s(&m.eigenvalues_all)),
+        ("variance_explained", Tree::F(m.variance_explained)),
+        ("weights", Tree::f64s(&m.weights)),
+        ("sample_count", Tree::I(m.sample_count as i64)),
+        ("sample_ids", opt_strings_tree(&m.sample_ids)),
+    ])
+}
+
+fn landmark_map_tree(l: &LandmarkMap) -> Tree {
+    Tree::map(vec![
+        ("scheme", scheme_tree(&l.scheme)),
+        ("source", Tree::S(l.source.clone())),
+        ("source_points", Tree::I(l.source_points as i64)),
+        (
+            "indices",
+            Tree::List(
+                l.indices
+                    .iter()
+                    .map(|r| Tree::List(r.iter().map(|&i| Tree::I(i as i64)).collect()))
+                    .collect(),
+            ),
+        ),
+        (
+            "weights",
+            Tree::List(l.weights.iter().map(|r| Tree::f64s(r)).collect()),
+        ),
+        ("sample_count", Tree::I(l.sample_count as i64)),
+        ("sample_ids", opt_strings_tree(&l.sample_ids)),
+    ])
+}
+
+fn track_tree(t: &Track) -> Tree {
+    Tree::map(vec![
+        (
+            "header",
+            Tree::map(vec![
+                ("scheme", Tree::S(t.header.scheme.clone())),
+                ("n", Tree::I(t.header.n as i64)),
+                ("m", Tree::I(t.header.m as i64)),
+                ("model", Tree::opt_s(&t.header.model)),
+                ("source", Tree::opt_s(&t.header.source)),
+            ]),
+        ),
+        ("has_pose", Tree::B(t.has_pose)),
+        ("has_point_confidence", Tree::B(t.has_point_confidence)),
+        (
+            "rows",
+            Tree::List(t.rows.iter().map(track_row_tree).collect()),
+        ),
+    ])
+}
+
+/// One row; the optional columns are `Null` where the track has none.
+fn track_row_tree(r: &TrackRow) -> Tree {
+    Tree::map(vec![
+        ("frame", Tree::I(r.frame as i64)),
+        ("timestamp", Tree::F(r.timestamp)),
+        ("confidence", Tree::F(r.confidence)),
+        ("success", Tree::B(r.success)),
+        ("points", Tree::pts(&r.points)),
+        ("expression", Tree::f64s(&r.expression)),
+        (
+            "pose",
+            r.pose
+                .map(|p| Tree::f64s(&[p.x, p.y, p.scale, p.roll]))
+                .unwrap_or(Tree::Null),
+        ),
+        (
+            "point_confidence",
+            r.point_confidence
+                .as_ref()
+                .map(|p| Tree::f64s(p))
+                .unwrap_or(Tree::Null),
+        ),
+    ])
+}
+
+/// A packet's floats are f32 on the wire, so they are `F32` (the looser
+/// tolerance).
+fn packet_tree(p: &Packet) -> Tree {
+    let f32s = |v: &[f32]| Tree::List(v.iter().map(|&x| Tree::F32(x as f64)).collect());
+    Tree::map(vec![
+        ("success", Tree::B(p.success)),
+        ("pose_valid", Tree::B(p.pose_valid)),
+        ("sequence", Tree::I(p.sequence as i64)),
+        ("timestamp", Tree::F(p.timestamp)),
+        ("confidence", Tree::F32(p.confidence as f64)),
+        ("pose", f32s(&p.pose)),
+        (
+            "points",
+            Tree::List(p.points.iter().map(|q| f32s(q)).collect()),
+        ),
+        ("expression", f32s(&p.expression)),
+        (
+            "point_confidence",
+            Tree::List(
+                p.point_confidence
+                    .iter()
+                    .map(|&c| Tree::I(c as i64))
+                    .collect(),
+            ),
+        ),
+    ])
+}
+
+fn ref68_tree(r: &Ref68) -> Tree {
+    Tree::List(
+        r.frames
+            .iter()
+            .map(|f| {
+                Tree::map(vec![
+                    ("frame", Tree::I(f.frame as i64)),
+                    ("found", Tree::B(f.found)),
+                    ("points", Tree::pts(&f.points)),
+                ])
+            })
+            .collect(),
+    )
 }
 
 /// Reads two files as the same kind and returns their first difference.

@@ -57,6 +57,8 @@ impl ExpressionModel {
         let ctx = Ctx::new(name);
         let z = npz::read_npz(&ctx, bytes)?;
         let ar = Arrays { ctx: &ctx, npz: &z };
+        // The arrays are read, and each checked, in this fixed order, so that a
+        // file with several faults always gives the same (first) error.
         ar.header(FORMAT)?;
         let scheme = npz::read_scheme(&ar, expected)?;
         let n = scheme.len();
@@ -72,95 +74,14 @@ impl ExpressionModel {
         }
         let (ev, _) = ar.floats("eigenvalues", &[Some(m)])?;
         let (eva, _) = ar.floats("eigenvalues_all", &[None])?;
-        if eva.len() < m {
-            return Err(ctx.err(
-                "eigenvalues_all",
-                format!("shape (k,) with k ≥ m = {m}"),
-                format!("({},)", eva.len()),
-            ));
-        }
-        for i in 0..m {
-            if ev[i] <= 0.0 {
-                return Err(ctx.err(format!("eigenvalues[{i}]"), "a value > 0", ev[i]));
-            }
-            if i > 0 && ev[i] > ev[i - 1] {
-                return Err(ctx.err(
-                    format!("eigenvalues[{i}]"),
-                    format!("≤ eigenvalues[{}] = {} (decreasing)", i - 1, ev[i - 1]),
-                    ev[i],
-                ));
-            }
-            if (eva[i] - ev[i]).abs() > 1e-9 * ev[i].abs().max(eva[i].abs()) {
-                return Err(ctx.err(
-                    format!("eigenvalues_all[{i}]"),
-                    format!("eigenvalues[{i}] = {}", ev[i]),
-                    eva[i],
-                ));
-            }
-        }
-        for i in 1..eva.len() {
-            if eva[i] > eva[i - 1] {
-                return Err(ctx.err(
-                    format!("eigenvalues_all[{i}]"),
-                    format!("≤ eigenvalues_all[{}] = {} (decreasing)", i - 1, eva[i - 1]),
-                    eva[i],
-                ));
-            }
-        }
+        check_eigenvalues(&ctx, ev, eva)?;
         let modes: Vec<&[f64]> = ee.chunks_exact(2 * n).collect();
-        for (i, a) in modes.iter().enumerate() {
-            let norm = a.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if (norm - 1.0).abs() > TOLERANCE {
-                return Err(ctx.err(
-                    format!("eigen_expressions[{i}]"),
-                    "unit norm",
-                    format!("norm {norm}"),
-                ));
-            }
-            for (k, b) in modes.iter().enumerate().take(i) {
-                let dot: f64 = a.iter().zip(b.iter()).map(|(x, y)| x * y).sum();
-                if dot.abs() > TOLERANCE {
-                    return Err(ctx.err(
-                        format!("eigen_expressions[{i}]"),
-                        format!("orthogonal to eigen_expressions[{k}]"),
-                        format!("dot product {dot}"),
-                    ));
-                }
-            }
-        }
+        check_orthonormal(&ctx, &modes)?;
         let variance_explained = ar.float0("variance_explained")?;
-        let sum_m: f64 = ev.iter().sum();
-        let sum_all: f64 = eva.iter().sum();
-        let ratio = if sum_all > 0.0 {
-            sum_m / sum_all
-        } else {
-            f64::NAN
-        };
-        let in_range = variance_explained > 0.0 && variance_explained <= 1.0 + 1e-12;
-        let matches = (variance_explained - ratio).abs() <= TOLERANCE; // false for a NaN ratio
-        if !(in_range && matches) {
-            return Err(ctx.err(
-                "variance_explained",
-                format!("sum(eigenvalues) / sum(eigenvalues_all) = {ratio}, in (0, 1]"),
-                variance_explained,
-            ));
-        }
+        check_variance_explained(&ctx, variance_explained, ev, eva)?;
         let (w, _) = ar.floats("weights", &[Some(n)])?;
-        if let Some(i) = w.iter().position(|&x| x < 0.0) {
-            return Err(ctx.err(format!("weights[{i}]"), "a weight ≥ 0", w[i]));
-        }
-        if w.iter().all(|&x| x == 0.0) {
-            return Err(ctx.err("weights", "weights not all 0", "all 0"));
-        }
-        let sc = ar.int0("sample_count")?;
-        if sc < 2 {
-            return Err(ctx.err("sample_count", "at least 2", sc));
-        }
-        let sample_ids = if ar.has("sample_ids") {
-            Some(ar.strs("sample_ids", &[Some(sc as usize)])?.to_vec())
-        } else {
-            None
-        };
+        check_weights(&ctx, w)?;
+        let (sample_count, sample_ids) = read_samples(&ar)?;
         let pairs =
             |v: &[f64]| -> Vec<[f64; 2]> { v.chunks_exact(2).map(|c| [c[0], c[1]]).collect() };
         Ok(ExpressionModel {
@@ -171,7 +92,7 @@ impl ExpressionModel {
             eigenvalues_all: eva.to_vec(),
             variance_explained,
             weights: w.to_vec(),
-            sample_count: sc as u64,
+            sample_count,
             sample_ids,
         })
     }
@@ -232,4 +153,128 @@ impl ExpressionModel {
         ExpressionModel::from_bytes(&b, &name, None)?;
         write_atomic(path, &b)
     }
+}
+
+// The checks of `ExpressionModel::from_bytes`, in the order it runs them.
+
+/// `eigenvalues` (the m kept, already of shape (m,)) are > 0 and decreasing;
+/// `eigenvalues_all` has at least m, starts with the kept ones (to 1e-9
+/// relative) and decreases too.
+fn check_eigenvalues(ctx: &Ctx, ev: &[f64], eva: &[f64]) -> Result<()> {
+    let m = ev.len();
+    if eva.len() < m {
+        return Err(ctx.err(
+            "eigenvalues_all",
+            format!("shape (k,) with k ≥ m = {m}"),
+            format!("({},)", eva.len()),
+        ));
+    }
+    for i in 0..m {
+        if ev[i] <= 0.0 {
+            return Err(ctx.err(format!("eigenvalues[{i}]"), "a value > 0", ev[i]));
+        }
+        if i > 0 && ev[i] > ev[i - 1] {
+            return Err(ctx.err(
+                format!("eigenvalues[{i}]"),
+                format!("≤ eigenvalues[{}] = {} (decreasing)", i - 1, ev[i - 1]),
+                ev[i],
+            ));
+        }
+        if (eva[i] - ev[i]).abs() > 1e-9 * ev[i].abs().max(eva[i].abs()) {
+            return Err(ctx.err(
+                format!("eigenvalues_all[{i}]"),
+                format!("eigenvalues[{i}] = {}", ev[i]),
+                eva[i],
+            ));
+        }
+    }
+    for i in 1..eva.len() {
+        if eva[i] > eva[i - 1] {
+            return Err(ctx.err(
+                format!("eigenvalues_all[{i}]"),
+                format!("≤ eigenvalues_all[{}] = {} (decreasing)", i - 1, eva[i - 1]),
+                eva[i],
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Each eigen-expression (a 2n-vector) has unit norm and is orthogonal to
+/// the ones before it, within [`TOLERANCE`]: projection (e = Ṽᵀ(v − v̄))
+/// assumes an orthonormal basis.
+fn check_orthonormal(ctx: &Ctx, modes: &[&[f64]]) -> Result<()> {
+    for (i, a) in modes.iter().enumerate() {
+        let norm = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if (norm - 1.0).abs() > TOLERANCE {
+            return Err(ctx.err(
+                format!("eigen_expressions[{i}]"),
+                "unit norm",
+                format!("norm {norm}"),
+            ));
+        }
+        for (k, b) in modes.iter().enumerate().take(i) {
+            let dot: f64 = a.iter().zip(b.iter()).map(|(x, y)| x * y).sum();
+            if dot.abs() > TOLERANCE {
+                return Err(ctx.err(
+                    format!("eigen_expressions[{i}]"),
+                    format!("orthogonal to eigen_expressions[{k}]"),
+                    format!("dot product {dot}"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `variance_explained` is in (0, 1] and equals the eigenvalue sums' ratio.
+fn check_variance_explained(
+    ctx: &Ctx,
+    variance_explained: f64,
+    ev: &[f64],
+    eva: &[f64],
+) -> Result<()> {
+    let sum_m: f64 = ev.iter().sum();
+    let sum_all: f64 = eva.iter().sum();
+    let ratio = if sum_all > 0.0 {
+        sum_m / sum_all
+    } else {
+        f64::NAN
+    };
+    let in_range = variance_explained > 0.0 && variance_explained <= 1.0 + 1e-12;
+    let matches = (variance_explained - ratio).abs() <= TOLERANCE; // false for a NaN ratio
+    if !(in_range && matches) {
+        return Err(ctx.err(
+            "variance_explained",
+            format!("sum(eigenvalues) / sum(eigenvalues_all) = {ratio}, in (0, 1]"),
+            variance_explained,
+        ));
+    }
+    Ok(())
+}
+
+/// The alignment weights `W` of eq. 17: ≥ 0, not all 0 (SPEC.md).
+fn check_weights(ctx: &Ctx, w: &[f64]) -> Result<()> {
+    if let Some(i) = w.iter().position(|&x| x < 0.0) {
+        return Err(ctx.err(format!("weights[{i}]"), "a weight ≥ 0", w[i]));
+    }
+    if w.iter().all(|&x| x == 0.0) {
+        return Err(ctx.err("weights", "weights not all 0", "all 0"));
+    }
+    Ok(())
+}
+
+/// `sample_count` (at least 2: one sample has no covariance) and the
+/// optional `sample_ids`, one per sample.
+fn read_samples(ar: &Arrays) -> Result<(u64, Option<Vec<String>>)> {
+    let sc = ar.int0("sample_count")?;
+    if sc < 2 {
+        return Err(ar.ctx.err("sample_count", "at least 2", sc));
+    }
+    let sample_ids = if ar.has("sample_ids") {
+        Some(ar.strs("sample_ids", &[Some(sc as usize)])?.to_vec())
+    } else {
+        None
+    };
+    Ok((sc as u64, sample_ids))
 }

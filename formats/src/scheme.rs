@@ -197,163 +197,21 @@ impl Scheme {
     pub(crate) fn from_value(ctx: &Ctx, v: &Value, field: &str) -> Result<Scheme> {
         let j = J::new(ctx);
         let o = j.obj(v, field)?;
-        // An embedded scheme may leave out format/version; a scheme file must have them.
-        if field.is_empty() || o.contains_key("format") || o.contains_key("version") {
-            let f = j.get(o, field, "format")?;
-            if j.str(f, &join(field, "format"))? != "mimic.scheme" {
-                return Err(j.err(&join(field, "format"), "\"mimic.scheme\"", describe(f)));
-            }
-            let ver = j.get(o, field, "version")?;
-            if ver.as_i64() != Some(1) {
-                return Err(j.err(&join(field, "version"), "1", describe(ver)));
-            }
-        }
-        let fname = join(field, "name");
-        let name = j.str(j.get(o, field, "name")?, &fname)?.to_string();
-        if !valid_name(&name) {
-            return Err(j.err(&fname, "a name of [a-z0-9_-]+", format!("\"{name}\"")));
-        }
+        // Each step stops at its first error and the steps run in this fixed
+        // order, so a file with several faults always gives the same error (the
+        // shared invalid vectors pin it).
+        check_header(&j, o, field)?;
+        let name = read_name(&j, o, field)?;
         let description = match j.opt(o, "description") {
             Some(d) => j.str(d, &join(field, "description"))?.to_string(),
             None => String::new(),
         };
-        let fg = join(field, "groups");
-        let groups: Vec<String> = j
-            .arr(j.get(o, field, "groups")?, &fg)?
-            .iter()
-            .enumerate()
-            .map(|(i, g)| j.str(g, &idx(&fg, i)).map(str::to_string))
-            .collect::<Result<_>>()?;
-        let mut seen = HashSet::new();
-        for (i, g) in groups.iter().enumerate() {
-            if !seen.insert(g.as_str()) {
-                return Err(j.err(
-                    &idx(&fg, i),
-                    "a unique group name",
-                    format!("\"{g}\" again"),
-                ));
-            }
-        }
-        let fp = join(field, "points");
-        let pts = j.arr(j.get(o, field, "points")?, &fp)?;
-        if pts.is_empty() {
-            return Err(j.err(&fp, "at least one point", "an empty list"));
-        }
-        let mut points = Vec::with_capacity(pts.len());
-        let mut names = HashSet::new();
-        for (i, p) in pts.iter().enumerate() {
-            let fi = idx(&fp, i);
-            let po = j.obj(p, &fi)?;
-            let pname = j
-                .str(j.get(po, &fi, "name")?, &join(&fi, "name"))?
-                .to_string();
-            if !names.insert(pname.clone()) {
-                return Err(j.err(
-                    &join(&fi, "name"),
-                    "a unique point name",
-                    format!("\"{pname}\" again"),
-                ));
-            }
-            let gv = j.get(po, &fi, "group")?;
-            let group = j.str(gv, &join(&fi, "group"))?.to_string();
-            if !groups.contains(&group) {
-                return Err(j.err(
-                    &join(&fi, "group"),
-                    "one of the scheme's groups",
-                    describe(gv),
-                ));
-            }
-            let fib = join(&fi, "ibug68");
-            let ibug68 = match j.opt(po, "ibug68") {
-                None => None,
-                Some(a) => {
-                    let a = j.arr(a, &fib)?;
-                    if a.is_empty() {
-                        return Err(j.err(
-                            &fib,
-                            "a non-empty list of iBUG-68 indices or null",
-                            "an empty list",
-                        ));
-                    }
-                    let mut ids = Vec::with_capacity(a.len());
-                    for (k, x) in a.iter().enumerate() {
-                        let v = j.i64(x, &idx(&fib, k))?;
-                        if !(0..=67).contains(&v) {
-                            return Err(j.err(&idx(&fib, k), "an iBUG-68 index in 0..67", v));
-                        }
-                        ids.push(v as usize);
-                    }
-                    Some(ids)
-                }
-            };
-            points.push(SchemePoint {
-                name: pname,
-                group,
-                ibug68,
-            });
-        }
-        let n = points.len();
-        let index = |x: &Value, f: &str| -> Result<usize> {
-            let v = j.i64(x, f)?;
-            if v < 0 || v as usize >= n {
-                return Err(j.err(f, format!("a point index in 0..{}", n - 1), v));
-            }
-            Ok(v as usize)
-        };
-        let fl = join(field, "lines");
-        let mut lines = Vec::new();
-        if let Some(lv) = j.opt(o, "lines") {
-            for (i, l) in j.arr(lv, &fl)?.iter().enumerate() {
-                let fi = idx(&fl, i);
-                let lo = j.obj(l, &fi)?;
-                let fpp = join(&fi, "points");
-                let lp = j.arr(j.get(lo, &fi, "points")?, &fpp)?;
-                if lp.len() < 2 {
-                    return Err(j.err(&fpp, "at least 2 point indices", format!("{}", lp.len())));
-                }
-                let lpts = lp
-                    .iter()
-                    .enumerate()
-                    .map(|(k, x)| index(x, &idx(&fpp, k)))
-                    .collect::<Result<Vec<_>>>()?;
-                let closed = match j.opt(lo, "closed") {
-                    Some(c) => j.bool(c, &join(&fi, "closed"))?,
-                    None => false,
-                };
-                lines.push(Line {
-                    points: lpts,
-                    closed,
-                });
-            }
-        }
-        let fm = join(field, "mirror");
-        let mut mirror = Vec::new();
-        let mut mirrored = HashSet::new();
-        if let Some(mv) = j.opt(o, "mirror") {
-            for (i, pair) in j.arr(mv, &fm)?.iter().enumerate() {
-                let fi = idx(&fm, i);
-                let a = j.arr_n(pair, &fi, 2)?;
-                let p = index(&a[0], &idx(&fi, 0))?;
-                let q = index(&a[1], &idx(&fi, 1))?;
-                if p == q {
-                    return Err(j.err(
-                        &fi,
-                        "a pair of two different points",
-                        format!("[{p}, {q}]"),
-                    ));
-                }
-                for (k, x) in [(0, p), (1, q)] {
-                    if !mirrored.insert(x) {
-                        return Err(j.err(
-                            &idx(&fi, k),
-                            "a point in at most one mirror pair",
-                            format!("{x} again"),
-                        ));
-                    }
-                }
-                mirror.push([p, q]);
-            }
-        }
+        let groups = read_groups(&j, o, field)?;
+        let points = read_points(&j, o, field, &groups)?;
+        // Lines and mirror pairs refer to points by index, so they come after
+        // the points are known.
+        let lines = read_lines(&j, o, field, points.len())?;
+        let mirror = read_mirror(&j, o, field, points.len())?;
         Ok(Scheme {
             name,
             description,
@@ -413,6 +271,202 @@ impl Scheme {
         Scheme::from_bytes(&bytes, &path.display().to_string())?;
         write_atomic(path, &bytes)
     }
+}
+
+// The steps of `Scheme::from_value`. `field` is where the scheme object sits
+// (empty for a whole file); every error names the field below it.
+
+/// `format` and `version`. An embedded scheme may leave both out; a scheme
+/// file must have them, and so must an embedded scheme that has either.
+fn check_header(j: &J, o: &Map<String, Value>, field: &str) -> Result<()> {
+    if field.is_empty() || o.contains_key("format") || o.contains_key("version") {
+        let f = j.get(o, field, "format")?;
+        if j.str(f, &join(field, "format"))? != "mimic.scheme" {
+            return Err(j.err(&join(field, "format"), "\"mimic.scheme\"", describe(f)));
+        }
+        let ver = j.get(o, field, "version")?;
+        if ver.as_i64() != Some(1) {
+            return Err(j.err(&join(field, "version"), "1", describe(ver)));
+        }
+    }
+    Ok(())
+}
+
+/// The scheme's `name`, restricted to [a-z0-9_-]+.
+fn read_name(j: &J, o: &Map<String, Value>, field: &str) -> Result<String> {
+    let fname = join(field, "name");
+    let name = j.str(j.get(o, field, "name")?, &fname)?.to_string();
+    if !valid_name(&name) {
+        return Err(j.err(&fname, "a name of [a-z0-9_-]+", format!("\"{name}\"")));
+    }
+    Ok(name)
+}
+
+/// `groups`: strings, no name twice (a point names its group by name).
+fn read_groups(j: &J, o: &Map<String, Value>, field: &str) -> Result<Vec<String>> {
+    let fg = join(field, "groups");
+    let groups: Vec<String> = j
+        .arr(j.get(o, field, "groups")?, &fg)?
+        .iter()
+        .enumerate()
+        .map(|(i, g)| j.str(g, &idx(&fg, i)).map(str::to_string))
+        .collect::<Result<_>>()?;
+    let mut seen = HashSet::new();
+    for (i, g) in groups.iter().enumerate() {
+        if !seen.insert(g.as_str()) {
+            return Err(j.err(
+                &idx(&fg, i),
+                "a unique group name",
+                format!("\"{g}\" again"),
+            ));
+        }
+    }
+    Ok(groups)
+}
+
+/// `points`: at least one, names unique, each in one of `groups`.
+fn read_points(
+    j: &J,
+    o: &Map<String, Value>,
+    field: &str,
+    groups: &[String],
+) -> Result<Vec<SchemePoint>> {
+    let fp = join(field, "points");
+    let pts = j.arr(j.get(o, field, "points")?, &fp)?;
+    if pts.is_empty() {
+        return Err(j.err(&fp, "at least one point", "an empty list"));
+    }
+    let mut points = Vec::with_capacity(pts.len());
+    let mut names = HashSet::new();
+    for (i, p) in pts.iter().enumerate() {
+        let fi = idx(&fp, i);
+        let po = j.obj(p, &fi)?;
+        let pname = j
+            .str(j.get(po, &fi, "name")?, &join(&fi, "name"))?
+            .to_string();
+        if !names.insert(pname.clone()) {
+            return Err(j.err(
+                &join(&fi, "name"),
+                "a unique point name",
+                format!("\"{pname}\" again"),
+            ));
+        }
+        let gv = j.get(po, &fi, "group")?;
+        let group = j.str(gv, &join(&fi, "group"))?.to_string();
+        if !groups.contains(&group) {
+            return Err(j.err(
+                &join(&fi, "group"),
+                "one of the scheme's groups",
+                describe(gv),
+            ));
+        }
+        let ibug68 = read_ibug68(j, po, &fi)?;
+        points.push(SchemePoint {
+            name: pname,
+            group,
+            ibug68,
+        });
+    }
+    Ok(points)
+}
+
+/// A point's optional `ibug68`: absent means no correspondence; present, it
+/// must list at least one index in 0..=67 (an empty centroid is undefined).
+fn read_ibug68(j: &J, po: &Map<String, Value>, fi: &str) -> Result<Option<Vec<usize>>> {
+    let fib = join(fi, "ibug68");
+    let Some(a) = j.opt(po, "ibug68") else {
+        return Ok(None);
+    };
+    let a = j.arr(a, &fib)?;
+    if a.is_empty() {
+        return Err(j.err(
+            &fib,
+            "a non-empty list of iBUG-68 indices or null",
+            "an empty list",
+        ));
+    }
+    let mut ids = Vec::with_capacity(a.len());
+    for (k, x) in a.iter().enumerate() {
+        let v = j.i64(x, &idx(&fib, k))?;
+        if !(0..=67).contains(&v) {
+            return Err(j.err(&idx(&fib, k), "an iBUG-68 index in 0..67", v));
+        }
+        ids.push(v as usize);
+    }
+    Ok(Some(ids))
+}
+
+/// An index into the `n` points (`n` ≥ 1: `read_points` refuses none).
+fn point_index(j: &J, x: &Value, f: &str, n: usize) -> Result<usize> {
+    let v = j.i64(x, f)?;
+    if v < 0 || v as usize >= n {
+        return Err(j.err(f, format!("a point index in 0..{}", n - 1), v));
+    }
+    Ok(v as usize)
+}
+
+/// The optional `lines`: polylines of at least 2 point indices, open unless
+/// `closed` says otherwise.
+fn read_lines(j: &J, o: &Map<String, Value>, field: &str, n: usize) -> Result<Vec<Line>> {
+    let fl = join(field, "lines");
+    let mut lines = Vec::new();
+    let Some(lv) = j.opt(o, "lines") else {
+        return Ok(lines);
+    };
+    for (i, l) in j.arr(lv, &fl)?.iter().enumerate() {
+        let fi = idx(&fl, i);
+        let lo = j.obj(l, &fi)?;
+        let fpp = join(&fi, "points");
+        let lp = j.arr(j.get(lo, &fi, "points")?, &fpp)?;
+        if lp.len() < 2 {
+            return Err(j.err(&fpp, "at least 2 point indices", format!("{}", lp.len())));
+        }
+        let lpts = lp
+            .iter()
+            .enumerate()
+            .map(|(k, x)| point_index(j, x, &idx(&fpp, k), n))
+            .collect::<Result<Vec<_>>>()?;
+        let closed = match j.opt(lo, "closed") {
+            Some(c) => j.bool(c, &join(&fi, "closed"))?,
+            None => false,
+        };
+        lines.push(Line {
+            points: lpts,
+            closed,
+        });
+    }
+    Ok(lines)
+}
+
+/// The optional `mirror`: pairs of two different points, each point in at
+/// most one pair (a point has one mirror image).
+fn read_mirror(j: &J, o: &Map<String, Value>, field: &str, n: usize) -> Result<Vec<[usize; 2]>> {
+    let fm = join(field, "mirror");
+    let mut mirror = Vec::new();
+    let mut mirrored = HashSet::new();
+    let Some(mv) = j.opt(o, "mirror") else {
+        return Ok(mirror);
+    };
+    for (i, pair) in j.arr(mv, &fm)?.iter().enumerate() {
+        let fi = idx(&fm, i);
+        let a = j.arr_n(pair, &fi, 2)?;
+        let p = point_index(j, &a[0], &idx(&fi, 0), n)?;
+        let q = point_index(j, &a[1], &idx(&fi, 1), n)?;
+        if p == q {
+            return Err(j.err(&fi, "a pair of two different points", format!("[{p}, {q}]")));
+        }
+        for (k, x) in [(0, p), (1, q)] {
+            if !mirrored.insert(x) {
+                return Err(j.err(
+                    &idx(&fi, k),
+                    "a point in at most one mirror pair",
+                    format!("{x} again"),
+                ));
+            }
+        }
+        mirror.push([p, q]);
+    }
+    Ok(mirror)
 }
 
 /// Reads the `scheme` value of a JSON file: a built-in name or an embedded
