@@ -250,17 +250,55 @@ def character_from_dict(doc: dict, path="<character>") -> Character:
     >>> character_from_dict(doc).dims
     2
     """
+    # The fields are read in file order and each step raises at its first
+    # fault, so a file with several faults always gives the same error (the
+    # shared invalid vectors pin it). Later steps need what earlier ones found:
+    # m for the sketches and imitation, the landmark count l for every index.
     C.check_format_version(doc, "mimic.character", path)
     name = C.as_str(C.need(doc, "name", path, ""), path, "name")
+    dims = _dims(doc, path)
+    canvas = _canvas(doc, path)
+    model = _model_ref(doc, path)
+    m = model.m
+    names = _landmark_names(doc, path)
+    l = len(names)
+    strokes = _strokes(doc, l, path)
+    sketches = _sketches(doc, m, l, dims, path)
+    mesh = _mesh(doc, l, dims, path)
+    imitation = doc.get("imitation")
+    if imitation is not None:
+        imitation = _imitation(imitation, m, l, dims, path)
+    corr = doc.get("correspondence")
+    if corr is not None:
+        corr = _correspondence(corr, names, path)
+    return Character(name, dims, canvas, model, names, strokes, sketches, mesh, imitation, corr)
+
+
+# The steps of character_from_dict, in the order it runs them.
+
+
+def _dims(doc, path) -> int:
+    """``dims``: 2 or 3, a JSON integer (not ``true``, not ``2.0``)."""
     dims = C.need(doc, "dims", path, "")
     if isinstance(dims, bool) or dims not in (2, 3) or not isinstance(dims, int):
         raise FormatError(path, "dims", "2 or 3", C.describe(dims))
+    return dims
+
+
+def _canvas(doc, path) -> tuple:
+    """``canvas``: ``(width, height)``, both > 0."""
     cv = C.as_obj(C.need(doc, "canvas", path, ""), path, "canvas")
     cw = C.as_num(C.need(cv, "width", path, "canvas"), path, "canvas.width")
     ch = C.as_num(C.need(cv, "height", path, "canvas"), path, "canvas.height")
     for k, v in (("width", cw), ("height", ch)):
         if v <= 0:
             raise FormatError(path, f"canvas.{k}", "> 0", repr(v))
+    return (cw, ch)
+
+
+def _model_ref(doc, path) -> ModelRef:
+    """``model``: the face model the character was drawn against, with its m
+    eigenvalues (all > 0: :meth:`Character.imitate` divides by their roots)."""
     md = C.as_obj(C.need(doc, "model", path, ""), path, "model")
     mpath = C.as_str(C.need(md, "path", path, "model"), path, "model.path")
     m = C.as_int(C.need(md, "m", path, "model"), path, "model.m")
@@ -274,8 +312,11 @@ def character_from_dict(doc: dict, path="<character>") -> Character:
     for i, x in enumerate(ev):
         if x <= 0:
             raise FormatError(path, f"model.eigenvalues[{i}]", "> 0", repr(float(x)))
-    model = ModelRef(mpath, m, msch, ev)
+    return ModelRef(mpath, m, msch, ev)
 
+
+def _landmark_names(doc, path) -> list:
+    """``landmarks``: at least one name, each once (strokes and ties name them)."""
     lms = C.as_list(C.need(doc, "landmarks", path, ""), path, "landmarks")
     if not lms:
         raise FormatError(path, "landmarks", "at least 1 landmark", "none")
@@ -285,14 +326,19 @@ def character_from_dict(doc: dict, path="<character>") -> Character:
         if x in names:
             raise FormatError(path, f"landmarks[{i}]", "a unique name", C.describe(x))
         names.append(x)
-    l = len(names)
+    return names
 
-    def lm_index(v, f):
-        v = C.as_int(v, path, f)
-        if not 0 <= v < l:
-            raise FormatError(path, f, f"a landmark index in 0..{l - 1}", str(v))
-        return v
 
+def _landmark_index(v, l, path, f) -> int:
+    """An index into the ``l`` landmarks (``l`` >= 1: _landmark_names refuses none)."""
+    v = C.as_int(v, path, f)
+    if not 0 <= v < l:
+        raise FormatError(path, f, f"a landmark index in 0..{l - 1}", str(v))
+    return v
+
+
+def _strokes(doc, l, path) -> list:
+    """``strokes``: curves through at least 2 landmarks, width > 0, colours ``#rrggbb[aa]``."""
     strokes = []
     for i, s in enumerate(C.as_list(C.need(doc, "strokes", path, ""), path, "strokes")):
         f = f"strokes[{i}]"
@@ -300,7 +346,7 @@ def character_from_dict(doc: dict, path="<character>") -> Character:
         sp = C.as_list(C.need(s, "points", path, f), path, f + ".points")
         if len(sp) < 2:
             raise FormatError(path, f + ".points", "at least 2 landmark indices", str(len(sp)))
-        sp = [lm_index(v, f"{f}.points[{j}]") for j, v in enumerate(sp)]
+        sp = [_landmark_index(v, l, path, f"{f}.points[{j}]") for j, v in enumerate(sp)]
         closed = C.as_bool(C.need(s, "closed", path, f), path, f + ".closed")
         width = C.as_num(C.need(s, "width", path, f), path, f + ".width")
         if width <= 0:
@@ -310,7 +356,12 @@ def character_from_dict(doc: dict, path="<character>") -> Character:
         if fill is not None:
             fill = _color(fill, path, f + ".fill")
         strokes.append(Stroke(sp, closed, width, color, fill))
+    return strokes
 
+
+def _sketches(doc, m, l, dims, path) -> list:
+    """``sketches``: exactly the 2m+1 slots, each once, in any order (kept), each
+    with l landmarks of ``dims`` coordinates."""
     sk = C.as_list(C.need(doc, "sketches", path, ""), path, "sketches")
     if len(sk) != 2 * m + 1:
         raise FormatError(path, "sketches", f"2m+1 = {2 * m + 1} sketches", str(len(sk)))
@@ -335,48 +386,55 @@ def character_from_dict(doc: dict, path="<character>") -> Character:
         if edited is not None:
             edited = C.as_bool(edited, path, f + ".edited")
         sketches.append(Sketch(slot, lm, bg, edited))
+    return sketches
 
+
+def _mesh(doc, l, dims, path) -> np.ndarray | None:
+    """``mesh``: triangles of landmark indices, (F, 3) int64; required when
+    dims is 3 (a 3D character is drawn as its mesh), optional otherwise."""
     mesh = doc.get("mesh")
-    if mesh is not None:
-        mesh = C.as_obj(mesh, path, "mesh")
-        faces = C.as_list(C.need(mesh, "faces", path, "mesh"), path, "mesh.faces")
-        arr = np.zeros((len(faces), 3), dtype=np.int64)
-        for i, t in enumerate(faces):
-            f = f"mesh.faces[{i}]"
-            if not isinstance(t, list) or len(t) != 3:
-                raise FormatError(path, f, "a triangle [i, j, k]", C.describe(t))
-            arr[i] = [lm_index(v, f"{f}[{j}]") for j, v in enumerate(t)]
-        mesh = arr
-    elif dims == 3:
-        raise FormatError(path, "mesh", 'a mesh {"faces": [...]} (dims is 3)', "null")
+    if mesh is None:
+        if dims == 3:
+            raise FormatError(path, "mesh", 'a mesh {"faces": [...]} (dims is 3)', "null")
+        return None
+    mesh = C.as_obj(mesh, path, "mesh")
+    faces = C.as_list(C.need(mesh, "faces", path, "mesh"), path, "mesh.faces")
+    arr = np.zeros((len(faces), 3), dtype=np.int64)
+    for i, t in enumerate(faces):
+        f = f"mesh.faces[{i}]"
+        if not isinstance(t, list) or len(t) != 3:
+            raise FormatError(path, f, "a triangle [i, j, k]", C.describe(t))
+        arr[i] = [_landmark_index(v, l, path, f"{f}[{j}]") for j, v in enumerate(t)]
+    return arr
 
-    imitation = doc.get("imitation")
-    if imitation is not None:
-        im = C.as_obj(imitation, path, "imitation")
-        mean = _array(C.need(im, "mean", path, "imitation"), (l, dims), path, "imitation.mean")
-        modes = _array(C.need(im, "modes", path, "imitation"), (m, l, dims), path, "imitation.modes")
-        sigma = _array(C.need(im, "sigma", path, "imitation"), (m,), path, "imitation.sigma")
-        for i, x in enumerate(sigma):
-            if x < 0:
-                raise FormatError(path, f"imitation.sigma[{i}]", ">= 0", repr(float(x)))
-        _unit_modes(modes, sigma, path, "imitation.modes")
-        has_mn, has_sn = im.get("modes_negative") is not None, im.get("sigma_negative") is not None
-        if has_mn != has_sn:
-            missing = "imitation.sigma_negative" if has_mn else "imitation.modes_negative"
-            raise FormatError(path, missing, "present (modes_negative and sigma_negative go together)", "missing")
-        mn = sn = None
-        if has_mn:
-            mn = _array(im["modes_negative"], (m, l, dims), path, "imitation.modes_negative")
-            sn = _array(im["sigma_negative"], (m,), path, "imitation.sigma_negative")
-            for i, x in enumerate(sn):
-                if x < 0:
-                    raise FormatError(path, f"imitation.sigma_negative[{i}]", ">= 0", repr(float(x)))
-            _unit_modes(mn, sn, path, "imitation.modes_negative")
-        imitation = Imitation(mean, modes, sigma, mn, sn)
-    corr = doc.get("correspondence")
-    if corr is not None:
-        corr = _correspondence(corr, names, path)
-    return Character(name, dims, (cw, ch), model, names, strokes, sketches, mesh, imitation, corr)
+
+def _imitation(imitation, m, l, dims, path) -> Imitation:
+    """The ``imitation`` block (eq. 11-12): mean (l, dims), m unit modes and
+    their sigmas >= 0; the asymmetric negative halves come as a pair or not at all."""
+    im = C.as_obj(imitation, path, "imitation")
+    mean = _array(C.need(im, "mean", path, "imitation"), (l, dims), path, "imitation.mean")
+    modes = _array(C.need(im, "modes", path, "imitation"), (m, l, dims), path, "imitation.modes")
+    sigma = _array(C.need(im, "sigma", path, "imitation"), (m,), path, "imitation.sigma")
+    _nonnegative(sigma, path, "imitation.sigma")
+    _unit_modes(modes, sigma, path, "imitation.modes")
+    has_mn, has_sn = im.get("modes_negative") is not None, im.get("sigma_negative") is not None
+    if has_mn != has_sn:
+        missing = "imitation.sigma_negative" if has_mn else "imitation.modes_negative"
+        raise FormatError(path, missing, "present (modes_negative and sigma_negative go together)", "missing")
+    mn = sn = None
+    if has_mn:
+        mn = _array(im["modes_negative"], (m, l, dims), path, "imitation.modes_negative")
+        sn = _array(im["sigma_negative"], (m,), path, "imitation.sigma_negative")
+        _nonnegative(sn, path, "imitation.sigma_negative")
+        _unit_modes(mn, sn, path, "imitation.modes_negative")
+    return Imitation(mean, modes, sigma, mn, sn)
+
+
+def _nonnegative(sigma, path, f) -> None:
+    """Spreads are >= 0 (0: the character does not move for that mode)."""
+    for i, x in enumerate(sigma):
+        if x < 0:
+            raise FormatError(path, f"{f}[{i}]", ">= 0", repr(float(x)))
 
 
 def _correspondence(v, names, path) -> list:
