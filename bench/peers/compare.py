@@ -503,7 +503,7 @@ def machine() -> str:
     return f"{cpu or platform.processor()} ({os.cpu_count()} cores), one process at a time pinned to one CPU"
 
 
-def main(argv=None) -> int:
+def parse_args(argv=None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", type=Path, default=ROOT.parent / "shared/data")
     ap.add_argument("--out", type=Path, default=ROOT / "out/peers")
@@ -527,32 +527,32 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--readme", type=Path, default=None, help="README to update (its '## Compared with the peers' section)"
     )
-    a = ap.parse_args(argv)
-    t0 = time.time()
-    load0 = os.getloadavg()[0]
-    work = a.out / "work"
-    work.mkdir(parents=True, exist_ok=True)
-    if not a.tracker.exists():
-        log(f"{a.tracker} is missing: cargo build --release -p mimic-tracker")
-        return 2
-    sha0 = sha256(a.tracker)
-    if not (a.data / "stills").is_dir():
-        log(f"{a.data}/stills not found: nothing to compare on")
-        return 2
-    peers = []
-    if a.peers_python.exists():
-        for system, mod in (("dlib", "dlib"), ("mediapipe", "mediapipe")):
-            ok = (
-                subprocess.run(
-                    [a.peers_python, "-c", f"import {mod}, cv2"], capture_output=True, check=False
-                ).returncode
-                == 0
-            )
-            (peers.append(system) if ok else log(f"{system} does not import in {a.peers_python}: left out"))
-    else:
-        log(f"{a.peers_python} missing (bash bench/peers/setup.sh): the peers are left out")
+    return ap.parse_args(argv)
 
-    # -- 1. the stills' sequences
+
+def available_peers(peers_python: Path) -> list[str]:
+    """The peers that import in .venv-peers; a missing one is left out of every
+    table (with a line on stderr) rather than failing the whole run."""
+    peers = []
+    if not peers_python.exists():
+        log(f"{peers_python} missing (bash bench/peers/setup.sh): the peers are left out")
+        return peers
+    for system, mod in (("dlib", "dlib"), ("mediapipe", "mediapipe")):
+        ok = (
+            subprocess.run([peers_python, "-c", f"import {mod}, cv2"], capture_output=True, check=False).returncode == 0
+        )
+        if ok:
+            peers.append(system)
+        else:
+            log(f"{system} does not import in {peers_python}: left out")
+    return peers
+
+
+def run_stills(a, work: Path, peers: list[str]) -> dict:
+    """Part 1: every system on the stills' synthetic sequences, against their
+    exact truth. Returns the systems, their per-frame NMEs (pooled over the
+    stills, for the table and the plot), each still's summary and the runs (for
+    the timings)."""
     seq_dir = work / "sequences"
     stems = sequences.write_all(a.data / "stills", seq_dir)[: a.stills]
     log(f"{len(stems)} still sequences in {seq_dir}")
@@ -580,8 +580,14 @@ def main(argv=None) -> int:
             f"  {stem}: "
             + ", ".join(f"{s} {per_still[s][stem].get('mean_nme') or float('nan'):.4f}" for s in still_systems)
         )
+    return {"systems": still_systems, "errs": errs, "per_still": per_still, "runs": runs}
 
-    # -- 2. the videos against the reference
+
+def run_videos(a, work: Path, peers: list[str]) -> tuple[dict, dict, dict]:
+    """Part 2: franck (its first --franck-frames frames) and hamilton against
+    their dlib reference tracks. Returns (the report's 'videos' part,
+    {(video, system): per-frame NME} for the plot, the runs, which the people
+    part reuses rather than running the same commands again)."""
     video_systems = ["mimic_enrolled", "mimic_default"] + peers
     videos, vid_errs, video_runs = {}, {}, {}
     vw = work / "video"
@@ -603,6 +609,7 @@ def main(argv=None) -> int:
         for s in video_systems:
             log(f"  {name}: {s}")
             if s.startswith("mimic"):
+                # Enrolled mimic starts from the reference's frame 0, which it needs.
                 if s == "mimic_enrolled" and first != 0:
                     log(f"  {name}: the reference misses frame 0: mimic_enrolled skipped")
                     continue
@@ -610,28 +617,33 @@ def main(argv=None) -> int:
             else:
                 r = run_peer(a, s, name, path, vw, limit)
             video_runs[name]["runs"][s] = r
-            pts = r["points"][:n]
-            if len(pts) < n:
-                pts = np.concatenate([pts, np.full((n - len(pts), SCHEME.n, 2), np.nan)])
-            e = [nme(pts[k], rpts[k]) for k in range(n) if found[k]]
-            vid_errs[(name, s)] = e
-            v["systems"][s] = {
-                "agreement": summary(e),
-                "jitter": jitter(pts),
-                "found_rate": float((~np.isnan(pts).any(axis=(1, 2))).mean()),
-                "timing": timing(s, [r]),
-            }
+            v["systems"][s], vid_errs[(name, s)] = video_metrics(s, r, rpts, found)
         videos[name] = v
+    return videos, vid_errs, video_runs
 
-    # -- 3. the people clips: anyone, out of the box
-    people, people_errs = None, {}
-    pdir = a.data / "people"
-    if a.people is None:
-        a.people = (pdir / "videos").is_dir()
-    if a.people:
-        people, people_errs = run_people(a, pdir, peers, video_runs)
 
-    # -- 4. the report
+def video_metrics(system: str, r: dict, rpts: np.ndarray, found: np.ndarray) -> tuple[dict, list[float]]:
+    """One system on one video: (its entry in the report, its NME on each frame
+    where the reference has a face). A run shorter than the reference is padded
+    with lost frames, so that they count as failures."""
+    n = len(rpts)
+    pts = r["points"][:n]
+    if len(pts) < n:
+        pts = np.concatenate([pts, np.full((n - len(pts), SCHEME.n, 2), np.nan)])
+    e = [nme(pts[k], rpts[k]) for k in range(n) if found[k]]
+    entry = {
+        "agreement": summary(e),
+        "jitter": jitter(pts),
+        "found_rate": float((~np.isnan(pts).any(axis=(1, 2))).mean()),
+        "timing": timing(system, [r]),
+    }
+    return entry, e
+
+
+def make_report(a, stills: dict, videos: dict, people: dict | None, sha0: str) -> dict:
+    """Part 4: the report (peers.json), less its runtime and load, which main
+    adds once everything it measures is done."""
+    still_systems, errs, per_still, runs = (stills[k] for k in ("systems", "errs", "per_still", "runs"))
     report = {
         "machine": machine(),
         "date_unix": int(time.time()),
@@ -655,12 +667,19 @@ def main(argv=None) -> int:
     }
     if people is not None:
         report["people"] = people
+    # A rebuild during a long run would mix two binaries' results under one hash.
     if sha256(a.tracker) != sha0:
         report["tracker_binary"]["changed_during_the_run"] = True
         log(
             f"warning: {a.tracker} changed during the run (rebuilt?): its results may mix two binaries; "
             "copy it elsewhere (its folder's ../../assets/default must be the assets) and pass --tracker"
         )
+    return report
+
+
+def add_runtime(a, report: dict, t0: float, load0: float) -> None:
+    """The run's time and load; with --reuse the systems did not run now, so
+    what the run that made the outputs recorded is kept beside them."""
     report["runtime_s"] = time.time() - t0
     report["load_average_1min"] = {
         "start": load0,
@@ -675,6 +694,11 @@ def main(argv=None) -> int:
             }
         except (OSError, ValueError, KeyError):
             pass
+
+
+def write_outputs(a, report: dict, errs: dict, vid_errs: dict, people_errs: dict) -> None:
+    """peers.json, peers.md, peers.png, and the README section with --readme;
+    the Markdown also goes to stdout."""
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "peers.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
     cmdline = "bash bench/peers/run_all.sh"
@@ -685,6 +709,42 @@ def main(argv=None) -> int:
         update_readme(a.readme, md)
     print(md)
     log(f"wrote {a.out}/peers.json, peers.md, peers.png in {report['runtime_s']:.0f} s")
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    t0 = time.time()
+    load0 = os.getloadavg()[0]
+    work = a.out / "work"
+    work.mkdir(parents=True, exist_ok=True)
+    if not a.tracker.exists():
+        log(f"{a.tracker} is missing: cargo build --release -p mimic-tracker")
+        return 2
+    # The binary's hash before the run, checked again at the end (make_report).
+    sha0 = sha256(a.tracker)
+    if not (a.data / "stills").is_dir():
+        log(f"{a.data}/stills not found: nothing to compare on")
+        return 2
+    peers = available_peers(a.peers_python)
+
+    # -- 1. the stills' sequences
+    stills = run_stills(a, work, peers)
+
+    # -- 2. the videos against the reference
+    videos, vid_errs, video_runs = run_videos(a, work, peers)
+
+    # -- 3. the people clips: anyone, out of the box
+    people, people_errs = None, {}
+    pdir = a.data / "people"
+    if a.people is None:
+        a.people = (pdir / "videos").is_dir()
+    if a.people:
+        people, people_errs = run_people(a, pdir, peers, video_runs)
+
+    # -- 4. the report
+    report = make_report(a, stills, videos, people, sha0)
+    add_runtime(a, report, t0, load0)
+    write_outputs(a, report, stills["errs"], vid_errs, people_errs)
     return 0
 
 

@@ -62,11 +62,23 @@ def character(name, landmarks, strokes):
 
 
 def boy(names, p):
+    """The boy: the 38 face points (under their own names, so that prefill
+    pairs them with the face's) and the parts the face model has no points for,
+    placed relative to them in units of the outer-eye distance so that they
+    scale with the face."""
     eye = np.linalg.norm(p["eye_l_outer"] - p["eye_r_outer"])
+    lm = [(n, p[n]) for n in names]
+    # The landmark order is the file's, which the strokes index: keep it.
+    lm += boy_head_top(names, p, eye) + boy_ears(p, eye) + boy_pupils(p, eye) + boy_neck(p, eye)
+    return character("boy", lm, boy_strokes())
+
+
+def boy_head_top(names, p, eye):
+    """Forehead, hair and fringe: arcs over the brows, between the temples
+    (the top contour points), which the face's points do not reach."""
     brow_y = min(p[n][1] for n in names if n.startswith("brow"))
     cx = (p["contour_r1"][0] + p["contour_l1"][0]) / 2
     half = (p["contour_l1"][0] - p["contour_r1"][0]) / 2
-    lm = [(n, p[n]) for n in names]
     # Forehead: an arc from temple to temple over the brows.
     forehead = []
     for k, t in enumerate(np.linspace(np.pi * 0.95, np.pi * 0.05, 7)):
@@ -83,7 +95,11 @@ def boy(names, p):
         (f"fringe_{k}", np.array([cx + half * x, brow_y - 0.18 * eye + 0.08 * eye * np.sin(k * 1.7)]))
         for k, x in enumerate(np.linspace(0.9, -0.9, 6))
     ]
-    # Ears beside the upper contour.
+    return forehead + hair + fringe
+
+
+def boy_ears(p, eye):
+    """Ears beside the upper contour, four points each."""
     ears = []
     for side, sign, top in (("r", -1, "contour_r1"), ("l", 1, "contour_l1")):
         a = p[top]
@@ -93,7 +109,12 @@ def boy(names, p):
             (f"ear_{side}_2", a + np.array([sign * 0.18 * eye, 0.28 * eye])),
             (f"ear_{side}_3", a + np.array([0.0, 0.33 * eye])),
         ]
-    # Pupils: small closed curves around the pupil points.
+    return ears
+
+
+def boy_pupils(p, eye):
+    """Irises: small closed curves of six points around the pupil points (a
+    pupil is one point on the face; drawn, it needs an outline)."""
     pupils = []
     for side in "rl":
         c = p[f"pupil_{side}"]
@@ -102,14 +123,22 @@ def boy(names, p):
             (f"iris_{side}_{k}", c + r * np.array([np.cos(t), np.sin(t)]))
             for k, t in enumerate(np.linspace(0, 2 * np.pi, 6, endpoint=False))
         ]
-    # Neck below the jaw.
-    neck = [
+    return pupils
+
+
+def boy_neck(p, eye):
+    """The neck's two sides, below the jaw."""
+    return [
         ("neck_r_0", p["contour_r3"] + np.array([0.12 * eye, 0.1 * eye])),
         ("neck_r_1", p["contour_r3"] + np.array([0.16 * eye, 0.75 * eye])),
         ("neck_l_0", p["contour_l3"] + np.array([-0.12 * eye, 0.1 * eye])),
         ("neck_l_1", p["contour_l3"] + np.array([-0.16 * eye, 0.75 * eye])),
     ]
-    lm += forehead + hair + fringe + ears + pupils + neck
+
+
+def boy_strokes():
+    """The boy's strokes by landmark name, drawn in this order: what is behind
+    (neck, ears) first, so that the filled face and hair cover their ends."""
     contour = ["contour_r1", "contour_r2", "contour_r3", "chin", "contour_l3", "contour_l2", "contour_l1"]
     strokes = [
         {"points": ["neck_r_0", "neck_r_1"], "width": 3},
@@ -181,7 +210,7 @@ def boy(names, p):
             "width": 1.5,
         },
     ]
-    return character("boy", lm, strokes)
+    return strokes
 
 
 def cat(p):
