@@ -8,8 +8,8 @@ Runs in the main .venv (the peers run in .venv-peers through run_peer.py):
 
 Inputs, the same frames for every system:
   * the annotated stills moved through the synthetic sequences of `tracker bench`
-    (bench/peers/sequences.py, a port of bench.rs): exact ground truth that is no
-    system's output;
+    (bench/peers/sequences.py, a port of bench/harness/src/main.rs): exact
+    ground truth that is no system's output;
   * franck.webm (its first --franck-frames frames) and hamilton.mp4, against the
     dlib reference tracks of shared/data (agreement, not accuracy);
   * the people clips (--people, on when shared/data/people exists): every

@@ -1,11 +1,11 @@
 """The annotated stills moved through synthetic sequences, written as PNG folders.
 
-A Python port of `load_still()` and `stills()` in tracker/src/cli/bench.rs (and
+A Python port of `load_still()` and `stills()` in bench/harness/src/main.rs (and
 of the helpers they call: `SimilarityTransform::centered`, `RgbImage::sample` /
 `warp_similarity` in tracker/src/image.rs, `ThinPlateSpline` and
-`warp_by_points` in tracker/src/synthetic.rs), so that every system of the
-side-by-side sees the same frames with the same, exactly known, points. Kept
-step for step; when bench.rs changes, change this file with it.
+`warp_by_points` in tracker/src/testing/synthetic.rs), so that every system of
+the side-by-side sees the same frames with the same, exactly known, points.
+Kept step for step; when the harness changes, change this file with it.
 
 Known differences from the Rust: the JPEG decoder (OpenCV's libjpeg-turbo here,
 the `image` crate there: single grey levels may differ), f64 arithmetic where
@@ -17,7 +17,7 @@ Per still, DIR/STEM/ holds
                            1-based), which `tracker bench` enrolls and starts on
   frames/000001.png …      frames 1..40, the sequence every system tracks
   truth.npz                k: the frame numbers written (1..40; a frame whose
-                           warp is degenerate is skipped, as in bench.rs),
+                           warp is degenerate is skipped, as in the harness),
                            points: (len(k), 68, 2) true iBUG-68 points, 0-based
 
 Usage: python sequences.py DATA/stills OUT_DIR
@@ -71,7 +71,7 @@ def sample_rgb(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def load_still(img_path: Path, pts_path: Path):
-    """bench.rs load_still: a square of 2.4 face sizes around the face, resized so
+    """The harness's load_still: a square of 2.4 face sizes around the face, resized so
     the outer eye corners are ~70 px apart. Returns (frame0 RGB, (68,2) points)."""
     frame = read_rgb(img_path)
     shape = mf.read_pts(pts_path, "ibug68")
@@ -105,7 +105,7 @@ def tps_fit(src: np.ndarray, dst: np.ndarray):
     A = np.zeros((n + 3, n + 3))
     d2 = ((src[:, None, :] - src[None, :, :]) ** 2).sum(-1)
     # Centres that (nearly) coincide make the system singular. nalgebra's LU then
-    # fails and bench.rs skips the frame; numpy may still return an answer when
+    # fails and the harness skips the frame; numpy may still return an answer when
     # they differ by rounding only (closed inner lips at the sequence's last
     # frame, where the mouth opening sin(pi) is ~1e-16), so refuse those here.
     if (d2[np.triu_indices(n, 1)] < 1e-12).any():
@@ -119,7 +119,7 @@ def tps_fit(src: np.ndarray, dst: np.ndarray):
     try:
         sol = np.linalg.solve(A, B)
     except np.linalg.LinAlgError:
-        return None  # nalgebra's LU gives None too: bench.rs skips the frame
+        return None  # nalgebra's LU gives None too: the harness skips the frame
     if not np.isfinite(sol).all():
         return None
     return src, sol[:n], sol[n:]
@@ -169,7 +169,7 @@ def _xorshift(s: np.ndarray) -> np.ndarray:
 
 
 def xorshift_stream(seed: int, count: int, block: int = 1024) -> np.ndarray:
-    """The first `count` states after `seed` of bench.rs's xorshift32 (x ^= x<<13;
+    """The first `count` states after `seed` of the harness's xorshift32 (x ^= x<<13;
     x ^= x>>17; x ^= x<<5): state i+1 is the one the i-th byte uses. Computed in
     `block` parallel lanes (the map is linear over GF(2), so a jump of `block`
     steps is a 32×32 bit matrix), which is exact and fast in numpy."""
@@ -194,7 +194,7 @@ def xorshift_stream(seed: int, count: int, block: int = 1024) -> np.ndarray:
 
 
 def sequence(frame0: np.ndarray, p68: np.ndarray):
-    """bench.rs stills(): yields (k, frame k RGB, true (68,2) points) for k = 1..40."""
+    """The harness's stills(): yields (k, frame k RGB, true (68,2) points) for k = 1..40."""
     h, w = frame0.shape[:2]
     c = np.array([w / 2.0, h / 2.0])
     eye = np.hypot(*(p68[36] - p68[45]))
@@ -220,7 +220,7 @@ def sequence(frame0: np.ndarray, p68: np.ndarray):
             axis=1,
         )
         frame = warp_by_points(frame0, p68, moved)
-        if frame is None:  # degenerate points: bench.rs skips the frame (`continue`)
+        if frame is None:  # degenerate points: the harness skips the frame (`continue`)
             continue
         light = 1.0 - 0.4 * t
         seed = (k * 2654435761) & 0xFFFFFFFF
