@@ -39,7 +39,7 @@ fn relative(p: &Path) -> String {
 
 #[test]
 fn only_the_io_edge_touches_the_file_system_or_the_network() {
-    let edge = ["source.rs", "sink.rs", "assets.rs", "load.rs", "main.rs"];
+    // The edge is a folder of its own (and the binary: main.rs, cli/).
     let mut files = vec![];
     rust_files(&root().join("src"), &mut files);
     assert!(files.len() > 20, "found only {} source files", files.len());
@@ -57,7 +57,7 @@ fn only_the_io_edge_touches_the_file_system_or_the_network() {
     let mut offenders = vec![];
     for f in &files {
         let rel = relative(f);
-        if edge.contains(&rel.as_str()) || rel.starts_with("cli/") {
+        if rel == "main.rs" || rel.starts_with("io/") || rel.starts_with("cli/") {
             continue;
         }
         let code = code_of(f);
@@ -150,14 +150,18 @@ fn synthetic_faces_are_compiled_only_with_their_feature() {
         .map(str::trim)
         .filter(|l| !l.is_empty())
         .collect();
-    let decl = lines
-        .iter()
-        .position(|l| *l == "pub mod synthetic;")
-        .expect("lib.rs declares the synthetic module");
-    assert!(
-        decl > 0 && lines[decl - 1] == "#[cfg(feature = \"synthetic\")]",
-        "lib.rs declares synthetic without #[cfg(feature = \"synthetic\")]"
-    );
+    // Test support lives in testing/, and both its module and the re-export of the
+    // synthetic faces sit under the feature's cfg.
+    for item in ["pub mod testing;", "pub use testing::synthetic;"] {
+        let decl = lines
+            .iter()
+            .position(|l| *l == item)
+            .unwrap_or_else(|| panic!("lib.rs lacks `{item}`"));
+        assert!(
+            decl > 0 && lines[decl - 1] == "#[cfg(feature = \"synthetic\")]",
+            "lib.rs has `{item}` without #[cfg(feature = \"synthetic\")]"
+        );
+    }
     // The feature is off unless asked for.
     let manifest = std::fs::read_to_string(root().join("Cargo.toml")).expect("tracker/Cargo.toml");
     let default = manifest
@@ -173,7 +177,7 @@ fn synthetic_faces_are_compiled_only_with_their_feature() {
     rust_files(&root().join("src"), &mut files);
     let offenders: Vec<String> = files
         .iter()
-        .filter(|f| !["lib.rs", "synthetic.rs"].contains(&relative(f).as_str()))
+        .filter(|f| relative(f) != "lib.rs" && !relative(f).starts_with("testing/"))
         .filter(|f| {
             let mut code = code_of(f);
             if let Some(i) = code.find("#[cfg(test)]") {
@@ -199,12 +203,17 @@ fn module_graph() -> std::collections::BTreeMap<String, std::collections::BTreeS
         Default::default();
     for f in &files {
         let rel = relative(f);
-        let top = rel
-            .split('/')
-            .next()
-            .unwrap_or("")
-            .trim_end_matches(".rs")
-            .to_string();
+        // A module of io/ or testing/ is a node of its own (they are re-exported at
+        // the top, and the rest of the crate names them there: `crate::sink`).
+        let mut parts = rel.split('/');
+        let first = parts.next().unwrap_or("");
+        let top = match (first, parts.next()) {
+            ("io" | "testing", Some("mod.rs")) => continue,
+            ("io" | "testing", Some(file)) => file,
+            _ => first,
+        }
+        .trim_end_matches(".rs")
+        .to_string();
         if top == "lib" || top == "main" {
             continue;
         }
