@@ -600,6 +600,8 @@ fn outputs_go_to_the_working_folder_by_default_and_where_the_field_says() {
     save_png(&img, &frame);
     // The default: the working folder, not the image's (a data folder).
     let cwd = std::env::current_dir().unwrap();
+    // The mode autosaves into its folder, here the crate's: leave nothing behind.
+    let _tidy = RemoveNewAutosaves::of(&cwd);
     let out = mimic_annotator::enroll::default_out_dir(&img);
     assert_eq!(out, cwd);
     let options = EnrollOptions {
@@ -639,5 +641,44 @@ fn outputs_go_to_the_working_folder_by_default_and_where_the_field_says() {
         assert!(chosen.join(f).is_file(), "{f} not in the chosen folder");
         assert!(!data.join(f).exists(), "{f} written beside the image");
         assert!(!cwd.join(f).exists(), "{f} written into the working folder");
+    }
+}
+
+/// Removes, when dropped, the autosave files that appeared in a folder since it
+/// was made (a test that must use the working folder leaves none there, pass or fail).
+struct RemoveNewAutosaves {
+    dir: std::path::PathBuf,
+    before: Vec<std::path::PathBuf>,
+}
+
+impl RemoveNewAutosaves {
+    fn of(dir: &std::path::Path) -> Self {
+        Self {
+            dir: dir.to_path_buf(),
+            before: Self::autosaves(dir),
+        }
+    }
+    fn autosaves(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+        std::fs::read_dir(dir)
+            .map(|r| {
+                r.filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| {
+                        p.file_name()
+                            .and_then(|n| n.to_str())
+                            .is_some_and(|n| n.starts_with(".annotator-autosave"))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+}
+
+impl Drop for RemoveNewAutosaves {
+    fn drop(&mut self) {
+        for p in Self::autosaves(&self.dir) {
+            if !self.before.contains(&p) {
+                let _ = std::fs::remove_file(p);
+            }
+        }
     }
 }
