@@ -36,6 +36,7 @@ from .scheme import (
     scheme_from_dict,
     write_scheme,
 )
+from .svg import read_character_svg, write_character_svg
 from .track import Track, read_track, write_track
 
 __all__ = [
@@ -86,6 +87,8 @@ __all__ = [
     "read_character",
     "write_character",
     "slot_names",
+    "read_character_svg",
+    "write_character_svg",
     "Track",
     "read_track",
     "write_track",
