@@ -248,6 +248,10 @@ def cmd_character3d(args, out, err):
     _check_output(args.output)
     canvas = _canvas_size(args.canvas)
     model = _read_model(args.model)
+    if getattr(args, "target_slots", None) and (args.targets or not _is_gltf(args.mean_mesh)):
+        raise ModelerError("--target-slots: only for a .glb or .gltf head with morph targets (without --targets)")
+    if _is_gltf(args.mean_mesh) and not args.targets:
+        return _character3d_gltf(args, out, err, canvas, model)
     verts, faces = load_mesh(args.mean_mesh)
     if len(verts) > MAX_VERTICES:
         if args.targets:
@@ -279,6 +283,44 @@ def cmd_character3d(args, out, err):
         corr = resolve_correspondence(names, model.scheme.point_names, pairs, source=str(args.correspondence))
         xp, xm = prefill_mesh(verts, model.mean, model.eigen_expressions, np.sqrt(model.eigenvalues), corr)
         how = f"targets pre-filled from {Path(args.model).name} ({corr.note})"
+    return _write_character3d(args, out, err, canvas, model, verts, faces, names, xp, xm, how)
+
+
+def _is_gltf(path):
+    return Path(path).suffix.lower() in (".glb", ".gltf")
+
+
+def _character3d_gltf(args, out, err, canvas, model):
+    """``character3d HEAD.glb``: the base mesh is the mean, the morph targets the slots (see `modeler.gltf`)."""
+    from .gltf import read_morph_mesh, read_target_slots, resolve_slots
+    from .mesh3d import MAX_VERTICES
+
+    table = read_target_slots(args.target_slots) if getattr(args, "target_slots", None) else None
+    if args.correspondence:
+        print("modeler: warning: --correspondence is only used when targets are pre-filled; ignored", file=err)
+    mm = read_morph_mesh(args.mean_mesh)
+    if len(mm.vertices) > MAX_VERTICES:
+        raise ModelerError(
+            f"{args.mean_mesh}: has {len(mm.vertices)} vertices, more than {MAX_VERTICES}; decimating would "
+            f"break its morph targets, so decimate the head (shape keys and all) in your modelling tool first"
+        )
+    source = str(args.target_slots) if table is not None else str(args.mean_mesh)
+    plus, minus, ignored = resolve_slots(mm.target_names, model.m, source, table)
+    if ignored:
+        print(
+            f"modeler: warning: {args.mean_mesh}: morph targets {', '.join(map(repr, ignored))} are "
+            + ("not in " + str(args.target_slots) if table is not None else f"beyond the model's m = {model.m} modes")
+            + "; ignored",
+            file=err,
+        )
+    names = [f"v{i}" for i in range(len(mm.vertices))]
+    how = f"morph targets from {Path(args.mean_mesh).name}"
+    return _write_character3d(
+        args, out, err, canvas, model, mm.vertices, mm.faces, names, mm.targets[plus], mm.targets[minus], how
+    )
+
+
+def _write_character3d(args, out, err, canvas, model, verts, faces, names, xp, xm, how):
     im = build_character(verts, xp, xm)
     Sketch = _formats.get("Sketch")
     sketches = [Sketch("mean", verts)]
@@ -358,8 +400,12 @@ def cmd_render(args, out, err):
             f"{args.character}: has no imitation model (run 'modeler character' or 'modeler prefill' first)"
         )
     outp = Path(args.output)
+    if outp.suffix.lower() in (".glb", ".gltf"):
+        return _render_gltf(args, out, character, track, eigen)
     if outp.suffix.lower() in (".png", ".jpg", ".jpeg", ".gif", ".avi", ".mov"):
-        raise ModelerError(f"{args.output}: with --track the output is a folder of PNG frames or a file ending in .mp4")
+        raise ModelerError(
+            f"{args.output}: with --track the output is a folder of PNG frames or a file ending in .mp4 or .glb"
+        )
     if outp.suffix.lower() == ".mp4":
         _check_output(outp)
     else:
@@ -378,6 +424,34 @@ def cmd_render(args, out, err):
     print(
         f"{args.output}: {n} frames ({what}; {lost} lost rows faded"
         + ("; the head's pose from the pose columns" if track.pose is not None else "")
+        + ")",
+        file=out,
+    )
+    return 0
+
+
+def _render_gltf(args, out, character, track, eigen):
+    """``render CHARACTER3D --track T.csv -o anim.glb``: an animated glTF (see `modeler.gltf`)."""
+    from .gltf import animation_weights, write_animation
+    from .render import pose_transforms
+
+    if character.dims != 3:
+        raise ModelerError(f"{args.output}: a .glb animates a 3D character; {args.character} is 2D (dims = 2)")
+    if Path(args.output).suffix.lower() != ".glb":
+        raise ModelerError(f"{args.output}: the animation is written as binary glTF; give a name ending in .glb")
+    _check_output(args.output)
+    if args.fps is not None and not args.fps > 0:
+        raise ModelerError(f"--fps: must be > 0, found {args.fps}")
+    fps = args.fps or _fps(track.timestamp)
+    e = np.asarray(track.e, dtype=np.float64)
+    weights = animation_weights(character, e, success=track.success, eigenvalues=eigen)
+    lost = ~np.all(np.isfinite(e), axis=1) | ~np.asarray(track.success, dtype=bool)
+    roll, scale = pose_transforms(track.pose, lost)
+    write_animation(args.output, character, weights, np.arange(len(e)) / fps, roll, scale)
+    print(
+        f"{args.output}: animated glTF, {len(e)} frames at {fps:.3g} fps ({len(weights[0]) if len(e) else 0} "
+        f"morph targets; {int(lost.sum())} lost rows hold the last pose"
+        + ("; the head's roll and scale from the pose columns" if track.pose is not None else "")
         + ")",
         file=out,
     )

@@ -12,7 +12,7 @@ import argparse
 import contextlib
 import sys
 
-from . import _cmd_character, _cmd_face, _cmd_model, _formats
+from . import _cmd_character, _cmd_face, _cmd_model, _cmd_svg, _formats
 from .errors import ModelerError
 
 
@@ -105,9 +105,13 @@ def _add_prefill(sub):
         "model.  The input is a character file whose 'mean' "
         "sketch is drawn; slots edited by hand are kept (see "
         "--replace-edited).  Writing over the input keeps a backup "
-        "(INPUT.bak, or INPUT.bak.2, ...) first.",
+        "(INPUT.bak, or INPUT.bak.2, ...) first.  SVG on either side: "
+        "an SVG mean sketch (a .svg file, or a folder holding mean.svg) "
+        "in, and/or with OUTPUT ending in .svg or '/' (or an existing "
+        "folder) the slots written as SVG to correct (formats/SPEC.md, "
+        "'SVG sketches').",
     )
-    f.add_argument("mean_sketch", metavar="MEAN_SKETCH.json")
+    f.add_argument("mean_sketch", metavar="MEAN_SKETCH.json|.svg|DIR")
     f.add_argument("--model", required=True, metavar="MODEL.npz")
     f.add_argument(
         "--correspondence",
@@ -133,7 +137,10 @@ def _add_character3d(sub):
         "minus<k>.<ext> (k = 1..m; OBJ, PLY, GLB, glTF, STL, OFF; "
         "same vertices in the same order), or pre-fill the "
         "targets from the face model without --targets, and "
-        "write a dims = 3 character.",
+        "write a dims = 3 character.  A .glb/.gltf head without "
+        "--targets brings its own: its morph targets (shape keys) "
+        "named +1, -1, ... +m, -m (or see --target-slots), the base "
+        "mesh being the mean.",
     )
     t.add_argument("mean_mesh", metavar="MEAN_MESH")
     t.add_argument("--targets", metavar="DIR", help="folder of plus1.obj, minus1.obj, ... plusM, minusM")
@@ -144,6 +151,12 @@ def _add_character3d(sub):
         help="pre-filling only: pairs of vertex names 'v<index>' "
         "and face points (default: bounding-box fit of the "
         "mesh's x, y)",
+    )
+    t.add_argument(
+        "--target-slots",
+        metavar="FILE.json",
+        help='a .glb/.gltf head: its morph targets tied to slots, {"Smile": "+1", "Frown": "-1", ...} '
+        "(default: the targets are named +1, -1, ...)",
     )
     t.add_argument("--canvas", default="640x480", metavar="WxH", help="render viewport (default 640x480)")
     t.add_argument("--name", help="character name (default: the mesh's stem)")
@@ -158,14 +171,15 @@ def _add_render(sub):
         description="Without --track: a PNG sheet of the 2m+1 slots.  With "
         "--track: one frame per track row, driven by its e "
         "columns (lost rows greyed), as PNGs in the folder OUT "
-        "or an MP4 when OUT ends in .mp4.",
+        "or an MP4 when OUT ends in .mp4, or (3D characters) an "
+        "animated glTF when OUT ends in .glb.",
     )
     d.add_argument("character", metavar="CHARACTER.json")
     d.add_argument("--track", metavar="TRACK.csv")
     d.add_argument(
         "--model", metavar="MODEL.npz", help="take the face eigenvalues from this model instead of the character's copy"
     )
-    d.add_argument("--fps", type=float, help="MP4 frame rate (default: from the track's timestamps, else 25)")
+    d.add_argument("--fps", type=float, help="MP4 / glTF frame rate (default: from the track's timestamps, else 25)")
     d.add_argument("-o", "--output", required=True, metavar="OUT")
 
 
@@ -213,6 +227,38 @@ def _add_fit_map(sub):
     fm.add_argument("-o", "--output", required=True, metavar="FIT.npz")
 
 
+def _add_import_svg(sub):
+    """`modeler import-svg`: SVG sketches -> a character file (`_cmd_svg.cmd_import_svg`)."""
+    s = sub.add_parser(
+        "import-svg",
+        help="a character from SVG sketches (Inkscape, Illustrator)",
+        description="Read a character's sketches from SVG: a folder of slot "
+        "files (mean.svg, +1.svg, -1.svg, ...) or one file with a layer per "
+        "slot (labelled mean, +1, -1, ...).  Each path is a stroke, its nodes "
+        "are the landmarks (formats/SPEC.md, 'SVG sketches').  Slots the SVG "
+        "lacks are copies of the mean; then run 'modeler character' or "
+        "'modeler prefill'.",
+    )
+    s.add_argument("source", metavar="DIR_OR_FILE")
+    s.add_argument("--model", required=True, metavar="MODEL.npz")
+    s.add_argument("-o", "--output", required=True, metavar="CHARACTER.json")
+    s.add_argument("--name", help="the character's name (default: the SVG's, else the file or folder name)")
+
+
+def _add_export_svg(sub):
+    """`modeler export-svg`: a character's slots -> SVG (`_cmd_svg.cmd_export_svg`)."""
+    s = sub.add_parser(
+        "export-svg",
+        help="a character's sketches as SVG files to edit",
+        description="Write a 2D character's sketches as SVG that Inkscape opens, "
+        "edits and saves back: a folder of slot files (mean.svg, +1.svg, ...), "
+        "or with a name ending in .svg one file with a layer per slot.  "
+        "'modeler import-svg' reads them back.",
+    )
+    s.add_argument("character", metavar="CHARACTER.json")
+    s.add_argument("-o", "--output", required=True, metavar="DIR_OR_FILE.svg")
+
+
 def _parser():
     p = argparse.ArgumentParser(
         prog="modeler",
@@ -230,6 +276,8 @@ def _parser():
     _add_render(sub)
     _add_classify(sub)
     _add_fit_map(sub)
+    _add_import_svg(sub)
+    _add_export_svg(sub)
     return p
 
 
@@ -250,11 +298,13 @@ def main(argv=None, out=None, err=None):
             "build": _cmd_model.cmd_build,
             "report": _cmd_model.cmd_report,
             "character": _cmd_character.cmd_character,
-            "prefill": _cmd_character.cmd_prefill,
+            "prefill": _cmd_svg.cmd_prefill,
             "character3d": _cmd_character.cmd_character3d,
             "render": _cmd_character.cmd_render,
             "classify": _cmd_face.cmd_classify,
             "fit-map": _cmd_face.cmd_fit_map,
+            "import-svg": _cmd_svg.cmd_import_svg,
+            "export-svg": _cmd_svg.cmd_export_svg,
         }[args.command](args, out, err)
     except (ModelerError, fmt_error) as exc:
         print(f"modeler: error: {exc}", file=err)
