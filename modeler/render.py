@@ -6,12 +6,12 @@ imitation (section 3.3) and the same head-pose transfer as ``tracker track
 --character … --video-out``, so a track rendered here and there looks the same.
 Rows where the face is lost repeat the last good shape, faded.
 
-3D characters are drawn with pyvista (VTK) off-screen; `offscreen_backend`
+Driven by a track, 3D characters are drawn by the tracker too (its mesh
+renderer, the picture of ``tracker track --video-out`` and the viewer). Their
+slot sheets are still drawn with pyvista (VTK) off-screen; `offscreen_backend`
 finds an OpenGL that works without a display (EGL, else a private Xvfb, else
-OSMesa) and says clearly when there is none.  Driven by a track, the mesh of row
-``t`` is ``u = ū + Σ (e_i/σ^V_i) σ_i ũ_i`` (``e`` clamped to ``±3σ^V`` as eq.
-7), turned and scaled about its centre by the pose columns relative to the first
-row with a pose (roll and scale only).
+OSMesa) and says clearly when there is none. `track_shapes` and
+`pose_transforms` give a track's meshes and head pose as arrays (for glTF).
 """
 
 import atexit
@@ -164,12 +164,6 @@ def pose_transforms(pose, lost=None):
     return roll, scale
 
 
-def _apply_pose_3d(verts, centre, roll, scale):
-    c, s = np.cos(-roll), np.sin(-roll)  # y up: clockwise on screen is -z
-    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return centre + scale * (verts - centre) @ rot.T
-
-
 # ----------------------------------------------------------------- 2D drawing
 
 
@@ -204,8 +198,9 @@ class _Canvas2D:
         pass
 
 
-def _frames_2d(character, e, success, pose, eigenvalues):
-    """The track's frames of a 2D character, imitated and drawn by the tracker."""
+def _frames_tracked(character, e, success, pose, eigenvalues):
+    """The track's frames of a character (2D or 3D), imitated and drawn by the
+    tracker: the picture `tracker track --video-out` and the viewer make."""
     mt = _tracker_module()
     # The tracker takes characters from files (its reader checks them as it does
     # for `tracker track`), so the one in memory goes through a scratch copy.
@@ -218,7 +213,8 @@ def _frames_2d(character, e, success, pose, eigenvalues):
             )
         except (ValueError, OSError) as exc:
             raise ModelerError(str(exc).replace(str(path), f"character {character.name!r}")) from None
-    size = _Canvas2D(character).size
+    w, h = character.canvas
+    size = (max(2, round(w)), max(2, round(h)))
     e = np.asarray(e, dtype=np.float64)
     ok = np.all(np.isfinite(e), axis=1)
     if success is not None:
@@ -536,10 +532,7 @@ def render_track(character, e, out, success=None, pose=None, eigenvalues=None, f
     mp4 = out.suffix.lower() == ".mp4"
     if not mp4:
         out.mkdir(parents=True, exist_ok=True)
-    if character.dims == 2:
-        frames = _frames_2d(character, e, success, pose, eigenvalues)
-    else:
-        frames = _frames_3d(character, *track_shapes(character, e, success, eigenvalues), pose)
+    frames = _frames_tracked(character, e, success, pose, eigenvalues)
     writer = None
     n = 0
     try:
@@ -561,17 +554,3 @@ def render_track(character, e, out, success=None, pose=None, eigenvalues=None, f
         if writer is not None:
             writer.release()
     return n
-
-
-def _frames_3d(character, shapes, lost, pose):
-    """The track's frames of a 3D character (pyvista)."""
-    roll, scale = pose_transforms(pose, lost)
-    cv = _canvas(character)
-    try:
-        centre = np.asarray(character.imitation.mean).mean(axis=0)
-        for t, shape in enumerate(shapes):
-            if roll is not None:
-                shape = _apply_pose_3d(shape, centre, roll[t], scale[t])
-            yield cv.draw(shape, bool(lost[t]))
-    finally:
-        cv.close()

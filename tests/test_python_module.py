@@ -247,6 +247,61 @@ def test_modeler_render_draws_a_track_as_the_live_tracker_does(tmp_path, enrollm
         assert np.mean(np.abs(rendered.astype(float) - live)) < 0.05, path.name
 
 
+def test_a_3d_character_is_one_picture_in_the_binary_the_module_and_the_modeler(tmp_path, enrollment):
+    """A mesh character driven by one track: `tracker track --video-out`,
+    `mimic_tracker.render` and `modeler render` draw it with the one renderer
+    (tracker/src/render3d.rs), the y-up file made upright in one place."""
+    import cv2
+    import trimesh
+
+    from modeler.cli import main
+
+    trimesh.creation.icosphere(subdivisions=2, radius=1.0).export(tmp_path / "head.obj")
+    c3 = tmp_path / "head.json"
+    assert (
+        main(["character3d", str(tmp_path / "head.obj"), "--model", str(MODEL), "--canvas", "256x256", "-o", str(c3)])
+        == 0
+    )
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for k in range(5):
+        cv2.imwrite(str(frames / f"{k:04d}.png"), moving_face(k)[0][:, :, ::-1])
+    video, track = tmp_path / "side.y4m", tmp_path / "t.csv"
+    run = subprocess.run(
+        [str(tracker_binary()), "track", str(frames), "--enrollment", str(enrollment), "--no-fit"]
+        + ["--model", str(MODEL), "--character", str(c3), "--video-out", str(video), "-o", str(track), "-q"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    assert main(["render", str(c3), "--track", str(track), "--model", str(MODEL), "-o", str(tmp_path / "drawn")]) == 0
+    drawn = sorted((tmp_path / "drawn").glob("*.png"))
+    assert len(drawn) == 5
+    tracker = mt.Tracker.from_files(enrollment, MODEL, fit=False)
+    character = mt.Character.from_file(c3, MODEL)
+    assert character.dims == 3
+    for_modeler = mt.Character.from_file(c3, MODEL)
+    cap = cv2.VideoCapture(str(video))
+    for k, path in enumerate(drawn):
+        result = tracker.track(moving_face(k)[0])
+        ours = mt.render(character, result, size=(256, 256))
+        ok, side = cap.read()
+        assert ok, f"frame {k} of {video}"
+        theirs = cv2.cvtColor(side[:, 256:], cv2.COLOR_BGR2GRAY).astype(float)
+        mine = cv2.cvtColor(ours, cv2.COLOR_RGB2GRAY).astype(float)
+        # Through 4:2:0 YUV: grey levels agree to a few units; the mesh covers the
+        # same pixels.
+        assert np.mean(np.abs(theirs - mine)) < 3.0, k
+        a, b = theirs < 200, mine < 200
+        assert a.sum() > 500 and (a & b).sum() / max(1, (a | b).sum()) > 0.85, k
+        # modeler render: the canvas-sized panel without a margin, as the live one.
+        live = mt.render(for_modeler, result, size=(256, 256), margin=0.0)
+        rendered = cv2.imread(str(path))[:, :, ::-1].astype(float)
+        assert np.mean(np.abs(rendered - live)) < 0.05, path.name
+    cap.release()
+
+
 def readme_example():
     text = (ROOT / "README.md").read_text()
     section = text.split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
