@@ -36,7 +36,7 @@ from .scheme import (
     scheme_from_dict,
     write_scheme,
 )
-from .svg import read_character_svg, write_character_svg
+from .svg import is_svg_path, read_character_svg, write_character_svg
 from .track import Track, read_track, write_track
 
 __all__ = [
@@ -89,6 +89,7 @@ __all__ = [
     "slot_names",
     "read_character_svg",
     "write_character_svg",
+    "is_svg_path",
     "Track",
     "read_track",
     "write_track",
