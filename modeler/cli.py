@@ -137,7 +137,10 @@ def _add_character3d(sub):
         "minus<k>.<ext> (k = 1..m; OBJ, PLY, GLB, glTF, STL, OFF; "
         "same vertices in the same order), or pre-fill the "
         "targets from the face model without --targets, and "
-        "write a dims = 3 character.",
+        "write a dims = 3 character.  A .glb/.gltf head without "
+        "--targets brings its own: its morph targets (shape keys) "
+        "named +1, -1, ... +m, -m (or see --target-slots), the base "
+        "mesh being the mean.",
     )
     t.add_argument("mean_mesh", metavar="MEAN_MESH")
     t.add_argument("--targets", metavar="DIR", help="folder of plus1.obj, minus1.obj, ... plusM, minusM")
@@ -148,6 +151,12 @@ def _add_character3d(sub):
         help="pre-filling only: pairs of vertex names 'v<index>' "
         "and face points (default: bounding-box fit of the "
         "mesh's x, y)",
+    )
+    t.add_argument(
+        "--target-slots",
+        metavar="FILE.json",
+        help='a .glb/.gltf head: its morph targets tied to slots, {"Smile": "+1", "Frown": "-1", ...} '
+        "(default: the targets are named +1, -1, ...)",
     )
     t.add_argument("--canvas", default="640x480", metavar="WxH", help="render viewport (default 640x480)")
     t.add_argument("--name", help="character name (default: the mesh's stem)")
@@ -162,14 +171,15 @@ def _add_render(sub):
         description="Without --track: a PNG sheet of the 2m+1 slots.  With "
         "--track: one frame per track row, driven by its e "
         "columns (lost rows greyed), as PNGs in the folder OUT "
-        "or an MP4 when OUT ends in .mp4.",
+        "or an MP4 when OUT ends in .mp4, or (3D characters) an "
+        "animated glTF when OUT ends in .glb.",
     )
     d.add_argument("character", metavar="CHARACTER.json")
     d.add_argument("--track", metavar="TRACK.csv")
     d.add_argument(
         "--model", metavar="MODEL.npz", help="take the face eigenvalues from this model instead of the character's copy"
     )
-    d.add_argument("--fps", type=float, help="MP4 frame rate (default: from the track's timestamps, else 25)")
+    d.add_argument("--fps", type=float, help="MP4 / glTF frame rate (default: from the track's timestamps, else 25)")
     d.add_argument("-o", "--output", required=True, metavar="OUT")
 
 
