@@ -8,6 +8,10 @@ vertices in the same order.  Without targets they are pre-filled from the
 face model as for 2D characters (`modeler.prefill`), by a 2D warp of the
 vertices' ``(x, -y)`` (meshes are y-up, the face model is y-down); ``z`` is
 left as it is.
+
+A .glb/.gltf head given without a targets folder brings its targets as morph
+targets (Blender's shape keys); `modeler.gltf` reads those, and writes the
+animated .glb of ``modeler render``.
 """
 
 import re

@@ -37,9 +37,11 @@ def displacements(v, m, seed=0):
     return {f"{s}{k}": rng.normal(size=v.shape) * 0.01 / k for k in range(1, m + 1) for s in "+-"}
 
 
-def write_head(path, v, f, targets, names=None, node=None, sparse=()):
+def write_head(path, v, f, targets, names=None, node=None, sparse=(), split=False):
     """A .glb as Blender writes one: a mesh with morph targets (displacements)
-    and their names in mesh.extras.targetNames.  `targets`: name -> (V, 3)."""
+    and their names in mesh.extras.targetNames.  `targets`: name -> (V, 3).
+    A name ending in .gltf: JSON with the buffer beside it (NAME.bin).
+    `split`: two primitives (two materials), each with all the vertices."""
     g = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0"))
     blob = bytearray()
 
@@ -76,17 +78,28 @@ def write_head(path, v, f, targets, names=None, node=None, sparse=()):
         return len(g.accessors) - 1
 
     pos = add(v, 5126, "VEC3", bounds=True)
-    idx = add(f.ravel(), 5125, "SCALAR")
     tg = [
         {"POSITION": add_sparse(np.asarray(d)) if n in sparse else add(d, 5126, "VEC3", bounds=True)}
         for n, d in targets.items()
     ]
-    prim = pygltflib.Primitive(attributes=pygltflib.Attributes(POSITION=pos), indices=idx, targets=tg or None)
+    parts = [f[: len(f) // 2], f[len(f) // 2 :]] if split else [f]
+    prims = [
+        pygltflib.Primitive(
+            attributes=pygltflib.Attributes(POSITION=pos), indices=add(part.ravel(), 5125, "SCALAR"), targets=tg or None
+        )
+        for part in parts
+    ]
     extras = {"targetNames": list(targets) if names is None else names} if targets else {}
-    g.meshes.append(pygltflib.Mesh(name="Head", primitives=[prim], extras=extras))
+    g.meshes.append(pygltflib.Mesh(name="Head", primitives=prims, extras=extras))
     g.nodes.append(node or pygltflib.Node(name="Head", mesh=0))
     g.scenes.append(pygltflib.Scene(nodes=[0]))
     g.scene = 0
+    if str(path).endswith(".gltf"):
+        bin_path = Path(path).with_suffix(".bin")
+        bin_path.write_bytes(bytes(blob))
+        g.buffers.append(pygltflib.Buffer(byteLength=len(blob), uri=bin_path.name))
+        g.save_json(str(path))
+        return
     g.buffers.append(pygltflib.Buffer(byteLength=len(blob)))
     g.set_binary_blob(bytes(blob))
     g.save_binary(str(path))
@@ -185,6 +198,23 @@ def test_character3d_from_glb_morph_targets(tmp_path):
         assert np.allclose(c.sketch(f"+{k}").landmarks, v + d[f"+{k}"], atol=1e-6)
         assert np.allclose(c.sketch(f"-{k}").landmarks, v + d[f"-{k}"], atol=1e-6)
     assert np.array_equal(c.mesh, f)
+
+
+def test_character3d_gltf_json_two_primitives(tmp_path):
+    """A .gltf (JSON + .bin) whose mesh has two primitives over the same
+    vertices: merged, and the copies welded back to one vertex each."""
+    v, f = head()
+    d = displacements(v, M)
+    write_head(tmp_path / "head.gltf", v, f, d, split=True)
+    rc, out, err = run("character3d", tmp_path / "head.gltf", "--model", MODEL, "-o", tmp_path / "c.json")
+    assert rc == 0, err
+    c = mf.read_character(tmp_path / "c.json")
+    assert np.allclose(c.sketch("mean").landmarks, v, atol=1e-6)
+    assert np.allclose(c.sketch("-4").landmarks, v + d["-4"], atol=1e-6)
+    assert np.array_equal(c.mesh, f)
+    (tmp_path / "head.bin").unlink()
+    rc, _, err = run("character3d", tmp_path / "head.gltf", "--model", MODEL, "-o", tmp_path / "c.json")
+    assert rc == 2 and "head.bin not found" in err and len(err.strip().splitlines()) == 1
 
 
 def test_character3d_glb_node_transform_and_slot_table(tmp_path):
