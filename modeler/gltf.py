@@ -212,7 +212,8 @@ def read_morph_mesh(path):
     with_targets = [i for i, m in enumerate(g.meshes) if any(p.targets for p in m.primitives)]
     if not with_targets:
         raise ModelerError(
-            f"{path}: no morph targets (no mesh has primitives[].targets); export the head with its shape keys"
+            f"{path}: no morph targets (no mesh has primitives[].targets); export the head with its shape keys, "
+            f"or give it as OBJ or PLY to pre-fill the targets from the face model"
         )
     if len(with_targets) > 1:
         names = ", ".join(repr(g.meshes[i].name or f"meshes[{i}]") for i in with_targets)
