@@ -185,13 +185,16 @@ def _read_slot(file, slot, tree, index):
                     "a path outside them",
                 )
             continue
-        mark = el.values.get(_m("landmark")) if isinstance(el, se.Circle | se.Ellipse) else None
+        mark = (
+            (el.values.get("attributes") or {}).get(_m("landmark")) if isinstance(el, se.Circle | se.Ellipse) else None
+        )
         if mark:
             x0, y0, x1, y1 = se.Path(el).bbox()
             marks.append((unquote(mark), np.array([(x0 + x1) / 2, (y0 + y1) / 2])))
             continue
         path = el if isinstance(el, se.Path) else se.Path(el)
-        key = el.values.get(_m("stroke")) or el.id or f"path{i}"
+        own = el.values.get("attributes") or {}
+        key = own.get(_m("stroke")) or own.get(_ink("label")) or el.id or f"path{i}"
         if key in keys:
             raise FormatError(file, f"slot {slot}, path '{key}'", "each path once", "two paths with this id")
         keys.add(key)
@@ -200,9 +203,9 @@ def _read_slot(file, slot, tree, index):
         width = float(el.implicit_stroke_width or 0)
         if color is None or not width > 0:
             raise FormatError(file, f"slot {slot}, path '{key}'", "a stroke colour and a stroke width > 0", "no stroke")
-        names = el.values.get(_m("landmarks"))
-        names = _names(names) if names else [f"{key}_{j}" for j in range(len(nodes))]
-        if len(names) != len(nodes):
+        names = own.get(_m("landmarks"))
+        names = _names(names) if names else None
+        if names is not None and len(names) != len(nodes):
             raise FormatError(
                 file,
                 f"slot {slot}, path '{key}'",
@@ -211,6 +214,15 @@ def _read_slot(file, slot, tree, index):
             )
         paths.append((key, nodes, closed, width, color, _color(el.fill), names))
     return canvas, paths, marks
+
+
+def _match(key, mean_keys):
+    """A slot's path key as the mean's: Inkscape gives a duplicated layer's
+    paths ids with a suffix (``path12`` -> ``path12-3``), dropped here."""
+    k = key
+    while k not in mean_keys and re.search(r"-[0-9]+$", k):
+        k = re.sub(r"-[0-9]+$", "", k)
+    return k if k in mean_keys else key
 
 
 def _slot_points(file, slot, paths, marks, index_of, l):
@@ -272,6 +284,13 @@ def read_character_svg(path, model) -> tuple[Character, list]:
         read[slot] = (file, meta, *_read_slot(file, slot, tree, index))
     if "mean" not in read:
         raise FormatError(path, "slot mean", "a mean sketch (mean.svg, or a layer labelled 'mean')", "none")
+    mean_keys = {p[0] for p in read["mean"][3]}
+    for slot, (file, meta, canvas, paths, marks) in read.items():
+        named = []
+        for key, nodes, *rest, names in paths:
+            key = key if slot == "mean" else _match(key, mean_keys)
+            named.append((key, nodes, *rest, names or [f"{key}_{j}" for j in range(len(nodes))]))
+        read[slot] = (file, meta, canvas, named, marks)
     mfile, mmeta, canvas, mpaths, mmarks = read["mean"]
     root = sources[0][3].getroot()
     if not (canvas[0] > 0 and canvas[1] > 0):
@@ -395,13 +414,21 @@ def _paint(kind, color):
 
 
 def _stroke_keys(c):
-    keys, used = [], set()
+    """Readable, unique path ids: the strokes' landmark names' common word
+    prefix (``brow_r_outer``, ``brow_r_mid`` -> ``brow_r``), else the first
+    name's first word; ``_2``, ``_3``, … when taken."""
+    keys = []
     for i, s in enumerate(c.strokes):
         names = [c.landmarks[k] for k in s.points]
-        base = os.path.commonprefix(names).rstrip("_-.0123456789 ")
-        base = re.sub(r"[^A-Za-z0-9_-]", "_", base) or "stroke"
-        key = base if base not in used and not base[0].isdigit() else f"stroke{i}_{base}"
-        used.add(key)
+        pre = os.path.commonprefix(names)
+        if not all(n == pre or n[len(pre) : len(pre) + 1] in ("_", "") for n in names):
+            pre = pre[: pre.rfind("_")] if "_" in pre else ""
+        base = re.sub(r"[^A-Za-z0-9_-]", "_", pre.rstrip("_") or names[0].split("_")[0]) or f"stroke{i}"
+        if base[0].isdigit() or base[0] == "-":
+            base = f"s{base}"
+        key, n = base, 2
+        while key in keys:
+            key, n = f"{base}_{n}", n + 1
         keys.append(key)
     return keys
 
