@@ -17,7 +17,8 @@ use mimic_tracker::pipeline::TrackerParams;
 use mimic_tracker::source::{self, Frame, InputSpec};
 use serde_json::{json, Value};
 
-use crate::common::{self, Autosave, Found, History, Status};
+use crate::common;
+use crate::editing::{self, Autosave, Command, Editor};
 use crate::view::{Geom, ZoomPan};
 
 pub const SHORTCUTS: &[(&str, &str)] = &[
@@ -171,8 +172,8 @@ pub struct CurateMode {
     scheme_source: String,
     pub track: Track,
     pub track_dirty: bool,
-    pub doc: Doc,
-    pub history: History<Doc>,
+    /// The samples being curated: their history, autosave and status line.
+    pub ed: Editor<Doc>,
     /// Index into `track.rows`.
     pub current: usize,
     pub playing: bool,
@@ -187,10 +188,6 @@ pub struct CurateMode {
     pub view: ZoomPan,
     drag: Option<Drag>,
     pub rerun: Option<Rerun>,
-    pub status: Status,
-    pub autosave: Autosave,
-    pub restore_offer: Option<Doc>,
-    pub dirty: bool,
     pub help_open: bool,
     pub last_geom: Option<Geom>,
     pub video_id: String,
@@ -244,6 +241,7 @@ impl CurateMode {
                 common::relative_to(&track_path, &folder)
             ),
         );
+        let to_json_scheme = scheme.clone();
         let mut m = CurateMode {
             frames: FrameCache::new(video.clone()),
             video,
@@ -255,11 +253,14 @@ impl CurateMode {
             scheme_source,
             track,
             track_dirty: false,
-            doc: Doc {
-                samples: set.samples,
-                edits: BTreeMap::new(),
-            },
-            history: History::default(),
+            ed: Editor::new(
+                Doc {
+                    samples: set.samples,
+                    edits: BTreeMap::new(),
+                },
+                autosave,
+                move |d| doc_to_json(d, &to_json_scheme),
+            ),
             current: 0,
             playing: false,
             play_clock: 0.0,
@@ -272,18 +273,14 @@ impl CurateMode {
             view: ZoomPan::default(),
             drag: None,
             rerun: None,
-            status: Status::default(),
-            autosave,
-            restore_offer: None,
-            dirty: false,
             help_open: false,
             last_geom: None,
             video_id,
         };
-        m.status.info(format!(
+        m.ed.status.info(format!(
             "{} frames; {} samples in {}",
             m.track.rows.len(),
-            m.doc.samples.len(),
+            m.ed.doc.samples.len(),
             m.samples_path.display()
         ));
         m.check_autosave();
@@ -293,22 +290,11 @@ impl CurateMode {
     /// Offers an autosave of unsaved work on these samples, or says what
     /// became of one that is not.
     fn check_autosave(&mut self) {
-        match self.autosave.check() {
-            Found::Nothing => {}
-            Found::Restorable(v) => match doc_from_json(&v, &self.scheme) {
-                Some(d) if d != self.doc => self.restore_offer = Some(d),
-                Some(_) => {}
-                None => self.status.error(format!(
-                    "{}: not a curate autosave for this scheme; ignored",
-                    self.autosave.path.display()
-                )),
-            },
-            Found::MovedAside(p) => self.status.info(format!(
-                "an autosave of other work was kept as {}",
-                p.display()
-            )),
-            Found::Broken(e) => self.status.error(e),
-        }
+        let scheme = &self.scheme;
+        self.ed.check_autosave(
+            |v| doc_from_json(v, scheme),
+            "a curate autosave for this scheme",
+        );
     }
 
     pub fn frame_number(&self) -> u64 {
@@ -321,7 +307,7 @@ impl CurateMode {
 
     pub fn sample_at(&self, frame: u64) -> Option<&Sample> {
         let id = self.sample_id(frame);
-        self.doc.samples.iter().find(|s| s.id == id)
+        self.ed.doc.samples.iter().find(|s| s.id == id)
     }
 
     fn usable(row: &TrackRow) -> bool {
@@ -335,7 +321,7 @@ impl CurateMode {
     /// The points shown for row `i`: an uncommitted edit, else the sample's, else the track's.
     pub fn shown_points(&self, i: usize) -> Option<Vec<[f64; 2]>> {
         let row = &self.track.rows[i];
-        if let Some(e) = self.doc.edits.get(&row.frame) {
+        if let Some(e) = self.ed.doc.edits.get(&row.frame) {
             return Some(e.clone());
         }
         if let Some(s) = self.sample_at(row.frame) {
@@ -344,33 +330,20 @@ impl CurateMode {
         Self::usable(row).then(|| row.points.clone())
     }
 
+    /// Applies an edit as one undo step, then autosaves.
     pub fn edit(&mut self, f: impl FnOnce(&mut Doc)) {
-        let before = self.doc.clone();
-        f(&mut self.doc);
-        if self.doc != before {
-            self.history.record(before);
-            self.after_edit();
-        }
-    }
-
-    fn after_edit(&mut self) {
-        self.dirty = true;
-        if let Err(e) = self.autosave.write(doc_to_json(&self.doc, &self.scheme)) {
-            self.status.error(format!("autosave failed: {e}"));
-        }
+        self.ed.edit(f);
     }
 
     pub fn undo(&mut self) {
-        if self.history.undo(&mut self.doc) {
-            self.after_edit();
-            self.status.info("undone");
+        if self.ed.undo() {
+            self.ed.status.info("undone");
         }
     }
 
     pub fn redo(&mut self) {
-        if self.history.redo(&mut self.doc) {
-            self.after_edit();
-            self.status.info("redone");
+        if self.ed.redo() {
+            self.ed.status.info("redone");
         }
     }
 
@@ -402,7 +375,7 @@ impl CurateMode {
         match found {
             Some(i) => {
                 self.seek(i);
-                self.status.info(format!(
+                self.ed.status.info(format!(
                     "frame {}: confidence {:.2}",
                     self.frame_number(),
                     self.track.rows[i].confidence
@@ -410,7 +383,7 @@ impl CurateMode {
                 true
             }
             None => {
-                self.status.info(format!(
+                self.ed.status.info(format!(
                     "no {} frame below confidence {:.2}",
                     if forward { "later" } else { "earlier" },
                     self.low_threshold
@@ -477,20 +450,21 @@ impl CurateMode {
                 None => d.samples.push(sample),
             }
         });
-        self.status
+        self.ed
+            .status
             .info(format!("frame {}: {}", row.frame, status.as_str()));
         Ok(())
     }
 
     pub fn accept(&mut self) {
         if let Err(e) = self.put_sample(SampleStatus::Accepted) {
-            self.status.error(e);
+            self.ed.status.error(e);
         }
     }
 
     pub fn reject(&mut self) {
         if let Err(e) = self.put_sample(SampleStatus::Rejected) {
-            self.status.error(e);
+            self.ed.status.error(e);
         }
     }
 
@@ -527,7 +501,8 @@ impl CurateMode {
         let (rows, shapes): (Vec<usize>, Vec<Vec<[f64; 2]>>) =
             self.aligned_shapes().into_iter().unzip();
         if shapes.is_empty() {
-            self.status
+            self.ed
+                .status
                 .error("no tracked frame above the confidence threshold to suggest from");
             return vec![];
         }
@@ -542,7 +517,7 @@ impl CurateMode {
             .map(|j| rows[j])
             .collect();
         self.suggestions = out.clone();
-        self.status.info(format!(
+        self.ed.status.info(format!(
             "{} diverse frames suggested: {}",
             out.len(),
             out.iter()
@@ -725,7 +700,7 @@ impl CurateMode {
         } else {
             "the fit looks for the face"
         };
-        self.status.info(format!(
+        self.ed.status.info(format!(
             "re-running the tracker from frame {start}, {how}{notes}"
         ));
         self.rerun = Some(Rerun {
@@ -767,14 +742,14 @@ impl CurateMode {
             }
         }
         if let Some(e) = err {
-            self.status.error(format!("re-run failed: {e}"));
+            self.ed.status.error(format!("re-run failed: {e}"));
             self.rerun = None;
             return false;
         }
         if job.finished {
             let (n, notes) = (job.done_rows, job.notes.clone());
             self.rerun = None;
-            self.status.info(format!(
+            self.ed.status.info(format!(
                 "re-run done: {n} frames re-tracked (ctrl+s saves the track too){notes}"
             ));
             return false;
@@ -785,7 +760,7 @@ impl CurateMode {
     pub fn save(&mut self) -> Result<Vec<PathBuf>, String> {
         let set = SampleSet {
             scheme: self.scheme.clone(),
-            samples: self.doc.samples.clone(),
+            samples: self.ed.doc.samples.clone(),
         };
         set.write(&self.samples_path).map_err(|e| e.to_string())?;
         let mut written = vec![self.samples_path.clone()];
@@ -796,9 +771,9 @@ impl CurateMode {
             self.track_dirty = false;
             written.push(self.track_path.clone());
         }
-        self.dirty = false;
-        if self.doc.edits.is_empty() {
-            self.autosave.clear();
+        self.ed.dirty = false;
+        if self.ed.doc.edits.is_empty() {
+            self.ed.autosave.clear();
         }
         let used = self
             .doc
@@ -806,20 +781,20 @@ impl CurateMode {
             .iter()
             .filter(|s| s.status.is_used())
             .count();
-        self.status.info(format!(
+        self.ed.status.info(format!(
             "saved {} ({} samples, {used} used by the modeler){}",
             written
                 .iter()
                 .map(|p| p.display().to_string())
                 .collect::<Vec<_>>()
                 .join(", "),
-            self.doc.samples.len(),
-            if self.doc.edits.is_empty() {
+            self.ed.doc.samples.len(),
+            if self.ed.doc.edits.is_empty() {
                 String::new()
             } else {
                 format!(
                     "; {} corrected frames not yet accepted",
-                    self.doc.edits.len()
+                    self.ed.doc.edits.len()
                 )
             }
         ));
@@ -827,17 +802,7 @@ impl CurateMode {
     }
 
     pub fn restore(&mut self, yes: bool) {
-        if let Some(d) = self.restore_offer.take() {
-            if yes {
-                let before = std::mem::replace(&mut self.doc, d);
-                self.history.record(before);
-                self.dirty = true;
-                self.status.info("restored the autosaved edits");
-            } else {
-                self.autosave.clear();
-                self.status.info("discarded the autosave");
-            }
-        }
+        self.ed.restore(yes);
     }
 
     /// Applies every key press of this frame, in order, key repeats included:
@@ -845,8 +810,13 @@ impl CurateMode {
     /// the key-repeat rate. (egui's `consume_key` reports a key once per frame
     /// however often it came, which dropped fast presses.)
     fn handle_keys(&mut self, ui: &egui::Ui) {
-        for action in take_actions(ui, common::keys_free(ui)) {
-            self.apply(action);
+        for c in editing::take_commands(ui, |k, m| Action::of(k, m).filter(|a| !a.always())) {
+            self.apply(match c {
+                Command::Undo => Action::Undo,
+                Command::Redo => Action::Redo,
+                Command::Save => Action::Save,
+                Command::Mode(a) => a,
+            });
         }
     }
 
@@ -856,7 +826,7 @@ impl CurateMode {
             Action::Redo => self.redo(),
             Action::Save => {
                 if let Err(e) = self.save() {
-                    self.status.error(format!("not saved: {e}"));
+                    self.ed.status.error(format!("not saved: {e}"));
                 }
             }
             Action::Next => self.step(true),
@@ -877,7 +847,7 @@ impl CurateMode {
             }
             Action::Rerun => {
                 if let Err(e) = self.start_rerun() {
-                    self.status.error(e);
+                    self.ed.status.error(e);
                 }
             }
             Action::Help => self.help_open = !self.help_open,
@@ -885,14 +855,8 @@ impl CurateMode {
     }
 
     pub fn ui(&mut self, ui: &mut egui::Ui) {
-        if self.restore_offer.is_some() {
-            if let Some(a) = common::restore_prompt(
-                ui,
-                &format!("the samples of {}", self.samples_path.display()),
-            ) {
-                self.restore(a);
-            }
-        }
+        let what = format!("the samples of {}", self.samples_path.display());
+        self.ed.restore_ui(ui, &what);
         if self.poll_rerun() {
             ui.ctx().request_repaint();
         }
@@ -911,7 +875,7 @@ impl CurateMode {
             ui.ctx().request_repaint();
         }
         egui::Panel::top("curate_top").show(ui, |ui| self.toolbar(ui));
-        egui::Panel::bottom("curate_status").show(ui, |ui| self.status.ui(ui));
+        egui::Panel::bottom("curate_status").show(ui, |ui| self.ed.status.ui(ui));
         egui::Panel::bottom("curate_timeline")
             .default_size(170.0)
             .show(ui, |ui| self.timeline(ui));
@@ -963,22 +927,13 @@ impl CurateMode {
                 self.remove_sample();
             }
             ui.separator();
-            if ui
-                .add_enabled(self.history.can_undo(), egui::Button::new("Undo"))
-                .on_hover_text("ctrl+z")
-                .clicked()
-            {
-                self.undo();
+            match self.ed.undo_redo_buttons(ui) {
+                Some(Command::Undo) => self.undo(),
+                Some(Command::Redo) => self.redo(),
+                _ => {}
             }
             if ui
-                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
-                .on_hover_text("ctrl+shift+z")
-                .clicked()
-            {
-                self.redo();
-            }
-            if ui
-                .button(if self.dirty || self.track_dirty {
+                .button(if self.ed.dirty || self.track_dirty {
                     "Save*"
                 } else {
                     "Save"
@@ -987,7 +942,7 @@ impl CurateMode {
                 .clicked()
             {
                 if let Err(e) = self.save() {
-                    self.status.error(format!("not saved: {e}"));
+                    self.ed.status.error(format!("not saved: {e}"));
                 }
             }
             if ui.button("Help").on_hover_text("F1").clicked() {
@@ -1040,7 +995,7 @@ impl CurateMode {
         let f = self.frame_number();
         match self.sample_at(f) {
             Some(s) => ui.label(format!("this frame: {}", s.status.as_str())),
-            None if self.doc.edits.contains_key(&f) => {
+            None if self.ed.doc.edits.contains_key(&f) => {
                 ui.label("this frame: corrected, not yet accepted (a)")
             }
             None => ui.label("this frame: not in the sample set"),
@@ -1053,8 +1008,8 @@ impl CurateMode {
             .count();
         ui.label(format!(
             "samples: {} ({used} used, {} rejected)",
-            self.doc.samples.len(),
-            self.doc.samples.len() - used
+            self.ed.doc.samples.len(),
+            self.ed.doc.samples.len() - used
         ));
         ui.separator();
         ui.add(egui::Slider::new(&mut self.low_threshold, 0.0..=1.0).text("low confidence"));
@@ -1124,7 +1079,7 @@ impl CurateMode {
                     .clicked()
                 {
                     if let Err(e) = self.start_rerun() {
-                        self.status.error(e);
+                        self.ed.status.error(e);
                     }
                 }
             }
@@ -1149,7 +1104,7 @@ impl CurateMode {
             .collect();
         let mut accepted = vec![];
         let mut rejected = vec![];
-        for s in &self.doc.samples {
+        for s in &self.ed.doc.samples {
             if let SampleSource::Video { frame, .. } = s.source {
                 if let Some(r) = self.track.rows.iter().find(|r| r.frame == frame) {
                     let p = [frame as f64, r.confidence];
@@ -1247,7 +1202,7 @@ impl CurateMode {
             Ok(None) => ui
                 .ctx()
                 .request_repaint_after(std::time::Duration::from_millis(10)),
-            Err(e) => self.status.error(e),
+            Err(e) => self.ed.status.error(e),
         }
         let (response, painter) = ui.allocate_painter(ui.available_size(), Sense::click_and_drag());
         let Some(size) = self.frame_size else {
@@ -1287,7 +1242,7 @@ impl CurateMode {
                     self.selected = Some(k);
                     self.drag = Some(Drag {
                         index: k,
-                        before: self.doc.clone(),
+                        before: self.ed.doc.clone(),
                     });
                 }
             }
@@ -1296,16 +1251,14 @@ impl CurateMode {
             if let (Some(d), Some(pos)) = (self.drag.clone(), response.interact_pointer_pos()) {
                 if let Some(mut p) = self.shown_points(self.current) {
                     p[d.index] = geom.to_image(pos);
-                    self.doc.edits.insert(self.frame_number(), p);
+                    self.ed.doc.edits.insert(self.frame_number(), p);
                 }
             }
         }
         if response.drag_stopped() {
             if let Some(d) = self.drag.take() {
-                if self.doc != d.before {
-                    self.history.record(d.before);
-                    self.after_edit();
-                    self.status.info(format!(
+                if self.ed.commit(d.before) {
+                    self.ed.status.info(format!(
                         "moved {} — press a to accept the corrected frame",
                         self.scheme.points[d.index].name
                     ));
@@ -1416,12 +1369,14 @@ impl Action {
         if m.alt {
             return None;
         }
-        let cmd = m.command || m.ctrl;
-        Some(match (cmd, m.shift, key) {
-            (true, true, Key::Z) | (true, false, Key::Y) => Action::Redo,
-            (true, false, Key::Z) => Action::Undo,
-            (true, false, Key::S) => Action::Save,
-            (true, _, _) => return None,
+        if m.command || m.ctrl {
+            return Some(match editing::edit_command::<()>(key, m)? {
+                Command::Undo => Action::Undo,
+                Command::Redo => Action::Redo,
+                _ => Action::Save,
+            });
+        }
+        Some(match (false, m.shift, key) {
             (false, false, Key::J | Key::ArrowRight) => Action::Next,
             (false, false, Key::K | Key::ArrowLeft) => Action::Prev,
             (false, false, Key::Space) => Action::Play,
@@ -1441,35 +1396,6 @@ impl Action {
     fn always(self) -> bool {
         matches!(self, Action::Undo | Action::Redo | Action::Save)
     }
-}
-
-/// Takes this frame's key presses that curate handles, in the order they came,
-/// each one (key repeats included) and each consumed so no widget sees it too.
-/// With `keys_free` false (a text field has the keyboard) only undo, redo and
-/// save are taken.
-fn take_actions(ui: &egui::Ui, keys_free: bool) -> Vec<Action> {
-    ui.input_mut(|i| {
-        let mut out = vec![];
-        i.events.retain(|e| {
-            let egui::Event::Key {
-                key,
-                pressed: true,
-                modifiers,
-                ..
-            } = e
-            else {
-                return true;
-            };
-            match Action::of(*key, *modifiers) {
-                Some(a) if keys_free || a.always() => {
-                    out.push(a);
-                    false
-                }
-                _ => true,
-            }
-        });
-        out
-    })
 }
 
 pub fn doc_to_json(d: &Doc, scheme: &Scheme) -> Value {
@@ -1501,4 +1427,17 @@ pub fn doc_from_json(v: &Value, scheme: &Scheme) -> Option<Doc> {
         samples: set.samples,
         edits,
     })
+}
+
+impl std::ops::Deref for CurateMode {
+    type Target = Editor<Doc>;
+    fn deref(&self) -> &Editor<Doc> {
+        &self.ed
+    }
+}
+
+impl std::ops::DerefMut for CurateMode {
+    fn deref_mut(&mut self) -> &mut Editor<Doc> {
+        &mut self.ed
+    }
 }

@@ -19,7 +19,8 @@ use mimic_tracker::pipeline::{enroll_jets, FrameView, TrackerParams};
 use mimic_tracker::source::Frame;
 use serde_json::{json, Value};
 
-use crate::common::{self, Autosave, Found, History, Status};
+use crate::common;
+use crate::editing::{self, Autosave, Command, Editor};
 use crate::view::{Geom, ZoomPan};
 
 /// The shortcuts of this mode, for the help panel.
@@ -85,8 +86,8 @@ pub struct EnrollMode {
     pub frame: Frame,
     gray: Option<GrayImage>,
     texture: Option<egui::TextureHandle>,
-    pub doc: Doc,
-    pub history: History<Doc>,
+    /// The points: their history, autosave and status line.
+    pub ed: Editor<Doc>,
     pub selected: Option<usize>,
     pub show_names: bool,
     pub show_jets: bool,
@@ -98,12 +99,6 @@ pub struct EnrollMode {
     pub view: ZoomPan,
     drag: Option<Drag>,
     box_drag: Option<([f64; 2], [f64; 2])>,
-    pub status: Status,
-    pub autosave: Autosave,
-    /// An autosave of this work found on start, waiting for the user's answer.
-    pub restore_offer: Option<Doc>,
-    /// Edits since the last save.
-    pub dirty: bool,
     pub help_open: bool,
     /// The scheme's mean shape (any scale, y down), from the default expression model.
     pub mean_shape: Option<Vec<[f64; 2]>>,
@@ -247,10 +242,13 @@ impl EnrollMode {
             frame,
             gray: None,
             texture: None,
-            doc: Doc {
-                points: vec![None; n],
-            },
-            history: History::default(),
+            ed: Editor::new(
+                Doc {
+                    points: vec![None; n],
+                },
+                autosave,
+                doc_to_json,
+            ),
             selected: None,
             show_names: false,
             show_jets: false,
@@ -261,10 +259,6 @@ impl EnrollMode {
             view: ZoomPan::default(),
             drag: None,
             box_drag: None,
-            status: Status::default(),
-            autosave,
-            restore_offer: None,
-            dirty: false,
             help_open: false,
             last_geom: None,
             fit_map: options.fit_map,
@@ -276,56 +270,29 @@ impl EnrollMode {
         if saved {
             match Points::read(&pts, Some(&m.scheme)) {
                 Ok(p) => {
-                    m.doc.points = p.points;
-                    m.status
+                    m.ed.doc.points = p.points;
+                    m.ed.status
                         .info(format!("read the saved points of {}", pts.display()));
                 }
-                Err(e) => m.status.error(format!("{e} (starting with no points)")),
+                Err(e) => m.ed.status.error(format!("{e} (starting with no points)")),
             }
         } else {
-            m.status.info(m.click_hint());
+            m.ed.status.info(m.click_hint());
         }
         // What the autosave check has to say, kept beside Auto's status.
-        let mut note: Option<(String, bool)> = None;
-        match m.autosave.check() {
-            Found::Nothing => {}
-            Found::Restorable(v) => match doc_from_json(&v, n) {
-                Some(d) if d != m.doc => m.restore_offer = Some(d),
-                Some(_) => {}
-                None => {
-                    note = Some((
-                        format!(
-                            "{}: not an enroll autosave of {n} points; ignored",
-                            m.autosave.path.display()
-                        ),
-                        true,
-                    ))
-                }
-            },
-            Found::MovedAside(p) => {
-                note = Some((
-                    format!("an autosave of other work was kept as {}", p.display()),
-                    false,
-                ))
-            }
-            Found::Broken(e) => note = Some((e, true)),
-        }
-        if let Some((text, error)) = &note {
-            if *error {
-                m.status.error(text.clone());
-            } else {
-                m.status.info(text.clone());
-            }
-        }
+        let note = m.ed.check_autosave(
+            |v| doc_from_json(v, n),
+            &format!("an enroll autosave of {n} points"),
+        );
         // Auto never replaces saved points or an autosave waiting for an answer.
-        if m.auto_on_open && !saved && m.restore_offer.is_none() {
+        if m.auto_on_open && !saved && m.ed.restore_offer.is_none() {
             m.auto_prefill_on_open();
             if let Some((text, error)) = note {
-                let both = format!("{} — {text}", m.status.text);
-                if error || m.status.error {
-                    m.status.error(both);
+                let both = format!("{} — {text}", m.ed.status.text);
+                if error || m.ed.status.error {
+                    m.ed.status.error(both);
                 } else {
-                    m.status.info(both);
+                    m.ed.status.info(both);
                 }
             }
         }
@@ -409,15 +376,13 @@ impl EnrollMode {
                 let shape: Vec<Option<[f64; 2]>> =
                     points.into_iter().map(|p| Some(self.clamp(p))).collect();
                 if on_open {
-                    let before = std::mem::replace(&mut self.doc.points, shape);
-                    self.history.record(Doc { points: before });
-                    self.dirty = true;
+                    self.ed.replace_unsaved(Doc { points: shape });
                 } else {
                     self.edit(|d| d.points = shape);
                 }
                 self.tool = Tool::Place;
                 self.selected = None;
-                self.status.info(format!(
+                self.ed.status.info(format!(
                     "Auto: the fit placed all {} points (face presence {presence:.2}): drag the ones that are off; ctrl+z undoes",
                     self.scheme.len()
                 ));
@@ -428,14 +393,15 @@ impl EnrollMode {
                     Some(p) => format!(" (the fit's face-presence score is {p:.2})"),
                     None => String::new(),
                 };
-                self.status.error(format!(
+                self.ed.status.error(format!(
                     "Auto: no face found in this image{why}; {}",
                     self.click_hint()
                 ));
                 false
             }
             Err(e) => {
-                self.status
+                self.ed
+                    .status
                     .error(format!("Auto unavailable: {e}; {}", self.click_hint()));
                 false
             }
@@ -479,30 +445,18 @@ impl EnrollMode {
     /// yet, else the first unplaced one.
     pub fn next_index(&self) -> Option<usize> {
         match self.selected {
-            Some(i) if self.doc.points[i].is_none() => Some(i),
-            _ => self.doc.points.iter().position(Option::is_none),
+            Some(i) if self.ed.doc.points[i].is_none() => Some(i),
+            _ => self.ed.doc.points.iter().position(Option::is_none),
         }
     }
 
     pub fn placed_count(&self) -> usize {
-        self.doc.points.iter().filter(|p| p.is_some()).count()
+        self.ed.doc.points.iter().filter(|p| p.is_some()).count()
     }
 
     /// Applies an edit as one undo step, then autosaves.
     pub fn edit(&mut self, f: impl FnOnce(&mut Doc)) {
-        let before = self.doc.clone();
-        f(&mut self.doc);
-        if self.doc != before {
-            self.history.record(before);
-            self.after_edit();
-        }
-    }
-
-    fn after_edit(&mut self) {
-        self.dirty = true;
-        if let Err(e) = self.autosave.write(doc_to_json(&self.doc)) {
-            self.status.error(format!("autosave failed: {e}"));
-        }
+        self.ed.edit(f);
     }
 
     fn clamp(&self, p: [f64; 2]) -> [f64; 2] {
@@ -519,10 +473,10 @@ impl EnrollMode {
         self.edit(|d| d.points[i] = Some(p));
         self.selected = Some(i);
         // Advance: the next click places the following unplaced point.
-        if let Some(n) = self.doc.points.iter().position(Option::is_none) {
+        if let Some(n) = self.ed.doc.points.iter().position(Option::is_none) {
             self.selected = if n != i { Some(i) } else { None };
         }
-        self.status.info(match self.next_index() {
+        self.ed.status.info(match self.next_index() {
             Some(n) => format!(
                 "placed {}; next: {}",
                 self.scheme.points[i].name, self.scheme.points[n].name
@@ -543,7 +497,7 @@ impl EnrollMode {
 
     pub fn nudge(&mut self, dx: f64, dy: f64) {
         if let Some(i) = self.selected {
-            if let Some(p) = self.doc.points[i] {
+            if let Some(p) = self.ed.doc.points[i] {
                 self.move_point(i, [p[0] + dx, p[1] + dy]);
             }
         }
@@ -564,21 +518,20 @@ impl EnrollMode {
             (Some(i), false) => (i + n - 1) % n,
         });
         let i = self.selected.unwrap();
-        self.status
+        self.ed
+            .status
             .info(format!("selected {} ({i})", self.scheme.points[i].name));
     }
 
     pub fn undo(&mut self) {
-        if self.history.undo(&mut self.doc) {
-            self.after_edit();
-            self.status.info("undone");
+        if self.ed.undo() {
+            self.ed.status.info("undone");
         }
     }
 
     pub fn redo(&mut self) {
-        if self.history.redo(&mut self.doc) {
-            self.after_edit();
-            self.status.info("redone");
+        if self.ed.redo() {
+            self.ed.status.info("redone");
         }
     }
 
@@ -635,17 +588,18 @@ impl EnrollMode {
         self.edit(|d| d.points = shape);
         self.tool = Tool::Place;
         self.selected = None;
-        self.status
+        self.ed
+            .status
             .info("pre-filled the mean shape: drag the points that are off (ctrl+z undoes)");
     }
 
     /// Recomputes the jet distinctiveness if the points changed.
     pub fn update_distinctiveness(&mut self) -> &[Option<f32>] {
-        let fresh = matches!(&self.distinct, Some((d, _)) if *d == self.doc);
+        let fresh = matches!(&self.distinct, Some((d, _)) if *d == self.ed.doc);
         if !fresh {
-            let pts = self.doc.points.clone();
+            let pts = self.ed.doc.points.clone();
             let v = distinctiveness(self.gray(), &pts);
-            self.distinct = Some((self.doc.clone(), v));
+            self.distinct = Some((self.ed.doc.clone(), v));
         }
         &self.distinct.as_ref().unwrap().1
     }
@@ -682,7 +636,7 @@ impl EnrollMode {
         let points = Points {
             scheme: self.scheme.clone(),
             image: Some(image),
-            points: self.doc.points.clone(),
+            points: self.ed.doc.points.clone(),
         };
         let path = self.points_path();
         points.write(&path).map_err(|e| e.to_string())?;
@@ -728,13 +682,12 @@ impl EnrollMode {
             e.write(&p).map_err(|e| e.to_string())?;
             written.push(p);
         }
-        self.dirty = false;
-        self.autosave.clear();
+        self.ed.saved();
         let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
         if missing.is_empty() {
-            self.status.info(format!("saved {}", names.join(", ")));
+            self.ed.status.info(format!("saved {}", names.join(", ")));
         } else {
-            self.status.info(format!(
+            self.ed.status.info(format!(
                 "saved {}; no enrollment yet: {} of {} points not placed (next: {})",
                 names.join(", "),
                 missing.len(),
@@ -747,7 +700,7 @@ impl EnrollMode {
 
     fn do_save(&mut self) {
         if let Err(e) = self.save() {
-            self.status.error(format!("not saved: {e}"));
+            self.ed.status.error(format!("not saved: {e}"));
         }
     }
 
@@ -755,7 +708,7 @@ impl EnrollMode {
     fn hit_within(&self, geom: &Geom, pos: Pos2, radius: f32) -> Option<usize> {
         let mut best = None;
         let mut best_d = radius;
-        for (i, p) in self.doc.points.iter().enumerate() {
+        for (i, p) in self.ed.doc.points.iter().enumerate() {
             if let Some(p) = p {
                 let d = geom.to_screen(*p).distance(pos);
                 if d < best_d {
@@ -772,102 +725,72 @@ impl EnrollMode {
         self.hit_within(geom, pos, 9.0)
     }
 
+    /// Applies every key press of this frame, in order, key repeats included
+    /// (twenty presses of j in one frame select twenty points on).
     fn handle_keys(&mut self, ui: &egui::Ui) {
-        let shift = Modifiers::SHIFT;
-        for key in common::edit_keys(ui) {
-            match key {
-                common::EditKey::Redo => self.redo(),
-                common::EditKey::Undo => self.undo(),
-                common::EditKey::Save => {
-                    self.do_save();
-                }
+        for c in editing::take_commands(ui, Action::of) {
+            match c {
+                Command::Undo => self.undo(),
+                Command::Redo => self.redo(),
+                Command::Save => self.do_save(),
+                Command::Mode(a) => self.apply(a),
             }
         }
-        if !common::keys_free(ui) {
-            return;
-        }
-        for (key, dx, dy) in [
-            (Key::ArrowLeft, -1.0, 0.0),
-            (Key::ArrowRight, 1.0, 0.0),
-            (Key::ArrowUp, 0.0, -1.0),
-            (Key::ArrowDown, 0.0, 1.0),
-        ] {
-            if common::take_key(ui, shift, key) {
-                self.nudge(10.0 * dx, 10.0 * dy);
+    }
+
+    fn apply(&mut self, action: Action) {
+        match action {
+            Action::Nudge(dx, dy) => self.nudge(dx, dy),
+            Action::Next => self.select_step(true),
+            Action::Prev => self.select_step(false),
+            Action::Remove => self.remove_selected(),
+            Action::Names => self.show_names = !self.show_names,
+            Action::Jets => self.show_jets = !self.show_jets,
+            Action::Auto => {
+                self.auto_prefill();
             }
-            if common::take_key(ui, Modifiers::NONE, key) {
-                self.nudge(dx, dy);
+            Action::Eyes => {
+                self.tool = Tool::Eyes(Vec::new());
+                self.ed.status.info(
+                    "click the centre of the subject's right eye (image left), then the left one",
+                );
             }
-        }
-        let plain = |k| common::take_key(ui, Modifiers::NONE, k);
-        if plain(Key::J) {
-            self.select_step(true);
-        }
-        if plain(Key::K) {
-            self.select_step(false);
-        }
-        if plain(Key::Delete) || plain(Key::Backspace) {
-            self.remove_selected();
-        }
-        if plain(Key::N) {
-            self.show_names = !self.show_names;
-        }
-        if plain(Key::D) {
-            self.show_jets = !self.show_jets;
-        }
-        if plain(Key::A) {
-            self.auto_prefill();
-        }
-        if plain(Key::E) {
-            self.tool = Tool::Eyes(Vec::new());
-            self.status.info(
-                "click the centre of the subject's right eye (image left), then the left one",
-            );
-        }
-        if plain(Key::B) {
-            self.tool = Tool::FaceBox;
-            self.status
-                .info("drag a box from the top of the brows to the chin, cheek to cheek");
-        }
-        if plain(Key::Escape) {
-            self.tool = Tool::Place;
-            self.selected = None;
-            self.box_drag = None;
-        }
-        if plain(Key::F1) || ui.input_mut(|i| i.consume_key(Modifiers::NONE, Key::Questionmark)) {
-            self.help_open = !self.help_open;
+            Action::FaceBox => {
+                self.tool = Tool::FaceBox;
+                self.ed
+                    .status
+                    .info("drag a box from the top of the brows to the chin, cheek to cheek");
+            }
+            Action::Cancel => {
+                self.tool = Tool::Place;
+                self.selected = None;
+                self.box_drag = None;
+            }
+            Action::Help => self.help_open = !self.help_open,
         }
     }
 
     pub fn restore(&mut self, yes: bool) {
-        if let Some(d) = self.restore_offer.take() {
-            if yes {
-                let before = std::mem::replace(&mut self.doc, d);
-                self.history.record(before);
-                self.dirty = true;
-                self.status.info("restored the autosaved edits");
-            } else {
-                self.autosave.clear();
-                self.status.info("discarded the autosave");
-                // Nothing saved and the autosave gone: start as a fresh image does.
-                if self.auto_on_open && !self.points_path().exists() && self.placed_count() == 0 {
-                    self.auto_prefill_on_open();
-                }
-            }
+        // Nothing saved and the autosave gone: start as a fresh image does.
+        if self.ed.restore(yes) == Some(false)
+            && self.auto_on_open
+            && !self.points_path().exists()
+            && self.placed_count() == 0
+        {
+            self.auto_prefill_on_open();
         }
     }
 
     pub fn ui(&mut self, ui: &mut egui::Ui) {
-        if self.restore_offer.is_some() {
-            if let Some(answer) =
-                common::restore_prompt(ui, &format!("the points of {}", self.image_path.display()))
-            {
+        if self.ed.restore_offer.is_some() {
+            let what = format!("the points of {}", self.image_path.display());
+            if let Some(answer) = common::restore_prompt(ui, &what) {
                 self.restore(answer);
             }
         }
         self.handle_keys(ui);
         egui::Panel::top("enroll_top").show(ui, |ui| self.toolbar(ui));
-        egui::Panel::bottom("enroll_status").show(ui, |ui| self.status.ui(ui));
+        egui::Panel::bottom("enroll_status").show(ui, |ui| self.ed.status.ui(ui));
         egui::Panel::right("enroll_diagram")
             .default_size(300.0)
             .show(ui, |ui| self.diagram(ui));
@@ -885,19 +808,10 @@ impl EnrollMode {
                 self.scheme.len()
             ));
             ui.separator();
-            if ui
-                .add_enabled(self.history.can_undo(), egui::Button::new("Undo"))
-                .on_hover_text("ctrl+z")
-                .clicked()
-            {
-                self.undo();
-            }
-            if ui
-                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
-                .on_hover_text("ctrl+shift+z")
-                .clicked()
-            {
-                self.redo();
+            match self.ed.undo_redo_buttons(ui) {
+                Some(Command::Undo) => self.undo(),
+                Some(Command::Redo) => self.redo(),
+                _ => {}
             }
             ui.separator();
             if ui
@@ -913,7 +827,7 @@ impl EnrollMode {
                 .clicked()
             {
                 self.tool = Tool::Eyes(Vec::new());
-                self.status.info(
+                self.ed.status.info(
                     "click the centre of the subject's right eye (image left), then the left one",
                 );
             }
@@ -923,7 +837,8 @@ impl EnrollMode {
                 .clicked()
             {
                 self.tool = Tool::FaceBox;
-                self.status
+                self.ed
+                    .status
                     .info("drag a box from the top of the brows to the chin, cheek to cheek");
             }
             ui.separator();
@@ -959,7 +874,7 @@ impl EnrollMode {
             let t = self.out_dir_text.trim();
             self.out_dir = PathBuf::from(if t.is_empty() { "." } else { t });
         }
-        let label = if self.dirty { "Save*" } else { "Save" };
+        let label = if self.ed.dirty { "Save*" } else { "Save" };
         let names = format!(
             "ctrl+s: {} and {}",
             self.points_path().display(),
@@ -1014,7 +929,7 @@ impl EnrollMode {
         }
         for (i, p) in mean.iter().enumerate() {
             let c = to(*p);
-            let placed = self.doc.points[i].is_some();
+            let placed = self.ed.doc.points[i].is_some();
             if Some(i) == next {
                 painter.circle_stroke(c, 8.0, Stroke::new(2.0, Color32::YELLOW));
                 painter.text(
@@ -1044,7 +959,8 @@ impl EnrollMode {
                     .min_by(|a, b| a.1.total_cmp(&b.1));
                 if let Some((i, _)) = hit {
                     self.selected = Some(i);
-                    self.status
+                    self.ed
+                        .status
                         .info(format!("selected {}", self.scheme.points[i].name));
                 }
             }
@@ -1105,11 +1021,11 @@ impl EnrollMode {
                 if self.tool == Tool::FaceBox {
                     self.box_drag = Some((img, img));
                 } else if let Some(i) = self.hit(geom, origin) {
-                    let p = self.doc.points[i].unwrap();
+                    let p = self.ed.doc.points[i].unwrap();
                     self.selected = Some(i);
                     self.drag = Some(Drag {
                         index: i,
-                        before: self.doc.clone(),
+                        before: self.ed.doc.clone(),
                         grab: [p[0] - img[0], p[1] - img[1]],
                     });
                 }
@@ -1122,21 +1038,20 @@ impl EnrollMode {
                     *b = img;
                 } else if let Some(d) = &self.drag {
                     let p = self.clamp([img[0] + d.grab[0], img[1] + d.grab[1]]);
-                    self.doc.points[d.index] = Some(p);
+                    self.ed.doc.points[d.index] = Some(p);
                 }
             }
         }
         if response.drag_stopped() {
             if let Some((a, b)) = self.box_drag.take() {
                 if let Err(e) = self.prefill_from_box(a, b) {
-                    self.status.error(e);
+                    self.ed.status.error(e);
                 }
             }
             if let Some(d) = self.drag.take() {
-                if self.doc != d.before {
-                    self.history.record(d.before);
-                    self.after_edit();
-                    self.status
+                if self.ed.commit(d.before) {
+                    self.ed
+                        .status
                         .info(format!("moved {}", self.scheme.points[d.index].name));
                 }
             }
@@ -1156,11 +1071,11 @@ impl EnrollMode {
                     if clicks.len() == 2 {
                         let (a, b) = (clicks[0], clicks[1]);
                         if let Err(e) = self.prefill_from_eyes(a, b) {
-                            self.status.error(e);
+                            self.ed.status.error(e);
                             self.tool = Tool::Place;
                         }
                     } else {
-                        self.status.info("now the centre of the other eye");
+                        self.ed.status.info("now the centre of the other eye");
                     }
                 }
                 Tool::FaceBox => {}
@@ -1175,7 +1090,7 @@ impl EnrollMode {
                     match hit {
                         Some(i) => {
                             self.selected = Some(i);
-                            self.status.info(format!(
+                            self.ed.status.info(format!(
                                 "selected {} (arrows nudge, Delete removes)",
                                 self.scheme.points[i].name
                             ));
@@ -1183,7 +1098,7 @@ impl EnrollMode {
                         None => {
                             if self.place_next(img).is_none() {
                                 self.selected = None;
-                                self.status.info("all points are placed: drag one to move it, or select it and press Delete");
+                                self.ed.status.info("all points are placed: drag one to move it, or select it and press Delete");
                             }
                         }
                     }
@@ -1197,7 +1112,7 @@ impl EnrollMode {
             let pts: Vec<Pos2> = line
                 .points
                 .iter()
-                .filter_map(|&i| self.doc.points[i])
+                .filter_map(|&i| self.ed.doc.points[i])
                 .map(|p| geom.to_screen(p))
                 .collect();
             if pts.len() == line.points.len() {
@@ -1217,7 +1132,7 @@ impl EnrollMode {
             None
         };
         let limit = distinct.as_deref().map(flat_limit).unwrap_or(0.0);
-        for (i, p) in self.doc.points.iter().enumerate() {
+        for (i, p) in self.ed.doc.points.iter().enumerate() {
             let Some(p) = p else { continue };
             let c = geom.to_screen(*p);
             let flat = distinct
@@ -1267,6 +1182,53 @@ impl EnrollMode {
                 painter.circle_stroke(geom.to_screen(*c), 6.0, Stroke::new(2.0, Color32::YELLOW));
             }
         }
+    }
+}
+
+/// What a key press does in enroll mode (SHORTCUTS), besides the editing
+/// shortcuts of [`editing::edit_command`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Action {
+    /// Move the selected point by this many image pixels.
+    Nudge(f64, f64),
+    Next,
+    Prev,
+    Remove,
+    Names,
+    Jets,
+    Auto,
+    Eyes,
+    FaceBox,
+    Cancel,
+    Help,
+}
+
+impl Action {
+    /// The action of a key with these modifiers: none with command, ctrl or
+    /// alt; shift counts (shift+arrow nudges 10 px), but not for `?`.
+    pub fn of(key: Key, m: Modifiers) -> Option<Action> {
+        if !editing::plain(m) {
+            return None;
+        }
+        let step = if m.shift { 10.0 } else { 1.0 };
+        Some(match (m.shift, key) {
+            (_, Key::ArrowLeft) => Action::Nudge(-step, 0.0),
+            (_, Key::ArrowRight) => Action::Nudge(step, 0.0),
+            (_, Key::ArrowUp) => Action::Nudge(0.0, -step),
+            (_, Key::ArrowDown) => Action::Nudge(0.0, step),
+            (_, Key::Questionmark) | (false, Key::F1) => Action::Help,
+            (true, _) => return None,
+            (false, Key::J) => Action::Next,
+            (false, Key::K) => Action::Prev,
+            (false, Key::Delete | Key::Backspace) => Action::Remove,
+            (false, Key::N) => Action::Names,
+            (false, Key::D) => Action::Jets,
+            (false, Key::A) => Action::Auto,
+            (false, Key::E) => Action::Eyes,
+            (false, Key::B) => Action::FaceBox,
+            (false, Key::Escape) => Action::Cancel,
+            _ => return None,
+        })
     }
 }
 
@@ -1321,4 +1283,17 @@ pub fn doc_from_json(v: &Value, n: usize) -> Option<Doc> {
 /// argument is kept for the callers.)
 pub fn default_out_dir(_image: &Path) -> PathBuf {
     std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."))
+}
+
+impl std::ops::Deref for EnrollMode {
+    type Target = Editor<Doc>;
+    fn deref(&self) -> &Editor<Doc> {
+        &self.ed
+    }
+}
+
+impl std::ops::DerefMut for EnrollMode {
+    fn deref_mut(&mut self) -> &mut Editor<Doc> {
+        &mut self.ed
+    }
 }

@@ -9,6 +9,7 @@
 pub mod app;
 pub mod common;
 pub mod curate;
+pub mod editing;
 pub mod enroll;
 pub mod io;
 pub mod sketch;

@@ -120,19 +120,16 @@ impl SketchMode {
                 if let Tool::Freehand(path) = &mut self.tool {
                     path.push(img);
                 } else if let Some((i, _)) = &self.drag {
-                    self.doc.shapes[self.current][*i] = img;
+                    self.ed.doc.shapes[self.current][*i] = img;
                 }
             }
         }
         if response.drag_stopped() {
             if let Some((_, before)) = self.drag.take() {
-                if before != self.doc {
-                    if self.current != 0 {
-                        self.doc.edited[self.current] = true;
-                    }
-                    self.history.record(before);
-                    self.after_edit();
+                if before != self.ed.doc && self.current != 0 {
+                    self.ed.doc.edited[self.current] = true;
                 }
+                self.ed.commit(before);
             }
             if matches!(self.tool, Tool::Freehand(_)) {
                 self.finish_stroke();
@@ -172,9 +169,9 @@ impl SketchMode {
                     if let Some(i) = hit {
                         self.tool = Tool::Tie(Some(i));
                         self.select(Some(i));
-                        self.status.info(format!(
+                        self.ed.status.info(format!(
                             "{}: now click its face point on the mean face (right)",
-                            self.doc.landmarks[i]
+                            self.ed.doc.landmarks[i]
                         ));
                     }
                 }

@@ -11,38 +11,23 @@ use super::{Doc, SketchMode, Tool};
 use crate::common;
 
 impl SketchMode {
+    /// Applies an edit as one undo step, then autosaves.
     pub fn edit(&mut self, f: impl FnOnce(&mut Doc)) {
-        let before = self.doc.clone();
-        f(&mut self.doc);
-        if self.doc != before {
-            self.history.record(before);
-            self.after_edit();
-        }
-    }
-
-    pub(super) fn after_edit(&mut self) {
-        self.dirty = true;
-        if let Err(e) = self.autosave.write(super::doc_to_json(&self.doc)) {
-            self.status.error(format!("autosave failed: {e}"));
-        }
+        self.ed.edit(f);
     }
 
     pub fn undo(&mut self) {
-        if self.history.undo(&mut self.doc) {
-            self.after_edit();
-        }
+        self.ed.undo();
     }
 
     pub fn redo(&mut self) {
-        if self.history.redo(&mut self.doc) {
-            self.after_edit();
-        }
+        self.ed.redo();
     }
 
     /// Adds a landmark at `p` in every sketch; returns its index.
     pub fn add_landmark(&mut self, p: [f64; 2]) -> usize {
-        let i = self.doc.landmarks.len();
-        let name = self.doc.fresh_name();
+        let i = self.ed.doc.landmarks.len();
+        let name = self.ed.doc.fresh_name();
         self.edit(|d| d.push_landmark(name, p));
         self.select(Some(i));
         i
@@ -51,7 +36,7 @@ impl SketchMode {
     /// Selects a landmark (its name goes into the name field).
     pub fn select(&mut self, i: Option<usize>) {
         self.selected = i;
-        if let Some(n) = i.and_then(|i| self.doc.landmarks.get(i)) {
+        if let Some(n) = i.and_then(|i| self.ed.doc.landmarks.get(i)) {
             self.name_input = n.clone();
         }
     }
@@ -95,16 +80,16 @@ impl SketchMode {
     /// Ties landmark `i` to face point `k` of the model's scheme (`None`: unties).
     pub fn tie(&mut self, i: usize, k: Option<usize>) {
         self.edit(|d| d.ties[i] = k);
-        let lm = &self.doc.landmarks[i];
+        let lm = &self.ed.doc.landmarks[i];
         match k {
             Some(k) => {
                 let p = &self.model.scheme.points[k].name;
-                self.status.info(format!(
+                self.ed.status.info(format!(
                     "tied {lm} to the face's {p} ({} ties; pre-fill uses them from 3 on)",
-                    self.doc.ties.iter().flatten().count()
+                    self.ed.doc.ties.iter().flatten().count()
                 ));
             }
-            None => self.status.info(format!("{lm} is no longer tied")),
+            None => self.ed.status.info(format!("{lm} is no longer tied")),
         }
     }
 
@@ -138,8 +123,8 @@ impl SketchMode {
                     pts.pop();
                 }
                 match self.add_stroke(pts, closed) {
-                    Ok(()) => self.status.info("stroke added"),
-                    Err(e) => self.status.error(e),
+                    Ok(()) => self.ed.status.info("stroke added"),
+                    Err(e) => self.ed.status.error(e),
                 }
                 self.tool = Tool::Connect(vec![]);
             }
@@ -161,7 +146,8 @@ impl SketchMode {
                             fill: None,
                         });
                     });
-                    self.status
+                    self.ed
+                        .status
                         .info(format!("freehand stroke: {} landmarks", simple.len()));
                 }
                 self.tool = Tool::Freehand(vec![]);
@@ -184,13 +170,14 @@ impl SketchMode {
         let slot = self.current;
         if let Some(p) = &self.prefill {
             let shape = p[slot].clone();
-            if shape.len() == self.doc.landmarks.len() {
+            if shape.len() == self.ed.doc.landmarks.len() {
                 self.edit(|d| {
                     d.shapes[slot] = shape;
                     d.edited[slot] = false;
                 });
             } else {
-                self.status
+                self.ed
+                    .status
                     .error("the pre-filled sketch has other landmarks than this character");
             }
         }
@@ -227,7 +214,7 @@ impl SketchMode {
         if self.job.is_some() {
             return Err("the modeler is still running".into());
         }
-        if self.doc.landmarks.len() < 2 {
+        if self.ed.doc.landmarks.len() < 2 {
             return Err("draw the mean sketch first (at least 2 landmarks)".into());
         }
         let mut input = self.character();
@@ -243,7 +230,7 @@ impl SketchMode {
             }
             input.correspondence = None;
         }
-        let ties = self.doc.tie_pairs(&self.model.scheme);
+        let ties = self.ed.doc.tie_pairs(&self.model.scheme);
         let ties = if ties.len() >= 3 { ties } else { vec![] };
         let job = modeler::start(
             kind,
@@ -251,10 +238,10 @@ impl SketchMode {
             input,
             &self.model_path,
             &ties,
-            self.doc.clone(),
+            self.ed.doc.clone(),
         )?;
         self.job = Some(job);
-        self.status.info(match kind {
+        self.ed.status.info(match kind {
             JobKind::Prefill { .. } if ties.is_empty() => {
                 "pre-filling (no ties: landmarks named like face points, else the bounding box)..."
                     .to_string()
@@ -274,7 +261,7 @@ impl SketchMode {
         };
         let job = self.job.take().unwrap();
         match result {
-            Err(e) => self.status.error(e),
+            Err(e) => self.ed.status.error(e),
             Ok((c, warnings)) => {
                 let r = match job.kind {
                     JobKind::Prefill { replace_edited } => {
@@ -283,9 +270,12 @@ impl SketchMode {
                     JobKind::Build => self.apply_build(&c, &job.from),
                 };
                 match r {
-                    Ok(msg) if warnings.is_empty() => self.status.info(msg),
-                    Ok(msg) => self.status.error(format!("{msg}; {}", warnings.join("; "))),
-                    Err(e) => self.status.error(e),
+                    Ok(msg) if warnings.is_empty() => self.ed.status.info(msg),
+                    Ok(msg) => self
+                        .ed
+                        .status
+                        .error(format!("{msg}; {}", warnings.join("; "))),
+                    Err(e) => self.ed.status.error(e),
                 }
             }
         }
@@ -306,11 +296,11 @@ impl SketchMode {
                 let sk = c
                     .sketch(*s)
                     .ok_or_else(|| format!("the modeler wrote no sketch {s}"))?;
-                if sk.landmarks.len() != self.doc.landmarks.len() {
+                if sk.landmarks.len() != self.ed.doc.landmarks.len() {
                     return Err(format!(
                         "the modeler's sketch {s} has {} landmarks, not {}",
                         sk.landmarks.len(),
-                        self.doc.landmarks.len()
+                        self.ed.doc.landmarks.len()
                     ));
                 }
                 Ok(sk.landmarks.iter().map(|p| [p[0], p[1]]).collect())
@@ -324,13 +314,14 @@ impl SketchMode {
         from: &Doc,
         replace_edited: bool,
     ) -> Result<String, String> {
-        if from.shapes[0] != self.doc.shapes[0] || from.landmarks.len() != self.doc.landmarks.len()
+        if from.shapes[0] != self.ed.doc.shapes[0]
+            || from.landmarks.len() != self.ed.doc.landmarks.len()
         {
             return Err("the mean sketch changed while pre-filling: pre-fill again".into());
         }
         let shapes = self.result_shapes(c)?;
         let take: Vec<usize> = (1..self.slots.len())
-            .filter(|&k| replace_edited || !self.doc.edited[k])
+            .filter(|&k| replace_edited || !self.ed.doc.edited[k])
             .collect();
         let kept: Vec<String> = (1..self.slots.len())
             .filter(|k| !take.contains(k))
@@ -358,7 +349,7 @@ impl SketchMode {
                 kept.join(", ")
             );
         }
-        if self.doc.current_imitation().is_none() {
+        if self.ed.doc.current_imitation().is_none() {
             msg += "; press Build for the imitation model";
         }
         Ok(msg)
@@ -390,7 +381,7 @@ impl SketchMode {
         if !still.is_empty() {
             msg += &format!("; it does not move for mode {}", still.join(", "));
         }
-        if self.doc.current_imitation().is_none() {
+        if self.ed.doc.current_imitation().is_none() {
             msg += "; the sketches changed meanwhile: build again";
         }
         Ok(msg)

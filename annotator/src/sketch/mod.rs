@@ -27,7 +27,8 @@ pub use canvas::{draw_strokes, simplify};
 pub use doc::{doc_from_json, doc_to_json, Built, Doc};
 pub use modeler::{JobKind, ModelerCommand};
 
-use crate::common::{self, Autosave, Found, History, Status};
+use crate::common::{self, Status};
+use crate::editing::{self, Autosave, Command, Editor};
 use crate::view::{Geom, ZoomPan};
 
 pub const SHORTCUTS: &[(&str, &str)] = &[
@@ -102,8 +103,8 @@ pub struct SketchMode {
     pub slots: Vec<Slot>,
     pub name: String,
     pub canvas: [f64; 2],
-    pub doc: Doc,
-    pub history: History<Doc>,
+    /// The sketches: their history, autosave and status line.
+    pub ed: Editor<Doc>,
     pub current: usize,
     pub tool: Tool,
     pub selected: Option<usize>,
@@ -119,10 +120,6 @@ pub struct SketchMode {
     /// The file path typed into the Open / Save as field.
     pub path_input: String,
     textures: HashMap<String, egui::TextureHandle>,
-    pub status: Status,
-    pub autosave: Autosave,
-    pub restore_offer: Option<Doc>,
-    pub dirty: bool,
     pub help_open: bool,
     pub view: ZoomPan,
     drag: Option<(usize, Doc)>,
@@ -139,6 +136,24 @@ pub struct SketchMode {
     preview: preview::PreviewCache,
     pub layout: Layout,
     scroll_to_slot: bool,
+}
+
+/// What a key press does in sketch mode (SHORTCUTS), besides the editing
+/// shortcuts of [`editing::edit_command`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    NextSlot,
+    PrevSlot,
+    Tool(Tool),
+    Finish,
+    Cancel,
+    Onion,
+    ResetToMean,
+    Help,
+    /// Delete the selected landmark.
+    Delete,
+    /// Move the selected landmark in this slot by this much.
+    Nudge(f64, f64),
 }
 
 /// Opening a character: `path` is a character file (any name) or a folder
@@ -297,7 +312,7 @@ impl SketchMode {
             slots,
             name: if name.is_empty() { String::new() } else { name },
             canvas,
-            history: History::default(),
+            ed: Editor::new(doc, autosave, doc_to_json),
             current: 0,
             tool: Tool::Landmark,
             selected: None,
@@ -309,10 +324,6 @@ impl SketchMode {
             name_input: String::new(),
             path_input: String::new(),
             textures: HashMap::new(),
-            status,
-            autosave,
-            restore_offer: None,
-            dirty: false,
             help_open: false,
             view: ZoomPan::default(),
             drag: None,
@@ -327,8 +338,8 @@ impl SketchMode {
             layout: Layout::default(),
             scroll_to_slot: false,
             model,
-            doc,
         };
+        s.ed.status = status;
         if s.name.is_empty() {
             s.name = common::stem(&s.file);
         }
@@ -337,34 +348,14 @@ impl SketchMode {
         Ok(s)
     }
 
+    /// Offers an autosave of these sketches back (the imitation is not
+    /// autosaved: the offer keeps the current one).
     fn check_autosave(&mut self) {
-        match self.autosave.check() {
-            Found::Nothing => {}
-            Found::Restorable(v) => match doc_from_json(&v, self.slots.len()) {
-                Some(d)
-                    if d != Doc {
-                        built: None,
-                        ..self.doc.clone()
-                    } =>
-                {
-                    self.restore_offer = Some(Doc {
-                        built: self.doc.built.clone(),
-                        ..d
-                    })
-                }
-                Some(_) => {}
-                None => self.status.error(format!(
-                    "{}: not a sketch autosave for {} slots; ignored",
-                    self.autosave.path.display(),
-                    self.slots.len()
-                )),
-            },
-            Found::MovedAside(p) => self.status.info(format!(
-                "an autosave of other work was kept as {}",
-                p.display()
-            )),
-            Found::Broken(e) => self.status.error(e),
-        }
+        let (slots, built) = (self.slots.len(), self.ed.doc.built.clone());
+        self.ed.check_autosave(
+            |v| doc_from_json(v, slots).map(|d| Doc { built, ..d }),
+            &format!("a sketch autosave for {slots} slots"),
+        );
     }
 
     /// The face model's shape for a slot: mean ± 3σ_k ṽ_k (model frame).
@@ -404,13 +395,13 @@ impl SketchMode {
             imitation: None,
             correspondence: None,
         };
-        doc::write_doc_into(&mut c, &self.doc, &self.slots, &self.model.scheme);
+        doc::write_doc_into(&mut c, &self.ed.doc, &self.slots, &self.model.scheme);
         c
     }
 
     /// Writes the character file (its folder is made if need be).
     pub fn save(&mut self) -> Result<PathBuf, String> {
-        if self.doc.landmarks.len() < 2 {
+        if self.ed.doc.landmarks.len() < 2 {
             return Err("a character needs at least 2 landmarks".into());
         }
         let path = self.file.clone();
@@ -423,8 +414,7 @@ impl SketchMode {
                 .map_err(|e| format!("{}: cannot create the folder: {e}", self.dir.display()))?;
         }
         c.write(&path).map_err(|e| e.to_string())?;
-        self.dirty = false;
-        self.autosave.clear();
+        self.ed.saved();
         let what = format!(
             "saved {} ({} landmarks, {} strokes, {} sketches, {} ties)",
             path.display(),
@@ -434,11 +424,11 @@ impl SketchMode {
             c.correspondence.as_ref().map_or(0, |c| c.pairs.len())
         );
         if c.imitation.is_some() {
-            self.status.info(format!(
+            self.ed.status.info(format!(
                 "{what} with its imitation model: the viewer can load it"
             ));
         } else {
-            self.status.info(format!(
+            self.ed.status.info(format!(
                 "{what}, without an imitation model yet (none built for these sketches): press Build, then Save, for the viewer"
             ));
         }
@@ -449,11 +439,14 @@ impl SketchMode {
     /// model path follow the new file.
     pub fn save_as(&mut self, path: &Path) -> Result<PathBuf, String> {
         let (file, dir) = resolve_path(path);
-        let (old_file, old_dir, old_auto) =
-            (self.file.clone(), self.dir.clone(), self.autosave.clone());
+        let (old_file, old_dir, old_auto) = (
+            self.file.clone(),
+            self.dir.clone(),
+            self.ed.autosave.clone(),
+        );
         self.file = file;
         self.dir = dir;
-        self.autosave = autosave_for(&self.file, &self.dir);
+        self.ed.autosave = autosave_for(&self.file, &self.dir);
         match self.save() {
             Ok(p) => {
                 old_auto.clear();
@@ -461,106 +454,95 @@ impl SketchMode {
                 Ok(p)
             }
             Err(e) => {
-                (self.file, self.dir, self.autosave) = (old_file, old_dir, old_auto);
+                (self.file, self.dir, self.ed.autosave) = (old_file, old_dir, old_auto);
                 Err(e)
             }
         }
     }
 
     pub fn restore(&mut self, yes: bool) {
-        if let Some(d) = self.restore_offer.take() {
-            if yes {
-                let before = std::mem::replace(&mut self.doc, d);
-                self.history.record(before);
-                self.dirty = true;
-                self.status.info("restored the autosaved edits");
-            } else {
-                self.autosave.clear();
-            }
-        }
+        self.ed.restore(yes);
     }
 
     fn save_reporting(&mut self) {
         if let Err(e) = self.save() {
-            self.status.error(format!("not saved: {e}"));
+            self.ed.status.error(format!("not saved: {e}"));
         }
     }
 
+    /// Applies every key press of this frame, in order, key repeats included
+    /// (twenty presses of j in one frame step twenty slots).
     fn handle_keys(&mut self, ui: &egui::Ui) {
-        for key in common::edit_keys(ui) {
-            match key {
-                common::EditKey::Redo => self.redo(),
-                common::EditKey::Undo => self.undo(),
-                common::EditKey::Save => self.save_reporting(),
+        for c in editing::take_commands(ui, |k, m| self.key_action(k, m)) {
+            match c {
+                Command::Undo => self.undo(),
+                Command::Redo => self.redo(),
+                Command::Save => self.save_reporting(),
+                Command::Mode(a) => self.apply(a),
             }
         }
-        if !common::keys_free(ui) {
-            return;
-        }
-        let plain = |k| common::take_key(ui, Modifiers::NONE, k);
-        let n = self.slots.len();
-        if plain(Key::J) {
-            self.set_slot((self.current + 1) % n);
-        }
-        if plain(Key::K) {
-            self.set_slot((self.current + n - 1) % n);
-        }
-        for (k, tool) in [
-            (Key::P, Tool::Landmark),
-            (Key::C, Tool::Connect(vec![])),
-            (Key::F, Tool::Freehand(vec![])),
-            (Key::T, Tool::Tie(None)),
-        ] {
-            if plain(k) {
-                self.tool = tool;
-            }
-        }
-        if plain(Key::Enter) {
-            self.finish_stroke();
-        }
-        if plain(Key::Escape) {
-            self.tool = match self.tool {
-                Tool::Connect(_) => Tool::Connect(vec![]),
-                Tool::Freehand(_) => Tool::Freehand(vec![]),
-                Tool::Tie(_) => Tool::Tie(None),
-                Tool::Landmark => Tool::Landmark,
-            };
-            self.selected = None;
-        }
-        if plain(Key::O) {
-            self.onion = !self.onion;
-        }
-        if plain(Key::M) {
-            self.reset_to_mean();
-        }
-        if plain(Key::F1) {
-            self.help_open = !self.help_open;
-        }
-        self.selection_keys(ui);
     }
 
-    fn selection_keys(&mut self, ui: &egui::Ui) {
-        let Some(i) = self.selected else { return };
-        let plain = |k| common::take_key(ui, Modifiers::NONE, k);
-        if plain(Key::Delete) || plain(Key::Backspace) {
-            self.delete_landmark(i);
-            return;
+    /// The action of a key (SHORTCUTS); Delete and the arrows only while a
+    /// landmark is selected (else they are left to other widgets).
+    fn key_action(&self, key: Key, m: Modifiers) -> Option<Action> {
+        if !editing::plain(m) {
+            return None;
         }
-        for (key, dx, dy) in [
-            (Key::ArrowLeft, -1.0, 0.0),
-            (Key::ArrowRight, 1.0, 0.0),
-            (Key::ArrowUp, 0.0, -1.0),
-            (Key::ArrowDown, 0.0, 1.0),
-        ] {
-            let step = if common::take_key(ui, Modifiers::SHIFT, key) {
-                10.0
-            } else if plain(key) {
-                1.0
-            } else {
-                continue;
-            };
-            let p = self.doc.shapes[self.current][i];
-            self.move_landmark(i, [p[0] + step * dx, p[1] + step * dy]);
+        let step = if m.shift { 10.0 } else { 1.0 };
+        let nudge = |dx: f64, dy: f64| self.selected.map(|_| Action::Nudge(step * dx, step * dy));
+        match (m.shift, key) {
+            (_, Key::ArrowLeft) => nudge(-1.0, 0.0),
+            (_, Key::ArrowRight) => nudge(1.0, 0.0),
+            (_, Key::ArrowUp) => nudge(0.0, -1.0),
+            (_, Key::ArrowDown) => nudge(0.0, 1.0),
+            (true, _) => None,
+            (false, Key::Delete | Key::Backspace) => self.selected.map(|_| Action::Delete),
+            (false, Key::J) => Some(Action::NextSlot),
+            (false, Key::K) => Some(Action::PrevSlot),
+            (false, Key::P) => Some(Action::Tool(Tool::Landmark)),
+            (false, Key::C) => Some(Action::Tool(Tool::Connect(vec![]))),
+            (false, Key::F) => Some(Action::Tool(Tool::Freehand(vec![]))),
+            (false, Key::T) => Some(Action::Tool(Tool::Tie(None))),
+            (false, Key::Enter) => Some(Action::Finish),
+            (false, Key::Escape) => Some(Action::Cancel),
+            (false, Key::O) => Some(Action::Onion),
+            (false, Key::M) => Some(Action::ResetToMean),
+            (false, Key::F1) => Some(Action::Help),
+            _ => None,
+        }
+    }
+
+    fn apply(&mut self, action: Action) {
+        let n = self.slots.len();
+        match action {
+            Action::NextSlot => self.set_slot((self.current + 1) % n),
+            Action::PrevSlot => self.set_slot((self.current + n - 1) % n),
+            Action::Tool(t) => self.tool = t,
+            Action::Finish => self.finish_stroke(),
+            Action::Cancel => {
+                self.tool = match self.tool {
+                    Tool::Connect(_) => Tool::Connect(vec![]),
+                    Tool::Freehand(_) => Tool::Freehand(vec![]),
+                    Tool::Tie(_) => Tool::Tie(None),
+                    Tool::Landmark => Tool::Landmark,
+                };
+                self.selected = None;
+            }
+            Action::Onion => self.onion = !self.onion,
+            Action::ResetToMean => self.reset_to_mean(),
+            Action::Help => self.help_open = !self.help_open,
+            Action::Delete => {
+                if let Some(i) = self.selected {
+                    self.delete_landmark(i);
+                }
+            }
+            Action::Nudge(dx, dy) => {
+                if let Some(i) = self.selected {
+                    let p = self.ed.doc.shapes[self.current][i];
+                    self.move_landmark(i, [p[0] + dx, p[1] + dy]);
+                }
+            }
         }
     }
 
@@ -572,17 +554,13 @@ impl SketchMode {
 
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         self.layout.window = ui.ctx().content_rect();
-        if self.restore_offer.is_some() {
-            let what = format!("the character {}", self.file.display());
-            if let Some(a) = common::restore_prompt(ui, &what) {
-                self.restore(a);
-            }
-        }
+        let what = format!("the character {}", self.file.display());
+        self.ed.restore_ui(ui, &what);
         self.poll_job(ui.ctx());
         self.poll_dialog(ui.ctx());
         self.handle_keys(ui);
         egui::Panel::top("sketch_top").show(ui, |ui| self.toolbar(ui));
-        egui::Panel::bottom("sketch_status").show(ui, |ui| self.status.ui(ui));
+        egui::Panel::bottom("sketch_status").show(ui, |ui| self.ed.status.ui(ui));
         let r = egui::Panel::left("sketch_slots")
             .default_size(150.0)
             .show(ui, |ui| self.slot_list(ui));
@@ -600,7 +578,7 @@ impl SketchMode {
     /// unsaved edits, which stay autosaved); its model is the one it names,
     /// else this one.
     pub fn open_other(&mut self, path: &Path) -> Result<(), String> {
-        if self.dirty {
+        if self.ed.dirty {
             return Err(
                 "there are unsaved edits (autosaved): Save them first, or undo them".into(),
             );
@@ -636,14 +614,14 @@ impl SketchMode {
         self.dialog = None;
         let r = match (ask, answer) {
             (_, None) => {
-                self.status.info("no file chosen (where no file dialog can be shown, type the path in the field and use Open or Save as)");
+                self.ed.status.info("no file chosen (where no file dialog can be shown, type the path in the field and use Open or Save as)");
                 return;
             }
             (dialog::Ask::Open, Some(p)) => self.open_other(&p),
             (dialog::Ask::SaveAs, Some(p)) => self.save_as(&p).map(|_| ()),
         };
         if let Err(e) = r {
-            self.status.error(e);
+            self.ed.status.error(e);
         }
     }
 
@@ -654,5 +632,18 @@ impl SketchMode {
             self.textures.insert(rel.to_string(), t);
         }
         self.textures.get(rel).map(|t| t.id())
+    }
+}
+
+impl std::ops::Deref for SketchMode {
+    type Target = Editor<Doc>;
+    fn deref(&self) -> &Editor<Doc> {
+        &self.ed
+    }
+}
+
+impl std::ops::DerefMut for SketchMode {
+    fn deref_mut(&mut self) -> &mut Editor<Doc> {
+        &mut self.ed
     }
 }
