@@ -16,6 +16,7 @@ pub mod edit;
 pub mod modeler;
 pub mod panels;
 pub mod preview;
+pub mod svg;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

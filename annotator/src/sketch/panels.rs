@@ -1,4 +1,5 @@
-//! The panels around the canvas: the toolbar (tools, pre-fill, build, file),
+//! The panels around the canvas: the toolbar (tools, pre-fill, build, file,
+//! SVG),
 //! the slot list (scrolls; edited slots marked) and the side panel (the face
 //! model to tie landmarks to, the live preview, names, ties, background).
 //! Every panel scales its pictures to the window and scrolls the rest.
@@ -192,6 +193,9 @@ impl SketchMode {
         {
             self.ask(super::dialog::Ask::SaveAs);
         }
+        ui.separator();
+        self.svg_buttons(ui);
+        ui.separator();
         if ui.button("Help").on_hover_text("F1").clicked() {
             self.help_open = !self.help_open;
         }
