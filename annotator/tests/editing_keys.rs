@@ -1,0 +1,140 @@
+//! The editing core's keys (`mimic_annotator::editing::take_commands`) in the
+//! enroll and sketch modes: every key press of a frame applies, in order, key
+//! repeats included (egui's `consume_key` reported a key once per frame, which
+//! dropped fast presses of undo, redo and the navigation keys).
+
+mod support;
+
+use std::path::Path;
+
+use egui::{Event, Key, Modifiers};
+use egui_kittest::Harness;
+use mimic_annotator::enroll::{EnrollMode, EnrollOptions};
+use mimic_annotator::sketch::SketchMode;
+use mimic_formats::Scheme;
+use mimic_tracker::synthetic::FacePose;
+use support::*;
+
+/// `count` presses (down and up; with `repeat`, the key repeat's presses with
+/// no release between) of `key` with `modifiers` queued, then one frame.
+fn burst<S>(h: &mut Harness<'_, S>, modifiers: Modifiers, key: Key, count: usize, repeat: bool) {
+    for _ in 0..count {
+        h.event(Event::Key {
+            key,
+            physical_key: None,
+            pressed: true,
+            repeat,
+            modifiers,
+        });
+        if !repeat {
+            h.event(Event::Key {
+                key,
+                physical_key: None,
+                pressed: false,
+                repeat: false,
+                modifiers,
+            });
+        }
+    }
+    h.step();
+}
+
+fn enroll_harness(dir: &Path) -> Harness<'static, EnrollMode> {
+    let scheme = Scheme::paper38();
+    let (frame, truth) = face(&scheme, FacePose::default(), 3);
+    let img = dir.join("face.png");
+    save_png(&img, &frame);
+    let options = EnrollOptions {
+        auto: false,
+        ..EnrollOptions::default()
+    };
+    let mut m = EnrollMode::with_options(scheme, img, None, dir.to_path_buf(), frame, options);
+    for p in truth.iter().take(25) {
+        m.place_next(*p);
+    }
+    let mut h = Harness::builder()
+        .with_size([1100.0, 700.0])
+        .build_ui_state(|ui, m: &mut EnrollMode| m.ui(ui), m);
+    h.run();
+    h
+}
+
+/// The autosaved points (the autosave follows every undo and redo).
+fn autosaved_points(m: &EnrollMode) -> usize {
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&m.autosave.path).unwrap()).unwrap();
+    v["state"]["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| !p[0].is_null())
+        .count()
+}
+
+#[test]
+fn enroll_applies_every_undo_redo_and_navigation_press_of_a_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = enroll_harness(dir.path());
+    assert_eq!(h.state().placed_count(), 25);
+    burst(&mut h, Modifiers::COMMAND, Key::Z, 20, false);
+    assert_eq!(h.state().placed_count(), 5, "20 undos in one frame");
+    assert_eq!(autosaved_points(h.state()), 5);
+    burst(&mut h, Modifiers::COMMAND | Modifiers::SHIFT, Key::Z, 20, false);
+    assert_eq!(h.state().placed_count(), 25, "20 redos in one frame");
+    assert_eq!(autosaved_points(h.state()), 25);
+    // Held ctrl+z: the key repeat's presses undo as fast.
+    burst(&mut h, Modifiers::COMMAND, Key::Z, 20, true);
+    assert_eq!(h.state().placed_count(), 5);
+    burst(&mut h, Modifiers::COMMAND, Key::Y, 20, false);
+    assert_eq!(h.state().placed_count(), 25, "ctrl+y redoes too");
+    // Navigation: from no selection, j selects point 0, then 19 more.
+    h.state_mut().selected = None;
+    h.step();
+    burst(&mut h, Modifiers::NONE, Key::J, 20, false);
+    assert_eq!(h.state().selected, Some(19), "20 presses of j in one frame");
+    burst(&mut h, Modifiers::NONE, Key::K, 7, false);
+    assert_eq!(h.state().selected, Some(12));
+    // Held arrows nudge the selected point once per press (shift: 10 px).
+    let p = h.state().doc.points[12].unwrap();
+    burst(&mut h, Modifiers::NONE, Key::ArrowRight, 20, true);
+    burst(&mut h, Modifiers::SHIFT, Key::ArrowDown, 3, false);
+    let q = h.state().doc.points[12].unwrap();
+    assert!((q[0] - (p[0] + 20.0)).abs() < 1e-9, "{p:?} -> {q:?}");
+    assert!((q[1] - (p[1] + 30.0)).abs() < 1e-9, "{p:?} -> {q:?}");
+    // Presses of different keys in one frame apply in their order: the 23
+    // nudges undone, then one select step on.
+    for _ in 0..23 {
+        h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    }
+    h.key_press(Key::J);
+    h.step();
+    assert_eq!(h.state().doc.points[12], Some(p));
+    assert_eq!(h.state().selected, Some(13));
+    assert_eq!(h.state().placed_count(), 25);
+}
+
+#[test]
+fn sketch_applies_every_undo_and_slot_step_of_a_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz");
+    let mut m = SketchMode::open(dir.path().join("c.json"), model, None).unwrap();
+    for i in 0..22 {
+        m.add_landmark([10.0 + 5.0 * i as f64, 20.0]);
+    }
+    let n = m.slots.len();
+    let mut h = Harness::builder()
+        .with_size([1280.0, 800.0])
+        .build_ui_state(|ui, m: &mut SketchMode| m.ui(ui), m);
+    h.run();
+    h.state_mut().select(None);
+    h.step();
+    burst(&mut h, Modifiers::NONE, Key::J, 20, false);
+    assert_eq!(h.state().current, 20 % n, "20 presses of j in one frame");
+    burst(&mut h, Modifiers::NONE, Key::K, 20, true);
+    assert_eq!(h.state().current, 0, "20 held k back");
+    burst(&mut h, Modifiers::COMMAND, Key::Z, 20, false);
+    assert_eq!(h.state().doc.landmarks.len(), 2, "20 undos in one frame");
+    burst(&mut h, Modifiers::COMMAND | Modifiers::SHIFT, Key::Z, 20, false);
+    assert_eq!(h.state().doc.landmarks.len(), 22, "20 redos in one frame");
+    assert!(h.state().dirty && h.state().autosave.path.exists());
+}
