@@ -79,7 +79,13 @@ fn enroll_applies_every_undo_redo_and_navigation_press_of_a_frame() {
     burst(&mut h, Modifiers::COMMAND, Key::Z, 20, false);
     assert_eq!(h.state().placed_count(), 5, "20 undos in one frame");
     assert_eq!(autosaved_points(h.state()), 5);
-    burst(&mut h, Modifiers::COMMAND | Modifiers::SHIFT, Key::Z, 20, false);
+    burst(
+        &mut h,
+        Modifiers::COMMAND | Modifiers::SHIFT,
+        Key::Z,
+        20,
+        false,
+    );
     assert_eq!(h.state().placed_count(), 25, "20 redos in one frame");
     assert_eq!(autosaved_points(h.state()), 25);
     // Held ctrl+z: the key repeat's presses undo as fast.
@@ -134,7 +140,13 @@ fn sketch_applies_every_undo_and_slot_step_of_a_frame() {
     assert_eq!(h.state().current, 0, "20 held k back");
     burst(&mut h, Modifiers::COMMAND, Key::Z, 20, false);
     assert_eq!(h.state().doc.landmarks.len(), 2, "20 undos in one frame");
-    burst(&mut h, Modifiers::COMMAND | Modifiers::SHIFT, Key::Z, 20, false);
+    burst(
+        &mut h,
+        Modifiers::COMMAND | Modifiers::SHIFT,
+        Key::Z,
+        20,
+        false,
+    );
     assert_eq!(h.state().doc.landmarks.len(), 22, "20 redos in one frame");
     assert!(h.state().dirty && h.state().autosave.path.exists());
 }
