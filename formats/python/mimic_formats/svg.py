@@ -139,7 +139,7 @@ def _nodes(el, file, slot, key):
             if moves > 1:
                 raise FormatError(
                     file,
-                    f"slot {slot}, path '{key}'",
+                    f"slot {slot}, path #{key}",
                     "one subpath per stroke (Path > Break Apart in Inkscape)",
                     "several",
                 )
@@ -151,7 +151,7 @@ def _nodes(el, file, slot, key):
     if closed and len(pts) > 1 and np.hypot(pts[0][0] - pts[-1][0], pts[0][1] - pts[-1][1]) <= 1e-6:
         pts.pop()
     if len(pts) < 2:
-        raise FormatError(file, f"slot {slot}, path '{key}'", "a path with at least 2 nodes", str(len(pts)))
+        raise FormatError(file, f"slot {slot}, path #{key}", "a path with at least 2 nodes", str(len(pts)))
     return np.asarray(pts, dtype=np.float64), closed
 
 
@@ -180,7 +180,7 @@ def _read_slot(file, slot, tree, index):
             if el.values.get(_SLOT_MARK) is None:
                 raise FormatError(
                     file,
-                    f"path '{el.id or i}'",
+                    f"path #{el.id or i}",
                     "every path inside a layer named by a slot (mean, +1, -1, …)",
                     "a path outside them",
                 )
@@ -196,19 +196,19 @@ def _read_slot(file, slot, tree, index):
         own = el.values.get("attributes") or {}
         key = own.get(_m("stroke")) or own.get(_ink("label")) or el.id or f"path{i}"
         if key in keys:
-            raise FormatError(file, f"slot {slot}, path '{key}'", "each path once", "two paths with this id")
+            raise FormatError(file, f"slot {slot}, path #{key}", "each path once", "two paths with this id")
         keys.add(key)
         nodes, closed = _nodes(path, file, slot, key)
         color = _color(el.stroke)
         width = float(el.implicit_stroke_width or 0)
         if color is None or not width > 0:
-            raise FormatError(file, f"slot {slot}, path '{key}'", "a stroke colour and a stroke width > 0", "no stroke")
+            raise FormatError(file, f"slot {slot}, path #{key}", "a stroke colour and a stroke width > 0", "no stroke")
         names = own.get(_m("landmarks"))
         names = _names(names) if names else None
         if names is not None and len(names) != len(nodes):
             raise FormatError(
                 file,
-                f"slot {slot}, path '{key}'",
+                f"slot {slot}, path #{key}",
                 f"{len(names)} nodes (its mimic:landmarks names {len(names)})",
                 f"{len(nodes)} nodes",
             )
@@ -235,8 +235,8 @@ def _slot_points(file, slot, paths, marks, index_of, l):
             if where[k] is not None and np.hypot(*(xy[k] - nodes[j])) > SHARED_TOLERANCE:
                 raise FormatError(
                     file,
-                    f"slot {slot}, path '{key}', node {j}",
-                    f"landmark '{name}' where path '{where[k]}' puts it ({xy[k][0]:.3f}, {xy[k][1]:.3f})",
+                    f"slot {slot}, path #{key}, node {j}",
+                    f"landmark '{name}' where path #{where[k]} puts it ({xy[k][0]:.3f}, {xy[k][1]:.3f})",
                     f"({nodes[j][0]:.3f}, {nodes[j][1]:.3f})",
                 )
             if where[k] is None:
@@ -318,16 +318,16 @@ def read_character_svg(path, model) -> tuple[Character, list]:
         have = {k: (len(n), names) for k, n, *_r, names in paths}
         for key, (count, names) in shape.items():
             if key not in have:
-                raise FormatError(file, f"slot {slot}, path '{key}'", "every path of the mean sketch", "missing")
+                raise FormatError(file, f"slot {slot}, path #{key}", "every path of the mean sketch", "missing")
             if have[key][0] != count:
                 raise FormatError(
-                    file, f"slot {slot}, path '{key}'", f"{count} nodes, as in the mean", str(have[key][0])
+                    file, f"slot {slot}, path #{key}", f"{count} nodes, as in the mean", str(have[key][0])
                 )
             if have[key][1] != names:
-                raise FormatError(file, f"slot {slot}, path '{key}'", "the mean's landmark names", "other names")
+                raise FormatError(file, f"slot {slot}, path #{key}", "the mean's landmark names", "other names")
         for key in have:
             if key not in shape:
-                raise FormatError(file, f"slot {slot}, path '{key}'", "only paths the mean sketch has", "an extra path")
+                raise FormatError(file, f"slot {slot}, path #{key}", "only paths the mean sketch has", "an extra path")
         mark_names = {n for n, _p in marks}
         for n, _p in mmarks:
             if n not in mark_names and not any(n in nm for *_r, nm in paths):
