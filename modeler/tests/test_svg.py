@@ -251,3 +251,18 @@ def test_prefill_from_svg_to_svg(tmp_path):
     assert rc == 0, err
     c, copied = mf.read_character_svg(tmp_path / "all.svg", want.model)
     assert copied == [] and len(c.sketches) == 21
+
+
+def test_hidden_layer_in_a_slot_file_counts(tmp_path):
+    d = tmp_path / "boy"
+    assert run("export-svg", BOY, "-o", d)[0] == 0
+    f = d / "+1.svg"
+    f.write_text(f.read_text().replace('inkscape:label="+1"', 'inkscape:label="+1" style="display:none"'))
+    rc, _, err = run("import-svg", d, "--model", MODEL, "-o", tmp_path / "back.json")
+    assert rc == 0, err
+    np.testing.assert_allclose(
+        mf.read_character(tmp_path / "back.json").sketch("+1").landmarks,
+        mf.read_character(BOY).sketch("+1").landmarks,
+        atol=1e-3,
+        rtol=0,
+    )

@@ -91,10 +91,15 @@ def _show(el):
 
 
 def _parse_xml(path):
+    """The file's XML, every layer shown (a layer hidden in the editor still holds its sketch)."""
     try:
-        return ET.parse(path)
+        tree = ET.parse(path)
     except ET.ParseError as exc:
         raise FormatError(path, "<svg>", "well-formed SVG (XML)", str(exc)) from None
+    for g in tree.getroot().iter(f"{{{SVG_NS}}}g"):
+        if g.get(_ink("groupmode")) == "layer":
+            _show(g)
+    return tree
 
 
 def _sources(path):
@@ -122,7 +127,6 @@ def _sources(path):
         if slot in seen:
             raise FormatError(path, f"layer '{slot}'", "one layer per slot", "two layers with this label")
         seen.add(slot)
-        _show(g)
         g.set(_SLOT_MARK, str(i))
         out.append((str(p), slot, g, tree, i))
     return out
