@@ -427,6 +427,7 @@ impl CurateMode {
             }
         };
         let person = self
+            .ed
             .doc
             .samples
             .first()
@@ -776,6 +777,7 @@ impl CurateMode {
             self.ed.autosave.clear();
         }
         let used = self
+            .ed
             .doc
             .samples
             .iter()
@@ -1001,6 +1003,7 @@ impl CurateMode {
             None => ui.label("this frame: not in the sample set"),
         };
         let used = self
+            .ed
             .doc
             .samples
             .iter()
@@ -1429,15 +1432,4 @@ pub fn doc_from_json(v: &Value, scheme: &Scheme) -> Option<Doc> {
     })
 }
 
-impl std::ops::Deref for CurateMode {
-    type Target = Editor<Doc>;
-    fn deref(&self) -> &Editor<Doc> {
-        &self.ed
-    }
-}
-
-impl std::ops::DerefMut for CurateMode {
-    fn deref_mut(&mut self) -> &mut Editor<Doc> {
-        &mut self.ed
-    }
-}
+crate::editing::reads_through!(CurateMode, Doc);

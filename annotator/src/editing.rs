@@ -351,6 +351,26 @@ impl<D: Clone + PartialEq> Editor<D> {
     }
 }
 
+/// Makes a mode read through to its editor (`mode.doc`, `mode.status`, …):
+/// `reads_through!(EnrollMode, Doc)` for a mode with the field `ed: Editor<Doc>`.
+macro_rules! reads_through {
+    ($mode:ty, $doc:ty) => {
+        impl std::ops::Deref for $mode {
+            type Target = $crate::editing::Editor<$doc>;
+            fn deref(&self) -> &Self::Target {
+                &self.ed
+            }
+        }
+
+        impl std::ops::DerefMut for $mode {
+            fn deref_mut(&mut self) -> &mut Self::Target {
+                &mut self.ed
+            }
+        }
+    };
+}
+pub(crate) use reads_through;
+
 /// A key press, as the core reads it: the editing shortcuts every mode
 /// shares, or one of the mode's own actions.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

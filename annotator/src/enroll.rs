@@ -642,6 +642,7 @@ impl EnrollMode {
         points.write(&path).map_err(|e| e.to_string())?;
         written.push(path);
         let missing: Vec<String> = self
+            .ed
             .doc
             .points
             .iter()
@@ -1285,15 +1286,4 @@ pub fn default_out_dir(_image: &Path) -> PathBuf {
     std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."))
 }
 
-impl std::ops::Deref for EnrollMode {
-    type Target = Editor<Doc>;
-    fn deref(&self) -> &Editor<Doc> {
-        &self.ed
-    }
-}
-
-impl std::ops::DerefMut for EnrollMode {
-    fn deref_mut(&mut self) -> &mut Editor<Doc> {
-        &mut self.ed
-    }
-}
+crate::editing::reads_through!(EnrollMode, Doc);

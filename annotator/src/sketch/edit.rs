@@ -64,6 +64,7 @@ impl SketchMode {
             return Err("a landmark needs a name".into());
         }
         if self
+            .ed
             .doc
             .landmarks
             .iter()

@@ -636,15 +636,4 @@ impl SketchMode {
     }
 }
 
-impl std::ops::Deref for SketchMode {
-    type Target = Editor<Doc>;
-    fn deref(&self) -> &Editor<Doc> {
-        &self.ed
-    }
-}
-
-impl std::ops::DerefMut for SketchMode {
-    fn deref_mut(&mut self) -> &mut Editor<Doc> {
-        &mut self.ed
-    }
-}
+crate::editing::reads_through!(SketchMode, Doc);
