@@ -29,9 +29,10 @@ def read_svg_character(source, model_path, output, err):
     return character, model
 
 
-def write_svg_character(output, character):
+def write_svg_character(output, character, base=None):
     """Write `character`'s sketches as SVG: a folder of slot files, or one
-    layered file when `output` ends in .svg."""
+    layered file when `output` ends in .svg; `base`: the folder the
+    backgrounds are relative to (they are drawn under the strokes)."""
     outp = Path(output)
     if outp.suffix.lower() == ".svg":
         _check_output(outp)
@@ -40,7 +41,7 @@ def write_svg_character(output, character):
             raise ModelerError(f"{output}: exists and is not a folder (slot files go into a folder; or end it in .svg)")
         if not outp.resolve().parent.is_dir():
             raise ModelerError(f"{output}: folder {outp.resolve().parent} does not exist")
-    _formats.get("write_character_svg")(outp, character)
+    _formats.get("write_character_svg")(outp, character, base)
 
 
 def cmd_import_svg(args, out, err):
@@ -67,7 +68,7 @@ def cmd_export_svg(args, out, err):
     character = _formats.get("read_character")(args.character)
     if character.dims != 2:
         raise ModelerError(f"{args.character}: is a 3D character (dims = 3); SVG holds 2D sketches only")
-    write_svg_character(args.output, character)
+    write_svg_character(args.output, character, Path(args.character).resolve().parent)
     what = "one layer per slot" if Path(args.output).suffix.lower() == ".svg" else "one file per slot"
     print(f"{args.output}: {len(character.sketches)} sketches as SVG ({what})", file=out)
     return 0
@@ -119,7 +120,8 @@ def cmd_prefill(args, out, err):
         if svg_out:
             if svg_in and outp.is_file() and _same_file(args.mean_sketch, outp):
                 print(f"{_keep_backup(outp)}: backup of {outp} (pre-filled in place)", file=out)
-            write_svg_character(outp, _formats.get("read_character")(sub.output))
+            base = None if svg_in else Path(args.mean_sketch).resolve().parent
+            write_svg_character(outp, _formats.get("read_character")(sub.output), base)
         text = buf.getvalue().replace(sub.output, str(args.output)).replace(sub.mean_sketch, str(args.mean_sketch))
         out.write(text)
         if svg_out:

@@ -266,3 +266,25 @@ def test_hidden_layer_in_a_slot_file_counts(tmp_path):
         atol=1e-3,
         rtol=0,
     )
+
+
+def test_background_drawn_under_the_strokes_and_kept(tmp_path):
+    import cv2
+
+    work = tmp_path / "char"
+    work.mkdir()
+    img = np.full((48, 40, 3), (40, 200, 40), np.uint8)
+    cv2.imwrite(str(work / "photo.png"), img)
+    c = mf.read_character(BOY)
+    c.sketch("mean").background = "photo.png"
+    mf.write_character(work / "boy.json", c)
+    out = tmp_path / "svg"
+    assert run("export-svg", work / "boy.json", "-o", out)[0] == 0
+    text = (out / "mean.svg").read_text()
+    assert 'xlink:href="../char/photo.png"' in text and 'sodipodi:insensitive="true"' in text
+    assert "<image" not in (out / "+1.svg").read_text()
+    rc, _, err = run("import-svg", out, "--model", MODEL, "-o", work / "back.json")
+    assert rc == 0, err
+    back = mf.read_character(work / "back.json")
+    assert back.sketch("mean").background == "photo.png" and back.sketch("+1").background is None
+    assert back.landmarks == c.landmarks

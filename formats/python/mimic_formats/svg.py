@@ -42,6 +42,7 @@ __all__ = ["MIMIC_NS", "SHARED_TOLERANCE", "read_character_svg", "write_characte
 SVG_NS = "http://www.w3.org/2000/svg"
 INKSCAPE_NS = "http://www.inkscape.org/namespaces/inkscape"
 SODIPODI_NS = "http://sodipodi.sourceforge.net/DTD/sodipodi-0.dtd"
+XLINK_NS = "http://www.w3.org/1999/xlink"
 #: The namespace of mimic's own attributes (names, order, ties, flags).
 MIMIC_NS = "https://mimic.invalid/ns/svg/1"
 #: Two nodes naming one landmark must lie this close (character pixels).
@@ -112,7 +113,8 @@ def _sources(path):
         out = []
         for f in files:
             tree = _parse_xml(f)
-            out.append((str(f), f.stem, tree.getroot(), tree, None))
+            own = [g for slot, g in _slot_layers(tree.getroot()) if slot == f.stem]
+            out.append((str(f), f.stem, own[0] if own else tree.getroot(), tree, None))
         return out
     if not p.is_file():
         raise FormatError(path, "<file>", "an SVG file or a folder of them", "nothing there")
@@ -437,13 +439,30 @@ def _stroke_keys(c):
     return keys
 
 
-def _layer(c, sketch, keys, id_prefix):
+def _layer(c, sketch, keys, id_prefix, href=None):
     lid = "slot_" + sketch.slot.replace("+", "p").replace("-", "m")
     g = ET.Element(f"{{{SVG_NS}}}g", {"id": lid, _ink("groupmode"): "layer", _ink("label"): sketch.slot})
     if sketch.background:
         g.set(_m("background"), sketch.background)
     if sketch.edited is not None:
         g.set(_m("edited"), "true" if sketch.edited else "false")
+    if href is not None:
+        # The picture to draw over, locked; the reader ignores images.
+        w, h = (float(v) for v in c.canvas)
+        ET.SubElement(
+            g,
+            f"{{{SVG_NS}}}image",
+            {
+                "id": f"{id_prefix}background",
+                f"{{{XLINK_NS}}}href": href,
+                "x": "0",
+                "y": "0",
+                "width": _num(w),
+                "height": _num(h),
+                "preserveAspectRatio": "none",
+                f"{{{SODIPODI_NS}}}insensitive": "true",
+            },
+        )
     xy = np.asarray(sketch.landmarks, dtype=np.float64)[:, :2]
     for s, key in zip(c.strokes, keys):
         style = _paint("fill", s.fill) + _paint("stroke", s.color)
@@ -478,10 +497,23 @@ def _layer(c, sketch, keys, id_prefix):
     return g
 
 
-def _document(c, sketches, layered):
+def _href(background, base, svg_dir):
+    """The background's address from the SVG's folder (its path is relative to
+    the character's folder `base`); None without a background or a base."""
+    if not background or base is None:
+        return None
+    target = Path(background) if Path(background).is_absolute() else Path(base) / background
+    try:
+        return Path(os.path.relpath(target, svg_dir)).as_posix()
+    except ValueError:  # another drive (Windows)
+        return target.as_posix()
+
+
+def _document(c, sketches, layered, base=None, svg_dir="."):
     ET.register_namespace("", SVG_NS)
     ET.register_namespace("inkscape", INKSCAPE_NS)
     ET.register_namespace("sodipodi", SODIPODI_NS)
+    ET.register_namespace("xlink", XLINK_NS)
     ET.register_namespace("mimic", MIMIC_NS)
     w, h = (float(v) for v in c.canvas)
     root = ET.Element(
@@ -497,7 +529,7 @@ def _document(c, sketches, layered):
     keys = _stroke_keys(c)
     for i, s in enumerate(sketches):
         prefix = ("slot_" + s.slot.replace("+", "p").replace("-", "m") + "_") if layered else ""
-        g = _layer(c, s, keys, prefix)
+        g = _layer(c, s, keys, prefix, _href(s.background, base, svg_dir))
         if layered and i > 0:
             g.set("style", "display:none")
         root.append(g)
@@ -505,21 +537,26 @@ def _document(c, sketches, layered):
     return '<?xml version="1.0" encoding="UTF-8" standalone="no"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-def write_character_svg(path, c: Character) -> None:
+def write_character_svg(path, c: Character, base=None) -> None:
     """Write a 2D character's sketches as SVG, atomically, file by file.
 
     ``path`` ending in ``.svg``: one file, a layer per slot (the mean shown,
     the others hidden). Otherwise a folder (made if missing): ``mean.svg``,
     ``+1.svg``, ``-1.svg``, … one per slot, each with one layer.
+
+    ``base``: the folder the sketches' backgrounds are relative to (the
+    character file's); given, each slot with a background shows it under the
+    strokes as a locked ``<image>`` (the reader ignores images and keeps
+    ``mimic:background``).
     """
     if c.dims != 2:
         raise FormatError(path, "dims", "a 2D character (SVG holds line sketches)", str(c.dims))
     p = Path(path)
     if p.suffix.lower() == ".svg":
-        atomic_write_text(p, _document(c, c.sketches, True))
+        atomic_write_text(p, _document(c, c.sketches, True, base, p.resolve().parent))
         return
     if p.exists() and not p.is_dir():
         raise FormatError(path, "<folder>", "a folder for the slot files (or a name ending in .svg)", "a file")
     p.mkdir(exist_ok=True)
     for s in c.sketches:
-        atomic_write_text(p / f"{s.slot}.svg", _document(c, [s], False))
+        atomic_write_text(p / f"{s.slot}.svg", _document(c, [s], False, base, p.resolve()))
