@@ -18,7 +18,7 @@ use mimic_tracker::source::{self, Frame, InputSpec};
 use serde_json::{json, Value};
 
 use crate::common;
-use crate::editing::{self, Autosave, Command, Editor};
+use crate::editing::{self, Autosave, Command, Editor, Keys};
 use crate::view::{Geom, ZoomPan};
 
 pub const SHORTCUTS: &[(&str, &str)] = &[
@@ -333,18 +333,6 @@ impl CurateMode {
     /// Applies an edit as one undo step, then autosaves.
     pub fn edit(&mut self, f: impl FnOnce(&mut Doc)) {
         self.ed.edit(f);
-    }
-
-    pub fn undo(&mut self) {
-        if self.ed.undo() {
-            self.ed.status.info("undone");
-        }
-    }
-
-    pub fn redo(&mut self) {
-        if self.ed.redo() {
-            self.ed.status.info("redone");
-        }
     }
 
     pub fn seek(&mut self, row: usize) {
@@ -807,55 +795,6 @@ impl CurateMode {
         self.ed.restore(yes);
     }
 
-    /// Applies every key press of this frame, in order, key repeats included:
-    /// five presses of j in one frame step five frames, and holding j scrubs at
-    /// the key-repeat rate. (egui's `consume_key` reports a key once per frame
-    /// however often it came, which dropped fast presses.)
-    fn handle_keys(&mut self, ui: &egui::Ui) {
-        for c in editing::take_commands(ui, |k, m| Action::of(k, m).filter(|a| !a.always())) {
-            self.apply(match c {
-                Command::Undo => Action::Undo,
-                Command::Redo => Action::Redo,
-                Command::Save => Action::Save,
-                Command::Mode(a) => a,
-            });
-        }
-    }
-
-    fn apply(&mut self, action: Action) {
-        match action {
-            Action::Undo => self.undo(),
-            Action::Redo => self.redo(),
-            Action::Save => {
-                if let Err(e) = self.save() {
-                    self.ed.status.error(format!("not saved: {e}"));
-                }
-            }
-            Action::Next => self.step(true),
-            Action::Prev => self.step(false),
-            Action::Play => self.playing = !self.playing,
-            Action::NextLow => {
-                self.next_low(true);
-            }
-            Action::PrevLow => {
-                self.next_low(false);
-            }
-            Action::Accept => self.accept(),
-            Action::Reject => self.reject(),
-            Action::Remove => self.remove_sample(),
-            Action::Suggest => {
-                let k = self.suggest_count;
-                self.suggest(k);
-            }
-            Action::Rerun => {
-                if let Err(e) = self.start_rerun() {
-                    self.ed.status.error(e);
-                }
-            }
-            Action::Help => self.help_open = !self.help_open,
-        }
-    }
-
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         let what = format!("the samples of {}", self.samples_path.display());
         self.ed.restore_ui(ui, &what);
@@ -929,11 +868,7 @@ impl CurateMode {
                 self.remove_sample();
             }
             ui.separator();
-            match self.ed.undo_redo_buttons(ui) {
-                Some(Command::Undo) => self.undo(),
-                Some(Command::Redo) => self.redo(),
-                _ => {}
-            }
+            self.ed.undo_redo_buttons(ui);
             if ui
                 .button(if self.ed.dirty || self.track_dirty {
                     "Save*"
@@ -943,9 +878,7 @@ impl CurateMode {
                 .on_hover_text("ctrl+s")
                 .clicked()
             {
-                if let Err(e) = self.save() {
-                    self.ed.status.error(format!("not saved: {e}"));
-                }
+                self.save_reporting();
             }
             if ui.button("Help").on_hover_text("F1").clicked() {
                 self.help_open = !self.help_open;
@@ -1433,3 +1366,52 @@ pub fn doc_from_json(v: &Value, scheme: &Scheme) -> Option<Doc> {
 }
 
 crate::editing::reads_through!(CurateMode, Doc);
+
+/// Applies every key press of this frame, in order, key repeats included:
+/// five presses of j in one frame step five frames, and holding j scrubs at
+/// the key-repeat rate. (egui's `consume_key` reports a key once per frame
+/// however often it came, which dropped fast presses.)
+impl Keys<Doc> for CurateMode {
+    type Action = Action;
+    /// Undo, redo and save are the core's (they work while a text field has the keyboard).
+    fn action(&self, key: Key, m: Modifiers) -> Option<Action> {
+        Action::of(key, m).filter(|a| !a.always())
+    }
+    fn save_reporting(&mut self) {
+        let saved = self.save();
+        self.ed.report_save(saved);
+    }
+    fn apply(&mut self, action: Action) {
+        match action {
+            Action::Undo => {
+                self.ed.undo();
+            }
+            Action::Redo => {
+                self.ed.redo();
+            }
+            Action::Save => self.save_reporting(),
+            Action::Next => self.step(true),
+            Action::Prev => self.step(false),
+            Action::Play => self.playing = !self.playing,
+            Action::NextLow => {
+                self.next_low(true);
+            }
+            Action::PrevLow => {
+                self.next_low(false);
+            }
+            Action::Accept => self.accept(),
+            Action::Reject => self.reject(),
+            Action::Remove => self.remove_sample(),
+            Action::Suggest => {
+                let k = self.suggest_count;
+                self.suggest(k);
+            }
+            Action::Rerun => {
+                if let Err(e) = self.start_rerun() {
+                    self.ed.status.error(e);
+                }
+            }
+            Action::Help => self.help_open = !self.help_open,
+        }
+    }
+}

@@ -239,26 +239,31 @@ impl<D: Clone + PartialEq> Editor<D> {
         self.dirty = true;
     }
 
-    /// Marks the document changed and autosaves it (a failure goes to the status line).
-    pub fn after_edit(&mut self) {
+    /// Marks the document changed and autosaves it (a failure goes to the
+    /// status line); returns whether the autosave was written.
+    pub fn after_edit(&mut self) -> bool {
         self.dirty = true;
-        if let Err(e) = self.autosave.write((self.to_json)(&self.doc)) {
+        let written = self.autosave.write((self.to_json)(&self.doc));
+        if let Err(e) = &written {
             self.status.error(format!("autosave failed: {e}"));
         }
+        written.is_ok()
     }
 
+    /// Undoes the last edit (autosaved); returns whether there was one.
     pub fn undo(&mut self) -> bool {
         let done = self.history.undo(&mut self.doc);
-        if done {
-            self.after_edit();
+        if done && self.after_edit() {
+            self.status.info("undone");
         }
         done
     }
 
+    /// Redoes the last undone edit (autosaved); returns whether there was one.
     pub fn redo(&mut self) -> bool {
         let done = self.history.redo(&mut self.doc);
-        if done {
-            self.after_edit();
+        if done && self.after_edit() {
+            self.status.info("redone");
         }
         done
     }
@@ -330,24 +335,59 @@ impl<D: Clone + PartialEq> Editor<D> {
         self.restore(answer)
     }
 
-    /// The Undo and Redo buttons (for a toolbar); returns the one clicked.
-    pub fn undo_redo_buttons(&self, ui: &mut egui::Ui) -> Option<Command<()>> {
-        let mut clicked = None;
+    /// The Undo and Redo buttons (for a toolbar), applied when clicked.
+    pub fn undo_redo_buttons(&mut self, ui: &mut egui::Ui) {
         if ui
             .add_enabled(self.history.can_undo(), egui::Button::new("Undo"))
             .on_hover_text("ctrl+z")
             .clicked()
         {
-            clicked = Some(Command::Undo);
+            self.undo();
         }
         if ui
             .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
             .on_hover_text("ctrl+shift+z")
             .clicked()
         {
-            clicked = Some(Command::Redo);
+            self.redo();
         }
-        clicked
+    }
+
+    /// How a save went, on the status line (a success says what it wrote itself).
+    pub fn report_save<T>(&mut self, saved: Result<T, String>) {
+        if let Err(e) = saved {
+            self.status.error(format!("not saved: {e}"));
+        }
+    }
+}
+
+/// A mode's keyboard: its own actions beside the editing shortcuts every mode
+/// shares, all read by [`take_commands`]. The mode reads through to its
+/// editor ([`reads_through!`]).
+pub trait Keys<D: Clone + PartialEq>: std::ops::DerefMut<Target = Editor<D>> {
+    type Action;
+    /// The mode's action of a key with exactly these modifiers, if any.
+    fn action(&self, key: Key, m: Modifiers) -> Option<Self::Action>;
+    /// ctrl+s: save, and say how it went.
+    fn save_reporting(&mut self);
+    fn apply(&mut self, action: Self::Action);
+
+    /// Applies every key press of this frame, in order, key repeats included
+    /// (twenty presses of a key in one frame act twenty times; egui's
+    /// `consume_key` reported a key once per frame, which dropped fast presses).
+    fn handle_keys(&mut self, ui: &egui::Ui) {
+        for c in take_commands(ui, |k, m| self.action(k, m)) {
+            match c {
+                Command::Undo => {
+                    self.undo();
+                }
+                Command::Redo => {
+                    self.redo();
+                }
+                Command::Save => self.save_reporting(),
+                Command::Mode(a) => self.apply(a),
+            }
+        }
     }
 }
 

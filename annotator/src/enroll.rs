@@ -20,7 +20,7 @@ use mimic_tracker::source::Frame;
 use serde_json::{json, Value};
 
 use crate::common;
-use crate::editing::{self, Autosave, Command, Editor};
+use crate::editing::{self, Autosave, Editor, Keys};
 use crate::view::{Geom, ZoomPan};
 
 /// The shortcuts of this mode, for the help panel.
@@ -523,18 +523,6 @@ impl EnrollMode {
             .info(format!("selected {} ({i})", self.scheme.points[i].name));
     }
 
-    pub fn undo(&mut self) {
-        if self.ed.undo() {
-            self.ed.status.info("undone");
-        }
-    }
-
-    pub fn redo(&mut self) {
-        if self.ed.redo() {
-            self.ed.status.info("redone");
-        }
-    }
-
     /// Places the whole mean shape by the similarity that takes its eye centres
     /// onto the two clicked ones (the one further left is the subject's right).
     pub fn prefill_from_eyes(&mut self, a: [f64; 2], b: [f64; 2]) -> Result<(), String> {
@@ -699,12 +687,6 @@ impl EnrollMode {
         Ok(written)
     }
 
-    fn do_save(&mut self) {
-        if let Err(e) = self.save() {
-            self.ed.status.error(format!("not saved: {e}"));
-        }
-    }
-
     /// The placed point within `radius` screen points of `pos`, nearest first.
     fn hit_within(&self, geom: &Geom, pos: Pos2, radius: f32) -> Option<usize> {
         let mut best = None;
@@ -724,51 +706,6 @@ impl EnrollMode {
     /// Drags grab a point within 9 screen points.
     fn hit(&self, geom: &Geom, pos: Pos2) -> Option<usize> {
         self.hit_within(geom, pos, 9.0)
-    }
-
-    /// Applies every key press of this frame, in order, key repeats included
-    /// (twenty presses of j in one frame select twenty points on).
-    fn handle_keys(&mut self, ui: &egui::Ui) {
-        for c in editing::take_commands(ui, Action::of) {
-            match c {
-                Command::Undo => self.undo(),
-                Command::Redo => self.redo(),
-                Command::Save => self.do_save(),
-                Command::Mode(a) => self.apply(a),
-            }
-        }
-    }
-
-    fn apply(&mut self, action: Action) {
-        match action {
-            Action::Nudge(dx, dy) => self.nudge(dx, dy),
-            Action::Next => self.select_step(true),
-            Action::Prev => self.select_step(false),
-            Action::Remove => self.remove_selected(),
-            Action::Names => self.show_names = !self.show_names,
-            Action::Jets => self.show_jets = !self.show_jets,
-            Action::Auto => {
-                self.auto_prefill();
-            }
-            Action::Eyes => {
-                self.tool = Tool::Eyes(Vec::new());
-                self.ed.status.info(
-                    "click the centre of the subject's right eye (image left), then the left one",
-                );
-            }
-            Action::FaceBox => {
-                self.tool = Tool::FaceBox;
-                self.ed
-                    .status
-                    .info("drag a box from the top of the brows to the chin, cheek to cheek");
-            }
-            Action::Cancel => {
-                self.tool = Tool::Place;
-                self.selected = None;
-                self.box_drag = None;
-            }
-            Action::Help => self.help_open = !self.help_open,
-        }
     }
 
     pub fn restore(&mut self, yes: bool) {
@@ -809,11 +746,7 @@ impl EnrollMode {
                 self.scheme.len()
             ));
             ui.separator();
-            match self.ed.undo_redo_buttons(ui) {
-                Some(Command::Undo) => self.undo(),
-                Some(Command::Redo) => self.redo(),
-                _ => {}
-            }
+            self.ed.undo_redo_buttons(ui);
             ui.separator();
             if ui
                 .button("Auto")
@@ -882,7 +815,7 @@ impl EnrollMode {
             self.enrollment_path().display()
         );
         if ui.button(label).on_hover_text(names).clicked() {
-            self.do_save();
+            self.save_reporting();
         }
     }
 
@@ -1287,3 +1220,46 @@ pub fn default_out_dir(_image: &Path) -> PathBuf {
 }
 
 crate::editing::reads_through!(EnrollMode, Doc);
+
+/// Every key press of a frame, in order (the editing core's keys).
+impl Keys<Doc> for EnrollMode {
+    type Action = Action;
+    fn action(&self, key: Key, m: Modifiers) -> Option<Action> {
+        Action::of(key, m)
+    }
+    fn save_reporting(&mut self) {
+        let saved = self.save();
+        self.ed.report_save(saved);
+    }
+    fn apply(&mut self, action: Action) {
+        match action {
+            Action::Nudge(dx, dy) => self.nudge(dx, dy),
+            Action::Next => self.select_step(true),
+            Action::Prev => self.select_step(false),
+            Action::Remove => self.remove_selected(),
+            Action::Names => self.show_names = !self.show_names,
+            Action::Jets => self.show_jets = !self.show_jets,
+            Action::Auto => {
+                self.auto_prefill();
+            }
+            Action::Eyes => {
+                self.tool = Tool::Eyes(Vec::new());
+                self.ed.status.info(
+                    "click the centre of the subject's right eye (image left), then the left one",
+                );
+            }
+            Action::FaceBox => {
+                self.tool = Tool::FaceBox;
+                self.ed
+                    .status
+                    .info("drag a box from the top of the brows to the chin, cheek to cheek");
+            }
+            Action::Cancel => {
+                self.tool = Tool::Place;
+                self.selected = None;
+                self.box_drag = None;
+            }
+            Action::Help => self.help_open = !self.help_open,
+        }
+    }
+}

@@ -16,14 +16,6 @@ impl SketchMode {
         self.ed.edit(f);
     }
 
-    pub fn undo(&mut self) {
-        self.ed.undo();
-    }
-
-    pub fn redo(&mut self) {
-        self.ed.redo();
-    }
-
     /// Adds a landmark at `p` in every sketch; returns its index.
     pub fn add_landmark(&mut self, p: [f64; 2]) -> usize {
         let i = self.ed.doc.landmarks.len();

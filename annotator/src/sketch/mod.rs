@@ -29,7 +29,7 @@ pub use doc::{doc_from_json, doc_to_json, Built, Doc};
 pub use modeler::{JobKind, ModelerCommand};
 
 use crate::common::{self, Status};
-use crate::editing::{self, Autosave, Command, Editor};
+use crate::editing::{self, Autosave, Editor, Keys};
 use crate::view::{Geom, ZoomPan};
 
 pub const SHORTCUTS: &[(&str, &str)] = &[
@@ -465,86 +465,10 @@ impl SketchMode {
         self.ed.restore(yes);
     }
 
-    fn save_reporting(&mut self) {
-        if let Err(e) = self.save() {
-            self.ed.status.error(format!("not saved: {e}"));
-        }
-    }
-
-    /// Applies every key press of this frame, in order, key repeats included
-    /// (twenty presses of j in one frame step twenty slots).
-    fn handle_keys(&mut self, ui: &egui::Ui) {
-        for c in editing::take_commands(ui, |k, m| self.key_action(k, m)) {
-            match c {
-                Command::Undo => self.undo(),
-                Command::Redo => self.redo(),
-                Command::Save => self.save_reporting(),
-                Command::Mode(a) => self.apply(a),
-            }
-        }
-    }
-
-    /// The action of a key (SHORTCUTS); Delete and the arrows only while a
-    /// landmark is selected (else they are left to other widgets).
-    fn key_action(&self, key: Key, m: Modifiers) -> Option<Action> {
-        if !editing::plain(m) {
-            return None;
-        }
-        let step = if m.shift { 10.0 } else { 1.0 };
-        let nudge = |dx: f64, dy: f64| self.selected.map(|_| Action::Nudge(step * dx, step * dy));
-        match (m.shift, key) {
-            (_, Key::ArrowLeft) => nudge(-1.0, 0.0),
-            (_, Key::ArrowRight) => nudge(1.0, 0.0),
-            (_, Key::ArrowUp) => nudge(0.0, -1.0),
-            (_, Key::ArrowDown) => nudge(0.0, 1.0),
-            (true, _) => None,
-            (false, Key::Delete | Key::Backspace) => self.selected.map(|_| Action::Delete),
-            (false, Key::J) => Some(Action::NextSlot),
-            (false, Key::K) => Some(Action::PrevSlot),
-            (false, Key::P) => Some(Action::Tool(Tool::Landmark)),
-            (false, Key::C) => Some(Action::Tool(Tool::Connect(vec![]))),
-            (false, Key::F) => Some(Action::Tool(Tool::Freehand(vec![]))),
-            (false, Key::T) => Some(Action::Tool(Tool::Tie(None))),
-            (false, Key::Enter) => Some(Action::Finish),
-            (false, Key::Escape) => Some(Action::Cancel),
-            (false, Key::O) => Some(Action::Onion),
-            (false, Key::M) => Some(Action::ResetToMean),
-            (false, Key::F1) => Some(Action::Help),
-            _ => None,
-        }
-    }
-
-    fn apply(&mut self, action: Action) {
-        let n = self.slots.len();
-        match action {
-            Action::NextSlot => self.set_slot((self.current + 1) % n),
-            Action::PrevSlot => self.set_slot((self.current + n - 1) % n),
-            Action::Tool(t) => self.tool = t,
-            Action::Finish => self.finish_stroke(),
-            Action::Cancel => {
-                self.tool = match self.tool {
-                    Tool::Connect(_) => Tool::Connect(vec![]),
-                    Tool::Freehand(_) => Tool::Freehand(vec![]),
-                    Tool::Tie(_) => Tool::Tie(None),
-                    Tool::Landmark => Tool::Landmark,
-                };
-                self.selected = None;
-            }
-            Action::Onion => self.onion = !self.onion,
-            Action::ResetToMean => self.reset_to_mean(),
-            Action::Help => self.help_open = !self.help_open,
-            Action::Delete => {
-                if let Some(i) = self.selected {
-                    self.delete_landmark(i);
-                }
-            }
-            Action::Nudge(dx, dy) => {
-                if let Some(i) = self.selected {
-                    let p = self.ed.doc.shapes[self.current][i];
-                    self.move_landmark(i, [p[0] + dx, p[1] + dy]);
-                }
-            }
-        }
+    /// Saves, and says how it went (ctrl+s, the Save button).
+    pub(super) fn save_reporting(&mut self) {
+        let saved = self.save();
+        self.ed.report_save(saved);
     }
 
     /// Makes slot `i` the current one (and scrolls the slot list to it).
@@ -637,3 +561,73 @@ impl SketchMode {
 }
 
 crate::editing::reads_through!(SketchMode, Doc);
+
+/// Every key press of a frame, in order (the editing core's keys).
+impl Keys<Doc> for SketchMode {
+    type Action = Action;
+    fn save_reporting(&mut self) {
+        SketchMode::save_reporting(self);
+    }
+    /// The action of a key (SHORTCUTS); Delete and the arrows only while a
+    /// landmark is selected (else they are left to other widgets).
+    fn action(&self, key: Key, m: Modifiers) -> Option<Action> {
+        if !editing::plain(m) {
+            return None;
+        }
+        let step = if m.shift { 10.0 } else { 1.0 };
+        let nudge = |dx: f64, dy: f64| self.selected.map(|_| Action::Nudge(step * dx, step * dy));
+        match (m.shift, key) {
+            (_, Key::ArrowLeft) => nudge(-1.0, 0.0),
+            (_, Key::ArrowRight) => nudge(1.0, 0.0),
+            (_, Key::ArrowUp) => nudge(0.0, -1.0),
+            (_, Key::ArrowDown) => nudge(0.0, 1.0),
+            (true, _) => None,
+            (false, Key::Delete | Key::Backspace) => self.selected.map(|_| Action::Delete),
+            (false, Key::J) => Some(Action::NextSlot),
+            (false, Key::K) => Some(Action::PrevSlot),
+            (false, Key::P) => Some(Action::Tool(Tool::Landmark)),
+            (false, Key::C) => Some(Action::Tool(Tool::Connect(vec![]))),
+            (false, Key::F) => Some(Action::Tool(Tool::Freehand(vec![]))),
+            (false, Key::T) => Some(Action::Tool(Tool::Tie(None))),
+            (false, Key::Enter) => Some(Action::Finish),
+            (false, Key::Escape) => Some(Action::Cancel),
+            (false, Key::O) => Some(Action::Onion),
+            (false, Key::M) => Some(Action::ResetToMean),
+            (false, Key::F1) => Some(Action::Help),
+            _ => None,
+        }
+    }
+
+    fn apply(&mut self, action: Action) {
+        let n = self.slots.len();
+        match action {
+            Action::NextSlot => self.set_slot((self.current + 1) % n),
+            Action::PrevSlot => self.set_slot((self.current + n - 1) % n),
+            Action::Tool(t) => self.tool = t,
+            Action::Finish => self.finish_stroke(),
+            Action::Cancel => {
+                self.tool = match self.tool {
+                    Tool::Connect(_) => Tool::Connect(vec![]),
+                    Tool::Freehand(_) => Tool::Freehand(vec![]),
+                    Tool::Tie(_) => Tool::Tie(None),
+                    Tool::Landmark => Tool::Landmark,
+                };
+                self.selected = None;
+            }
+            Action::Onion => self.onion = !self.onion,
+            Action::ResetToMean => self.reset_to_mean(),
+            Action::Help => self.help_open = !self.help_open,
+            Action::Delete => {
+                if let Some(i) = self.selected {
+                    self.delete_landmark(i);
+                }
+            }
+            Action::Nudge(dx, dy) => {
+                if let Some(i) = self.selected {
+                    let p = self.ed.doc.shapes[self.current][i];
+                    self.move_landmark(i, [p[0] + dx, p[1] + dy]);
+                }
+            }
+        }
+    }
+}
