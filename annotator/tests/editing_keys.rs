@@ -1,7 +1,8 @@
 //! The editing core's keys (`mimic_annotator::editing::take_commands`) in the
 //! enroll and sketch modes: every key press of a frame applies, in order, key
 //! repeats included (egui's `consume_key` reported a key once per frame, which
-//! dropped fast presses of undo, redo and the navigation keys).
+//! dropped fast presses of undo, redo and the navigation keys). Each burst is
+//! one frame's input.
 
 mod support;
 
@@ -16,10 +17,14 @@ use mimic_tracker::synthetic::FacePose;
 use support::*;
 
 /// `count` presses (down and up; with `repeat`, the key repeat's presses with
-/// no release between) of `key` with `modifiers` queued, then one frame.
+/// no release between) of `key` with `modifiers` held, all in ONE frame: put
+/// straight into the frame's input (`Harness::event` would queue them, and
+/// `Harness::step` runs a frame per queued event).
 fn burst<S>(h: &mut Harness<'_, S>, modifiers: Modifiers, key: Key, count: usize, repeat: bool) {
+    let input = h.input_mut();
+    input.events.push(Event::ModifiersChanged(modifiers));
     for _ in 0..count {
-        h.event(Event::Key {
+        input.events.push(Event::Key {
             key,
             physical_key: None,
             pressed: true,
@@ -27,7 +32,7 @@ fn burst<S>(h: &mut Harness<'_, S>, modifiers: Modifiers, key: Key, count: usize
             modifiers,
         });
         if !repeat {
-            h.event(Event::Key {
+            input.events.push(Event::Key {
                 key,
                 physical_key: None,
                 pressed: false,
@@ -37,6 +42,10 @@ fn burst<S>(h: &mut Harness<'_, S>, modifiers: Modifiers, key: Key, count: usize
         }
     }
     h.step();
+    // Released with the next frame.
+    h.input_mut()
+        .events
+        .push(Event::ModifiersChanged(Modifiers::NONE));
 }
 
 fn enroll_harness(dir: &Path) -> Harness<'static, EnrollMode> {
@@ -109,10 +118,18 @@ fn enroll_applies_every_undo_redo_and_navigation_press_of_a_frame() {
     assert!((q[1] - (p[1] + 30.0)).abs() < 1e-9, "{p:?} -> {q:?}");
     // Presses of different keys in one frame apply in their order: the 23
     // nudges undone, then one select step on.
-    for _ in 0..23 {
-        h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    let input = h.input_mut();
+    for (key, modifiers) in
+        std::iter::repeat_n((Key::Z, Modifiers::COMMAND), 23).chain([(Key::J, Modifiers::NONE)])
+    {
+        input.events.push(Event::Key {
+            key,
+            physical_key: None,
+            pressed: true,
+            repeat: false,
+            modifiers,
+        });
     }
-    h.key_press(Key::J);
     h.step();
     assert_eq!(h.state().doc.points[12], Some(p));
     assert_eq!(h.state().selected, Some(13));
