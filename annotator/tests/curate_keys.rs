@@ -68,8 +68,11 @@ fn harness(m: CurateMode) -> Harness<'static, CurateMode> {
 /// `count` presses (down and up) of `key` queued, then one frame: the burst
 /// a fast typist or the key repeat delivers between two frames.
 fn burst(h: &mut Harness<'_, CurateMode>, key: Key, count: usize, repeat: bool) {
+    // Straight into ONE frame's input: `Harness::event` queues events, and
+    // `Harness::step` would then run a frame per queued event.
+    let input = h.input_mut();
     for _ in 0..count {
-        h.event(Event::Key {
+        input.events.push(Event::Key {
             key,
             physical_key: None,
             pressed: true,
@@ -77,7 +80,7 @@ fn burst(h: &mut Harness<'_, CurateMode>, key: Key, count: usize, repeat: bool) 
             modifiers: Modifiers::NONE,
         });
         if !repeat {
-            h.event(Event::Key {
+            input.events.push(Event::Key {
                 key,
                 physical_key: None,
                 pressed: false,
