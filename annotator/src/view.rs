@@ -108,24 +108,46 @@ impl ZoomPan {
             self.pan += response.drag_delta();
         }
         if keys {
-            let (plus, minus, zero) = ui.input_mut(|i| {
-                (
-                    i.consume_key(egui::Modifiers::NONE, egui::Key::Plus)
-                        || i.consume_key(egui::Modifiers::NONE, egui::Key::Equals),
-                    i.consume_key(egui::Modifiers::NONE, egui::Key::Minus),
-                    i.consume_key(egui::Modifiers::NONE, egui::Key::Num0),
-                )
-            });
-            if plus {
-                self.zoom_about(rect, 1.25, rect.center());
-            }
-            if minus {
-                self.zoom_about(rect, 0.8, rect.center());
-            }
-            if zero {
-                self.fit();
+            // Every press of the frame, key repeats included (`consume_key` would
+            // report a held or fast-typed key once a frame).
+            for step in take_zoom_keys(ui) {
+                match step {
+                    Some(factor) => self.zoom_about(rect, factor, rect.center()),
+                    None => self.fit(),
+                }
             }
         }
         *self != before
     }
+}
+
+/// This frame's zoom key presses, in order and consumed: `Some(factor)` for `+`
+/// (or `=`) and `-`, `None` for `0` (fit).
+fn take_zoom_keys(ui: &egui::Ui) -> Vec<Option<f32>> {
+    ui.input_mut(|i| {
+        let mut out = vec![];
+        i.events.retain(|e| {
+            let egui::Event::Key {
+                key,
+                pressed: true,
+                modifiers,
+                ..
+            } = e
+            else {
+                return true;
+            };
+            if modifiers.command || modifiers.ctrl || modifiers.alt {
+                return true;
+            }
+            let step = match key {
+                egui::Key::Plus | egui::Key::Equals => Some(1.25),
+                egui::Key::Minus => Some(0.8),
+                egui::Key::Num0 => None,
+                _ => return true,
+            };
+            out.push(step);
+            false
+        });
+        out
+    })
 }

@@ -167,3 +167,21 @@ fn sketch_applies_every_undo_and_slot_step_of_a_frame() {
     assert_eq!(h.state().doc.landmarks.len(), 22, "20 redos in one frame");
     assert!(h.state().dirty && h.state().autosave.path.exists());
 }
+
+#[test]
+fn zoom_keys_apply_every_press_of_a_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = enroll_harness(dir.path());
+    let z0 = h.state().view.zoom;
+    burst(&mut h, Modifiers::NONE, Key::Plus, 3, false);
+    let z = h.state().view.zoom;
+    assert!(
+        (z / z0 - 1.25f32.powi(3)).abs() < 1e-3,
+        "3 presses of + in one frame: zoom {z0} -> {z}"
+    );
+    burst(&mut h, Modifiers::NONE, Key::Minus, 2, true);
+    let z2 = h.state().view.zoom;
+    assert!((z2 / z - 0.64).abs() < 1e-3, "2 repeats of -: {z} -> {z2}");
+    burst(&mut h, Modifiers::NONE, Key::Num0, 1, false);
+    assert_eq!(h.state().view.zoom, 1.0, "0 fits");
+}
