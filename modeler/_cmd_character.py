@@ -418,7 +418,15 @@ def cmd_render(args, out, err):
     if args.fps is not None and not args.fps > 0:
         raise ModelerError(f"--fps: must be > 0, found {args.fps}")
     fps = args.fps or _fps(track.timestamp)
-    n = render_track(character, track.e, outp, success=track.success, pose=track.pose, eigenvalues=eigen, fps=fps)
+    # A counter on a terminal only (a log or a pipe gets the summary line alone).
+    progress = None
+    if getattr(err, "isatty", lambda: False)():
+        from .inputs import _Progress
+
+        progress = _Progress(f"rendering {args.output}", len(track.e), err, every=25).update
+    n = render_track(
+        character, track.e, outp, success=track.success, pose=track.pose, eigenvalues=eigen, fps=fps, progress=progress
+    )
     lost = int(np.sum(~np.asarray(track.success, dtype=bool)))
     what = f"MP4 at {fps:.3g} fps" if outp.suffix.lower() == ".mp4" else "PNG frames"
     print(

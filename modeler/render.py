@@ -487,7 +487,7 @@ def render_sheet(character, path):
     return sheet.shape[:2]
 
 
-def render_track(character, e, out, success=None, pose=None, eigenvalues=None, fps=25.0):
+def render_track(character, e, out, success=None, pose=None, eigenvalues=None, fps=25.0, progress=None):
     """Frames of the character driven by a track's expression vectors.
 
     Parameters
@@ -506,6 +506,8 @@ def render_track(character, e, out, success=None, pose=None, eigenvalues=None, f
         The face model's ``λ`` (default: the character's own copy).
     fps : float
         For MP4 output.
+    progress : callable, optional
+        Called as ``progress(frames_done)`` after each frame.
 
     Returns
     -------
@@ -538,6 +540,8 @@ def render_track(character, e, out, success=None, pose=None, eigenvalues=None, f
     try:
         for t, img in enumerate(frames):
             n += 1
+            if progress is not None:
+                progress(n)
             if mp4:
                 import cv2
 

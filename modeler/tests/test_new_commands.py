@@ -319,6 +319,24 @@ def test_render_2d_sheet_frames_and_mp4(tmp_path, model_dir):
     cap.release()
 
 
+def test_render_counts_frames_on_a_terminal_only(tmp_path, model_dir):
+    d, model = model_dir
+    face_character(tmp_path / "mean.json", model)
+    assert run("prefill", tmp_path / "mean.json", "--model", d / "m.npz", "-o", tmp_path / "c.json")[0] == 0
+    write_track(tmp_path / "t.csv", model, rows=30)
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    args = ["render", str(tmp_path / "c.json"), "--track", str(tmp_path / "t.csv")]
+    term, pipe = Terminal(), io.StringIO()
+    assert main(args + ["-o", str(tmp_path / "a")], out=io.StringIO(), err=term) == 0
+    assert main(args + ["-o", str(tmp_path / "b")], out=io.StringIO(), err=pipe) == 0
+    assert "rendering" in term.getvalue() and "30/30" in term.getvalue()
+    assert "rendering" not in pipe.getvalue()
+
+
 def test_render_3d(tmp_path, model_dir):
     import cv2
 
