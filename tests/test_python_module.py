@@ -302,6 +302,45 @@ def test_a_3d_character_is_one_picture_in_the_binary_the_module_and_the_modeler(
     cap.release()
 
 
+def test_the_default_head_imitates_and_animates_to_gltf(tmp_path, enrollment):
+    """assets/default/head.json (a 3D character scripts/make_defaults makes) is
+    drawn by the tracker as the face moves, and `modeler render … -o anim.glb`
+    animates it, on a fresh clone."""
+    import cv2
+    import trimesh
+
+    from modeler.cli import main
+
+    head = ASSETS / "head.json"
+    character = mt.Character.from_file(head, MODEL)
+    assert character.dims == 3
+    tracker = mt.Tracker.from_files(enrollment, MODEL, fit=False)
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    drawn = []
+    for k in range(0, 25, 6):
+        frame = moving_face(k)[0]
+        cv2.imwrite(str(frames / f"{k:04d}.png"), frame[:, :, ::-1])
+        drawn.append(mt.render(character, tracker.track(frame), size=(240, 240)).astype(float))
+    cv2.imwrite(str(tmp_path / "head.png"), np.hstack(drawn).astype(np.uint8)[:, :, ::-1])
+    assert all(np.sum(d.min(axis=2) < 200) > 3000 for d in drawn), "the head is drawn"
+    # The mouth opens and closes in the sequence: the head's picture changes.
+    assert max(np.mean(np.abs(d - drawn[0])) for d in drawn[1:]) > 0.5
+    track = tmp_path / "t.csv"
+    run = subprocess.run(
+        [str(tracker_binary()), "track", str(frames), "--enrollment", str(enrollment), "--no-fit"]
+        + ["--model", str(MODEL), "-o", str(track), "-q"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    assert main(["render", str(head), "--track", str(track), "--model", str(MODEL), "-o", str(tmp_path / "a.glb")]) == 0
+    scene = trimesh.load(str(tmp_path / "a.glb"))
+    geoms = list(scene.geometry.values()) if hasattr(scene, "geometry") else [scene]
+    assert len(geoms) == 1 and len(geoms[0].vertices) == 642
+
+
 def readme_example():
     text = (ROOT / "README.md").read_text()
     section = text.split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
