@@ -302,6 +302,17 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// The `q` quantile (0..1) by the nearest rank; NaN for an empty list.
+fn percentile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let rank = ((q * s.len() as f64).ceil() as usize).clamp(1, s.len());
+    s[rank - 1]
+}
+
 /// The median (of a non-empty list; NaN for an empty one).
 pub(crate) fn median_of(v: Vec<f64>) -> f64 {
     if v.is_empty() {
@@ -364,13 +375,17 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
             }
             let mut fps_runs = vec![];
             let mut stage = [0.0f64; 5];
+            // Latency: a frame in hand to its result, every frame of every run.
+            let mut latency_ms = Vec::with_capacity(5 * args.speed_frames);
             for _run in 0..5 {
                 let mut tracker = make_tracker(&frames[0], pts, m.clone(), &params)?;
                 tracker.init(pts).map_err(|e| e.to_string())?;
                 let t = Instant::now();
                 let mut times = mimic_tracker::pipeline::StageTimes::default();
                 for k in 0..args.speed_frames {
+                    let arrived = Instant::now();
                     let r = track(&mut tracker, &frames[k % frames.len()]);
+                    latency_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
                     times.add(&r.times);
                 }
                 fps_runs.push(args.speed_frames as f64 / t.elapsed().as_secs_f64());
@@ -412,8 +427,10 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
                 (threads * args.speed_frames) as f64 / t.elapsed().as_secs_f64()
             };
             let key = format!("{name}{}", if with_model { " +model" } else { "" });
+            let (lat_median, lat_p99) =
+                (percentile(&latency_ms, 0.5), percentile(&latency_ms, 0.99));
             eprintln!(
-                "  {key}: {:.0} fps (one thread), {all:.0} fps ({threads} threads)",
+                "  {key}: {:.0} fps (one thread), {all:.0} fps ({threads} threads), latency {lat_median:.2} ms median, {lat_p99:.2} ms p99",
                 median(fps_runs.clone())
             );
             out.insert(
@@ -423,6 +440,8 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
                     "fps_one_thread_runs": fps_runs,
                     "fps_all_threads": all,
                     "threads": threads,
+                    "latency_ms_median": lat_median,
+                    "latency_ms_p99": lat_p99,
                     "ms_per_frame_stage": {"warp": stage[0], "jets": stage[1], "search": stage[2], "adjust": stage[3], "detect": stage[4]},
                 }),
             );
@@ -1007,14 +1026,21 @@ fn markdown(r: &Value) -> String {
             .map(|x| format!("{x:.0}"))
             .unwrap_or_else(|| "–".into())
     };
+    let f2 = |v: &Value| {
+        v.as_f64()
+            .map(|x| format!("{x:.2}"))
+            .unwrap_or_else(|| "–".into())
+    };
     if let Some(speed) = r["speed"].as_object() {
-        s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, all threads | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|\n");
+        s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, all threads | latency ms, median / p99 | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|---|\n");
         for (k, v) in speed {
             let st = &v["ms_per_frame_stage"];
             s.push_str(&format!(
-                "| {k} | {} | {} | {} | {} | {} | {} |\n",
+                "| {k} | {} | {} | {} / {} | {} | {} | {} | {} |\n",
                 f0(&v["fps_one_thread_median"]),
                 f0(&v["fps_all_threads"]),
+                f2(&v["latency_ms_median"]),
+                f2(&v["latency_ms_p99"]),
                 f(&st["warp"]),
                 f(&st["jets"]),
                 f(&st["search"]),
