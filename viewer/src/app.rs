@@ -137,6 +137,9 @@ struct Recorder {
     size: (u32, u32),
 }
 
+/// How many frames the latency figures are taken over.
+const LATENCY_WINDOW: usize = 300;
+
 /// Everything the viewer needs that does not come from the frames.
 pub struct Config {
     pub model: Option<ExpressionModel>,
@@ -232,6 +235,8 @@ pub struct ViewerApp {
     /// Passes of `ui` (egui frames drawn).
     pub passes: u64,
     pass_times: VecDeque<Instant>,
+    /// The last frames' latency, in hand to the window, ms (median and p99 shown).
+    latencies_ms: VecDeque<f64>,
 }
 
 impl ViewerApp {
@@ -274,6 +279,7 @@ impl ViewerApp {
             quit_sent: false,
             passes: 0,
             pass_times: VecDeque::new(),
+            latencies_ms: VecDeque::new(),
         };
         for n in config.notices {
             app.notify(n, false);
@@ -741,6 +747,11 @@ impl ViewerApp {
                             }
                             self.shown.decode_ms = p.decode_ms;
                             self.shown.track_ms = p.track_ms;
+                            self.latencies_ms
+                                .push_back(p.arrived.elapsed().as_secs_f64() * 1e3);
+                            if self.latencies_ms.len() > LATENCY_WINDOW {
+                                self.latencies_ms.pop_front();
+                            }
                             self.shown.source_fps = p.source_fps;
                             self.shown.times =
                                 p.result.as_ref().map(|r| r.times).unwrap_or_default();
@@ -1055,6 +1066,18 @@ impl ViewerApp {
     }
 
     /// Frames per second of the frames the jets tracked alone (tracking time only).
+    /// Median and 99th percentile of the last frames' latency (from the frame in
+    /// hand, decoded, to the window taking its result), ms.
+    pub fn latency_ms(&self) -> Option<(f64, f64)> {
+        if self.latencies_ms.is_empty() {
+            return None;
+        }
+        let mut v: Vec<f64> = self.latencies_ms.iter().copied().collect();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
+        Some((at(0.5), at(0.99)))
+    }
+
     pub fn jet_fps(&self) -> Option<f64> {
         (self.jet_frames > 0).then(|| self.jet_frames as f64 / (self.jet_ms / 1e3).max(1e-9))
     }
@@ -1254,6 +1277,14 @@ impl ViewerApp {
                         0 => "no frame yet".into(),
                         1 => format!("1 frame, {:.1} ms", self.fit_ms),
                         n => format!("{n} frames, {:.1} ms each", self.fit_ms / n as f64),
+                    },
+                );
+                row(
+                    ui,
+                    "latency, frame to window",
+                    match self.latency_ms() {
+                        Some((median, p99)) => format!("{median:.1} ms median, {p99:.1} ms p99"),
+                        None => "no frame yet".into(),
                     },
                 );
                 row(ui, "decode", format!("{:.1} ms", self.shown.decode_ms));

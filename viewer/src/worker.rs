@@ -101,6 +101,8 @@ pub struct Processed {
     pub front: Option<FrontEnd>,
     pub decode_ms: f64,
     pub track_ms: f64,
+    /// When the frame was in hand (decoded): the start of its latency.
+    pub arrived: Instant,
     /// The source's frame rate, when it says.
     pub source_fps: Option<f64>,
     /// The input was started again (loop, or play after the end): the UI resets the pose.
@@ -372,6 +374,7 @@ impl Run {
             };
             let decode_ms = t0.elapsed().as_secs_f64() * 1e3;
             let t1 = Instant::now();
+            let arrived = t1;
             let view = FrameView::Rgb {
                 width: frame.width as usize,
                 height: frame.height as usize,
@@ -399,6 +402,7 @@ impl Run {
                 front,
                 decode_ms,
                 track_ms,
+                arrived,
                 source_fps,
                 restarted,
             };

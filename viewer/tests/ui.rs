@@ -476,3 +476,19 @@ fn snapshot_of_the_main_view() {
         "character: {white_on_right} white, {dark_on_right} dark"
     );
 }
+
+#[test]
+fn timing_shows_the_latency_from_frame_to_window() {
+    let (_dir, app) = with_character();
+    let mut h = harness(app);
+    assert!(
+        h.state().latency_ms().is_none(),
+        "no latency before a frame"
+    );
+    wait_until(&mut h, "frames", |a| a.frames >= 5);
+    let (median, p99) = h.state().latency_ms().expect("latency after frames");
+    // At least the tracking itself, and the tail no shorter than the middle.
+    assert!(median > 0.0 && p99 >= median, "{median} {p99}");
+    assert!(median < 60_000.0, "{median} ms");
+    h.get_by_label("latency, frame to window");
+}
