@@ -12,6 +12,7 @@ pub mod compare;
 pub mod enrollment;
 pub mod error;
 pub mod expression_model;
+pub mod gltf;
 mod json;
 pub mod landmark_map;
 mod npz;

@@ -294,7 +294,66 @@ pub fn save_views(
 /// imitate the face of `model` and to draw (2D or 3D, the 3D axis convention
 /// applied). Errors are one line naming the file, the field and what was expected
 /// (see [`LoadedCharacter::from_character`]).
+/// A `.glb`/`.gltf` head (SPEC.md, "glTF characters") is read through
+/// [`mimic_formats::gltf`] and its imitation made here ([`read_character`]).
 pub fn load_character(path: &Path, model: &ModelFile) -> Result<LoadedCharacter, String> {
-    let character = Character::read(path).map_err(|e| e.to_string())?;
+    let character = read_character(path, model)?;
     LoadedCharacter::from_character(character, path, model)
+}
+
+/// The character file as it is on disk (3D vertices y-up): a character JSON as
+/// written, or a glTF head (`.glb`, `.gltf`) read through [`mimic_formats::gltf`]
+/// for `model` (its m picks the morph targets) with its imitation model made from
+/// the sketches (eq. 11–12, unaligned: a mesh's sketches share one frame), as
+/// `modeler character3d HEAD.glb` makes it. Errors are one line naming the file.
+pub fn read_character(path: &Path, model: &ModelFile) -> Result<Character, String> {
+    if !mimic_formats::gltf::is_gltf(path) {
+        return Character::read(path).map_err(|e| e.to_string());
+    }
+    let reference = mimic_formats::ModelRef {
+        path: crate::assets::MODEL.to_string(),
+        m: model.m(),
+        scheme: model.scheme.name.clone(),
+        eigenvalues: model.eigenvalues.clone(),
+    };
+    let mut character =
+        mimic_formats::gltf::read_character(path, reference).map_err(|e| e.to_string())?;
+    character.imitation = Some(imitation_of_sketches(&character).map_err(|e| {
+        format!(
+            "{}: the imitation model from its morph targets: {e}",
+            path.display()
+        )
+    })?);
+    Ok(character)
+}
+
+/// The symmetric imitation model (eq. 11–12) of a 3D character's sketches, in
+/// the file's frame (y-up).
+fn imitation_of_sketches(
+    c: &Character,
+) -> Result<mimic_formats::Imitation, crate::model::ModelError> {
+    use crate::model::imitation::{imitation_from_sketches, SketchOptions};
+    use mimic_formats::Slot;
+    let flat = |slot: Slot| -> Vec<f64> {
+        c.sketch(slot)
+            .map(|s| s.landmarks.iter().flatten().copied().collect())
+            .unwrap_or_default()
+    };
+    let m = c.model.m;
+    let plus: Vec<Vec<f64>> = (1..=m).map(|k| flat(Slot::Plus(k))).collect();
+    let minus: Vec<Vec<f64>> = (1..=m).map(|k| flat(Slot::Minus(k))).collect();
+    let options = SketchOptions {
+        align: false,
+        asymmetric: false,
+    };
+    let im = imitation_from_sketches(&flat(Slot::Mean), &plus, &minus, 3, &options)?;
+    let points =
+        |v: &[f64]| -> Vec<[f64; 3]> { v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect() };
+    Ok(mimic_formats::Imitation {
+        mean: points(im.mean()),
+        modes: (0..im.m()).map(|i| points(im.mode(i))).collect(),
+        sigma: im.sigma().to_vec(),
+        modes_negative: None,
+        sigma_negative: None,
+    })
 }
