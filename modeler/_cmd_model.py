@@ -29,13 +29,21 @@ def _warn_few_samples(n, m, err):
         )
 
 
+def _progress_stream(args, err):
+    """Where to count progress: a terminal only (a log or a pipe gets the
+    results and the warnings, not counters), and not with --quiet."""
+    if getattr(args, "quiet", False) or not getattr(err, "isatty", lambda: False)():
+        return None
+    return err
+
+
 def cmd_build(args, out, err):
     _check_output(args.output)
     if args.modes is None and not 0 < args.variance <= 1:
         raise ModelerError(f"--variance: must be in (0, 1], found {args.variance}")
     if args.modes is not None and args.modes < 1:
         raise ModelerError(f"--modes: must be >= 1, found {args.modes}")
-    progress = None if args.quiet else err
+    progress = _progress_stream(args, err)
     if args.max_per_input is not None and args.max_per_input < 2:
         raise ModelerError(f"--max-per-input: must be >= 2, found {args.max_per_input}")
     data = load_inputs(
@@ -88,7 +96,7 @@ def cmd_report(args, out, err):
             args.samples,
             scheme=model.scheme,
             accepted_only=args.accepted_only,
-            progress_stream=None if args.quiet else err,
+            progress_stream=_progress_stream(args, err),
         )
     files = write_report(model, args.output, model.scheme, samples, model_name=Path(args.model).name, count=args.worst)
     print(f"{args.output}: " + ", ".join(files), file=out)

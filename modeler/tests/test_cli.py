@@ -223,3 +223,22 @@ def test_build_from_franck(tmp_path):
     model = mf.read_expression_model(tmp_path / "f.npz")
     assert model.m >= 3 and model.variance_explained >= 0.97
     assert model.sample_count > 4000
+
+
+def test_build_counts_progress_on_a_terminal_only(tmp_path):
+    write_sample_set(tmp_path / "s.json")
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    args = ["build", str(tmp_path / "s.json"), "--modes", "2"]
+    term, pipe = Terminal(), io.StringIO()
+    assert main(args + ["-o", str(tmp_path / "a.npz")], out=io.StringIO(), err=term) == 0
+    assert main(args + ["-o", str(tmp_path / "b.npz")], out=io.StringIO(), err=pipe) == 0
+    assert "aligning and analysing 40 samples" in term.getvalue()
+    assert "aligning" not in pipe.getvalue()
+    # --quiet: nothing on a terminal either.
+    quiet = Terminal()
+    assert main(args + ["-q", "-o", str(tmp_path / "c.npz")], out=io.StringIO(), err=quiet) == 0
+    assert "aligning" not in quiet.getvalue()
