@@ -368,7 +368,7 @@ impl ViewerApp {
 
     /// Loads a character at run time; on failure the current one stays.
     pub fn load_character(&mut self, path: &Path) -> bool {
-        match Character::read(path) {
+        match crate::assets::read_character(path, self.model.as_ref()) {
             Ok(c) => {
                 let ok = self.set_character(c, path);
                 if ok {
@@ -387,7 +387,7 @@ impl ViewerApp {
                 ok
             }
             Err(e) => {
-                self.notify(e.to_string(), true);
+                self.notify(e, true);
                 false
             }
         }
@@ -406,16 +406,18 @@ impl ViewerApp {
                     d
                 };
                 // Only characters: a folder of them also holds sample sets,
-                // points and correspondences, which the viewer cannot load.
+                // points and correspondences, which the viewer cannot load;
+                // glTF heads (.glb, .gltf) are characters too.
                 let mut v: Vec<PathBuf> = std::fs::read_dir(&d)
                     .map(|rd| {
                         rd.filter_map(|e| e.ok().map(|e| e.path()))
-                            .filter(|p| p.extension().is_some_and(|x| x == "json"))
                             .filter(|p| {
-                                matches!(
-                                    mimic_formats::Kind::infer(p),
-                                    Ok(mimic_formats::Kind::Character)
-                                )
+                                mimic_formats::gltf::is_gltf(p)
+                                    || (p.extension().is_some_and(|x| x == "json")
+                                        && matches!(
+                                            mimic_formats::Kind::infer(p),
+                                            Ok(mimic_formats::Kind::Character)
+                                        ))
                             })
                             .collect()
                     })

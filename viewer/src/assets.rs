@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use mimic_formats::Character;
+use mimic_formats::{Character, ExpressionModel};
 
 /// The default character's file name.
 pub const CHARACTER: &str = mimic_tracker::assets::CHARACTER;
@@ -49,14 +49,18 @@ pub fn load_character(
     given: Option<&Path>,
     dirs: &[PathBuf],
 ) -> Result<(Option<CharacterFile>, Vec<String>), String> {
+    load_character_for(given, dirs, None)
+}
+
+/// [`load_character`] for the face model `model`, which a glTF head given
+/// (`--character head.glb`) needs to be read ([`read_character`]).
+pub fn load_character_for(
+    given: Option<&Path>,
+    dirs: &[PathBuf],
+    model: Option<&ExpressionModel>,
+) -> Result<(Option<CharacterFile>, Vec<String>), String> {
     match given {
-        Some(p) => Ok((
-            Some((
-                p.to_path_buf(),
-                Character::read(p).map_err(|e| e.to_string())?,
-            )),
-            vec![],
-        )),
+        Some(p) => Ok((Some((p.to_path_buf(), read_character(p, model)?)), vec![])),
         None => match find_character(dirs) {
             Ok(p) => match Character::read(&p) {
                 Ok(c) => Ok((Some((p, c)), vec![])),
@@ -67,5 +71,19 @@ pub fn load_character(
             },
             Err(m) => Ok((None, vec![format!("no character to imitate: {m}")])),
         },
+    }
+}
+
+/// A character file: a character JSON, or a glTF head (`.glb`, `.gltf`) read
+/// for `model` with its imitation made (`mimic_tracker::load::read_character`),
+/// which needs the model.
+pub fn read_character(path: &Path, model: Option<&ExpressionModel>) -> Result<Character, String> {
+    match model {
+        Some(m) => mimic_tracker::load::read_character(path, m),
+        None if mimic_formats::gltf::is_gltf(path) => Err(format!(
+            "{}: a glTF head needs an expression model (--model) to be read",
+            path.display()
+        )),
+        None => Character::read(path).map_err(|e| e.to_string()),
     }
 }

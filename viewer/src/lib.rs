@@ -153,7 +153,9 @@ pub fn local_app(
     let setup = load_local(args, input)?;
     let (open, size) = source_factory(input, args.fps)?;
     let (character, more) = match &setup.model {
-        Some(_) => assets::load_character(args.character.as_deref(), &assets::asset_dirs())?,
+        Some(m) => {
+            assets::load_character_for(args.character.as_deref(), &assets::asset_dirs(), Some(m))?
+        }
         None if args.character.is_some() => {
             assets::load_character(args.character.as_deref(), &assets::asset_dirs())?
         }
@@ -192,8 +194,11 @@ pub fn remote_app(
 ) -> Result<ViewerApp, String> {
     let addr = mimic_tracker::sink::parse_udp("--listen", listen, None)?;
     let (model, mut notices) = remote_model(args)?;
-    let (character, more) =
-        assets::load_character(args.character.as_deref(), &assets::asset_dirs())?;
+    let (character, more) = assets::load_character_for(
+        args.character.as_deref(),
+        &assets::asset_dirs(),
+        model.as_ref(),
+    )?;
     notices.extend(more);
     let listener = remote::Listener::bind(&addr, waker)?;
     let lines = model
