@@ -6,9 +6,8 @@ the repository root) head.json: what `modeler character3d head.glb` makes of it.
 A 6×6 grid bent into a shell, in two primitives that share one row (split at a
 "seam": the modeler and the Rust reader weld it back to 36 vertices), 20 morph
 targets named by slot (+1, -1, … +10, -10; m = the default model's 10) in a
-shuffled order, the last one as a sparse accessor, one primitive's targets with
-no displacement for one target, under a parent node with a rotation, scale and
-translation (values exact in float32).
+shuffled order, the last one as a sparse accessor, under a parent node with a
+rotation, scale and translation (values exact in float32).
 """
 
 import subprocess
@@ -29,7 +28,9 @@ def f32(x):
 def main():
     rng = np.random.default_rng(13)
     u, v = np.meshgrid(np.linspace(-1, 1, 6), np.linspace(-1, 1, 6))
-    grid = np.column_stack([0.08 * u.ravel(), 0.1 * v.ravel(), 0.05 * (1 - u.ravel() ** 2) * (1 - 0.3 * v.ravel() ** 2)])
+    grid = np.column_stack(
+        [0.08 * u.ravel(), 0.1 * v.ravel(), 0.05 * (1 - u.ravel() ** 2) * (1 - 0.3 * v.ravel() ** 2)]
+    )
     names = [f"{s}{k}" for k in range(1, M + 1) for s in "+-"]
     order = rng.permutation(len(names))
     names = [names[i] for i in order]
@@ -64,7 +65,7 @@ def main():
         return len(g.accessors) - 1
 
     prims = []
-    for pi, r in enumerate(rows):
+    for r in rows:
         pos = add(grid[r], 5126, "VEC3")
         idx = add(tris(len(r) // 6).ravel(), 5125, "SCALAR")
         targets = []
@@ -84,7 +85,9 @@ def main():
                         type="VEC3",
                         sparse=pygltflib.Sparse(
                             count=len(moved),
-                            indices=pygltflib.AccessorSparseIndices(bufferView=g.accessors[i_acc].bufferView, componentType=5125),
+                            indices=pygltflib.AccessorSparseIndices(
+                                bufferView=g.accessors[i_acc].bufferView, componentType=5125
+                            ),
                             values=pygltflib.AccessorSparseValues(bufferView=g.accessors[v_acc].bufferView),
                         ),
                     )
@@ -92,7 +95,9 @@ def main():
                 targets.append({"POSITION": len(g.accessors) - 1})
             else:
                 targets.append({"POSITION": add(d, 5126, "VEC3")})
-        prims.append(pygltflib.Primitive(attributes=pygltflib.Attributes(POSITION=pos), indices=idx, mode=4, targets=targets))
+        prims.append(
+            pygltflib.Primitive(attributes=pygltflib.Attributes(POSITION=pos), indices=idx, mode=4, targets=targets)
+        )
     g.meshes.append(pygltflib.Mesh(name="tiny", primitives=prims, extras={"targetNames": names}))
     angle = 0.3
     rot = f32([0.0, np.sin(angle / 2) * 0.6, np.sin(angle / 2) * 0.8, np.cos(angle / 2)])
@@ -105,8 +110,15 @@ def main():
     out = HERE / "head.glb"
     g.save_binary(str(out))
     subprocess.run(
-        [str(Path(sys.executable).parent / "modeler"), "character3d", str(out), "--model", "assets/default/model.npz",
-         "-o", str(HERE / "head.json")],
+        [
+            str(Path(sys.executable).parent / "modeler"),
+            "character3d",
+            str(out),
+            "--model",
+            "assets/default/model.npz",
+            "-o",
+            str(HERE / "head.json"),
+        ],
         check=True,
     )
 
