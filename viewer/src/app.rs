@@ -1281,14 +1281,14 @@ impl ViewerApp {
                         n => format!("{n} frames, {:.1} ms each", self.fit_ms / n as f64),
                     },
                 );
-                row(
-                    ui,
-                    "latency, frame to window",
-                    match self.latency_ms() {
-                        Some((median, p99)) => format!("{median:.1} ms median, {p99:.1} ms p99"),
-                        None => "no frame yet".into(),
-                    },
-                );
+                // Two short rows: a long, changing value would widen the panel
+                // and move what is beside it under the pointer.
+                let (median, p99) = match self.latency_ms() {
+                    Some((m, p)) => (format!("{m:.1} ms"), format!("{p:.1} ms")),
+                    None => ("–".into(), "–".into()),
+                };
+                row(ui, "latency, median", median);
+                row(ui, "latency, p99", p99);
                 row(ui, "decode", format!("{:.1} ms", self.shown.decode_ms));
                 row(ui, "tracking", format!("{:.1} ms", self.shown.track_ms));
                 let t = &self.shown.times;

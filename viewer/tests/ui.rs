@@ -490,5 +490,6 @@ fn timing_shows_the_latency_from_frame_to_window() {
     // At least the tracking itself, and the tail no shorter than the middle.
     assert!(median > 0.0 && p99 >= median, "{median} {p99}");
     assert!(median < 60_000.0, "{median} ms");
-    h.get_by_label("latency, frame to window");
+    h.get_by_label("latency, median");
+    h.get_by_label("latency, p99");
 }
