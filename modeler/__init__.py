@@ -45,7 +45,7 @@ from .pca import (
 )
 from .prefill import Correspondence, prefill_sketches, read_correspondence, remove_pose, resolve_correspondence
 from .procrustes import generalized_procrustes, to_model_frame
-from .render import offscreen_backend, pose_transforms, render_shape, render_sheet, render_track, track_shapes
+from .render import pose_transforms, render_shape, render_sheet, render_track, track_shapes
 from .tps import ThinPlateSpline, tps_eval, tps_fit
 
 __all__ = [
@@ -91,7 +91,6 @@ __all__ = [
     "render_shape",
     "render_sheet",
     "render_track",
-    "offscreen_backend",
     "ExpressionClassifier",
     "fit_classifier",
     "predict",

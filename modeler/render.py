@@ -6,19 +6,12 @@ imitation (section 3.3) and the same head-pose transfer as ``tracker track
 --character … --video-out``, so a track rendered here and there looks the same.
 Rows where the face is lost repeat the last good shape, faded.
 
-Driven by a track, 3D characters are drawn by the tracker too (its mesh
-renderer, the picture of ``tracker track --video-out`` and the viewer). Their
-slot sheets are still drawn with pyvista (VTK) off-screen; `offscreen_backend`
-finds an OpenGL that works without a display (EGL, else a private Xvfb, else
-OSMesa) and says clearly when there is none. `track_shapes` and
-`pose_transforms` give a track's meshes and head pose as arrays (for glTF).
+3D characters are drawn by the tracker too, slot sheets and tracks alike (its
+mesh renderer, tracker/src/render3d.rs: the picture of ``tracker track
+--video-out`` and the viewer). `track_shapes` and `pose_transforms` give a
+track's meshes and head pose as arrays (for glTF).
 """
 
-import atexit
-import os
-import shutil
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
@@ -28,21 +21,19 @@ from . import _formats
 from .character import character_shape
 from .errors import ModelerError
 
-__all__ = ["offscreen_backend", "pose_transforms", "render_shape", "render_sheet", "render_track", "track_shapes"]
+__all__ = ["pose_transforms", "render_shape", "render_sheet", "render_track", "track_shapes"]
 
 #: Longest side of one panel of a slot sheet, in pixels.
 SHEET_PANEL = 320
-_BG = (255, 255, 255)
-_GREY = np.array([0.72, 0.72, 0.72])
 
 
 def _tracker_module():
-    """`mimic_tracker`, the tracker's Python module, which draws 2D characters."""
+    """`mimic_tracker`, the tracker's Python module, which draws the characters."""
     try:
         import mimic_tracker
     except ImportError as exc:
         raise ModelerError(
-            "2D characters are drawn by the tracker's Python module mimic_tracker, "
+            "characters are drawn by the tracker's Python module mimic_tracker, "
             f"which does not import ({exc}); build it with 'bash scripts/deps'"
         ) from None
     return mimic_tracker
@@ -167,11 +158,6 @@ def pose_transforms(pose, lost=None):
 # ----------------------------------------------------------------- 2D drawing
 
 
-def _greyed(rgba):
-    rgb = 0.35 * np.asarray(rgba[:3]) + 0.65 * _GREY
-    return tuple(rgb) + (rgba[3],)
-
-
 def _faded(img):
     """A lost frame's drawing: the same image, faded towards the white ground."""
     return (255.0 - 0.35 * (255.0 - img.astype(np.float64))).round().astype(np.uint8)
@@ -198,21 +184,26 @@ class _Canvas2D:
         pass
 
 
-def _frames_tracked(character, e, success, pose, eigenvalues):
-    """The track's frames of a character (2D or 3D), imitated and drawn by the
-    tracker: the picture `tracker track --video-out` and the viewer make."""
-    mt = _tracker_module()
+def _loaded(mt, character, eigenvalues=None):
+    """`character` as the tracker's module holds it, ready to imitate and draw."""
     # The tracker takes characters from files (its reader checks them as it does
     # for `tracker track`), so the one in memory goes through a scratch copy.
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "character.json"
         _formats.get("write_character")(path, character)
         try:
-            drawn = mt.Character.from_file(
+            return mt.Character.from_file(
                 path, eigenvalues=None if eigenvalues is None else np.asarray(eigenvalues, dtype=np.float64)
             )
         except (ValueError, OSError) as exc:
             raise ModelerError(str(exc).replace(str(path), f"character {character.name!r}")) from None
+
+
+def _frames_tracked(character, e, success, pose, eigenvalues):
+    """The track's frames of a character (2D or 3D), imitated and drawn by the
+    tracker: the picture `tracker track --video-out` and the viewer make."""
+    mt = _tracker_module()
+    drawn = _loaded(mt, character, eigenvalues)
     w, h = character.canvas
     size = (max(2, round(w)), max(2, round(h)))
     e = np.asarray(e, dtype=np.float64)
@@ -229,161 +220,43 @@ def _frames_tracked(character, e, success, pose, eigenvalues):
 
 # ----------------------------------------------------------------- 3D drawing
 
-_BACKEND = None
-_XVFB = None
-
-
-def _probe(env):
-    code = (
-        "import pyvista as pv\n"
-        "p = pv.Plotter(off_screen=True, window_size=(32, 32))\n"
-        "p.add_mesh(pv.Sphere())\n"
-        "img = p.screenshot(return_img=True)\n"
-        "assert img.std() > 0\nprint('ok')\n"
-    )
-    try:
-        r = subprocess.run([sys.executable, "-c", code], env=env, timeout=90, capture_output=True, text=True)
-    except (OSError, subprocess.TimeoutExpired):
-        return False
-    return r.returncode == 0 and "ok" in r.stdout
-
-
-def _start_xvfb():
-    global _XVFB
-    exe = shutil.which("Xvfb") or ("/usr/bin/Xvfb" if os.path.exists("/usr/bin/Xvfb") else None)
-    if exe is None:
-        return None
-    import time
-
-    for num in range(90 + os.getpid() % 50, 250):
-        if os.path.exists(f"/tmp/.X{num}-lock"):
-            continue
-        proc = subprocess.Popen(
-            [exe, f":{num}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        time.sleep(1.0)
-        if proc.poll() is None:
-            _XVFB = proc
-            atexit.register(_stop_xvfb)
-            return f":{num}"
-    return None
-
-
-def _stop_xvfb():
-    global _XVFB
-    if _XVFB is not None and _XVFB.poll() is None:
-        _XVFB.terminate()
-        try:
-            _XVFB.wait(5)
-        except subprocess.TimeoutExpired:
-            _XVFB.kill()
-    _XVFB = None
-
-
-def offscreen_backend():
-    """Choose an OpenGL for off-screen VTK rendering (once per process).
-
-    Order: the environment's own choice (``VTK_DEFAULT_OPENGL_WINDOW`` set,
-    or a ``DISPLAY``); EGL (``vtkEGLRenderWindow``, e.g. Mesa's surfaceless
-    llvmpipe); a private Xvfb (started here and stopped at exit); OSMesa.
-    Each is tried in a child process first, since a broken OpenGL can crash
-    the process that tries it.
-
-    Returns
-    -------
-    str
-        ``"environment"``, ``"egl"``, ``"xvfb"`` or ``"osmesa"``.
-
-    Raises
-    ------
-    ModelerError
-        None works (the message says what to install).
-
-    Examples
-    --------
-    >>> offscreen_backend() in ("environment", "egl", "xvfb", "osmesa")
-    True
-    """
-    global _BACKEND
-    if _BACKEND is not None:
-        return _BACKEND
-    if os.environ.get("VTK_DEFAULT_OPENGL_WINDOW") or os.environ.get("DISPLAY"):
-        _BACKEND = "environment"
-        return _BACKEND
-    env = dict(os.environ)
-    env["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
-    if _probe(env):
-        os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
-        _BACKEND = "egl"
-        return _BACKEND
-    display = _start_xvfb()
-    if display is not None:
-        env = dict(os.environ, DISPLAY=display, VTK_DEFAULT_OPENGL_WINDOW="vtkXOpenGLRenderWindow")
-        if _probe(env):
-            os.environ.update(DISPLAY=display, VTK_DEFAULT_OPENGL_WINDOW="vtkXOpenGLRenderWindow")
-            _BACKEND = "xvfb"
-            return _BACKEND
-        _stop_xvfb()
-    import ctypes.util
-
-    if ctypes.util.find_library("OSMesa"):
-        env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
-        if _probe(env):
-            os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkOSOpenGLRenderWindow"
-            _BACKEND = "osmesa"
-            return _BACKEND
-    raise ModelerError(
-        "3D rendering: no off-screen OpenGL works here (tried EGL, Xvfb and "
-        "OSMesa); install Mesa's EGL (libegl1, libgl1-mesa-dri), or Xvfb, or "
-        "libosmesa6"
-    )
-
 
 class _Canvas3D:
-    """A reusable off-screen pyvista plotter with one mesh."""
+    """A mesh drawn by the tracker's renderer (the fixed view, flat shading), the
+    canvas scaled by `scale`, placed as the tracker places the rest mesh."""
 
-    def __init__(self, character, size, mean_vertices):
-        offscreen_backend()
-        import pyvista as pv
+    def __init__(self, character, scale=1.0):
+        import dataclasses
 
-        pv.OFF_SCREEN = True
-        self.size = size
-        faces = np.asarray(character.mesh, dtype=np.int64)
-        self.poly = pv.PolyData(
-            np.asarray(mean_vertices, dtype=np.float64), np.hstack([np.full((len(faces), 1), 3), faces]).ravel()
+        w, h = character.canvas
+        self.size = (max(16, round(w * scale)), max(16, round(h * scale)))
+        mt = _tracker_module()
+        rest = np.asarray(
+            character.sketch("mean").landmarks if _has_slot(character, "mean") else character.imitation.mean,
+            dtype=np.float64,
         )
-        self.plotter = pv.Plotter(off_screen=True, window_size=list(size))
-        self.plotter.set_background("white")
-        self.color = (0.93, 0.78, 0.62)
-        self.actor = self.plotter.add_mesh(self.poly, color=self.color, smooth_shading=True, show_edges=False)
-        self.plotter.camera_position = "xy"
-        self.plotter.reset_camera()
-        self.plotter.camera.zoom(1.0)
+        m = int(character.model.m)
+        # The tracker loads a character with its imitation, whose mean places the
+        # view; one that stays at rest is all a sheet needs, so sketches without an
+        # imitation yet draw too, and every slot in the same place.
+        still = _formats.get("Imitation")(rest, np.zeros((m,) + rest.shape), np.zeros(m))
+        self.drawn = _loaded(mt, dataclasses.replace(character, imitation=still))
 
     def draw(self, verts, grey=False):
-        self.poly.points = np.asarray(verts, dtype=np.float64)
-        self.poly.compute_normals(inplace=True)
-        self.actor.prop.color = tuple(_greyed(self.color + (1.0,))[:3]) if grey else self.color
-        self.plotter.render()
-        img = self.plotter.screenshot(return_img=True)
-        return np.ascontiguousarray(img[:, :, :3])
+        """RGB image (H, W, 3) uint8 of the mesh at `verts` (the file's, y up)."""
+        # The tracker's shapes are y down (it turns a file's y-up mesh over on load).
+        shape = np.asarray(verts, dtype=np.float64) * np.array([1.0, -1.0, 1.0])
+        img = self.drawn.render_shape(shape, size=self.size, margin=0.0)
+        return _faded(img) if grey else img
 
     def close(self):
-        self.plotter.close()
+        pass
 
 
 def _canvas(character, scale=1.0):
     if character.dims == 2:
         return _Canvas2D(character, scale)
-    w, h = character.canvas
-    size = (max(16, int(round(w * scale))), max(16, int(round(h * scale))))
-    return _Canvas3D(
-        character,
-        size,
-        character.sketch("mean").landmarks if _has_slot(character, "mean") else character.imitation.mean,
-    )
+    return _Canvas3D(character, scale)
 
 
 def _has_slot(character, slot):

@@ -341,6 +341,35 @@ def test_the_default_head_imitates_and_animates_to_gltf(tmp_path, enrollment):
     assert len(geoms) == 1 and len(geoms[0].vertices) == 642
 
 
+def test_a_3d_slot_sheet_is_drawn_by_the_tracker(tmp_path):
+    """`modeler render CHARACTER -o sheet.png` draws a mesh's slots with the
+    tracker's renderer: the sheet's mean is the picture `mimic_tracker.render`
+    (and so `tracker track --video-out` and the viewer) makes of the head at rest."""
+    import cv2
+    import mimic_formats as mf
+
+    from modeler.cli import main
+    from modeler.render import SHEET_PANEL
+
+    head = ASSETS / "head.json"
+    assert main(["render", str(head), "--model", str(MODEL), "-o", str(tmp_path / "sheet.png")]) == 0
+    sheet = cv2.imread(str(tmp_path / "sheet.png"))[:, :, ::-1].astype(float)
+    c = mf.read_character(head)
+    w, h = c.canvas
+    scale = SHEET_PANEL / max(w, h)
+    pw, ph = max(16, round(w * scale)), max(16, round(h * scale))
+    # Row 1: a label strip over -1 | mean | +1, 4-pixel rules between the cells.
+    mean_cell = sheet[22 : 22 + ph, pw + 4 : 2 * pw + 4]
+    character = mt.Character.from_file(head, MODEL)
+    rest = mt.TrackResult(e=np.zeros(c.model.m), pose=None, success=True)
+    live = mt.render(character, rest, size=(pw, ph), margin=0.0).astype(float)
+    assert np.sum(live.min(axis=2) < 200) > 3000, "the head is drawn"
+    assert np.mean(np.abs(mean_cell - live)) < 0.05
+    # The ± cells are other pictures (the slots move the mesh).
+    plus_cell = sheet[22 : 22 + ph, 2 * pw + 8 : 3 * pw + 8]
+    assert np.mean(np.abs(plus_cell - live)) > 1.0
+
+
 def readme_example():
     text = (ROOT / "README.md").read_text()
     section = text.split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
