@@ -41,6 +41,20 @@ impl ModelerCommand {
         c.args(&self.prefix);
         c
     }
+
+    /// How the modeler is named in messages.
+    fn shown(&self) -> String {
+        format!("{} {}", self.program.display(), self.prefix.join(" "))
+    }
+
+    /// Runs `modeler ARGS…` to the end: what it printed, or one line that says
+    /// why it did not run or failed.
+    pub(super) fn run(&self, args: &[&std::ffi::OsStr]) -> Result<String, String> {
+        let mut cmd = self.command();
+        cmd.args(args);
+        let o = output(cmd, &self.shown())?;
+        Ok(String::from_utf8_lossy(&o.stdout).trim().to_string())
+    }
 }
 
 /// The modeler: `$MIMIC_MODELER` (a program), else the repository's
@@ -78,6 +92,20 @@ pub fn find_modeler() -> ModelerCommand {
     }
 }
 
+/// A fresh temporary folder for one modeler run, removed when the value drops
+/// (at the end of the run, and on every early return on error).
+pub(super) fn temp_dir() -> Result<tempfile::TempDir, String> {
+    tempfile::Builder::new()
+        .prefix("mimic-sketch-")
+        .tempdir()
+        .map_err(|e| {
+            format!(
+                "{}: cannot create a temporary folder: {e}",
+                std::env::temp_dir().display()
+            )
+        })
+}
+
 /// Runs the modeler on `input` (a character file in a temporary folder that
 /// the thread removes) and sends back the character it wrote.
 pub fn start(
@@ -88,17 +116,8 @@ pub fn start(
     ties: &[(String, String)],
     from: super::Doc,
 ) -> Result<Job, String> {
-    let tmp = std::env::temp_dir().join(format!(
-        "mimic-sketch-{}-{}",
-        std::process::id(),
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos())
-            .unwrap_or(0)
-    ));
-    std::fs::create_dir_all(&tmp)
-        .map_err(|e| format!("{}: cannot create a temporary folder: {e}", tmp.display()))?;
-    let (inp, out) = (tmp.join("in.json"), tmp.join("out.json"));
+    let tmp = temp_dir()?;
+    let (inp, out) = (tmp.path().join("in.json"), tmp.path().join("out.json"));
     input.write(&inp).map_err(|e| e.to_string())?;
     let model = std::fs::canonicalize(model).unwrap_or_else(|_| model.to_path_buf());
     let mut cmd = modeler.command();
@@ -106,7 +125,7 @@ pub fn start(
         JobKind::Prefill { .. } => {
             cmd.arg("prefill").arg(&inp);
             if ties.len() >= 3 {
-                let corr = tmp.join("correspondence.json");
+                let corr = tmp.path().join("correspondence.json");
                 let pairs: Vec<[&str; 2]> =
                     ties.iter().map(|(a, b)| [a.as_str(), b.as_str()]).collect();
                 let v = serde_json::json!({"format": "mimic.correspondence", "version": 1, "pairs": pairs});
@@ -120,17 +139,31 @@ pub fn start(
         }
     }
     cmd.arg("--model").arg(&model).arg("-o").arg(&out);
-    let shown = format!("{} {}", modeler.program.display(), modeler.prefix.join(" "));
+    let shown = modeler.shown();
     let (tx, rx) = channel();
     std::thread::spawn(move || {
         let r = run(cmd, &out, &shown);
-        let _ = std::fs::remove_dir_all(&tmp);
+        // Removed before the result goes out, so a finished job has left nothing behind.
+        drop(tmp);
         let _ = tx.send(r);
     });
     Ok(Job { kind, rx, from })
 }
 
-fn run(mut cmd: Command, out: &Path, shown: &str) -> Result<(Character, Vec<String>), String> {
+fn run(cmd: Command, out: &Path, shown: &str) -> Result<(Character, Vec<String>), String> {
+    let o = output(cmd, shown)?;
+    let warnings = String::from_utf8_lossy(&o.stderr)
+        .lines()
+        .filter(|l| l.contains("warning"))
+        .map(|l| l.trim_start_matches("modeler: ").to_string())
+        .collect();
+    let c = Character::read(out).map_err(|e| format!("the modeler's output: {e}"))?;
+    Ok((c, warnings))
+}
+
+/// Runs the modeler (`cmd`, `shown` in messages) to the end: its output, or one
+/// line that says why it could not run or what it said last when it failed.
+pub(super) fn output(mut cmd: Command, shown: &str) -> Result<std::process::Output, String> {
     let o = cmd.output().map_err(|e| {
         format!(
             "cannot run the modeler ({}): {e}; set MIMIC_MODELER to the modeler program",
@@ -139,17 +172,15 @@ fn run(mut cmd: Command, out: &Path, shown: &str) -> Result<(Character, Vec<Stri
     })?;
     if !o.status.success() {
         let err = String::from_utf8_lossy(&o.stderr);
-        let last: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+        let last: Vec<&str> = err
+            .lines()
+            .map(|l| l.trim_start_matches("modeler: error: "))
+            .filter(|l| !l.trim().is_empty())
+            .collect();
         let tail = last[last.len().saturating_sub(3)..].join(" ");
         return Err(format!("the modeler failed ({}): {tail}", o.status));
     }
-    let warnings = String::from_utf8_lossy(&o.stderr)
-        .lines()
-        .filter(|l| l.contains("warning"))
-        .map(|l| l.trim_start_matches("modeler: ").to_string())
-        .collect();
-    let c = Character::read(out).map_err(|e| format!("the modeler's output: {e}"))?;
-    Ok((c, warnings))
+    Ok(o)
 }
 
 impl Job {

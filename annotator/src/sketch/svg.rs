@@ -6,61 +6,13 @@
 //! replaces the document's landmarks, strokes and sketches as one undoable edit.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-use super::modeler::ModelerCommand;
+use super::modeler::temp_dir;
 use super::{doc, SketchMode};
 
 /// The folder the SVG buttons use when the path field names no SVG:
 /// `svg/` beside the character file.
 pub const SVG_FOLDER: &str = "svg";
-
-/// Runs the modeler with `args`; its one-line error when it fails.
-fn run_modeler(m: &ModelerCommand, args: &[&std::ffi::OsStr]) -> Result<String, String> {
-    let shown = format!("{} {}", m.program.display(), m.prefix.join(" "));
-    let o = Command::new(&m.program)
-        .args(&m.prefix)
-        .args(args)
-        .output()
-        .map_err(|e| {
-            format!(
-                "cannot run the modeler ({}): {e}; set MIMIC_MODELER to the modeler program",
-                shown.trim()
-            )
-        })?;
-    if !o.status.success() {
-        let err = String::from_utf8_lossy(&o.stderr);
-        let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
-        let tail = lines[lines.len().saturating_sub(2)..].join(" ");
-        return Err(tail.trim_start_matches("modeler: error: ").to_string());
-    }
-    Ok(String::from_utf8_lossy(&o.stdout).trim().to_string())
-}
-
-/// A fresh temporary folder (removed by [`TempDir`]'s drop).
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new() -> Result<TempDir, String> {
-        let p = std::env::temp_dir().join(format!(
-            "mimic-svg-{}-{}",
-            std::process::id(),
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_nanos())
-                .unwrap_or(0)
-        ));
-        std::fs::create_dir_all(&p)
-            .map_err(|e| format!("{}: cannot create a temporary folder: {e}", p.display()))?;
-        Ok(TempDir(p))
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// Whether `text` names SVG: a file ending in `.svg`, a folder, or a name ending in '/'.
 pub fn names_svg(text: &str) -> bool {
@@ -93,20 +45,17 @@ impl SketchMode {
     /// `modeler export-svg`: the sketches as they are now (saved or not) into
     /// `target`, a folder of slot files or one layered `.svg`.
     pub fn export_svg(&mut self, target: &Path) -> Result<String, String> {
-        let tmp = TempDir::new()?;
-        let inp = tmp.0.join("character.json");
+        let tmp = temp_dir()?;
+        let inp = tmp.path().join("character.json");
         let mut c = self.character();
         c.imitation = None;
         c.write(&inp).map_err(|e| e.to_string())?;
-        run_modeler(
-            &self.modeler,
-            &[
-                "export-svg".as_ref(),
-                inp.as_os_str(),
-                "-o".as_ref(),
-                target.as_os_str(),
-            ],
-        )?;
+        self.modeler.run(&[
+            "export-svg".as_ref(),
+            inp.as_os_str(),
+            "-o".as_ref(),
+            target.as_os_str(),
+        ])?;
         Ok(format!(
             "exported the sketches as SVG to {}",
             target.display()
@@ -117,21 +66,18 @@ impl SketchMode {
     /// landmarks, strokes, sketches and ties, as one undoable edit (ctrl+z
     /// brings the drawing back). The canvas takes the SVG's size.
     pub fn import_svg(&mut self, source: &Path) -> Result<String, String> {
-        let tmp = TempDir::new()?;
-        let out = tmp.0.join("character.json");
+        let tmp = temp_dir()?;
+        let out = tmp.path().join("character.json");
         let model =
             std::fs::canonicalize(&self.model_path).unwrap_or_else(|_| self.model_path.clone());
-        run_modeler(
-            &self.modeler,
-            &[
-                "import-svg".as_ref(),
-                source.as_os_str(),
-                "--model".as_ref(),
-                model.as_os_str(),
-                "-o".as_ref(),
-                out.as_os_str(),
-            ],
-        )?;
+        self.modeler.run(&[
+            "import-svg".as_ref(),
+            source.as_os_str(),
+            "--model".as_ref(),
+            model.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ])?;
         let c = mimic_formats::Character::read(&out)
             .map_err(|e| format!("the modeler's output: {e}"))?;
         let (d, _unknown) = doc::doc_from_character(&c, &self.slots, &self.model.scheme)?;
