@@ -454,30 +454,35 @@ pub fn take_commands<A>(
     action: impl Fn(Key, Modifiers) -> Option<A>,
 ) -> Vec<Command<A>> {
     let keys_free = crate::common::keys_free(ui);
+    take_keys(ui, |key, m| {
+        edit_command(key, m).or_else(|| {
+            keys_free
+                .then(|| action(key, m).map(Command::Mode))
+                .flatten()
+        })
+    })
+}
+
+/// The one reading of a frame's key presses: every press `read` gives a
+/// meaning, in order and repeats included, is taken out of the frame's input
+/// (no widget sees it too); the others stay.
+pub fn take_keys<T>(ui: &egui::Ui, mut read: impl FnMut(Key, Modifiers) -> Option<T>) -> Vec<T> {
     ui.input_mut(|i| {
         let mut out = vec![];
-        i.events.retain(|e| {
-            let egui::Event::Key {
+        i.events.retain(|e| match e {
+            egui::Event::Key {
                 key,
                 pressed: true,
                 modifiers,
                 ..
-            } = e
-            else {
-                return true;
-            };
-            let c = edit_command(*key, *modifiers).or_else(|| {
-                keys_free
-                    .then(|| action(*key, *modifiers).map(Command::Mode))
-                    .flatten()
-            });
-            match c {
-                Some(c) => {
-                    out.push(c);
+            } => match read(*key, *modifiers) {
+                Some(t) => {
+                    out.push(t);
                     false
                 }
                 None => true,
-            }
+            },
+            _ => true,
         });
         out
     })

@@ -124,30 +124,15 @@ impl ZoomPan {
 /// This frame's zoom key presses, in order and consumed: `Some(factor)` for `+`
 /// (or `=`) and `-`, `None` for `0` (fit).
 fn take_zoom_keys(ui: &egui::Ui) -> Vec<Option<f32>> {
-    ui.input_mut(|i| {
-        let mut out = vec![];
-        i.events.retain(|e| {
-            let egui::Event::Key {
-                key,
-                pressed: true,
-                modifiers,
-                ..
-            } = e
-            else {
-                return true;
-            };
-            if modifiers.command || modifiers.ctrl || modifiers.alt {
-                return true;
-            }
-            let step = match key {
-                egui::Key::Plus | egui::Key::Equals => Some(1.25),
-                egui::Key::Minus => Some(0.8),
-                egui::Key::Num0 => None,
-                _ => return true,
-            };
-            out.push(step);
-            false
-        });
-        out
+    crate::editing::take_keys(ui, |key, m| {
+        if !crate::editing::plain(m) {
+            return None;
+        }
+        match key {
+            egui::Key::Plus | egui::Key::Equals => Some(Some(1.25)),
+            egui::Key::Minus => Some(Some(0.8)),
+            egui::Key::Num0 => Some(None),
+            _ => None,
+        }
     })
 }

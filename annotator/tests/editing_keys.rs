@@ -185,3 +185,40 @@ fn zoom_keys_apply_every_press_of_a_frame() {
     burst(&mut h, Modifiers::NONE, Key::Num0, 1, false);
     assert_eq!(h.state().view.zoom, 1.0, "0 fits");
 }
+
+#[test]
+fn sketch_zoom_and_slot_keys_interleaved_in_one_frame_all_apply() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz");
+    let mut m = SketchMode::open(dir.path().join("c.json"), model, None).unwrap();
+    m.add_landmark([10.0, 20.0]);
+    m.add_landmark([30.0, 20.0]);
+    let n = m.slots.len();
+    let mut h = Harness::builder()
+        .with_size([1280.0, 800.0])
+        .build_ui_state(|ui, m: &mut SketchMode| m.ui(ui), m);
+    h.run();
+    h.state_mut().select(None);
+    h.step();
+    let (z0, c0) = (h.state().view.zoom, h.state().current);
+    // + j + j ... : the mode's keys and the view's, five each, in one frame.
+    let input = h.input_mut();
+    for _ in 0..5 {
+        for key in [Key::Plus, Key::J] {
+            input.events.push(Event::Key {
+                key,
+                physical_key: None,
+                pressed: true,
+                repeat: true,
+                modifiers: Modifiers::NONE,
+            });
+        }
+    }
+    h.step();
+    let z = h.state().view.zoom;
+    assert!(
+        (z / z0 - 1.25f32.powi(5)).abs() < 1e-3,
+        "5 presses of + in one frame: zoom {z0} -> {z}"
+    );
+    assert_eq!(h.state().current, (c0 + 5) % n, "5 presses of j");
+}
