@@ -14,7 +14,7 @@ use mimic_tracker::sink::VideoWriter;
 use mimic_tracker::source::Frame;
 
 use crate::remote::{packet_result, Listener, RemoteStats};
-use crate::scene::{frame_canvas, CharacterView, Overlays};
+use crate::scene::{color_image, frame_canvas, CharacterView, Overlays};
 use crate::worker::{Command, Event, FrontEnd, Worker};
 
 /// Frames of expression history in the scrolling plot.
@@ -618,9 +618,13 @@ impl ViewerApp {
         )
     }
 
-    fn character_canvas(&self) -> Option<Canvas> {
+    /// The character panel's picture as the window uploads it, in the current
+    /// shape (None: no character).
+    pub fn character_image(&self) -> Option<egui::ColorImage> {
         let (w, h) = self.panel_size();
-        self.character.as_ref().map(|c| c.render(w, h))
+        self.character
+            .as_ref()
+            .map(|c| color_image(&c.render(w, h)))
     }
 
     /// One frame's result: imitation, banner, history, recording.
@@ -833,20 +837,14 @@ impl ViewerApp {
         }
         self.dirty = false;
         let t = Instant::now();
-        let put = |slot: &mut Option<TextureHandle>, name: &str, c: &Canvas| {
-            let img = egui::ColorImage::from_rgba_unmultiplied(
-                [c.width() as usize, c.height() as usize],
-                &c.to_rgba(),
-            );
-            match slot {
-                Some(tex) => tex.set(img, TextureOptions::LINEAR),
-                None => *slot = Some(ctx.load_texture(name, img, TextureOptions::LINEAR)),
-            }
+        let put = |slot: &mut Option<TextureHandle>, name: &str, img: egui::ColorImage| match slot {
+            Some(tex) => tex.set(img, TextureOptions::LINEAR),
+            None => *slot = Some(ctx.load_texture(name, img, TextureOptions::LINEAR)),
         };
-        let left = self.frame_canvas();
-        put(&mut self.frame_tex, "frame", &left);
-        match self.character_canvas() {
-            Some(c) => put(&mut self.char_tex, "character", &c),
+        let left = color_image(&self.frame_canvas());
+        put(&mut self.frame_tex, "frame", left);
+        match self.character_image() {
+            Some(img) => put(&mut self.char_tex, "character", img),
             None => self.char_tex = None,
         }
         self.render_ms = t.elapsed().as_secs_f64() * 1e3;

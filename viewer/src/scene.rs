@@ -104,9 +104,21 @@ impl CharacterView {
 
     /// The imitation panel, `width × height`, white, in the current shape.
     pub fn render(&self, width: u32, height: u32) -> Canvas {
-        // A margin so that a head moving away from where it started stays in view.
-        let margin = 0.08 * width.min(height) as f64;
-        self.0
-            .render(self.0.shape(), width.max(1), height.max(1), margin)
+        let (w, h) = (width.max(1), height.max(1));
+        self.0.render(self.0.shape(), w, h, panel_margin(w, h))
     }
+}
+
+/// The clear border of a `width × height` imitation panel, in pixels: a share of
+/// the panel, so that a head moving away from where it started stays in view.
+pub fn panel_margin(width: u32, height: u32) -> f64 {
+    0.08 * width.min(height) as f64
+}
+
+/// A panel as the window's texture takes it (straight, not premultiplied, RGBA).
+pub fn color_image(c: &Canvas) -> egui::ColorImage {
+    egui::ColorImage::from_rgba_unmultiplied(
+        [c.width() as usize, c.height() as usize],
+        &c.to_rgba(),
+    )
 }
