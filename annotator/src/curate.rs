@@ -45,6 +45,13 @@ pub struct Doc {
     pub edits: BTreeMap<u64, Vec<[f64; 2]>>,
 }
 
+impl Doc {
+    /// How many samples the modeler uses.
+    pub fn used(&self) -> usize {
+        self.samples.iter().filter(|s| s.status.is_used()).count()
+    }
+}
+
 /// Frames decoded on a worker thread (a video decodes forward; a step back
 /// re-opens it, so recent frames are cached).
 struct FrameCache {
@@ -764,13 +771,7 @@ impl CurateMode {
         if self.ed.doc.edits.is_empty() {
             self.ed.autosave.clear();
         }
-        let used = self
-            .ed
-            .doc
-            .samples
-            .iter()
-            .filter(|s| s.status.is_used())
-            .count();
+        let used = self.ed.doc.used();
         self.ed.status.info(format!(
             "saved {} ({} samples, {used} used by the modeler){}",
             written
@@ -935,13 +936,7 @@ impl CurateMode {
             }
             None => ui.label("this frame: not in the sample set"),
         };
-        let used = self
-            .ed
-            .doc
-            .samples
-            .iter()
-            .filter(|s| s.status.is_used())
-            .count();
+        let used = self.ed.doc.used();
         ui.label(format!(
             "samples: {} ({used} used, {} rejected)",
             self.ed.doc.samples.len(),

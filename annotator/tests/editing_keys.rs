@@ -136,21 +136,27 @@ fn enroll_applies_every_undo_redo_and_navigation_press_of_a_frame() {
     assert_eq!(h.state().placed_count(), 25);
 }
 
-#[test]
-fn sketch_applies_every_undo_and_slot_step_of_a_frame() {
-    let dir = tempfile::tempdir().unwrap();
+/// A new character in `dir` with `landmarks` in a row, nothing selected.
+fn sketch_harness(dir: &Path, landmarks: usize) -> Harness<'static, SketchMode> {
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz");
-    let mut m = SketchMode::open(dir.path().join("c.json"), model, None).unwrap();
-    for i in 0..22 {
+    let mut m = SketchMode::open(dir.join("c.json"), model, None).unwrap();
+    for i in 0..landmarks {
         m.add_landmark([10.0 + 5.0 * i as f64, 20.0]);
     }
-    let n = m.slots.len();
     let mut h = Harness::builder()
         .with_size([1280.0, 800.0])
         .build_ui_state(|ui, m: &mut SketchMode| m.ui(ui), m);
     h.run();
     h.state_mut().select(None);
     h.step();
+    h
+}
+
+#[test]
+fn sketch_applies_every_undo_and_slot_step_of_a_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = sketch_harness(dir.path(), 22);
+    let n = h.state().slots.len();
     burst(&mut h, Modifiers::NONE, Key::J, 20, false);
     assert_eq!(h.state().current, 20 % n, "20 presses of j in one frame");
     burst(&mut h, Modifiers::NONE, Key::K, 20, true);
@@ -189,17 +195,8 @@ fn zoom_keys_apply_every_press_of_a_frame() {
 #[test]
 fn sketch_zoom_and_slot_keys_interleaved_in_one_frame_all_apply() {
     let dir = tempfile::tempdir().unwrap();
-    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz");
-    let mut m = SketchMode::open(dir.path().join("c.json"), model, None).unwrap();
-    m.add_landmark([10.0, 20.0]);
-    m.add_landmark([30.0, 20.0]);
-    let n = m.slots.len();
-    let mut h = Harness::builder()
-        .with_size([1280.0, 800.0])
-        .build_ui_state(|ui, m: &mut SketchMode| m.ui(ui), m);
-    h.run();
-    h.state_mut().select(None);
-    h.step();
+    let mut h = sketch_harness(dir.path(), 2);
+    let n = h.state().slots.len();
     let (z0, c0) = (h.state().view.zoom, h.state().current);
     // + j + j ... : the mode's keys and the view's, five each, in one frame.
     let input = h.input_mut();
