@@ -163,7 +163,7 @@ fn run(cmd: Command, out: &Path, shown: &str) -> Result<(Character, Vec<String>)
 
 /// Runs the modeler (`cmd`, `shown` in messages) to the end: its output, or one
 /// line that says why it could not run or what it said last when it failed.
-pub(super) fn output(mut cmd: Command, shown: &str) -> Result<std::process::Output, String> {
+fn output(mut cmd: Command, shown: &str) -> Result<std::process::Output, String> {
     let o = cmd.output().map_err(|e| {
         format!(
             "cannot run the modeler ({}): {e}; set MIMIC_MODELER to the modeler program",
