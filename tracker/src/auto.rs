@@ -76,6 +76,14 @@ pub struct AutoParams {
     /// is corrected by it. 0: off. The enrolled points carry one frame's fit error;
     /// the fit's mean over many frames carries less.
     pub offset_rate: f64,
+    /// Where the fit verified the jets and agrees with them, the frame's points move
+    /// this far from the jets' towards the fit's (0: the jets', 1: the fit's); the
+    /// jets go on from their own. On held-out people the fit is the closer of the
+    /// two to the reference on such frames (`tracker bench --only people`, the
+    /// `jets_nme`/`fit_nme` columns: medians 0.0320/0.0268 on franck, and the fit's
+    /// lower on 18 of 21 clips). Not with a given enrollment: clicked points are
+    /// usually closer than the fit.
+    pub answer_with_fit: f64,
     /// Learn the person's views from frames the fit is sure of.
     pub learn: bool,
     /// The jets come from the person's own enrollment (clicked points, usually
@@ -108,11 +116,17 @@ impl Default for AutoParams {
             trusted_interval: 4,
             relocate: 0.03,
             verify_below: 0.95,
-            unsure_beyond: 0.015,
+            // Unsure from 0.04 apart, half the 0.08 at which a frame counts as
+            // failed: one of two answers that far apart is likely off by more than
+            // the pair's usual spread (0.015 before: flagged 8 of happyenglish's 10
+            // off frames and let 1 of hamilton's 28 sure frames be off; 0.01: 9 of
+            // 10 and 0 of 28, at 7.6% → 10.0% of the good frames called unsure).
+            unsure_beyond: 0.01,
             verify_from: VerifyFrom::LastFit,
             verify_passes: 2,
             drift: 0.06,
             offset_rate: 0.0,
+            answer_with_fit: 1.0,
             learn: true,
             trust_jets: false,
             max_views: 5,
@@ -163,6 +177,18 @@ pub struct AutoResult {
     /// Where verified: how far the jets were from the fit (mean point distance over
     /// the eye-corner distance).
     pub disagreement: Option<f64>,
+    /// Where the jets ran: their own confidence, before the fit's verdict.
+    pub jets_confidence: Option<f32>,
+    /// Where the fit checked the jets: both answers, before either was taken.
+    pub checked: Option<Check>,
+}
+
+/// The two answers of a frame where the fit checked the jets (for diagnostics and
+/// the benchmark: which of the two was closer).
+#[derive(Clone, Debug)]
+pub struct Check {
+    pub jets: Vec<[f64; 2]>,
+    pub fit: Vec<[f64; 2]>,
 }
 
 /// Yaw and pitch of a face mesh, degrees: the normal of the plane through the
@@ -272,6 +298,7 @@ impl AutoTracker {
             auto.auto.relocate = 0.06;
             auto.auto.drift = 0.08;
             auto.auto.trust_jets = true;
+            auto.auto.answer_with_fit = 0.0;
             auto.tracker = Some(auto.make_tracker(reference)?);
         }
         Ok(auto)
@@ -401,6 +428,8 @@ impl AutoTracker {
             corrected: false,
             views: self.views.len(),
             disagreement: None,
+            jets_confidence: None,
+            checked: None,
         }
     }
 
@@ -412,6 +441,7 @@ impl AutoTracker {
         }
         let tracker = self.tracker.as_mut().expect("jets_on");
         let mut r = tracker.track_view(*frame);
+        let jets_confidence = Some(r.confidence);
         // Where the jets' features are (their own state) and where the person's
         // points are (corrected by the running offset to the fit).
         let raw = r.points.clone();
@@ -434,6 +464,8 @@ impl AutoTracker {
                 corrected: false,
                 views: self.views.len(),
                 disagreement: None,
+                jets_confidence,
+                checked: None,
             };
         }
         self.since_verify = 0;
@@ -457,12 +489,15 @@ impl AutoTracker {
                     corrected: false,
                     views: self.views.len(),
                     disagreement: None,
+                    jets_confidence,
+                    checked: None,
                 };
             }
             tracker.reset();
             self.last_fit = None;
             let mut lost = self.lost(fit_ms);
             lost.verified = true;
+            lost.jets_confidence = jets_confidence;
             lost.frame.times.add(&r.times);
             return lost;
         };
@@ -473,14 +508,21 @@ impl AutoTracker {
         }
         let jets_sure = r.success && r.confidence >= 0.5;
         let disagree = d.is_nan() || d > self.auto.relocate;
+        let checked = Some(Check {
+            jets: r.points.clone(),
+            fit: points.clone(),
+        });
         if !r.success || (disagree && !(self.auto.trust_jets && jets_sure)) {
-            return self.correct_by_fit(frame, r, &fit, &points, d, fit_ms);
+            let mut out = self.correct_by_fit(frame, r, &fit, &points, d, fit_ms);
+            out.checked = checked;
+            return out;
         }
         r.times.fit_ms += fit_ms;
         self.interval = (self.interval * 2).min(self.auto.verify_every);
         if !disagree {
             // The fit agrees: a sure answer, whatever the jets' own level says.
             r.confidence = r.confidence.max(fit.mesh.presence);
+            self.blend_towards_fit(&mut r, &points);
         }
         if self.auto.learn {
             self.maybe_learn(frame, &fit, &points);
@@ -492,7 +534,28 @@ impl AutoTracker {
             corrected: false,
             views: self.views.len(),
             disagreement: Some(d),
+            jets_confidence,
+            checked,
         }
+    }
+
+    /// This frame's points `answer_with_fit` of the way from the jets' to the fit's
+    /// (the jets themselves go on from their own), and e and the pose from them.
+    fn blend_towards_fit(&self, r: &mut FrameResult, fit_points: &[[f64; 2]]) {
+        let a = self.auto.answer_with_fit;
+        if a <= 0.0 {
+            return;
+        }
+        for (p, f) in r.points.iter_mut().zip(fit_points) {
+            p[0] += a * (f[0] - p[0]);
+            p[1] += a * (f[1] - p[1]);
+        }
+        if let Some(model) = self.model() {
+            if let Ok(adj) = model.adjust(&r.points, &vec![1.0; r.points.len()]) {
+                r.e = Some(adj.e);
+            }
+        }
+        r.pose = self.pose_of(&r.points);
     }
 
     /// Where the fit looks to verify the jets: where it last saw the face, not
@@ -532,6 +595,7 @@ impl AutoTracker {
         fit_ms: f64,
     ) -> AutoResult {
         let n = self.scheme.len();
+        let jets_confidence = Some(r.confidence);
         let tracker = self.tracker.as_mut().expect("jets_on");
         // The jets drifted (or lost the face): the fit is this frame's answer,
         // and the jets go on from it (keeping what they adapted), their
@@ -576,6 +640,8 @@ impl AutoTracker {
             corrected: true,
             views: self.views.len(),
             disagreement: Some(d),
+            jets_confidence,
+            checked: None,
         }
     }
 
@@ -687,6 +753,8 @@ impl AutoTracker {
             corrected: false,
             views: self.views.len(),
             disagreement: None,
+            jets_confidence: None,
+            checked: None,
         }
     }
 

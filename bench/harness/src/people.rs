@@ -213,11 +213,22 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
         };
         let (e, ei) = (error_over(&all), error_over(&inner));
         tally.score(&r, e, ei, f.index as usize >= late_from);
-        let (verified, corrected, dis) = auto.as_ref().map_or((false, false, None), |a| {
-            (a.verified, a.corrected, a.disagreement)
-        });
+        let (verified, corrected, dis, jets_conf) =
+            auto.as_ref().map_or((false, false, None, None), |a| {
+                (a.verified, a.corrected, a.disagreement, a.jets_confidence)
+            });
+        // Where the fit checked the jets: how far each of the two was off.
+        let (jets_nme, fit_nme) =
+            auto.as_ref()
+                .and_then(|a| a.checked.as_ref())
+                .map_or((f64::NAN, f64::NAN), |c| {
+                    (
+                        nme(&c.jets, &truth, &all, eyes),
+                        nme(&c.fit, &truth, &all, eyes),
+                    )
+                });
         rows.push(format!(
-            "{},{:.5},{},{:.3},{:?},{},{},{:.4},{:.4}",
+            "{},{:.5},{},{:.3},{:?},{},{},{:.4},{:.4},{:.3},{:.2},{:.5},{:.5}",
             f.index,
             e,
             r.success as u8,
@@ -226,12 +237,16 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
             verified as u8,
             corrected as u8,
             dis.unwrap_or(f64::NAN),
-            r.median_similarity
+            r.median_similarity,
+            jets_conf.unwrap_or(f32::NAN),
+            r.times.fit_ms + r.times.detect_ms,
+            jets_nme,
+            fit_nme
         ));
     }
     write_csv(
         &args.output.join(format!("people_{name}.csv")),
-        "frame,nme,success,confidence,mode,verified,corrected,disagreement,median_similarity",
+        "frame,nme,success,confidence,mode,verified,corrected,disagreement,median_similarity,jets_confidence,fit_ms,jets_nme,fit_nme",
         &rows,
     )?;
     Ok(tally.report(total, late_from, tracker.views().len()))
