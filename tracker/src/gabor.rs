@@ -820,6 +820,8 @@ pub struct JetTransform {
     crop: Vec<Complex32>,
     tbuf: Vec<Complex32>,
     scratch: Vec<Complex32>,
+    /// AVX2 and FMA present (run-time detection).
+    avx2: bool,
 }
 
 /// For `len` samples padded to `n`, the sample each padded position mirrors.
@@ -997,6 +999,7 @@ impl JetTransform {
             crop: vec![zero; max_b],
             tbuf: vec![zero; max_t],
             scratch: vec![zero; scratch_len],
+            avx2: crate::cpu::has_avx2_fma(),
         }
     }
 
@@ -1116,7 +1119,12 @@ impl JetTransform {
             let s0 = &img.data[self.row_map[2 * r] as usize * w..][..w];
             let s1 = &img.data[self.row_map[2 * r + 1] as usize * w..][..w];
             let dst = &mut self.rows_buf[r * nx..(r + 1) * nx];
-            for (d, &c) in dst.iter_mut().zip(&self.col_map) {
+            // The first w positions are the row itself (`col_map[p] = p`), the rest the pad.
+            let (body, pad) = dst.split_at_mut(w);
+            for ((d, &a), &b) in body.iter_mut().zip(s0).zip(s1) {
+                *d = Complex32::new(a - mean, b - mean);
+            }
+            for (d, &c) in pad.iter_mut().zip(&self.col_map[w..]) {
                 let c = c as usize;
                 *d = Complex32::new(s0[c] - mean, s1[c] - mean);
             }
@@ -1190,23 +1198,7 @@ impl JetTransform {
             }
             lv.ifft_y.process_with_scratch(crop, &mut self.scratch);
             let t = &mut self.tbuf[mu * nt..(mu + 1) * nt];
-            const TR: usize = 8;
-            for r0 in (0..rows).step_by(TR) {
-                let nr = TR.min(rows - r0);
-                let mut gys = [0usize; TR];
-                for (i, g) in gys.iter_mut().enumerate().take(nr) {
-                    *g = (r0 + i + by - margin) % by;
-                }
-                // Row by row: sequential writes; the bx strided lines read stay in L1 for
-                // the tile's 8 rows.
-                for i in 0..nr {
-                    let trow = &mut t[(r0 + i) * bx..(r0 + i + 1) * bx];
-                    let g = gys[i];
-                    for (a, v) in trow.iter_mut().enumerate() {
-                        *v = crop[a * by + g];
-                    }
-                }
-            }
+            grid_rows(crop, by, bx, t, rows, margin, self.avx2);
             lv.ifft_x.process_with_scratch(t, &mut self.scratch);
         }
         let fl = &mut field.levels[nu];
@@ -1219,26 +1211,193 @@ impl JetTransform {
             }
         });
         let tb = &self.tbuf[..NUM_ORIENTS * nt];
+        // Stored column c is grid column (c + bx − margin) mod bx: two runs, split at the wrap.
+        let head = margin.min(cols);
         for r in 0..rows {
             let cells = &mut fl.cells[r * cols..(r + 1) * cols];
-            let trows: [&[Complex32]; NUM_ORIENTS] =
-                std::array::from_fn(|mu| &tb[mu * nt + r * bx..mu * nt + (r + 1) * bx]);
-            let mut gx = bx - margin;
-            for cell in cells.iter_mut() {
-                let mut v = [0.0f32; 16];
-                for mu in 0..NUM_ORIENTS {
-                    let z = trows[mu][gx];
-                    v[mu] = z.re;
-                    v[8 + mu] = sgn[mu] * z.im;
+            let trow = |mu: usize, from: usize, len: usize| {
+                let start = mu * nt + r * bx + from;
+                &tb[start..start + len]
+            };
+            let (left, right) = cells.split_at_mut(head);
+            let tail = right.len();
+            interleave_cells(
+                left,
+                std::array::from_fn(|mu| trow(mu, bx - margin, head)),
+                &sgn,
+                self.avx2,
+            );
+            interleave_cells(
+                right,
+                std::array::from_fn(|mu| trow(mu, 0, tail)),
+                &sgn,
+                self.avx2,
+            );
+        }
+    }
+}
+
+/// Row `r` of `t` (`rows × bx`) = grid row `(r + by − margin) mod by` of `crop`
+/// (`bx` columns of `by`, column-major): the transpose between the two passes of the
+/// inverse FFT. In 4×4 tiles of complex values on AVX2.
+#[inline(always)]
+fn grid_rows(
+    crop: &[Complex32],
+    by: usize,
+    bx: usize,
+    t: &mut [Complex32],
+    rows: usize,
+    margin: usize,
+    avx2: bool,
+) {
+    assert!(crop.len() >= bx * by && t.len() >= rows * bx);
+    let g = |r: usize| (r + by - margin) % by;
+    let mut r0 = 0;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if avx2 {
+            while r0 + 4 <= rows {
+                if g(r0) + 3 < by {
+                    // SAFETY: avx2 detected; rows g(r0) … g(r0) + 3 < by and r0 + 3 < rows,
+                    // and the lengths were checked above.
+                    unsafe { grid_rows4_avx2(crop, by, bx, &mut t[r0 * bx..], g(r0)) };
+                } else {
+                    for r in r0..r0 + 4 {
+                        for a in 0..bx {
+                            t[r * bx + a] = crop[a * by + g(r)];
+                        }
+                    }
                 }
-                cell.0 = v;
-                gx += 1;
-                if gx == bx {
-                    gx = 0;
-                }
+                r0 += 4;
             }
         }
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = avx2;
+    for r in r0..rows {
+        let gy = g(r);
+        for (a, v) in t[r * bx..(r + 1) * bx].iter_mut().enumerate() {
+            *v = crop[a * by + gy];
+        }
+    }
+}
+
+/// Four rows `g … g + 3` of the column-major `crop` into the first four rows of `t`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn grid_rows4_avx2(crop: &[Complex32], by: usize, bx: usize, t: &mut [Complex32], g: usize) {
+    use std::arch::x86_64::*;
+    let src = crop.as_ptr().add(g) as *const f64;
+    let dst = t.as_mut_ptr() as *mut f64;
+    let mut a = 0;
+    while a + 4 <= bx {
+        // A complex value is one f64 lane; column a + k, rows g … g + 3.
+        let col = |k: usize| _mm256_loadu_pd(src.add((a + k) * by));
+        let (c0, c1, c2, c3) = (col(0), col(1), col(2), col(3));
+        let t0 = _mm256_unpacklo_pd(c0, c1);
+        let t1 = _mm256_unpackhi_pd(c0, c1);
+        let t2 = _mm256_unpacklo_pd(c2, c3);
+        let t3 = _mm256_unpackhi_pd(c2, c3);
+        _mm256_storeu_pd(dst.add(a), _mm256_permute2f128_pd::<0x20>(t0, t2));
+        _mm256_storeu_pd(dst.add(bx + a), _mm256_permute2f128_pd::<0x20>(t1, t3));
+        _mm256_storeu_pd(dst.add(2 * bx + a), _mm256_permute2f128_pd::<0x31>(t0, t2));
+        _mm256_storeu_pd(dst.add(3 * bx + a), _mm256_permute2f128_pd::<0x31>(t1, t3));
+        a += 4;
+    }
+    for a in a..bx {
+        for i in 0..4 {
+            *dst.add(i * bx + a) = *src.add(a * by + i);
+        }
+    }
+}
+
+/// `cells[c]` = the six orientations' `trows[μ][c]` in the [`Cell`] layout, the
+/// imaginary parts times `sgn[μ]` (the flipped crops' conjugates).
+#[inline(always)]
+fn interleave_cells(
+    cells: &mut [Cell],
+    trows: [&[Complex32]; NUM_ORIENTS],
+    sgn: &[f32; NUM_ORIENTS],
+    avx2: bool,
+) {
+    let n = cells.len();
+    assert!(trows.iter().all(|t| t.len() == n));
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if avx2 {
+            // SAFETY: avx2 was detected at run time (`JetTransform::avx2`); the lengths
+            // were checked above.
+            done = unsafe { interleave_cells_avx2(cells, &trows, sgn) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = avx2;
+    for c in done..n {
+        let mut v = [0.0f32; 16];
+        for mu in 0..NUM_ORIENTS {
+            let z = trows[mu][c];
+            v[mu] = z.re;
+            v[8 + mu] = sgn[mu] * z.im;
+        }
+        cells[c].0 = v;
+    }
+}
+
+/// [`interleave_cells`] four cells at a time, by an 8×8 transpose of four complex values
+/// of each orientation (two zero rows for lanes 6, 7); returns the cells done. The same
+/// values as the scalar form (moves and the one sign product).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn interleave_cells_avx2(
+    cells: &mut [Cell],
+    trows: &[&[Complex32]; NUM_ORIENTS],
+    sgn: &[f32; NUM_ORIENTS],
+) -> usize {
+    use std::arch::x86_64::*;
+    let n = cells.len();
+    let sign = _mm256_setr_ps(sgn[0], sgn[1], sgn[2], sgn[3], sgn[4], sgn[5], 1.0, 1.0);
+    let zero = _mm256_setzero_ps();
+    let mut c = 0;
+    while c + 4 <= n {
+        // Row μ: re, im of cells c … c + 3.
+        let row = |mu: usize| _mm256_loadu_ps(trows[mu].as_ptr().add(c) as *const f32);
+        let (r0, r1, r2, r3, r4, r5) = (row(0), row(1), row(2), row(3), row(4), row(5));
+        let t0 = _mm256_unpacklo_ps(r0, r1);
+        let t1 = _mm256_unpackhi_ps(r0, r1);
+        let t2 = _mm256_unpacklo_ps(r2, r3);
+        let t3 = _mm256_unpackhi_ps(r2, r3);
+        let t4 = _mm256_unpacklo_ps(r4, r5);
+        let t5 = _mm256_unpackhi_ps(r4, r5);
+        let t6 = _mm256_unpacklo_ps(zero, zero);
+        let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+        let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+        let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+        let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+        let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+        let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+        let u6 = _mm256_shuffle_ps::<0x44>(t5, t6);
+        let u7 = _mm256_shuffle_ps::<0xEE>(t5, t6);
+        // Column k of the transpose: cell k/2's real (k even) or imaginary (k odd) parts.
+        let cols = [
+            _mm256_permute2f128_ps::<0x20>(u0, u4),
+            _mm256_permute2f128_ps::<0x20>(u1, u5),
+            _mm256_permute2f128_ps::<0x20>(u2, u6),
+            _mm256_permute2f128_ps::<0x20>(u3, u7),
+            _mm256_permute2f128_ps::<0x31>(u0, u4),
+            _mm256_permute2f128_ps::<0x31>(u1, u5),
+            _mm256_permute2f128_ps::<0x31>(u2, u6),
+            _mm256_permute2f128_ps::<0x31>(u3, u7),
+        ];
+        for j in 0..4 {
+            // SAFETY: Cell is 64-byte aligned; c + j < n.
+            let p = cells.as_mut_ptr().add(c + j) as *mut f32;
+            _mm256_store_ps(p, cols[2 * j]);
+            _mm256_store_ps(p.add(8), _mm256_mul_ps(sign, cols[2 * j + 1]));
+        }
+        c += 4;
+    }
+    c
 }
 
 /// `dst[i] = src[(start + i) mod len] · ax·ay[i]` (`ay` duplicated per lane), split at
