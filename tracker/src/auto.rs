@@ -421,16 +421,7 @@ impl AutoTracker {
             self.since_verify = 0;
             self.interval = 1;
         }
-        AutoResult {
-            frame: r,
-            mode: Mode::Fitted,
-            verified: false,
-            corrected: false,
-            views: self.views.len(),
-            disagreement: None,
-            jets_confidence: None,
-            checked: None,
-        }
+        self.answer(r, Mode::Fitted)
     }
 
     /// Following the face with the person's jets, checked by the fit now and then.
@@ -458,14 +449,8 @@ impl AutoTracker {
                 r.confidence = r.confidence.min(0.45);
             }
             return AutoResult {
-                frame: r,
-                mode: Mode::Tracked,
-                verified: false,
-                corrected: false,
-                views: self.views.len(),
-                disagreement: None,
                 jets_confidence,
-                checked: None,
+                ..self.answer(r, Mode::Tracked)
             };
         }
         self.since_verify = 0;
@@ -483,14 +468,9 @@ impl AutoTracker {
                 // light, a turned head): the jets stand.
                 r.times.fit_ms += fit_ms;
                 return AutoResult {
-                    frame: r,
-                    mode: Mode::Tracked,
                     verified: true,
-                    corrected: false,
-                    views: self.views.len(),
-                    disagreement: None,
                     jets_confidence,
-                    checked: None,
+                    ..self.answer(r, Mode::Tracked)
                 };
             }
             tracker.reset();
@@ -528,14 +508,11 @@ impl AutoTracker {
             self.maybe_learn(frame, &fit, &points);
         }
         AutoResult {
-            frame: r,
-            mode: Mode::Tracked,
             verified: true,
-            corrected: false,
-            views: self.views.len(),
             disagreement: Some(d),
             jets_confidence,
             checked,
+            ..self.answer(r, Mode::Tracked)
         }
     }
 
@@ -634,14 +611,11 @@ impl AutoTracker {
             self.maybe_learn(frame, fit, points);
         }
         AutoResult {
-            frame: f,
-            mode: Mode::Fitted,
             verified: true,
             corrected: true,
-            views: self.views.len(),
             disagreement: Some(d),
             jets_confidence,
-            checked: None,
+            ..self.answer(f, Mode::Fitted)
         }
     }
 
@@ -735,6 +709,20 @@ impl AutoTracker {
         align_weighted(points, &reference, &w).unwrap_or(Similarity::IDENTITY)
     }
 
+    /// A frame's answer, with nothing checked or corrected.
+    fn answer(&self, frame: FrameResult, mode: Mode) -> AutoResult {
+        AutoResult {
+            frame,
+            mode,
+            verified: false,
+            corrected: false,
+            views: self.views.len(),
+            disagreement: None,
+            jets_confidence: None,
+            checked: None,
+        }
+    }
+
     fn lost(&self, fit_ms: f64) -> AutoResult {
         let n = self.scheme.len();
         let mut r = FrameResult {
@@ -746,16 +734,7 @@ impl AutoTracker {
             ..FrameResult::default()
         };
         r.times.fit_ms = fit_ms;
-        AutoResult {
-            frame: r,
-            mode: Mode::Lost,
-            verified: false,
-            corrected: false,
-            views: self.views.len(),
-            disagreement: None,
-            jets_confidence: None,
-            checked: None,
-        }
+        self.answer(r, Mode::Lost)
     }
 
     /// Whether this frame's fit is good enough to enroll the person from.
