@@ -7,6 +7,7 @@ a lower-level exception escape").
 
 from __future__ import annotations
 
+import copy
 import io
 import json
 import math
@@ -17,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from .atomic import atomic_write_bytes, atomic_write_text
 from .errors import FormatError
 
 # Field name used for problems with the container itself (not JSON, not a zip,
@@ -79,6 +81,14 @@ def parse_json_bytes(data: bytes, path) -> Any:
         raise FormatError(path, FILE, "valid JSON", f"{exc.msg} at line {exc.lineno} column {exc.colno}") from None
     except (ValueError, RecursionError) as exc:
         raise FormatError(path, FILE, "valid JSON", str(exc)[:60] or type(exc).__name__) from None
+
+
+def read_text(path) -> str:
+    data = read_bytes(path)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise FormatError(path, FILE, "UTF-8 text", f"invalid UTF-8 at byte {exc.start}") from None
 
 
 def load_json_object(path) -> dict:
@@ -216,6 +226,13 @@ def dump_json(doc) -> str:
     return json.dumps(doc, indent=1, ensure_ascii=False, allow_nan=False) + "\n"
 
 
+def write_json_checked(path, doc: dict, check) -> None:
+    """Write ``doc`` atomically once ``check(doc, path)`` (the reader's own check) accepts it."""
+    # A copy: a check may normalise what it reads, and the file must hold doc as built.
+    check(copy.deepcopy(doc), path)
+    atomic_write_text(path, dump_json(doc))
+
+
 # ---------------------------------------------------------------- NPZ fields
 
 
@@ -298,6 +315,24 @@ def npz_bytes(arrays: dict[str, np.ndarray], allow_pickle: bool = False) -> byte
             info.external_attr = 0o644 << 16
             zf.writestr(info, member.getvalue())
     return buf.getvalue()
+
+
+def write_npz_checked(path, arrays: dict[str, np.ndarray], check) -> None:
+    """Write ``arrays`` atomically once ``check(arrays, path)`` (the reader's own check) accepts them."""
+    check(arrays, path)
+    atomic_write_bytes(path, npz_bytes(arrays))
+
+
+def npz_opt_strings(arrs: dict, key: str, path, n: int) -> list[str] | None:
+    """An optional (n,) unicode array as a list, None where the file has no ``key``."""
+    if key not in arrs:
+        return None
+    return [str(s) for s in npz_array(arrs, key, path, "U", (n,))]
+
+
+def u1(strings) -> np.ndarray:
+    """A (len,) numpy unicode array, the spec's NPZ list of strings (also when empty)."""
+    return np.array([str(s) for s in strings], dtype=np.str_).reshape(len(strings))
 
 
 def u0(s: str) -> np.ndarray:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 from . import _check as C
 from .errors import FormatError
 from .scheme import Scheme, check_expected, scheme_from_dict
@@ -29,3 +31,8 @@ def npz_scheme_arrays(sch: Scheme) -> dict:
     # Compact JSON: the text is for machines, and keeps small files small.
     text = json.dumps(sch.to_dict(), separators=(",", ":"), ensure_ascii=False)
     return {"scheme": C.u0(sch.name), "scheme_json": C.u0(text)}
+
+
+def npz_header(fmt: str, sch: Scheme) -> dict:
+    """The arrays every scheme-carrying NPZ starts with: format, version and the scheme."""
+    return {"format": C.u0(fmt), "version": np.array(1, dtype=np.int64), **npz_scheme_arrays(sch)}

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import copy
 import re
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _check as C
-from .atomic import atomic_write_text
 from .errors import FormatError
 
 __all__ = [
@@ -554,6 +552,4 @@ def write_character(path, c: Character) -> None:
     --------
     See :func:`read_character`.
     """
-    doc = _to_dict(c)
-    character_from_dict(copy.deepcopy(doc), path)
-    atomic_write_text(path, C.dump_json(doc))
+    C.write_json_checked(path, _to_dict(c), character_from_dict)

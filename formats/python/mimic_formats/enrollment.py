@@ -7,8 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _check as C
-from ._npzscheme import npz_scheme_arrays, read_npz_scheme
-from .atomic import atomic_write_bytes
+from ._npzscheme import npz_header, read_npz_scheme
 from .errors import FormatError
 from .scheme import Scheme
 
@@ -65,7 +64,7 @@ class Enrollment:
         return int(np.asarray(self.jets).shape[0])
 
 
-def _from_arrays(arrs: dict, path, scheme) -> Enrollment:
+def _from_arrays(arrs: dict, path, scheme=None) -> Enrollment:
     C.npz_check_format_version(arrs, "mimic.enrollment", path)
     sch = read_npz_scheme(arrs, path, scheme)
     n = sch.n
@@ -129,17 +128,14 @@ def read_enrollment(path, scheme=None) -> Enrollment:
 
 
 def _to_arrays(e: Enrollment) -> dict:
-    V = len(e.sources)
     return {
-        "format": C.u0("mimic.enrollment"),
-        "version": np.array(1, dtype=np.int64),
-        **npz_scheme_arrays(e.scheme),
+        **npz_header("mimic.enrollment", e.scheme),
         "jets": np.asarray(e.jets, dtype=np.complex64),
         "points": np.asarray(e.points, dtype=np.float64),
         "image_size": np.asarray(e.image_size, dtype=np.int64),
         "jet_scale": np.asarray(e.jet_scale, dtype=np.float64),
-        "sources": np.array([str(s) for s in e.sources], dtype=np.str_).reshape(V),
-        "persons": np.array([str(s) for s in e.persons], dtype=np.str_).reshape(len(e.persons)),
+        "sources": C.u1(e.sources),
+        "persons": C.u1(e.persons),
         "gabor_k": np.asarray(e.gabor_k, dtype=np.float64),
         "gabor_phi": np.asarray(e.gabor_phi, dtype=np.float64),
         "gabor_sigma": np.array(float(e.gabor_sigma), dtype=np.float64),
@@ -153,6 +149,4 @@ def write_enrollment(path, e: Enrollment) -> None:
     --------
     See :func:`read_enrollment`.
     """
-    arrs = _to_arrays(e)
-    _from_arrays(arrs, path, None)
-    atomic_write_bytes(path, C.npz_bytes(arrs))
+    C.write_npz_checked(path, _to_arrays(e), _from_arrays)

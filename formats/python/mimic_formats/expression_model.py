@@ -7,8 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _check as C
-from ._npzscheme import npz_scheme_arrays, read_npz_scheme
-from .atomic import atomic_write_bytes
+from ._npzscheme import npz_header, read_npz_scheme
 from .errors import FormatError
 from .scheme import Scheme
 
@@ -78,7 +77,7 @@ def _decreasing(a: np.ndarray, path, key: str) -> None:
             raise FormatError(path, f"{key}[{i}]", f"decreasing values (<= {float(a[i - 1])!r})", repr(float(a[i])))
 
 
-def _from_arrays(arrs: dict, path, scheme) -> ExpressionModel:
+def _from_arrays(arrs: dict, path, scheme=None) -> ExpressionModel:
     C.npz_check_format_version(arrs, "mimic.expression_model", path)
     sch = read_npz_scheme(arrs, path, scheme)
     n = sch.n
@@ -137,9 +136,7 @@ def _from_arrays(arrs: dict, path, scheme) -> ExpressionModel:
     sc = C.npz_int(arrs, "sample_count", path)
     if sc < 2:
         raise FormatError(path, "sample_count", ">= 2", str(sc))
-    ids = None
-    if "sample_ids" in arrs:
-        ids = [str(s) for s in C.npz_array(arrs, "sample_ids", path, "U", (sc,))]
+    ids = C.npz_opt_strings(arrs, "sample_ids", path, sc)
     return ExpressionModel(sch, mean, ee, ev, ea, ve, w, sc, ids)
 
 
@@ -172,9 +169,7 @@ def read_expression_model(path, scheme=None) -> ExpressionModel:
 
 def _to_arrays(x: ExpressionModel) -> dict:
     arrs = {
-        "format": C.u0("mimic.expression_model"),
-        "version": np.array(1, dtype=np.int64),
-        **npz_scheme_arrays(x.scheme),
+        **npz_header("mimic.expression_model", x.scheme),
         "mean": np.asarray(x.mean, dtype=np.float64),
         "eigen_expressions": np.asarray(x.eigen_expressions, dtype=np.float64),
         "eigenvalues": np.asarray(x.eigenvalues, dtype=np.float64),
@@ -185,7 +180,7 @@ def _to_arrays(x: ExpressionModel) -> dict:
         "sample_count": np.array(int(x.sample_count), dtype=np.int64),
     }
     if x.sample_ids is not None:
-        arrs["sample_ids"] = np.array([str(s) for s in x.sample_ids], dtype=np.str_).reshape(len(x.sample_ids))
+        arrs["sample_ids"] = C.u1(x.sample_ids)
     return arrs
 
 
@@ -196,6 +191,4 @@ def write_expression_model(path, x: ExpressionModel) -> None:
     --------
     See :func:`read_expression_model`.
     """
-    arrs = _to_arrays(x)
-    _from_arrays(arrs, path, None)
-    atomic_write_bytes(path, C.npz_bytes(arrs))
+    C.write_npz_checked(path, _to_arrays(x), _from_arrays)

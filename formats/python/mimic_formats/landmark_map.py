@@ -7,8 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _check as C
-from ._npzscheme import npz_scheme_arrays, read_npz_scheme
-from .atomic import atomic_write_bytes
+from ._npzscheme import npz_header, read_npz_scheme
 from .errors import FormatError
 from .scheme import Scheme
 
@@ -97,7 +96,7 @@ class LandmarkMap:
         return np.einsum("nk,nkd->nd", w, v[ix][:, :, :2])
 
 
-def _from_arrays(arrs: dict, path, scheme) -> LandmarkMap:
+def _from_arrays(arrs: dict, path, scheme=None) -> LandmarkMap:
     C.npz_check_format_version(arrs, "mimic.landmark_map", path)
     sch = read_npz_scheme(arrs, path, scheme)
     n = sch.n
@@ -126,9 +125,7 @@ def _from_arrays(arrs: dict, path, scheme) -> LandmarkMap:
     sc = C.npz_int(arrs, "sample_count", path)
     if sc < 0:
         raise FormatError(path, "sample_count", ">= 0", str(sc))
-    ids = None
-    if "sample_ids" in arrs:
-        ids = [str(s) for s in C.npz_array(arrs, "sample_ids", path, "U", (sc,))]
+    ids = C.npz_opt_strings(arrs, "sample_ids", path, sc)
     return LandmarkMap(sch, source, sp, ix, w, sc, ids)
 
 
@@ -162,9 +159,7 @@ def read_landmark_map(path, expected_scheme=None) -> LandmarkMap:
 
 def _to_arrays(x: LandmarkMap) -> dict:
     arrs = {
-        "format": C.u0("mimic.landmark_map"),
-        "version": np.array(1, dtype=np.int64),
-        **npz_scheme_arrays(x.scheme),
+        **npz_header("mimic.landmark_map", x.scheme),
         "source": C.u0(x.source),
         "source_points": np.array(int(x.source_points), dtype=np.int64),
         "indices": np.asarray(x.indices, dtype=np.int64),
@@ -172,7 +167,7 @@ def _to_arrays(x: LandmarkMap) -> dict:
         "sample_count": np.array(int(x.sample_count), dtype=np.int64),
     }
     if x.sample_ids is not None:
-        arrs["sample_ids"] = np.array([str(s) for s in x.sample_ids], dtype=np.str_).reshape(len(x.sample_ids))
+        arrs["sample_ids"] = C.u1(x.sample_ids)
     return arrs
 
 
@@ -183,6 +178,4 @@ def write_landmark_map(path, lm: LandmarkMap) -> None:
     --------
     See :func:`read_landmark_map`.
     """
-    arrs = _to_arrays(lm)
-    _from_arrays(arrs, path, None)
-    atomic_write_bytes(path, C.npz_bytes(arrs))
+    C.write_npz_checked(path, _to_arrays(lm), _from_arrays)

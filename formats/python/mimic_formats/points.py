@@ -7,7 +7,6 @@ NaN; :attr:`Points.placed` is the boolean mask of the placed ones.
 
 from __future__ import annotations
 
-import copy
 import re
 from dataclasses import dataclass
 
@@ -200,9 +199,7 @@ def write_points(path, obj: Points) -> None:
     >>> write_points(p, Points(builtin_scheme("ibug68"), np.zeros((68, 2))))
     """
     _check_half_nan(obj, path)
-    doc = _points_to_dict(obj)
-    points_from_dict(copy.deepcopy(doc), path)
-    atomic_write_text(path, C.dump_json(doc))
+    C.write_json_checked(path, _points_to_dict(obj), points_from_dict)
 
 
 # ---------------------------------------------------------------- iBUG .pts
@@ -226,11 +223,7 @@ def read_pts(path, scheme=None) -> Points:
     >>> read_pts(p, scheme="paper38").points.shape
     (38, 2)
     """
-    data = C.read_bytes(path)
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise FormatError(path, C.FILE, "UTF-8 text", f"invalid UTF-8 at byte {exc.start}") from None
+    text = C.read_text(path)
     lines = [l.strip() for l in re.split(r"\r\n|\n|\r", text)]
     lines = [l for l in lines if l]
     if not lines:

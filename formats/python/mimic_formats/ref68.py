@@ -77,11 +77,7 @@ def read_ref68(path) -> Ref68:
     >>> read_ref68(p).found.tolist()
     [True, False]
     """
-    data = C.read_bytes(path)
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise FormatError(path, C.FILE, "UTF-8 text", f"invalid UTF-8 at byte {exc.start}") from None
+    text = C.read_text(path)
     lines = re.split(r"\r\n|\n|\r", text)
     while lines and not lines[-1].strip():
         lines.pop()

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import _check as C
-from .atomic import atomic_write_text
 from .errors import FormatError
 from .scheme import Scheme, check_expected, scheme_from_ref, scheme_to_ref
 
@@ -154,6 +152,4 @@ def write_samples(path, s: SampleSet) -> None:
     --------
     See :func:`read_samples`.
     """
-    doc = _to_dict(s)
-    samples_from_dict(copy.deepcopy(doc), path)
-    atomic_write_text(path, C.dump_json(doc))
+    C.write_json_checked(path, _to_dict(s), samples_from_dict)

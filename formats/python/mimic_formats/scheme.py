@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import functools
 import re
 from dataclasses import dataclass
@@ -11,7 +10,6 @@ from pathlib import Path
 import numpy as np
 
 from . import _check as C
-from .atomic import atomic_write_text
 from .errors import FormatError
 
 __all__ = [
@@ -279,9 +277,7 @@ def write_scheme(path, scheme: Scheme) -> None:
     >>> read_scheme(p) == builtin_scheme("paper38")
     True
     """
-    doc = scheme.to_dict()
-    scheme_from_dict(copy.deepcopy(doc), path)
-    atomic_write_text(path, C.dump_json(doc))
+    C.write_json_checked(path, scheme.to_dict(), scheme_from_dict)
 
 
 def load_scheme(name_or_path) -> Scheme:

@@ -281,11 +281,7 @@ def read_track(path, scheme=None) -> Track:
     >>> read_track(p, scheme="paper38").success.tolist()
     [True, False]
     """
-    data = C.read_bytes(path)
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise FormatError(path, C.FILE, "UTF-8 text", f"invalid UTF-8 at byte {exc.start}") from None
+    text = C.read_text(path)
     return _parse(text, path, scheme)
 
 
