@@ -4,9 +4,22 @@ Every check raises `ModelerError` with a message that names the argument and
 what was wrong, so that the command line can print it as it is.
 """
 
+import json
+from pathlib import Path
+
 import numpy as np
 
 from .errors import ModelerError
+
+
+def read_json(path):
+    """The parsed JSON of a small input file (labels, correspondences), or raise."""
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ModelerError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ModelerError(f"{path}: not a JSON file ({exc})") from None
 
 
 def as_shape(points, name="shape", dims=(2,)):

@@ -129,28 +129,34 @@ def _mesh_scheme(vertices=468):
     )
 
 
+def _write_mesh_map(path, scheme, indices, weights, ids):
+    """Write a face-mesh map, learnt from the faces ``ids`` or (none) the published table."""
+    LandmarkMap = _formats.get("LandmarkMap")
+    _formats.get("write_landmark_map")(
+        path,
+        LandmarkMap(
+            scheme=scheme,
+            source="mediapipe.face_mesh.468",
+            source_points=468,
+            indices=indices,
+            weights=weights,
+            sample_count=len(ids),
+            sample_ids=ids or None,
+        ),
+    )
+
+
 def cmd_fit_map(args, out, err):
     """``modeler fit-map --mesh DIR --points DIR -o fit.npz``."""
     from .landmark_map import learn_landmark_map
 
     _check_output(args.output)
-    LandmarkMap = _formats.get("LandmarkMap")
     ibug = _formats.get("builtin_scheme")("ibug68")
     if args.table:
         from .landmark_map import table_map
 
         indices, weights = table_map()
-        _formats.get("write_landmark_map")(
-            args.output,
-            LandmarkMap(
-                scheme=ibug,
-                source="mediapipe.face_mesh.468",
-                source_points=468,
-                indices=indices,
-                weights=weights,
-                sample_count=0,
-            ),
-        )
+        _write_mesh_map(args.output, ibug, indices, weights, [])
         print(f"{args.output}: the published table (mesh 468 → ibug68, no training)", file=out)
         return 0
     if not args.mesh or not args.points:
@@ -180,18 +186,7 @@ def cmd_fit_map(args, out, err):
     indices, weights = learn_landmark_map(
         np.array(meshes), np.array(targets), neighbours=args.neighbours, ridge=args.ridge
     )
-    _formats.get("write_landmark_map")(
-        args.output,
-        LandmarkMap(
-            scheme=ibug,
-            source="mediapipe.face_mesh.468",
-            source_points=468,
-            indices=indices,
-            weights=weights,
-            sample_count=len(ids),
-            sample_ids=ids,
-        ),
-    )
+    _write_mesh_map(args.output, ibug, indices, weights, ids)
     from .landmark_map import apply_landmark_map
 
     err_px = [

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._checks import read_json
 from .errors import ModelerError
 
 __all__ = [
@@ -264,14 +265,7 @@ def read_labels(path):
     >>> read_labels(p)
     {'0': 'smile', '1': 'neutral'}
     """
-    from pathlib import Path
-
-    try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ModelerError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelerError(f"{path}: not a JSON file ({exc})") from None
+    doc = read_json(path)
     if not isinstance(doc, dict) or not doc:
         raise ModelerError(f"{path}: expected a non-empty JSON object {{sample_id or frame: label}}")
     for k, v in doc.items():

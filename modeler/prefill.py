@@ -26,11 +26,10 @@ The correspondence file is JSON::
 
 import json
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from ._checks import as_shape, as_shapes
+from ._checks import as_shape, as_shapes, read_json
 from .align import apply_similarity, similarity_align
 from .errors import ModelerError
 from .tps import tps_eval, tps_fit
@@ -81,12 +80,7 @@ def read_correspondence(path):
     >>> read_correspondence(p)
     [('eye_l', 'pupil_l')]
     """
-    try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ModelerError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelerError(f"{path}: not a JSON file ({exc})") from None
+    doc = read_json(path)
     if isinstance(doc, dict) and doc.get("format", "mimic.correspondence") != "mimic.correspondence":
         raise ModelerError(f"{path}: field 'format': expected \"mimic.correspondence\", found {doc['format']!r}")
     if isinstance(doc, dict) and doc.get("version", 1) != 1:
