@@ -135,10 +135,14 @@ def need(obj: dict, key: str, path, field: str):
     return obj[key]
 
 
-def as_str(v, path, field: str) -> str:
-    if not isinstance(v, str):
-        raise FormatError(path, field, "a string", describe(v))
+def _of_type(v, t: type, want: str, path, field: str):
+    if not isinstance(v, t):
+        raise FormatError(path, field, want, describe(v))
     return v
+
+
+def as_str(v, path, field: str) -> str:
+    return _of_type(v, str, "a string", path, field)
 
 
 def as_int(v, path, field: str) -> int:
@@ -149,9 +153,7 @@ def as_int(v, path, field: str) -> int:
 
 
 def as_bool(v, path, field: str) -> bool:
-    if not isinstance(v, bool):
-        raise FormatError(path, field, "true or false", describe(v))
-    return v
+    return _of_type(v, bool, "true or false", path, field)
 
 
 def as_num(v, path, field: str) -> float:
@@ -164,15 +166,11 @@ def as_num(v, path, field: str) -> float:
 
 
 def as_list(v, path, field: str) -> list:
-    if not isinstance(v, list):
-        raise FormatError(path, field, "a list", describe(v))
-    return v
+    return _of_type(v, list, "a list", path, field)
 
 
 def as_obj(v, path, field: str) -> dict:
-    if not isinstance(v, dict):
-        raise FormatError(path, field, "an object", describe(v))
-    return v
+    return _of_type(v, dict, "an object", path, field)
 
 
 def check_format_version(doc: dict, fmt: str, path) -> None:
@@ -328,6 +326,14 @@ def npz_opt_strings(arrs: dict, key: str, path, n: int) -> list[str] | None:
     if key not in arrs:
         return None
     return [str(s) for s in npz_array(arrs, key, path, "U", (n,))]
+
+
+def npz_sample_arrays(count: int, ids) -> dict[str, np.ndarray]:
+    """``sample_count``, and ``sample_ids`` where the ids are known."""
+    arrs = {"sample_count": np.array(int(count), dtype=np.int64)}
+    if ids is not None:
+        arrs["sample_ids"] = u1(ids)
+    return arrs
 
 
 def u1(strings) -> np.ndarray:

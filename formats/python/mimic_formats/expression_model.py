@@ -168,7 +168,7 @@ def read_expression_model(path, scheme=None) -> ExpressionModel:
 
 
 def _to_arrays(x: ExpressionModel) -> dict:
-    arrs = {
+    return {
         **npz_header("mimic.expression_model", x.scheme),
         "mean": np.asarray(x.mean, dtype=np.float64),
         "eigen_expressions": np.asarray(x.eigen_expressions, dtype=np.float64),
@@ -177,11 +177,8 @@ def _to_arrays(x: ExpressionModel) -> dict:
         "m": np.array(x.m, dtype=np.int64),
         "variance_explained": np.array(float(x.variance_explained), dtype=np.float64),
         "weights": np.asarray(x.weights, dtype=np.float64),
-        "sample_count": np.array(int(x.sample_count), dtype=np.int64),
+        **C.npz_sample_arrays(x.sample_count, x.sample_ids),
     }
-    if x.sample_ids is not None:
-        arrs["sample_ids"] = C.u1(x.sample_ids)
-    return arrs
 
 
 def write_expression_model(path, x: ExpressionModel) -> None:

@@ -158,17 +158,14 @@ def read_landmark_map(path, expected_scheme=None) -> LandmarkMap:
 
 
 def _to_arrays(x: LandmarkMap) -> dict:
-    arrs = {
+    return {
         **npz_header("mimic.landmark_map", x.scheme),
         "source": C.u0(x.source),
         "source_points": np.array(int(x.source_points), dtype=np.int64),
         "indices": np.asarray(x.indices, dtype=np.int64),
         "weights": np.asarray(x.weights, dtype=np.float64),
-        "sample_count": np.array(int(x.sample_count), dtype=np.int64),
+        **C.npz_sample_arrays(x.sample_count, x.sample_ids),
     }
-    if x.sample_ids is not None:
-        arrs["sample_ids"] = C.u1(x.sample_ids)
-    return arrs
 
 
 def write_landmark_map(path, lm: LandmarkMap) -> None:
