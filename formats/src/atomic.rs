@@ -56,3 +56,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .map_err(|e| FormatError::io(path, "a writable file", &e))?;
     persist(tmp, path)
 }
+
+/// Builds a file's bytes for `path` and writes them atomically once `read_back`
+/// (the format's own reader) accepts them, so that a writer never leaves a file
+/// its reader would refuse. Both closures get the name errors give the file.
+pub(crate) fn write_checked<T>(
+    path: &Path,
+    to_bytes: impl FnOnce(&str) -> Result<Vec<u8>>,
+    read_back: impl FnOnce(&[u8], &str) -> Result<T>,
+) -> Result<()> {
+    let name = path.display().to_string();
+    let b = to_bytes(&name)?;
+    read_back(&b, &name)?;
+    write_atomic(path, &b)
+}

@@ -7,8 +7,8 @@ use std::path::Path;
 
 use serde_json::{json, Map, Value};
 
-use crate::atomic::write_atomic;
-use crate::error::{idx, join, read_file, Ctx, Result};
+use crate::atomic::write_checked;
+use crate::error::{idx, join, read_with, Ctx, Result};
 use crate::json::{self, describe, num, nums, J};
 
 /// Tolerance of the unit-norm check of imitation modes.
@@ -182,8 +182,7 @@ impl Character {
     }
 
     pub fn read(path: impl AsRef<Path>) -> Result<Character> {
-        let path = path.as_ref();
-        Character::from_bytes(&read_file(path)?, &path.display().to_string())
+        read_with(path.as_ref(), Character::from_bytes)
     }
 
     pub fn from_bytes(bytes: &[u8], name: &str) -> Result<Character> {
@@ -321,10 +320,11 @@ impl Character {
 
     /// Writes atomically, after checking that the bytes read back.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let b = self.to_bytes();
-        Character::from_bytes(&b, &path.display().to_string())?;
-        write_atomic(path, &b)
+        write_checked(
+            path.as_ref(),
+            |_| Ok(self.to_bytes()),
+            Character::from_bytes,
+        )
     }
 }
 

@@ -5,8 +5,8 @@ use std::path::Path;
 
 use num_complex::Complex32;
 
-use crate::atomic::write_atomic;
-use crate::error::{read_file, Ctx, Result};
+use crate::atomic::write_checked;
+use crate::error::{read_with, Ctx, Result};
 use crate::npz::{self, npy_bytes, Arrays, Out};
 use crate::scheme::Scheme;
 
@@ -71,16 +71,16 @@ impl Enrollment {
     }
 
     pub fn read(path: impl AsRef<Path>, expected: Option<&Scheme>) -> Result<Enrollment> {
-        let path = path.as_ref();
-        Enrollment::from_bytes(&read_file(path)?, &path.display().to_string(), expected)
+        read_with(path.as_ref(), |b, name| {
+            Enrollment::from_bytes(b, name, expected)
+        })
     }
 
     pub fn from_bytes(bytes: &[u8], name: &str, expected: Option<&Scheme>) -> Result<Enrollment> {
         let ctx = Ctx::new(name);
         let z = npz::read_npz(&ctx, bytes)?;
         let ar = Arrays { ctx: &ctx, npz: &z };
-        ar.header(FORMAT)?;
-        let scheme = npz::read_scheme(&ar, expected)?;
+        let scheme = npz::read_header_scheme(&ar, FORMAT, expected)?;
         let n = scheme.len();
         let (jets, js) = ar.complex("jets", &[None, Some(n), Some(JET_LEN)])?;
         let v = js[0];
@@ -206,11 +206,11 @@ impl Enrollment {
 
     /// Writes atomically, after checking that the bytes read back.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let name = path.display().to_string();
-        let b = self.to_bytes(&name)?;
-        Enrollment::from_bytes(&b, &name, None)?;
-        write_atomic(path, &b)
+        write_checked(
+            path.as_ref(),
+            |name| self.to_bytes(name),
+            |b, name| Enrollment::from_bytes(b, name, None),
+        )
     }
 }
 

@@ -95,6 +95,14 @@ pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>> {
     std::fs::read(path).map_err(|e| FormatError::io(path, "a readable file", &e))
 }
 
+/// Reads a file and parses it with `from_bytes`, which gets the name errors give the file.
+pub(crate) fn read_with<T>(
+    path: &Path,
+    from_bytes: impl FnOnce(&[u8], &str) -> Result<T>,
+) -> Result<T> {
+    from_bytes(&read_file(path)?, &path.display().to_string())
+}
+
 /// Joins field path parts: `join("samples[3]", "points")` = `samples[3].points`.
 pub(crate) fn join(prefix: &str, key: &str) -> String {
     if prefix.is_empty() {

@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use crate::atomic::write_atomic;
-use crate::error::{read_file, Ctx, Result};
+use crate::atomic::write_checked;
+use crate::error::{read_with, Ctx, Result};
 use crate::npz::{self, npy_bytes, Arrays, Out};
 use crate::scheme::Scheme;
 
@@ -45,8 +45,9 @@ impl ExpressionModel {
     }
 
     pub fn read(path: impl AsRef<Path>, expected: Option<&Scheme>) -> Result<ExpressionModel> {
-        let path = path.as_ref();
-        ExpressionModel::from_bytes(&read_file(path)?, &path.display().to_string(), expected)
+        read_with(path.as_ref(), |b, name| {
+            ExpressionModel::from_bytes(b, name, expected)
+        })
     }
 
     pub fn from_bytes(
@@ -59,8 +60,7 @@ impl ExpressionModel {
         let ar = Arrays { ctx: &ctx, npz: &z };
         // The arrays are read, and each checked, in this fixed order, so that a
         // file with several faults always gives the same (first) error.
-        ar.header(FORMAT)?;
-        let scheme = npz::read_scheme(&ar, expected)?;
+        let scheme = npz::read_header_scheme(&ar, FORMAT, expected)?;
         let n = scheme.len();
         let m_val = ar.int0("m")?;
         let (mean, _) = ar.floats("mean", &[Some(n), Some(2)])?;
@@ -147,11 +147,11 @@ impl ExpressionModel {
 
     /// Writes atomically, after checking that the bytes read back.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let name = path.display().to_string();
-        let b = self.to_bytes(&name)?;
-        ExpressionModel::from_bytes(&b, &name, None)?;
-        write_atomic(path, &b)
+        write_checked(
+            path.as_ref(),
+            |name| self.to_bytes(name),
+            |b, name| ExpressionModel::from_bytes(b, name, None),
+        )
     }
 }
 

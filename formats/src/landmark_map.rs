@@ -4,8 +4,8 @@
 
 use std::path::Path;
 
-use crate::atomic::write_atomic;
-use crate::error::{read_file, Ctx, Result};
+use crate::atomic::write_checked;
+use crate::error::{read_with, Ctx, Result};
 use crate::npz::{self, npy_bytes, Arrays, Out};
 use crate::scheme::Scheme;
 
@@ -61,16 +61,16 @@ impl LandmarkMap {
     }
 
     pub fn read(path: impl AsRef<Path>, expected: Option<&Scheme>) -> Result<LandmarkMap> {
-        let path = path.as_ref();
-        LandmarkMap::from_bytes(&read_file(path)?, &path.display().to_string(), expected)
+        read_with(path.as_ref(), |b, name| {
+            LandmarkMap::from_bytes(b, name, expected)
+        })
     }
 
     pub fn from_bytes(bytes: &[u8], name: &str, expected: Option<&Scheme>) -> Result<LandmarkMap> {
         let ctx = Ctx::new(name);
         let z = npz::read_npz(&ctx, bytes)?;
         let ar = Arrays { ctx: &ctx, npz: &z };
-        ar.header(FORMAT)?;
-        let scheme = npz::read_scheme(&ar, expected)?;
+        let scheme = npz::read_header_scheme(&ar, FORMAT, expected)?;
         let n = scheme.len();
         let source = ar.str0("source")?;
         if source.is_empty() {
@@ -182,10 +182,10 @@ impl LandmarkMap {
 
     /// Writes atomically, after checking that the bytes read back.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let name = path.display().to_string();
-        let b = self.to_bytes(&name)?;
-        LandmarkMap::from_bytes(&b, &name, None)?;
-        write_atomic(path, &b)
+        write_checked(
+            path.as_ref(),
+            |name| self.to_bytes(name),
+            |b, name| LandmarkMap::from_bytes(b, name, None),
+        )
     }
 }

@@ -681,6 +681,17 @@ pub(crate) fn read_scheme(
     Ok(sc)
 }
 
+/// The `format` and `version` of a scheme-carrying NPZ, then its scheme (as
+/// `read_scheme`): what every such reader checks first, in this order.
+pub(crate) fn read_header_scheme(
+    ar: &Arrays<'_>,
+    format: &str,
+    expected: Option<&crate::Scheme>,
+) -> Result<crate::Scheme> {
+    ar.header(format)?;
+    read_scheme(ar, expected)
+}
+
 /// The `format`, `version`, `scheme`, `scheme_json` members of a written NPZ.
 pub(crate) fn header_members(format: &str, scheme: &crate::Scheme) -> Vec<(&'static str, Vec<u8>)> {
     vec![

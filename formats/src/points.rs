@@ -5,8 +5,8 @@ use std::path::Path;
 
 use serde_json::{json, Map, Value};
 
-use crate::atomic::write_atomic;
-use crate::error::{idx, join, read_file, Ctx, FormatError, Result, FILE_FIELD};
+use crate::atomic::{write_atomic, write_checked};
+use crate::error::{idx, join, read_file, read_with, Ctx, FormatError, Result, FILE_FIELD};
 use crate::json::{self, describe, J};
 use crate::scheme::{scheme_from_value, scheme_to_value, Scheme};
 
@@ -119,8 +119,9 @@ impl Points {
 
     /// Reads a `mimic.points` JSON file; with `expected`, its scheme must match.
     pub fn read(path: impl AsRef<Path>, expected: Option<&Scheme>) -> Result<Points> {
-        let path = path.as_ref();
-        Points::from_bytes(&read_file(path)?, &name_of(path), expected)
+        read_with(path.as_ref(), |b, name| {
+            Points::from_bytes(b, name, expected)
+        })
     }
 
     pub fn from_bytes(bytes: &[u8], name: &str, expected: Option<&Scheme>) -> Result<Points> {
@@ -197,10 +198,11 @@ impl Points {
 
     /// Writes `mimic.points` JSON atomically, after checking it reads back.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let b = self.to_bytes();
-        Points::from_bytes(&b, &name_of(path), None)?;
-        write_atomic(path, &b)
+        write_checked(
+            path.as_ref(),
+            |_| Ok(self.to_bytes()),
+            |b, name| Points::from_bytes(b, name, None),
+        )
     }
 
     // ------------------------------------------------------------ by extension
