@@ -132,16 +132,7 @@ impl ExpressionModel {
             "weights",
             npy_bytes(&[self.weights.len()], Out::F64(&self.weights)),
         ));
-        a.push((
-            "sample_count",
-            npy_bytes(
-                &[],
-                Out::I64(&[self.sample_count.min(i64::MAX as u64) as i64]),
-            ),
-        ));
-        if let Some(ids) = &self.sample_ids {
-            a.push(("sample_ids", npy_bytes(&[ids.len()], Out::Str(ids))));
-        }
+        a.extend(npz::sample_members(self.sample_count, &self.sample_ids));
         npz::npz_bytes(name, &a)
     }
 

@@ -172,11 +172,7 @@ impl LandmarkMap {
         ));
         let w: Vec<f64> = self.weights.iter().flatten().copied().collect();
         a.push(("weights", npy_bytes(&[self.weights.len(), k], Out::F64(&w))));
-        let sc = self.sample_count.min(i64::MAX as u64) as i64;
-        a.push(("sample_count", npy_bytes(&[], Out::I64(&[sc]))));
-        if let Some(ids) = &self.sample_ids {
-            a.push(("sample_ids", npy_bytes(&[ids.len()], Out::Str(ids))));
-        }
+        a.extend(npz::sample_members(self.sample_count, &self.sample_ids));
         npz::npz_bytes(name, &a)
     }
 

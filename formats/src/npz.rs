@@ -692,6 +692,21 @@ pub(crate) fn read_header_scheme(
     read_scheme(ar, expected)
 }
 
+/// The `sample_count` member of a written NPZ, and `sample_ids` where the ids are known.
+pub(crate) fn sample_members(
+    count: u64,
+    ids: &Option<Vec<String>>,
+) -> Vec<(&'static str, Vec<u8>)> {
+    let mut m = vec![(
+        "sample_count",
+        npy_bytes(&[], Out::I64(&[count.min(i64::MAX as u64) as i64])),
+    )];
+    if let Some(ids) = ids {
+        m.push(("sample_ids", npy_bytes(&[ids.len()], Out::Str(ids))));
+    }
+    m
+}
+
 /// The `format`, `version`, `scheme`, `scheme_json` members of a written NPZ.
 pub(crate) fn header_members(format: &str, scheme: &crate::Scheme) -> Vec<(&'static str, Vec<u8>)> {
     vec![
