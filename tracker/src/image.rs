@@ -323,6 +323,7 @@ pub fn warp_rgb8_to_gray(
             && crate::cpu::has_avx2_fma()
         {
             for v in 0..oh {
+                prefetch_source_row(rgb, width, height, t, v + PREFETCH_ROWS, ow);
                 let row = &mut out.data[v * ow..(v + 1) * ow];
                 // SAFETY: avx2 and fma are present (checked above); the row function keeps
                 // every read inside `rgb` (see its bounds).
@@ -337,6 +338,50 @@ pub fn warp_rgb8_to_gray(
             *o = sample_rgb8_luma(rgb, width, height, t, u, v);
         }
     }
+}
+
+/// Output rows ahead of the one being warped whose source lines are prefetched.
+const PREFETCH_ROWS: usize = 3;
+
+/// Asks for the cache lines that output row `v` will read (its two source rows along
+/// the row's segment in the frame). The gathers' scattered loads are invisible to the
+/// hardware prefetcher, and a frame fresh from the decoder is seldom in L1/L2: without
+/// this the warp waited on memory for most of its time.
+#[inline]
+fn prefetch_source_row(
+    rgb: &[u8],
+    width: usize,
+    height: usize,
+    t: &SimilarityTransform,
+    v: usize,
+    ow: usize,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let (x0, y0) = t.apply(0.0, v as f32);
+        let (x1, y1) = t.apply(ow.saturating_sub(1) as f32, v as f32);
+        let len = (x1 - x0).hypot(y1 - y0);
+        if !len.is_finite() {
+            return;
+        }
+        // One prefetch per 16 source pixels (48 bytes) along the segment.
+        let steps = (len / 16.0).ceil() as usize + 1;
+        let stride = 3 * width;
+        for k in 0..=steps {
+            let f = k as f32 / steps as f32;
+            let x = (x0 + f * (x1 - x0)).clamp(0.0, (width - 1) as f32) as usize;
+            let y = (y0 + f * (y1 - y0)).clamp(0.0, (height - 1) as f32) as usize;
+            for yy in [y, (y + 1).min(height - 1)] {
+                let i = yy * stride + 3 * x;
+                // SAFETY: `i` < rgb.len() (x, y clamped into the frame); a prefetch never
+                // faults in any case.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(rgb.as_ptr().add(i) as *const i8) };
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (rgb, width, height, t, v, ow);
 }
 
 /// One output pixel of [`warp_rgb8_to_gray`], with clamps (the border path). The position
