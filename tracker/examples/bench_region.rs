@@ -55,7 +55,8 @@ fn main() {
             );
         }
         black_box(acc);
-        stimes.push(s.elapsed().as_secs_f64() * 1e3);
+        // 1000 calls: seconds × 1e6 is nanoseconds a call.
+        stimes.push(s.elapsed().as_secs_f64() * 1e6);
     }
     println!(
         "region {n}x{n}: transform {:.1} us, similarity {:.1} ns, jets checksum {sum:016x}",
