@@ -401,31 +401,7 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
             let threads = std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1);
-            let params = &params;
-            // All threads: one tracker per thread on its own copy of the stream.
-            let all = {
-                let t = Instant::now();
-                std::thread::scope(|s| -> CliResult {
-                    let mut handles = vec![];
-                    for _ in 0..threads {
-                        let m = m.clone();
-                        handles.push(s.spawn(move || -> CliResult {
-                            let mut tracker = make_tracker(&frames[0], pts, m, params)?;
-                            tracker.init(pts).map_err(|e| e.to_string())?;
-                            for k in 0..args.speed_frames {
-                                track(&mut tracker, &frames[k % frames.len()]);
-                            }
-                            Ok(())
-                        }));
-                    }
-                    for h in handles {
-                        h.join()
-                            .map_err(|_| "a benchmark thread panicked".to_string())??;
-                    }
-                    Ok(())
-                })?;
-                (threads * args.speed_frames) as f64 / t.elapsed().as_secs_f64()
-            };
+            let all = fps_all_threads(args, frames, pts, &m, &params, threads)?;
             let key = format!("{name}{}", if with_model { " +model" } else { "" });
             let (lat_median, lat_p99) =
                 (percentile(&latency_ms, 0.5), percentile(&latency_ms, 0.99));
@@ -448,6 +424,39 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
         }
     }
     Ok(Value::Object(out))
+}
+
+/// Frames a second with every thread busy: one tracker per thread, each on its own
+/// copy of the stream.
+fn fps_all_threads(
+    args: &BenchArgs,
+    frames: &[Frame],
+    pts: &[[f64; 2]],
+    m: &Option<ExpressionModel>,
+    params: &TrackerParams,
+    threads: usize,
+) -> CliResult<f64> {
+    let t = Instant::now();
+    std::thread::scope(|s| -> CliResult {
+        let mut handles = vec![];
+        for _ in 0..threads {
+            let m = m.clone();
+            handles.push(s.spawn(move || -> CliResult {
+                let mut tracker = make_tracker(&frames[0], pts, m, params)?;
+                tracker.init(pts).map_err(|e| e.to_string())?;
+                for k in 0..args.speed_frames {
+                    track(&mut tracker, &frames[k % frames.len()]);
+                }
+                Ok(())
+            }));
+        }
+        for h in handles {
+            h.join()
+                .map_err(|_| "a benchmark thread panicked".to_string())??;
+        }
+        Ok(())
+    })?;
+    Ok((threads * args.speed_frames) as f64 / t.elapsed().as_secs_f64())
 }
 
 // ---------------------------------------------------------------------------
