@@ -527,12 +527,7 @@ impl AutoTracker {
             p[0] += a * (f[0] - p[0]);
             p[1] += a * (f[1] - p[1]);
         }
-        if let Some(model) = self.model() {
-            if let Ok(adj) = model.adjust(&r.points, &vec![1.0; r.points.len()]) {
-                r.e = Some(adj.e);
-            }
-        }
-        r.pose = self.pose_of(&r.points);
+        self.e_and_pose_from_points(r);
     }
 
     /// Where the fit looks to verify the jets: where it last saw the face, not
@@ -679,13 +674,19 @@ impl AutoTracker {
             detected: true,
             ..FrameResult::default()
         };
+        self.e_and_pose_from_points(&mut r);
+        r
+    }
+
+    /// A result's e and pose from its points (where the points are not the jets'
+    /// own, whose e and pose the tracker made).
+    fn e_and_pose_from_points(&self, r: &mut FrameResult) {
         if let Some(model) = self.model() {
-            if let Ok(a) = model.adjust(points, &vec![1.0; n]) {
+            if let Ok(a) = model.adjust(&r.points, &vec![1.0; r.points.len()]) {
                 r.e = Some(a.e);
             }
         }
-        r.pose = self.pose_of(points);
-        r
+        r.pose = self.pose_of(&r.points);
     }
 
     /// The image → region pose of a shape (the same frame the jets' poses are in).
