@@ -18,31 +18,12 @@ functions on numpy arrays, by topic:
 
 from .align import Similarity, apply_similarity, compose_similarity, invert_similarity, similarity_align
 from .character import Imitation, build_character, character_shape, mode_inconsistency
-from .classify import (
-    ExpressionClassifier,
-    classifier_from_dict,
-    classifier_to_dict,
-    cross_validate,
-    fit_classifier,
-    predict,
-    read_labels,
-    stratified_folds,
-)
+from .classify import *  # noqa: F403 (re-exported: classify.__all__)
+from .classify import __all__ as _CLASSIFY_ALL
 from .errors import ModelerError
 from .mesh3d import decimate_mesh, find_targets, load_mesh, load_targets, mesh_view, prefill_mesh
-from .pca import (
-    ExpressionModel,
-    align_to_model,
-    build_model,
-    choose_modes,
-    clamp,
-    fit,
-    mahalanobis,
-    pca,
-    project,
-    reconstruct,
-    reconstruction_error,
-)
+from .pca import *  # noqa: F403 (re-exported: pca.__all__)
+from .pca import __all__ as _PCA_ALL
 from .prefill import Correspondence, prefill_sketches, read_correspondence, remove_pose, resolve_correspondence
 from .procrustes import generalized_procrustes, to_model_frame
 from .render import pose_transforms, render_shape, render_sheet, render_track, track_shapes
@@ -57,17 +38,7 @@ __all__ = [
     "compose_similarity",
     "generalized_procrustes",
     "to_model_frame",
-    "ExpressionModel",
-    "pca",
-    "choose_modes",
-    "project",
-    "clamp",
-    "reconstruct",
-    "mahalanobis",
-    "reconstruction_error",
-    "build_model",
-    "align_to_model",
-    "fit",
+    *_PCA_ALL,
     "Imitation",
     "build_character",
     "character_shape",
@@ -91,12 +62,5 @@ __all__ = [
     "render_shape",
     "render_sheet",
     "render_track",
-    "ExpressionClassifier",
-    "fit_classifier",
-    "predict",
-    "stratified_folds",
-    "cross_validate",
-    "classifier_to_dict",
-    "classifier_from_dict",
-    "read_labels",
+    *_CLASSIFY_ALL,
 ]
