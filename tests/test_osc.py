@@ -4,13 +4,13 @@ by type, and value by value against the track CSV of the same run; and tracking
 that does not wait for a receiver that is not there."""
 
 import json
+import re
 import socket
 import subprocess
 import threading
 import time
 from pathlib import Path
 
-import cv2
 import mimic_tracker as mt
 import numpy as np
 import pytest
@@ -21,21 +21,23 @@ from pythonosc.osc_server import ThreadingOSCUDPServer
 from pythonosc.parsing.osc_types import get_string
 
 # The fixtures and helpers of the Python module's tests: the same synthetic face
-# sequence, its enrollment, and the tracker binary.
-from test_python_module import CHARACTER, MODEL, enrollment, moving_face, tracker_binary  # noqa: F401
+# sequence (and its frames on disk), its enrollment, and the tracker binary.
+from test_python_module import CHARACTER, MODEL, enrollment, moving_face, tracker_binary, write_frames  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
 FRAMES = 8
-GESTURES = [
-    ("/gesture/mouth/width", 48, 54),
-    ("/gesture/mouth/height", 62, 66),
-    ("/gesture/eyebrow/left", 38, 20),
-    ("/gesture/eyebrow/right", 43, 23),
-    ("/gesture/eye/left", 38, 41),
-    ("/gesture/eye/right", 43, 46),
-    ("/gesture/jaw", 33, 8),
-    ("/gesture/nostrils", 31, 35),
-]
+
+
+def spec_gestures():
+    """FaceOSC's gestures as the SPEC's table of the OSC output gives them, in
+    its order: (address, i, j) for each row `|Pi − Pj| / scale`."""
+    text = (ROOT / "formats" / "SPEC.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| `(/gesture/[a-z/]+)` \| `f` \| \\\|P(\d+) − P(\d+)\\\| / scale \|$", text, re.MULTILINE)
+    assert len(rows) == 8, rows
+    return [(address, int(i), int(j)) for address, i, j in rows]
+
+
+GESTURES = spec_gestures()
 
 
 class Recorder(Dispatcher):
@@ -81,13 +83,6 @@ def receive(run, port=0, expect=FRAMES):
         server.shutdown()
         server.server_close()
     return recorder.datagrams, result
-
-
-def write_frames(folder, count):
-    folder.mkdir()
-    for k in range(count):
-        cv2.imwrite(str(folder / f"{k:04d}.png"), moving_face(k)[0][:, :, ::-1])
-    return folder
 
 
 def track(frames, enrolled, *extra):

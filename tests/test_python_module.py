@@ -153,35 +153,34 @@ def tracker_binary():
     return max(built, key=lambda p: p.stat().st_mtime)
 
 
-def test_render_matches_the_tracker_binarys_video_out(tmp_path, enrollment):
+def write_frames(folder, count):
+    """`count` frames of the moving face as PNG files 0000.png, 0001.png, ... in a new `folder`."""
     import cv2
 
-    frames = tmp_path / "frames"
-    frames.mkdir()
-    for k in range(6):
-        cv2.imwrite(str(frames / f"{k:04d}.png"), moving_face(k)[0][:, :, ::-1])
-    video = tmp_path / "side.y4m"
+    folder.mkdir()
+    for k in range(count):
+        cv2.imwrite(str(folder / f"{k:04d}.png"), moving_face(k)[0][:, :, ::-1])
+    return folder
+
+
+def track_frames(frames, enrollment, *extra):
+    """`tracker track FRAMES` with the enrollment and the default model, no fit, quiet, `extra` arguments too;
+    it must succeed."""
     run = subprocess.run(
-        [
-            str(tracker_binary()),
-            "track",
-            str(frames),
-            "--enrollment",
-            str(enrollment),
-            "--no-fit",
-            "--model",
-            str(MODEL),
-            "--character",
-            str(CHARACTER),
-            "--video-out",
-            str(video),
-            "-q",
-        ],
+        [str(tracker_binary()), "track", str(frames), "--enrollment", str(enrollment), "--no-fit"]
+        + ["--model", str(MODEL), *map(str, extra), "-q"],
         capture_output=True,
         text=True,
         check=False,
     )
     assert run.returncode == 0, run.stderr
+
+
+def test_render_matches_the_tracker_binarys_video_out(tmp_path, enrollment):
+    import cv2
+
+    video = tmp_path / "side.y4m"
+    track_frames(write_frames(tmp_path / "frames", 6), enrollment, "--character", CHARACTER, "--video-out", video)
     tracker = mt.Tracker.from_files(enrollment, MODEL, fit=False)
     character = mt.Character.from_file(CHARACTER, MODEL)
     cap = cv2.VideoCapture(str(video))
@@ -209,30 +208,8 @@ def test_modeler_render_draws_a_track_as_the_live_tracker_does(tmp_path, enrollm
 
     from modeler.cli import main
 
-    frames = tmp_path / "frames"
-    frames.mkdir()
-    for k in range(5):
-        cv2.imwrite(str(frames / f"{k:04d}.png"), moving_face(k)[0][:, :, ::-1])
     track = tmp_path / "t.csv"
-    run = subprocess.run(
-        [
-            str(tracker_binary()),
-            "track",
-            str(frames),
-            "--enrollment",
-            str(enrollment),
-            "--no-fit",
-            "--model",
-            str(MODEL),
-            "-o",
-            str(track),
-            "-q",
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert run.returncode == 0, run.stderr
+    track_frames(write_frames(tmp_path / "frames", 5), enrollment, "-o", track)
     rc = main(["render", str(CHARACTER), "--track", str(track), "--model", str(MODEL), "-o", str(tmp_path / "drawn")])
     assert rc == 0
     drawn = sorted((tmp_path / "drawn").glob("*.png"))
@@ -262,19 +239,9 @@ def test_a_3d_character_is_one_picture_in_the_binary_the_module_and_the_modeler(
         main(["character3d", str(tmp_path / "head.obj"), "--model", str(MODEL), "--canvas", "256x256", "-o", str(c3)])
         == 0
     )
-    frames = tmp_path / "frames"
-    frames.mkdir()
-    for k in range(5):
-        cv2.imwrite(str(frames / f"{k:04d}.png"), moving_face(k)[0][:, :, ::-1])
     video, track = tmp_path / "side.y4m", tmp_path / "t.csv"
-    run = subprocess.run(
-        [str(tracker_binary()), "track", str(frames), "--enrollment", str(enrollment), "--no-fit"]
-        + ["--model", str(MODEL), "--character", str(c3), "--video-out", str(video), "-o", str(track), "-q"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert run.returncode == 0, run.stderr
+    frames = write_frames(tmp_path / "frames", 5)
+    track_frames(frames, enrollment, "--character", c3, "--video-out", video, "-o", track)
     assert main(["render", str(c3), "--track", str(track), "--model", str(MODEL), "-o", str(tmp_path / "drawn")]) == 0
     drawn = sorted((tmp_path / "drawn").glob("*.png"))
     assert len(drawn) == 5
@@ -327,14 +294,7 @@ def test_the_default_head_imitates_and_animates_to_gltf(tmp_path, enrollment):
     # The mouth opens and closes in the sequence: the head's picture changes.
     assert max(np.mean(np.abs(d - drawn[0])) for d in drawn[1:]) > 0.5
     track = tmp_path / "t.csv"
-    run = subprocess.run(
-        [str(tracker_binary()), "track", str(frames), "--enrollment", str(enrollment), "--no-fit"]
-        + ["--model", str(MODEL), "-o", str(track), "-q"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert run.returncode == 0, run.stderr
+    track_frames(frames, enrollment, "-o", track)
     assert main(["render", str(head), "--track", str(track), "--model", str(MODEL), "-o", str(tmp_path / "a.glb")]) == 0
     scene = trimesh.load(str(tmp_path / "a.glb"))
     geoms = list(scene.geometry.values()) if hasattr(scene, "geometry") else [scene]
