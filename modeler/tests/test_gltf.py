@@ -10,7 +10,7 @@ import pygltflib
 import pytest
 
 from modeler.cli import main
-from modeler.gltf import _accessor, _buffers
+from modeler.gltf import _accessor, _Blob, _buffers
 from modeler.render import pose_transforms, track_shapes
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -43,20 +43,8 @@ def write_head(path, v, f, targets, names=None, node=None, sparse=(), split=Fals
     A name ending in .gltf: JSON with the buffer beside it (NAME.bin).
     `split`: two primitives (two materials), each with all the vertices."""
     g = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0"))
-    blob = bytearray()
-
-    def add(arr, ctype, atype, bounds=False, count=None):
-        arr = np.ascontiguousarray(arr, dtype=np.float32 if ctype == 5126 else np.uint32)
-        while len(blob) % 4:
-            blob.append(0)
-        g.bufferViews.append(pygltflib.BufferView(buffer=0, byteOffset=len(blob), byteLength=arr.nbytes))
-        blob.extend(arr.tobytes())
-        rows = arr.reshape(len(arr), -1)
-        a = pygltflib.Accessor(bufferView=len(g.bufferViews) - 1, componentType=ctype, count=len(rows), type=atype)
-        if bounds:
-            a.min, a.max = rows.min(0).tolist(), rows.max(0).tolist()
-        g.accessors.append(a)
-        return len(g.accessors) - 1
+    blob = _Blob(g)
+    add = blob.add
 
     def add_sparse(d):
         nz = np.flatnonzero(np.any(d != 0, axis=1))
@@ -96,12 +84,12 @@ def write_head(path, v, f, targets, names=None, node=None, sparse=(), split=Fals
     g.scene = 0
     if str(path).endswith(".gltf"):
         bin_path = Path(path).with_suffix(".bin")
-        bin_path.write_bytes(bytes(blob))
-        g.buffers.append(pygltflib.Buffer(byteLength=len(blob), uri=bin_path.name))
+        bin_path.write_bytes(bytes(blob.data))
+        g.buffers.append(pygltflib.Buffer(byteLength=len(blob.data), uri=bin_path.name))
         g.save_json(str(path))
         return
-    g.buffers.append(pygltflib.Buffer(byteLength=len(blob)))
-    g.set_binary_blob(bytes(blob))
+    g.buffers.append(pygltflib.Buffer(byteLength=len(blob.data)))
+    g.set_binary_blob(bytes(blob.data))
     g.save_binary(str(path))
 
 

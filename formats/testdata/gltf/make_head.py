@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import pygltflib
 
+from modeler.gltf import _Blob  # the modeler's glTF buffer writer (accessors and views in order)
+
 HERE = Path(__file__).parent
 M = 10
 
@@ -48,21 +50,11 @@ def main():
         return np.array(out, dtype=np.uint32)
 
     g = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0", generator="mimic formats/testdata/gltf/make_head.py"))
-    blob = bytearray()
+    blob = _Blob(g)
 
     def add(arr, ctype, atype):
-        arr = np.ascontiguousarray(arr, dtype=np.float32 if ctype == 5126 else np.uint32)
-        while len(blob) % 4:
-            blob.append(0)
-        g.bufferViews.append(pygltflib.BufferView(buffer=0, byteOffset=len(blob), byteLength=arr.nbytes))
-        blob.extend(arr.tobytes())
-        rows_ = arr.reshape(len(arr), -1)
-        acc = pygltflib.Accessor(bufferView=len(g.bufferViews) - 1, componentType=ctype, count=len(rows_), type=atype)
-        if ctype == 5126 and atype == "VEC3":
-            acc.min = [float(x) for x in rows_.min(axis=0)]
-            acc.max = [float(x) for x in rows_.max(axis=0)]
-        g.accessors.append(acc)
-        return len(g.accessors) - 1
+        # Every float VEC3 accessor with its min and max.
+        return blob.add(arr, ctype, atype, bounds=ctype == 5126 and atype == "VEC3")
 
     prims = []
     for r in rows:
@@ -105,8 +97,8 @@ def main():
     g.nodes.append(pygltflib.Node(name="mesh", mesh=0, rotation=[float(x) for x in rot]))
     g.scenes.append(pygltflib.Scene(nodes=[0]))
     g.scene = 0
-    g.buffers.append(pygltflib.Buffer(byteLength=len(blob)))
-    g.set_binary_blob(bytes(blob))
+    g.buffers.append(pygltflib.Buffer(byteLength=len(blob.data)))
+    g.set_binary_blob(bytes(blob.data))
     out = HERE / "head.glb"
     g.save_binary(str(out))
     subprocess.run(
