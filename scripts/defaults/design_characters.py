@@ -61,16 +61,21 @@ def character(name, landmarks, strokes):
     )
 
 
-def boy(names, p):
+def line_names(scheme):
+    """The scheme's lines (the polylines its points are drawn along) by point name."""
+    return [[scheme.points[i].name for i in line.points] for line in scheme.lines]
+
+
+def boy(names, p, lines):
     """The boy: the 38 face points (under their own names, so that prefill
     pairs them with the face's) and the parts the face model has no points for,
     placed relative to them in units of the outer-eye distance so that they
-    scale with the face."""
+    scale with the face; his face drawn along the scheme's `lines`."""
     eye = np.linalg.norm(p["eye_l_outer"] - p["eye_r_outer"])
     lm = [(n, p[n]) for n in names]
     # The landmark order is the file's, which the strokes index: keep it.
     lm += boy_head_top(names, p, eye) + boy_ears(p, eye) + boy_pupils(p, eye) + boy_neck(p, eye)
-    return character("boy", lm, boy_strokes())
+    return character("boy", lm, boy_strokes(lines))
 
 
 def boy_head_top(names, p, eye):
@@ -136,10 +141,11 @@ def boy_neck(p, eye):
     ]
 
 
-def boy_strokes():
+def boy_strokes(lines):
     """The boy's strokes by landmark name, drawn in this order: what is behind
-    (neck, ears) first, so that the filled face and hair cover their ends."""
-    contour = ["contour_r1", "contour_r2", "contour_r3", "chin", "contour_l3", "contour_l2", "contour_l1"]
+    (neck, ears) first, so that the filled face and hair cover their ends. The
+    face's parts follow paper38's lines (by name): contour, brows, eyes, nose, lips."""
+    contour, brow_r, brow_l, eye_r, eye_l, bridge, nostrils, lips, mouth = lines
     strokes = [
         {"points": ["neck_r_0", "neck_r_1"], "width": 3},
         {"points": ["neck_l_0", "neck_l_1"], "width": 3},
@@ -158,57 +164,24 @@ def boy_strokes():
             "color": HAIR,
             "width": 2,
         },
-        {
-            "points": ["eye_r_outer", "eye_r_upper", "eye_r_inner", "eye_r_lower"],
-            "closed": True,
-            "fill": "#ffffff",
-            "width": 2.5,
-        },
-        {
-            "points": ["eye_l_inner", "eye_l_upper", "eye_l_outer", "eye_l_lower"],
-            "closed": True,
-            "fill": "#ffffff",
-            "width": 2.5,
-        },
-        {
-            "points": [f"iris_r_{k}" for k in range(6)],
-            "closed": True,
-            "fill": "#3b2a20",
-            "color": "#3b2a20",
-            "width": 1,
-        },
-        {
-            "points": [f"iris_l_{k}" for k in range(6)],
-            "closed": True,
-            "fill": "#3b2a20",
-            "color": "#3b2a20",
-            "width": 1,
-        },
-        {"points": ["brow_r_outer", "brow_r_mid", "brow_r_inner"], "width": 7, "color": HAIR},
-        {"points": ["brow_l_inner", "brow_l_mid", "brow_l_outer"], "width": 7, "color": HAIR},
-        {"points": ["nose_bridge", "nose_tip", "nose_base"], "width": 2.5},
-        {"points": ["nostril_r", "nose_base", "nostril_l"], "width": 2.5},
-        {
-            "points": [
-                "mouth_r_corner",
-                "lip_upper_r",
-                "lip_upper_mid",
-                "lip_upper_l",
-                "mouth_l_corner",
-                "lip_lower_l",
-                "lip_lower_mid",
-                "lip_lower_r",
-            ],
-            "closed": True,
-            "fill": "#c8553d",
-            "width": 2.5,
-        },
-        {
-            "points": ["mouth_r_corner", "lip_inner_upper", "mouth_l_corner", "lip_inner_lower"],
-            "closed": True,
-            "fill": "#5a1a14",
-            "width": 1.5,
-        },
+        {"points": eye_r, "closed": True, "fill": "#ffffff", "width": 2.5},
+        {"points": eye_l, "closed": True, "fill": "#ffffff", "width": 2.5},
+        *(
+            {
+                "points": [f"iris_{side}_{k}" for k in range(6)],
+                "closed": True,
+                "fill": "#3b2a20",
+                "color": "#3b2a20",
+                "width": 1,
+            }
+            for side in "rl"
+        ),
+        {"points": brow_r, "width": 7, "color": HAIR},
+        {"points": brow_l, "width": 7, "color": HAIR},
+        {"points": bridge, "width": 2.5},
+        {"points": nostrils, "width": 2.5},
+        {"points": lips, "closed": True, "fill": "#c8553d", "width": 2.5},
+        {"points": mouth, "closed": True, "fill": "#5a1a14", "width": 1.5},
     ]
     return strokes
 
@@ -301,7 +274,7 @@ def main(model_path, out_dir):
     names, p, _ = face_points(model)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    mf.write_character(out / "boy_mean.json", boy(names, p))
+    mf.write_character(out / "boy_mean.json", boy(names, p, line_names(model.scheme)))
     c, corr = cat(p)
     mf.write_character(out / "cat_mean.json", c)
     (out / "cat_correspondence.json").write_text(json.dumps(corr, indent=1) + "\n")
