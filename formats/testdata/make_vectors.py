@@ -350,6 +350,23 @@ def jload(name):
     return json.loads((VALID / name).read_text())
 
 
+def joined(lines: list[str]) -> str:
+    """The text of `lines`, a newline after each."""
+    return "\n".join(lines) + "\n"
+
+
+def with_line(lines: list[str], row: int, line: str) -> str:
+    """The text of `lines` with line `row` replaced by `line`."""
+    return joined(lines[:row] + [line] + lines[row + 1 :])
+
+
+def with_cell(lines: list[str], row: int, col: int, value: str) -> str:
+    """CSV text: `lines` with cell `col` of line `row` replaced by `value`."""
+    cells = lines[row].split(",")
+    cells[col] = value
+    return with_line(lines, row, ",".join(cells))
+
+
 def npz_arrays(name) -> dict:
     with np.load(VALID / name) as z:
         return {k: z[k] for k in z.files}
@@ -363,6 +380,15 @@ def npz_with(name, **changes) -> bytes:
         else:
             arrs[k] = val
     return C.npz_bytes(arrs, allow_pickle=True)
+
+
+def npz_cases(kind: str, valid: str):
+    """bad() for vectors of `kind` that are VALID/`valid` with some arrays changed (None: removed)."""
+
+    def case(name: str, field: str, why: str, **changes) -> None:
+        bad(name, kind, field, why, npz_with(valid, **changes))
+
+    return case
 
 
 def packet_with(data: bytes, fix_crc: bool = True, **fields) -> bytes:
@@ -432,17 +458,11 @@ def make_invalid(v: dict) -> None:
         "pts",
         "points[67]",
         "n_points 68 but 67 point lines: '}' where point 67 should be",
-        "\n".join(lines[:-2] + lines[-1:]) + "\n",
+        joined(lines[:-2] + lines[-1:]),
     )
-    l2 = list(lines)
-    l2[8] = "12.5 abc"
-    bad("pts_bad_number.pts", "pts", "points[5]", "a coordinate that is not a number", "\n".join(l2) + "\n")
-    l3 = list(lines)
-    l3[5] = "nan 17"
-    bad("pts_nan.pts", "pts", "points[2]", "NaN coordinate", "\n".join(l3) + "\n")
-    l4 = list(lines)
-    l4[0] = "version: 2"
-    bad("pts_version.pts", "pts", "version", "version 2", "\n".join(l4) + "\n")
+    bad("pts_bad_number.pts", "pts", "points[5]", "a coordinate that is not a number", with_line(lines, 8, "12.5 abc"))
+    bad("pts_nan.pts", "pts", "points[2]", "NaN coordinate", with_line(lines, 5, "nan 17"))
+    bad("pts_version.pts", "pts", "version", "version 2", with_line(lines, 0, "version: 2"))
 
     # ---- ljson
     d = jload("face38.ljson")
@@ -453,60 +473,29 @@ def make_invalid(v: dict) -> None:
     bad("ljson_point_dims.ljson", "ljson", "landmarks.points", "a 3D point", d)
 
     # ---- enrollment
-    bad(
+    enr_npz = npz_cases("enrollment", "enrollment_tiny6.npz")
+    enr_npz(
         "enrollment_wrong_format.npz",
-        "enrollment",
         "format",
         "format name of the expression model",
-        npz_with("enrollment_tiny6.npz", format=C.u0("mimic.expression_model")),
+        format=C.u0("mimic.expression_model"),
     )
     arrs = npz_arrays("enrollment_tiny6.npz")
-    bad(
+    enr_npz(
         "enrollment_jets_dtype.npz",
-        "enrollment",
         "jets",
         "jets complex128 instead of complex64",
-        npz_with("enrollment_tiny6.npz", jets=arrs["jets"].astype(np.complex128)),
+        jets=arrs["jets"].astype(np.complex128),
     )
-    bad(
-        "enrollment_points_shape.npz",
-        "enrollment",
-        "points",
-        "points (2, 5, 2) for 6 points",
-        npz_with("enrollment_tiny6.npz", points=arrs["points"][:, :5]),
-    )
+    enr_npz("enrollment_points_shape.npz", "points", "points (2, 5, 2) for 6 points", points=arrs["points"][:, :5])
     j = arrs["jets"].copy()
     j[1, 4] = 0
-    bad(
-        "enrollment_zero_jet.npz",
-        "enrollment",
-        "jets",
-        "a jet with zero norm",
-        npz_with("enrollment_tiny6.npz", jets=j),
-    )
-    bad(
-        "enrollment_jet_scale.npz",
-        "enrollment",
-        "jet_scale",
-        "jet_scale 0",
-        npz_with("enrollment_tiny6.npz", jet_scale=np.array([1.0, 0.0])),
-    )
-    bad(
-        "enrollment_scheme_name.npz",
-        "enrollment",
-        "scheme",
-        "scheme says paper38, scheme_json is tiny6",
-        npz_with("enrollment_tiny6.npz", scheme=C.u0("paper38")),
-    )
+    enr_npz("enrollment_zero_jet.npz", "jets", "a jet with zero norm", jets=j)
+    enr_npz("enrollment_jet_scale.npz", "jet_scale", "jet_scale 0", jet_scale=np.array([1.0, 0.0]))
+    enr_npz("enrollment_scheme_name.npz", "scheme", "scheme says paper38, scheme_json is tiny6", scheme=C.u0("paper38"))
     raw = (VALID / "enrollment_tiny6.npz").read_bytes()
     bad("enrollment_truncated.npz", "enrollment", "(file)", "archive cut in half", raw[: len(raw) // 2])
-    bad(
-        "enrollment_version_float.npz",
-        "enrollment",
-        "version",
-        "version is a float64 array",
-        npz_with("enrollment_tiny6.npz", version=np.array(1.0)),
-    )
+    enr_npz("enrollment_version_float.npz", "version", "version is a float64 array", version=np.array(1.0))
 
     # ---- samples
     d = jload("samples_paper38.json")
@@ -534,66 +523,32 @@ def make_invalid(v: dict) -> None:
     )
 
     # ---- expression model
+    model_npz = npz_cases("model", "model_tiny6.npz")
     arrs = npz_arrays("model_tiny6.npz")
-    bad(
-        "model_eigenvalues_shape.npz",
-        "model",
-        "eigenvalues",
-        "1 eigenvalue for m = 2",
-        npz_with("model_tiny6.npz", eigenvalues=arrs["eigenvalues"][:1]),
+    model_npz(
+        "model_eigenvalues_shape.npz", "eigenvalues", "1 eigenvalue for m = 2", eigenvalues=arrs["eigenvalues"][:1]
     )
     ee = arrs["eigen_expressions"].copy()
     ee[1] = (ee[0] + ee[1]) / np.sqrt(2)
-    bad(
-        "model_not_orthogonal.npz",
-        "model",
-        "eigen_expressions",
-        "modes 0 and 1 are not orthogonal",
-        npz_with("model_tiny6.npz", eigen_expressions=ee),
-    )
+    model_npz("model_not_orthogonal.npz", "eigen_expressions", "modes 0 and 1 are not orthogonal", eigen_expressions=ee)
     ee = arrs["eigen_expressions"].copy()
     ee[0] *= 2
-    bad(
-        "model_not_unit.npz",
-        "model",
-        "eigen_expressions",
-        "mode 0 has norm 2",
-        npz_with("model_tiny6.npz", eigen_expressions=ee),
-    )
+    model_npz("model_not_unit.npz", "eigen_expressions", "mode 0 has norm 2", eigen_expressions=ee)
     ev = arrs["eigenvalues"][::-1].copy()
     ea = arrs["eigenvalues_all"].copy()
     ea[:2] = ev
-    bad(
-        "model_increasing.npz",
-        "model",
-        "eigenvalues",
-        "eigenvalues increase",
-        npz_with("model_tiny6.npz", eigenvalues=ev, eigenvalues_all=ea),
-    )
-    bad(
-        "model_variance.npz",
-        "model",
-        "variance_explained",
-        "variance_explained 1.5",
-        npz_with("model_tiny6.npz", variance_explained=np.array(1.5)),
-    )
+    model_npz("model_increasing.npz", "eigenvalues", "eigenvalues increase", eigenvalues=ev, eigenvalues_all=ea)
+    model_npz("model_variance.npz", "variance_explained", "variance_explained 1.5", variance_explained=np.array(1.5))
     mean = arrs["mean"].copy()
     mean[5, 1] = np.nan
-    bad("model_nan_mean.npz", "model", "mean", "NaN in the mean", npz_with("model_tiny6.npz", mean=mean))
-    bad(
-        "model_version.npz",
-        "model",
-        "version",
-        "version 2",
-        npz_with("model_tiny6.npz", version=np.array(2, dtype=np.int64)),
-    )
-    bad("model_missing_weights.npz", "model", "weights", "no weights array", npz_with("model_tiny6.npz", weights=None))
-    bad(
+    model_npz("model_nan_mean.npz", "mean", "NaN in the mean", mean=mean)
+    model_npz("model_version.npz", "version", "version 2", version=np.array(2, dtype=np.int64))
+    model_npz("model_missing_weights.npz", "weights", "no weights array", weights=None)
+    model_npz(
         "model_pickled.npz",
-        "model",
         "weights",
         "weights is a pickled object array",
-        npz_with("model_tiny6.npz", weights=np.array([{"w": 1}, None], dtype=object)),
+        weights=np.array([{"w": 1}, None], dtype=object),
     )
     bad(
         "model_scheme_mismatch.npz",
@@ -606,38 +561,22 @@ def make_invalid(v: dict) -> None:
     bad("model_not_npz.npz", "model", "(file)", "a JSON file named .npz", (VALID / "samples_paper38.json").read_bytes())
 
     # ---- landmark map
+    map_npz = npz_cases("landmark_map", "landmark_map_tiny6.npz")
     arrs = npz_arrays("landmark_map_tiny6.npz")
     w = arrs["weights"].copy()
     w[2, 2] = 0.4
-    bad(
-        "landmark_map_weights_sum.npz",
-        "landmark_map",
-        "weights[2]",
-        "row 2 of weights sums to 0.9",
-        npz_with("landmark_map_tiny6.npz", weights=w),
-    )
+    map_npz("landmark_map_weights_sum.npz", "weights[2]", "row 2 of weights sums to 0.9", weights=w)
     ix = arrs["indices"].copy()
     ix[4, 1] = 10
-    bad(
-        "landmark_map_index_range.npz",
-        "landmark_map",
-        "indices[4][1]",
-        "vertex index 10 of a 10-vertex source",
-        npz_with("landmark_map_tiny6.npz", indices=ix),
+    map_npz("landmark_map_index_range.npz", "indices[4][1]", "vertex index 10 of a 10-vertex source", indices=ix)
+    map_npz(
+        "landmark_map_shape_mismatch.npz", "weights", "weights (6, 2) for indices (6, 3)", weights=np.full((6, 2), 0.5)
     )
-    bad(
-        "landmark_map_shape_mismatch.npz",
-        "landmark_map",
-        "weights",
-        "weights (6, 2) for indices (6, 3)",
-        npz_with("landmark_map_tiny6.npz", weights=np.full((6, 2), 0.5)),
-    )
-    bad(
+    map_npz(
         "landmark_map_wrong_format.npz",
-        "landmark_map",
         "format",
         "format name of the expression model",
-        npz_with("landmark_map_tiny6.npz", format=C.u0("mimic.expression_model")),
+        format=C.u0("mimic.expression_model"),
     )
 
     # ---- character
@@ -671,24 +610,13 @@ def make_invalid(v: dict) -> None:
     d = jload("character_edited.json")
     d["sketches"][1]["edited"] = "yes"
     bad("character_edited_type.json", "character", "sketches[1].edited", "edited is not a bool", d)
-    d = jload("character_edited.json")
-    d["correspondence"]["pairs"][1][0] = "tail"
-    bad(
-        "character_correspondence_unknown.json",
-        "character",
-        "correspondence.pairs[1][0]",
-        "a tie of a landmark the character does not have",
-        d,
-    )
-    d = jload("character_edited.json")
-    d["correspondence"]["pairs"][2][0] = "eye_r"
-    bad(
-        "character_correspondence_twice.json",
-        "character",
-        "correspondence.pairs[2][0]",
-        "landmark eye_r tied twice",
-        d,
-    )
+    for i, landmark, name, why in (
+        (1, "tail", "unknown", "a tie of a landmark the character does not have"),
+        (2, "eye_r", "twice", "landmark eye_r tied twice"),
+    ):
+        d = jload("character_edited.json")
+        d["correspondence"]["pairs"][i][0] = landmark
+        bad(f"character_correspondence_{name}.json", "character", f"correspondence.pairs[{i}][0]", why, d)
     d = jload("character_edited.json")
     d["correspondence"]["pairs"][0] = ["eye_r", "eye_r_outer", "x"]
     bad("character_correspondence_pair.json", "character", "correspondence.pairs[0]", "a pair of three names", d)
@@ -707,40 +635,16 @@ def make_invalid(v: dict) -> None:
         text.replace("format=mimic.track", "format=mimic.points", 1),
     )
     bad("track_version.csv", "track", "version", "version=2", text.replace("version=1", "version=2", 1))
-    cells = tl[3].split(",")
-    cells[4 + 2] = ""
-    bad(
-        "track_empty_in_success.csv",
-        "track",
-        "x_2",
-        "an empty x_2 in a success = 1 row",
-        "\n".join(tl[:3] + [",".join(cells)] + tl[4:]) + "\n",
-    )
-    cells = tl[2].split(",")
-    cells[4 + 38] = "nan"
-    bad("track_nan.csv", "track", "y_0", "a nan cell", "\n".join(tl[:2] + [",".join(cells)] + tl[3:]) + "\n")
+    bad("track_empty_in_success.csv", "track", "x_2", "an empty x_2 in a success = 1 row", with_cell(tl, 3, 4 + 2, ""))
+    bad("track_nan.csv", "track", "y_0", "a nan cell", with_cell(tl, 2, 4 + 38, "nan"))
     hdr = tl[1].split(",")
     k = hdr.index("e_3")
     drop = lambda line: ",".join(c for j, c in enumerate(line.split(",")) if j != k)  # noqa: E731
-    bad(
-        "track_missing_e.csv",
-        "track",
-        "e_3",
-        "m=3 but no e_3 column",
-        "\n".join(tl[:1] + [drop(l) for l in tl[1:]]) + "\n",
-    )
+    bad("track_missing_e.csv", "track", "e_3", "m=3 but no e_3 column", joined(tl[:1] + [drop(l) for l in tl[1:]]))
     rows = tl[2:]
     rows[1], rows[2] = rows[2], rows[1]
-    bad("track_frame_order.csv", "track", "frame", "frames 0, 2, 1", "\n".join(tl[:2] + rows) + "\n")
-    cells = tl[2].split(",")
-    cells[2] = "1.5"
-    bad(
-        "track_confidence.csv",
-        "track",
-        "confidence",
-        "confidence 1.5",
-        "\n".join(tl[:2] + [",".join(cells)] + tl[3:]) + "\n",
-    )
+    bad("track_frame_order.csv", "track", "frame", "frames 0, 2, 1", joined(tl[:2] + rows))
+    bad("track_confidence.csv", "track", "confidence", "confidence 1.5", with_cell(tl, 2, 2, "1.5"))
     bad("track_missing_n.csv", "track", "n", "no n= in the first line", text.replace(" n=38", "", 1))
 
     # ---- packet
@@ -765,25 +669,9 @@ def make_invalid(v: dict) -> None:
     # ---- ref68
     text = (VALID / "small.ref68.csv").read_text()
     rl = text.splitlines()
-    bad(
-        "ref68_header.csv",
-        "ref68",
-        "header",
-        "header stops at y66",
-        ",".join(rl[0].split(",")[:-1]) + "\n" + "\n".join(rl[1:]) + "\n",
-    )
-    cells = rl[1].split(",")
-    cells[2 + 10] = ""
-    bad(
-        "ref68_empty_when_found.csv",
-        "ref68",
-        "x5",
-        "found = 1 with an empty x5",
-        "\n".join(rl[:1] + [",".join(cells)] + rl[2:]) + "\n",
-    )
-    cells = rl[3].split(",")
-    cells[1] = "2"
-    bad("ref68_found.csv", "ref68", "found", "found = 2", "\n".join(rl[:3] + [",".join(cells)]) + "\n")
+    bad("ref68_header.csv", "ref68", "header", "header stops at y66", with_line(rl, 0, rl[0].rsplit(",", 1)[0]))
+    bad("ref68_empty_when_found.csv", "ref68", "x5", "found = 1 with an empty x5", with_cell(rl, 1, 2 + 10, ""))
+    bad("ref68_found.csv", "ref68", "found", "found = 2", with_cell(rl, 3, 1, "2"))
 
 
 def main() -> None:
