@@ -16,14 +16,21 @@ from . import _cmd_character, _cmd_face, _cmd_model, _cmd_svg, _formats
 from .errors import ModelerError
 
 
-def _add_build(sub):
-    """`modeler build`: samples -> expression model (`_cmd_model.cmd_build`)."""
-    b = sub.add_parser(
-        "build",
-        help="build an expression model from samples",
-        description="Align the samples to their mean, run PCA and keep the "
-        "modes that hold --variance of the total (or --modes).",
-    )
+def _output(parser, metavar):
+    """The required ``-o/--output`` of a subcommand."""
+    parser.add_argument("-o", "--output", required=True, metavar=metavar)
+
+
+def _model(parser):
+    """The required ``--model MODEL.npz`` (the face's expression model) of a subcommand."""
+    parser.add_argument("--model", required=True, metavar="MODEL.npz")
+
+
+def _args_build(b):
+    """build an expression model from samples
+
+    Align the samples to their mean, run PCA and keep the modes that hold --variance of the total (or --modes).
+    """
     b.add_argument(
         "inputs",
         nargs="+",
@@ -49,38 +56,32 @@ def _add_build(sub):
         metavar="N",
         help="at most N shapes from each input, evenly spaced, so that one long video does not outweigh the others",
     )
-    b.add_argument("-o", "--output", required=True, metavar="MODEL.npz")
+    _output(b, "MODEL.npz")
     b.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
 
 
-def _add_report(sub):
-    """`modeler report`: tables and plots of a model (`_cmd_model.cmd_report`)."""
-    r = sub.add_parser(
-        "report",
-        help="variance table, scree plot and eigen-expression sheet",
-        description="Write variance.md, scree.png, modes.png and index.md; "
-        "with --samples also the worst-explained samples.",
-    )
+def _args_report(r):
+    """variance table, scree plot and eigen-expression sheet
+
+    Write variance.md, scree.png, modes.png and index.md; with --samples also the worst-explained samples.
+    """
     r.add_argument("model", metavar="MODEL")
-    r.add_argument("-o", "--output", required=True, metavar="DIR")
+    _output(r, "DIR")
     r.add_argument("--samples", nargs="+", metavar="INPUT", help="score these inputs (as for build) against the model")
     r.add_argument("--accepted-only", action="store_true")
     r.add_argument("--worst", type=int, default=8, metavar="K", help="how many worst samples to show (default 8)")
     r.add_argument("-q", "--quiet", action="store_true")
 
 
-def _add_character(sub):
-    """`modeler character`: drawn sketches -> imitation model (`_cmd_character.cmd_character`)."""
-    c = sub.add_parser(
-        "character",
-        help="derive a character's imitation model",
-        description="Read a character whose 2m+1 sketches are drawn, derive "
-        "the imitation model (eq. 11-12) and write the character "
-        "with its 'imitation' block filled.",
-    )
+def _args_character(c):
+    """derive a character's imitation model
+
+    Read a character whose 2m+1 sketches are drawn, derive the imitation model (eq. 11-12) and write the character
+    with its 'imitation' block filled.
+    """
     c.add_argument("sketches", metavar="SKETCHES.json")
-    c.add_argument("--model", required=True, metavar="MODEL.npz")
-    c.add_argument("-o", "--output", required=True, metavar="CHARACTER.json")
+    _model(c)
+    _output(c, "CHARACTER.json")
     c.add_argument(
         "--asymmetric",
         action="store_true",
@@ -94,25 +95,18 @@ def _add_character(sub):
     )
 
 
-def _add_prefill(sub):
-    """`modeler prefill`: a mean sketch -> all 2m+1 sketches (`_cmd_character.cmd_prefill`)."""
-    f = sub.add_parser(
-        "prefill",
-        help="pre-fill a character's 2m sketches from its mean",
-        description="Carry every eigen-expression of the face model over to "
-        "the character's mean sketch with a thin-plate spline "
-        "warp, write the 2m+1 sketches and build the imitation "
-        "model.  The input is a character file whose 'mean' "
-        "sketch is drawn; slots edited by hand are kept (see "
-        "--replace-edited).  Writing over the input keeps a backup "
-        "(INPUT.bak, or INPUT.bak.2, ...) first.  SVG on either side: "
-        "an SVG mean sketch (a .svg file, or a folder holding mean.svg) "
-        "in, and/or with OUTPUT ending in .svg or '/' (or an existing "
-        "folder) the slots written as SVG to correct (formats/SPEC.md, "
-        "'SVG sketches').",
-    )
+def _args_prefill(f):
+    """pre-fill a character's 2m sketches from its mean
+
+    Carry every eigen-expression of the face model over to the character's mean sketch with a thin-plate spline
+    warp, write the 2m+1 sketches and build the imitation model. The input is a character file whose 'mean' sketch
+    is drawn; slots edited by hand are kept (see --replace-edited). Writing over the input keeps a backup
+    (INPUT.bak, or INPUT.bak.2, ...) first. SVG on either side: an SVG mean sketch (a .svg file, or a folder holding
+    mean.svg) in, and/or with OUTPUT ending in .svg or '/' (or an existing folder) the slots written as SVG to
+    correct (formats/SPEC.md, 'SVG sketches').
+    """
     f.add_argument("mean_sketch", metavar="MEAN_SKETCH.json|.svg|DIR")
-    f.add_argument("--model", required=True, metavar="MODEL.npz")
+    _model(f)
     f.add_argument(
         "--correspondence",
         metavar="FILE.json",
@@ -120,7 +114,7 @@ def _add_prefill(sub):
         "(default: the character's own 'correspondence', else "
         "landmarks named like face points, else a bounding-box fit)",
     )
-    f.add_argument("-o", "--output", required=True, metavar="CHARACTER.json")
+    _output(f, "CHARACTER.json")
     f.add_argument(
         "--replace-edited",
         action="store_true",
@@ -128,23 +122,17 @@ def _add_prefill(sub):
     )
 
 
-def _add_character3d(sub):
-    """`modeler character3d`: meshes -> a dims = 3 character (`_cmd_character.cmd_character3d`)."""
-    t = sub.add_parser(
-        "character3d",
-        help="a 3D (mesh) character and its imitation model",
-        description="Read a mean mesh and its 2m targets plus<k>.<ext>, "
-        "minus<k>.<ext> (k = 1..m; OBJ, PLY, GLB, glTF, STL, OFF; "
-        "same vertices in the same order), or pre-fill the "
-        "targets from the face model without --targets, and "
-        "write a dims = 3 character.  A .glb/.gltf head without "
-        "--targets brings its own: its morph targets (shape keys) "
-        "named +1, -1, ... +m, -m (or see --target-slots), the base "
-        "mesh being the mean.",
-    )
+def _args_character3d(t):
+    """a 3D (mesh) character and its imitation model
+
+    Read a mean mesh and its 2m targets plus<k>.<ext>, minus<k>.<ext> (k = 1..m; OBJ, PLY, GLB, glTF, STL, OFF; same
+    vertices in the same order), or pre-fill the targets from the face model without --targets, and write a dims = 3
+    character. A .glb/.gltf head without --targets brings its own: its morph targets (shape keys) named +1, -1, ...
+    +m, -m (or see --target-slots), the base mesh being the mean.
+    """
     t.add_argument("mean_mesh", metavar="MEAN_MESH")
     t.add_argument("--targets", metavar="DIR", help="folder of plus1.obj, minus1.obj, ... plusM, minusM")
-    t.add_argument("--model", required=True, metavar="MODEL.npz")
+    _model(t)
     t.add_argument(
         "--correspondence",
         metavar="FILE.json",
@@ -160,39 +148,31 @@ def _add_character3d(sub):
     )
     t.add_argument("--canvas", default="640x480", metavar="WxH", help="render viewport (default 640x480)")
     t.add_argument("--name", help="character name (default: the mesh's stem)")
-    t.add_argument("-o", "--output", required=True, metavar="CHARACTER.json")
+    _output(t, "CHARACTER.json")
 
 
-def _add_render(sub):
-    """`modeler render`: a slot sheet or a track's frames (`_cmd_character.cmd_render`)."""
-    d = sub.add_parser(
-        "render",
-        help="draw a character: slot sheet, or frames from a track",
-        description="Without --track: a PNG sheet of the 2m+1 slots.  With "
-        "--track: one frame per track row, driven by its e "
-        "columns (lost rows greyed), as PNGs in the folder OUT "
-        "or an MP4 when OUT ends in .mp4, or (3D characters) an "
-        "animated glTF when OUT ends in .glb.",
-    )
+def _args_render(d):
+    """draw a character: slot sheet, or frames from a track
+
+    Without --track: a PNG sheet of the 2m+1 slots. With --track: one frame per track row, driven by its e columns
+    (lost rows greyed), as PNGs in the folder OUT or an MP4 when OUT ends in .mp4, or (3D characters) an animated
+    glTF when OUT ends in .glb.
+    """
     d.add_argument("character", metavar="CHARACTER.json")
     d.add_argument("--track", metavar="TRACK.csv")
     d.add_argument(
         "--model", metavar="MODEL.npz", help="take the face eigenvalues from this model instead of the character's copy"
     )
     d.add_argument("--fps", type=float, help="MP4 / glTF frame rate (default: from the track's timestamps, else 25)")
-    d.add_argument("-o", "--output", required=True, metavar="OUT")
+    _output(d, "OUT")
 
 
-def _add_classify(sub):
-    """`modeler classify`: nearest-class-mean expression classes (`_cmd_face.cmd_classify`)."""
-    k = sub.add_parser(
-        "classify",
-        help="expression classes: nearest class mean in e / sigma",
-        description="Project labelled samples into expression space, fit a "
-        "nearest-class-mean classifier (Mahalanobis metric of the "
-        "model) and report its stratified k-fold accuracy and "
-        "the chance level.",
-    )
+def _args_classify(k):
+    """expression classes: nearest class mean in e / sigma
+
+    Project labelled samples into expression space, fit a nearest-class-mean classifier (Mahalanobis metric of the
+    model) and report its stratified k-fold accuracy and the chance level.
+    """
     k.add_argument(
         "train",
         metavar="TRAIN",
@@ -210,53 +190,60 @@ def _add_classify(sub):
     k.add_argument("-o", "--output", metavar="CLASSIFIER.json")
 
 
-def _add_fit_map(sub):
-    """`modeler fit-map`: the face-mesh -> iBUG-68 map (`_cmd_face.cmd_fit_map`)."""
-    fm = sub.add_parser(
-        "fit-map",
-        help="learn the map from face-mesh vertices to the 68 iBUG points",
-        description="Learn the landmark map of the person-independent fit (SPEC "
-        "'landmark map'): each iBUG point a weighted sum of a few "
-        "mesh vertices, from faces whose points are known.",
-    )
+def _args_fit_map(fm):
+    """learn the map from face-mesh vertices to the 68 iBUG points
+
+    Learn the landmark map of the person-independent fit (SPEC 'landmark map'): each iBUG point a weighted sum of a
+    few mesh vertices, from faces whose points are known.
+    """
     fm.add_argument("--table", action="store_true", help="write the published one-to-one table instead (no training)")
     fm.add_argument("--mesh", metavar="DIR", help="folder of 468-point .pts files (tracker fit --mesh-out)")
     fm.add_argument("--points", metavar="DIR", help="folder of 68-point .pts files of the same faces, same names")
     fm.add_argument("--neighbours", type=int, default=16, metavar="K", help="vertices per point (default 16)")
     fm.add_argument("--ridge", type=float, default=1e-3, help="pull towards the published table (default 1e-3)")
-    fm.add_argument("-o", "--output", required=True, metavar="FIT.npz")
+    _output(fm, "FIT.npz")
 
 
-def _add_import_svg(sub):
-    """`modeler import-svg`: SVG sketches -> a character file (`_cmd_svg.cmd_import_svg`)."""
-    s = sub.add_parser(
-        "import-svg",
-        help="a character from SVG sketches (Inkscape, Illustrator)",
-        description="Read a character's sketches from SVG: a folder of slot "
-        "files (mean.svg, +1.svg, -1.svg, ...) or one file with a layer per "
-        "slot (labelled mean, +1, -1, ...).  Each path is a stroke, its nodes "
-        "are the landmarks (formats/SPEC.md, 'SVG sketches').  Slots the SVG "
-        "lacks are copies of the mean; then run 'modeler character' or "
-        "'modeler prefill'.",
-    )
+def _args_import_svg(s):
+    """a character from SVG sketches (Inkscape, Illustrator)
+
+    Read a character's sketches from SVG: a folder of slot files (mean.svg, +1.svg, -1.svg, ...) or one file with a
+    layer per slot (labelled mean, +1, -1, ...). Each path is a stroke, its nodes are the landmarks
+    (formats/SPEC.md, 'SVG sketches'). Slots the SVG lacks are copies of the mean; then run 'modeler character' or
+    'modeler prefill'.
+    """
     s.add_argument("source", metavar="DIR_OR_FILE")
-    s.add_argument("--model", required=True, metavar="MODEL.npz")
-    s.add_argument("-o", "--output", required=True, metavar="CHARACTER.json")
+    _model(s)
+    _output(s, "CHARACTER.json")
     s.add_argument("--name", help="the character's name (default: the SVG's, else the file or folder name)")
 
 
-def _add_export_svg(sub):
-    """`modeler export-svg`: a character's slots -> SVG (`_cmd_svg.cmd_export_svg`)."""
-    s = sub.add_parser(
-        "export-svg",
-        help="a character's sketches as SVG files to edit",
-        description="Write a 2D character's sketches as SVG that Inkscape opens, "
-        "edits and saves back: a folder of slot files (mean.svg, +1.svg, ...), "
-        "or with a name ending in .svg one file with a layer per slot.  "
-        "'modeler import-svg' reads them back.",
-    )
+def _args_export_svg(s):
+    """a character's sketches as SVG files to edit
+
+    Write a 2D character's sketches as SVG that Inkscape opens, edits and saves back: a folder of slot files
+    (mean.svg, +1.svg, ...), or with a name ending in .svg one file with a layer per slot. 'modeler import-svg'
+    reads them back.
+    """
     s.add_argument("character", metavar="CHARACTER.json")
-    s.add_argument("-o", "--output", required=True, metavar="DIR_OR_FILE.svg")
+    _output(s, "DIR_OR_FILE.svg")
+
+
+#: The subcommands, in the order `modeler --help` lists them: the name, the
+#: function adding the arguments (its docstring: the help line, then the
+#: description) and the one running the command.
+_COMMANDS = (
+    ("build", _args_build, _cmd_model.cmd_build),
+    ("report", _args_report, _cmd_model.cmd_report),
+    ("character", _args_character, _cmd_character.cmd_character),
+    ("prefill", _args_prefill, _cmd_svg.cmd_prefill),
+    ("character3d", _args_character3d, _cmd_character.cmd_character3d),
+    ("render", _args_render, _cmd_character.cmd_render),
+    ("classify", _args_classify, _cmd_face.cmd_classify),
+    ("fit-map", _args_fit_map, _cmd_face.cmd_fit_map),
+    ("import-svg", _args_import_svg, _cmd_svg.cmd_import_svg),
+    ("export-svg", _args_export_svg, _cmd_svg.cmd_export_svg),
+)
 
 
 def _parser():
@@ -266,18 +253,10 @@ def _parser():
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    # One function per subcommand; the order of the calls is the order
-    # `modeler --help` lists them in, so keep it.
-    _add_build(sub)
-    _add_report(sub)
-    _add_character(sub)
-    _add_prefill(sub)
-    _add_character3d(sub)
-    _add_render(sub)
-    _add_classify(sub)
-    _add_fit_map(sub)
-    _add_import_svg(sub)
-    _add_export_svg(sub)
+    for name, add_arguments, _ in _COMMANDS:
+        # The function's docstring: the line `modeler --help` shows, then the command's description.
+        help_, _, description = add_arguments.__doc__.partition("\n")
+        add_arguments(sub.add_parser(name, help=help_, description=description))
     return p
 
 
@@ -294,18 +273,8 @@ def main(argv=None, out=None, err=None):
         return int(exc.code or 0)
     fmt_error = _formats.format_error()
     try:
-        return {
-            "build": _cmd_model.cmd_build,
-            "report": _cmd_model.cmd_report,
-            "character": _cmd_character.cmd_character,
-            "prefill": _cmd_svg.cmd_prefill,
-            "character3d": _cmd_character.cmd_character3d,
-            "render": _cmd_character.cmd_render,
-            "classify": _cmd_face.cmd_classify,
-            "fit-map": _cmd_face.cmd_fit_map,
-            "import-svg": _cmd_svg.cmd_import_svg,
-            "export-svg": _cmd_svg.cmd_export_svg,
-        }[args.command](args, out, err)
+        run = next(run for name, _, run in _COMMANDS if name == args.command)
+        return run(args, out, err)
     except (ModelerError, fmt_error) as exc:
         print(f"modeler: error: {exc}", file=err)
         return 2
