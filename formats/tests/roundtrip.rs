@@ -235,58 +235,24 @@ fn enrollment_round_trip_and_errors() {
     let r = |b: &[u8]| Enrollment::from_bytes(b, "e.npz", None);
     assert_field(r(&good[..good.len() / 2]), "(file)");
     assert_field(r(b"not a zip"), "(file)");
-    assert_field(
-        r(&npz_replace(&good, "version", Some(npy_i64(&[], &[2])))),
-        "version",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "format",
-            Some(npy_str("mimic.expression_model")),
-        )),
-        "format",
-    );
     assert_field(r(&npz_replace(&good, "jet_scale", None)), "jet_scale");
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "jet_scale",
-            Some(npy_f64(&[3], &[1.0, 1.0, 1.0])),
-        )),
-        "jet_scale",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "jet_scale",
-            Some(npy_f64(&[2], &[1.0, 0.0])),
-        )),
-        "jet_scale[1]",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "jet_scale",
-            Some(npy_f64(&[2], &[1.0, f64::NAN])),
-        )),
-        "jet_scale[1]",
-    );
-    assert_field(
-        r(&npz_replace(&good, "gabor_sigma", Some(npy_i64(&[], &[6])))),
-        "gabor_sigma",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "image_size",
-            Some(npy_i64(&[2, 2], &[640, 0, 1, 1])),
-        )),
-        "image_size[0][1]",
-    );
-    assert_field(
-        r(&npz_replace(&good, "scheme", Some(npy_str("ibug68")))),
-        "scheme",
+    assert_members_refused(
+        r,
+        &good,
+        vec![
+            ("version", npy_i64(&[], &[2]), "version"),
+            ("format", npy_str("mimic.expression_model"), "format"),
+            ("jet_scale", npy_f64(&[3], &[1.0, 1.0, 1.0]), "jet_scale"),
+            ("jet_scale", npy_f64(&[2], &[1.0, 0.0]), "jet_scale[1]"),
+            ("jet_scale", npy_f64(&[2], &[1.0, f64::NAN]), "jet_scale[1]"),
+            ("gabor_sigma", npy_i64(&[], &[6]), "gabor_sigma"),
+            (
+                "image_size",
+                npy_i64(&[2, 2], &[640, 0, 1, 1]),
+                "image_size[0][1]",
+            ),
+            ("scheme", npy_str("ibug68"), "scheme"),
+        ],
     );
     // Corrupt member bytes.
     let mut members = npz_members(&good);
@@ -330,51 +296,28 @@ fn model_round_trip_and_errors() {
         e.to_string(),
         "m.npz: field 'eigenvalues': expected shape (3,), found (2,)"
     );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "eigenvalues",
-            Some(npy_f64(&[3], &[4.0, 5.0, 1.0])),
-        )),
-        "eigenvalues[1]",
+    assert_members_refused(
+        r,
+        &good,
+        vec![
+            (
+                "eigenvalues",
+                npy_f64(&[3], &[4.0, 5.0, 1.0]),
+                "eigenvalues[1]",
+            ),
+            ("m", npy_i64(&[], &[2]), "m"),
+            (
+                "variance_explained",
+                npy_f64(&[], &[0.5]),
+                "variance_explained",
+            ),
+            ("weights", npy_f64(&[38], &[0.0; 38]), "weights"),
+            ("sample_count", npy_i64(&[], &[1]), "sample_count"),
+            ("sample_count", npy_i64(&[], &[5]), "sample_ids"),
+        ],
     );
-    assert_field(r(&npz_replace(&good, "m", Some(npy_i64(&[], &[2])))), "m");
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "variance_explained",
-            Some(npy_f64(&[], &[0.5])),
-        )),
-        "variance_explained",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "weights",
-            Some(npy_f64(&[38], &[0.0; 38])),
-        )),
-        "weights",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "sample_count",
-            Some(npy_i64(&[], &[1])),
-        )),
-        "sample_count",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "sample_count",
-            Some(npy_i64(&[], &[5])),
-        )),
-        "sample_ids",
-    );
-    assert!(r(&npz_replace(&good, "sample_ids", None))
-        .unwrap()
-        .sample_ids
-        .is_none());
+    let without_ids = r(&npz_replace(&good, "sample_ids", None)).unwrap();
+    assert!(without_ids.sample_ids.is_none());
     let mut bad = m.clone();
     bad.eigen_expressions[1] = bad.eigen_expressions[0].clone(); // not orthogonal to mode 0
     assert_field(bad.write(d.path().join("b.npz")), "eigen_expressions[1]");
@@ -404,71 +347,24 @@ fn landmark_map_round_trip_and_errors() {
     let good = std::fs::read(&f).unwrap();
     let r = |b: &[u8]| LandmarkMap::from_bytes(b, "map.npz", None);
     assert_field(r(&good[..good.len() / 2]), "(file)");
-    assert_field(
-        r(&npz_replace(&good, "version", Some(npy_i64(&[], &[2])))),
-        "version",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "format",
-            Some(npy_str("mimic.expression_model")),
-        )),
-        "format",
-    );
     assert_field(LandmarkMap::read(&f, Some(&Scheme::paper38())), "scheme");
-    assert_field(
-        r(&npz_replace(&good, "source", Some(npy_str("")))),
-        "source",
+    assert_members_refused(
+        r,
+        &good,
+        vec![
+            ("version", npy_i64(&[], &[2]), "version"),
+            ("format", npy_str("mimic.expression_model"), "format"),
+            ("source", npy_str(""), "source"),
+            ("source_points", npy_i64(&[], &[0]), "source_points"),
+            ("sample_count", npy_i64(&[], &[-1]), "sample_count"),
+            ("sample_count", npy_i64(&[], &[5]), "sample_ids"),
+            ("weights", npy_f64(&[68, 3], &[1.0 / 3.0; 204]), "weights"),
+            ("indices", npy_i64(&[68, 0], &[]), "indices"),
+            ("indices", npy_f64(&[68, 4], &[0.0; 272]), "indices"),
+        ],
     );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "source_points",
-            Some(npy_i64(&[], &[0])),
-        )),
-        "source_points",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "sample_count",
-            Some(npy_i64(&[], &[-1])),
-        )),
-        "sample_count",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "sample_count",
-            Some(npy_i64(&[], &[5])),
-        )),
-        "sample_ids",
-    );
-    assert!(r(&npz_replace(&good, "sample_ids", None))
-        .unwrap()
-        .sample_ids
-        .is_none());
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "weights",
-            Some(npy_f64(&[68, 3], &[1.0 / 3.0; 204])),
-        )),
-        "weights",
-    );
-    assert_field(
-        r(&npz_replace(&good, "indices", Some(npy_i64(&[68, 0], &[])))),
-        "indices",
-    );
-    assert_field(
-        r(&npz_replace(
-            &good,
-            "indices",
-            Some(npy_f64(&[68, 4], &[0.0; 272])),
-        )),
-        "indices",
-    );
+    let without_ids = r(&npz_replace(&good, "sample_ids", None)).unwrap();
+    assert!(without_ids.sample_ids.is_none());
     // An index past the source's vertices, or negative, is named with its place.
     let e = assert_field(
         r(&npz_replace(

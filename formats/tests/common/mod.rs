@@ -326,31 +326,50 @@ pub fn ref68() -> Ref68 {
 /// Asserts `r` is an error that names `field` (a substring of the field path).
 #[track_caller]
 pub fn assert_field<T: std::fmt::Debug>(r: mimic_formats::Result<T>, field: &str) -> FormatError {
+    assert_field_in("", r, field)
+}
+
+/// `assert_field`, its failure message starting with `case`.
+#[track_caller]
+fn assert_field_in<T: std::fmt::Debug>(
+    case: &str,
+    r: mimic_formats::Result<T>,
+    field: &str,
+) -> FormatError {
     match r {
-        Ok(v) => panic!("expected an error naming '{field}', got Ok({v:?})"),
+        Ok(v) => panic!("{case}expected an error naming '{field}', got Ok({v:?})"),
         Err(e) => {
             assert!(
                 e.field.contains(field),
-                "error should name field '{field}': {e}"
+                "{case}error should name field '{field}': {e}"
             );
             e
         }
     }
 }
 
+/// Asserts, for each `(member, with, field)`, that `read` of the NPZ `good`
+/// with `member` replaced by the bytes `with` is an error naming `field`; a
+/// failure says which case it was.
+#[track_caller]
+pub fn assert_members_refused<T: std::fmt::Debug>(
+    read: impl Fn(&[u8]) -> mimic_formats::Result<T>,
+    good: &[u8],
+    cases: Vec<(&str, Vec<u8>, &str)>,
+) {
+    for (i, (member, with, field)) in cases.into_iter().enumerate() {
+        let case = format!("case {i} ({member} replaced): ");
+        assert_field_in(&case, read(&npz_replace(good, member, Some(with))), field);
+    }
+}
+
 /// Encodes an NPY 1.0 array by hand (for building broken NPZ files).
 pub fn npy(descr: &str, shape: &[usize], data: &[u8]) -> Vec<u8> {
+    // As numpy prints shapes: `()`, `(5,)`, `(3, 2)`.
+    let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
     let shape_s = match shape {
-        [] => "()".to_string(),
-        [a] => format!("({a},)"),
-        _ => format!(
-            "({})",
-            shape
-                .iter()
-                .map(|s| s.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
+        [_] => format!("({},)", dims[0]),
+        _ => format!("({})", dims.join(", ")),
     };
     let mut h = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_s}, }}");
     while (10 + h.len() + 1) % 64 != 0 {
