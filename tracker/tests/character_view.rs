@@ -2,25 +2,19 @@
 //! convention (meshes are y-up in files, drawn upright), 2D drawing unchanged,
 //! and `tracker track --character 3d.json --video-out` drawing it upright.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-use mimic_formats::{
-    Character, ExpressionModel, Imitation, ModelRef, Points, Scheme, Sketch, Slot, Stroke,
-};
+use std::path::Path;
+
+use common::{arg, enroll_first_frame, stderr, testdata, tracker};
+use mimic_formats::{Character, ExpressionModel, Imitation, ModelRef, Sketch, Slot, Stroke};
 use mimic_tracker::align::Similarity;
 use mimic_tracker::character_view::LoadedCharacter;
 use mimic_tracker::load::load_character;
 use mimic_tracker::pipeline::{FrameResult, TrackerParams};
 use mimic_tracker::render::{render_character, Canvas, CharacterStrokes};
 use mimic_tracker::source::{FrameSource, VideoSource};
-use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
-
-fn testdata(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../formats/testdata/valid")
-        .join(name)
-}
+use mimic_tracker::synthetic::FacePose;
 
 fn tiny_model() -> ExpressionModel {
     ExpressionModel::read(testdata("model_tiny6.npz"), None).unwrap()
@@ -290,80 +284,34 @@ fn bad_characters_are_refused_naming_the_file_and_field() {
 #[test]
 fn tracker_track_draws_a_3d_character_upright() {
     let dir = tempfile::tempdir().unwrap();
-    let clip = dir.path().join("clip");
-    std::fs::create_dir_all(&clip).unwrap();
-    for k in 0..6 {
-        let pose = FacePose {
-            center: [128.0 + 2.0 * k as f64, 116.0],
-            mouth_open: 0.04,
-            ..FacePose::default()
-        };
-        let f = render_face(&face_shape(&pose), 256, 256, 2);
-        image::save_buffer(
-            clip.join(format!("{k:04}.png")),
-            &f.rgb,
-            f.width,
-            f.height,
-            image::ColorType::Rgb8,
-        )
-        .unwrap();
-    }
-    let pts = dir.path().join("first.pts");
-    Points::new(
-        Scheme::ibug68(),
-        face_shape(&FacePose {
-            center: [128.0, 116.0],
-            mouth_open: 0.04,
-            ..FacePose::default()
-        }),
-    )
-    .write_pts(&pts)
-    .unwrap();
-    let model_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz");
+    let clip = common::synthetic_clip(dir.path(), 6, |k| FacePose {
+        center: [128.0 + 2.0 * k as f64, 116.0],
+        mouth_open: 0.04,
+        ..FacePose::default()
+    });
+    let model_path = common::default_model();
     let model = ExpressionModel::read(&model_path, None).unwrap();
     let character = dir.path().join("triangle.json");
     triangle_3d(&model).write(&character).unwrap();
 
-    let tracker = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_tracker"))
-            .args(args)
-            .output()
-            .unwrap()
-    };
-    let s = |p: &Path| p.to_str().unwrap().to_string();
-    let enr = dir.path().join("me.npz");
-    let o = tracker(&[
-        "enroll",
-        &s(&clip.join("0000.png")),
-        "--points",
-        &s(&pts),
-        "-o",
-        &s(&enr),
-    ]);
-    assert!(
-        o.status.success(),
-        "enroll: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let enr = enroll_first_frame(dir.path(), &clip);
     let video = dir.path().join("side.y4m");
-    let o = tracker(&[
-        "track",
-        &s(&clip),
-        "--enrollment",
-        &s(&enr),
-        "--model",
-        &s(&model_path),
-        "--character",
-        &s(&character),
-        "--video-out",
-        &s(&video),
-        "-q",
-    ]);
-    assert!(
-        o.status.success(),
-        "track: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    // `tracker track` of the clip with the enrollment, the model and the character.
+    let track = |more: &[&str]| {
+        let args = [
+            "track",
+            arg(&clip),
+            "--enrollment",
+            arg(&enr),
+            "--model",
+            arg(&model_path),
+            "--character",
+            arg(&character),
+        ];
+        tracker(&[&args[..], more].concat())
+    };
+    let o = track(&["--video-out", arg(&video), "-q"]);
+    assert!(o.status.success(), "track: {}", stderr(&o));
 
     let mut src = VideoSource::open(&video).unwrap();
     assert_eq!(src.size(), (512, 256));
@@ -393,18 +341,8 @@ fn tracker_track_draws_a_3d_character_upright() {
     other.eigen_expressions.truncate(1);
     other.eigenvalues.truncate(1);
     triangle_3d(&other).write(&character).unwrap();
-    let o = tracker(&[
-        "track",
-        &s(&clip),
-        "--enrollment",
-        &s(&enr),
-        "--model",
-        &s(&model_path),
-        "--character",
-        &s(&character),
-        "-q",
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
+    let o = track(&["-q"]);
+    let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
         err.contains("triangle.json") && err.contains("model.m"),

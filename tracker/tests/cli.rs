@@ -1,59 +1,30 @@
 //! The `tracker` binary as scripts use it: its interface and its errors.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
+use std::path::Path;
+use std::process::Output;
+
+use common::{arg, enroll_first_frame, save_rgb, stderr, testdata, tracker};
 use mimic_formats::{Points, Scheme, Track};
 use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
 
-fn tracker(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tracker"))
-        .args(args)
-        .output()
-        .expect("the tracker binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn testdata(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../formats/testdata/valid")
-        .join(name)
-}
-
 /// A folder of synthetic frames of a face moving a little, and the first frame's
 /// points as an iBUG-68 .pts.
-fn synthetic_clip(dir: &Path, frames: usize) -> PathBuf {
-    let clip = dir.join("clip");
-    std::fs::create_dir_all(&clip).unwrap();
-    for k in 0..frames {
+fn synthetic_clip(dir: &Path, frames: usize) -> std::path::PathBuf {
+    common::synthetic_clip(dir, frames, |k| {
         let t = k as f64 * 0.15;
-        let pose = FacePose {
+        FacePose {
             center: [128.0 + 10.0 * t.sin(), 112.0 + 4.0 * t.cos()],
             mouth_open: 0.04 * (1.0 + t.sin()),
             ..FacePose::default()
-        };
-        let f = render_face(&face_shape(&pose), 256, 256, 2);
-        image::save_buffer(
-            clip.join(format!("{k:04}.png")),
-            &f.rgb,
-            f.width,
-            f.height,
-            image::ColorType::Rgb8,
-        )
-        .unwrap();
-    }
-    let pts68 = face_shape(&FacePose {
-        center: [128.0, 116.0],
-        mouth_open: 0.04,
-        ..FacePose::default()
-    });
-    let p = Points::new(Scheme::ibug68(), pts68);
-    let path = dir.join("first.pts");
-    p.write_pts(&path).unwrap();
-    clip
+        }
+    })
+}
+
+/// `tracker track CLIP` followed by `more`.
+fn track(clip: &Path, more: &[&str]) -> Output {
+    tracker(&[&["track", arg(clip)][..], more].concat())
 }
 
 #[test]
@@ -74,31 +45,22 @@ fn scheme_prints_the_builtin_as_json() {
 fn enroll_then_track_a_folder_writes_track_and_stats() {
     let dir = tempfile::tempdir().unwrap();
     let clip = synthetic_clip(dir.path(), 12);
-    let enr = dir.path().join("me.npz");
-    let first = clip.join("0000.png");
-    let o = tracker(&[
-        "enroll",
-        first.to_str().unwrap(),
-        "--points",
-        dir.path().join("first.pts").to_str().unwrap(),
-        "-o",
-        enr.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "enroll: {}", stderr(&o));
+    let enr = enroll_first_frame(dir.path(), &clip);
     // Without --init: the tracker finds the face itself.
     let csv = dir.path().join("track.csv");
     let stats = dir.path().join("stats.json");
-    let o = tracker(&[
-        "track",
-        clip.to_str().unwrap(),
-        "--enrollment",
-        enr.to_str().unwrap(),
-        "-o",
-        csv.to_str().unwrap(),
-        "--stats",
-        stats.to_str().unwrap(),
-        "-q",
-    ]);
+    let o = track(
+        &clip,
+        &[
+            "--enrollment",
+            arg(&enr),
+            "-o",
+            arg(&csv),
+            "--stats",
+            arg(&stats),
+            "-q",
+        ],
+    );
     assert!(o.status.success(), "track: {}", stderr(&o));
     let track = Track::read(&csv, Some(&Scheme::paper38())).expect("a valid track");
     assert_eq!(track.rows.len(), 12);
@@ -125,16 +87,9 @@ fn fit_places_the_points_of_a_still_and_says_when_there_is_no_face() {
     let truth = face_shape(&pose);
     let f = render_face(&truth, 256, 256, 4);
     let img = dir.path().join("face.png");
-    image::save_buffer(&img, &f.rgb, f.width, f.height, image::ColorType::Rgb8).unwrap();
+    save_rgb(&img, &f.rgb, f.width, f.height);
     let out = dir.path().join("face.pts");
-    let o = tracker(&[
-        "fit",
-        img.to_str().unwrap(),
-        "--scheme",
-        "ibug68",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = tracker(&["fit", arg(&img), "--scheme", "ibug68", "-o", arg(&out)]);
     assert!(o.status.success(), "fit: {}", stderr(&o));
     let p = Points::read_any(&out, Some(&Scheme::ibug68()))
         .unwrap()
@@ -152,34 +107,23 @@ fn fit_places_the_points_of_a_still_and_says_when_there_is_no_face() {
         "inner NME of the fit on a synthetic face: {err:.4}"
     );
     // The default scheme, to standard output.
-    let o = tracker(&["fit", img.to_str().unwrap()]);
+    let o = tracker(&["fit", arg(&img)]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("n_points: 38"));
     // No face: exit 2 and a clear line.
     let blank = render_face(&[[-1000.0, -1000.0]; 68], 256, 256, 4);
     let none = dir.path().join("none.png");
-    image::save_buffer(
-        &none,
-        &blank.rgb,
-        blank.width,
-        blank.height,
-        image::ColorType::Rgb8,
-    )
-    .unwrap();
-    let o = tracker(&[
-        "fit",
-        none.to_str().unwrap(),
-        "-o",
-        dir.path().join("x.pts").to_str().unwrap(),
-    ]);
+    save_rgb(&none, &blank.rgb, blank.width, blank.height);
+    let x = dir.path().join("x.pts");
+    let o = tracker(&["fit", arg(&none), "-o", arg(&x)]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("no face found") && stderr(&o).contains("none.png"),
         "{}",
         stderr(&o)
     );
-    assert!(!dir.path().join("x.pts").exists());
-    let o = tracker(&["fit", img.to_str().unwrap(), "--box", "1,2,3"]);
+    assert!(!x.exists());
+    let o = tracker(&["fit", arg(&img), "--box", "1,2,3"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--box"), "{}", stderr(&o));
 }
@@ -189,13 +133,7 @@ fn enroll_auto_learns_the_person_from_a_clip() {
     let dir = tempfile::tempdir().unwrap();
     let clip = synthetic_clip(dir.path(), 20);
     let enr = dir.path().join("auto.npz");
-    let o = tracker(&[
-        "enroll",
-        "--auto",
-        clip.to_str().unwrap(),
-        "-o",
-        enr.to_str().unwrap(),
-    ]);
+    let o = tracker(&["enroll", "--auto", arg(&clip), "-o", arg(&enr)]);
     assert!(o.status.success(), "enroll --auto: {}", stderr(&o));
     let e = mimic_formats::Enrollment::read(&enr, Some(&Scheme::paper38())).unwrap();
     assert!(!e.views.is_empty());
@@ -204,13 +142,7 @@ fn enroll_auto_learns_the_person_from_a_clip() {
         .iter()
         .all(|v| v.person == "auto" && v.source.contains("#frame=")));
     // And the enrollment tracks the clip.
-    let o = tracker(&[
-        "track",
-        clip.to_str().unwrap(),
-        "--enrollment",
-        enr.to_str().unwrap(),
-        "-q",
-    ]);
+    let o = track(&clip, &["--enrollment", arg(&enr), "-q"]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
@@ -221,24 +153,12 @@ fn a_model_path_with_a_space_reads_back_as_written() {
     let spaced = dir.path().join("my models");
     std::fs::create_dir_all(&spaced).unwrap();
     let model = spaced.join("face model.npz");
-    std::fs::copy(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz"),
-        &model,
-    )
-    .unwrap();
+    std::fs::copy(common::default_model(), &model).unwrap();
     let csv = dir.path().join("t.csv");
-    let o = tracker(&[
-        "track",
-        clip.to_str().unwrap(),
-        "--model",
-        model.to_str().unwrap(),
-        "-o",
-        csv.to_str().unwrap(),
-        "-q",
-    ]);
+    let o = track(&clip, &["--model", arg(&model), "-o", arg(&csv), "-q"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let t = Track::read(&csv, Some(&Scheme::paper38())).unwrap();
-    assert_eq!(t.header.model.as_deref(), Some(model.to_str().unwrap()));
+    assert_eq!(t.header.model.as_deref(), Some(arg(&model)));
 }
 
 #[test]
@@ -247,33 +167,21 @@ fn defaults_left_out_never_break_a_run() {
     let clip = synthetic_clip(dir.path(), 4);
     // No enrollment at all: the person-independent fit finds the face.
     let csv = dir.path().join("auto.csv");
-    let o = tracker(&[
-        "track",
-        clip.to_str().unwrap(),
-        "-o",
-        csv.to_str().unwrap(),
-        "-q",
-    ]);
+    let o = track(&clip, &["-o", arg(&csv), "-q"]);
     assert!(
         o.status.success(),
         "track without an enrollment: {}",
         stderr(&o)
     );
-    let track = Track::read(&csv, Some(&Scheme::paper38())).expect("a valid track");
+    let track_read = Track::read(&csv, Some(&Scheme::paper38())).expect("a valid track");
     assert!(
-        track.rows.iter().filter(|r| r.success).count() >= 3,
+        track_read.rows.iter().filter(|r| r.success).count() >= 3,
         "the fit found the synthetic face in too few frames"
     );
     // An enrollment in a scheme the default model is not in: the model is skipped
     // with a one-line notice, not an error.
     let tiny = testdata("enrollment_tiny6.npz");
-    let o = tracker(&[
-        "track",
-        clip.to_str().unwrap(),
-        "--enrollment",
-        tiny.to_str().unwrap(),
-        "-q",
-    ]);
+    let o = track(&clip, &["--enrollment", arg(&tiny), "-q"]);
     assert!(
         o.status.success(),
         "tiny6 enrollment with the default model: {}",
@@ -290,17 +198,8 @@ fn defaults_left_out_never_break_a_run() {
 fn bad_input_gives_a_clear_error_and_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let clip = synthetic_clip(dir.path(), 2);
-    let enr = dir.path().join("me.npz");
-    let o = tracker(&[
-        "enroll",
-        clip.join("0000.png").to_str().unwrap(),
-        "--points",
-        dir.path().join("first.pts").to_str().unwrap(),
-        "-o",
-        enr.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let e = enr.to_str().unwrap();
+    let enr = enroll_first_frame(dir.path(), &clip);
+    let e = arg(&enr);
 
     let check = |args: &[&str], must: &[&str]| {
         let o = tracker(args);
@@ -319,93 +218,52 @@ fn bad_input_gives_a_clear_error_and_exit_2() {
             );
         }
     };
+    // `tracker track` of the clip with the enrollment, then `more`.
+    let check_track = |more: &[&str], must: &[&str]| {
+        check(
+            &[&["track", arg(&clip), "--enrollment", e][..], more].concat(),
+            must,
+        );
+    };
     // A missing file.
     check(
         &["track", "/no/such/video.mp4", "--enrollment", e],
         &["/no/such/video.mp4"],
     );
     check(
-        &[
-            "track",
-            clip.to_str().unwrap(),
-            "--enrollment",
-            "/no/such/e.npz",
-        ],
+        &["track", arg(&clip), "--enrollment", "/no/such/e.npz"],
         &["/no/such/e.npz"],
     );
     // An undecodable video.
     let junk = dir.path().join("junk.mp4");
     std::fs::write(&junk, b"this is not a video").unwrap();
-    check(
-        &["track", junk.to_str().unwrap(), "--enrollment", e],
-        &["junk.mp4"],
-    );
+    check(&["track", arg(&junk), "--enrollment", e], &["junk.mp4"]);
     // A missing camera.
     check(&["track", "camera:97", "--enrollment", e], &["camera:97"]);
     // An enrollment and a model of different schemes.
     let model = testdata("model_tiny6.npz");
-    check(
-        &[
-            "track",
-            clip.to_str().unwrap(),
-            "--enrollment",
-            e,
-            "--model",
-            model.to_str().unwrap(),
-        ],
-        &["model_tiny6.npz", "scheme"],
-    );
+    check_track(&["--model", arg(&model)], &["model_tiny6.npz", "scheme"]);
     // An input too small for the jets.
     let tiny = dir.path().join("tiny");
     std::fs::create_dir_all(&tiny).unwrap();
-    image::save_buffer(
-        tiny.join("a.png"),
-        &[128u8; 16 * 16 * 3],
-        16,
-        16,
-        image::ColorType::Rgb8,
-    )
-    .unwrap();
-    check(
-        &["track", tiny.to_str().unwrap(), "--enrollment", e],
-        &["too small"],
-    );
+    save_rgb(&tiny.join("a.png"), &[128u8; 16 * 16 * 3], 16, 16);
+    check(&["track", arg(&tiny), "--enrollment", e], &["too small"]);
     // Points of the wrong scheme for the enrollment.
     check(
         &[
             "enroll",
-            clip.join("0000.png").to_str().unwrap(),
+            arg(&clip.join("0000.png")),
             "--points",
-            testdata("points_tiny6_embedded.json").to_str().unwrap(),
+            arg(&testdata("points_tiny6_embedded.json")),
             "-o",
-            dir.path().join("x.npz").to_str().unwrap(),
+            arg(&dir.path().join("x.npz")),
         ],
         &["points_tiny6_embedded.json"],
     );
     // Sparse tracking without a model.
-    check(
-        &[
-            "track",
-            clip.to_str().unwrap(),
-            "--enrollment",
-            e,
-            "--sparse",
-            "--no-model",
-        ],
-        &["--model"],
-    );
+    check_track(&["--sparse", "--no-model"], &["--model"]);
     // A bad stream address.
-    check(
-        &[
-            "track",
-            clip.to_str().unwrap(),
-            "--enrollment",
-            e,
-            "--stream",
-            "tcp://x",
-        ],
-        &["udp://"],
-    );
+    check_track(&["--stream", "tcp://x"], &["udp://"]);
     // Bad OSC addresses: one line naming the flag, the value and the form.
     for (bad, why) in [
         (
@@ -416,16 +274,8 @@ fn bad_input_gives_a_clear_error_and_exit_2() {
         ("udp://::1:8338", "in brackets"),
         ("udp://no-such-host.invalid", "cannot resolve the host"),
     ] {
-        let args = [
-            "track",
-            clip.to_str().unwrap(),
-            "--enrollment",
-            e,
-            "--osc",
-            bad,
-        ];
-        check(&args, &[&format!("--osc {bad}: "), why]);
-        let o = tracker(&args);
+        check_track(&["--osc", bad], &[&format!("--osc {bad}: "), why]);
+        let o = track(&clip, &["--enrollment", e, "--osc", bad]);
         assert_eq!(stderr(&o).trim_end().lines().count(), 1, "{}", stderr(&o));
     }
 }
@@ -443,28 +293,20 @@ fn osc_to_nobody_listening_never_stalls_tracking() {
         .port();
     let csv = dir.path().join("t.csv");
     let target = format!("udp://127.0.0.1:{port}");
-    let enr = dir.path().join("me.npz");
-    let o = tracker(&[
-        "enroll",
-        clip.join("0000.png").to_str().unwrap(),
-        "--points",
-        dir.path().join("first.pts").to_str().unwrap(),
-        "-o",
-        enr.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "enroll: {}", stderr(&o));
-    let o = tracker(&[
-        "track",
-        clip.to_str().unwrap(),
-        "--enrollment",
-        enr.to_str().unwrap(),
-        "--no-fit",
-        "--osc",
-        &target,
-        "-o",
-        csv.to_str().unwrap(),
-        "-q",
-    ]);
+    let enr = enroll_first_frame(dir.path(), &clip);
+    let o = track(
+        &clip,
+        &[
+            "--enrollment",
+            arg(&enr),
+            "--no-fit",
+            "--osc",
+            &target,
+            "-o",
+            arg(&csv),
+            "-q",
+        ],
+    );
     assert!(o.status.success(), "track: {}", stderr(&o));
     let track = Track::read(&csv, Some(&Scheme::paper38())).expect("a valid track");
     assert_eq!(track.rows.len(), 6);
