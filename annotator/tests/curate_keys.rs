@@ -4,11 +4,10 @@
 
 mod support;
 
-use egui::{Event, Key, Modifiers};
+use egui::{Key, Modifiers};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use mimic_annotator::curate::{Action, CurateMode};
-use mimic_formats::{ExpressionModel, Scheme, Track, TrackHeader, TrackRow};
 use mimic_tracker::synthetic::FacePose;
 use support::*;
 
@@ -21,40 +20,12 @@ fn video(
     m: usize,
     model: Option<&str>,
 ) -> (std::path::PathBuf, std::path::PathBuf, Vec<Vec<[f64; 2]>>) {
-    let scheme = Scheme::paper38();
-    let frames = dir.join("frames");
-    std::fs::create_dir_all(&frames).unwrap();
-    let (mut rows, mut truth) = (vec![], vec![]);
-    for i in 0..n {
-        let pose = FacePose {
-            mouth_open: (i % 6) as f64 * 0.03,
-            ..Default::default()
-        };
-        let (f, pts) = face(&scheme, pose, 1);
-        save_png(&frames.join(format!("{i:04}.png")), &f);
-        rows.push(TrackRow {
-            frame: i,
-            timestamp: i as f64 / 25.0,
-            confidence: if i % 5 == 4 { 0.3 } else { 0.9 },
-            success: i != 13,
-            points: pts.clone(),
-            expression: vec![0.0; m],
-            pose: None,
-            point_confidence: None,
-        });
-        truth.push(pts);
-    }
-    let mut header = TrackHeader::new(&scheme, m);
-    header.model = model.map(str::to_string);
-    let track = Track {
-        header,
-        has_pose: false,
-        has_point_confidence: false,
-        rows,
+    let pose = |i: u64| FacePose {
+        mouth_open: (i % 6) as f64 * 0.03,
+        ..Default::default()
     };
-    let tp = dir.join("track.csv");
-    track.write(&tp).unwrap();
-    (frames, tp, truth)
+    let row = |i: u64| (if i % 5 == 4 { 0.3 } else { 0.9 }, i != 13);
+    video_and_track(dir, n, m, model, pose, row)
 }
 
 fn harness(m: CurateMode) -> Harness<'static, CurateMode> {
@@ -70,25 +41,7 @@ fn harness(m: CurateMode) -> Harness<'static, CurateMode> {
 fn burst(h: &mut Harness<'_, CurateMode>, key: Key, count: usize, repeat: bool) {
     // Straight into ONE frame's input: `Harness::event` queues events, and
     // `Harness::step` would then run a frame per queued event.
-    let input = h.input_mut();
-    for _ in 0..count {
-        input.events.push(Event::Key {
-            key,
-            physical_key: None,
-            pressed: true,
-            repeat,
-            modifiers: Modifiers::NONE,
-        });
-        if !repeat {
-            input.events.push(Event::Key {
-                key,
-                physical_key: None,
-                pressed: false,
-                repeat: false,
-                modifiers: Modifiers::NONE,
-            });
-        }
-    }
+    push_presses(h.input_mut(), Modifiers::NONE, key, count, repeat);
     h.step();
 }
 
@@ -166,74 +119,6 @@ fn the_confidence_colours_have_a_legend() {
     for name in ["0 (unsure)", "0.5", "1 (sure)"] {
         h.get_by_label(name);
     }
-}
-
-/// A 2-mode expression model in paper38 (the mean face, modes moving a point each).
-fn model_file(path: &std::path::Path) {
-    let scheme = Scheme::paper38();
-    let mean = mimic_annotator::enroll::scheme_mean(&scheme).unwrap();
-    let c = mean
-        .iter()
-        .fold([0.0, 0.0], |a, p| [a[0] + p[0] / 38.0, a[1] + p[1] / 38.0]);
-    let rms = (mean
-        .iter()
-        .map(|p| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2))
-        .sum::<f64>()
-        / 38.0)
-        .sqrt();
-    let mean: Vec<[f64; 2]> = mean
-        .iter()
-        .map(|p| [(p[0] - c[0]) / rms, (p[1] - c[1]) / rms])
-        .collect();
-    let mut v1 = vec![[0.0; 2]; 38];
-    v1[34][1] = 1.0;
-    let mut v2 = vec![[0.0; 2]; 38];
-    v2[28][0] = -1.0f64 / 2f64.sqrt();
-    v2[32][0] = 1.0f64 / 2f64.sqrt();
-    ExpressionModel {
-        scheme,
-        mean,
-        eigen_expressions: vec![v1, v2],
-        eigenvalues: vec![0.01, 0.004],
-        eigenvalues_all: vec![0.01, 0.004],
-        variance_explained: 1.0,
-        weights: vec![1.0; 38],
-        sample_count: 10,
-        sample_ids: None,
-    }
-    .write(path)
-    .unwrap();
-}
-
-/// An enrollment of frame 0 at its true points, made with the library.
-fn enrollment_file(
-    dir: &std::path::Path,
-    video: &std::path::Path,
-    points: &[[f64; 2]],
-) -> std::path::PathBuf {
-    let f0 = mimic_annotator::io::load_frame(&video.join("0000.png"), None).unwrap();
-    let gray =
-        mimic_tracker::image::GrayImage::from_rgb8(f0.width as usize, f0.height as usize, &f0.rgb);
-    let (jets, pose) = mimic_tracker::pipeline::enroll_jets(
-        &gray,
-        points,
-        &Default::default(),
-        &Default::default(),
-    )
-    .unwrap();
-    let view = mimic_formats::EnrollmentView {
-        jets: jets.iter().map(|j| j.0).collect(),
-        points: points.to_vec(),
-        image_size: [f0.width, f0.height],
-        jet_scale: 1.0 / pose.scale(),
-        source: "0000.png".into(),
-        person: String::new(),
-    };
-    let ep = dir.join("e.npz");
-    mimic_formats::Enrollment::new(Scheme::paper38(), vec![view])
-        .write(&ep)
-        .unwrap();
-    ep
 }
 
 #[test]

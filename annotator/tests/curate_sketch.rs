@@ -6,9 +6,7 @@ use egui::{Key, Modifiers, PointerButton};
 use egui_kittest::Harness;
 use mimic_annotator::curate::CurateMode;
 use mimic_annotator::sketch::SketchMode;
-use mimic_formats::{
-    Character, ExpressionModel, SampleSet, SampleStatus, Scheme, Track, TrackHeader, TrackRow,
-};
+use mimic_formats::{Character, SampleSet, SampleStatus, Scheme, Track};
 use mimic_tracker::synthetic::FacePose;
 use support::*;
 
@@ -19,49 +17,20 @@ fn synthetic_video(
     synthetic_video_with(dir, 0, None)
 }
 
-/// The same, with `m` expression columns and the first line naming `model`.
+/// The same, with `m` expression columns and the first line naming `model`;
+/// frames 4 and 9 have low confidence.
 fn synthetic_video_with(
     dir: &std::path::Path,
     m: usize,
     model: Option<&str>,
 ) -> (std::path::PathBuf, std::path::PathBuf, Vec<Vec<[f64; 2]>>) {
-    let scheme = Scheme::paper38();
-    let frames = dir.join("frames");
-    std::fs::create_dir_all(&frames).unwrap();
-    let mut rows = vec![];
-    let mut truth = vec![];
-    for i in 0..12u64 {
-        let pose = FacePose {
-            mouth_open: if i < 6 { i as f64 * 0.03 } else { 0.0 },
-            smile: if i >= 6 { (i - 6) as f64 * 0.02 } else { 0.0 },
-            ..Default::default()
-        };
-        let (f, pts) = face(&scheme, pose, 1);
-        save_png(&frames.join(format!("{i:04}.png")), &f);
-        let conf = if i == 4 || i == 9 { 0.3 } else { 0.9 };
-        rows.push(TrackRow {
-            frame: i,
-            timestamp: i as f64 / 25.0,
-            confidence: conf,
-            success: true,
-            points: pts.clone(),
-            expression: vec![0.0; m],
-            pose: None,
-            point_confidence: None,
-        });
-        truth.push(pts);
-    }
-    let mut header = TrackHeader::new(&scheme, m);
-    header.model = model.map(str::to_string);
-    let track = Track {
-        header,
-        has_pose: false,
-        has_point_confidence: false,
-        rows,
+    let pose = |i: u64| FacePose {
+        mouth_open: if i < 6 { i as f64 * 0.03 } else { 0.0 },
+        smile: if i >= 6 { (i - 6) as f64 * 0.02 } else { 0.0 },
+        ..Default::default()
     };
-    let tp = dir.join("track.csv");
-    track.write(&tp).unwrap();
-    (frames, tp, truth)
+    let row = |i: u64| (if i == 4 || i == 9 { 0.3 } else { 0.9 }, true);
+    video_and_track(dir, 12, m, model, pose, row)
 }
 
 #[test]
@@ -208,7 +177,7 @@ fn curate_rerun_without_an_enrollment_runs_the_fit() {
 #[test]
 fn curate_rerun_uses_the_model_the_track_names() {
     let dir = tempfile::tempdir().unwrap();
-    model_file(dir.path());
+    model_file(&dir.path().join("model.npz"));
     let (video, track, truth) = synthetic_video_with(dir.path(), 2, Some("model.npz"));
     let ep = enrollment_file(dir.path(), &video, &truth[0]);
     let mut m =
@@ -243,44 +212,13 @@ fn curate_rerun_uses_the_model_the_track_names() {
     assert!(e.contains("'model.npz'") && e.contains("--model"), "{e}");
     // A model of the wrong size (--model) is refused before anything runs.
     let (video2, track2, _) = synthetic_video_with(&dir.path().join("other"), 3, None);
-    let other_model = model_file(&dir.path().join("other"));
+    let other_model = model_file(&dir.path().join("other/model.npz"));
     let mut m = CurateMode::open(video2, track2, None, Some(ep), Some(other_model)).unwrap();
     let e = m.start_rerun().unwrap_err();
     assert!(
         e.contains("3 expression columns") && e.contains("gives 2"),
         "{e}"
     );
-}
-
-/// An enrollment of frame 0 at its true points, made with the library.
-fn enrollment_file(
-    dir: &std::path::Path,
-    video: &std::path::Path,
-    points: &[[f64; 2]],
-) -> std::path::PathBuf {
-    let f0 = mimic_annotator::io::load_frame(&video.join("0000.png"), None).unwrap();
-    let gray =
-        mimic_tracker::image::GrayImage::from_rgb8(f0.width as usize, f0.height as usize, &f0.rgb);
-    let (jets, pose) = mimic_tracker::pipeline::enroll_jets(
-        &gray,
-        points,
-        &Default::default(),
-        &Default::default(),
-    )
-    .unwrap();
-    let view = mimic_formats::EnrollmentView {
-        jets: jets.iter().map(|j| j.0).collect(),
-        points: points.to_vec(),
-        image_size: [f0.width, f0.height],
-        jet_scale: 1.0 / pose.scale(),
-        source: "0000.png".into(),
-        person: String::new(),
-    };
-    let ep = dir.join("e.npz");
-    mimic_formats::Enrollment::new(Scheme::paper38(), vec![view])
-        .write(&ep)
-        .unwrap();
-    ep
 }
 
 #[test]
@@ -304,48 +242,10 @@ fn curate_rerun_tracker_from_a_corrected_frame() {
     assert_eq!(t.rows.len(), 12);
 }
 
-/// A 2-mode expression model in paper38 (the mean face, modes moving a point each).
-fn model_file(dir: &std::path::Path) -> std::path::PathBuf {
-    let scheme = Scheme::paper38();
-    let mean = mimic_annotator::enroll::scheme_mean(&scheme).unwrap();
-    let c = mean
-        .iter()
-        .fold([0.0, 0.0], |a, p| [a[0] + p[0] / 38.0, a[1] + p[1] / 38.0]);
-    let rms = (mean
-        .iter()
-        .map(|p| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2))
-        .sum::<f64>()
-        / 38.0)
-        .sqrt();
-    let mean: Vec<[f64; 2]> = mean
-        .iter()
-        .map(|p| [(p[0] - c[0]) / rms, (p[1] - c[1]) / rms])
-        .collect();
-    let mut v1 = vec![[0.0; 2]; 38];
-    v1[34][1] = 1.0; // lip_lower_mid down
-    let mut v2 = vec![[0.0; 2]; 38];
-    v2[28][0] = -1.0f64 / 2f64.sqrt(); // mouth corners apart
-    v2[32][0] = 1.0f64 / 2f64.sqrt();
-    let m = ExpressionModel {
-        scheme,
-        mean,
-        eigen_expressions: vec![v1, v2],
-        eigenvalues: vec![0.01, 0.004],
-        eigenvalues_all: vec![0.01, 0.004],
-        variance_explained: 1.0,
-        weights: vec![1.0; 38],
-        sample_count: 10,
-        sample_ids: None,
-    };
-    let p = dir.join("model.npz");
-    m.write(&p).unwrap();
-    p
-}
-
 #[test]
 fn sketch_landmarks_strokes_slots_preview_save_reload() {
     let dir = tempfile::tempdir().unwrap();
-    let model = model_file(dir.path());
+    let model = model_file(&dir.path().join("model.npz"));
     let cdir = dir.path().join("cat");
     std::fs::create_dir_all(&cdir).unwrap();
     let m = SketchMode::open(cdir.clone(), model.clone(), Some("cat".into())).unwrap();
@@ -410,7 +310,7 @@ fn sketch_landmarks_strokes_slots_preview_save_reload() {
 #[test]
 fn sketch_refuses_a_character_of_another_model() {
     let dir = tempfile::tempdir().unwrap();
-    let model = model_file(dir.path());
+    let model = model_file(&dir.path().join("model.npz"));
     let cdir = dir.path().join("c");
     std::fs::create_dir_all(&cdir).unwrap();
     let mut m = SketchMode::open(cdir.clone(), model.clone(), None).unwrap();

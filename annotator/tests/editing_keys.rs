@@ -10,10 +10,8 @@ use std::path::Path;
 
 use egui::{Event, Key, Modifiers};
 use egui_kittest::Harness;
-use mimic_annotator::enroll::{EnrollMode, EnrollOptions};
+use mimic_annotator::enroll::EnrollMode;
 use mimic_annotator::sketch::SketchMode;
-use mimic_formats::Scheme;
-use mimic_tracker::synthetic::FacePose;
 use support::*;
 
 /// `count` presses (down and up; with `repeat`, the key repeat's presses with
@@ -23,24 +21,7 @@ use support::*;
 fn burst<S>(h: &mut Harness<'_, S>, modifiers: Modifiers, key: Key, count: usize, repeat: bool) {
     let input = h.input_mut();
     input.events.push(Event::ModifiersChanged(modifiers));
-    for _ in 0..count {
-        input.events.push(Event::Key {
-            key,
-            physical_key: None,
-            pressed: true,
-            repeat,
-            modifiers,
-        });
-        if !repeat {
-            input.events.push(Event::Key {
-                key,
-                physical_key: None,
-                pressed: false,
-                repeat: false,
-                modifiers,
-            });
-        }
-    }
+    push_presses(input, modifiers, key, count, repeat);
     h.step();
     // Released with the next frame.
     h.input_mut()
@@ -48,25 +29,17 @@ fn burst<S>(h: &mut Harness<'_, S>, modifiers: Modifiers, key: Key, count: usize
         .push(Event::ModifiersChanged(Modifiers::NONE));
 }
 
-fn enroll_harness(dir: &Path) -> Harness<'static, EnrollMode> {
-    let scheme = Scheme::paper38();
-    let (frame, truth) = face(&scheme, FacePose::default(), 3);
-    let img = dir.join("face.png");
-    save_png(&img, &frame);
-    let options = EnrollOptions {
-        auto: false,
-        ..EnrollOptions::default()
-    };
-    let mut m = EnrollMode::with_options(scheme, img, None, dir.to_path_buf(), frame, options);
+/// Enroll mode with the first 25 points of the synthetic face placed.
+fn enroll_placed(dir: &Path) -> Harness<'static, EnrollMode> {
+    let (mut m, truth) = enroll_mode(dir);
     for p in truth.iter().take(25) {
         m.place_next(*p);
     }
-    let mut h = Harness::builder()
-        .with_size([1100.0, 700.0])
-        .build_ui_state(|ui, m: &mut EnrollMode| m.ui(ui), m);
-    h.run();
-    h
+    enroll_harness(m)
 }
+
+/// Ctrl+shift (cmd+shift): with z, redo.
+const REDO: Modifiers = Modifiers::COMMAND.plus(Modifiers::SHIFT);
 
 /// The autosaved points (the autosave follows every undo and redo).
 fn autosaved_points(m: &EnrollMode) -> usize {
@@ -83,18 +56,12 @@ fn autosaved_points(m: &EnrollMode) -> usize {
 #[test]
 fn enroll_applies_every_undo_redo_and_navigation_press_of_a_frame() {
     let dir = tempfile::tempdir().unwrap();
-    let mut h = enroll_harness(dir.path());
+    let mut h = enroll_placed(dir.path());
     assert_eq!(h.state().placed_count(), 25);
     burst(&mut h, Modifiers::COMMAND, Key::Z, 20, false);
     assert_eq!(h.state().placed_count(), 5, "20 undos in one frame");
     assert_eq!(autosaved_points(h.state()), 5);
-    burst(
-        &mut h,
-        Modifiers::COMMAND | Modifiers::SHIFT,
-        Key::Z,
-        20,
-        false,
-    );
+    burst(&mut h, REDO, Key::Z, 20, false);
     assert_eq!(h.state().placed_count(), 25, "20 redos in one frame");
     assert_eq!(autosaved_points(h.state()), 25);
     // Held ctrl+z: the key repeat's presses undo as fast.
@@ -122,13 +89,7 @@ fn enroll_applies_every_undo_redo_and_navigation_press_of_a_frame() {
     for (key, modifiers) in
         std::iter::repeat_n((Key::Z, Modifiers::COMMAND), 23).chain([(Key::J, Modifiers::NONE)])
     {
-        input.events.push(Event::Key {
-            key,
-            physical_key: None,
-            pressed: true,
-            repeat: false,
-            modifiers,
-        });
+        input.events.push(key_event(key, modifiers, true, false));
     }
     h.step();
     assert_eq!(h.state().doc.points[12], Some(p));
@@ -163,13 +124,7 @@ fn sketch_applies_every_undo_and_slot_step_of_a_frame() {
     assert_eq!(h.state().current, 0, "20 held k back");
     burst(&mut h, Modifiers::COMMAND, Key::Z, 20, false);
     assert_eq!(h.state().doc.landmarks.len(), 2, "20 undos in one frame");
-    burst(
-        &mut h,
-        Modifiers::COMMAND | Modifiers::SHIFT,
-        Key::Z,
-        20,
-        false,
-    );
+    burst(&mut h, REDO, Key::Z, 20, false);
     assert_eq!(h.state().doc.landmarks.len(), 22, "20 redos in one frame");
     assert!(h.state().dirty && h.state().autosave.path.exists());
 }
@@ -177,7 +132,7 @@ fn sketch_applies_every_undo_and_slot_step_of_a_frame() {
 #[test]
 fn zoom_keys_apply_every_press_of_a_frame() {
     let dir = tempfile::tempdir().unwrap();
-    let mut h = enroll_harness(dir.path());
+    let mut h = enroll_placed(dir.path());
     let z0 = h.state().view.zoom;
     burst(&mut h, Modifiers::NONE, Key::Plus, 3, false);
     let z = h.state().view.zoom;
@@ -202,13 +157,9 @@ fn sketch_zoom_and_slot_keys_interleaved_in_one_frame_all_apply() {
     let input = h.input_mut();
     for _ in 0..5 {
         for key in [Key::Plus, Key::J] {
-            input.events.push(Event::Key {
-                key,
-                physical_key: None,
-                pressed: true,
-                repeat: true,
-                modifiers: Modifiers::NONE,
-            });
+            input
+                .events
+                .push(key_event(key, Modifiers::NONE, true, true));
         }
     }
     h.step();

@@ -12,23 +12,6 @@ use mimic_formats::{Enrollment, Points, Scheme};
 use mimic_tracker::synthetic::FacePose;
 use support::*;
 
-/// A session on a synthetic face, without Auto on opening (these tests place
-/// the points themselves; Auto has its own tests below).
-fn new_mode(dir: &std::path::Path) -> (EnrollMode, Vec<[f64; 2]>) {
-    let scheme = Scheme::paper38();
-    let (frame, truth) = face(&scheme, FacePose::default(), 3);
-    let img = dir.join("face.png");
-    save_png(&img, &frame);
-    let options = EnrollOptions {
-        auto: false,
-        ..EnrollOptions::default()
-    };
-    (
-        EnrollMode::with_options(scheme, img, None, dir.to_path_buf(), frame, options),
-        truth,
-    )
-}
-
 /// A session with the defaults (Auto on opening) on an image file.
 fn open_image(image: &std::path::Path, out: &std::path::Path) -> EnrollMode {
     let frame = mimic_annotator::io::load_frame(image, None).unwrap();
@@ -48,14 +31,6 @@ fn open_no_face(dir: &std::path::Path) -> EnrollMode {
     open_image(&img, dir)
 }
 
-fn harness(m: EnrollMode) -> Harness<'static, EnrollMode> {
-    let mut h = Harness::builder()
-        .with_size([1100.0, 700.0])
-        .build_ui_state(|ui, m: &mut EnrollMode| m.ui(ui), m);
-    h.run();
-    h
-}
-
 fn near(a: [f64; 2], b: [f64; 2], tol: f64) -> bool {
     (a[0] - b[0]).abs() <= tol && (a[1] - b[1]).abs() <= tol
 }
@@ -63,8 +38,8 @@ fn near(a: [f64; 2], b: [f64; 2], tol: f64) -> bool {
 #[test]
 fn clicks_place_points_in_order_then_drag_undo_redo_nudge_save_reload() {
     let dir = tempfile::tempdir().unwrap();
-    let (m, truth) = new_mode(dir.path());
-    let mut h = harness(m);
+    let (m, truth) = enroll_mode(dir.path());
+    let mut h = enroll_harness(m);
     let geom = h.state().last_geom.unwrap();
     // Left click places the next point; right click (landmarker.io) too, even on
     // top of a placed point (the inner lips coincide when the mouth is closed).
@@ -165,7 +140,7 @@ fn clicks_place_points_in_order_then_drag_undo_redo_nudge_save_reload() {
 
     // A new session on the same image starts from the saved points.
     let doc = st.doc.clone();
-    let (m2, _) = new_mode(dir.path());
+    let (m2, _) = enroll_mode(dir.path());
     for (a, b) in m2.doc.points.iter().zip(&doc.points) {
         assert!(near(a.unwrap(), b.unwrap(), 1e-9));
     }
@@ -175,8 +150,8 @@ fn clicks_place_points_in_order_then_drag_undo_redo_nudge_save_reload() {
 #[test]
 fn click_on_a_point_selects_it_and_delete_removes_it() {
     let dir = tempfile::tempdir().unwrap();
-    let (m, truth) = new_mode(dir.path());
-    let mut h = harness(m);
+    let (m, truth) = enroll_mode(dir.path());
+    let mut h = enroll_harness(m);
     let geom = h.state().last_geom.unwrap();
     for p in &truth[..3] {
         click(&mut h, geom.to_screen(*p), PointerButton::Primary);
@@ -211,8 +186,8 @@ fn click_on_a_point_selects_it_and_delete_removes_it() {
 #[test]
 fn prefill_from_two_eye_clicks_and_from_a_face_box() {
     let dir = tempfile::tempdir().unwrap();
-    let (m, truth) = new_mode(dir.path());
-    let mut h = harness(m);
+    let (m, truth) = enroll_mode(dir.path());
+    let mut h = enroll_harness(m);
     let geom = h.state().last_geom.unwrap();
     let scheme = Scheme::paper38();
     let (r, l) = mimic_annotator::enroll::eye_centres(&scheme, &truth).unwrap();
@@ -269,15 +244,15 @@ fn prefill_from_two_eye_clicks_and_from_a_face_box() {
 #[test]
 fn autosave_is_offered_back_after_a_crash() {
     let dir = tempfile::tempdir().unwrap();
-    let (mut m, truth) = new_mode(dir.path());
+    let (mut m, truth) = enroll_mode(dir.path());
     for p in &truth[..5] {
         m.place_next(*p);
     }
     let doc = m.doc.clone();
     drop(m); // a crash: nothing saved
-    let (m2, _) = new_mode(dir.path());
+    let (m2, _) = enroll_mode(dir.path());
     assert_eq!(m2.restore_offer.as_ref(), Some(&doc));
-    let mut h = harness(m2);
+    let mut h = enroll_harness(m2);
     // The prompt is shown; restore it through its button.
     h.get_by_label("Restore").click();
     h.run();
@@ -291,7 +266,7 @@ fn autosave_is_offered_back_after_a_crash() {
 #[test]
 fn jet_check_flags_a_point_on_a_flat_patch() {
     let dir = tempfile::tempdir().unwrap();
-    let (mut m, truth) = new_mode(dir.path());
+    let (mut m, truth) = enroll_mode(dir.path());
     for p in &truth {
         m.place_next(*p);
     }
@@ -345,7 +320,7 @@ fn jet_check_flags_a_point_on_a_flat_patch() {
 fn a_bad_points_file_gives_a_message_not_a_panic() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("face.points.json"), b"{\"format\": \"mimic.points\", \"version\": 1, \"scheme\": \"paper38\", \"points\": [[1, 2]]}").unwrap();
-    let (m, _) = new_mode(dir.path());
+    let (m, _) = enroll_mode(dir.path());
     assert!(m.status.error);
     assert!(
         m.status.text.contains("face.points.json"),
@@ -359,7 +334,7 @@ fn a_bad_points_file_gives_a_message_not_a_panic() {
         b"{not json",
     )
     .unwrap();
-    let (m, _) = new_mode(dir.path());
+    let (m, _) = enroll_mode(dir.path());
     assert!(m.restore_offer.is_none());
     assert!(
         m.status.error && m.status.text.contains("unreadable autosave"),
@@ -371,8 +346,8 @@ fn a_bad_points_file_gives_a_message_not_a_panic() {
 #[test]
 fn help_panel_lists_the_shortcuts() {
     let dir = tempfile::tempdir().unwrap();
-    let (m, _) = new_mode(dir.path());
-    let mut h = harness(m);
+    let (m, _) = enroll_mode(dir.path());
+    let mut h = enroll_harness(m);
     key(&mut h, Modifiers::NONE, Key::F1);
     h.run();
     assert!(h.state().help_open);
@@ -416,7 +391,7 @@ fn auto_on_an_image_without_a_face_says_so_and_leaves_the_clicking() {
     assert!(!m.history.can_undo(), "nothing placed, nothing to undo");
     assert!(!m.autosave.path.exists());
     // The Auto button says it again, and changes nothing.
-    let mut h = harness(m);
+    let mut h = enroll_harness(m);
     h.state_mut().status.info("");
     h.get_by_label("Auto").click();
     h.run();
@@ -488,7 +463,7 @@ fn auto_never_replaces_autosaved_or_saved_points() {
         "Auto waits for the answer: {}",
         m2.status.text
     );
-    let mut h = harness(m2);
+    let mut h = enroll_harness(m2);
     h.get_by_label("Restore").click();
     h.run();
     assert_eq!(h.state().doc, doc);
@@ -544,7 +519,7 @@ fn auto_prefills_a_real_face_on_opening_undo_redo_and_the_button() {
         !m.autosave.path.exists(),
         "Auto on opening is not the user's work to autosave"
     );
-    let mut h = harness(m);
+    let mut h = enroll_harness(m);
     // One undo takes the whole pre-fill back; redo puts it again.
     key(&mut h, Modifiers::COMMAND, Key::Z);
     assert_eq!(h.state().placed_count(), 0);
@@ -582,7 +557,7 @@ fn auto_prefills_a_real_face_on_opening_undo_redo_and_the_button() {
     );
     assert_eq!(m2.placed_count(), 0, "Auto waits for the answer");
     // Discarding the autosave starts as a fresh image does: with Auto.
-    let mut h = harness(m2);
+    let mut h = enroll_harness(m2);
     h.get_by_label("Discard").click();
     h.run();
     assert_eq!(h.state().placed_count(), 38, "{}", h.state().status.text);
@@ -611,7 +586,7 @@ fn outputs_go_to_the_working_folder_by_default_and_where_the_field_says() {
     let m = EnrollMode::with_options(scheme, img, None, out, frame, options);
     assert_eq!(m.points_path().parent(), Some(cwd.as_path()));
     assert_eq!(m.enrollment_path().parent(), Some(cwd.as_path()));
-    let mut h = harness(m);
+    let mut h = enroll_harness(m);
     // The folder is in plain sight in the toolbar, and editable there.
     let shown = cwd.display().to_string();
     // (The field and its text run both carry the value; the field comes first.)
