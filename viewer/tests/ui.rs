@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use mimic_tracker::auto::Mode as FrontMode;
-use mimic_viewer::app::{Banner, ViewerApp};
+use mimic_viewer::app::{Banner, Notice, ViewerApp};
 use mimic_viewer::worker::WorkerConfig;
 
 fn harness(app: ViewerApp) -> Harness<'static, ViewerApp> {
@@ -38,6 +38,26 @@ fn settle(h: &mut Harness<'_, ViewerApp>) {
     }
 }
 
+/// Clicks the control labelled `label`, then runs a frame.
+fn click(h: &mut Harness<'_, ViewerApp>, label: &str) {
+    h.get_by_label(label).click();
+    h.step();
+}
+
+/// Whether one of the app's notices says `text`.
+fn noticed(app: &ViewerApp, text: &str) -> bool {
+    app.notices.iter().any(|n| n.text.contains(text))
+}
+
+/// "Save enrollment…" to `path`: the notice that answers it.
+fn save_enrollment(h: &mut Harness<'_, ViewerApp>, path: &std::path::Path) -> Notice {
+    h.state_mut().controls.save_path = path.display().to_string();
+    h.get_by_label("Save enrollment…").click();
+    let before = h.state().notices.len();
+    wait_until(h, "the answer", |a| a.notices.len() > before);
+    h.state().notices.last().unwrap().clone()
+}
+
 fn with_character() -> (tempfile::TempDir, ViewerApp) {
     let dir = tempfile::tempdir().unwrap();
     let (_, _, alpha, _) = common::write_files(dir.path());
@@ -59,8 +79,7 @@ fn pause_step_and_play() {
     let (_dir, app) = with_character();
     let mut h = harness(app);
     wait_until(&mut h, "frames", |a| a.frames >= 3);
-    h.get_by_label("Pause").click();
-    h.step();
+    click(&mut h, "Pause");
     assert!(h.state().controls.paused, "Pause pauses");
     settle(&mut h);
     let f = h.state().frames;
@@ -73,8 +92,7 @@ fn pause_step_and_play() {
     // The keyboard too: → steps.
     h.key_press(egui::Key::ArrowRight);
     wait_until(&mut h, "a step by key", |a| a.frames == f + 2);
-    h.get_by_label("Play").click();
-    h.step();
+    click(&mut h, "Play");
     assert!(!h.state().controls.paused);
     wait_until(&mut h, "playing on", |a| a.frames > f + 10);
     assert!(h.state().tracked > 0, "the synthetic face is tracked");
@@ -86,29 +104,19 @@ fn overlay_toggles_and_loop() {
     let mut h = harness(app);
     wait_until(&mut h, "frames", |a| a.frames >= 2);
     assert!(h.state().controls.overlays.points && h.state().controls.overlays.lines);
-    h.get_by_label("Points").click();
-    h.step();
+    click(&mut h, "Points");
     assert!(!h.state().controls.overlays.points, "Points off");
-    h.get_by_label("Lines").click();
-    h.step();
+    click(&mut h, "Lines");
     assert!(!h.state().controls.overlays.lines, "Lines off");
-    h.get_by_label("Points").click();
-    h.step();
+    click(&mut h, "Points");
     assert!(h.state().controls.overlays.points, "Points on again");
     assert!(h.state().controls.looping);
-    h.get_by_label("Loop").click();
-    h.step();
+    click(&mut h, "Loop");
     assert!(!h.state().controls.looping, "Loop off");
-    h.get_by_label("Head pose").click();
-    h.step();
+    click(&mut h, "Head pose");
     assert!(!h.state().controls.follow_pose);
-    h.get_by_label("Re-initialise").click();
-    h.step();
-    assert!(h
-        .state()
-        .notices
-        .iter()
-        .any(|n| n.text.contains("re-initialised")));
+    click(&mut h, "Re-initialise");
+    assert!(noticed(h.state(), "re-initialised"));
 }
 
 #[test]
@@ -118,8 +126,7 @@ fn switch_character_at_run_time() {
     wait_until(&mut h, "frames", |a| a.frames >= 2);
     assert_eq!(h.state().character.as_ref().unwrap().name, "alpha");
     // From the list of the character's folder.
-    h.get_by_label("beta.json").click();
-    h.step();
+    click(&mut h, "beta.json");
     assert_eq!(
         h.state().character.as_ref().unwrap().name,
         "beta",
@@ -128,22 +135,19 @@ fn switch_character_at_run_time() {
     // From the text field and Load.
     let alpha = dir.path().join("alpha.json");
     h.state_mut().character_path = alpha.display().to_string();
-    h.get_by_label("Load").click();
-    h.step();
+    click(&mut h, "Load");
     assert_eq!(h.state().character.as_ref().unwrap().name, "alpha");
     // A bad file: a message, and the current character stays.
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, b"{ not json").unwrap();
     h.state_mut().character_path = bad.display().to_string();
-    h.get_by_label("Load").click();
-    h.step();
+    click(&mut h, "Load");
     assert_eq!(h.state().character.as_ref().unwrap().name, "alpha");
     let last = h.state().notices.last().unwrap().clone();
     assert!(last.error && last.text.contains("bad.json"), "{last:?}");
     let missing = dir.path().join("nope.json");
     h.state_mut().character_path = missing.display().to_string();
-    h.get_by_label("Load").click();
-    h.step();
+    click(&mut h, "Load");
     assert!(h.state().notices.last().unwrap().text.contains("nope.json"));
 }
 
@@ -196,8 +200,7 @@ fn without_a_tracker_it_says_so() {
         "not tracking (see the messages)"
     );
     // Nothing to save, and it says so.
-    h.get_by_label("Save enrollment…").click();
-    h.step();
+    click(&mut h, "Save enrollment…");
     let last = h.state().notices.last().unwrap().clone();
     assert!(
         last.error && last.text.contains("nothing is tracked"),
@@ -331,11 +334,7 @@ fn the_face_panel_shows_the_front_end() {
     assert!(h.query_by_label_contains("FACE LOST").is_some());
     // Save enrollment…: the views learnt, written atomically.
     let path = dir.path().join("me.npz");
-    h.state_mut().controls.save_path = path.display().to_string();
-    h.get_by_label("Save enrollment…").click();
-    let before = h.state().notices.len();
-    wait_until(&mut h, "the answer", |a| a.notices.len() > before);
-    let last = h.state().notices.last().unwrap().clone();
+    let last = save_enrollment(&mut h, &path);
     assert!(
         !last.error && last.text.contains("me.npz") && last.text.contains("view(s)"),
         "{last:?}"
@@ -344,13 +343,8 @@ fn the_face_panel_shows_the_front_end() {
     assert_eq!(e.views.len(), faces[23].views);
     assert_eq!(e.scheme.name, "paper38");
     // Re-initialise forgets the face, not the person.
-    h.get_by_label("Re-initialise").click();
-    h.step();
-    assert!(h
-        .state()
-        .notices
-        .iter()
-        .any(|n| n.text.contains("enrollment is kept")));
+    click(&mut h, "Re-initialise");
+    assert!(noticed(h.state(), "enrollment is kept"));
 }
 
 /// "Save enrollment…": with nothing learnt it says so and writes nothing; with
@@ -370,11 +364,7 @@ fn save_enrollment_says_what_it_wrote() {
     );
     let mut h = harness(app);
     wait_until(&mut h, "the end", |a| a.ended);
-    h.state_mut().controls.save_path = path.display().to_string();
-    h.get_by_label("Save enrollment…").click();
-    let n = h.state().notices.len();
-    wait_until(&mut h, "the answer", |a| a.notices.len() > n);
-    let last = h.state().notices.last().unwrap().clone();
+    let last = save_enrollment(&mut h, &path);
     assert!(
         last.error
             && last.text.contains("me.npz")
@@ -386,11 +376,7 @@ fn save_enrollment_says_what_it_wrote() {
     let (_d, app) = with_character();
     let mut h = harness(app);
     wait_until(&mut h, "frames", |a| a.frames >= 2);
-    h.state_mut().controls.save_path = path.display().to_string();
-    h.get_by_label("Save enrollment…").click();
-    let n = h.state().notices.len();
-    wait_until(&mut h, "the answer", |a| a.notices.len() > n);
-    let last = h.state().notices.last().unwrap().clone();
+    let last = save_enrollment(&mut h, &path);
     assert!(
         last.error && last.text.contains("given enrollment"),
         "{last:?}"
@@ -407,13 +393,11 @@ fn records_the_imitation_and_the_side_by_side() {
         let path = dir.path().join(name);
         h.state_mut().controls.record_path = path.display().to_string();
         h.state_mut().controls.record_side_by_side = sbs;
-        h.get_by_label("Record").click();
-        h.step();
+        click(&mut h, "Record");
         assert!(h.state().recording().is_some(), "{:?}", h.state().notices);
         let f = h.state().frames;
         wait_until(&mut h, "recorded frames", |a| a.frames >= f + 10);
-        h.get_by_label("Stop recording").click();
-        h.step();
+        click(&mut h, "Stop recording");
         h.step(); // the pass after the click draws "Record" again
         assert!(h.state().recording().is_none());
         let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
