@@ -193,28 +193,23 @@ fn run() -> Result<(), String> {
         .iter()
         .map(|p| 1.0 - (((p[0] - face[30][0]).hypot(p[1] - face[30][1])) / 170.0).min(1.0))
         .collect();
-    let mut tracked =
-        Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
-    draw_points(
-        &mut tracked,
-        &face,
-        &conf,
-        false,
-        Some(&scheme.lines),
-        &Transform2D::IDENTITY,
-        &PointStyle::default(),
-    );
-    let mut lost =
-        Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
-    draw_points(
-        &mut lost,
-        &face,
-        &[],
-        true,
-        Some(&scheme.lines),
-        &Transform2D::IDENTITY,
-        &PointStyle::default(),
-    );
+    // The frame with its points drawn (`lost`: as for a face not found).
+    let with_points = |conf: &[f64], lost: bool| -> Result<Canvas, String> {
+        let mut c =
+            Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
+        draw_points(
+            &mut c,
+            &face,
+            conf,
+            lost,
+            Some(&scheme.lines),
+            &Transform2D::IDENTITY,
+            &PointStyle::default(),
+        );
+        Ok(c)
+    };
+    let tracked = with_points(&conf, false)?;
+    let lost = with_points(&[], true)?;
     let mut panel = Canvas::new(320, 320);
     panel.clear(mimic_tracker::render::Rgba::WHITE);
     let fit = Transform2D::fit(strokes.canvas(), [0.0, 0.0, 320.0, 320.0], 10.0);
@@ -224,17 +219,7 @@ fn run() -> Result<(), String> {
     let t0 = std::time::Instant::now();
     let reps = 50;
     for _ in 0..reps {
-        let mut a =
-            Canvas::from_rgb(&frame.rgb, frame.width, frame.height).map_err(|e| e.to_string())?;
-        draw_points(
-            &mut a,
-            &face,
-            &conf,
-            false,
-            Some(&scheme.lines),
-            &Transform2D::IDENTITY,
-            &PointStyle::default(),
-        );
+        let a = with_points(&conf, false)?;
         let b = render_character(&strokes, &shape, dims, 320, 320, 10.0);
         std::hint::black_box(side_by_side(&a, &b).to_rgb());
     }

@@ -52,11 +52,9 @@ fn main() {
             .frames
             .iter()
             .map(|f| {
-                if f.found {
-                    scheme.from_ibug68(&f.points).ok()
-                } else {
-                    None
-                }
+                f.found
+                    .then(|| scheme.from_ibug68(&f.points).ok())
+                    .flatten()
             })
             .collect(),
     );
