@@ -22,7 +22,7 @@ use ::gltf::mesh::{Mode, Semantic};
 use ::gltf::scene::Transform;
 
 use crate::character::{Character, ModelRef, Sketch, Slot};
-use crate::error::{FormatError, Result, FILE_FIELD};
+use crate::error::{Ctx, FormatError, Result, FILE_FIELD};
 
 /// The most vertices a head may have (the modeler's `mesh3d.MAX_VERTICES`).
 pub const MAX_VERTICES: usize = 5000;
@@ -158,43 +158,81 @@ pub fn resolve_slots(names: &[String], m: usize, source: &str) -> Result<(Vec<us
 /// The mesh with morph targets of a `.glb` or `.gltf` file (see the module
 /// documentation).
 pub fn read_morph_mesh(path: &Path) -> Result<MorphMesh> {
-    let at = path.display().to_string();
-    let err =
-        |field: &str, expected: &str, found: String| FormatError::new(&at, field, expected, found);
+    let cx = Ctx::new(path.display());
     let bytes = std::fs::read(path).map_err(|e| FormatError::io(path, "a glTF file", &e))?;
     let g = ::gltf::Gltf::from_slice(&bytes)
-        .map_err(|e| err(FILE_FIELD, "a glTF 2.0 file (.glb or .gltf)", e.to_string()))?;
+        .map_err(|e| cx.err(FILE_FIELD, "a glTF 2.0 file (.glb or .gltf)", e))?;
     let bufs = buffers(&g, path)?;
     let doc = &g.document;
-    let with_targets: Vec<::gltf::Mesh> = doc
-        .meshes()
-        .filter(|m| m.primitives().any(|p| p.morph_targets().next().is_some()))
-        .collect();
-    if with_targets.is_empty() {
-        return Err(err(
-            "meshes",
-            "a mesh with morph targets (primitives[].targets; export the head with its shape keys)",
-            "none".into(),
-        ));
-    }
-    if with_targets.len() > 1 {
-        let names: Vec<String> = with_targets
-            .iter()
-            .map(|m| {
-                m.name()
-                    .map_or_else(|| format!("meshes[{}]", m.index()), |n| format!("{n:?}"))
-            })
-            .collect();
-        return Err(err(
-            "meshes",
-            "one mesh with morph targets (one head per file)",
-            format!("{} ({})", with_targets.len(), names.join(", ")),
-        ));
-    }
-    let mesh = &with_targets[0];
+    let mesh = the_morphed_mesh(doc, &cx)?;
     let mi = mesh.index();
     let prims: Vec<::gltf::Primitive> = mesh.primitives().collect();
     let n_targets = prims[0].morph_targets().count();
+    let names = target_names(&mesh, n_targets, &cx)?;
+    let mut soup = Soup {
+        verts: vec![],
+        faces: vec![],
+        targets: vec![vec![]; n_targets],
+    };
+    for (pi, prim) in prims.iter().enumerate() {
+        let what = format!("meshes[{mi}].primitives[{pi}]");
+        soup.add_primitive(prim, &what, &names, &bufs, &cx)?;
+    }
+    if let Some(node) = doc
+        .nodes()
+        .find(|n| n.mesh().is_some_and(|m| m.index() == mi))
+    {
+        soup.transform(&world_matrix(doc, node.index()));
+    }
+    if soup
+        .verts
+        .iter()
+        .chain(soup.targets.iter().flatten())
+        .flatten()
+        .any(|x| !x.is_finite())
+    {
+        return Err(cx.err(
+            "meshes",
+            "finite vertex coordinates",
+            "a NaN or an infinity",
+        ));
+    }
+    Ok(soup.merged(names))
+}
+
+/// The file's one mesh with morph targets.
+fn the_morphed_mesh<'a>(doc: &'a ::gltf::Document, cx: &Ctx) -> Result<::gltf::Mesh<'a>> {
+    let mut with_targets: Vec<::gltf::Mesh> = doc
+        .meshes()
+        .filter(|m| m.primitives().any(|p| p.morph_targets().next().is_some()))
+        .collect();
+    match with_targets.len() {
+        0 => Err(cx.err(
+            "meshes",
+            "a mesh with morph targets (primitives[].targets; export the head with its shape keys)",
+            "none",
+        )),
+        1 => Ok(with_targets.remove(0)),
+        n => {
+            let names: Vec<String> = with_targets
+                .iter()
+                .map(|m| {
+                    m.name()
+                        .map_or_else(|| format!("meshes[{}]", m.index()), |n| format!("{n:?}"))
+                })
+                .collect();
+            Err(cx.err(
+                "meshes",
+                "one mesh with morph targets (one head per file)",
+                format!("{n} ({})", names.join(", ")),
+            ))
+        }
+    }
+}
+
+/// The morph targets' names (Blender writes its shape keys' names to
+/// `extras.targetNames`): one a target, or an error.
+fn target_names(mesh: &::gltf::Mesh, n_targets: usize, cx: &Ctx) -> Result<Vec<String>> {
     let names: Option<Vec<String>> = mesh
         .extras()
         .as_ref()
@@ -206,63 +244,74 @@ pub fn read_morph_mesh(path: &Path) -> Result<MorphMesh> {
                 .map(|n| n.as_str().map(str::to_string))
                 .collect()
         });
-    let names = match names {
-        Some(n) if n.len() == n_targets => n,
-        _ => {
-            return Err(err(
-                &format!("meshes[{mi}].extras.targetNames"),
-                &format!("the names of its {n_targets} morph targets (as Blender writes the shape keys' names: +1, -1, …)"),
-                "none, or not one string per target".into(),
-            ))
-        }
-    };
-    let mut verts: Vec<[f64; 3]> = vec![];
-    let mut faces: Vec<[usize; 3]> = vec![];
-    let mut targets: Vec<Vec<[f64; 3]>> = vec![vec![]; n_targets];
-    for (pi, prim) in prims.iter().enumerate() {
-        let what = format!("meshes[{mi}].primitives[{pi}]");
+    match names {
+        Some(n) if n.len() == n_targets => Ok(n),
+        _ => Err(cx.err(
+            format!("meshes[{}].extras.targetNames", mesh.index()),
+            format!("the names of its {n_targets} morph targets (as Blender writes the shape keys' names: +1, -1, …)"),
+            "none, or not one string per target",
+        )),
+    }
+}
+
+/// The mesh's primitives put together, before split vertices are merged.
+struct Soup {
+    verts: Vec<[f64; 3]>,
+    faces: Vec<[usize; 3]>,
+    /// Each target's absolute positions, vertex for vertex with `verts`.
+    targets: Vec<Vec<[f64; 3]>>,
+}
+
+impl Soup {
+    /// Appends one triangle primitive and its targets (`what` names it in errors).
+    fn add_primitive(
+        &mut self,
+        prim: &::gltf::Primitive,
+        what: &str,
+        names: &[String],
+        bufs: &[Vec<u8>],
+        cx: &Ctx,
+    ) -> Result<()> {
+        let at = cx.path.as_str();
         if prim.mode() != Mode::Triangles {
-            return Err(err(
-                &format!("{what}.mode"),
+            return Err(cx.err(
+                format!("{what}.mode"),
                 "triangles (4)",
                 format!("{:?}", prim.mode()),
             ));
         }
         let pt: Vec<_> = prim.morph_targets().collect();
-        if pt.len() != n_targets {
-            return Err(err(
-                &format!("{what}.targets"),
-                &format!("{n_targets} morph targets, as primitives[0]"),
-                pt.len().to_string(),
+        if pt.len() != self.targets.len() {
+            return Err(cx.err(
+                format!("{what}.targets"),
+                format!("{} morph targets, as primitives[0]", self.targets.len()),
+                pt.len(),
             ));
         }
         let pos = prim
             .get(&Semantic::Positions)
-            .ok_or_else(|| err(&format!("{what}.attributes"), "a POSITION", "none".into()))?;
-        let v = vec3(
-            &accessor(&pos, &bufs, &at, &format!("{what}.POSITION"))?,
-            &at,
-            &format!("{what}.POSITION"),
-        )?;
+            .ok_or_else(|| cx.err(format!("{what}.attributes"), "a POSITION", "none"))?;
+        let field = format!("{what}.POSITION");
+        let v = vec3(&accessor(&pos, bufs, at, &field)?, at, &field)?;
         let idx: Vec<i64> = match prim.indices() {
             None => (0..(v.len() - v.len() % 3) as i64).collect(),
-            Some(a) => accessor(&a, &bufs, &at, &format!("{what}.indices"))?
+            Some(a) => accessor(&a, bufs, at, &format!("{what}.indices"))?
                 .iter()
                 .map(|r| r[0] as i64)
                 .collect(),
         };
         if idx.is_empty() || !idx.len().is_multiple_of(3) {
-            return Err(err(
-                &format!("{what}.indices"),
+            return Err(cx.err(
+                format!("{what}.indices"),
                 "a whole number of triangles",
                 format!("{} indices", idx.len()),
             ));
         }
         if let Some(&bad) = idx.iter().find(|&&i| i < 0 || i as usize >= v.len()) {
-            return Err(err(
-                &format!("{what}.indices"),
-                &format!("indices in 0..{}", v.len().saturating_sub(1)),
-                bad.to_string(),
+            return Err(cx.err(
+                format!("{what}.indices"),
+                format!("indices in 0..{}", v.len().saturating_sub(1)),
+                bad,
             ));
         }
         for (ti, t) in pt.iter().enumerate() {
@@ -270,12 +319,12 @@ pub fn read_morph_mesh(path: &Path) -> Result<MorphMesh> {
                 None => v.clone(),
                 Some(a) => {
                     let f = format!("{what}.targets[{ti}] ({:?}).POSITION", names[ti]);
-                    let d = vec3(&accessor(&a, &bufs, &at, &f)?, &at, &f)?;
+                    let d = vec3(&accessor(&a, bufs, at, &f)?, at, &f)?;
                     if d.len() != v.len() {
-                        return Err(err(
+                        return Err(cx.err(
                             &f,
-                            &format!("{} vertices, as the base mesh", v.len()),
-                            d.len().to_string(),
+                            format!("{} vertices, as the base mesh", v.len()),
+                            d.len(),
                         ));
                     }
                     v.iter()
@@ -284,76 +333,72 @@ pub fn read_morph_mesh(path: &Path) -> Result<MorphMesh> {
                         .collect()
                 }
             };
-            targets[ti].extend(shape);
+            self.targets[ti].extend(shape);
         }
-        let base = verts.len();
-        faces.extend(idx.chunks_exact(3).map(|c| {
+        let base = self.verts.len();
+        self.faces.extend(idx.chunks_exact(3).map(|c| {
             [
                 base + c[0] as usize,
                 base + c[1] as usize,
                 base + c[2] as usize,
             ]
         }));
-        verts.extend(v);
+        self.verts.extend(v);
+        Ok(())
     }
-    if let Some(node) = doc
-        .nodes()
-        .find(|n| n.mesh().is_some_and(|m| m.index() == mi))
-    {
-        let w = world_matrix(doc, node.index());
+
+    /// Moves the base and every target by the node's world matrix.
+    fn transform(&mut self, w: &Mat4) {
         let apply = |p: &mut [f64; 3]| {
             let q = *p;
             for r in 0..3 {
                 p[r] = w[r][0] * q[0] + w[r][1] * q[1] + w[r][2] * q[2] + w[r][3];
             }
         };
-        verts.iter_mut().for_each(apply);
-        targets
+        self.verts.iter_mut().for_each(apply);
+        self.targets
             .iter_mut()
             .for_each(|t| t.iter_mut().for_each(apply));
     }
-    if verts
-        .iter()
-        .chain(targets.iter().flatten())
-        .flatten()
-        .any(|x| !x.is_finite())
-    {
-        return Err(err(
-            "meshes",
-            "finite vertex coordinates",
-            "a NaN or an infinity".into(),
-        ));
-    }
-    // Merge vertices the exporter split (same place in the base and every target).
-    let mut first: HashMap<Vec<u64>, usize> = HashMap::new();
-    let mut remap = vec![0usize; verts.len()];
-    let mut keep = vec![];
-    for i in 0..verts.len() {
-        // `+ 0.0` makes −0 equal to 0, as numpy's comparison has them.
-        let key: Vec<u64> = std::iter::once(&verts[i])
-            .chain(targets.iter().map(|t| &t[i]))
-            .flatten()
-            .map(|x| (x + 0.0).to_bits())
-            .collect();
-        let next = keep.len();
-        let j = *first.entry(key).or_insert(next);
-        if j == next {
-            keep.push(i);
+
+    /// Merges the vertices the exporter split (same place in the base and every
+    /// target).
+    fn merged(self, target_names: Vec<String>) -> MorphMesh {
+        let Soup {
+            verts,
+            faces,
+            targets,
+        } = self;
+        let mut first: HashMap<Vec<u64>, usize> = HashMap::new();
+        let mut remap = vec![0usize; verts.len()];
+        let mut keep = vec![];
+        for i in 0..verts.len() {
+            // `+ 0.0` makes −0 equal to 0, as numpy's comparison has them.
+            let key: Vec<u64> = std::iter::once(&verts[i])
+                .chain(targets.iter().map(|t| &t[i]))
+                .flatten()
+                .map(|x| (x + 0.0).to_bits())
+                .collect();
+            let next = keep.len();
+            let j = *first.entry(key).or_insert(next);
+            if j == next {
+                keep.push(i);
+            }
+            remap[i] = j;
         }
-        remap[i] = j;
+        MorphMesh {
+            vertices: keep.iter().map(|&i| verts[i]).collect(),
+            faces: faces
+                .iter()
+                .map(|f| [remap[f[0]], remap[f[1]], remap[f[2]]])
+                .collect(),
+            target_names,
+            targets: targets
+                .iter()
+                .map(|t| keep.iter().map(|&i| t[i]).collect())
+                .collect(),
+        }
     }
-    Ok(MorphMesh {
-        vertices: keep.iter().map(|&i| verts[i]).collect(),
-        faces: faces
-            .iter()
-            .map(|f| [remap[f[0]], remap[f[1]], remap[f[2]]])
-            .collect(),
-        target_names: names,
-        targets: targets
-            .iter()
-            .map(|t| keep.iter().map(|&i| t[i]).collect())
-            .collect(),
-    })
 }
 
 /// Every buffer's bytes: the GLB's binary chunk, a `data:` URI, or a file beside.

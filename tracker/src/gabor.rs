@@ -1497,45 +1497,40 @@ mod tests {
         assert_eq!(p.kernel_spectrum(j, 0.0, 0.0), 0.0);
     }
 
-    #[test]
-    fn spline_weights_are_a_partition_of_unity_and_symmetric() {
+    /// Interpolation weights sum to one, have no first moment about `t` (taps
+    /// start `first_tap` before the sample) and mirror under `t → 1 − t`.
+    fn assert_partition_of_unity_and_symmetric<const N: usize>(
+        weights: fn(f32) -> [f32; N],
+        first_tap: f32,
+    ) {
         for i in 0..=20 {
             let t = i as f32 / 20.0 * 0.999;
-            let w = bspline_weights(t);
-            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
-            // First moment: Σ w_g (g − t) = 0 (taps at g = −2..3).
+            let w = weights(t);
+            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6, "{t}: sum");
             let m: f32 = w
                 .iter()
                 .enumerate()
-                .map(|(g, &w)| w * (g as f32 - 2.0 - t))
+                .map(|(g, &w)| w * (g as f32 - first_tap - t))
                 .sum();
             assert!(m.abs() < 1e-5, "{t}: {m}");
-            let r = bspline_weights(1.0 - t);
-            for g in 0..6 {
-                assert!((w[g] - r[5 - g]).abs() < 1e-6);
+            let r = weights(1.0 - t);
+            for g in 0..N {
+                assert!((w[g] - r[N - 1 - g]).abs() < 1e-6, "{t}: tap {g}");
             }
         }
+    }
+
+    #[test]
+    fn spline_weights_are_a_partition_of_unity_and_symmetric() {
+        // Taps at g = −2..3.
+        assert_partition_of_unity_and_symmetric(bspline_weights, 2.0);
         assert!((bspline_weights(0.0)[2] - 0.55).abs() < 1e-6);
     }
 
     #[test]
     fn cubic_weights_are_a_partition_of_unity_and_symmetric() {
-        for i in 0..=20 {
-            let t = i as f32 / 20.0 * 0.999;
-            let w = cubic_weights(t);
-            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
-            // Taps at g = −1..2.
-            let m: f32 = w
-                .iter()
-                .enumerate()
-                .map(|(g, &w)| w * (g as f32 - 1.0 - t))
-                .sum();
-            assert!(m.abs() < 1e-5, "{t}: {m}");
-            let r = cubic_weights(1.0 - t);
-            for g in 0..4 {
-                assert!((w[g] - r[3 - g]).abs() < 1e-6);
-            }
-        }
+        // Taps at g = −1..2.
+        assert_partition_of_unity_and_symmetric(cubic_weights, 1.0);
         assert!((cubic_weights(0.0)[1] - 2.0 / 3.0).abs() < 1e-6);
     }
 

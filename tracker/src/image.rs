@@ -590,17 +590,29 @@ pub trait ColourSource {
     fn pixel(&self, x: usize, y: usize) -> [f32; 3];
 }
 
-impl ColourSource for RgbImage {
-    #[inline]
-    fn dims(&self) -> (usize, usize) {
-        (self.width, self.height)
-    }
-    #[inline]
-    fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
-        let i = 3 * (y * self.width + x);
-        [self.data[i], self.data[i + 1], self.data[i + 2]]
-    }
+/// [`ColourSource`] for a packed RGB image type with `width`, `height` and
+/// `data` (3 samples a pixel, no padding) of any sample type that widens to f32.
+macro_rules! packed_rgb_source {
+    ($t:ty) => {
+        impl ColourSource for $t {
+            #[inline]
+            fn dims(&self) -> (usize, usize) {
+                (self.width, self.height)
+            }
+            #[inline]
+            fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
+                let i = 3 * (y * self.width + x);
+                [
+                    self.data[i].into(),
+                    self.data[i + 1].into(),
+                    self.data[i + 2].into(),
+                ]
+            }
+        }
+    };
 }
+
+packed_rgb_source!(RgbImage);
 
 /// A borrowed packed 8-bit RGB image (3 bytes a pixel, no padding), e.g. a
 /// [`crate::source::Frame`]'s `rgb`.
@@ -623,21 +635,7 @@ impl<'a> Rgb8<'a> {
     }
 }
 
-impl ColourSource for Rgb8<'_> {
-    #[inline]
-    fn dims(&self) -> (usize, usize) {
-        (self.width, self.height)
-    }
-    #[inline]
-    fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
-        let i = 3 * (y * self.width + x);
-        [
-            self.data[i] as f32,
-            self.data[i + 1] as f32,
-            self.data[i + 2] as f32,
-        ]
-    }
-}
+packed_rgb_source!(Rgb8<'_>);
 
 /// Bilinear sample of any [`ColourSource`], per channel; outside the image the
 /// border is repeated (0 for an empty image).

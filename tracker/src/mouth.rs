@@ -109,19 +109,11 @@ impl MouthLayout {
         !self.upper.is_empty()
             && !self.lower.is_empty()
             && self.right_corner != self.left_corner
-            && [
-                &self.upper,
-                &self.lower,
-                &self.inner_upper,
-                &self.inner_lower,
-                &self.inner_corners,
-            ]
-            .iter()
-            .all(|v| v.len() <= MAX_POINTS_PER_KIND)
+            && self.lists().iter().all(|v| v.len() <= MAX_POINTS_PER_KIND)
     }
 
-    /// The largest point index used, plus one.
-    pub fn min_points(&self) -> usize {
+    /// The point lists of each kind (all but the corners).
+    fn lists(&self) -> [&Vec<usize>; 5] {
         [
             &self.upper,
             &self.lower,
@@ -129,11 +121,16 @@ impl MouthLayout {
             &self.inner_lower,
             &self.inner_corners,
         ]
-        .iter()
-        .flat_map(|v| v.iter())
-        .chain([&self.right_corner, &self.left_corner])
-        .max()
-        .map_or(0, |m| m + 1)
+    }
+
+    /// The largest point index used, plus one.
+    pub fn min_points(&self) -> usize {
+        self.lists()
+            .iter()
+            .flat_map(|v| v.iter())
+            .chain([&self.right_corner, &self.left_corner])
+            .max()
+            .map_or(0, |m| m + 1)
     }
 
     /// Indices of the outer-lip points: corners, upper, lower.

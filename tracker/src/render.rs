@@ -584,16 +584,20 @@ pub fn draw_character(
                 .pixmap
                 .fill_path(&path, &fill.paint(), FillRule::Winding, ts, None);
         }
-        let stroke = tiny_skia::Stroke {
-            width: s.width as f32,
-            line_cap: LineCap::Round,
-            line_join: LineJoin::Round,
-            ..tiny_skia::Stroke::default()
-        };
         canvas
             .pixmap
-            .stroke_path(&path, &s.colour.paint(), &stroke, ts, None);
+            .stroke_path(&path, &s.colour.paint(), &round_stroke(s.width), ts, None);
         pb = path.clear();
+    }
+}
+
+/// A stroke of `width` pixels with round caps and joins: how every line is drawn.
+fn round_stroke(width: f64) -> tiny_skia::Stroke {
+    tiny_skia::Stroke {
+        width: width as f32,
+        line_cap: LineCap::Round,
+        line_join: LineJoin::Round,
+        ..tiny_skia::Stroke::default()
     }
 }
 
@@ -791,15 +795,13 @@ pub fn draw_points(
             } else {
                 style.line_colour
             };
-            let stroke = tiny_skia::Stroke {
-                width: style.line_width as f32,
-                line_join: LineJoin::Round,
-                line_cap: LineCap::Round,
-                ..tiny_skia::Stroke::default()
-            };
-            canvas
-                .pixmap
-                .stroke_path(&path, &colour.paint(), &stroke, Transform::identity(), None);
+            canvas.pixmap.stroke_path(
+                &path,
+                &colour.paint(),
+                &round_stroke(style.line_width),
+                Transform::identity(),
+                None,
+            );
             pb = path.clear();
         }
     }

@@ -1239,11 +1239,6 @@ impl ViewerApp {
     fn stats_ui(&self, ui: &mut egui::Ui) {
         ui.heading("Timing");
         egui::Grid::new("timing").num_columns(2).show(ui, |ui| {
-            let row = |ui: &mut egui::Ui, k: &str, v: String| {
-                ui.label(k);
-                ui.label(v);
-                ui.end_row();
-            };
             row(ui, "frames per second", format!("{:.1}", self.fps()));
             let redraws = match (self.pass_times.front(), self.pass_times.back()) {
                 (Some(a), Some(b)) if self.pass_times.len() > 1 => {
@@ -1290,17 +1285,19 @@ impl ViewerApp {
                 row(ui, "decode", format!("{:.1} ms", self.shown.decode_ms));
                 row(ui, "tracking", format!("{:.1} ms", self.shown.track_ms));
                 let t = &self.shown.times;
-                for (k, v) in [
-                    ("  warp", t.warp_ms),
-                    ("  jets", t.jets_ms),
-                    ("  search", t.search_ms),
-                    ("  adjust", t.adjust_ms),
-                    ("  detect", t.detect_ms),
-                    ("  fit", t.fit_ms),
-                    ("  mouth", t.mouth_ms),
-                ] {
-                    row(ui, k, format!("{v:.1} ms"));
-                }
+                rows(
+                    ui,
+                    [
+                        ("  warp", t.warp_ms),
+                        ("  jets", t.jets_ms),
+                        ("  search", t.search_ms),
+                        ("  adjust", t.adjust_ms),
+                        ("  detect", t.detect_ms),
+                        ("  fit", t.fit_ms),
+                        ("  mouth", t.mouth_ms),
+                    ]
+                    .map(|(k, v)| (k, format!("{v:.1} ms"))),
+                );
             }
             row(ui, "imitate + draw", format!("{:.1} ms", self.render_ms));
             row(
@@ -1332,18 +1329,18 @@ impl ViewerApp {
                 ));
             }
             egui::Grid::new("stream").num_columns(2).show(ui, |ui| {
-                for (k, v) in [
-                    ("received", stats.received),
-                    ("used", stats.accepted),
-                    ("malformed (dropped)", stats.malformed),
-                    ("out of order / repeated (dropped)", stats.stale),
-                    ("lost (gaps)", stats.lost),
-                    ("sender restarts", stats.restarts),
-                ] {
-                    ui.label(k);
-                    ui.label(v.to_string());
-                    ui.end_row();
-                }
+                rows(
+                    ui,
+                    [
+                        ("received", stats.received),
+                        ("used", stats.accepted),
+                        ("malformed (dropped)", stats.malformed),
+                        ("out of order / repeated (dropped)", stats.stale),
+                        ("lost (gaps)", stats.lost),
+                        ("sender restarts", stats.restarts),
+                    ]
+                    .map(|(k, v)| (k, v.to_string())),
+                );
             });
             if let Some(e) = &stats.last_error {
                 ui.label(
@@ -1514,4 +1511,17 @@ pub fn controls_ui(
         }
     });
     out
+}
+
+/// One row of a two-column grid: a name and its value.
+fn row(ui: &mut egui::Ui, name: &str, value: String) {
+    ui.label(name);
+    ui.label(value);
+    ui.end_row();
+}
+
+fn rows<'a>(ui: &mut egui::Ui, rows: impl IntoIterator<Item = (&'a str, String)>) {
+    for (name, value) in rows {
+        row(ui, name, value);
+    }
 }

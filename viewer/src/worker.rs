@@ -321,24 +321,8 @@ impl Run {
     fn main(&mut self) {
         let mut next_due = Instant::now();
         loop {
-            // Commands: block while paused (until a step or play), else just look.
-            let mut step = false;
-            loop {
-                let c = if self.config.paused && !step {
-                    match self.commands.recv() {
-                        Ok(c) => c,
-                        Err(_) => return,
-                    }
-                } else {
-                    match self.commands.try_recv() {
-                        Ok(c) => c,
-                        Err(TryRecvError::Empty) => break,
-                        Err(TryRecvError::Disconnected) => return,
-                    }
-                };
-                if let Flow::Stop = self.apply(c, &mut step) {
-                    return;
-                }
+            if let Flow::Stop = self.take_commands() {
+                return;
             }
             if self.ended {
                 // Play or step after the end starts the input again.
@@ -373,39 +357,8 @@ impl Run {
                 }
             };
             let decode_ms = t0.elapsed().as_secs_f64() * 1e3;
-            let t1 = Instant::now();
-            let arrived = t1;
-            let view = FrameView::Rgb {
-                width: frame.width as usize,
-                height: frame.height as usize,
-                data: &frame.rgb,
-            };
-            let (result, front) = match self.tracking.as_mut() {
-                Some(t) => {
-                    let (r, a) = t.tracker.track_view(view);
-                    if let Some(o) = t.osc.as_mut() {
-                        // The character is imitated on the window's thread: no
-                        // /mimic/character from here.
-                        o.send(&r, None);
-                    }
-                    (Some(r), a.as_ref().map(FrontEnd::from))
-                }
-                None => (None, None),
-            };
-            let track_ms = t1.elapsed().as_secs_f64() * 1e3;
-            let source_fps = self.source.fps();
-            let restarted = std::mem::take(&mut self.restarted);
-            self.frames += 1;
-            let p = Processed {
-                frame,
-                result,
-                front,
-                decode_ms,
-                track_ms,
-                arrived,
-                source_fps,
-                restarted,
-            };
+            let p = self.track(frame, decode_ms);
+            let source_fps = p.source_fps;
             if let Flow::Stop = self.emit(Event::Frame(Box::new(p))) {
                 return;
             }
@@ -413,42 +366,101 @@ impl Run {
                 self.config.paused = true;
                 continue;
             }
-            // Pace a file to its frame rate; wake for commands while waiting.
-            if self.config.realtime && !self.config.paused {
-                if let Some(fps) = source_fps.filter(|f| f.is_finite() && *f > 0.0) {
-                    next_due += Duration::from_secs_f64(1.0 / fps);
-                    let now = Instant::now();
-                    if next_due < now {
-                        // Behind (slow frame): do not try to catch up in a burst.
-                        if now - next_due > Duration::from_millis(100) {
-                            next_due = now;
-                        }
-                    } else {
-                        let mut step = false;
-                        while let Some(left) = next_due.checked_duration_since(Instant::now()) {
-                            match self.commands.recv_timeout(left) {
-                                Ok(c) => {
-                                    if let Flow::Stop = self.apply(c, &mut step) {
-                                        return;
-                                    }
-                                    if self.config.paused || step {
-                                        break;
-                                    }
-                                }
-                                Err(RecvTimeoutError::Timeout) => break,
-                                Err(RecvTimeoutError::Disconnected) => return,
-                            }
-                        }
-                        if step {
-                            // A step while playing: nothing more to do than play on.
-                        }
-                    }
-                } else {
-                    next_due = Instant::now();
-                }
-            } else {
-                next_due = Instant::now();
+            if let Flow::Stop = self.pace(&mut next_due, source_fps) {
+                return;
             }
         }
+    }
+
+    /// Applies the waiting commands: blocks while paused (until a step or play),
+    /// else just looks.
+    fn take_commands(&mut self) -> Flow {
+        let mut step = false;
+        loop {
+            let c = if self.config.paused && !step {
+                match self.commands.recv() {
+                    Ok(c) => c,
+                    Err(_) => return Flow::Stop,
+                }
+            } else {
+                match self.commands.try_recv() {
+                    Ok(c) => c,
+                    Err(TryRecvError::Empty) => return Flow::Continue,
+                    Err(TryRecvError::Disconnected) => return Flow::Stop,
+                }
+            };
+            if let Flow::Stop = self.apply(c, &mut step) {
+                return Flow::Stop;
+            }
+        }
+    }
+
+    /// Tracks a decoded frame (when tracking) and sends the result to OSC.
+    fn track(&mut self, frame: Frame, decode_ms: f64) -> Processed {
+        let arrived = Instant::now();
+        let view = FrameView::Rgb {
+            width: frame.width as usize,
+            height: frame.height as usize,
+            data: &frame.rgb,
+        };
+        let (result, front) = match self.tracking.as_mut() {
+            Some(t) => {
+                let (r, a) = t.tracker.track_view(view);
+                if let Some(o) = t.osc.as_mut() {
+                    // The character is imitated on the window's thread: no
+                    // /mimic/character from here.
+                    o.send(&r, None);
+                }
+                (Some(r), a.as_ref().map(FrontEnd::from))
+            }
+            None => (None, None),
+        };
+        let track_ms = arrived.elapsed().as_secs_f64() * 1e3;
+        self.frames += 1;
+        Processed {
+            frame,
+            result,
+            front,
+            decode_ms,
+            track_ms,
+            arrived,
+            source_fps: self.source.fps(),
+            restarted: std::mem::take(&mut self.restarted),
+        }
+    }
+
+    /// Paces a file to its frame rate, waking for commands while it waits.
+    fn pace(&mut self, next_due: &mut Instant, source_fps: Option<f64>) -> Flow {
+        let fps = source_fps.filter(|f| f.is_finite() && *f > 0.0);
+        let Some(fps) = fps.filter(|_| self.config.realtime && !self.config.paused) else {
+            *next_due = Instant::now();
+            return Flow::Continue;
+        };
+        *next_due += Duration::from_secs_f64(1.0 / fps);
+        let now = Instant::now();
+        if *next_due < now {
+            // Behind (slow frame): do not try to catch up in a burst.
+            if now - *next_due > Duration::from_millis(100) {
+                *next_due = now;
+            }
+            return Flow::Continue;
+        }
+        // A step while playing: nothing more to do than play on.
+        let mut step = false;
+        while let Some(left) = next_due.checked_duration_since(Instant::now()) {
+            match self.commands.recv_timeout(left) {
+                Ok(c) => {
+                    if let Flow::Stop = self.apply(c, &mut step) {
+                        return Flow::Stop;
+                    }
+                    if self.config.paused || step {
+                        break;
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => break,
+                Err(RecvTimeoutError::Disconnected) => return Flow::Stop,
+            }
+        }
+        Flow::Continue
     }
 }

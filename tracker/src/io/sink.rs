@@ -155,6 +155,139 @@ impl fmt::Debug for VideoWriter {
     }
 }
 
+/// The output's name, for the errors about it.
+struct Named(String);
+
+impl Named {
+    fn fail(&self, message: String) -> SinkError {
+        SinkError {
+            output: self.0.clone(),
+            message,
+        }
+    }
+
+    fn ff(&self, what: &str, e: ffmpeg::Error) -> SinkError {
+        self.fail(format!("{what}: {e}"))
+    }
+}
+
+/// The temporary file a video is written to: in the target's folder, with the
+/// same extension (for tools that look), removed on drop unless persisted.
+/// Returns it and its path as FFmpeg takes it.
+fn temp_video_beside(path: &Path, out: &Named) -> Result<(tempfile::TempPath, String), SinkError> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let suffix = format!(
+        ".{}",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("tmp")
+    );
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".mimic-tmp-").suffix(&suffix);
+    // An ordinary file once renamed (tempfile's default is owner-only); the
+    // umask still applies.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    let temp = builder
+        .tempfile_in(dir)
+        .map_err(|e| out.fail(format!("cannot create a file in {}: {e}", dir.display())))?
+        .into_temp_path();
+    let temp_str = temp
+        .to_str()
+        .ok_or_else(|| out.fail("the temporary path is not valid UTF-8".into()))?
+        .to_string();
+    Ok((temp, temp_str))
+}
+
+/// The encoder for `padded`-sized YUV 4:2:0 frames at `fps`, with this
+/// project's settings for each codec.
+fn open_encoder(
+    codec: ffmpeg::Codec,
+    codec_name: &str,
+    padded: (u32, u32),
+    fps: f64,
+    global_header: bool,
+    out: &Named,
+) -> Result<encoder::Video, SinkError> {
+    let frame_rate = Rational::from(fps);
+    let mut enc = codec::context::Context::new_with_codec(codec)
+        .encoder()
+        .video()
+        .map_err(|e| out.ff(&format!("cannot set up the {codec_name} encoder"), e))?;
+    enc.set_width(padded.0);
+    enc.set_height(padded.1);
+    enc.set_format(format::Pixel::YUV420P);
+    enc.set_time_base(frame_rate.invert());
+    enc.set_frame_rate(Some(frame_rate));
+    if global_header {
+        enc.set_flags(codec::Flags::GLOBAL_HEADER);
+    }
+    let mut opts = Dictionary::new();
+    match codec_name {
+        "libx264" => {
+            opts.set("preset", "veryfast");
+            opts.set("crf", "20");
+        }
+        "libvpx-vp9" => {
+            enc.set_bit_rate(0);
+            opts.set("crf", "32");
+            opts.set("deadline", "good");
+            opts.set("cpu-used", "5");
+            opts.set("row-mt", "1");
+        }
+        "libvpx" => {
+            // VP8 needs a bit-rate ceiling with crf.
+            enc.set_bit_rate(bit_rate(padded, fps, 0.15));
+            opts.set("crf", "10");
+            opts.set("deadline", "good");
+            opts.set("cpu-used", "4");
+        }
+        "wrapped_avframe" => {}
+        _ => {
+            // MPEG-4 part 2 or another fallback: a generous bit rate.
+            enc.set_bit_rate(bit_rate(padded, fps, 0.2));
+            enc.set_gop(12);
+        }
+    }
+    enc.open_with(opts)
+        .map_err(|e| out.ff(&format!("cannot open the {codec_name} encoder"), e))
+}
+
+/// Adds the video stream (`time_base`: one frame) and writes the file header;
+/// returns the stream's time base (the muxer may change it).
+fn start_stream(
+    octx: &mut format::context::Output,
+    codec: ffmpeg::Codec,
+    encoder: &encoder::Video,
+    time_base: Rational,
+    out: &Named,
+) -> Result<Rational, SinkError> {
+    let frame_rate = time_base.invert();
+    {
+        let mut ost = octx
+            .add_stream(codec)
+            .map_err(|e| out.ff("cannot add a video stream", e))?;
+        ost.set_parameters(encoder);
+        ost.set_time_base(time_base);
+        ost.set_avg_frame_rate(frame_rate);
+        ost.set_rate(frame_rate);
+    }
+    // A later reader must not see the encoder's codec tag guess for another
+    // container (the remuxing examples do the same).
+    unsafe {
+        if let Some(st) = octx.stream_mut(0) {
+            (*st.parameters().as_mut_ptr()).codec_tag = 0;
+        }
+    }
+    octx.write_header()
+        .map_err(|e| out.ff("cannot write the file header", e))?;
+    Ok(octx.stream(0).map(|s| s.time_base()).unwrap_or(time_base))
+}
+
 impl VideoWriter {
     /// Starts a video of `width × height` frames at `fps` frames per second. The
     /// codec is chosen by the extension; the folder must exist.
@@ -175,27 +308,18 @@ impl VideoWriter {
         fps: f64,
         only: Option<&str>,
     ) -> Result<VideoWriter, SinkError> {
-        let name = path.display().to_string();
-        let fail = |message: String| SinkError {
-            output: name.clone(),
-            message,
-        };
-        let ff = |what: &str, e: ffmpeg::Error| SinkError {
-            output: name.clone(),
-            message: format!("{what}: {e}"),
-        };
-
+        let out = Named(path.display().to_string());
         if path.to_str().is_none() {
-            return Err(fail("the path is not valid UTF-8".into()));
+            return Err(out.fail("the path is not valid UTF-8".into()));
         }
-        let plan = plan_for(path).map_err(fail)?;
+        let plan = plan_for(path).map_err(|m| out.fail(m))?;
         if width == 0 || height == 0 || width > 16384 || height > 16384 {
-            return Err(fail(format!(
+            return Err(out.fail(format!(
                 "cannot write {width}×{height} frames (1 … 16384 pixels a side)"
             )));
         }
         if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-            return Err(fail(format!(
+            return Err(out.fail(format!(
                 "cannot write at {fps} frames per second (expected 0 < fps ≤ 1000)"
             )));
         }
@@ -205,115 +329,24 @@ impl VideoWriter {
             .filter(|e| !matches!(only, Some(o) if o != **e))
             .find_map(|e| encoder::find_by_name(e).map(|c| (*e, c)))
             .ok_or_else(|| {
-                fail(format!(
+                out.fail(format!(
                     "this FFmpeg has none of the encoders {}",
                     plan.encoders.join(", ")
                 ))
             })?;
         let padded = (width + width % 2, height + height % 2);
-
-        // The temporary file: in the target's folder, same extension (for tools
-        // that look), removed on drop unless persisted.
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let suffix = format!(
-            ".{}",
-            path.extension().and_then(|e| e.to_str()).unwrap_or("tmp")
-        );
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(".mimic-tmp-").suffix(&suffix);
-        // An ordinary file once renamed (tempfile's default is owner-only); the
-        // umask still applies.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(std::fs::Permissions::from_mode(0o644));
-        }
-        let temp = builder
-            .tempfile_in(dir)
-            .map_err(|e| fail(format!("cannot create a file in {}: {e}", dir.display())))?
-            .into_temp_path();
-        let temp_str = temp
-            .to_str()
-            .ok_or_else(|| fail("the temporary path is not valid UTF-8".into()))?
-            .to_string();
-
+        let (temp, temp_str) = temp_video_beside(path, &out)?;
         let mut octx = format::output_as(&temp_str, plan.muxer)
-            .map_err(|e| ff("cannot open for writing", e))?;
+            .map_err(|e| out.ff("cannot open for writing", e))?;
         let global_header = octx.format().flags().contains(format::Flags::GLOBAL_HEADER);
 
         let frame_rate = Rational::from(fps);
         if frame_rate.numerator() <= 0 || frame_rate.denominator() <= 0 {
-            return Err(fail(format!(
-                "cannot express {fps} frames per second as a ratio"
-            )));
+            return Err(out.fail(format!("cannot express {fps} frames per second as a ratio")));
         }
         let time_base = frame_rate.invert();
-
-        let mut enc = codec::context::Context::new_with_codec(codec)
-            .encoder()
-            .video()
-            .map_err(|e| ff(&format!("cannot set up the {codec_name} encoder"), e))?;
-        enc.set_width(padded.0);
-        enc.set_height(padded.1);
-        enc.set_format(format::Pixel::YUV420P);
-        enc.set_time_base(time_base);
-        enc.set_frame_rate(Some(frame_rate));
-        if global_header {
-            enc.set_flags(codec::Flags::GLOBAL_HEADER);
-        }
-        let mut opts = Dictionary::new();
-        match codec_name {
-            "libx264" => {
-                opts.set("preset", "veryfast");
-                opts.set("crf", "20");
-            }
-            "libvpx-vp9" => {
-                enc.set_bit_rate(0);
-                opts.set("crf", "32");
-                opts.set("deadline", "good");
-                opts.set("cpu-used", "5");
-                opts.set("row-mt", "1");
-            }
-            "libvpx" => {
-                // VP8 needs a bit-rate ceiling with crf.
-                enc.set_bit_rate(bit_rate(padded, fps, 0.15));
-                opts.set("crf", "10");
-                opts.set("deadline", "good");
-                opts.set("cpu-used", "4");
-            }
-            "wrapped_avframe" => {}
-            _ => {
-                // MPEG-4 part 2 or another fallback: a generous bit rate.
-                enc.set_bit_rate(bit_rate(padded, fps, 0.2));
-                enc.set_gop(12);
-            }
-        }
-        let encoder = enc
-            .open_with(opts)
-            .map_err(|e| ff(&format!("cannot open the {codec_name} encoder"), e))?;
-
-        {
-            let mut ost = octx
-                .add_stream(codec)
-                .map_err(|e| ff("cannot add a video stream", e))?;
-            ost.set_parameters(&encoder);
-            ost.set_time_base(time_base);
-            ost.set_avg_frame_rate(frame_rate);
-            ost.set_rate(frame_rate);
-        }
-        // A later reader must not see the encoder's codec tag guess for another
-        // container (the remuxing examples do the same).
-        unsafe {
-            if let Some(st) = octx.stream_mut(0) {
-                (*st.parameters().as_mut_ptr()).codec_tag = 0;
-            }
-        }
-        octx.write_header()
-            .map_err(|e| ff("cannot write the file header", e))?;
-        let stream_time_base = octx.stream(0).map(|s| s.time_base()).unwrap_or(time_base);
+        let encoder = open_encoder(codec, codec_name, padded, fps, global_header, &out)?;
+        let stream_time_base = start_stream(&mut octx, codec, &encoder, time_base, &out)?;
 
         let scaler = scaling::Context::get(
             format::Pixel::RGB24,
@@ -324,11 +357,11 @@ impl VideoWriter {
             padded.1,
             scaling::Flags::BICUBIC | scaling::Flags::ACCURATE_RND | scaling::Flags::FULL_CHR_H_INP,
         )
-        .map_err(|e| ff("cannot convert RGB to YUV 4:2:0", e))?;
+        .map_err(|e| out.ff("cannot convert RGB to YUV 4:2:0", e))?;
         let rgb = frame::Video::new(format::Pixel::RGB24, padded.0, padded.1);
         let yuv = frame::Video::new(format::Pixel::YUV420P, padded.0, padded.1);
         Ok(VideoWriter {
-            name,
+            name: out.0,
             target: path.to_path_buf(),
             temp: Some(temp),
             octx: Some(octx),

@@ -120,20 +120,7 @@ impl Detector {
     }
 
     /// Looks for the face. `hint` (the last pose) narrows the scales to those near
-    /// the last face size. Returns the image → normalised pose of the face found.
-    pub fn detect(
-        &mut self,
-        gray: &GrayImage,
-        reference: &Reference,
-        hint: Option<Similarity>,
-        gabor: &GaborParams,
-        params: &TrackerParams,
-    ) -> Option<(Similarity, f32)> {
-        self.candidates(gray, reference, hint, gabor, params, 1)
-            .into_iter()
-            .next()
-    }
-
+    /// the last face size. Returns the image → normalised pose of each face found.
     /// The best `k` faces (at most one per scale), best first, each good enough
     /// (`detect_above`): for the tracker to verify by tracking, since a few probes'
     /// amplitudes can prefer a wrong place, above all with a bunch of many people.

@@ -358,9 +358,11 @@ impl Tracker {
                 Some(result.pose)
             };
             let gray = Self::whole_gray(&frame, &mut gray_buffer);
-            let found =
-                self.detector
-                    .detect(gray, &self.reference, hint, &self.gabor, &self.params);
+            let found = self
+                .detector
+                .candidates(gray, &self.reference, hint, &self.gabor, &self.params, 1)
+                .into_iter()
+                .next();
             result.times.detect_ms += t.elapsed().as_secs_f64() * 1e3;
             if let Some((pose, score)) = found {
                 if score > current + 0.02 {
