@@ -473,20 +473,24 @@ impl JetField {
         }
     }
 
+    /// `(x, y)` clamped to the frame (NaN to 0).
+    #[inline(always)]
+    fn clamped(&self, x: f32, y: f32) -> (f32, f32) {
+        let clamp = |v: f32, n: usize| {
+            if v.is_nan() {
+                0.0
+            } else {
+                v.clamp(0.0, (n - 1) as f32)
+            }
+        };
+        (clamp(x, self.width), clamp(y, self.height))
+    }
+
     /// The point clamped to the frame, each level's first tap `(i0, j0)` and the spline
     /// weights of all levels and both axes (`w[tap][ν]` for x, `w[tap][4 + ν]` for y).
     #[inline(always)]
     fn locate<const T: usize>(&self, x: f32, y: f32) -> Located<T> {
-        let x = if x.is_nan() {
-            0.0
-        } else {
-            x.clamp(0.0, (self.width - 1) as f32)
-        };
-        let y = if y.is_nan() {
-            0.0
-        } else {
-            y.clamp(0.0, (self.height - 1) as f32)
-        };
+        let (x, y) = self.clamped(x, y);
         let mut tv = [0.0f32; 8];
         let mut idx = [(0usize, 0usize); NUM_FREQS];
         for (nu, lv) in self.levels.iter().enumerate() {
@@ -548,16 +552,7 @@ impl JetField {
         debug_assert_eq!(T, self.spline.taps());
         // Clamp, then all levels' grid positions at once (the scalar per-level form, with
         // Rust's saturating float → usize casts, was a third of the instructions).
-        let x = if x.is_nan() {
-            0.0
-        } else {
-            x.clamp(0.0, (self.width - 1) as f32)
-        };
-        let y = if y.is_nan() {
-            0.0
-        } else {
-            y.clamp(0.0, (self.height - 1) as f32)
-        };
+        let (x, y) = self.clamped(x, y);
         let uv = _mm256_mul_ps(
             _mm256_setr_ps(x, x, x, x, y, y, y, y),
             _mm256_loadu_ps(self.inv_h.as_ptr()),
@@ -876,31 +871,21 @@ fn filter_plans(
         // and the B-spline prefilter 1/(β̂β̂) are separable: w = ax[a]·ay[b].
         let c = params.sigma * params.sigma / (2.0 * (kx * kx + ky * ky));
         let norm = 2.0 * PI / (nx as f64 * ny as f64);
-        let mut ax = vec![0.0f32; lv.bx];
-        for (a, v) in ax.iter_mut().enumerate() {
-            let mpx = if (a as i64) < hbx {
-                a as i64
-            } else {
-                a as i64 - lv.bx as i64
-            };
-            let wx = 2.0 * PI * (cx0 + mpx) as f64 / nx as f64;
-            let bxh = opt.spline.hat(2.0 * PI * mpx as f64 / lv.bx as f64);
-            *v = (norm * (-c * (wx - kx) * (wx - kx)).exp() / bxh) as f32;
-        }
-        let mut ay = vec![0.0f32; 2 * lv.by];
-        for b in 0..lv.by {
-            let mpy = if (b as i64) < hby {
-                b as i64
-            } else {
-                b as i64 - lv.by as i64
-            };
-            let wy = 2.0 * PI * (cy0 + mpy) as f64 / ny as f64;
-            let byh = opt.spline.hat(2.0 * PI * mpy as f64 / lv.by as f64);
-            // Duplicated (re, im lanes) so that the crop loop is plain f32 arithmetic.
-            let v = ((-c * (wy - ky) * (wy - ky)).exp() / byh) as f32;
-            ay[2 * b] = v;
-            ay[2 * b + 1] = v;
-        }
+        // One axis's factor over a band of `len` bins starting at bin `c0` of `n`
+        // (wrapped at `half`), times `scale`.
+        let axis = |len: usize, half: i64, c0: i64, n: usize, k: f64, scale: f64| {
+            (0..len as i64).map(move |a| {
+                let m = if a < half { a } else { a - len as i64 };
+                let w = 2.0 * PI * (c0 + m) as f64 / n as f64;
+                let hat = opt.spline.hat(2.0 * PI * m as f64 / len as f64);
+                (scale * (-c * (w - k) * (w - k)).exp() / hat) as f32
+            })
+        };
+        let ax: Vec<f32> = axis(lv.bx, hbx, cx0, nx, kx, norm).collect();
+        // Duplicated (re, im lanes) so that the crop loop is plain f32 arithmetic.
+        let ay: Vec<f32> = axis(lv.by, hby, cy0, ny, ky, 1.0)
+            .flat_map(|v| [v, v])
+            .collect();
         filters.push(FilterPlan {
             flip,
             cx0,

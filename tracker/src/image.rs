@@ -3,6 +3,8 @@
 //! Coordinates are in pixels with the centre of pixel `(i, j)` at `(x, y) = (i, j)`;
 //! `x` grows to the right, `y` downwards. Row-major storage.
 
+use crate::align::Similarity;
+
 /// A grey-level image in `f32`, row-major, one value per pixel (any scale; 8-bit
 /// sources are kept in 0..=255 so that errors and thresholds read in grey levels).
 #[derive(Clone, Debug, PartialEq)]
@@ -25,7 +27,9 @@ pub struct RgbImage {
 const LUMA: [f32; 3] = [0.299, 0.587, 0.114];
 
 /// A similarity transform from output (warped) coordinates `(u, v)` to source
-/// coordinates: `x = a·u − b·v + tx`, `y = b·u + a·v + ty`, i.e. `a = s·cos θ`, `b = s·sin θ`.
+/// coordinates: `x = a·u − b·v + tx`, `y = b·u + a·v + ty`, i.e. `a = s·cos θ`,
+/// `b = s·sin θ`. The f32 form the warps step through; the math on similarities
+/// (inverse, composition, parameters) is [`Similarity`]'s, in f64.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimilarityTransform {
     pub a: f32,
@@ -34,23 +38,29 @@ pub struct SimilarityTransform {
     pub ty: f32,
 }
 
+impl From<Similarity> for SimilarityTransform {
+    fn from(s: Similarity) -> Self {
+        SimilarityTransform::of(&s)
+    }
+}
+
 impl SimilarityTransform {
-    pub const IDENTITY: SimilarityTransform = SimilarityTransform {
-        a: 1.0,
-        b: 0.0,
-        tx: 0.0,
-        ty: 0.0,
-    };
+    pub const IDENTITY: SimilarityTransform = SimilarityTransform::of(&Similarity::IDENTITY);
+
+    /// `s` rounded to f32.
+    pub const fn of(s: &Similarity) -> Self {
+        SimilarityTransform {
+            a: s.a as f32,
+            b: s.b as f32,
+            tx: s.tx as f32,
+            ty: s.ty as f32,
+        }
+    }
 
     /// Scale `s`, rotation `theta` (radians, counter-clockwise in a y-down frame means
     /// clockwise on screen), then translation.
     pub fn new(scale: f32, theta: f32, tx: f32, ty: f32) -> Self {
-        SimilarityTransform {
-            a: scale * theta.cos(),
-            b: scale * theta.sin(),
-            tx,
-            ty,
-        }
+        Similarity::from_params(scale as f64, theta as f64, tx as f64, ty as f64).into()
     }
 
     /// The transform that takes output point `dst_center` to source point `src_center`,
@@ -62,11 +72,11 @@ impl SimilarityTransform {
         scale: f32,
         theta: f32,
     ) -> Self {
-        let mut t = Self::new(scale, theta, 0.0, 0.0);
-        let (x, y) = t.apply(dst_center.0, dst_center.1);
-        t.tx = src_center.0 - x;
-        t.ty = src_center.1 - y;
-        t
+        let mut t = Similarity::from_params(scale as f64, theta as f64, 0.0, 0.0);
+        let [x, y] = t.apply([dst_center.0 as f64, dst_center.1 as f64]);
+        t.tx = src_center.0 as f64 - x;
+        t.ty = src_center.1 as f64 - y;
+        t.into()
     }
 
     #[inline]
@@ -77,39 +87,9 @@ impl SimilarityTransform {
         )
     }
 
+    /// Source pixels per output pixel.
     pub fn scale(&self) -> f32 {
         self.a.hypot(self.b)
-    }
-
-    pub fn angle(&self) -> f32 {
-        self.b.atan2(self.a)
-    }
-
-    /// The inverse map (source → output). Panics on a zero scale.
-    pub fn inverse(&self) -> Self {
-        let d = self.a * self.a + self.b * self.b;
-        assert!(
-            d > 0.0,
-            "similarity transform with zero scale has no inverse"
-        );
-        let (a, b) = (self.a / d, -self.b / d);
-        SimilarityTransform {
-            a,
-            b,
-            tx: -(a * self.tx - b * self.ty),
-            ty: -(b * self.tx + a * self.ty),
-        }
-    }
-
-    /// `self ∘ other`: first `other`, then `self`.
-    pub fn compose(&self, other: &Self) -> Self {
-        let (tx, ty) = self.apply(other.tx, other.ty);
-        SimilarityTransform {
-            a: self.a * other.a - self.b * other.b,
-            b: self.b * other.a + self.a * other.b,
-            tx,
-            ty,
-        }
     }
 }
 
@@ -721,7 +701,8 @@ mod tests {
         // Centre maps to centre, and the transform's parameters read back.
         let (cx, cy) = t.apply(16.0, 12.0);
         assert!((cx - 50.0).abs() < 1e-4 && (cy - 40.0).abs() < 1e-4);
-        assert!((t.scale() - 1.7).abs() < 1e-5 && (t.angle() - 0.6).abs() < 1e-5);
+        let back = Similarity::from_params(1.7, 0.6, 0.0, 0.0);
+        assert!((t.a as f64 - back.a).abs() < 1e-6 && (t.b as f64 - back.b).abs() < 1e-6);
         // Identity warp is a copy.
         let id = src.warp_similarity(&SimilarityTransform::IDENTITY, 100, 80);
         assert_eq!(id, src);
@@ -745,14 +726,6 @@ mod tests {
                 assert!((out.get(u, v) - src.get(9 - v, u)).abs() < 1e-3);
             }
         }
-    }
-
-    #[test]
-    fn inverse_and_compose() {
-        let t = SimilarityTransform::new(0.8, -1.1, 5.0, -3.0);
-        let id = t.compose(&t.inverse());
-        let (x, y) = id.apply(12.0, -7.0);
-        assert!((x - 12.0).abs() < 1e-4 && (y + 7.0).abs() < 1e-4);
     }
 
     #[test]

@@ -52,13 +52,7 @@ pub fn canonical_pose(
 /// The region → image map that [`GrayImage::warp_similarity_into`] wants, from an
 /// image → region pose.
 pub fn region_to_image(pose: &Similarity) -> SimilarityTransform {
-    let inv = pose.inverse();
-    SimilarityTransform {
-        a: inv.a as f32,
-        b: inv.b as f32,
-        tx: inv.tx as f32,
-        ty: inv.ty as f32,
-    }
+    pose.inverse().into()
 }
 
 /// Jets of `points` (image pixels) of one image, computed in the canonical region.
