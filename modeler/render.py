@@ -244,9 +244,7 @@ class _Canvas3D:
 
     def draw(self, verts, grey=False):
         """RGB image (H, W, 3) uint8 of the mesh at `verts` (the file's, y up)."""
-        # The tracker's shapes are y down (it turns a file's y-up mesh over on load).
-        shape = np.asarray(verts, dtype=np.float64) * np.array([1.0, -1.0, 1.0])
-        img = self.drawn.render_shape(shape, size=self.size, margin=0.0)
+        img = self.drawn.render_shape(verts, size=self.size, margin=0.0, file_axes=True)
         return _faded(img) if grey else img
 
     def close(self):

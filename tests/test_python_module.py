@@ -349,3 +349,24 @@ def test_the_readme_example_runs(tmp_path, capsys):
         os.chdir(cwd)
     out = capsys.readouterr().out.split()
     assert out[0] == "True" and "(38, 2)" in " ".join(out)
+
+
+def test_a_shape_in_the_files_axes_is_turned_upright_by_the_module():
+    """`render_shape(..., file_axes=True)` takes a mesh as the file has it (y up):
+    the modeler's slot sheets draw the file's sketches with it, and the y flip
+    lives in the tracker alone."""
+    head = mt.Character.from_file(ASSETS / "head.json", MODEL)
+    assert head.dims == 3
+    from mimic_formats import read_character
+
+    rest = np.asarray(read_character(ASSETS / "head.json").sketch("mean").landmarks, dtype=np.float64)
+    as_file = head.render_shape(rest, size=(128, 128), file_axes=True)
+    upright = head.render_shape(rest * np.array([1.0, -1.0, 1.0]), size=(128, 128))
+    assert np.array_equal(as_file, upright)
+    # A head is not the same upside down: the flag is not a no-op.
+    upside_down = head.render_shape(rest, size=(128, 128))
+    assert np.mean(np.abs(as_file.astype(float) - upside_down)) > 1.0
+    # A 2D character's file axes are the tracker's.
+    boy = mt.Character.from_file(ASSETS / "boy.json", MODEL)
+    shape = np.asarray(read_character(ASSETS / "boy.json").sketch("mean").landmarks, dtype=np.float64)
+    assert np.array_equal(boy.render_shape(shape, file_axes=True), boy.render_shape(shape))

@@ -159,16 +159,22 @@ impl Character {
 
     /// Draws `shape` (l×dims, e.g. from `update`) on a white panel of `size`
     /// (default: the canvas), fitted with `margin` pixels: HxWx3 uint8.
-    #[pyo3(signature = (shape, size=None, margin=10.0))]
+    /// `file_axes`: the shape is in the character file's axes (a mesh's y up, as
+    /// the file's sketches are), not the tracker's (y down, as `update` gives).
+    #[pyo3(signature = (shape, size=None, margin=10.0, file_axes=false))]
     fn render_shape<'py>(
         &self,
         py: Python<'py>,
         shape: &Bound<'py, PyAny>,
         size: Option<(u32, u32)>,
         margin: f64,
+        file_axes: bool,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
-        let flat = floats_from(shape, "shape")?;
+        let mut flat = floats_from(shape, "shape")?;
         let c = self.lock()?;
+        if file_axes {
+            c.from_file_axes(&mut flat);
+        }
         let (w, h) = panel_size(size, c.canvas)?;
         let rgb = guarded("drawing a character", || {
             Ok(c.render(&flat, w, h, margin).to_rgb())

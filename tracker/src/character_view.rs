@@ -211,6 +211,14 @@ impl LoadedCharacter {
     }
 
     /// A new white `width × height` panel with `shape` drawn, fitted with `margin`.
+    /// A shape in the file's axes (flat, `dims` a landmark; y-up for a mesh) in
+    /// the axes [`LoadedCharacter::draw`] and [`LoadedCharacter::render`] take.
+    pub fn from_file_axes(&self, shape: &mut [f64]) {
+        if self.dims == 3 {
+            shape.chunks_exact_mut(3).for_each(turn_over);
+        }
+    }
+
     pub fn render(&self, shape: &[f64], width: u32, height: u32, margin: f64) -> Canvas {
         let mut c = Canvas::new(width, height);
         c.clear(Rgba::WHITE);
@@ -220,9 +228,14 @@ impl LoadedCharacter {
     }
 }
 
-/// Meshes are y-up in files; the tracker is y-down (SPEC.md, "character").
+/// Meshes are y-up in files; the tracker is y-down (SPEC.md, "character"). The
+/// one place the convention is applied: to a point, its own inverse.
+fn turn_over(p: &mut [f64]) {
+    p[1] = -p[1];
+}
+
 fn flip_y(character: &mut Character) {
-    let flip = |pts: &mut Vec<[f64; 3]>| pts.iter_mut().for_each(|p| p[1] = -p[1]);
+    let flip = |pts: &mut Vec<[f64; 3]>| pts.iter_mut().for_each(|p| turn_over(p));
     if let Some(imi) = character.imitation.as_mut() {
         flip(&mut imi.mean);
         imi.modes.iter_mut().for_each(flip);
