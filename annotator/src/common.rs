@@ -1,12 +1,10 @@
 //! Pieces every mode shares: status line, restore prompt, help panel,
 //! textures, paths. The editing core (undo history, autosave and recovery,
-//! keys) is [`crate::editing`]; its types are re-exported here.
+//! keys) is [`crate::editing`], which uses these.
 
 use std::path::Path;
 
 use egui::{Color32, ColorImage, Context, TextureHandle, TextureOptions};
-
-pub use crate::editing::{Autosave, Found, History, AUTOSAVE_NAME};
 
 /// The status line: the last message and whether it was an error.
 #[derive(Debug, Clone, Default)]

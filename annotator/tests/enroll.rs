@@ -330,7 +330,7 @@ fn a_bad_points_file_gives_a_message_not_a_panic() {
     assert_eq!(m.placed_count(), 0);
     // A broken autosave is set aside, not restored.
     std::fs::write(
-        dir.path().join(mimic_annotator::common::AUTOSAVE_NAME),
+        dir.path().join(mimic_annotator::editing::AUTOSAVE_NAME),
         b"{not json",
     )
     .unwrap();

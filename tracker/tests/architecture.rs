@@ -193,28 +193,32 @@ fn synthetic_faces_are_compiled_only_with_their_feature() {
     );
 }
 
-/// The top-level modules each top-level module of `tracker/src` names through
-/// `crate::` (its tests left out).
-fn module_graph() -> std::collections::BTreeMap<String, std::collections::BTreeSet<String>> {
-    let src = root().join("src");
+type Graph = std::collections::BTreeMap<String, std::collections::BTreeSet<String>>;
+
+/// The top-level modules each top-level module of a crate's `src` names through
+/// `crate::` (its tests and binaries left out). A module of a folder in
+/// `flattened` is a node of its own (the tracker re-exports io/ and testing/ at
+/// the top, and the rest of the crate names them there: `crate::sink`).
+fn module_graph(src: &Path, flattened: &[&str]) -> Graph {
     let mut files = vec![];
-    rust_files(&src, &mut files);
-    let mut edges: std::collections::BTreeMap<String, std::collections::BTreeSet<String>> =
-        Default::default();
+    rust_files(src, &mut files);
+    let mut edges = Graph::default();
     for f in &files {
-        let rel = relative(f);
-        // A module of io/ or testing/ is a node of its own (they are re-exported at
-        // the top, and the rest of the crate names them there: `crate::sink`).
+        let rel = f
+            .strip_prefix(src)
+            .unwrap_or(f)
+            .to_string_lossy()
+            .replace('\\', "/");
         let mut parts = rel.split('/');
         let first = parts.next().unwrap_or("");
         let top = match (first, parts.next()) {
-            ("io" | "testing", Some("mod.rs")) => continue,
-            ("io" | "testing", Some(file)) => file,
+            (dir, Some("mod.rs")) if flattened.contains(&dir) => continue,
+            (dir, Some(file)) if flattened.contains(&dir) => file,
             _ => first,
         }
         .trim_end_matches(".rs")
         .to_string();
-        if top == "lib" || top == "main" {
+        if top == "lib" || top == "main" || top == "bin" {
             continue;
         }
         let mut code = code_of(f);
@@ -261,12 +265,10 @@ fn module_graph() -> std::collections::BTreeMap<String, std::collections::BTreeS
     edges
 }
 
-fn find_cycle(
-    edges: &std::collections::BTreeMap<String, std::collections::BTreeSet<String>>,
-) -> Option<Vec<String>> {
+fn find_cycle(edges: &Graph) -> Option<Vec<String>> {
     fn visit(
         v: &str,
-        edges: &std::collections::BTreeMap<String, std::collections::BTreeSet<String>>,
+        edges: &Graph,
         path: &mut Vec<String>,
         done: &mut std::collections::BTreeSet<String>,
     ) -> Option<Vec<String>> {
@@ -296,7 +298,7 @@ fn find_cycle(
 
 #[test]
 fn no_import_cycles_between_the_tracker_modules() {
-    let edges = module_graph();
+    let edges = module_graph(&root().join("src"), &["io", "testing"]);
     assert!(edges.len() > 20, "found only {} modules", edges.len());
     assert!(
         edges["auto"].contains("pipeline"),
@@ -316,4 +318,31 @@ fn no_import_cycles_between_the_tracker_modules() {
         find_cycle(&toy),
         Some(vec!["a".into(), "b".into(), "a".into()])
     );
+}
+
+#[test]
+fn no_import_cycles_between_the_modules_of_the_other_crates() {
+    // (crate, how many modules at least, an edge the graph must have)
+    for (krate, at_least, (from, to)) in [
+        ("formats", 15, ("enrollment", "npz")),
+        ("viewer", 7, ("app", "worker")),
+        ("annotator", 8, ("enroll", "editing")),
+    ] {
+        let edges = module_graph(&root().join("..").join(krate).join("src"), &[]);
+        assert!(
+            edges.len() >= at_least,
+            "{krate}: found only {} modules",
+            edges.len()
+        );
+        assert!(
+            edges.get(from).is_some_and(|e| e.contains(to)),
+            "{krate}: the graph misses {from} -> {to}: {:?}",
+            edges.get(from)
+        );
+        assert_eq!(
+            find_cycle(&edges),
+            None,
+            "an import cycle between {krate}'s modules"
+        );
+    }
 }
