@@ -44,6 +44,17 @@ impl From<Similarity> for SimilarityTransform {
     }
 }
 
+impl From<SimilarityTransform> for Similarity {
+    fn from(t: SimilarityTransform) -> Self {
+        Similarity {
+            a: t.a as f64,
+            b: t.b as f64,
+            tx: t.tx as f64,
+            ty: t.ty as f64,
+        }
+    }
+}
+
 impl SimilarityTransform {
     pub const IDENTITY: SimilarityTransform = SimilarityTransform::of(&Similarity::IDENTITY);
 

@@ -593,14 +593,8 @@ fn load_still(path: &Path, pts: &Path) -> CliResult<(Frame, Vec<[f64; 2]>)> {
         .iter()
         .map(|v| v.round().clamp(0.0, 255.0) as u8)
         .collect();
-    let inv = t.inverse();
-    let pts_out = points
-        .iter()
-        .map(|p| {
-            let (x, y) = inv.apply(p[0] as f32, p[1] as f32);
-            [x as f64, y as f64]
-        })
-        .collect();
+    let inv = mimic_tracker::align::Similarity::from(t).inverse();
+    let pts_out = points.iter().map(|&p| inv.apply(p)).collect();
     Ok((
         Frame {
             width: out as u32,
