@@ -1284,20 +1284,9 @@ impl ViewerApp {
                 row(ui, "latency, p99", p99);
                 row(ui, "decode", format!("{:.1} ms", self.shown.decode_ms));
                 row(ui, "tracking", format!("{:.1} ms", self.shown.track_ms));
-                let t = &self.shown.times;
-                rows(
-                    ui,
-                    [
-                        ("  warp", t.warp_ms),
-                        ("  jets", t.jets_ms),
-                        ("  search", t.search_ms),
-                        ("  adjust", t.adjust_ms),
-                        ("  detect", t.detect_ms),
-                        ("  fit", t.fit_ms),
-                        ("  mouth", t.mouth_ms),
-                    ]
-                    .map(|(k, v)| (k, format!("{v:.1} ms"))),
-                );
+                for (stage, ms) in self.shown.times.named() {
+                    row(ui, &format!("  {stage}"), format!("{ms:.1} ms"));
+                }
             }
             row(ui, "imitate + draw", format!("{:.1} ms", self.render_ms));
             row(
@@ -1372,7 +1361,7 @@ impl ViewerApp {
     }
 
     fn expression_ui(&self, ui: &mut egui::Ui) {
-        use egui_plot::{Bar, BarChart, Legend, Line, Plot, PlotPoints};
+        use egui_plot::{Bar, BarChart, Legend, Line, PlotPoints};
         let m = self.history.back().map_or(0, |e| e.len());
         if m == 0 {
             ui.label(
@@ -1383,13 +1372,7 @@ impl ViewerApp {
         let height = ui.available_height().max(80.0);
         ui.columns(2, |cols| {
             cols[0].label("expression e / σ, last frames");
-            Plot::new("e_history")
-                .height(height - 20.0)
-                .include_y(-3.0)
-                .include_y(3.0)
-                .allow_drag(false)
-                .allow_zoom(false)
-                .allow_scroll(false)
+            e_plot("e_history", height - 20.0)
                 .legend(Legend::default())
                 .show(&mut cols[0], |plot| {
                     let n = self.history.len();
@@ -1410,16 +1393,9 @@ impl ViewerApp {
                 .enumerate()
                 .map(|(i, v)| Bar::new((i + 1) as f64, *v).width(0.7))
                 .collect();
-            Plot::new("e_now")
-                .height(height - 20.0)
-                .include_y(-3.0)
-                .include_y(3.0)
-                .allow_drag(false)
-                .allow_zoom(false)
-                .allow_scroll(false)
-                .show(&mut cols[1], |plot| {
-                    plot.bar_chart(BarChart::new("e", bars).color(Color32::from_rgb(80, 140, 220)))
-                });
+            e_plot("e_now", height - 20.0).show(&mut cols[1], |plot| {
+                plot.bar_chart(BarChart::new("e", bars).color(Color32::from_rgb(80, 140, 220)))
+            });
         });
     }
 }
@@ -1511,6 +1487,17 @@ pub fn controls_ui(
         }
     });
     out
+}
+
+/// A fixed plot of expression coefficients in units of σ (the clamp is ±3).
+fn e_plot(id: &str, height: f32) -> egui_plot::Plot<'_> {
+    egui_plot::Plot::new(id)
+        .height(height)
+        .include_y(-3.0)
+        .include_y(3.0)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
 }
 
 /// One row of a two-column grid: a name and its value.

@@ -634,15 +634,12 @@ fn write_stats(path: &std::path::Path, s: &Stats, fps: f64, args: &TrackArgs) ->
         "frames_with_fit_or_detection": s.fit_frames,
         "ms_per_fit_or_detection_frame": if s.fit_frames > 0 { 1e3 * s.fit_seconds / s.fit_frames as f64 } else { 0.0 },
         "jet_evaluations_per_frame": s.evaluations as f64 / s.frames as f64,
-        "stage_ms_per_frame": {
-            "warp": per(s.times.warp_ms),
-            "jets": per(s.times.jets_ms),
-            "search": per(s.times.search_ms),
-            "adjust": per(s.times.adjust_ms),
-            "detect": per(s.times.detect_ms),
-            "fit": per(s.times.fit_ms),
-            "mouth": per(s.times.mouth_ms),
-        },
+        "stage_ms_per_frame": s
+            .times
+            .named()
+            .iter()
+            .map(|&(name, ms)| (name.to_string(), serde_json::Value::from(per(ms))))
+            .collect::<serde_json::Map<_, _>>(),
         "threads": args.threads,
     });
     let text = serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?;

@@ -50,13 +50,21 @@ pub struct StageTimes {
 
 impl StageTimes {
     pub fn total_ms(&self) -> f64 {
-        self.warp_ms
-            + self.jets_ms
-            + self.search_ms
-            + self.adjust_ms
-            + self.detect_ms
-            + self.mouth_ms
-            + self.fit_ms
+        self.named().iter().map(|(_, ms)| ms).sum()
+    }
+
+    /// Each stage's name (as reports and the viewer show it) and time, in the
+    /// order of a frame's steps.
+    pub fn named(&self) -> [(&'static str, f64); 7] {
+        [
+            ("warp", self.warp_ms),
+            ("jets", self.jets_ms),
+            ("search", self.search_ms),
+            ("adjust", self.adjust_ms),
+            ("detect", self.detect_ms),
+            ("fit", self.fit_ms),
+            ("mouth", self.mouth_ms),
+        ]
     }
 
     pub fn add(&mut self, o: &StageTimes) {
