@@ -254,8 +254,9 @@ def _parser():
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name, add_arguments, _ in _COMMANDS:
-        # The function's docstring: the line `modeler --help` shows, then the command's description.
-        help_, _, description = add_arguments.__doc__.partition("\n")
+        # The function's docstring: the line `modeler --help` shows, then the command's
+        # description (none under `python -OO`, which strips docstrings: the commands still run).
+        help_, _, description = (add_arguments.__doc__ or "").partition("\n")
         add_arguments(sub.add_parser(name, help=help_, description=description))
     return p
 
