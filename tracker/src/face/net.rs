@@ -134,11 +134,11 @@ mod tests {
     use super::*;
 
     fn mesh_proto() -> tract_onnx::pb::ModelProto {
-        let bytes = std::fs::read(concat!(
+        // Compiled in (the method's modules touch no files, tests included).
+        let bytes: &[u8] = include_bytes!(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../assets/default/face_landmark.onnx"
-        ))
-        .expect("assets/default/face_landmark.onnx");
+        ));
         tract_onnx::onnx()
             .proto_model_for_read(&mut std::io::Cursor::new(bytes))
             .expect("an ONNX graph")
