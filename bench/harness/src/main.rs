@@ -105,7 +105,7 @@ fn run(args: BenchArgs) -> CliResult {
     }
     if want("speed") {
         eprintln!("bench: speed");
-        report["speed"] = speed(&args, &model_for("paper38"))?;
+        report["speed"] = speed(&args, &model_for("paper38"), &model_for("ibug68"))?;
     }
     if want("video") && data_ok {
         let mut out = serde_json::Map::new();
@@ -327,7 +327,13 @@ pub(crate) fn median_of(v: Vec<f64>) -> f64 {
 
 /// Tracking-only frames per second over synthetic sequences of a given size
 /// (and the franck frames at native size when the data is there).
-fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResult<Value> {
+/// `model`, `model68`: the expression models of paper38 and ibug68, for the cases
+/// of each scheme.
+fn speed(
+    args: &BenchArgs,
+    model: &Option<(ExpressionModel, String)>,
+    model68: &Option<(ExpressionModel, String)>,
+) -> CliResult<Value> {
     let params = TrackerParams::default();
     let scheme = Scheme::paper38();
     let mut out = serde_json::Map::new();
@@ -348,10 +354,11 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
         let frames: Vec<Frame> = (0..30)
             .map(|k| synthetic::render_face(&synthetic::face_shape(&pose(k as f64 * 0.2)), w, h, 1))
             .collect();
-        let pts = scheme
-            .from_ibug68(&synthetic::face_shape(&pose(0.0)))
-            .map_err(|e| e.to_string())?;
-        cases.push((format!("synthetic {w}x{h}"), frames, pts));
+        let shape = synthetic::face_shape(&pose(0.0));
+        let pts = scheme.from_ibug68(&shape).map_err(|e| e.to_string())?;
+        cases.push((format!("synthetic {w}x{h}"), frames.clone(), pts));
+        // The iBUG scheme: 68 points a frame instead of 38.
+        cases.push((format!("synthetic {w}x{h}, 68 points"), frames, shape));
     }
     let franck = args.data.join("video/franck.webm");
     if franck.exists() {
@@ -366,7 +373,8 @@ fn speed(args: &BenchArgs, model: &Option<(ExpressionModel, String)>) -> CliResu
     for (name, frames, pts) in &cases {
         for with_model in [false, true] {
             let m = if with_model {
-                model.as_ref().map(|m| m.0.clone())
+                let of_scheme = if pts.len() == 68 { model68 } else { model };
+                of_scheme.as_ref().map(|m| m.0.clone())
             } else {
                 None
             };
