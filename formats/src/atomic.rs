@@ -70,22 +70,3 @@ pub(crate) fn write_checked<T>(
     read_back(&b, &name)?;
     write_atomic(path, &b)
 }
-
-/// The `write` method of a format whose `to_bytes(name)` builds the file and
-/// whose `from_bytes(bytes, name, None)` reads it back: one definition of the
-/// checked, atomic save for every file type.
-macro_rules! checked_write {
-    ($t:ty, $to_bytes:ident) => {
-        impl $t {
-            /// Writes atomically, after checking that the bytes read back.
-            pub fn write(&self, path: impl AsRef<std::path::Path>) -> $crate::error::Result<()> {
-                $crate::atomic::write_checked(
-                    path.as_ref(),
-                    |name| self.$to_bytes(name),
-                    |b, name| <$t>::from_bytes(b, name, None),
-                )
-            }
-        }
-    };
-}
-pub(crate) use checked_write;

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use num_complex::Complex32;
 
+use crate::atomic::write_checked;
 use crate::error::{read_with, Ctx, Result};
 use crate::npz::{self, npy_bytes, Arrays, Out};
 use crate::scheme::Scheme;
@@ -202,9 +203,16 @@ impl Enrollment {
         m.push(("gabor_sigma", npy_bytes(&[], Out::F64(&[self.gabor_sigma]))));
         npz::npz_bytes(name, &m)
     }
-}
 
-crate::atomic::checked_write!(Enrollment, to_bytes);
+    /// Writes atomically, after checking that the bytes read back.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
+        write_checked(
+            path.as_ref(),
+            |name| self.to_bytes(name),
+            |b, name| Enrollment::from_bytes(b, name, None),
+        )
+    }
+}
 
 fn c_is_finite(j: &Jet) -> bool {
     j.iter().all(|c| c.re.is_finite() && c.im.is_finite())

@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use crate::atomic::write_checked;
 use crate::error::{read_with, Ctx, Result};
 use crate::npz::{self, npy_bytes, Arrays, Out};
 use crate::scheme::Scheme;
@@ -174,6 +175,13 @@ impl LandmarkMap {
         a.extend(npz::sample_members(self.sample_count, &self.sample_ids));
         npz::npz_bytes(name, &a)
     }
-}
 
-crate::atomic::checked_write!(LandmarkMap, to_bytes);
+    /// Writes atomically, after checking that the bytes read back.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
+        write_checked(
+            path.as_ref(),
+            |name| self.to_bytes(name),
+            |b, name| LandmarkMap::from_bytes(b, name, None),
+        )
+    }
+}

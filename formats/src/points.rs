@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde_json::{json, Map, Value};
 
-use crate::atomic::write_atomic;
+use crate::atomic::{write_atomic, write_checked};
 use crate::error::{idx, join, read_file, read_with, Ctx, FormatError, Result, FILE_FIELD};
 use crate::json::{self, describe, J};
 use crate::scheme::{scheme_from_value, scheme_to_value, Scheme};
@@ -196,9 +196,13 @@ impl Points {
         json::to_bytes(&self.to_value())
     }
 
-    /// `to_bytes` in the shape [`checked_write`] takes (JSON needs no name).
-    fn named_bytes(&self, _name: &str) -> Result<Vec<u8>> {
-        Ok(self.to_bytes())
+    /// Writes atomically, after checking that the bytes read back.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
+        write_checked(
+            path.as_ref(),
+            |_| Ok(self.to_bytes()),
+            |b, name| Points::from_bytes(b, name, None),
+        )
     }
 
     // ------------------------------------------------------------ by extension
@@ -438,8 +442,6 @@ impl Points {
         write_atomic(path, &b)
     }
 }
-
-crate::atomic::checked_write!(Points, named_bytes);
 
 fn short(s: &str) -> String {
     let t: String = s.chars().take(40).collect();
