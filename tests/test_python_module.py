@@ -224,6 +224,35 @@ def test_modeler_render_draws_a_track_as_the_live_tracker_does(tmp_path, enrollm
         assert np.mean(np.abs(rendered.astype(float) - live)) < 0.05, path.name
 
 
+def test_the_module_tracks_the_synthetic_sequence_to_the_binarys_points(tmp_path, enrollment):
+    """One tracker behind both: `tracker track` on the frames and the module on the
+    same pixels give the same points, confidences and e, to the last bit (the track
+    CSV writes shortest round-trip decimals)."""
+    from mimic_formats import read_track
+
+    track = tmp_path / "t.csv"
+    track_frames(write_frames(tmp_path / "frames", 8), enrollment, "-o", track, "--threads", 1)
+    binary = read_track(track)
+    tracker = mt.Tracker.from_files(enrollment, MODEL, fit=False)
+    assert binary.points.shape == (8, 38, 2)
+    for k in range(8):
+        r = tracker.track(moving_face(k)[0])
+        assert bool(binary.success[k]) == r.success, k
+        np.testing.assert_array_equal(binary.points[k], r.points, err_msg=f"frame {k}")
+        np.testing.assert_array_equal(binary.e[k], r.e, err_msg=f"frame {k}")
+        assert binary.confidence[k] == np.float32(r.confidence), k
+
+
+def test_threads_track_the_same_points(enrollment):
+    one = mt.Tracker.from_files(enrollment, MODEL, fit=False)
+    two = mt.Tracker.from_files(enrollment, MODEL, fit=False, threads=2)
+    for k in range(5):
+        frame = moving_face(k)[0]
+        np.testing.assert_array_equal(one.track(frame).points, two.track(frame).points)
+    with pytest.raises(ValueError, match="threads: expected 1 or more"):
+        mt.Tracker.from_files(enrollment, MODEL, fit=False, threads=0)
+
+
 def test_a_3d_character_is_one_picture_in_the_binary_the_module_and_the_modeler(tmp_path, enrollment):
     """A mesh character driven by one track: `tracker track --video-out`,
     `mimic_tracker.render` and `modeler render` draw it with the one renderer

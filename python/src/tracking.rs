@@ -44,8 +44,11 @@ impl Tracker {
     /// scheme; False: no model (no e). scheme: the scheme without an enrollment
     /// (name or file). fit: False for the paper's tracker alone (needs an
     /// enrollment). face: "largest" or "center". mouth: colour for the lips.
+    /// threads: each frame's jets and searches on this many threads (the same
+    /// results as one).
     #[staticmethod]
-    #[pyo3(signature = (enrollment=None, model=None, scheme=None, fit=true, fit_map=None, face="largest", mouth=true))]
+    #[pyo3(signature = (enrollment=None, model=None, scheme=None, fit=true, fit_map=None, face="largest", mouth=true, threads=1))]
+    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one each
     fn from_files(
         enrollment: Option<&Bound<'_, PyAny>>,
         model: Option<&Bound<'_, PyAny>>,
@@ -54,7 +57,11 @@ impl Tracker {
         fit_map: Option<&Bound<'_, PyAny>>,
         face: &str,
         mouth: bool,
+        threads: usize,
     ) -> PyResult<Tracker> {
+        if threads == 0 {
+            return Err(value_error("threads: expected 1 or more, found 0"));
+        }
         let pick: tracker::face::finder::FacePick = face
             .parse()
             .map_err(|e| value_error(format!("face: {e}")))?;
@@ -98,6 +105,9 @@ impl Tracker {
         if let FaceTracker::Auto(a) = &mut inner {
             a.auto.pick = pick;
         }
+        inner
+            .set_threads(threads)
+            .map_err(|e| value_error(format!("threads: {e}")))?;
         Ok(Tracker {
             inner: Mutex::new(inner),
             params,

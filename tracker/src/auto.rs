@@ -228,6 +228,8 @@ pub struct AutoTracker {
     pending_init: Option<Vec<[f64; 2]>>,
     /// Per point, the running fit − jets offset in the jets' region frame.
     offsets: Vec<[f64; 2]>,
+    /// The jets' workers (`set_threads`), handed to every tracker it makes.
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
 }
 
 impl AutoTracker {
@@ -290,6 +292,7 @@ impl AutoTracker {
             eyes,
             pending_init: None,
             offsets: vec![],
+            pool: None,
         };
         if let Some(reference) = enrollment {
             // The person's own enrollment (clicked points) can be more accurate than
@@ -366,7 +369,18 @@ impl AutoTracker {
             self.gabor,
         )?;
         t.set_scheme(&self.scheme);
+        t.set_pool(self.pool.clone());
         Ok(t)
+    }
+
+    /// Tracks with the jets on `threads` threads (see [`Tracker::set_threads`]);
+    /// the fit runs on the calling thread.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), TrackerError> {
+        self.pool = crate::pipeline::thread_pool(threads)?;
+        if let Some(t) = self.tracker.as_mut() {
+            t.set_pool(self.pool.clone());
+        }
+        Ok(())
     }
 
     /// Tracks one frame.
@@ -859,6 +873,15 @@ impl FaceTracker {
         match self {
             FaceTracker::Auto(a) => a.reset(),
             FaceTracker::Jets(t) => t.reset(),
+        }
+    }
+
+    /// Each frame's jets and searches on `threads` threads (1: this thread alone);
+    /// the same results either way.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), TrackerError> {
+        match self {
+            FaceTracker::Auto(a) => a.set_threads(threads),
+            FaceTracker::Jets(t) => t.set_threads(threads),
         }
     }
 

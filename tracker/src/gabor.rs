@@ -352,8 +352,9 @@ pub struct JetField {
     /// (`8ν + μ`, lanes 6, 7 zero): `J_j = e^{2πi(fx x + fy y)}·B_j`.
     carrier_x: [f64; 8 * NUM_FREQS],
     carrier_y: [f64; 8 * NUM_FREQS],
-    /// The carriers on the search's half-pixel lattice (see [`LatticeCarriers`]).
-    lattice: std::sync::Arc<LatticeCarriers>,
+    /// The carriers on the search's half-pixel lattice (see [`LatticeCarriers`]),
+    /// shared with the transform and its other fields.
+    lattice: Arc<LatticeCarriers>,
     /// `[1/h_x(ν)…, 1/h_y(ν)…]` and the largest first tap `[cols − T…, rows − T…]`, for
     /// locating a point on all levels in one 8-lane step.
     inv_h: [f32; 8],
@@ -919,9 +920,17 @@ pub struct JetTransform {
     rows_buf: Vec<Complex32>,
     /// Spectrum, column-major: column `mx + ext` holds `Î(mx, 0..ny)`.
     spec: Vec<Complex32>,
-    crop: Vec<Complex32>,
-    tbuf: Vec<Complex32>,
+    /// Each level's work buffers (its own, so that levels can run in parallel).
+    level_bufs: Vec<LevelBufs>,
+    /// Run the levels on two rayon workers (see [`set_parallel`](Self::set_parallel)).
+    parallel: bool,
     scratch: Vec<Complex32>,
+    /// The forward FFTs' second half's scratch, when parallel.
+    scratch2: Vec<Complex32>,
+    /// The fields' carrier frequencies and their lattice tables (see [`JetField`]).
+    carrier_x: [f64; 8 * NUM_FREQS],
+    carrier_y: [f64; 8 * NUM_FREQS],
+    lattice: Arc<LatticeCarriers>,
     /// AVX2 and FMA present (run-time detection).
     avx2: bool,
 }
@@ -1061,17 +1070,34 @@ impl JetTransform {
 
         let (filters, ext) = filter_plans(&levels, nx, ny, params, opt, k_top);
 
-        let max_b = levels.iter().map(|l| l.bx * l.by).max().unwrap();
-        let max_t = NUM_ORIENTS * levels.iter().map(|l| l.rows * l.bx).max().unwrap();
-        let mut scratch_len = fft_x
+        let zero = Complex32::new(0.0, 0.0);
+        let scratch_len = fft_x
             .get_inplace_scratch_len()
             .max(fft_y.get_inplace_scratch_len());
-        for l in &levels {
-            scratch_len = scratch_len
-                .max(l.ifft_x.get_inplace_scratch_len())
-                .max(l.ifft_y.get_inplace_scratch_len());
+        let level_bufs = levels
+            .iter()
+            .map(|l| LevelBufs {
+                crop: vec![zero; l.bx * l.by],
+                tbuf: vec![zero; NUM_ORIENTS * l.rows * l.bx],
+                scratch: vec![
+                    zero;
+                    l.ifft_x
+                        .get_inplace_scratch_len()
+                        .max(l.ifft_y.get_inplace_scratch_len())
+                ],
+            })
+            .collect();
+        // The fields' carriers: fixed by the plans, so built once here (the lattice
+        // tables are 10⁵ sin/cos at 640×480) and shared by every field.
+        let mut carrier_x = [0.0; 8 * NUM_FREQS];
+        let mut carrier_y = [0.0; 8 * NUM_FREQS];
+        for (j, f) in filters.iter().enumerate() {
+            let sgn = if f.flip { -1.0 } else { 1.0 };
+            let l = 8 * (j / NUM_ORIENTS) + j % NUM_ORIENTS;
+            carrier_x[l] = sgn * f.cx0 as f64 / nx as f64;
+            carrier_y[l] = sgn * f.cy0 as f64 / ny as f64;
         }
-        let zero = Complex32::new(0.0, 0.0);
+        let lattice = Arc::new(LatticeCarriers::new(&carrier_x, &carrier_y, width, height));
         JetTransform {
             params: *params,
             spline: opt.spline,
@@ -1088,9 +1114,13 @@ impl JetTransform {
             filters,
             rows_buf: vec![zero; ny / 2 * nx],
             spec: vec![zero; (ext + nx / 2 + 1) * ny],
-            crop: vec![zero; max_b],
-            tbuf: vec![zero; max_t],
+            level_bufs,
+            parallel: false,
             scratch: vec![zero; scratch_len],
+            scratch2: vec![zero; scratch_len],
+            carrier_x,
+            carrier_y,
+            lattice,
             avx2: crate::cpu::has_avx2_fma(),
         }
     }
@@ -1119,14 +1149,6 @@ impl JetTransform {
 
     /// An empty field of the right shape, to be filled by [`transform_into`](Self::transform_into).
     pub fn new_field(&self) -> JetField {
-        let mut carrier_x = [0.0; 8 * NUM_FREQS];
-        let mut carrier_y = [0.0; 8 * NUM_FREQS];
-        for (j, f) in self.filters.iter().enumerate() {
-            let sgn = if f.flip { -1.0 } else { 1.0 };
-            let l = 8 * (j / NUM_ORIENTS) + j % NUM_ORIENTS;
-            carrier_x[l] = sgn * f.cx0 as f64 / self.nx as f64;
-            carrier_y[l] = sgn * f.cy0 as f64 / self.ny as f64;
-        }
         JetField {
             width: self.width,
             height: self.height,
@@ -1142,14 +1164,9 @@ impl JetTransform {
                     cells: vec![Cell::default(); l.cols * l.rows],
                 })
                 .collect(),
-            lattice: std::sync::Arc::new(LatticeCarriers::new(
-                &carrier_x,
-                &carrier_y,
-                self.width,
-                self.height,
-            )),
-            carrier_x,
-            carrier_y,
+            lattice: Arc::clone(&self.lattice),
+            carrier_x: self.carrier_x,
+            carrier_y: self.carrier_y,
             inv_h: std::array::from_fn(|l| {
                 let lv = &self.levels[l % NUM_FREQS];
                 (1.0 / if l < NUM_FREQS { lv.hx } else { lv.hy }) as f32
@@ -1191,18 +1208,75 @@ impl JetTransform {
         self.transform_generic(img, field);
     }
 
+    /// With `true`, [`transform_into`](Self::transform_into) runs the forward FFT's
+    /// two halves of rows (then of columns) side by side, and the finest level
+    /// beside the three coarser ones (about half the levels' work each), as
+    /// `rayon::join`s on the current rayon pool: call it inside one
+    /// (`ThreadPool::install`). The same jets bit for bit either way.
+    pub fn set_parallel(&mut self, parallel: bool) {
+        self.parallel = parallel;
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn transform_avx2(&mut self, img: &GrayImage, field: &mut JetField) {
-        self.transform_generic(img, field);
+        self.forward(img);
+        self.levels_with(field, true);
     }
 
-    /// The transform body; compiled twice so that its loops get AVX2 where available.
-    #[inline(always)]
+    /// The transform without AVX2.
     fn transform_generic(&mut self, img: &GrayImage, field: &mut JetField) {
         self.forward(img);
-        for nu in 0..NUM_FREQS {
-            self.level(nu, field);
+        self.levels_with(field, false);
+    }
+
+    /// Every level of the field from `spec` (with AVX2 and FMA code where
+    /// `use_avx2`, which the caller has detected): in order, or the finest level
+    /// beside the others.
+    #[inline(always)]
+    fn levels_with(&mut self, field: &mut JetField, use_avx2: bool) {
+        let shared = LevelInputs {
+            spec: &self.spec,
+            filters: &self.filters,
+            ny: self.ny,
+            ext: self.ext,
+            margin: self.spline.margin(),
+            avx2: self.avx2,
+        };
+        let mut jobs: [LevelJob<'_>; NUM_FREQS] = {
+            let mut bufs = self.level_bufs.iter_mut();
+            let mut outs = field.levels.iter_mut();
+            std::array::from_fn(|nu| LevelJob {
+                nu,
+                plan: &self.levels[nu],
+                bufs: bufs.next().expect("a level's buffers"),
+                out: outs.next().expect("a field level"),
+            })
+        };
+        if self.parallel {
+            let (finest, coarser) = jobs.split_at_mut(1);
+            rayon::join(
+                || {
+                    LevelsRun {
+                        shared: &shared,
+                        jobs: finest,
+                    }
+                    .dispatch(use_avx2)
+                },
+                || {
+                    LevelsRun {
+                        shared: &shared,
+                        jobs: coarser,
+                    }
+                    .dispatch(use_avx2)
+                },
+            );
+        } else {
+            LevelsRun {
+                shared: &shared,
+                jobs: &mut jobs,
+            }
+            .dispatch(use_avx2);
         }
     }
 
@@ -1227,8 +1301,12 @@ impl JetTransform {
                 *d = Complex32::new(s0[c] - mean, s1[c] - mean);
             }
         }
-        self.fft_x
-            .process_with_scratch(&mut self.rows_buf, &mut self.scratch);
+        fft_halves(
+            &*self.fft_x,
+            &mut self.rows_buf,
+            [&mut self.scratch, &mut self.scratch2],
+            self.parallel,
+        );
         // Separate the two rows' spectra and transpose into columns; blocks of rows keep
         // the strided writes within a few cache lines.
         let half = nx / 2;
@@ -1249,8 +1327,12 @@ impl JetTransform {
                 }
             }
         }
-        self.fft_y
-            .process_with_scratch(&mut self.spec[ext * ny..], &mut self.scratch);
+        fft_halves(
+            &*self.fft_y,
+            &mut self.spec[ext * ny..],
+            [&mut self.scratch, &mut self.scratch2],
+            self.parallel,
+        );
         // Negative x-frequencies by conjugate symmetry: Î(−m, −n) = conj Î(m, n).
         for m in 1..=ext {
             let (lo, hi) = self.spec.split_at_mut(ext * ny);
@@ -1262,22 +1344,105 @@ impl JetTransform {
             }
         }
     }
+}
 
+/// `fft` of every `fft.len()` block of `buf`; with `parallel`, the first half of
+/// the blocks beside the second (`rayon::join`), each with its own scratch.
+fn fft_halves(
+    fft: &dyn Fft<f32>,
+    buf: &mut [Complex32],
+    [s0, s1]: [&mut [Complex32]; 2],
+    parallel: bool,
+) {
+    let n = fft.len();
+    let blocks = buf.len() / n;
+    if !parallel || blocks < 2 {
+        fft.process_with_scratch(buf, s0);
+        return;
+    }
+    let (a, b) = buf.split_at_mut(blocks / 2 * n);
+    rayon::join(
+        || fft.process_with_scratch(a, s0),
+        || fft.process_with_scratch(b, s1),
+    );
+}
+
+/// One level's buffers: the crop of the spectrum, the six orientations' grids
+/// between the inverse passes, and the inverse FFTs' scratch.
+struct LevelBufs {
+    crop: Vec<Complex32>,
+    tbuf: Vec<Complex32>,
+    scratch: Vec<Complex32>,
+}
+
+/// What every level reads: the frame's spectrum and the kernels.
+struct LevelInputs<'a> {
+    spec: &'a [Complex32],
+    filters: &'a [FilterPlan],
+    ny: usize,
+    ext: usize,
+    margin: usize,
+    avx2: bool,
+}
+
+/// One level to compute: its plan, its buffers and the field level it fills.
+struct LevelJob<'a> {
+    nu: usize,
+    plan: &'a LevelPlan,
+    bufs: &'a mut LevelBufs,
+    out: &'a mut FieldLevel,
+}
+
+/// Some of a frame's levels, run in order on one thread.
+struct LevelsRun<'s, 'j> {
+    shared: &'s LevelInputs<'s>,
+    jobs: &'s mut [LevelJob<'j>],
+}
+
+impl LevelsRun<'_, '_> {
+    /// Runs the levels with AVX2 code where `use_avx2` (detected by the caller).
+    fn dispatch(self, use_avx2: bool) {
+        #[cfg(target_arch = "x86_64")]
+        if use_avx2 {
+            // SAFETY: avx2 and fma were detected at run time before `use_avx2` was set.
+            return unsafe { self.run_avx2() };
+        }
+        let _ = use_avx2;
+        self.run()
+    }
+
+    fn run(self) {
+        for job in self.jobs.iter_mut() {
+            self.shared.level(job);
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn run_avx2(self) {
+        for job in self.jobs.iter_mut() {
+            self.shared.level(job);
+        }
+    }
+}
+
+impl LevelInputs<'_> {
     /// One frequency level. Per orientation: crop × kernel spectrum, inverse FFT along y,
     /// the grid rows that cover the frame transposed (in 8-row tiles, while the crop is
     /// still in cache) and inverse FFT along x. Then the six orientations are interleaved
     /// into the field's cells in one sequential pass.
     #[inline(always)]
-    fn level(&mut self, nu: usize, field: &mut JetField) {
-        let lv = &self.levels[nu];
+    fn level(&self, job: &mut LevelJob<'_>) {
+        let (nu, lv) = (job.nu, job.plan);
+        let bufs = &mut *job.bufs;
         let (bx, by, ny) = (lv.bx, lv.by, self.ny);
         let (hbx, hby) = (bx / 2, by / 2);
         let rows = lv.rows;
         let nt = rows * bx;
-        let margin = self.spline.margin();
+        let margin = self.margin;
         for mu in 0..NUM_ORIENTS {
             let f = &self.filters[mu + NUM_ORIENTS * nu];
-            let crop = &mut self.crop[..bx * by];
+            let crop = &mut bufs.crop[..bx * by];
             let start_pos = f.cy0.rem_euclid(ny as i64) as usize;
             let start_neg = (f.cy0 - hby as i64).rem_euclid(ny as i64) as usize;
             for a in 0..bx {
@@ -1294,12 +1459,12 @@ impl JetTransform {
                 copy_cyclic_weighted(&mut dst[..hby], axa, &f.ay[..2 * hby], src, start_pos);
                 copy_cyclic_weighted(&mut dst[hby..], axa, &f.ay[2 * hby..], src, start_neg);
             }
-            lv.ifft_y.process_with_scratch(crop, &mut self.scratch);
-            let t = &mut self.tbuf[mu * nt..(mu + 1) * nt];
+            lv.ifft_y.process_with_scratch(crop, &mut bufs.scratch);
+            let t = &mut bufs.tbuf[mu * nt..(mu + 1) * nt];
             grid_rows(crop, by, bx, t, rows, margin, self.avx2);
-            lv.ifft_x.process_with_scratch(t, &mut self.scratch);
+            lv.ifft_x.process_with_scratch(t, &mut bufs.scratch);
         }
-        let fl = &mut field.levels[nu];
+        let fl = &mut *job.out;
         let cols = fl.cols;
         let sgn: [f32; NUM_ORIENTS] = std::array::from_fn(|mu| {
             if self.filters[mu + NUM_ORIENTS * nu].flip {
@@ -1308,7 +1473,7 @@ impl JetTransform {
                 1.0
             }
         });
-        let tb = &self.tbuf[..NUM_ORIENTS * nt];
+        let tb = &bufs.tbuf[..NUM_ORIENTS * nt];
         // Stored column c is grid column (c + bx − margin) mod bx: two runs, split at the wrap.
         let head = margin.min(cols);
         for r in 0..rows {
@@ -1557,6 +1722,32 @@ fn fast_mean(v: &[f32]) -> f32 {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    /// The parallel transform splits the work, not the arithmetic: every jet is
+    /// the same bit for bit, inside a pool and without one.
+    #[test]
+    fn parallel_levels_and_ffts_give_the_same_jets() {
+        let img = GrayImage::from_fn(90, 70, |x, y| {
+            let (x, y) = (x as f32, y as f32);
+            (0.3 * x).sin() * 40.0 + (0.17 * y + 0.05 * x * y).cos() * 30.0 + 100.0
+        });
+        let mut t = JetTransform::new(90, 70, &GaborParams::default());
+        let one = t.transform(&img);
+        t.set_parallel(true);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let two = pool.install(|| t.transform(&img));
+        let three = t.transform(&img); // parallel, but outside a pool: rayon's global one
+        for (x, y) in [(0.0, 0.0), (10.5, 20.0), (45.0, 35.5), (89.0, 69.0)] {
+            let bits = |f: &JetField| f.jet_at(x, y).0.map(|c| (c.re.to_bits(), c.im.to_bits()));
+            assert_eq!(bits(&one), bits(&two), "at ({x}, {y})");
+            assert_eq!(bits(&one), bits(&three), "at ({x}, {y})");
+        }
+    }
+
     #[test]
     fn lattice_carriers_match_the_polynomial_carriers() {
         let t = JetTransform::new(72, 60, &GaborParams::default());
@@ -1591,8 +1782,6 @@ mod tests {
         assert!(f.lattice.rows(71.5, 1.0).is_none());
         assert!(f.lattice.rows(1.0, 59.5).is_none());
     }
-
-    use super::*;
 
     #[test]
     fn wave_vectors_follow_eq3() {

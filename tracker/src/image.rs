@@ -300,11 +300,25 @@ pub fn warp_rgb8_to_gray(
     t: &SimilarityTransform,
     out: &mut GrayImage,
 ) {
-    let (ow, oh) = (out.width, out.height);
+    warp_rgb8_rows(rgb, width, height, t, out.width, 0, &mut out.data);
+}
+
+/// The rows `first..` of [`warp_rgb8_to_gray`]'s output (`ow` wide) into `rows`:
+/// a band of the region, so that bands can be warped side by side.
+pub(crate) fn warp_rgb8_rows(
+    rgb: &[u8],
+    width: usize,
+    height: usize,
+    t: &SimilarityTransform,
+    ow: usize,
+    first: usize,
+    rows: &mut [f32],
+) {
     if width == 0 || height == 0 || rgb.len() < 3 * width * height {
-        out.data.iter_mut().for_each(|v| *v = 0.0);
+        rows.iter_mut().for_each(|v| *v = 0.0);
         return;
     }
+    let oh = first + rows.len() / ow.max(1);
     #[cfg(target_arch = "x86_64")]
     {
         // The gather offsets are i32: frames up to ~700 Mpx.
@@ -313,9 +327,11 @@ pub fn warp_rgb8_to_gray(
             && 3 * width * height < (i32::MAX as usize) / 2
             && crate::cpu::has_avx2_fma()
         {
-            for v in 0..oh {
-                prefetch_source_row(rgb, width, height, t, v + PREFETCH_ROWS, ow);
-                let row = &mut out.data[v * ow..(v + 1) * ow];
+            for v in first..oh {
+                if v + PREFETCH_ROWS < oh {
+                    prefetch_source_row(rgb, width, height, t, v + PREFETCH_ROWS, ow);
+                }
+                let row = &mut rows[(v - first) * ow..(v - first + 1) * ow];
                 // SAFETY: avx2 and fma are present (checked above); the row function keeps
                 // every read inside `rgb` (see its bounds).
                 unsafe { warp_rgb8_row_avx2(rgb, width, height, t, v, row) };
@@ -323,8 +339,8 @@ pub fn warp_rgb8_to_gray(
             return;
         }
     }
-    for v in 0..oh {
-        let row = &mut out.data[v * ow..(v + 1) * ow];
+    for v in first..oh {
+        let row = &mut rows[(v - first) * ow..(v - first + 1) * ow];
         for (u, o) in row.iter_mut().enumerate() {
             *o = sample_rgb8_luma(rgb, width, height, t, u, v);
         }

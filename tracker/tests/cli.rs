@@ -194,6 +194,36 @@ fn defaults_left_out_never_break_a_run() {
     );
 }
 
+/// `--threads` splits each frame's work, and the track file is the same byte for
+/// byte, with the fit (no enrollment) and with the jets alone.
+#[test]
+fn threads_write_the_same_track() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = synthetic_clip(dir.path(), 12);
+    let enr = enroll_first_frame(dir.path(), &clip);
+    for (name, more) in [
+        ("auto", vec![]),
+        ("jets", vec!["--enrollment", arg(&enr), "--no-fit"]),
+    ] {
+        let out = |threads: &str| {
+            let csv = dir.path().join(format!("{name}_{threads}.csv"));
+            let o = track(
+                &clip,
+                &[&more[..], &["--threads", threads, "-q", "-o", arg(&csv)]].concat(),
+            );
+            assert!(
+                o.status.success(),
+                "{name}, {threads} threads: {}",
+                stderr(&o)
+            );
+            std::fs::read(&csv).unwrap()
+        };
+        let one = out("1");
+        assert!(one.len() > 1000, "{name}: a track of 12 frames");
+        assert_eq!(one, out("3"), "{name}: 1 and 3 threads differ");
+    }
+}
+
 #[test]
 fn bad_input_gives_a_clear_error_and_exit_2() {
     let dir = tempfile::tempdir().unwrap();
@@ -243,6 +273,8 @@ fn bad_input_gives_a_clear_error_and_exit_2() {
     // An enrollment and a model of different schemes.
     let model = testdata("model_tiny6.npz");
     check_track(&["--model", arg(&model)], &["model_tiny6.npz", "scheme"]);
+    // No threads at all.
+    check_track(&["--threads", "0"], &["--threads", "1 or more"]);
     // An input too small for the jets.
     let tiny = dir.path().join("tiny");
     std::fs::create_dir_all(&tiny).unwrap();

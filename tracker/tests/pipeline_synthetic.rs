@@ -79,6 +79,37 @@ fn tracks_a_moving_synthetic_face_from_init() {
     assert!(worst < 0.06, "worst NME {worst}");
 }
 
+/// Threads split each frame's work, not its arithmetic: the same points, the
+/// same similarities and the same e, bit for bit, with three threads as with one.
+#[test]
+fn threads_give_the_same_track_bit_for_bit() {
+    let (mut one, pts0) = make_tracker(5);
+    let (mut three, _) = make_tracker(5);
+    three.set_threads(3).unwrap();
+    one.init(&pts0).unwrap();
+    three.init(&pts0).unwrap();
+    for k in 0..30 {
+        let s68 = face_shape(&sequence(k as f64 * 0.15));
+        let frame = gray(&render_face(&s68, 256, 256, 5));
+        let (a, b) = (one.track(&frame), three.track(&frame));
+        assert_eq!(a.success, b.success, "frame {k}");
+        let bits = |r: &mimic_tracker::pipeline::FrameResult| -> Vec<u64> {
+            r.points
+                .iter()
+                .flatten()
+                .map(|v| v.to_bits())
+                .chain(r.point_confidence.iter().map(|s| s.to_bits() as u64))
+                .chain([r.confidence.to_bits() as u64])
+                .collect()
+        };
+        assert_eq!(bits(&a), bits(&b), "frame {k}: the tracks differ");
+    }
+    // Back to one thread: still the same.
+    three.set_threads(1).unwrap();
+    let frame = gray(&render_face(&face_shape(&sequence(4.6)), 256, 256, 5));
+    assert_eq!(one.track(&frame).points, three.track(&frame).points);
+}
+
 #[test]
 fn finds_the_face_without_init_and_after_it_was_gone() {
     let (mut tracker, _) = make_tracker(5);

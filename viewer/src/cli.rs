@@ -35,6 +35,10 @@ pub struct Args {
     /// kept while it stays).
     #[arg(long, default_value = "largest", value_parser = parse_face)]
     pub face: FacePick,
+    /// Threads for each frame's jets and searches: the same track as one, less
+    /// time from a frame to its result.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    pub threads: u16,
     /// Another landmark map for the fit (default: assets/default/fit.npz).
     #[arg(long)]
     pub fit_map: Option<PathBuf>,

@@ -60,6 +60,9 @@ pub fn load_local(args: &cli::Args, input: &str) -> Result<LocalSetup, String> {
     if let FaceTracker::Auto(a) = &mut tracker {
         a.auto.pick = args.face;
     }
+    tracker
+        .set_threads(args.threads.into())
+        .map_err(|e| format!("--threads: {e}"))?;
     if let Some(init) = &args.init {
         mimic_tracker::load::init_from_file(&mut tracker, init, &loaded.scheme)?;
     }

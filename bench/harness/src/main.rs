@@ -381,41 +381,22 @@ fn speed(
             if with_model && m.is_none() {
                 continue;
             }
-            let mut fps_runs = vec![];
-            let mut stage = [0.0f64; 5];
-            // Latency: a frame in hand to its result, every frame of every run.
-            let mut latency_ms = Vec::with_capacity(5 * args.speed_frames);
-            for _run in 0..5 {
-                let mut tracker = make_tracker(&frames[0], pts, m.clone(), &params)?;
-                tracker.init(pts).map_err(|e| e.to_string())?;
-                let t = Instant::now();
-                let mut times = mimic_tracker::pipeline::StageTimes::default();
-                for k in 0..args.speed_frames {
-                    let arrived = Instant::now();
-                    let r = track(&mut tracker, &frames[k % frames.len()]);
-                    latency_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
-                    times.add(&r.times);
-                }
-                fps_runs.push(args.speed_frames as f64 / t.elapsed().as_secs_f64());
-                let n = args.speed_frames as f64;
-                stage = [
-                    times.warp_ms / n,
-                    times.jets_ms / n,
-                    times.search_ms / n,
-                    times.adjust_ms / n,
-                    times.detect_ms / n,
-                ];
-            }
+            let one = timed_runs(args, frames, pts, &m, &params, 1)?;
             let threads = std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1);
             let all = fps_all_threads(args, frames, pts, &m, &params, threads)?;
+            // One stream with the frame's work split over every thread.
+            let split = timed_runs(args, frames, pts, &m, &params, threads)?;
+            let (fps_runs, stage, latency_ms) = (one.fps_runs, one.stage, one.latency_ms);
             let key = format!("{name}{}", if with_model { " +model" } else { "" });
             let (lat_median, lat_p99) =
                 (percentile(&latency_ms, 0.5), percentile(&latency_ms, 0.99));
             eprintln!(
-                "  {key}: {:.0} fps (one thread), {all:.0} fps ({threads} threads), latency {lat_median:.2} ms median, {lat_p99:.2} ms p99",
-                median(fps_runs.clone())
+                "  {key}: {:.0} fps (one thread), {:.0} fps (one stream, {threads} threads), {all:.0} fps ({threads} streams), latency {lat_median:.2} ms median, {lat_p99:.2} ms p99 ({:.2} ms median on {threads} threads)",
+                median(fps_runs.clone()),
+                median(split.fps_runs.clone()),
+                percentile(&split.latency_ms, 0.5)
             );
             out.insert(
                 key,
@@ -423,6 +404,10 @@ fn speed(
                     "fps_one_thread_median": median(fps_runs.clone()),
                     "fps_one_thread_runs": fps_runs,
                     "fps_all_threads": all,
+                    "fps_one_stream_threads_median": median(split.fps_runs.clone()),
+                    "fps_one_stream_threads_runs": split.fps_runs,
+                    "latency_ms_median_threads": percentile(&split.latency_ms, 0.5),
+                    "ms_per_frame_stage_threads": {"warp": split.stage[0], "jets": split.stage[1], "search": split.stage[2], "adjust": split.stage[3], "detect": split.stage[4]},
                     "threads": threads,
                     "latency_ms_median": lat_median,
                     "latency_ms_p99": lat_p99,
@@ -432,6 +417,54 @@ fn speed(
         }
     }
     Ok(Value::Object(out))
+}
+
+/// Five timed runs of one stream on one tracker with `threads` threads.
+struct Runs {
+    fps_runs: Vec<f64>,
+    /// The last run's ms a frame: warp, jets, search, adjust, detect.
+    stage: [f64; 5],
+    /// A frame in hand to its result, every frame of every run.
+    latency_ms: Vec<f64>,
+}
+
+fn timed_runs(
+    args: &BenchArgs,
+    frames: &[Frame],
+    pts: &[[f64; 2]],
+    m: &Option<ExpressionModel>,
+    params: &TrackerParams,
+    threads: usize,
+) -> CliResult<Runs> {
+    let mut runs = Runs {
+        fps_runs: vec![],
+        stage: [0.0; 5],
+        latency_ms: Vec::with_capacity(5 * args.speed_frames),
+    };
+    for _run in 0..5 {
+        let mut tracker = make_tracker(&frames[0], pts, m.clone(), params)?;
+        tracker.set_threads(threads).map_err(|e| e.to_string())?;
+        tracker.init(pts).map_err(|e| e.to_string())?;
+        let t = Instant::now();
+        let mut times = mimic_tracker::pipeline::StageTimes::default();
+        for k in 0..args.speed_frames {
+            let arrived = Instant::now();
+            let r = track(&mut tracker, &frames[k % frames.len()]);
+            runs.latency_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
+            times.add(&r.times);
+        }
+        runs.fps_runs
+            .push(args.speed_frames as f64 / t.elapsed().as_secs_f64());
+        let n = args.speed_frames as f64;
+        runs.stage = [
+            times.warp_ms / n,
+            times.jets_ms / n,
+            times.search_ms / n,
+            times.adjust_ms / n,
+            times.detect_ms / n,
+        ];
+    }
+    Ok(runs)
 }
 
 /// Frames a second with every thread busy: one tracker per thread, each on its own
@@ -1043,12 +1076,13 @@ fn markdown(r: &Value) -> String {
             .unwrap_or_else(|| "–".into())
     };
     if let Some(speed) = r["speed"].as_object() {
-        s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, all threads | latency ms, median / p99 | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|---|\n");
+        s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, one stream on all threads (median of 5) | fps, one stream per thread | latency ms, median / p99 | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|---|---|\n");
         for (k, v) in speed {
             let st = &v["ms_per_frame_stage"];
             s.push_str(&format!(
-                "| {k} | {} | {} | {} / {} | {} | {} | {} | {} |\n",
+                "| {k} | {} | {} | {} | {} / {} | {} | {} | {} | {} |\n",
                 f0(&v["fps_one_thread_median"]),
+                f0(&v["fps_one_stream_threads_median"]),
                 f0(&v["fps_all_threads"]),
                 f2(&v["latency_ms_median"]),
                 f2(&v["latency_ms_p99"]),

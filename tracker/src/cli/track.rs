@@ -62,7 +62,8 @@ pub struct TrackArgs {
     /// Statistics JSON to write: frames, tracking-only fps, time per stage.
     #[arg(long)]
     pub stats: Option<PathBuf>,
-    /// Threads: 1 decodes and tracks on one thread; 2 or more decode on another.
+    /// Threads: 1 decodes and tracks on one thread; N ≥ 2 decode on another and
+    /// split each frame's jets and searches over N (the same track either way).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
     /// Send every frame's result as a UDP packet to udp://HOST:PORT.
@@ -264,6 +265,12 @@ fn load(args: &TrackArgs) -> CliResult<Setup> {
     let model_file = loaded.model.as_ref().map(|(m, _)| m.clone());
     let model_path = loaded.model.as_ref().map(|(_, p)| p.clone());
     let mut tracker = loaded.tracker;
+    if args.threads == 0 {
+        return Err("--threads: expected 1 or more".into());
+    }
+    tracker
+        .set_threads(args.threads)
+        .map_err(|e| format!("--threads: {e}"))?;
     if let mimic_tracker::auto::FaceTracker::Auto(a) = &mut tracker {
         a.auto.pick = pick;
     }

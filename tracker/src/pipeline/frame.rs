@@ -23,9 +23,23 @@ impl<'a> FrameView<'a> {
         }
     }
 
-    pub(super) fn warp_into(&self, t: &SimilarityTransform, out: &mut GrayImage) {
+    /// The region's pixels through `t`; with `parallel`, an RGB frame's top and
+    /// bottom halves side by side (`rayon::join`: the same pixels).
+    pub(super) fn warp_into(&self, t: &SimilarityTransform, out: &mut GrayImage, parallel: bool) {
         match self {
             FrameView::Gray(g) => g.warp_similarity_into(t, out),
+            FrameView::Rgb {
+                width,
+                height,
+                data,
+            } if parallel && out.height >= 2 => {
+                let (ow, half) = (out.width, out.height / 2);
+                let (top, bottom) = out.data.split_at_mut(half * ow);
+                let band = |first, rows: &mut [f32]| {
+                    crate::image::warp_rgb8_rows(data, *width, *height, t, ow, first, rows)
+                };
+                rayon::join(|| band(0, top), || band(half, bottom));
+            }
             FrameView::Rgb {
                 width,
                 height,

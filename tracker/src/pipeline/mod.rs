@@ -17,6 +17,7 @@ mod params;
 mod pass;
 mod reference;
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use crate::align::{align_weighted, Similarity};
@@ -24,7 +25,7 @@ use crate::gabor::{GaborParams, JetField, JetLanes, JetTransform};
 use crate::image::GrayImage;
 use crate::jet::{Jet, NormJet};
 use crate::model::{AdjustWorkspace, Adjustment, ExpressionModel};
-use crate::search::{RetinotopicGrid, SearchScratch};
+use crate::search::RetinotopicGrid;
 
 pub use frame::{FrameResult, FrameView, StageTimes};
 pub use params::{TrackerError, TrackerParams};
@@ -58,7 +59,6 @@ pub struct Tracker {
     transform: JetTransform,
     region: GrayImage,
     field: JetField,
-    scratch: SearchScratch,
     workspace: AdjustWorkspace,
     rigid_workspace: AdjustWorkspace,
     adjustment: Adjustment,
@@ -85,8 +85,10 @@ pub struct Tracker {
     sort_buf: Vec<f32>,
     /// Per point, its bunch in the field's lane layout (for the fused similarity).
     bunch_lanes: Vec<Vec<JetLanes>>,
-    /// One point's search targets: its bunch and, when there is one, its adapting jet.
-    targets: Vec<JetLanes>,
+    /// The points' search buffers: one set per thread of the pool (one without).
+    point_work: Vec<std::sync::Mutex<pass::PointWork>>,
+    /// The workers of [`set_threads`](Self::set_threads) (none: one thread).
+    pool: Option<Arc<rayon::ThreadPool>>,
 }
 
 impl Tracker {
@@ -150,7 +152,6 @@ impl Tracker {
             transform,
             region: GrayImage::new(size, size),
             field,
-            scratch: SearchScratch::new(),
             workspace,
             rigid_workspace,
             adjustment: Adjustment::default(),
@@ -172,7 +173,8 @@ impl Tracker {
             weights: vec![0.0; n],
             sort_buf: Vec::with_capacity(n),
             bunch_lanes,
-            targets: Vec::new(),
+            point_work: pass::PointWork::per_thread(1),
+            pool: None,
             reference,
             params,
         })
@@ -279,8 +281,32 @@ impl Tracker {
         }
     }
 
-    /// Tracks one frame.
+    /// Runs each frame's work on `threads` threads (1: the calling thread alone):
+    /// the jets' frequency levels and the points' searches split in two halves.
+    /// The same results as one thread, bit for bit. Errs when the pool cannot start.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), TrackerError> {
+        self.set_pool(thread_pool(threads)?);
+        Ok(())
+    }
+
+    /// As [`set_threads`](Self::set_threads), on a pool shared with others
+    /// (`None`: the calling thread alone).
+    pub fn set_pool(&mut self, pool: Option<Arc<rayon::ThreadPool>>) {
+        self.point_work =
+            pass::PointWork::per_thread(pool.as_ref().map_or(1, |p| p.current_num_threads()));
+        self.pool = pool;
+        self.transform.set_parallel(self.pool.is_some());
+    }
+
+    /// Tracks one frame (on the pool's threads, with [`set_threads`](Self::set_threads)).
     pub fn track_view(&mut self, frame: FrameView) -> FrameResult {
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| self.track_view_here(frame)),
+            None => self.track_view_here(frame),
+        }
+    }
+
+    fn track_view_here(&mut self, frame: FrameView) -> FrameResult {
         let mut result = FrameResult::default();
         let mut gray_buffer: Option<GrayImage> = None;
         if self.track.is_none() {
@@ -463,4 +489,18 @@ impl Tracker {
             (None, None) => vec![[f64::NAN; 2]; self.reference.len()],
         }
     }
+}
+
+/// A pool of `threads` workers for [`Tracker::set_pool`] (`None` for one thread).
+/// Errs when the operating system cannot start them.
+pub fn thread_pool(threads: usize) -> Result<Option<Arc<rayon::ThreadPool>>, TrackerError> {
+    if threads < 2 {
+        return Ok(None);
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|k| format!("mimic-track-{k}"))
+        .build()
+        .map_err(|e| TrackerError(format!("cannot start {threads} threads: {e}")))?;
+    Ok(Some(Arc::new(pool)))
 }

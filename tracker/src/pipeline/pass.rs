@@ -1,15 +1,17 @@
 //! One tracking pass over a frame: warp, jets, search, mouth, model, confidence,
 //! adaptation.
 
+use std::sync::Mutex;
 use std::time::Instant;
 
 use super::frame::{FrameResult, FrameView};
 use super::reference::region_to_image;
-use super::{Track, Tracker};
+use super::{Reference, Track, Tracker, TrackerParams};
 use crate::align::align_weighted;
-use crate::gabor::JetLanes;
+use crate::gabor::{GaborParams, JetField, JetLanes};
 use crate::jet::estimate_displacement;
-use crate::search::{saccadic_search_with, Bounds};
+use crate::jet::{Jet, NormJet};
+use crate::search::{saccadic_search_with, Bounds, RetinotopicGrid, SearchScratch};
 
 impl Tracker {
     /// One pass over the frame from the last track: the stages in the paper's order.
@@ -21,7 +23,11 @@ impl Tracker {
         let n = self.reference.len();
 
         let t0 = Instant::now();
-        frame.warp_into(&region_to_image(&pose), &mut self.region);
+        frame.warp_into(
+            &region_to_image(&pose),
+            &mut self.region,
+            self.pool.is_some(),
+        );
         let t1 = Instant::now();
         self.transform.transform_into(&self.region, &mut self.field);
         self.field_pose = pose;
@@ -92,78 +98,28 @@ impl Tracker {
     /// Saccadic search of every tracked point from where it was (sec. 2.1), with
     /// the sub-pixel step of the phase estimate; `searched` and `similarity` get
     /// the region positions and the enrolled jets' similarity there. Returns the
-    /// jets evaluated.
+    /// jets evaluated. With a pool, the two halves of the points search side by
+    /// side (each point's search reads only the field and its own jets).
     fn search_points(&mut self, track: &Track) -> usize {
-        let pose = track.pose;
-        let n = self.reference.len();
         let size = self.params.region_size as f32;
-        let bounds = Bounds::new([2.0, 2.0], [size - 3.0, size - 3.0]);
-        let mut evaluations = 0;
-        for i in 0..n {
-            let start = pose.apply(track.points[i]);
-            if let Some(subset) = &self.params.subset {
-                if !subset.contains(&i) {
-                    // Not tracked: the model fills it in below.
-                    self.searched[i] = start;
-                    self.similarity[i] = f32::NAN;
-                    continue;
-                }
-            }
-            let reference = &self.reference;
-            let field = &self.field;
-            let adapted = self.adapted[i].as_ref();
-            // The best of the bunch and the adapting jet, in one fused evaluation.
-            self.targets.clear();
-            self.targets.extend_from_slice(&self.bunch_lanes[i]);
-            if let Some((_, a)) = adapted {
-                self.targets.push(JetLanes::from_norm(a));
-            }
-            let targets = &self.targets;
-            let score = |p: [f32; 2]| -> f32 { field.best_similarity(p[0], p[1], targets) };
-            let found = saccadic_search_with(
-                &mut self.scratch,
-                [start[0] as f32, start[1] as f32],
-                &self.grid,
-                &self.params.search,
-                bounds,
-                score,
-            );
-            evaluations += found.evaluations;
-            let mut p = [found.position[0] as f64, found.position[1] as f64];
-            let mut s = found.score;
-            if self.params.subpixel && s.is_finite() {
-                let observed = field.jet_at(p[0] as f32, p[1] as f32);
-                let normed = observed.normalized();
-                let (sr, v) = reference.similarity(i, &normed);
-                let target = match adapted {
-                    Some((raw, a)) if a.dot(&normed) > sr => raw,
-                    _ => &reference.raw[i][v],
-                };
-                let d = estimate_displacement(target, &observed, &self.gabor);
-                let step = (d.dx as f64).hypot(d.dy as f64);
-                if step.is_finite() && step <= self.params.max_subpixel_step {
-                    let q = [p[0] + d.dx as f64, p[1] + d.dy as f64];
-                    let s2 = score([q[0] as f32, q[1] as f32]);
-                    if s2 >= s - 0.01 {
-                        p = q;
-                        s = s.max(s2);
-                    }
-                }
-            }
-            self.searched[i] = p;
-            // Confidence comes from the enrolled jets alone: the adapting jet helps
-            // the search find the point, but if it drifted with the point, the
-            // enrolled similarity says so (and a re-check can recover the face).
-            let enrolled = if s.is_finite() {
-                reference
-                    .similarity(i, &field.jet_at(p[0] as f32, p[1] as f32).normalized())
-                    .0
-            } else {
-                0.0
-            };
-            self.similarity[i] = if enrolled.is_finite() { enrolled } else { 0.0 };
+        let points = PointSearch {
+            track,
+            params: &self.params,
+            gabor: &self.gabor,
+            reference: &self.reference,
+            grid: &self.grid,
+            field: &self.field,
+            adapted: &self.adapted,
+            bunch_lanes: &self.bunch_lanes,
+            bounds: Bounds::new([2.0, 2.0], [size - 3.0, size - 3.0]),
+        };
+        let n = self.reference.len();
+        let (searched, similarity) = (&mut self.searched[..n], &mut self.similarity[..n]);
+        if self.pool.is_none() {
+            let mut work = self.point_work[0].lock().expect("search buffers");
+            return points.range(0, searched, similarity, &mut work);
         }
-        evaluations
+        points.split(0, searched, similarity, &self.point_work)
     }
 
     /// Per-point confidence from the similarity, relative to this face's level.
@@ -344,5 +300,155 @@ impl Tracker {
             .copied()
             .unwrap_or(0.0);
         (confidence, median_similarity)
+    }
+}
+
+/// What the points' searches of a frame read: the field, the bunches, the track.
+struct PointSearch<'a> {
+    track: &'a Track,
+    params: &'a TrackerParams,
+    gabor: &'a GaborParams,
+    reference: &'a Reference,
+    grid: &'a RetinotopicGrid,
+    field: &'a JetField,
+    adapted: &'a [Option<(Jet, NormJet)>],
+    bunch_lanes: &'a [Vec<JetLanes>],
+    bounds: Bounds,
+}
+
+/// One thread's buffers for the points' searches.
+pub(super) struct PointWork {
+    scratch: SearchScratch,
+    /// One point's search targets: its bunch and, when there is one, its adapting jet.
+    targets: Vec<JetLanes>,
+}
+
+impl PointWork {
+    pub(super) fn per_thread(threads: usize) -> Vec<Mutex<PointWork>> {
+        (0..threads.max(1))
+            .map(|_| {
+                Mutex::new(PointWork {
+                    scratch: SearchScratch::new(),
+                    targets: Vec::new(),
+                })
+            })
+            .collect()
+    }
+}
+
+/// Points a task of the parallel search takes at the least: a point's search is
+/// about 10 µs, a task's hand-over a few.
+const POINTS_PER_TASK: usize = 4;
+
+impl PointSearch<'_> {
+    /// As [`range`](Self::range), halved recursively into `rayon::join`s down to
+    /// [`POINTS_PER_TASK`] (idle threads steal the halves: the points' searches
+    /// differ in length), each task with its thread's buffers from `work`.
+    fn split(
+        &self,
+        first: usize,
+        searched: &mut [[f64; 2]],
+        similarity: &mut [f32],
+        work: &[Mutex<PointWork>],
+    ) -> usize {
+        let n = searched.len();
+        if n <= POINTS_PER_TASK {
+            // A task never waits inside itself, so no other task of this thread
+            // holds its buffers: the lock is never contended.
+            let k = rayon::current_thread_index().unwrap_or(0) % work.len();
+            let mut w = work[k].lock().expect("search buffers");
+            return self.range(first, searched, similarity, &mut w);
+        }
+        let half = n / 2;
+        let (s0, s1) = searched.split_at_mut(half);
+        let (c0, c1) = similarity.split_at_mut(half);
+        let (a, b) = rayon::join(
+            || self.split(first, s0, c0, work),
+            || self.split(first + half, s1, c1, work),
+        );
+        a + b
+    }
+
+    /// Searches points `first..first + searched.len()` into `searched` and
+    /// `similarity`; `work` is this thread's search scratch and target buffer.
+    fn range(
+        &self,
+        first: usize,
+        searched: &mut [[f64; 2]],
+        similarity: &mut [f32],
+        work: &mut PointWork,
+    ) -> usize {
+        let mut evaluations = 0;
+        for (k, (p, s)) in searched.iter_mut().zip(similarity.iter_mut()).enumerate() {
+            let (found, sim, evals) = self.point(first + k, work);
+            (*p, *s) = (found, sim);
+            evaluations += evals;
+        }
+        evaluations
+    }
+
+    /// One point's search: where it ends, the enrolled jets' similarity there,
+    /// and the jets evaluated.
+    fn point(&self, i: usize, work: &mut PointWork) -> ([f64; 2], f32, usize) {
+        let PointWork { scratch, targets } = work;
+        let t = self;
+        let start = self.track.pose.apply(self.track.points[i]);
+        if let Some(subset) = &t.params.subset {
+            if !subset.contains(&i) {
+                // Not tracked: the model fills it in below.
+                return (start, f32::NAN, 0);
+            }
+        }
+        let (reference, field) = (t.reference, t.field);
+        let adapted = t.adapted[i].as_ref();
+        // The best of the bunch and the adapting jet, in one fused evaluation.
+        targets.clear();
+        targets.extend_from_slice(&t.bunch_lanes[i]);
+        if let Some((_, a)) = adapted {
+            targets.push(JetLanes::from_norm(a));
+        }
+        let targets = &**targets;
+        let score = |p: [f32; 2]| -> f32 { field.best_similarity(p[0], p[1], targets) };
+        let found = saccadic_search_with(
+            scratch,
+            [start[0] as f32, start[1] as f32],
+            t.grid,
+            &t.params.search,
+            self.bounds,
+            score,
+        );
+        let mut p = [found.position[0] as f64, found.position[1] as f64];
+        let mut s = found.score;
+        if t.params.subpixel && s.is_finite() {
+            let observed = field.jet_at(p[0] as f32, p[1] as f32);
+            let normed = observed.normalized();
+            let (sr, v) = reference.similarity(i, &normed);
+            let target = match adapted {
+                Some((raw, a)) if a.dot(&normed) > sr => raw,
+                _ => &reference.raw[i][v],
+            };
+            let d = estimate_displacement(target, &observed, t.gabor);
+            let step = (d.dx as f64).hypot(d.dy as f64);
+            if step.is_finite() && step <= t.params.max_subpixel_step {
+                let q = [p[0] + d.dx as f64, p[1] + d.dy as f64];
+                let s2 = score([q[0] as f32, q[1] as f32]);
+                if s2 >= s - 0.01 {
+                    p = q;
+                    s = s.max(s2);
+                }
+            }
+        }
+        // Confidence comes from the enrolled jets alone: the adapting jet helps
+        // the search find the point, but if it drifted with the point, the
+        // enrolled similarity says so (and a re-check can recover the face).
+        let enrolled = if s.is_finite() {
+            reference
+                .similarity(i, &field.jet_at(p[0] as f32, p[1] as f32).normalized())
+                .0
+        } else {
+            0.0
+        };
+        let similarity = if enrolled.is_finite() { enrolled } else { 0.0 };
+        (p, similarity, found.evaluations)
     }
 }

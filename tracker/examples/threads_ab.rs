@@ -1,0 +1,112 @@
+//! One tracker on one thread against the same tracker on N threads, on the same
+//! stream, in alternating blocks of frames so that a shared machine's drifting load
+//! falls on both alike:
+//! `cargo run --release -p mimic-tracker --example threads_ab -- [N] [WIDTH] [POINTS]`
+//! (defaults 2, 256, 38; POINTS 68 tracks the iBUG scheme).
+//!
+//! Prints the median per-frame time of each stage for both and their ratio, and
+//! checks that both give the same points bit for bit.
+
+use mimic_formats::Scheme;
+use mimic_tracker::gabor::GaborParams;
+use mimic_tracker::image::GrayImage;
+use mimic_tracker::pipeline::{enroll_jets, FrameResult, Reference, Tracker, TrackerParams};
+use mimic_tracker::source::Frame;
+use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
+use std::time::Instant;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn pose(w: f64, h: f64, t: f64) -> FacePose {
+    let eye = w.min(h) * 0.3;
+    FacePose {
+        center: [
+            w / 2.0 + eye * 0.15 * (t * 0.9).sin(),
+            h * 0.42 + eye * 0.08 * (t * 0.7).sin(),
+        ],
+        eye_distance: eye * (1.0 + 0.05 * (t * 0.5).sin()),
+        roll: 0.1 * (t * 0.6).sin(),
+        mouth_open: 0.08 * (0.5 + 0.5 * (t * 1.3).sin()),
+        ..Default::default()
+    }
+}
+
+fn main() {
+    let arg = |k: usize, d: usize| {
+        std::env::args()
+            .nth(k)
+            .map_or(d, |s| s.parse().expect("a number"))
+    };
+    let (threads, width, points) = (arg(1, 2), arg(2, 256), arg(3, 38));
+    let (w, h) = (width as u32, (width * 3 / 4).max(256).min(width) as u32);
+    let frames: Vec<Frame> = (0..30)
+        .map(|k| {
+            render_face(
+                &face_shape(&pose(w as f64, h as f64, k as f64 * 0.2)),
+                w,
+                h,
+                1,
+            )
+        })
+        .collect();
+    let shape = face_shape(&pose(w as f64, h as f64, 0.0));
+    let (scheme, pts) = if points == 68 {
+        (Scheme::ibug68(), shape)
+    } else {
+        let s = Scheme::paper38();
+        let p = s.from_ibug68(&shape).expect("paper38 from ibug68");
+        (s, p)
+    };
+    let params = TrackerParams::default();
+    let gabor = GaborParams::default();
+    let f0 = &frames[0];
+    let gray = GrayImage::from_rgb8(f0.width as usize, f0.height as usize, &f0.rgb);
+    let (jets, _) = enroll_jets(&gray, &pts, &params, &gabor).expect("enrollment");
+    let make = |n: usize| {
+        let reference = Reference::new(&[(jets.clone(), pts.clone())], &params).unwrap();
+        let mut t = Tracker::new(reference, None, params.clone(), gabor).unwrap();
+        t.set_scheme(&scheme);
+        t.set_threads(n).unwrap();
+        t.init(&pts).unwrap();
+        t
+    };
+    let mut trackers = [make(1), make(threads)];
+    // Per tracker: per block, the median frame's total and stage times (ms).
+    let mut blocks: [Vec<[f64; 5]>; 2] = [vec![], vec![]];
+    let stages = |r: &FrameResult, total: f64| {
+        let t = &r.times;
+        [total, t.warp_ms, t.jets_ms, t.search_ms, t.adjust_ms]
+    };
+    let mut k = 0;
+    for _block in 0..40 {
+        let mut results: [Vec<FrameResult>; 2] = [vec![], vec![]];
+        for (which, tracker) in trackers.iter_mut().enumerate() {
+            let mut times: Vec<[f64; 5]> = vec![];
+            for j in 0..50 {
+                let f = &frames[(k + j) % frames.len()];
+                let s = Instant::now();
+                let r = tracker.track_rgb(f.width as usize, f.height as usize, &f.rgb);
+                times.push(stages(&r, s.elapsed().as_secs_f64() * 1e3));
+                results[which].push(r);
+            }
+            blocks[which].push(std::array::from_fn(|c| {
+                median(times.iter().map(|t| t[c]).collect())
+            }));
+        }
+        for (a, b) in results[0].iter().zip(&results[1]) {
+            assert_eq!(a.points, b.points, "the two trackers' points differ");
+        }
+        k += 50;
+    }
+    let names = ["frame", "warp", "jets", "search", "adjust+mouth"];
+    println!("{width}-wide frames, {points} points, 1 thread vs {threads}, 40 alternating blocks of 50 frames (median of the blocks' medians, ms):");
+    for (c, name) in names.iter().enumerate() {
+        let one = median(blocks[0].iter().map(|b| b[c]).collect());
+        let many = median(blocks[1].iter().map(|b| b[c]).collect());
+        println!("  {name:>13}: {one:.3} → {many:.3}  (×{:.2})", one / many);
+    }
+    println!("  the same points, bit for bit, in all 2000 frames");
+}
