@@ -228,8 +228,8 @@ pub struct AutoTracker {
     pending_init: Option<Vec<[f64; 2]>>,
     /// Per point, the running fit − jets offset in the jets' region frame.
     offsets: Vec<[f64; 2]>,
-    /// The jets' workers (`set_threads`), handed to every tracker it makes.
-    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+    /// The jets' threads (`set_threads`), handed to every tracker it makes.
+    workers: crate::workers::Workers,
 }
 
 impl AutoTracker {
@@ -292,7 +292,7 @@ impl AutoTracker {
             eyes,
             pending_init: None,
             offsets: vec![],
-            pool: None,
+            workers: Default::default(),
         };
         if let Some(reference) = enrollment {
             // The person's own enrollment (clicked points) can be more accurate than
@@ -369,16 +369,16 @@ impl AutoTracker {
             self.gabor,
         )?;
         t.set_scheme(&self.scheme);
-        t.set_pool(self.pool.clone());
+        t.set_workers(self.workers.clone());
         Ok(t)
     }
 
     /// Tracks with the jets on `threads` threads (see [`Tracker::set_threads`]);
     /// the fit runs on the calling thread.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), TrackerError> {
-        self.pool = crate::pipeline::thread_pool(threads)?;
+        self.workers = crate::workers::Workers::new(threads).map_err(TrackerError)?;
         if let Some(t) = self.tracker.as_mut() {
-            t.set_pool(self.pool.clone());
+            t.set_workers(self.workers.clone());
         }
         Ok(())
     }

@@ -50,6 +50,7 @@
 use crate::image::GrayImage;
 use crate::jet::{Jet, NormJet, JET_LEN};
 pub use crate::kernels::{GaborParams, NUM_FREQS, NUM_ORIENTS};
+use crate::workers::Workers;
 use num_complex::{Complex32, Complex64};
 use rustfft::{Fft, FftDirection, FftPlanner};
 use std::f64::consts::PI;
@@ -922,8 +923,8 @@ pub struct JetTransform {
     spec: Vec<Complex32>,
     /// Each level's work buffers (its own, so that levels can run in parallel).
     level_bufs: Vec<LevelBufs>,
-    /// Run the levels on two rayon workers (see [`set_parallel`](Self::set_parallel)).
-    parallel: bool,
+    /// The threads the FFTs and levels are split over (see [`set_workers`](Self::set_workers)).
+    workers: Workers,
     scratch: Vec<Complex32>,
     /// The forward FFTs' second half's scratch, when parallel.
     scratch2: Vec<Complex32>,
@@ -1115,7 +1116,7 @@ impl JetTransform {
             rows_buf: vec![zero; ny / 2 * nx],
             spec: vec![zero; (ext + nx / 2 + 1) * ny],
             level_bufs,
-            parallel: false,
+            workers: Workers::default(),
             scratch: vec![zero; scratch_len],
             scratch2: vec![zero; scratch_len],
             carrier_x,
@@ -1208,13 +1209,12 @@ impl JetTransform {
         self.transform_generic(img, field);
     }
 
-    /// With `true`, [`transform_into`](Self::transform_into) runs the forward FFT's
-    /// two halves of rows (then of columns) side by side, and the finest level
-    /// beside the three coarser ones (about half the levels' work each), as
-    /// `rayon::join`s on the current rayon pool: call it inside one
-    /// (`ThreadPool::install`). The same jets bit for bit either way.
-    pub fn set_parallel(&mut self, parallel: bool) {
-        self.parallel = parallel;
+    /// With helpers, [`transform_into`](Self::transform_into) runs the forward
+    /// FFT's two halves of rows (then of columns) side by side, and the finest
+    /// level beside the three coarser ones (about half the levels' work each).
+    /// The same jets bit for bit either way.
+    pub fn set_workers(&mut self, workers: Workers) {
+        self.workers = workers;
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -1253,20 +1253,20 @@ impl JetTransform {
                 out: outs.next().expect("a field level"),
             })
         };
-        if self.parallel {
+        if self.workers.is_parallel() {
             let (finest, coarser) = jobs.split_at_mut(1);
-            rayon::join(
+            self.workers.both(
                 || {
                     LevelsRun {
                         shared: &shared,
-                        jobs: finest,
+                        jobs: coarser,
                     }
                     .dispatch(use_avx2)
                 },
                 || {
                     LevelsRun {
                         shared: &shared,
-                        jobs: coarser,
+                        jobs: finest,
                     }
                     .dispatch(use_avx2)
                 },
@@ -1305,7 +1305,7 @@ impl JetTransform {
             &*self.fft_x,
             &mut self.rows_buf,
             [&mut self.scratch, &mut self.scratch2],
-            self.parallel,
+            &self.workers,
         );
         // Separate the two rows' spectra and transpose into columns; blocks of rows keep
         // the strided writes within a few cache lines.
@@ -1331,7 +1331,7 @@ impl JetTransform {
             &*self.fft_y,
             &mut self.spec[ext * ny..],
             [&mut self.scratch, &mut self.scratch2],
-            self.parallel,
+            &self.workers,
         );
         // Negative x-frequencies by conjugate symmetry: Î(−m, −n) = conj Î(m, n).
         for m in 1..=ext {
@@ -1346,22 +1346,22 @@ impl JetTransform {
     }
 }
 
-/// `fft` of every `fft.len()` block of `buf`; with `parallel`, the first half of
-/// the blocks beside the second (`rayon::join`), each with its own scratch.
+/// `fft` of every `fft.len()` block of `buf`; with helpers, the first half of the
+/// blocks beside the second, each with its own scratch.
 fn fft_halves(
     fft: &dyn Fft<f32>,
     buf: &mut [Complex32],
     [s0, s1]: [&mut [Complex32]; 2],
-    parallel: bool,
+    workers: &Workers,
 ) {
     let n = fft.len();
     let blocks = buf.len() / n;
-    if !parallel || blocks < 2 {
+    if !workers.is_parallel() || blocks < 2 {
         fft.process_with_scratch(buf, s0);
         return;
     }
     let (a, b) = buf.split_at_mut(blocks / 2 * n);
-    rayon::join(
+    workers.both(
         || fft.process_with_scratch(a, s0),
         || fft.process_with_scratch(b, s1),
     );
@@ -1734,13 +1734,10 @@ mod tests {
         });
         let mut t = JetTransform::new(90, 70, &GaborParams::default());
         let one = t.transform(&img);
-        t.set_parallel(true);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
-        let two = pool.install(|| t.transform(&img));
-        let three = t.transform(&img); // parallel, but outside a pool: rayon's global one
+        t.set_workers(Workers::new(2).unwrap());
+        let two = t.transform(&img);
+        t.set_workers(Workers::new(3).unwrap());
+        let three = t.transform(&img);
         for (x, y) in [(0.0, 0.0), (10.5, 20.0), (45.0, 35.5), (89.0, 69.0)] {
             let bits = |f: &JetField| f.jet_at(x, y).0.map(|c| (c.re.to_bits(), c.im.to_bits()));
             assert_eq!(bits(&one), bits(&two), "at ({x}, {y})");

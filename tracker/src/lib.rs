@@ -24,6 +24,7 @@ pub mod render;
 pub mod render3d;
 pub mod sampling;
 pub mod search;
+pub mod workers;
 pub use pipeline::detect;
 pub mod auto;
 pub mod face;

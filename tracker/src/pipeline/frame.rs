@@ -2,6 +2,7 @@
 
 use crate::align::Similarity;
 use crate::image::{GrayImage, SimilarityTransform};
+use crate::workers::Workers;
 
 /// A frame as the tracker takes it: grey, or 8-bit RGB (which also lets the
 /// mouth use colour). Borrowed: the tracker copies nothing of it.
@@ -23,22 +24,27 @@ impl<'a> FrameView<'a> {
         }
     }
 
-    /// The region's pixels through `t`; with `parallel`, an RGB frame's top and
-    /// bottom halves side by side (`rayon::join`: the same pixels).
-    pub(super) fn warp_into(&self, t: &SimilarityTransform, out: &mut GrayImage, parallel: bool) {
+    /// The region's pixels through `t`; with helpers, an RGB frame's top and
+    /// bottom halves side by side (the same pixels).
+    pub(super) fn warp_into(
+        &self,
+        t: &SimilarityTransform,
+        out: &mut GrayImage,
+        workers: &Workers,
+    ) {
         match self {
             FrameView::Gray(g) => g.warp_similarity_into(t, out),
             FrameView::Rgb {
                 width,
                 height,
                 data,
-            } if parallel && out.height >= 2 => {
+            } if workers.is_parallel() && out.height >= 2 => {
                 let (ow, half) = (out.width, out.height / 2);
                 let (top, bottom) = out.data.split_at_mut(half * ow);
                 let band = |first, rows: &mut [f32]| {
                     crate::image::warp_rgb8_rows(data, *width, *height, t, ow, first, rows)
                 };
-                rayon::join(|| band(0, top), || band(half, bottom));
+                workers.both(|| band(0, top), || band(half, bottom));
             }
             FrameView::Rgb {
                 width,

@@ -17,7 +17,6 @@ mod params;
 mod pass;
 mod reference;
 
-use std::sync::Arc;
 use std::time::Instant;
 
 use crate::align::{align_weighted, Similarity};
@@ -26,6 +25,7 @@ use crate::image::GrayImage;
 use crate::jet::{Jet, NormJet};
 use crate::model::{AdjustWorkspace, Adjustment, ExpressionModel};
 use crate::search::RetinotopicGrid;
+use crate::workers::Workers;
 
 pub use frame::{FrameResult, FrameView, StageTimes};
 pub use params::{TrackerError, TrackerParams};
@@ -87,8 +87,8 @@ pub struct Tracker {
     bunch_lanes: Vec<Vec<JetLanes>>,
     /// The points' search buffers: one set per thread of the pool (one without).
     point_work: Vec<std::sync::Mutex<pass::PointWork>>,
-    /// The workers of [`set_threads`](Self::set_threads) (none: one thread).
-    pool: Option<Arc<rayon::ThreadPool>>,
+    /// The threads of [`set_threads`](Self::set_threads).
+    workers: Workers,
 }
 
 impl Tracker {
@@ -174,7 +174,7 @@ impl Tracker {
             sort_buf: Vec::with_capacity(n),
             bunch_lanes,
             point_work: pass::PointWork::per_thread(1),
-            pool: None,
+            workers: Workers::default(),
             reference,
             params,
         })
@@ -285,28 +285,19 @@ impl Tracker {
     /// the jets' frequency levels and the points' searches split in two halves.
     /// The same results as one thread, bit for bit. Errs when the pool cannot start.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), TrackerError> {
-        self.set_pool(thread_pool(threads)?);
+        self.set_workers(Workers::new(threads).map_err(TrackerError)?);
         Ok(())
     }
 
-    /// As [`set_threads`](Self::set_threads), on a pool shared with others
-    /// (`None`: the calling thread alone).
-    pub fn set_pool(&mut self, pool: Option<Arc<rayon::ThreadPool>>) {
-        self.point_work =
-            pass::PointWork::per_thread(pool.as_ref().map_or(1, |p| p.current_num_threads()));
-        self.pool = pool;
-        self.transform.set_parallel(self.pool.is_some());
+    /// As [`set_threads`](Self::set_threads), with helpers shared with others.
+    pub fn set_workers(&mut self, workers: Workers) {
+        self.point_work = pass::PointWork::per_thread(workers.threads());
+        self.transform.set_workers(workers.clone());
+        self.workers = workers;
     }
 
-    /// Tracks one frame (on the pool's threads, with [`set_threads`](Self::set_threads)).
+    /// Tracks one frame.
     pub fn track_view(&mut self, frame: FrameView) -> FrameResult {
-        match self.pool.clone() {
-            Some(pool) => pool.install(|| self.track_view_here(frame)),
-            None => self.track_view_here(frame),
-        }
-    }
-
-    fn track_view_here(&mut self, frame: FrameView) -> FrameResult {
         let mut result = FrameResult::default();
         let mut gray_buffer: Option<GrayImage> = None;
         if self.track.is_none() {
@@ -489,18 +480,4 @@ impl Tracker {
             (None, None) => vec![[f64::NAN; 2]; self.reference.len()],
         }
     }
-}
-
-/// A pool of `threads` workers for [`Tracker::set_pool`] (`None` for one thread).
-/// Errs when the operating system cannot start them.
-pub fn thread_pool(threads: usize) -> Result<Option<Arc<rayon::ThreadPool>>, TrackerError> {
-    if threads < 2 {
-        return Ok(None);
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .thread_name(|k| format!("mimic-track-{k}"))
-        .build()
-        .map_err(|e| TrackerError(format!("cannot start {threads} threads: {e}")))?;
-    Ok(Some(Arc::new(pool)))
 }

@@ -1,6 +1,7 @@
 //! One tracking pass over a frame: warp, jets, search, mouth, model, confidence,
 //! adaptation.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -23,11 +24,7 @@ impl Tracker {
         let n = self.reference.len();
 
         let t0 = Instant::now();
-        frame.warp_into(
-            &region_to_image(&pose),
-            &mut self.region,
-            self.pool.is_some(),
-        );
+        frame.warp_into(&region_to_image(&pose), &mut self.region, &self.workers);
         let t1 = Instant::now();
         self.transform.transform_into(&self.region, &mut self.field);
         self.field_pose = pose;
@@ -115,11 +112,40 @@ impl Tracker {
         };
         let n = self.reference.len();
         let (searched, similarity) = (&mut self.searched[..n], &mut self.similarity[..n]);
-        if self.pool.is_none() {
+        if !self.workers.is_parallel() {
             let mut work = self.point_work[0].lock().expect("search buffers");
             return points.range(0, searched, similarity, &mut work);
         }
-        points.split(0, searched, similarity, &self.point_work)
+        // Every thread takes the next few points until none are left (the
+        // searches differ in length), keeping what it found in its own buffers.
+        let next = AtomicUsize::new(0);
+        let work = &self.point_work;
+        self.workers.each(0..self.workers.threads(), |k, _| {
+            // Thread k alone takes buffers k: the lock is never contended.
+            let mut w = work[k].lock().expect("search buffers");
+            w.found.clear();
+            w.evaluations = 0;
+            loop {
+                let first = next.fetch_add(POINTS_PER_TAKE, Ordering::Relaxed);
+                if first >= n {
+                    break;
+                }
+                for i in first..(first + POINTS_PER_TAKE).min(n) {
+                    let (p, sim, evals) = points.point(i, &mut w);
+                    w.found.push((i, p, sim));
+                    w.evaluations += evals;
+                }
+            }
+        });
+        let mut evaluations = 0;
+        for w in work {
+            let w = w.lock().expect("search buffers");
+            for &(i, p, sim) in &w.found {
+                (searched[i], similarity[i]) = (p, sim);
+            }
+            evaluations += w.evaluations;
+        }
+        evaluations
     }
 
     /// Per-point confidence from the similarity, relative to this face's level.
@@ -321,7 +347,15 @@ pub(super) struct PointWork {
     scratch: SearchScratch,
     /// One point's search targets: its bunch and, when there is one, its adapting jet.
     targets: Vec<JetLanes>,
+    /// With several threads: the points this one searched (index, position,
+    /// similarity) and the jets it evaluated.
+    found: Vec<(usize, [f64; 2], f32)>,
+    evaluations: usize,
 }
+
+/// Points a thread of the parallel search takes at a time: a point's search is
+/// about 10 µs, taking one a few nanoseconds.
+const POINTS_PER_TAKE: usize = 2;
 
 impl PointWork {
     pub(super) fn per_thread(threads: usize) -> Vec<Mutex<PointWork>> {
@@ -330,45 +364,15 @@ impl PointWork {
                 Mutex::new(PointWork {
                     scratch: SearchScratch::new(),
                     targets: Vec::new(),
+                    found: Vec::with_capacity(128),
+                    evaluations: 0,
                 })
             })
             .collect()
     }
 }
 
-/// Points a task of the parallel search takes at the least: a point's search is
-/// about 10 µs, a task's hand-over a few.
-const POINTS_PER_TASK: usize = 4;
-
 impl PointSearch<'_> {
-    /// As [`range`](Self::range), halved recursively into `rayon::join`s down to
-    /// [`POINTS_PER_TASK`] (idle threads steal the halves: the points' searches
-    /// differ in length), each task with its thread's buffers from `work`.
-    fn split(
-        &self,
-        first: usize,
-        searched: &mut [[f64; 2]],
-        similarity: &mut [f32],
-        work: &[Mutex<PointWork>],
-    ) -> usize {
-        let n = searched.len();
-        if n <= POINTS_PER_TASK {
-            // A task never waits inside itself, so no other task of this thread
-            // holds its buffers: the lock is never contended.
-            let k = rayon::current_thread_index().unwrap_or(0) % work.len();
-            let mut w = work[k].lock().expect("search buffers");
-            return self.range(first, searched, similarity, &mut w);
-        }
-        let half = n / 2;
-        let (s0, s1) = searched.split_at_mut(half);
-        let (c0, c1) = similarity.split_at_mut(half);
-        let (a, b) = rayon::join(
-            || self.split(first, s0, c0, work),
-            || self.split(first + half, s1, c1, work),
-        );
-        a + b
-    }
-
     /// Searches points `first..first + searched.len()` into `searched` and
     /// `similarity`; `work` is this thread's search scratch and target buffer.
     fn range(
@@ -390,7 +394,9 @@ impl PointSearch<'_> {
     /// One point's search: where it ends, the enrolled jets' similarity there,
     /// and the jets evaluated.
     fn point(&self, i: usize, work: &mut PointWork) -> ([f64; 2], f32, usize) {
-        let PointWork { scratch, targets } = work;
+        let PointWork {
+            scratch, targets, ..
+        } = work;
         let t = self;
         let start = self.track.pose.apply(self.track.points[i]);
         if let Some(subset) = &t.params.subset {
