@@ -62,8 +62,9 @@ pub struct TrackArgs {
     /// Statistics JSON to write: frames, tracking-only fps, time per stage.
     #[arg(long)]
     pub stats: Option<PathBuf>,
-    /// Threads: 1 decodes and tracks on one thread; N ≥ 2 decode on another and
-    /// split each frame's jets and searches over N (the same track either way).
+    /// Threads in all: 1 decodes and tracks on one; N ≥ 2 decode on one and split
+    /// each frame's warp, jets and searches over the other N − 1 (the same track
+    /// either way).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
     /// Send every frame's result as a UDP packet to udp://HOST:PORT.
@@ -268,8 +269,9 @@ fn load(args: &TrackArgs) -> CliResult<Setup> {
     if args.threads == 0 {
         return Err("--threads: expected 1 or more".into());
     }
+    // One thread of N decodes (see `drive`).
     tracker
-        .set_threads(args.threads)
+        .set_threads(args.threads.saturating_sub(1).max(1))
         .map_err(|e| format!("--threads: {e}"))?;
     if let mimic_tracker::auto::FaceTracker::Auto(a) = &mut tracker {
         a.auto.pick = pick;
