@@ -381,13 +381,19 @@ fn speed(
             if with_model && m.is_none() {
                 continue;
             }
-            let one = timed_runs(args, frames, pts, &m, &params, 1)?;
+            let case = SpeedCase {
+                frames,
+                pts,
+                m: &m,
+                params: &params,
+            };
+            let one = timed_runs(args, &case, 1)?;
             let threads = std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1);
-            let all = fps_all_threads(args, frames, pts, &m, &params, threads)?;
+            let all = fps_all_threads(args, &case, threads)?;
             // One stream with the frame's work split over every thread.
-            let split = timed_runs(args, frames, pts, &m, &params, threads)?;
+            let split = timed_runs(args, &case, threads)?;
             let (fps_runs, stage, latency_ms) = (one.fps_runs, one.stage, one.latency_ms);
             let key = format!("{name}{}", if with_model { " +model" } else { "" });
             let (lat_median, lat_p99) =
@@ -428,14 +434,22 @@ struct Runs {
     latency_ms: Vec<f64>,
 }
 
-fn timed_runs(
-    args: &BenchArgs,
-    frames: &[Frame],
-    pts: &[[f64; 2]],
-    m: &Option<ExpressionModel>,
-    params: &TrackerParams,
-    threads: usize,
-) -> CliResult<Runs> {
+/// One speed case: its frames, the first frame's points, the model, the parameters.
+#[derive(Clone, Copy)]
+struct SpeedCase<'a> {
+    frames: &'a [Frame],
+    pts: &'a [[f64; 2]],
+    m: &'a Option<ExpressionModel>,
+    params: &'a TrackerParams,
+}
+
+fn timed_runs(args: &BenchArgs, case: &SpeedCase, threads: usize) -> CliResult<Runs> {
+    let SpeedCase {
+        frames,
+        pts,
+        m,
+        params,
+    } = *case;
     let mut runs = Runs {
         fps_runs: vec![],
         stage: [0.0; 5],
@@ -469,14 +483,13 @@ fn timed_runs(
 
 /// Frames a second with every thread busy: one tracker per thread, each on its own
 /// copy of the stream.
-fn fps_all_threads(
-    args: &BenchArgs,
-    frames: &[Frame],
-    pts: &[[f64; 2]],
-    m: &Option<ExpressionModel>,
-    params: &TrackerParams,
-    threads: usize,
-) -> CliResult<f64> {
+fn fps_all_threads(args: &BenchArgs, case: &SpeedCase, threads: usize) -> CliResult<f64> {
+    let SpeedCase {
+        frames,
+        pts,
+        m,
+        params,
+    } = *case;
     let t = Instant::now();
     std::thread::scope(|s| -> CliResult {
         let mut handles = vec![];
