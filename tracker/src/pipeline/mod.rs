@@ -85,7 +85,7 @@ pub struct Tracker {
     sort_buf: Vec<f32>,
     /// Per point, its bunch in the field's lane layout (for the fused similarity).
     bunch_lanes: Vec<Vec<JetLanes>>,
-    /// The points' search buffers: one set per thread of the pool (one without).
+    /// The points' search buffers: one set per thread, the calling thread's first.
     point_work: Vec<std::sync::Mutex<pass::PointWork>>,
     /// The threads of [`set_threads`](Self::set_threads).
     workers: Workers,
@@ -282,7 +282,8 @@ impl Tracker {
     }
 
     /// Runs each frame's work on `threads` threads (1: the calling thread alone):
-    /// the jets' frequency levels and the points' searches split in two halves.
+    /// the warp, the FFTs, the frequency levels and the points' searches are
+    /// split (see `workers.rs`).
     /// The same results as one thread, bit for bit. Errs when the pool cannot start.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), TrackerError> {
         self.set_workers(Workers::new(threads).map_err(TrackerError)?);

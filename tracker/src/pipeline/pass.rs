@@ -95,8 +95,8 @@ impl Tracker {
     /// Saccadic search of every tracked point from where it was (sec. 2.1), with
     /// the sub-pixel step of the phase estimate; `searched` and `similarity` get
     /// the region positions and the enrolled jets' similarity there. Returns the
-    /// jets evaluated. With a pool, the two halves of the points search side by
-    /// side (each point's search reads only the field and its own jets).
+    /// jets evaluated. With helpers, the threads search points side by side (each
+    /// point's search reads only the field and its own jets).
     fn search_points(&mut self, track: &Track) -> usize {
         let size = self.params.region_size as f32;
         let points = PointSearch {
@@ -111,13 +111,9 @@ impl Tracker {
             bounds: Bounds::new([2.0, 2.0], [size - 3.0, size - 3.0]),
         };
         let n = self.reference.len();
-        let (searched, similarity) = (&mut self.searched[..n], &mut self.similarity[..n]);
-        if !self.workers.is_parallel() {
-            let mut work = self.point_work[0].lock().expect("search buffers");
-            return points.range(0, searched, similarity, &mut work);
-        }
         // Every thread takes the next few points until none are left (the
-        // searches differ in length), keeping what it found in its own buffers.
+        // searches differ in length), keeping what it found in its own buffers;
+        // one thread takes them all, in order.
         let next = AtomicUsize::new(0);
         let work = &self.point_work;
         self.workers.each(0..self.workers.threads(), |k, _| {
@@ -138,10 +134,10 @@ impl Tracker {
             }
         });
         let mut evaluations = 0;
-        for w in work {
-            let w = w.lock().expect("search buffers");
+        for w in &mut self.point_work {
+            let w = w.get_mut().expect("search buffers");
             for &(i, p, sim) in &w.found {
-                (searched[i], similarity[i]) = (p, sim);
+                (self.searched[i], self.similarity[i]) = (p, sim);
             }
             evaluations += w.evaluations;
         }
@@ -347,8 +343,8 @@ pub(super) struct PointWork {
     scratch: SearchScratch,
     /// One point's search targets: its bunch and, when there is one, its adapting jet.
     targets: Vec<JetLanes>,
-    /// With several threads: the points this one searched (index, position,
-    /// similarity) and the jets it evaluated.
+    /// The points this thread searched (index, position, similarity) and the
+    /// jets it evaluated.
     found: Vec<(usize, [f64; 2], f32)>,
     evaluations: usize,
 }
@@ -373,24 +369,6 @@ impl PointWork {
 }
 
 impl PointSearch<'_> {
-    /// Searches points `first..first + searched.len()` into `searched` and
-    /// `similarity`; `work` is this thread's search scratch and target buffer.
-    fn range(
-        &self,
-        first: usize,
-        searched: &mut [[f64; 2]],
-        similarity: &mut [f32],
-        work: &mut PointWork,
-    ) -> usize {
-        let mut evaluations = 0;
-        for (k, (p, s)) in searched.iter_mut().zip(similarity.iter_mut()).enumerate() {
-            let (found, sim, evals) = self.point(first + k, work);
-            (*p, *s) = (found, sim);
-            evaluations += evals;
-        }
-        evaluations
-    }
-
     /// One point's search: where it ends, the enrolled jets' similarity there,
     /// and the jets evaluated.
     fn point(&self, i: usize, work: &mut PointWork) -> ([f64; 2], f32, usize) {
@@ -398,7 +376,7 @@ impl PointSearch<'_> {
             scratch, targets, ..
         } = work;
         let t = self;
-        let start = self.track.pose.apply(self.track.points[i]);
+        let start = t.track.pose.apply(t.track.points[i]);
         if let Some(subset) = &t.params.subset {
             if !subset.contains(&i) {
                 // Not tracked: the model fills it in below.
@@ -420,7 +398,7 @@ impl PointSearch<'_> {
             [start[0] as f32, start[1] as f32],
             t.grid,
             &t.params.search,
-            self.bounds,
+            t.bounds,
             score,
         );
         let mut p = [found.position[0] as f64, found.position[1] as f64];
