@@ -437,6 +437,29 @@ fn landmark_map_tree(l: &LandmarkMap) -> Tree {
         ),
         ("sample_count", Tree::I(l.sample_count as i64)),
         ("sample_ids", opt_strings_tree(&l.sample_ids)),
+        (
+            "mean_points",
+            l.mean_points
+                .as_ref()
+                .map(|m| Tree::List(m.iter().map(|p| Tree::f64s(p)).collect()))
+                .unwrap_or(Tree::Null),
+        ),
+        (
+            "refine",
+            l.refine
+                .as_ref()
+                .map(|r| {
+                    Tree::map(vec![
+                        ("patch", Tree::I(r.patch as i64)),
+                        ("cell", Tree::I(r.cell as i64)),
+                        ("bins", Tree::I(r.bins as i64)),
+                        ("feature_mean", Tree::f64s(&r.feature_mean)),
+                        ("weights", Tree::f64s(&r.weights)),
+                        ("bias", Tree::f64s(&r.bias)),
+                    ])
+                })
+                .unwrap_or(Tree::Null),
+        ),
     ])
 }
 

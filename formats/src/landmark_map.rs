@@ -30,6 +30,36 @@ pub struct LandmarkMap {
     /// Training faces the map was learned from (0 for a hand-written table).
     pub sample_count: u64,
     pub sample_ids: Option<Vec<String>>,
+    /// The training faces' mean points in the canonical frame (n rows), where
+    /// the appearance refinement looks; present whenever `refine` is.
+    pub mean_points: Option<Vec<[f64; 2]>>,
+    /// The learnt appearance refinement of the mapped points, if any.
+    pub refine: Option<Refinement>,
+}
+
+/// A linear regression from gradient histograms around the mapped points to
+/// their correction, both in the canonical frame (SPEC.md, "landmark map").
+#[derive(Debug, Clone, PartialEq)]
+pub struct Refinement {
+    /// Half the side of the square patch around each point, canonical pixels.
+    pub patch: usize,
+    /// Side of a histogram cell (divides 2·patch).
+    pub cell: usize,
+    /// Orientation bins over 0..π.
+    pub bins: usize,
+    /// D = n · (2·patch / cell)² · bins feature means.
+    pub feature_mean: Vec<f64>,
+    /// D rows of 2n: correction (x0, y0, x1, y1, …) = (f − mean) · weights + bias.
+    pub weights: Vec<f64>,
+    pub bias: Vec<f64>,
+}
+
+impl Refinement {
+    /// Feature values per point.
+    pub fn per_point(&self) -> usize {
+        let c = (2 * self.patch) / self.cell.max(1);
+        c * c * self.bins
+    }
 }
 
 impl LandmarkMap {
@@ -119,6 +149,24 @@ impl LandmarkMap {
         } else {
             None
         };
+        let mean_points = if ar.has("mean_points") {
+            let (m, _) = ar.floats("mean_points", &[Some(n), Some(2)])?;
+            Some(m.chunks_exact(2).map(|p| [p[0], p[1]]).collect())
+        } else {
+            None
+        };
+        let refine = if ar.has("refine_weights") {
+            if mean_points.is_none() {
+                return Err(ctx.err(
+                    "mean_points",
+                    "present with refine_weights (the frame the refinement looks in)",
+                    "missing",
+                ));
+            }
+            Some(read_refinement(&ar, n)?)
+        } else {
+            None
+        };
         Ok(LandmarkMap {
             scheme,
             source: source.to_string(),
@@ -130,6 +178,8 @@ impl LandmarkMap {
             weights: w.chunks_exact(k).map(|r| r.to_vec()).collect(),
             sample_count: sc as u64,
             sample_ids,
+            mean_points,
+            refine,
         })
     }
 
@@ -173,10 +223,32 @@ impl LandmarkMap {
         let w: Vec<f64> = self.weights.iter().flatten().copied().collect();
         a.push(("weights", npy_bytes(&[self.weights.len(), k], Out::F64(&w))));
         a.extend(npz::sample_members(self.sample_count, &self.sample_ids));
+        if let Some(m) = &self.mean_points {
+            let flat: Vec<f64> = m.iter().flatten().copied().collect();
+            a.push(("mean_points", npy_bytes(&[m.len(), 2], Out::F64(&flat))));
+        }
+        if let Some(r) = &self.refine {
+            let int = |v: usize| i64::try_from(v).unwrap_or(i64::MAX);
+            a.push(("refine_patch", npy_bytes(&[], Out::I64(&[int(r.patch)]))));
+            a.push(("refine_cell", npy_bytes(&[], Out::I64(&[int(r.cell)]))));
+            a.push(("refine_bins", npy_bytes(&[], Out::I64(&[int(r.bins)]))));
+            let d = r.feature_mean.len();
+            a.push((
+                "refine_feature_mean",
+                npy_bytes(&[d], Out::F32(&r.feature_mean)),
+            ));
+            let cols = r.bias.len();
+            a.push((
+                "refine_weights",
+                npy_bytes(&[d, cols], Out::F32(&r.weights)),
+            ));
+            a.push(("refine_bias", npy_bytes(&[cols], Out::F64(&r.bias))));
+        }
         npz::npz_bytes(name, &a)
     }
 
-    /// Writes atomically, after checking that the bytes read back.
+    /// Writes atomically, after checking that the bytes read back. The
+    /// refinement's float32 arrays are written as float32 (values rounded).
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
         write_checked(
             path.as_ref(),
@@ -184,4 +256,37 @@ impl LandmarkMap {
             |b, name| LandmarkMap::from_bytes(b, name, None),
         )
     }
+}
+
+/// The `refine_*` members: sizes ≥ 1, the cell dividing the patch, and the
+/// arrays' shapes agreeing with D = n · (2·patch / cell)² · bins.
+fn read_refinement(ar: &Arrays, n: usize) -> Result<Refinement> {
+    let size = |key: &str| -> Result<usize> {
+        let v = ar.int0(key)?;
+        usize::try_from(v)
+            .ok()
+            .filter(|&v| (1..=4096).contains(&v))
+            .ok_or_else(|| ar.ctx.err(key, "a size in 1..=4096", v))
+    };
+    let (patch, cell, bins) = (size("refine_patch")?, size("refine_cell")?, size("refine_bins")?);
+    if (2 * patch) % cell != 0 {
+        return Err(ar.ctx.err(
+            "refine_cell",
+            format!("a divisor of 2·refine_patch = {}", 2 * patch),
+            cell,
+        ));
+    }
+    let c = 2 * patch / cell;
+    let d = n * c * c * bins;
+    let (mean, _) = ar.floats32("refine_feature_mean", &[Some(d)])?;
+    let (w, _) = ar.floats32("refine_weights", &[Some(d), Some(2 * n)])?;
+    let (bias, _) = ar.floats("refine_bias", &[Some(2 * n)])?;
+    Ok(Refinement {
+        patch,
+        cell,
+        bins,
+        feature_mean: mean.to_vec(),
+        weights: w.to_vec(),
+        bias: bias.to_vec(),
+    })
 }

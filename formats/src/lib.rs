@@ -28,7 +28,7 @@ pub use character::{Character, Imitation, ModelRef, Sketch, Slot, Stroke};
 pub use enrollment::{Enrollment, EnrollmentView, Jet};
 pub use error::{FormatError, Result};
 pub use expression_model::ExpressionModel;
-pub use landmark_map::LandmarkMap;
+pub use landmark_map::{LandmarkMap, Refinement};
 pub use packet::Packet;
 pub use points::{ImageRef, Points, PointsFormat};
 pub use ref68::{Ref68, Ref68Frame};

@@ -418,6 +418,8 @@ fn fortran_to_c(data: Data, shape: &[usize]) -> Data {
 pub(crate) enum Out<'a> {
     F64(&'a [f64]),
     I64(&'a [i64]),
+    /// Written as float32 (the values are rounded).
+    F32(&'a [f64]),
     C64(&'a [Complex32]),
     Str(&'a [String]),
 }
@@ -428,6 +430,10 @@ pub(crate) fn npy_bytes(shape: &[usize], data: Out<'_>) -> Vec<u8> {
         Out::F64(v) => (
             "<f8".into(),
             v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        ),
+        Out::F32(v) => (
+            "<f4".into(),
+            v.iter().flat_map(|&x| (x as f32).to_le_bytes()).collect(),
         ),
         Out::I64(v) => (
             "<i8".into(),
@@ -545,6 +551,22 @@ impl<'a> Arrays<'a> {
         let a = self.get(key)?;
         let (Data::Float(v), true) = (&a.data, a.descr.ends_with("f8")) else {
             return Err(self.ctx.err(key, "dtype float64", &a.descr));
+        };
+        self.check_shape(key, a, shape)?;
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(self
+                .ctx
+                .err(elem_field(key, &a.shape, i), "a finite number", v[i]));
+        }
+        Ok((v, a.shape.clone()))
+    }
+
+    /// A float32 array (read as f64) of the given shape, every value finite:
+    /// for large learnt weights, where float64 would double the file for nothing.
+    pub fn floats32(&self, key: &str, shape: &[Option<usize>]) -> Result<(&'a [f64], Vec<usize>)> {
+        let a = self.get(key)?;
+        let (Data::Float(v), true) = (&a.data, a.descr.ends_with("f4")) else {
+            return Err(self.ctx.err(key, "dtype float32", &a.descr));
         };
         self.check_shape(key, a, shape)?;
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {

@@ -183,6 +183,18 @@ def make_valid() -> dict:
         [f"face{i}" for i in range(4)],
     )
     mf.write_landmark_map(VALID / "landmark_map_tiny6.npz", lmap)
+    # The same with an appearance refinement: patch 2, cell 2 (2×2 cells), 2 bins → D = 6·8 = 48.
+    d = 48
+    lmap.mean_points = np.array([[10.0 * j, 5.0 + j] for j in range(6)])
+    lmap.refine = mf.Refinement(
+        2,
+        2,
+        2,
+        (np.arange(d) % 5 * 0.25).astype(np.float32),
+        ((np.arange(d * 12) % 7 - 3) * 0.125).astype(np.float32).reshape(d, 12),
+        np.arange(12) * 0.5,
+    )
+    mf.write_landmark_map(VALID / "landmark_map_refined_tiny6.npz", lmap)
 
     # 2D character, m = 2, symmetric imitation derived from its sketches (eq. 11-12)
     base = np.array([[40, 60], [80, 60], [60, 80], [45, 100], [75, 100], [60, 30]], dtype=float)
@@ -571,6 +583,17 @@ def make_invalid(v: dict) -> None:
     map_npz("landmark_map_index_range.npz", "indices[4][1]", "vertex index 10 of a 10-vertex source", indices=ix)
     map_npz(
         "landmark_map_shape_mismatch.npz", "weights", "weights (6, 2) for indices (6, 3)", weights=np.full((6, 2), 0.5)
+    )
+    map_refined = npz_cases("landmark_map", "landmark_map_refined_tiny6.npz")
+    map_refined("landmark_map_refine_cell.npz", "refine_cell", "a cell of 3 in a patch of side 4", refine_cell=np.array(3))
+    map_refined(
+        "landmark_map_refine_no_mean.npz", "mean_points", "refine_weights without mean_points", mean_points=None
+    )
+    map_refined(
+        "landmark_map_refine_weights_shape.npz",
+        "refine_weights",
+        "refine_weights (48, 10) for 6 points",
+        refine_weights=np.zeros((48, 10), np.float32),
     )
     map_npz(
         "landmark_map_wrong_format.npz",

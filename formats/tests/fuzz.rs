@@ -155,6 +155,8 @@ proptest! {
             weights: vec![vec![1.0]; 6],
             sample_count: 0,
             sample_ids: None,
+            mean_points: None,
+            refine: None,
         }
         .to_bytes("f")
         .unwrap();

@@ -424,6 +424,52 @@ fn landmark_map_round_trip_and_errors() {
 }
 
 #[test]
+fn landmark_map_refinement_round_trip_and_errors() {
+    let d = tmp();
+    let f = d.path().join("map.npz");
+    let lm = landmark_map_refined();
+    lm.write(&f).unwrap();
+    assert_eq!(LandmarkMap::read(&f, None).unwrap(), lm);
+    assert_eq!(lm.refine.as_ref().unwrap().per_point(), 12);
+    let good = std::fs::read(&f).unwrap();
+    let r = |b: &[u8]| LandmarkMap::from_bytes(b, "map.npz", None);
+    let d_len = 68 * 12;
+    assert_members_refused(
+        r,
+        &good,
+        vec![
+            ("refine_cell", npy_i64(&[], &[3]), "refine_cell"),
+            ("refine_bins", npy_i64(&[], &[0]), "refine_bins"),
+            ("refine_patch", npy_i64(&[], &[8]), "refine_feature_mean"),
+            ("refine_bias", npy_f64(&[10], &[0.0; 10]), "refine_bias"),
+            (
+                "refine_feature_mean",
+                npy_f64(&[d_len], &vec![0.0; d_len]),
+                "refine_feature_mean",
+            ),
+            ("mean_points", npy_f64(&[67, 2], &[0.0; 134]), "mean_points"),
+        ],
+    );
+    // The refinement needs the frame it looks in.
+    let e = assert_field(r(&npz_replace(&good, "mean_points", None)), "mean_points");
+    assert!(e.expected.contains("refine_weights"), "{e}");
+    // Without the refinement's members the map reads without one.
+    let mut plain = good.clone();
+    for k in [
+        "refine_weights",
+        "refine_bias",
+        "refine_feature_mean",
+        "refine_patch",
+        "refine_cell",
+        "refine_bins",
+    ] {
+        plain = npz_replace(&plain, k, None);
+    }
+    let p = r(&plain).unwrap();
+    assert!(p.refine.is_none() && p.mean_points.is_some());
+}
+
+#[test]
 fn landmark_map_commutes_with_similarity_motion() {
     let lm = landmark_map();
     let mesh: Vec<[f64; 3]> = (0..468)

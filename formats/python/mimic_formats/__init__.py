@@ -18,7 +18,7 @@ from .enrollment import GABOR_K, GABOR_PHI, GABOR_SIGMA, Enrollment, read_enroll
 from .errors import FormatError
 from .expression_model import ExpressionModel, read_expression_model, write_expression_model
 from .kinds import KINDS, infer_kind, read_any, write_any
-from .landmark_map import LandmarkMap, read_landmark_map, write_landmark_map
+from .landmark_map import LandmarkMap, Refinement, read_landmark_map, write_landmark_map
 from .packet import Packet, decode_packet, encode_packet, packet_size, read_packet, write_packet
 from .points import ImageRef, Points, read_ljson, read_points, read_pts, write_ljson, write_points, write_pts
 from .ref68 import Ref68, read_ref68, write_ref68
@@ -77,6 +77,7 @@ __all__ = [
     "read_expression_model",
     "write_expression_model",
     "LandmarkMap",
+    "Refinement",
     "read_landmark_map",
     "write_landmark_map",
     "Character",

@@ -261,7 +261,7 @@ def npz_float(arrs: dict, key: str, path) -> float:
 
 
 def npz_array(arrs: dict, key: str, path, dtype: str, shape: tuple, finite: bool = True) -> np.ndarray:
-    """Check dtype (``f8``, ``c8``, ``i8``, ``U``) and shape (None = any length)."""
+    """Check dtype (``f8``, ``f4``, ``c8``, ``i8``, ``U``) and shape (None = any length)."""
     a = npz_need(arrs, key, path)
     want = np.dtype(dtype) if dtype != "U" else None
     if want is None:
@@ -271,7 +271,7 @@ def npz_array(arrs: dict, key: str, path, dtype: str, shape: tuple, finite: bool
     else:
         ok = a.dtype.kind == want.kind and a.dtype.itemsize == want.itemsize
     if not ok:
-        wname = {"f8": "float64", "c8": "complex64", "i8": "int64", "U": "unicode (<U)"}[dtype]
+        wname = {"f8": "float64", "f4": "float32", "c8": "complex64", "i8": "int64", "U": "unicode (<U)"}[dtype]
         raise FormatError(path, key, f"dtype {wname}", a.dtype.str)
     if len(a.shape) != len(shape) or any(w is not None and w != s for w, s in zip(shape, a.shape)):
         wshape = "(" + ", ".join("*" if w is None else str(w) for w in shape) + ("," if len(shape) == 1 else "") + ")"

@@ -11,10 +11,45 @@ from ._npzscheme import npz_header, read_npz_scheme
 from .errors import FormatError
 from .scheme import Scheme
 
-__all__ = ["MAP_TOLERANCE", "LandmarkMap", "read_landmark_map", "write_landmark_map"]
+__all__ = ["MAP_TOLERANCE", "LandmarkMap", "Refinement", "read_landmark_map", "write_landmark_map"]
 
 #: Tolerance of the check that each row of weights sums to 1.
 MAP_TOLERANCE = 1e-6
+
+
+@dataclass
+class Refinement:
+    """A linear regression from gradient histograms around the mapped points to their correction.
+
+    Both live in the canonical frame of the map's ``mean_points`` (SPEC.md,
+    "landmark map"); the tracker computes the features, the modeler learns this.
+
+    Attributes
+    ----------
+    patch : int
+        Half the side of the square patch around each point, canonical pixels.
+    cell : int
+        Side of a histogram cell; divides ``2 * patch``.
+    bins : int
+        Orientation bins over 0..pi.
+    feature_mean : numpy.ndarray, float32 (D,)
+        D = n * (2 * patch // cell) ** 2 * bins.
+    weights : numpy.ndarray, float32 (D, 2n)
+        Correction (x0, y0, x1, y1, ...) = (f - feature_mean) @ weights + bias.
+    bias : numpy.ndarray, float64 (2n,)
+    """
+
+    patch: int
+    cell: int
+    bins: int
+    feature_mean: np.ndarray
+    weights: np.ndarray
+    bias: np.ndarray
+
+    def features_per_point(self) -> int:
+        """(2 * patch // cell) ** 2 * bins."""
+        c = (2 * self.patch) // self.cell
+        return c * c * self.bins
 
 
 @dataclass
@@ -39,6 +74,10 @@ class LandmarkMap:
     sample_count : int
         Training faces the map was learned from (0 for a hand-written table).
     sample_ids : list of str or None
+    mean_points : numpy.ndarray, float64 (n, 2), or None
+        The training faces' mean points in the canonical frame; needed by ``refine``.
+    refine : Refinement or None
+        The learnt appearance refinement of the mapped points.
 
     Examples
     --------
@@ -56,6 +95,8 @@ class LandmarkMap:
     weights: np.ndarray
     sample_count: int
     sample_ids: list | None = None
+    mean_points: np.ndarray | None = None
+    refine: Refinement | None = None
 
     @property
     def n(self) -> int:
@@ -126,7 +167,32 @@ def _from_arrays(arrs: dict, path, scheme=None) -> LandmarkMap:
     if sc < 0:
         raise FormatError(path, "sample_count", ">= 0", str(sc))
     ids = C.npz_opt_strings(arrs, "sample_ids", path, sc)
-    return LandmarkMap(sch, source, sp, ix, w, sc, ids)
+    mean = C.npz_array(arrs, "mean_points", path, "f8", (n, 2)) if "mean_points" in arrs else None
+    refine = None
+    if "refine_weights" in arrs:
+        if mean is None:
+            raise FormatError(
+                path, "mean_points", "present with refine_weights (the frame the refinement looks in)", "missing"
+            )
+        refine = _read_refinement(arrs, path, n)
+    return LandmarkMap(sch, source, sp, ix, w, sc, ids, mean, refine)
+
+
+def _read_refinement(arrs: dict, path, n: int) -> Refinement:
+    sizes = []
+    for key in ("refine_patch", "refine_cell", "refine_bins"):
+        v = C.npz_int(arrs, key, path)
+        if not 1 <= v <= 4096:
+            raise FormatError(path, key, "a size in 1..=4096", str(v))
+        sizes.append(v)
+    patch, cell, bins = sizes
+    if (2 * patch) % cell:
+        raise FormatError(path, "refine_cell", f"a divisor of 2·refine_patch = {2 * patch}", str(cell))
+    d = n * (2 * patch // cell) ** 2 * bins
+    mean = C.npz_array(arrs, "refine_feature_mean", path, "f4", (d,))
+    w = C.npz_array(arrs, "refine_weights", path, "f4", (d, 2 * n))
+    bias = C.npz_array(arrs, "refine_bias", path, "f8", (2 * n,))
+    return Refinement(patch, cell, bins, mean, w, bias)
 
 
 def read_landmark_map(path, expected_scheme=None) -> LandmarkMap:
@@ -165,7 +231,25 @@ def _to_arrays(x: LandmarkMap) -> dict:
         "indices": np.asarray(x.indices, dtype=np.int64),
         "weights": np.asarray(x.weights, dtype=np.float64),
         **C.npz_sample_arrays(x.sample_count, x.sample_ids),
+        **_optional_arrays(x),
     }
+
+
+def _optional_arrays(x: LandmarkMap) -> dict:
+    out = {}
+    if x.mean_points is not None:
+        out["mean_points"] = np.asarray(x.mean_points, dtype=np.float64)
+    r = x.refine
+    if r is not None:
+        out.update(
+            refine_patch=np.array(int(r.patch), dtype=np.int64),
+            refine_cell=np.array(int(r.cell), dtype=np.int64),
+            refine_bins=np.array(int(r.bins), dtype=np.int64),
+            refine_feature_mean=np.asarray(r.feature_mean, dtype=np.float32),
+            refine_weights=np.asarray(r.weights, dtype=np.float32),
+            refine_bias=np.asarray(r.bias, dtype=np.float64),
+        )
+    return out
 
 
 def write_landmark_map(path, lm: LandmarkMap) -> None:

@@ -17,6 +17,7 @@ KIND_OF_VALID = {
     "samples_paper38.json": "samples",
     "model_tiny6.npz": "model",
     "landmark_map_tiny6.npz": "landmark_map",
+    "landmark_map_refined_tiny6.npz": "landmark_map",
     "character_2d.json": "character",
     "character_3d.json": "character",
     "character_edited.json": "character",

@@ -152,6 +152,27 @@ pub fn landmark_map() -> LandmarkMap {
             .collect(),
         sample_count: 3,
         sample_ids: Some(vec!["a#0".into(), "a#9".into(), "b".into()]),
+        mean_points: None,
+        refine: None,
+    }
+}
+
+/// The same map with an appearance refinement (patch 4, cell 4: 2×2 cells of 3
+/// bins; values exact in float32).
+pub fn landmark_map_refined() -> LandmarkMap {
+    let n = 68;
+    let d = n * 2 * 2 * 3;
+    LandmarkMap {
+        mean_points: Some((0..n).map(|j| [j as f64, 0.5 * j as f64]).collect()),
+        refine: Some(mimic_formats::Refinement {
+            patch: 4,
+            cell: 4,
+            bins: 3,
+            feature_mean: (0..d).map(|i| (i % 7) as f64 * 0.125).collect(),
+            weights: (0..d * 2 * n).map(|i| (i % 5) as f64 - 2.0).collect(),
+            bias: (0..2 * n).map(|i| 0.1 * i as f64).collect(),
+        }),
+        ..landmark_map()
     }
 }
 
