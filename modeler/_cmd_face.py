@@ -129,7 +129,7 @@ def _mesh_scheme(vertices=468):
     )
 
 
-def _write_mesh_map(path, scheme, indices, weights, ids):
+def _write_mesh_map(path, scheme, indices, weights, ids, mean_points=None):
     """Write a face-mesh map, learnt from the faces ``ids`` or (none) the published table."""
     LandmarkMap = _formats.get("LandmarkMap")
     _formats.get("write_landmark_map")(
@@ -142,8 +142,48 @@ def _write_mesh_map(path, scheme, indices, weights, ids):
             weights=weights,
             sample_count=len(ids),
             sample_ids=ids or None,
+            mean_points=mean_points,
         ),
     )
+
+
+def _refine_map(args, out):
+    """``modeler fit-map --refine FEATURES --points DIR --base MAP -o fit.npz``."""
+    from .landmark_map import learn_refinement
+
+    if not args.points or not args.base:
+        raise ModelerError("fit-map --refine: give --points and --base too")
+    if not args.refine_ridge > 0:
+        raise ModelerError(f"--refine-ridge: must be > 0, found {args.refine_ridge}")
+    feat_dir, pts_dir = Path(args.refine), Path(args.points)
+    for d, flag in ((feat_dir, "--refine"), (pts_dir, "--points")):
+        if not d.is_dir():
+            raise ModelerError(f"{flag} {d}: expected a folder")
+    base = _formats.get("read_landmark_map")(args.base)
+    if base.mean_points is None:
+        raise ModelerError(f"--base {args.base}: the map has no mean_points (learn it with modeler fit-map --mesh)")
+    read_pts, read_features = _formats.get("read_pts"), _formats.get("read_fit_features")
+    feats, targets, ids = [], [], []
+    for fp in sorted(feat_dir.glob("*.npz")):
+        tp = pts_dir / (fp.stem + ".pts")
+        if not tp.is_file():
+            raise ModelerError(f"{fp}: no points file {tp} for these features")
+        feats.append(read_features(fp))
+        targets.append(read_pts(tp, base.scheme).points)
+        ids.append(fp.stem)
+    if len(feats) < 10:
+        raise ModelerError(
+            f"--refine {feat_dir}: {len(feats)} faces' features; a refinement needs dozens (at least 10)"
+        )
+    refine, before, after = learn_refinement(feats, targets, base.mean_points, ridge=args.refine_ridge)
+    base.refine = refine
+    _formats.get("write_landmark_map")(args.output, base)
+    print(
+        f"{args.output}: {args.base} with an appearance refinement from {len(ids)} faces "
+        f"(D = {refine.weights.shape[0]}); training NME {before:.4f} → {after:.4f} (fit, not held out)",
+        file=out,
+    )
+    return 0
 
 
 def cmd_fit_map(args, out, err):
@@ -151,6 +191,8 @@ def cmd_fit_map(args, out, err):
     from .landmark_map import learn_landmark_map
 
     _check_output(args.output)
+    if args.refine:
+        return _refine_map(args, out)
     ibug = _formats.get("builtin_scheme")("ibug68")
     if args.table:
         from .landmark_map import table_map
@@ -186,8 +228,10 @@ def cmd_fit_map(args, out, err):
     indices, weights = learn_landmark_map(
         np.array(meshes), np.array(targets), neighbours=args.neighbours, ridge=args.ridge
     )
-    _write_mesh_map(args.output, ibug, indices, weights, ids)
-    from .landmark_map import apply_landmark_map
+    from .landmark_map import apply_landmark_map, canonical_mean
+
+    mapped = [apply_landmark_map(indices, weights, m) for m in meshes]
+    _write_mesh_map(args.output, ibug, indices, weights, ids, canonical_mean(mapped))
 
     err_px = [
         np.linalg.norm(apply_landmark_map(indices, weights, m) - t, axis=1).mean() / np.linalg.norm(t[36] - t[45])

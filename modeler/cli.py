@@ -194,13 +194,20 @@ def _args_fit_map(fm):
     """learn the map from face-mesh vertices to the 68 iBUG points
 
     Learn the landmark map of the person-independent fit (SPEC 'landmark map'): each iBUG point a weighted sum of a
-    few mesh vertices, from faces whose points are known.
+    few mesh vertices, from faces whose points are known. With --refine, add the map's appearance refinement to
+    --base instead: a ridge regression from the features 'tracker fit --features-out' wrote for the same faces
+    (taken with --base) to the points' correction.
     """
     fm.add_argument("--table", action="store_true", help="write the published one-to-one table instead (no training)")
     fm.add_argument("--mesh", metavar="DIR", help="folder of 468-point .pts files (tracker fit --mesh-out)")
     fm.add_argument("--points", metavar="DIR", help="folder of 68-point .pts files of the same faces, same names")
     fm.add_argument("--neighbours", type=int, default=16, metavar="K", help="vertices per point (default 16)")
     fm.add_argument("--ridge", type=float, default=1e-3, help="pull towards the published table (default 1e-3)")
+    fm.add_argument("--refine", metavar="DIR", help="folder of mimic.fit_features .npz files, named as --points")
+    fm.add_argument("--base", metavar="MAP.npz", help="with --refine: the map the features were taken with")
+    fm.add_argument(
+        "--refine-ridge", type=float, default=0.1, help="with --refine: ridge per training face (default 0.1)"
+    )
     _output(fm, "FIT.npz")
 
 

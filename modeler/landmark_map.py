@@ -18,7 +18,19 @@ import numpy as np
 
 from .errors import ModelerError
 
-__all__ = ["MP_TO_IBUG68", "apply_landmark_map", "learn_landmark_map", "table_map"]
+__all__ = [
+    "MP_TO_IBUG68",
+    "apply_landmark_map",
+    "canonical_mean",
+    "learn_landmark_map",
+    "learn_refinement",
+    "table_map",
+]
+
+#: The canonical frame of a map's appearance refinement: the training faces'
+#: mean points with this outer-eye-corner distance (iBUG 36-45), centred here.
+CANONICAL_EYE_DISTANCE = 50.0
+CANONICAL_CENTRE = (100.0, 100.0)
 
 #: MediaPipe Face Mesh (468 points) → iBUG 68, one or two mesh vertices per iBUG
 #: point (two are averaged). Source: Peizhi Yan, "Mediapipe_2_Dlib_Landmarks"
@@ -232,3 +244,80 @@ def apply_landmark_map(indices, weights, vertices):
     """The points of one mesh: (V, >=2) → (n, 2)."""
     v = np.asarray(vertices, dtype=np.float64)[:, :2]
     return np.einsum("nk,nkc->nc", weights, v[indices])
+
+
+def canonical_mean(points, iterations=3):
+    """The mean of many faces' points, aligned by similarities, in the canonical frame.
+
+    Scaled so that the outer eye corners (iBUG 36 and 45) are
+    :data:`CANONICAL_EYE_DISTANCE` apart, upright, centred on :data:`CANONICAL_CENTRE`.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(1)
+    >>> face = rng.normal(size=(68, 2)) * 30
+    >>> m = canonical_mean([face * 2 + 5, face @ [[0.0, 1.0], [-1.0, 0.0]] + 9])
+    >>> round(float(np.linalg.norm(m[36] - m[45])), 6), np.round(m.mean(axis=0), 6).tolist()
+    (50.0, [100.0, 100.0])
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    ref = _mean_mesh(pts, iterations)
+    d = ref[45] - ref[36]
+    rot = np.arctan2(d[1], d[0])
+    c, s = np.cos(-rot), np.sin(-rot)
+    ref = ref @ np.array([[c, -s], [s, c]]).T
+    ref = ref * (CANONICAL_EYE_DISTANCE / np.linalg.norm(ref[45] - ref[36]))
+    return ref - ref.mean(axis=0) + np.array(CANONICAL_CENTRE)
+
+
+def learn_refinement(features, targets, mean_points, ridge=0.1):
+    """A map's appearance refinement from the tracker's features of many faces.
+
+    Parameters
+    ----------
+    features : list of FitFeatures
+        ``tracker fit --features-out`` of each training face (one layout).
+    targets : list of (n, 2) arrays
+        The same faces' true points, image pixels.
+    mean_points : (n, 2) array
+        The map's canonical mean (what the features were taken in).
+    ridge : float
+        Ridge weight per training face: min |X W - Y|² + ridge · S · |W|².
+
+    Returns
+    -------
+    refine : Refinement
+    before, after : float
+        Mean training NME (outer-eye-corner distance) without and with it.
+    """
+    Refinement = _formats_refinement()
+    layouts = {(f.patch, f.cell, f.bins) for f in features}
+    if len(layouts) != 1:
+        raise ModelerError(f"refinement: the features have {len(layouts)} layouts {sorted(layouts)}, expected one")
+    x = np.stack([np.asarray(f.features, dtype=np.float64) for f in features])
+    canon_t = [f.to_canonical(t) for f, t in zip(features, targets)]
+    y = np.stack([(t - f.points).ravel() for f, t in zip(features, canon_t)])
+    mu, ybar = x.mean(axis=0), y.mean(axis=0)
+    xc = x - mu
+    s = len(x)
+    # The dual form: S faces, D >> S features.
+    alpha = np.linalg.solve(xc @ xc.T + ridge * s * np.eye(s), y - ybar)
+    w = xc.T @ alpha
+    pred = xc @ w + ybar
+
+    def nme(delta):
+        errs = []
+        for f, t, d in zip(features, canon_t, delta):
+            p = f.points + d.reshape(-1, 2)
+            errs.append(np.linalg.norm(p - t, axis=1).mean() / np.linalg.norm(t[36] - t[45]))
+        return float(np.mean(errs))
+
+    patch, cell, bins = layouts.pop()
+    refine = Refinement(patch, cell, bins, mu.astype(np.float32), w.astype(np.float32), ybar)
+    return refine, nme(np.zeros_like(y)), nme(pred)
+
+
+def _formats_refinement():
+    from . import _formats
+
+    return _formats.get("Refinement")

@@ -268,7 +268,11 @@ fn read_refinement(ar: &Arrays, n: usize) -> Result<Refinement> {
             .filter(|&v| (1..=4096).contains(&v))
             .ok_or_else(|| ar.ctx.err(key, "a size in 1..=4096", v))
     };
-    let (patch, cell, bins) = (size("refine_patch")?, size("refine_cell")?, size("refine_bins")?);
+    let (patch, cell, bins) = (
+        size("refine_patch")?,
+        size("refine_cell")?,
+        size("refine_bins")?,
+    );
     if (2 * patch) % cell != 0 {
         return Err(ar.ctx.err(
             "refine_cell",

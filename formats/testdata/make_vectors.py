@@ -585,7 +585,9 @@ def make_invalid(v: dict) -> None:
         "landmark_map_shape_mismatch.npz", "weights", "weights (6, 2) for indices (6, 3)", weights=np.full((6, 2), 0.5)
     )
     map_refined = npz_cases("landmark_map", "landmark_map_refined_tiny6.npz")
-    map_refined("landmark_map_refine_cell.npz", "refine_cell", "a cell of 3 in a patch of side 4", refine_cell=np.array(3))
+    map_refined(
+        "landmark_map_refine_cell.npz", "refine_cell", "a cell of 3 in a patch of side 4", refine_cell=np.array(3)
+    )
     map_refined(
         "landmark_map_refine_no_mean.npz", "mean_points", "refine_weights without mean_points", mean_points=None
     )

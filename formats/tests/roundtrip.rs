@@ -470,6 +470,36 @@ fn landmark_map_refinement_round_trip_and_errors() {
 }
 
 #[test]
+fn fit_features_round_trip_and_errors() {
+    let d = tmp();
+    let f = d.path().join("face.npz");
+    let ff = FitFeatures {
+        scheme: Scheme::ibug68(),
+        patch: 2,
+        cell: 2,
+        bins: 3,
+        features: (0..68 * 12).map(|i| (i % 9) as f64 * 0.25).collect(),
+        points: (0..68).map(|j| [j as f64, 2.0 * j as f64]).collect(),
+        to_image: [1.5, -0.25, 10.0, 20.0],
+    };
+    ff.write(&f).unwrap();
+    assert_eq!(FitFeatures::read(&f).unwrap(), ff);
+    let good = std::fs::read(&f).unwrap();
+    let r = |b: &[u8]| FitFeatures::from_bytes(b, "face.npz");
+    assert_members_refused(
+        r,
+        &good,
+        vec![
+            ("cell", npy_i64(&[], &[3]), "cell"),
+            ("patch", npy_i64(&[], &[4]), "features"),
+            ("features", npy_f64(&[68 * 12], &[0.0; 68 * 12]), "features"),
+            ("to_image", npy_f64(&[4], &[0.0, 0.0, 1.0, 1.0]), "to_image"),
+            ("points", npy_f64(&[67, 2], &[0.0; 134]), "points"),
+        ],
+    );
+}
+
+#[test]
 fn landmark_map_commutes_with_similarity_motion() {
     let lm = landmark_map();
     let mesh: Vec<[f64; 3]> = (0..468)

@@ -107,3 +107,97 @@ def test_fit_map_bad_input_is_one_line_and_exit_2(tmp_path, problem):
     assert msg.startswith("modeler: error:") and msg.count("\n") == 1, msg
     assert {"missing_points": "f5.pts", "too_few": "at least 10", "no_folders": "--mesh"}[problem] in msg
     assert not (tmp_path / "fit.npz").exists()
+
+
+def test_canonical_mean_and_the_learnt_map_carries_it(tmp_path):
+    from modeler.landmark_map import canonical_mean
+
+    rng = np.random.default_rng(5)
+    meshes, points = _faces(rng, 20)
+    m = canonical_mean(points)
+    assert np.isclose(np.linalg.norm(m[45] - m[36]), 50.0) and np.allclose(m.mean(axis=0), 100.0)
+    # Upright: the outer eye corners level, the right one (36) on the left.
+    assert abs(m[45, 1] - m[36, 1]) < 1e-9 and m[36, 0] < m[45, 0]
+    (tmp_path / "mesh").mkdir()
+    (tmp_path / "pts").mkdir()
+    for k, (v, p) in enumerate(zip(meshes, points)):
+        mf.write_pts(tmp_path / "mesh" / f"f{k}.pts", mf.Points(_mesh_scheme(), v))
+        mf.write_pts(tmp_path / "pts" / f"f{k}.pts", mf.Points(mf.builtin_scheme("ibug68"), p))
+    args = ["fit-map", "--mesh", str(tmp_path / "mesh"), "--points", str(tmp_path / "pts")]
+    assert main([*args, "-o", str(tmp_path / "fit.npz")], out=io.StringIO(), err=io.StringIO()) == 0
+    lm = mf.read_landmark_map(tmp_path / "fit.npz")
+    assert lm.mean_points.shape == (68, 2) and lm.refine is None
+
+
+def _features_of(rng, count, shift):
+    """Faces whose true points lie `shift(f)` (canonical pixels) from the map's, for
+    features f that say how far: what a refinement must learn."""
+    scheme = mf.builtin_scheme("ibug68")
+    mean = np.random.default_rng(9).normal(size=(68, 2)) * 20 + 100
+    feats, targets = [], []
+    for _ in range(count):
+        f = rng.uniform(0, 1, 68 * 8).astype(np.float32)
+        a, b = rng.uniform(0.5, 2), rng.uniform(-0.5, 0.5)
+        t = np.array([a, b, rng.uniform(0, 300), rng.uniform(0, 300)])
+        pts = mean + rng.normal(size=mean.shape)
+        true = pts + shift(f)
+        z = true @ [1.0, 1j] * (a + 1j * b) + (t[2] + 1j * t[3])
+        feats.append(mf.FitFeatures(scheme, 2, 2, 2, f, pts, t))
+        targets.append(np.stack([z.real, z.imag], axis=1))
+    return feats, targets, mean
+
+
+def test_refinement_learns_a_correction_the_features_carry(tmp_path):
+    from modeler.landmark_map import learn_refinement
+
+    def shift(f):
+        d = np.zeros((68, 2))
+        d[:, 0] = 3.0 * (f[::8] - 0.5)  # each point's first feature moves it in x
+        d[:, 1] = 1.5  # and every point is 1.5 canonical pixels low
+        return d
+
+    rng = np.random.default_rng(6)
+    feats, targets, mean = _features_of(rng, 200, shift)
+    refine, before, after = learn_refinement(feats, targets, mean, ridge=1e-4)
+    assert refine.weights.shape == (68 * 8, 136) and refine.weights.dtype == np.float32
+    assert after < 0.5 * before, (before, after)
+    # On faces it has not seen, the correction holds too.
+    f2, t2, _ = _features_of(np.random.default_rng(7), 20, shift)
+    for f, t in zip(f2, t2):
+        d = (f.features - refine.feature_mean) @ refine.weights + refine.bias
+        got = f.points + d.reshape(-1, 2)
+        want = f.to_canonical(t)
+        assert np.abs(got - want).mean() < 0.5 * np.abs(f.points - want).mean()
+
+
+def test_fit_map_refine_command_and_its_errors(tmp_path):
+    rng = np.random.default_rng(8)
+    feats, targets, mean = _features_of(rng, 12, lambda f: np.full((68, 2), 1.0))
+    ibug = mf.builtin_scheme("ibug68")
+    (tmp_path / "feat").mkdir()
+    (tmp_path / "pts").mkdir()
+    for k, (f, t) in enumerate(zip(feats, targets)):
+        mf.write_fit_features(tmp_path / "feat" / f"f{k}.npz", f)
+        mf.write_pts(tmp_path / "pts" / f"f{k}.pts", mf.Points(ibug, t))
+    ix, w = table_map()
+    base = mf.LandmarkMap(ibug, "mediapipe.face_mesh.468", 468, ix, w, 0, None, mean)
+    mf.write_landmark_map(tmp_path / "base.npz", base)
+    args = ["fit-map", "--refine", str(tmp_path / "feat"), "--points", str(tmp_path / "pts")]
+    out, err = io.StringIO(), io.StringIO()
+    assert main([*args, "--base", str(tmp_path / "base.npz"), "-o", str(tmp_path / "fit.npz")], out=out, err=err) == 0
+    lm = mf.read_landmark_map(tmp_path / "fit.npz")
+    assert lm.refine is not None and np.allclose(lm.refine.bias, 1.0, atol=1e-6)
+    assert np.array_equal(lm.indices, ix) and np.allclose(lm.mean_points, mean)
+    # No --base, a base without mean_points, a missing points file: one line, exit 2.
+    mf.write_landmark_map(tmp_path / "plain.npz", mf.LandmarkMap(ibug, "mediapipe.face_mesh.468", 468, ix, w, 0))
+    (tmp_path / "pts" / "f3.pts").rename(tmp_path / "f3.pts")
+    for extra, says in [
+        ([], "--base"),
+        (["--base", str(tmp_path / "plain.npz")], "mean_points"),
+        (["--base", str(tmp_path / "base.npz")], "f3.pts"),
+    ]:
+        err = io.StringIO()
+        assert main([*args, *extra, "-o", str(tmp_path / "bad.npz")], out=io.StringIO(), err=err) == 2
+        msg = err.getvalue()
+        assert msg.startswith("modeler: error:") and msg.count("\n") == 1 and says in msg, msg
+        assert not (tmp_path / "bad.npz").exists()

@@ -639,7 +639,7 @@ impl AutoTracker {
         if let Some(roi) = from {
             if let Ok(mesh) = self.finder.mesh_passes(frame, roi, passes) {
                 if mesh.presence >= self.auto.min_presence {
-                    let fit = self.finder.fit_from_mesh(mesh, None);
+                    let fit = self.finder.fit_from_mesh(frame, mesh, None);
                     return self.in_scheme(fit);
                 }
             }

@@ -190,6 +190,18 @@ pub fn landmark_map(
         .map_err(TrackerError)
 }
 
+/// The appearance refinement of a landmark-map file, if it has one.
+pub fn refiner(
+    file: &formats::LandmarkMap,
+) -> Result<Option<crate::face::refine::Refiner>, TrackerError> {
+    match (&file.refine, &file.mean_points) {
+        (Some(r), Some(mean)) => crate::face::refine::Refiner::new(mean.clone(), r.clone())
+            .map(Some)
+            .map_err(TrackerError),
+        _ => Ok(None),
+    }
+}
+
 /// The enrollment file of views learnt by the automatic front end.
 pub fn enrollment_of_views(
     scheme: &formats::Scheme,

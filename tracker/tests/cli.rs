@@ -129,6 +129,61 @@ fn fit_places_the_points_of_a_still_and_says_when_there_is_no_face() {
 }
 
 #[test]
+fn fit_writes_the_refinements_features_and_needs_the_maps_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let pose = FacePose {
+        center: [128.0, 112.0],
+        ..FacePose::default()
+    };
+    let f = render_face(&face_shape(&pose), 256, 256, 4);
+    let img = dir.path().join("face.png");
+    save_rgb(&img, &f.rgb, f.width, f.height);
+    let feat = dir.path().join("face.npz");
+    let pts = dir.path().join("face.pts");
+    let o = tracker(&[
+        "fit",
+        arg(&img),
+        "--scheme",
+        "ibug68",
+        "-o",
+        arg(&pts),
+        "--features-out",
+        arg(&feat),
+    ]);
+    assert!(o.status.success(), "fit: {}", stderr(&o));
+    let ff = mimic_formats::FitFeatures::read(&feat).unwrap();
+    assert_eq!((ff.patch, ff.cell, ff.bins), (16, 8, 9));
+    assert_eq!(ff.features.len(), 68 * 16 * 9);
+    assert!(ff.features.iter().all(|v| (0.0..=1.0).contains(v)));
+    // The canonical points are the map's, near the canonical mean's eye distance.
+    let eye = (ff.points[36][0] - ff.points[45][0]).hypot(ff.points[36][1] - ff.points[45][1]);
+    assert!((eye - 50.0).abs() < 10.0, "canonical eye distance {eye}");
+    // A map without the canonical frame cannot give features: one line, exit 2.
+    let map_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/fit.npz");
+    let mut map = mimic_formats::LandmarkMap::read(&map_path, None).unwrap();
+    map.mean_points = None;
+    map.refine = None;
+    let plain = dir.path().join("plain.npz");
+    map.write(&plain).unwrap();
+    let x = dir.path().join("x.npz");
+    let o = tracker(&[
+        "fit",
+        arg(&img),
+        "--fit-map",
+        arg(&plain),
+        "--features-out",
+        arg(&x),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("mean_points") && stderr(&o).lines().count() == 1,
+        "{}",
+        stderr(&o)
+    );
+    assert!(!x.exists());
+}
+
+#[test]
 fn enroll_auto_learns_the_person_from_a_clip() {
     let dir = tempfile::tempdir().unwrap();
     let clip = synthetic_clip(dir.path(), 20);

@@ -459,6 +459,7 @@ pub fn fit(args: &BenchArgs) -> CliResult<Value> {
     };
     let mut per = serde_json::Map::new();
     let (mut learnt, mut table, mut graph, mut missed) = (vec![], vec![], vec![], 0);
+    let mut unrefined = vec![];
     let mut times = vec![];
     for (img, pts) in stills_list(&args.data) {
         let name = img
@@ -481,16 +482,24 @@ pub fn fit(args: &BenchArgs) -> CliResult<Value> {
         };
         let e_learnt = nme(&f.points68, &truth, &inner, (36, 45));
         let e_table = nme(&table_map.apply(&f.mesh.vertices), &truth, &inner, (36, 45));
+        // The same map without its appearance refinement.
+        let e_unrefined = nme(
+            &finder.map().apply(&f.mesh.vertices),
+            &truth,
+            &inner,
+            (36, 45),
+        );
         let e_graph = match &f.detection {
             Some(d) => nme(&bunch.fit(&frame, d), &truth, &inner, (36, 45)),
             None => f64::NAN,
         };
         learnt.push(e_learnt);
+        unrefined.push(e_unrefined);
         table.push(e_table);
         graph.push(e_graph);
         per.insert(
             name,
-            json!({"found": true, "mesh_learnt_map": e_learnt, "mesh_published_table": e_table, "bunch_graph": e_graph}),
+            json!({"found": true, "mesh_learnt_map": e_learnt, "mesh_learnt_map_unrefined": e_unrefined, "mesh_published_table": e_table, "bunch_graph": e_graph}),
         );
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
@@ -500,6 +509,7 @@ pub fn fit(args: &BenchArgs) -> CliResult<Value> {
         "missed": missed,
         "inner49_mean_nme": {
             "mesh_learnt_map (default)": mean(&learnt),
+            "mesh_learnt_map_unrefined": mean(&unrefined),
             "mesh_published_table": mean(&table),
             "bunch_graph": mean(&graph),
         },
@@ -746,8 +756,8 @@ pub fn markdown(r: &Value) -> String {
     if r["fit"].is_object() {
         let x = &r["fit"]["inner49_mean_nme"];
         s.push_str(&format!(
-            "## tracker fit on the human-annotated stills (inner 49 mean NME)\n\n| fit | mean NME |\n|---|---|\n| face mesh + learnt map (default) | {} |\n| face mesh + published table | {} |\n| generic bunch graph (people's jets, EBGM) | {} |\n\n{} stills, {} missed, {} ms a still (median).\n\n",
-            f(&x["mesh_learnt_map (default)"]), f(&x["mesh_published_table"]), f(&x["bunch_graph"]), r["fit"]["stills"], r["fit"]["missed"], f0(&r["fit"]["ms_per_still_median"])
+            "## tracker fit on the human-annotated stills (inner 49 mean NME)\n\n| fit | mean NME |\n|---|---|\n| face mesh + learnt map + appearance refinement (default) | {} |\n| face mesh + learnt map, unrefined | {} |\n| face mesh + published table | {} |\n| generic bunch graph (people's jets, EBGM) | {} |\n\n{} stills, {} missed, {} ms a still (median).\n\n",
+            f(&x["mesh_learnt_map (default)"]), f(&x["mesh_learnt_map_unrefined"]), f(&x["mesh_published_table"]), f(&x["bunch_graph"]), r["fit"]["stills"], r["fit"]["missed"], f0(&r["fit"]["ms_per_still_median"])
         ));
     }
     if r["detect"].is_object() {

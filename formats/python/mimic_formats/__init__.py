@@ -17,6 +17,7 @@ from .compare import first_difference
 from .enrollment import GABOR_K, GABOR_PHI, GABOR_SIGMA, Enrollment, read_enrollment, write_enrollment
 from .errors import FormatError
 from .expression_model import ExpressionModel, read_expression_model, write_expression_model
+from .fit_features import FitFeatures, read_fit_features, write_fit_features
 from .kinds import KINDS, infer_kind, read_any, write_any
 from .landmark_map import LandmarkMap, Refinement, read_landmark_map, write_landmark_map
 from .packet import Packet, decode_packet, encode_packet, packet_size, read_packet, write_packet
@@ -78,6 +79,9 @@ __all__ = [
     "write_expression_model",
     "LandmarkMap",
     "Refinement",
+    "FitFeatures",
+    "read_fit_features",
+    "write_fit_features",
     "read_landmark_map",
     "write_landmark_map",
     "Character",

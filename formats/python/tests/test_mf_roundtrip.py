@@ -256,3 +256,39 @@ def test_ref68_round_trip(tmp_path):
     r = mf.read_ref68(VALID / "small.ref68.csv")
     assert r.found.tolist() == [True, False, True] and np.isnan(r.points[1]).all()
     assert r.to_scheme("paper38").shape == (3, 38, 2)
+
+
+def test_landmark_map_refinement_and_fit_features_round_trip(tmp_path):
+    lm = mf.read_landmark_map(VALID / "landmark_map_refined_tiny6.npz")
+    r = lm.refine
+    assert (r.patch, r.cell, r.bins, r.features_per_point()) == (2, 2, 2, 8)
+    assert r.weights.dtype == np.float32 and r.weights.shape == (48, 12) and lm.mean_points.shape == (6, 2)
+    f = tmp_path / "m.npz"
+    mf.write_landmark_map(f, lm)
+    assert mf.first_difference(mf.read_landmark_map(f), lm) is None
+    lm.refine.bias = lm.refine.bias[:10]
+    with pytest.raises(mf.FormatError) as info:
+        mf.write_landmark_map(f, lm)
+    assert info.value.field == "refine_bias"
+    ff = mf.FitFeatures(
+        mf.builtin_scheme("ibug68"),
+        2,
+        2,
+        3,
+        np.arange(68 * 12, dtype=np.float32) % 9 * 0.25,
+        np.arange(136.0).reshape(68, 2),
+        np.array([1.5, -0.25, 10.0, 20.0]),
+    )
+    g = tmp_path / "face.npz"
+    mf.write_fit_features(g, ff)
+    back = mf.read_fit_features(g)
+    assert mf.first_difference(back, ff) is None
+    # to_canonical inverts to_image: x = a u - b v + tx, y = b u + a v + ty.
+    u = np.array([[3.0, -4.0]])
+    a, b, tx, ty = ff.to_image
+    img = np.array([[a * 3 + b * 4 + tx, b * 3 - a * 4 + ty]])
+    np.testing.assert_allclose(back.to_canonical(img), u, atol=1e-12)
+    ff.cell = 3
+    with pytest.raises(mf.FormatError) as info:
+        mf.write_fit_features(g, ff)
+    assert info.value.field == "cell"

@@ -36,6 +36,37 @@ pub struct FitArgs {
     /// Another landmark map (default: assets/default/fit.npz).
     #[arg(long)]
     pub fit_map: Option<PathBuf>,
+    /// Also write what the map's appearance refinement looks at, taken at the
+    /// map's own (unrefined) points: the training data of `modeler fit-map
+    /// --refine` (a mimic.fit_features NPZ). The map needs `mean_points`.
+    #[arg(long)]
+    pub features_out: Option<PathBuf>,
+}
+
+/// The features' refiner of a landmark map: its own layout where it has a
+/// refinement, else the default one; it needs the map's `mean_points`.
+fn feature_refiner(
+    map: Option<&std::path::Path>,
+) -> Result<mimic_tracker::face::refine::Refiner, String> {
+    use mimic_tracker::face::refine::{Refiner, DEFAULT_BINS, DEFAULT_CELL, DEFAULT_PATCH};
+    let path = match map {
+        Some(p) => p.to_path_buf(),
+        None => mimic_tracker::assets::default_fit_map()?,
+    };
+    let file = mimic_formats::LandmarkMap::read(&path, None).map_err(|e| e.to_string())?;
+    let Some(mean) = file.mean_points.clone() else {
+        return Err(format!(
+            "{}: field 'mean_points': expected the canonical frame of --features-out (a map from modeler fit-map), found none",
+            path.display()
+        ));
+    };
+    let (patch, cell, bins) = file
+        .refine
+        .as_ref()
+        .map_or((DEFAULT_PATCH, DEFAULT_CELL, DEFAULT_BINS), |r| {
+            (r.patch, r.cell, r.bins)
+        });
+    Refiner::for_features(mean, patch, cell, bins).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// A scheme for the mesh's vertices, named `mediapipe468` (`v0` … `v467`), so
@@ -76,6 +107,10 @@ pub fn run(args: FitArgs) -> CliResult {
         None => None,
     };
     let finder = mimic_tracker::assets::face_finder(args.fit_map.as_deref())?;
+    let features = match &args.features_out {
+        Some(_) => Some(feature_refiner(args.fit_map.as_deref())?),
+        None => None,
+    };
     let frame = read_image_rgb(&args.image).map_err(|e| e.to_string())?;
     let view = FrameView::Rgb {
         width: frame.width as usize,
@@ -104,6 +139,28 @@ pub fn run(args: FitArgs) -> CliResult {
             let bytes = points.to_pts_bytes("<stdout>").map_err(|e| e.to_string())?;
             print!("{}", String::from_utf8_lossy(&bytes));
         }
+    }
+    if let (Some(p), Some(refiner)) = (&args.features_out, &features) {
+        let mapped = finder.map().apply(&fit.mesh.vertices);
+        let f = refiner.features(&view, &mapped).ok_or_else(|| {
+            format!(
+                "{}: the fitted points cannot be aligned",
+                args.image.display()
+            )
+        })?;
+        let (patch, cell, bins) = refiner.layout();
+        let t = f.to_frame;
+        mimic_formats::FitFeatures {
+            scheme: Scheme::ibug68(),
+            patch,
+            cell,
+            bins,
+            features: f.values.iter().map(|&v| v as f64).collect(),
+            points: f.points,
+            to_image: [t.a, t.b, t.tx, t.ty],
+        }
+        .write(p)
+        .map_err(|e| e.to_string())?;
     }
     if let Some(p) = &args.mesh_out {
         let mesh = Points::new(

@@ -5,6 +5,7 @@
 use super::blazeface::{BlazeFace, Detection, Range};
 use super::map::LandmarkMap;
 use super::mesh::{FaceMesh, MeshFit, Roi};
+use super::refine::Refiner;
 use crate::pipeline::FrameView;
 
 /// Which face to take when a frame holds several.
@@ -34,12 +35,15 @@ pub struct FinderFiles<'a> {
     pub detector_full: Option<&'a [u8]>,
     pub mesh: &'a [u8],
     pub map: LandmarkMap,
+    /// The map's appearance refinement, where it has one.
+    pub refiner: Option<Refiner>,
 }
 
 /// A face fitted in a frame.
 #[derive(Clone, Debug)]
 pub struct FaceFit {
-    /// iBUG-68 points, frame pixels (the map's output; convert with the scheme).
+    /// iBUG-68 points, frame pixels (the map's output, refined where the map
+    /// has a refinement; convert with the scheme).
     pub points68: Vec<[f64; 2]>,
     /// The mesh they came from.
     pub mesh: MeshFit,
@@ -61,6 +65,7 @@ pub struct FaceFinder {
     full: Option<BlazeFace>,
     mesh: FaceMesh,
     map: LandmarkMap,
+    refiner: Option<Refiner>,
     /// Mesh passes per fit: every pass after the first re-cuts the region from the
     /// previous pass's vertices (a detection's box is looser than the mesh's own).
     pub passes: usize,
@@ -80,12 +85,27 @@ impl FaceFinder {
             },
             mesh: FaceMesh::new(files.mesh).map_err(|e| format!("face mesh: {e}"))?,
             map: files.map,
+            refiner: files.refiner,
             passes: 2,
         })
     }
 
     pub fn map(&self) -> &LandmarkMap {
         &self.map
+    }
+
+    pub fn refiner(&self) -> Option<&Refiner> {
+        self.refiner.as_ref()
+    }
+
+    /// The 68 points of a mesh: the map's, then the refinement's correction
+    /// (kept as the map gives them where the refinement cannot align them).
+    pub fn points_of(&self, frame: &FrameView, mesh: &MeshFit) -> Vec<[f64; 2]> {
+        let mapped = self.map.apply(&mesh.vertices);
+        match &self.refiner {
+            Some(r) => r.refine(frame, &mapped).unwrap_or(mapped),
+            None => mapped,
+        }
     }
 
     /// The faces to follow in a video frame, best first: the short-range
@@ -170,9 +190,14 @@ impl FaceFinder {
         Ok(fit)
     }
 
-    /// The map applied to a mesh.
-    pub fn fit_from_mesh(&self, mesh: MeshFit, detection: Option<Detection>) -> FaceFit {
-        let points68 = self.map.apply(&mesh.vertices);
+    /// The map (and refinement) applied to a mesh of `frame`.
+    pub fn fit_from_mesh(
+        &self,
+        frame: &FrameView,
+        mesh: MeshFit,
+        detection: Option<Detection>,
+    ) -> FaceFit {
+        let points68 = self.points_of(frame, &mesh);
         FaceFit {
             points68,
             mesh,
@@ -188,7 +213,7 @@ impl FaceFinder {
         detection: Option<Detection>,
     ) -> Result<FaceFit, String> {
         let mesh = self.mesh_at(frame, roi)?;
-        let points68 = self.map.apply(&mesh.vertices);
+        let points68 = self.points_of(frame, &mesh);
         Ok(FaceFit {
             points68,
             mesh,

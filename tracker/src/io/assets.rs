@@ -69,6 +69,15 @@ pub const DETECTOR_FULL: &str = "face_detection_full_range.onnx";
 pub const MESH: &str = "face_landmark.onnx";
 pub const FIT_MAP: &str = "fit.npz";
 
+/// The default landmark map's path (assets/default/fit.npz).
+pub fn default_fit_map() -> Result<PathBuf, String> {
+    require(
+        FIT_MAP,
+        "landmark map",
+        "make it with scripts/make_defaults (see the README)",
+    )
+}
+
 /// The face finder from the embedded defaults (`map`: another landmark map file
 /// instead of the default one). The one way every tool makes it.
 pub fn face_finder(
@@ -84,19 +93,18 @@ pub fn face_finder(
     let mesh = read(MESH)?;
     let map_path = match map {
         Some(p) => p.to_path_buf(),
-        None => require(
-            FIT_MAP,
-            "landmark map",
-            "make it with scripts/make_defaults (see the README)",
-        )?,
+        None => default_fit_map()?,
     };
     let file = mimic_formats::LandmarkMap::read(&map_path, None).map_err(|e| e.to_string())?;
     let map =
         crate::convert::landmark_map(&file).map_err(|e| format!("{}: {e}", map_path.display()))?;
+    let refiner =
+        crate::convert::refiner(&file).map_err(|e| format!("{}: {e}", map_path.display()))?;
     crate::face::finder::FaceFinder::new(crate::face::finder::FinderFiles {
         detector_short: &short,
         detector_full: Some(&full),
         mesh: &mesh,
         map,
+        refiner,
     })
 }
