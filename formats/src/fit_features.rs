@@ -30,7 +30,7 @@ pub struct FitFeatures {
 
 impl FitFeatures {
     pub fn read(path: impl AsRef<Path>) -> Result<FitFeatures> {
-        read_with(path.as_ref(), |b, name| FitFeatures::from_bytes(b, name))
+        read_with(path.as_ref(), FitFeatures::from_bytes)
     }
 
     pub fn from_bytes(bytes: &[u8], name: &str) -> Result<FitFeatures> {
@@ -93,7 +93,7 @@ impl FitFeatures {
         write_checked(
             path.as_ref(),
             |name| self.to_bytes(name),
-            |b, name| FitFeatures::from_bytes(b, name),
+            FitFeatures::from_bytes,
         )
     }
 }

@@ -16,7 +16,9 @@ fn synthetic_clip(dir: &Path, frames: usize) -> std::path::PathBuf {
         let t = k as f64 * 0.15;
         FacePose {
             center: [128.0 + 10.0 * t.sin(), 112.0 + 4.0 * t.cos()],
-            mouth_open: 0.04 * (1.0 + t.sin()),
+            // Closed enough for a neutral view at rest (inner lips under 0.08
+            // of the eye distance apart), talking in between.
+            mouth_open: 0.02 * (1.0 + t.sin()),
             ..FacePose::default()
         }
     })

@@ -86,7 +86,7 @@ impl Refiner {
         cell: usize,
         bins: usize,
     ) -> Result<Refiner, String> {
-        if patch == 0 || cell == 0 || bins == 0 || (2 * patch) % cell != 0 {
+        if patch == 0 || cell == 0 || bins == 0 || !(2 * patch).is_multiple_of(cell) {
             return Err(format!(
                 "feature layout patch {patch}, cell {cell}, bins {bins}: the cell must divide 2·patch"
             ));
