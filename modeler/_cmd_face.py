@@ -175,7 +175,9 @@ def _refine_map(args, out):
         raise ModelerError(
             f"--refine {feat_dir}: {len(feats)} faces' features; a refinement needs dozens (at least 10)"
         )
-    refine, before, after = learn_refinement(feats, targets, base.mean_points, ridge=args.refine_ridge)
+    refine, before, after = learn_refinement(
+        feats, targets, base.mean_points, ridge=args.refine_ridge, neighbours=args.refine_neighbours
+    )
     base.refine = refine
     _formats.get("write_landmark_map")(args.output, base)
     print(

@@ -208,6 +208,13 @@ def _args_fit_map(fm):
     fm.add_argument(
         "--refine-ridge", type=float, default=0.1, help="with --refine: ridge per training face (default 0.1)"
     )
+    fm.add_argument(
+        "--refine-neighbours",
+        type=int,
+        default=None,
+        metavar="K",
+        help="with --refine: a point's correction reads only its K nearest points' features (default: all points')",
+    )
     _output(fm, "FIT.npz")
 
 

@@ -270,8 +270,15 @@ def canonical_mean(points, iterations=3):
     return ref - ref.mean(axis=0) + np.array(CANONICAL_CENTRE)
 
 
-def learn_refinement(features, targets, mean_points, ridge=0.1):
+def learn_refinement(features, targets, mean_points, ridge=0.1, neighbours=None):
     """A map's appearance refinement from the tracker's features of many faces.
+
+    By default every point's correction reads every feature. With
+    ``neighbours``, a point reads only the features of its nearest points
+    (itself included, nearest in ``mean_points``), so that a covered part of the
+    face moves only the points near it; on the people clips that was as
+    accurate but less honest (more frames off by more than 0.08 reported sure;
+    ARCHITECTURE.md), so it is not the default.
 
     Parameters
     ----------
@@ -282,7 +289,10 @@ def learn_refinement(features, targets, mean_points, ridge=0.1):
     mean_points : (n, 2) array
         The map's canonical mean (what the features were taken in).
     ridge : float
-        Ridge weight per training face: min |X W - Y|² + ridge · S · |W|².
+        Ridge weight per training face: min |X W - Y|² + ridge · S · |W|², per point.
+    neighbours : int or None
+        Points whose features a point's correction reads (1: its own alone;
+        None: all of them).
 
     Returns
     -------
@@ -294,15 +304,26 @@ def learn_refinement(features, targets, mean_points, ridge=0.1):
     layouts = {(f.patch, f.cell, f.bins) for f in features}
     if len(layouts) != 1:
         raise ModelerError(f"refinement: the features have {len(layouts)} layouts {sorted(layouts)}, expected one")
+    mean_points = np.asarray(mean_points, dtype=np.float64)
+    n = len(mean_points)
+    neighbours = n if neighbours is None else neighbours
+    if not 1 <= neighbours <= n:
+        raise ModelerError(f"refinement: neighbours must be in 1..{n}, found {neighbours}")
     x = np.stack([np.asarray(f.features, dtype=np.float64) for f in features])
+    per = x.shape[1] // n
     canon_t = [f.to_canonical(t) for f, t in zip(features, targets)]
     y = np.stack([(t - f.points).ravel() for f, t in zip(features, canon_t)])
     mu, ybar = x.mean(axis=0), y.mean(axis=0)
     xc = x - mu
     s = len(x)
-    # The dual form: S faces, D >> S features.
-    alpha = np.linalg.solve(xc @ xc.T + ridge * s * np.eye(s), y - ybar)
-    w = xc.T @ alpha
+    w = np.zeros((x.shape[1], 2 * n))
+    for j in range(n):
+        near = np.argsort(np.linalg.norm(mean_points - mean_points[j], axis=1), kind="stable")[:neighbours]
+        cols = np.concatenate([np.arange(i * per, (i + 1) * per) for i in sorted(near)])
+        a = xc[:, cols]
+        # The dual form: S faces, fewer than the point's features.
+        alpha = np.linalg.solve(a @ a.T + ridge * s * np.eye(s), y[:, 2 * j : 2 * j + 2] - ybar[2 * j : 2 * j + 2])
+        w[cols, 2 * j : 2 * j + 2] = a.T @ alpha
     pred = xc @ w + ybar
 
     def nme(delta):

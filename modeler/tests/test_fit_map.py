@@ -158,9 +158,15 @@ def test_refinement_learns_a_correction_the_features_carry(tmp_path):
 
     rng = np.random.default_rng(6)
     feats, targets, mean = _features_of(rng, 200, shift)
-    refine, before, after = learn_refinement(feats, targets, mean, ridge=1e-4)
+    refine, before, after = learn_refinement(feats, targets, mean, ridge=1e-4, neighbours=4)
     assert refine.weights.shape == (68 * 8, 136) and refine.weights.dtype == np.float32
     assert after < 0.5 * before, (before, after)
+    # A point reads only its 4 nearest points' features: a covered part of the
+    # face cannot move the points far from it.
+    for j in (0, 30, 67):
+        near = np.argsort(np.linalg.norm(mean - mean[j], axis=1), kind="stable")[:4]
+        rows = np.flatnonzero(np.abs(refine.weights[:, 2 * j : 2 * j + 2]).sum(axis=1))
+        assert set(rows // 8) <= set(near.tolist()) and j in set(rows // 8), (j, sorted(set(rows // 8)))
     # On faces it has not seen, the correction holds too.
     f2, t2, _ = _features_of(np.random.default_rng(7), 20, shift)
     for f, t in zip(f2, t2):

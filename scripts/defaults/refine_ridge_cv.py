@@ -15,7 +15,7 @@ import numpy as np
 
 from modeler.landmark_map import learn_refinement
 
-RIDGES = (0.003, 0.01, 0.03, 0.1, 0.3)
+RIDGES = (0.003, 0.01, 0.03, 0.1)
 FOLDS = 5
 
 
@@ -29,7 +29,7 @@ def main(feat_dir, pts_dir, manifest):
     people = sorted({person[n] for n in names})
     np.random.default_rng(0).shuffle(people)
     folds = [set(people[i::FOLDS]) for i in range(FOLDS)]
-    zero = np.zeros((ibug.n, 2))
+    mean = np.mean([f.points for f in feats], axis=0)  # ≈ the map's mean_points: the neighbours
 
     def nme(f, t, d):
         t = f.to_canonical(t)
@@ -40,7 +40,7 @@ def main(feat_dir, pts_dir, manifest):
         errs, base = [], []
         for fold in folds:
             train = [i for i, n in enumerate(names) if person[n] not in fold]
-            r, _, _ = learn_refinement([feats[i] for i in train], [truth[i] for i in train], zero, ridge=ridge)
+            r, _, _ = learn_refinement([feats[i] for i in train], [truth[i] for i in train], mean, ridge=ridge)
             for i, n in enumerate(names):
                 if person[n] in fold:
                     f = feats[i]

@@ -44,8 +44,8 @@ pub struct Features {
 pub struct Refiner {
     mean: Vec<[f64; 2]>,
     r: Refinement,
-    /// `r.weights` as float32, as the file stores them: half the memory to
-    /// stream through per fit.
+    /// The weights as float32, as the file stores them (`r.weights` is left
+    /// empty): half the memory to stream through per fit.
     weights: Vec<f32>,
     /// Side of the canonical canvas, pixels (holds every mean point with its patch).
     side: usize,
@@ -53,7 +53,7 @@ pub struct Refiner {
 
 impl Refiner {
     /// The refinement in a map's canonical frame (`mean`: n points).
-    pub fn new(mean: Vec<[f64; 2]>, r: Refinement) -> Result<Refiner, String> {
+    pub fn new(mean: Vec<[f64; 2]>, mut r: Refinement) -> Result<Refiner, String> {
         let per = r.per_point();
         if r.feature_mean.len() != mean.len() * per
             || r.weights.len() != r.feature_mean.len() * 2 * mean.len()
@@ -69,7 +69,9 @@ impl Refiner {
             .fold(0.0f64, |m, &v| m.max(v))
             .max(0.0);
         let side = (far.ceil() as usize + r.patch + 2).max(2 * r.patch + 3);
+        // Kept once, as float32 (the file's precision): 5 MB, not 15.
         let weights = r.weights.iter().map(|&w| w as f32).collect();
+        r.weights = Vec::new();
         Ok(Refiner {
             mean,
             r,
