@@ -39,21 +39,7 @@ impl FitFeatures {
         let ar = Arrays { ctx: &ctx, npz: &z };
         let scheme = npz::read_header_scheme(&ar, FORMAT, None)?;
         let n = scheme.len();
-        let size = |key: &str| -> Result<usize> {
-            let v = ar.int0(key)?;
-            usize::try_from(v)
-                .ok()
-                .filter(|&v| (1..=4096).contains(&v))
-                .ok_or_else(|| ctx.err(key, "a size in 1..=4096", v))
-        };
-        let (patch, cell, bins) = (size("patch")?, size("cell")?, size("bins")?);
-        if (2 * patch) % cell != 0 {
-            return Err(ctx.err(
-                "cell",
-                format!("a divisor of 2·patch = {}", 2 * patch),
-                cell,
-            ));
-        }
+        let (patch, cell, bins) = ar.feature_layout(["patch", "cell", "bins"])?;
         let c = 2 * patch / cell;
         let (f, _) = ar.floats32("features", &[Some(n * c * c * bins)])?;
         let (p, _) = ar.floats("points", &[Some(n), Some(2)])?;

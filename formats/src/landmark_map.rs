@@ -258,28 +258,10 @@ impl LandmarkMap {
     }
 }
 
-/// The `refine_*` members: sizes ≥ 1, the cell dividing the patch, and the
-/// arrays' shapes agreeing with D = n · (2·patch / cell)² · bins.
+/// The `refine_*` members: the layout, and the arrays' shapes agreeing with
+/// D = n · (2·patch / cell)² · bins.
 fn read_refinement(ar: &Arrays, n: usize) -> Result<Refinement> {
-    let size = |key: &str| -> Result<usize> {
-        let v = ar.int0(key)?;
-        usize::try_from(v)
-            .ok()
-            .filter(|&v| (1..=4096).contains(&v))
-            .ok_or_else(|| ar.ctx.err(key, "a size in 1..=4096", v))
-    };
-    let (patch, cell, bins) = (
-        size("refine_patch")?,
-        size("refine_cell")?,
-        size("refine_bins")?,
-    );
-    if (2 * patch) % cell != 0 {
-        return Err(ar.ctx.err(
-            "refine_cell",
-            format!("a divisor of 2·refine_patch = {}", 2 * patch),
-            cell,
-        ));
-    }
+    let (patch, cell, bins) = ar.feature_layout(["refine_patch", "refine_cell", "refine_bins"])?;
     let c = 2 * patch / cell;
     let d = n * c * c * bins;
     let (mean, _) = ar.floats32("refine_feature_mean", &[Some(d)])?;

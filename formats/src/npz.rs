@@ -548,9 +548,25 @@ impl<'a> Arrays<'a> {
 
     /// A float array of the given shape (`None`: any length), every value finite.
     pub fn floats(&self, key: &str, shape: &[Option<usize>]) -> Result<(&'a [f64], Vec<usize>)> {
+        self.floats_of(key, shape, "f8", "dtype float64")
+    }
+
+    /// A float32 array (read as f64) of the given shape, every value finite:
+    /// for large learnt weights, where float64 would double the file for nothing.
+    pub fn floats32(&self, key: &str, shape: &[Option<usize>]) -> Result<(&'a [f64], Vec<usize>)> {
+        self.floats_of(key, shape, "f4", "dtype float32")
+    }
+
+    fn floats_of(
+        &self,
+        key: &str,
+        shape: &[Option<usize>],
+        descr: &str,
+        expected: &str,
+    ) -> Result<(&'a [f64], Vec<usize>)> {
         let a = self.get(key)?;
-        let (Data::Float(v), true) = (&a.data, a.descr.ends_with("f8")) else {
-            return Err(self.ctx.err(key, "dtype float64", &a.descr));
+        let (Data::Float(v), true) = (&a.data, a.descr.ends_with(descr)) else {
+            return Err(self.ctx.err(key, expected, &a.descr));
         };
         self.check_shape(key, a, shape)?;
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {
@@ -561,20 +577,25 @@ impl<'a> Arrays<'a> {
         Ok((v, a.shape.clone()))
     }
 
-    /// A float32 array (read as f64) of the given shape, every value finite:
-    /// for large learnt weights, where float64 would double the file for nothing.
-    pub fn floats32(&self, key: &str, shape: &[Option<usize>]) -> Result<(&'a [f64], Vec<usize>)> {
-        let a = self.get(key)?;
-        let (Data::Float(v), true) = (&a.data, a.descr.ends_with("f4")) else {
-            return Err(self.ctx.err(key, "dtype float32", &a.descr));
+    /// A gradient-histogram layout (patch, cell, bins) under `keys`: sizes in
+    /// 1..=4096, the cell dividing 2·patch.
+    pub fn feature_layout(&self, keys: [&str; 3]) -> Result<(usize, usize, usize)> {
+        let size = |key: &str| -> Result<usize> {
+            let v = self.int0(key)?;
+            usize::try_from(v)
+                .ok()
+                .filter(|&v| (1..=4096).contains(&v))
+                .ok_or_else(|| self.ctx.err(key, "a size in 1..=4096", v))
         };
-        self.check_shape(key, a, shape)?;
-        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(self
-                .ctx
-                .err(elem_field(key, &a.shape, i), "a finite number", v[i]));
+        let (patch, cell, bins) = (size(keys[0])?, size(keys[1])?, size(keys[2])?);
+        if (2 * patch) % cell != 0 {
+            return Err(self.ctx.err(
+                keys[1],
+                format!("a divisor of 2·{} = {}", keys[0], 2 * patch),
+                cell,
+            ));
         }
-        Ok((v, a.shape.clone()))
+        Ok((patch, cell, bins))
     }
 
     pub fn float0(&self, key: &str) -> Result<f64> {

@@ -315,6 +315,21 @@ def npz_bytes(arrays: dict[str, np.ndarray], allow_pickle: bool = False) -> byte
     return buf.getvalue()
 
 
+def npz_feature_layout(arrs: dict, path, keys: tuple[str, str, str]) -> tuple[int, int, int]:
+    """A gradient-histogram layout (patch, cell, bins) under ``keys``: sizes in
+    1..4096, the cell dividing 2·patch. Returns the three sizes."""
+    sizes = []
+    for key in keys:
+        v = npz_int(arrs, key, path)
+        if not 1 <= v <= 4096:
+            raise FormatError(path, key, "a size in 1..=4096", str(v))
+        sizes.append(v)
+    patch, cell, bins = sizes
+    if (2 * patch) % cell:
+        raise FormatError(path, keys[1], f"a divisor of 2·{keys[0]} = {2 * patch}", str(cell))
+    return patch, cell, bins
+
+
 def write_npz_checked(path, arrays: dict[str, np.ndarray], check) -> None:
     """Write ``arrays`` atomically once ``check(arrays, path)`` (the reader's own check) accepts them."""
     check(arrays, path)

@@ -65,15 +65,7 @@ def _from_arrays(arrs: dict, path, scheme=None) -> FitFeatures:
     C.npz_check_format_version(arrs, "mimic.fit_features", path)
     sch = read_npz_scheme(arrs, path, scheme)
     n = sch.n
-    sizes = []
-    for key in ("patch", "cell", "bins"):
-        v = C.npz_int(arrs, key, path)
-        if not 1 <= v <= 4096:
-            raise FormatError(path, key, "a size in 1..=4096", str(v))
-        sizes.append(v)
-    patch, cell, bins = sizes
-    if (2 * patch) % cell:
-        raise FormatError(path, "cell", f"a divisor of 2·patch = {2 * patch}", str(cell))
+    patch, cell, bins = C.npz_feature_layout(arrs, path, ("patch", "cell", "bins"))
     d = n * (2 * patch // cell) ** 2 * bins
     f = C.npz_array(arrs, "features", path, "f4", (d,))
     p = C.npz_array(arrs, "points", path, "f8", (n, 2))

@@ -179,15 +179,7 @@ def _from_arrays(arrs: dict, path, scheme=None) -> LandmarkMap:
 
 
 def _read_refinement(arrs: dict, path, n: int) -> Refinement:
-    sizes = []
-    for key in ("refine_patch", "refine_cell", "refine_bins"):
-        v = C.npz_int(arrs, key, path)
-        if not 1 <= v <= 4096:
-            raise FormatError(path, key, "a size in 1..=4096", str(v))
-        sizes.append(v)
-    patch, cell, bins = sizes
-    if (2 * patch) % cell:
-        raise FormatError(path, "refine_cell", f"a divisor of 2·refine_patch = {2 * patch}", str(cell))
+    patch, cell, bins = C.npz_feature_layout(arrs, path, ("refine_patch", "refine_cell", "refine_bins"))
     d = n * (2 * patch // cell) ** 2 * bins
     mean = C.npz_array(arrs, "refine_feature_mean", path, "f4", (d,))
     w = C.npz_array(arrs, "refine_weights", path, "f4", (d, 2 * n))
