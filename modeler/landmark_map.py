@@ -316,14 +316,19 @@ def learn_refinement(features, targets, mean_points, ridge=0.1, neighbours=None)
     mu, ybar = x.mean(axis=0), y.mean(axis=0)
     xc = x - mu
     s = len(x)
-    w = np.zeros((x.shape[1], 2 * n))
+    # The points that read the same features share one solve (all of them, by default).
+    readers = {}
     for j in range(n):
         near = np.argsort(np.linalg.norm(mean_points - mean_points[j], axis=1), kind="stable")[:neighbours]
-        cols = np.concatenate([np.arange(i * per, (i + 1) * per) for i in sorted(near)])
+        readers.setdefault(tuple(sorted(int(i) for i in near)), []).append(j)
+    w = np.zeros((x.shape[1], 2 * n))
+    for near, points in readers.items():
+        cols = np.concatenate([np.arange(i * per, (i + 1) * per) for i in near])
+        outs = np.array([[2 * j, 2 * j + 1] for j in points]).ravel()
         a = xc[:, cols]
-        # The dual form: S faces, fewer than the point's features.
-        alpha = np.linalg.solve(a @ a.T + ridge * s * np.eye(s), y[:, 2 * j : 2 * j + 2] - ybar[2 * j : 2 * j + 2])
-        w[cols, 2 * j : 2 * j + 2] = a.T @ alpha
+        # The dual form: S faces, fewer than the features read.
+        alpha = np.linalg.solve(a @ a.T + ridge * s * np.eye(s), y[:, outs] - ybar[outs])
+        w[np.ix_(cols, outs)] = a.T @ alpha
     pred = xc @ w + ybar
 
     def nme(delta):

@@ -24,6 +24,19 @@ fn synthetic_clip(dir: &Path, frames: usize) -> std::path::PathBuf {
     })
 }
 
+/// A synthetic face's still (256×256, `dir/face.png`) and its true iBUG points.
+fn synthetic_still(dir: &Path) -> (std::path::PathBuf, Vec<[f64; 2]>) {
+    let pose = FacePose {
+        center: [128.0, 112.0],
+        ..FacePose::default()
+    };
+    let truth = face_shape(&pose);
+    let f = render_face(&truth, 256, 256, 4);
+    let img = dir.join("face.png");
+    save_rgb(&img, &f.rgb, f.width, f.height);
+    (img, truth)
+}
+
 /// `tracker track CLIP` followed by `more`.
 fn track(clip: &Path, more: &[&str]) -> Output {
     tracker(&[&["track", arg(clip)][..], more].concat())
@@ -82,14 +95,7 @@ fn enroll_then_track_a_folder_writes_track_and_stats() {
 #[test]
 fn fit_places_the_points_of_a_still_and_says_when_there_is_no_face() {
     let dir = tempfile::tempdir().unwrap();
-    let pose = FacePose {
-        center: [128.0, 112.0],
-        ..FacePose::default()
-    };
-    let truth = face_shape(&pose);
-    let f = render_face(&truth, 256, 256, 4);
-    let img = dir.path().join("face.png");
-    save_rgb(&img, &f.rgb, f.width, f.height);
+    let (img, truth) = synthetic_still(dir.path());
     let out = dir.path().join("face.pts");
     let o = tracker(&["fit", arg(&img), "--scheme", "ibug68", "-o", arg(&out)]);
     assert!(o.status.success(), "fit: {}", stderr(&o));
@@ -133,13 +139,7 @@ fn fit_places_the_points_of_a_still_and_says_when_there_is_no_face() {
 #[test]
 fn fit_writes_the_refinements_features_and_needs_the_maps_frame() {
     let dir = tempfile::tempdir().unwrap();
-    let pose = FacePose {
-        center: [128.0, 112.0],
-        ..FacePose::default()
-    };
-    let f = render_face(&face_shape(&pose), 256, 256, 4);
-    let img = dir.path().join("face.png");
-    save_rgb(&img, &f.rgb, f.width, f.height);
+    let (img, _) = synthetic_still(dir.path());
     let feat = dir.path().join("face.npz");
     let pts = dir.path().join("face.pts");
     let o = tracker(&[

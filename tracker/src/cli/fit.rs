@@ -43,12 +43,12 @@ pub struct FitArgs {
     pub features_out: Option<PathBuf>,
 }
 
-/// The features' refiner of a landmark map: its own layout where it has a
-/// refinement, else the default one; it needs the map's `mean_points`.
-fn feature_refiner(
+/// The feature frame of a landmark map: its refinement's layout where it has
+/// one, else the default one; it needs the map's `mean_points`.
+fn feature_frame(
     map: Option<&std::path::Path>,
-) -> Result<mimic_tracker::face::refine::Refiner, String> {
-    use mimic_tracker::face::refine::{Refiner, DEFAULT_BINS, DEFAULT_CELL, DEFAULT_PATCH};
+) -> Result<mimic_tracker::face::refine::FeatureFrame, String> {
+    use mimic_tracker::face::refine::{FeatureFrame, DEFAULT_BINS, DEFAULT_CELL, DEFAULT_PATCH};
     let path = match map {
         Some(p) => p.to_path_buf(),
         None => mimic_tracker::assets::default_fit_map()?,
@@ -66,7 +66,7 @@ fn feature_refiner(
         .map_or((DEFAULT_PATCH, DEFAULT_CELL, DEFAULT_BINS), |r| {
             (r.patch, r.cell, r.bins)
         });
-    Refiner::for_features(mean, patch, cell, bins).map_err(|e| format!("{}: {e}", path.display()))
+    FeatureFrame::new(mean, patch, cell, bins).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// A scheme for the mesh's vertices, named `mediapipe468` (`v0` … `v467`), so
@@ -108,7 +108,7 @@ pub fn run(args: FitArgs) -> CliResult {
     };
     let finder = mimic_tracker::assets::face_finder(args.fit_map.as_deref())?;
     let features = match &args.features_out {
-        Some(_) => Some(feature_refiner(args.fit_map.as_deref())?),
+        Some(_) => Some(feature_frame(args.fit_map.as_deref())?),
         None => None,
     };
     let frame = read_image_rgb(&args.image).map_err(|e| e.to_string())?;
@@ -140,15 +140,15 @@ pub fn run(args: FitArgs) -> CliResult {
             print!("{}", String::from_utf8_lossy(&bytes));
         }
     }
-    if let (Some(p), Some(refiner)) = (&args.features_out, &features) {
+    if let (Some(p), Some(features)) = (&args.features_out, &features) {
         let mapped = finder.map().apply(&fit.mesh.vertices);
-        let f = refiner.features(&view, &mapped).ok_or_else(|| {
+        let f = features.features(&view, &mapped).ok_or_else(|| {
             format!(
                 "{}: the fitted points cannot be aligned",
                 args.image.display()
             )
         })?;
-        let (patch, cell, bins) = refiner.layout();
+        let (patch, cell, bins) = features.layout();
         let t = f.to_frame;
         mimic_formats::FitFeatures {
             scheme: Scheme::ibug68(),

@@ -39,28 +39,29 @@ pub struct Features {
     pub to_frame: Similarity,
 }
 
-/// The refinement of a landmark map, ready to use.
+/// Where and how the features are taken: the canonical frame (the training
+/// faces' mean points) and the histograms' layout.
 #[derive(Clone, Debug)]
-pub struct Refiner {
+pub struct FeatureFrame {
     mean: Vec<[f64; 2]>,
-    r: Refinement,
-    /// The weights as float32, as the file stores them (`r.weights` is left
-    /// empty): half the memory to stream through per fit.
-    weights: Vec<f32>,
+    patch: usize,
+    cell: usize,
+    bins: usize,
     /// Side of the canonical canvas, pixels (holds every mean point with its patch).
     side: usize,
 }
 
-impl Refiner {
-    /// The refinement in a map's canonical frame (`mean`: n points).
-    pub fn new(mean: Vec<[f64; 2]>, mut r: Refinement) -> Result<Refiner, String> {
-        let per = r.per_point();
-        if r.feature_mean.len() != mean.len() * per
-            || r.weights.len() != r.feature_mean.len() * 2 * mean.len()
-        {
+impl FeatureFrame {
+    /// `mean`: n points, canonical pixels; the layout as a map's `refine_*`.
+    pub fn new(
+        mean: Vec<[f64; 2]>,
+        patch: usize,
+        cell: usize,
+        bins: usize,
+    ) -> Result<FeatureFrame, String> {
+        if patch == 0 || cell == 0 || bins == 0 || !(2 * patch).is_multiple_of(cell) {
             return Err(format!(
-                "the refinement's arrays do not fit {} points of {per} features",
-                mean.len()
+                "feature layout patch {patch}, cell {cell}, bins {bins}: the cell must divide 2·patch"
             ));
         }
         let far = mean
@@ -68,50 +69,25 @@ impl Refiner {
             .flatten()
             .fold(0.0f64, |m, &v| m.max(v))
             .max(0.0);
-        let side = (far.ceil() as usize + r.patch + 2).max(2 * r.patch + 3);
-        // Kept once, as float32 (the file's precision): 5 MB, not 15.
-        let weights = r.weights.iter().map(|&w| w as f32).collect();
-        r.weights = Vec::new();
-        Ok(Refiner {
+        let side = (far.ceil() as usize + patch + 2).max(2 * patch + 3);
+        Ok(FeatureFrame {
             mean,
-            r,
-            weights,
+            patch,
+            cell,
+            bins,
             side,
         })
     }
 
-    /// A refiner that only computes features (zero correction), in the layout
-    /// `patch`, `cell`, `bins`: for `tracker fit --features-out`.
-    pub fn for_features(
-        mean: Vec<[f64; 2]>,
-        patch: usize,
-        cell: usize,
-        bins: usize,
-    ) -> Result<Refiner, String> {
-        if patch == 0 || cell == 0 || bins == 0 || !(2 * patch).is_multiple_of(cell) {
-            return Err(format!(
-                "feature layout patch {patch}, cell {cell}, bins {bins}: the cell must divide 2·patch"
-            ));
-        }
-        let c = 2 * patch / cell;
-        let d = mean.len() * c * c * bins;
-        let n2 = 2 * mean.len();
-        Refiner::new(
-            mean,
-            Refinement {
-                patch,
-                cell,
-                bins,
-                feature_mean: vec![0.0; d],
-                weights: vec![0.0; d * n2],
-                bias: vec![0.0; n2],
-            },
-        )
-    }
-
     /// The layout of the features: patch half side, cell side, bins.
     pub fn layout(&self) -> (usize, usize, usize) {
-        (self.r.patch, self.r.cell, self.r.bins)
+        (self.patch, self.cell, self.bins)
+    }
+
+    /// Feature values per point.
+    fn per_point(&self) -> usize {
+        let c = 2 * self.patch / self.cell;
+        c * c * self.bins
     }
 
     /// The features around `points` (frame pixels, the map's n points).
@@ -128,11 +104,11 @@ impl Refiner {
             .map(|i| (rgb[i] + rgb[plane + i] + rgb[2 * plane + i]) / 3.0)
             .collect();
         let canon = to_canon.apply_all(points);
-        let per = self.r.per_point();
-        let grads = Gradients::of(&grey, side, self.r.bins);
+        let per = self.per_point();
+        let grads = Gradients::of(&grey, side, self.bins);
         let mut values = vec![0.0f32; per * points.len()];
         for (p, out) in canon.iter().zip(values.chunks_exact_mut(per)) {
-            histograms(&grads, side, *p, &self.r, out);
+            self.histograms(&grads, *p, out);
         }
         Some(Features {
             values,
@@ -141,16 +117,93 @@ impl Refiner {
         })
     }
 
+    /// One point's cells of orientation histograms, L2-Hys normalised, into
+    /// `out`. The patch (side 2·patch) sits at the rounded point, kept one pixel
+    /// inside the canvas so that every central difference is inside too.
+    fn histograms(&self, g: &Gradients, p: [f64; 2], out: &mut [f32]) {
+        let (side, half) = (self.side, self.patch as isize);
+        let lo = half + 1;
+        let hi = side as isize - half - 1;
+        let centre = |v: f64| (v.round() as isize).clamp(lo, hi.max(lo));
+        let (cx, cy) = (centre(p[0]), centre(p[1]));
+        let cells = 2 * self.patch / self.cell;
+        let bins = self.bins;
+        let mut h = vec![0.0f32; out.len()];
+        for dy in 0..2 * self.patch {
+            let row = (cy - half) as usize + dy;
+            let cell_row = (dy / self.cell) * cells;
+            for dx in 0..2 * self.patch {
+                let i = row * side + (cx - half) as usize + dx;
+                let mag = g.mag[i];
+                if mag == 0.0 {
+                    continue;
+                }
+                let b0 = g.bin[i] as usize;
+                let b1 = (b0 + 1) % bins;
+                let cell = cell_row + dx / self.cell;
+                h[cell * bins + b0] += mag * (1.0 - g.frac[i]);
+                h[cell * bins + b1] += mag * g.frac[i];
+            }
+        }
+        let norm = |h: &[f32]| (h.iter().map(|&v| v as f64 * v as f64).sum::<f64>() + EPS).sqrt();
+        let n = norm(&h);
+        for v in h.iter_mut() {
+            *v = (*v as f64 / n).min(CLIP) as f32;
+        }
+        let n = norm(&h);
+        for (o, v) in out.iter_mut().zip(&h) {
+            *o = (*v as f64 / n) as f32;
+        }
+    }
+}
+
+/// The refinement of a landmark map, ready to use: its feature frame and the
+/// regression from the features to the points' correction.
+#[derive(Clone, Debug)]
+pub struct Refiner {
+    frame: FeatureFrame,
+    feature_mean: Vec<f64>,
+    /// D rows of 2n, float32 as the file stores them: half the memory to
+    /// stream through per fit.
+    weights: Vec<f32>,
+    bias: Vec<f64>,
+}
+
+impl Refiner {
+    /// The refinement in a map's canonical frame (`mean`: n points).
+    pub fn new(mean: Vec<[f64; 2]>, r: Refinement) -> Result<Refiner, String> {
+        let n = mean.len();
+        let frame = FeatureFrame::new(mean, r.patch, r.cell, r.bins)?;
+        let d = n * frame.per_point();
+        if r.feature_mean.len() != d || r.weights.len() != d * 2 * n || r.bias.len() != 2 * n {
+            return Err(format!(
+                "the refinement's arrays do not fit {n} points of {} features",
+                frame.per_point()
+            ));
+        }
+        Ok(Refiner {
+            frame,
+            feature_mean: r.feature_mean,
+            weights: r.weights.iter().map(|&w| w as f32).collect(),
+            bias: r.bias,
+        })
+    }
+
+    /// Where and how it takes its features.
+    pub fn frame(&self) -> &FeatureFrame {
+        &self.frame
+    }
+
     /// `points` corrected: canonical points + (features − mean) · weights + bias,
     /// back in frame pixels. `None` where the points cannot be aligned.
     pub fn refine(&self, frame: &FrameView, points: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
-        let f = self.features(frame, points)?;
-        let cols = self.r.bias.len();
+        let f = self.frame.features(frame, points)?;
+        let cols = self.bias.len();
         let mut acc = vec![0.0f32; cols];
         for ((&v, &m), row) in f
             .values
             .iter()
-            .zip(&self.r.feature_mean)
+            .zip(&self.feature_mean)
             .zip(self.weights.chunks_exact(cols))
         {
             let d = (v as f64 - m) as f32;
@@ -158,18 +211,14 @@ impl Refiner {
                 *o += d * w;
             }
         }
-        let delta: Vec<f64> = self
-            .r
-            .bias
-            .iter()
-            .zip(&acc)
-            .map(|(b, &a)| b + a as f64)
-            .collect();
         Some(
             f.points
                 .iter()
-                .zip(delta.chunks_exact(2))
-                .map(|(p, d)| f.to_frame.apply([p[0] + d[0], p[1] + d[1]]))
+                .zip(acc.chunks_exact(2).zip(self.bias.chunks_exact(2)))
+                .map(|(p, (a, b))| {
+                    f.to_frame
+                        .apply([p[0] + b[0] + a[0] as f64, p[1] + b[1] + a[1] as f64])
+                })
                 .collect(),
         )
     }
@@ -216,45 +265,6 @@ impl Gradients {
     }
 }
 
-/// One point's cells of orientation histograms, L2-Hys normalised, into `out`.
-/// The patch (side 2·patch) sits at the rounded point, kept one pixel inside the
-/// canvas so that every central difference is inside too.
-fn histograms(g: &Gradients, side: usize, p: [f64; 2], r: &Refinement, out: &mut [f32]) {
-    let half = r.patch as isize;
-    let lo = half + 1;
-    let hi = side as isize - half - 1;
-    let centre = |v: f64| (v.round() as isize).clamp(lo, hi.max(lo));
-    let (cx, cy) = (centre(p[0]), centre(p[1]));
-    let cells = 2 * r.patch / r.cell;
-    let bins = r.bins;
-    let mut h = vec![0.0f32; out.len()];
-    for dy in 0..2 * r.patch {
-        let row = (cy - half) as usize + dy;
-        let cell_row = (dy / r.cell) * cells;
-        for dx in 0..2 * r.patch {
-            let i = row * side + (cx - half) as usize + dx;
-            let mag = g.mag[i];
-            if mag == 0.0 {
-                continue;
-            }
-            let b0 = g.bin[i] as usize;
-            let b1 = (b0 + 1) % bins;
-            let cell = cell_row + dx / r.cell;
-            h[cell * bins + b0] += mag * (1.0 - g.frac[i]);
-            h[cell * bins + b1] += mag * g.frac[i];
-        }
-    }
-    let norm = |h: &[f32]| (h.iter().map(|&v| v as f64 * v as f64).sum::<f64>() + EPS).sqrt();
-    let n = norm(&h);
-    for v in h.iter_mut() {
-        *v = (*v as f64 / n).min(CLIP) as f32;
-    }
-    let n = norm(&h);
-    for (o, v) in out.iter_mut().zip(&h) {
-        *o = (*v as f64 / n) as f32;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -292,15 +302,10 @@ mod tests {
         let grey: Vec<f32> = (0..side * side)
             .map(|i| if i % side < 10 { 0.0 } else { 200.0 })
             .collect();
-        let r = refinement(1, 0.0);
-        let mut out = vec![0.0f32; r.per_point()];
-        histograms(
-            &Gradients::of(&grey, side, r.bins),
-            side,
-            [10.0, 10.0],
-            &r,
-            &mut out,
-        );
+        let f = FeatureFrame::new(vec![[14.0, 14.0]], 4, 4, 4).unwrap();
+        assert_eq!(f.side, side);
+        let mut out = vec![0.0f32; f.per_point()];
+        f.histograms(&Gradients::of(&grey, side, 4), [10.0, 10.0], &mut out);
         for cell in out.chunks_exact(4) {
             assert!((cell[0] - cell[3]).abs() < 1e-6, "{cell:?}");
             assert_eq!((cell[1], cell[2]), (0.0, 0.0));
@@ -328,7 +333,7 @@ mod tests {
         }
         // Features depend on the image: a weight moves the points with them.
         let refiner = Refiner::new(mean, refinement(n, 0.01)).unwrap();
-        let f = refiner.features(&frame, &big).unwrap();
+        let f = refiner.frame().features(&frame, &big).unwrap();
         assert!(f.values.iter().any(|&v| v > 0.0));
         let moved = refiner.refine(&frame, &big).unwrap();
         assert!(moved
