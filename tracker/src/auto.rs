@@ -64,6 +64,11 @@ pub struct AutoParams {
     /// unsure (confidence 0.5 × presence; 0 at twice as far): jets and fit that far
     /// apart mean one of them is well off, and the fit is not always the right one.
     pub unsure_beyond: f64,
+    /// After the jets drifted (a correction by more than `drift`), corrections stay
+    /// unsure (confidence < 0.5) until jets and fit have agreed this many times:
+    /// jets and fit that keep disagreeing mean the face is hard for both, and the
+    /// fit that corrects them is then itself often off.
+    pub sure_after_agreements: u32,
     /// Where a verification's fit starts.
     pub verify_from: VerifyFrom,
     /// Face-mesh passes of a verification (each re-crops from the last).
@@ -122,6 +127,11 @@ impl Default for AutoParams {
             // off frames and let 1 of hamilton's 28 sure frames be off; 0.01: 9 of
             // 10 and 0 of 28, at 7.6% → 10.0% of the good frames called unsure).
             unsure_beyond: 0.01,
+            // 2: flags 35 of 35 off frames of the people clips (33 before) and
+            // leaves none of the sure ones off (hamilton's 2 of 24 before), at 9.4%
+            // -> 10.7% of the good frames called unsure; 1 leaves hamilton's 2
+            // (a replay of the people bench's tracks, `tracker bench --only people`).
+            sure_after_agreements: 2,
             verify_from: VerifyFrom::LastFit,
             verify_passes: 2,
             drift: 0.06,
@@ -222,6 +232,9 @@ pub struct AutoTracker {
     since_verify: u64,
     /// Frames between verifications now (see `AutoParams::verify_every`).
     interval: u64,
+    /// Verifications where jets and fit agreed since the jets last drifted
+    /// (see `AutoParams::sure_after_agreements`).
+    agreed_since_drift: u32,
     frames_with_face: u64,
     eyes: (usize, usize),
     /// Points to start from on the next frame (`init`).
@@ -288,6 +301,7 @@ impl AutoTracker {
             frame_index: 0,
             since_verify: 0,
             interval: 1,
+            agreed_since_drift: u32::MAX,
             frames_with_face: 0,
             eyes,
             pending_init: None,
@@ -434,6 +448,7 @@ impl AutoTracker {
             let _ = t.init(&points);
             self.since_verify = 0;
             self.interval = 1;
+            self.agreed_since_drift = u32::MAX;
         }
         self.answer(r, Mode::Fitted)
     }
@@ -514,6 +529,7 @@ impl AutoTracker {
         r.times.fit_ms += fit_ms;
         self.interval = (self.interval * 2).min(self.auto.verify_every);
         if !disagree {
+            self.agreed_since_drift = self.agreed_since_drift.saturating_add(1);
             // The fit agrees: a sure answer, whatever the jets' own level says.
             r.confidence = r.confidence.max(fit.mesh.presence);
             self.blend_towards_fit(&mut r, &points);
@@ -527,6 +543,19 @@ impl AutoTracker {
             jets_confidence,
             checked,
             ..self.answer(r, Mode::Tracked)
+        }
+    }
+
+    /// How sure a correction by the fit (of face presence `presence`, `d` from the
+    /// jets) is: less the more the two disagree, and unsure while the jets are on
+    /// probation after a drift (`sure_after_agreements`).
+    fn correction_confidence(&self, presence: f32, d: f64) -> f32 {
+        let excess = (d - self.auto.relocate).max(0.0) / self.auto.unsure_beyond.max(1e-9);
+        let c = presence * (1.0 - 0.5 * excess as f32).clamp(0.0, 1.0);
+        if self.agreed_since_drift < self.auto.sure_after_agreements {
+            c.min(0.45)
+        } else {
+            c
         }
     }
 
@@ -611,8 +640,10 @@ impl AutoTracker {
         };
         let mut f = self.fit_result(fit, points);
         // Jets and fit disagree: how sure the answer is says so.
-        let excess = (d - self.auto.relocate).max(0.0) / self.auto.unsure_beyond.max(1e-9);
-        f.confidence = fit.mesh.presence * (1.0 - 0.5 * excess as f32).clamp(0.0, 1.0);
+        f.confidence = self.correction_confidence(fit.mesh.presence, d);
+        if drifted {
+            self.agreed_since_drift = 0;
+        }
         f.times = r.times;
         f.times.fit_ms += fit_ms;
         f.evaluations = r.evaluations;
@@ -941,4 +972,43 @@ fn moved_roi(roi: &Roi, from: &[[f64; 2]], to: &[[f64; 2]]) -> Option<Roi> {
         angle: roi.angle + s.rotation(),
     };
     (out.size.is_finite() && out.size > 4.0 && c[0].is_finite() && c[1].is_finite()).then_some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn front_end() -> AutoTracker {
+        let finder =
+            crate::assets::face_finder(None).expect("the fit's files ship in assets/default");
+        AutoTracker::new(
+            finder,
+            Scheme::ibug68(),
+            None,
+            TrackerParams::default(),
+            GaborParams::default(),
+            None,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn corrections_after_a_drift_stay_unsure_until_jets_and_fit_agree_again() {
+        let mut a = front_end();
+        let small = a.auto.relocate + 0.2 * a.auto.unsure_beyond;
+        let large = a.auto.relocate + 2.0 * a.auto.unsure_beyond;
+        // Never drifted: a small correction is sure, a large one is not.
+        assert!(a.correction_confidence(1.0, small) >= 0.5);
+        assert!(a.correction_confidence(1.0, large) < 0.5);
+        // Right after a drift, and after one agreement, even a small one is unsure…
+        a.agreed_since_drift = 0;
+        assert!(a.correction_confidence(1.0, small) < 0.5);
+        a.agreed_since_drift = a.auto.sure_after_agreements - 1;
+        assert!(a.correction_confidence(1.0, small) < 0.5);
+        // …and sure again once they have agreed `sure_after_agreements` times.
+        a.agreed_since_drift = a.auto.sure_after_agreements;
+        assert!(a.correction_confidence(1.0, small) >= 0.5);
+        // A frame with little face presence is unsure whatever the history.
+        assert!(a.correction_confidence(0.3, small) < 0.5);
+    }
 }
