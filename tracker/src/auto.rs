@@ -77,9 +77,12 @@ pub struct AutoParams {
     /// eye-corner distance) means the jets drifted: they are re-placed at the fit.
     pub drift: f64,
     /// Weight of a verification in the running offset between where the jets put
-    /// each point and where the fit does (face-normalised frame); every jets frame
-    /// is corrected by it. 0: off. The enrolled points carry one frame's fit error;
-    /// the fit's mean over many frames carries less.
+    /// each point and where the fit does (face-normalised frame), learnt where the
+    /// two agree (within `relocate`); the answer of every jets frame the fit does
+    /// not check is corrected by it. 0: off. The enrolled points carry a few
+    /// frames' fit error; the fit's mean over many frames carries less. Only the
+    /// answer moves: the jets, and every check of them, stay their own, so the
+    /// honesty is the jets' own.
     pub offset_rate: f64,
     /// Where the fit verified the jets and agrees with them, the frame's points move
     /// this far from the jets' towards the fit's (0: the jets', 1: the fit's); the
@@ -135,7 +138,11 @@ impl Default for AutoParams {
             verify_from: VerifyFrom::LastFit,
             verify_passes: 2,
             drift: 0.06,
-            offset_rate: 0.0,
+            // One rate run (0.1; 0.3 did worse before the refinement), `tracker
+            // bench --only people`: franck's late mean 0.0285 -> 0.0247, andrew's
+            // 0.0376 -> 0.0350, the 19 people clips' mean 0.0289 -> 0.0288 (worse on
+            // 7 of them, by at most 0.0012), honesty unchanged by construction.
+            offset_rate: 0.1,
             answer_with_fit: 1.0,
             learn: true,
             trust_jets: false,
@@ -316,6 +323,7 @@ impl AutoTracker {
             auto.auto.drift = 0.08;
             auto.auto.trust_jets = true;
             auto.auto.answer_with_fit = 0.0;
+            auto.auto.offset_rate = 0.0;
             auto.tracker = Some(auto.make_tracker(reference)?);
         }
         Ok(auto)
@@ -462,17 +470,22 @@ impl AutoTracker {
         let tracker = self.tracker.as_mut().expect("jets_on");
         let mut r = tracker.track_view(*frame);
         let jets_confidence = Some(r.confidence);
-        // Where the jets' features are (their own state) and where the person's
-        // points are (corrected by the running offset to the fit).
         let raw = r.points.clone();
-        let inv = r.pose.inverse();
-        for (p, o) in r.points.iter_mut().zip(&self.offsets) {
-            let q = r.pose.apply(*p);
-            *p = inv.apply([q[0] + o[0], q[1] + o[1]]);
-        }
         self.since_verify += 1;
         let due = self.since_verify >= self.interval;
         if r.success && r.confidence >= self.auto.verify_below && !due {
+            // The answer: where the person's points are, the jets' corrected by
+            // the running offset to the fit (every decision below is the jets' own).
+            if self.auto.offset_rate > 0.0 {
+                let inv = r.pose.inverse();
+                for (p, o) in r.points.iter_mut().zip(&self.offsets) {
+                    let q = r.pose.apply(*p);
+                    *p = inv.apply([q[0] + o[0], q[1] + o[1]]);
+                }
+                // e and the pose of the points answered, as on the fit's frames:
+                // otherwise e would step by the offset at every check.
+                self.e_and_pose_from_points(&mut r);
+            }
             if self.interval < self.auto.trusted_interval {
                 // On probation since the last correction: not sure yet.
                 r.confidence = r.confidence.min(0.45);
@@ -512,7 +525,7 @@ impl AutoTracker {
         };
         let d = crate::metrics::nme(&r.points, &points, &(0..n).collect::<Vec<_>>(), self.eyes);
         self.last_fit = Some((fit.clone(), points.clone()));
-        if r.success && d <= self.auto.drift && self.auto.offset_rate > 0.0 {
+        if r.success && d <= self.auto.relocate && self.auto.offset_rate > 0.0 {
             self.follow_offsets(&r.pose, &points, &raw);
         }
         let jets_sure = r.success && r.confidence >= 0.5;
@@ -609,29 +622,13 @@ impl AutoTracker {
         d: f64,
         fit_ms: f64,
     ) -> AutoResult {
-        let n = self.scheme.len();
         let jets_confidence = Some(r.confidence);
         let tracker = self.tracker.as_mut().expect("jets_on");
         // The jets drifted (or lost the face): the fit is this frame's answer,
         // and the jets go on from it (keeping what they adapted), their
         // features placed where the offset says they lie. A large
         // disagreement puts them on probation: verified every frame again.
-        let target: Vec<[f64; 2]> =
-            match align_weighted(points, &tracker.reference().shape, &vec![1.0; n]) {
-                Ok(pose) => {
-                    let inv = pose.inverse();
-                    points
-                        .iter()
-                        .zip(&self.offsets)
-                        .map(|(p, o)| {
-                            let q = pose.apply(*p);
-                            inv.apply([q[0] - o[0], q[1] - o[1]])
-                        })
-                        .collect()
-                }
-                Err(_) => points.to_vec(),
-            };
-        let _ = tracker.relocate(&target);
+        let _ = tracker.relocate(points);
         let drifted = !r.success || d.is_nan() || d > self.auto.drift;
         self.interval = if drifted {
             1

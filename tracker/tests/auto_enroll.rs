@@ -67,9 +67,16 @@ struct Run {
     modes: Vec<Mode>,
     errors: Vec<f64>,
     tracker: AutoTracker,
+    /// Per frame: (verified, corrected, confidence) and the answered points.
+    decisions: Vec<(bool, bool, f32)>,
+    points: Vec<Vec<[f64; 2]>>,
 }
 
 fn run(person: &Person, frames: usize) -> Run {
+    run_with(person, frames, |_| {})
+}
+
+fn run_with(person: &Person, frames: usize, set: impl Fn(&mut AutoTracker)) -> Run {
     let scheme = Scheme::ibug68();
     let finder =
         mimic_tracker::assets::face_finder(None).expect("the fit's files ship in assets/default");
@@ -82,9 +89,10 @@ fn run(person: &Person, frames: usize) -> Run {
         None,
     )
     .unwrap();
+    set(&mut tracker);
     let eyes = eye_corners(&scheme).unwrap();
     let inner: Vec<usize> = (17..68).collect();
-    let (mut modes, mut errors) = (vec![], vec![]);
+    let (mut modes, mut errors, mut decisions, mut points) = (vec![], vec![], vec![], vec![]);
     for k in 0..frames {
         let truth = shape(person, &pose_at(k));
         let f = render_face(&truth, 320, 240, person.seed);
@@ -94,6 +102,8 @@ fn run(person: &Person, frames: usize) -> Run {
             data: &f.rgb,
         });
         modes.push(r.mode);
+        decisions.push((r.verified, r.corrected, r.frame.confidence));
+        points.push(r.frame.points.clone());
         errors.push(if r.frame.success {
             nme(&r.frame.points, &truth, &inner, eyes)
         } else {
@@ -104,6 +114,8 @@ fn run(person: &Person, frames: usize) -> Run {
         modes,
         errors,
         tracker,
+        decisions,
+        points,
     }
 }
 
@@ -209,4 +221,38 @@ fn no_face_is_reported_lost_not_found() {
         assert!(!r.frame.success && r.frame.confidence < 0.5);
     }
     assert!(tracker.views().is_empty());
+}
+
+#[test]
+fn the_offset_to_the_fit_moves_only_the_answer_of_unchecked_frames() {
+    let a = Person {
+        seed: 3,
+        width: 1.0,
+        length: 1.0,
+    };
+    let off = run_with(&a, 60, |t| t.auto.offset_rate = 0.0);
+    let on = run_with(&a, 60, |t| t.auto.offset_rate = 0.5);
+    // Every decision is the jets' own: the same modes, checks, corrections and
+    // confidences with and without the offset.
+    assert_eq!(off.modes, on.modes);
+    assert_eq!(off.decisions, on.decisions);
+    // The frames the fit checked answer the same; the unchecked jets frames move.
+    let mut moved = 0;
+    for k in 0..60 {
+        let d = off.points[k]
+            .iter()
+            .zip(&on.points[k])
+            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+            .fold(0.0, f64::max);
+        let checked = off.decisions[k].0 || off.modes[k] != Mode::Tracked;
+        if checked {
+            assert!(
+                d < 1e-9,
+                "frame {k}: checked by the fit, yet moved {d:.3} px"
+            );
+        } else if d > 1e-3 {
+            moved += 1;
+        }
+    }
+    assert!(moved > 0, "the offset moved no unchecked frame's answer");
 }
