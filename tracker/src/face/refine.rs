@@ -27,6 +27,9 @@ pub const DEFAULT_BINS: usize = 9;
 const EPS: f64 = 1e-6;
 /// L2-Hys: histogram values are clipped here after the first normalisation.
 const CLIP: f64 = 0.2;
+/// A patch whose mean gradient magnitude is below this (grey levels 0–255 per
+/// pixel) is blank: far under any texture a camera sees, far over rounding.
+const BLANK: f32 = 1e-3;
 
 /// What a refinement looks at for one face: its features and the frame.
 #[derive(Clone, Debug)]
@@ -37,6 +40,10 @@ pub struct Features {
     pub points: Vec<[f64; 2]>,
     /// Canonical → frame pixels.
     pub to_frame: Similarity,
+    /// Per point: whether its patch holds any gradient. A patch without any (a
+    /// flat cover over the face, a clipped highlight) says nothing of where the
+    /// point is, and the correction does not read it.
+    pub textured: Vec<bool>,
 }
 
 /// Where and how the features are taken: the canonical frame (the training
@@ -107,20 +114,24 @@ impl FeatureFrame {
         let per = self.per_point();
         let grads = Gradients::of(&grey, side, self.bins);
         let mut values = vec![0.0f32; per * points.len()];
-        for (p, out) in canon.iter().zip(values.chunks_exact_mut(per)) {
-            self.histograms(&grads, *p, out);
-        }
+        let textured = canon
+            .iter()
+            .zip(values.chunks_exact_mut(per))
+            .map(|(p, out)| self.histograms(&grads, *p, out))
+            .collect();
         Some(Features {
             values,
             points: canon,
             to_frame,
+            textured,
         })
     }
 
     /// One point's cells of orientation histograms, L2-Hys normalised, into
     /// `out`. The patch (side 2·patch) sits at the rounded point, kept one pixel
     /// inside the canvas so that every central difference is inside too.
-    fn histograms(&self, g: &Gradients, p: [f64; 2], out: &mut [f32]) {
+    /// Whether the patch holds any gradient (else, blank, `out` is all zeros).
+    fn histograms(&self, g: &Gradients, p: [f64; 2], out: &mut [f32]) -> bool {
         let (side, half) = (self.side, self.patch as isize);
         let lo = half + 1;
         let hi = side as isize - half - 1;
@@ -145,6 +156,12 @@ impl FeatureFrame {
                 h[cell * bins + b1] += mag * g.frac[i];
             }
         }
+        // Blank up to rounding (a flat cover, warped, differs by ~1e-5 pixel to pixel).
+        let total: f32 = h.iter().sum();
+        if total < BLANK * (4 * self.patch * self.patch) as f32 {
+            out.fill(0.0);
+            return false;
+        }
         let norm = |h: &[f32]| (h.iter().map(|&v| v as f64 * v as f64).sum::<f64>() + EPS).sqrt();
         let n = norm(&h);
         for v in h.iter_mut() {
@@ -154,6 +171,7 @@ impl FeatureFrame {
         for (o, v) in out.iter_mut().zip(&h) {
             *o = (*v as f64 / n) as f32;
         }
+        true
     }
 }
 
@@ -199,25 +217,34 @@ impl Refiner {
     pub fn refine(&self, frame: &FrameView, points: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
         let f = self.frame.features(frame, points)?;
         let cols = self.bias.len();
+        let per = self.frame.per_point();
         let mut acc = vec![0.0f32; cols];
-        for ((&v, &m), row) in f
-            .values
-            .iter()
-            .zip(&self.feature_mean)
-            .zip(self.weights.chunks_exact(cols))
-        {
-            let d = (v as f64 - m) as f32;
-            for (o, &w) in acc.iter_mut().zip(row) {
-                *o += d * w;
+        for (k, _) in f.textured.iter().enumerate().filter(|(_, t)| **t) {
+            let block = k * per..(k + 1) * per;
+            for ((&v, &m), row) in f.values[block.clone()]
+                .iter()
+                .zip(&self.feature_mean[block.clone()])
+                .zip(self.weights[block.start * cols..block.end * cols].chunks_exact(cols))
+            {
+                let d = (v as f64 - m) as f32;
+                for (o, &w) in acc.iter_mut().zip(row) {
+                    *o += d * w;
+                }
             }
         }
+        // A blank point keeps the map's place: nothing in the image says where it is.
         Some(
             f.points
                 .iter()
+                .zip(&f.textured)
                 .zip(acc.chunks_exact(2).zip(self.bias.chunks_exact(2)))
-                .map(|(p, (a, b))| {
-                    f.to_frame
-                        .apply([p[0] + b[0] + a[0] as f64, p[1] + b[1] + a[1] as f64])
+                .map(|((p, &seen), (a, b))| {
+                    if seen {
+                        f.to_frame
+                            .apply([p[0] + b[0] + a[0] as f64, p[1] + b[1] + a[1] as f64])
+                    } else {
+                        f.to_frame.apply(*p)
+                    }
                 })
                 .collect(),
         )
@@ -305,7 +332,7 @@ mod tests {
         let f = FeatureFrame::new(vec![[14.0, 14.0]], 4, 4, 4).unwrap();
         assert_eq!(f.side, side);
         let mut out = vec![0.0f32; f.per_point()];
-        f.histograms(&Gradients::of(&grey, side, 4), [10.0, 10.0], &mut out);
+        assert!(f.histograms(&Gradients::of(&grey, side, 4), [10.0, 10.0], &mut out));
         for cell in out.chunks_exact(4) {
             assert!((cell[0] - cell[3]).abs() < 1e-6, "{cell:?}");
             assert_eq!((cell[1], cell[2]), (0.0, 0.0));
@@ -341,5 +368,41 @@ mod tests {
             .zip(&out)
             .any(|(a, b)| (a[0] - b[0]).abs() > 1e-6));
         assert!(refiner.refine(&frame, &big[..5]).is_none());
+    }
+
+    #[test]
+    fn a_blank_patch_is_not_read_and_its_point_keeps_the_maps_place() {
+        // A flat image (a cover over the whole face): every patch is blank, so
+        // the points keep the map's place, weights, mean and bias whatever.
+        let n = 6;
+        let mean = square(n);
+        // (A mean other than 0: blank features read as such would move the points.)
+        let mut r = refinement(n, 0.01);
+        r.feature_mean.iter_mut().for_each(|m| *m = 0.1);
+        let refiner = Refiner::new(mean.clone(), r).unwrap();
+        let flat = GrayImage::from_fn(120, 120, |_, _| 90.0);
+        let frame = FrameView::Gray(&flat);
+        let f = refiner.frame().features(&frame, &mean).unwrap();
+        assert!(f.textured.iter().all(|t| !t));
+        assert!(f.values.iter().all(|&v| v == 0.0));
+        let out = refiner.refine(&frame, &mean).unwrap();
+        for (a, b) in mean.iter().zip(&out) {
+            assert!((b[0] - a[0]).abs() < 1e-9 && (b[1] - a[1]).abs() < 1e-9);
+        }
+        // The same weights on a textured image move the points.
+        let img = GrayImage::from_fn(120, 120, |x, y| ((x * 7 + y * 3) % 50) as f32);
+        let frame = FrameView::Gray(&img);
+        assert!(refiner
+            .frame()
+            .features(&frame, &mean)
+            .unwrap()
+            .textured
+            .iter()
+            .all(|t| *t));
+        let moved = refiner.refine(&frame, &mean).unwrap();
+        assert!(mean
+            .iter()
+            .zip(&moved)
+            .any(|(a, b)| (b[0] - a[0] - 1.0).abs() > 1e-6));
     }
 }
