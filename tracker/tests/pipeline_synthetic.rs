@@ -3,7 +3,7 @@
 use mimic_formats::Scheme;
 use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
-use mimic_tracker::pipeline::{enroll_jets, Reference, Tracker, TrackerParams};
+use mimic_tracker::pipeline::{enroll_jets, FrameView, Reference, Tracker, TrackerParams};
 use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
 
 fn gray(f: &mimic_tracker::source::Frame) -> GrayImage {
@@ -174,4 +174,68 @@ fn the_model_is_recentred_except_when_sparse_or_asked_not_to() {
     p.subset = None;
     p.recentre_model = false;
     assert!(!p.recentres());
+}
+
+/// A plain frame (the face gone, a wall of one colour) holds no signal at all: the
+/// search can maximise rounding noise's similarity to the person's jets up to ~0.5,
+/// which passed for a face and held the track there after the face came back.
+#[test]
+fn a_plain_frame_is_lost_every_time_and_the_face_is_found_after_it() {
+    let model_path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz");
+    let file = mimic_formats::ExpressionModel::read(&model_path, None).unwrap();
+    let model = mimic_tracker::convert::expression_model(&file).unwrap();
+    let (w, h) = (320u32, 256u32);
+    let pose = |k: usize| FacePose {
+        center: [160.0 + 3.0 * (k as f64 * 0.3).sin(), 128.0],
+        eye_distance: 70.0,
+        mouth_open: 0.02,
+        ..FacePose::default()
+    };
+    let s0 = face_shape(&pose(0));
+    let f0 = render_face(&s0, w, h, 7);
+    let pts = paper38(&s0);
+    let params = TrackerParams::default();
+    let gabor = GaborParams::default();
+    let (jets, _) = enroll_jets(&gray(&f0), &pts, &params, &gabor).unwrap();
+    let reference = Reference::new(&[(jets, pts.clone())], &params).unwrap();
+    let mut tracker = Tracker::new(reference, Some(model), params, gabor).unwrap();
+    tracker.init(&pts).unwrap();
+    let rgb = |f: &mimic_tracker::source::Frame| f.rgb.clone();
+    fn view(data: &[u8]) -> FrameView<'_> {
+        FrameView::Rgb {
+            width: 320,
+            height: 256,
+            data,
+        }
+    }
+    for k in 0..10 {
+        let f = render_face(&face_shape(&pose(k)), w, h, 7);
+        assert!(tracker.track_view(view(&rgb(&f))).success, "frame {k} lost");
+    }
+    let plain: Vec<u8> = (0..w * h).flat_map(|_| [40u8, 60, 200]).collect();
+    for k in 0..30 {
+        let r = tracker.track_view(view(&plain));
+        // Not even a weak match: the jets there are rounding noise.
+        assert!(
+            !(r.median_similarity > 0.05),
+            "plain frame {k}: median similarity {} to the person's jets",
+            r.median_similarity
+        );
+        assert!(
+            !r.success,
+            "plain frame {k}: reported found (confidence {}, median similarity {})",
+            r.confidence, r.median_similarity
+        );
+    }
+    let s68 = face_shape(&pose(0));
+    let frame = rgb(&render_face(&s68, w, h, 7));
+    let back = (0..10).position(|_| {
+        let r = tracker.track_view(view(&frame));
+        r.success && nme(&r.points, &paper38(&s68)) < 0.08
+    });
+    assert!(
+        matches!(back, Some(k) if k < 5),
+        "found again after {back:?} frames"
+    );
 }

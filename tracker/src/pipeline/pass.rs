@@ -14,6 +14,11 @@ use crate::jet::estimate_displacement;
 use crate::jet::{Jet, NormJet};
 use crate::search::{saccadic_search_with, Bounds, RetinotopicGrid, SearchScratch};
 
+/// A point's jet below this share of its enrolled jet's magnitude carries no
+/// signal: on franck the weakest point of a frame has 2–8% of it, a blank frame
+/// 1e-9 (rounding).
+const NO_SIGNAL: f32 = 1e-3;
+
 impl Tracker {
     /// One pass over the frame from the last track: the stages in the paper's order.
     pub(super) fn track_pass(&mut self, frame: &FrameView, result: &mut FrameResult) {
@@ -147,6 +152,19 @@ impl Tracker {
     /// Per-point confidence from the similarity, relative to this face's level.
     fn point_confidences(&mut self) {
         let n = self.reference.len();
+        // A jet with next to no energy where the point was found (a flat frame, a
+        // flat cover over the face) is rounding noise, and the search maximised
+        // its similarity to the person's: up to 0.5 on a blank frame, enough to
+        // pass for a face. It matches nothing.
+        for i in 0..n {
+            let p = self.searched[i];
+            let j = self.field.lanes_at(p[0] as f32, p[1] as f32);
+            let energy: f32 = j.v.iter().flatten().map(|v| v * v).sum();
+            let enrolled = self.reference.raw[i][0].norm();
+            if !(energy.sqrt() >= NO_SIGNAL * enrolled) {
+                self.similarity[i] = 0.0;
+            }
+        }
         // Confidence relative to the level this face matches at (see TrackerParams).
         // The first frame after a start sets the level itself: another person's
         // jets match at a lower level than the enrolled frame's, without being lost.
