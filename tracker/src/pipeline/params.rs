@@ -81,7 +81,11 @@ pub struct TrackerParams {
     /// detections near the last size run in between).
     pub full_detect_every: u64,
     /// Median jet similarity (eq. 5) a detected face needs, tracked, to count as
-    /// found (a plain frame's edges matched at 0.31 on franck; his face at ≥ 0.6).
+    /// found. On franck (`tracker bench --only robustness`, the face hidden for a
+    /// second): his face matches at ≥ 0.6 (0.84 once found); a plain frame at 0.31,
+    /// and now 0 (jets without energy match nothing); a wrong place the detector
+    /// took when his face came back at 0.51, which 0.4 let in and held for good:
+    /// 0.55 rejects it and he is found again after 5 frames.
     pub detect_min_similarity: f32,
 }
 
@@ -123,7 +127,7 @@ impl Default for TrackerParams {
             detect_above: 0.72,
             full_detect_every: 10,
             detect_candidates: 3,
-            detect_min_similarity: 0.4,
+            detect_min_similarity: 0.55,
         }
     }
 }
