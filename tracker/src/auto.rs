@@ -130,16 +130,16 @@ impl Default for AutoParams {
             // off frames and let 1 of hamilton's 28 sure frames be off; 0.01: 9 of
             // 10 and 0 of 28, at 7.6% → 10.0% of the good frames called unsure).
             unsure_beyond: 0.01,
-            // 2: flags 35 of 35 off frames of the people clips (33 before) and
-            // leaves none of the sure ones off (hamilton's 2 of 24 before), at 9.4%
-            // -> 10.7% of the good frames called unsure; 1 leaves hamilton's 2
-            // (a replay of the people bench's tracks, `tracker bench --only people`).
+            // 2 (`mimic-bench --only people`, the same tracks): off frames flagged
+            // 33 -> 35 of 36, hamilton's sure frames off 2 of 24 -> 0, at 9.5% ->
+            // 11.3% of the good frames called unsure; 1 leaves hamilton's 2 (a
+            // replay of the bench's tracks).
             sure_after_agreements: 2,
             verify_from: VerifyFrom::LastFit,
             verify_passes: 2,
             drift: 0.06,
-            // One rate run (0.1; 0.3 did worse before the refinement), `tracker
-            // bench --only people`: franck's late mean 0.0285 -> 0.0247, andrew's
+            // One rate run (0.1; 0.3 did worse before the refinement), `mimic-bench
+            // --only people`: franck's late mean 0.0285 -> 0.0247, andrew's
             // 0.0376 -> 0.0350, the 19 people clips' mean 0.0289 -> 0.0288 (worse on
             // 7 of them, by at most 0.0012), honesty unchanged by construction.
             offset_rate: 0.1,
