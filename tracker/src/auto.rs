@@ -140,8 +140,9 @@ impl Default for AutoParams {
             drift: 0.06,
             // One rate run (0.1; 0.3 did worse before the refinement), `mimic-bench
             // --only people`: franck's late mean 0.0285 -> 0.0247, andrew's
-            // 0.0376 -> 0.0350, the 19 people clips' mean 0.0289 -> 0.0288 (worse on
-            // 7 of them, by at most 0.0012), honesty unchanged by construction.
+            // 0.0376 -> 0.0350, the 19 people clips' mean 0.0289 -> 0.0288 (late
+            // means higher on 9 of 20 clips, by at most 0.0016), honesty unchanged
+            // by construction.
             offset_rate: 0.1,
             answer_with_fit: 1.0,
             learn: true,
