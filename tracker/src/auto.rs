@@ -735,8 +735,8 @@ impl AutoTracker {
     /// The image → region pose of a shape (the same frame the jets' poses are in).
     fn pose_of(&self, points: &[[f64; 2]]) -> Similarity {
         let w = vec![1.0; points.len()];
-        let reference = match &self.tracker {
-            Some(t) => t.reference().shape.clone(),
+        let reference: std::borrow::Cow<[[f64; 2]]> = match &self.tracker {
+            Some(t) => (&t.reference().shape[..]).into(),
             None => {
                 // Not enrolled: the model's mean (or the shape itself) placed as an
                 // enrollment would be.
@@ -745,7 +745,7 @@ impl AutoTracker {
                     .as_ref()
                     .map_or_else(|| points.to_vec(), |m| m.mean().to_vec());
                 match canonical_pose(&shape, &self.params) {
-                    Ok(p) => p.apply_all(&shape),
+                    Ok(p) => p.apply_all(&shape).into(),
                     Err(_) => return Similarity::IDENTITY,
                 }
             }

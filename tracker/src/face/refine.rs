@@ -236,14 +236,15 @@ impl Refiner {
         Some(
             f.points
                 .iter()
+                .zip(points)
                 .zip(&f.textured)
                 .zip(acc.chunks_exact(2).zip(self.bias.chunks_exact(2)))
-                .map(|((p, &seen), (a, b))| {
+                .map(|(((p, &mapped), &seen), (a, b))| {
                     if seen {
                         f.to_frame
                             .apply([p[0] + b[0] + a[0] as f64, p[1] + b[1] + a[1] as f64])
                     } else {
-                        f.to_frame.apply(*p)
+                        mapped
                     }
                 })
                 .collect(),

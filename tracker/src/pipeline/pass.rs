@@ -152,19 +152,6 @@ impl Tracker {
     /// Per-point confidence from the similarity, relative to this face's level.
     fn point_confidences(&mut self) {
         let n = self.reference.len();
-        // A jet with next to no energy where the point was found (a flat frame, a
-        // flat cover over the face) is rounding noise, and the search maximised
-        // its similarity to the person's: up to 0.5 on a blank frame, enough to
-        // pass for a face. It matches nothing.
-        for i in 0..n {
-            let p = self.searched[i];
-            let j = self.field.lanes_at(p[0] as f32, p[1] as f32);
-            let energy: f32 = j.v.iter().flatten().map(|v| v * v).sum();
-            let enrolled = self.reference.raw[i][0].norm();
-            if !(energy.sqrt() >= NO_SIGNAL * enrolled) {
-                self.similarity[i] = 0.0;
-            }
-        }
         // Confidence relative to the level this face matches at (see TrackerParams).
         // The first frame after a start sets the level itself: another person's
         // jets match at a lower level than the enrolled frame's, without being lost.
@@ -443,10 +430,16 @@ impl PointSearch<'_> {
         // Confidence comes from the enrolled jets alone: the adapting jet helps
         // the search find the point, but if it drifted with the point, the
         // enrolled similarity says so (and a re-check can recover the face).
+        // A jet with next to no energy there (a plain frame, a flat cover over the
+        // face) is rounding noise, whose similarity the search maximised: up to 0.5
+        // on a blank frame, enough to pass for a face. It matches nothing.
         let enrolled = if s.is_finite() {
-            reference
-                .similarity(i, &field.jet_at(p[0] as f32, p[1] as f32).normalized())
-                .0
+            let observed = field.jet_at(p[0] as f32, p[1] as f32);
+            if observed.norm() >= NO_SIGNAL * reference.raw[i][0].norm() {
+                reference.similarity(i, &observed.normalized()).0
+            } else {
+                0.0
+            }
         } else {
             0.0
         };
