@@ -595,6 +595,29 @@ pub trait ColourSource {
     fn dims(&self) -> (usize, usize);
     /// The pixel at `(x, y)`, both in range.
     fn pixel(&self, x: usize, y: usize) -> [f32; 3];
+    /// Adds `weight` × [`sample_colour`] at `(x0 + i·dx, y0 + i·dy)` to `acc[i]`, for
+    /// every `i`: a line of samples (the mouth's sampling grid is made of them).
+    fn accumulate_line(&self, start: [f32; 2], step: [f32; 2], weight: f32, acc: &mut [[f32; 3]]) {
+        accumulate_line_scalar(self, start, step, weight, acc, 0);
+    }
+}
+
+/// [`ColourSource::accumulate_line`] from sample `from` on, one sample at a time.
+fn accumulate_line_scalar<S: ColourSource + ?Sized>(
+    img: &S,
+    start: [f32; 2],
+    step: [f32; 2],
+    weight: f32,
+    acc: &mut [[f32; 3]],
+    from: usize,
+) {
+    for (i, a) in acc.iter_mut().enumerate().skip(from) {
+        let t = i as f32;
+        let p = sample_colour(img, start[0] + t * step[0], start[1] + t * step[1]);
+        for k in 0..3 {
+            a[k] += weight * p[k];
+        }
+    }
 }
 
 /// [`ColourSource`] for a packed RGB image type with `width`, `height` and
@@ -642,7 +665,115 @@ impl<'a> Rgb8<'a> {
     }
 }
 
-packed_rgb_source!(Rgb8<'_>);
+impl ColourSource for Rgb8<'_> {
+    #[inline]
+    fn dims(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+    #[inline]
+    fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
+        let i = 3 * (y * self.width + x);
+        [
+            self.data[i].into(),
+            self.data[i + 1].into(),
+            self.data[i + 2].into(),
+        ]
+    }
+    fn accumulate_line(&self, start: [f32; 2], step: [f32; 2], weight: f32, acc: &mut [[f32; 3]]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let (w, h) = (self.width, self.height);
+            if w >= 3 && h >= 2 && 3 * w * h < (i32::MAX as usize) / 2 && crate::cpu::has_avx2_fma()
+            {
+                // SAFETY: avx2 and fma are present (checked above); the function reads
+                // only inside `data` (see its bounds).
+                let done = unsafe { accumulate_rgb8_line_avx2(self, start, step, weight, acc) };
+                accumulate_line_scalar(self, start, step, weight, acc, done);
+                return;
+            }
+        }
+        accumulate_line_scalar(self, start, step, weight, acc, 0);
+    }
+}
+
+/// [`ColourSource::accumulate_line`] on 8-bit RGB, eight samples at a time with
+/// 32-bit gathers of the four taps' bytes (as [`warp_rgb8_row_avx2`]), while a block's
+/// first and last samples are interior (`0 ≤ x < W − 2`, `0 ≤ y < H − 1`; the
+/// positions are affine, so then all eight are). Returns how many leading samples it
+/// did; the caller does the rest. The same arithmetic as [`sample_colour`] up to FMA
+/// rounding.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn accumulate_rgb8_line_avx2(
+    img: &Rgb8<'_>,
+    start: [f32; 2],
+    step: [f32; 2],
+    weight: f32,
+    acc: &mut [[f32; 3]],
+) -> usize {
+    use std::arch::x86_64::*;
+    let (w, h) = (img.width, img.height);
+    let xlim = (w - 2) as f32 - 0.01;
+    let ylim = (h - 1) as f32 - 0.01;
+    let inside = |i: usize| {
+        let t = i as f32;
+        let (x, y) = (start[0] + t * step[0], start[1] + t * step[1]);
+        x >= 0.01 && y >= 0.01 && x < xlim && y < ylim
+    };
+    let base = img.data.as_ptr() as *const i32;
+    let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let three = _mm256_set1_epi32(3);
+    let vstride = _mm256_set1_epi32((3 * w) as i32);
+    let mask = _mm256_set1_epi32(0xff);
+    let vw = _mm256_set1_ps(weight);
+    let channel = |g: __m256i, k: i32| -> __m256 {
+        let shifted = match k {
+            0 => g,
+            1 => _mm256_srli_epi32::<8>(g),
+            _ => _mm256_srli_epi32::<16>(g),
+        };
+        _mm256_cvtepi32_ps(_mm256_and_si256(shifted, mask))
+    };
+    let mut i = 0;
+    while i + 8 <= acc.len() && inside(i) && inside(i + 7) {
+        let t = _mm256_add_ps(_mm256_set1_ps(i as f32), lanes);
+        let x = _mm256_fmadd_ps(t, _mm256_set1_ps(step[0]), _mm256_set1_ps(start[0]));
+        let y = _mm256_fmadd_ps(t, _mm256_set1_ps(step[1]), _mm256_set1_ps(start[1]));
+        // Non-negative, so truncation is floor.
+        let xi = _mm256_cvttps_epi32(x);
+        let yi = _mm256_cvttps_epi32(y);
+        let fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(xi));
+        let fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(yi));
+        let i00 = _mm256_add_epi32(
+            _mm256_mullo_epi32(yi, vstride),
+            _mm256_mullo_epi32(xi, three),
+        );
+        let i01 = _mm256_add_epi32(i00, three);
+        let i10 = _mm256_add_epi32(i00, vstride);
+        let i11 = _mm256_add_epi32(i10, three);
+        let g00 = _mm256_i32gather_epi32::<1>(base, i00);
+        let g01 = _mm256_i32gather_epi32::<1>(base, i01);
+        let g10 = _mm256_i32gather_epi32::<1>(base, i10);
+        let g11 = _mm256_i32gather_epi32::<1>(base, i11);
+        let mut out = [[0.0f32; 8]; 3];
+        for (k, o) in out.iter_mut().enumerate() {
+            let k = k as i32;
+            let (a, b) = (channel(g00, k), channel(g01, k));
+            let (c, d) = (channel(g10, k), channel(g11, k));
+            let top = _mm256_fmadd_ps(fx, _mm256_sub_ps(b, a), a);
+            let bot = _mm256_fmadd_ps(fx, _mm256_sub_ps(d, c), c);
+            let v = _mm256_fmadd_ps(fy, _mm256_sub_ps(bot, top), top);
+            _mm256_storeu_ps(o.as_mut_ptr(), _mm256_mul_ps(vw, v));
+        }
+        for (l, a) in acc[i..i + 8].iter_mut().enumerate() {
+            for k in 0..3 {
+                a[k] += out[k][l];
+            }
+        }
+        i += 8;
+    }
+    i
+}
 
 /// Bilinear sample of any [`ColourSource`], per channel; outside the image the
 /// border is repeated (0 for an empty image).
@@ -694,6 +825,37 @@ pub fn sample_colour<S: ColourSource + ?Sized>(img: &S, x: f32, y: f32) -> [f32;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_line_of_rgb8_samples_matches_sample_colour_inside_and_across_the_border() {
+        let (w, h) = (37usize, 23usize);
+        let data: Vec<u8> = (0..3 * w * h).map(|i| ((i * 7919) % 251) as u8).collect();
+        let img = Rgb8::new(w, h, &data);
+        // Lines inside, leaving the frame on each side, and steep ones.
+        let lines = [
+            ([2.3f32, 3.7f32], [0.61f32, 0.17f32]),
+            ([30.2, 1.1], [0.9, 0.8]),
+            ([-3.0, 12.4], [1.3, -0.05]),
+            ([10.5, 21.6], [-0.2, 0.3]),
+            ([5.0, 0.0], [0.0, 0.5]),
+        ];
+        for (start, step) in lines {
+            let mut acc = vec![[1.0f32; 3]; 41];
+            img.accumulate_line(start, step, 0.25, &mut acc);
+            for (i, a) in acc.iter().enumerate() {
+                let t = i as f32;
+                let p = sample_colour(&img, start[0] + t * step[0], start[1] + t * step[1]);
+                for k in 0..3 {
+                    let want = 1.0 + 0.25 * p[k];
+                    assert!(
+                        (a[k] - want).abs() <= 1e-4 * want.abs().max(1.0),
+                        "line {start:?} + {i}·{step:?}, channel {k}: {} vs {want}",
+                        a[k]
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn sample_reproduces_pixels_and_interpolates_linear_ramps() {

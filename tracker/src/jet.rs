@@ -254,6 +254,18 @@ pub fn estimate_displacement(
     observed: &Jet,
     params: &GaborParams,
 ) -> Displacement {
+    let (dx, dy) = displacement(reference, observed, params);
+    Displacement {
+        dx,
+        dy,
+        similarity: phase_similarity(reference, observed, (dx, dy), params),
+    }
+}
+
+/// [`estimate_displacement`]'s `(dx, dy)` alone, without the similarity there
+/// (which costs a sine and cosine per coefficient): for the tracker's sub-pixel
+/// step, which scores the moved point itself.
+pub fn displacement(reference: &Jet, observed: &Jet, params: &GaborParams) -> (f32, f32) {
     let kv = wave_vectors(params);
     let mut w = [0.0f64; JET_LEN];
     let mut dphi = [0.0f64; JET_LEN];
@@ -291,12 +303,7 @@ pub fn estimate_displacement(
         dx += (gyy * px - gxy * py) / det;
         dy += (gxx * py - gxy * px) / det;
     }
-    let (dx, dy) = (dx as f32, dy as f32);
-    Displacement {
-        dx,
-        dy,
-        similarity: phase_similarity(reference, observed, (dx, dy), params),
-    }
+    (dx as f32, dy as f32)
 }
 
 #[cfg(test)]

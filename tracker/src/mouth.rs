@@ -207,7 +207,6 @@ impl Default for LipParams {
 
 // ---------------------------------------------------------------------- images
 
-use crate::image::sample_colour as sample;
 pub use crate::image::{ColourSource, Rgb8};
 
 /// Dark pixels' chroma is mostly noise: this is added to the denominators (grey
@@ -343,6 +342,8 @@ pub struct MouthWorkspace {
     lo_v: Vec<f64>,
     lo_in: Vec<bool>,
     resid: Vec<f64>,
+    /// One column's colour samples.
+    line: Vec<[f32; 3]>,
     rows: usize,
     cols: usize,
 }
@@ -659,27 +660,28 @@ fn sample_colours<S: ColourSource + ?Sized>(
         (false, 0.0)
     };
     let (ox, oy) = (frame.origin[0] as f32, frame.origin[1] as f32);
+    // Down a column the position moves by one step along v.
+    let down = [-st * ay, st * ax];
+    let subs: &[(f32, f32)] = if sub {
+        &[(-q, -q), (q, -q), (-q, q), (q, q)]
+    } else {
+        &[(0.0, 0.0)]
+    };
+    let weight = 1.0 / subs.len() as f32;
+    ws.line.resize(rows, [0.0; 3]);
     for j in 0..cols {
         let u = grid.u0 as f32 + j as f32 * st;
+        let v = grid.v0 as f32;
+        ws.line.iter_mut().for_each(|a| *a = [0.0; 3]);
+        for &(du, dv) in subs {
+            let (uu, vv) = (u + du, v + dv);
+            let top = [ox + uu * ax - vv * ay, oy + uu * ay + vv * ax];
+            img.accumulate_line(top, down, weight, &mut ws.line);
+        }
         let col = &mut ws.lik[j * rows..(j + 1) * rows];
         let ints = &mut ws.tmp[j * rows..(j + 1) * rows];
-        for (i, (c, y_out)) in col.iter_mut().zip(ints.iter_mut()).enumerate() {
-            let v = grid.v0 as f32 + i as f32 * st;
-            let x = ox + u * ax - v * ay;
-            let y = oy + u * ay + v * ax;
-            let p = if sub {
-                let mut acc = [0.0f32; 3];
-                for (du, dv) in [(-q, -q), (q, -q), (-q, q), (q, q)] {
-                    let p = sample(img, x + du * ax - dv * ay, y + du * ay + dv * ax);
-                    for k in 0..3 {
-                        acc[k] += 0.25 * p[k];
-                    }
-                }
-                acc
-            } else {
-                sample(img, x, y)
-            };
-            *c = chroma(params.measure, p);
+        for ((c, y_out), p) in col.iter_mut().zip(ints.iter_mut()).zip(&ws.line) {
+            *c = chroma(params.measure, *p);
             *y_out = p[0] + p[1] + p[2];
         }
     }

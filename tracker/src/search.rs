@@ -117,6 +117,20 @@ impl RetinotopicGrid {
         self.offsets.len()
     }
 
+    /// The number of offsets (a prefix of [`offsets`](Self::offsets)) that holds
+    /// the centre and every ring of radius ≤ `radius`, and at least `min_rings` rings.
+    pub fn rings_within(&self, radius: f32, min_rings: usize) -> usize {
+        let n = self.params.points_per_ring;
+        let rings = (self.offsets.len() - 1) / n;
+        let mut k = 0;
+        let mut r = self.params.r0;
+        while k < rings && (k < min_rings || r <= radius * (1.0 + 1e-6)) {
+            k += 1;
+            r *= self.params.ratio;
+        }
+        1 + k * n
+    }
+
     pub fn is_empty(&self) -> bool {
         self.offsets.is_empty()
     }
@@ -179,6 +193,12 @@ pub struct SearchParams {
     /// scored; two grid points on the same lattice site count as one ("visited").
     /// Use 1.0 when the score rounds to whole pixels, 0.5 when it interpolates.
     pub quantum: f32,
+    /// Saccades after the first place only the rings within this many times the
+    /// last saccade's length (and at least the two innermost): the first placement
+    /// has already scored the rim at the grid's density, and a short saccade lands
+    /// next to the optimum, not a rim away. 0 (or not finite): the whole grid at
+    /// every placement, as in the paper.
+    pub follow_up: f32,
 }
 
 impl Default for SearchParams {
@@ -186,6 +206,7 @@ impl Default for SearchParams {
         SearchParams {
             max_steps: 10,
             quantum: 0.5,
+            follow_up: 0.0,
         }
     }
 }
@@ -347,10 +368,13 @@ pub fn saccadic_search_with(
     let mut steps = 0usize;
     let mut converged = false;
 
+    // How many of the grid's offsets (a prefix: centre, then ring by ring) a
+    // placement uses: all of them at first.
+    let mut placed = grid.len();
     while steps < max_steps {
         steps += 1;
         let mut moved = false;
-        for off in grid.offsets() {
+        for off in &grid.offsets()[..placed] {
             let raw = [centre[0] + off[0], centre[1] + off[1]];
             let (p, key) = site(raw, quantum);
             if !bounds.contains(p) || !scratch.insert(key) {
@@ -373,6 +397,10 @@ pub fn saccadic_search_with(
         if !moved || best == centre {
             converged = true;
             break;
+        }
+        if params.follow_up > 0.0 && params.follow_up.is_finite() {
+            let saccade = (best[0] - centre[0]).hypot(best[1] - centre[1]);
+            placed = grid.rings_within(params.follow_up * saccade, 2);
         }
         centre = best;
     }
@@ -465,6 +493,7 @@ mod tests {
             let params = SearchParams {
                 max_steps: 20,
                 quantum: q,
+                follow_up: 0.0,
             };
             let mut seen = HashSet::new();
             let f = bump([230.0, 120.0], 10.0);
@@ -478,6 +507,66 @@ mod tests {
             assert_eq!(r.evaluations, seen.len());
             assert!(r.steps >= 2);
         }
+    }
+
+    #[test]
+    fn rings_within_counts_whole_rings_and_a_floor() {
+        let g = RetinotopicGrid::new(&GridParams {
+            r0: 1.0,
+            ratio: 2.0,
+            r_max: 8.0,
+            points_per_ring: 6,
+        });
+        // Rings at 1, 2, 4, 8.
+        assert_eq!(g.len(), 1 + 4 * 6);
+        assert_eq!(g.rings_within(0.0, 0), 1);
+        assert_eq!(g.rings_within(0.0, 2), 1 + 2 * 6);
+        assert_eq!(g.rings_within(4.0, 2), 1 + 3 * 6);
+        assert_eq!(g.rings_within(3.9, 1), 1 + 2 * 6);
+        assert_eq!(g.rings_within(100.0, 2), g.len());
+        assert_eq!(g.rings_within(0.0, 9), g.len());
+    }
+
+    #[test]
+    fn narrowed_follow_up_saccades_end_where_the_whole_grid_does_with_fewer_jets() {
+        // The tracker's grid; targets near and far (up to three saccades away).
+        let grid = RetinotopicGrid::new(&GridParams {
+            r0: 1.0,
+            ratio: 1.6,
+            r_max: 11.0,
+            points_per_ring: 6,
+        });
+        let whole = SearchParams {
+            max_steps: 8,
+            quantum: 0.5,
+            follow_up: 0.0,
+        };
+        let narrowed = SearchParams {
+            follow_up: 2.0,
+            ..whole
+        };
+        let (mut evals_whole, mut evals_narrowed) = (0, 0);
+        for k in 0..40 {
+            let a = k as f32 * 0.7;
+            let d = 0.4 + (k % 10) as f32 * 2.5;
+            let target = [100.0 + d * a.cos(), 100.0 + d * a.sin()];
+            // A feature's similarity falls off over a few pixels.
+            let f = bump(target, 4.0);
+            let r0 = saccadic_search([100.0, 100.0], &grid, &whole, Bounds::unbounded(), &f);
+            let r1 = saccadic_search([100.0, 100.0], &grid, &narrowed, Bounds::unbounded(), &f);
+            let miss =
+                |r: &SearchResult| (r.position[0] - target[0]).hypot(r.position[1] - target[1]);
+            assert!(
+                miss(&r0) <= 0.75 && miss(&r1) <= 0.75,
+                "{target:?}: {r0:?} {r1:?}"
+            );
+            evals_whole += r0.evaluations;
+            evals_narrowed += r1.evaluations;
+        }
+        assert!(
+            (evals_narrowed as f64) < 0.85 * evals_whole as f64,
+            "{evals_narrowed} vs {evals_whole}"
+        );
     }
 
     #[test]
@@ -509,6 +598,7 @@ mod tests {
         let p = SearchParams {
             max_steps: 2,
             quantum: 0.5,
+            ..Default::default()
         };
         let r3 = saccadic_search([200.0, 150.0], &grid, &p, Bounds::unbounded(), &far);
         assert_eq!(r3.steps, 2);

@@ -394,15 +394,17 @@ fn speed(
             let all = fps_all_threads(args, &case, threads)?;
             // One stream with the frame's work split over every thread.
             let split = timed_runs(args, &case, threads)?;
-            let (fps_runs, stage, latency_ms) = (one.fps_runs, one.stage, one.latency_ms);
+            let (fps_runs, stage, latency_ms) =
+                (one.fps_runs.clone(), one.stage, one.latency_ms.clone());
             let key = format!("{name}{}", if with_model { " +model" } else { "" });
             let (lat_median, lat_p99) =
                 (percentile(&latency_ms, 0.5), percentile(&latency_ms, 0.99));
             eprintln!(
-                "  {key}: {:.0} fps (one thread), {:.0} fps (one stream, {threads} threads), {all:.0} fps ({threads} streams), latency {lat_median:.2} ms median, {lat_p99:.2} ms p99 ({:.2} ms median on {threads} threads)",
+                "  {key}: {:.0} fps (one thread), {:.0} fps (one stream, {threads} threads), {all:.0} fps ({threads} streams), latency {lat_median:.2} ms median, {lat_p99:.2} ms p99 ({:.2} ms median on {threads} threads), {:.0} jets searched a frame",
                 median(fps_runs.clone()),
                 median(split.fps_runs.clone()),
-                percentile(&split.latency_ms, 0.5)
+                percentile(&split.latency_ms, 0.5),
+                one.evaluations_per_frame
             );
             out.insert(
                 key,
@@ -416,6 +418,7 @@ fn speed(
                     "ms_per_frame_stage_threads": {"warp": split.stage[0], "jets": split.stage[1], "search": split.stage[2], "adjust": split.stage[3], "detect": split.stage[4]},
                     "threads": threads,
                     "latency_ms_median": lat_median,
+                    "jet_evaluations_per_frame": one.evaluations_per_frame,
                     "latency_ms_p99": lat_p99,
                     "ms_per_frame_stage": {"warp": stage[0], "jets": stage[1], "search": stage[2], "adjust": stage[3], "detect": stage[4]},
                 }),
@@ -432,6 +435,8 @@ struct Runs {
     stage: [f64; 5],
     /// A frame in hand to its result, every frame of every run.
     latency_ms: Vec<f64>,
+    /// Jets the searches evaluated a frame, over every run.
+    evaluations_per_frame: f64,
 }
 
 /// One speed case: its frames, the first frame's points, the model, the parameters.
@@ -454,7 +459,9 @@ fn timed_runs(args: &BenchArgs, case: &SpeedCase, threads: usize) -> CliResult<R
         fps_runs: vec![],
         stage: [0.0; 5],
         latency_ms: Vec::with_capacity(5 * args.speed_frames),
+        evaluations_per_frame: 0.0,
     };
+    let mut evaluations = 0usize;
     for _run in 0..5 {
         let mut tracker = make_tracker(&frames[0], pts, m.clone(), params)?;
         tracker.set_threads(threads).map_err(|e| e.to_string())?;
@@ -466,6 +473,7 @@ fn timed_runs(args: &BenchArgs, case: &SpeedCase, threads: usize) -> CliResult<R
             let r = track(&mut tracker, &frames[k % frames.len()]);
             runs.latency_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
             times.add(&r.times);
+            evaluations += r.evaluations;
         }
         runs.fps_runs
             .push(args.speed_frames as f64 / t.elapsed().as_secs_f64());
@@ -478,6 +486,7 @@ fn timed_runs(args: &BenchArgs, case: &SpeedCase, threads: usize) -> CliResult<R
             times.detect_ms / n,
         ];
     }
+    runs.evaluations_per_frame = evaluations as f64 / (5 * args.speed_frames) as f64;
     Ok(runs)
 }
 

@@ -21,6 +21,11 @@ pub struct TrackerParams {
     /// taps per jet (enrollment stays exact, quintic).
     pub jet_spline: Spline,
     /// Coarse-grid spacing of the per-frame jets (see [`TransformOptions::spacing`]).
+    /// Coarser grids would cut the levels' inverse FFTs by a third (the jets stage
+    /// 0.39 → 0.24 ms at `[0.8, 0.75, 0.65, 0.6]`, jet error on noise 9e-4 → 4e-3), but
+    /// every coarser setting tried flipped single frames of the bench's chaotic
+    /// figures the wrong way (an unflagged off frame on one people clip, or the
+    /// enrolled tracker's recovery after a hidden second, 5 → 48–100 frames).
     pub jet_spacing: [f64; 4],
     pub grid: GridParams,
     pub search: SearchParams,
@@ -106,6 +111,7 @@ impl Default for TrackerParams {
             search: SearchParams {
                 max_steps: 8,
                 quantum: 0.5,
+                follow_up: 2.0,
             },
             adjust: AdjustParams::default(),
             subpixel: true,

@@ -10,7 +10,7 @@ use super::reference::region_to_image;
 use super::{Reference, Track, Tracker, TrackerParams};
 use crate::align::align_weighted;
 use crate::gabor::{GaborParams, JetField, JetLanes};
-use crate::jet::estimate_displacement;
+use crate::jet::displacement;
 use crate::jet::{Jet, NormJet};
 use crate::search::{saccadic_search_with, Bounds, RetinotopicGrid, SearchScratch};
 
@@ -408,6 +408,9 @@ impl PointSearch<'_> {
         );
         let mut p = [found.position[0] as f64, found.position[1] as f64];
         let mut s = found.score;
+        // The jet at `p`, once taken (the sub-pixel step reads it; if the step is
+        // not taken, the enrolled similarity below reads it again).
+        let mut observed_at_p = None;
         if t.params.subpixel && s.is_finite() {
             let observed = field.jet_at(p[0] as f32, p[1] as f32);
             let normed = observed.normalized();
@@ -416,15 +419,20 @@ impl PointSearch<'_> {
                 Some((raw, a)) if a.dot(&normed) > sr => raw,
                 _ => &reference.raw[i][v],
             };
-            let d = estimate_displacement(target, &observed, t.gabor);
-            let step = (d.dx as f64).hypot(d.dy as f64);
+            let (dx, dy) = displacement(target, &observed, t.gabor);
+            let step = (dx as f64).hypot(dy as f64);
+            let mut moved = false;
             if step.is_finite() && step <= t.params.max_subpixel_step {
-                let q = [p[0] + d.dx as f64, p[1] + d.dy as f64];
+                let q = [p[0] + dx as f64, p[1] + dy as f64];
                 let s2 = score([q[0] as f32, q[1] as f32]);
                 if s2 >= s - 0.01 {
                     p = q;
                     s = s.max(s2);
+                    moved = true;
                 }
+            }
+            if !moved {
+                observed_at_p = Some(observed);
             }
         }
         // Confidence comes from the enrolled jets alone: the adapting jet helps
@@ -434,7 +442,7 @@ impl PointSearch<'_> {
         // face) is rounding noise, whose similarity the search maximised: up to 0.5
         // on a blank frame, enough to pass for a face. It matches nothing.
         let enrolled = if s.is_finite() {
-            let observed = field.jet_at(p[0] as f32, p[1] as f32);
+            let observed = observed_at_p.unwrap_or_else(|| field.jet_at(p[0] as f32, p[1] as f32));
             if observed.norm() >= NO_SIGNAL * reference.raw[i][0].norm() {
                 reference.similarity(i, &observed.normalized()).0
             } else {
