@@ -375,10 +375,12 @@ fn prefetch_source_row(
         // One prefetch per 16 source pixels (48 bytes) along the segment.
         let steps = (len / 16.0).ceil() as usize + 1;
         let stride = 3 * width;
+        let (dx, dy) = ((x1 - x0) / steps as f32, (y1 - y0) / steps as f32);
+        let (xmax, ymax) = ((width - 1) as f32, (height - 1) as f32);
         for k in 0..=steps {
-            let f = k as f32 / steps as f32;
-            let x = (x0 + f * (x1 - x0)).clamp(0.0, (width - 1) as f32) as usize;
-            let y = (y0 + f * (y1 - y0)).clamp(0.0, (height - 1) as f32) as usize;
+            let (fx, fy) = (x0 + k as f32 * dx, y0 + k as f32 * dy);
+            let x = fx.clamp(0.0, xmax) as usize;
+            let y = fy.clamp(0.0, ymax) as usize;
             for yy in [y, (y + 1).min(height - 1)] {
                 let i = yy * stride + 3 * x;
                 // SAFETY: `i` < rgb.len() (x, y clamped into the frame); a prefetch never
@@ -424,12 +426,13 @@ fn sample_rgb8_luma(
     top + fy * (bot - top)
 }
 
-/// One output row, eight pixels at a time with 32-bit gathers of the four taps' RGB bytes
-/// (the per-pixel scalar form with its clamps and twelve byte loads was ~170 instructions
-/// a pixel, the largest single cost of a tracked frame). A block goes the vector way
-/// when its first and last pixels are interior (the positions along a row are affine,
-/// so then all eight are): `0 ≤ x < W − 2`, `0 ≤ y < H − 1`, which keeps the 4-byte read
-/// at the bottom-right tap (`x0 + 1`, `y0 + 1`) inside the buffer. Other pixels take the
+/// One output row, eight pixels at a time with gathers of the taps' RGB bytes, two
+/// taps a gather ([`gather_pixel_pairs`]; the per-pixel scalar form with its clamps and
+/// twelve byte loads was ~170 instructions a pixel, the largest single cost of a
+/// tracked frame). A block goes the vector way when its first and last pixels are
+/// interior (the positions along a row are affine, so then all eight are):
+/// `0 ≤ x < W − 2`, `0 ≤ y < H − 1`, which keeps the 8-byte read at the bottom taps
+/// (`x0`, `y0 + 1`) inside the buffer. Other pixels take the
 /// clamped scalar path. Same arithmetic as the scalar path up to FMA rounding.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
@@ -452,7 +455,6 @@ unsafe fn warp_rgb8_row_avx2(
         x >= 0.01 && y >= 0.01 && x < xlim && y < ylim
     };
     let stride = (3 * width) as i32;
-    let base = rgb.as_ptr() as *const i32;
     let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
     let (va, vb) = (_mm256_set1_ps(t.a), _mm256_set1_ps(t.b));
     let (vrx, vry) = (_mm256_set1_ps(rx), _mm256_set1_ps(ry));
@@ -486,13 +488,11 @@ unsafe fn warp_rgb8_row_avx2(
                 _mm256_mullo_epi32(yi, vstride),
                 _mm256_mullo_epi32(xi, three),
             );
-            let i01 = _mm256_add_epi32(i00, three);
             let i10 = _mm256_add_epi32(i00, vstride);
-            let i11 = _mm256_add_epi32(i10, three);
-            let p00 = luma(_mm256_i32gather_epi32::<1>(base, i00));
-            let p01 = luma(_mm256_i32gather_epi32::<1>(base, i01));
-            let p10 = luma(_mm256_i32gather_epi32::<1>(base, i10));
-            let p11 = luma(_mm256_i32gather_epi32::<1>(base, i11));
+            let (g00, g01) = gather_pixel_pairs(rgb.as_ptr(), i00);
+            let (g10, g11) = gather_pixel_pairs(rgb.as_ptr(), i10);
+            let (p00, p01) = (luma(g00), luma(g01));
+            let (p10, p11) = (luma(g10), luma(g11));
             let top = _mm256_fmadd_ps(fx, _mm256_sub_ps(p01, p00), p00);
             let bot = _mm256_fmadd_ps(fx, _mm256_sub_ps(p11, p10), p10);
             let o = _mm256_fmadd_ps(fy, _mm256_sub_ps(bot, top), top);
@@ -696,8 +696,38 @@ impl ColourSource for Rgb8<'_> {
     }
 }
 
+/// The RGB bytes of the pixels at byte offsets `idx` (lanes 0–7) and of their right
+/// neighbours, each as the low three bytes of a 32-bit lane (the fourth is the next
+/// byte, to be masked off): one 8-byte gather per pixel pair, half the elements of
+/// four-byte gathers of each pixel (the gathers' cost goes by the element on the
+/// machines measured). Reads `[idx, idx + 8)`, which the caller keeps inside the image.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn gather_pixel_pairs(
+    base: *const u8,
+    idx: std::arch::x86_64::__m256i,
+) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m256i) {
+    use std::arch::x86_64::*;
+    let base = base as *const i64;
+    let lo = _mm256_i32gather_epi64::<1>(base, _mm256_castsi256_si128(idx));
+    let hi = _mm256_i32gather_epi64::<1>(base, _mm256_extracti128_si256::<1>(idx));
+    // Each 64-bit lane's low dword into lanes 0–3 (from `lo`) and 4–7 (from `hi`).
+    let perm = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+    let low_dwords = |a: __m256i, b: __m256i| {
+        _mm256_permute2x128_si256::<0x20>(
+            _mm256_permutevar8x32_epi32(a, perm),
+            _mm256_permutevar8x32_epi32(b, perm),
+        )
+    };
+    let first = low_dwords(lo, hi);
+    // The neighbour's bytes start three bytes in.
+    let second = low_dwords(_mm256_srli_epi64::<24>(lo), _mm256_srli_epi64::<24>(hi));
+    (first, second)
+}
+
 /// [`ColourSource::accumulate_line`] on 8-bit RGB, eight samples at a time with
-/// 32-bit gathers of the four taps' bytes (as [`warp_rgb8_row_avx2`]), while a block's
+/// gathers of the taps' bytes, two taps a gather (as [`warp_rgb8_row_avx2`]), while a block's
 /// first and last samples are interior (`0 ≤ x < W − 2`, `0 ≤ y < H − 1`; the
 /// positions are affine, so then all eight are). Returns how many leading samples it
 /// did; the caller does the rest. The same arithmetic as [`sample_colour`] up to FMA
@@ -720,7 +750,6 @@ unsafe fn accumulate_rgb8_line_avx2(
         let (x, y) = (start[0] + t * step[0], start[1] + t * step[1]);
         x >= 0.01 && y >= 0.01 && x < xlim && y < ylim
     };
-    let base = img.data.as_ptr() as *const i32;
     let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
     let three = _mm256_set1_epi32(3);
     let vstride = _mm256_set1_epi32((3 * w) as i32);
@@ -748,13 +777,9 @@ unsafe fn accumulate_rgb8_line_avx2(
             _mm256_mullo_epi32(yi, vstride),
             _mm256_mullo_epi32(xi, three),
         );
-        let i01 = _mm256_add_epi32(i00, three);
         let i10 = _mm256_add_epi32(i00, vstride);
-        let i11 = _mm256_add_epi32(i10, three);
-        let g00 = _mm256_i32gather_epi32::<1>(base, i00);
-        let g01 = _mm256_i32gather_epi32::<1>(base, i01);
-        let g10 = _mm256_i32gather_epi32::<1>(base, i10);
-        let g11 = _mm256_i32gather_epi32::<1>(base, i11);
+        let (g00, g01) = gather_pixel_pairs(img.data.as_ptr(), i00);
+        let (g10, g11) = gather_pixel_pairs(img.data.as_ptr(), i10);
         let mut out = [[0.0f32; 8]; 3];
         for (k, o) in out.iter_mut().enumerate() {
             let k = k as i32;
