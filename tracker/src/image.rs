@@ -458,7 +458,6 @@ unsafe fn warp_rgb8_row_avx2(
     let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
     let (va, vb) = (_mm256_set1_ps(t.a), _mm256_set1_ps(t.b));
     let (vrx, vry) = (_mm256_set1_ps(rx), _mm256_set1_ps(ry));
-    let three = _mm256_set1_epi32(3);
     let vstride = _mm256_set1_epi32(stride);
     let mask = _mm256_set1_epi32(0xff);
     let (l0, l1, l2) = (
@@ -479,18 +478,7 @@ unsafe fn warp_rgb8_row_avx2(
             // x = a·u − b·v + tx = a·u + rx; y = b·u + a·v + ty = b·u + ry.
             let x = _mm256_add_ps(_mm256_mul_ps(va, uu), vrx);
             let y = _mm256_add_ps(_mm256_mul_ps(vb, uu), vry);
-            // Non-negative, so truncation is floor.
-            let xi = _mm256_cvttps_epi32(x);
-            let yi = _mm256_cvttps_epi32(y);
-            let fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(xi));
-            let fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(yi));
-            let i00 = _mm256_add_epi32(
-                _mm256_mullo_epi32(yi, vstride),
-                _mm256_mullo_epi32(xi, three),
-            );
-            let i10 = _mm256_add_epi32(i00, vstride);
-            let (g00, g01) = gather_pixel_pairs(rgb.as_ptr(), i00);
-            let (g10, g11) = gather_pixel_pairs(rgb.as_ptr(), i10);
+            let (fx, fy, [g00, g01, g10, g11]) = bilinear_taps(rgb.as_ptr(), vstride, x, y);
             let (p00, p01) = (luma(g00), luma(g01));
             let (p10, p11) = (luma(g10), luma(g11));
             let top = _mm256_fmadd_ps(fx, _mm256_sub_ps(p01, p00), p00);
@@ -622,8 +610,9 @@ fn accumulate_line_scalar<S: ColourSource + ?Sized>(
 
 /// [`ColourSource`] for a packed RGB image type with `width`, `height` and
 /// `data` (3 samples a pixel, no padding) of any sample type that widens to f32.
+/// Further methods of the impl may follow the type, after a `;`.
 macro_rules! packed_rgb_source {
-    ($t:ty) => {
+    ($t:ty $(; $($more:tt)*)?) => {
         impl ColourSource for $t {
             #[inline]
             fn dims(&self) -> (usize, usize) {
@@ -638,6 +627,7 @@ macro_rules! packed_rgb_source {
                     self.data[i + 2].into(),
                 ]
             }
+            $($($more)*)?
         }
     };
 }
@@ -665,20 +655,7 @@ impl<'a> Rgb8<'a> {
     }
 }
 
-impl ColourSource for Rgb8<'_> {
-    #[inline]
-    fn dims(&self) -> (usize, usize) {
-        (self.width, self.height)
-    }
-    #[inline]
-    fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
-        let i = 3 * (y * self.width + x);
-        [
-            self.data[i].into(),
-            self.data[i + 1].into(),
-            self.data[i + 2].into(),
-        ]
-    }
+packed_rgb_source!(Rgb8<'_>;
     fn accumulate_line(&self, start: [f32; 2], step: [f32; 2], weight: f32, acc: &mut [[f32; 3]]) {
         #[cfg(target_arch = "x86_64")]
         {
@@ -694,6 +671,37 @@ impl ColourSource for Rgb8<'_> {
         }
         accumulate_line_scalar(self, start, step, weight, acc, 0);
     }
+);
+
+/// The bilinear fractions and the four taps' RGB bytes (top left, top right, bottom
+/// left, bottom right; see [`gather_pixel_pairs`]) of eight interior positions `(x, y)`
+/// (≥ 0) of a packed RGB image whose rows are `stride` bytes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn bilinear_taps(
+    base: *const u8,
+    stride: std::arch::x86_64::__m256i,
+    x: std::arch::x86_64::__m256,
+    y: std::arch::x86_64::__m256,
+) -> (
+    std::arch::x86_64::__m256,
+    std::arch::x86_64::__m256,
+    [std::arch::x86_64::__m256i; 4],
+) {
+    use std::arch::x86_64::*;
+    // Non-negative, so truncation is floor.
+    let xi = _mm256_cvttps_epi32(x);
+    let yi = _mm256_cvttps_epi32(y);
+    let fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(xi));
+    let fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(yi));
+    let i00 = _mm256_add_epi32(
+        _mm256_mullo_epi32(yi, stride),
+        _mm256_mullo_epi32(xi, _mm256_set1_epi32(3)),
+    );
+    let (g00, g01) = gather_pixel_pairs(base, i00);
+    let (g10, g11) = gather_pixel_pairs(base, _mm256_add_epi32(i00, stride));
+    (fx, fy, [g00, g01, g10, g11])
 }
 
 /// The RGB bytes of the pixels at byte offsets `idx` (lanes 0–7) and of their right
@@ -751,7 +759,6 @@ unsafe fn accumulate_rgb8_line_avx2(
         x >= 0.01 && y >= 0.01 && x < xlim && y < ylim
     };
     let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
-    let three = _mm256_set1_epi32(3);
     let vstride = _mm256_set1_epi32((3 * w) as i32);
     let mask = _mm256_set1_epi32(0xff);
     let vw = _mm256_set1_ps(weight);
@@ -768,18 +775,7 @@ unsafe fn accumulate_rgb8_line_avx2(
         let t = _mm256_add_ps(_mm256_set1_ps(i as f32), lanes);
         let x = _mm256_fmadd_ps(t, _mm256_set1_ps(step[0]), _mm256_set1_ps(start[0]));
         let y = _mm256_fmadd_ps(t, _mm256_set1_ps(step[1]), _mm256_set1_ps(start[1]));
-        // Non-negative, so truncation is floor.
-        let xi = _mm256_cvttps_epi32(x);
-        let yi = _mm256_cvttps_epi32(y);
-        let fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(xi));
-        let fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(yi));
-        let i00 = _mm256_add_epi32(
-            _mm256_mullo_epi32(yi, vstride),
-            _mm256_mullo_epi32(xi, three),
-        );
-        let i10 = _mm256_add_epi32(i00, vstride);
-        let (g00, g01) = gather_pixel_pairs(img.data.as_ptr(), i00);
-        let (g10, g11) = gather_pixel_pairs(img.data.as_ptr(), i10);
+        let (fx, fy, [g00, g01, g10, g11]) = bilinear_taps(img.data.as_ptr(), vstride, x, y);
         let mut out = [[0.0f32; 8]; 3];
         for (k, o) in out.iter_mut().enumerate() {
             let k = k as i32;

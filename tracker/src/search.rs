@@ -529,21 +529,14 @@ mod tests {
 
     #[test]
     fn narrowed_follow_up_saccades_end_where_the_whole_grid_does_with_fewer_jets() {
-        // The tracker's grid; targets near and far (up to three saccades away).
-        let grid = RetinotopicGrid::new(&GridParams {
-            r0: 1.0,
-            ratio: 1.6,
-            r_max: 11.0,
-            points_per_ring: 6,
-        });
+        // The tracker's grid and search; targets near and far (up to three saccades away).
+        let tracker = crate::pipeline::TrackerParams::default();
+        let grid = RetinotopicGrid::new(&tracker.grid);
+        let narrowed = tracker.search;
+        assert!(narrowed.follow_up > 0.0);
         let whole = SearchParams {
-            max_steps: 8,
-            quantum: 0.5,
             follow_up: 0.0,
-        };
-        let narrowed = SearchParams {
-            follow_up: 2.0,
-            ..whole
+            ..narrowed
         };
         let (mut evals_whole, mut evals_narrowed) = (0, 0);
         for k in 0..40 {
