@@ -23,9 +23,10 @@ pub struct TrackerParams {
     /// Coarse-grid spacing of the per-frame jets (see [`TransformOptions::spacing`]).
     /// Coarser grids would cut the levels' inverse FFTs by a third (the jets stage
     /// 0.39 → 0.24 ms at `[0.8, 0.75, 0.65, 0.6]`, jet error on noise 9e-4 → 4e-3), but
-    /// every coarser setting tried flipped single frames of the bench's chaotic
-    /// figures the wrong way (an unflagged off frame on one people clip, or the
-    /// enrolled tracker's recovery after a hidden second, 5 → 48–100 frames).
+    /// the coarser settings tried moved single frames of the bench's chaotic figures
+    /// the wrong way (the enrolled tracker's recovery after a hidden second, 5 →
+    /// 48–100 frames in three of five; an off frame reported sure on one people clip
+    /// with one of the other two).
     pub jet_spacing: [f64; 4],
     pub grid: GridParams,
     pub search: SearchParams,
