@@ -394,8 +394,7 @@ fn speed(
             let all = fps_all_threads(args, &case, threads)?;
             // One stream with the frame's work split over every thread.
             let split = timed_runs(args, &case, threads)?;
-            let (fps_runs, stage, latency_ms) =
-                (one.fps_runs.clone(), one.stage, one.latency_ms.clone());
+            let (fps_runs, stage, latency_ms) = (one.fps_runs, one.stage, one.latency_ms);
             let key = format!("{name}{}", if with_model { " +model" } else { "" });
             let (lat_median, lat_p99) =
                 (percentile(&latency_ms, 0.5), percentile(&latency_ms, 0.99));

@@ -408,9 +408,9 @@ impl PointSearch<'_> {
         );
         let mut p = [found.position[0] as f64, found.position[1] as f64];
         let mut s = found.score;
-        // The jet at `p`, once taken (the sub-pixel step reads it; if the step is
-        // not taken, the enrolled similarity below reads it again).
-        let mut observed_at_p = None;
+        // The jet at `p` and the enrolled jets' similarity there, once the sub-pixel
+        // step has taken them and did not move `p` (the confidence below needs both).
+        let mut at_p = None;
         if t.params.subpixel && s.is_finite() {
             let observed = field.jet_at(p[0] as f32, p[1] as f32);
             let normed = observed.normalized();
@@ -432,7 +432,7 @@ impl PointSearch<'_> {
                 }
             }
             if !moved {
-                observed_at_p = Some(observed);
+                at_p = Some((observed, sr));
             }
         }
         // Confidence comes from the enrolled jets alone: the adapting jet helps
@@ -442,9 +442,12 @@ impl PointSearch<'_> {
         // face) is rounding noise, whose similarity the search maximised: up to 0.5
         // on a blank frame, enough to pass for a face. It matches nothing.
         let enrolled = if s.is_finite() {
-            let observed = observed_at_p.unwrap_or_else(|| field.jet_at(p[0] as f32, p[1] as f32));
+            let (observed, sim) = at_p.unwrap_or_else(|| {
+                let observed = field.jet_at(p[0] as f32, p[1] as f32);
+                (observed, reference.similarity(i, &observed.normalized()).0)
+            });
             if observed.norm() >= NO_SIGNAL * reference.raw[i][0].norm() {
-                reference.similarity(i, &observed.normalized()).0
+                sim
             } else {
                 0.0
             }
