@@ -239,3 +239,65 @@ fn a_plain_frame_is_lost_every_time_and_the_face_is_found_after_it() {
         "found again after {back:?} frames"
     );
 }
+
+/// A face found again after it was gone, at another size and place: the detector
+/// places the reference shape only at its coarse scale (1.25 apart) and position, so
+/// the tracker searches the frame again until the points settle, and the frame it
+/// is found in is already on the face. Until it is on the face, it is not reported
+/// sure: the confidence stays relative to how well the face matched before.
+#[test]
+fn a_face_found_again_is_on_the_face_in_the_frame_it_is_found_and_never_sure_before() {
+    let (mut tracker, pts0) = make_tracker(11);
+    tracker.init(&pts0).unwrap();
+    for k in 0..8 {
+        let s68 = face_shape(&sequence(k as f64 * 0.1));
+        assert!(
+            tracker
+                .track(&gray(&render_face(&s68, 256, 256, 11)))
+                .success
+        );
+    }
+    let empty = GrayImage::from_fn(256, 256, |x, y| {
+        (((x / 9 + y / 4) % 3) as f32) * 30.0 + 70.0
+    });
+    for _ in 0..4 {
+        assert!(!tracker.track(&empty).success);
+    }
+    let mut worst_first = 0.0f64;
+    for (center, eye_distance, roll) in [([110.0, 140.0], 68.0, 0.2), ([150.0, 110.0], 92.0, -0.25)]
+    {
+        let pose = FacePose {
+            center,
+            eye_distance,
+            roll,
+            ..FacePose::default()
+        };
+        let s68 = face_shape(&pose);
+        let truth = paper38(&s68);
+        let frame = gray(&render_face(&s68, 256, 256, 11));
+        let r = tracker.track(&frame);
+        let e = nme(&r.points, &truth);
+        eprintln!(
+            "found again at {center:?}, eye distance {eye_distance}: NME {e:.4}, detected {}, confidence {:.2}",
+            r.detected, r.confidence
+        );
+        assert!(r.success && r.detected, "not found again: {}", r.confidence);
+        worst_first = worst_first.max(e);
+        for k in 1..6 {
+            let r = tracker.track(&frame);
+            let e = nme(&r.points, &truth);
+            assert!(
+                !(r.success && r.confidence >= 0.5 && e > 0.08),
+                "frame {k} after: sure (confidence {}) but off (NME {e})",
+                r.confidence
+            );
+        }
+        for _ in 0..4 {
+            assert!(!tracker.track(&empty).success);
+        }
+    }
+    assert!(
+        worst_first < 0.04,
+        "the first frame back is off: NME {worst_first}"
+    );
+}

@@ -31,6 +31,20 @@ pub use frame::{FrameResult, FrameView, StageTimes};
 pub use params::{TrackerError, TrackerParams};
 pub use reference::{canonical_pose, enroll_jets, region_to_image, Reference};
 
+/// A start has settled when its points moved less than this between two passes
+/// (mean, normalised pixels: a tenth of the search grid's finest ring).
+const START_SETTLED: f64 = 0.1;
+
+/// Mean distance between two point sets of the same scheme.
+fn mean_move(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let n = a.len().min(b.len()).max(1) as f64;
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .sum::<f64>()
+        / n
+}
+
 /// State carried from one frame to the next.
 #[derive(Clone, Debug)]
 struct Track {
@@ -415,13 +429,20 @@ impl Tracker {
         result
     }
 
-    /// Starts at a detected pose and tracks this frame from there, searching twice
-    /// (the start is only the reference shape).
+    /// Starts at a detected pose and tracks this frame from there, searching again
+    /// while the points still move (the start is only the reference shape, placed
+    /// at the detector's coarse scale and position).
     fn track_from(&mut self, frame: &FrameView, pose: Similarity) -> FrameResult {
         let mut r = FrameResult::default();
         self.start_at(pose, &mut r);
         self.track_pass(frame, &mut r);
-        self.track_pass(frame, &mut r);
+        for _ in 1..self.params.start_passes.max(1) {
+            let before = r.points.clone();
+            self.track_pass(frame, &mut r);
+            if !r.success || mean_move(&before, &r.points) * r.pose.scale() < START_SETTLED {
+                break;
+            }
+        }
         r
     }
 
@@ -441,6 +462,10 @@ impl Tracker {
     }
 
     /// Places the reference shape at a detected pose and forgets what adapted.
+    /// The level this face matched at before it was lost stays: the confidence of
+    /// a found-again face is relative to how well it matched while it was followed,
+    /// not to itself (a wrong place that matches at 0.6 where the face matched at
+    /// 0.85 would otherwise be reported sure).
     fn start_at(&mut self, pose: Similarity, result: &mut FrameResult) {
         let inv = pose.inverse();
         self.track = Some(Track {
@@ -448,7 +473,6 @@ impl Tracker {
             pose,
         });
         self.adapted.iter_mut().for_each(|a| *a = None);
-        self.level = None;
         result.detected = true;
     }
 

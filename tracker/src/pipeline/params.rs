@@ -91,8 +91,18 @@ pub struct TrackerParams {
     /// second): his face matches at ≥ 0.6 (0.84 once found); a plain frame at 0.31,
     /// and now 0 (jets without energy match nothing); a wrong place the detector
     /// took when his face came back at 0.51, which 0.4 let in and held for good:
-    /// 0.55 rejects it and he is found again after 5 frames.
+    /// 0.55 rejects it and he is found again after 5 frames (after 1 since a found
+    /// face is searched until it settles, `start_passes`, and its confidence stays
+    /// relative to the level it matched at before the loss).
     pub detect_min_similarity: f32,
+    /// Most tracking passes over the frame a detected face starts with: the
+    /// detector places the reference shape at its coarse scale (1.25 apart) and
+    /// position, and the passes go on while the points still move (mean move
+    /// under 0.1 normalised px ends them). On franck (`tracker bench --only
+    /// robustness`, the face hidden for a second) the two passes this was fixed at
+    /// left the found face 0.14 off in its first frame, back within 0.08 after 5
+    /// frames; searching until settled puts it at 0.024 in the frame it is found.
+    pub start_passes: usize,
 }
 
 impl Default for TrackerParams {
@@ -135,6 +145,7 @@ impl Default for TrackerParams {
             full_detect_every: 10,
             detect_candidates: 3,
             detect_min_similarity: 0.55,
+            start_passes: 6,
         }
     }
 }
