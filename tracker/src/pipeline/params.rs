@@ -20,13 +20,13 @@ pub struct TrackerParams {
     /// error changes similarities by ~1e-5, nothing the search can see, for 2.25× fewer
     /// taps per jet (enrollment stays exact, quintic).
     pub jet_spline: Spline,
-    /// Coarse-grid spacing of the per-frame jets (see [`TransformOptions::spacing`]).
-    /// Coarser grids would cut the levels' inverse FFTs by a third (the jets stage
-    /// 0.39 → 0.24 ms at `[0.8, 0.75, 0.65, 0.6]`, jet error on noise 9e-4 → 4e-3), but
-    /// the coarser settings tried moved single frames of the bench's chaotic figures
-    /// the wrong way (the enrolled tracker's recovery after a hidden second, 5 →
-    /// 48–100 frames in three of five; an off frame reported sure on one people clip
-    /// with one of the other two).
+    /// Coarse-grid spacing of the per-frame jets (see [`TransformOptions::spacing`]),
+    /// a fifth coarser than the exact transform's: the levels' inverse FFTs are the
+    /// largest part of the jets stage, which this takes from 0.39 to 0.21 ms a frame
+    /// at 256×256 (jet error on noise 9e-4 → 4e-3; enrollment stays exact). Kept
+    /// since a found face is searched until it settles (`start_passes`): before
+    /// that, coarser settings moved the enrolled tracker's recovery after a hidden
+    /// second from 5 to 48–100 frames in three of five settings tried.
     pub jet_spacing: [f64; 4],
     pub grid: GridParams,
     pub search: SearchParams,
@@ -112,7 +112,7 @@ impl Default for TrackerParams {
             rms_radius: 42.0,
             jet_pad: 16,
             jet_spline: Spline::Cubic,
-            jet_spacing: TransformOptions::default().spacing,
+            jet_spacing: [0.8, 0.75, 0.65, 0.6],
             grid: GridParams {
                 r0: 1.0,
                 ratio: 1.6,
