@@ -40,7 +40,7 @@ fn mean_move(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     let n = a.len().min(b.len()).max(1) as f64;
     a.iter()
         .zip(b)
-        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .map(|(p, q)| crate::metrics::dist(*p, *q))
         .sum::<f64>()
         / n
 }
@@ -349,8 +349,8 @@ impl Tracker {
                 let mut r = self.track_from(&frame, pose);
                 evaluations += r.evaluations;
                 // A found face must match the enrolled jets in absolute terms too: the
-                // confidence of a fresh start is relative to itself, so an empty
-                // frame's edges could otherwise pass for a face.
+                // confidence of a first start (no level learnt yet) is relative to
+                // itself, so an empty frame's edges could otherwise pass for a face.
                 if r.median_similarity < self.params.detect_min_similarity {
                     r.success = false;
                 }

@@ -153,8 +153,9 @@ impl Tracker {
     fn point_confidences(&mut self) {
         let n = self.reference.len();
         // Confidence relative to the level this face matches at (see TrackerParams).
-        // The first frame after a start sets the level itself: another person's
-        // jets match at a lower level than the enrolled frame's, without being lost.
+        // The first frame after `init`, or after the first detection, sets the level
+        // itself: another person's jets match at a lower level than the enrolled
+        // frame's, without being lost. A face found again keeps the level it had.
         let level = self.level.unwrap_or_else(|| {
             self.sort_buf.clear();
             self.sort_buf
