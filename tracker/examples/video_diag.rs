@@ -18,7 +18,7 @@ use mimic_tracker::convert;
 use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
 use mimic_tracker::metrics;
-use mimic_tracker::pipeline::{enroll_jets, Reference, Tracker, TrackerParams};
+use mimic_tracker::pipeline::{enroll_jets, FrameView, Reference, Tracker, TrackerParams};
 use mimic_tracker::source::{self, Frame, InputSpec};
 
 fn main() {
@@ -105,6 +105,9 @@ struct DiagConfig {
     shift: f64,
     /// Annotated stills (other people) to enroll instead of the views.
     stills: Vec<String>,
+    /// Two threads, each frame's jets made beside the last one's search
+    /// (`Tracker::track_view_ahead`).
+    ahead: bool,
 }
 
 /// `key=value,…` of a configuration (`NAME:key=value,…`) over the defaults.
@@ -114,11 +117,13 @@ fn parse_config(kv: &str) -> DiagConfig {
     let mut use_model = true;
     let mut shift = 0.0;
     let mut stills: Vec<String> = vec![];
+    let mut ahead = false;
     for item in kv.split(',').filter(|s| !s.is_empty()) {
         let (k, v) = item.split_once('=').expect("key=value");
         let f = || v.parse::<f64>().expect("number");
         match k {
             "mouth" => p.mouth = v == "1",
+            "ahead" => ahead = v == "1",
             "adapt" => p.adapt = v == "1",
             "model" => use_model = v == "1",
             "recheck_below" => p.recheck_below = f() as f32,
@@ -153,6 +158,7 @@ fn parse_config(kv: &str) -> DiagConfig {
         use_model,
         shift,
         stills,
+        ahead,
     }
 }
 
@@ -223,6 +229,7 @@ fn run(
         use_model,
         shift,
         stills,
+        ahead,
     } = parse_config(kv);
     let gabor = GaborParams::default();
     let gray = |f: &Frame| GrayImage::from_rgb8(f.width as usize, f.height as usize, &f.rgb);
@@ -237,6 +244,9 @@ fn run(
         .map(|q| [q[0] + shift, q[1] + shift])
         .collect();
     t.init(&start).unwrap();
+    if ahead {
+        t.set_threads(2).unwrap();
+    }
     let eyes = metrics::eye_corners(scheme).expect("the scheme names its outer eye corners");
     let inner = metrics::inner_points(scheme);
     let mut rows = String::from("frame,success,nme_inner,confidence,median_similarity,detected,oracle_tracked,oracle_truth,eyes_tracked,eyes_truth\n");
@@ -252,7 +262,11 @@ fn run(
     let mut points = String::new();
     let clock = std::time::Instant::now();
     for (k, f) in frames.iter().enumerate() {
-        let r = t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
+        let r = if ahead {
+            t.track_view_ahead(f.into(), frames.get(k + 1).map(FrameView::from))
+        } else {
+            t.track_view(f.into())
+        };
         points.push_str(&format!("{k}"));
         for q in &r.points {
             points.push_str(&format!(",{:.2},{:.2}", q[0], q[1]));

@@ -408,6 +408,13 @@ impl AutoTracker {
 
     /// Tracks one frame.
     pub fn track_view(&mut self, frame: FrameView) -> AutoResult {
+        self.track_view_ahead(frame, None)
+    }
+
+    /// [`track_view`](Self::track_view), the jets making `next`'s (the next call's
+    /// frame) beside this one's search where they track this frame
+    /// ([`Tracker::track_view_ahead`]).
+    pub fn track_view_ahead(&mut self, frame: FrameView, next: Option<FrameView>) -> AutoResult {
         self.frame_index += 1;
         if let Some(points) = self.pending_init.take() {
             if self.tracker.is_none() {
@@ -422,8 +429,12 @@ impl AutoTracker {
         }
         let jets_on = self.tracker.as_ref().is_some_and(|t| t.has_face());
         let out = if jets_on {
-            self.track_jets(&frame)
+            self.track_jets(&frame, next)
         } else {
+            // The next call's frame may go to the jets: nothing made ahead is for it.
+            if let Some(t) = self.tracker.as_mut() {
+                t.forget_ahead();
+            }
             self.track_fit(&frame)
         };
         if out.mode != Mode::Lost {
@@ -463,13 +474,13 @@ impl AutoTracker {
     }
 
     /// Following the face with the person's jets, checked by the fit now and then.
-    fn track_jets(&mut self, frame: &FrameView) -> AutoResult {
+    fn track_jets(&mut self, frame: &FrameView, next: Option<FrameView>) -> AutoResult {
         let n = self.scheme.len();
         if self.offsets.len() != n {
             self.offsets = vec![[0.0; 2]; n];
         }
         let tracker = self.tracker.as_mut().expect("jets_on");
-        let mut r = tracker.track_view(*frame);
+        let mut r = tracker.track_view_ahead(*frame, next);
         let jets_confidence = Some(r.confidence);
         let raw = r.points.clone();
         self.since_verify += 1;
@@ -873,12 +884,22 @@ pub enum FaceTracker {
 impl FaceTracker {
     /// Tracks one frame; the automatic front end's extra facts, where it ran.
     pub fn track_view(&mut self, frame: FrameView) -> (FrameResult, Option<AutoResult>) {
+        self.track_view_ahead(frame, None)
+    }
+
+    /// [`track_view`](Self::track_view) given the next call's frame, whose jets are
+    /// then made beside this one's search ([`Tracker::track_view_ahead`]).
+    pub fn track_view_ahead(
+        &mut self,
+        frame: FrameView,
+        next: Option<FrameView>,
+    ) -> (FrameResult, Option<AutoResult>) {
         match self {
             FaceTracker::Auto(a) => {
-                let r = a.track_view(frame);
+                let r = a.track_view_ahead(frame, next);
                 (r.frame.clone(), Some(r))
             }
-            FaceTracker::Jets(t) => (t.track_view(frame), None),
+            FaceTracker::Jets(t) => (t.track_view_ahead(frame, next), None),
         }
     }
 

@@ -281,6 +281,49 @@ fn threads_write_the_same_track() {
     }
 }
 
+/// `--ahead` makes the next frame's jets beside this one's search: used on the
+/// frames the decoder had ready, tracking the same face as one thread does.
+#[test]
+fn frames_ahead_are_made_and_track_the_same_face() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = synthetic_clip(dir.path(), 12);
+    let enr = enroll_first_frame(dir.path(), &clip);
+    let run = |name: &str, more: &[&str]| {
+        let csv = dir.path().join(format!("{name}.csv"));
+        let stats = dir.path().join(format!("{name}.json"));
+        let jets = ["--enrollment", arg(&enr), "--no-fit", "-q"];
+        let o = track(
+            &clip,
+            &[&jets[..], more, &["-o", arg(&csv), "--stats", arg(&stats)]].concat(),
+        );
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let stats: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        let track = Track::read(&csv, Some(&Scheme::paper38())).unwrap();
+        (stats["frames_made_ahead"].as_u64().unwrap(), track)
+    };
+    let (none, one) = run("one", &["--threads", "1"]);
+    let (made, ahead) = run("ahead", &["--threads", "3", "--ahead"]);
+    assert_eq!(none, 0);
+    // Frame 0 is found by detection, frame 1 makes frame 2's jets, and so on: a
+    // file's next frame is waited for.
+    assert!(made >= 9, "{made} of 12 frames made ahead");
+    assert_eq!(one.rows.len(), ahead.rows.len());
+    for (a, b) in one.rows.iter().zip(&ahead.rows) {
+        if a.success != b.success {
+            let d = dir.keep();
+            panic!("frame {} {}", a.frame, d.display());
+        }
+        let worst = a
+            .points
+            .iter()
+            .zip(&b.points)
+            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+            .fold(0.0, f64::max);
+        assert!(worst < 2.0, "frame {}: points {worst:.2} px apart", a.frame);
+    }
+}
+
 #[test]
 fn bad_input_gives_a_clear_error_and_exit_2() {
     let dir = tempfile::tempdir().unwrap();

@@ -301,3 +301,70 @@ fn a_face_found_again_is_on_the_face_in_the_frame_it_is_found_and_never_sure_bef
         "the first frame back is off: NME {worst_first}"
     );
 }
+
+/// Frames ahead (`track_view_ahead`): each frame's jets are made on a helper
+/// beside the last frame's search, from its region cut one frame earlier. They
+/// are used on the frames they were made for, tracking as well as without; a
+/// frame that is not the promised one, or a tracker told to forget, makes its
+/// own jets again.
+#[test]
+fn frames_ahead_are_used_on_the_frame_they_were_made_for_and_track_as_well() {
+    let (mut plain, pts0) = make_tracker(7);
+    let (mut ahead, _) = make_tracker(7);
+    ahead.set_threads(2).unwrap();
+    plain.init(&pts0).unwrap();
+    ahead.init(&pts0).unwrap();
+    let n = 60;
+    let shapes: Vec<_> = (0..n)
+        .map(|k| face_shape(&sequence(k as f64 * 0.1)))
+        .collect();
+    let frames: Vec<GrayImage> = shapes
+        .iter()
+        .map(|s| gray(&render_face(s, 256, 256, 7)))
+        .collect();
+    let (mut e_plain, mut e_ahead, mut used) = (0.0, 0.0, 0);
+    for k in 0..n {
+        let a = plain.track(&frames[k]);
+        let b = ahead.track_view_ahead(
+            FrameView::Gray(&frames[k]),
+            frames.get(k + 1).map(FrameView::Gray),
+        );
+        assert!(a.success && b.success, "frame {k}");
+        let truth = paper38(&shapes[k]);
+        e_plain += nme(&a.points, &truth) / n as f64;
+        e_ahead += nme(&b.points, &truth) / n as f64;
+        used += usize::from(b.ahead);
+    }
+    eprintln!("frames ahead: mean NME {e_ahead:.4} (plain {e_plain:.4}), used on {used} of {n}");
+    // Every frame after the first was made ahead (the face moves well within the
+    // pose tolerance); none of the plain tracker's were.
+    assert_eq!(used, n - 1);
+    assert!(
+        e_ahead < 0.03 && e_ahead < e_plain * 1.1 + 0.002,
+        "{e_ahead} vs {e_plain}"
+    );
+
+    // Promised frame 0 next, given frame 5: its jets are made again.
+    let r = ahead.track_view_ahead(
+        FrameView::Gray(&frames[n - 1]),
+        Some(FrameView::Gray(&frames[0])),
+    );
+    assert!(r.success);
+    let r = ahead.track_view(FrameView::Gray(&frames[5]));
+    assert!(!r.ahead, "jets made for another frame were used");
+    // Promised, then forgotten.
+    ahead.track_view_ahead(
+        FrameView::Gray(&frames[4]),
+        Some(FrameView::Gray(&frames[5])),
+    );
+    ahead.forget_ahead();
+    assert!(!ahead.track_view(FrameView::Gray(&frames[5])).ahead);
+    // Without helpers nothing is made ahead.
+    let mut one = make_tracker(7).0;
+    one.init(&pts0).unwrap();
+    one.track_view_ahead(
+        FrameView::Gray(&frames[0]),
+        Some(FrameView::Gray(&frames[1])),
+    );
+    assert!(!one.track_view(FrameView::Gray(&frames[1])).ahead);
+}

@@ -22,7 +22,7 @@ use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
 use mimic_tracker::metrics::{self, dist, inner_points, nme};
 use mimic_tracker::model::ExpressionModel;
-use mimic_tracker::pipeline::{enroll_jets, Reference, Tracker, TrackerParams};
+use mimic_tracker::pipeline::{enroll_jets, FrameView, Reference, Tracker, TrackerParams};
 use mimic_tracker::source::{self, Frame, FrameSource, InputSpec};
 use mimic_tracker::synthetic;
 use serde_json::{json, Value};
@@ -62,6 +62,11 @@ pub struct BenchArgs {
     /// Schemes of the video section.
     #[arg(long, value_delimiter = ',', default_value = "paper38,ibug68")]
     pub schemes: Vec<String>,
+    /// The people section's tracks on two threads, each frame's jets made beside
+    /// the last one's search (`Tracker::track_view_ahead`): its figures against
+    /// the one-thread tracks'.
+    #[arg(long)]
+    pub ahead: bool,
 }
 
 fn main() -> ExitCode {
@@ -287,6 +292,11 @@ fn track(t: &mut Tracker, f: &Frame) -> mimic_tracker::pipeline::FrameResult {
     t.track_rgb(f.width as usize, f.height as usize, &f.rgb)
 }
 
+/// [`track`] with the next frame's jets made beside this one's search.
+fn track_ahead(t: &mut Tracker, f: &Frame, next: &Frame) -> mimic_tracker::pipeline::FrameResult {
+    t.track_view_ahead(f.into(), Some(FrameView::from(next)))
+}
+
 pub(crate) fn write_csv(path: &Path, header: &str, rows: &[String]) -> CliResult {
     let mut text = String::from(header);
     text.push('\n');
@@ -387,21 +397,24 @@ fn speed(
                 m: &m,
                 params: &params,
             };
-            let one = timed_runs(args, &case, 1)?;
+            let one = timed_runs(args, &case, 1, false)?;
             let threads = std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1);
             let all = fps_all_threads(args, &case, threads)?;
             // One stream with the frame's work split over every thread.
-            let split = timed_runs(args, &case, threads)?;
+            let split = timed_runs(args, &case, threads, false)?;
+            // One stream with the next frame's jets made beside this one's search.
+            let ahead = timed_runs(args, &case, threads, true)?;
             let (fps_runs, stage, latency_ms) = (one.fps_runs, one.stage, one.latency_ms);
             let key = format!("{name}{}", if with_model { " +model" } else { "" });
             let (lat_median, lat_p99) =
                 (percentile(&latency_ms, 0.5), percentile(&latency_ms, 0.99));
             eprintln!(
-                "  {key}: {:.0} fps (one thread), {:.0} fps (one stream, {threads} threads), {all:.0} fps ({threads} streams), latency {lat_median:.2} ms median, {lat_p99:.2} ms p99 ({:.2} ms median on {threads} threads), {:.0} jets searched a frame",
+                "  {key}: {:.0} fps (one thread), {:.0} fps (one stream, {threads} threads), {:.0} fps (one stream, {threads} threads, frames ahead), {all:.0} fps ({threads} streams), latency {lat_median:.2} ms median, {lat_p99:.2} ms p99 ({:.2} ms median on {threads} threads), {:.0} jets searched a frame",
                 median(fps_runs.clone()),
                 median(split.fps_runs.clone()),
+                median(ahead.fps_runs.clone()),
                 percentile(&split.latency_ms, 0.5),
                 one.evaluations_per_frame
             );
@@ -414,6 +427,12 @@ fn speed(
                     "fps_one_stream_threads_median": median(split.fps_runs.clone()),
                     "fps_one_stream_threads_runs": split.fps_runs,
                     "latency_ms_median_threads": percentile(&split.latency_ms, 0.5),
+                    "fps_one_stream_ahead_median": median(ahead.fps_runs.clone()),
+                    "fps_one_stream_ahead_runs": ahead.fps_runs,
+                    "latency_ms_median_ahead": percentile(&ahead.latency_ms, 0.5),
+                    "latency_ms_p99_ahead": percentile(&ahead.latency_ms, 0.99),
+                    "ahead_reused_share": ahead.reused_share,
+                    "ms_per_frame_stage_ahead": {"warp": ahead.stage[0], "jets": ahead.stage[1], "search": ahead.stage[2], "adjust": ahead.stage[3], "detect": ahead.stage[4]},
                     "ms_per_frame_stage_threads": {"warp": split.stage[0], "jets": split.stage[1], "search": split.stage[2], "adjust": split.stage[3], "detect": split.stage[4]},
                     "threads": threads,
                     "latency_ms_median": lat_median,
@@ -436,6 +455,8 @@ struct Runs {
     latency_ms: Vec<f64>,
     /// Jets the searches evaluated a frame, over every run.
     evaluations_per_frame: f64,
+    /// Frames ahead: the share of frames whose jets made ahead were used.
+    reused_share: f64,
 }
 
 /// One speed case: its frames, the first frame's points, the model, the parameters.
@@ -447,7 +468,8 @@ struct SpeedCase<'a> {
     params: &'a TrackerParams,
 }
 
-fn timed_runs(args: &BenchArgs, case: &SpeedCase, threads: usize) -> CliResult<Runs> {
+/// `ahead`: each frame's call is given the next frame ([`Tracker::track_view_ahead`]).
+fn timed_runs(args: &BenchArgs, case: &SpeedCase, threads: usize, ahead: bool) -> CliResult<Runs> {
     let SpeedCase {
         frames,
         pts,
@@ -459,18 +481,30 @@ fn timed_runs(args: &BenchArgs, case: &SpeedCase, threads: usize) -> CliResult<R
         stage: [0.0; 5],
         latency_ms: Vec::with_capacity(5 * args.speed_frames),
         evaluations_per_frame: 0.0,
+        reused_share: 0.0,
     };
     let mut evaluations = 0usize;
+    let mut reused = 0usize;
     for _run in 0..5 {
         let mut tracker = make_tracker(&frames[0], pts, m.clone(), params)?;
         tracker.set_threads(threads).map_err(|e| e.to_string())?;
         tracker.init(pts).map_err(|e| e.to_string())?;
         let t = Instant::now();
         let mut times = mimic_tracker::pipeline::StageTimes::default();
+        // Frames ahead: a frame is in hand from the call it was given to as the next one.
+        let mut handed = Instant::now();
         for k in 0..args.speed_frames {
-            let arrived = Instant::now();
-            let r = track(&mut tracker, &frames[k % frames.len()]);
+            let now = Instant::now();
+            let arrived = if ahead { handed } else { now };
+            handed = now;
+            let frame = &frames[k % frames.len()];
+            let r = if ahead {
+                track_ahead(&mut tracker, frame, &frames[(k + 1) % frames.len()])
+            } else {
+                track(&mut tracker, frame)
+            };
             runs.latency_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
+            reused += usize::from(r.ahead);
             times.add(&r.times);
             evaluations += r.evaluations;
         }
@@ -486,6 +520,7 @@ fn timed_runs(args: &BenchArgs, case: &SpeedCase, threads: usize) -> CliResult<R
         ];
     }
     runs.evaluations_per_frame = evaluations as f64 / (5 * args.speed_frames) as f64;
+    runs.reused_share = reused as f64 / (5 * args.speed_frames) as f64;
     Ok(runs)
 }
 

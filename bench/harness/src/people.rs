@@ -35,11 +35,7 @@ const OFF: f64 = 0.08;
 const SURE: f32 = 0.5;
 
 fn view(f: &Frame) -> FrameView<'_> {
-    FrameView::Rgb {
-        width: f.width as usize,
-        height: f.height as usize,
-        data: &f.rgb,
-    }
+    FrameView::from(f)
 }
 
 /// The clips of the section: the people videos, then franck and hamilton.
@@ -191,9 +187,18 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
     let late_from = if total >= 500 { 250 } else { total / 2 };
     let mut tally = ClipTally::default();
     let mut rows = vec![];
-    while let Some(f) = src.next_frame().map_err(|e| e.to_string())? {
+    if args.ahead {
+        tracker.set_threads(2).map_err(|e| e.to_string())?;
+    }
+    let mut next = src.next_frame().map_err(|e| e.to_string())?;
+    while let Some(f) = next {
+        next = src.next_frame().map_err(|e| e.to_string())?;
         let t = Instant::now();
-        let (r, auto) = tracker.track_view(view(&f));
+        let (r, auto) = if args.ahead {
+            tracker.track_view_ahead(view(&f), next.as_ref().map(view))
+        } else {
+            tracker.track_view(view(&f))
+        };
         tally.time(&r, t.elapsed().as_secs_f64());
         let mode = auto.as_ref().map_or(Mode::Tracked, |a| a.mode);
         tally.tracked += (mode == Mode::Tracked) as u64;

@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use mimic_formats::{Packet, TrackHeader, TrackWriter};
 use mimic_tracker::character_view::LoadedCharacter;
 use mimic_tracker::convert;
-use mimic_tracker::pipeline::{FrameResult, StageTimes, TrackerParams};
+use mimic_tracker::pipeline::{FrameResult, FrameView, StageTimes, TrackerParams};
 use mimic_tracker::render::{draw_points, side_by_side, Canvas, PointStyle, Rgba, Transform2D};
 use mimic_tracker::sink::{self, OscSender, UdpSender};
 use mimic_tracker::source::{Frame, FrameSource};
@@ -67,6 +67,13 @@ pub struct TrackArgs {
     /// either way).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
+    /// Frames ahead (with --threads 3 or more): while a frame is searched, the
+    /// next one's region and jets are made beside it, where the decoder has it
+    /// already. More frames a second than splitting each frame alone, but the next
+    /// frame's region is cut with the pose of one frame before, so the track is
+    /// not bit for bit the one without.
+    #[arg(long)]
+    pub ahead: bool,
     /// Send every frame's result as a UDP packet to udp://HOST:PORT.
     #[arg(long)]
     pub stream: Option<String>,
@@ -129,12 +136,15 @@ struct Stats {
     fit_seconds: f64,
     wall_seconds: f64,
     evaluations: u64,
+    /// Frames whose jets were made ahead (`--ahead`).
+    ahead: u64,
 }
 
 impl Stats {
     /// One frame's result, tracked in `seconds`.
     fn add(&mut self, result: &FrameResult, seconds: f64) {
         self.frames += 1;
+        self.ahead += u64::from(result.ahead);
         if result.times.fit_ms > 0.0 || result.times.detect_ms > 0.0 {
             // Frames that ran the detector or the fit are counted apart.
             self.fit_frames += 1;
@@ -184,12 +194,12 @@ pub fn run(args: TrackArgs) -> CliResult {
     let mut stats = Stats::default();
     let wall = Instant::now();
     let max_frames = args.max_frames.unwrap_or(u64::MAX);
-    let on_frame = |frame: &Frame| -> CliResult<bool> {
+    let ahead = args.ahead;
+    let on_frame = |frame: &Frame, next: Option<&Frame>| -> CliResult<bool> {
         let t = Instant::now();
-        let result =
-            setup
-                .tracker
-                .track_rgb(frame.width as usize, frame.height as usize, &frame.rgb);
+        let (result, _) = setup
+            .tracker
+            .track_view_ahead(frame.into(), next.filter(|_| ahead).map(FrameView::from));
         stats.add(&result, t.elapsed().as_secs_f64());
         out.frame(frame, &result, &setup.params)?;
         bar.inc(1);
@@ -206,7 +216,10 @@ pub fn run(args: TrackArgs) -> CliResult {
         }
         Ok(stats.frames < max_frames)
     };
-    drive(source, args.threads, on_frame)?;
+    // A file's next frame is worth waiting for (it is only decoding); a camera's
+    // is not (a frame more of latency).
+    let live = matches!(spec, mimic_tracker::source::InputSpec::Camera(_));
+    drive(source, args.threads, ahead && !live, on_frame)?;
     stats.wall_seconds = wall.elapsed().as_secs_f64();
     bar.finish_and_clear();
 
@@ -268,6 +281,11 @@ fn load(args: &TrackArgs) -> CliResult<Setup> {
     let mut tracker = loaded.tracker;
     if args.threads == 0 {
         return Err("--threads: expected 1 or more".into());
+    }
+    if args.ahead && args.threads < 3 {
+        eprintln!(
+            "notice: --ahead needs --threads 3 or more (one decodes, two track); tracking one frame at a time"
+        );
     }
     // One thread of N decodes (see `drive`).
     tracker
@@ -357,18 +375,21 @@ fn progress_bar(quiet: bool, total: Option<u64>) -> ProgressBar {
     bar
 }
 
-/// Runs `on_frame` on every frame of `source` until it says stop. With two or
-/// more threads, decoding runs on another one, two frames ahead, so that decoding
-/// and tracking overlap.
+/// Runs `on_frame` on every frame of `source` until it says stop, with the next
+/// frame where it is already decoded, or (`wait_for_next`) once it is (the
+/// tracker makes its jets beside this frame's search). With two or more threads,
+/// decoding runs on another one, two frames ahead, so that decoding and tracking
+/// overlap.
 fn drive(
     source: Box<dyn FrameSource>,
     threads: usize,
-    mut on_frame: impl FnMut(&Frame) -> CliResult<bool>,
+    wait_for_next: bool,
+    mut on_frame: impl FnMut(&Frame, Option<&Frame>) -> CliResult<bool>,
 ) -> CliResult {
     if threads < 2 {
         let mut source = source;
         while let Some(frame) = source.next_frame().map_err(|e| e.to_string())? {
-            if !on_frame(&frame)? {
+            if !on_frame(&frame, None)? {
                 break;
             }
         }
@@ -390,10 +411,33 @@ fn drive(
             }
         }
     });
-    for frame in rx.iter() {
-        if !on_frame(&frame?)? {
+    let mut pending = None;
+    loop {
+        let frame = match pending.take() {
+            Some(f) => f,
+            None => match rx.recv() {
+                Ok(f) => f?,
+                Err(_) => break,
+            },
+        };
+        let next = if wait_for_next {
+            rx.recv().ok()
+        } else {
+            rx.try_recv().ok()
+        };
+        let next = match next {
+            Some(Ok(f)) => Some(f),
+            Some(Err(e)) => {
+                // This frame first; the decoder's error after it.
+                on_frame(&frame, None)?;
+                return Err(e);
+            }
+            None => None,
+        };
+        if !on_frame(&frame, next.as_ref())? {
             break;
         }
+        pending = next;
     }
     drop(decoder);
     Ok(())
@@ -650,6 +694,8 @@ fn write_stats(path: &std::path::Path, s: &Stats, fps: f64, args: &TrackArgs) ->
             .map(|&(name, ms)| (name.to_string(), serde_json::Value::from(per(ms))))
             .collect::<serde_json::Map<_, _>>(),
         "threads": args.threads,
+        "ahead": args.ahead,
+        "frames_made_ahead": s.ahead,
     });
     let text = serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?;
     mimic_formats::atomic::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())

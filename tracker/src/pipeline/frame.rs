@@ -16,6 +16,17 @@ pub enum FrameView<'a> {
     },
 }
 
+impl<'a> From<&'a crate::source::Frame> for FrameView<'a> {
+    /// A decoded frame (8-bit RGB).
+    fn from(f: &'a crate::source::Frame) -> FrameView<'a> {
+        FrameView::Rgb {
+            width: f.width as usize,
+            height: f.height as usize,
+            data: &f.rgb,
+        }
+    }
+}
+
 impl<'a> FrameView<'a> {
     pub fn size(&self) -> (usize, usize) {
         match self {
@@ -121,4 +132,7 @@ pub struct FrameResult {
     pub times: StageTimes,
     /// Jets evaluated by the searches.
     pub evaluations: usize,
+    /// The frame's region and jets were made ahead, beside the last frame's search
+    /// ([`Tracker::track_view_ahead`](super::Tracker::track_view_ahead)).
+    pub ahead: bool,
 }

@@ -52,6 +52,87 @@ struct Track {
     pose: Similarity,
 }
 
+/// The next frame's region and jets, made while this frame is searched
+/// ([`Tracker::track_view_ahead`]): with its own transform, so that both run at once.
+struct Ahead {
+    transform: JetTransform,
+    region: GrayImage,
+    field: JetField,
+    /// The pose the region was cut with (the track's when it was made).
+    pose: Similarity,
+    /// `field` holds this call's frame's jets, not yet used.
+    ready: bool,
+    /// `field` was made in this call, for the next one's frame.
+    made: bool,
+    /// Which frame it was made from (its pixels' address and size): a check
+    /// that the next call's frame is that one.
+    frame_id: (usize, usize, usize),
+    /// What making them took on the helper, ms.
+    warp_ms: f64,
+    jets_ms: f64,
+}
+
+impl Ahead {
+    fn new(params: &TrackerParams, gabor: &GaborParams) -> Ahead {
+        let size = params.region_size;
+        let transform = JetTransform::with_options(size, size, gabor, &params.transform_options());
+        Ahead {
+            field: transform.new_field(),
+            transform,
+            region: GrayImage::new(size, size),
+            pose: Similarity::IDENTITY,
+            ready: false,
+            made: false,
+            frame_id: (0, 0, 0),
+            warp_ms: 0.0,
+            jets_ms: 0.0,
+        }
+    }
+
+    /// The region of `frame` cut with `pose`, and its jets, on this thread alone.
+    fn make(&mut self, frame: &FrameView, pose: Similarity) {
+        let t0 = Instant::now();
+        frame.warp_into(
+            &region_to_image(&pose),
+            &mut self.region,
+            &Workers::default(),
+        );
+        let t1 = Instant::now();
+        self.transform.transform_into(&self.region, &mut self.field);
+        self.warp_ms = (t1 - t0).as_secs_f64() * 1e3;
+        self.jets_ms = t1.elapsed().as_secs_f64() * 1e3;
+        self.pose = pose;
+        self.made = true;
+        self.frame_id = frame_id(frame);
+    }
+}
+
+/// A frame's pixels' address and its size: the same frame from one call to the next.
+fn frame_id(frame: &FrameView) -> (usize, usize, usize) {
+    let (w, h) = frame.size();
+    let at = match frame {
+        FrameView::Gray(g) => g.data.as_ptr() as usize,
+        FrameView::Rgb { data, .. } => data.as_ptr() as usize,
+    };
+    (at, w, h)
+}
+
+/// How far the reference shape's points (normalised by `track`) lie from where
+/// a region cut with `cut` has them: the largest distance, normalised pixels.
+fn ahead_shift(cut: &Similarity, track: &Similarity, shape: &[[f64; 2]]) -> f64 {
+    let between = cut.compose(&track.inverse());
+    shape
+        .iter()
+        .map(|&x| crate::metrics::dist(between.apply(x), x))
+        .fold(0.0, f64::max)
+}
+
+/// A region cut with a pose this close to the track's (the largest move of the
+/// reference shape's points between the two, normalised pixels) is used as if cut
+/// with the track's: a tenth of the face's RMS radius, a few degrees of roll at the
+/// face's edge. Farther (a quick turn, a correction, a found face) it is cut again.
+const AHEAD_MAX_SHIFT: f64 = 4.0;
+
 /// What trying a candidate face changes (see [`Tracker::snapshot`]).
 struct Snapshot {
     track: Option<Track>,
@@ -103,6 +184,8 @@ pub struct Tracker {
     point_work: Vec<std::sync::Mutex<pass::PointWork>>,
     /// The threads of [`set_threads`](Self::set_threads).
     workers: Workers,
+    /// The next frame's jets, when the caller gives it ([`track_view_ahead`](Self::track_view_ahead)).
+    ahead: Option<Box<Ahead>>,
 }
 
 impl Tracker {
@@ -189,6 +272,7 @@ impl Tracker {
             bunch_lanes,
             point_work: pass::PointWork::per_thread(1),
             workers: Workers::default(),
+            ahead: None,
             reference,
             params,
         })
@@ -259,6 +343,15 @@ impl Tracker {
         self.track = None;
     }
 
+    /// Drops what was made ahead: for a caller whose next call's frame is not the
+    /// `next` it gave ([`track_view_ahead`](Self::track_view_ahead)), e.g. because
+    /// it does not track that frame with this tracker.
+    pub fn forget_ahead(&mut self) {
+        if let Some(a) = self.ahead.as_mut() {
+            a.ready = false;
+        }
+    }
+
     /// Whether a face is being followed (false: the next frame starts with a detection).
     pub fn has_face(&self) -> bool {
         self.track.is_some()
@@ -313,6 +406,19 @@ impl Tracker {
 
     /// Tracks one frame.
     pub fn track_view(&mut self, frame: FrameView) -> FrameResult {
+        self.track_view_ahead(frame, None)
+    }
+
+    /// [`track_view`](Self::track_view) of `frame`, and with helpers
+    /// ([`set_threads`](Self::set_threads) ≥ 2), while its points are searched, the
+    /// region and jets of `next` — the frame of the next call, which must be
+    /// `next` — on a helper. The next frame's region is then cut with this frame's
+    /// starting pose, one frame older than without it; it is used where that pose
+    /// is within [`AHEAD_MAX_SHIFT`] of the track's, else cut again. So frames
+    /// overlap on two threads (one frame's jets beside the other's search), which
+    /// splitting one frame's stages cannot do as well; the track is not bit for
+    /// bit the one of [`track_view`](Self::track_view).
+    pub fn track_view_ahead(&mut self, frame: FrameView, next: Option<FrameView>) -> FrameResult {
         let mut result = FrameResult::default();
         let mut gray_buffer: Option<GrayImage> = None;
         if self.track.is_none() {
@@ -371,7 +477,11 @@ impl Tracker {
             result.evaluations = evaluations;
             result.times.detect_ms = detect_ms;
         } else {
-            self.track_pass(&frame, &mut result);
+            self.track_pass_ahead(&frame, &mut result, next.as_ref());
+        }
+        // What this call made is for the next call's frame; nothing else is.
+        if let Some(a) = self.ahead.as_mut() {
+            a.ready = std::mem::take(&mut a.made);
         }
         self.frames_since_check += 1;
         if !result.detected

@@ -7,8 +7,10 @@ use std::time::Instant;
 
 use super::frame::{FrameResult, FrameView};
 use super::reference::region_to_image;
-use super::{Reference, Track, Tracker, TrackerParams};
-use crate::align::align_weighted;
+use super::{
+    ahead_shift, frame_id, Ahead, Reference, Track, Tracker, TrackerParams, AHEAD_MAX_SHIFT,
+};
+use crate::align::{align_weighted, Similarity};
 use crate::gabor::{GaborParams, JetField, JetLanes};
 use crate::jet::displacement;
 use crate::jet::{Jet, NormJet};
@@ -22,19 +24,102 @@ const NO_SIGNAL: f32 = 1e-3;
 impl Tracker {
     /// One pass over the frame from the last track: the stages in the paper's order.
     pub(super) fn track_pass(&mut self, frame: &FrameView, result: &mut FrameResult) {
+        self.pass(frame, result, false, None);
+    }
+
+    /// [`track_pass`](Self::track_pass) with what was made ahead for this frame
+    /// (where its pose is close enough), making the next frame's beside the search.
+    pub(super) fn track_pass_ahead(
+        &mut self,
+        frame: &FrameView,
+        result: &mut FrameResult,
+        next: Option<&FrameView>,
+    ) {
+        self.pass(frame, result, true, next);
+    }
+
+    fn pass(
+        &mut self,
+        frame: &FrameView,
+        result: &mut FrameResult,
+        use_ahead: bool,
+        next: Option<&FrameView>,
+    ) {
         let Some(track) = self.track.take() else {
             return;
         };
-        let pose = track.pose;
-        let n = self.reference.len();
-
         let t0 = Instant::now();
-        frame.warp_into(&region_to_image(&pose), &mut self.region, &self.workers);
+        let made = self
+            .ahead
+            .as_mut()
+            .filter(|a| {
+                use_ahead
+                    && a.ready
+                    && a.frame_id == frame_id(frame)
+                    && ahead_shift(&a.pose, &track.pose, &self.reference.shape) <= AHEAD_MAX_SHIFT
+            })
+            .map(|a| {
+                a.ready = false;
+                std::mem::swap(&mut self.field, &mut a.field);
+                std::mem::swap(&mut self.region, &mut a.region);
+                (a.pose, a.warp_ms, a.jets_ms)
+            });
+        let pose = made.map_or(track.pose, |m| m.0);
+        if made.is_none() {
+            frame.warp_into(&region_to_image(&pose), &mut self.region, &self.workers);
+        }
         let t1 = Instant::now();
-        self.transform.transform_into(&self.region, &mut self.field);
+        if made.is_none() {
+            self.transform.transform_into(&self.region, &mut self.field);
+        }
         self.field_pose = pose;
         let t2 = Instant::now();
-        let evaluations = self.search_points(&track);
+        let times = PassTimes {
+            warp_jets_ms: made.map_or(
+                ((t1 - t0).as_secs_f64() * 1e3, (t2 - t1).as_secs_f64() * 1e3),
+                |m| (m.1, m.2),
+            ),
+            ahead: made.is_some(),
+            t2,
+        };
+        match next.filter(|_| use_ahead && self.workers.is_parallel()) {
+            Some(next) => {
+                let mut ahead = match self.ahead.take() {
+                    Some(a) => a,
+                    None => Box::new(Ahead::new(&self.params, &self.gabor)),
+                };
+                // The next frame's region and jets on a helper, the rest of this
+                // frame (its search on the other threads) here.
+                let workers = self.workers.clone();
+                let tasks = workers.threads() - 1;
+                let cut = track.pose;
+                workers.both(
+                    || self.finish_pass(frame, result, track, pose, tasks, times),
+                    || ahead.make(next, cut),
+                );
+                self.ahead = Some(ahead);
+            }
+            None => {
+                let tasks = self.workers.threads();
+                self.finish_pass(frame, result, track, pose, tasks, times);
+            }
+        }
+    }
+
+    /// The pass after the field: search (in `tasks` shares), mouth, model,
+    /// confidence, adaptation, the new track.
+    fn finish_pass(
+        &mut self,
+        frame: &FrameView,
+        result: &mut FrameResult,
+        track: Track,
+        pose: Similarity,
+        tasks: usize,
+        times: PassTimes,
+    ) {
+        let n = self.reference.len();
+        let t2 = times.t2;
+        let evaluations = self.search_points(&track, pose, tasks);
         let t3 = Instant::now();
         self.point_confidences();
         let inv = pose.inverse();
@@ -86,8 +171,11 @@ impl Tracker {
         result.pose = new_pose;
         result.points = final_points.clone();
         result.evaluations += evaluations;
-        result.times.warp_ms += (t1 - t0).as_secs_f64() * 1e3;
-        result.times.jets_ms += (t2 - t1).as_secs_f64() * 1e3;
+        // Made ahead: the helper's time, spent beside the last frame's search.
+        let (warp_ms, jets_ms) = times.warp_jets_ms;
+        result.ahead = times.ahead;
+        result.times.warp_ms += warp_ms;
+        result.times.jets_ms += jets_ms;
         result.times.search_ms += (t3 - t2).as_secs_f64() * 1e3;
         result.times.adjust_ms += (t4 - t3).as_secs_f64() * 1e3;
         self.track = Some(Track {
@@ -102,10 +190,11 @@ impl Tracker {
     /// the region positions and the enrolled jets' similarity there. Returns the
     /// jets evaluated. With helpers, the threads search points side by side (each
     /// point's search reads only the field and its own jets).
-    fn search_points(&mut self, track: &Track) -> usize {
+    fn search_points(&mut self, track: &Track, pose: Similarity, tasks: usize) -> usize {
         let size = self.params.region_size as f32;
         let points = PointSearch {
             track,
+            pose,
             params: &self.params,
             gabor: &self.gabor,
             reference: &self.reference,
@@ -121,7 +210,8 @@ impl Tracker {
         // one thread takes them all, in order.
         let next = AtomicUsize::new(0);
         let work = &self.point_work;
-        self.workers.each(0..self.workers.threads(), |k, _| {
+        let tasks = tasks.clamp(1, self.workers.threads());
+        self.workers.each(0..tasks, |k, _| {
             // Thread k alone takes buffers k: the lock is never contended.
             let mut w = work[k].lock().expect("search buffers");
             w.found.clear();
@@ -139,7 +229,8 @@ impl Tracker {
             }
         });
         let mut evaluations = 0;
-        for w in &mut self.point_work {
+        // Only the buffers of the tasks that ran: the others hold an older frame's.
+        for w in &mut self.point_work[..tasks] {
             let w = w.get_mut().expect("search buffers");
             for &(i, p, sim) in &w.found {
                 (self.searched[i], self.similarity[i]) = (p, sim);
@@ -331,9 +422,21 @@ impl Tracker {
     }
 }
 
+/// What a pass's first stages took, for its result.
+#[derive(Clone, Copy)]
+struct PassTimes {
+    /// Warp and jets, ms: this thread's, or the helper's where made ahead.
+    warp_jets_ms: (f64, f64),
+    ahead: bool,
+    /// When the search began.
+    t2: Instant,
+}
+
 /// What the points' searches of a frame read: the field, the bunches, the track.
 struct PointSearch<'a> {
     track: &'a Track,
+    /// The pose the field's region was cut with.
+    pose: Similarity,
     params: &'a TrackerParams,
     gabor: &'a GaborParams,
     reference: &'a Reference,
@@ -382,7 +485,7 @@ impl PointSearch<'_> {
             scratch, targets, ..
         } = work;
         let t = self;
-        let start = t.track.pose.apply(t.track.points[i]);
+        let start = t.pose.apply(t.track.points[i]);
         if let Some(subset) = &t.params.subset {
             if !subset.contains(&i) {
                 // Not tracked: the model fills it in below.
