@@ -1,11 +1,12 @@
 //! One tracker on one thread against the same tracker on N threads, on the same
 //! stream, in alternating blocks of frames so that a shared machine's drifting load
 //! falls on both alike:
-//! `cargo run --release -p mimic-tracker --example threads_ab -- [N] [WIDTH] [POINTS]`
-//! (defaults 2, 256, 38; POINTS 68 tracks the iBUG scheme).
+//! `cargo run --release -p mimic-tracker --example threads_ab -- [N] [WIDTH] [POINTS] [ahead]`
+//! (defaults 2, 256, 38; POINTS 68 tracks the iBUG scheme; `ahead`: the N threads
+//! make each next frame's jets beside this one's search, `Tracker::track_view_ahead`).
 //!
 //! Prints the median per-frame time of each stage for both and their ratio, and
-//! checks that both give the same points bit for bit.
+//! checks that both give the same points bit for bit (frames ahead: how far apart).
 
 use mimic_formats::Scheme;
 use mimic_tracker::gabor::GaborParams;
@@ -41,6 +42,7 @@ fn main() {
             .map_or(d, |s| s.parse().expect("a number"))
     };
     let (threads, width, points) = (arg(1, 2), arg(2, 256), arg(3, 38));
+    let ahead = std::env::args().nth(4).is_some_and(|a| a == "ahead");
     let (w, h) = (width as u32, (width * 3 / 4).max(256).min(width) as u32);
     let frames: Vec<Frame> = (0..30)
         .map(|k| {
@@ -80,6 +82,8 @@ fn main() {
         let t = &r.times;
         [total, t.warp_ms, t.jets_ms, t.search_ms, t.adjust_ms]
     };
+    // Frames ahead: per frame, the mean distance between the two trackers' points.
+    let mut apart: Vec<f64> = vec![];
     let mut k = 0;
     for _block in 0..40 {
         let mut results: [Vec<FrameResult>; 2] = [vec![], vec![]];
@@ -88,7 +92,12 @@ fn main() {
             for j in 0..50 {
                 let f = &frames[(k + j) % frames.len()];
                 let s = Instant::now();
-                let r = tracker.track_rgb(f.width as usize, f.height as usize, &f.rgb);
+                let r = if ahead && which == 1 {
+                    let next = &frames[(k + j + 1) % frames.len()];
+                    tracker.track_view_ahead(f.into(), Some(next.into()))
+                } else {
+                    tracker.track_rgb(f.width as usize, f.height as usize, &f.rgb)
+                };
                 times.push(stages(&r, s.elapsed().as_secs_f64() * 1e3));
                 results[which].push(r);
             }
@@ -97,16 +106,41 @@ fn main() {
             }));
         }
         for (a, b) in results[0].iter().zip(&results[1]) {
-            assert_eq!(a.points, b.points, "the two trackers' points differ");
+            if ahead {
+                let d: Vec<f64> = a
+                    .points
+                    .iter()
+                    .zip(&b.points)
+                    .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+                    .collect();
+                apart.push(d.iter().sum::<f64>() / d.len() as f64);
+            } else {
+                assert_eq!(a.points, b.points, "the two trackers' points differ");
+            }
         }
         k += 50;
     }
     let names = ["frame", "warp", "jets", "search", "adjust+mouth"];
-    println!("{width}-wide frames, {points} points, 1 thread vs {threads}, 40 alternating blocks of 50 frames (median of the blocks' medians, ms):");
+    let how = if ahead { " (frames ahead)" } else { "" };
+    println!("{width}-wide frames, {points} points, 1 thread vs {threads}{how}, 40 alternating blocks of 50 frames (median of the blocks' medians, ms):");
     for (c, name) in names.iter().enumerate() {
         let one = median(blocks[0].iter().map(|b| b[c]).collect());
         let many = median(blocks[1].iter().map(|b| b[c]).collect());
         println!("  {name:>13}: {one:.3} → {many:.3}  (×{:.2})", one / many);
     }
-    println!("  the same points, bit for bit, in all 2000 frames");
+    if ahead {
+        let p = |q: f64| {
+            let mut v = apart.clone();
+            v.sort_by(f64::total_cmp);
+            v[((v.len() - 1) as f64 * q) as usize]
+        };
+        println!(
+            "  the two trackers' points apart, mean over a frame's points (px): median {:.3}, 99th percentile {:.3}, worst {:.3}",
+            p(0.5),
+            p(0.99),
+            p(1.0)
+        );
+    } else {
+        println!("  the same points, bit for bit, in all 2000 frames");
+    }
 }

@@ -1132,16 +1132,19 @@ fn markdown(r: &Value) -> String {
             .unwrap_or_else(|| "–".into())
     };
     if let Some(speed) = r["speed"].as_object() {
-        s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, one stream on all threads (median of 5) | fps, one stream per thread | latency ms, median / p99 | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|---|---|\n");
+        s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, one stream on all threads (median of 5) | fps, one stream on all threads, frames ahead (median of 5) | fps, one stream per thread | latency ms, median / p99 | latency ms, frames ahead, median / p99 | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
         for (k, v) in speed {
             let st = &v["ms_per_frame_stage"];
             s.push_str(&format!(
-                "| {k} | {} | {} | {} | {} / {} | {} | {} | {} | {} |\n",
+                "| {k} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {} | {} | {} |\n",
                 f0(&v["fps_one_thread_median"]),
                 f0(&v["fps_one_stream_threads_median"]),
+                f0(&v["fps_one_stream_ahead_median"]),
                 f0(&v["fps_all_threads"]),
                 f2(&v["latency_ms_median"]),
                 f2(&v["latency_ms_p99"]),
+                f2(&v["latency_ms_median_ahead"]),
+                f2(&v["latency_ms_p99_ahead"]),
                 f(&st["warp"]),
                 f(&st["jets"]),
                 f(&st["search"]),
