@@ -3,7 +3,9 @@
 //! falls on both alike:
 //! `cargo run --release -p mimic-tracker --example threads_ab -- [N] [WIDTH] [POINTS] [ahead]`
 //! (defaults 2, 256, 38; POINTS 68 tracks the iBUG scheme; `ahead`: the N threads
-//! make each next frame's jets beside this one's search, `Tracker::track_view_ahead`).
+//! make each next frame's jets beside this one's search, `Tracker::track_view_ahead`;
+//! `streams`: N one-thread trackers on N streams at once against one alone, the
+//! most N threads can give on this machine).
 //!
 //! Prints the median per-frame time of each stage for both and their ratio, and
 //! checks that both give the same points bit for bit (frames ahead: how far apart).
@@ -75,6 +77,10 @@ fn main() {
         t.init(&pts).unwrap();
         t
     };
+    if std::env::args().nth(4).is_some_and(|a| a == "streams") {
+        streams(threads, &frames, &make);
+        return;
+    }
     let mut trackers = [make(1), make(threads)];
     // Per tracker: per block, the median frame's total and stage times (ms).
     let mut blocks: [Vec<[f64; 5]>; 2] = [vec![], vec![]];
@@ -143,4 +149,36 @@ fn main() {
     } else {
         println!("  the same points, bit for bit, in all 2000 frames");
     }
+}
+
+/// N one-thread trackers on their own streams at once against one alone, in
+/// alternating blocks of 50 frames: the frame time of each (wall time over frames
+/// tracked) and their ratio, the ceiling of any split of one stream over N threads.
+fn streams(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
+    let run = |t: &mut Tracker, from: usize| {
+        for j in 0..50 {
+            let f = &frames[(from + j) % frames.len()];
+            t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
+        }
+    };
+    let mut alone = make(1);
+    let mut many: Vec<Tracker> = (0..n).map(|_| make(1)).collect();
+    let (mut one_ms, mut n_ms) = (vec![], vec![]);
+    for block in 0..40 {
+        let s = Instant::now();
+        run(&mut alone, block * 50);
+        one_ms.push(s.elapsed().as_secs_f64() * 1e3 / 50.0);
+        let s = Instant::now();
+        std::thread::scope(|scope| {
+            for t in many.iter_mut() {
+                scope.spawn(move || run(t, block * 50));
+            }
+        });
+        n_ms.push(s.elapsed().as_secs_f64() * 1e3 / (50.0 * n as f64));
+    }
+    let (a, b) = (median(one_ms), median(n_ms));
+    println!(
+        "one stream alone {a:.3} ms a frame; {n} streams at once {b:.3} ms a frame of throughput (×{:.2}), median of 40 alternating blocks of 50 frames",
+        a / b
+    );
 }
