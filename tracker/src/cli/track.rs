@@ -64,14 +64,14 @@ pub struct TrackArgs {
     pub stats: Option<PathBuf>,
     /// Threads in all: 1 decodes and tracks on one; N ≥ 2 decode on one and split
     /// each frame's warp, jets and searches over the other N − 1 (the same track
-    /// either way).
-    #[arg(long, default_value_t = 2)]
-    pub threads: usize,
-    /// Frames ahead (with --threads 3 or more): while a frame is searched, the
-    /// next one's region and jets are made beside it, where the decoder has it
-    /// already. More frames a second than splitting each frame alone, but the next
-    /// frame's region is cut with the pose of one frame before, so the track is
-    /// not bit for bit the one without.
+    /// either way). Default 2, and 3 with --ahead.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Frames ahead (needs --threads 3 or more, its default): while a frame is
+    /// searched, the next one's region and jets are made beside it. More frames a
+    /// second than splitting each frame alone, but the next frame's region is cut
+    /// with the pose of one frame before, so the track is not bit for bit the one
+    /// without.
     #[arg(long)]
     pub ahead: bool,
     /// Send every frame's result as a UDP packet to udp://HOST:PORT.
@@ -107,6 +107,13 @@ pub struct TrackArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+impl TrackArgs {
+    /// `--threads`, or its default: 2, and 3 with `--ahead` (one decodes, two track).
+    fn threads(&self) -> usize {
+        self.threads.unwrap_or(if self.ahead { 3 } else { 2 })
+    }
 }
 
 /// The nine points of `--sparse` (paper sec. 4: "nine points, which contain most
@@ -219,7 +226,7 @@ pub fn run(args: TrackArgs) -> CliResult {
     // A file's next frame is worth waiting for (it is only decoding); a camera's
     // is not (a frame more of latency).
     let live = matches!(spec, mimic_tracker::source::InputSpec::Camera(_));
-    drive(source, args.threads, ahead && !live, on_frame)?;
+    drive(source, args.threads(), ahead && !live, on_frame)?;
     stats.wall_seconds = wall.elapsed().as_secs_f64();
     bar.finish_and_clear();
 
@@ -279,17 +286,17 @@ fn load(args: &TrackArgs) -> CliResult<Setup> {
     let model_file = loaded.model.as_ref().map(|(m, _)| m.clone());
     let model_path = loaded.model.as_ref().map(|(_, p)| p.clone());
     let mut tracker = loaded.tracker;
-    if args.threads == 0 {
+    if args.threads() == 0 {
         return Err("--threads: expected 1 or more".into());
     }
-    if args.ahead && args.threads < 3 {
+    if args.ahead && args.threads() < 3 {
         eprintln!(
             "notice: --ahead needs --threads 3 or more (one decodes, two track); tracking one frame at a time"
         );
     }
     // One thread of N decodes (see `drive`).
     tracker
-        .set_threads(args.threads.saturating_sub(1).max(1))
+        .set_threads(args.threads().saturating_sub(1).max(1))
         .map_err(|e| format!("--threads: {e}"))?;
     if let mimic_tracker::auto::FaceTracker::Auto(a) = &mut tracker {
         a.auto.pick = pick;
@@ -693,7 +700,7 @@ fn write_stats(path: &std::path::Path, s: &Stats, fps: f64, args: &TrackArgs) ->
             .iter()
             .map(|&(name, ms)| (name.to_string(), serde_json::Value::from(per(ms))))
             .collect::<serde_json::Map<_, _>>(),
-        "threads": args.threads,
+        "threads": args.threads(),
         "ahead": args.ahead,
         "frames_made_ahead": s.ahead,
     });
