@@ -253,6 +253,33 @@ def test_threads_track_the_same_points(enrollment):
         mt.Tracker.from_files(enrollment, MODEL, fit=False, threads=0)
 
 
+def test_frames_ahead_are_used_when_the_next_frame_is_given(enrollment):
+    """`track(frame, next)` on two threads makes the next frame's jets beside this
+    one's search: the next call, given those pixels (another array of them
+    too), uses them and tracks the face as one thread does; other pixels do not."""
+    one = mt.Tracker.from_files(enrollment, MODEL, fit=False)
+    two = mt.Tracker.from_files(enrollment, MODEL, fit=False, threads=2)
+    faces = [moving_face(k) for k in range(8)]
+    frames = [f for f, _ in faces]
+    used, e_one, e_two = [], [], []
+    for k, (frame, truth) in enumerate(faces):
+        a = one.track(frame)
+        b = two.track(frame.copy(), frames[k + 1] if k + 1 < len(frames) else None)
+        assert a.success and b.success, k
+        e_one.append(nme(a.points, truth))
+        e_two.append(nme(b.points, truth))
+        used.append(b.ahead)
+    # Frame 0 is found, frame 1 makes frame 2's jets, and so on.
+    assert not used[0] and all(used[2:]), used
+    assert np.mean(e_two) < 0.03 and np.mean(e_two) < np.mean(e_one) * 1.1 + 0.002, (e_one, e_two)
+    # Promised frame 1, given frame 5: made again.
+    two.track(frames[0], frames[1])
+    assert not two.track(frames[5]).ahead
+    # One thread makes nothing ahead.
+    one.track(frames[0], frames[1])
+    assert not one.track(frames[1]).ahead
+
+
 def test_a_3d_character_is_one_picture_in_the_binary_the_module_and_the_modeler(tmp_path, enrollment):
     """A mesh character driven by one track: `tracker track --video-out`,
     `mimic_tracker.render` and `modeler render` draw it with the one renderer

@@ -20,6 +20,28 @@ pub enum Frame {
 }
 
 impl Frame {
+    /// The same size and the same pixels.
+    pub fn same_pixels(&self, other: &Frame) -> bool {
+        match (self, other) {
+            (
+                Frame::Rgb {
+                    width,
+                    height,
+                    data,
+                },
+                Frame::Rgb {
+                    width: w,
+                    height: h,
+                    data: d,
+                },
+            ) => (width, height) == (w, h) && data == d,
+            (Frame::Gray(a), Frame::Gray(b)) => {
+                (a.width, a.height) == (b.width, b.height) && a.data == b.data
+            }
+            _ => false,
+        }
+    }
+
     pub fn view(&self) -> FrameView<'_> {
         match self {
             Frame::Rgb {

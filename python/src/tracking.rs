@@ -13,7 +13,7 @@ use tracker::load::{load_tracker, ModelChoice, TrackerFiles};
 use tracker::model::imitation::FacePose;
 use tracker::pipeline::{FrameResult, TrackerParams};
 
-use crate::arrays::{floats_from, frame_from, points_from, points_to};
+use crate::arrays::{floats_from, frame_from, points_from, points_to, Frame};
 use crate::errors::{guarded, require_file, value_error};
 
 /// A path argument: `str` or `os.PathLike`.
@@ -28,6 +28,9 @@ fn path_of(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<PathBuf> {
 pub struct Tracker {
     // The GIL is released while a frame is tracked; the lock keeps one frame at a time.
     inner: Mutex<FaceTracker>,
+    /// The copy of the last call's `next`: its jets were made from this copy, so
+    /// the call given the same pixels tracks this copy (see `track`).
+    held: Mutex<Option<Frame>>,
     params: TrackerParams,
     scheme: mimic_formats::Scheme,
     model: Option<(mimic_formats::ExpressionModel, PathBuf)>,
@@ -45,7 +48,7 @@ impl Tracker {
     /// (name or file). fit: False for the paper's tracker alone (needs an
     /// enrollment). face: "largest" or "center". mouth: colour for the lips.
     /// threads: each frame's jets and searches on this many threads (the same
-    /// results as one).
+    /// results as one; frames ahead, `track(frame, next)`, are the exception).
     #[staticmethod]
     #[pyo3(signature = (enrollment=None, model=None, scheme=None, fit=true, fit_map=None, face="largest", mouth=true, threads=1))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one each
@@ -110,6 +113,7 @@ impl Tracker {
             .map_err(|e| value_error(format!("threads: {e}")))?;
         Ok(Tracker {
             inner: Mutex::new(inner),
+            held: Mutex::new(None),
             params,
             scheme: loaded.scheme,
             model: loaded.model,
@@ -118,15 +122,37 @@ impl Tracker {
     }
 
     /// Tracks one frame (HxWx3 uint8 RGB, or HxW uint8 grey) of the video.
-    fn track(&self, py: Python<'_>, frame: &Bound<'_, PyAny>) -> PyResult<TrackResult> {
+    ///
+    /// next: the frame the next call will be given, if known (a video being
+    /// read); with threads ≥ 2 its jets are then made beside this frame's search
+    /// (frames ahead: faster, and not bit for bit the track without; `ahead` of
+    /// the next result says whether they were used).
+    #[pyo3(signature = (frame, next=None))]
+    fn track(
+        &self,
+        py: Python<'_>,
+        frame: &Bound<'_, PyAny>,
+        next: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<TrackResult> {
         let frame = frame_from(frame, "frame")?;
+        let next = next.map(|n| frame_from(n, "next")).transpose()?;
         let params = self.params.clone();
         let (result, auto) = py.detach(|| {
             guarded("tracking a frame", || {
-                let mut t = self.inner.lock().map_err(|_| {
+                let failed = || {
                     PyRuntimeError::new_err("mimic_tracker: the tracker failed on an earlier frame")
-                })?;
-                Ok(t.track_view(frame.view()))
+                };
+                let mut t = self.inner.lock().map_err(|_| failed())?;
+                let mut held = self.held.lock().map_err(|_| failed())?;
+                // The jets made ahead belong to the copy they were made from: the
+                // same pixels are tracked as that copy.
+                let frame = match held.take() {
+                    Some(h) if h.same_pixels(&frame) => h,
+                    _ => frame,
+                };
+                let r = t.track_view_ahead(frame.view(), next.as_ref().map(Frame::view));
+                *held = next;
+                Ok(r)
             })
         })?;
         let mode = match auto.as_ref().map(|a| a.mode) {
@@ -373,6 +399,12 @@ impl TrackResult {
     #[getter]
     fn verified(&self) -> bool {
         self.verified
+    }
+
+    /// The frame's jets were made ahead, beside the last frame's search (`next`).
+    #[getter]
+    fn ahead(&self) -> bool {
+        self.frame.ahead
     }
 
     #[getter]
