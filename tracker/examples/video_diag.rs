@@ -249,7 +249,7 @@ fn run(
     }
     let eyes = metrics::eye_corners(scheme).expect("the scheme names its outer eye corners");
     let inner = metrics::inner_points(scheme);
-    let mut rows = String::from("frame,success,nme_inner,confidence,median_similarity,detected,oracle_tracked,oracle_truth,eyes_tracked,eyes_truth\n");
+    let mut rows = String::from("frame,success,nme_inner,confidence,median_similarity,detected,oracle_tracked,oracle_truth,eyes_tracked,eyes_truth,e_max_sigma,e_norm_sigma\n");
     let params = t.params.clone();
     let mut transform = mimic_tracker::gabor::JetTransform::with_options(
         params.region_size,
@@ -310,8 +310,20 @@ fn run(
         } else {
             (0.0, 0.0)
         };
+        // The expression in units of the model's σ: the largest |e_i|/σ_i and the
+        // vector's length (a shape cue beside the jets' similarity).
+        let (e_max, e_norm) = match (&r.e, t.model()) {
+            (Some(ev), Some(m)) => {
+                let z: Vec<f64> = ev.iter().zip(m.sigma()).map(|(a, s)| a / s).collect();
+                (
+                    z.iter().fold(0.0f64, |a, b| a.max(b.abs())),
+                    z.iter().map(|v| v * v).sum::<f64>().sqrt(),
+                )
+            }
+            _ => (f64::NAN, f64::NAN),
+        };
         rows.push_str(&format!(
-            "{k},{},{e:.5},{:.4},{:.4},{},{ot:.4},{og:.4},{et:.4},{eg:.4}\n",
+            "{k},{},{e:.5},{:.4},{:.4},{},{ot:.4},{og:.4},{et:.4},{eg:.4},{e_max:.3},{e_norm:.3}\n",
             r.success as u8, r.confidence, r.median_similarity, r.detected as u8
         ));
     }

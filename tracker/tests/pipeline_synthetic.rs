@@ -368,3 +368,66 @@ fn frames_ahead_are_used_on_the_frame_they_were_made_for_and_track_as_well() {
     );
     assert!(!one.track_view(FrameView::Gray(&frames[1])).ahead);
 }
+
+/// The default model (other people's faces, re-centred on this one) and a copy of
+/// it whose σ are a hundred times smaller.
+fn default_model_and_a_narrow_copy() -> (
+    mimic_tracker::model::ExpressionModel,
+    mimic_tracker::model::ExpressionModel,
+) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/default/model.npz");
+    let file = mimic_formats::ExpressionModel::read(&path, None).unwrap();
+    let model = mimic_tracker::convert::expression_model(&file).unwrap();
+    let (n, m) = (model.n(), model.m());
+    let modes: Vec<Vec<f64>> = model
+        .modes_flat()
+        .chunks_exact(2 * n)
+        .map(|v| v.to_vec())
+        .collect();
+    assert_eq!(modes.len(), m);
+    let narrow = mimic_tracker::model::ExpressionModel::new(
+        model.mean().to_vec(),
+        modes,
+        model.eigenvalues().iter().map(|l| l * 1e-4).collect(),
+        model.weights().to_vec(),
+    )
+    .unwrap();
+    (model, narrow)
+}
+
+/// The confidence is the shape's too: a face tracked well stays sure with the
+/// default model, and the same track with a model in which its expressions lie
+/// far beyond the σ it knows (every shape implausible) is found but unsure.
+#[test]
+fn an_implausible_shape_is_reported_unsure_and_a_plausible_one_is_not() {
+    let (model, narrow) = default_model_and_a_narrow_copy();
+    let make = |m: mimic_tracker::model::ExpressionModel| {
+        let pose0 = sequence(0.0);
+        let s68 = face_shape(&pose0);
+        let frame0 = render_face(&s68, 256, 256, 11);
+        let pts = paper38(&s68);
+        let params = TrackerParams::default();
+        let gabor = GaborParams::default();
+        let (jets, _) = enroll_jets(&gray(&frame0), &pts, &params, &gabor).unwrap();
+        let reference = Reference::new(&[(jets, pts.clone())], &params).unwrap();
+        let mut t = Tracker::new(reference, Some(m), params, gabor).unwrap();
+        t.init(&pts).unwrap();
+        t
+    };
+    let (mut plain, mut narrowed) = (make(model), make(narrow));
+    let (mut sure, mut unsure) = (0, 0);
+    for k in 0..30 {
+        let s68 = face_shape(&sequence(k as f64 * 0.1));
+        let frame = gray(&render_face(&s68, 256, 256, 11));
+        let a = plain.track(&frame);
+        let b = narrowed.track(&frame);
+        assert!(a.success && b.success, "frame {k}");
+        sure += usize::from(a.confidence >= 0.5);
+        unsure += usize::from(b.confidence < 0.5);
+    }
+    assert_eq!(sure, 30, "plausible shapes called unsure");
+    assert!(
+        unsure >= 25,
+        "{unsure} of 30 implausible shapes called unsure"
+    );
+}

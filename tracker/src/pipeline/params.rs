@@ -47,6 +47,15 @@ pub struct TrackerParams {
     pub level_rate: f32,
     /// Overall confidence below which the face counts as lost.
     pub lost_below: f32,
+    /// With an expression model, the reported confidence is also at most the
+    /// shape's: 1 while the adjusted expression's length in the model's σ
+    /// (`‖e/σ‖`) is within the first value, 0 beyond the second (0.5 halfway).
+    /// Jets that slid off the face together still match each other's
+    /// neighbourhood but pull the shape into an implausible expression. On franck
+    /// (the paper's tracker alone, enrolled on frame 0, the whole clip,
+    /// `examples/video_diag`): off frames (NME > 0.08) have a median length of 5.8
+    /// (10th percentile 4.4), good frames 2.1 (99th percentile 4.2). `None`: off.
+    pub shape_span: Option<[f64; 2]>,
     /// Below this overall confidence (but not lost) a detection runs every
     /// `recheck_every` frames, and the face moves there if it matches better —
     /// which recovers from drift and follows scene cuts.
@@ -131,6 +140,7 @@ impl Default for TrackerParams {
             level_range: [0.55, 0.95],
             level_rate: 0.05,
             lost_below: 0.15,
+            shape_span: Some([3.5, 4.5]),
             recheck_below: 0.3,
             recheck_every: 5,
             recheck_margin: 0.1,

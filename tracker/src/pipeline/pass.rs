@@ -135,6 +135,8 @@ impl Tracker {
 
         let (confidence, median_similarity) = self.overall_confidence();
         let mut success = adjusted && confidence >= self.params.lost_below;
+        // Found or lost is the jets' to say; how sure, the shape's too.
+        let confidence = confidence.min(self.shape_confidence(adjusted));
 
         for i in 0..n {
             let w = self.model.as_ref().map_or(1.0, |m| m.weights()[i]);
@@ -238,6 +240,17 @@ impl Tracker {
             evaluations += w.evaluations;
         }
         evaluations
+    }
+
+    /// How plausible the adjusted shape is ([`shape_confidence`]); 1 without a
+    /// model, or in sparse tracking, where `e` comes from a few points.
+    fn shape_confidence(&self, adjusted: bool) -> f32 {
+        match (&self.model, self.params.shape_span, &self.params.subset) {
+            (Some(model), Some(span), None) if adjusted => {
+                shape_confidence(&self.adjustment.e, model.sigma(), span)
+            }
+            _ => 1.0,
+        }
     }
 
     /// Per-point confidence from the similarity, relative to this face's level.
@@ -422,6 +435,18 @@ impl Tracker {
     }
 }
 
+/// An expression's plausibility: 1 while its length in the model's σ (`‖e/σ‖`)
+/// is within `span[0]`, 0 beyond `span[1]`, linear between.
+pub(super) fn shape_confidence(e: &[f64], sigma: &[f64], [z0, z1]: [f64; 2]) -> f32 {
+    let z = e
+        .iter()
+        .zip(sigma)
+        .map(|(e, s)| if *s > 0.0 { (e / s).powi(2) } else { 0.0 })
+        .sum::<f64>()
+        .sqrt();
+    ((z1 - z) / (z1 - z0).max(1e-9)).clamp(0.0, 1.0) as f32
+}
+
 /// What a pass's first stages took, for its result.
 #[derive(Clone, Copy)]
 struct PassTimes {
@@ -560,5 +585,25 @@ impl PointSearch<'_> {
         };
         let similarity = if enrolled.is_finite() { enrolled } else { 0.0 };
         (p, similarity, found.evaluations)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shape_confidence;
+
+    #[test]
+    fn a_shape_is_sure_within_the_span_unsure_halfway_and_not_beyond() {
+        let sigma = [2.0, 1.0, 0.5];
+        let span = [3.5, 4.5];
+        assert_eq!(shape_confidence(&[0.0; 3], &sigma, span), 1.0);
+        // ‖e/σ‖ = 3.5: the edge of sure.
+        assert_eq!(shape_confidence(&[7.0, 0.0, 0.0], &sigma, span), 1.0);
+        // ‖e/σ‖ = 4 (3² + 2² + √3² = 16): halfway.
+        let half = shape_confidence(&[6.0, 2.0, 3.0f64.sqrt() * 0.5], &sigma, span);
+        assert!((half - 0.5).abs() < 1e-6, "{half}");
+        assert_eq!(shape_confidence(&[0.0, 0.0, 3.0], &sigma, span), 0.0);
+        // A mode of σ 0 says nothing.
+        assert_eq!(shape_confidence(&[5.0], &[0.0], span), 1.0);
     }
 }
