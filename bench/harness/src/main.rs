@@ -292,11 +292,6 @@ fn track(t: &mut Tracker, f: &Frame) -> mimic_tracker::pipeline::FrameResult {
     t.track_rgb(f.width as usize, f.height as usize, &f.rgb)
 }
 
-/// [`track`] with the next frame's jets made beside this one's search.
-fn track_ahead(t: &mut Tracker, f: &Frame, next: &Frame) -> mimic_tracker::pipeline::FrameResult {
-    t.track_view_ahead(f.into(), Some(FrameView::from(next)))
-}
-
 pub(crate) fn write_csv(path: &Path, header: &str, rows: &[String]) -> CliResult {
     let mut text = String::from(header);
     text.push('\n');
@@ -498,11 +493,8 @@ fn timed_runs(args: &BenchArgs, case: &SpeedCase, threads: usize, ahead: bool) -
             let arrived = if ahead { handed } else { now };
             handed = now;
             let frame = &frames[k % frames.len()];
-            let r = if ahead {
-                track_ahead(&mut tracker, frame, &frames[(k + 1) % frames.len()])
-            } else {
-                track(&mut tracker, frame)
-            };
+            let next = ahead.then(|| FrameView::from(&frames[(k + 1) % frames.len()]));
+            let r = tracker.track_view_ahead(frame.into(), next);
             runs.latency_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
             reused += usize::from(r.ahead);
             times.add(&r.times);

@@ -194,11 +194,8 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
     while let Some(f) = next {
         next = src.next_frame().map_err(|e| e.to_string())?;
         let t = Instant::now();
-        let (r, auto) = if args.ahead {
-            tracker.track_view_ahead(view(&f), next.as_ref().map(view))
-        } else {
-            tracker.track_view(view(&f))
-        };
+        let ahead = next.as_ref().filter(|_| args.ahead).map(view);
+        let (r, auto) = tracker.track_view_ahead(view(&f), ahead);
         tally.time(&r, t.elapsed().as_secs_f64());
         let mode = auto.as_ref().map_or(Mode::Tracked, |a| a.mode);
         tally.tracked += (mode == Mode::Tracked) as u64;

@@ -201,12 +201,11 @@ pub fn run(args: TrackArgs) -> CliResult {
     let mut stats = Stats::default();
     let wall = Instant::now();
     let max_frames = args.max_frames.unwrap_or(u64::MAX);
-    let ahead = args.ahead;
     let on_frame = |frame: &Frame, next: Option<&Frame>| -> CliResult<bool> {
         let t = Instant::now();
         let (result, _) = setup
             .tracker
-            .track_view_ahead(frame.into(), next.filter(|_| ahead).map(FrameView::from));
+            .track_view_ahead(frame.into(), next.map(FrameView::from));
         stats.add(&result, t.elapsed().as_secs_f64());
         out.frame(frame, &result, &setup.params)?;
         bar.inc(1);
@@ -223,10 +222,12 @@ pub fn run(args: TrackArgs) -> CliResult {
         }
         Ok(stats.frames < max_frames)
     };
-    // A file's next frame is worth waiting for (it is only decoding); a camera's
-    // is not (a frame more of latency).
-    let live = matches!(spec, mimic_tracker::source::InputSpec::Camera(_));
-    drive(source, args.threads(), ahead && !live, on_frame)?;
+    let lookahead = match (args.ahead, &spec) {
+        (false, _) => Lookahead::None,
+        (true, mimic_tracker::source::InputSpec::Camera(_)) => Lookahead::IfDecoded,
+        (true, _) => Lookahead::Wait,
+    };
+    drive(source, args.threads(), lookahead, on_frame)?;
     stats.wall_seconds = wall.elapsed().as_secs_f64();
     bar.finish_and_clear();
 
@@ -382,15 +383,25 @@ fn progress_bar(quiet: bool, total: Option<u64>) -> ProgressBar {
     bar
 }
 
+/// Which next frame `drive` hands `on_frame` beside the current one (`--ahead`:
+/// the tracker makes its jets beside this frame's search).
+#[derive(Clone, Copy, PartialEq)]
+enum Lookahead {
+    None,
+    /// The next frame where it is already decoded (a camera: waiting for it would
+    /// add a frame of latency).
+    IfDecoded,
+    /// The next frame, waited for (a file: it is only decoding).
+    Wait,
+}
+
 /// Runs `on_frame` on every frame of `source` until it says stop, with the next
-/// frame where it is already decoded, or (`wait_for_next`) once it is (the
-/// tracker makes its jets beside this frame's search). With two or more threads,
-/// decoding runs on another one, two frames ahead, so that decoding and tracking
-/// overlap.
+/// frame as `lookahead` says. With two or more threads, decoding runs on another
+/// one, two frames ahead, so that decoding and tracking overlap.
 fn drive(
     source: Box<dyn FrameSource>,
     threads: usize,
-    wait_for_next: bool,
+    lookahead: Lookahead,
     mut on_frame: impl FnMut(&Frame, Option<&Frame>) -> CliResult<bool>,
 ) -> CliResult {
     if threads < 2 {
@@ -427,10 +438,10 @@ fn drive(
                 Err(_) => break,
             },
         };
-        let next = if wait_for_next {
-            rx.recv().ok()
-        } else {
-            rx.try_recv().ok()
+        let next = match lookahead {
+            Lookahead::None => None,
+            Lookahead::IfDecoded => rx.try_recv().ok(),
+            Lookahead::Wait => rx.recv().ok(),
         };
         let next = match next {
             Some(Ok(f)) => Some(f),

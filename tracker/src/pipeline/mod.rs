@@ -477,7 +477,7 @@ impl Tracker {
             result.evaluations = evaluations;
             result.times.detect_ms = detect_ms;
         } else {
-            self.track_pass_ahead(&frame, &mut result, next.as_ref());
+            self.pass(&frame, &mut result, true, next.as_ref());
         }
         // What this call made is for the next call's frame; nothing else is.
         if let Some(a) = self.ahead.as_mut() {

@@ -27,18 +27,9 @@ impl Tracker {
         self.pass(frame, result, false, None);
     }
 
-    /// [`track_pass`](Self::track_pass) with what was made ahead for this frame
-    /// (where its pose is close enough), making the next frame's beside the search.
-    pub(super) fn track_pass_ahead(
-        &mut self,
-        frame: &FrameView,
-        result: &mut FrameResult,
-        next: Option<&FrameView>,
-    ) {
-        self.pass(frame, result, true, next);
-    }
-
-    fn pass(
+    /// A pass; `use_ahead`: with what was made ahead for this frame (where its pose
+    /// is close enough), and making `next`'s beside the search.
+    pub(super) fn pass(
         &mut self,
         frame: &FrameView,
         result: &mut FrameResult,
@@ -64,23 +55,22 @@ impl Tracker {
                 std::mem::swap(&mut self.region, &mut a.region);
                 (a.pose, a.warp_ms, a.jets_ms)
             });
-        let pose = made.map_or(track.pose, |m| m.0);
-        if made.is_none() {
-            frame.warp_into(&region_to_image(&pose), &mut self.region, &self.workers);
-        }
-        let t1 = Instant::now();
-        if made.is_none() {
-            self.transform.transform_into(&self.region, &mut self.field);
-        }
+        let (pose, warp_jets_ms) = match made {
+            Some((pose, warp_ms, jets_ms)) => (pose, (warp_ms, jets_ms)),
+            None => {
+                let pose = track.pose;
+                frame.warp_into(&region_to_image(&pose), &mut self.region, &self.workers);
+                let t1 = Instant::now();
+                self.transform.transform_into(&self.region, &mut self.field);
+                let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+                (pose, (ms(t1 - t0), ms(t1.elapsed())))
+            }
+        };
         self.field_pose = pose;
-        let t2 = Instant::now();
         let times = PassTimes {
-            warp_jets_ms: made.map_or(
-                ((t1 - t0).as_secs_f64() * 1e3, (t2 - t1).as_secs_f64() * 1e3),
-                |m| (m.1, m.2),
-            ),
+            warp_jets_ms,
             ahead: made.is_some(),
-            t2,
+            t2: Instant::now(),
         };
         match next.filter(|_| use_ahead && self.workers.is_parallel()) {
             Some(next) => {
