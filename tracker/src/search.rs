@@ -337,6 +337,22 @@ pub fn saccadic_search_with(
     grid: &RetinotopicGrid,
     params: &SearchParams,
     bounds: Bounds,
+    score: impl FnMut([f32; 2]) -> f32,
+) -> SearchResult {
+    saccadic_search_placing(scratch, start, grid, params, bounds, grid.len(), score)
+}
+
+/// [`saccadic_search_with`] whose first placement is only the grid's first `first`
+/// offsets (the centre and its inner rings, see [`RetinotopicGrid::rings_within`]):
+/// for a start already predicted to within those rings, e.g. from how other points
+/// moved. The saccades after it are the same.
+pub fn saccadic_search_placing(
+    scratch: &mut SearchScratch,
+    start: [f32; 2],
+    grid: &RetinotopicGrid,
+    params: &SearchParams,
+    bounds: Bounds,
+    first: usize,
     mut score: impl FnMut([f32; 2]) -> f32,
 ) -> SearchResult {
     let quantum = if params.quantum > 0.0 && params.quantum.is_finite() {
@@ -370,7 +386,7 @@ pub fn saccadic_search_with(
 
     // How many of the grid's offsets (a prefix: centre, then ring by ring) a
     // placement uses: all of them at first.
-    let mut placed = grid.len();
+    let mut placed = first.clamp(1, grid.len());
     while steps < max_steps {
         steps += 1;
         let mut moved = false;
@@ -484,6 +500,33 @@ mod tests {
         );
         // far fewer than a raster search over ±28 px at 0.5 px (~12 800 points)
         assert!(e < 400.0, "{e} evaluations per search");
+    }
+
+    #[test]
+    fn a_first_placement_of_the_inner_rings_finds_a_near_maximum_with_fewer_jets() {
+        let grid = RetinotopicGrid::default();
+        let params = SearchParams {
+            follow_up: 2.0,
+            ..SearchParams::default()
+        };
+        let inner = grid.rings_within(2.6, 2);
+        assert!(inner < grid.len() / 2);
+        let mut scratch = SearchScratch::new();
+        for target in [[201.2f32, 149.5], [198.0, 152.5], [205.5, 150.0]] {
+            let f = bump(target, 6.0);
+            let start = [200.0, 150.0];
+            let b = Bounds::unbounded();
+            let whole = saccadic_search_with(&mut scratch, start, &grid, &params, b, &f);
+            let near = saccadic_search_placing(&mut scratch, start, &grid, &params, b, inner, &f);
+            for r in [whole, near] {
+                let err = (r.position[0] - target[0]).hypot(r.position[1] - target[1]);
+                assert!(err <= 0.5 && r.converged, "{target:?}: {r:?}");
+            }
+            assert!(
+                near.evaluations < whole.evaluations,
+                "{near:?} against {whole:?}"
+            );
+        }
     }
 
     #[test]

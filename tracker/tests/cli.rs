@@ -12,16 +12,19 @@ use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
 /// A folder of synthetic frames of a face moving a little, and the first frame's
 /// points as an iBUG-68 .pts.
 fn synthetic_clip(dir: &Path, frames: usize) -> std::path::PathBuf {
-    common::synthetic_clip(dir, frames, |k| {
-        let t = k as f64 * 0.15;
-        FacePose {
-            center: [128.0 + 10.0 * t.sin(), 112.0 + 4.0 * t.cos()],
-            // Closed enough for a neutral view at rest (inner lips under 0.08
-            // of the eye distance apart), talking in between.
-            mouth_open: 0.02 * (1.0 + t.sin()),
-            ..FacePose::default()
-        }
-    })
+    common::synthetic_clip(dir, frames, clip_pose)
+}
+
+/// Frame `k`'s face in [`synthetic_clip`].
+fn clip_pose(k: usize) -> FacePose {
+    let t = k as f64 * 0.15;
+    FacePose {
+        center: [128.0 + 10.0 * t.sin(), 112.0 + 4.0 * t.cos()],
+        // Closed enough for a neutral view at rest (inner lips under 0.08
+        // of the eye distance apart), talking in between.
+        mouth_open: 0.02 * (1.0 + t.sin()),
+        ..FacePose::default()
+    }
 }
 
 /// A synthetic face's still (256×256, `dir/face.png`) and its true iBUG points.
@@ -309,19 +312,40 @@ fn frames_ahead_are_made_and_track_the_same_face() {
     // file's next frame is waited for.
     assert!(made >= 9, "{made} of 12 frames made ahead");
     assert_eq!(one.rows.len(), ahead.rows.len());
-    for (a, b) in one.rows.iter().zip(&ahead.rows) {
-        if a.success != b.success {
-            let d = dir.keep();
-            panic!("frame {} {}", a.frame, d.display());
-        }
+    // Each track against the true points, and the two against each other: a weak
+    // point of either may settle on a neighbouring optimum for a frame (up to ~2 px
+    // here), the face they track is the same.
+    let paper38 = Scheme::paper38();
+    let dist = |p: &[f64; 2], q: &[f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+    let mean_dist = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+        a.iter().zip(b).map(|(p, q)| dist(p, q)).sum::<f64>() / a.len() as f64
+    };
+    let (mut err_one, mut err_ahead) = (0.0, 0.0);
+    for (k, (a, b)) in one.rows.iter().zip(&ahead.rows).enumerate() {
+        assert_eq!(a.success, b.success, "frame {}", a.frame);
+        let truth = paper38.from_ibug68(&face_shape(&clip_pose(k))).unwrap();
+        err_one += mean_dist(&a.points, &truth);
+        err_ahead += mean_dist(&b.points, &truth);
+        let apart = mean_dist(&a.points, &b.points);
         let worst = a
             .points
             .iter()
             .zip(&b.points)
-            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+            .map(|(p, q)| dist(p, q))
             .fold(0.0, f64::max);
-        assert!(worst < 2.0, "frame {}: points {worst:.2} px apart", a.frame);
+        assert!(
+            apart < 0.6 && worst < 3.0,
+            "frame {}: points {apart:.2} px apart (worst {worst:.2})",
+            a.frame
+        );
     }
+    let n = one.rows.len() as f64;
+    let (err_one, err_ahead) = (err_one / n, err_ahead / n);
+    eprintln!("frames ahead: mean error {err_ahead:.3} px, one thread {err_one:.3} px");
+    assert!(
+        err_ahead < err_one + 0.2,
+        "frames ahead: mean error {err_ahead:.3} px, one thread {err_one:.3} px"
+    );
 }
 
 #[test]

@@ -48,11 +48,14 @@ fn sequence(t: f64) -> FacePose {
 }
 
 fn make_tracker(seed: u32) -> (Tracker, Vec<[f64; 2]>) {
+    make_tracker_with(seed, TrackerParams::default())
+}
+
+fn make_tracker_with(seed: u32, params: TrackerParams) -> (Tracker, Vec<[f64; 2]>) {
     let pose0 = sequence(0.0);
     let s68 = face_shape(&pose0);
     let frame0 = render_face(&s68, 256, 256, seed);
     let pts = paper38(&s68);
-    let params = TrackerParams::default();
     let gabor = GaborParams::default();
     let (jets, _) = enroll_jets(&gray(&frame0), &pts, &params, &gabor).unwrap();
     let reference = Reference::new(&[(jets, pts.clone())], &params).unwrap();
@@ -77,6 +80,58 @@ fn tracks_a_moving_synthetic_face_from_init() {
     eprintln!("synthetic tracking: mean NME {mean:.4}, worst {worst:.4}");
     assert!(mean < 0.03, "mean NME {mean}");
     assert!(worst < 0.06, "worst NME {worst}");
+}
+
+/// The anchors' motion: most points place only the grid's inner rings, started
+/// where the best-matching points say the face went. On a face that jumps up to
+/// 9 px a frame (6 normalised px: beyond those rings, within the whole grid's),
+/// it tracks as the paper's whole grid does, with fewer jets.
+#[test]
+fn anchored_searches_follow_a_fast_face_as_the_whole_grid_does_with_fewer_jets() {
+    let fast = |k: usize| {
+        let t = k as f64 * 0.3;
+        let mut p = sequence(t);
+        p.center = [128.0 + 30.0 * t.sin(), 112.0 + 12.0 * (t * 0.7).sin()];
+        p
+    };
+    let run = |anchors: usize| {
+        let params = TrackerParams {
+            anchors,
+            ..TrackerParams::default()
+        };
+        let (mut tracker, start) = make_tracker_with(7, params);
+        tracker.init(&start).unwrap();
+        let (mut errors, mut jets) = (vec![], 0);
+        for k in 1..50 {
+            let s68 = face_shape(&fast(k));
+            let r = tracker.track(&gray(&render_face(&s68, 256, 256, 7)));
+            assert!(r.success, "anchors {anchors}, frame {k}: lost");
+            errors.push(nme(&r.points, &paper38(&s68)));
+            jets += r.evaluations;
+        }
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        let worst = errors.iter().cloned().fold(0.0, f64::max);
+        (mean, worst, jets)
+    };
+    let (paper, paper_worst, paper_jets) = run(0);
+    let (anchored, anchored_worst, anchored_jets) = run(8);
+    eprintln!(
+        "fast face: whole grid NME {paper:.4} (worst {paper_worst:.4}, {paper_jets} jets), \
+         anchored {anchored:.4} (worst {anchored_worst:.4}, {anchored_jets} jets)"
+    );
+    assert!(paper < 0.03, "the whole grid: mean NME {paper}");
+    assert!(
+        anchored < paper + 0.003,
+        "anchored: mean NME {anchored} against {paper}"
+    );
+    assert!(
+        anchored_worst < 0.06,
+        "anchored: worst NME {anchored_worst}"
+    );
+    assert!(
+        (anchored_jets as f64) < 0.85 * paper_jets as f64,
+        "anchored: {anchored_jets} jets against {paper_jets}"
+    );
 }
 
 /// Threads split each frame's work, not its arithmetic: the same points, the

@@ -666,9 +666,12 @@ impl ExpressionModel {
     }
 }
 
+/// Not `hypot`: a libm call, a share of the adjustment's time, for overflow safety
+/// that coordinates do not need.
 #[inline]
 fn dist(p: [f64; 2], q: [f64; 2]) -> f64 {
-    (p[0] - q[0]).hypot(p[1] - q[1])
+    let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+    (dx * dx + dy * dy).sqrt()
 }
 
 /// Robust loss for the re-weighting in [`ExpressionModel::adjust_with`], on the

@@ -182,6 +182,11 @@ pub struct Tracker {
     bunch_lanes: Vec<Vec<JetLanes>>,
     /// The points' search buffers: one set per thread, the calling thread's first.
     point_work: Vec<std::sync::Mutex<pass::PointWork>>,
+    /// The points in their search order, anchors first, and the anchors' motion fit.
+    order: Vec<usize>,
+    motion_buf: pass::MotionBuf,
+    /// Passes made (which points place the whole grid, `anchored_rim_every`).
+    passes: u64,
     /// The threads of [`set_threads`](Self::set_threads).
     workers: Workers,
     /// The next frame's jets, when the caller gives it ([`track_view_ahead`](Self::track_view_ahead)).
@@ -271,6 +276,9 @@ impl Tracker {
             sort_buf: Vec::with_capacity(n),
             bunch_lanes,
             point_work: pass::PointWork::per_thread(1),
+            order: Vec::with_capacity(n),
+            motion_buf: pass::MotionBuf::default(),
+            passes: 0,
             workers: Workers::default(),
             ahead: None,
             reference,

@@ -30,6 +30,20 @@ pub struct TrackerParams {
     pub jet_spacing: [f64; 4],
     pub grid: GridParams,
     pub search: SearchParams,
+    /// Beyond the paper: this many points (those that matched best in the frame
+    /// before) are searched first with the whole grid, the face's motion since then
+    /// is fitted to where they went (a similarity), and every other point starts
+    /// where that motion takes it, its first placement only the grid's rings within
+    /// `anchored_radius`. The saccades after it are the paper's. 0: every point's
+    /// search places the whole grid, as in the paper.
+    pub anchors: usize,
+    /// Rings of an anchored point's first placement, normalised pixels.
+    pub anchored_radius: f32,
+    /// Every this many frames a point places the whole grid all the same (each
+    /// point in its turn, a share of them a frame): the rim is what lets a point
+    /// that slid a little jump back, and without it, the enrolled tracker alone
+    /// drifted more on long clips. 1: always the whole grid.
+    pub anchored_rim_every: usize,
     pub adjust: AdjustParams,
     /// Refine each searched point by Wiskott's phase-based displacement estimate.
     pub subpixel: bool,
@@ -133,6 +147,9 @@ impl Default for TrackerParams {
                 quantum: 0.5,
                 follow_up: 2.0,
             },
+            anchors: 8,
+            anchored_radius: 2.6,
+            anchored_rim_every: 2,
             adjust: AdjustParams::default(),
             subpixel: true,
             max_subpixel_step: 1.5,

@@ -14,7 +14,7 @@ use crate::align::{align_weighted, Similarity};
 use crate::gabor::{GaborParams, JetField, JetLanes};
 use crate::jet::displacement;
 use crate::jet::{Jet, NormJet};
-use crate::search::{saccadic_search_with, Bounds, RetinotopicGrid, SearchScratch};
+use crate::search::{saccadic_search_placing, Bounds, RetinotopicGrid, SearchScratch};
 
 /// A point's jet below this share of its enrolled jet's magnitude carries no
 /// signal: on franck the weakest point of a frame has 2–8% of it, a blank frame
@@ -184,7 +184,7 @@ impl Tracker {
     /// point's search reads only the field and its own jets).
     fn search_points(&mut self, track: &Track, pose: Similarity, tasks: usize) -> usize {
         let size = self.params.region_size as f32;
-        let points = PointSearch {
+        let mut points = PointSearch {
             track,
             pose,
             params: &self.params,
@@ -195,40 +195,56 @@ impl Tracker {
             adapted: &self.adapted,
             bunch_lanes: &self.bunch_lanes,
             bounds: Bounds::new([2.0, 2.0], [size - 3.0, size - 3.0]),
+            motion: None,
+            first: self.grid.len(),
+            rim: (self.params.anchored_rim_every.max(1), self.passes),
         };
-        let n = self.reference.len();
-        // Every thread takes the next few points until none are left (the
-        // searches differ in length), keeping what it found in its own buffers;
-        // one thread takes them all, in order.
-        let next = AtomicUsize::new(0);
-        let work = &self.point_work;
+        self.passes = self.passes.wrapping_add(1);
         let tasks = tasks.clamp(1, self.workers.threads());
-        self.workers.each(0..tasks, |k, _| {
-            // Thread k alone takes buffers k: the lock is never contended.
-            let mut w = work[k].lock().expect("search buffers");
-            w.found.clear();
-            w.evaluations = 0;
-            loop {
-                let first = next.fetch_add(POINTS_PER_TAKE, Ordering::Relaxed);
-                if first >= n {
-                    break;
-                }
-                for i in first..(first + POINTS_PER_TAKE).min(n) {
-                    let (p, sim, evals) = points.point(i, &mut w);
-                    w.found.push((i, p, sim));
-                    w.evaluations += evals;
-                }
-            }
-        });
+        let k = pick_anchors(
+            &self.similarity,
+            self.params.subset.as_deref(),
+            self.params.anchors,
+            &mut self.order,
+        );
         let mut evaluations = 0;
-        // Only the buffers of the tasks that ran: the others hold an older frame's.
-        for w in &mut self.point_work[..tasks] {
-            let w = w.get_mut().expect("search buffers");
-            for &(i, p, sim) in &w.found {
-                (self.searched[i], self.similarity[i]) = (p, sim);
+        if k > 0 {
+            evaluations += search_each(
+                &points,
+                &self.order[..k],
+                &self.workers,
+                &self.point_work,
+                tasks,
+            );
+            gather(
+                &self.point_work[..tasks],
+                &mut self.searched,
+                &mut self.similarity,
+            );
+            points.motion = anchored_motion(
+                &self.order[..k],
+                track,
+                &pose,
+                &self.searched,
+                &self.similarity,
+                &mut self.motion_buf,
+            );
+            if points.motion.is_some() {
+                points.first = self.grid.rings_within(self.params.anchored_radius, 2);
             }
-            evaluations += w.evaluations;
         }
+        evaluations += search_each(
+            &points,
+            &self.order[k..],
+            &self.workers,
+            &self.point_work,
+            tasks,
+        );
+        gather(
+            &self.point_work[..tasks],
+            &mut self.searched,
+            &mut self.similarity,
+        );
         evaluations
     }
 
@@ -437,6 +453,131 @@ pub(super) fn shape_confidence(e: &[f64], sigma: &[f64], [z0, z1]: [f64; 2]) -> 
     ((z1 - z) / (z1 - z0).max(1e-9)).clamp(0.0, 1.0) as f32
 }
 
+/// The points to search, in order, into `order`: the `anchors` that matched best
+/// in the frame before first (their count is returned), then the rest. No anchors
+/// where the last frame's similarities are not all known or too few points are
+/// searched for the rest to gain.
+fn pick_anchors(
+    similarity: &[f32],
+    subset: Option<&[usize]>,
+    anchors: usize,
+    order: &mut Vec<usize>,
+) -> usize {
+    order.clear();
+    match subset {
+        Some(s) => order.extend(s.iter().copied().filter(|&i| i < similarity.len())),
+        None => order.extend(0..similarity.len()),
+    }
+    if anchors == 0 || order.len() < 3 * anchors || anchors < 3 {
+        return 0;
+    }
+    if order.iter().any(|&i| !similarity[i].is_finite()) {
+        return 0;
+    }
+    // Best first; ties by index, so the order is the same on every thread count.
+    order.select_nth_unstable_by(anchors - 1, |&a, &b| {
+        similarity[b].total_cmp(&similarity[a]).then(a.cmp(&b))
+    });
+    order[..anchors].sort_unstable();
+    order[anchors..].sort_unstable();
+    anchors
+}
+
+/// Most an anchor may sit off the fitted motion (RMS, normalised px), and most
+/// the motion may turn (rad) or scale, for the other points to start where it
+/// takes them: beyond, the anchors disagree (one slid off, or the face changed
+/// more than it moved) and every point places the whole grid.
+const ANCHOR_RESIDUAL: f64 = 1.5;
+const ANCHOR_TURN: f64 = 0.15;
+const ANCHOR_SCALE: f64 = 0.1;
+
+/// The face's motion in the region since the last frame, fitted to where the
+/// anchors went (weighted by how well they matched), when they agree on it.
+fn anchored_motion(
+    anchors: &[usize],
+    track: &Track,
+    pose: &Similarity,
+    searched: &[[f64; 2]],
+    similarity: &[f32],
+    buf: &mut MotionBuf,
+) -> Option<Similarity> {
+    buf.from.clear();
+    buf.to.clear();
+    buf.weights.clear();
+    for &i in anchors {
+        buf.from.push(pose.apply(track.points[i]));
+        buf.to.push(searched[i]);
+        buf.weights.push((similarity[i] as f64).max(0.0));
+    }
+    let m = align_weighted(&buf.from, &buf.to, &buf.weights).ok()?;
+    let (mut sw, mut sr) = (0.0, 0.0);
+    for ((f, t), w) in buf.from.iter().zip(&buf.to).zip(&buf.weights) {
+        let q = m.apply(*f);
+        sw += w;
+        sr += w * ((q[0] - t[0]).powi(2) + (q[1] - t[1]).powi(2));
+    }
+    let residual = (sr / sw).sqrt();
+    let good = residual <= ANCHOR_RESIDUAL
+        && m.rotation().abs() <= ANCHOR_TURN
+        && (m.scale() - 1.0).abs() <= ANCHOR_SCALE;
+    good.then_some(m)
+}
+
+/// The anchors' buffers for [`anchored_motion`].
+#[derive(Default)]
+pub(super) struct MotionBuf {
+    from: Vec<[f64; 2]>,
+    to: Vec<[f64; 2]>,
+    weights: Vec<f64>,
+}
+
+/// Searches the points `which` in `tasks` shares: every thread takes the next few
+/// points until none are left (the searches differ in length), keeping what it
+/// found in its own buffers; one thread takes them all, in order. Returns the jets
+/// evaluated.
+fn search_each(
+    points: &PointSearch<'_>,
+    which: &[usize],
+    workers: &crate::workers::Workers,
+    work: &[Mutex<PointWork>],
+    tasks: usize,
+) -> usize {
+    let next = AtomicUsize::new(0);
+    let n = which.len();
+    workers.each(0..tasks, |k, _| {
+        // Thread k alone takes buffers k: the lock is never contended.
+        let mut w = work[k].lock().expect("search buffers");
+        w.found.clear();
+        w.evaluations = 0;
+        loop {
+            let first = next.fetch_add(POINTS_PER_TAKE, Ordering::Relaxed);
+            if first >= n {
+                break;
+            }
+            for &i in &which[first..(first + POINTS_PER_TAKE).min(n)] {
+                let (p, sim, evals) = points.point(i, &mut w);
+                w.found.push((i, p, sim));
+                w.evaluations += evals;
+            }
+        }
+    });
+    work[..tasks]
+        .iter()
+        .map(|w| w.lock().expect("search buffers").evaluations)
+        .sum()
+}
+
+/// What the tasks' searches found, into the per-point buffers. Only the buffers of
+/// the tasks that ran: the others hold an older frame's.
+fn gather(work: &[Mutex<PointWork>], searched: &mut [[f64; 2]], similarity: &mut [f32]) {
+    for w in work {
+        let w = w.lock().expect("search buffers");
+        for &(i, p, sim) in &w.found {
+            (searched[i], similarity[i]) = (p, sim);
+        }
+    }
+}
+
 /// What a pass's first stages took, for its result.
 #[derive(Clone, Copy)]
 struct PassTimes {
@@ -460,6 +601,14 @@ struct PointSearch<'a> {
     adapted: &'a [Option<(Jet, NormJet)>],
     bunch_lanes: &'a [Vec<JetLanes>],
     bounds: Bounds,
+    /// The face's motion since the last frame, from the anchors: a point starts
+    /// where it takes it.
+    motion: Option<Similarity>,
+    /// Grid offsets of the first placement.
+    first: usize,
+    /// Every how many frames a point places the whole grid anyway, and this
+    /// frame's count: point `i` does where `(i + count) % every == 0`.
+    rim: (usize, u64),
 }
 
 /// One thread's buffers for the points' searches.
@@ -500,7 +649,10 @@ impl PointSearch<'_> {
             scratch, targets, ..
         } = work;
         let t = self;
-        let start = t.pose.apply(t.track.points[i]);
+        let mut start = t.pose.apply(t.track.points[i]);
+        if let Some(m) = &t.motion {
+            start = m.apply(start);
+        }
         if let Some(subset) = &t.params.subset {
             if !subset.contains(&i) {
                 // Not tracked: the model fills it in below.
@@ -517,12 +669,20 @@ impl PointSearch<'_> {
         }
         let targets = &**targets;
         let score = |p: [f32; 2]| -> f32 { field.best_similarity(p[0], p[1], targets) };
-        let found = saccadic_search_with(
+        let found = saccadic_search_placing(
             scratch,
             [start[0] as f32, start[1] as f32],
             t.grid,
             &t.params.search,
             t.bounds,
+            if (i as u64)
+                .wrapping_add(t.rim.1)
+                .is_multiple_of(t.rim.0 as u64)
+            {
+                t.grid.len()
+            } else {
+                t.first
+            },
             score,
         );
         let mut p = [found.position[0] as f64, found.position[1] as f64];
@@ -580,7 +740,69 @@ impl PointSearch<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::shape_confidence;
+    use super::{anchored_motion, pick_anchors, shape_confidence, MotionBuf, Track};
+    use crate::align::Similarity;
+
+    #[test]
+    fn the_anchors_are_the_best_matches_first_and_none_without_a_last_frame() {
+        let sim: Vec<f32> = (0..30).map(|i| ((i * 7) % 30) as f32 / 30.0).collect();
+        let mut order = vec![];
+        assert_eq!(pick_anchors(&sim, None, 4, &mut order), 4);
+        let mut best: Vec<usize> = (0..30).collect();
+        best.sort_by(|&a, &b| sim[b].total_cmp(&sim[a]));
+        let mut want = best[..4].to_vec();
+        want.sort();
+        assert_eq!(&order[..4], &want[..]);
+        let mut rest = order[4..].to_vec();
+        rest.sort();
+        assert_eq!(rest.len(), 26);
+        assert!(rest.iter().all(|i| !want.contains(i)));
+        // A similarity not known (the frame after a start), too few points, or
+        // anchors off: every point the same way.
+        let mut unknown = sim.clone();
+        unknown[3] = f32::NAN;
+        assert_eq!(pick_anchors(&unknown, None, 4, &mut order), 0);
+        assert_eq!(order, (0..30).collect::<Vec<_>>());
+        assert_eq!(
+            pick_anchors(&sim, Some(&[1, 2, 5, 9, 11]), 4, &mut order),
+            0
+        );
+        assert_eq!(order, vec![1, 2, 5, 9, 11]);
+        assert_eq!(pick_anchors(&sim, None, 0, &mut order), 0);
+    }
+
+    #[test]
+    fn the_anchors_motion_is_fitted_and_refused_where_they_disagree() {
+        let points: Vec<[f64; 2]> = (0..10)
+            .map(|i| [60.0 + 9.0 * (i % 4) as f64, 50.0 + 13.0 * (i / 4) as f64])
+            .collect();
+        let track = Track {
+            points: points.clone(),
+            pose: Similarity::IDENTITY,
+        };
+        let moved = Similarity::from_params(1.03, 0.05, 4.0, -3.0);
+        let mut searched: Vec<[f64; 2]> = points.iter().map(|&p| moved.apply(p)).collect();
+        let sim = vec![0.9f32; 10];
+        let anchors = [0, 2, 5, 7, 9];
+        let mut buf = MotionBuf::default();
+        let id = Similarity::IDENTITY;
+        let m = anchored_motion(&anchors, &track, &id, &searched, &sim, &mut buf).unwrap();
+        for p in &points {
+            let (a, b) = (m.apply(*p), moved.apply(*p));
+            assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
+        }
+        // One anchor 6 px off: the others no longer agree on a motion.
+        searched[5][0] += 6.0;
+        assert!(anchored_motion(&anchors, &track, &id, &searched, &sim, &mut buf).is_none());
+        // … unless it matched at nothing, which leaves it no weight.
+        let mut weak = sim.clone();
+        weak[5] = 0.0;
+        assert!(anchored_motion(&anchors, &track, &id, &searched, &weak, &mut buf).is_some());
+        // A turn beyond what a frame gives.
+        let turned = Similarity::from_params(1.0, 0.3, 0.0, 0.0);
+        let far: Vec<[f64; 2]> = points.iter().map(|&p| turned.apply(p)).collect();
+        assert!(anchored_motion(&anchors, &track, &id, &far, &sim, &mut buf).is_none());
+    }
 
     #[test]
     fn a_shape_is_sure_within_the_span_unsure_halfway_and_not_beyond() {
