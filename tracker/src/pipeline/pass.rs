@@ -208,43 +208,33 @@ impl Tracker {
             &mut self.order,
         );
         let mut evaluations = 0;
-        if k > 0 {
-            evaluations += search_each(
-                &points,
-                &self.order[..k],
-                &self.workers,
-                &self.point_work,
-                tasks,
-            );
-            gather(
-                &self.point_work[..tasks],
-                &mut self.searched,
-                &mut self.similarity,
-            );
-            points.motion = anchored_motion(
-                &self.order[..k],
-                track,
-                &pose,
-                &self.searched,
-                &self.similarity,
-                &mut self.motion_buf,
-            );
-            if points.motion.is_some() {
-                points.first = self.grid.rings_within(self.params.anchored_radius, 2);
+        let work = &self.point_work[..tasks];
+        // The anchors first, then the others from where the anchors' motion takes them.
+        for anchors in [true, false] {
+            let which = if anchors {
+                &self.order[..k]
+            } else {
+                &self.order[k..]
+            };
+            if which.is_empty() {
+                continue;
+            }
+            evaluations += search_each(&points, which, &self.workers, work);
+            gather(work, &mut self.searched, &mut self.similarity);
+            if anchors {
+                points.motion = anchored_motion(
+                    which,
+                    track,
+                    &pose,
+                    &self.searched,
+                    &self.similarity,
+                    &mut self.motion_buf,
+                );
+                if points.motion.is_some() {
+                    points.first = self.grid.rings_within(self.params.anchored_radius, 2);
+                }
             }
         }
-        evaluations += search_each(
-            &points,
-            &self.order[k..],
-            &self.workers,
-            &self.point_work,
-            tasks,
-        );
-        gather(
-            &self.point_work[..tasks],
-            &mut self.searched,
-            &mut self.similarity,
-        );
         evaluations
     }
 
@@ -531,7 +521,7 @@ pub(super) struct MotionBuf {
     weights: Vec<f64>,
 }
 
-/// Searches the points `which` in `tasks` shares: every thread takes the next few
+/// Searches the points `which` in one share per buffer set of `work`: every thread takes the next few
 /// points until none are left (the searches differ in length), keeping what it
 /// found in its own buffers; one thread takes them all, in order. Returns the jets
 /// evaluated.
@@ -540,8 +530,8 @@ fn search_each(
     which: &[usize],
     workers: &crate::workers::Workers,
     work: &[Mutex<PointWork>],
-    tasks: usize,
 ) -> usize {
+    let tasks = work.len();
     let next = AtomicUsize::new(0);
     let n = which.len();
     workers.each(0..tasks, |k, _| {
@@ -561,8 +551,7 @@ fn search_each(
             }
         }
     });
-    work[..tasks]
-        .iter()
+    work.iter()
         .map(|w| w.lock().expect("search buffers").evaluations)
         .sum()
 }
