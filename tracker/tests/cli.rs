@@ -348,6 +348,63 @@ fn frames_ahead_are_made_and_track_the_same_face() {
     );
 }
 
+/// `--whole-grid`: the paper's search, every point placing the whole grid:
+/// more jets a frame than the default's anchored searches, the same face.
+#[test]
+fn whole_grid_searches_more_jets_and_tracks_the_same_face() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = synthetic_clip(dir.path(), 40);
+    let enr = enroll_first_frame(dir.path(), &clip);
+    let run = |name: &str, more: &[&str]| {
+        let csv = dir.path().join(format!("{name}.csv"));
+        let stats = dir.path().join(format!("{name}.json"));
+        let o = track(
+            &clip,
+            &[
+                &[
+                    "--enrollment",
+                    arg(&enr),
+                    "--no-fit",
+                    "-q",
+                    "--threads",
+                    "1",
+                ][..],
+                more,
+                &["-o", arg(&csv), "--stats", arg(&stats)],
+            ]
+            .concat(),
+        );
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let stats: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        let track = Track::read(&csv, Some(&Scheme::paper38())).unwrap();
+        (stats["jet_evaluations_per_frame"].as_f64().unwrap(), track)
+    };
+    let (anchored, a) = run("anchored", &[]);
+    let (whole, w) = run("whole", &["--whole-grid"]);
+    eprintln!("jets a frame: anchored {anchored:.0}, whole grid {whole:.0}");
+    // Frame 0's search until the found face settles is much the same in both.
+    assert!(
+        anchored < 0.9 * whole,
+        "jets a frame: anchored {anchored}, whole grid {whole}"
+    );
+    let paper38 = Scheme::paper38();
+    for (k, (ra, rw)) in a.rows.iter().zip(&w.rows).enumerate() {
+        assert!(ra.success && rw.success, "frame {k}");
+        let truth = paper38.from_ibug68(&face_shape(&clip_pose(k))).unwrap();
+        for r in [ra, rw] {
+            let err = r
+                .points
+                .iter()
+                .zip(&truth)
+                .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+                .sum::<f64>()
+                / truth.len() as f64;
+            assert!(err < 1.5, "frame {k}: mean error {err:.2} px");
+        }
+    }
+}
+
 #[test]
 fn bad_input_gives_a_clear_error_and_exit_2() {
     let dir = tempfile::tempdir().unwrap();

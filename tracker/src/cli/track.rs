@@ -101,6 +101,12 @@ pub struct TrackArgs {
     /// Do not use colour for the mouth (the jets alone place it).
     #[arg(long)]
     pub no_mouth: bool,
+    /// Every point's search places the whole retinotopic grid, as in the paper: by
+    /// default the points that matched best are searched first and the others start
+    /// where the face's motion takes them, placing only the grid's inner rings every
+    /// other frame (a quarter fewer jets; see TrackerParams::anchors).
+    #[arg(long)]
+    pub whole_grid: bool,
     /// Stop after this many frames.
     #[arg(long)]
     pub max_frames: Option<u64>,
@@ -265,6 +271,11 @@ fn load(args: &TrackArgs) -> CliResult<Setup> {
     let mut params = TrackerParams {
         mouth: !args.no_mouth,
         recentre_model: !args.keep_model_mean,
+        anchors: if args.whole_grid {
+            0
+        } else {
+            TrackerParams::default().anchors
+        },
         ..TrackerParams::default()
     };
     let files = TrackerFiles {
