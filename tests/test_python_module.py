@@ -65,6 +65,20 @@ def test_tracks_a_synthetic_face_near_the_truth(enrollment):
     assert abs(r.pose["x"] - truth[:, 0].mean()) < 15 and abs(r.pose["y"] - truth[:, 1].mean()) < 25
 
 
+def test_the_whole_grid_searches_more_jets_for_the_same_face(enrollment):
+    anchored = mt.Tracker.from_files(enrollment, MODEL, fit=False)
+    whole = mt.Tracker.from_files(enrollment, MODEL, fit=False, whole_grid=True)
+    jets = {"anchored": 0, "whole": 0}
+    for k in range(1, 16):
+        frame, truth = moving_face(k)
+        for name, tracker in (("anchored", anchored), ("whole", whole)):
+            r = tracker.track(frame)
+            assert r.success and nme(r.points, truth) < 0.03, (name, k)
+            if k > 1:  # after the first frame's search until the face settles
+                jets[name] += r.jets_searched
+    assert jets["anchored"] < 0.9 * jets["whole"], jets
+
+
 def test_grey_frames_and_strided_views_track_too(enrollment):
     tracker = mt.Tracker.from_files(enrollment, model=False, fit=False)
     assert tracker.model is None

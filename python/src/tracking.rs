@@ -49,8 +49,11 @@ impl Tracker {
     /// enrollment). face: "largest" or "center". mouth: colour for the lips.
     /// threads: each frame's jets and searches on this many threads (the same
     /// results as one; frames ahead, `track(frame, next)`, are the exception).
+    /// whole_grid: every point's search places the whole grid, as in the paper
+    /// (`tracker track --whole-grid`; by default most points start where the
+    /// best-matching ones say the face moved, with fewer jets).
     #[staticmethod]
-    #[pyo3(signature = (enrollment=None, model=None, scheme=None, fit=true, fit_map=None, face="largest", mouth=true, threads=1))]
+    #[pyo3(signature = (enrollment=None, model=None, scheme=None, fit=true, fit_map=None, face="largest", mouth=true, threads=1, whole_grid=false))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, one each
     fn from_files(
         enrollment: Option<&Bound<'_, PyAny>>,
@@ -61,6 +64,7 @@ impl Tracker {
         face: &str,
         mouth: bool,
         threads: usize,
+        whole_grid: bool,
     ) -> PyResult<Tracker> {
         if threads == 0 {
             return Err(value_error("threads: expected 1 or more, found 0"));
@@ -99,6 +103,11 @@ impl Tracker {
         // As `tracker track` without flags: mouth on, the model re-centred on the face.
         let params = TrackerParams {
             mouth,
+            anchors: if whole_grid {
+                0
+            } else {
+                TrackerParams::default().anchors
+            },
             ..TrackerParams::default()
         };
         let loaded = guarded("loading the tracker", || {
@@ -410,6 +419,12 @@ impl TrackResult {
     #[getter]
     fn corrected(&self) -> bool {
         self.corrected
+    }
+
+    /// Jets the points' searches evaluated in this frame.
+    #[getter]
+    fn jets_searched(&self) -> usize {
+        self.frame.evaluations
     }
 
     fn __repr__(&self) -> String {
