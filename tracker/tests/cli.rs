@@ -284,6 +284,43 @@ fn threads_write_the_same_track() {
     }
 }
 
+/// `tracker track CLIP --enrollment ENR --no-fit -q MORE…` into `dir/NAME.csv`
+/// with its stats JSON: both read back.
+fn track_enrolled(
+    dir: &Path,
+    clip: &Path,
+    enr: &Path,
+    name: &str,
+    more: &[&str],
+) -> (serde_json::Value, Track) {
+    let csv = dir.join(format!("{name}.csv"));
+    let stats = dir.join(format!("{name}.json"));
+    let jets = ["--enrollment", arg(enr), "--no-fit", "-q"];
+    let o = track(
+        clip,
+        &[&jets[..], more, &["-o", arg(&csv), "--stats", arg(&stats)]].concat(),
+    );
+    assert!(o.status.success(), "{name}: {}", stderr(&o));
+    let stats = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    (stats, Track::read(&csv, Some(&Scheme::paper38())).unwrap())
+}
+
+/// Mean distance between two point sets, px.
+fn mean_distance(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .sum::<f64>()
+        / a.len() as f64
+}
+
+/// [`synthetic_clip`]'s true paper38 points of frame `k`.
+fn clip_truth(k: usize) -> Vec<[f64; 2]> {
+    Scheme::paper38()
+        .from_ibug68(&face_shape(&clip_pose(k)))
+        .unwrap()
+}
+
 /// `--ahead` makes the next frame's jets beside this one's search: used on the
 /// frames the decoder had ready, tracking the same face as one thread does.
 #[test]
@@ -292,17 +329,7 @@ fn frames_ahead_are_made_and_track_the_same_face() {
     let clip = synthetic_clip(dir.path(), 12);
     let enr = enroll_first_frame(dir.path(), &clip);
     let run = |name: &str, more: &[&str]| {
-        let csv = dir.path().join(format!("{name}.csv"));
-        let stats = dir.path().join(format!("{name}.json"));
-        let jets = ["--enrollment", arg(&enr), "--no-fit", "-q"];
-        let o = track(
-            &clip,
-            &[&jets[..], more, &["-o", arg(&csv), "--stats", arg(&stats)]].concat(),
-        );
-        assert!(o.status.success(), "{name}: {}", stderr(&o));
-        let stats: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-        let track = Track::read(&csv, Some(&Scheme::paper38())).unwrap();
+        let (stats, track) = track_enrolled(dir.path(), &clip, &enr, name, more);
         (stats["frames_made_ahead"].as_u64().unwrap(), track)
     };
     let (none, one) = run("one", &["--threads", "1"]);
@@ -315,23 +342,18 @@ fn frames_ahead_are_made_and_track_the_same_face() {
     // Each track against the true points, and the two against each other: a weak
     // point of either may settle on a neighbouring optimum for a frame (up to ~2 px
     // here), the face they track is the same.
-    let paper38 = Scheme::paper38();
-    let dist = |p: &[f64; 2], q: &[f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
-    let mean_dist = |a: &[[f64; 2]], b: &[[f64; 2]]| {
-        a.iter().zip(b).map(|(p, q)| dist(p, q)).sum::<f64>() / a.len() as f64
-    };
     let (mut err_one, mut err_ahead) = (0.0, 0.0);
     for (k, (a, b)) in one.rows.iter().zip(&ahead.rows).enumerate() {
         assert_eq!(a.success, b.success, "frame {}", a.frame);
-        let truth = paper38.from_ibug68(&face_shape(&clip_pose(k))).unwrap();
-        err_one += mean_dist(&a.points, &truth);
-        err_ahead += mean_dist(&b.points, &truth);
-        let apart = mean_dist(&a.points, &b.points);
+        let truth = clip_truth(k);
+        err_one += mean_distance(&a.points, &truth);
+        err_ahead += mean_distance(&b.points, &truth);
+        let apart = mean_distance(&a.points, &b.points);
         let worst = a
             .points
             .iter()
             .zip(&b.points)
-            .map(|(p, q)| dist(p, q))
+            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
             .fold(0.0, f64::max);
         assert!(
             apart < 0.6 && worst < 3.0,
@@ -356,28 +378,8 @@ fn whole_grid_searches_more_jets_and_tracks_the_same_face() {
     let clip = synthetic_clip(dir.path(), 40);
     let enr = enroll_first_frame(dir.path(), &clip);
     let run = |name: &str, more: &[&str]| {
-        let csv = dir.path().join(format!("{name}.csv"));
-        let stats = dir.path().join(format!("{name}.json"));
-        let o = track(
-            &clip,
-            &[
-                &[
-                    "--enrollment",
-                    arg(&enr),
-                    "--no-fit",
-                    "-q",
-                    "--threads",
-                    "1",
-                ][..],
-                more,
-                &["-o", arg(&csv), "--stats", arg(&stats)],
-            ]
-            .concat(),
-        );
-        assert!(o.status.success(), "{name}: {}", stderr(&o));
-        let stats: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-        let track = Track::read(&csv, Some(&Scheme::paper38())).unwrap();
+        let one = [&["--threads", "1"][..], more].concat();
+        let (stats, track) = track_enrolled(dir.path(), &clip, &enr, name, &one);
         (stats["jet_evaluations_per_frame"].as_f64().unwrap(), track)
     };
     let (anchored, a) = run("anchored", &[]);
@@ -388,18 +390,11 @@ fn whole_grid_searches_more_jets_and_tracks_the_same_face() {
         anchored < 0.9 * whole,
         "jets a frame: anchored {anchored}, whole grid {whole}"
     );
-    let paper38 = Scheme::paper38();
     for (k, (ra, rw)) in a.rows.iter().zip(&w.rows).enumerate() {
         assert!(ra.success && rw.success, "frame {k}");
-        let truth = paper38.from_ibug68(&face_shape(&clip_pose(k))).unwrap();
+        let truth = clip_truth(k);
         for r in [ra, rw] {
-            let err = r
-                .points
-                .iter()
-                .zip(&truth)
-                .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
-                .sum::<f64>()
-                / truth.len() as f64;
+            let err = mean_distance(&r.points, &truth);
             assert!(err < 1.5, "frame {k}: mean error {err:.2} px");
         }
     }

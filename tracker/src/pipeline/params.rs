@@ -35,7 +35,8 @@ pub struct TrackerParams {
     /// is fitted to where they went (a similarity), and every other point starts
     /// where that motion takes it, its first placement only the grid's rings within
     /// `anchored_radius`. The saccades after it are the paper's. 0: every point's
-    /// search places the whole grid, as in the paper.
+    /// search places the whole grid, as in the paper (so does sparse tracking, whose
+    /// few points leave nothing to gain).
     pub anchors: usize,
     /// Rings of an anchored point's first placement, normalised pixels.
     pub anchored_radius: f32,

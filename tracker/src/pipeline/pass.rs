@@ -203,7 +203,7 @@ impl Tracker {
         let tasks = tasks.clamp(1, self.workers.threads());
         let k = pick_anchors(
             &self.similarity,
-            self.params.subset.as_deref(),
+            self.params.subset.is_some(),
             self.params.anchors,
             &mut self.order,
         );
@@ -443,22 +443,16 @@ pub(super) fn shape_confidence(e: &[f64], sigma: &[f64], [z0, z1]: [f64; 2]) -> 
     ((z1 - z) / (z1 - z0).max(1e-9)).clamp(0.0, 1.0) as f32
 }
 
-/// The points to search, in order, into `order`: the `anchors` that matched best
-/// in the frame before first (their count is returned), then the rest. No anchors
-/// where the last frame's similarities are not all known or too few points are
-/// searched for the rest to gain.
-fn pick_anchors(
-    similarity: &[f32],
-    subset: Option<&[usize]>,
-    anchors: usize,
-    order: &mut Vec<usize>,
-) -> usize {
+/// Every point, in its search order, into `order`: the `anchors` that matched
+/// best in the frame before first (their count is returned), then the rest (each
+/// point goes through [`PointSearch::point`], which passes over the points a
+/// subset leaves out). No anchors in sparse tracking (a few points, nothing for the
+/// rest to gain), with too few points, or where the last frame's similarities are
+/// not all known.
+fn pick_anchors(similarity: &[f32], sparse: bool, anchors: usize, order: &mut Vec<usize>) -> usize {
     order.clear();
-    match subset {
-        Some(s) => order.extend(s.iter().copied().filter(|&i| i < similarity.len())),
-        None => order.extend(0..similarity.len()),
-    }
-    if anchors == 0 || order.len() < 3 * anchors || anchors < 3 {
+    order.extend(0..similarity.len());
+    if sparse || anchors < 3 || order.len() < 3 * anchors {
         return 0;
     }
     if order.iter().any(|&i| !similarity[i].is_finite()) {
@@ -736,7 +730,7 @@ mod tests {
     fn the_anchors_are_the_best_matches_first_and_none_without_a_last_frame() {
         let sim: Vec<f32> = (0..30).map(|i| ((i * 7) % 30) as f32 / 30.0).collect();
         let mut order = vec![];
-        assert_eq!(pick_anchors(&sim, None, 4, &mut order), 4);
+        assert_eq!(pick_anchors(&sim, false, 4, &mut order), 4);
         let mut best: Vec<usize> = (0..30).collect();
         best.sort_by(|&a, &b| sim[b].total_cmp(&sim[a]));
         let mut want = best[..4].to_vec();
@@ -746,18 +740,18 @@ mod tests {
         rest.sort();
         assert_eq!(rest.len(), 26);
         assert!(rest.iter().all(|i| !want.contains(i)));
-        // A similarity not known (the frame after a start), too few points, or
-        // anchors off: every point the same way.
+        // A similarity not known, sparse tracking, too few points, or anchors
+        // off: every point the same way, and every point in the order.
         let mut unknown = sim.clone();
         unknown[3] = f32::NAN;
-        assert_eq!(pick_anchors(&unknown, None, 4, &mut order), 0);
-        assert_eq!(order, (0..30).collect::<Vec<_>>());
-        assert_eq!(
-            pick_anchors(&sim, Some(&[1, 2, 5, 9, 11]), 4, &mut order),
-            0
-        );
-        assert_eq!(order, vec![1, 2, 5, 9, 11]);
-        assert_eq!(pick_anchors(&sim, None, 0, &mut order), 0);
+        let all: Vec<usize> = (0..30).collect();
+        assert_eq!(pick_anchors(&unknown, false, 4, &mut order), 0);
+        assert_eq!(order, all);
+        assert_eq!(pick_anchors(&sim, true, 4, &mut order), 0);
+        assert_eq!(order, all);
+        assert_eq!(pick_anchors(&sim[..11], false, 4, &mut order), 0);
+        assert_eq!(pick_anchors(&sim, false, 0, &mut order), 0);
+        assert_eq!(order, all);
     }
 
     #[test]
