@@ -1284,8 +1284,160 @@ impl JetTransform {
     /// precision), real 2-D FFT into `spec`.
     #[inline(always)]
     fn forward(&mut self, img: &GrayImage) {
+        self.split().0.run_inline(img);
+    }
+
+    /// The forward FFT's borrows and the levels' ([`LevelPool`]'s), apart.
+    fn split(&mut self) -> (ForwardPart<'_>, LevelParts<'_>) {
+        let JetTransform {
+            spline,
+            width,
+            height,
+            nx,
+            ny,
+            ext,
+            ref col_map,
+            ref row_map,
+            ref fft_x,
+            ref fft_y,
+            ref levels,
+            ref filters,
+            ref mut rows_buf,
+            ref mut spec,
+            ref mut level_bufs,
+            ref workers,
+            ref mut scratch,
+            ref mut scratch2,
+            avx2,
+            ..
+        } = *self;
+        (
+            ForwardPart {
+                width,
+                height,
+                nx,
+                ny,
+                ext,
+                col_map,
+                row_map,
+                fft_x: &**fft_x,
+                fft_y: &**fft_y,
+                rows_buf,
+                spec,
+                scratch: [scratch, scratch2],
+                workers,
+                avx2,
+            },
+            LevelParts {
+                levels,
+                filters,
+                level_bufs,
+                ny,
+                ext,
+                margin: spline.margin(),
+                avx2,
+            },
+        )
+    }
+
+    /// [`transform_into`](Self::transform_into) in two parts for threads that share
+    /// it: the forward FFT (one thread: [`ForwardPart::run`]), then the levels, which
+    /// every thread that calls [`LevelPool::help`] claims one at a time. Made ahead
+    /// beside a frame's search, the levels left when the search is done are the
+    /// searching thread's. The same jets bit for bit.
+    pub fn split_into<'a>(
+        &'a mut self,
+        field: &'a mut JetField,
+    ) -> (ForwardPart<'a>, LevelPool<'a>) {
+        assert!(
+            field.width == self.width && field.height == self.height,
+            "JetField of another size"
+        );
+        let use_avx2 = field.avx2;
+        let (forward, parts) = self.split();
+        let mut bufs = parts.level_bufs.iter_mut();
+        let mut outs = field.levels.iter_mut();
+        let jobs = std::array::from_fn(|nu| {
+            std::sync::Mutex::new(Some(LevelJob {
+                nu,
+                plan: &parts.levels[nu],
+                bufs: bufs.next().expect("a level's buffers"),
+                out: outs.next().expect("a field level"),
+            }))
+        });
+        let pool = LevelPool {
+            spec: std::sync::OnceLock::new(),
+            filters: parts.filters,
+            ny: parts.ny,
+            ext: parts.ext,
+            margin: parts.margin,
+            avx2: parts.avx2,
+            use_avx2,
+            jobs,
+        };
+        (forward, pool)
+    }
+}
+
+/// What [`JetTransform::split`] lends the levels.
+struct LevelParts<'a> {
+    levels: &'a [LevelPlan],
+    filters: &'a [FilterPlan],
+    level_bufs: &'a mut [LevelBufs],
+    ny: usize,
+    ext: usize,
+    margin: usize,
+    avx2: bool,
+}
+
+/// The forward FFT of a frame's transform split by [`JetTransform::split_into`].
+pub struct ForwardPart<'a> {
+    width: usize,
+    height: usize,
+    nx: usize,
+    ny: usize,
+    ext: usize,
+    col_map: &'a [u32],
+    row_map: &'a [u32],
+    fft_x: &'a dyn Fft<f32>,
+    fft_y: &'a dyn Fft<f32>,
+    rows_buf: &'a mut [Complex32],
+    spec: &'a mut [Complex32],
+    scratch: [&'a mut [Complex32]; 2],
+    workers: &'a Workers,
+    avx2: bool,
+}
+
+impl<'a> ForwardPart<'a> {
+    /// The frame's spectrum, handed to `pool`'s levels.
+    pub fn run(self, img: &GrayImage, pool: &LevelPool<'a>) {
+        assert!(
+            img.width == self.width && img.height == self.height,
+            "JetTransform: frame size mismatch"
+        );
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 && pool.use_avx2 {
+            // SAFETY: avx2 and fma were detected at run time (`JetTransform::avx2`).
+            let spec = unsafe { self.run_avx2(img) };
+            pool.spec.set(spec).expect("a pool's spectrum is set once");
+            return;
+        }
+        let spec = self.run_inline(img);
+        pool.spec.set(spec).expect("a pool's spectrum is set once");
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn run_avx2(self, img: &GrayImage) -> &'a [Complex32] {
+        self.run_inline(img)
+    }
+
+    /// Mirror-pad, subtract the mean, real 2-D FFT into `spec` (see `JetTransform::forward`).
+    #[inline(always)]
+    fn run_inline(self, img: &GrayImage) -> &'a [Complex32] {
         let (nx, ny, w) = (self.nx, self.ny, self.width);
         let mean = fast_mean(&img.data);
+        let [sa, sb] = self.scratch;
         // Two real rows per complex FFT: z = row_{2r} + i·row_{2r+1}.
         for r in 0..ny / 2 {
             let s0 = &img.data[self.row_map[2 * r] as usize * w..][..w];
@@ -1302,10 +1454,10 @@ impl JetTransform {
             }
         }
         fft_halves(
-            &*self.fft_x,
-            &mut self.rows_buf,
-            [&mut self.scratch, &mut self.scratch2],
-            &self.workers,
+            self.fft_x,
+            self.rows_buf,
+            [&mut *sa, &mut *sb],
+            self.workers,
         );
         // Separate the two rows' spectra and transpose into columns; blocks of rows keep
         // the strided writes within a few cache lines.
@@ -1328,10 +1480,10 @@ impl JetTransform {
             }
         }
         fft_halves(
-            &*self.fft_y,
+            self.fft_y,
             &mut self.spec[ext * ny..],
-            [&mut self.scratch, &mut self.scratch2],
-            &self.workers,
+            [sa, sb],
+            self.workers,
         );
         // Negative x-frequencies by conjugate symmetry: Î(−m, −n) = conj Î(m, n).
         for m in 1..=ext {
@@ -1343,6 +1495,7 @@ impl JetTransform {
                 dst[n] = src[ny - n].conj();
             }
         }
+        &*self.spec
     }
 }
 
@@ -1391,6 +1544,67 @@ struct LevelJob<'a> {
     plan: &'a LevelPlan,
     bufs: &'a mut LevelBufs,
     out: &'a mut FieldLevel,
+}
+
+/// A frame's levels, split by [`JetTransform::split_into`]: once its
+/// [`ForwardPart`] has run, any thread that calls [`help`](Self::help) claims
+/// levels one at a time, the finest (the largest) first, until none is left.
+pub struct LevelPool<'a> {
+    /// The frame's spectrum, once the forward FFT has made it.
+    spec: std::sync::OnceLock<&'a [Complex32]>,
+    filters: &'a [FilterPlan],
+    ny: usize,
+    ext: usize,
+    margin: usize,
+    avx2: bool,
+    /// The field's code path (AVX2 and FMA detected when it was made).
+    use_avx2: bool,
+    jobs: [std::sync::Mutex<Option<LevelJob<'a>>>; NUM_FREQS],
+}
+
+impl LevelPool<'_> {
+    /// Runs the levels no thread has claimed yet; returns how many it ran. Returns
+    /// at once (0) while the spectrum is not made: a thread never waits here for
+    /// another (which may be queued behind it), the forward FFT's thread goes on
+    /// to the levels itself.
+    pub fn help(&self) -> usize {
+        let Some(&spec) = self.spec.get() else {
+            return 0;
+        };
+        let shared = LevelInputs {
+            spec,
+            filters: self.filters,
+            ny: self.ny,
+            ext: self.ext,
+            margin: self.margin,
+            avx2: self.avx2,
+        };
+        let mut ran = 0;
+        for slot in &self.jobs {
+            // A level that panicked on another thread is that thread's to report.
+            let claimed = match slot.lock() {
+                Ok(mut job) => job.take(),
+                Err(_) => None,
+            };
+            if let Some(mut job) = claimed {
+                LevelsRun {
+                    shared: &shared,
+                    jobs: std::slice::from_mut(&mut job),
+                }
+                .dispatch(self.use_avx2);
+                ran += 1;
+            }
+        }
+        ran
+    }
+
+    /// Every level has been claimed (and, once the threads that claimed them
+    /// have returned, run).
+    pub fn is_done(&self) -> bool {
+        self.jobs
+            .iter()
+            .all(|j| j.lock().map(|j| j.is_none()).unwrap_or(true))
+    }
 }
 
 /// Some of a frame's levels, run in order on one thread.
@@ -1742,6 +1956,39 @@ mod tests {
             let bits = |f: &JetField| f.jet_at(x, y).0.map(|c| (c.re.to_bits(), c.im.to_bits()));
             assert_eq!(bits(&one), bits(&two), "at ({x}, {y})");
             assert_eq!(bits(&one), bits(&three), "at ({x}, {y})");
+        }
+    }
+
+    /// A split transform's levels, run by whichever thread claims them, give the
+    /// jets of the whole transform bit for bit; a thread that comes before the
+    /// spectrum is made runs none (it never waits on the forward FFT's thread).
+    #[test]
+    fn a_split_transform_shared_by_two_threads_gives_the_same_jets() {
+        let img = GrayImage::from_fn(90, 70, |x, y| {
+            let (x, y) = (x as f32, y as f32);
+            (0.3 * x).sin() * 40.0 + (0.17 * y + 0.05 * x * y).cos() * 30.0 + 100.0
+        });
+        let mut t = JetTransform::new(90, 70, &GaborParams::default());
+        let whole = t.transform(&img);
+        let mut field = t.new_field();
+        let ran = {
+            let (forward, pool) = t.split_into(&mut field);
+            assert_eq!(pool.help(), 0, "no spectrum yet: nothing to run");
+            assert!(!pool.is_done());
+            forward.run(&img, &pool);
+            // Two threads claim the four levels; each runs every level it claims.
+            let (a, b) = std::thread::scope(|s| {
+                let other = s.spawn(|| pool.help());
+                let here = pool.help();
+                (here, other.join().unwrap())
+            });
+            assert!(pool.is_done());
+            a + b
+        };
+        assert_eq!(ran, NUM_FREQS, "every level ran once");
+        for (x, y) in [(0.0, 0.0), (10.5, 20.0), (45.0, 35.5), (89.0, 69.0)] {
+            let bits = |f: &JetField| f.jet_at(x, y).0.map(|c| (c.re.to_bits(), c.im.to_bits()));
+            assert_eq!(bits(&whole), bits(&field), "at ({x}, {y})");
         }
     }
 

@@ -89,18 +89,42 @@ impl Ahead {
         }
     }
 
-    /// The region of `frame` cut with `pose`, and its jets, on this thread alone.
-    fn make(&mut self, frame: &FrameView, pose: Similarity) {
-        let t0 = Instant::now();
-        frame.warp_into(
-            &region_to_image(&pose),
-            &mut self.region,
-            &Workers::default(),
+    /// The region of `frame` cut with `pose` and its jets, here beside `beside`
+    /// on another thread: the levels of the jets that are left when `beside` is
+    /// done are its thread's (the search's thread helps here, which would
+    /// otherwise wait on this one).
+    fn make_beside(
+        &mut self,
+        frame: &FrameView,
+        pose: Similarity,
+        workers: &Workers,
+        beside: impl FnOnce() + Send,
+    ) {
+        let (region, transform, field) = (&mut self.region, &mut self.transform, &mut self.field);
+        let (forward, pool) = transform.split_into(field);
+        let (mut warp_ms, mut jets_ms, mut helped_ms) = (0.0, 0.0, 0.0);
+        let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+        workers.both(
+            || {
+                beside();
+                let t = Instant::now();
+                if pool.help() > 0 {
+                    helped_ms = ms(t.elapsed());
+                }
+            },
+            || {
+                let t0 = Instant::now();
+                frame.warp_into(&region_to_image(&pose), region, &Workers::default());
+                let t1 = Instant::now();
+                forward.run(region, &pool);
+                pool.help();
+                (warp_ms, jets_ms) = (ms(t1 - t0), ms(t1.elapsed()));
+            },
         );
-        let t1 = Instant::now();
-        self.transform.transform_into(&self.region, &mut self.field);
-        self.warp_ms = (t1 - t0).as_secs_f64() * 1e3;
-        self.jets_ms = t1.elapsed().as_secs_f64() * 1e3;
+        debug_assert!(pool.is_done());
+        self.warp_ms = warp_ms;
+        // The work, on whichever thread it ran.
+        self.jets_ms = jets_ms + helped_ms;
         self.pose = pose;
         self.made = true;
         self.frame_id = frame_id(frame);

@@ -83,10 +83,9 @@ impl Tracker {
                 let workers = self.workers.clone();
                 let tasks = workers.threads() - 1;
                 let cut = track.pose;
-                workers.both(
-                    || self.finish_pass(frame, result, track, pose, tasks, times),
-                    || ahead.make(next, cut),
-                );
+                ahead.make_beside(next, cut, &workers, || {
+                    self.finish_pass(frame, result, track, pose, tasks, times)
+                });
                 self.ahead = Some(ahead);
             }
             None => {
