@@ -483,20 +483,38 @@ impl JetField {
                 };
             }
         }
-        let j = self.lanes_at(x, y);
-        let n2: f32 = j.v.iter().flatten().map(|v| v * v).sum();
-        let inv = if n2 > 0.0 { 1.0 / n2.sqrt() } else { 0.0 };
-        let mut best = f32::NEG_INFINITY;
-        for t in targets {
-            let d: f32 =
-                t.v.iter()
-                    .flatten()
-                    .zip(j.v.iter().flatten())
-                    .map(|(a, b)| a * b)
-                    .sum();
-            best = best.max(d * inv);
+        best_similarity_scalar(&self.lanes_at(x, y), targets)
+    }
+
+    /// [`lanes_at`](Self::lanes_at) and [`best_similarity`](Self::best_similarity)
+    /// at one point, from one evaluation of the jet (both bit for bit as alone).
+    #[inline]
+    pub fn lanes_and_best_similarity(
+        &self,
+        x: f32,
+        y: f32,
+        targets: &[JetLanes],
+    ) -> (JetLanes, f32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if self.avx2 {
+                // SAFETY: as in `lanes_at`.
+                return unsafe {
+                    let j = match self.spline {
+                        Spline::Cubic => self.lanes_avx2::<4>(x, y),
+                        Spline::Quintic => self.lanes_avx2::<6>(x, y),
+                    };
+                    let mut out = JetLanes::default();
+                    for (o, r) in out.v.iter_mut().zip(j.iter()) {
+                        std::arch::x86_64::_mm256_storeu_ps(o.as_mut_ptr(), *r);
+                    }
+                    (out, best_similarity_of_avx2(&j, targets))
+                };
+            }
         }
-        best
+        let j = self.lanes_at(x, y);
+        let s = best_similarity_scalar(&j, targets);
+        (j, s)
     }
 
     /// Sub-pixel refinement: Wiskott's displacement estimate
@@ -740,30 +758,57 @@ impl JetField {
         y: f32,
         targets: &[JetLanes],
     ) -> f32 {
-        use std::arch::x86_64::*;
-        let j = self.lanes_avx2::<T>(x, y);
-        let mut n0 = _mm256_mul_ps(j[0], j[0]);
-        let mut n1 = _mm256_mul_ps(j[1], j[1]);
-        for k in (2..2 * NUM_FREQS).step_by(2) {
-            n0 = _mm256_fmadd_ps(j[k], j[k], n0);
-            n1 = _mm256_fmadd_ps(j[k + 1], j[k + 1], n1);
-        }
-        let n2 = hsum_avx2(_mm256_add_ps(n0, n1));
-        let inv = if n2 > 0.0 { 1.0 / n2.sqrt() } else { 0.0 };
-        let mut best = f32::NEG_INFINITY;
-        for t in targets {
-            let tp = t.v.as_ptr() as *const f32;
-            // SAFETY: JetLanes is 32-byte aligned, 8 rows of 8 f32.
-            let mut d0 = _mm256_mul_ps(_mm256_load_ps(tp), j[0]);
-            let mut d1 = _mm256_mul_ps(_mm256_load_ps(tp.add(8)), j[1]);
-            for k in (2..2 * NUM_FREQS).step_by(2) {
-                d0 = _mm256_fmadd_ps(_mm256_load_ps(tp.add(8 * k)), j[k], d0);
-                d1 = _mm256_fmadd_ps(_mm256_load_ps(tp.add(8 * k + 8)), j[k + 1], d1);
-            }
-            best = best.max(hsum_avx2(_mm256_add_ps(d0, d1)) * inv);
-        }
-        best
+        best_similarity_of_avx2(&self.lanes_avx2::<T>(x, y), targets)
     }
+}
+
+/// [`best_similarity_scalar`] of a jet in registers.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn best_similarity_of_avx2(
+    j: &[std::arch::x86_64::__m256; 2 * NUM_FREQS],
+    targets: &[JetLanes],
+) -> f32 {
+    use std::arch::x86_64::*;
+    let mut n0 = _mm256_mul_ps(j[0], j[0]);
+    let mut n1 = _mm256_mul_ps(j[1], j[1]);
+    for k in (2..2 * NUM_FREQS).step_by(2) {
+        n0 = _mm256_fmadd_ps(j[k], j[k], n0);
+        n1 = _mm256_fmadd_ps(j[k + 1], j[k + 1], n1);
+    }
+    let n2 = hsum_avx2(_mm256_add_ps(n0, n1));
+    let inv = if n2 > 0.0 { 1.0 / n2.sqrt() } else { 0.0 };
+    let mut best = f32::NEG_INFINITY;
+    for t in targets {
+        let tp = t.v.as_ptr() as *const f32;
+        // SAFETY: JetLanes is 32-byte aligned, 8 rows of 8 f32.
+        let mut d0 = _mm256_mul_ps(_mm256_load_ps(tp), j[0]);
+        let mut d1 = _mm256_mul_ps(_mm256_load_ps(tp.add(8)), j[1]);
+        for k in (2..2 * NUM_FREQS).step_by(2) {
+            d0 = _mm256_fmadd_ps(_mm256_load_ps(tp.add(8 * k)), j[k], d0);
+            d1 = _mm256_fmadd_ps(_mm256_load_ps(tp.add(8 * k + 8)), j[k + 1], d1);
+        }
+        best = best.max(hsum_avx2(_mm256_add_ps(d0, d1)) * inv);
+    }
+    best
+}
+
+/// Eq. 5 of the jet `j` with the best of `targets` (see [`JetField::best_similarity`]).
+fn best_similarity_scalar(j: &JetLanes, targets: &[JetLanes]) -> f32 {
+    let n2: f32 = j.v.iter().flatten().map(|v| v * v).sum();
+    let inv = if n2 > 0.0 { 1.0 / n2.sqrt() } else { 0.0 };
+    let mut best = f32::NEG_INFINITY;
+    for t in targets {
+        let d: f32 =
+            t.v.iter()
+                .flatten()
+                .zip(j.v.iter().flatten())
+                .map(|(a, b)| a * b)
+                .sum();
+        best = best.max(d * inv);
+    }
+    best
 }
 
 /// [`spline_weights8`] on a vector: `w[tap][lane]`.
@@ -912,6 +957,9 @@ pub struct JetTransform {
     ny: usize,
     /// Negative-frequency columns kept in front of the half spectrum.
     ext: usize,
+    /// Non-negative x-frequency columns of the half spectrum that some kernel's
+    /// crop reads (`0..used_cols`): the column FFTs of the others are not made.
+    used_cols: usize,
     col_map: Vec<u32>,
     row_map: Vec<u32>,
     fft_x: Arc<dyn Fft<f32>>,
@@ -1070,6 +1118,15 @@ impl JetTransform {
         }
 
         let (filters, ext) = filter_plans(&levels, nx, ny, params, opt, k_top);
+        // The crops reach up to column cx0 + bx/2 − 1; the negative ones mirror 1..=ext.
+        let used_cols = filters
+            .iter()
+            .zip(0..)
+            .map(|(f, j)| (f.cx0 + (levels[j / NUM_ORIENTS].bx / 2) as i64) as usize)
+            .max()
+            .unwrap_or(0)
+            .max(ext + 1)
+            .min(nx / 2 + 1);
 
         let zero = Complex32::new(0.0, 0.0);
         let scratch_len = fft_x
@@ -1107,6 +1164,7 @@ impl JetTransform {
             nx,
             ny,
             ext,
+            used_cols,
             col_map,
             row_map,
             fft_x,
@@ -1114,7 +1172,7 @@ impl JetTransform {
             levels,
             filters,
             rows_buf: vec![zero; ny / 2 * nx],
-            spec: vec![zero; (ext + nx / 2 + 1) * ny],
+            spec: vec![zero; (ext + used_cols) * ny],
             level_bufs,
             workers: Workers::default(),
             scratch: vec![zero; scratch_len],
@@ -1296,6 +1354,7 @@ impl JetTransform {
             nx,
             ny,
             ext,
+            used_cols,
             ref col_map,
             ref row_map,
             ref fft_x,
@@ -1318,6 +1377,7 @@ impl JetTransform {
                 nx,
                 ny,
                 ext,
+                used_cols,
                 col_map,
                 row_map,
                 fft_x: &**fft_x,
@@ -1397,6 +1457,7 @@ pub struct ForwardPart<'a> {
     nx: usize,
     ny: usize,
     ext: usize,
+    used_cols: usize,
     col_map: &'a [u32],
     row_map: &'a [u32],
     fft_x: &'a dyn Fft<f32>,
@@ -1438,8 +1499,11 @@ impl<'a> ForwardPart<'a> {
         let (nx, ny, w) = (self.nx, self.ny, self.width);
         let mean = fast_mean(&img.data);
         let [sa, sb] = self.scratch;
+        // The padded rows past the frame's mirror its rows, and so do their spectra:
+        // only the pairs that hold a frame row are transformed, the rest copied below.
+        let pairs = self.height.div_ceil(2).min(ny / 2);
         // Two real rows per complex FFT: z = row_{2r} + i·row_{2r+1}.
-        for r in 0..ny / 2 {
+        for r in 0..pairs {
             let s0 = &img.data[self.row_map[2 * r] as usize * w..][..w];
             let s1 = &img.data[self.row_map[2 * r + 1] as usize * w..][..w];
             let dst = &mut self.rows_buf[r * nx..(r + 1) * nx];
@@ -1455,18 +1519,17 @@ impl<'a> ForwardPart<'a> {
         }
         fft_halves(
             self.fft_x,
-            self.rows_buf,
+            &mut self.rows_buf[..pairs * nx],
             [&mut *sa, &mut *sb],
             self.workers,
         );
         // Separate the two rows' spectra and transpose into columns; blocks of rows keep
         // the strided writes within a few cache lines.
-        let half = nx / 2;
         let ext = self.ext;
         const RB: usize = 8;
-        for r0 in (0..ny / 2).step_by(RB) {
-            let r1 = (r0 + RB).min(ny / 2);
-            for mx in 0..=half {
+        for r0 in (0..pairs).step_by(RB) {
+            let r1 = (r0 + RB).min(pairs);
+            for mx in 0..self.used_cols {
                 let col = &mut self.spec[(ext + mx) * ny..(ext + mx + 1) * ny];
                 let mneg = (nx - mx) % nx;
                 for r in r0..r1 {
@@ -1477,6 +1540,13 @@ impl<'a> ForwardPart<'a> {
                     col[2 * r] = a;
                     col[2 * r + 1] = Complex32::new(d.im, -d.re);
                 }
+            }
+        }
+        let pad_rows = &self.row_map[2 * pairs..];
+        for mx in 0..self.used_cols {
+            let col = &mut self.spec[(ext + mx) * ny..(ext + mx + 1) * ny];
+            for (p, &src) in (2 * pairs..).zip(pad_rows) {
+                col[p] = col[src as usize];
             }
         }
         fft_halves(

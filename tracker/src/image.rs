@@ -770,9 +770,9 @@ unsafe fn accumulate_rgb8_line_avx2(
         };
         _mm256_cvtepi32_ps(_mm256_and_si256(shifted, mask))
     };
-    let mut i = 0;
-    while i + 8 <= acc.len() && inside(i) && inside(i + 7) {
-        let t = _mm256_add_ps(_mm256_set1_ps(i as f32), lanes);
+    // The weighted samples i0 … i0 + 7, per channel.
+    let block = |i0: usize| {
+        let t = _mm256_add_ps(_mm256_set1_ps(i0 as f32), lanes);
         let x = _mm256_fmadd_ps(t, _mm256_set1_ps(step[0]), _mm256_set1_ps(start[0]));
         let y = _mm256_fmadd_ps(t, _mm256_set1_ps(step[1]), _mm256_set1_ps(start[1]));
         let (fx, fy, [g00, g01, g10, g11]) = bilinear_taps(img.data.as_ptr(), vstride, x, y);
@@ -786,12 +786,30 @@ unsafe fn accumulate_rgb8_line_avx2(
             let v = _mm256_fmadd_ps(fy, _mm256_sub_ps(bot, top), top);
             _mm256_storeu_ps(o.as_mut_ptr(), _mm256_mul_ps(vw, v));
         }
+        out
+    };
+    let n = acc.len();
+    let mut i = 0;
+    while i + 8 <= n && inside(i) && inside(i + 7) {
+        let out = block(i);
         for (l, a) in acc[i..i + 8].iter_mut().enumerate() {
             for k in 0..3 {
                 a[k] += out[k][l];
             }
         }
         i += 8;
+    }
+    // The last few: the last eight once more, adding only those not yet added (a
+    // line's length is seldom a multiple of eight, and one at a time is ~10× slower).
+    if i < n && n >= 8 && i + 8 > n && inside(n - 8) && inside(n - 1) {
+        let i0 = n - 8;
+        let out = block(i0);
+        for (l, a) in acc[i0..].iter_mut().enumerate().skip(i - i0) {
+            for k in 0..3 {
+                a[k] += out[k][l];
+            }
+        }
+        i = n;
     }
     i
 }

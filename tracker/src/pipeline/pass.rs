@@ -670,7 +670,7 @@ impl PointSearch<'_> {
         let mut p = [found.position[0] as f64, found.position[1] as f64];
         let mut s = found.score;
         // The jet at `p` and the enrolled jets' similarity there, once the sub-pixel
-        // step has taken them and did not move `p` (the confidence below needs both).
+        // step has taken them (the confidence below needs both).
         let mut at_p = None;
         if t.params.subpixel && s.is_finite() {
             let observed = field.jet_at(p[0] as f32, p[1] as f32);
@@ -685,11 +685,16 @@ impl PointSearch<'_> {
             let mut moved = false;
             if step.is_finite() && step <= t.params.max_subpixel_step {
                 let q = [p[0] + dx as f64, p[1] + dy as f64];
-                let s2 = score([q[0] as f32, q[1] as f32]);
+                // The jet there once: for the score and, if it moves there, below.
+                let (lanes, s2) =
+                    field.lanes_and_best_similarity(q[0] as f32, q[1] as f32, targets);
                 if s2 >= s - 0.01 {
                     p = q;
                     s = s.max(s2);
                     moved = true;
+                    let observed = lanes.to_jet();
+                    let sim = reference.similarity(i, &observed.normalized()).0;
+                    at_p = Some((observed, sim));
                 }
             }
             if !moved {
