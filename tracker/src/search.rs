@@ -300,10 +300,30 @@ impl SearchScratch {
     }
 }
 
+/// `v.round() as i32` (half away from zero, saturating, NaN → 0) without the
+/// libm call that `round` is on the baseline x86-64 target: a few percent of a
+/// frame, once per grid point scored.
+#[inline(always)]
+fn round_i32(v: f32) -> i32 {
+    // 2²³ and above every f32 is an integer already.
+    if !(v.abs() < 8_388_608.0) {
+        return v as i32;
+    }
+    let t = v as i32;
+    let f = v - t as f32;
+    if f >= 0.5 {
+        t + 1
+    } else if f <= -0.5 {
+        t - 1
+    } else {
+        t
+    }
+}
+
 #[inline]
 fn site(p: [f32; 2], quantum: f32) -> ([f32; 2], u64) {
-    let ix = (p[0] / quantum).round() as i32;
-    let iy = (p[1] / quantum).round() as i32;
+    let ix = round_i32(p[0] / quantum);
+    let iy = round_i32(p[1] / quantum);
     let key = ((ix as u32 as u64) << 32) | iy as u32 as u64;
     ([ix as f32 * quantum, iy as f32 * quantum], key)
 }
@@ -526,6 +546,33 @@ mod tests {
                 near.evaluations < whole.evaluations,
                 "{near:?} against {whole:?}"
             );
+        }
+    }
+
+    #[test]
+    fn round_i32_is_round_half_away_from_zero() {
+        let mut v = vec![
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999997,
+            -0.49999997,
+            1e9,
+            -1e9,
+            8_388_607.5,
+            -8_388_607.5,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            3e38,
+        ];
+        v.extend((0..2000).map(|k| (k as f32 - 1000.0) * 0.173_205_08));
+        for x in v {
+            assert_eq!(round_i32(x), x.round() as i32, "{x}");
         }
     }
 
