@@ -49,7 +49,16 @@ impl Jet {
 
     /// Euclidean norm of the 48-vector, `sqrt(Σ|J_j|²)`.
     pub fn norm(&self) -> f32 {
-        self.as_floats().iter().map(|&v| v * v).sum::<f32>().sqrt()
+        // Eight partial sums, as `NormJet::dot`: one running sum was a chain of 48
+        // dependent additions, a per-point cost of the search's sub-pixel step.
+        let v = self.as_floats();
+        let mut acc = [0.0f32; 8];
+        for k in 0..2 * JET_LEN / 8 {
+            for i in 0..8 {
+                acc[i] += v[8 * k + i] * v[8 * k + i];
+            }
+        }
+        ((acc[0] + acc[4]) + (acc[1] + acc[5]) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))).sqrt()
     }
 
     pub fn amplitudes(&self) -> [f32; JET_LEN] {
@@ -172,12 +181,16 @@ pub fn best_of_normed(bunch: &[NormJet], j: &NormJet) -> Option<(usize, f32)> {
 #[inline]
 fn wrap(a: f64) -> f64 {
     use std::f64::consts::PI;
-    // Round half away from zero by a cast (f64::round is a libm call on baseline x86-64).
+    // The nearest whole turn by the 1.5·2⁵² trick (f64::round is a libm call on
+    // baseline x86-64, and a cast does not vectorise); exact for |q| < 2⁵¹, and the
+    // phases here are a few turns at most. Branch-free, so that the loops over a
+    // jet's coefficients vectorise.
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
     let q = a * (0.5 / PI);
-    let r = a - (2.0 * PI) * ((q + 0.5f64.copysign(q)) as i64 as f64);
-    if r <= -PI {
-        r + 2.0 * PI
-    } else if r > PI {
+    let n = (q + SHIFTER) - SHIFTER;
+    let r = a - (2.0 * PI) * n;
+    let r = if r <= -PI { r + 2.0 * PI } else { r };
+    if r > PI {
         r - 2.0 * PI
     } else {
         r
@@ -344,6 +357,37 @@ fn atan2_poly(y: f32, x: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrap_lands_in_the_half_open_circle_a_whole_turn_away() {
+        use std::f64::consts::PI;
+        for k in -4000..=4000 {
+            let a = k as f64 * 0.0123 + if k % 7 == 0 { PI } else { 0.0 };
+            let r = wrap(a);
+            assert!(r > -PI && r <= PI, "wrap({a}) = {r}");
+            let turns = (a - r) / (2.0 * PI);
+            assert!((turns - turns.round()).abs() < 1e-9, "wrap({a}) = {r}");
+        }
+        assert_eq!(wrap(PI), PI);
+        assert_eq!(wrap(-PI), PI);
+        assert!(wrap(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn the_norm_is_the_length_of_the_48_vector() {
+        let j = some_jet(3);
+        let exact: f64 = j
+            .as_floats()
+            .iter()
+            .map(|&v| (v as f64).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(
+            (j.norm() as f64 - exact).abs() <= 1e-6 * exact,
+            "{} vs {exact}",
+            j.norm()
+        );
+    }
 
     fn some_jet(seed: u32) -> Jet {
         let mut j = Jet::ZERO;
