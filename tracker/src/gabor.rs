@@ -167,6 +167,28 @@ fn fft_size(n: usize) -> usize {
     }
 }
 
+/// Smallest even integer ≥ n whose prime factors are 2 and 3: a coarse grid's size.
+/// rustfft has no AVX butterfly with a factor 5, so those sizes are 2–3× slower a
+/// point (measured here: 60 points 1.25 ns a point, 64 0.63; 30: 1.93, 32: 0.56):
+/// the larger, finer grid is the faster one.
+fn level_size(n: usize) -> usize {
+    let mut m = n.max(2);
+    loop {
+        if m.is_multiple_of(2) {
+            let mut r = m;
+            for p in [2, 3] {
+                while r.is_multiple_of(p) {
+                    r /= p;
+                }
+            }
+            if r == 1 {
+                return m;
+            }
+        }
+        m += 1;
+    }
+}
+
 /// Order of the B-splines whose coefficients the coarse grids hold.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Spline {
@@ -1100,8 +1122,8 @@ impl JetTransform {
         for nu in 0..NUM_FREQS {
             let s = params.k(nu) / params.sigma;
             let h_max = opt.spacing[nu] / s;
-            let bx = fft_size((nx as f64 / h_max).ceil() as usize).min(fft_size(nx));
-            let by = fft_size((ny as f64 / h_max).ceil() as usize).min(fft_size(ny));
+            let bx = level_size((nx as f64 / h_max).ceil() as usize).min(nx);
+            let by = level_size((ny as f64 / h_max).ceil() as usize).min(ny);
             let (hx, hy) = (nx as f64 / bx as f64, ny as f64 / by as f64);
             let cols = ((width - 1) as f64 / hx).floor() as usize + opt.spline.taps();
             let rows = ((height - 1) as f64 / hy).floor() as usize + opt.spline.taps();
@@ -2219,5 +2241,9 @@ mod tests {
         assert_eq!(fft_size(336), 360);
         assert_eq!(fft_size(7), 8);
         assert_eq!(fft_size(121), 128);
+        assert_eq!(level_size(60), 64);
+        assert_eq!(level_size(37), 48);
+        assert_eq!(level_size(28), 32);
+        assert_eq!(level_size(54), 54);
     }
 }
