@@ -936,6 +936,40 @@ mod tests {
         assert_eq!(id, src);
     }
 
+    /// The RGB warp's vector blocks (and the interior run that picks them) give what
+    /// the per-pixel path gives, for rows inside the frame, leaving it on either side,
+    /// steep and upside down.
+    #[test]
+    fn the_rgb_warp_matches_its_per_pixel_form_inside_and_across_the_border() {
+        let (w, h) = (53usize, 41usize);
+        let rgb: Vec<u8> = (0..3 * w * h)
+            .map(|i| ((i * 7919 + 13) % 251) as u8)
+            .collect();
+        let (ow, oh) = (37usize, 29usize);
+        for (scale, theta, tx, ty) in [
+            (1.0f32, 0.0f32, 5.0f32, 4.0f32),
+            (1.3, 0.2, 10.0, -6.0),
+            (0.7, -0.5, -8.0, 12.0),
+            (1.9, 1.2, 40.0, 2.0),
+            (1.1, 3.0, 50.0, 45.0),
+            (0.4, -1.57, 3.0, 30.0),
+        ] {
+            let t = SimilarityTransform::new(scale, theta, tx, ty);
+            let mut out = GrayImage::new(ow, oh);
+            warp_rgb8_to_gray(&rgb, w, h, &t, &mut out);
+            for v in 0..oh {
+                for u in 0..ow {
+                    let want = sample_rgb8_luma(&rgb, w, h, &t, u, v);
+                    let got = out.data[v * ow + u];
+                    assert!(
+                        (got - want).abs() <= 1e-3 * want.abs().max(1.0),
+                        "{scale} {theta} {tx} {ty} at ({u}, {v}): {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn warp_integer_shift_and_rotation_by_90_degrees_are_exact() {
         let src = GrayImage::from_fn(20, 10, |x, y| (x * 31 + y * 7) as f32);
