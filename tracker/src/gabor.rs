@@ -150,21 +150,7 @@ impl Default for TransformOptions {
 
 /// Smallest even integer ≥ n whose prime factors are 2, 3, 5 (fast FFT sizes).
 fn fft_size(n: usize) -> usize {
-    let mut m = n.max(2);
-    loop {
-        if m.is_multiple_of(2) {
-            let mut r = m;
-            for p in [2, 3, 5] {
-                while r.is_multiple_of(p) {
-                    r /= p;
-                }
-            }
-            if r == 1 {
-                return m;
-            }
-        }
-        m += 1;
-    }
+    smooth_size(n, &[2, 3, 5])
 }
 
 /// Smallest even integer ≥ n whose prime factors are 2 and 3: a coarse grid's size.
@@ -172,11 +158,16 @@ fn fft_size(n: usize) -> usize {
 /// point (measured here: 60 points 1.25 ns a point, 64 0.63; 30: 1.93, 32: 0.56):
 /// the larger, finer grid is the faster one.
 fn level_size(n: usize) -> usize {
+    smooth_size(n, &[2, 3])
+}
+
+/// Smallest even integer ≥ n with no prime factors but `primes`.
+fn smooth_size(n: usize, primes: &[usize]) -> usize {
     let mut m = n.max(2);
     loop {
         if m.is_multiple_of(2) {
             let mut r = m;
-            for p in [2, 3] {
+            for &p in primes {
                 while r.is_multiple_of(p) {
                     r /= p;
                 }
@@ -469,17 +460,7 @@ impl JetField {
         {
             if self.avx2 {
                 // SAFETY: avx2 and fma were detected at run time when the field was built.
-                return unsafe {
-                    let mut out = JetLanes::default();
-                    let v = match self.spline {
-                        Spline::Cubic => self.lanes_avx2::<4>(x, y),
-                        Spline::Quintic => self.lanes_avx2::<6>(x, y),
-                    };
-                    for (o, r) in out.v.iter_mut().zip(v.iter()) {
-                        std::arch::x86_64::_mm256_storeu_ps(o.as_mut_ptr(), *r);
-                    }
-                    out
-                };
+                return unsafe { store_lanes(&self.lanes_regs_avx2(x, y)) };
             }
         }
         match self.spline {
@@ -522,15 +503,8 @@ impl JetField {
             if self.avx2 {
                 // SAFETY: as in `lanes_at`.
                 return unsafe {
-                    let j = match self.spline {
-                        Spline::Cubic => self.lanes_avx2::<4>(x, y),
-                        Spline::Quintic => self.lanes_avx2::<6>(x, y),
-                    };
-                    let mut out = JetLanes::default();
-                    for (o, r) in out.v.iter_mut().zip(j.iter()) {
-                        std::arch::x86_64::_mm256_storeu_ps(o.as_mut_ptr(), *r);
-                    }
-                    (out, best_similarity_of_avx2(&j, targets))
+                    let j = self.lanes_regs_avx2(x, y);
+                    (store_lanes(&j), best_similarity_of_avx2(&j, targets))
                 };
             }
         }
@@ -649,6 +623,17 @@ impl JetField {
             }
         }
         out
+    }
+
+    /// [`lanes_avx2`](Self::lanes_avx2) with the field's spline.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn lanes_regs_avx2(&self, x: f32, y: f32) -> [std::arch::x86_64::__m256; 2 * NUM_FREQS] {
+        match self.spline {
+            Spline::Cubic => self.lanes_avx2::<4>(x, y),
+            Spline::Quintic => self.lanes_avx2::<6>(x, y),
+        }
     }
 
     /// The jet at `(x, y)`, rotated by its carriers: per level, `T×T` taps of two 8-lane
@@ -782,6 +767,18 @@ impl JetField {
     ) -> f32 {
         best_similarity_of_avx2(&self.lanes_avx2::<T>(x, y), targets)
     }
+}
+
+/// A jet in registers ([`JetField::lanes_avx2`]) as [`JetLanes`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn store_lanes(j: &[std::arch::x86_64::__m256; 2 * NUM_FREQS]) -> JetLanes {
+    let mut out = JetLanes::default();
+    for (o, r) in out.v.iter_mut().zip(j.iter()) {
+        std::arch::x86_64::_mm256_storeu_ps(o.as_mut_ptr(), *r);
+    }
+    out
 }
 
 /// [`best_similarity_scalar`] of a jet in registers.
@@ -1315,27 +1312,13 @@ impl JetTransform {
     /// beside the others.
     #[inline(always)]
     fn levels_with(&mut self, field: &mut JetField, use_avx2: bool) {
-        let shared = LevelInputs {
-            spec: &self.spec,
-            filters: &self.filters,
-            ny: self.ny,
-            ext: self.ext,
-            margin: self.spline.margin(),
-            avx2: self.avx2,
-        };
-        let mut jobs: [LevelJob<'_>; NUM_FREQS] = {
-            let mut bufs = self.level_bufs.iter_mut();
-            let mut outs = field.levels.iter_mut();
-            std::array::from_fn(|nu| LevelJob {
-                nu,
-                plan: &self.levels[nu],
-                bufs: bufs.next().expect("a level's buffers"),
-                out: outs.next().expect("a field level"),
-            })
-        };
-        if self.workers.is_parallel() {
+        let (forward, parts) = self.split();
+        let (spec, workers) = (&*forward.spec, forward.workers);
+        let (consts, mut jobs) = parts.into_jobs(&mut field.levels);
+        let shared = consts.with_spec(spec);
+        if workers.is_parallel() {
             let (finest, coarser) = jobs.split_at_mut(1);
-            self.workers.both(
+            workers.both(
                 || {
                     LevelsRun {
                         shared: &shared,
@@ -1412,12 +1395,14 @@ impl JetTransform {
             },
             LevelParts {
                 levels,
-                filters,
                 level_bufs,
-                ny,
-                ext,
-                margin: spline.margin(),
-                avx2,
+                consts: LevelConsts {
+                    filters,
+                    ny,
+                    ext,
+                    margin: spline.margin(),
+                    avx2,
+                },
             },
         )
     }
@@ -1437,25 +1422,12 @@ impl JetTransform {
         );
         let use_avx2 = field.avx2;
         let (forward, parts) = self.split();
-        let mut bufs = parts.level_bufs.iter_mut();
-        let mut outs = field.levels.iter_mut();
-        let jobs = std::array::from_fn(|nu| {
-            std::sync::Mutex::new(Some(LevelJob {
-                nu,
-                plan: &parts.levels[nu],
-                bufs: bufs.next().expect("a level's buffers"),
-                out: outs.next().expect("a field level"),
-            }))
-        });
+        let (consts, jobs) = parts.into_jobs(&mut field.levels);
         let pool = LevelPool {
             spec: std::sync::OnceLock::new(),
-            filters: parts.filters,
-            ny: parts.ny,
-            ext: parts.ext,
-            margin: parts.margin,
-            avx2: parts.avx2,
+            consts,
             use_avx2,
-            jobs,
+            jobs: jobs.map(|j| std::sync::Mutex::new(Some(j))),
         };
         (forward, pool)
     }
@@ -1464,12 +1436,46 @@ impl JetTransform {
 /// What [`JetTransform::split`] lends the levels.
 struct LevelParts<'a> {
     levels: &'a [LevelPlan],
-    filters: &'a [FilterPlan],
     level_bufs: &'a mut [LevelBufs],
+    consts: LevelConsts<'a>,
+}
+
+impl<'a> LevelParts<'a> {
+    /// Every level's job, filling `out` (the field's levels).
+    fn into_jobs(self, out: &'a mut [FieldLevel]) -> (LevelConsts<'a>, [LevelJob<'a>; NUM_FREQS]) {
+        let (levels, mut bufs, mut outs) =
+            (self.levels, self.level_bufs.iter_mut(), out.iter_mut());
+        let jobs = std::array::from_fn(|nu| LevelJob {
+            nu,
+            plan: &levels[nu],
+            bufs: bufs.next().expect("a level's buffers"),
+            out: outs.next().expect("a field level"),
+        });
+        (self.consts, jobs)
+    }
+}
+
+/// What every level reads but the spectrum: the kernels and the layout.
+#[derive(Clone, Copy)]
+struct LevelConsts<'a> {
+    filters: &'a [FilterPlan],
     ny: usize,
     ext: usize,
     margin: usize,
     avx2: bool,
+}
+
+impl<'a> LevelConsts<'a> {
+    fn with_spec(self, spec: &'a [Complex32]) -> LevelInputs<'a> {
+        LevelInputs {
+            spec,
+            filters: self.filters,
+            ny: self.ny,
+            ext: self.ext,
+            margin: self.margin,
+            avx2: self.avx2,
+        }
+    }
 }
 
 /// The forward FFT of a frame's transform split by [`JetTransform::split_into`].
@@ -1644,11 +1650,7 @@ struct LevelJob<'a> {
 pub struct LevelPool<'a> {
     /// The frame's spectrum, once the forward FFT has made it.
     spec: std::sync::OnceLock<&'a [Complex32]>,
-    filters: &'a [FilterPlan],
-    ny: usize,
-    ext: usize,
-    margin: usize,
-    avx2: bool,
+    consts: LevelConsts<'a>,
     /// The field's code path (AVX2 and FMA detected when it was made).
     use_avx2: bool,
     jobs: [std::sync::Mutex<Option<LevelJob<'a>>>; NUM_FREQS],
@@ -1663,14 +1665,7 @@ impl LevelPool<'_> {
         let Some(&spec) = self.spec.get() else {
             return 0;
         };
-        let shared = LevelInputs {
-            spec,
-            filters: self.filters,
-            ny: self.ny,
-            ext: self.ext,
-            margin: self.margin,
-            avx2: self.avx2,
-        };
+        let shared = self.consts.with_spec(spec);
         let mut ran = 0;
         for slot in &self.jobs {
             // A level that panicked on another thread is that thread's to report.
