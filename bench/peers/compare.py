@@ -112,13 +112,17 @@ def run_mimic(
     init68: np.ndarray | None,
     enroll_image: Path | None,
     enroll_frame: int | None,
+    fit_map: Path | None = None,
 ) -> dict:
     """Runs `tracker track` (and `tracker enroll` for kind == 'enrolled'); kind
     'default' is `tracker track INPUT` with no enrollment, 'default_nomodel' the
-    same with --no-model. Returns {'points': (F, 38, 2) NaN where lost,
+    same with --no-model; `fit_map`: another landmark map (a people clip's
+    held-out fit). Returns {'points': (F, 38, 2) NaN where lost,
     'confidence': (F,), 'success': (F,), 'stats': …}, row k = frame k."""
     csv, stats = work / f"{name}.{kind}.csv", work / f"{name}.{kind}.stats.json"
     cmd = [a.tracker, "track", inp, "-o", csv, "--stats", stats, "--threads", "1", "-q"]
+    if fit_map is not None:
+        cmd += ["--fit-map", fit_map]
     if kind == "enrolled":
         pts = work / f"{name}.init.pts"
         sequences.write_pts(pts, init68)
@@ -389,9 +393,23 @@ def timing(system: str, results: list[dict]) -> dict:
 PEOPLE_SYSTEMS = ["mimic_default", "mediapipe"]
 
 
+def held_out_fits() -> dict:
+    """{people clip stem: the fit that never saw its person} (assets/bench/folds.json,
+    written by scripts/make_defaults). The default fit's refinement learnt from the
+    people clips' frames too, so a people clip is tracked with its fold's fit."""
+    path = ROOT / "assets" / "bench" / "folds.json"
+    try:
+        split = json.loads(path.read_text())
+        return {c: path.parent / f["fit"] for f in split["folds"] for c in f["clips"]}
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise SystemExit(f"compare: {path}: {e}; remake it with scripts/make_defaults") from None
+
+
 def defaults_training(pdir: Path) -> dict | None:
     """Whom the defaults were built from, by the rule of scripts/make_defaults: the
-    still faces of shared/data/people whose person_cluster appears in no video."""
+    still faces of shared/data/people whose person_cluster appears in no video
+    (and, for the fit's refinement only, the people clips' frames, which the
+    people clips are measured apart from: held_out_fits)."""
     try:
         ent = json.loads((pdir / "MANIFEST.json").read_text()).get("entries", [])
         in_videos = {e["person_cluster"] for e in ent if e.get("kind") == "video"}
@@ -401,7 +419,9 @@ def defaults_training(pdir: Path) -> dict | None:
     return {
         "faces": len(keep),
         "people": len({e["person_cluster"] for e in keep}),
-        "rule": "people/stills faces whose person_cluster appears in none of people/videos (scripts/make_defaults)",
+        "rule": "people/stills faces whose person_cluster appears in none of people/videos (scripts/make_defaults); "
+        "the fit's refinement also every 4th frame of people/videos, each clip tracked with the fit of "
+        "assets/bench/folds.json that left its person out",
     }
 
 
@@ -419,6 +439,7 @@ def run_people(a, pdir: Path, peers: list[str], video_runs: dict) -> tuple[dict,
     pw.mkdir(parents=True, exist_ok=True)
     log(f"{len(paths)} people clips (+ franck, hamilton): {', '.join(systems)}")
     clips, errs = {}, {}
+    held_out = held_out_fits()
 
     def add(name: str, source: str, rpts: np.ndarray, found: np.ndarray, runs: dict) -> None:
         c = {"source": source, "frames": len(rpts), "reference_found": int(found.sum()), "systems": {}}
@@ -445,7 +466,11 @@ def run_people(a, pdir: Path, peers: list[str], video_runs: dict) -> tuple[dict,
         runs = {}
         for s in systems:
             if s == "mimic_default":
-                runs[s] = run_mimic(a, name, path, pw, "default", None, None, None, None)
+                if name not in held_out:
+                    raise SystemExit(
+                        f"compare: {name} is in no fold of assets/bench/folds.json; remake it with scripts/make_defaults"
+                    )
+                runs[s] = run_mimic(a, name, path, pw, "default", None, None, None, None, held_out[name])
             else:
                 runs[s] = run_peer(a, s, name, path, pw, None, static_frames=0)
         add(name, f"people/videos/{path.name}", rpts, found, runs)
@@ -857,7 +882,10 @@ def defaults_sentence(r: dict) -> str:
     )
     return (
         f"The defaults (expression model, fit map) were built by `scripts/make_defaults` from {who} whose person "
-        "appears in none of its videos: franck, hamilton, the 16 stills and every people clip are strangers to them. "
+        "appears in none of its videos, and the fit's appearance refinement also from every 4th frame of those "
+        "videos; so each people clip is tracked with the fit of assets/bench/folds.json whose refinement never saw "
+        "its person (`--fit-map`, three folds by person): franck, hamilton, the 16 stills and every people clip "
+        "are strangers to what tracks them. "
     )
 
 

@@ -1,9 +1,11 @@
 """The ridge of the fit's appearance refinement, chosen by cross-validation on the
 training faces alone: 5 folds split by person (`person_cluster` of the people
 MANIFEST), each fold's faces refined by a regression learnt from the others.
-Prints the table to stderr and the best ridge to stdout (for make_defaults).
+With CLIPS (the lines of clip_frames.py), the clip frames named there are
+training faces too, of the person given there. Prints the table to stderr and
+the best ridge to stdout (for make_defaults).
 
-    python scripts/defaults/refine_ridge_cv.py FEATURES_DIR POINTS_DIR MANIFEST.json
+    python scripts/defaults/refine_ridge_cv.py FEATURES_DIR POINTS_DIR MANIFEST.json [CLIPS]
 """
 
 import json
@@ -19,9 +21,13 @@ RIDGES = (0.003, 0.01, 0.03, 0.1)
 FOLDS = 5
 
 
-def main(feat_dir, pts_dir, manifest):
+def main(feat_dir, pts_dir, manifest, clips=None):
     entries = json.load(open(manifest))["entries"]
     person = {Path(e["pts"]).stem: e["person_cluster"] for e in entries if e["kind"] == "still"}
+    if clips:
+        for line in open(clips):
+            parts = line.split()
+            person[Path(parts[1]).stem] = parts[-2]
     ibug = mf.builtin_scheme("ibug68")
     names = sorted(p.stem for p in Path(feat_dir).glob("*.npz"))
     feats = [mf.read_fit_features(Path(feat_dir) / f"{n}.npz") for n in names]
@@ -55,4 +61,4 @@ def main(feat_dir, pts_dir, manifest):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:4])
+    main(*sys.argv[1:5])

@@ -10,9 +10,15 @@
 //!   distance ≥ 40 px (the stills, the people stills, every 10th frame of the
 //!   people clips) and its time at 640×480.
 //!
-//! The split is fixed: the defaults (scripts/make_defaults) are built from the
-//! people stills whose person appears in none of the people videos; every clip
-//! here is held out, and so are franck, hamilton and the human stills.
+//! The split is fixed. The defaults (scripts/make_defaults) are built from the
+//! people stills whose person appears in none of the people videos, and the
+//! fit's appearance refinement also from every 4th frame of those videos. So a
+//! people clip is tracked with a fit that left its person out: the people
+//! clips are split by person into three folds (`assets/bench/folds.json`), and
+//! a clip of fold K is tracked with `assets/bench/fit_heldout_K.npz`, whose
+//! refinement learnt from the stills and the other folds' clips. franck,
+//! hamilton and the human stills are in nothing the defaults learnt from; they
+//! are tracked and fitted with the defaults themselves.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -167,12 +173,65 @@ impl ClipTally {
 }
 
 /// One clip with the defaults, as `tracker track clip` runs it.
-fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> CliResult<Value> {
+/// The held-out fits: each people clip's file stem and the fit that never saw
+/// its person (`assets/bench/folds.json`, written by scripts/make_defaults).
+fn held_out_fits() -> CliResult<(PathBuf, std::collections::HashMap<String, PathBuf>)> {
+    let default = mimic_tracker::assets::default_fit_map()?;
+    let dir = default
+        .parent()
+        .and_then(Path::parent)
+        .ok_or("the default fit map has no folder")?
+        .join("bench");
+    let path = dir.join("folds.json");
+    let bad = |what: &str| {
+        format!(
+            "{}: {what}; remake it with scripts/make_defaults",
+            path.display()
+        )
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| bad(&format!("cannot read: {e}")))?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| bad(&format!("not JSON: {e}")))?;
+    if v["format"] != "mimic.bench_folds" || v["version"] != 1 {
+        return Err(bad("expected format mimic.bench_folds, version 1"));
+    }
+    let folds = v["folds"]
+        .as_array()
+        .ok_or_else(|| bad("field 'folds': expected a list"))?;
+    let mut out = std::collections::HashMap::new();
+    for (k, fold) in folds.iter().enumerate() {
+        let fit = fold["fit"]
+            .as_str()
+            .ok_or_else(|| bad(&format!("folds[{k}].fit: expected a file name")))?;
+        let fit = dir.join(fit);
+        if !fit.is_file() {
+            return Err(bad(&format!("folds[{k}].fit: {} not found", fit.display())));
+        }
+        let clips = fold["clips"]
+            .as_array()
+            .ok_or_else(|| bad(&format!("folds[{k}].clips: expected a list")))?;
+        for c in clips {
+            let c = c
+                .as_str()
+                .ok_or_else(|| bad(&format!("folds[{k}].clips: expected clip names")))?;
+            out.insert(c.to_string(), fit.clone());
+        }
+    }
+    Ok((path, out))
+}
+
+fn people_clip(
+    args: &BenchArgs,
+    name: &str,
+    video: &Path,
+    reference: &Path,
+    fit_map: Option<&Path>,
+) -> CliResult<Value> {
     let reference = Ref68::read(reference).map_err(|e| e.to_string())?;
     let loaded = load_tracker(
         &TrackerFiles {
             fit: true,
             model: ModelChoice::Default,
+            fit_map: fit_map.map(Path::to_path_buf),
             ..TrackerFiles::default()
         },
         TrackerParams::default(),
@@ -251,19 +310,48 @@ fn people_clip(args: &BenchArgs, name: &str, video: &Path, reference: &Path) -> 
         "frame,nme,success,confidence,mode,verified,corrected,disagreement,median_similarity,jets_confidence,fit_ms,jets_nme,fit_nme",
         &rows,
     )?;
-    Ok(tally.report(total, late_from, tracker.views().len()))
+    let mut report = tally.report(total, late_from, tracker.views().len());
+    report["fit_map"] = json!(fit_map.map_or("default".into(), |p| p
+        .file_name()
+        .unwrap_or_default()
+        .to_string_lossy()
+        .to_string()));
+    Ok(report)
 }
 
 pub fn people(args: &BenchArgs) -> CliResult<Value> {
     let mut out = serde_json::Map::new();
     let (mut off, mut flagged, mut sure, mut sure_off) = (0.0, 0.0, 0.0, 0.0);
+    let (folds, held_out) = held_out_fits()?;
+    let people_dir = args.data.join("people/videos");
     for (name, video, reference) in clips(&args.data) {
         if !reference.exists() {
             eprintln!("bench: people: {name}: no reference track, skipped");
             continue;
         }
-        eprintln!("bench: people {name}");
-        let r = people_clip(args, &name, &video, &reference)?;
+        // A people clip's frames are in the default fit's training: only a fit
+        // that left its person out may track it here.
+        let fit_map = if video.starts_with(&people_dir) {
+            Some(held_out.get(&name).ok_or_else(|| {
+                format!(
+                    "bench: people: {name} is in no fold of {}, and the default fit learnt from its frames; remake the folds with scripts/make_defaults",
+                    folds.display()
+                )
+            })?)
+        } else {
+            None
+        };
+        eprintln!(
+            "bench: people {name} (fit {})",
+            fit_map.map_or("default".into(), |p| p.display().to_string())
+        );
+        let r = people_clip(
+            args,
+            &name,
+            &video,
+            &reference,
+            fit_map.map(PathBuf::as_path),
+        )?;
         let n = |k: &str| r[k].as_f64().unwrap_or(0.0);
         off += n("off_frames");
         flagged += n("off_frames") * n("off_frames_flagged");
