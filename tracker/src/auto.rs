@@ -22,6 +22,7 @@ use std::time::Instant;
 use mimic_formats::Scheme;
 
 use crate::align::{align_weighted, Similarity};
+use crate::face::blazeface::Detection;
 use crate::face::finder::{FaceFinder, FaceFit, FacePick};
 use crate::face::mesh::Roi;
 use crate::gabor::GaborParams;
@@ -36,6 +37,10 @@ use crate::pipeline::{
 /// Where a verification's fit starts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VerifyFrom {
+    /// A fresh detection near where the fit last saw the face, as a fit of a
+    /// still starts (the map's refinement learnt from such fits); the last
+    /// fit's region where the detector finds no face there.
+    Detection,
     /// The region of the last fit (independent of the jets).
     LastFit,
     /// The last fit's region moved as the jets moved since.
@@ -64,14 +69,16 @@ pub struct AutoParams {
     /// unsure (confidence 0.5 × presence; 0 at twice as far): jets and fit that far
     /// apart mean one of them is well off, and the fit is not always the right one.
     pub unsure_beyond: f64,
-    /// After the jets drifted (a correction by more than `drift`), corrections stay
-    /// unsure (confidence < 0.5) until jets and fit have agreed this many times:
-    /// jets and fit that keep disagreeing mean the face is hard for both, and the
-    /// fit that corrects them is then itself often off.
+    /// After the jets drifted (a correction by more than `drift`), every answer
+    /// stays unsure (confidence < 0.5) until jets and fit have agreed this many
+    /// times in a row: jets and fit that keep disagreeing mean the face is hard
+    /// for both, and the fit that corrects them, or agrees with them once
+    /// between two corrections, is then itself often off.
     pub sure_after_agreements: u32,
     /// Where a verification's fit starts.
     pub verify_from: VerifyFrom,
-    /// Face-mesh passes of a verification (each re-crops from the last).
+    /// Face-mesh passes of a verification from a region (each re-crops from the
+    /// last); a fit from a detection takes the finder's own.
     pub verify_passes: usize,
     /// Jets and fit disagreeing by more than this (mean point distance over the
     /// eye-corner distance) means the jets drifted: they are re-placed at the fit.
@@ -135,7 +142,7 @@ impl Default for AutoParams {
             // 11.3% of the good frames called unsure; 1 leaves hamilton's 2 (a
             // replay of the bench's tracks).
             sure_after_agreements: 2,
-            verify_from: VerifyFrom::LastFit,
+            verify_from: VerifyFrom::Detection,
             verify_passes: 2,
             drift: 0.06,
             // One rate run (0.1; 0.3 did worse before the refinement), `mimic-bench
@@ -513,7 +520,10 @@ impl AutoTracker {
         // started from the jets' points, a fit would partly follow jets that
         // drifted and confirm them. (Two passes: the second re-centres on the face.)
         let roi = self.verify_roi(&r.points);
-        let fit = self.fit(frame, roi, self.auto.verify_passes);
+        let fit = match self.auto.verify_from {
+            VerifyFrom::Detection => self.fit_detected(frame, roi, self.auto.verify_passes),
+            _ => self.fit(frame, roi, self.auto.verify_passes),
+        };
         let fit_ms = t.elapsed().as_secs_f64() * 1e3;
         let tracker = self.tracker.as_mut().expect("jets_on");
         let Some((fit, points)) = fit else {
@@ -554,9 +564,13 @@ impl AutoTracker {
         r.times.fit_ms += fit_ms;
         self.interval = (self.interval * 2).min(self.auto.verify_every);
         if !disagree {
-            self.agreed_since_drift = self.agreed_since_drift.saturating_add(1);
-            // The fit agrees: a sure answer, whatever the jets' own level says.
+            self.count_check(true, false);
+            // The fit agrees: a sure answer, whatever the jets' own level says,
+            // unless they are still on probation after a drift.
             r.confidence = r.confidence.max(fit.mesh.presence);
+            if self.on_probation() {
+                r.confidence = r.confidence.min(0.45);
+            }
             self.blend_towards_fit(&mut r, &points);
         }
         if self.auto.learn {
@@ -577,10 +591,26 @@ impl AutoTracker {
     fn correction_confidence(&self, presence: f32, d: f64) -> f32 {
         let excess = (d - self.auto.relocate).max(0.0) / self.auto.unsure_beyond.max(1e-9);
         let c = presence * (1.0 - 0.5 * excess as f32).clamp(0.0, 1.0);
-        if self.agreed_since_drift < self.auto.sure_after_agreements {
+        if self.on_probation() {
             c.min(0.45)
         } else {
             c
+        }
+    }
+
+    /// Whether the jets are on probation after a drift: jets and fit have not
+    /// yet agreed `sure_after_agreements` times in a row since.
+    fn on_probation(&self) -> bool {
+        self.agreed_since_drift < self.auto.sure_after_agreements
+    }
+
+    /// A verification counted towards the end of a probation: an agreement adds
+    /// one; a drift, or any correction while on probation, starts it over.
+    fn count_check(&mut self, agreed: bool, drifted: bool) {
+        if agreed {
+            self.agreed_since_drift = self.agreed_since_drift.saturating_add(1);
+        } else if drifted || self.on_probation() {
+            self.agreed_since_drift = 0;
         }
     }
 
@@ -602,7 +632,7 @@ impl AutoTracker {
     /// where the jets say it is (`verify_from`).
     fn verify_roi(&self, jets_points: &[[f64; 2]]) -> Option<Roi> {
         match self.auto.verify_from {
-            VerifyFrom::LastFit => self
+            VerifyFrom::Detection | VerifyFrom::LastFit => self
                 .last_fit
                 .as_ref()
                 .map(|(f, _)| Roi::from_vertices(&f.mesh.vertices)),
@@ -650,9 +680,7 @@ impl AutoTracker {
         let mut f = self.fit_result(fit, points);
         // Jets and fit disagree: how sure the answer is says so.
         f.confidence = self.correction_confidence(fit.mesh.presence, d);
-        if drifted {
-            self.agreed_since_drift = 0;
-        }
+        self.count_check(false, drifted);
         f.times = r.times;
         f.times.fit_ms += fit_ms;
         f.evaluations = r.evaluations;
@@ -686,14 +714,7 @@ impl AutoTracker {
         }
         let dets = self.finder.detect(frame).ok()?;
         // Keep the face we had while it stays: the detection nearest it, else the pick.
-        let near = from.and_then(|roi| {
-            dets.iter()
-                .filter(|d| {
-                    (d.center()[0] - roi.center[0]).hypot(d.center()[1] - roi.center[1])
-                        < roi.size / 2.0
-                })
-                .max_by(|a, b| a.score.total_cmp(&b.score))
-        });
+        let near = from.and_then(|roi| detection_near(&dets, &roi));
         let d = near.or_else(|| FaceFinder::pick(&dets, self.auto.pick, frame.size()))?;
         let fit = self
             .finder
@@ -703,6 +724,31 @@ impl AutoTracker {
             return None;
         }
         self.in_scheme(fit)
+    }
+
+    /// The fit from a fresh detection of the face in `from` (the face the fit
+    /// last saw); [`Self::fit`] from `from` itself where the detector finds
+    /// none there.
+    fn fit_detected(
+        &self,
+        frame: &FrameView,
+        from: Option<Roi>,
+        passes: usize,
+    ) -> Option<(FaceFit, Vec<[f64; 2]>)> {
+        if let Some(roi) = &from {
+            let dets = self.finder.detect(frame).unwrap_or_default();
+            if let Some(d) = detection_near(&dets, roi) {
+                if let Ok(fit) = self
+                    .finder
+                    .fit_roi(frame, Roi::from_detection(d), Some(d.clone()))
+                {
+                    if fit.mesh.presence >= self.auto.min_presence {
+                        return self.in_scheme(fit);
+                    }
+                }
+            }
+        }
+        self.fit(frame, from, passes)
     }
 
     fn in_scheme(&self, fit: FaceFit) -> Option<(FaceFit, Vec<[f64; 2]>)> {
@@ -981,6 +1027,16 @@ impl FaceTracker {
 }
 
 /// `roi` (fitted with `from` points) moved as the points moved to `to`.
+/// The best detection whose centre lies within the region's half size of its
+/// centre: the same face, while it stays.
+fn detection_near<'a>(dets: &'a [Detection], roi: &Roi) -> Option<&'a Detection> {
+    dets.iter()
+        .filter(|d| {
+            (d.center()[0] - roi.center[0]).hypot(d.center()[1] - roi.center[1]) < roi.size / 2.0
+        })
+        .max_by(|a, b| a.score.total_cmp(&b.score))
+}
+
 fn moved_roi(roi: &Roi, from: &[[f64; 2]], to: &[[f64; 2]]) -> Option<Roi> {
     let w = vec![1.0; from.len()];
     let s = align_weighted(from, to, &w).ok()?;
@@ -1029,5 +1085,27 @@ mod tests {
         assert!(a.correction_confidence(1.0, small) >= 0.5);
         // A frame with little face presence is unsure whatever the history.
         assert!(a.correction_confidence(0.3, small) < 0.5);
+    }
+
+    #[test]
+    fn a_probation_ends_only_after_agreements_in_a_row() {
+        let mut a = front_end();
+        assert_eq!(a.auto.sure_after_agreements, 2);
+        a.count_check(false, true);
+        assert!(a.on_probation());
+        // One agreement, then a small correction: it starts over.
+        a.count_check(true, false);
+        assert!(a.on_probation());
+        a.count_check(false, false);
+        assert_eq!(a.agreed_since_drift, 0);
+        // Two in a row end it…
+        a.count_check(true, false);
+        a.count_check(true, false);
+        assert!(!a.on_probation());
+        // …and a small correction afterwards keeps it ended; a drift starts one.
+        a.count_check(false, false);
+        assert!(!a.on_probation());
+        a.count_check(false, true);
+        assert!(a.on_probation());
     }
 }

@@ -45,7 +45,14 @@ pub fn pose_at(k: usize) -> FacePose {
         ],
         eye_distance: 78.0,
         roll: 0.1 * (t * 0.6).sin(),
-        mouth_open: 0.09 * (0.5 + 0.5 * (t * 1.3).sin()),
+        // Closed for the first frames, then talking: the front end enrolls
+        // only from a neutral face (`AutoParams::view_max_mouth`), and the
+        // half-open mouth of the talking frames sits on that line for the fit.
+        mouth_open: if k < 6 {
+            0.0
+        } else {
+            0.09 * (0.5 + 0.5 * (t * 1.3).sin())
+        },
         smile: 0.03 * (t * 0.8).sin(),
         ..FacePose::default()
     }
