@@ -1088,6 +1088,27 @@ mod tests {
     }
 
     #[test]
+    fn a_check_takes_the_detection_of_the_face_it_last_saw_not_the_best_one() {
+        let det = |x0: f64, score: f32| Detection {
+            bbox: [x0, 100.0, x0 + 80.0, 180.0],
+            score,
+            keypoints: [[0.0; 2]; 6],
+        };
+        // The face we had (centre 140) and a surer one further off (centre 340).
+        let dets = [det(300.0, 0.99), det(100.0, 0.7)];
+        let roi = Roi {
+            center: [150.0, 135.0],
+            size: 120.0,
+            angle: 0.0,
+        };
+        assert_eq!(detection_near(&dets, &roi), Some(&dets[1]));
+        // Of two there, the surer; none there: none (the check falls back to the region).
+        let two = [det(100.0, 0.7), det(110.0, 0.8)];
+        assert_eq!(detection_near(&two, &roi), Some(&two[1]));
+        assert_eq!(detection_near(&dets[..1], &roi), None);
+    }
+
+    #[test]
     fn a_probation_ends_only_after_agreements_in_a_row() {
         let mut a = front_end();
         assert_eq!(a.auto.sure_after_agreements, 2);
