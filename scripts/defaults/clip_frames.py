@@ -11,12 +11,13 @@ clips with fits that leave each clip's person out (clip_folds.py).
     python scripts/defaults/clip_frames.py PEOPLE_DIR OUT_DIR [STEP]
 """
 
-import csv
 import json
 import sys
 from pathlib import Path
 
 import cv2
+import mimic_formats as mf
+import numpy as np
 
 STEP = 4
 
@@ -24,37 +25,32 @@ STEP = 4
 def main(root, out, step=STEP):
     root, out = Path(root), Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    ibug = mf.builtin_scheme("ibug68")
     entries = json.load(open(root / "MANIFEST.json"))["entries"]
     for e in entries:
         if e["kind"] != "video":
             continue
         video = root / e["file"]
-        rows = [r for r in csv.DictReader(open(root / e["ref68_csv"])) if r["found"] == "1"]
-        keep = [r for r in rows if int(r["frame"]) % step == 0]
-        if not keep:
-            continue
+        ref = mf.read_ref68(root / e["ref68_csv"])
+        frames = {int(f): p for f, p, ok in zip(ref.frame, ref.points, ref.found) if ok and int(f) % step == 0}
         # Decoded in order, as the tracker's video source numbers them.
-        frames = {int(r["frame"]): r for r in keep}
         cap = cv2.VideoCapture(str(video))
         index = 0
         while frames:
             ok, img = cap.read()
             if not ok:
                 raise SystemExit(f"clip_frames: {video}: ended at frame {index}, expected frame {min(frames)}")
-            r = frames.pop(index, None)
+            points = frames.pop(index, None)
             index += 1
-            if r is None:
+            if points is None:
                 continue
-            name = f"{video.stem}_f{int(r['frame']):05d}"
-            png = out / f"{name}.png"
+            name = f"{video.stem}_f{index - 1:05d}"
+            png, pts = out / f"{name}.png", out / f"{name}.pts"
             if not cv2.imwrite(str(png), img):
                 raise SystemExit(f"clip_frames: {png}: cannot write")
-            pts = out / f"{name}.pts"
-            body = "".join(f"{float(r[f'x{i}']) + 1} {float(r[f'y{i}']) + 1}\n" for i in range(68))
-            pts.write_text(f"version: 1\nn_points: 68\n{{\n{body}}}\n")
-            xs = [float(r[f"x{i}"]) for i in range(68)]
-            ys = [float(r[f"y{i}"]) for i in range(68)]
-            box = f"{min(xs):.0f} {min(ys):.0f} {max(xs) - min(xs):.0f} {max(ys) - min(ys):.0f}"
+            mf.write_pts(pts, mf.Points(ibug, np.asarray(points, dtype=np.float64)))
+            lo, hi = np.min(points, axis=0), np.max(points, axis=0)
+            box = " ".join(f"{v:.0f}" for v in (*lo, *(hi - lo)))
             print(f"{png} {pts} {box} {e['person_cluster']} {video.stem}")
 
 

@@ -458,7 +458,7 @@ impl AutoTracker {
             .last_fit
             .as_ref()
             .map(|(f, _)| Roi::from_vertices(&f.mesh.vertices));
-        let fit = self.fit(frame, from, 1);
+        let fit = self.fit(frame, from, 1, false);
         let fit_ms = t.elapsed().as_secs_f64() * 1e3;
         let Some((fit, points)) = fit else {
             self.last_fit = None;
@@ -520,10 +520,8 @@ impl AutoTracker {
         // started from the jets' points, a fit would partly follow jets that
         // drifted and confirm them. (Two passes: the second re-centres on the face.)
         let roi = self.verify_roi(&r.points);
-        let fit = match self.auto.verify_from {
-            VerifyFrom::Detection => self.fit_detected(frame, roi, self.auto.verify_passes),
-            _ => self.fit(frame, roi, self.auto.verify_passes),
-        };
+        let detect_first = self.auto.verify_from == VerifyFrom::Detection;
+        let fit = self.fit(frame, roi, self.auto.verify_passes, detect_first);
         let fit_ms = t.elapsed().as_secs_f64() * 1e3;
         let tracker = self.tracker.as_mut().expect("jets_on");
         let Some((fit, points)) = fit else {
@@ -697,13 +695,27 @@ impl AutoTracker {
     }
 
     /// The fit in `from` (`passes` mesh passes) or, failing that, from a
-    /// detection (two passes).
+    /// detection (two passes): the one near `from` (the face we had, while it
+    /// stays), else the pick. `detect_first`: a detection near `from` first, as
+    /// a still is fitted (the map's refinement learnt from such fits), and
+    /// `from`'s own region only where the detector finds no face there.
     fn fit(
         &self,
         frame: &FrameView,
         from: Option<Roi>,
         passes: usize,
+        detect_first: bool,
     ) -> Option<(FaceFit, Vec<[f64; 2]>)> {
+        let mut dets = None;
+        if let Some(roi) = from.filter(|_| detect_first) {
+            let found = self.finder.detect(frame).unwrap_or_default();
+            if let Some(fit) =
+                detection_near(&found, &roi).and_then(|d| self.fit_detection(frame, d))
+            {
+                return Some(fit);
+            }
+            dets = Some(found);
+        }
         if let Some(roi) = from {
             if let Ok(mesh) = self.finder.mesh_passes(frame, roi, passes) {
                 if mesh.presence >= self.auto.min_presence {
@@ -712,10 +724,17 @@ impl AutoTracker {
                 }
             }
         }
-        let dets = self.finder.detect(frame).ok()?;
-        // Keep the face we had while it stays: the detection nearest it, else the pick.
+        let dets = match dets {
+            Some(d) => d,
+            None => self.finder.detect(frame).ok()?,
+        };
         let near = from.and_then(|roi| detection_near(&dets, &roi));
         let d = near.or_else(|| FaceFinder::pick(&dets, self.auto.pick, frame.size()))?;
+        self.fit_detection(frame, d)
+    }
+
+    /// The fit from a detection, where the mesh sees a face there.
+    fn fit_detection(&self, frame: &FrameView, d: &Detection) -> Option<(FaceFit, Vec<[f64; 2]>)> {
         let fit = self
             .finder
             .fit_roi(frame, Roi::from_detection(d), Some(d.clone()))
@@ -724,31 +743,6 @@ impl AutoTracker {
             return None;
         }
         self.in_scheme(fit)
-    }
-
-    /// The fit from a fresh detection of the face in `from` (the face the fit
-    /// last saw); [`Self::fit`] from `from` itself where the detector finds
-    /// none there.
-    fn fit_detected(
-        &self,
-        frame: &FrameView,
-        from: Option<Roi>,
-        passes: usize,
-    ) -> Option<(FaceFit, Vec<[f64; 2]>)> {
-        if let Some(roi) = &from {
-            let dets = self.finder.detect(frame).unwrap_or_default();
-            if let Some(d) = detection_near(&dets, roi) {
-                if let Ok(fit) = self
-                    .finder
-                    .fit_roi(frame, Roi::from_detection(d), Some(d.clone()))
-                {
-                    if fit.mesh.presence >= self.auto.min_presence {
-                        return self.in_scheme(fit);
-                    }
-                }
-            }
-        }
-        self.fit(frame, from, passes)
     }
 
     fn in_scheme(&self, fit: FaceFit) -> Option<(FaceFit, Vec<[f64; 2]>)> {
@@ -1026,7 +1020,6 @@ impl FaceTracker {
     }
 }
 
-/// `roi` (fitted with `from` points) moved as the points moved to `to`.
 /// The best detection whose centre lies within the region's half size of its
 /// centre: the same face, while it stays.
 fn detection_near<'a>(dets: &'a [Detection], roi: &Roi) -> Option<&'a Detection> {
@@ -1037,6 +1030,7 @@ fn detection_near<'a>(dets: &'a [Detection], roi: &Roi) -> Option<&'a Detection>
         .max_by(|a, b| a.score.total_cmp(&b.score))
 }
 
+/// `roi` (fitted with `from` points) moved as the points moved to `to`.
 fn moved_roi(roi: &Roi, from: &[[f64; 2]], to: &[[f64; 2]]) -> Option<Roi> {
     let w = vec![1.0; from.len()];
     let s = align_weighted(from, to, &w).ok()?;

@@ -172,7 +172,6 @@ impl ClipTally {
     }
 }
 
-/// One clip with the defaults, as `tracker track clip` runs it.
 /// The held-out fits: each people clip's file stem and the fit that never saw
 /// its person (`assets/bench/folds.json`, written by scripts/make_defaults).
 fn held_out_fits() -> CliResult<(PathBuf, std::collections::HashMap<String, PathBuf>)> {
@@ -219,6 +218,8 @@ fn held_out_fits() -> CliResult<(PathBuf, std::collections::HashMap<String, Path
     Ok((path, out))
 }
 
+/// One clip with the defaults (`fit_map`: its held-out fit), as `tracker track
+/// clip` runs it.
 fn people_clip(
     args: &BenchArgs,
     name: &str,
