@@ -5,7 +5,9 @@
 //! (defaults 2, 256, 38; POINTS 68 tracks the iBUG scheme; `ahead`: the N threads
 //! make each next frame's jets beside this one's search, `Tracker::track_view_ahead`;
 //! `streams`: N one-thread trackers on N streams at once against one alone, the
-//! most N threads can give on this machine).
+//! most N threads can give on this machine). `MODEL=PATH` in the environment
+//! adds the expression model of that file (its scheme's: paper38 for 38 points,
+//! ibug68 for 68) to both trackers.
 //!
 //! Prints the median per-frame time of each stage for both and their ratio, and
 //! checks that both give the same points bit for bit (frames ahead: how far apart).
@@ -69,9 +71,14 @@ fn main() {
     let f0 = &frames[0];
     let gray = GrayImage::from_rgb8(f0.width as usize, f0.height as usize, &f0.rgb);
     let (jets, _) = enroll_jets(&gray, &pts, &params, &gabor).expect("enrollment");
+    let model = std::env::var_os("MODEL").map(|p| {
+        let file = mimic_formats::ExpressionModel::read(std::path::Path::new(&p), None)
+            .expect("MODEL: an expression model file");
+        mimic_tracker::convert::expression_model(&file).expect("MODEL: a usable model")
+    });
     let make = |n: usize| {
         let reference = Reference::new(&[(jets.clone(), pts.clone())], &params).unwrap();
-        let mut t = Tracker::new(reference, None, params.clone(), gabor).unwrap();
+        let mut t = Tracker::new(reference, model.clone(), params.clone(), gabor).unwrap();
         t.set_scheme(&scheme);
         t.set_threads(n).unwrap();
         t.init(&pts).unwrap();

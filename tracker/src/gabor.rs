@@ -1662,12 +1662,25 @@ impl LevelPool<'_> {
     /// another (which may be queued behind it), the forward FFT's thread goes on
     /// to the levels itself.
     pub fn help(&self) -> usize {
+        self.help_up_to(NUM_FREQS)
+    }
+
+    /// As [`LevelPool::help`], but one level at most: for a thread that looks for
+    /// other work between levels.
+    pub fn help_one(&self) -> bool {
+        self.help_up_to(1) == 1
+    }
+
+    fn help_up_to(&self, most: usize) -> usize {
         let Some(&spec) = self.spec.get() else {
             return 0;
         };
         let shared = self.consts.with_spec(spec);
         let mut ran = 0;
         for slot in &self.jobs {
+            if ran == most {
+                break;
+            }
             // A level that panicked on another thread is that thread's to report.
             let claimed = match slot.lock() {
                 Ok(mut job) => job.take(),

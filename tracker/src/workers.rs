@@ -6,12 +6,16 @@
 //! handing the whole frame to the pool (`ThreadPool::install`) moved it between
 //! cores from frame to frame and made the unsplit stages slower by a third.
 
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// No helpers (one thread), or a shared pool of them.
 #[derive(Clone, Default)]
 pub struct Workers {
     pool: Option<Arc<rayon::ThreadPool>>,
+    /// Splits begun so far: a helper kept warm (see [`Workers::keep_warm`]) stops
+    /// at the next.
+    splits: Arc<AtomicUsize>,
 }
 
 impl Workers {
@@ -28,6 +32,7 @@ impl Workers {
             .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
         Ok(Workers {
             pool: Some(Arc::new(pool)),
+            splits: Arc::default(),
         })
     }
 
@@ -41,36 +46,149 @@ impl Workers {
     }
 
     /// `here` on the calling thread beside `there` on a helper; one after the
-    /// other without helpers. Returns when both are done.
+    /// other without helpers. Returns when both are done. The calling thread spins
+    /// rather than sleeps while it waits for `there` (see [`spin_until`]).
     pub fn both(&self, here: impl FnOnce() + Send, there: impl FnOnce() + Send) {
         match &self.pool {
             None => {
                 here();
                 there();
             }
-            Some(pool) => pool.in_place_scope(|s| {
-                s.spawn(move |_| there());
-                here();
-            }),
+            Some(pool) => {
+                self.splits.fetch_add(1, Ordering::Relaxed);
+                let left = AtomicBool::new(false);
+                let left = &left;
+                pool.in_place_scope(|s| {
+                    s.spawn(move |_| {
+                        // Set even when `there` panics, or the caller would spin on.
+                        let _left = SetOnDrop(left);
+                        there();
+                    });
+                    here();
+                    // A helper of this pool waits in rayon's way, running jobs, since
+                    // `there` may be in its own queue.
+                    if pool.current_thread_index().is_none() {
+                        spin_until(left);
+                    }
+                })
+            }
         }
     }
 
     /// `f(k, item)` for every item: the first on the calling thread, the others on
-    /// the helpers; in order without helpers. Returns when all are done.
+    /// the helpers; in order without helpers. Returns when all are done; the
+    /// calling thread spins while it waits (see [`spin_until`]).
     pub fn each<T: Send>(&self, items: impl IntoIterator<Item = T>, f: impl Fn(usize, T) + Sync) {
         let mut items = items.into_iter().enumerate();
         match &self.pool {
             None => items.for_each(|(k, item)| f(k, item)),
-            Some(pool) => pool.in_place_scope(|s| {
+            Some(pool) => {
                 let Some((k0, first)) = items.next() else {
                     return;
                 };
-                let f = &f;
-                for (k, item) in items {
-                    s.spawn(move |_| f(k, item));
+                self.splits.fetch_add(1, Ordering::Relaxed);
+                let running = AtomicUsize::new(0);
+                let running = &running;
+                pool.in_place_scope(|s| {
+                    let f = &f;
+                    for (k, item) in items {
+                        running.fetch_add(1, Ordering::Relaxed);
+                        s.spawn(move |_| {
+                            let _done = CountOnDrop(running);
+                            f(k, item)
+                        });
+                    }
+                    f(k0, first);
+                    let mut spins = 0u32;
+                    while pool.current_thread_index().is_none()
+                        && running.load(Ordering::Acquire) > 0
+                    {
+                        spin_once(&mut spins);
+                    }
+                })
+            }
+        }
+    }
+}
+
+impl Workers {
+    /// Keeps every helper awake, spinning, until the next split or for `time`,
+    /// whichever comes first: the next frame's first split then starts at once
+    /// rather than after a helper's wake-up (10–20 µs in a virtual machine),
+    /// which otherwise follows every stretch of work on the calling thread alone
+    /// longer than the pool's own short spin. Costs up to `time` of each helper's
+    /// core a frame when frames come slower than that.
+    pub fn keep_warm(&self, time: std::time::Duration) {
+        let Some(pool) = &self.pool else {
+            return;
+        };
+        let split = self.splits.load(Ordering::Relaxed);
+        for _ in 0..pool.current_num_threads() {
+            let splits = self.splits.clone();
+            pool.spawn(move || {
+                let until = std::time::Instant::now() + time;
+                let mut spins = 0u32;
+                while splits.load(Ordering::Relaxed) == split && std::time::Instant::now() < until {
+                    // The next split's jobs run here, on a helper that is awake.
+                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                        spin_once(&mut spins);
+                    }
                 }
-                f(k0, first);
-            }),
+            });
+        }
+    }
+}
+
+/// Counts a job done when dropped: on return and on unwinding alike.
+struct CountOnDrop<'a>(&'a AtomicUsize);
+
+impl Drop for CountOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Release);
+    }
+}
+
+/// Sets its flag when dropped: on return and on unwinding alike.
+pub struct SetOnDrop<'a>(pub &'a AtomicBool);
+
+impl Drop for SetOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Release);
+    }
+}
+
+/// Spins until `flag` is set, giving the core away now and then in case the
+/// thread that sets it waits for one.
+///
+/// Waits in a frame are microseconds (a few points' searches, a level of the
+/// jets), and waking from a sleep takes 10–20 µs in a virtual machine: sleeping
+/// made a frame split over two threads slower than one thread.
+pub fn spin_until(flag: &AtomicBool) {
+    let mut spins = 0u32;
+    while !flag.load(Ordering::Acquire) {
+        spin_once(&mut spins);
+    }
+}
+
+/// One turn of a spin: a pause, and every 64th a yield of the core.
+fn spin_once(spins: &mut u32) {
+    *spins = spins.wrapping_add(1);
+    if spins.is_multiple_of(64) {
+        std::thread::yield_now();
+    } else {
+        std::hint::spin_loop();
+    }
+}
+
+/// On a helper, until `flag` is set: the pool's jobs first (a share of a search
+/// offered meanwhile, which the thread that offered it waits for), else one piece
+/// of `own` work (false when it has none left), else a spin, so that it takes
+/// the next job without waking from a sleep.
+pub fn work_until(flag: &AtomicBool, mut own: impl FnMut() -> bool) {
+    let mut spins = 0u32;
+    while !flag.load(Ordering::Acquire) {
+        if rayon::yield_now() != Some(rayon::Yield::Executed) && !own() {
+            spin_once(&mut spins);
         }
     }
 }
@@ -85,6 +203,31 @@ impl std::fmt::Debug for Workers {
 mod tests {
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// A helper that splits its own job again waits in rayon's way (its second
+    /// half may be in its own queue), not spinning forever; helpers kept warm take
+    /// the next split.
+    #[test]
+    fn a_helper_may_split_again_and_warm_helpers_take_the_next_split() {
+        let w = Workers::new(2).unwrap();
+        let ran = AtomicUsize::new(0);
+        let one = || {
+            ran.fetch_add(1, Ordering::Relaxed);
+        };
+        w.both(one, || w.both(one, || w.each(0..3, |_, _| one())));
+        assert_eq!(ran.load(Ordering::Relaxed), 5);
+        let here = std::thread::current().id();
+        for _ in 0..3 {
+            w.keep_warm(std::time::Duration::from_millis(20));
+            let away = AtomicUsize::new(0);
+            w.each(0..2, |k, _| {
+                if k == 1 && std::thread::current().id() != here {
+                    away.fetch_add(1, Ordering::Relaxed);
+                }
+            });
+            assert_eq!(away.load(Ordering::Relaxed), 1);
+        }
+    }
 
     #[test]
     fn every_item_runs_once_with_its_index_and_on_the_helpers() {

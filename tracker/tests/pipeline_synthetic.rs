@@ -399,6 +399,28 @@ fn frames_ahead_are_used_on_the_frame_they_were_made_for_and_track_as_well() {
         "{e_ahead} vs {e_plain}"
     );
 
+    // Who searches a point (the searching threads, or the helper once it has
+    // made the next frame's jets) moves no number: the same frames ahead on 2 and
+    // on 3 threads, and on 2 again, give the same points bit for bit.
+    let runs: Vec<Vec<Vec<[f64; 2]>>> = [2, 3, 2]
+        .into_iter()
+        .map(|threads| {
+            let (mut t, _) = make_tracker(7);
+            t.set_threads(threads).unwrap();
+            t.init(&pts0).unwrap();
+            (0..n)
+                .map(|k| {
+                    let next = frames.get(k + 1).map(FrameView::Gray);
+                    t.track_view_ahead(FrameView::Gray(&frames[k]), next).points
+                })
+                .collect()
+        })
+        .collect();
+    assert!(
+        runs[0] == runs[1] && runs[0] == runs[2],
+        "frames ahead differ with who searched"
+    );
+
     // Promised frame 0 next, given frame 5: its jets are made again.
     let r = ahead.track_view_ahead(
         FrameView::Gray(&frames[n - 1]),

@@ -392,21 +392,40 @@ fn speed(
                 m: &m,
                 params: &params,
             };
-            let one = timed_runs(args, &case, 1, false)?;
             let threads = std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1);
-            let all = fps_all_threads(args, &case, threads)?;
-            // One stream with the frame's work split over every thread.
-            let split = timed_runs(args, &case, threads, false)?;
-            // One stream with the next frame's jets made beside this one's search.
-            let ahead = timed_runs(args, &case, threads, true)?;
+            // One thread; one stream with the frame's work split over every thread;
+            // one stream with the next frame's jets made beside this one's search;
+            // one stream per thread. Run by run in turn, so that a shared machine's
+            // load, which drifts over seconds, falls on all four alike.
+            let (mut one, mut split, mut ahead) =
+                (Runs::new(args), Runs::new(args), Runs::new(args));
+            let mut streams = vec![];
+            for _run in 0..5 {
+                timed_run(args, &case, 1, false, &mut one)?;
+                timed_run(args, &case, threads, false, &mut split)?;
+                timed_run(args, &case, threads, true, &mut ahead)?;
+                streams.push(fps_all_threads(args, &case, threads)?);
+            }
+            let all = median(streams.clone());
+            // Each run's all-threads figure over the one-thread run beside it.
+            let scaling =
+                |runs: &[f64]| median(runs.iter().zip(&one.fps_runs).map(|(a, b)| a / b).collect());
+            let (scaling_split, scaling_ahead, scaling_streams) = (
+                scaling(&split.fps_runs),
+                scaling(&ahead.fps_runs),
+                scaling(&streams),
+            );
+            one.finish(args);
+            split.finish(args);
+            ahead.finish(args);
             let (fps_runs, stage, latency_ms) = (one.fps_runs, one.stage, one.latency_ms);
             let key = format!("{name}{}", if with_model { " +model" } else { "" });
             let (lat_median, lat_p99) =
                 (percentile(&latency_ms, 0.5), percentile(&latency_ms, 0.99));
             eprintln!(
-                "  {key}: {:.0} fps (one thread), {:.0} fps (one stream, {threads} threads), {:.0} fps (one stream, {threads} threads, frames ahead), {all:.0} fps ({threads} streams), latency {lat_median:.2} ms median, {lat_p99:.2} ms p99 ({:.2} ms median on {threads} threads), {:.0} jets searched a frame",
+                "  {key}: {:.0} fps (one thread), {:.0} fps (one stream, {threads} threads), {:.0} fps (one stream, {threads} threads, frames ahead, ×{scaling_ahead:.2} one thread run by run), {all:.0} fps ({threads} streams, ×{scaling_streams:.2}), latency {lat_median:.2} ms median, {lat_p99:.2} ms p99 ({:.2} ms median on {threads} threads), {:.0} jets searched a frame",
                 median(fps_runs.clone()),
                 median(split.fps_runs.clone()),
                 median(ahead.fps_runs.clone()),
@@ -419,6 +438,10 @@ fn speed(
                     "fps_one_thread_median": median(fps_runs.clone()),
                     "fps_one_thread_runs": fps_runs,
                     "fps_all_threads": all,
+                    "fps_all_threads_runs": streams,
+                    "scaling_one_stream_threads": scaling_split,
+                    "scaling_one_stream_ahead": scaling_ahead,
+                    "scaling_streams": scaling_streams,
                     "fps_one_stream_threads_median": median(split.fps_runs.clone()),
                     "fps_one_stream_threads_runs": split.fps_runs,
                     "latency_ms_median_threads": percentile(&split.latency_ms, 0.5),
@@ -441,7 +464,7 @@ fn speed(
     Ok(Value::Object(out))
 }
 
-/// Five timed runs of one stream on one tracker with `threads` threads.
+/// Timed runs of one stream on one tracker with `threads` threads.
 struct Runs {
     fps_runs: Vec<f64>,
     /// The last run's ms a frame: warp, jets, search, adjust, detect.
@@ -463,57 +486,70 @@ struct SpeedCase<'a> {
     params: &'a TrackerParams,
 }
 
+impl Runs {
+    fn new(args: &BenchArgs) -> Runs {
+        Runs {
+            fps_runs: vec![],
+            stage: [0.0; 5],
+            latency_ms: Vec::with_capacity(5 * args.speed_frames),
+            evaluations_per_frame: 0.0,
+            reused_share: 0.0,
+        }
+    }
+
+    /// The per-frame means once every run is in (the sums so far are per run's frames).
+    fn finish(&mut self, args: &BenchArgs) {
+        let frames = (self.fps_runs.len() * args.speed_frames).max(1) as f64;
+        self.evaluations_per_frame /= frames;
+        self.reused_share /= frames;
+    }
+}
+
+/// One timed run of one stream on one tracker with `threads` threads, into `runs`;
 /// `ahead`: each frame's call is given the next frame ([`Tracker::track_view_ahead`]).
-fn timed_runs(args: &BenchArgs, case: &SpeedCase, threads: usize, ahead: bool) -> CliResult<Runs> {
+fn timed_run(
+    args: &BenchArgs,
+    case: &SpeedCase,
+    threads: usize,
+    ahead: bool,
+    runs: &mut Runs,
+) -> CliResult {
     let SpeedCase {
         frames,
         pts,
         m,
         params,
     } = *case;
-    let mut runs = Runs {
-        fps_runs: vec![],
-        stage: [0.0; 5],
-        latency_ms: Vec::with_capacity(5 * args.speed_frames),
-        evaluations_per_frame: 0.0,
-        reused_share: 0.0,
-    };
-    let mut evaluations = 0usize;
-    let mut reused = 0usize;
-    for _run in 0..5 {
-        let mut tracker = make_tracker(&frames[0], pts, m.clone(), params)?;
-        tracker.set_threads(threads).map_err(|e| e.to_string())?;
-        tracker.init(pts).map_err(|e| e.to_string())?;
-        let t = Instant::now();
-        let mut times = mimic_tracker::pipeline::StageTimes::default();
-        // Frames ahead: a frame is in hand from the call it was given to as the next one.
-        let mut handed = Instant::now();
-        for k in 0..args.speed_frames {
-            let now = Instant::now();
-            let arrived = if ahead { handed } else { now };
-            handed = now;
-            let frame = &frames[k % frames.len()];
-            let next = ahead.then(|| FrameView::from(&frames[(k + 1) % frames.len()]));
-            let r = tracker.track_view_ahead(frame.into(), next);
-            runs.latency_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
-            reused += usize::from(r.ahead);
-            times.add(&r.times);
-            evaluations += r.evaluations;
-        }
-        runs.fps_runs
-            .push(args.speed_frames as f64 / t.elapsed().as_secs_f64());
-        let n = args.speed_frames as f64;
-        runs.stage = [
-            times.warp_ms / n,
-            times.jets_ms / n,
-            times.search_ms / n,
-            times.adjust_ms / n,
-            times.detect_ms / n,
-        ];
+    let mut tracker = make_tracker(&frames[0], pts, m.clone(), params)?;
+    tracker.set_threads(threads).map_err(|e| e.to_string())?;
+    tracker.init(pts).map_err(|e| e.to_string())?;
+    let t = Instant::now();
+    let mut times = mimic_tracker::pipeline::StageTimes::default();
+    // Frames ahead: a frame is in hand from the call it was given to as the next one.
+    let mut handed = Instant::now();
+    for k in 0..args.speed_frames {
+        let now = Instant::now();
+        let arrived = if ahead { handed } else { now };
+        handed = now;
+        let frame = &frames[k % frames.len()];
+        let next = ahead.then(|| FrameView::from(&frames[(k + 1) % frames.len()]));
+        let r = tracker.track_view_ahead(frame.into(), next);
+        runs.latency_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
+        runs.reused_share += f64::from(u8::from(r.ahead));
+        times.add(&r.times);
+        runs.evaluations_per_frame += r.evaluations as f64;
     }
-    runs.evaluations_per_frame = evaluations as f64 / (5 * args.speed_frames) as f64;
-    runs.reused_share = reused as f64 / (5 * args.speed_frames) as f64;
-    Ok(runs)
+    runs.fps_runs
+        .push(args.speed_frames as f64 / t.elapsed().as_secs_f64());
+    let n = args.speed_frames as f64;
+    runs.stage = [
+        times.warp_ms / n,
+        times.jets_ms / n,
+        times.search_ms / n,
+        times.adjust_ms / n,
+        times.detect_ms / n,
+    ];
+    Ok(())
 }
 
 /// Frames a second with every thread busy: one tracker per thread, each on its own
@@ -1124,15 +1160,18 @@ fn markdown(r: &Value) -> String {
             .unwrap_or_else(|| "–".into())
     };
     if let Some(speed) = r["speed"].as_object() {
-        s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, one stream on all threads (median of 5) | fps, one stream on all threads, frames ahead (median of 5) | fps, one stream per thread | latency ms, median / p99 | latency ms, frames ahead, median / p99 | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+        s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, one stream on all threads (median of 5) | fps, one stream on all threads, frames ahead (median of 5) | fps, one stream per thread | × one thread: split / ahead / streams | latency ms, median / p99 | latency ms, frames ahead, median / p99 | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for (k, v) in speed {
             let st = &v["ms_per_frame_stage"];
             s.push_str(&format!(
-                "| {k} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {} | {} | {} |\n",
+                "| {k} | {} | {} | {} | {} | {} / {} / {} | {} / {} | {} / {} | {} | {} | {} | {} |\n",
                 f0(&v["fps_one_thread_median"]),
                 f0(&v["fps_one_stream_threads_median"]),
                 f0(&v["fps_one_stream_ahead_median"]),
                 f0(&v["fps_all_threads"]),
+                f2(&v["scaling_one_stream_threads"]),
+                f2(&v["scaling_one_stream_ahead"]),
+                f2(&v["scaling_streams"]),
                 f2(&v["latency_ms_median"]),
                 f2(&v["latency_ms_p99"]),
                 f2(&v["latency_ms_median_ahead"]),

@@ -17,6 +17,7 @@ mod params;
 mod pass;
 mod reference;
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::align::{align_weighted, Similarity};
@@ -25,7 +26,7 @@ use crate::image::GrayImage;
 use crate::jet::{Jet, NormJet};
 use crate::model::{AdjustWorkspace, Adjustment, ExpressionModel};
 use crate::search::RetinotopicGrid;
-use crate::workers::Workers;
+use crate::workers::{work_until, SetOnDrop, Workers};
 
 pub use frame::{FrameResult, FrameView, StageTimes};
 pub use params::{TrackerError, TrackerParams};
@@ -92,21 +93,32 @@ impl Ahead {
     /// The region of `frame` cut with `pose` and its jets, here beside `beside`
     /// on another thread: the levels of the jets that are left when `beside` is
     /// done are its thread's (the search's thread helps here, which would
-    /// otherwise wait on this one).
+    /// otherwise wait on this one). `beside` gets a flag the helper sets once it
+    /// has made the spectrum: from then on it takes a share of `beside`'s search
+    /// when offered one, before the levels (the search's thread has the model and
+    /// the mouth to do alone after it; the levels can wait for either thread).
     fn make_beside(
         &mut self,
         frame: &FrameView,
         pose: Similarity,
         workers: &Workers,
-        beside: impl FnOnce() + Send,
+        beside: impl FnOnce(&AtomicBool) + Send,
     ) {
         let (region, transform, field) = (&mut self.region, &mut self.transform, &mut self.field);
         let (forward, pool) = transform.split_into(field);
         let (mut warp_ms, mut jets_ms, mut helped_ms) = (0.0, 0.0, 0.0);
         let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+        // Set when the helper has made the spectrum and is free to join `beside`'s
+        // search.
+        let free = AtomicBool::new(false);
+        // Set when `beside` is done: till then the helper stays, taking what is
+        // offered or spinning, so that neither thread sleeps inside a frame.
+        let done = AtomicBool::new(false);
+        let (free, done) = (&free, &done);
         workers.both(
             || {
-                beside();
+                let _done = SetOnDrop(done);
+                beside(free);
                 let t = Instant::now();
                 if pool.help() > 0 {
                     helped_ms = ms(t.elapsed());
@@ -117,8 +129,23 @@ impl Ahead {
                 frame.warp_into(&region_to_image(&pose), region, &Workers::default());
                 let t1 = Instant::now();
                 forward.run(region, &pool);
-                pool.help();
                 (warp_ms, jets_ms) = (ms(t1 - t0), ms(t1.elapsed()));
+                // Points of the search first (its thread waits on them, and after
+                // them has the model and the mouth to do alone), then the levels.
+                free.store(true, Ordering::Release);
+                work_until(done, || {
+                    let t = Instant::now();
+                    let ran = pool.help_one();
+                    if ran {
+                        jets_ms += ms(t.elapsed());
+                    }
+                    ran
+                });
+                // Where `beside` was done before the spectrum, every level is here.
+                let t = Instant::now();
+                if pool.help() > 0 {
+                    jets_ms += ms(t.elapsed());
+                }
             },
         );
         debug_assert!(pool.is_done());

@@ -1,7 +1,7 @@
 //! One tracking pass over a frame: warp, jets, search, mouth, model, confidence,
 //! adaptation.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -15,6 +15,11 @@ use crate::gabor::{GaborParams, JetField, JetLanes};
 use crate::jet::displacement;
 use crate::jet::{Jet, NormJet};
 use crate::search::{saccadic_search_placing, Bounds, RetinotopicGrid, SearchScratch};
+
+/// How long the helpers stay awake after a pass for the next (see
+/// [`crate::workers::Workers::keep_warm`]): a few frames' gaps in a benchmark's
+/// back-to-back frames, 1% of a helper's core at a camera's 30 frames a second.
+const KEEP_WARM: std::time::Duration = std::time::Duration::from_micros(300);
 
 /// A point's jet below this share of its enrolled jet's magnitude carries no
 /// signal: on franck the weakest point of a frame has 2–8% of it, a blank frame
@@ -83,27 +88,29 @@ impl Tracker {
                 let workers = self.workers.clone();
                 let tasks = workers.threads() - 1;
                 let cut = track.pose;
-                ahead.make_beside(next, cut, &workers, || {
-                    self.finish_pass(frame, result, track, pose, tasks, times)
+                ahead.make_beside(next, cut, &workers, |free| {
+                    self.finish_pass(frame, result, track, pose, (tasks, Some(free)), times)
                 });
                 self.ahead = Some(ahead);
             }
             None => {
                 let tasks = self.workers.threads();
-                self.finish_pass(frame, result, track, pose, tasks, times);
+                self.finish_pass(frame, result, track, pose, (tasks, None), times);
             }
         }
+        self.workers.keep_warm(KEEP_WARM);
     }
 
-    /// The pass after the field: search (in `tasks` shares), mouth, model,
-    /// confidence, adaptation, the new track.
+    /// The pass after the field: search (in `tasks.0` shares, and one more once
+    /// `tasks.1` is set, see [`search_each`]), mouth, model, confidence,
+    /// adaptation, the new track.
     fn finish_pass(
         &mut self,
         frame: &FrameView,
         result: &mut FrameResult,
         track: Track,
         pose: Similarity,
-        tasks: usize,
+        tasks: (usize, Option<&AtomicBool>),
         times: PassTimes,
     ) {
         let n = self.reference.len();
@@ -181,7 +188,12 @@ impl Tracker {
     /// the region positions and the enrolled jets' similarity there. Returns the
     /// jets evaluated. With helpers, the threads search points side by side (each
     /// point's search reads only the field and its own jets).
-    fn search_points(&mut self, track: &Track, pose: Similarity, tasks: usize) -> usize {
+    fn search_points(
+        &mut self,
+        track: &Track,
+        pose: Similarity,
+        (tasks, free): (usize, Option<&AtomicBool>),
+    ) -> usize {
         let size = self.params.region_size as f32;
         let mut points = PointSearch {
             track,
@@ -208,6 +220,7 @@ impl Tracker {
         );
         let mut evaluations = 0;
         let work = &self.point_work[..tasks];
+        let late = free.zip(self.point_work.get(tasks));
         // The anchors first, then the others from where the anchors' motion takes them.
         for anchors in [true, false] {
             let which = if anchors {
@@ -218,8 +231,15 @@ impl Tracker {
             if which.is_empty() {
                 continue;
             }
-            evaluations += search_each(&points, which, &self.workers, work);
+            evaluations += search_each(&points, which, &self.workers, work, late);
             gather(work, &mut self.searched, &mut self.similarity);
+            if let Some((_, w)) = late {
+                gather(
+                    std::slice::from_ref(w),
+                    &mut self.searched,
+                    &mut self.similarity,
+                );
+            }
             if anchors {
                 points.motion = anchored_motion(
                     which,
@@ -516,35 +536,65 @@ pub(super) struct MotionBuf {
 
 /// Searches the points `which` in one share per buffer set of `work`: every thread takes the next few
 /// points until none are left (the searches differ in length), keeping what it
-/// found in its own buffers; one thread takes them all, in order. Returns the jets
+/// found in its own buffers; one thread takes them all, in order. With `late`, one
+/// more thread joins in its buffers once its flag is set (the helper that made the
+/// next frame's jets) and enough points are left to share. Returns the jets
 /// evaluated.
 fn search_each(
     points: &PointSearch<'_>,
     which: &[usize],
     workers: &crate::workers::Workers,
     work: &[Mutex<PointWork>],
+    late: Option<(&AtomicBool, &Mutex<PointWork>)>,
 ) -> usize {
     let tasks = work.len();
     let next = AtomicUsize::new(0);
     let n = which.len();
-    workers.each(0..tasks, |k, _| {
-        // Thread k alone takes buffers k: the lock is never contended.
-        let mut w = work[k].lock().expect("search buffers");
+    // Every buffer is cleared, a late one that is not joined included: gather reads them all.
+    for w in work.iter().chain(late.map(|(_, w)| w)) {
+        let mut w = w.lock().expect("search buffers");
         w.found.clear();
         w.evaluations = 0;
-        loop {
-            let first = next.fetch_add(POINTS_PER_TAKE, Ordering::Relaxed);
-            if first >= n {
-                break;
-            }
-            for &i in &which[first..(first + POINTS_PER_TAKE).min(n)] {
-                let (p, sim, evals) = points.point(i, &mut w);
-                w.found.push((i, p, sim));
-                w.evaluations += evals;
-            }
+    }
+    // The next few points into `w`, false when none are left.
+    let take = |w: &mut PointWork| {
+        let first = next.fetch_add(POINTS_PER_TAKE, Ordering::Relaxed);
+        for &i in which
+            .get(first..(first + POINTS_PER_TAKE).min(n))
+            .unwrap_or_default()
+        {
+            let (p, sim, evals) = points.point(i, w);
+            w.found.push((i, p, sim));
+            w.evaluations += evals;
         }
+        first < n
+    };
+    workers.each(0..tasks, |k, _| {
+        // Thread k alone takes buffers k: the lock is never contended.
+        let mut guard = work[k].lock().expect("search buffers");
+        let w = &mut *guard;
+        let Some((free, late)) = late.filter(|_| k == 0) else {
+            while take(w) {}
+            return;
+        };
+        // Asking a helper costs about a point's search: only for a few points more.
+        while next.load(Ordering::Relaxed) + 2 * POINTS_PER_TAKE < n {
+            if free.load(Ordering::Acquire) {
+                workers.both(
+                    || while take(w) {},
+                    || {
+                        let mut l = late.lock().expect("search buffers");
+                        while take(&mut l) {}
+                    },
+                );
+                return;
+            }
+            take(w);
+        }
+        while take(w) {}
     });
     work.iter()
+        .chain(late.map(|(_, w)| w))
         .map(|w| w.lock().expect("search buffers").evaluations)
         .sum()
 }
