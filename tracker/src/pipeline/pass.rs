@@ -92,13 +92,14 @@ impl Tracker {
                     self.finish_pass(frame, result, track, pose, (tasks, Some(free)), times)
                 });
                 self.ahead = Some(ahead);
+                // The helper has just left (it stays till the search side is done).
+                self.workers.keep_warm(KEEP_WARM);
             }
             None => {
                 let tasks = self.workers.threads();
                 self.finish_pass(frame, result, track, pose, (tasks, None), times);
             }
         }
-        self.workers.keep_warm(KEEP_WARM);
     }
 
     /// The pass after the field: search (in `tasks.0` shares, and one more once
@@ -116,6 +117,13 @@ impl Tracker {
         let n = self.reference.len();
         let t2 = times.t2;
         let evaluations = self.search_points(&track, pose, tasks);
+        if tasks.1.is_none() {
+            // The search was the frame's last split: the helpers are free from now
+            // on, while this thread does the model and the mouth. Frames ahead keep
+            // theirs warm after the helper has left `make_beside` (a warm-up job
+            // queued now would run inside it and hold it there).
+            self.workers.keep_warm(KEEP_WARM);
+        }
         let t3 = Instant::now();
         self.point_confidences();
         let inv = pose.inverse();
