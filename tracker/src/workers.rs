@@ -109,9 +109,7 @@ impl Workers {
             }
         }
     }
-}
 
-impl Workers {
     /// Keeps every helper awake, spinning, until the next split or for `time`,
     /// whichever comes first: the next frame's first split then starts at once
     /// rather than after a helper's wake-up (10–20 µs in a virtual machine),
@@ -149,7 +147,7 @@ impl Drop for CountOnDrop<'_> {
 }
 
 /// Sets its flag when dropped: on return and on unwinding alike.
-pub struct SetOnDrop<'a>(pub &'a AtomicBool);
+pub(crate) struct SetOnDrop<'a>(pub(crate) &'a AtomicBool);
 
 impl Drop for SetOnDrop<'_> {
     fn drop(&mut self) {
@@ -163,7 +161,7 @@ impl Drop for SetOnDrop<'_> {
 /// Waits in a frame are microseconds (a few points' searches, a level of the
 /// jets), and waking from a sleep takes 10–20 µs in a virtual machine: sleeping
 /// made a frame split over two threads slower than one thread.
-pub fn spin_until(flag: &AtomicBool) {
+pub(crate) fn spin_until(flag: &AtomicBool) {
     let mut spins = 0u32;
     while !flag.load(Ordering::Acquire) {
         spin_once(&mut spins);
@@ -184,7 +182,7 @@ fn spin_once(spins: &mut u32) {
 /// offered meanwhile, which the thread that offered it waits for), else one piece
 /// of `own` work (false when it has none left), else a spin, so that it takes
 /// the next job without waking from a sleep.
-pub fn work_until(flag: &AtomicBool, mut own: impl FnMut() -> bool) {
+pub(crate) fn work_until(flag: &AtomicBool, mut own: impl FnMut() -> bool) {
     let mut spins = 0u32;
     while !flag.load(Ordering::Acquire) {
         if rayon::yield_now() != Some(rayon::Yield::Executed) && !own() {

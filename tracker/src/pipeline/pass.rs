@@ -240,14 +240,8 @@ impl Tracker {
                 continue;
             }
             evaluations += search_each(&points, which, &self.workers, work, late);
-            gather(work, &mut self.searched, &mut self.similarity);
-            if let Some((_, w)) = late {
-                gather(
-                    std::slice::from_ref(w),
-                    &mut self.searched,
-                    &mut self.similarity,
-                );
-            }
+            let used = work.iter().chain(late.map(|(_, w)| w));
+            gather(used, &mut self.searched, &mut self.similarity);
             if anchors {
                 points.motion = anchored_motion(
                     which,
@@ -607,9 +601,13 @@ fn search_each(
         .sum()
 }
 
-/// What the tasks' searches found, into the per-point buffers. Only the buffers of
-/// the tasks that ran: the others hold an older frame's.
-fn gather(work: &[Mutex<PointWork>], searched: &mut [[f64; 2]], similarity: &mut [f32]) {
+/// What the tasks' searches found, into the per-point buffers. Only the buffers
+/// [`search_each`] was given (it clears them all): the others hold an older frame's.
+fn gather<'a>(
+    work: impl IntoIterator<Item = &'a Mutex<PointWork>>,
+    searched: &mut [[f64; 2]],
+    similarity: &mut [f32],
+) {
     for w in work {
         let w = w.lock().expect("search buffers");
         for &(i, p, sim) in &w.found {
