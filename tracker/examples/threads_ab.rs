@@ -25,6 +25,14 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// The `k`th frame of a stream that plays `frames` forth and back: continuous
+/// motion, as from a camera (cycled, the wrap would be a scene cut every 30 frames).
+fn forth_and_back(frames: &[Frame], k: usize) -> &Frame {
+    let n = frames.len();
+    let m = k % (2 * n - 2);
+    &frames[if m < n { m } else { 2 * n - 2 - m }]
+}
+
 fn pose(w: f64, h: f64, t: f64) -> FacePose {
     let eye = w.min(h) * 0.3;
     FacePose {
@@ -103,10 +111,10 @@ fn main() {
         for (which, tracker) in trackers.iter_mut().enumerate() {
             let mut times: Vec<[f64; 5]> = vec![];
             for j in 0..50 {
-                let f = &frames[(k + j) % frames.len()];
+                let f = forth_and_back(&frames, k + j);
                 let s = Instant::now();
                 let r = if ahead && which == 1 {
-                    let next = &frames[(k + j + 1) % frames.len()];
+                    let next = forth_and_back(&frames, k + j + 1);
                     tracker.track_view_ahead(f.into(), Some(next.into()))
                 } else {
                     tracker.track_rgb(f.width as usize, f.height as usize, &f.rgb)
@@ -164,7 +172,7 @@ fn main() {
 fn streams(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
     let run = |t: &mut Tracker, from: usize| {
         for j in 0..50 {
-            let f = &frames[(from + j) % frames.len()];
+            let f = forth_and_back(frames, from + j);
             t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
         }
     };

@@ -6,8 +6,23 @@
 //! handing the whole frame to the pool (`ThreadPool::install`) moved it between
 //! cores from frame to frame and made the unsplit stages slower by a third.
 
+use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// How long a helper stays awake, spinning, after its last share of work, for
+/// the next split (see [`Workers::keep_warm`]): the gaps between a frame's splits
+/// (a few µs to a few tens), the stages the calling thread does alone (the model,
+/// the mouth: about 0.1 ms) and a benchmark's back-to-back frames; at a camera's
+/// 30 frames a second, 1% of a helper's core.
+pub const WARM: Duration = Duration::from_micros(300);
+
+thread_local! {
+    /// Shares of splits this thread is inside (a helper may run one inside another's
+    /// wait): the outermost one's end keeps it warm.
+    static SHARES: Cell<u32> = const { Cell::new(0) };
+}
 
 /// No helpers (one thread), or a shared pool of them.
 #[derive(Clone, Default)]
@@ -16,6 +31,9 @@ pub struct Workers {
     /// Splits begun so far: a helper kept warm (see [`Workers::keep_warm`]) stops
     /// at the next.
     splits: Arc<AtomicUsize>,
+    /// Shares that kept their helper warm when they ended.
+    #[cfg(test)]
+    warmed: Arc<AtomicUsize>,
 }
 
 impl Workers {
@@ -32,7 +50,7 @@ impl Workers {
             .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
         Ok(Workers {
             pool: Some(Arc::new(pool)),
-            splits: Arc::default(),
+            ..Workers::default()
         })
     }
 
@@ -62,6 +80,7 @@ impl Workers {
                     s.spawn(move |_| {
                         // Set even when `there` panics, or the caller would spin on.
                         let _left = SetOnDrop(left);
+                        let _share = Share::begin(self);
                         there();
                     });
                     here();
@@ -95,6 +114,7 @@ impl Workers {
                         running.fetch_add(1, Ordering::Relaxed);
                         s.spawn(move |_| {
                             let _done = CountOnDrop(running);
+                            let _share = Share::begin(self);
                             f(k, item)
                         });
                     }
@@ -111,28 +131,66 @@ impl Workers {
     }
 
     /// Keeps every helper awake, spinning, until the next split or for `time`,
-    /// whichever comes first: the next frame's first split then starts at once
-    /// rather than after a helper's wake-up (10–20 µs in a virtual machine),
-    /// which otherwise follows every stretch of work on the calling thread alone
-    /// longer than the pool's own short spin. Costs up to `time` of each helper's
-    /// core a frame when frames come slower than that.
-    pub fn keep_warm(&self, time: std::time::Duration) {
+    /// whichever comes first: the next split then starts at once rather than
+    /// after a helper's wake-up (10–20 µs in a virtual machine), which otherwise
+    /// follows every stretch of work on the calling thread alone longer than the
+    /// pool's own short spin. Every share of a split already ends so, for
+    /// [`WARM`]; this is for a helper that has had none for a while. Costs up to
+    /// `time` of each helper's core when the next split comes later than that.
+    pub fn keep_warm(&self, time: Duration) {
         let Some(pool) = &self.pool else {
             return;
         };
-        let split = self.splits.load(Ordering::Relaxed);
         for _ in 0..pool.current_num_threads() {
             let splits = self.splits.clone();
-            pool.spawn(move || {
-                let until = std::time::Instant::now() + time;
-                let mut spins = 0u32;
-                while splits.load(Ordering::Relaxed) == split && std::time::Instant::now() < until {
-                    // The next split's jobs run here, on a helper that is awake.
-                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                        spin_once(&mut spins);
-                    }
-                }
-            });
+            pool.spawn(move || stay_warm(&splits, time));
+        }
+    }
+}
+
+/// Spins, running the pool's jobs, until the next split or for `time`.
+fn stay_warm(splits: &AtomicUsize, time: Duration) {
+    let split = splits.load(Ordering::Relaxed);
+    let until = Instant::now() + time;
+    let mut spins = 0u32;
+    while splits.load(Ordering::Relaxed) == split && Instant::now() < until {
+        // The next split's jobs run here, on a helper that is awake.
+        if rayon::yield_now() != Some(rayon::Yield::Executed) {
+            spin_once(&mut spins);
+        }
+    }
+}
+
+/// A helper's share of a split, while it runs. The outermost share's end queues
+/// [`stay_warm`] on the helper's own queue, which it takes as soon as it is back
+/// in the pool: rayon's idle helper would fall asleep within a few µs, and the
+/// frame's next split, a few µs after this one ends (or its share ends early:
+/// the calling thread's share runs on), would wait for it to wake. A share run
+/// inside another share's wait (a helper that makes the next frame's jets and
+/// takes a share of this one's search) leaves it to the outer one, which has
+/// work of its own to go back to.
+struct Share<'a> {
+    workers: &'a Workers,
+}
+
+impl<'a> Share<'a> {
+    fn begin(workers: &'a Workers) -> Share<'a> {
+        SHARES.with(|s| s.set(s.get() + 1));
+        Share { workers }
+    }
+}
+
+impl Drop for Share<'_> {
+    fn drop(&mut self) {
+        let outermost = SHARES.with(|s| {
+            s.set(s.get() - 1);
+            s.get() == 0
+        });
+        if outermost {
+            #[cfg(test)]
+            self.workers.warmed.fetch_add(1, Ordering::Relaxed);
+            let splits = self.workers.splits.clone();
+            rayon::spawn(move || stay_warm(&splits, WARM));
         }
     }
 }
@@ -225,6 +283,36 @@ mod tests {
             });
             assert_eq!(away.load(Ordering::Relaxed), 1);
         }
+    }
+
+    /// Every helper's share of a split ends by keeping it warm, but one run inside
+    /// another share's wait (frames ahead: the helper's share of the search, taken
+    /// while it makes the next frame's jets) leaves that to the outer share.
+    #[test]
+    fn a_share_keeps_its_helper_warm_unless_it_ran_inside_another() {
+        let w = Workers::new(2).unwrap();
+        let warmed = || w.warmed.load(Ordering::Relaxed);
+        w.both(|| {}, || {});
+        assert_eq!(warmed(), 1);
+        // The caller's item and two helper shares.
+        w.each(0..3, |_, _| {});
+        assert_eq!(warmed(), 3);
+        let done = AtomicBool::new(false);
+        let inner = AtomicUsize::new(0);
+        w.both(
+            || {
+                w.both(
+                    || {},
+                    || {
+                        inner.fetch_add(1, Ordering::Relaxed);
+                    },
+                );
+                done.store(true, Ordering::Release);
+            },
+            || work_until(&done, || false),
+        );
+        assert_eq!(inner.load(Ordering::Relaxed), 1);
+        assert_eq!(warmed(), 4, "the inner share kept its helper warm");
     }
 
     #[test]

@@ -219,6 +219,19 @@ pub(crate) fn open_video(path: &Path) -> CliResult<Box<dyn FrameSource>> {
     source::open(&spec, 25.0).map_err(|e| e.to_string())
 }
 
+/// The `k`th frame of a stream that plays `frames` forth and back: continuous
+/// motion, as from a camera. Cycled instead, the jump from the last frame to the
+/// first would be a scene cut every `frames.len()` frames (the synthetic cases': a
+/// tenth of the eye distance), which frames ahead must cut again on one thread.
+fn forth_and_back(frames: &[Frame], k: usize) -> &Frame {
+    let n = frames.len();
+    if n < 2 {
+        return &frames[0];
+    }
+    let m = k % (2 * n - 2);
+    &frames[if m < n { m } else { 2 * n - 2 - m }]
+}
+
 fn read_frames(path: &Path, limit: usize) -> CliResult<Vec<Frame>> {
     let mut src = open_video(path)?;
     let mut frames = vec![];
@@ -355,7 +368,7 @@ fn speed(
             mouth_open: 0.08 * (0.5 + 0.5 * (t * 1.3).sin()),
             ..Default::default()
         };
-        // 30 distinct frames, cycled: rendering is slow and not what is measured.
+        // 30 distinct frames, forth and back: rendering is slow and not what is measured.
         let frames: Vec<Frame> = (0..30)
             .map(|k| synthetic::render_face(&synthetic::face_shape(&pose(k as f64 * 0.2)), w, h, 1))
             .collect();
@@ -417,6 +430,17 @@ fn speed(
                 scaling(&ahead.fps_runs),
                 scaling(&streams),
             );
+            // Frames ahead against two independent streams in the same round: how
+            // near one stream on every thread comes to the most this machine gives
+            // at that moment (a shared machine's ceiling drifts from run to run).
+            let ahead_over_streams = median(
+                ahead
+                    .fps_runs
+                    .iter()
+                    .zip(&streams)
+                    .map(|(a, b)| a / b)
+                    .collect(),
+            );
             one.finish(args);
             split.finish(args);
             ahead.finish(args);
@@ -442,6 +466,7 @@ fn speed(
                     "scaling_one_stream_threads": scaling_split,
                     "scaling_one_stream_ahead": scaling_ahead,
                     "scaling_streams": scaling_streams,
+                    "ahead_over_streams": ahead_over_streams,
                     "fps_one_stream_threads_median": median(split.fps_runs.clone()),
                     "fps_one_stream_threads_runs": split.fps_runs,
                     "latency_ms_median_threads": percentile(&split.latency_ms, 0.5),
@@ -531,8 +556,8 @@ fn timed_run(
         let now = Instant::now();
         let arrived = if ahead { handed } else { now };
         handed = now;
-        let frame = &frames[k % frames.len()];
-        let next = ahead.then(|| FrameView::from(&frames[(k + 1) % frames.len()]));
+        let frame = forth_and_back(frames, k);
+        let next = ahead.then(|| FrameView::from(forth_and_back(frames, k + 1)));
         let r = tracker.track_view_ahead(frame.into(), next);
         runs.latency_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
         runs.reused_share += f64::from(u8::from(r.ahead));
@@ -570,7 +595,7 @@ fn fps_all_threads(args: &BenchArgs, case: &SpeedCase, threads: usize) -> CliRes
                 let mut tracker = make_tracker(&frames[0], pts, m, params)?;
                 tracker.init(pts).map_err(|e| e.to_string())?;
                 for k in 0..args.speed_frames {
-                    track(&mut tracker, &frames[k % frames.len()]);
+                    track(&mut tracker, forth_and_back(frames, k));
                 }
                 Ok(())
             }));
@@ -1160,11 +1185,11 @@ fn markdown(r: &Value) -> String {
             .unwrap_or_else(|| "–".into())
     };
     if let Some(speed) = r["speed"].as_object() {
-        s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, one stream on all threads (median of 5) | fps, one stream on all threads, frames ahead (median of 5) | fps, one stream per thread | × one thread: split / ahead / streams | latency ms, median / p99 | latency ms, frames ahead, median / p99 | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        s.push_str("## Speed (tracking only, decoding excluded)\n\n| input | fps, 1 thread (median of 5) | fps, one stream on all threads (median of 5) | fps, one stream on all threads, frames ahead (median of 5) | fps, one stream per thread | × one thread: split / ahead / streams | frames ahead ÷ streams | latency ms, median / p99 | latency ms, frames ahead, median / p99 | warp ms | jets ms | search ms | adjust ms |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for (k, v) in speed {
             let st = &v["ms_per_frame_stage"];
             s.push_str(&format!(
-                "| {k} | {} | {} | {} | {} | {} / {} / {} | {} / {} | {} / {} | {} | {} | {} | {} |\n",
+                "| {k} | {} | {} | {} | {} | {} / {} / {} | {} | {} / {} | {} / {} | {} | {} | {} | {} |\n",
                 f0(&v["fps_one_thread_median"]),
                 f0(&v["fps_one_stream_threads_median"]),
                 f0(&v["fps_one_stream_ahead_median"]),
@@ -1172,6 +1197,7 @@ fn markdown(r: &Value) -> String {
                 f2(&v["scaling_one_stream_threads"]),
                 f2(&v["scaling_one_stream_ahead"]),
                 f2(&v["scaling_streams"]),
+                f2(&v["ahead_over_streams"]),
                 f2(&v["latency_ms_median"]),
                 f2(&v["latency_ms_p99"]),
                 f2(&v["latency_ms_median_ahead"]),

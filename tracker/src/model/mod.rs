@@ -722,7 +722,12 @@ pub struct AdjustParams {
     /// Most iterations (1 with `robust: None` and `align_to_reconstruction: false`
     /// is exactly the paper's single pass).
     pub max_iterations: usize,
-    /// Stop when `e` and the alignment change less than this (model units).
+    /// Stop when `e` and the alignment change less than this (model units: 3e-4
+    /// is 0.013 px at the region's face size, 42 px RMS radius). The fit
+    /// converges linearly, about ×0.55 an iteration: 1e-5 ran to the cap of 12 on
+    /// nearly every frame; 3e-4 stops after 7–9 on average at the same accuracy
+    /// (the people clips, franck, robustness); 1e-3 after 5, where one of the
+    /// video section's lost tracks (hamilton, no model) went unreported.
     pub tolerance: f64,
     /// Floor of the robust residual scale, model units (the model frame has unit
     /// RMS radius, so 0.01 ≈ 1% of the face size ≈ 0.5 px on a 50 px face):
@@ -749,7 +754,7 @@ impl Default for AdjustParams {
             sigma_limit: 3.0,
             robust: RobustLoss::Tukey { c: 3.0 },
             max_iterations: 12,
-            tolerance: 1e-5,
+            tolerance: 3e-4,
             min_residual_scale: 0.01,
             prior_var: 1e-9,
             align_to_reconstruction: true,

@@ -117,6 +117,27 @@ fn max_err(a: &[[f64; 2]], b: &[[f64; 2]], idx: impl Iterator<Item = usize>) -> 
         .fold(0.0, f64::max)
 }
 
+/// The adjustment run to its fixed point (the default stops at 3e-4 model units,
+/// about 0.01 px, which is all a tracked frame needs): the tests of exactness.
+fn adjust_converged(model: &ExpressionModel, shape: &[[f64; 2]], conf: &[f64]) -> Adjustment {
+    let params = AdjustParams {
+        tolerance: 1e-12,
+        max_iterations: 200,
+        ..AdjustParams::default()
+    };
+    let mut out = Adjustment::default();
+    model
+        .adjust_with(
+            &mut AdjustWorkspace::new(model),
+            shape,
+            conf,
+            &params,
+            &mut out,
+        )
+        .unwrap();
+    out
+}
+
 fn image_pose() -> Similarity {
     // model → image: a 60 px RMS face, rolled 0.2 rad, at (160, 120)
     Similarity::from_params(60.0, 0.2, 160.0, 120.0)
@@ -206,7 +227,15 @@ fn adjust_recovers_exact_expression_and_shape() {
         let truth = pose.apply_all(&model.reconstruct(&e));
         let conf: Vec<f64> = (0..38).map(|_| rng.gen_range(0.3..1.0)).collect();
         for c in [vec![1.0; 38], conf] {
-            let adj = model.adjust(&truth, &c).unwrap();
+            // The default tolerance: within a hundredth of a pixel (a 60 px face).
+            let quick = model.adjust(&truth, &c).unwrap();
+            let quick_px = max_err(&quick.shape, &truth, 0..38);
+            assert!(
+                quick_px < 0.02 && quick.iterations < 12,
+                "default stop: {quick_px} px after {} iterations",
+                quick.iterations
+            );
+            let adj = adjust_converged(&model, &truth, &c);
             for (a, b) in adj.e.iter().zip(&e) {
                 assert!((a - b).abs() < 1e-6, "e {:?} vs {:?}", adj.e, e);
                 worst_e = worst_e.max((a - b).abs());
@@ -920,7 +949,9 @@ fn recentred_model_keeps_the_persons_build() {
     let mut rng = StdRng::seed_from_u64(71);
     let e = random_e(&mut rng, &centred, 2.5);
     let face = pose.apply_all(&centred.reconstruct(&e));
-    let adj = centred.adjust(&face, &[1.0; 38]).unwrap();
+    let quick = centred.adjust(&face, &[1.0; 38]).unwrap();
+    assert!(max_err(&quick.shape, &face, 0..38) < 0.02);
+    let adj = adjust_converged(&centred, &face, &[1.0; 38]);
     for (a, b) in adj.e.iter().zip(&e) {
         assert!((a - b).abs() < 1e-6, "e {:?} vs {e:?}", adj.e);
     }

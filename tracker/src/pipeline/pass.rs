@@ -16,11 +16,6 @@ use crate::jet::displacement;
 use crate::jet::{Jet, NormJet};
 use crate::search::{saccadic_search_placing, Bounds, RetinotopicGrid, SearchScratch};
 
-/// How long the helpers stay awake after a pass for the next (see
-/// [`crate::workers::Workers::keep_warm`]): a few frames' gaps in a benchmark's
-/// back-to-back frames, 1% of a helper's core at a camera's 30 frames a second.
-const KEEP_WARM: std::time::Duration = std::time::Duration::from_micros(300);
-
 /// A point's jet below this share of its enrolled jet's magnitude carries no
 /// signal: on franck the weakest point of a frame has 2–8% of it, a blank frame
 /// 1e-9 (rounding).
@@ -92,8 +87,6 @@ impl Tracker {
                     self.finish_pass(frame, result, track, pose, (tasks, Some(free)), times)
                 });
                 self.ahead = Some(ahead);
-                // The helper has just left (it stays till the search side is done).
-                self.workers.keep_warm(KEEP_WARM);
             }
             None => {
                 let tasks = self.workers.threads();
@@ -116,14 +109,9 @@ impl Tracker {
     ) {
         let n = self.reference.len();
         let t2 = times.t2;
+        // The helpers stay warm from the search's end, while this thread does the
+        // model and the mouth alone, for the next frame (`workers::WARM`).
         let evaluations = self.search_points(&track, pose, tasks);
-        if tasks.1.is_none() {
-            // The search was the frame's last split: the helpers are free from now
-            // on, while this thread does the model and the mouth. Frames ahead keep
-            // theirs warm after the helper has left `make_beside` (a warm-up job
-            // queued now would run inside it and hold it there).
-            self.workers.keep_warm(KEEP_WARM);
-        }
         let t3 = Instant::now();
         self.point_confidences();
         let inv = pose.inverse();
