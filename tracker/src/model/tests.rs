@@ -887,7 +887,17 @@ fn timing_adjust() {
         ),
     ];
     for (name, obs, conf) in &cases {
-        for params in [AdjustParams::default(), AdjustParams::paper()] {
+        // The default against the tolerance it had before (1e-5, which ran to the
+        // cap of 12 iterations on nearly every tracked frame) and the paper's pass.
+        let before = AdjustParams {
+            tolerance: 1e-5,
+            ..AdjustParams::default()
+        };
+        for (which, params) in [
+            ("default", AdjustParams::default()),
+            ("tolerance 1e-5", before),
+            ("paper pass", AdjustParams::paper()),
+        ] {
             let reps = 20000;
             let t0 = std::time::Instant::now();
             for _ in 0..reps {
@@ -896,11 +906,6 @@ fn timing_adjust() {
                     .unwrap();
             }
             let us = t0.elapsed().as_secs_f64() * 1e6 / reps as f64;
-            let which = if params.max_iterations == 1 {
-                "paper pass"
-            } else {
-                "default"
-            };
             eprintln!(
                 "adjust n=38 m=10, {name}, {which}: {us:.2} µs/call, {} iterations",
                 out.iterations
