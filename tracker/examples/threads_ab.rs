@@ -17,20 +17,12 @@ use mimic_tracker::gabor::GaborParams;
 use mimic_tracker::image::GrayImage;
 use mimic_tracker::pipeline::{enroll_jets, FrameResult, Reference, Tracker, TrackerParams};
 use mimic_tracker::source::Frame;
-use mimic_tracker::synthetic::{face_shape, render_face, FacePose};
+use mimic_tracker::synthetic::{face_shape, forth_and_back, render_face, FacePose};
 use std::time::Instant;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
-}
-
-/// The `k`th frame of a stream that plays `frames` forth and back: continuous
-/// motion, as from a camera (cycled, the wrap would be a scene cut every 30 frames).
-fn forth_and_back(frames: &[Frame], k: usize) -> &Frame {
-    let n = frames.len();
-    let m = k % (2 * n - 2);
-    &frames[if m < n { m } else { 2 * n - 2 - m }]
 }
 
 fn pose(w: f64, h: f64, t: f64) -> FacePose {

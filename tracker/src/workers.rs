@@ -11,8 +11,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// How long a helper stays awake, spinning, after its last share of work, for
-/// the next split (see [`Workers::keep_warm`]): the gaps between a frame's splits
+/// How long a helper stays awake, spinning, after its share of a split, for the
+/// next split (see [`Share`]): the gaps between a frame's splits
 /// (a few µs to a few tens), the stages the calling thread does alone (the model,
 /// the mouth: about 0.1 ms) and a benchmark's back-to-back frames; at a camera's
 /// 30 frames a second, 1% of a helper's core.
@@ -28,8 +28,7 @@ thread_local! {
 #[derive(Clone, Default)]
 pub struct Workers {
     pool: Option<Arc<rayon::ThreadPool>>,
-    /// Splits begun so far: a helper kept warm (see [`Workers::keep_warm`]) stops
-    /// at the next.
+    /// Splits begun so far: a helper kept warm ([`stay_warm`]) stops at the next.
     splits: Arc<AtomicUsize>,
     /// Shares that kept their helper warm when they ended.
     #[cfg(test)]
@@ -129,29 +128,12 @@ impl Workers {
             }
         }
     }
-
-    /// Keeps every helper awake, spinning, until the next split or for `time`,
-    /// whichever comes first: the next split then starts at once rather than
-    /// after a helper's wake-up (10–20 µs in a virtual machine), which otherwise
-    /// follows every stretch of work on the calling thread alone longer than the
-    /// pool's own short spin. Every share of a split already ends so, for
-    /// [`WARM`]; this is for a helper that has had none for a while. Costs up to
-    /// `time` of each helper's core when the next split comes later than that.
-    pub fn keep_warm(&self, time: Duration) {
-        let Some(pool) = &self.pool else {
-            return;
-        };
-        for _ in 0..pool.current_num_threads() {
-            let splits = self.splits.clone();
-            pool.spawn(move || stay_warm(&splits, time));
-        }
-    }
 }
 
-/// Spins, running the pool's jobs, until the next split or for `time`.
-fn stay_warm(splits: &AtomicUsize, time: Duration) {
+/// Spins, running the pool's jobs, until the next split or for [`WARM`].
+fn stay_warm(splits: &AtomicUsize) {
     let split = splits.load(Ordering::Relaxed);
-    let until = Instant::now() + time;
+    let until = Instant::now() + WARM;
     let mut spins = 0u32;
     while splits.load(Ordering::Relaxed) == split && Instant::now() < until {
         // The next split's jobs run here, on a helper that is awake.
@@ -190,7 +172,7 @@ impl Drop for Share<'_> {
             #[cfg(test)]
             self.workers.warmed.fetch_add(1, Ordering::Relaxed);
             let splits = self.workers.splits.clone();
-            rayon::spawn(move || stay_warm(&splits, WARM));
+            rayon::spawn(move || stay_warm(&splits));
         }
     }
 }
@@ -261,8 +243,8 @@ mod tests {
     use std::sync::atomic::{AtomicUsize, Ordering};
 
     /// A helper that splits its own job again waits in rayon's way (its second
-    /// half may be in its own queue), not spinning forever; helpers kept warm take
-    /// the next split.
+    /// half may be in its own queue), not spinning forever; a helper kept warm
+    /// takes the next split.
     #[test]
     fn a_helper_may_split_again_and_warm_helpers_take_the_next_split() {
         let w = Workers::new(2).unwrap();
@@ -274,7 +256,6 @@ mod tests {
         assert_eq!(ran.load(Ordering::Relaxed), 5);
         let here = std::thread::current().id();
         for _ in 0..3 {
-            w.keep_warm(std::time::Duration::from_millis(20));
             let away = AtomicUsize::new(0);
             w.each(0..2, |k, _| {
                 if k == 1 && std::thread::current().id() != here {

@@ -219,19 +219,6 @@ pub(crate) fn open_video(path: &Path) -> CliResult<Box<dyn FrameSource>> {
     source::open(&spec, 25.0).map_err(|e| e.to_string())
 }
 
-/// The `k`th frame of a stream that plays `frames` forth and back: continuous
-/// motion, as from a camera. Cycled instead, the jump from the last frame to the
-/// first would be a scene cut every `frames.len()` frames (the synthetic cases': a
-/// tenth of the eye distance), which frames ahead must cut again on one thread.
-fn forth_and_back(frames: &[Frame], k: usize) -> &Frame {
-    let n = frames.len();
-    if n < 2 {
-        return &frames[0];
-    }
-    let m = k % (2 * n - 2);
-    &frames[if m < n { m } else { 2 * n - 2 - m }]
-}
-
 fn read_frames(path: &Path, limit: usize) -> CliResult<Vec<Frame>> {
     let mut src = open_video(path)?;
     let mut frames = vec![];
@@ -556,8 +543,8 @@ fn timed_run(
         let now = Instant::now();
         let arrived = if ahead { handed } else { now };
         handed = now;
-        let frame = forth_and_back(frames, k);
-        let next = ahead.then(|| FrameView::from(forth_and_back(frames, k + 1)));
+        let frame = synthetic::forth_and_back(frames, k);
+        let next = ahead.then(|| FrameView::from(synthetic::forth_and_back(frames, k + 1)));
         let r = tracker.track_view_ahead(frame.into(), next);
         runs.latency_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
         runs.reused_share += f64::from(u8::from(r.ahead));
@@ -595,7 +582,7 @@ fn fps_all_threads(args: &BenchArgs, case: &SpeedCase, threads: usize) -> CliRes
                 let mut tracker = make_tracker(&frames[0], pts, m, params)?;
                 tracker.init(pts).map_err(|e| e.to_string())?;
                 for k in 0..args.speed_frames {
-                    track(&mut tracker, forth_and_back(frames, k));
+                    track(&mut tracker, synthetic::forth_and_back(frames, k));
                 }
                 Ok(())
             }));

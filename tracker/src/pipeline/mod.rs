@@ -130,8 +130,9 @@ impl Ahead {
                 let t1 = Instant::now();
                 forward.run(region, &pool);
                 (warp_ms, jets_ms) = (ms(t1 - t0), ms(t1.elapsed()));
-                // Points of the search first (its thread waits on them, and after
-                // them has the model and the mouth to do alone), then the levels.
+                // From here a share of the search, once offered, comes before the
+                // next level (its thread waits on it, and after it has the model
+                // and the mouth to do alone); the level in hand is finished first.
                 free.store(true, Ordering::Release);
                 work_until(done, || {
                     let t = Instant::now();

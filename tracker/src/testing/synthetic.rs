@@ -393,8 +393,30 @@ pub fn warp_by_points(frame: &Frame, from: &[[f64; 2]], to: &[[f64; 2]]) -> Opti
     })
 }
 
+/// The `k`th item of a stream that plays `items` forth and back (0, 1, …, n − 1,
+/// n − 2, …, 1, 0, 1, …): continuous motion from a few rendered frames, as from a
+/// camera. Cycled instead, the jump from the last frame to the first would be a
+/// scene cut every `n` frames, which a tracker with frames ahead must cut again.
+pub fn forth_and_back<T>(items: &[T], k: usize) -> &T {
+    let n = items.len();
+    if n < 2 {
+        return &items[0];
+    }
+    let m = k % (2 * n - 2);
+    &items[if m < n { m } else { 2 * n - 2 - m }]
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn forth_and_back_turns_at_both_ends_without_a_jump() {
+        let three: Vec<usize> = (0..9)
+            .map(|k| *super::forth_and_back(&[0, 1, 2], k))
+            .collect();
+        assert_eq!(three, [0, 1, 2, 1, 0, 1, 2, 1, 0]);
+        assert_eq!(*super::forth_and_back(&[7], 5), 7);
+    }
+
     use super::*;
 
     #[test]
