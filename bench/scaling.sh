@@ -3,10 +3,11 @@
 # most N threads give on this machine at that moment), for the issue's 16-core figure:
 #   bench/scaling.sh [THREADS...]          (default: 2 4 8 16, capped at the cores)
 # Per case (256×256 and 640×480, 38 points with assets/default/model.npz, 68 with
-# model_ibug68.npz) and thread count: `threads_ab` in one process, 40 alternating
-# blocks of 50 frames against one thread, for the frame split over N threads (the
-# same track bit for bit), frames ahead (`Tracker::track_view_ahead`) and N streams.
-# Prints one line per case and count: × one thread for each. Needs a release build
+# model_ibug68.npz) and thread count: `threads_ab N … all` in one process, 60
+# rounds of one block of 50 frames each for one thread, the frame split over N
+# threads (the same track bit for bit), frames ahead (`Tracker::track_view_ahead`)
+# and N streams, so that the four meet the same moment's load. Prints one line per
+# case and count: × one thread for each (median over rounds). Needs a release build
 # of the example (`cargo build --release -p mimic-tracker --example threads_ab`; this
 # script builds it when missing).
 set -euo pipefail
@@ -16,16 +17,16 @@ bin=target/release/examples/threads_ab
 cores=$(nproc)
 counts=("$@")
 [ ${#counts[@]} -gt 0 ] || counts=(2 4 8 16)
-ratio() { grep -o '(×[0-9.]*)' | head -n 1 | tr -d '()×'; }
+# The `all` table's "×one" column of a row.
+col() { awk -v row="$1" '$0 ~ "^ +"row" " {print $(NF-4)}'; }
 printf '%-22s %7s %8s %8s %8s\n' case threads split ahead streams
 for c in "256 38 assets/default/model.npz" "256 68 assets/default/model_ibug68.npz" \
          "640 38 assets/default/model.npz"; do
   set -- $c
   for n in "${counts[@]}"; do
     [ "$n" -le "$cores" ] || continue
-    split=$(MODEL=$3 "$bin" "$n" "$1" "$2" | ratio)
-    ahead=$(MODEL=$3 "$bin" "$n" "$1" "$2" ahead | ratio)
-    streams=$(MODEL=$3 "$bin" "$n" "$1" "$2" streams | ratio)
-    printf '%-22s %7s %8s %8s %8s\n' "${1}px ${2} pts +model" "$n" "$split" "$ahead" "$streams"
+    table=$(MODEL=$3 "$bin" "$n" "$1" "$2" all)
+    printf '%-22s %7s %8s %8s %8s\n' "${1}px ${2} pts +model" "$n" \
+      "$(col split <<<"$table")" "$(col 'frames ahead' <<<"$table")" "$(col streams <<<"$table")"
   done
 done

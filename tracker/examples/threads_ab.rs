@@ -5,12 +5,17 @@
 //! (defaults 2, 256, 38; POINTS 68 tracks the iBUG scheme; `ahead`: the N threads
 //! make each next frame's jets beside this one's search, `Tracker::track_view_ahead`;
 //! `streams`: N one-thread trackers on N streams at once against one alone, the
-//! most N threads can give on this machine). `MODEL=PATH` in the environment
+//! most N threads can give on this machine; `all`: one thread, the split, frames
+//! ahead and N streams in turn, a block each, 60 rounds, so that all four meet the
+//! same moment's load; `beside`: one tracker alone against the same beside N−1
+//! threads of arithmetic, of a walk over memory and of trackers, where the N
+//! streams' shortfall comes from). `MODEL=PATH` in the environment
 //! adds the expression model of that file (its scheme's: paper38 for 38 points,
 //! ibug68 for 68) to both trackers.
 //!
 //! Prints the median per-frame time of each stage for both and their ratio, and
-//! checks that both give the same points bit for bit (frames ahead: how far apart).
+//! checks that both give the same points bit for bit (frames ahead: how far apart,
+//! and on how many frames the jets made ahead were used).
 
 use mimic_formats::Scheme;
 use mimic_tracker::gabor::GaborParams;
@@ -88,6 +93,14 @@ fn main() {
         streams(threads, &frames, &make);
         return;
     }
+    if std::env::args().nth(4).is_some_and(|a| a == "all") {
+        all(threads, &frames, &make);
+        return;
+    }
+    if std::env::args().nth(4).is_some_and(|a| a == "beside") {
+        beside(threads, &frames, &make);
+        return;
+    }
     let mut trackers = [make(1), make(threads)];
     // Per tracker: per block, the median frame's total and stage times (ms).
     let mut blocks: [Vec<[f64; 5]>; 2] = [vec![], vec![]];
@@ -97,6 +110,7 @@ fn main() {
     };
     // Frames ahead: per frame, the mean distance between the two trackers' points.
     let mut apart: Vec<f64> = vec![];
+    let mut blocks_ahead: Vec<bool> = vec![];
     let mut k = 0;
     for _block in 0..40 {
         let mut results: [Vec<FrameResult>; 2] = [vec![], vec![]];
@@ -112,6 +126,9 @@ fn main() {
                     tracker.track_rgb(f.width as usize, f.height as usize, &f.rgb)
                 };
                 times.push(stages(&r, s.elapsed().as_secs_f64() * 1e3));
+                if which == 1 {
+                    blocks_ahead.push(r.ahead);
+                }
                 results[which].push(r);
             }
             blocks[which].push(std::array::from_fn(|c| {
@@ -147,6 +164,11 @@ fn main() {
             v.sort_by(f64::total_cmp);
             v[((v.len() - 1) as f64 * q) as usize]
         };
+        let used = blocks_ahead.iter().filter(|&&a| a).count();
+        println!(
+            "  made ahead and used: {used} of {} frames",
+            blocks_ahead.len()
+        );
         println!(
             "  the two trackers' points apart, mean over a frame's points (px): median {:.3}, 99th percentile {:.3}, worst {:.3}",
             p(0.5),
@@ -188,4 +210,177 @@ fn streams(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync))
         "one stream alone {a:.3} ms a frame; {n} streams at once {b:.3} ms a frame of throughput (×{:.2}), median of 40 alternating blocks of 50 frames",
         a / b
     );
+}
+
+/// One one-thread tracker alone against the same beside N−1 busy threads of three
+/// kinds, in alternating blocks of 50 frames: arithmetic on registers only (what a
+/// slower core, or a host that shares it, costs), a walk over a buffer larger than
+/// a core's L2 (what contention for the shared cache and memory costs) and other
+/// trackers (what `streams` measures). Where the tracker slows as much beside the
+/// arithmetic as beside trackers, the shortfall of N streams is the host's, not
+/// the memory the tracker touches.
+fn beside(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let run = |t: &mut Tracker, from: usize| {
+        let s = Instant::now();
+        for j in 0..50 {
+            let f = forth_and_back(frames, from + j);
+            t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
+        }
+        s.elapsed().as_secs_f64() * 1e3 / 50.0
+    };
+    let spin = |stop: &AtomicBool| {
+        let mut x = 1u64;
+        while !stop.load(Ordering::Relaxed) {
+            for _ in 0..1000 {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+            }
+        }
+        std::hint::black_box(x);
+    };
+    let walk = |stop: &AtomicBool| {
+        let mut buf = vec![1.0f32; 8 << 20];
+        let mut s = 0.0f32;
+        while !stop.load(Ordering::Relaxed) {
+            for c in buf.chunks_mut(16) {
+                s += c[0];
+                c[1] = s;
+            }
+        }
+        std::hint::black_box(s);
+    };
+    let mut alone = make(1);
+    let mut others: Vec<Tracker> = (0..n.saturating_sub(1)).map(|_| make(1)).collect();
+    let mut ms: [Vec<f64>; 4] = Default::default();
+    for block in 0..40 {
+        ms[0].push(run(&mut alone, block * 50));
+        for (kind, slot) in ms.iter_mut().enumerate().skip(1) {
+            let stop = AtomicBool::new(false);
+            let t = std::thread::scope(|scope| {
+                for o in others.iter_mut() {
+                    let stop = &stop;
+                    scope.spawn(move || match kind {
+                        1 => spin(stop),
+                        2 => walk(stop),
+                        _ => {
+                            let mut k = block * 50;
+                            while !stop.load(Ordering::Relaxed) {
+                                run(o, k);
+                                k += 50;
+                            }
+                        }
+                    });
+                }
+                let t = run(&mut alone, block * 50);
+                stop.store(true, Ordering::Relaxed);
+                t
+            });
+            slot.push(t);
+        }
+    }
+    let a = median(ms[0].clone());
+    print!(
+        "one tracker alone {a:.3} ms a frame; beside {} thread(s) of:",
+        n - 1
+    );
+    for (name, m) in ["arithmetic", "a 32 MB walk", "trackers"]
+        .iter()
+        .zip(&ms[1..])
+    {
+        let b = median(m.clone());
+        print!(" {name} {b:.3} (×{:.2})", a / b);
+    }
+    println!("  (median of 40 alternating blocks of 50 frames)");
+}
+
+/// One round of [`all`]: per way (one thread, split, ahead, streams) the frame time
+/// and the stage times (warp, jets, search, adjust), ms.
+type Round = [(f64, [f64; 4]); 4];
+
+/// One thread, the split over N, frames ahead over N and N streams, each a block of
+/// 50 frames in turn, 60 rounds: the four under the same moment's load. Prints each
+/// one's × one thread (median over rounds) and its stage times (the median round's
+/// mean per frame, ms), and the ratios over the rounds where the N streams gave at
+/// least ×(0.9·N), the host's quiet moments.
+fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
+    // A block's wall time per frame and its stage times per frame.
+    let block = |t: &mut Tracker, from: usize, ahead: bool| {
+        let s = Instant::now();
+        let mut st = [0.0; 4];
+        for j in 0..50 {
+            let f = forth_and_back(frames, from + j);
+            let r = if ahead {
+                let next = forth_and_back(frames, from + j + 1);
+                t.track_view_ahead(f.into(), Some(next.into()))
+            } else {
+                t.track_rgb(f.width as usize, f.height as usize, &f.rgb)
+            };
+            let x = &r.times;
+            for (a, b) in st
+                .iter_mut()
+                .zip([x.warp_ms, x.jets_ms, x.search_ms, x.adjust_ms])
+            {
+                *a += b / 50.0;
+            }
+        }
+        (s.elapsed().as_secs_f64() * 1e3 / 50.0, st)
+    };
+    let (mut one, mut split, mut ahead) = (make(1), make(n), make(n));
+    let mut many: Vec<Tracker> = (0..n).map(|_| make(1)).collect();
+    // Per round: the four's frame times and stage times.
+    let mut rounds: Vec<Round> = vec![];
+    for r in 0..60 {
+        let k = r * 50;
+        let a = block(&mut one, k, false);
+        let s = block(&mut split, k, false);
+        let h = block(&mut ahead, k, true);
+        let t0 = Instant::now();
+        let st: Vec<[f64; 4]> = std::thread::scope(|scope| {
+            let hs: Vec<_> = many
+                .iter_mut()
+                .map(|t| scope.spawn(move || block(t, k, false).1))
+                .collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        let m = t0.elapsed().as_secs_f64() * 1e3 / (50.0 * n as f64);
+        let mean: [f64; 4] =
+            std::array::from_fn(|c| st.iter().map(|x| x[c]).sum::<f64>() / st.len() as f64);
+        rounds.push([a, s, h, (m, mean)]);
+    }
+    let names = ["one thread", "split", "frames ahead", "streams"];
+    println!(
+        "one thread against {n} threads, 60 rounds of 50 frames each way (median over rounds):"
+    );
+    println!(
+        "  {:>13} {:>7} {:>6} {:>6} {:>6} {:>6} {:>6}",
+        "", "frame", "×one", "warp", "jets", "search", "adjust"
+    );
+    for (w, name) in names.iter().enumerate() {
+        let med = |f: &dyn Fn(&Round) -> f64| median(rounds.iter().map(f).collect());
+        print!(
+            "  {name:>13} {:7.3} {:6.2}",
+            med(&|r| r[w].0),
+            med(&|r| r[0].0 / r[w].0)
+        );
+        for c in 0..4 {
+            print!(" {:6.3}", med(&|r| r[w].1[c]));
+        }
+        println!();
+    }
+    let quiet: Vec<_> = rounds
+        .iter()
+        .filter(|r| r[0].0 / r[3].0 >= 0.9 * n as f64)
+        .collect();
+    if !quiet.is_empty() {
+        let med = |w: usize| median(quiet.iter().map(|r| r[0].0 / r[w].0).collect());
+        println!(
+            "  quiet rounds ({} of 60): split ×{:.2}, frames ahead ×{:.2}, {n} streams ×{:.2}",
+            quiet.len(),
+            med(1),
+            med(2),
+            med(3)
+        );
+    }
 }

@@ -54,6 +54,7 @@ use crate::workers::Workers;
 use num_complex::{Complex32, Complex64};
 use rustfft::{Fft, FftDirection, FftPlanner};
 use std::f64::consts::PI;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// A point located on the coarse grids: its clamped position, each level's first
@@ -988,13 +989,15 @@ pub struct JetTransform {
     rows_buf: Vec<Complex32>,
     /// Spectrum, column-major: column `mx + ext` holds `Î(mx, 0..ny)`.
     spec: Vec<Complex32>,
-    /// Each level's work buffers (its own, so that levels can run in parallel).
-    level_bufs: Vec<LevelBufs>,
-    /// The threads the FFTs and levels are split over (see [`set_workers`](Self::set_workers)).
+    /// Each level's six orientations' grids between the inverse passes.
+    level_grids: Vec<Vec<Complex32>>,
+    /// One crop and inverse-FFT scratch per thread that runs level jobs at once
+    /// (see [`LevelPool`]).
+    level_work: Vec<std::sync::Mutex<LevelWork>>,
+    /// The threads the FFTs and level jobs are split over (see [`set_workers`](Self::set_workers)).
     workers: Workers,
-    scratch: Vec<Complex32>,
-    /// The forward FFTs' second half's scratch, when parallel.
-    scratch2: Vec<Complex32>,
+    /// The forward FFTs' scratch, one per share of their blocks.
+    scratch: Vec<Vec<Complex32>>,
     /// The fields' carrier frequencies and their lattice tables (see [`JetField`]).
     carrier_x: [f64; 8 * NUM_FREQS],
     carrier_y: [f64; 8 * NUM_FREQS],
@@ -1148,21 +1151,9 @@ impl JetTransform {
             .min(nx / 2 + 1);
 
         let zero = Complex32::new(0.0, 0.0);
-        let scratch_len = fft_x
-            .get_inplace_scratch_len()
-            .max(fft_y.get_inplace_scratch_len());
-        let level_bufs = levels
+        let level_grids = levels
             .iter()
-            .map(|l| LevelBufs {
-                crop: vec![zero; l.bx * l.by],
-                tbuf: vec![zero; NUM_ORIENTS * l.rows * l.bx],
-                scratch: vec![
-                    zero;
-                    l.ifft_x
-                        .get_inplace_scratch_len()
-                        .max(l.ifft_y.get_inplace_scratch_len())
-                ],
-            })
+            .map(|l| vec![zero; NUM_ORIENTS * l.rows * l.bx])
             .collect();
         // The fields' carriers: fixed by the plans, so built once here (the lattice
         // tables are 10⁵ sin/cos at 640×480) and shared by every field.
@@ -1175,7 +1166,7 @@ impl JetTransform {
             carrier_y[l] = sgn * f.cy0 as f64 / ny as f64;
         }
         let lattice = Arc::new(LatticeCarriers::new(&carrier_x, &carrier_y, width, height));
-        JetTransform {
+        let mut t = JetTransform {
             params: *params,
             spline: opt.spline,
             width,
@@ -1192,15 +1183,47 @@ impl JetTransform {
             filters,
             rows_buf: vec![zero; ny / 2 * nx],
             spec: vec![zero; (ext + used_cols) * ny],
-            level_bufs,
+            level_grids,
+            level_work: vec![],
             workers: Workers::default(),
-            scratch: vec![zero; scratch_len],
-            scratch2: vec![zero; scratch_len],
+            scratch: vec![],
             carrier_x,
             carrier_y,
             lattice,
             avx2: crate::cpu::has_avx2_fma(),
-        }
+        };
+        // Two at least: a split transform's level jobs are shared by two threads
+        // (the frames-ahead helper and the search's thread) without a pool of its own.
+        t.work_sets(2);
+        t
+    }
+
+    /// Buffers for `threads` threads that share the FFTs' blocks and the level jobs.
+    fn work_sets(&mut self, threads: usize) {
+        let threads = threads.max(2);
+        let zero = Complex32::new(0.0, 0.0);
+        let fft = self
+            .fft_x
+            .get_inplace_scratch_len()
+            .max(self.fft_y.get_inplace_scratch_len());
+        self.scratch.resize_with(threads, || vec![zero; fft]);
+        let crop = self.levels.iter().map(|l| l.bx * l.by).max().unwrap_or(0);
+        let inverse = self
+            .levels
+            .iter()
+            .map(|l| {
+                l.ifft_x
+                    .get_inplace_scratch_len()
+                    .max(l.ifft_y.get_inplace_scratch_len())
+            })
+            .max()
+            .unwrap_or(0);
+        self.level_work.resize_with(threads, || {
+            std::sync::Mutex::new(LevelWork {
+                crop: vec![zero; crop],
+                scratch: vec![zero; inverse],
+            })
+        });
     }
 
     pub fn width(&self) -> usize {
@@ -1286,68 +1309,43 @@ impl JetTransform {
         self.transform_generic(img, field);
     }
 
-    /// With helpers, [`transform_into`](Self::transform_into) runs the forward
-    /// FFT's two halves of rows (then of columns) side by side, and the finest
-    /// level beside the three coarser ones (about half the levels' work each).
-    /// The same jets bit for bit either way.
+    /// With helpers, [`transform_into`](Self::transform_into) splits the forward
+    /// FFT's rows (then its columns) into one share per thread, and every thread
+    /// takes level jobs (a few orientations of one level each, see [`LevelPool`])
+    /// until none is left. The same jets bit for bit either way.
     pub fn set_workers(&mut self, workers: Workers) {
+        self.work_sets(workers.threads());
         self.workers = workers;
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn transform_avx2(&mut self, img: &GrayImage, field: &mut JetField) {
-        self.forward(img);
-        self.levels_with(field, true);
+        self.transform_with(img, field, true);
     }
 
     /// The transform without AVX2.
     fn transform_generic(&mut self, img: &GrayImage, field: &mut JetField) {
-        self.forward(img);
-        self.levels_with(field, false);
+        self.transform_with(img, field, false);
     }
 
-    /// Every level of the field from `spec` (with AVX2 and FMA code where
-    /// `use_avx2`, which the caller has detected): in order, or the finest level
-    /// beside the others.
+    /// The forward FFT, then every level job on every thread (with AVX2 and FMA
+    /// code where `use_avx2`, which the caller has detected).
     #[inline(always)]
-    fn levels_with(&mut self, field: &mut JetField, use_avx2: bool) {
+    fn transform_with(&mut self, img: &GrayImage, field: &mut JetField, use_avx2: bool) {
         let (forward, parts) = self.split();
-        let (spec, workers) = (&*forward.spec, forward.workers);
-        let (consts, mut jobs) = parts.into_jobs(&mut field.levels);
-        let shared = consts.with_spec(spec);
+        let workers = forward.workers;
+        let pool = parts.into_pool(&mut field.levels, use_avx2);
+        let spec = forward.run_inline(img);
+        pool.spec.set(spec).expect("a pool's spectrum is set once");
         if workers.is_parallel() {
-            let (finest, coarser) = jobs.split_at_mut(1);
-            workers.both(
-                || {
-                    LevelsRun {
-                        shared: &shared,
-                        jobs: coarser,
-                    }
-                    .dispatch(use_avx2)
-                },
-                || {
-                    LevelsRun {
-                        shared: &shared,
-                        jobs: finest,
-                    }
-                    .dispatch(use_avx2)
-                },
-            );
+            workers.each(0..workers.threads(), |_, _| {
+                pool.help();
+            });
         } else {
-            LevelsRun {
-                shared: &shared,
-                jobs: &mut jobs,
-            }
-            .dispatch(use_avx2);
+            pool.help();
         }
-    }
-
-    /// Mirror-pad, subtract the mean (exact: the kernels are DC-free; it spares f32
-    /// precision), real 2-D FFT into `spec`.
-    #[inline(always)]
-    fn forward(&mut self, img: &GrayImage) {
-        self.split().0.run_inline(img);
+        debug_assert!(pool.is_done());
     }
 
     /// The forward FFT's borrows and the levels' ([`LevelPool`]'s), apart.
@@ -1368,10 +1366,10 @@ impl JetTransform {
             ref filters,
             ref mut rows_buf,
             ref mut spec,
-            ref mut level_bufs,
+            ref mut level_grids,
+            ref level_work,
             ref workers,
             ref mut scratch,
-            ref mut scratch2,
             avx2,
             ..
         } = *self;
@@ -1389,13 +1387,14 @@ impl JetTransform {
                 fft_y: &**fft_y,
                 rows_buf,
                 spec,
-                scratch: [scratch, scratch2],
+                scratch,
                 workers,
                 avx2,
             },
             LevelParts {
                 levels,
-                level_bufs,
+                level_grids,
+                level_work,
                 consts: LevelConsts {
                     filters,
                     ny,
@@ -1408,9 +1407,9 @@ impl JetTransform {
     }
 
     /// [`transform_into`](Self::transform_into) in two parts for threads that share
-    /// it: the forward FFT (one thread: [`ForwardPart::run`]), then the levels, which
-    /// every thread that calls [`LevelPool::help`] claims one at a time. Made ahead
-    /// beside a frame's search, the levels left when the search is done are the
+    /// it: the forward FFT (one thread: [`ForwardPart::run`]), then the level jobs,
+    /// which every thread that calls [`LevelPool::help`] claims one at a time. Made
+    /// ahead beside a frame's search, the jobs left when the search is done are the
     /// searching thread's. The same jets bit for bit.
     pub fn split_into<'a>(
         &'a mut self,
@@ -1422,36 +1421,83 @@ impl JetTransform {
         );
         let use_avx2 = field.avx2;
         let (forward, parts) = self.split();
-        let (consts, jobs) = parts.into_jobs(&mut field.levels);
-        let pool = LevelPool {
-            spec: std::sync::OnceLock::new(),
-            consts,
-            use_avx2,
-            jobs: jobs.map(|j| std::sync::Mutex::new(Some(j))),
-        };
-        (forward, pool)
+        (forward, parts.into_pool(&mut field.levels, use_avx2))
     }
+}
+
+/// Orientations per level job, per level (finest first). A level's cost goes with
+/// its grid's area, halving from one level to the next: so the jobs are about
+/// alike (the finest level's orientations one by one, the coarsest whole), and the
+/// last one a thread takes while another finishes is short.
+const ORIENTS_PER_JOB: [usize; NUM_FREQS] = [1, 2, 3, 6];
+
+/// Level jobs of a frame's transform (see [`LevelPool`]).
+pub const LEVEL_JOBS: usize = {
+    let mut n = 0;
+    let mut nu = 0;
+    while nu < NUM_FREQS {
+        n += NUM_ORIENTS / ORIENTS_PER_JOB[nu];
+        nu += 1;
+    }
+    n
+};
+
+/// Job `j`'s level and group of orientations, finest level first.
+const JOB_OF: [(usize, usize); LEVEL_JOBS] = {
+    let mut out = [(0, 0); LEVEL_JOBS];
+    let (mut j, mut nu) = (0, 0);
+    while nu < NUM_FREQS {
+        let mut g = 0;
+        while g < NUM_ORIENTS / ORIENTS_PER_JOB[nu] {
+            out[j] = (nu, g);
+            j += 1;
+            g += 1;
+        }
+        nu += 1;
+    }
+    out
+};
+
+/// A thread's buffers for level jobs: the crop of the spectrum and the inverse
+/// FFTs' scratch (sized for the finest level).
+struct LevelWork {
+    crop: Vec<Complex32>,
+    scratch: Vec<Complex32>,
 }
 
 /// What [`JetTransform::split`] lends the levels.
 struct LevelParts<'a> {
     levels: &'a [LevelPlan],
-    level_bufs: &'a mut [LevelBufs],
+    level_grids: &'a mut [Vec<Complex32>],
+    level_work: &'a [std::sync::Mutex<LevelWork>],
     consts: LevelConsts<'a>,
 }
 
 impl<'a> LevelParts<'a> {
-    /// Every level's job, filling `out` (the field's levels).
-    fn into_jobs(self, out: &'a mut [FieldLevel]) -> (LevelConsts<'a>, [LevelJob<'a>; NUM_FREQS]) {
-        let (levels, mut bufs, mut outs) =
-            (self.levels, self.level_bufs.iter_mut(), out.iter_mut());
-        let jobs = std::array::from_fn(|nu| LevelJob {
-            nu,
-            plan: &levels[nu],
-            bufs: bufs.next().expect("a level's buffers"),
-            out: outs.next().expect("a field level"),
+    /// The pool of level jobs that fill `out` (the field's levels).
+    fn into_pool(self, out: &'a mut [FieldLevel], use_avx2: bool) -> LevelPool<'a> {
+        let (levels, mut grids, mut outs) =
+            (self.levels, self.level_grids.iter_mut(), out.iter_mut());
+        let slots = std::array::from_fn(|nu| {
+            let plan = &levels[nu];
+            let grid = grids.next().expect("a level's grids");
+            let per = ORIENTS_PER_JOB[nu];
+            let mut chunks = grid.chunks_mut(per * plan.rows * plan.bx);
+            LevelSlot {
+                plan,
+                chunks: std::sync::Mutex::new(std::array::from_fn(|_| chunks.next())),
+                left: AtomicUsize::new(NUM_ORIENTS / per),
+                out: std::sync::Mutex::new(outs.next()),
+            }
         });
-        (self.consts, jobs)
+        LevelPool {
+            spec: std::sync::OnceLock::new(),
+            consts: self.consts,
+            use_avx2,
+            work: self.level_work,
+            slots,
+            next: AtomicUsize::new(0),
+        }
     }
 }
 
@@ -1492,7 +1538,7 @@ pub struct ForwardPart<'a> {
     fft_y: &'a dyn Fft<f32>,
     rows_buf: &'a mut [Complex32],
     spec: &'a mut [Complex32],
-    scratch: [&'a mut [Complex32]; 2],
+    scratch: &'a mut [Vec<Complex32>],
     workers: &'a Workers,
     avx2: bool,
 }
@@ -1521,12 +1567,12 @@ impl<'a> ForwardPart<'a> {
         self.run_inline(img)
     }
 
-    /// Mirror-pad, subtract the mean, real 2-D FFT into `spec` (see `JetTransform::forward`).
+    /// Mirror-pad, subtract the mean (exact: the kernels are DC-free; it spares f32
+    /// precision), real 2-D FFT into `spec`.
     #[inline(always)]
     fn run_inline(self, img: &GrayImage) -> &'a [Complex32] {
         let (nx, ny, w) = (self.nx, self.ny, self.width);
         let mean = fast_mean(&img.data);
-        let [sa, sb] = self.scratch;
         // The padded rows past the frame's mirror its rows, and so do their spectra:
         // only the pairs that hold a frame row are transformed, the rest copied below.
         let pairs = self.height.div_ceil(2).min(ny / 2);
@@ -1545,10 +1591,10 @@ impl<'a> ForwardPart<'a> {
                 *d = Complex32::new(s0[c] - mean, s1[c] - mean);
             }
         }
-        fft_halves(
+        fft_shares(
             self.fft_x,
             &mut self.rows_buf[..pairs * nx],
-            [&mut *sa, &mut *sb],
+            self.scratch,
             self.workers,
         );
         // Separate the two rows' spectra and transpose into columns; blocks of rows keep
@@ -1577,10 +1623,10 @@ impl<'a> ForwardPart<'a> {
                 col[p] = col[src as usize];
             }
         }
-        fft_halves(
+        fft_shares(
             self.fft_y,
             &mut self.spec[ext * ny..],
-            [sa, sb],
+            self.scratch,
             self.workers,
         );
         // Negative x-frequencies by conjugate symmetry: Î(−m, −n) = conj Î(m, n).
@@ -1597,33 +1643,38 @@ impl<'a> ForwardPart<'a> {
     }
 }
 
-/// `fft` of every `fft.len()` block of `buf`; with helpers, the first half of the
-/// blocks beside the second, each with its own scratch.
-fn fft_halves(
+/// `fft` of every `fft.len()` block of `buf`; with helpers, in one share of the
+/// blocks per thread (as many as there are scratch buffers), each with its own
+/// scratch.
+fn fft_shares(
     fft: &dyn Fft<f32>,
     buf: &mut [Complex32],
-    [s0, s1]: [&mut [Complex32]; 2],
+    scratch: &mut [Vec<Complex32>],
     workers: &Workers,
 ) {
     let n = fft.len();
     let blocks = buf.len() / n;
-    if !workers.is_parallel() || blocks < 2 {
-        fft.process_with_scratch(buf, s0);
+    let shares = workers.threads().min(blocks).min(scratch.len());
+    if shares < 2 {
+        fft.process_with_scratch(buf, &mut scratch[0]);
         return;
     }
-    let (a, b) = buf.split_at_mut(blocks / 2 * n);
-    workers.both(
-        || fft.process_with_scratch(a, s0),
-        || fft.process_with_scratch(b, s1),
+    let per = blocks.div_ceil(shares);
+    workers.each(
+        buf.chunks_mut(per * n).zip(scratch.iter_mut()),
+        |_, (b, s)| fft.process_with_scratch(b, s),
     );
 }
 
-/// One level's buffers: the crop of the spectrum, the six orientations' grids
-/// between the inverse passes, and the inverse FFTs' scratch.
-struct LevelBufs {
-    crop: Vec<Complex32>,
-    tbuf: Vec<Complex32>,
-    scratch: Vec<Complex32>,
+/// One level of a [`LevelPool`]: its plan, its orientations' grids (one chunk per
+/// job, lent to the job while it runs) and the field level it fills.
+struct LevelSlot<'a> {
+    plan: &'a LevelPlan,
+    chunks: std::sync::Mutex<[Option<&'a mut [Complex32]>; NUM_ORIENTS]>,
+    /// Jobs of this level not yet done: the thread that does the last one
+    /// interleaves the level's orientations into the field.
+    left: AtomicUsize,
+    out: std::sync::Mutex<Option<&'a mut FieldLevel>>,
 }
 
 /// What every level reads: the frame's spectrum and the kernels.
@@ -1636,37 +1687,41 @@ struct LevelInputs<'a> {
     avx2: bool,
 }
 
-/// One level to compute: its plan, its buffers and the field level it fills.
-struct LevelJob<'a> {
-    nu: usize,
-    plan: &'a LevelPlan,
-    bufs: &'a mut LevelBufs,
-    out: &'a mut FieldLevel,
-}
-
-/// A frame's levels, split by [`JetTransform::split_into`]: once its
+/// A frame's level jobs ([`LEVEL_JOBS`]: a few orientations of one level each,
+/// finest level first), split by [`JetTransform::split_into`]: once its
 /// [`ForwardPart`] has run, any thread that calls [`help`](Self::help) claims
-/// levels one at a time, the finest (the largest) first, until none is left.
+/// jobs one at a time until none is left; the thread that finishes a level's
+/// last job interleaves that level into the field.
 pub struct LevelPool<'a> {
     /// The frame's spectrum, once the forward FFT has made it.
     spec: std::sync::OnceLock<&'a [Complex32]>,
     consts: LevelConsts<'a>,
     /// The field's code path (AVX2 and FMA detected when it was made).
     use_avx2: bool,
-    jobs: [std::sync::Mutex<Option<LevelJob<'a>>>; NUM_FREQS],
+    /// Buffers, one set per thread that runs jobs at once.
+    work: &'a [std::sync::Mutex<LevelWork>],
+    slots: [LevelSlot<'a>; NUM_FREQS],
+    /// The next job to claim ([`JOB_OF`]).
+    next: AtomicUsize,
+}
+
+/// A lock whose holder panicked: the panic is that thread's to report, and what
+/// it guards is only ever taken whole or put back whole.
+fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 impl LevelPool<'_> {
-    /// Runs the levels no thread has claimed yet; returns how many it ran. Returns
-    /// at once (0) while the spectrum is not made: a thread never waits here for
+    /// Runs jobs no thread has claimed yet; returns how many it ran. Returns at
+    /// once (0) while the spectrum is not made: a thread never waits here for
     /// another (which may be queued behind it), the forward FFT's thread goes on
-    /// to the levels itself.
+    /// to the jobs itself.
     pub fn help(&self) -> usize {
-        self.help_up_to(NUM_FREQS)
+        self.help_up_to(LEVEL_JOBS)
     }
 
-    /// As [`LevelPool::help`], but one level at most: for a thread that looks for
-    /// other work between levels.
+    /// As [`LevelPool::help`], but one job at most: for a thread that looks for
+    /// other work between jobs.
     pub fn help_one(&self) -> bool {
         self.help_up_to(1) == 1
     }
@@ -1675,46 +1730,55 @@ impl LevelPool<'_> {
         let Some(&spec) = self.spec.get() else {
             return 0;
         };
+        if self.next.load(Ordering::Relaxed) >= LEVEL_JOBS {
+            return 0;
+        }
+        // A free set of buffers: there are as many as threads that share the
+        // jobs, so one is free unless more threads came than the transform was
+        // made for, and then the ones that have a set run the jobs.
+        let Some(mut work) = self.work.iter().find_map(|m| m.try_lock().ok()) else {
+            return 0;
+        };
         let shared = self.consts.with_spec(spec);
         let mut ran = 0;
-        for slot in &self.jobs {
-            if ran == most {
+        while ran < most {
+            let j = self.next.fetch_add(1, Ordering::Relaxed);
+            let Some(&(nu, group)) = JOB_OF.get(j) else {
                 break;
-            }
-            // A level that panicked on another thread is that thread's to report.
-            let claimed = match slot.lock() {
-                Ok(mut job) => job.take(),
-                Err(_) => None,
             };
-            if let Some(mut job) = claimed {
-                LevelsRun {
-                    shared: &shared,
-                    jobs: std::slice::from_mut(&mut job),
-                }
-                .dispatch(self.use_avx2);
-                ran += 1;
+            LevelJob {
+                shared: &shared,
+                slot: &self.slots[nu],
+                nu,
+                group,
+                work: &mut work,
             }
+            .dispatch(self.use_avx2);
+            ran += 1;
         }
         ran
     }
 
-    /// Every level has been claimed (and, once the threads that claimed them
-    /// have returned, run).
+    /// Every job has run to its end.
     pub fn is_done(&self) -> bool {
-        self.jobs
+        self.slots
             .iter()
-            .all(|j| j.lock().map(|j| j.is_none()).unwrap_or(true))
+            .all(|s| s.left.load(Ordering::Acquire) == 0)
     }
 }
 
-/// Some of a frame's levels, run in order on one thread.
-struct LevelsRun<'s, 'j> {
+/// One level job: a group of one level's orientations, and the level's
+/// interleave where it is the level's last.
+struct LevelJob<'s, 'a> {
     shared: &'s LevelInputs<'s>,
-    jobs: &'s mut [LevelJob<'j>],
+    slot: &'s LevelSlot<'a>,
+    nu: usize,
+    group: usize,
+    work: &'s mut LevelWork,
 }
 
-impl LevelsRun<'_, '_> {
-    /// Runs the levels with AVX2 code where `use_avx2` (detected by the caller).
+impl LevelJob<'_, '_> {
+    /// Runs the job with AVX2 code where `use_avx2` (detected by the caller).
     fn dispatch(self, use_avx2: bool) {
         #[cfg(target_arch = "x86_64")]
         if use_avx2 {
@@ -1725,38 +1789,54 @@ impl LevelsRun<'_, '_> {
         self.run()
     }
 
-    fn run(self) {
-        for job in self.jobs.iter_mut() {
-            self.shared.level(job);
-        }
-    }
-
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn run_avx2(self) {
-        for job in self.jobs.iter_mut() {
-            self.shared.level(job);
+        self.run()
+    }
+
+    #[inline(always)]
+    fn run(self) {
+        let (slot, nu, g) = (self.slot, self.nu, self.group);
+        let per = ORIENTS_PER_JOB[nu];
+        let grids = lock(&slot.chunks)[g]
+            .take()
+            .expect("a level job's grids, claimed once");
+        self.shared
+            .orientations(nu, slot.plan, g * per, grids, self.work);
+        lock(&slot.chunks)[g] = Some(grids);
+        if slot.left.fetch_sub(1, Ordering::AcqRel) == 1 {
+            let chunks = lock(&slot.chunks);
+            let mut out = lock(&slot.out);
+            let out = out.as_mut().expect("a level's field, filled once");
+            self.shared.interleave(nu, slot.plan, &chunks, out);
         }
     }
 }
 
 impl LevelInputs<'_> {
-    /// One frequency level. Per orientation: crop × kernel spectrum, inverse FFT along y,
-    /// the grid rows that cover the frame transposed (in 8-row tiles, while the crop is
-    /// still in cache) and inverse FFT along x. Then the six orientations are interleaved
-    /// into the field's cells in one sequential pass.
+    /// Orientations `first..` of level ν, as many as `grids` holds, into `grids`.
+    /// Per orientation: crop × kernel spectrum, inverse FFT along y, the grid rows
+    /// that cover the frame transposed (in 4-row tiles, while the crop is still in
+    /// cache) and inverse FFT along x.
     #[inline(always)]
-    fn level(&self, job: &mut LevelJob<'_>) {
-        let (nu, lv) = (job.nu, job.plan);
-        let bufs = &mut *job.bufs;
+    fn orientations(
+        &self,
+        nu: usize,
+        lv: &LevelPlan,
+        first: usize,
+        grids: &mut [Complex32],
+        work: &mut LevelWork,
+    ) {
         let (bx, by, ny) = (lv.bx, lv.by, self.ny);
         let (hbx, hby) = (bx / 2, by / 2);
         let rows = lv.rows;
         let nt = rows * bx;
         let margin = self.margin;
-        for mu in 0..NUM_ORIENTS {
+        for (k, t) in grids.chunks_exact_mut(nt).enumerate() {
+            let mu = first + k;
             let f = &self.filters[mu + NUM_ORIENTS * nu];
-            let crop = &mut bufs.crop[..bx * by];
+            let crop = &mut work.crop[..bx * by];
             let start_pos = f.cy0.rem_euclid(ny as i64) as usize;
             let start_neg = (f.cy0 - hby as i64).rem_euclid(ny as i64) as usize;
             for a in 0..bx {
@@ -1773,12 +1853,32 @@ impl LevelInputs<'_> {
                 copy_cyclic_weighted(&mut dst[..hby], axa, &f.ay[..2 * hby], src, start_pos);
                 copy_cyclic_weighted(&mut dst[hby..], axa, &f.ay[2 * hby..], src, start_neg);
             }
-            lv.ifft_y.process_with_scratch(crop, &mut bufs.scratch);
-            let t = &mut bufs.tbuf[mu * nt..(mu + 1) * nt];
+            lv.ifft_y.process_with_scratch(crop, &mut work.scratch);
             grid_rows(crop, by, bx, t, rows, margin, self.avx2);
-            lv.ifft_x.process_with_scratch(t, &mut bufs.scratch);
+            lv.ifft_x.process_with_scratch(t, &mut work.scratch);
         }
-        let fl = &mut *job.out;
+    }
+
+    /// Level ν's six orientations' grids (`chunks`, [`ORIENTS_PER_JOB`] a chunk)
+    /// interleaved into the field's cells in one sequential pass.
+    #[inline(always)]
+    fn interleave(
+        &self,
+        nu: usize,
+        lv: &LevelPlan,
+        chunks: &[Option<&mut [Complex32]>; NUM_ORIENTS],
+        fl: &mut FieldLevel,
+    ) {
+        let (bx, rows, margin) = (lv.bx, lv.rows, self.margin);
+        let nt = rows * bx;
+        let per = ORIENTS_PER_JOB[nu];
+        let grid = |mu: usize| -> &[Complex32] {
+            let chunk = chunks[mu / per]
+                .as_deref()
+                .expect("every job of the level done");
+            &chunk[(mu % per) * nt..(mu % per + 1) * nt]
+        };
+        let grids: [&[Complex32]; NUM_ORIENTS] = std::array::from_fn(grid);
         let cols = fl.cols;
         let sgn: [f32; NUM_ORIENTS] = std::array::from_fn(|mu| {
             if self.filters[mu + NUM_ORIENTS * nu].flip {
@@ -1787,14 +1887,13 @@ impl LevelInputs<'_> {
                 1.0
             }
         });
-        let tb = &bufs.tbuf[..NUM_ORIENTS * nt];
         // Stored column c is grid column (c + bx − margin) mod bx: two runs, split at the wrap.
         let head = margin.min(cols);
         for r in 0..rows {
             let cells = &mut fl.cells[r * cols..(r + 1) * cols];
             let trow = |mu: usize, from: usize, len: usize| {
-                let start = mu * nt + r * bx + from;
-                &tb[start..start + len]
+                let start = r * bx + from;
+                &grids[mu][start..start + len]
             };
             let (left, right) = cells.split_at_mut(head);
             let tail = right.len();
@@ -2052,10 +2151,14 @@ mod tests {
         let two = t.transform(&img);
         t.set_workers(Workers::new(3).unwrap());
         let three = t.transform(&img);
+        // Seven threads, more than the cores here: some come when no job is left.
+        t.set_workers(Workers::new(7).unwrap());
+        let seven = t.transform(&img);
         for (x, y) in [(0.0, 0.0), (10.5, 20.0), (45.0, 35.5), (89.0, 69.0)] {
             let bits = |f: &JetField| f.jet_at(x, y).0.map(|c| (c.re.to_bits(), c.im.to_bits()));
             assert_eq!(bits(&one), bits(&two), "at ({x}, {y})");
             assert_eq!(bits(&one), bits(&three), "at ({x}, {y})");
+            assert_eq!(bits(&one), bits(&seven), "at ({x}, {y})");
         }
     }
 
@@ -2076,7 +2179,7 @@ mod tests {
             assert_eq!(pool.help(), 0, "no spectrum yet: nothing to run");
             assert!(!pool.is_done());
             forward.run(&img, &pool);
-            // Two threads claim the four levels; each runs every level it claims.
+            // Two threads claim the level jobs; each runs every job it claims.
             let (a, b) = std::thread::scope(|s| {
                 let other = s.spawn(|| pool.help());
                 let here = pool.help();
@@ -2085,8 +2188,61 @@ mod tests {
             assert!(pool.is_done());
             a + b
         };
-        assert_eq!(ran, NUM_FREQS, "every level ran once");
+        assert_eq!(ran, LEVEL_JOBS, "every job ran once");
         for (x, y) in [(0.0, 0.0), (10.5, 20.0), (45.0, 35.5), (89.0, 69.0)] {
+            let bits = |f: &JetField| f.jet_at(x, y).0.map(|c| (c.re.to_bits(), c.im.to_bits()));
+            assert_eq!(bits(&whole), bits(&field), "at ({x}, {y})");
+        }
+    }
+
+    /// Level jobs taken in turn by two threads, one at a time: every level's
+    /// orientations are made on both, and its interleave on whichever did its
+    /// last job; the jets are the whole transform's bit for bit.
+    #[test]
+    fn level_jobs_taken_in_turn_by_two_threads_give_the_same_jets() {
+        let img = GrayImage::from_fn(90, 70, |x, y| {
+            let (x, y) = (x as f32, y as f32);
+            (0.21 * x).cos() * 35.0 + (0.13 * y - 0.02 * x * y).sin() * 25.0 + 90.0
+        });
+        let mut t = JetTransform::new(90, 70, &GaborParams::default());
+        let whole = t.transform(&img);
+        let mut field = t.new_field();
+        let (a, b) = {
+            let (forward, pool) = t.split_into(&mut field);
+            forward.run(&img, &pool);
+            let turn = std::sync::Mutex::new(0usize);
+            let ready = std::sync::Condvar::new();
+            // Thread `me` runs a job on its turns (even: this one, odd: the other).
+            let take_turns = |me: usize| {
+                let mut ran = 0;
+                loop {
+                    let mut k = turn.lock().unwrap();
+                    while *k % 2 != me && *k < 2 * LEVEL_JOBS {
+                        k = ready.wait(k).unwrap();
+                    }
+                    if *k >= 2 * LEVEL_JOBS {
+                        return ran;
+                    }
+                    if pool.help_one() {
+                        ran += 1;
+                        *k += 1;
+                    } else {
+                        *k = 2 * LEVEL_JOBS;
+                    }
+                    ready.notify_all();
+                }
+            };
+            let ab = std::thread::scope(|s| {
+                let other = s.spawn(|| take_turns(1));
+                let here = take_turns(0);
+                (here, other.join().unwrap())
+            });
+            assert!(pool.is_done());
+            ab
+        };
+        assert_eq!(a + b, LEVEL_JOBS, "every job ran once");
+        assert_eq!((a, b), (LEVEL_JOBS / 2, LEVEL_JOBS / 2), "the jobs went in turn");
+        for (x, y) in [(0.0, 0.0), (10.5, 20.0), (45.0, 35.5), (89.0, 69.0), (30.25, 5.5)] {
             let bits = |f: &JetField| f.jet_at(x, y).0.map(|c| (c.re.to_bits(), c.im.to_bits()));
             assert_eq!(bits(&whole), bits(&field), "at ({x}, {y})");
         }

@@ -35,8 +35,8 @@ impl<'a> FrameView<'a> {
         }
     }
 
-    /// The region's pixels through `t`; with helpers, an RGB frame's top and
-    /// bottom halves side by side (the same pixels).
+    /// The region's pixels through `t`; with helpers, an RGB frame's bands of
+    /// rows side by side, one per thread (the same pixels).
     pub(super) fn warp_into(
         &self,
         t: &SimilarityTransform,
@@ -50,12 +50,12 @@ impl<'a> FrameView<'a> {
                 height,
                 data,
             } if workers.is_parallel() && out.height >= 2 => {
-                let (ow, half) = (out.width, out.height / 2);
-                let (top, bottom) = out.data.split_at_mut(half * ow);
-                let band = |first, rows: &mut [f32]| {
-                    crate::image::warp_rgb8_rows(data, *width, *height, t, ow, first, rows)
-                };
-                workers.both(|| band(0, top), || band(half, bottom));
+                // One band of rows per thread.
+                let ow = out.width;
+                let per = out.height.div_ceil(workers.threads().min(out.height));
+                workers.each(out.data.chunks_mut(per * ow).enumerate(), |_, (k, rows)| {
+                    crate::image::warp_rgb8_rows(data, *width, *height, t, ow, k * per, rows)
+                });
             }
             FrameView::Rgb {
                 width,

@@ -91,12 +91,12 @@ impl Ahead {
     }
 
     /// The region of `frame` cut with `pose` and its jets, here beside `beside`
-    /// on another thread: the levels of the jets that are left when `beside` is
-    /// done are its thread's (the search's thread helps here, which would
+    /// on another thread: the level jobs of the jets that are left when `beside`
+    /// is done are its thread's (the search's thread helps here, which would
     /// otherwise wait on this one). `beside` gets a flag the helper sets once it
     /// has made the spectrum: from then on it takes a share of `beside`'s search
-    /// when offered one, before the levels (the search's thread has the model and
-    /// the mouth to do alone after it; the levels can wait for either thread).
+    /// when offered one, before the level jobs (the search's thread has the model
+    /// and the mouth to do alone after it; the jobs can wait for either thread).
     fn make_beside(
         &mut self,
         frame: &FrameView,
@@ -131,8 +131,8 @@ impl Ahead {
                 forward.run(region, &pool);
                 (warp_ms, jets_ms) = (ms(t1 - t0), ms(t1.elapsed()));
                 // From here a share of the search, once offered, comes before the
-                // next level (its thread waits on it, and after it has the model
-                // and the mouth to do alone); the level in hand is finished first.
+                // next level job (its thread waits on it, and after it has the
+                // model and the mouth to do alone); the job in hand is finished first.
                 free.store(true, Ordering::Release);
                 work_until(done, || {
                     let t = Instant::now();
@@ -142,7 +142,7 @@ impl Ahead {
                     }
                     ran
                 });
-                // Where `beside` was done before the spectrum, every level is here.
+                // Where `beside` was done before the spectrum, every job is here.
                 let t = Instant::now();
                 if pool.help() > 0 {
                     jets_ms += ms(t.elapsed());
@@ -449,7 +449,7 @@ impl Tracker {
     }
 
     /// Runs each frame's work on `threads` threads (1: the calling thread alone):
-    /// the warp, the FFTs, the frequency levels and the points' searches are
+    /// the warp, the FFTs, the jets' level jobs and the points' searches are
     /// split (see `workers.rs`).
     /// The same results as one thread, bit for bit. Errs when the pool cannot start.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), TrackerError> {
