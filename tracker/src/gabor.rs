@@ -1310,7 +1310,8 @@ impl JetTransform {
     }
 
     /// With helpers, [`transform_into`](Self::transform_into) splits the forward
-    /// FFT's rows (then its columns) into one share per thread, and every thread
+    /// FFT's rows (padded and transformed), then its columns (separated,
+    /// transposed, padded and transformed), into one share per thread, and every thread
     /// takes level jobs (a few orientations of one level each, see [`LevelPool`])
     /// until none is left. The same jets bit for bit either way.
     pub fn set_workers(&mut self, workers: Workers) {
@@ -1571,64 +1572,74 @@ impl<'a> ForwardPart<'a> {
     /// precision), real 2-D FFT into `spec`.
     #[inline(always)]
     fn run_inline(self, img: &GrayImage) -> &'a [Complex32] {
-        let (nx, ny, w) = (self.nx, self.ny, self.width);
+        let (nx, ny, w, ext) = (self.nx, self.ny, self.width, self.ext);
+        let (col_map, row_map, fft_x, fft_y) = (self.col_map, self.row_map, self.fft_x, self.fft_y);
         let mean = fast_mean(&img.data);
         // The padded rows past the frame's mirror its rows, and so do their spectra:
         // only the pairs that hold a frame row are transformed, the rest copied below.
         let pairs = self.height.div_ceil(2).min(ny / 2);
-        // Two real rows per complex FFT: z = row_{2r} + i·row_{2r+1}.
-        for r in 0..pairs {
-            let s0 = &img.data[self.row_map[2 * r] as usize * w..][..w];
-            let s1 = &img.data[self.row_map[2 * r + 1] as usize * w..][..w];
-            let dst = &mut self.rows_buf[r * nx..(r + 1) * nx];
-            // The first w positions are the row itself (`col_map[p] = p`), the rest the pad.
-            let (body, pad) = dst.split_at_mut(w);
-            for ((d, &a), &b) in body.iter_mut().zip(s0).zip(s1) {
-                *d = Complex32::new(a - mean, b - mean);
-            }
-            for (d, &c) in pad.iter_mut().zip(&self.col_map[w..]) {
-                let c = c as usize;
-                *d = Complex32::new(s0[c] - mean, s1[c] - mean);
-            }
-        }
-        fft_shares(
-            self.fft_x,
-            &mut self.rows_buf[..pairs * nx],
-            self.scratch,
-            self.workers,
-        );
-        // Separate the two rows' spectra and transpose into columns; blocks of rows keep
-        // the strided writes within a few cache lines.
-        let ext = self.ext;
-        const RB: usize = 8;
-        for r0 in (0..pairs).step_by(RB) {
-            let r1 = (r0 + RB).min(pairs);
-            for mx in 0..self.used_cols {
-                let col = &mut self.spec[(ext + mx) * ny..(ext + mx + 1) * ny];
-                let mneg = (nx - mx) % nx;
-                for r in r0..r1 {
-                    let z = self.rows_buf[r * nx + mx];
-                    let zc = self.rows_buf[r * nx + mneg].conj();
-                    let a = (z + zc) * 0.5;
-                    let d = (z - zc) * 0.5;
-                    col[2 * r] = a;
-                    col[2 * r + 1] = Complex32::new(d.im, -d.re);
+        // One share of the rows, then of the columns, per thread (each with its own
+        // FFT scratch); the same values whatever the shares.
+        let shares = self.workers.threads().min(self.scratch.len()).max(1);
+        let workers = self.workers;
+
+        // Two real rows per complex FFT: z = row_{2r} + i·row_{2r+1}; a band of
+        // them filled and transformed while it is in cache.
+        let per = pairs.div_ceil(shares).max(1);
+        let bands = self.rows_buf[..pairs * nx].chunks_mut(per * nx);
+        workers.each(bands.zip(self.scratch.iter_mut()), |k, (band, scratch)| {
+            for (i, dst) in band.chunks_exact_mut(nx).enumerate() {
+                let r = k * per + i;
+                let s0 = &img.data[row_map[2 * r] as usize * w..][..w];
+                let s1 = &img.data[row_map[2 * r + 1] as usize * w..][..w];
+                // The first w positions are the row itself (`col_map[p] = p`), the rest the pad.
+                let (body, pad) = dst.split_at_mut(w);
+                for ((d, &a), &b) in body.iter_mut().zip(s0).zip(s1) {
+                    *d = Complex32::new(a - mean, b - mean);
+                }
+                for (d, &c) in pad.iter_mut().zip(&col_map[w..]) {
+                    let c = c as usize;
+                    *d = Complex32::new(s0[c] - mean, s1[c] - mean);
                 }
             }
-        }
-        let pad_rows = &self.row_map[2 * pairs..];
-        for mx in 0..self.used_cols {
-            let col = &mut self.spec[(ext + mx) * ny..(ext + mx + 1) * ny];
-            for (p, &src) in (2 * pairs..).zip(pad_rows) {
-                col[p] = col[src as usize];
-            }
-        }
-        fft_shares(
-            self.fft_y,
-            &mut self.spec[ext * ny..],
-            self.scratch,
-            self.workers,
+            fft_x.process_with_scratch(band, scratch);
+        });
+
+        // Per column of the half spectrum: the two rows' spectra separated and
+        // transposed into it (blocks of rows keep the strided reads within a few
+        // cache lines), the padded rows mirrored, and its FFT.
+        let rows_buf = &*self.rows_buf;
+        let per = self.used_cols.div_ceil(shares).max(1);
+        let columns = self.spec[ext * ny..].chunks_mut(per * ny);
+        workers.each(
+            columns.zip(self.scratch.iter_mut()),
+            |k, (cols, scratch)| {
+                const RB: usize = 8;
+                for r0 in (0..pairs).step_by(RB) {
+                    let r1 = (r0 + RB).min(pairs);
+                    for (c, col) in cols.chunks_exact_mut(ny).enumerate() {
+                        let mx = k * per + c;
+                        let mneg = (nx - mx) % nx;
+                        for r in r0..r1 {
+                            let z = rows_buf[r * nx + mx];
+                            let zc = rows_buf[r * nx + mneg].conj();
+                            let a = (z + zc) * 0.5;
+                            let d = (z - zc) * 0.5;
+                            col[2 * r] = a;
+                            col[2 * r + 1] = Complex32::new(d.im, -d.re);
+                        }
+                    }
+                }
+                let pad_rows = &row_map[2 * pairs..];
+                for col in cols.chunks_exact_mut(ny) {
+                    for (p, &src) in (2 * pairs..).zip(pad_rows) {
+                        col[p] = col[src as usize];
+                    }
+                }
+                fft_y.process_with_scratch(cols, scratch);
+            },
         );
+
         // Negative x-frequencies by conjugate symmetry: Î(−m, −n) = conj Î(m, n).
         for m in 1..=ext {
             let (lo, hi) = self.spec.split_at_mut(ext * ny);
@@ -1641,29 +1652,6 @@ impl<'a> ForwardPart<'a> {
         }
         &*self.spec
     }
-}
-
-/// `fft` of every `fft.len()` block of `buf`; with helpers, in one share of the
-/// blocks per thread (as many as there are scratch buffers), each with its own
-/// scratch.
-fn fft_shares(
-    fft: &dyn Fft<f32>,
-    buf: &mut [Complex32],
-    scratch: &mut [Vec<Complex32>],
-    workers: &Workers,
-) {
-    let n = fft.len();
-    let blocks = buf.len() / n;
-    let shares = workers.threads().min(blocks).min(scratch.len());
-    if shares < 2 {
-        fft.process_with_scratch(buf, &mut scratch[0]);
-        return;
-    }
-    let per = blocks.div_ceil(shares);
-    workers.each(
-        buf.chunks_mut(per * n).zip(scratch.iter_mut()),
-        |_, (b, s)| fft.process_with_scratch(b, s),
-    );
 }
 
 /// One level of a [`LevelPool`]: its plan, its orientations' grids (one chunk per
@@ -2241,8 +2229,18 @@ mod tests {
             ab
         };
         assert_eq!(a + b, LEVEL_JOBS, "every job ran once");
-        assert_eq!((a, b), (LEVEL_JOBS / 2, LEVEL_JOBS / 2), "the jobs went in turn");
-        for (x, y) in [(0.0, 0.0), (10.5, 20.0), (45.0, 35.5), (89.0, 69.0), (30.25, 5.5)] {
+        assert_eq!(
+            (a, b),
+            (LEVEL_JOBS / 2, LEVEL_JOBS / 2),
+            "the jobs went in turn"
+        );
+        for (x, y) in [
+            (0.0, 0.0),
+            (10.5, 20.0),
+            (45.0, 35.5),
+            (89.0, 69.0),
+            (30.25, 5.5),
+        ] {
             let bits = |f: &JetField| f.jet_at(x, y).0.map(|c| (c.re.to_bits(), c.im.to_bits()));
             assert_eq!(bits(&whole), bits(&field), "at ({x}, {y})");
         }
