@@ -12,7 +12,9 @@
 # script builds it when missing).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=target/release/examples/threads_ab
+# THREADS_AB: a prebuilt example to run instead (a stripped copy carried to a machine
+# that cannot build: `strip -o PATH target/release/examples/threads_ab`).
+bin=${THREADS_AB:-target/release/examples/threads_ab}
 [ -x "$bin" ] || cargo build --release -p mimic-tracker --example threads_ab >&2
 cores=$(nproc)
 counts=("$@")
