@@ -180,27 +180,44 @@ fn main() {
     }
 }
 
+/// Tracks the 50 frames of a block from `from` (with the next frame's jets made
+/// ahead where `ahead`): the wall time per frame and the stage times per frame
+/// (warp, jets, search, adjust), ms.
+fn block(t: &mut Tracker, frames: &[Frame], from: usize, ahead: bool) -> (f64, [f64; 4]) {
+    let s = Instant::now();
+    let mut st = [0.0; 4];
+    for j in 0..50 {
+        let f = forth_and_back(frames, from + j);
+        let r = if ahead {
+            let next = forth_and_back(frames, from + j + 1);
+            t.track_view_ahead(f.into(), Some(next.into()))
+        } else {
+            t.track_rgb(f.width as usize, f.height as usize, &f.rgb)
+        };
+        let x = &r.times;
+        for (a, b) in st
+            .iter_mut()
+            .zip([x.warp_ms, x.jets_ms, x.search_ms, x.adjust_ms])
+        {
+            *a += b / 50.0;
+        }
+    }
+    (s.elapsed().as_secs_f64() * 1e3 / 50.0, st)
+}
+
 /// N one-thread trackers on their own streams at once against one alone, in
 /// alternating blocks of 50 frames: the frame time of each (wall time over frames
 /// tracked) and their ratio, the ceiling of any split of one stream over N threads.
 fn streams(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
-    let run = |t: &mut Tracker, from: usize| {
-        for j in 0..50 {
-            let f = forth_and_back(frames, from + j);
-            t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
-        }
-    };
     let mut alone = make(1);
     let mut many: Vec<Tracker> = (0..n).map(|_| make(1)).collect();
     let (mut one_ms, mut n_ms) = (vec![], vec![]);
-    for block in 0..40 {
-        let s = Instant::now();
-        run(&mut alone, block * 50);
-        one_ms.push(s.elapsed().as_secs_f64() * 1e3 / 50.0);
+    for b in 0..40 {
+        one_ms.push(block(&mut alone, frames, b * 50, false).0);
         let s = Instant::now();
         std::thread::scope(|scope| {
             for t in many.iter_mut() {
-                scope.spawn(move || run(t, block * 50));
+                scope.spawn(move || block(t, frames, b * 50, false));
             }
         });
         n_ms.push(s.elapsed().as_secs_f64() * 1e3 / (50.0 * n as f64));
@@ -221,14 +238,7 @@ fn streams(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync))
 /// the memory the tracker touches.
 fn beside(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
     use std::sync::atomic::{AtomicBool, Ordering};
-    let run = |t: &mut Tracker, from: usize| {
-        let s = Instant::now();
-        for j in 0..50 {
-            let f = forth_and_back(frames, from + j);
-            t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
-        }
-        s.elapsed().as_secs_f64() * 1e3 / 50.0
-    };
+    let run = |t: &mut Tracker, from: usize| block(t, frames, from, false).0;
     let spin = |stop: &AtomicBool| {
         let mut x = 1u64;
         while !stop.load(Ordering::Relaxed) {
@@ -254,8 +264,8 @@ fn beside(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) 
     let mut alone = make(1);
     let mut others: Vec<Tracker> = (0..n.saturating_sub(1)).map(|_| make(1)).collect();
     let mut ms: [Vec<f64>; 4] = Default::default();
-    for block in 0..40 {
-        ms[0].push(run(&mut alone, block * 50));
+    for b in 0..40 {
+        ms[0].push(run(&mut alone, b * 50));
         for (kind, slot) in ms.iter_mut().enumerate().skip(1) {
             let stop = AtomicBool::new(false);
             let t = std::thread::scope(|scope| {
@@ -265,7 +275,7 @@ fn beside(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) 
                         1 => spin(stop),
                         2 => walk(stop),
                         _ => {
-                            let mut k = block * 50;
+                            let mut k = b * 50;
                             while !stop.load(Ordering::Relaxed) {
                                 run(o, k);
                                 k += 50;
@@ -273,7 +283,7 @@ fn beside(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) 
                         }
                     });
                 }
-                let t = run(&mut alone, block * 50);
+                let t = run(&mut alone, b * 50);
                 stop.store(true, Ordering::Relaxed);
                 t
             });
@@ -301,46 +311,23 @@ type Round = [(f64, [f64; 4]); 4];
 
 /// One thread, the split over N, frames ahead over N and N streams, each a block of
 /// 50 frames in turn, 60 rounds: the four under the same moment's load. Prints each
-/// one's × one thread (median over rounds) and its stage times (the median round's
-/// mean per frame, ms), and the ratios over the rounds where the N streams gave at
-/// least ×(0.9·N), the host's quiet moments.
+/// one's frame time, × one thread (each round's own ratio) and stage times (the
+/// round's mean per frame), medians over the rounds, ms.
 fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
-    // A block's wall time per frame and its stage times per frame.
-    let block = |t: &mut Tracker, from: usize, ahead: bool| {
-        let s = Instant::now();
-        let mut st = [0.0; 4];
-        for j in 0..50 {
-            let f = forth_and_back(frames, from + j);
-            let r = if ahead {
-                let next = forth_and_back(frames, from + j + 1);
-                t.track_view_ahead(f.into(), Some(next.into()))
-            } else {
-                t.track_rgb(f.width as usize, f.height as usize, &f.rgb)
-            };
-            let x = &r.times;
-            for (a, b) in st
-                .iter_mut()
-                .zip([x.warp_ms, x.jets_ms, x.search_ms, x.adjust_ms])
-            {
-                *a += b / 50.0;
-            }
-        }
-        (s.elapsed().as_secs_f64() * 1e3 / 50.0, st)
-    };
     let (mut one, mut split, mut ahead) = (make(1), make(n), make(n));
     let mut many: Vec<Tracker> = (0..n).map(|_| make(1)).collect();
     // Per round: the four's frame times and stage times.
     let mut rounds: Vec<Round> = vec![];
     for r in 0..60 {
         let k = r * 50;
-        let a = block(&mut one, k, false);
-        let s = block(&mut split, k, false);
-        let h = block(&mut ahead, k, true);
+        let a = block(&mut one, frames, k, false);
+        let s = block(&mut split, frames, k, false);
+        let h = block(&mut ahead, frames, k, true);
         let t0 = Instant::now();
         let st: Vec<[f64; 4]> = std::thread::scope(|scope| {
             let hs: Vec<_> = many
                 .iter_mut()
-                .map(|t| scope.spawn(move || block(t, k, false).1))
+                .map(|t| scope.spawn(move || block(t, frames, k, false).1))
                 .collect();
             hs.into_iter().map(|h| h.join().unwrap()).collect()
         });
@@ -368,19 +355,5 @@ fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
             print!(" {:6.3}", med(&|r| r[w].1[c]));
         }
         println!();
-    }
-    let quiet: Vec<_> = rounds
-        .iter()
-        .filter(|r| r[0].0 / r[3].0 >= 0.9 * n as f64)
-        .collect();
-    if !quiet.is_empty() {
-        let med = |w: usize| median(quiet.iter().map(|r| r[0].0 / r[w].0).collect());
-        println!(
-            "  quiet rounds ({} of 60): split ×{:.2}, frames ahead ×{:.2}, {n} streams ×{:.2}",
-            quiet.len(),
-            med(1),
-            med(2),
-            med(3)
-        );
     }
 }

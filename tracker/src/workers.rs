@@ -293,7 +293,11 @@ mod tests {
             || work_until(&done, || false),
         );
         assert_eq!(inner.load(Ordering::Relaxed), 1);
-        assert_eq!(warmed(), 4, "the inner share kept its helper warm");
+        assert_eq!(
+            warmed(),
+            4,
+            "only the outer share keeps its helper warm, not the one inside its wait"
+        );
     }
 
     #[test]

@@ -408,16 +408,14 @@ pub fn forth_and_back<T>(items: &[T], k: usize) -> &T {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn forth_and_back_turns_at_both_ends_without_a_jump() {
-        let three: Vec<usize> = (0..9)
-            .map(|k| *super::forth_and_back(&[0, 1, 2], k))
-            .collect();
+        let three: Vec<usize> = (0..9).map(|k| *forth_and_back(&[0, 1, 2], k)).collect();
         assert_eq!(three, [0, 1, 2, 1, 0, 1, 2, 1, 0]);
-        assert_eq!(*super::forth_and_back(&[7], 5), 7);
+        assert_eq!(*forth_and_back(&[7], 5), 7);
     }
-
-    use super::*;
 
     #[test]
     fn shape_has_unit_eye_distance_in_template() {
