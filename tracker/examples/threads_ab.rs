@@ -4,7 +4,8 @@
 //! `cargo run --release -p mimic-tracker --example threads_ab -- [N] [WIDTH] [POINTS] [ahead]`
 //! (defaults 2, 256, 38; POINTS 68 tracks the iBUG scheme; `ahead`: the N threads
 //! make each next frame's jets beside this one's search, `Tracker::track_view_ahead`;
-//! `streams`: N one-thread trackers on N streams at once against one alone, the
+//! `avx2`: one thread both, the second tracker without the AVX-512 paths (the
+//! jets' taps), the same points bit for bit; `streams`: N one-thread trackers on N streams at once against one alone, the
 //! most N threads can give on this machine; `all`: one thread, the split, frames
 //! ahead and N streams in turn, a block each, 60 rounds, so that all four meet the
 //! same moment's load; `beside`: one tracker alone against the same beside N−1
@@ -101,7 +102,17 @@ fn main() {
         beside(threads, &frames, &make);
         return;
     }
-    let mut trackers = [make(1), make(threads)];
+    // `avx2`: one thread both, the second tracker built without the AVX-512 paths.
+    let simd = std::env::args().nth(4).is_some_and(|a| a == "avx2");
+    let mut trackers = if simd {
+        let wide = make(1);
+        mimic_tracker::cpu::allow_avx512(false);
+        let narrow = make(1);
+        mimic_tracker::cpu::allow_avx512(true);
+        [wide, narrow]
+    } else {
+        [make(1), make(threads)]
+    };
     // Per tracker: per block, the median frame's total and stage times (ms).
     let mut blocks: [Vec<[f64; 5]>; 2] = [vec![], vec![]];
     let stages = |r: &FrameResult, total: f64| {
@@ -152,6 +163,19 @@ fn main() {
     }
     let names = ["frame", "warp", "jets", "search", "adjust+mouth"];
     let how = if ahead { " (frames ahead)" } else { "" };
+    if simd {
+        println!("{width}-wide frames, {points} points, one thread, with the AVX-512 paths vs without (AVX2 only), 40 alternating blocks of 50 frames (median of the blocks' medians, ms; × is without ÷ with):");
+        for (c, name) in names.iter().enumerate() {
+            let wide = median(blocks[0].iter().map(|b| b[c]).collect());
+            let narrow = median(blocks[1].iter().map(|b| b[c]).collect());
+            println!(
+                "  {name:>13}: {wide:.3} / {narrow:.3}  (×{:.3})",
+                narrow / wide
+            );
+        }
+        println!("  the same points, bit for bit, in all {} frames", k);
+        return;
+    }
     println!("{width}-wide frames, {points} points, 1 thread vs {threads}{how}, 40 alternating blocks of 50 frames (median of the blocks' medians, ms):");
     for (c, name) in names.iter().enumerate() {
         let one = median(blocks[0].iter().map(|b| b[c]).collect());

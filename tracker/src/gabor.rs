@@ -61,6 +61,11 @@ use std::sync::Arc;
 /// tap and the spline weights (see `JetField::locate`).
 type Located<const T: usize> = (f32, f32, [(usize, usize); NUM_FREQS], [[f32; 8]; T]);
 
+/// A point located for the vector paths (see `JetField::locate_avx2`): the clamped
+/// point, each level's first tap (x then y) and the fractions past it.
+#[cfg(target_arch = "x86_64")]
+type LocatedLanes = (f32, f32, [i32; 8], std::arch::x86_64::__m256);
+
 /// Symmetric mirror index into `0..n` (period `2n`): `−1 → 0`, `n → n − 1`.
 #[inline]
 pub fn reflect(i: i64, n: usize) -> usize {
@@ -375,6 +380,8 @@ pub struct JetField {
     inv_h: [f32; 8],
     first_max: [i32; 8],
     avx2: bool,
+    /// AVX-512F as well: the jet's taps in 512-bit registers (`lanes_avx512`).
+    avx512: bool,
 }
 
 /// The carriers of a field at the half-pixel lattice the search moves on
@@ -631,23 +638,23 @@ impl JetField {
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     unsafe fn lanes_regs_avx2(&self, x: f32, y: f32) -> [std::arch::x86_64::__m256; 2 * NUM_FREQS] {
-        match self.spline {
-            Spline::Cubic => self.lanes_avx2::<4>(x, y),
-            Spline::Quintic => self.lanes_avx2::<6>(x, y),
+        match (self.spline, self.avx512) {
+            (Spline::Cubic, false) => self.lanes_avx2::<4>(x, y),
+            (Spline::Quintic, false) => self.lanes_avx2::<6>(x, y),
+            // SAFETY: avx512f was detected at run time when the field was built.
+            (Spline::Cubic, true) => self.lanes_avx512::<4>(x, y),
+            (Spline::Quintic, true) => self.lanes_avx512::<6>(x, y),
         }
     }
 
-    /// The jet at `(x, y)`, rotated by its carriers: per level, `T×T` taps of two 8-lane
-    /// vectors, then the carrier ([`carriers_avx2`](Self::carriers_avx2)).
+    /// The point clamped to the frame, each level's first tap (`[i0…, j0…]`) and the
+    /// fractions past it (the spline weights' arguments): what both forms of the
+    /// jet's taps need.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn lanes_avx2<const T: usize>(
-        &self,
-        x: f32,
-        y: f32,
-    ) -> [std::arch::x86_64::__m256; 2 * NUM_FREQS] {
+    #[inline]
+    unsafe fn locate_avx2(&self, x: f32, y: f32) -> LocatedLanes {
         use std::arch::x86_64::*;
-        debug_assert_eq!(T, self.spline.taps());
         // Clamp, then all levels' grid positions at once (the scalar per-level form, with
         // Rust's saturating float → usize casts, was a third of the instructions).
         let (x, y) = self.clamped(x, y);
@@ -663,7 +670,24 @@ impl JetField {
         let t = _mm256_sub_ps(uv, _mm256_cvtepi32_ps(first));
         let mut idx = [0i32; 8];
         _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, first);
+        (x, y, idx, t)
+    }
+
+    /// The jet at `(x, y)`, rotated by its carriers: per level, `T×T` taps of two 8-lane
+    /// vectors, then the carrier ([`carriers_avx2`](Self::carriers_avx2)).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn lanes_avx2<const T: usize>(
+        &self,
+        x: f32,
+        y: f32,
+    ) -> [std::arch::x86_64::__m256; 2 * NUM_FREQS] {
+        use std::arch::x86_64::*;
+        debug_assert_eq!(T, self.spline.taps());
+        let (x, y, idx, t) = self.locate_avx2(x, y);
         let w8 = spline_weights8_avx2::<T>(t);
+        // Bound here, not moved through a tuple: a move of the arrays copied them in
+        // 512-bit pieces that the carriers' 256-bit stores could not forward to.
         let (cs, sn) = self.carriers_avx2(x, y);
         let mut out = [_mm256_setzero_ps(); 2 * NUM_FREQS];
         for (nu, lv) in self.levels.iter().enumerate() {
@@ -688,10 +712,46 @@ impl JetField {
                 a0 = _mm256_fmadd_ps(w, r0, a0);
                 a1 = _mm256_fmadd_ps(w, r1, a1);
             }
-            // (cs + i sn)(re + i im)
-            let (cs, sn) = (cs[nu], sn[nu]);
-            out[2 * nu] = _mm256_fmsub_ps(cs, a0, _mm256_mul_ps(sn, a1));
-            out[2 * nu + 1] = _mm256_fmadd_ps(cs, a1, _mm256_mul_ps(sn, a0));
+            (out[2 * nu], out[2 * nu + 1]) = rotate_avx2(cs[nu], sn[nu], a0, a1);
+        }
+        out
+    }
+
+    /// [`lanes_avx2`](Self::lanes_avx2) with a cell's 16 lanes (real and imaginary
+    /// halves) in one 512-bit register: half the instructions, and each lane the same
+    /// operations in the same order, so the same jets bit for bit.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    unsafe fn lanes_avx512<const T: usize>(
+        &self,
+        x: f32,
+        y: f32,
+    ) -> [std::arch::x86_64::__m256; 2 * NUM_FREQS] {
+        use std::arch::x86_64::*;
+        debug_assert_eq!(T, self.spline.taps());
+        let (x, y, idx, t) = self.locate_avx2(x, y);
+        let w8 = spline_weights8_avx2::<T>(t);
+        // Bound here, not moved through a tuple: a move of the arrays copied them in
+        // 512-bit pieces that the carriers' 256-bit stores could not forward to.
+        let (cs, sn) = self.carriers_avx2(x, y);
+        let mut out = [_mm256_setzero_ps(); 2 * NUM_FREQS];
+        for (nu, lv) in self.levels.iter().enumerate() {
+            let (i0, j0) = (idx[nu] as usize, idx[NUM_FREQS + nu] as usize);
+            assert!(i0 + T <= lv.cols && j0 + T <= lv.rows);
+            let mut a = _mm512_setzero_ps();
+            for r in 0..T {
+                // SAFETY: as in `lanes_avx2`; a Cell is 64-byte aligned.
+                let p = lv.cells.as_ptr().add((j0 + r) * lv.cols + i0) as *const f32;
+                let mut rr = _mm512_mul_ps(_mm512_set1_ps(w8[0][nu]), _mm512_load_ps(p));
+                for c in 1..T {
+                    let w = _mm512_set1_ps(w8[c][nu]);
+                    rr = _mm512_fmadd_ps(w, _mm512_load_ps(p.add(16 * c)), rr);
+                }
+                a = _mm512_fmadd_ps(_mm512_set1_ps(w8[r][NUM_FREQS + nu]), rr, a);
+            }
+            let a0 = _mm512_castps512_ps256(a);
+            let a1 = _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(a)));
+            (out[2 * nu], out[2 * nu + 1]) = rotate_avx2(cs[nu], sn[nu], a0, a1);
         }
         out
     }
@@ -724,8 +784,25 @@ impl JetField {
                 cs[nu] = _mm256_fmsub_ps(xr, yr, _mm256_mul_ps(xi, yi));
                 sn[nu] = _mm256_fmadd_ps(xr, yi, _mm256_mul_ps(xi, yr));
             }
-            return (cs, sn);
+        } else {
+            self.carriers_off_lattice_avx2(x, y, &mut cs, &mut sn);
         }
+        (cs, sn)
+    }
+
+    /// [`carriers_avx2`](Self::carriers_avx2) off the lattice, into `cs` and `sn`:
+    /// out of line, so that the lattice's few instructions inline into the jet.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    #[inline(never)]
+    unsafe fn carriers_off_lattice_avx2(
+        &self,
+        x: f32,
+        y: f32,
+        cs: &mut [std::arch::x86_64::__m256; NUM_FREQS],
+        sn: &mut [std::arch::x86_64::__m256; NUM_FREQS],
+    ) {
+        use std::arch::x86_64::*;
         let xd = _mm256_set1_pd(x as f64);
         let yd = _mm256_set1_pd(y as f64);
         let half_turn = _mm256_set1_pd(0.5);
@@ -755,7 +832,6 @@ impl JetField {
             let a = _mm256_set_m128(_mm256_cvtpd_ps(h1), _mm256_cvtpd_ps(h0));
             (cs[nu], sn[nu]) = cos_sin_double_avx2(a);
         }
-        (cs, sn)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -766,7 +842,13 @@ impl JetField {
         y: f32,
         targets: &[JetLanes],
     ) -> f32 {
-        best_similarity_of_avx2(&self.lanes_avx2::<T>(x, y), targets)
+        let j = if self.avx512 {
+            // SAFETY: avx512f was detected at run time when the field was built.
+            self.lanes_avx512::<T>(x, y)
+        } else {
+            self.lanes_avx2::<T>(x, y)
+        };
+        best_similarity_of_avx2(&j, targets)
     }
 }
 
@@ -780,6 +862,23 @@ unsafe fn store_lanes(j: &[std::arch::x86_64::__m256; 2 * NUM_FREQS]) -> JetLane
         std::arch::x86_64::_mm256_storeu_ps(o.as_mut_ptr(), *r);
     }
     out
+}
+
+/// A level's taps `re + i·im` turned by its carrier `cs + i·sn`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn rotate_avx2(
+    cs: std::arch::x86_64::__m256,
+    sn: std::arch::x86_64::__m256,
+    re: std::arch::x86_64::__m256,
+    im: std::arch::x86_64::__m256,
+) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+    use std::arch::x86_64::*;
+    (
+        _mm256_fmsub_ps(cs, re, _mm256_mul_ps(sn, im)),
+        _mm256_fmadd_ps(cs, im, _mm256_mul_ps(sn, re)),
+    )
 }
 
 /// [`best_similarity_scalar`] of a jet in registers.
@@ -1277,6 +1376,7 @@ impl JetTransform {
                 ((if l < NUM_FREQS { lv.cols } else { lv.rows }) - self.spline.taps()) as i32
             }),
             avx2: crate::cpu::has_avx2_fma(),
+            avx512: crate::cpu::has_avx512f(),
         }
     }
 
@@ -2389,6 +2489,56 @@ mod tests {
                     "{spline:?} {x},{y}: {got} vs {want}"
                 );
             }
+        }
+    }
+
+    /// The 512-bit taps do each lane's arithmetic in the 256-bit taps' order: the
+    /// same jets and similarities bit for bit, on and off the half-pixel lattice,
+    /// with both splines (so a CPU with AVX-512 tracks as one without).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn taps_in_512_bit_registers_give_the_jets_of_256_bit_ones() {
+        if !crate::cpu::has_avx512f() {
+            eprintln!("skipped: this CPU has no AVX-512F, so there is no 512-bit path to compare");
+            return;
+        }
+        let img = GrayImage::from_fn(80, 64, |x, y| {
+            ((x * 7 + y * 13) % 23) as f32
+                + (x as f32 * 0.3).sin() * 40.0
+                + (y as f32 * 0.11).cos() * 25.0
+        });
+        for spline in [Spline::Cubic, Spline::Quintic] {
+            let opt = TransformOptions {
+                spline,
+                ..TransformOptions::default()
+            };
+            let mut t = JetTransform::with_options(80, 64, &GaborParams::default(), &opt);
+            let wide = t.transform(&img);
+            assert!(wide.avx512);
+            let mut narrow = wide.clone();
+            narrow.avx512 = false;
+            let targets: Vec<JetLanes> = [(20.0, 20.0), (41.5, 30.0)]
+                .iter()
+                .map(|&(x, y)| JetLanes::from_norm(&wide.jet_at(x, y).normalized()))
+                .collect();
+            let mut checked = 0;
+            for k in 0..200 {
+                // Half-pixel lattice points, arbitrary sub-pixel points, and the border.
+                let (x, y) = match k % 3 {
+                    0 => ((k % 157) as f32 * 0.5, (k * 7 % 127) as f32 * 0.5),
+                    1 => ((k as f32 * 0.377) % 79.0, (k as f32 * 0.613) % 63.0),
+                    _ => (-2.0 + (k % 5) as f32 * 21.0, 63.0 + (k % 3) as f32),
+                };
+                let bits = |f: &JetField| f.lanes_at(x, y).v.map(|r| r.map(f32::to_bits));
+                assert_eq!(bits(&wide), bits(&narrow), "{spline:?} jet at ({x}, {y})");
+                assert_eq!(
+                    wide.best_similarity(x, y, &targets).to_bits(),
+                    narrow.best_similarity(x, y, &targets).to_bits(),
+                    "{spline:?} similarity at ({x}, {y})"
+                );
+                checked += 1;
+            }
+            assert_eq!(checked, 200);
         }
     }
 

@@ -23,8 +23,18 @@ pub struct RgbImage {
     pub data: Vec<f32>,
 }
 
-/// Luma weights of ITU-R BT.601, the convention of 8-bit video cameras.
-const LUMA: [f32; 3] = [0.299, 0.587, 0.114];
+/// Luma weights of ITU-R BT.601 (0.299, 0.587, 0.114), the convention of 8-bit video
+/// cameras, to 1/128: 38, 75 and 15 (sum 128) over 128. So the luma of 8-bit RGB is
+/// exact in f32 in every path, and the warp's vector path takes it in two integer
+/// multiply-adds ([`LUMA_X128`]).
+const LUMA: [f32; 3] = [
+    LUMA_X128[0] as f32 / 128.0,
+    LUMA_X128[1] as f32 / 128.0,
+    LUMA_X128[2] as f32 / 128.0,
+];
+
+/// [`LUMA`] × 128.
+const LUMA_X128: [i8; 3] = [38, 75, 15];
 
 /// A similarity transform from output (warped) coordinates `(u, v)` to source
 /// coordinates: `x = a·u − b·v + tx`, `y = b·u + a·v + ty`, i.e. `a = s·cos θ`,
@@ -459,18 +469,17 @@ unsafe fn warp_rgb8_row_avx2(
     let (va, vb) = (_mm256_set1_ps(t.a), _mm256_set1_ps(t.b));
     let (vrx, vry) = (_mm256_set1_ps(rx), _mm256_set1_ps(ry));
     let vstride = _mm256_set1_epi32(stride);
-    let mask = _mm256_set1_epi32(0xff);
-    let (l0, l1, l2) = (
-        _mm256_set1_ps(LUMA[0]),
-        _mm256_set1_ps(LUMA[1]),
-        _mm256_set1_ps(LUMA[2]),
-    );
+    // Each lane's bytes r, g, b and the next pixel's first against the weights × 128
+    // and 0: one multiply-add of byte pairs and one of word pairs give the luma × 128
+    // as an exact integer (the bilinear steps run in that scale; the last multiply by
+    // 1/128 is exact, so this is the scalar path's arithmetic up to FMA rounding).
+    let [w0, w1, w2] = LUMA_X128;
+    let weights = _mm256_set1_epi32(i32::from_le_bytes([w0 as u8, w1 as u8, w2 as u8, 0]));
+    let ones = _mm256_set1_epi16(1);
     let luma = |g: __m256i| -> __m256 {
-        let r = _mm256_cvtepi32_ps(_mm256_and_si256(g, mask));
-        let gg = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32::<8>(g), mask));
-        let b = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32::<16>(g), mask));
-        _mm256_fmadd_ps(l2, b, _mm256_fmadd_ps(l1, gg, _mm256_mul_ps(l0, r)))
+        _mm256_cvtepi32_ps(_mm256_madd_epi16(_mm256_maddubs_epi16(g, weights), ones))
     };
+    let unscale = _mm256_set1_ps(1.0 / 128.0);
     let mut u = 0;
     while u < ow {
         if u + 8 <= ow && inside(u) && inside(u + 7) {
@@ -484,7 +493,7 @@ unsafe fn warp_rgb8_row_avx2(
             let top = _mm256_fmadd_ps(fx, _mm256_sub_ps(p01, p00), p00);
             let bot = _mm256_fmadd_ps(fx, _mm256_sub_ps(p11, p10), p10);
             let o = _mm256_fmadd_ps(fy, _mm256_sub_ps(bot, top), top);
-            _mm256_storeu_ps(row.as_mut_ptr().add(u), o);
+            _mm256_storeu_ps(row.as_mut_ptr().add(u), _mm256_mul_ps(o, unscale));
             u += 8;
         } else {
             row[u] = sample_rgb8_luma(rgb, width, height, t, u, v);
@@ -994,7 +1003,9 @@ mod tests {
     fn colour_constructors() {
         let rgb = [255u8, 0, 0, 0, 255, 0, 0, 0, 255, 10, 10, 10];
         let g = GrayImage::from_rgb8(2, 2, &rgb);
-        assert!((g.get(0, 0) - 0.299 * 255.0).abs() < 1e-3);
+        assert!((g.get(0, 0) - 0.299 * 255.0).abs() < 0.01 * 255.0);
+        // BT.601 to 1/128, exact: (38·255 + 75·0 + 15·0) / 128.
+        assert_eq!(g.get(0, 0), 38.0 * 255.0 / 128.0);
         assert!((g.get(1, 1) - 10.0).abs() < 1e-3);
         let rgba: Vec<u8> = rgb.chunks(3).flat_map(|p| [p[0], p[1], p[2], 7]).collect();
         assert_eq!(GrayImage::from_rgba8(2, 2, &rgba), g);
