@@ -14,6 +14,9 @@
 //! adds the expression model of that file (its scheme's: paper38 for 38 points,
 //! ibug68 for 68) to both trackers.
 //!
+//! `SERIES=1` in the environment also prints each block's (each round's) ratios, to
+//! see the host's epochs; `BLOCKS=N` sets the default mode's blocks (40).
+//!
 //! Prints the median per-frame time of each stage for both and their ratio, and
 //! checks that both give the same points bit for bit (frames ahead: how far apart,
 //! and on how many frames the jets made ahead were used).
@@ -123,7 +126,11 @@ fn main() {
     let mut apart: Vec<f64> = vec![];
     let mut blocks_ahead: Vec<bool> = vec![];
     let mut k = 0;
-    for _block in 0..40 {
+    let nblocks: usize = std::env::var("BLOCKS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(40);
+    for _block in 0..nblocks {
         let mut results: [Vec<FrameResult>; 2] = [vec![], vec![]];
         for (which, tracker) in trackers.iter_mut().enumerate() {
             let mut times: Vec<[f64; 5]> = vec![];
@@ -160,6 +167,14 @@ fn main() {
             }
         }
         k += 50;
+    }
+    if std::env::var_os("SERIES").is_some() {
+        let r: Vec<String> = blocks[0]
+            .iter()
+            .zip(&blocks[1])
+            .map(|(a, b)| format!("{:.2}", a[0] / b[0]))
+            .collect();
+        println!("per block: {}", r.join(" "));
     }
     let names = ["frame", "warp", "jets", "search", "adjust+mouth"];
     let how = if ahead { " (frames ahead)" } else { "" };
@@ -359,6 +374,17 @@ fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
         let mean: [f64; 4] =
             std::array::from_fn(|c| st.iter().map(|x| x[c]).sum::<f64>() / st.len() as f64);
         rounds.push([a, s, h, (m, mean)]);
+    }
+    if std::env::var_os("SERIES").is_some() {
+        for r in &rounds {
+            print!(
+                "{:.2}/{:.2}/{:.2} ",
+                r[0].0 / r[1].0,
+                r[0].0 / r[2].0,
+                r[0].0 / r[3].0
+            );
+        }
+        println!();
     }
     let names = ["one thread", "split", "frames ahead", "streams"];
     println!(
