@@ -180,12 +180,12 @@ impl GrayImage {
         }
     }
 
-    /// From packed 8-bit RGB (3 bytes a pixel, no row padding), BT.601 luma.
+    /// From packed 8-bit RGB (3 bytes a pixel, no row padding), BT.601 luma to 1/128 (38, 75 and 15 over 128).
     pub fn from_rgb8(width: usize, height: usize, bytes: &[u8]) -> Self {
         Self::from_interleaved(width, height, bytes, 3)
     }
 
-    /// From packed 8-bit RGBA (4 bytes a pixel, alpha ignored), BT.601 luma.
+    /// From packed 8-bit RGBA (4 bytes a pixel, alpha ignored), BT.601 luma to 1/128 (38, 75 and 15 over 128).
     pub fn from_rgba8(width: usize, height: usize, bytes: &[u8]) -> Self {
         Self::from_interleaved(width, height, bytes, 4)
     }
@@ -552,7 +552,7 @@ impl RgbImage {
             .collect()
     }
 
-    /// BT.601 luma.
+    /// BT.601 luma to 1/128 (38, 75 and 15 over 128).
     pub fn to_gray(&self) -> GrayImage {
         let data = self
             .data
