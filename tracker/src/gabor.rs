@@ -2521,7 +2521,6 @@ mod tests {
                 .iter()
                 .map(|&(x, y)| JetLanes::from_norm(&wide.jet_at(x, y).normalized()))
                 .collect();
-            let mut checked = 0;
             for k in 0..200 {
                 // Half-pixel lattice points, arbitrary sub-pixel points, and the border.
                 let (x, y) = match k % 3 {
@@ -2536,9 +2535,7 @@ mod tests {
                     narrow.best_similarity(x, y, &targets).to_bits(),
                     "{spline:?} similarity at ({x}, {y})"
                 );
-                checked += 1;
             }
-            assert_eq!(checked, 200);
         }
     }
 
