@@ -346,7 +346,7 @@ fn beside(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) 
 
 /// One round of [`all`]: per way (one thread, split, ahead, streams) the frame time
 /// and the stage times (warp, jets, search, adjust), ms.
-type Round = [(f64, [f64; 4]); 4];
+type Round = [(f64, [f64; 4]); 5];
 
 /// One thread, the split over N, frames ahead over N and N streams, each a block of
 /// 50 frames in turn, 60 rounds: the four under the same moment's load. Prints each
@@ -354,6 +354,10 @@ type Round = [(f64, [f64; 4]); 4];
 /// round's mean per frame), medians over the rounds, ms.
 fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
     let (mut one, mut split, mut ahead) = (make(1), make(n), make(n));
+    // `TURNS=1`: frames ahead with each frame searched on the calling thread too.
+    let turns = std::env::var_os("TURNS").is_some();
+    let mut fixed = make(n);
+    fixed.set_ahead_turns(false);
     let mut many: Vec<Tracker> = (0..n).map(|_| make(1)).collect();
     // Per round: the four's frame times and stage times.
     let mut rounds: Vec<Round> = vec![];
@@ -362,6 +366,11 @@ fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
         let a = block(&mut one, frames, k, false);
         let s = block(&mut split, frames, k, false);
         let h = block(&mut ahead, frames, k, true);
+        let f = if turns {
+            block(&mut fixed, frames, k, true)
+        } else {
+            (f64::NAN, [f64::NAN; 4])
+        };
         let t0 = Instant::now();
         let st: Vec<[f64; 4]> = std::thread::scope(|scope| {
             let hs: Vec<_> = many
@@ -373,7 +382,7 @@ fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
         let m = t0.elapsed().as_secs_f64() * 1e3 / (50.0 * n as f64);
         let mean: [f64; 4] =
             std::array::from_fn(|c| st.iter().map(|x| x[c]).sum::<f64>() / st.len() as f64);
-        rounds.push([a, s, h, (m, mean)]);
+        rounds.push([a, s, h, (m, mean), f]);
     }
     if std::env::var_os("SERIES").is_some() {
         for r in &rounds {
@@ -386,7 +395,14 @@ fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
         }
         println!();
     }
-    let names = ["one thread", "split", "frames ahead", "streams"];
+    let names = [
+        "one thread",
+        "split",
+        "frames ahead",
+        "streams",
+        "ahead, fixed",
+    ];
+    let names = &names[..if turns { 5 } else { 4 }];
     println!(
         "one thread against {n} threads, 60 rounds of 50 frames each way (median over rounds):"
     );
@@ -405,5 +421,12 @@ fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
             print!(" {:6.3}", med(&|r| r[w].1[c]));
         }
         println!();
+    }
+    if turns {
+        let med = |f: &dyn Fn(&Round) -> f64| median(rounds.iter().map(f).collect());
+        println!(
+            "  frames ahead in turns against always searched on the calling thread: ×{:.3} (each round's own ratio, median)",
+            med(&|r| r[4].0 / r[2].0)
+        );
     }
 }

@@ -218,14 +218,96 @@ fn spin_once(spins: &mut u32) {
     }
 }
 
-/// On a helper, until `flag` is set: the pool's jobs first (a share of a search
-/// offered meanwhile, which the thread that offered it waits for), else one piece
-/// of `own` work (false when it has none left), else a spin, so that it takes
-/// the next job without waking from a sleep.
-pub(crate) fn work_until(flag: &AtomicBool, mut own: impl FnMut() -> bool) {
+/// Until `flag` is set: a share offered at `door` first (the thread that offered
+/// it waits for it), then, on a helper, the pool's jobs, else one piece of `own`
+/// work (false when it has none left), else a spin, so that it takes the next
+/// share without waking from a sleep.
+pub(crate) fn work_until(flag: &AtomicBool, door: &Door, mut own: impl FnMut() -> bool) {
+    let helper = rayon::current_thread_index().is_some();
     let mut spins = 0u32;
     while !flag.load(Ordering::Acquire) {
-        if rayon::yield_now() != Some(rayon::Yield::Executed) && !own() {
+        if door.enter() {
+            continue;
+        }
+        if helper && rayon::yield_now() == Some(rayon::Yield::Executed) {
+            continue;
+        }
+        if !own() {
+            spin_once(&mut spins);
+        }
+    }
+}
+
+/// A share of one thread's work offered to whichever thread comes by: a helper or
+/// the calling thread alike (rayon's jobs reach only the pool's threads). The
+/// thread that offers runs on ([`Door::offering`]); another takes the share with
+/// [`Door::enter`] when it is free. Opening and closing cost a store and a lock,
+/// so a share is offered for all of a search, not only once a thread is free.
+#[derive(Default)]
+pub(crate) struct Door {
+    /// Set while a share is on offer: what a free thread polls.
+    open: AtomicBool,
+    /// The share on offer.
+    offer: std::sync::Mutex<Option<Offer>>,
+    /// Threads inside the share now: the door closes only once they are out.
+    inside: AtomicUsize,
+}
+
+/// The offered share, its lifetime erased: [`Door::offering`] does not return
+/// before every thread that entered has left.
+struct Offer(*const (dyn Fn() + Sync + 'static));
+
+// SAFETY: the pointee is `Sync` and outlives every use (see `Door::offering`).
+unsafe impl Send for Offer {}
+
+impl Door {
+    /// `body` here while `share` is on offer to others; returns once no other thread
+    /// is inside `share` (even when `body` panics). `share` may run any number of
+    /// times, on any thread, during `body`: it takes what is left of the work.
+    pub(crate) fn offering<R>(&self, share: &(dyn Fn() + Sync), body: impl FnOnce() -> R) -> R {
+        let share: *const (dyn Fn() + Sync + '_) = share;
+        // SAFETY: only the lifetime changes; `Close` below keeps the pointer from
+        // outliving this call.
+        let share: *const (dyn Fn() + Sync + 'static) = unsafe { std::mem::transmute(share) };
+        *self.offer.lock().unwrap_or_else(|p| p.into_inner()) = Some(Offer(share));
+        self.open.store(true, Ordering::Release);
+        let _close = Close(self);
+        body()
+    }
+
+    /// Runs the share on offer, if there is one; true when it ran.
+    pub(crate) fn enter(&self) -> bool {
+        if !self.open.load(Ordering::Acquire) {
+            return false;
+        }
+        let share = {
+            let offer = self.offer.lock().unwrap_or_else(|p| p.into_inner());
+            match offer.as_ref() {
+                Some(o) => {
+                    // Counted under the lock: a closing door sees it.
+                    self.inside.fetch_add(1, Ordering::Acquire);
+                    o.0
+                }
+                None => return false,
+            }
+        };
+        let _leave = CountOnDrop(&self.inside);
+        // SAFETY: the offer's call has not returned (`inside` > 0 holds it back).
+        unsafe { (*share)() };
+        true
+    }
+}
+
+/// Closes a door when dropped: no new thread enters, and it waits for those inside.
+struct Close<'a>(&'a Door);
+
+impl Drop for Close<'_> {
+    fn drop(&mut self) {
+        self.0.open.store(false, Ordering::Relaxed);
+        // A poisoned lock still closes: the offer must not outlive its call.
+        *self.0.offer.lock().unwrap_or_else(|p| p.into_inner()) = None;
+        let mut spins = 0u32;
+        while self.0.inside.load(Ordering::Acquire) > 0 {
             spin_once(&mut spins);
         }
     }
@@ -290,7 +372,7 @@ mod tests {
                 );
                 done.store(true, Ordering::Release);
             },
-            || work_until(&done, || false),
+            || work_until(&done, &Door::default(), || false),
         );
         assert_eq!(inner.load(Ordering::Relaxed), 1);
         assert_eq!(
@@ -298,6 +380,45 @@ mod tests {
             4,
             "only the outer share keeps its helper warm, not the one inside its wait"
         );
+    }
+
+    /// A share a helper offers is taken by the calling thread (which rayon's jobs
+    /// cannot reach), and the offer does not end while the share runs.
+    #[test]
+    fn a_door_lets_the_calling_thread_take_a_helpers_share_and_waits_for_it() {
+        let w = Workers::new(2).unwrap();
+        let door = Door::default();
+        assert!(!door.enter(), "a closed door ran a share");
+        let here = std::thread::current().id();
+        let (entered, finished, by_caller) = (
+            AtomicBool::new(false),
+            AtomicBool::new(false),
+            AtomicBool::new(false),
+        );
+        let offered_back = AtomicBool::new(false);
+        let share = || {
+            by_caller.store(std::thread::current().id() == here, Ordering::Relaxed);
+            entered.store(true, Ordering::Release);
+            std::thread::sleep(Duration::from_millis(30));
+            finished.store(true, Ordering::Release);
+        };
+        w.both(
+            || while !door.enter() {},
+            || {
+                door.offering(&share, || spin_until(&entered));
+                // The share was still asleep when the body ended.
+                offered_back.store(finished.load(Ordering::Acquire), Ordering::Relaxed);
+            },
+        );
+        assert!(
+            by_caller.load(Ordering::Relaxed),
+            "the share ran on a helper"
+        );
+        assert!(
+            offered_back.load(Ordering::Relaxed),
+            "the offer ended while its share still ran"
+        );
+        assert!(!door.enter(), "the door stayed open after its offer");
     }
 
     #[test]

@@ -399,14 +399,17 @@ fn frames_ahead_are_used_on_the_frame_they_were_made_for_and_track_as_well() {
         "{e_ahead} vs {e_plain}"
     );
 
-    // Who searches a point (the searching threads, or the helper once it has
-    // made the next frame's jets) moves no number: the same frames ahead on 2 and
-    // on 3 threads, and on 2 again, give the same points bit for bit.
-    let runs: Vec<Vec<Vec<[f64; 2]>>> = [2, 3, 2]
+    // Who searches a point (the searching threads, or the other thread once it
+    // has made the next frame's jets) and on which thread a frame is searched (the
+    // threads taking turns, or the calling thread always) move no number: the same
+    // frames ahead on 2 and on 3 threads, on 2 again, and on 2 without turns,
+    // give the same points bit for bit.
+    let runs: Vec<Vec<Vec<[f64; 2]>>> = [(2, true), (3, true), (2, true), (2, false)]
         .into_iter()
-        .map(|threads| {
+        .map(|(threads, turns)| {
             let (mut t, _) = make_tracker(7);
             t.set_threads(threads).unwrap();
+            t.set_ahead_turns(turns);
             t.init(&pts0).unwrap();
             (0..n)
                 .map(|k| {
@@ -417,7 +420,7 @@ fn frames_ahead_are_used_on_the_frame_they_were_made_for_and_track_as_well() {
         })
         .collect();
     assert!(
-        runs[0] == runs[1] && runs[0] == runs[2],
+        runs[1..].iter().all(|r| *r == runs[0]),
         "frames ahead differ with who searched"
     );
 

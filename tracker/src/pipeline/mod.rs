@@ -17,7 +17,7 @@ mod params;
 mod pass;
 mod reference;
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use crate::align::{align_weighted, Similarity};
@@ -26,7 +26,7 @@ use crate::image::GrayImage;
 use crate::jet::{Jet, NormJet};
 use crate::model::{AdjustWorkspace, Adjustment, ExpressionModel};
 use crate::search::RetinotopicGrid;
-use crate::workers::{work_until, SetOnDrop, Workers};
+use crate::workers::{work_until, Door, SetOnDrop, Workers};
 
 pub use frame::{FrameResult, FrameView, StageTimes};
 pub use params::{TrackerError, TrackerParams};
@@ -65,6 +65,9 @@ struct Ahead {
     ready: bool,
     /// `field` was made in this call, for the next one's frame.
     made: bool,
+    /// Its jets were made on the calling thread (else on a helper): the next
+    /// call searches them there.
+    made_here: bool,
     /// Which frame it was made from (its pixels' address and size): a check
     /// that the next call's frame is that one.
     frame_id: (usize, usize, usize),
@@ -84,71 +87,78 @@ impl Ahead {
             pose: Similarity::IDENTITY,
             ready: false,
             made: false,
+            made_here: true,
             frame_id: (0, 0, 0),
             warp_ms: 0.0,
             jets_ms: 0.0,
         }
     }
 
-    /// The region of `frame` cut with `pose` and its jets, here beside `beside`
-    /// on another thread: the level jobs of the jets that are left when `beside`
-    /// is done are its thread's (the search's thread helps here, which would
-    /// otherwise wait on this one). `beside` gets a flag the helper sets once it
-    /// has made the spectrum: from then on it takes a share of `beside`'s search
-    /// when offered one, before the level jobs (the search's thread has the model
-    /// and the mouth to do alone after it; the jobs can wait for either thread).
+    /// The region of `frame` cut with `pose` and its jets, beside `beside` on the
+    /// other thread: `beside` (the search of the frame whose jets the last call
+    /// made) on the calling thread where `search_here`, else on a helper, so that a
+    /// frame is searched on the core that made its jets and its field does not
+    /// cross between the cores (only the tracker's state does). The level jobs of
+    /// the jets that are left when `beside` is done are its thread's (it would
+    /// otherwise wait on this one). `beside` gets a door that the jets' thread
+    /// enters once it has made the spectrum: from then on it takes a share of
+    /// `beside`'s search while one is on offer, before the level jobs (the
+    /// search's thread has the model and the mouth to do alone after it; the jobs
+    /// can wait for either thread).
     fn make_beside(
         &mut self,
         frame: &FrameView,
         pose: Similarity,
         workers: &Workers,
-        beside: impl FnOnce(&AtomicBool) + Send,
+        search_here: bool,
+        beside: impl FnOnce(&Door) + Send,
     ) {
         let (region, transform, field) = (&mut self.region, &mut self.transform, &mut self.field);
         let (forward, pool) = transform.split_into(field);
         let (mut warp_ms, mut jets_ms, mut helped_ms) = (0.0, 0.0, 0.0);
         let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
-        // Set when the helper has made the spectrum and is free to join `beside`'s
-        // search.
-        let free = AtomicBool::new(false);
-        // Set when `beside` is done: till then the helper stays, taking what is
+        let door = Door::default();
+        // Set when `beside` is done: till then the jets' thread stays, taking what is
         // offered or spinning, so that neither thread sleeps inside a frame.
         let done = AtomicBool::new(false);
-        let (free, done) = (&free, &done);
-        workers.both(
-            || {
-                let _done = SetOnDrop(done);
-                beside(free);
+        let (door, done, pool) = (&door, &done, &pool);
+        let search = || {
+            let _done = SetOnDrop(done);
+            beside(door);
+            let t = Instant::now();
+            if pool.help() > 0 {
+                helped_ms = ms(t.elapsed());
+            }
+        };
+        let jets = || {
+            let t0 = Instant::now();
+            frame.warp_into(&region_to_image(&pose), region, &Workers::default());
+            let t1 = Instant::now();
+            forward.run(region, pool);
+            (warp_ms, jets_ms) = (ms(t1 - t0), ms(t1.elapsed()));
+            // From here a share of the search, while offered, comes before the next
+            // level job (its thread waits on it, and after it has the model and the
+            // mouth to do alone); the job in hand is finished first.
+            work_until(done, door, || {
                 let t = Instant::now();
-                if pool.help() > 0 {
-                    helped_ms = ms(t.elapsed());
-                }
-            },
-            || {
-                let t0 = Instant::now();
-                frame.warp_into(&region_to_image(&pose), region, &Workers::default());
-                let t1 = Instant::now();
-                forward.run(region, &pool);
-                (warp_ms, jets_ms) = (ms(t1 - t0), ms(t1.elapsed()));
-                // From here a share of the search, once offered, comes before the
-                // next level job (its thread waits on it, and after it has the
-                // model and the mouth to do alone); the job in hand is finished first.
-                free.store(true, Ordering::Release);
-                work_until(done, || {
-                    let t = Instant::now();
-                    let ran = pool.help_one();
-                    if ran {
-                        jets_ms += ms(t.elapsed());
-                    }
-                    ran
-                });
-                // Where `beside` was done before the spectrum, every job is here.
-                let t = Instant::now();
-                if pool.help() > 0 {
+                let ran = pool.help_one();
+                if ran {
                     jets_ms += ms(t.elapsed());
                 }
-            },
-        );
+                ran
+            });
+            // Where `beside` was done before the spectrum, every job is here.
+            let t = Instant::now();
+            if pool.help() > 0 {
+                jets_ms += ms(t.elapsed());
+            }
+        };
+        if search_here {
+            workers.both(search, jets);
+        } else {
+            workers.both(jets, search);
+        }
+        self.made_here = !search_here;
         debug_assert!(pool.is_done());
         self.warp_ms = warp_ms;
         // The work, on whichever thread it ran.
@@ -243,6 +253,9 @@ pub struct Tracker {
     workers: Workers,
     /// The next frame's jets, when the caller gives it ([`track_view_ahead`](Self::track_view_ahead)).
     ahead: Option<Box<Ahead>>,
+    /// Frames ahead search each frame on the thread that made its jets (else
+    /// always on the calling thread): [`set_ahead_turns`](Self::set_ahead_turns).
+    ahead_turns: bool,
 }
 
 impl Tracker {
@@ -333,6 +346,7 @@ impl Tracker {
             passes: 0,
             workers: Workers::default(),
             ahead: None,
+            ahead_turns: true,
             reference,
             params,
         })
@@ -401,6 +415,14 @@ impl Tracker {
     /// Forgets the face: the next frame starts with a detection.
     pub fn reset(&mut self) {
         self.track = None;
+    }
+
+    /// Frames ahead ([`track_view_ahead`](Self::track_view_ahead)): whether each
+    /// frame is searched on the thread that made its jets, the threads taking
+    /// turns (the default), or always on the calling thread, the field made on a
+    /// helper crossing to it. The same tracks either way; for timing the two.
+    pub fn set_ahead_turns(&mut self, turns: bool) {
+        self.ahead_turns = turns;
     }
 
     /// Drops what was made ahead: for a caller whose next call's frame is not the

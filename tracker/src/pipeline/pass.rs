@@ -1,7 +1,7 @@
 //! One tracking pass over a frame: warp, jets, search, mouth, model, confidence,
 //! adaptation.
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -15,6 +15,7 @@ use crate::gabor::{GaborParams, JetField, JetLanes};
 use crate::jet::displacement;
 use crate::jet::{Jet, NormJet};
 use crate::search::{saccadic_search_placing, Bounds, RetinotopicGrid, SearchScratch};
+use crate::workers::Door;
 
 /// A point's jet below this share of its enrolled jet's magnitude carries no
 /// signal: on franck the weakest point of a frame has 2–8% of it, a blank frame
@@ -53,17 +54,20 @@ impl Tracker {
                 a.ready = false;
                 std::mem::swap(&mut self.field, &mut a.field);
                 std::mem::swap(&mut self.region, &mut a.region);
-                (a.pose, a.warp_ms, a.jets_ms)
+                (a.pose, a.warp_ms, a.jets_ms, a.made_here)
             });
-        let (pose, warp_jets_ms) = match made {
-            Some((pose, warp_ms, jets_ms)) => (pose, (warp_ms, jets_ms)),
+        // Searched where its jets were made.
+        let (pose, warp_jets_ms, search_here) = match made {
+            Some((pose, warp_ms, jets_ms, here)) => {
+                (pose, (warp_ms, jets_ms), here || !self.ahead_turns)
+            }
             None => {
                 let pose = track.pose;
                 frame.warp_into(&region_to_image(&pose), &mut self.region, &self.workers);
                 let t1 = Instant::now();
                 self.transform.transform_into(&self.region, &mut self.field);
                 let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
-                (pose, (ms(t1 - t0), ms(t1.elapsed())))
+                (pose, (ms(t1 - t0), ms(t1.elapsed())), true)
             }
         };
         self.field_pose = pose;
@@ -78,13 +82,14 @@ impl Tracker {
                     Some(a) => a,
                     None => Box::new(Ahead::new(&self.params, &self.gabor)),
                 };
-                // The next frame's region and jets on a helper, the rest of this
-                // frame (its search on the other threads) here.
+                // The next frame's region and jets on one thread, the rest of
+                // this frame (its search on the others) on the thread that made its
+                // jets.
                 let workers = self.workers.clone();
                 let tasks = workers.threads() - 1;
                 let cut = track.pose;
-                ahead.make_beside(next, cut, &workers, |free| {
-                    self.finish_pass(frame, result, track, pose, (tasks, Some(free)), times)
+                ahead.make_beside(next, cut, &workers, search_here, |door| {
+                    self.finish_pass(frame, result, track, pose, (tasks, Some(door)), times)
                 });
                 self.ahead = Some(ahead);
             }
@@ -104,7 +109,7 @@ impl Tracker {
         result: &mut FrameResult,
         track: Track,
         pose: Similarity,
-        tasks: (usize, Option<&AtomicBool>),
+        tasks: (usize, Option<&Door>),
         times: PassTimes,
     ) {
         let n = self.reference.len();
@@ -188,7 +193,7 @@ impl Tracker {
         &mut self,
         track: &Track,
         pose: Similarity,
-        (tasks, free): (usize, Option<&AtomicBool>),
+        (tasks, door): (usize, Option<&Door>),
     ) -> usize {
         let size = self.params.region_size as f32;
         let mut points = PointSearch {
@@ -216,7 +221,7 @@ impl Tracker {
         );
         let mut evaluations = 0;
         let work = &self.point_work[..tasks];
-        let late = free.zip(self.point_work.get(tasks));
+        let late = door.zip(self.point_work.get(tasks));
         // The anchors first, then the others from where the anchors' motion takes them.
         for anchors in [true, false] {
             let which = if anchors {
@@ -535,7 +540,7 @@ fn search_each(
     which: &[usize],
     workers: &crate::workers::Workers,
     work: &[Mutex<PointWork>],
-    late: Option<(&AtomicBool, &Mutex<PointWork>)>,
+    late: Option<(&Door, &Mutex<PointWork>)>,
 ) -> usize {
     let tasks = work.len();
     let next = AtomicUsize::new(0);
@@ -563,25 +568,18 @@ fn search_each(
         // Thread k alone takes buffers k: the lock is never contended.
         let mut guard = work[k].lock().expect("search buffers");
         let w = &mut *guard;
-        let Some((free, late)) = late.filter(|_| k == 0) else {
+        let Some((door, late)) = late.filter(|_| k == 0) else {
             while take(w) {}
             return;
         };
-        // Asking a helper costs about a point's search: only for a few points more.
-        while next.load(Ordering::Relaxed) + 2 * POINTS_PER_TAKE < n {
-            if free.load(Ordering::Acquire) {
-                workers.both(
-                    || while take(w) {},
-                    || {
-                        let mut l = late.lock().expect("search buffers");
-                        while take(&mut l) {}
-                    },
-                );
-                return;
+        // Whoever comes by takes the rest beside this thread (one at a time: a
+        // second finds the buffers taken).
+        let share = || {
+            if let Ok(mut l) = late.try_lock() {
+                while take(&mut l) {}
             }
-            take(w);
-        }
-        while take(w) {}
+        };
+        door.offering(&share, || while take(w) {});
     });
     work.iter()
         .chain(late.map(|(_, w)| w))
