@@ -483,6 +483,14 @@ impl Tracker {
     pub fn set_workers(&mut self, workers: Workers) {
         self.point_work = pass::PointWork::per_thread(workers.threads());
         self.transform.set_workers(workers.clone());
+        // Frames ahead's own transform, made now rather than on the first frame ahead:
+        // its FFT plans and buffers take 1.5 ms, a frame's time several times over.
+        if workers.is_parallel() {
+            self.ahead
+                .get_or_insert_with(|| Box::new(Ahead::new(&self.params, &self.gabor)));
+        } else {
+            self.ahead = None;
+        }
         self.workers = workers;
     }
 
