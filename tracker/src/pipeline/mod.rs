@@ -504,8 +504,8 @@ impl Tracker {
     /// region and jets of `next` — the frame of the next call, which must be
     /// `next` — on another thread (the threads take turns: a frame is searched on
     /// the thread that made its jets, see
-    /// [`set_ahead_turns`](Self::set_ahead_turns)). The next frame's region is then cut with this frame's
-    /// starting pose, one frame older than without it; it is used where that pose
+    /// [`set_ahead_turns`](Self::set_ahead_turns)). The next frame's region is
+    /// then cut with this frame's starting pose, one frame older than without it; it is used where that pose
     /// is within [`AHEAD_MAX_SHIFT`] of the track's, else cut again. So frames
     /// overlap on two threads (one frame's jets beside the other's search), which
     /// splitting one frame's stages cannot do as well; the track is not bit for
