@@ -12,7 +12,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// How long a helper stays awake, spinning, after its share of a split, for the
-/// next split (see [`Share`]): the gaps between a frame's splits
+/// next split (see `Share`): the gaps between a frame's splits
 /// (a few µs to a few tens), the stages the calling thread does alone (the model,
 /// the mouth: about 0.1 ms) and a benchmark's back-to-back frames; at a camera's
 /// 30 frames a second, 1% of a helper's core.
@@ -64,7 +64,7 @@ impl Workers {
 
     /// `here` on the calling thread beside `there` on a helper; one after the
     /// other without helpers. Returns when both are done. The calling thread spins
-    /// rather than sleeps while it waits for `there` (see [`spin_until`]).
+    /// rather than sleeps while it waits for `there` (see `spin_until`).
     pub fn both(&self, here: impl FnOnce() + Send, there: impl FnOnce() + Send) {
         match &self.pool {
             None => {
@@ -95,7 +95,7 @@ impl Workers {
 
     /// `f(k, item)` for every item: the first on the calling thread, the others on
     /// the helpers; in order without helpers. Returns when all are done; the
-    /// calling thread spins while it waits (see [`spin_until`]).
+    /// calling thread spins while it waits (see `spin_until`).
     pub fn each<T: Send>(&self, items: impl IntoIterator<Item = T>, f: impl Fn(usize, T) + Sync) {
         let mut items = items.into_iter().enumerate();
         match &self.pool {

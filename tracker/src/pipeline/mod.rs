@@ -505,8 +505,9 @@ impl Tracker {
     /// `next` — on another thread (the threads take turns: a frame is searched on
     /// the thread that made its jets, see
     /// [`set_ahead_turns`](Self::set_ahead_turns)). The next frame's region is
-    /// then cut with this frame's starting pose, one frame older than without it; it is used where that pose
-    /// is within [`AHEAD_MAX_SHIFT`] of the track's, else cut again. So frames
+    /// then cut with this frame's starting pose, one frame older than without it;
+    /// it is used where that pose is within 4 normalised pixels of the track's (a
+    /// tenth of the face's RMS radius), else cut again. So frames
     /// overlap on two threads (one frame's jets beside the other's search), which
     /// splitting one frame's stages cannot do as well; the track is not bit for
     /// bit the one of [`track_view`](Self::track_view).

@@ -91,7 +91,7 @@ pub struct TrackerParams {
     pub mouth: bool,
     pub lips: crate::mouth::LipParams,
     /// Beyond the paper: re-centre the expression model on the enrolled face
-    /// (see [`ExpressionModel::recentred`]), so that a model of other people's faces
+    /// (see [`ExpressionModel::recentred`](crate::model::ExpressionModel::recentred)), so that a model of other people's faces
     /// does not pull this person's features towards theirs every frame; `e = 0` is
     /// then the enrolled expression. Not in sparse tracking (see [`TrackerParams::recentres`]).
     /// Measured on franck: with a model of other people it cut the failures from 3.2%
