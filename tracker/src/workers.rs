@@ -63,8 +63,11 @@ impl Workers {
     }
 
     /// `here` on the calling thread beside `there` on a helper; one after the
-    /// other without helpers. Returns when both are done. The calling thread spins
-    /// rather than sleeps while it waits for `there` (see `spin_until`).
+    /// other without helpers, and where no helper has taken `there` by the time
+    /// `here` is done (one asleep, or busy elsewhere): the calling thread then runs
+    /// it itself rather than wait for a helper to wake. Returns when both are done.
+    /// The calling thread spins rather than sleeps while it waits for a helper
+    /// inside `there` (see `Close`).
     pub fn both(&self, here: impl FnOnce() + Send, there: impl FnOnce() + Send) {
         match &self.pool {
             None => {
@@ -73,60 +76,81 @@ impl Workers {
             }
             Some(pool) => {
                 self.splits.fetch_add(1, Ordering::Relaxed);
-                let left = AtomicBool::new(false);
-                let left = &left;
-                pool.in_place_scope(|s| {
-                    s.spawn(move |_| {
-                        // Set even when `there` panics, or the caller would spin on.
-                        let _left = SetOnDrop(left);
-                        let _share = Share::begin(self);
+                let there = std::sync::Mutex::new(Some(there));
+                // Whoever comes first runs it; the lock is held only to take it.
+                let take = || {
+                    let there = there.lock().unwrap_or_else(|p| p.into_inner()).take();
+                    if let Some(there) = there {
                         there();
-                    });
-                    here();
-                    // A helper of this pool waits in rayon's way, running jobs, since
-                    // `there` may be in its own queue.
-                    if pool.current_thread_index().is_none() {
-                        spin_until(left);
                     }
-                })
+                };
+                self.offer(pool, 1, &take, || {
+                    here();
+                    take();
+                });
             }
         }
     }
 
-    /// `f(k, item)` for every item: the first on the calling thread, the others on
-    /// the helpers; in order without helpers. Returns when all are done; the
-    /// calling thread spins while it waits (see `spin_until`).
+    /// `f(k, item)` for every item, each taken in turn by whichever thread comes
+    /// first: the calling thread and the helpers that wake in time (a helper that
+    /// comes late finds none left, and nothing waits for it); in order without
+    /// helpers. Returns when all are done; the calling thread spins while it waits
+    /// for a helper inside an item (see `Close`).
     pub fn each<T: Send>(&self, items: impl IntoIterator<Item = T>, f: impl Fn(usize, T) + Sync) {
-        let mut items = items.into_iter().enumerate();
         match &self.pool {
-            None => items.for_each(|(k, item)| f(k, item)),
+            None => items
+                .into_iter()
+                .enumerate()
+                .for_each(|(k, item)| f(k, item)),
             Some(pool) => {
-                let Some((k0, first)) = items.next() else {
+                let slots: Vec<std::sync::Mutex<Option<T>>> = items
+                    .into_iter()
+                    .map(|item| std::sync::Mutex::new(Some(item)))
+                    .collect();
+                if slots.is_empty() {
                     return;
-                };
+                }
                 self.splits.fetch_add(1, Ordering::Relaxed);
-                let running = AtomicUsize::new(0);
-                let running = &running;
-                pool.in_place_scope(|s| {
-                    let f = &f;
-                    for (k, item) in items {
-                        running.fetch_add(1, Ordering::Relaxed);
-                        s.spawn(move |_| {
-                            let _done = CountOnDrop(running);
-                            let _share = Share::begin(self);
-                            f(k, item)
-                        });
+                let next = AtomicUsize::new(0);
+                let take = || loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(slot) = slots.get(k) else {
+                        break;
+                    };
+                    let item = slot.lock().unwrap_or_else(|p| p.into_inner()).take();
+                    if let Some(item) = item {
+                        f(k, item);
                     }
-                    f(k0, first);
-                    let mut spins = 0u32;
-                    while pool.current_thread_index().is_none()
-                        && running.load(Ordering::Acquire) > 0
-                    {
-                        spin_once(&mut spins);
-                    }
-                })
+                };
+                let helpers = pool.current_num_threads().min(slots.len() - 1);
+                self.offer(pool, helpers, &take, take);
             }
         }
+    }
+
+    /// `body` here while `share` is offered to `helpers` helpers, each woken with a
+    /// job that enters the offer's door if it is still open (the job owns the door,
+    /// so one that runs late, after the offer, touches nothing of it). Returns once
+    /// no helper is inside `share`; a helper's panic there goes on here.
+    fn offer(
+        &self,
+        pool: &rayon::ThreadPool,
+        helpers: usize,
+        share: &(dyn Fn() + Sync),
+        body: impl FnOnce(),
+    ) {
+        let door = Arc::new(Door::default());
+        door.offering(share, || {
+            for _ in 0..helpers {
+                let (door, workers) = (door.clone(), self.clone());
+                pool.spawn(move || {
+                    let _share = Share::begin(&workers);
+                    door.enter();
+                });
+            }
+            body();
+        });
     }
 }
 
@@ -195,12 +219,8 @@ impl Drop for SetOnDrop<'_> {
     }
 }
 
-/// Spins until `flag` is set, giving the core away now and then in case the
-/// thread that sets it waits for one.
-///
-/// Waits in a frame are microseconds (a few points' searches, a level of the
-/// jets), and waking from a sleep takes 10–20 µs in a virtual machine: sleeping
-/// made a frame split over two threads slower than one thread.
+/// Spins until `flag` is set (for the tests).
+#[cfg(test)]
 pub(crate) fn spin_until(flag: &AtomicBool) {
     let mut spins = 0u32;
     while !flag.load(Ordering::Acquire) {
@@ -251,6 +271,8 @@ pub(crate) struct Door {
     offer: std::sync::Mutex<Option<Offer>>,
     /// Threads inside the share now: the door closes only once they are out.
     inside: AtomicUsize,
+    /// A panic of the share on a thread that entered, for the offering thread.
+    panic: std::sync::Mutex<Option<Box<dyn std::any::Any + Send>>>,
 }
 
 /// The offered share, its lifetime erased: [`Door::offering`] does not return
@@ -263,7 +285,9 @@ unsafe impl Send for Offer {}
 impl Door {
     /// `body` here while `share` is on offer to others; returns once no other thread
     /// is inside `share` (even when `body` panics). `share` may run any number of
-    /// times, on any thread, during `body`: it takes what is left of the work.
+    /// times, on any thread, during `body`: it takes what is left of the work. A
+    /// panic of `share` on a thread that entered goes on here once the door is
+    /// closed.
     pub(crate) fn offering<R>(&self, share: &(dyn Fn() + Sync), body: impl FnOnce() -> R) -> R {
         let share: *const (dyn Fn() + Sync + '_) = share;
         // SAFETY: only the lifetime changes; `Close` below keeps the pointer from
@@ -271,8 +295,13 @@ impl Door {
         let share: *const (dyn Fn() + Sync + 'static) = unsafe { std::mem::transmute(share) };
         *self.offer.lock().unwrap_or_else(|p| p.into_inner()) = Some(Offer(share));
         self.open.store(true, Ordering::Release);
-        let _close = Close(self);
-        body()
+        let close = Close(self);
+        let r = body();
+        drop(close);
+        if let Some(p) = self.panic.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            std::panic::resume_unwind(p);
+        }
+        r
     }
 
     /// Runs the share on offer, if there is one; true when it ran.
@@ -293,12 +322,23 @@ impl Door {
         };
         let _leave = CountOnDrop(&self.inside);
         // SAFETY: the offer's call has not returned (`inside` > 0 holds it back).
-        unsafe { (*share)() };
+        let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| unsafe { (*share)() }));
+        if let Err(p) = ran {
+            self.panic
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .get_or_insert(p);
+        }
         true
     }
 }
 
-/// Closes a door when dropped: no new thread enters, and it waits for those inside.
+/// Closes a door when dropped: no new thread enters, and it waits, spinning, for
+/// those inside.
+///
+/// Waits in a frame are microseconds (a few points' searches, a level of the
+/// jets), and waking from a sleep takes 10–20 µs in a virtual machine: sleeping
+/// made a frame split over two threads slower than one thread.
 struct Close<'a>(&'a Door);
 
 impl Drop for Close<'_> {
@@ -324,11 +364,20 @@ mod tests {
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
 
-    /// A helper that splits its own job again waits in rayon's way (its second
-    /// half may be in its own queue), not spinning forever; a helper kept warm
-    /// takes the next split.
+    /// Spins until `f` holds; panics after 10 s (a helper that never came).
+    fn wait_for(what: &str, f: impl Fn() -> bool) {
+        let until = Instant::now() + Duration::from_secs(10);
+        while !f() {
+            assert!(Instant::now() < until, "waited 10 s for {what}");
+            std::thread::yield_now();
+        }
+    }
+
+    /// A helper that splits its own job again does not wait forever on the job
+    /// that wakes a helper for it (which may sit in its own queue); the helpers
+    /// take items beside the calling thread.
     #[test]
-    fn a_helper_may_split_again_and_warm_helpers_take_the_next_split() {
+    fn a_helper_may_split_again_and_helpers_take_items_beside_the_caller() {
         let w = Workers::new(2).unwrap();
         let ran = AtomicUsize::new(0);
         let one = || {
@@ -336,48 +385,59 @@ mod tests {
         };
         w.both(one, || w.both(one, || w.each(0..3, |_, _| one())));
         assert_eq!(ran.load(Ordering::Relaxed), 5);
-        let here = std::thread::current().id();
         for _ in 0..3 {
-            let away = AtomicUsize::new(0);
-            w.each(0..2, |k, _| {
-                if k == 1 && std::thread::current().id() != here {
-                    away.fetch_add(1, Ordering::Relaxed);
-                }
+            // Each item waits for the other to start: only two threads at once get
+            // past it.
+            let started = AtomicUsize::new(0);
+            let threads = std::sync::Mutex::new(vec![]);
+            w.each(0..2, |_, _| {
+                started.fetch_add(1, Ordering::Relaxed);
+                threads.lock().unwrap().push(std::thread::current().id());
+                wait_for("the other item", || started.load(Ordering::Relaxed) == 2);
             });
-            assert_eq!(away.load(Ordering::Relaxed), 1);
+            let t = threads.into_inner().unwrap();
+            assert_ne!(t[0], t[1], "both items ran on one thread");
         }
     }
 
-    /// Every helper's share of a split ends by keeping it warm, but one run inside
-    /// another share's wait (frames ahead: the helper's share of the search, taken
-    /// while it makes the next frame's jets) leaves that to the outer share.
+    /// Every helper's job of a split ends by keeping it warm, but one run inside
+    /// another share's wait (frames ahead: a helper that waits for the search
+    /// while the search splits again) leaves that to the outer share.
     #[test]
     fn a_share_keeps_its_helper_warm_unless_it_ran_inside_another() {
         let w = Workers::new(2).unwrap();
         let warmed = || w.warmed.load(Ordering::Relaxed);
+        // One job wakes a helper for `both`, and one per helper (here one) for
+        // `each`; each counts once it has run, late or not.
         w.both(|| {}, || {});
-        assert_eq!(warmed(), 1);
-        // The caller's item and two helper shares.
         w.each(0..3, |_, _| {});
-        assert_eq!(warmed(), 3);
-        let done = AtomicBool::new(false);
-        let inner = AtomicUsize::new(0);
+        wait_for("two warm-ups", || warmed() == 2);
+        let (entered, inner, done) = (
+            AtomicBool::new(false),
+            AtomicBool::new(false),
+            AtomicBool::new(false),
+        );
         w.both(
             || {
+                // The helper is inside `there`, so it runs the inner split's job
+                // inside its wait (the caller waits in `here` till it has).
+                wait_for("the helper", || entered.load(Ordering::Acquire));
                 w.both(
-                    || {},
-                    || {
-                        inner.fetch_add(1, Ordering::Relaxed);
-                    },
+                    || wait_for("the inner share", || inner.load(Ordering::Acquire)),
+                    || inner.store(true, Ordering::Release),
                 );
                 done.store(true, Ordering::Release);
             },
-            || work_until(&done, &Door::default(), || false),
+            || {
+                entered.store(true, Ordering::Release);
+                work_until(&done, &Door::default(), || false);
+            },
         );
-        assert_eq!(inner.load(Ordering::Relaxed), 1);
+        wait_for("the outer share's warm-up", || warmed() >= 3);
+        std::thread::sleep(Duration::from_millis(50));
         assert_eq!(
             warmed(),
-            4,
+            3,
             "only the outer share keeps its helper warm, not the one inside its wait"
         );
     }
@@ -421,6 +481,8 @@ mod tests {
         assert!(!door.enter(), "the door stayed open after its offer");
     }
 
+    /// Every item runs once with its index; with helpers, every thread takes
+    /// part (each item waits, up to 10 s, till as many threads have taken one).
     #[test]
     fn every_item_runs_once_with_its_index_and_on_the_helpers() {
         for threads in [1, 2, 4] {
@@ -428,22 +490,49 @@ mod tests {
             assert_eq!(w.threads(), threads);
             assert_eq!(w.is_parallel(), threads > 1);
             let seen: Vec<AtomicUsize> = (0..9).map(|_| AtomicUsize::new(0)).collect();
-            let here = std::thread::current().id();
-            let away = AtomicUsize::new(0);
+            let ids = std::sync::Mutex::new(std::collections::HashSet::new());
             w.each(10..19, |k, item| {
                 assert_eq!(item, 10 + k);
                 seen[k].fetch_add(1, Ordering::Relaxed);
-                if std::thread::current().id() != here {
-                    away.fetch_add(1, Ordering::Relaxed);
+                ids.lock().unwrap().insert(std::thread::current().id());
+                if threads > 1 {
+                    wait_for("every thread", || ids.lock().unwrap().len() == threads);
                 }
             });
             assert!(seen.iter().all(|s| s.load(Ordering::Relaxed) == 1));
-            // The first item is the caller's; with helpers the rest are theirs.
-            let expected = if threads > 1 { 8 } else { 0 };
-            assert_eq!(away.load(Ordering::Relaxed), expected, "{threads} threads");
+            assert_eq!(
+                ids.into_inner().unwrap().len(),
+                threads,
+                "{threads} threads"
+            );
             let (mut a, mut b) = (0, 0);
             w.both(|| a = 1, || b = 2);
             assert_eq!((a, b), (1, 2));
         }
+    }
+
+    /// A panic in a helper's share reaches the calling thread, after the split.
+    #[test]
+    fn a_helpers_panic_goes_on_in_the_calling_thread() {
+        let w = Workers::new(2).unwrap();
+        let here = std::thread::current().id();
+        let started = AtomicUsize::new(0);
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            w.each(0..2, |_, _| {
+                started.fetch_add(1, Ordering::Relaxed);
+                wait_for("the other item", || started.load(Ordering::Relaxed) == 2);
+                if std::thread::current().id() != here {
+                    panic!("a helper's item");
+                }
+            })
+        }));
+        let p = r.expect_err("the helper's panic was lost");
+        assert_eq!(p.downcast_ref::<&str>(), Some(&"a helper's item"));
+        // The workers still work.
+        let n = AtomicUsize::new(0);
+        w.each(0..4, |_, _| {
+            n.fetch_add(1, Ordering::Relaxed);
+        });
+        assert_eq!(n.load(Ordering::Relaxed), 4);
     }
 }
