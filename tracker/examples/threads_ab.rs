@@ -14,6 +14,10 @@
 //! adds the expression model of that file (its scheme's: paper38 for 38 points,
 //! ibug68 for 68) to both trackers.
 //!
+//! `paced [GAP_MS]`: latency at a camera's pace, frames GAP_MS (33) apart, so that
+//! the helpers sleep between them: one thread against N, a frame of each in turn,
+//! then the same back to back; the median and 99th percentile of a frame's call.
+//!
 //! `SERIES=1` in the environment also prints each block's (each round's) ratios, to
 //! see the host's epochs; `BLOCKS=N` sets the default mode's blocks (40).
 //!
@@ -27,7 +31,7 @@ use mimic_tracker::image::GrayImage;
 use mimic_tracker::pipeline::{enroll_jets, FrameResult, Reference, Tracker, TrackerParams};
 use mimic_tracker::source::Frame;
 use mimic_tracker::synthetic::{face_shape, forth_and_back, render_face, FacePose};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -103,6 +107,13 @@ fn main() {
     }
     if std::env::args().nth(4).is_some_and(|a| a == "beside") {
         beside(threads, &frames, &make);
+        return;
+    }
+    if std::env::args().nth(4).is_some_and(|a| a == "paced") {
+        let gap: u64 = std::env::args()
+            .nth(5)
+            .map_or(33, |s| s.parse().expect("GAP_MS: a number"));
+        paced(threads, &frames, &make, Duration::from_millis(gap));
         return;
     }
     // `avx2`: one thread both, the second tracker built without the AVX-512 paths.
@@ -356,8 +367,11 @@ fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
     let (mut one, mut split, mut ahead) = (make(1), make(n), make(n));
     // `TURNS=1`: frames ahead with each frame searched on the calling thread too.
     let turns = std::env::var_os("TURNS").is_some();
-    let mut fixed = make(n);
-    fixed.set_ahead_turns(false);
+    let mut fixed = turns.then(|| {
+        let mut t = make(n);
+        t.set_ahead_turns(false);
+        t
+    });
     let mut many: Vec<Tracker> = (0..n).map(|_| make(1)).collect();
     // Per round: the four's frame times and stage times.
     let mut rounds: Vec<Round> = vec![];
@@ -366,10 +380,9 @@ fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
         let a = block(&mut one, frames, k, false);
         let s = block(&mut split, frames, k, false);
         let h = block(&mut ahead, frames, k, true);
-        let f = if turns {
-            block(&mut fixed, frames, k, true)
-        } else {
-            (f64::NAN, [f64::NAN; 4])
+        let f = match fixed.as_mut() {
+            Some(t) => block(t, frames, k, true),
+            None => (f64::NAN, [f64::NAN; 4]),
         };
         let t0 = Instant::now();
         let st: Vec<[f64; 4]> = std::thread::scope(|scope| {
@@ -427,6 +440,39 @@ fn all(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync)) {
         println!(
             "  frames ahead in turns against always searched on the calling thread: ×{:.3} (each round's own ratio, median)",
             med(&|r| r[4].0 / r[2].0)
+        );
+    }
+}
+
+/// The `q` quantile (0..1) by the nearest rank.
+fn percentile(mut v: Vec<f64>, q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// One thread against `n`, a frame of each in turn, `gap` apart (half of it
+/// before each tracker's frame), then back to back: the median and 99th
+/// percentile of a frame's call, ms.
+fn paced(n: usize, frames: &[Frame], make: &(dyn Fn(usize) -> Tracker + Sync), gap: Duration) {
+    let mut trackers = [make(1), make(n)];
+    for (name, pause) in [("paced", gap / 2), ("back to back", Duration::ZERO)] {
+        let mut lat: [Vec<f64>; 2] = [vec![], vec![]];
+        for k in 0..200 {
+            for (t, lat) in trackers.iter_mut().zip(&mut lat) {
+                std::thread::sleep(pause);
+                let f = forth_and_back(frames, k);
+                let s = Instant::now();
+                t.track_rgb(f.width as usize, f.height as usize, &f.rgb);
+                lat.push(s.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        let [one, many] = lat;
+        println!(
+            "{name:>13}: one thread {:.3} / {:.3} ms, {n} threads {:.3} / {:.3} ms (median / p99)",
+            percentile(one.clone(), 0.5),
+            percentile(one, 0.99),
+            percentile(many.clone(), 0.5),
+            percentile(many, 0.99)
         );
     }
 }
