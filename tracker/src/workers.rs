@@ -172,9 +172,9 @@ fn stay_warm(splits: &AtomicUsize) {
 /// in the pool: rayon's idle helper would fall asleep within a few µs, and the
 /// frame's next split, a few µs after this one ends (or its share ends early:
 /// the calling thread's share runs on), would wait for it to wake. A share run
-/// inside another share's wait (a helper that makes the next frame's jets and
-/// takes a share of this one's search) leaves it to the outer one, which has
-/// work of its own to go back to.
+/// inside another share's wait (a helper waiting, in `work_until`, for a search
+/// that splits again) leaves it to the outer one, which has work of its own to go
+/// back to.
 struct Share<'a> {
     workers: &'a Workers,
 }
